@@ -1,0 +1,25 @@
+"""rodopt: equilibria of elastic Kirchhoff rods.
+
+    import rodopt
+    scene = rodopt.load_scene("configs/cantilever.yaml")
+    result = rodopt.solve(scene)
+    result.to_dict()["variational"]["force"]
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from .equilibrium import Equilibrium
+from .run import solve
+from .scene import Scene, SceneError
+
+
+def load_scene(source):
+    """A validated scene from a YAML path or a mapping (raises SceneError on bad input)."""
+    from .scene.loader import load_scene as _load
+
+    return _load(source)
+
+
+__all__ = ["Equilibrium", "Scene", "SceneError", "load_scene", "solve", "__version__"]

@@ -1,0 +1,64 @@
+"""The command line: the only place that prints, and that turns outcomes into exit codes.
+
+Exit status: 0 converged (or valid), 2 bad input, 3 not converged, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+EXIT_OK, EXIT_INPUT, EXIT_NOT_CONVERGED, EXIT_INTERRUPTED = 0, 2, 3, 130
+
+# Subcommand modules; each has register(subparsers) that sets `handler` on its parser.
+COMMANDS = ["run", "check"]
+
+
+class UsageError(Exception):
+    """Bad input found by a command: printed as one line, exit status 2."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="rodopt", description="Equilibria of elastic Kirchhoff rods.")
+    from .. import __version__
+
+    parser.add_argument("--version", action="version", version=f"rodopt {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"{__name__}.{name}").register(sub)
+    return parser
+
+
+def _setup_logging(quiet: bool) -> None:
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    root = logging.getLogger("rodopt")
+    root.handlers[:] = [handler]
+    root.setLevel(logging.WARNING if quiet else logging.INFO)
+    root.propagate = False
+
+
+def main(argv: list[str] | None = None) -> int:
+    from ..io.rundir import OutputError
+    from ..scene.errors import SceneError
+
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return EXIT_INPUT
+    _setup_logging(getattr(args, "quiet", False))
+    try:
+        return int(args.handler(args))
+    except (SceneError, OutputError, UsageError) as e:
+        print(f"rodopt {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print(f"rodopt {args.command}: interrupted; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def entry() -> None:
+    sys.exit(main())

@@ -1,0 +1,41 @@
+"""rodopt check SCENE.yaml: validate only, and say what would be modelled."""
+
+from __future__ import annotations
+
+
+def register(sub) -> None:
+    p = sub.add_parser("check", help="validate a scene without solving it")
+    p.add_argument("scene", help="scene YAML file")
+    p.add_argument("--quiet", action="store_true", help="print nothing when the scene is valid")
+    p.set_defaults(handler=handle)
+
+
+def describe(scene) -> list[str]:
+    from ..scene.supports import AXES, supports_of
+
+    sup = supports_of(scene)
+    N = scene.discretisation.elements
+    free_nodes = N + 1 - (sup.start_clamp is not None) - (sup.end_clamp is not None)
+    chord = "".join(AXES[j] for j in sup.chord_components)
+    loads = [f"{AXES[j]}" for j in range(3) if sup.load_coefficients[j] != 0]
+    lines = [
+        f"scene {scene.name!r}: valid",
+        f"  rod: length {scene.rod.length:g}, {'isotropic' if scene.rod.isotropic else 'anisotropic'}, "
+        f"{'uniform' if scene.rod.uniform else 's-dependent'}",
+        f"  mesh: {N} elements; unknowns: Euler parameters at {free_nodes} free nodes ({4 * free_nodes} numbers)",
+        f"  constraints: unit norm at {free_nodes} nodes"
+        + (f", chord r(L) - r(0) in {chord} (multiplier: the force)" if chord else "")
+        + (f"; dead load potential in {''.join(loads)}" if loads else ""),
+    ]
+    for note in sup.notes:
+        lines.append(f"  symmetry: {note}")
+    return lines
+
+
+def handle(args) -> int:
+    from ..scene.loader import load_scene
+
+    scene = load_scene(args.scene)
+    if not args.quiet:
+        print("\n".join(describe(scene)))
+    return 0

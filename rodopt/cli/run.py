@@ -1,0 +1,86 @@
+"""rodopt run [SCENE.yaml] --out DIR: solve a scene and write its results."""
+
+from __future__ import annotations
+
+import logging
+import time
+from importlib import resources
+
+log = logging.getLogger("rodopt")
+
+DEFAULT_SCENE = "default.yaml"
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="solve a scene (the built-in default scene when none is given)")
+    p.add_argument("scene", nargs="?", help="scene YAML file (default: the built-in buckled rod)")
+    p.add_argument("--out", help="output directory (default: runs/<scene name>, never overwritten)")
+    p.add_argument("--overwrite", action="store_true", help="replace the files of an earlier run in --out")
+    p.add_argument("--elements", type=int, help="override discretisation.elements")
+    p.add_argument("--quiet", action="store_true", help="no progress or summary, only errors")
+    p.set_defaults(handler=handle)
+
+
+def default_scene_path():
+    return resources.files("rodopt") / "data" / DEFAULT_SCENE
+
+
+def load_for_run(args):
+    from ..scene.loader import load_scene
+    from . import UsageError
+
+    if args.scene is None:
+        with resources.as_file(default_scene_path()) as path:
+            scene = load_scene(path)
+    else:
+        scene = load_scene(args.scene)
+    if args.elements is not None:
+        if args.elements < 2:
+            raise UsageError(f"--elements: expected a whole number >= 2, got {args.elements}")
+        scene = scene.with_elements(args.elements)
+    return scene
+
+
+def write_artifacts(stage, result, args) -> list[str]:
+    """Files besides result.json and the arrays; each writer returns the names it wrote."""
+    return []
+
+
+def summary(result, out) -> list[str]:
+    v = result.variational
+    e = v.equilibrium
+    fmt = lambda a: "[" + ", ".join(f"{x:.8g}" for x in a) + "]"  # noqa: E731
+    head = (
+        f"{result.scene.name}: converged in {v.iterations} Ipopt iterations"
+        if v.converged
+        else f"{result.scene.name}: NOT CONVERGED: {v.message}"
+    )
+    lines = [
+        head,
+        f"  {v.elements} elements; build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s",
+        f"  force n = {fmt(e.force)}   start moment m(0) = {fmt(e.start_moment)}",
+        f"  end position r(L) = {fmt(e.end_position)}   elastic energy = {e.energy:.10g}",
+    ]
+    for g in v.gauges:
+        lines.append(f"  gauge: {g['symmetry']} removed ({g['kind']})")
+    lines.append(f"  wrote {out}")
+    return lines
+
+
+def handle(args) -> int:
+    from ..io.rundir import choose_output, staged, write_result
+    from ..run import solve
+    from . import EXIT_NOT_CONVERGED, EXIT_OK
+
+    scene = load_for_run(args)
+    out = choose_output(args.out, scene.name, overwrite=args.overwrite)
+    log.info("solving %s on %d elements", scene.name, scene.discretisation.elements)
+    t0 = time.perf_counter()
+    result = solve(scene, progress=not args.quiet)
+    with staged(out) as stage:
+        write_result(stage, result)
+        write_artifacts(stage, result, args)
+    log.info("done in %.2f s", time.perf_counter() - t0)
+    if not args.quiet:
+        print("\n".join(summary(result, out)))
+    return EXIT_OK if result.converged else EXIT_NOT_CONVERGED

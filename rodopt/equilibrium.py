@@ -1,0 +1,64 @@
+"""An equilibrium of the rod, whichever formulation produced it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .geometry import quaternion as quat
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """Node values along s. ``m`` are body components m_i = m.d_i, ``force`` the constant n
+    (force of the s+ side on the s- side, fixed frame)."""
+
+    method: str
+    s: np.ndarray  # (N+1,)
+    r: np.ndarray  # (N+1, 3)
+    q: np.ndarray  # (N+1, 4)
+    u: np.ndarray  # (N+1, 3)
+    m: np.ndarray  # (N+1, 3)
+    force: np.ndarray  # (3,)
+    energy: float  # elastic energy int W ds
+    nu: np.ndarray | None = None  # (N+1, 4) conjugate of q, gauge nu.q + 2 r.n = 0
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def directors(self) -> np.ndarray:
+        return quat.directors(self.q)
+
+    @property
+    def moment_fixed(self) -> np.ndarray:
+        """Fixed-frame moment sum_i m_i d_i along s, (N+1, 3)."""
+        return quat.body_to_fixed(self.q, self.m)
+
+    @property
+    def start_moment(self) -> np.ndarray:
+        return self.moment_fixed[0]
+
+    @property
+    def end_moment(self) -> np.ndarray:
+        return self.moment_fixed[-1]
+
+    @property
+    def start_position(self) -> np.ndarray:
+        return self.r[0]
+
+    @property
+    def end_position(self) -> np.ndarray:
+        return self.r[-1]
+
+    @property
+    def end_quaternion(self) -> np.ndarray:
+        return self.q[-1]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {"s": self.s, "r": self.r, "q": self.q, "u": self.u, "m": self.m, "force": self.force}
+        if self.nu is not None:
+            out["nu"] = self.nu
+        for k, v in self.extras.items():
+            if isinstance(v, np.ndarray):
+                out[k] = v
+        return out

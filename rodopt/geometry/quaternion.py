@@ -1,0 +1,149 @@
+"""Euler parameters (unit quaternions) and the directors they describe (7.132-7.134).
+
+Convention: ``q = (q1, q2, q3, q4)`` with ``q4`` the scalar part; ``d_i = R(q) e_i`` where
+``R(q)`` is the rotation matrix of the Hamilton quaternion, so that ``R(p * q) = R(p) R(q)``.
+Every function accepts arrays whose last axis holds the four parameters.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Generators of rotation about the body axes d_i (7.134): u_i = 2 q'.B_i q.
+B = np.array(
+    [
+        [[0, 0, 0, 1], [0, 0, 1, 0], [0, -1, 0, 0], [-1, 0, 0, 0]],
+        [[0, 0, -1, 0], [0, 0, 0, 1], [1, 0, 0, 0], [0, -1, 0, 0]],
+        [[0, 1, 0, 0], [-1, 0, 0, 0], [0, 0, 0, 1], [0, 0, -1, 0]],
+    ],
+    dtype=float,
+)
+
+# Generators of rotation about the fixed axes e_i (7.160): mbar_i = nu.F_i q / 2.
+F = np.array(
+    [
+        [[0, 0, 0, 1], [0, 0, -1, 0], [0, 1, 0, 0], [-1, 0, 0, 0]],
+        [[0, 0, 1, 0], [0, 0, 0, 1], [-1, 0, 0, 0], [0, -1, 0, 0]],
+        [[0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1], [0, 0, -1, 0]],
+    ],
+    dtype=float,
+)
+
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def directors(q: np.ndarray) -> np.ndarray:
+    """Matrix whose columns are d1, d2, d3 (7.132-7.133); shape (..., 3, 3)."""
+    q = np.asarray(q, dtype=float)
+    q1, q2, q3, q4 = np.moveaxis(q, -1, 0)
+    d1 = np.stack([q1**2 - q2**2 - q3**2 + q4**2, 2 * (q1 * q2 + q3 * q4), 2 * (q1 * q3 - q2 * q4)], -1)
+    d2 = np.stack([2 * (q1 * q2 - q3 * q4), -(q1**2) + q2**2 - q3**2 + q4**2, 2 * (q2 * q3 + q1 * q4)], -1)
+    return np.stack([d1, d2, d3(q)], -1)
+
+
+def d3(q: np.ndarray) -> np.ndarray:
+    """The tangent director d3(q) (7.133); quadratic, so it scales with |q|^2."""
+    q = np.asarray(q, dtype=float)
+    q1, q2, q3, q4 = np.moveaxis(q, -1, 0)
+    return np.stack([2 * (q1 * q3 + q2 * q4), 2 * (q2 * q3 - q1 * q4), -(q1**2) - q2**2 + q3**2 + q4**2], -1)
+
+
+def d3_jacobian(q: np.ndarray) -> np.ndarray:
+    """The 3x4 matrix dd3/dq of (7.159); shape (..., 3, 4)."""
+    q = np.asarray(q, dtype=float)
+    q1, q2, q3, q4 = np.moveaxis(q, -1, 0)
+    rows = [
+        np.stack([q3, q4, q1, q2], -1),
+        np.stack([-q4, q3, q2, -q1], -1),
+        np.stack([-q1, -q2, q3, q4], -1),
+    ]
+    return 2.0 * np.stack(rows, -2)
+
+
+def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product p*q (scalar last): the rotation q followed by p."""
+    p, q = np.broadcast_arrays(np.asarray(p, float), np.asarray(q, float))
+    pv, pw = p[..., :3], p[..., 3:]
+    qv, qw = q[..., :3], q[..., 3:]
+    v = pw * qv + qw * pv + np.cross(pv, qv)
+    w = pw * qw - np.sum(pv * qv, -1, keepdims=True)
+    return np.concatenate([v, w], -1)
+
+
+def conjugate(q: np.ndarray) -> np.ndarray:
+    q = np.array(q, dtype=float)
+    q[..., :3] *= -1
+    return q
+
+
+def from_rotation_vector(omega: np.ndarray) -> np.ndarray:
+    """exp map R^3 -> S^3 taken literally: |omega| and |omega| + 2 pi give q and -q."""
+    omega = np.asarray(omega, dtype=float)
+    angle = np.linalg.norm(omega, axis=-1, keepdims=True)
+    # sin(a/2)/a written so that it stays exact as a -> 0
+    half_sinc = 0.5 * np.sinc(angle / (2 * np.pi))
+    return np.concatenate([omega * half_sinc, np.cos(angle / 2)], -1)
+
+
+def from_axis_angle(axis, angle: float) -> np.ndarray:
+    axis = np.asarray(axis, dtype=float)
+    return from_rotation_vector(axis / np.linalg.norm(axis) * angle)
+
+
+def to_rotation_vector(q: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`from_rotation_vector` with the angle in [0, 2 pi]."""
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    v, w = q[..., :3], q[..., 3]
+    s = np.linalg.norm(v, axis=-1)
+    angle = 2 * np.arctan2(s, w)
+    scale = np.where(s > 1e-300, angle / np.where(s > 1e-300, s, 1.0), 2.0)
+    return v * scale[..., None]
+
+
+def from_matrix(R: np.ndarray) -> np.ndarray:
+    """A unit quaternion (q4 >= 0) with directors(q) == R."""
+    R = np.asarray(R, dtype=float)
+    tr = np.trace(R)
+    candidates = np.array([1 + 2 * R[0, 0] - tr, 1 + 2 * R[1, 1] - tr, 1 + 2 * R[2, 2] - tr, 1 + tr])
+    i = int(np.argmax(candidates))
+    q = np.empty(4)
+    q[i] = 0.5 * np.sqrt(candidates[i])
+    f = 0.25 / q[i]
+    if i == 3:
+        q[:3] = f * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    elif i == 0:
+        q[1:] = f * np.array([R[1, 0] + R[0, 1], R[0, 2] + R[2, 0], R[2, 1] - R[1, 2]])
+    elif i == 1:
+        q[[0, 2, 3]] = f * np.array([R[1, 0] + R[0, 1], R[2, 1] + R[1, 2], R[0, 2] - R[2, 0]])
+    else:
+        q[[0, 1, 3]] = f * np.array([R[0, 2] + R[2, 0], R[2, 1] + R[1, 2], R[1, 0] - R[0, 1]])
+    return q if q[3] >= 0 else -q
+
+
+def frame_angle(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+    """Angle of the rotation taking frame qa to frame qb (the same for q and -q)."""
+    qa = np.asarray(qa, float)
+    qb = np.asarray(qb, float)
+    c = np.abs(np.sum(qa * qb, -1)) / (np.linalg.norm(qa, axis=-1) * np.linalg.norm(qb, axis=-1))
+    s = np.linalg.norm(multiply(conjugate(qa), qb)[..., :3], axis=-1) / (
+        np.linalg.norm(qa, axis=-1) * np.linalg.norm(qb, axis=-1)
+    )
+    return 2 * np.arctan2(s, c)
+
+
+def body_to_fixed(q: np.ndarray, body: np.ndarray) -> np.ndarray:
+    """Fixed-frame components sum_i body_i d_i(q)."""
+    return np.einsum("...ij,...j->...i", directors(q), body)
+
+
+def fixed_to_body(q: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    return np.einsum("...ji,...j->...i", directors(q), fixed)
+
+
+def make_continuous(q: np.ndarray) -> np.ndarray:
+    """Flip signs along a sequence so that neighbours lie in the same hemisphere of S^3."""
+    q = np.array(q, dtype=float)
+    flips = np.where(np.sum(q[1:] * q[:-1], -1) < 0, -1.0, 1.0)
+    q[1:] *= np.cumprod(flips)[:, None]
+    return q

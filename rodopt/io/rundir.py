@@ -1,0 +1,97 @@
+"""Run directories: written under a temporary name and moved into place in one step, so an
+interrupted run never leaves half-written files and never touches an earlier run silently."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+RESULT = "result.json"
+SOLUTION = "solution.npz"
+LAST_ITERATE = "last_iterate.npz"
+
+
+class OutputError(ValueError):
+    """An output directory that cannot be used as asked."""
+
+
+def holds_run(path: Path) -> bool:
+    return path.is_dir() and any(path.iterdir())
+
+
+def choose_output(out: str | os.PathLike | None, scene_name: str, *, overwrite: bool) -> Path:
+    """The directory a run will be written to, decided before any work is done.
+
+    An explicit directory that already holds files is refused unless overwrite is set; the
+    default, runs/<scene>, moves on to runs/<scene>-2, -3, ... instead of replacing anything.
+    """
+    if out is not None:
+        path = Path(out)
+        if path.exists() and not path.is_dir():
+            raise OutputError(f"--out {path}: exists and is not a directory")
+        if holds_run(path) and not overwrite:
+            raise OutputError(f"--out {path}: already holds files (an earlier run?); pass --overwrite or choose another directory")
+        return path
+    base = Path("runs") / _safe(scene_name)
+    path, k = base, 1
+    while holds_run(path):
+        k += 1
+        path = base.with_name(f"{base.name}-{k}")
+    return path
+
+
+def _safe(name: str) -> str:
+    keep = "".join(c if c.isalnum() or c in "-_." else "-" for c in name).strip(".-")
+    return keep or "scene"
+
+
+@contextlib.contextmanager
+def staged(path: Path):
+    """Yield a temporary sibling directory; on success it replaces ``path`` atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{path.name}.tmp-", dir=path.parent))
+    try:
+        yield stage
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    old = None
+    if path.exists():
+        old = path.with_name(f".{path.name}.old-{os.getpid()}")
+        os.replace(path, old)
+    os.replace(stage, path)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def write_json(path: Path, data: dict) -> None:
+    path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+
+
+def write_arrays(path: Path, arrays: dict) -> None:
+    with open(path, "wb") as f:
+        np.savez_compressed(f, **{k: np.asarray(v) for k, v in arrays.items()})
+
+
+def write_result(stage: Path, result) -> None:
+    """result.json and the node arrays (solution.npz, or last_iterate.npz when it failed)."""
+    write_json(stage / RESULT, result.to_dict())
+    arrays = result.equilibrium.arrays()
+    write_arrays(stage / (SOLUTION if result.converged else LAST_ITERATE), arrays)
+
+
+def read_result(directory: str | os.PathLike) -> dict:
+    path = Path(directory) / RESULT
+    try:
+        return json.loads(path.read_text())
+    except OSError as e:
+        raise OutputError(f"{path}: cannot read ({e.strerror or e})") from None
+    except json.JSONDecodeError as e:
+        raise OutputError(f"{path}: not valid JSON ({e.msg}, line {e.lineno})") from None

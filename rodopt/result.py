@@ -1,0 +1,64 @@
+"""What one run produced: the variational solution and whatever checks ran on it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .scene.schema import Scene
+from .variational.solve import VariationalResult
+
+
+def jsonable(value: Any) -> Any:
+    """Plain JSON values: arrays to lists, NaN and infinities to null."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+@dataclass
+class Result:
+    scene: Scene
+    variational: VariationalResult
+    # Further sections (hamiltonian, comparison, stability, ...) keyed by their result.json name.
+    sections: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def converged(self) -> bool:
+        return self.variational.converged
+
+    @property
+    def status(self) -> str:
+        return "converged" if self.converged else "failed"
+
+    @property
+    def equilibrium(self):
+        return self.variational.equilibrium
+
+    def to_dict(self) -> dict:
+        from . import __version__
+
+        out = {
+            "status": self.status,
+            "scene": self.scene.name,
+            "rodopt_version": __version__,
+            "variational": self.variational.to_dict(),
+        }
+        for key, section in self.sections.items():
+            out[key] = section.to_dict() if hasattr(section, "to_dict") else section
+        out["scene_input"] = self.scene.raw
+        return jsonable(out)

@@ -1,0 +1,74 @@
+"""Checks that need the whole scene: what the ends hold must make a well-posed equilibrium."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import SceneError
+from .schema import Scene
+from .supports import AXES, rigid_rotations
+
+
+def _check_tables(scene: Scene) -> None:
+    L = scene.rod.length
+    for key in ("stiffness", "intrinsic_strains"):
+        field = getattr(scene.rod, key)
+        if field.constant is None:
+            s = np.asarray(field.s)
+            tol = 1e-12 * L
+            if abs(s[0]) > tol or abs(s[-1] - L) > tol:
+                raise SceneError(
+                    f"rod.{key}.s", f"the table must run from s = 0 to s = length = {L:g}, got {s[0]:g} to {s[-1]:g}"
+                )
+    K = scene.rod.stiffness
+    values = [K.constant] if K.constant is not None else K.values
+    for i, row in enumerate(values):
+        for j, k in enumerate(row):
+            if not k > 0:
+                where = "rod.stiffness" + (f"[{j}]" if K.constant is not None else f".values[{i}][{j}]")
+                raise SceneError(where, f"stiffnesses must be positive, got {k:g}")
+
+
+def _check_ends(scene: Scene) -> None:
+    ends = scene.ends
+    for name in ("start", "end"):
+        end = getattr(ends, name)
+        if end.force is not None:
+            for j in range(3):
+                if end.held[j] and end.force[j] != 0:
+                    raise SceneError(
+                        f"ends.{name}.force[{j}]",
+                        f"a force on the held coordinate {AXES[j]} is taken by the support; "
+                        f"set it to 0 or free ends.{name}.position[{j}] (null)",
+                    )
+    for j in range(3):
+        if not ends.start.held[j] and not ends.end.held[j]:
+            raise SceneError(
+                "ends",
+                f"the {AXES[j]} position is held at neither end, so the rod is free to translate along {AXES[j]}; "
+                f"hold ends.start.position[{j}] or ends.end.position[{j}]",
+            )
+    both = [j for j in range(3) if ends.start.held[j] and ends.end.held[j]]
+    if both:
+        d = np.array([ends.end.position[j] - ends.start.position[j] for j in both])
+        dist = float(np.linalg.norm(d))
+        L = scene.rod.length
+        if dist >= L:
+            what = "end distance" if len(both) == 3 else f"end distance in {''.join(AXES[j] for j in both)}"
+            raise SceneError(
+                "ends.end.position",
+                f"{what} {dist:.12g} is not shorter than the rod length {L:.12g} "
+                "(an inextensible rod cannot reach; at equality the tension is undetermined)",
+            )
+    basis = rigid_rotations(scene)
+    if len(basis) >= 2:
+        raise SceneError(
+            "ends",
+            f"nothing holds the rod's orientation: {len(basis)} independent rigid rotations are free; "
+            "clamp an end (rotation: ...), or hold or load more position components",
+        )
+
+
+def check_scene(scene: Scene) -> None:
+    _check_tables(scene)
+    _check_ends(scene)

@@ -1,0 +1,35 @@
+"""The one error type for bad scenes: it names the key path and, where known, the YAML line."""
+
+from __future__ import annotations
+
+
+class SceneError(ValueError):
+    def __init__(self, path: str, message: str, *, source: str | None = None, line: int | None = None):
+        self.path = path
+        self.message = message
+        self.source = source
+        self.line = line
+        super().__init__(str(self))
+
+    def located(self, source: str | None, line: int | None) -> "SceneError":
+        return SceneError(self.path, self.message, source=source, line=line)
+
+    def __str__(self) -> str:
+        where = ""
+        if self.source:
+            where = f"{self.source}:{self.line}: " if self.line else f"{self.source}: "
+        elif self.line:
+            where = f"line {self.line}: "
+        key = f"{self.path}: " if self.path else ""
+        return f"{where}{key}{self.message}"
+
+
+def key_path(loc) -> str:
+    """('rod', 'stiffness', 1) -> 'rod.stiffness[1]'."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out

@@ -1,0 +1,64 @@
+"""Dotted key paths into a scene: 'ends.end.rotation.angle', 'ends.end.force[0]'."""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+from .errors import SceneError
+
+_PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
+
+
+def parse_path(path: str) -> list[str | int]:
+    parts: list[str | int] = []
+    pos = 0
+    for chunk in path.split("."):
+        for m in _PART.finditer(chunk):
+            parts.append(m.group(1) if m.group(1) else int(m.group(2)))
+        rebuilt = "".join(p if isinstance(p, str) else f"[{p}]" for p in parts[pos:])
+        if not chunk or rebuilt != chunk:
+            raise SceneError(path, "not a key path (expected e.g. ends.end.force[0])")
+        pos = len(parts)
+    return parts
+
+
+def get_path(mapping: dict, path: str) -> Any:
+    node: Any = mapping
+    for part in parse_path(path):
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            raise SceneError(path, "no such key in the scene") from None
+    return node
+
+
+def set_path(mapping: dict, path: str, value: Any) -> dict:
+    """Set the value at path in place, creating mappings on the way; returns mapping."""
+    parts = parse_path(path)
+    node: Any = mapping
+    for part, nxt in zip(parts[:-1], parts[1:]):
+        if isinstance(part, str):
+            if not isinstance(node, dict):
+                raise SceneError(path, "no such key in the scene")
+            if part not in node or node[part] is None:
+                node[part] = [None, None, None] if isinstance(nxt, int) else {}
+            node = node[part]
+        else:
+            if not isinstance(node, list) or part >= len(node):
+                raise SceneError(path, "index out of range")
+            node = node[part]
+    last = parts[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            raise SceneError(path, "index out of range")
+    elif not isinstance(node, dict):
+        raise SceneError(path, "no such key in the scene")
+    node[last] = value
+    return mapping
+
+
+def replace_path(scene, path: str, value: Any):
+    from .build import build_scene
+
+    return build_scene(set_path(scene.raw, path, value))

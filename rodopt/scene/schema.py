@@ -1,0 +1,289 @@
+"""The scene: one rod and what holds it, validated once and frozen.
+
+Pure data, no YAML here: ``rodopt.scene.loader`` turns a file into the mapping these models
+validate. Numbers must be finite; booleans and strings are never taken for numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, model_validator
+
+from ..geometry import quaternion as quat
+
+
+def _describe(v: Any) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _real(v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"expected a number, got {_describe(v)}")
+    if not math.isfinite(v):
+        raise ValueError(f"expected a finite number, got {v}")
+    return float(v)
+
+
+def _count(v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v != int(v):
+        raise ValueError(f"expected a whole number, got {_describe(v)}")
+    return int(v)
+
+
+def _vector(n: int, *, nullable: bool = False):
+    def check(v: Any):
+        if not isinstance(v, (list, tuple)) or len(v) != n:
+            raise ValueError(f"expected a list of {n} numbers, got {_describe(v)}")
+        out = []
+        for i, x in enumerate(v):
+            if x is None and nullable:
+                out.append(None)
+                continue
+            try:
+                out.append(_real(x))
+            except ValueError as e:
+                raise ValueError(f"component {i}: {e}") from None
+        return tuple(out)
+
+    return check
+
+
+Real = Annotated[float, BeforeValidator(_real)]
+Count = Annotated[int, BeforeValidator(_count)]
+Vec3 = Annotated[tuple[float, float, float], BeforeValidator(_vector(3))]
+Vec4 = Annotated[tuple[float, float, float, float], BeforeValidator(_vector(4))]
+NullableVec3 = Annotated[tuple[float | None, float | None, float | None], BeforeValidator(_vector(3, nullable=True))]
+
+
+class Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+class Table(Frozen):
+    """Piecewise-linear values in s; a repeated s marks a jump."""
+
+    s: tuple[Real, ...]
+    values: tuple[Vec3, ...]
+
+    @model_validator(mode="after")
+    def _check(self):
+        if len(self.s) < 2:
+            raise ValueError("s: a table needs at least two points")
+        if len(self.s) != len(self.values):
+            raise ValueError(f"values: expected {len(self.s)} rows (one per s), got {len(self.values)}")
+        ds = np.diff(self.s)
+        if np.any(ds < 0):
+            raise ValueError("s: must be non-decreasing")
+        if np.any((ds[1:] == 0) & (ds[:-1] == 0)):
+            raise ValueError("s: a value may repeat at most once (a jump)")
+        return self
+
+    def sample(self, s: np.ndarray) -> np.ndarray:
+        """Values at s, shape (len(s), 3); at a jump the value on the right."""
+        table_s = np.asarray(self.s)
+        vals = np.asarray(self.values)
+        out = np.empty((len(s), 3))
+        idx = np.clip(np.searchsorted(table_s, s, side="right") - 1, 0, len(table_s) - 2)
+        s0, s1 = table_s[idx], table_s[idx + 1]
+        span = np.where(s1 > s0, s1 - s0, 1.0)
+        t = np.clip((s - s0) / span, 0.0, 1.0)[:, None]
+        out[:] = (1 - t) * vals[idx] + t * vals[idx + 1]
+        return out
+
+
+def _constant_or_table(v: Any):
+    if isinstance(v, dict):
+        return v
+    if isinstance(v, (list, tuple)):
+        return {"constant": v}
+    raise ValueError(f"expected a list of 3 numbers or a table {{s: [...], values: [...]}}, got {_describe(v)}")
+
+
+class Field3(Frozen):
+    """A material field in s: constant, or a piecewise-linear table."""
+
+    constant: Vec3 | None = None
+    s: tuple[Real, ...] | None = None
+    values: tuple[Vec3, ...] | None = None
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.constant is None:
+            if self.s is None or self.values is None:
+                raise ValueError("a table needs both 's' and 'values'")
+            Table(s=self.s, values=self.values)
+        return self
+
+    @property
+    def table(self) -> Table | None:
+        return None if self.constant is not None else Table(s=self.s, values=self.values)
+
+    @property
+    def is_constant(self) -> bool:
+        vals = [self.constant] if self.constant is not None else self.values
+        return all(np.allclose(v, vals[0], rtol=0, atol=0) for v in vals)
+
+    def sample(self, s: np.ndarray) -> np.ndarray:
+        if self.constant is not None:
+            return np.tile(np.asarray(self.constant), (len(s), 1))
+        return self.table.sample(np.asarray(s, float))
+
+    def breakpoints(self) -> np.ndarray:
+        return np.array([] if self.constant is not None else self.s)
+
+    def element_average(self, nodes: np.ndarray, weight: "Field3 | None" = None) -> np.ndarray:
+        """Exact averages over [s_k, s_k+1] of the field (or of weight*field / mean weight)."""
+        pts = np.unique(np.concatenate([nodes, self.breakpoints(), weight.breakpoints() if weight else []]))
+        pts = pts[(pts >= nodes[0]) & (pts <= nodes[-1])]
+        # Simpson is exact for the product of two piecewise-linear factors on each sub-interval.
+        a, b = pts[:-1], pts[1:]
+        mid = 0.5 * (a + b)
+        eps = 1e-14 * max(1.0, abs(nodes[-1]))
+        fa, fm, fb = (self.sample(a + eps), self.sample(mid), self.sample(b - eps))
+        if weight is not None:
+            wa, wm, wb = (weight.sample(a + eps), weight.sample(mid), weight.sample(b - eps))
+            fa, fm, fb = fa * wa, fm * wm, fb * wb
+        integral = ((b - a)[:, None] / 6) * (fa + 4 * fm + fb)
+        owner = np.clip(np.searchsorted(nodes, mid, side="right") - 1, 0, len(nodes) - 2)
+        total = np.zeros((len(nodes) - 1, 3))
+        np.add.at(total, owner, integral)
+        return total / np.diff(nodes)[:, None]
+
+
+MaterialField = Annotated[Field3, BeforeValidator(_constant_or_table)]
+
+
+class Rod(Frozen):
+    length: Real = Field(gt=0)
+    stiffness: MaterialField
+    intrinsic_strains: MaterialField = Field(default_factory=lambda: Field3(constant=(0.0, 0.0, 0.0)))
+
+    @property
+    def isotropic(self) -> bool:
+        """K1 == K2 and u1^ == u2^ == 0 everywhere: m3 is an integral (7.162 ff.)."""
+        k = self.stiffness
+        kv = [k.constant] if k.constant is not None else k.values
+        uv = [self.intrinsic_strains.constant] if self.intrinsic_strains.constant is not None else self.intrinsic_strains.values
+        return all(v[0] == v[1] for v in kv) and all(v[0] == 0 and v[1] == 0 for v in uv)
+
+    @property
+    def uniform(self) -> bool:
+        return self.stiffness.is_constant and self.intrinsic_strains.is_constant
+
+
+def _rotation(v: Any):
+    if v is None:
+        return None
+    if isinstance(v, str):
+        if v.strip().lower() == "identity":
+            return {"kind": "identity", "quaternion": quat.IDENTITY.tolist(), "rotation_vector": [0.0, 0.0, 0.0]}
+        raise ValueError(f"expected 'identity', {{axis, angle}} or {{quaternion}}, got {_describe(v)}")
+    if not isinstance(v, dict):
+        raise ValueError(f"expected 'identity', {{axis, angle}} or {{quaternion}}, got {_describe(v)}")
+    keys = set(v)
+    if keys == {"axis", "angle"}:
+        axis = np.array(_vector(3)(v["axis"]))
+        angle = _real(v["angle"])
+        if np.linalg.norm(axis) == 0:
+            raise ValueError("axis: must not be the zero vector")
+        omega = axis / np.linalg.norm(axis) * angle
+        return {"kind": "axis-angle", "quaternion": quat.from_rotation_vector(omega).tolist(), "rotation_vector": omega.tolist()}
+    if keys == {"quaternion"}:
+        q = np.array(_vector(4)(v["quaternion"]))
+        if np.linalg.norm(q) < 1e-12:
+            raise ValueError("quaternion: must not be zero")
+        q = q / np.linalg.norm(q)
+        return {"kind": "quaternion", "quaternion": q.tolist(), "rotation_vector": quat.to_rotation_vector(q).tolist()}
+    if {"kind", "quaternion", "rotation_vector"} <= keys:
+        return v
+    unknown = sorted(keys - {"axis", "angle", "quaternion"})
+    if unknown:
+        raise ValueError(f"unknown key {unknown[0]!r}: expected {{axis, angle}} or {{quaternion}}")
+    raise ValueError("expected both 'axis' and 'angle', or 'quaternion' alone")
+
+
+class Rotation(Frozen):
+    """A clamped frame. ``quaternion`` is literal: angle a and a + 2 pi give q and -q."""
+
+    kind: Literal["identity", "axis-angle", "quaternion"]
+    quaternion: Vec4
+    rotation_vector: Vec3
+
+
+ClampSpec = Annotated[Rotation | None, BeforeValidator(_rotation)]
+
+
+class End(Frozen):
+    position: NullableVec3 | None = None
+    rotation: ClampSpec = None
+    force: Vec3 | None = None
+
+    @property
+    def held(self) -> tuple[bool, bool, bool]:
+        p = self.position or (None, None, None)
+        return tuple(x is not None for x in p)
+
+    @property
+    def clamped(self) -> bool:
+        return self.rotation is not None
+
+    @property
+    def dead_force(self) -> np.ndarray:
+        return np.zeros(3) if self.force is None else np.asarray(self.force, float)
+
+
+class Ends(Frozen):
+    start: End = Field(default_factory=End)
+    end: End = Field(default_factory=End)
+
+
+class Discretisation(Frozen):
+    elements: Count = Field(200, ge=2)
+    coarse_to_fine: Count | None = Field(None, ge=2, description="solve first on this many elements, then interpolate")
+
+
+class Solver(Frozen):
+    tol: Real = Field(1e-10, gt=0)
+    max_iter: Count = Field(1000, ge=0)
+    max_seconds: Real | None = Field(None, gt=0)
+    print_level: Count = Field(0, ge=0, le=12)
+    ipopt: dict[str, Real | Count | str] = Field(default_factory=dict)
+
+
+class InitialGuess(Frozen):
+    from_: str | None = Field(None, alias="from", description="result directory or solution.npz")
+    mode: Count = Field(1, ge=1, le=8)
+    bend_direction: Vec3 | None = None
+    amplitude: Real | None = None
+
+
+class Scene(Frozen):
+    name: str = "scene"
+    rod: Rod
+    ends: Ends
+    discretisation: Discretisation = Field(default_factory=Discretisation)
+    solver: Solver = Field(default_factory=Solver)
+    initial_guess: InitialGuess = Field(default_factory=InitialGuess)
+
+    _raw: dict = PrivateAttr(default_factory=dict)
+
+    @property
+    def raw(self) -> dict:
+        """The mapping this scene was validated from (a copy), in the input schema."""
+        import copy
+
+        return copy.deepcopy(self._raw)
+
+    def with_elements(self, n: int) -> "Scene":
+        """The same scene on another mesh (a new object; this one is unchanged)."""
+        return self.replace("discretisation.elements", int(n))
+
+    def replace(self, path: str, value: Any) -> "Scene":
+        """A new, revalidated scene with the value at a dotted path ('ends.end.force[0]') replaced."""
+        from .paths import replace_path
+
+        return replace_path(self, path, value)

@@ -1,0 +1,165 @@
+"""What a scene's ends hold, and which rigid motions they leave free.
+
+Positions enter the variational model only through the chord ``r(L) - r(0) = int d3 ds``:
+a component held at both ends is a constraint on it (multiplier: the force, 7.140-7.141), a
+component held at one end only carries the dead force of the other end as a potential.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .schema import End, Scene
+
+AXES = "xyz"
+
+
+@dataclass(frozen=True)
+class Supports:
+    length: float
+    start_clamp: np.ndarray | None  # literal quaternion, or None for a moment-free end
+    end_clamp: np.ndarray | None
+    start_rotation_vector: np.ndarray | None
+    end_rotation_vector: np.ndarray | None
+    held_start: tuple[bool, bool, bool]
+    held_end: tuple[bool, bool, bool]
+    start_position: np.ndarray  # held values, NaN where free
+    end_position: np.ndarray
+    start_force: np.ndarray
+    end_force: np.ndarray
+    rotation_axis: np.ndarray | None = None  # a rigid rotation left free: its axis ...
+    rotation_point: np.ndarray | None = None  # ... and a point on it
+    spin: bool = False  # isotropic rod between moment-free ends: spin about d3
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def chord_components(self) -> tuple[int, ...]:
+        """Components held at both ends: int d3 = r(L) - r(0) is a constraint there."""
+        return tuple(j for j in range(3) if self.held_start[j] and self.held_end[j])
+
+    @property
+    def chord_target(self) -> np.ndarray:
+        j = list(self.chord_components)
+        return self.end_position[j] - self.start_position[j]
+
+    @property
+    def load_coefficients(self) -> np.ndarray:
+        """w with the load potential w . r_chord (+ const): -F(L) where the end is free, +F(0) where the start is."""
+        w = np.zeros(3)
+        for j in range(3):
+            if self.held_start[j] and not self.held_end[j]:
+                w[j] = -self.end_force[j]
+            elif self.held_end[j] and not self.held_start[j]:
+                w[j] = self.start_force[j]
+        return w
+
+    @property
+    def dead_force(self) -> np.ndarray:
+        """The force n where it is set by the loads: n = F(L) at a free end, -F(0) at a free start."""
+        n = np.full(3, np.nan)
+        for j in range(3):
+            if self.held_start[j] and not self.held_end[j]:
+                n[j] = self.end_force[j]
+            elif self.held_end[j] and not self.held_start[j]:
+                n[j] = -self.start_force[j]
+        return n
+
+    def start_from_chord(self, chord: np.ndarray) -> np.ndarray:
+        """r(0) once the chord r(L) - r(0) is known."""
+        r0 = np.where(self.held_start, self.start_position, self.end_position - chord)
+        return np.nan_to_num(r0)
+
+    @property
+    def gauges(self) -> tuple[str, ...]:
+        out = []
+        if self.rotation_axis is not None:
+            out.append("rotation")
+        if self.spin:
+            out.append("spin")
+        return tuple(out)
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+
+
+def _invariance_rows(end: End, clamped: bool) -> list[np.ndarray]:
+    """Rows of the linear conditions on an infinitesimal rigid motion (omega, v) that keep this
+    end's supports and load potential invariant."""
+    rows: list[np.ndarray] = []
+    if clamped:
+        rows += [np.r_[np.eye(3)[i], np.zeros(3)] for i in range(3)]
+    held = end.held
+    c = np.array([0.0 if x is None else x for x in (end.position or (None,) * 3)])
+    free = [i for i in range(3) if not held[i]]
+    for j in range(3):
+        if not held[j]:
+            continue
+        rows.append(np.r_[-_skew(c)[j], np.eye(3)[j]])  # (omega x c + v)_j = 0
+        for i in free:  # the held plane or line must map to itself
+            rows.append(np.r_[-_skew(np.eye(3)[i])[j], np.zeros(3)])
+    F = end.dead_force
+    if np.any(F != 0):
+        rows.append(np.r_[np.cross(c, F), F])
+        for i in free:
+            rows.append(np.r_[np.cross(np.eye(3)[i], F), np.zeros(3)])
+    return rows
+
+
+def rigid_rotations(scene: Scene) -> np.ndarray:
+    """Basis (k x 6) of the infinitesimal rigid rotations (omega, v) the supports leave free."""
+    rows = _invariance_rows(scene.ends.start, scene.ends.start.clamped)
+    rows += _invariance_rows(scene.ends.end, scene.ends.end.clamped)
+    A = np.array(rows) if rows else np.zeros((0, 6))
+    if A.shape[0] == 0:
+        return np.eye(6)
+    _, sv, vt = np.linalg.svd(A)
+    rank = int(np.sum(sv > 1e-10 * max(1.0, sv[0])))
+    return vt[rank:]
+
+
+def supports_of(scene: Scene) -> Supports:
+    s, e = scene.ends.start, scene.ends.end
+
+    def position(end: End) -> np.ndarray:
+        return np.array([np.nan if x is None else x for x in (end.position or (None,) * 3)], float)
+
+    def clamp(end: End):
+        return None if end.rotation is None else np.asarray(end.rotation.quaternion, float)
+
+    def rotvec(end: End):
+        return None if end.rotation is None else np.asarray(end.rotation.rotation_vector, float)
+
+    axis = point = None
+    notes = []
+    basis = rigid_rotations(scene)
+    if len(basis) == 1:
+        omega, v = basis[0][:3], basis[0][3:]
+        axis = omega / np.linalg.norm(omega)
+        point = np.cross(omega, v) / np.dot(omega, omega)
+        notes.append(
+            f"rigid rotation about the axis {np.round(axis, 12).tolist()} through {np.round(point, 12).tolist()} "
+            "is free: removed by a gauge"
+        )
+    spin = scene.rod.isotropic and not s.clamped and not e.clamped
+    if spin:
+        notes.append("isotropic rod between moment-free ends: spin about its own axis removed by a gauge")
+    return Supports(
+        length=scene.rod.length,
+        start_clamp=clamp(s),
+        end_clamp=clamp(e),
+        start_rotation_vector=rotvec(s),
+        end_rotation_vector=rotvec(e),
+        held_start=s.held,
+        held_end=e.held,
+        start_position=position(s),
+        end_position=position(e),
+        start_force=s.dead_force,
+        end_force=e.dead_force,
+        rotation_axis=axis,
+        rotation_point=point,
+        spin=spin,
+        notes=tuple(notes),
+    )

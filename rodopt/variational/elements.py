@@ -1,0 +1,83 @@
+"""One element of the discretised energy (7.137), written once in CasADi SX.
+
+On element [s_k, s_k+1] with node parameters qa = q_k, qb = q_k+1 and length h:
+  q' ~ (qb - qa)/h, q ~ (qa + qb)/2, so by the skew-symmetry of B_i
+  u_i = 2 q'.B_i q ~ (2/h) qb.B_i qa                                    (7.134)
+  W   = (h/2) sum K_i (u_i - u^_i)^2                                    (7.130)
+  T   = h d3(qm)/|qm|^2, qm = (qa + qb)/2  (the element's share of r(L) - r(0), 7.140)
+Every quantity is a midpoint rule, so the discretisation error expands in even powers of h.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from ..geometry.quaternion import B
+
+ORDER = 2  # declared order of the discretisation; tests fit it.
+
+# Upper-triangular entries of a 4x4 block in compressed-column order.
+TRIU4 = [(r, c) for c in range(4) for r in range(c + 1)]
+
+
+def _d3(q):
+    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
+    return ca.vertcat(2 * (q1 * q3 + q2 * q4), 2 * (q2 * q3 - q1 * q4), -(q1**2) - q2**2 + q3**2 + q4**2)
+
+
+def strains_sx(qa, qb, h):
+    return ca.vertcat(*[2 / h * ca.dot(qb, ca.mtimes(ca.DM(Bi), qa)) for Bi in B])
+
+
+@lru_cache(maxsize=None)
+def element_functions() -> dict[str, ca.Function]:
+    qa, qb = ca.SX.sym("qa", 4), ca.SX.sym("qb", 4)
+    h = ca.SX.sym("h")
+    K, uh = ca.SX.sym("K", 3), ca.SX.sym("uh", 3)
+    w, c = ca.SX.sym("w", 3), ca.SX.sym("c", 3)
+    sigma = ca.SX.sym("sigma")
+    n = ca.SX.sym("n", 3)
+    z = ca.vertcat(qa, qb)
+
+    u = strains_sx(qa, qb, h)
+    W = 0.5 * h * ca.dot(K, (u - uh) ** 2)
+    qm = 0.5 * (qa + qb)
+    T = h * _d3(qm) / ca.dot(qm, qm)
+
+    objective = W + ca.dot(w, T)
+    grad = ca.gradient(objective, z)
+    JT = ca.jacobian(T, z)
+    H, _ = ca.hessian(sigma * W + ca.dot(c, T), z)
+    Haa = ca.vertcat(*[H[r, col] for r, col in TRIU4])
+    Hab = ca.vec(H[0:4, 4:8])
+    Hbb = ca.vertcat(*[H[4 + r, 4 + col] for r, col in TRIU4])
+
+    # Discrete Legendre transforms of L_d = W - n.T: the conjugate nu at either node.
+    Ld = W - ca.dot(n, T)
+    pa = -ca.gradient(Ld, qa)
+    pb = ca.gradient(Ld, qb)
+
+    return {
+        "value": ca.Function("element_value", [qa, qb, h, K, uh], [W, T], ["qa", "qb", "h", "K", "uh"], ["W", "T"]),
+        "gradient": ca.Function("element_gradient", [qa, qb, h, K, uh, w], [grad[0:4], grad[4:8]]),
+        "tangent_jacobian": ca.Function("element_tangent_jacobian", [qa, qb, h], [ca.vec(JT[:, 0:4]), ca.vec(JT[:, 4:8])]),
+        "hessian": ca.Function("element_hessian", [qa, qb, h, K, uh, sigma, c], [Haa, Hab, Hbb]),
+        "strains": ca.Function("element_strains", [qa, qb, h], [u]),
+        "legendre": ca.Function("element_legendre", [qa, qb, h, K, uh, n], [pa, pb]),
+    }
+
+
+def strains(qa: np.ndarray, qb: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Element strains (N, 3) from node parameters (N, 4), numpy version of strains_sx."""
+    return (2.0 / np.asarray(h))[:, None] * np.einsum("kj,ijl,kl->ki", qb, B, qa)
+
+
+def tangents(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+    """Element unit tangents d3(qm)/|qm|^2 (N, 3)."""
+    from ..geometry.quaternion import d3
+
+    qm = 0.5 * (qa + qb)
+    return d3(qm) / np.sum(qm * qm, -1, keepdims=True)

@@ -1,0 +1,64 @@
+"""The mesh and the material sampled on it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scene.schema import Rod
+
+
+@dataclass(frozen=True)
+class Mesh:
+    nodes: np.ndarray  # s_0 = 0 < ... < s_N = L
+
+    @property
+    def elements(self) -> int:
+        return len(self.nodes) - 1
+
+    @property
+    def h(self) -> np.ndarray:
+        return np.diff(self.nodes)
+
+    @property
+    def midpoints(self) -> np.ndarray:
+        return 0.5 * (self.nodes[1:] + self.nodes[:-1])
+
+    def refined(self) -> "Mesh":
+        """Every element halved (a new mesh)."""
+        nodes = np.empty(2 * self.elements + 1)
+        nodes[::2] = self.nodes
+        nodes[1::2] = self.midpoints
+        return Mesh(nodes)
+
+
+def uniform_mesh(length: float, elements: int) -> Mesh:
+    return Mesh(np.linspace(0.0, length, elements + 1))
+
+
+def element_material(rod: Rod, mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Element stiffness and unstressed strains, (N, 3) each.
+
+    K is the exact element average of the table and u^ its K-weighted average, so that
+    sum_k h K (u - u^)^2 / 2 equals the exact integral of W up to a constant when u is
+    constant on the element: a jump inside an element costs no more than O(h) locally.
+    """
+    K, uh = rod.stiffness, rod.intrinsic_strains
+    n = mesh.elements
+    if K.constant is not None:
+        Kbar = np.tile(np.asarray(K.constant, float), (n, 1))
+    else:
+        Kbar = K.element_average(mesh.nodes)
+    if uh.constant is not None:
+        ubar = np.tile(np.asarray(uh.constant, float), (n, 1))
+    elif K.constant is not None:
+        ubar = uh.element_average(mesh.nodes)
+    else:
+        ubar = uh.element_average(mesh.nodes, weight=K) / Kbar
+    return Kbar, ubar
+
+
+def node_material(rod: Rod, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """K and u^ at given points (right limits at a jump)."""
+    return rod.stiffness.sample(np.asarray(s, float)), rod.intrinsic_strains.sample(np.asarray(s, float))

@@ -1,0 +1,384 @@
+"""Scene -> discrete energy -> Ipopt -> Equilibrium, with the solver's verdict kept as data."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ..equilibrium import Equilibrium
+from ..geometry import quaternion as quat
+from ..scene.schema import Scene
+from ..scene.supports import Supports, supports_of
+from .elements import element_functions, tangents
+from .guess import default_guess, interpolated_guess
+from .mesh import Mesh, element_material, node_material, uniform_mesh
+from .nlp import Layout, Problem
+
+log = logging.getLogger("rodopt.variational")
+
+SUCCESS = "Solve_Succeeded"
+_PROBLEMS: "OrderedDict[Layout, Problem]" = OrderedDict()
+_MAX_CACHED = 6
+
+
+def problem_for(layout: Layout) -> tuple[Problem, float]:
+    """The (cached) problem of a layout and the seconds spent building it now (0 if cached)."""
+    if layout in _PROBLEMS:
+        _PROBLEMS.move_to_end(layout)
+        return _PROBLEMS[layout], 0.0
+    t0 = time.perf_counter()
+    problem = Problem(layout)
+    _PROBLEMS[layout] = problem
+    while len(_PROBLEMS) > _MAX_CACHED:
+        _PROBLEMS.popitem(last=False)
+    return problem, time.perf_counter() - t0
+
+
+@dataclass
+class VariationalResult:
+    scene_name: str
+    status: str  # Ipopt's return status
+    converged: bool
+    message: str
+    equilibrium: Equilibrium  # the answer, or the last iterate when not converged
+    elements: int
+    iterations: int
+    build_seconds: float
+    solve_seconds: float
+    total_seconds: float
+    gauges: list[dict] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    residuals: dict = field(default_factory=dict)
+    guess: dict = field(default_factory=dict)
+    x: np.ndarray | None = None  # the NLP primal and dual solution, for warm starts
+    lam_g: np.ndarray | None = None
+    layout: Layout | None = None
+
+    def to_dict(self) -> dict:
+        e = self.equilibrium
+        return {
+            "status": self.status,
+            "converged": self.converged,
+            "message": self.message,
+            "elements": self.elements,
+            "energy": float(e.energy),
+            "total_energy": float(e.extras.get("total_energy", np.nan)),
+            "force": e.force.tolist(),
+            "start_moment": e.start_moment.tolist(),
+            "end_moment": e.end_moment.tolist(),
+            "start_position": e.start_position.tolist(),
+            "end_position": e.end_position.tolist(),
+            "start_quaternion": e.q[0].tolist(),
+            "end_quaternion": e.end_quaternion.tolist(),
+            "iterations": self.iterations,
+            "seconds": self.total_seconds,
+            "build_seconds": self.build_seconds,
+            "solve_seconds": self.solve_seconds,
+            "gauges": self.gauges,
+            "notes": self.notes,
+            "residuals": self.residuals,
+            "initial_guess": self.guess,
+            "order": 2,
+        }
+
+
+# -- gauges ------------------------------------------------------------------------------
+
+
+def _gauges(sup: Supports, mesh: Mesh, q_guess: np.ndarray, r_guess: np.ndarray):
+    """Constraints removing the scene's continuous symmetries, chosen on the guess."""
+    N = mesh.elements
+    params: dict = {}
+    frame_nodes, frame_vectors, described = [], [], []
+    position_gauge = None
+    first_free = 0  # symmetries only exist without clamps, so node 0 is free
+    if sup.spin:
+        v = quat.multiply(q_guess[first_free], np.array([0.0, 0.0, 1.0, 0.0]))
+        frame_nodes.append(first_free)
+        frame_vectors.append(v)
+        described.append({"symmetry": "spin", "kind": "frame", "node": first_free})
+    if sup.rotation_axis is not None:
+        a, p = sup.rotation_axis, sup.rotation_point
+        c = N // 2
+        off = r_guess[c] - p
+        perp = off - np.dot(off, a) * a
+        if np.linalg.norm(perp) > 1e-6 * sup.length:
+            b = np.cross(a, perp / np.linalg.norm(perp))
+            free_start = ~np.asarray(sup.held_start)
+            known = np.where(sup.held_start, sup.start_position, sup.end_position)
+            known = np.nan_to_num(known)
+            params.update(gauge_before=b, gauge_all=-b * free_start, gauge_target=[np.dot(b, p) - np.dot(b, known)])
+            position_gauge = c
+            described.append({"symmetry": "rigid rotation", "kind": "position", "node": c, "axis": a.tolist()})
+        else:
+            tangent = quat.d3(q_guess[first_free])
+            if sup.spin and np.linalg.norm(np.cross(tangent, a)) < 1e-6:
+                described.append({"symmetry": "rigid rotation", "kind": "same as spin on the straight guess", "axis": a.tolist()})
+            else:
+                frame_nodes.append(first_free)
+                frame_vectors.append(quat.multiply(np.r_[a, 0.0], q_guess[first_free]))
+                described.append({"symmetry": "rigid rotation", "kind": "frame", "node": first_free, "axis": a.tolist()})
+    params["frame_gauge"] = np.array(frame_vectors).T if frame_vectors else np.zeros((4, 0))
+    return position_gauge, tuple(frame_nodes), params, described
+
+
+def _positions(sup: Supports, mesh: Mesh, q: np.ndarray) -> np.ndarray:
+    T = mesh.h[:, None] * tangents(q[:-1], q[1:])
+    r0 = sup.start_from_chord(T.sum(0))
+    return r0 + np.vstack([np.zeros(3), np.cumsum(T, 0)])
+
+
+# -- the solve ---------------------------------------------------------------------------
+
+
+class _Progress(ca.Callback):
+    """Logs Ipopt's iterations once a solve has run for a while."""
+
+    def __init__(self, nx: int, ng: int, np_: int, after: float = 1.0):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.np_ = nx, ng, np_
+        self.after = after
+        self.start = time.perf_counter()
+        self.count = 0
+        self.construct("rodopt_progress", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = ca.nlpsol_out(i)
+        if n in ("f",):
+            return ca.Sparsity.scalar()
+        if n in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if n in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        if n == "lam_p":
+            return ca.Sparsity.dense(self.np_)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.count += 1
+        elapsed = time.perf_counter() - self.start
+        if elapsed > self.after:
+            g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
+            log.info("  Ipopt iteration %d: energy %.10g, constraint violation %.2e (%.1f s)",
+                     self.count, float(arg[ca.nlpsol_out().index("f")]), np.max(np.abs(g)) if g.size else 0.0, elapsed)
+        return [0]
+
+
+def ipopt_options(scene: Scene) -> dict:
+    opts = {
+        "print_level": scene.solver.print_level,
+        "sb": "yes",
+        "tol": scene.solver.tol,
+        "max_iter": scene.solver.max_iter,
+        # QAMD copes with the few dense chord rows; the default ordering does not (5x at 10^5)
+        "mumps_pivot_order": 6,
+    }
+    if scene.solver.max_seconds is not None:
+        opts["max_wall_time"] = scene.solver.max_seconds
+    opts.update(scene.solver.ipopt)
+    return opts
+
+
+def solve_variational(
+    scene: Scene,
+    *,
+    guess: np.ndarray | None = None,
+    lam_g: np.ndarray | None = None,
+    progress: bool = False,
+    ipopt_overrides: dict | None = None,
+) -> VariationalResult:
+    """Solve the discrete energy of a scene. ``guess`` is q at the nodes, (N+1, 4)."""
+    t_start = time.perf_counter()
+    sup = supports_of(scene)
+    N = scene.discretisation.elements
+    mesh = uniform_mesh(scene.rod.length, N)
+    K, uhat = element_material(scene.rod, mesh)
+    guess_info: dict = {}
+    coarse_seconds = 0.0
+
+    if guess is not None:
+        q0 = np.asarray(guess, float)
+        if q0.shape != (N + 1, 4):
+            q0 = interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
+        guess_info["source"] = "given"
+    elif scene.initial_guess.from_ is not None:
+        from ..io.solution import read_solution
+
+        saved = read_solution(scene.initial_guess.from_)
+        q0 = interpolated_guess(sup, saved["s"], saved["q"], mesh)
+        guess_info["source"] = f"from {scene.initial_guess.from_}"
+    elif scene.discretisation.coarse_to_fine is not None and scene.discretisation.coarse_to_fine < N:
+        M = scene.discretisation.coarse_to_fine
+        coarse = solve_variational(scene.with_elements(M), progress=progress, ipopt_overrides=ipopt_overrides)
+        coarse_seconds = coarse.total_seconds
+        if not coarse.converged:
+            log.warning("coarse solve on %d elements did not converge (%s); using its last iterate", M, coarse.status)
+        q0 = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh)
+        guess_info.update(source=f"coarse-to-fine from {M} elements", coarse_seconds=coarse_seconds,
+                          coarse_iterations=coarse.iterations, coarse_status=coarse.status)
+    else:
+        ig = scene.initial_guess
+        q0, info = default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude)
+        guess_info.update(source="default", **info)
+
+    r_guess = _positions(sup, mesh, q0)
+    position_gauge, frame_nodes, gauge_params, gauges = _gauges(sup, mesh, q0, r_guess)
+    layout = Layout(
+        elements=N,
+        clamp_start=sup.start_clamp is not None,
+        clamp_end=sup.end_clamp is not None,
+        chord=sup.chord_components,
+        position_gauge=position_gauge,
+        frame_gauges=frame_nodes,
+    )
+    problem, build_seconds = problem_for(layout)
+    values = {
+        "h": mesh.h,
+        "K": K.T,
+        "uhat": uhat.T,
+        "w": sup.load_coefficients,
+        "chord_target": sup.chord_target,
+        **gauge_params,
+    }
+    if layout.clamp_start:
+        values["q_start"] = sup.start_clamp
+    if layout.clamp_end:
+        values["q_end"] = sup.end_clamp
+    p = problem.params.pack(values)
+
+    opts = ipopt_options(scene)
+    if ipopt_overrides:
+        opts.update(ipopt_overrides)
+    callback = _Progress(layout.n_x, layout.n_g, problem.params.size) if progress else None
+    t_build = time.perf_counter()
+    solver = problem.solver(opts, callback=callback)
+    build_seconds += time.perf_counter() - t_build
+
+    x0 = q0[layout.free_nodes].ravel()
+    args = {"x0": x0, "p": p, "lbg": 0.0, "ubg": 0.0}
+    if lam_g is not None and len(lam_g) == layout.n_g:
+        args["lam_g0"] = lam_g
+    t_solve = time.perf_counter()
+    try:
+        sol = solver(**args)
+        stats = solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        iterations = int(stats.get("iter_count", -1))
+    except RuntimeError as e:  # CasADi raises on evaluation errors it cannot recover from
+        sol = {"x": ca.DM(x0), "lam_g": ca.DM.zeros(layout.n_g)}
+        status, iterations = f"Error: {str(e).splitlines()[0]}", -1
+    solve_seconds = time.perf_counter() - t_solve
+
+    x = np.asarray(sol["x"]).ravel()
+    lam = np.asarray(sol["lam_g"]).ravel()
+    equilibrium, residuals = _postprocess(scene, sup, mesh, layout, K, uhat, x, lam)
+    converged = status == SUCCESS and np.all(np.isfinite(x))
+    message = "converged" if converged else _failure_message(status, scene)
+    return VariationalResult(
+        scene_name=scene.name,
+        status=status,
+        converged=bool(converged),
+        message=message,
+        equilibrium=equilibrium,
+        elements=N,
+        iterations=iterations,
+        build_seconds=build_seconds,
+        solve_seconds=solve_seconds,
+        total_seconds=time.perf_counter() - t_start,
+        gauges=gauges,
+        notes=list(sup.notes),
+        residuals=residuals,
+        guess=guess_info,
+        x=x,
+        lam_g=lam,
+        layout=layout,
+    )
+
+
+def _failure_message(status: str, scene: Scene) -> str:
+    hints = {
+        "Maximum_Iterations_Exceeded": f"Ipopt stopped after solver.max_iter = {scene.solver.max_iter} iterations; "
+        "raise it, or start closer (initial_guess.from, discretisation.coarse_to_fine)",
+        "Maximum_WallTime_Exceeded": f"Ipopt stopped at solver.max_seconds = {scene.solver.max_seconds}",
+        "Solved_To_Acceptable_Level": "Ipopt reached only its 'acceptable' tolerance, not solver.tol; "
+        "loosen solver.tol or refine the start",
+        "Infeasible_Problem_Detected": "Ipopt found the constraints locally infeasible: check the held positions and clamps",
+        "Restoration_Failed": "Ipopt's feasibility restoration failed: the start is far from feasible; try initial_guess options",
+        "Invalid_Number_Detected": "a function returned NaN or Inf during the solve",
+        "Error_In_Step_Computation": "Ipopt could not compute a step (singular KKT system, e.g. redundant constraints)",
+    }
+    return f"not converged: {status}" + (f" ({hints[status]})" if status in hints else "")
+
+
+def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
+    N = mesh.elements
+    q = np.empty((N + 1, 4))
+    q[layout.free_nodes] = x.reshape(-1, 4)
+    if layout.clamp_start:
+        q[0] = sup.start_clamp
+    if layout.clamp_end:
+        q[-1] = sup.end_clamp
+    h = mesh.h
+    qa, qb = q[:-1], q[1:]
+    T = h[:, None] * tangents(qa, qb)
+    chord = T.sum(0)
+    r0 = sup.start_from_chord(chord)
+    r = r0 + np.vstack([np.zeros(3), np.cumsum(T, 0)])
+
+    rows = layout.row_slices()
+    n = sup.dead_force.copy()
+    n[list(layout.chord)] = -lam[rows["chord"]]  # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n
+    n = np.nan_to_num(n)
+
+    fns = element_functions()
+    u_mid = np.asarray(fns["strains"].map(N)(qa.T, qb.T, h[None, :])).T
+    m_mid = K * (u_mid - uhat)
+    pa, pb = fns["legendre"].map(N)(qa.T, qb.T, h[None, :], K.T, uhat.T, n)
+    pa, pb = np.asarray(pa).T, np.asarray(pb).T
+    # Discrete conjugate of q at the nodes: the two one-sided transforms differ only along q_k
+    # (the norm multiplier), which drops out of every moment m_i = p.B_i q / 2.
+    p_nodes = np.empty((N + 1, 4))
+    p_nodes[0], p_nodes[-1] = pa[0], pb[-1]
+    p_nodes[1:-1] = 0.5 * (pb[:-1] + pa[1:])
+    qn = q / np.linalg.norm(q, axis=1, keepdims=True)
+    m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn)
+    K_nodes, uhat_nodes = node_material(scene.rod, mesh.nodes)
+    u = uhat_nodes + m / K_nodes
+    nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) - 2 * (r @ n)[:, None] * qn
+
+    elastic = float(np.sum(0.5 * h[:, None] * K * (u_mid - uhat) ** 2))
+    potential = -float(np.dot(sup.end_force, r[-1]) + np.dot(sup.start_force, r[0]))
+    norm_res = float(np.max(np.abs(np.sum(q * q, 1) - 1)))
+    chord_res = float(np.max(np.abs(chord[list(layout.chord)] - sup.chord_target))) if layout.chord else 0.0
+    residuals = {"unit_norm": norm_res, "chord": chord_res}
+    eq = Equilibrium(
+        method="variational",
+        s=mesh.nodes.copy(),
+        r=r,
+        q=q,
+        u=u,
+        m=m,
+        force=n,
+        energy=elastic,
+        nu=nu,
+        extras={"s_mid": mesh.midpoints, "u_mid": u_mid, "m_mid": m_mid, "K_mid": K, "uhat_mid": uhat,
+                "total_energy": elastic + potential},
+    )
+    return eq, residuals
