@@ -1,0 +1,44 @@
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def clamped_clamped(D=0.9, elements=100, L=1.0, K=(1.0, 1.0, 1.0), **extra):
+    return {
+        "name": "clamped-clamped",
+        "rod": {"length": L, "stiffness": list(K)},
+        "ends": {
+            "start": {"position": [0, 0, 0], "rotation": "identity"},
+            "end": {"position": [0, 0, D], "rotation": "identity"},
+        },
+        "discretisation": {"elements": elements},
+        **extra,
+    }
+
+
+def pinned_pinned(D=0.9, elements=100, L=1.0, K=(1.0, 1.0, 1.0)):
+    return {
+        "name": "pinned-pinned",
+        "rod": {"length": L, "stiffness": list(K)},
+        "ends": {"start": {"position": [0, 0, 0]}, "end": {"position": [0, 0, D]}},
+        "discretisation": {"elements": elements},
+    }
+
+
+def cantilever(alpha=1.0, elements=100, L=1.0, K=1.0):
+    return {
+        "name": "cantilever",
+        "rod": {"length": L, "stiffness": [K, K, K]},
+        "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {"force": [alpha * K / L**2, 0, 0]}},
+        "discretisation": {"elements": elements},
+    }
+
+
+@pytest.fixture
+def root():
+    return ROOT

@@ -1,0 +1,74 @@
+"""The seed's identities for Euler parameters (7.132-7.134, 7.159-7.162), checked numerically."""
+
+import numpy as np
+import pytest
+
+from rodopt.geometry import quaternion as quat
+
+rng = np.random.default_rng(7)
+QS = [q / np.linalg.norm(q) for q in rng.normal(size=(20, 4))]
+
+
+@pytest.mark.parametrize("q", QS)
+def test_directors_orthonormal_right_handed(q):
+    D = quat.directors(q)
+    assert np.allclose(D.T @ D, np.eye(3), atol=1e-14)
+    assert np.isclose(np.linalg.det(D), 1.0, atol=1e-14)
+
+
+@pytest.mark.parametrize("q", QS)
+def test_q_and_Bq_orthonormal_basis(q):
+    M = np.stack([q] + [quat.B[i] @ q for i in range(3)])
+    assert np.allclose(M @ M.T, np.eye(4), atol=1e-14)
+
+
+@pytest.mark.parametrize("q", QS)
+def test_d3_jacobian_and_euler_homogeneity(q):
+    J = quat.d3_jacobian(q)
+    eps = 1e-6
+    fd = np.stack([(quat.d3(q + eps * e) - quat.d3(q - eps * e)) / (2 * eps) for e in np.eye(4)], 1)
+    assert np.allclose(J, fd, atol=1e-9)
+    assert np.allclose(J @ q, 2 * quat.d3(q), atol=1e-14)  # 2 d3 = (dd3/dq) q
+
+
+@pytest.mark.parametrize("q", QS[:5])
+def test_B_generates_body_rotations_and_F_fixed_ones(q):
+    """d/dt exp about body axis i is B_i q / 2; about fixed axis i it is F_i q / 2."""
+    t = 1e-6
+    for i in range(3):
+        e = np.eye(3)[i] * t
+        body = (quat.multiply(q, quat.from_rotation_vector(e)) - quat.multiply(q, quat.from_rotation_vector(-e))) / (2 * t)
+        fixed = (quat.multiply(quat.from_rotation_vector(e), q) - quat.multiply(quat.from_rotation_vector(-e), q)) / (2 * t)
+        assert np.allclose(body, 0.5 * quat.B[i] @ q, atol=1e-9)
+        assert np.allclose(fixed, 0.5 * quat.F[i] @ q, atol=1e-9)
+
+
+@pytest.mark.parametrize("q", QS[:5])
+def test_fixed_frame_moments_from_F(q):
+    """With nu = 2 sum m_i B_i q, the fixed components are mbar_i = nu.F_i q / 2 (7.160)."""
+    m_body = rng.normal(size=3)
+    nu = 2 * sum(m_body[i] * quat.B[i] @ q for i in range(3)) + 0.3 * q
+    mbar = np.array([0.5 * nu @ quat.F[i] @ q for i in range(3)])
+    assert np.allclose(mbar, quat.directors(q) @ m_body, atol=1e-13)
+    assert np.allclose([0.5 * nu @ quat.B[i] @ q for i in range(3)], m_body, atol=1e-13)
+
+
+def test_literal_angles_distinguish_a_and_a_plus_2pi():
+    a = 0.7
+    q1 = quat.from_axis_angle([0, 0, 1], a)
+    q2 = quat.from_axis_angle([0, 0, 1], a + 2 * np.pi)
+    assert np.allclose(q1, -q2)
+    assert np.allclose(quat.directors(q1), quat.directors(q2))
+    assert np.allclose(quat.from_axis_angle([0, 0, 1], a + 4 * np.pi), q1)
+
+
+@pytest.mark.parametrize("q", QS[:5])
+def test_rotation_vector_round_trip_keeps_sign(q):
+    assert np.allclose(quat.from_rotation_vector(quat.to_rotation_vector(q)), q, atol=1e-13)
+    assert np.allclose(quat.from_rotation_vector(quat.to_rotation_vector(-q)), -q, atol=1e-13)
+
+
+@pytest.mark.parametrize("q", QS[:5])
+def test_from_matrix(q):
+    p = quat.from_matrix(quat.directors(q))
+    assert np.allclose(quat.directors(p), quat.directors(q), atol=1e-13)
