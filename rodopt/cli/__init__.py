@@ -12,8 +12,15 @@ import sys
 
 EXIT_OK, EXIT_INPUT, EXIT_NOT_CONVERGED, EXIT_INTERRUPTED = 0, 2, 3, 130
 
-# Subcommand modules; each has register(subparsers) that sets `handler` on its parser.
-COMMANDS = ["run", "check"]
+# Every module of this package with a register(subparsers) is a subcommand; these come first.
+FIRST = ["run", "check"]
+
+
+def _command_modules() -> list[str]:
+    import pkgutil
+
+    names = [m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_")]
+    return [n for n in FIRST if n in names] + sorted(n for n in names if n not in FIRST)
 
 
 class UsageError(Exception):
@@ -26,8 +33,10 @@ def _parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"rodopt {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
-        importlib.import_module(f"{__name__}.{name}").register(sub)
+    for name in _command_modules():
+        module = importlib.import_module(f"{__name__}.{name}")
+        if hasattr(module, "register"):
+            module.register(sub)
     return parser
 
 
