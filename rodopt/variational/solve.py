@@ -58,6 +58,7 @@ class VariationalResult:
     x: np.ndarray | None = None  # the NLP primal and dual solution, for warm starts
     lam_g: np.ndarray | None = None
     layout: Layout | None = None
+    p: np.ndarray | None = None  # the NLP parameters (numbers of the scene, gauges chosen on the guess)
 
     def to_dict(self) -> dict:
         e = self.equilibrium
@@ -181,6 +182,56 @@ class _Progress(ca.Callback):
         return [0]
 
 
+@dataclass
+class DiscreteProblem:
+    """The NLP of a scene with its numbers: layout, cached problem and parameter vector p."""
+
+    sup: Supports
+    mesh: Mesh
+    K: np.ndarray  # (N, 3) element stiffnesses
+    uhat: np.ndarray  # (N, 3) element unstressed strains
+    layout: Layout
+    problem: Problem
+    p: np.ndarray
+    gauges: list[dict]
+    build_seconds: float
+
+
+def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, material=None) -> DiscreteProblem:
+    """Layout, problem and parameters of a scene, the gauges chosen on the node frames q0 (N+1, 4).
+
+    Everything a solve needs but the start; continuation calls it again with the numbers of
+    another parameter value and the same gauges (chosen on the same q0)."""
+    sup = supports_of(scene) if sup is None else sup
+    mesh = uniform_mesh(scene.rod.length, scene.discretisation.elements) if mesh is None else mesh
+    K, uhat = element_material(scene.rod, mesh) if material is None else material
+    r_guess = _positions(sup, mesh, q0)
+    position_gauge, frame_nodes, gauge_params, gauges = _gauges(sup, mesh, q0, r_guess)
+    layout = Layout(
+        elements=mesh.elements,
+        clamp_start=sup.start_clamp is not None,
+        clamp_end=sup.end_clamp is not None,
+        chord=sup.chord_components,
+        position_gauge=position_gauge,
+        frame_gauges=frame_nodes,
+    )
+    problem, build_seconds = problem_for(layout)
+    values = {
+        "h": mesh.h,
+        "K": K.T,
+        "uhat": uhat.T,
+        "w": sup.load_coefficients,
+        "chord_target": sup.chord_target,
+        **gauge_params,
+    }
+    if layout.clamp_start:
+        values["q_start"] = sup.start_clamp
+    if layout.clamp_end:
+        values["q_end"] = sup.end_clamp
+    p = problem.params.pack(values)
+    return DiscreteProblem(sup, mesh, K, uhat, layout, problem, p, gauges, build_seconds)
+
+
 def ipopt_options(scene: Scene) -> dict:
     opts = {
         "print_level": scene.solver.print_level,
@@ -238,30 +289,9 @@ def solve_variational(
         q0, info = default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude)
         guess_info.update(source="default", **info)
 
-    r_guess = _positions(sup, mesh, q0)
-    position_gauge, frame_nodes, gauge_params, gauges = _gauges(sup, mesh, q0, r_guess)
-    layout = Layout(
-        elements=N,
-        clamp_start=sup.start_clamp is not None,
-        clamp_end=sup.end_clamp is not None,
-        chord=sup.chord_components,
-        position_gauge=position_gauge,
-        frame_gauges=frame_nodes,
-    )
-    problem, build_seconds = problem_for(layout)
-    values = {
-        "h": mesh.h,
-        "K": K.T,
-        "uhat": uhat.T,
-        "w": sup.load_coefficients,
-        "chord_target": sup.chord_target,
-        **gauge_params,
-    }
-    if layout.clamp_start:
-        values["q_start"] = sup.start_clamp
-    if layout.clamp_end:
-        values["q_end"] = sup.end_clamp
-    p = problem.params.pack(values)
+    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(K, uhat))
+    layout, problem, p, gauges = setup.layout, setup.problem, setup.p, setup.gauges
+    build_seconds = setup.build_seconds
 
     opts = ipopt_options(scene)
     if ipopt_overrides:
@@ -309,6 +339,7 @@ def solve_variational(
         x=x,
         lam_g=lam,
         layout=layout,
+        p=p,
     )
 
 
