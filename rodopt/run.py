@@ -14,4 +14,12 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
 
         scene = load_scene(scene)
     variational = solve_variational(scene, progress=progress, **options)
+    if variational.status == "Solved_To_Acceptable_Level":
+        from .continuation.kkt import polish
+
+        variational = polish(scene, variational)
+    if variational.converged and scene.solver.stability:
+        from .stability import stability_of
+
+        variational.stability = stability_of(variational)
     return Result(scene=scene, variational=variational)

@@ -63,6 +63,8 @@ def summary(result, out) -> list[str]:
     ]
     for g in v.gauges:
         lines.append(f"  gauge: {g['symmetry']} removed ({g['kind']})")
+    if v.stability is not None:
+        lines.append(f"  {v.stability.describe()}")
     lines.append(f"  wrote {out}")
     return lines
 

@@ -10,7 +10,7 @@ import math
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, StrictBool, model_validator
 
 from ..geometry import quaternion as quat
 
@@ -252,6 +252,7 @@ class Solver(Frozen):
     max_seconds: Real | None = Field(None, gt=0)
     print_level: Count = Field(0, ge=0, le=12)
     ipopt: dict[str, Real | Count | str] = Field(default_factory=dict)
+    stability: StrictBool = Field(True, description="label every converged solution stable or unstable")
 
 
 class InitialGuess(Frozen):
@@ -261,6 +262,24 @@ class InitialGuess(Frozen):
     amplitude: Real | None = None
 
 
+class Sweep(Frozen):
+    """Continuation of one scalar of the scene (``rodopt sweep``); see rodopt.continuation."""
+
+    param: str | None = Field(None, description="key path of the scalar, e.g. ends.end.position[2]")
+    to: Real | None = None
+    from_: Real | None = Field(None, alias="from", description="start value (default: the scene's)")
+    steps: Count = Field(20, ge=1)
+    max_step: Real | None = Field(None, gt=0)
+    min_step: Real | None = Field(None, gt=0)
+    method: Literal["natural", "arclength"] = "arclength"
+    detect_bifurcations: StrictBool = True
+    bifurcation_tol: Real = Field(1e-7, gt=0, lt=1, description="bisection tolerance, relative to |to - from|")
+    switch_branch: StrictBool = False
+    switch_direction: Literal[1, -1] = 1
+    max_points: Count | None = Field(None, ge=1)
+    response: str | None = Field(None, description="quantity on the diagram's vertical axis, e.g. force[2]")
+
+
 class Scene(Frozen):
     name: str = "scene"
     rod: Rod
@@ -268,6 +287,7 @@ class Scene(Frozen):
     discretisation: Discretisation = Field(default_factory=Discretisation)
     solver: Solver = Field(default_factory=Solver)
     initial_guess: InitialGuess = Field(default_factory=InitialGuess)
+    sweep: Sweep | None = None
 
     _raw: dict = PrivateAttr(default_factory=dict)
 

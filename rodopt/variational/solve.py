@@ -59,6 +59,7 @@ class VariationalResult:
     lam_g: np.ndarray | None = None
     layout: Layout | None = None
     p: np.ndarray | None = None  # the NLP parameters (numbers of the scene, gauges chosen on the guess)
+    stability: object | None = None  # rodopt.stability.Stability, when computed
 
     def to_dict(self) -> dict:
         e = self.equilibrium
@@ -85,6 +86,7 @@ class VariationalResult:
             "residuals": self.residuals,
             "initial_guess": self.guess,
             "order": 2,
+            **({"stability": self.stability.to_dict()} if self.stability is not None else {}),
         }
 
 
@@ -340,6 +342,43 @@ def solve_variational(
         lam_g=lam,
         layout=layout,
         p=p,
+    )
+
+
+def result_at(
+    scene: Scene,
+    setup: DiscreteProblem,
+    x: np.ndarray,
+    lam_g: np.ndarray,
+    *,
+    status: str,
+    converged: bool,
+    iterations: int,
+    seconds: float,
+    message: str | None = None,
+) -> VariationalResult:
+    """A VariationalResult for a point (x, lam_g) of ``setup`` found by another solver
+    (continuation's Newton corrector): the same post-processing as after Ipopt."""
+    equilibrium, residuals = _postprocess(scene, setup.sup, setup.mesh, setup.layout, setup.K, setup.uhat, x, lam_g)
+    return VariationalResult(
+        scene_name=scene.name,
+        status=status,
+        converged=bool(converged),
+        message=message or ("converged" if converged else f"not converged: {status}"),
+        equilibrium=equilibrium,
+        elements=setup.mesh.elements,
+        iterations=iterations,
+        build_seconds=setup.build_seconds,
+        solve_seconds=seconds,
+        total_seconds=seconds,
+        gauges=setup.gauges,
+        notes=list(setup.sup.notes),
+        residuals=residuals,
+        guess={"source": "continuation"},
+        x=np.asarray(x, float),
+        lam_g=np.asarray(lam_g, float),
+        layout=setup.layout,
+        p=setup.p,
     )
 
 
