@@ -104,3 +104,25 @@ def helix_frames(s: np.ndarray, uhat: np.ndarray, q0=(0.0, 0.0, 0.0, 1.0)) -> di
         out.append(R0 @ (along + rot))
     frames = [R0 @ expm(si * W) for si in np.atleast_1d(s)]
     return {"r": np.array(out), "R": np.array(frames)}
+
+
+def _tan_root() -> float:
+    """The first positive root of tan x = x (4.493409457909064)."""
+    return brentq(lambda x: np.tan(x) - x, 4.4, 4.5, xtol=1e-15)
+
+
+def euler_load(ends: str) -> float:
+    """Critical compressive load P L^2/K of a straight rod (Euler): the lowest root of the
+    linearised problem K w'''' + P w'' = 0 with the end conditions named."""
+    return {
+        "pinned-pinned": np.pi**2,
+        "clamped-clamped": 4 * np.pi**2,
+        "clamped-free": np.pi**2 / 4,
+        "clamped-pinned": _tan_root() ** 2,  # 20.1907
+    }[ends]
+
+
+def twisted_rod_critical_moment(ends: str) -> float:
+    """M L/K at which a straight twisted rod without tension loses stability: clamped ends
+    2x with tan x = x (8.98682); ball joints with an axial couple, Greenhill's 2 pi."""
+    return {"clamped": 2 * _tan_root(), "ball-jointed": 2 * np.pi}[ends]

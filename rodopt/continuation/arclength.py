@@ -1,0 +1,120 @@
+"""Pseudo-arclength continuation: the parameter becomes an unknown, so folds are passed.
+
+On the branch {F(x, lam; p(v)) = 0} (rodopt.continuation.kkt) a point y = (x, lam, v) is
+followed with the unit tangent tau of the branch (in the metric ds^2 = w_x |dx|^2 + dv^2,
+multipliers left out) and the step ds: predictor y0 + ds tau, corrector Newton on
+    F(x, lam; p(v)) = 0,   w_x tau_x.(x - x0) + tau_v (v - v0) = ds        (Keller 1977)
+whose bordered Jacobian [[dF/d(x,lam), dF/dv], [w_x tau_x, 0, tau_v]] stays regular at a
+fold, where dF/d(x,lam) alone is singular. The tangent solves the same bordered matrix with
+right-hand side (0, 1), which also keeps its orientation. w_x = span^2 / (free nodes) makes
+s a length in parameter units: a change of the shape of size one over the whole rod counts
+as much as a change of the parameter over its whole sweep.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse.linalg import splu
+
+from .kkt import KKTSystem, bordered, pad, tolerance
+from .parameter import ParameterPath
+
+
+@dataclass
+class Tangent:
+    x: np.ndarray
+    lam: np.ndarray
+    v: float
+
+    def flipped(self) -> "Tangent":
+        return Tangent(-self.x, -self.lam, -self.v)
+
+
+@dataclass
+class Correction:
+    x: np.ndarray
+    lam: np.ndarray
+    v: float
+    converged: bool
+    iterations: int
+    residual: float
+    message: str
+
+
+class Arclength:
+    def __init__(self, kkt: KKTSystem, path: ParameterPath, layout, *, span: float, tol: float,
+                 max_iter: int = 12, gauges=()):
+        self.kkt, self.path, self.layout = kkt, path, layout
+        self.span = span
+        self.w_x = span**2 / max(1, layout.n_x // 4)
+        self.tol = tol
+        self.max_iter = max_iter
+        self.gauges = gauges
+
+    def norm(self, t: Tangent) -> float:
+        return float(np.sqrt(self.w_x * t.x @ t.x + t.v**2))
+
+    def inner(self, a: Tangent, b: Tangent) -> float:
+        return float(self.w_x * a.x @ b.x + a.v * b.v)
+
+    def _jacobian(self, x, lam, v, row: Tangent):
+        p = self.path.p(v, self.layout)
+        dp = self.path.dp(v, self.layout, self.span)
+        K = self.kkt.matrix(x, lam, p)
+        Fv = self.kkt.residual_dp(x, lam, p, dp)
+        n = self.kkt.n_x + self.kkt.n_g
+        G = self.kkt.generators(x, p, self.gauges)
+        cols = [pad(G[:, j], n) for j in range(G.shape[1])]
+        k = len(cols)
+        cols_full = [np.concatenate([c, np.zeros(1)]) for c in cols]
+        arc_row = np.concatenate([pad(self.w_x * row.x, n), np.zeros(k), [row.v]])
+        Fv_col = np.concatenate([Fv, np.zeros(k)])
+        inner = bordered(K, cols, cols)
+        M = bordered(inner, [Fv_col], [arc_row[: n + k]], corner=[[row.v]])
+        return M, p, k
+
+    def tangent(self, x, lam, v, previous: Tangent) -> Tangent:
+        """The unit tangent at a point of the branch, oriented along ``previous``."""
+        M, _, k = self._jacobian(x, lam, v, previous)
+        n = self.kkt.n_x + self.kkt.n_g
+        rhs = np.zeros(n + k + 1)
+        rhs[-1] = 1.0
+        d = splu(M).solve(rhs)
+        t = Tangent(d[: self.kkt.n_x], d[self.kkt.n_x:n], float(d[-1]))
+        s = self.norm(t)
+        return Tangent(t.x / s, t.lam / s, t.v / s)
+
+    def correct(self, x0, lam0, v0, tangent: Tangent, ds: float) -> Correction:
+        """Predictor along the tangent, Newton corrector on the arclength hyperplane."""
+        x = x0 + ds * tangent.x
+        lam = lam0 + ds * tangent.lam
+        v = v0 + ds * tangent.v
+        n = self.kkt.n_x + self.kkt.n_g
+        res = np.inf
+        for it in range(self.max_iter + 1):
+            try:
+                p = self.path.p(v, self.layout)
+            except Exception as e:  # a value the scene refuses (SceneError) or a layout change
+                return Correction(x, lam, v, False, it, res, f"{type(e).__name__}: {e}")
+            F, gscale = self.kkt.residual(x, lam, p)
+            a = self.w_x * tangent.x @ (x - x0) + tangent.v * (v - v0) - ds
+            res = float(np.max(np.abs(F))) if F.size else 0.0
+            if not np.isfinite(res):
+                return Correction(x, lam, v, False, it, res, "the residual is not finite")
+            if res <= tolerance(self.tol, gscale) and abs(a) <= 1e-9 * max(self.span, abs(ds)):
+                return Correction(x, lam, v, True, it, res, "converged")
+            if it == self.max_iter:
+                break
+            M, _, k = self._jacobian(x, lam, v, tangent)
+            rhs = np.concatenate([-F, np.zeros(k), [-a]])
+            try:
+                d = splu(M).solve(rhs)
+            except RuntimeError:
+                return Correction(x, lam, v, False, it, res, "singular bordered Jacobian")
+            x = x + d[: self.kkt.n_x]
+            lam = lam + d[self.kkt.n_x:n]
+            v = v + float(d[-1])
+        return Correction(x, lam, v, False, self.max_iter, res,
+                          f"the corrector did not converge in {self.max_iter} Newton iterations (residual {res:.2e})")

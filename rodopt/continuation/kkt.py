@@ -1,0 +1,189 @@
+"""The first-order conditions of the discrete energy as equations, and Newton on them.
+
+Ipopt minimises; continuation has to follow saddles and pass folds, where a minimiser's
+safeguards (inertia correction, THEORY.md pitfalls) get in the way. The equations are
+    F(x, lam; p) = [grad f(x; p) + J(x; p)^T lam ; g(x; p)] = 0
+(CasADi's sign, L = f + lam.g) with the exact Jacobian [[Hess L, J^T], [J, 0]] already built
+for Ipopt (rodopt.variational.nlp) and dF/dp along a direction by forward AD. Symmetries
+that the NLP does not gauge (the counter-spin about a common clamp axis of an isotropic rod,
+rodopt.stability.symmetries) would make that Jacobian singular: each adds a border
+column xi and the row xi.dx = 0.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from ..geometry import quaternion as quat
+from ..stability.reduced import _to_scipy, tangent_basis
+from ..stability.symmetries import clamp_axis, counter_spin_theta
+
+_SYSTEMS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+class KKTSystem:
+    """F and its derivatives for one Problem (built once, cached with the problem)."""
+
+    def __init__(self, problem):
+        self.problem = problem
+        lay = problem.layout
+        x, p = problem.x, problem.p
+        lam = ca.MX.sym("lam", lay.n_g)
+        dp = ca.MX.sym("dp", problem.params.size)
+        _, grad = problem.derivatives["grad_f"](x, p)
+        g, J = problem.derivatives["jac_g"](x, p)
+        F = ca.vertcat(grad + ca.mtimes(J.T, lam), g)
+        self._F = ca.Function("kkt_residual", [x, lam, p], [F, grad])
+        self._Fp = ca.Function("kkt_residual_dp", [x, lam, p, dp], [ca.jtimes(F, p, dp)])
+        self.n_x, self.n_g = lay.n_x, lay.n_g
+
+    @classmethod
+    def of(cls, problem) -> "KKTSystem":
+        if problem not in _SYSTEMS:
+            _SYSTEMS[problem] = cls(problem)
+        return _SYSTEMS[problem]
+
+    def residual(self, x, lam, p) -> tuple[np.ndarray, float]:
+        """F and the size of grad f (the scale that the tolerance is relative to)."""
+        F, grad = self._F(x, lam, p)
+        return np.asarray(F).ravel(), float(np.max(np.abs(np.asarray(grad)))) if self.n_x else 0.0
+
+    def residual_dp(self, x, lam, p, dp) -> np.ndarray:
+        return np.asarray(self._Fp(x, lam, p, dp)).ravel()
+
+    def matrix(self, x, lam, p) -> sp.csc_matrix:
+        H = _to_scipy(self.problem.derivatives["hess_lag"](x, p, 1.0, lam))
+        H = H + H.T - sp.diags(H.diagonal())
+        _, J = self.problem.derivatives["jac_g"](x, p)
+        J = _to_scipy(J)
+        return sp.bmat([[H, J.T], [J, None]], format="csc")
+
+    def generators(self, x, p, gauges=()) -> np.ndarray:
+        """Columns (n_x x k): directions of the symmetries the NLP leaves ungauged at x: the
+        counter-spin about a common clamp axis, and a rigid rotation that the solve took for
+        the spin because its start was straight (it is not once the rod bends)."""
+        q = x.reshape(-1, 4)
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
+        thetas = []
+        a = clamp_axis(self.problem, p)
+        if a is not None:
+            thetas.append(counter_spin_theta(q, a))
+        for g in gauges:
+            if g.get("symmetry") == "rigid rotation" and str(g.get("kind", "")).startswith("same as spin"):
+                axis = np.asarray(g["axis"], float)
+                # the part of the rotation that is not the gauged spin (theta = R^T a - (a.d3) e3)
+                body = quat.fixed_to_body(q, np.broadcast_to(axis, (len(q), 3)))
+                body[:, 2] -= np.mean(body[:, 2])
+                thetas.append(body)
+        cols = []
+        for theta in thetas:
+            if np.max(np.linalg.norm(theta, axis=1)) < 1e-6:
+                continue  # straight on the axis: no orbit
+            xi = tangent_basis(q) @ theta.ravel()
+            cols.append(xi / np.linalg.norm(xi))
+        return np.column_stack(cols) if cols else np.zeros((self.n_x, 0))
+
+
+def bordered(K: sp.spmatrix, columns: list[np.ndarray], rows: list[np.ndarray], corner=None) -> sp.csc_matrix:
+    """[[K, cols], [rows, corner]]: rows and columns given as dense vectors of K's size."""
+    if not columns:
+        return sp.csc_matrix(K)
+    Cc = sp.csc_matrix(np.column_stack(columns))
+    Rr = sp.csr_matrix(np.vstack(rows))
+    D = sp.csr_matrix(corner) if corner is not None else None
+    return sp.bmat([[K, Cc], [Rr, D]], format="csc")
+
+
+def pad(v: np.ndarray, n: int) -> np.ndarray:
+    out = np.zeros(n)
+    out[: len(v)] = v
+    return out
+
+
+@dataclass
+class NewtonResult:
+    x: np.ndarray
+    lam: np.ndarray
+    converged: bool
+    iterations: int
+    residual: float
+    message: str
+
+
+def tolerance(tol: float, grad_scale: float) -> float:
+    """Absolute tolerance on |F|_inf: the solver tolerance relative to the size of grad f."""
+    return tol * max(1.0, grad_scale)
+
+
+def newton(kkt: KKTSystem, x, lam, p, *, tol: float, max_iter: int = 25, gauges=()) -> NewtonResult:
+    """Newton on F(x, lam; p) = 0 at fixed p (converges to saddles as to minima)."""
+    x, lam = np.array(x, float), np.array(lam, float)
+    n = kkt.n_x + kkt.n_g
+    G = kkt.generators(x, p, gauges)
+    first = None
+    for it in range(max_iter + 1):
+        F, gscale = kkt.residual(x, lam, p)
+        res = float(np.max(np.abs(F))) if F.size else 0.0
+        if not np.isfinite(res):
+            return NewtonResult(x, lam, False, it, res, "the residual is not finite")
+        first = res if first is None else first
+        if res <= tolerance(tol, gscale):
+            return NewtonResult(x, lam, True, it, res, "converged")
+        if it == max_iter:
+            break
+        if res > 1e6 * max(first, 1e-300):
+            return NewtonResult(x, lam, False, it, res, "Newton diverged")
+        K = kkt.matrix(x, lam, p)
+        cols = [pad(G[:, j], n) for j in range(G.shape[1])]
+        M = bordered(K, cols, cols)
+        rhs = np.concatenate([-F, np.zeros(len(cols))])
+        try:
+            d = splu(M).solve(rhs)
+        except RuntimeError:
+            return NewtonResult(x, lam, False, it, res, "singular Jacobian of the first-order conditions")
+        x += d[: kkt.n_x]
+        lam += d[kkt.n_x:n]
+    return NewtonResult(x, lam, False, max_iter, res, f"no convergence in {max_iter} Newton iterations")
+
+
+def setup_of(scene, result):
+    """The DiscreteProblem a VariationalResult was solved with (its layout, p and gauges)."""
+    from ..scene.supports import supports_of
+    from ..variational.mesh import element_material, uniform_mesh
+    from ..variational.solve import DiscreteProblem, problem_for
+
+    mesh = uniform_mesh(scene.rod.length, scene.discretisation.elements)
+    K, uhat = element_material(scene.rod, mesh)
+    problem, _ = problem_for(result.layout)
+    return DiscreteProblem(supports_of(scene), mesh, K, uhat, result.layout, problem, result.p, result.gauges, 0.0)
+
+
+def polish(scene, result):
+    """Finish with Newton on the first-order conditions where Ipopt stopped at its acceptable
+    level: at a saddle Ipopt's inertia correction regularises every step (THEORY.md pitfalls)
+    and its convergence stalls, while Newton converges quadratically. Returns a converged
+    result (Ipopt's status kept, the Newton iterations noted), or the input unchanged."""
+    from ..variational.solve import result_at
+
+    if result.x is None or result.p is None or not np.all(np.isfinite(result.x)):
+        return result
+    setup = setup_of(scene, result)
+    kkt = KKTSystem.of(setup.problem)
+    nr = newton(kkt, result.x, result.lam_g, result.p, tol=scene.solver.tol, gauges=result.gauges)
+    if not nr.converged:
+        return result
+    polished = result_at(scene, setup, nr.x, nr.lam, status=result.status, converged=True,
+                         iterations=result.iterations, seconds=result.solve_seconds,
+                         message=f"converged: Ipopt stopped at {result.status}, then {nr.iterations} Newton "
+                                 f"iterations on the first-order conditions reached solver.tol (a saddle, typically)")
+    polished.guess = result.guess
+    polished.build_seconds = result.build_seconds
+    polished.total_seconds = result.total_seconds
+    polished.notes = list(result.notes) + [f"polished by {nr.iterations} Newton iterations after Ipopt's {result.status}"]
+    return polished

@@ -1,0 +1,76 @@
+"""A scalar of the scene as the continuation parameter: its key path, its value, p(value).
+
+Any number of the scene can be followed by its key path ('ends.end.position[2]',
+'ends.end.rotation.angle', 'rod.stiffness[2]', 'ends.end.force[0]'). A value is applied by
+revalidating the scene (scene.replace), so a sweep can never leave what the schema accepts;
+the NLP keeps its layout (built once), only its parameter vector p changes, with the gauges
+chosen once on a reference shape so that p is a smooth function of the value.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..scene.errors import SceneError
+from ..scene.paths import get_path
+from ..scene.schema import Scene
+from ..variational.solve import DiscreteProblem, discrete_problem
+
+
+class LayoutChanged(RuntimeError):
+    """At this value the supports model a different problem (another gauge or symmetry)."""
+
+
+def parameter_value(scene: Scene, path: str, *, key: str = "sweep.param") -> float:
+    """The current value of the scalar at ``path``; SceneError if it is not a number there."""
+    try:
+        value = get_path(scene.raw, path)
+    except SceneError:
+        raise SceneError(key, f"{path!r} is not a key of the scene (write it in the scene explicitly to sweep it)") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SceneError(key, f"{path!r} holds {value!r}, not a number")
+    return float(value)
+
+
+@dataclass
+class ParameterPath:
+    scene: Scene
+    path: str
+    reference_q: np.ndarray  # (N+1, 4): the shape the gauges are chosen on
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    def scene_at(self, value: float) -> Scene:
+        return self.scene.replace(self.path, float(value))
+
+    def setup(self, value: float) -> DiscreteProblem:
+        key = float(value)
+        if key not in self._cache:
+            if len(self._cache) > 8:
+                self._cache.clear()
+            self._cache[key] = discrete_problem(self.scene_at(value), self.reference_q)
+        return self._cache[key]
+
+    def p(self, value: float, layout=None) -> np.ndarray:
+        s = self.setup(value)
+        if layout is not None and s.layout != layout:
+            raise LayoutChanged(f"at {self.path} = {value:.12g} the supports change what is modelled "
+                                f"(gauges {[g['symmetry'] for g in s.gauges]})")
+        return s.p
+
+    def dp(self, value: float, layout=None, scale: float = 1.0) -> np.ndarray:
+        """dp/dvalue by central differences (p is affine in most scalars, smooth in angles)."""
+        eps = 1e-6 * max(abs(value), scale, 1e-3)
+        try:
+            return (self.p(value + eps, layout) - self.p(value - eps, layout)) / (2 * eps)
+        except SceneError:  # one side leaves the valid scenes (e.g. the ends too far apart)
+            try:
+                return (self.p(value, layout) - self.p(value - eps, layout)) / eps
+            except SceneError:
+                return (self.p(value + eps, layout) - self.p(value, layout)) / eps
+
+    def rechoose_gauges(self, q: np.ndarray) -> None:
+        self.reference_q = np.array(q)
+        self._cache.clear()

@@ -1,0 +1,76 @@
+"""The bifurcation diagram of a sweep (matplotlib, imported only here and only when drawn)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .point import AXES, VECTORS
+
+_SPEC = re.compile(r"^(?P<name>[a-z_]+)(\[(?P<i>[0-2])\])?$")
+
+
+def response_column(spec: str | None, rows: list[dict]) -> str:
+    """The branch.csv column a response spec names ('force[2]' -> 'force_z'); the default is
+    the force or end-moment component that varies most along the branch."""
+    if spec:
+        m = _SPEC.match(spec.strip())
+        if m and m.group("name") in VECTORS and m.group("i") is not None:
+            return f"{m.group('name')}_{AXES[int(m.group('i'))]}"
+        if m and m.group("i") is None and rows and m.group("name") in rows[0]:
+            return m.group("name")
+        return ""
+    candidates = [f"{n}_{a}" for n in ("force", "end_moment", "start_moment") for a in AXES]
+    spread = {c: np.ptp([r[c] for r in rows]) if rows else 0.0 for c in candidates}
+    best = max(spread, key=spread.get)
+    return best if spread[best] > 0 else "energy"
+
+
+def _segments(rows: list[dict]):
+    """(stable, rows) runs along each branch, split where the label changes; each run takes
+    the first row of the next so that the curve is continuous."""
+    branches: dict[int, list[dict]] = {}
+    for r in rows:
+        branches.setdefault(r["branch"], []).append(r)
+    for rs in branches.values():
+        start = 0
+        for i in range(1, len(rs) + 1):
+            if i == len(rs) or rs[i]["stable"] != rs[start]["stable"]:
+                yield bool(rs[start]["stable"]), rs[start:i + 1]
+                start = i
+
+
+def diagram(rows: list[dict], bifurcations: list[dict], param: str, path: Path, *, response: str | None = None) -> str:
+    """Write the diagram; returns the column plotted."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    column = response_column(response, rows) or "energy"
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 7), sharex=True, gridspec_kw={"height_ratios": [3, 1.4]})
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for stable, seg in _segments(rows):
+        colour = colours[seg[0]["branch"] % len(colours)]
+        style = "-" if stable else "--"
+        v = [r["parameter"] for r in seg]
+        ax.plot(v, [r[column] for r in seg], style, color=colour, lw=1.8)
+        bx.plot(v, [r["lowest_eigenvalue"] for r in seg], style, color=colour, lw=1.4)
+    for b in bifurcations:
+        marker = "v" if b["kind"] == "fold" else "o"
+        y = np.interp(b["parameter"], *zip(*sorted((r["parameter"], r[column]) for r in rows if r["branch"] == b["branch"])))
+        ax.plot([b["parameter"]], [y], marker, color="k", ms=7, mfc="none")
+        ax.annotate(b["kind"], (b["parameter"], y), textcoords="offset points", xytext=(6, 6), fontsize=8)
+    ax.set_ylabel(column)
+    ax.set_title(f"{column} against {param}: stable solid, unstable dashed")
+    bx.axhline(0.0, color="0.6", lw=0.8)
+    bx.set_ylabel("lowest eigenvalue")
+    bx.set_xlabel(param)
+    for a in (ax, bx):
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return column

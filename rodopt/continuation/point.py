@@ -1,0 +1,69 @@
+"""A converged point of a branch and its one row of branch.csv."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..variational.solve import VariationalResult
+from .arclength import Tangent
+
+AXES = "xyz"
+VECTORS = ("force", "start_moment", "end_moment", "end_position")
+
+
+@dataclass
+class Point:
+    index: int
+    branch: int
+    value: float
+    arclength: float
+    result: VariationalResult  # converged, with .stability
+    iterations: int  # of the solve that found it (Ipopt in natural steps, Newton in arclength ones)
+    solver: str
+    step: float  # the step that reached it (parameter units)
+    tangent: Tangent | None = None
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.result.x
+
+    @property
+    def lam(self) -> np.ndarray:
+        return self.result.lam_g
+
+    @property
+    def negative(self) -> int:
+        return self.result.stability.negative_eigenvalues
+
+    def row(self) -> dict:
+        e = self.result.equilibrium
+        st = self.result.stability
+        out = {
+            "index": self.index,
+            "branch": self.branch,
+            "parameter": self.value,
+            "arclength": self.arclength,
+            "energy": e.energy,
+            "total_energy": e.extras.get("total_energy", np.nan),
+            "stable": int(st.stable),
+            "negative_eigenvalues": st.negative_eigenvalues,
+            "lowest_eigenvalue": st.smallest_eigenvalues[0] if st.smallest_eigenvalues else np.nan,
+            "zero_modes": len(st.zero_modes),
+        }
+        vectors = {"force": e.force, "start_moment": e.start_moment, "end_moment": e.end_moment, "end_position": e.end_position}
+        for name in VECTORS:
+            for j in range(3):
+                out[f"{name}_{AXES[j]}"] = float(vectors[name][j])
+        out.update(iterations=self.iterations, solver=self.solver, step=self.step)
+        return out
+
+
+
+
+def columns() -> list[str]:
+    head = ["index", "branch", "parameter", "arclength", "energy", "total_energy", "stable", "negative_eigenvalues",
+            "lowest_eigenvalue", "zero_modes"]
+    vec = [f"{name}_{a}" for name in VECTORS for a in AXES]
+    return head + vec + ["iterations", "solver", "step"]

@@ -1,0 +1,493 @@
+"""Follow an equilibrium while one scalar of the scene changes, labelling every point.
+
+Two steppers share the driver. ``natural``: the parameter is stepped and each point is an
+Ipopt solve warm-started from the secant predictor (cheap, robust far from folds, but it
+cannot turn round a fold). ``arclength``: pseudo-arclength continuation with a Newton
+corrector (rodopt.continuation.arclength), which follows saddles and passes folds. After
+every point the Morse index is computed (rodopt.stability); where it changes between two
+points the change is located by bisection (a fold where the parameter turns back along the
+branch, a bifurcation where it does not) and, if asked, the sweep switches to the
+bifurcating branch along the critical eigenvector. A sweep that loses the branch stops with
+the last solver status and keeps every point computed so far.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..scene.errors import SceneError
+from ..scene.schema import Scene, Sweep
+from ..stability import negative_count, stability_of
+from ..variational.solve import problem_for, result_at, solve_variational
+from .arclength import Arclength, Correction, Tangent
+from .kkt import KKTSystem, newton, polish
+from .parameter import LayoutChanged, ParameterPath, parameter_value
+from .point import Point
+
+log = logging.getLogger("rodopt.continuation")
+
+NEWTON_STATUS = "Newton_Converged"
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    param: str
+    start: float
+    to: float
+    steps: int = 20
+    max_step: float | None = None
+    min_step: float | None = None
+    method: str = "arclength"
+    detect_bifurcations: bool = True
+    bifurcation_tol: float = 1e-7
+    switch_branch: bool = False
+    switch_direction: int = 1
+    max_points: int | None = None
+    response: str | None = None
+
+    @property
+    def span(self) -> float:
+        return abs(self.to - self.start)
+
+    @property
+    def direction(self) -> float:
+        return float(np.sign(self.to - self.start))
+
+    @property
+    def first_step(self) -> float:
+        return self.span / self.steps
+
+    @property
+    def largest_step(self) -> float:
+        return self.max_step if self.max_step is not None else self.first_step
+
+    @property
+    def smallest_step(self) -> float:
+        return self.min_step if self.min_step is not None else 1e-5 * self.first_step
+
+    @property
+    def point_limit(self) -> int:
+        return self.max_points if self.max_points is not None else 50 * self.steps + 100
+
+    @classmethod
+    def resolve(cls, scene: Scene, **overrides) -> "SweepSettings":
+        """The scene's sweep section with command-line overrides (None = not given)."""
+        base = scene.sweep or Sweep()
+        values = {k: getattr(base, k) for k in Sweep.model_fields if k != "from_"}
+        values["start"] = base.from_
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        if values["param"] is None:
+            raise SceneError("sweep.param", "no parameter to follow: give --param PATH or sweep.param in the scene")
+        current = parameter_value(scene, values["param"])
+        if values["start"] is None:
+            values["start"] = current
+        if values["to"] is None:
+            raise SceneError("sweep.to", "no end value: give --to VALUE or sweep.to in the scene")
+        if values["to"] == values["start"]:
+            raise SceneError("sweep.to", f"equals the start value {values['start']:g}: nothing to follow")
+        if values["steps"] < 1:
+            raise SceneError("sweep.steps", f"expected a whole number >= 1, got {values['steps']}")
+        return cls(**values)
+
+
+@dataclass
+class SweepResult:
+    settings: SweepSettings
+    points: list[Point]
+    bifurcations: list[dict]
+    status: str  # "completed", "lost", "interrupted", "max_points"
+    message: str
+    seconds: float
+    rows: list[dict] = field(default_factory=list)  # every row, resumed ones included
+
+    @property
+    def completed(self) -> bool:
+        return self.status == "completed"
+
+
+class SweepStartError(RuntimeError):
+    """The equilibrium the sweep starts from did not converge."""
+
+
+class Sweeper:
+    """Runs one sweep; ``listener(kind, payload)`` hears of points and bifurcations."""
+
+    def __init__(self, scene: Scene, settings: SweepSettings, *, listener=None):
+        self.scene = scene
+        self.s = settings
+        self.listener = listener or (lambda kind, payload: None)
+        self.points: list[Point] = []
+        self.bifurcations: list[dict] = []
+        self.rows: list[dict] = []
+        self.switched = False
+        self.path: ParameterPath | None = None
+        self.arc: Arclength | None = None
+        self.layout = None
+
+    # -- points ---------------------------------------------------------------------------
+    def _label(self, result) -> None:
+        result.stability = stability_of(result)
+
+    def _point(self, result, *, value, iterations, solver, step, branch, arclength, tangent=None) -> Point:
+        if result.stability is None:
+            self._label(result)
+        index = self.rows[-1]["index"] + 1 if self.rows else 0
+        return Point(index=index, branch=branch, value=float(value), arclength=float(arclength), result=result,
+                     iterations=int(iterations), solver=solver, step=float(step), tangent=tangent)
+
+    def _accept(self, point: Point) -> None:
+        self.points.append(point)
+        self.rows.append(point.row())
+        self.listener("point", point)
+
+    def _newton_result(self, value: float, x, lam, iterations: int, seconds: float):
+        setup = self.path.setup(value)
+        return result_at(self.path.scene_at(value), setup, x, lam, status=NEWTON_STATUS, converged=True,
+                         iterations=iterations, seconds=seconds)
+
+    def _newton_at(self, value: float, x0, lam0) -> Correction:
+        """Newton at a fixed parameter value, in the current path layout."""
+        setup = self.path.setup(value)
+        if len(lam0) != setup.layout.n_g:
+            lam0 = np.zeros(setup.layout.n_g)
+        if len(x0) != setup.layout.n_x:
+            return Correction(x0, lam0, value, False, 0, np.inf, "the layout changed")
+        nr = newton(KKTSystem.of(setup.problem), x0, lam0, setup.p, tol=self.scene.solver.tol, gauges=setup.gauges)
+        return Correction(nr.x, nr.lam, value, nr.converged, nr.iterations, nr.residual, nr.message)
+
+    def _rebase(self, point: Point) -> Point:
+        """The same equilibrium in the layout of the parameter path (gauges chosen on it)."""
+        self.path.rechoose_gauges(point.result.equilibrium.q)
+        setup = self.path.setup(point.value)
+        self.layout = setup.layout
+        if setup.layout == point.result.layout and np.allclose(setup.p, point.result.p):
+            return point
+        c = self._newton_at(point.value, point.x, point.lam)
+        if not c.converged:
+            raise SweepStartError(f"the start could not be carried into the continuation's gauges: {c.message}")
+        result = self._newton_result(point.value, c.x, c.lam, point.iterations, 0.0)
+        self._label(result)
+        return replace(point, result=result)
+
+    # -- start ----------------------------------------------------------------------------
+    def start(self) -> Point:
+        scene0 = self.scene.replace(self.s.param, self.s.start)
+        res = solve_variational(scene0)
+        if res.status == "Solved_To_Acceptable_Level":
+            res = polish(scene0, res)
+        if not res.converged:
+            raise SweepStartError(f"the start at {self.s.param} = {self.s.start:.10g} did not converge: {res.message}")
+        self._label(res)
+        self.path = ParameterPath(self.scene, self.s.param, res.equilibrium.q)
+        point = self._point(res, value=self.s.start, iterations=res.iterations, solver="ipopt", step=0.0, branch=0,
+                            arclength=0.0)
+        return self._rebase(point)
+
+    def _arclength(self) -> Arclength:
+        problem, _ = problem_for(self.layout)
+        gauges = self.path.setup(self.points[-1].value).gauges if self.points else ()
+        return Arclength(KKTSystem.of(problem), self.path, self.layout, span=self.s.span,
+                         tol=self.scene.solver.tol, gauges=gauges)
+
+    # -- driver ---------------------------------------------------------------------------
+    def run(self, saved=None) -> SweepResult:
+        """Run from the start, or on from the last point of a saved sweep (rodopt.continuation.output)."""
+        t0 = time.perf_counter()
+        status, message = "completed", ""
+        try:
+            if saved is not None:
+                self.rows = list(saved.rows)
+                self.bifurcations = list(saved.bifurcations)
+                self.switched = any(b.get("switched") for b in self.bifurcations)
+                self.points = [self._resumed(saved.last)]
+                self.listener("resumed", self.points[0])
+            else:
+                self._accept(self.start())
+            stepper = self._run_arclength if self.s.method == "arclength" else self._run_natural
+            status, message = stepper()
+        except KeyboardInterrupt:
+            status, message = "interrupted", "interrupted by the user; every point so far is kept"
+        except LayoutChanged as e:
+            status, message = "lost", f"stopped: {e}; sweep the two ranges separately"
+        return SweepResult(self.s, self.points, self.bifurcations, status, message, time.perf_counter() - t0,
+                           rows=self.rows)
+
+    def _resumed(self, last: dict) -> Point:
+        """The last saved point, converged again in the continuation's layout."""
+        value = float(last["parameter"])
+        self.path = ParameterPath(self.scene, self.s.param, last["q"])
+        self.layout = self.path.setup(value).layout
+        c = self._newton_at(value, last["x"], last["lam_g"])
+        if not c.converged:
+            raise SweepStartError(f"the last saved point at {self.s.param} = {value:.10g} does not converge again: {c.message}")
+        res = self._newton_result(value, c.x, c.lam, c.iterations, 0.0)
+        self._label(res)
+        tangent = None
+        if "tangent_x" in last and len(last["tangent_x"]) == len(c.x) and len(last["tangent_lam"]) == len(c.lam):
+            tangent = Tangent(np.array(last["tangent_x"]), np.array(last["tangent_lam"]), float(last["tangent_v"]))
+        return Point(index=int(last["index"]), branch=int(last["branch"]), value=value,
+                     arclength=float(last["arclength"]), result=res, iterations=int(last["iterations"]),
+                     solver="newton", step=float(last["step"]), tangent=tangent)
+
+    def _crossed(self, value: float) -> bool:
+        return (value - self.s.to) * self.s.direction >= -1e-14 * max(1.0, self.s.span)
+
+    def _adapt(self, step: float, iterations: int, *, easy: int, hard: int) -> float:
+        if iterations <= easy:
+            step *= 1.6
+        elif iterations >= hard:
+            step *= 0.5
+        return float(np.clip(step, self.s.smallest_step, self.s.largest_step))
+
+    def _lost(self, where: float, why: str) -> tuple[str, str]:
+        msg = f"lost the branch at {self.s.param} = {where:.10g}: {why}"
+        st = self.points[-1].result.stability if self.points else None
+        if st is not None and st.smallest_eigenvalues and abs(st.smallest_eigenvalues[0]) < 1e-2 * max(
+                1.0, abs(st.smallest_eigenvalues[-1])):
+            msg += "; the lowest eigenvalue is nearly zero there (a fold?)"
+            if self.s.method == "natural":
+                msg += ": method arclength passes folds"
+        msg += f"; every point so far is kept; resume with --resume"
+        log.warning(msg)
+        return "lost", msg
+
+    # -- natural parameter continuation ------------------------------------------------------
+    def _run_natural(self) -> tuple[str, str]:
+        step = self.s.first_step
+        prev: Point | None = None
+        last_failure = ""
+        while True:
+            A = self.points[-1]
+            if len(self.rows) >= self.s.point_limit:
+                return "max_points", f"stopped after {len(self.rows)} points (sweep.max_points)"
+            v = A.value + self.s.direction * step
+            if self._crossed(v):
+                v = self.s.to
+            q_guess = A.result.equilibrium.q
+            if prev is not None and prev.branch == A.branch and prev.value != A.value:
+                ratio = (v - A.value) / (A.value - prev.value)
+                q_guess = q_guess + ratio * (q_guess - prev.result.equilibrium.q)
+                q_guess = q_guess / np.linalg.norm(q_guess, axis=1, keepdims=True)
+            scene_v = self.path.scene_at(v)
+            res = solve_variational(scene_v, guess=q_guess, lam_g=A.lam)
+            if res.status == "Solved_To_Acceptable_Level":
+                res = polish(scene_v, res)
+            if not res.converged:
+                last_failure = f"Ipopt: {res.status} ({res.message})"
+                step *= 0.5
+                if step < self.s.smallest_step:
+                    return self._lost(A.value, last_failure)
+                continue
+            B = self._point(res, value=v, iterations=res.iterations, solver="ipopt", step=abs(v - A.value),
+                            branch=A.branch, arclength=A.arclength + abs(v - A.value))
+            if self._check(A, B, None):
+                prev = None  # continue on the bifurcating branch from its first point
+                continue
+            self._accept(B)
+            prev = A
+            if self._crossed(v):
+                return "completed", f"reached {self.s.param} = {v:.10g}"
+            step = self._adapt(step, res.iterations, easy=3, hard=8)
+
+    # -- pseudo-arclength continuation -----------------------------------------------------
+    def _run_arclength(self) -> tuple[str, str]:
+        self.arc = self._arclength()
+        A = self.points[-1]
+        if A.tangent is None:
+            x, lam = A.x, A.lam
+            start = Tangent(np.zeros_like(x), np.zeros_like(lam), float(np.sign(self.s.to - A.value)) or self.s.direction)
+            A.tangent = self.arc.tangent(x, lam, A.value, start)
+        ds = A.step if A.step > 0 else self.s.first_step
+        ds = float(np.clip(ds, self.s.smallest_step, self.s.largest_step))
+        while True:
+            A = self.points[-1]
+            if len(self.rows) >= self.s.point_limit:
+                return "max_points", f"stopped after {len(self.rows)} points (sweep.max_points)"
+            c = self.arc.correct(A.x, A.lam, A.value, A.tangent, ds)
+            why = c.message
+            tB = None
+            if c.converged:
+                tB = self.arc.tangent(c.x, c.lam, c.v, A.tangent)
+                if self.arc.inner(A.tangent, tB) < 0.8 and ds > self.s.smallest_step * 1.01:
+                    c.converged, why = False, "the branch turned too sharply for the step"
+            if not c.converged:
+                ds *= 0.5
+                if ds < self.s.smallest_step:
+                    return self._lost(A.value, f"Newton corrector: {why}")
+                continue
+            crossed = self._crossed(c.v)
+            if crossed:
+                c, tB = self._land(A, c, tB)
+            res = self._newton_result(c.v, c.x, c.lam, c.iterations, 0.0)
+            B = self._point(res, value=c.v, iterations=c.iterations, solver="newton", step=ds, branch=A.branch,
+                            arclength=A.arclength + ds, tangent=tB)
+            if self._check(A, B, ds):
+                self._regauge()  # continue on the bifurcating branch from its first point
+                continue
+            self._accept(B)
+            self._regauge()
+            if crossed and self.points[-1] is B:
+                return "completed", f"reached {self.s.param} = {c.v:.10g}"
+            ds = self._adapt(ds, c.iterations, easy=2, hard=5)
+
+    def _land(self, A: Point, c: Correction, tB: Tangent) -> tuple[Correction, Tangent]:
+        """The point at exactly ``to`` between A and the step that passed it."""
+        f = (self.s.to - A.value) / (c.v - A.value)
+        x0 = A.x + f * (c.x - A.x)
+        lam0 = A.lam + f * (c.lam - A.lam)
+        landed = self._newton_at(self.s.to, x0, lam0)
+        if not landed.converged:
+            return c, tB
+        return landed, self.arc.tangent(landed.x, landed.lam, landed.v, tB)
+
+    def _regauge(self) -> None:
+        """Choose the gauges again on the newest shape (keeps the position gauge well posed)."""
+        B = self.points[-1]
+        old = self.path.reference_q
+        self.path.rechoose_gauges(B.result.equilibrium.q)
+        setup = self.path.setup(B.value)
+        if setup.layout != self.layout:
+            self.path.rechoose_gauges(old)
+            return
+        if np.allclose(setup.p, B.result.p):
+            return
+        c = self._newton_at(B.value, B.x, B.lam)
+        if not c.converged:
+            self.path.rechoose_gauges(old)
+            return
+        res = self._newton_result(B.value, c.x, c.lam, B.iterations, 0.0)
+        res.stability = B.result.stability
+        B.result = res
+        if self.arc is not None and B.tangent is not None:
+            self.arc.gauges = setup.gauges
+            B.tangent = self.arc.tangent(B.x, B.lam, B.value, B.tangent)
+
+    # -- bifurcations ---------------------------------------------------------------------
+    def _check(self, A: Point, B: Point, ds: float | None) -> bool:
+        """Locate a change of the Morse index between A and B; True if the sweep switched branch."""
+        if not self.s.detect_bifurcations or A.negative == B.negative or A.branch != B.branch:
+            return False
+        record, critical = self._locate(A, B, ds)
+        self.bifurcations.append(record)
+        self.listener("bifurcation", record)
+        if self.s.switch_branch and not self.switched and record["kind"] == "bifurcation" and critical is not None:
+            return self._switch(critical, record, ds if ds is not None else self.s.first_step)
+        return False
+
+    def _between(self, A: Point, B: Point, f: float, ds: float | None) -> Correction:
+        if ds is not None:
+            return self.arc.correct(A.x, A.lam, A.value, A.tangent, f * ds)
+        v = A.value + f * (B.value - A.value)
+        setup_a = self.path.setup(A.value)
+        if len(A.x) != setup_a.layout.n_x or len(B.x) != len(A.x):
+            return Correction(A.x, A.lam, v, False, 0, np.inf, "the layout changed")
+        lam_b = B.lam if len(B.lam) == len(A.lam) else A.lam
+        return self._newton_at(v, A.x + f * (B.x - A.x), A.lam + f * (lam_b - A.lam))
+
+    def _count(self, c: Correction) -> int:
+        setup = self.path.setup(c.v)
+        return negative_count(setup.problem, c.x, setup.p, c.lam, setup.gauges)
+
+    def _locate(self, A: Point, B: Point, ds: float | None) -> tuple[dict, Point | None]:
+        """Bisection on the step from A to B for the change of the Morse index."""
+        if ds is None:  # natural steps: bisect in the parameter, in the layout chosen on A
+            self.path.rechoose_gauges(A.result.equilibrium.q)
+        lo, hi = 0.0, 1.0
+        lo_c = hi_c = None
+        length = abs(ds) if ds is not None else abs(B.value - A.value)
+        tol = self.s.bifurcation_tol * self.s.span
+        note = ""
+        bisections = 0
+        while (hi - lo) * length > tol:
+            mid = 0.5 * (lo + hi)
+            c = self._between(A, B, mid, ds)
+            if not c.converged:
+                note = f"bisection stopped: {c.message}"
+                break
+            bisections += 1
+            if self._count(c) == A.negative:
+                lo, lo_c = mid, c
+            else:
+                hi, hi_c = mid, c
+        v_lo = lo_c.v if lo_c is not None else A.value
+        v_hi = hi_c.v if hi_c is not None else B.value
+        fold = ds is not None and A.tangent is not None and B.tangent is not None and A.tangent.v * B.tangent.v < 0
+        record = {
+            "parameter": 0.5 * (v_lo + v_hi),
+            "kind": "fold" if fold else "bifurcation",
+            "bracket": [v_lo, v_hi],
+            "negative_eigenvalues_before": A.negative,
+            "negative_eigenvalues_after": B.negative,
+            "multiplicity": abs(B.negative - A.negative),
+            "arclength": A.arclength + 0.5 * (lo + hi) * length,
+            "branch": A.branch,
+            "after_point": A.index,
+            "bisections": bisections,
+        }
+        if note:
+            record["note"] = note
+        critical = None
+        near = lo_c if lo_c is not None else hi_c
+        if near is not None:
+            res = self._newton_result(near.v, near.x, near.lam, near.iterations, 0.0)
+            self._label(res)
+            e = res.equilibrium
+            record.update(force=e.force.tolist(), end_moment=e.end_moment.tolist(), energy=e.energy,
+                          eigenvalue_nearest_zero=_nearest_zero(res.stability.smallest_eigenvalues))
+            critical = Point(index=-1, branch=A.branch, value=near.v, arclength=record["arclength"], result=res,
+                             iterations=near.iterations, solver="newton", step=0.0,
+                             tangent=None)
+        log.debug("%s at %s = %.10g (negative eigenvalues %d -> %d)", record["kind"], self.s.param,
+                 record["parameter"], A.negative, B.negative)
+        return record, critical
+
+    def _switch(self, critical: Point, record: dict, ds: float) -> bool:
+        """Leave the branch at a bifurcation along the critical eigenvector."""
+        if self.arc is None:
+            self.arc = self._arclength()
+        st = critical.result.stability
+        j = int(np.argmin(np.abs(np.asarray(st.smallest_eigenvalues))))
+        dx = st.mode(j)
+        t = Tangent(dx, np.zeros_like(critical.lam), 0.0)
+        n = self.arc.norm(t)
+        t = Tangent(self.s.switch_direction * dx / n, np.zeros_like(critical.lam), 0.0)
+        step = max(min(ds, self.s.largest_step), self.s.smallest_step)
+        for _ in range(12):
+            c = self.arc.correct(critical.x, critical.lam, critical.value, t, step)
+            if c.converged:
+                break
+            step *= 0.5
+        else:
+            record["switch"] = f"could not leave the branch: {c.message}"
+            return False
+        tB = self.arc.tangent(c.x, c.lam, c.v, t)
+        if tB.v * self.s.direction < 0 and self.s.method == "natural":
+            record["switch_note"] = "the bifurcating branch turns back in the parameter (subcritical)"
+        critical_point = self._point(critical.result, value=critical.value, iterations=critical.iterations,
+                                     solver="newton", step=0.0, branch=critical.branch, arclength=critical.arclength)
+        self._accept(critical_point)
+        res = self._newton_result(c.v, c.x, c.lam, c.iterations, 0.0)
+        branch = max(p.branch for p in self.points) + 1
+        first = self._point(res, value=c.v, iterations=c.iterations, solver="newton", step=step, branch=branch,
+                            arclength=critical.arclength + step, tangent=tB)
+        self._accept(first)
+        record["switched"] = True
+        record["new_branch"] = branch
+        self.switched = True
+        log.info("switched to branch %d at %s = %.10g", branch, self.s.param, critical.value)
+        return True
+
+
+def _nearest_zero(values) -> float | None:
+    values = np.asarray(values, float)
+    return float(values[np.argmin(np.abs(values))]) if values.size else None
+
+
+def sweep(scene: Scene, settings: SweepSettings | None = None, *, listener=None, **overrides) -> SweepResult:
+    """Run a sweep of ``scene`` (its sweep section, or settings / keyword overrides)."""
+    settings = settings or SweepSettings.resolve(scene, **overrides)
+    return Sweeper(scene, settings, listener=listener).run()

@@ -1,0 +1,159 @@
+"""Stability of an equilibrium: the inertia of the second variation of the constrained energy.
+
+``stability_of(result)`` for a converged :class:`~rodopt.variational.solve.VariationalResult`:
+the number of negative eigenvalues of the reduced Hessian (the Morse index), its lowest
+eigenvalues, and the zero modes of the scene's symmetries, which are identified by their
+generators and not counted. See ``reduced`` (the operator), ``symmetries`` (zero modes),
+``inertia`` (sparse LDL^T count) and ``spectrum`` (shift-invert Lanczos).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .inertia import InertiaError, orthonormal_rows, robust_count_below
+from .reduced import ReducedHessian, reduced_hessian
+from .spectrum import nearest_eigenpairs
+from .symmetries import zero_modes
+
+log = logging.getLogger("rodopt.stability")
+
+METHOD = (
+    "inertia of the Hessian of the Lagrangian on the tangent space of the constraints "
+    "(bordered sparse LDL^T, natural order); lowest eigenvalues by shift-invert Lanczos; "
+    "symmetry zero modes projected out"
+)
+UNITS = "eigenvalues of the second variation per unit rotation^2 in the L2 metric of the frame rotation (stiffness/length^2)"
+
+
+@dataclass
+class Stability:
+    stable: bool
+    negative_eigenvalues: int
+    zero_modes: list[dict]
+    smallest_eigenvalues: list[float]
+    zero_tolerance: float
+    seconds: float
+    method: str = METHOD
+    notes: list[str] = field(default_factory=list)
+    vectors: np.ndarray | None = None  # theta~ eigenvectors (columns), for mode shapes
+    reduced: ReducedHessian | None = None
+
+    def to_dict(self) -> dict:
+        return {
+            "stable": self.stable,
+            "negative_eigenvalues": self.negative_eigenvalues,
+            "zero_modes": self.zero_modes,
+            "smallest_eigenvalues": self.smallest_eigenvalues,
+            "method": self.method,
+            "units": UNITS,
+            "zero_tolerance": self.zero_tolerance,
+            "seconds": self.seconds,
+            "notes": self.notes,
+        }
+
+    def mode(self, j: int = 0) -> np.ndarray:
+        """The eigenvector j as a change dx of the NLP variables (q of the free nodes)."""
+        return np.asarray(self.reduced.basis @ self.vectors[:, j]).ravel()
+
+    def describe(self) -> str:
+        """One line in plain words."""
+        zm = ""
+        if self.zero_modes:
+            names = ", ".join(m["symmetry"] for m in self.zero_modes)
+            zm = f"; {len(self.zero_modes)} symmetry zero mode{'s' if len(self.zero_modes) > 1 else ''} ({names}) not counted"
+        low = ", ".join(f"{v:.6g}" for v in self.smallest_eigenvalues[:3])
+        if self.stable:
+            head = "stable: the second variation is positive"
+        else:
+            k = self.negative_eigenvalues
+            head = f"UNSTABLE: {k} negative eigenvalue{'s' if k > 1 else ''} of the second variation (Morse index {k})"
+        return f"{head}{zm}; lowest eigenvalues {low}"
+
+
+def _material_scale(problem, p: np.ndarray) -> float:
+    off = problem.params.offsets
+    K = np.asarray(p[off["K"]])
+    L = float(np.sum(p[off["h"]]))
+    return float(K.max()) / L**2
+
+
+def stability_of(result, *, count: int = 4) -> Stability:
+    """Stability of a converged variational result (its x, lam_g, p, layout and gauges)."""
+    from ..variational.solve import problem_for
+
+    problem, _ = problem_for(result.layout)
+    return stability_at(problem, result.x, result.p, result.lam_g, result.gauges, count=count)
+
+
+def _complete(A, C, shift, k, tol, scale):
+    """The k lowest eigenpairs above ``shift``, with multiplicities: Lanczos from one start
+    vector sees one copy of a degenerate eigenvalue only through round-off, so the inertia
+    count up to the largest value found is checked, and missing copies are searched for with
+    the vectors found added to the constraints (deflation)."""
+    vals, vecs = nearest_eigenpairs(A, C, shift, k)
+    for _ in range(3):
+        if not len(vals):
+            break
+        top = vals[-1] + max(tol, 1e-9 * abs(vals[-1]))
+        missing = robust_count_below(A, C, top, scale) - len(vals)
+        if missing <= 0:
+            break
+        more, more_vecs = nearest_eigenpairs(A, orthonormal_rows(np.vstack([C, vecs.T])), shift, missing)
+        vals = np.concatenate([vals, more])
+        vecs = np.column_stack([vecs, more_vecs])
+        order = np.argsort(vals)[:k]
+        vals, vecs = vals[order], vecs[:, order]
+    return vals, vecs
+
+
+def negative_count(problem, x, p, lam_g, gauges) -> int:
+    """The Morse index alone (one sparse factorisation): what bisection needs."""
+    red = reduced_hessian(problem, np.asarray(x, float), np.asarray(p, float), np.asarray(lam_g, float))
+    _, Xi = zero_modes(gauges, red, problem, p)
+    C = orthonormal_rows(np.vstack([red.C, Xi.T]) if Xi.shape[1] else red.C)
+    scale = _material_scale(problem, p)
+    tol = max(1e-9 * scale, 1e3 * np.finfo(float).eps * red.scale())
+    return robust_count_below(red.A, C, -tol, scale)
+
+
+def stability_at(problem, x, p, lam_g, gauges, *, count: int = 4) -> Stability:
+    """Stability at the point (x, lam_g) of ``problem`` with parameters p."""
+    t0 = time.perf_counter()
+    red = reduced_hessian(problem, np.asarray(x, float), np.asarray(p, float), np.asarray(lam_g, float))
+    modes, Xi = zero_modes(gauges, red, problem, p)
+    C = orthonormal_rows(np.vstack([red.C, Xi.T]) if Xi.shape[1] else red.C)
+    scale = _material_scale(problem, p)
+    tol = max(1e-9 * scale, 1e3 * np.finfo(float).eps * red.scale())
+    notes: list[str] = []
+    negative = robust_count_below(red.A, C, -tol, scale)
+
+    shift = -0.5 * scale
+    if negative:
+        # a shift below the whole spectrum, so that the nearest eigenvalues are the lowest
+        shift = -scale
+        while robust_count_below(red.A, C, shift, scale) > 0:
+            shift *= 4.0
+    vals, vecs = _complete(red.A, C, shift, negative + count, tol, scale)
+    if len(vals) > negative and np.count_nonzero(vals < -tol) != negative:
+        notes.append(f"Lanczos found {np.count_nonzero(vals < -tol)} negative eigenvalues, the inertia {negative}")
+    if len(vals) and abs(vals[np.argmin(np.abs(vals))]) < 1e3 * tol and negative == 0:
+        notes.append("an eigenvalue is zero to numerical accuracy: marginal (a bifurcation or fold is near)")
+    return Stability(
+        stable=negative == 0,
+        negative_eigenvalues=int(negative),
+        zero_modes=modes,
+        smallest_eigenvalues=[float(v) for v in vals],
+        zero_tolerance=float(tol),
+        seconds=time.perf_counter() - t0,
+        notes=notes,
+        vectors=vecs,
+        reduced=red,
+    )
+
+
+__all__ = ["Stability", "stability_of", "stability_at", "negative_count", "InertiaError"]

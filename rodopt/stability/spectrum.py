@@ -1,0 +1,51 @@
+"""The lowest eigenvalues of the second variation on null(C), by shift-invert Lanczos.
+
+With X = (A - s I)^-1 (one sparse LU), the constrained inverse
+T = X - X C^T (C X C^T)^-1 C X maps into null(C) and has the eigenvalues 1/(mu - s) of A
+restricted to null(C) (and 0 on range(C^T)), so ARPACK's largest |1/(mu - s)| are the mu
+nearest s. A shift below the spectrum (located with the inertia count) gives the lowest.
+Small problems use a dense eigendecomposition instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import eigh, null_space
+from scipy.sparse.linalg import LinearOperator, eigsh, splu
+
+DENSE_BELOW = 40
+
+
+def nearest_eigenpairs(A: sp.spmatrix, C: np.ndarray, shift: float, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The k eigenvalues of A on null(C) nearest ``shift`` (ascending) and their vectors."""
+    n, m = A.shape[0], C.shape[0]
+    k = min(k, n - m)
+    if k <= 0:
+        return np.zeros(0), np.zeros((n, 0))
+    if n <= DENSE_BELOW or k >= n - m - 1:
+        return _dense(A, C, shift, k)
+    lu = splu((A - shift * sp.identity(n)).tocsc())
+    Y = lu.solve(np.ascontiguousarray(C.T)) if m else np.zeros((n, 0))
+    S = C @ Y
+
+    def op(b):
+        b = np.asarray(b).ravel()
+        y = lu.solve(b)
+        if m:
+            y = y - Y @ np.linalg.solve(S, Y.T @ b)
+        return y
+
+    OPinv = LinearOperator((n, n), matvec=op, dtype=float)
+    Aop = LinearOperator((n, n), matvec=lambda v: A @ np.asarray(v).ravel(), dtype=float)
+    v0 = op(np.ones(n) + np.linspace(0, 1, n))
+    vals, vecs = eigsh(Aop, k=k, sigma=shift, which="LM", OPinv=OPinv, v0=v0, tol=1e-12)
+    order = np.argsort(vals)
+    return vals[order], vecs[:, order]
+
+
+def _dense(A, C, shift, k):
+    N = null_space(C) if C.shape[0] else np.eye(A.shape[0])
+    vals, vecs = eigh(N.T @ A.toarray() @ N)
+    pick = np.sort(np.argsort(np.abs(vals - shift))[:k])
+    return vals[pick], N @ vecs[:, pick]

@@ -1,0 +1,203 @@
+"""Stability of equilibria against theory: the spectrum of the second variation, Euler loads,
+the twisted rod, the buckled modes, and the symmetry zero modes."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from analytic import euler_load, twisted_rod_critical_moment
+from conftest import clamped_clamped, pinned_pinned
+
+import rodopt
+from rodopt.continuation.sweep import sweep
+from rodopt.scene import build_scene
+from rodopt.stability import stability_of
+from rodopt.stability.spectrum import _dense, nearest_eigenpairs
+from rodopt.stability.reduced import reduced_hessian
+from rodopt.variational.solve import problem_for, solve_variational
+
+
+def _fitted_order(errors, Ns):
+    return -np.polyfit(np.log(Ns), np.log(errors), 1)[0]
+
+
+def compressed(ends: str, P: float = 0.0, elements: int = 40, K=(1.0, 1.0, 1.0)) -> dict:
+    """A straight rod along +z from the origin, its end at s = L sliding along z under the dead
+    compressive load P; ``ends`` names what holds the two ends."""
+    start = {"position": [0, 0, 0]}
+    end = {"force": [0, 0, -P]}
+    a, b = ends.split("-")
+    if a == "clamped":
+        start["rotation"] = "identity"
+    if b != "free":
+        end["position"] = [0, 0, None]
+    if b == "clamped":
+        end["rotation"] = "identity"
+    return {"name": ends, "rod": {"length": 1.0, "stiffness": list(K)}, "ends": {"start": start, "end": end},
+            "discretisation": {"elements": elements}, "initial_guess": {"amplitude": 0}}
+
+
+def twisted(ends: str, angle: float = 0.0, elements: int = 40) -> dict:
+    """A straight rod clamped at s = 0 and at s = L turned by ``angle`` about its axis, the far
+    end free to slide along the axis with no tension."""
+    return {"name": f"twisted-{ends}", "rod": {"length": 1.0, "stiffness": [1.0, 1.0, 1.0]},
+            "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
+                     "end": {"position": [0, 0, None], "force": [0, 0, 0],
+                             "rotation": {"axis": [0, 0, 1], "angle": angle}}},
+            "discretisation": {"elements": elements}, "initial_guess": {"amplitude": 0}}
+
+
+def solved(mapping, **kw):
+    r = solve_variational(build_scene(mapping), **kw)
+    assert r.converged, r.message
+    return r
+
+
+# -- the operator ----------------------------------------------------------------------------
+
+
+def test_spectrum_of_a_compressed_pinned_rod_is_the_jacobi_operators():
+    """Pinned-pinned straight rod under P: the second variation in the L2 metric of the frame
+    rotation has the bending eigenvalues K (n pi/L)^2 - P (twice: two bending planes) and the
+    twisting ones K3 (n pi/L)^2 (n = 0 is the spin, a zero mode); errors fall as h^2."""
+    P, K3 = 3.0, 0.6
+    Ns = np.array([20, 40, 80])
+    errors = []
+    for N in map(int, Ns):
+        straight = np.tile([0, 0, 0, 1.0], (N + 1, 1))  # along +z, against the load
+        r = solved(compressed("pinned-pinned", P, N, K=(1.0, 1.0, K3)), guess=straight)
+        st = stability_of(r, count=6)
+        exact = np.sort([np.pi**2 - P] * 2 + [4 * np.pi**2 - P] * 2 + [K3 * np.pi**2, 4 * K3 * np.pi**2])
+        assert st.stable and st.negative_eigenvalues == 0
+        assert [m["symmetry"] for m in st.zero_modes] == ["spin"]  # and the rotation about the chord, the same
+        errors.append(np.max(np.abs(np.array(st.smallest_eigenvalues[:6]) - exact) / exact))
+    assert errors[-1] < 4 * (np.pi * 2 / Ns[-1]) ** 2
+    assert _fitted_order(errors, Ns) == pytest.approx(2, abs=0.1)
+
+
+def test_sparse_inertia_and_lanczos_agree_with_a_dense_decomposition():
+    r = rodopt.solve(build_scene(clamped_clamped(0.5, elements=80, initial_guess={"mode": 2}))).variational
+    assert r.converged
+    st = stability_of(r, count=5)
+    problem, _ = problem_for(r.layout)
+    red = reduced_hessian(problem, r.x, r.p, r.lam_g)
+    from rodopt.stability.inertia import orthonormal_rows
+    from rodopt.stability.symmetries import zero_modes
+
+    _, Xi = zero_modes(r.gauges, red, problem, r.p)
+    C = orthonormal_rows(np.vstack([red.C, Xi.T]))
+    dense_vals, _ = _dense(red.A, C, 0.0, red.size - C.shape[0])
+    assert st.negative_eigenvalues == np.count_nonzero(dense_vals < 0) >= 1
+    assert np.allclose(st.smallest_eigenvalues, dense_vals[: len(st.smallest_eigenvalues)], rtol=1e-8, atol=1e-8)
+    sparse_vals, _ = nearest_eigenpairs(red.A, C, 5.0, 4)
+    dense_near = np.sort(dense_vals[np.argsort(np.abs(dense_vals - 5.0))[:4]])
+    assert np.allclose(sparse_vals, dense_near, rtol=1e-9)
+
+
+# -- zero modes ------------------------------------------------------------------------------
+
+
+def test_zero_modes_of_an_isotropic_pinned_rod_are_identified_and_not_counted():
+    bent = solved(pinned_pinned(0.8, elements=60))
+    st = stability_of(bent)
+    names = [m["symmetry"] for m in st.zero_modes]
+    assert names == ["spin", "rigid rotation"]
+    scale = np.pi**2
+    for m in st.zero_modes:
+        assert abs(m["eigenvalue"]) < 1e-8 * scale and m["residual"] < 1e-10
+    assert st.stable and min(st.smallest_eigenvalues) > 0.5  # the modes are out, nothing else is near zero
+    d = rodopt.solve(build_scene(pinned_pinned(0.8, elements=60))).to_dict()["variational"]["stability"]
+    assert d["stable"] is True and d["negative_eigenvalues"] == 0 and len(d["zero_modes"]) == 2
+    assert set(d) >= {"stable", "negative_eigenvalues", "zero_modes", "smallest_eigenvalues", "method"}
+
+
+def test_counter_spin_zero_mode_of_a_bent_isotropic_rod_between_clamps_on_one_axis():
+    """Turning a bent rod about the common axis of its clamps while spinning it back leaves both
+    clamps and the isotropic energy unchanged: an exact zero mode the solve does not gauge."""
+    st = stability_of(solved(clamped_clamped(0.7, elements=50)))
+    assert [m["symmetry"] for m in st.zero_modes] == ["rotation about the clamp axis with counter-spin"]
+    assert abs(st.zero_modes[0]["eigenvalue"]) < 1e-7 and st.stable
+    # no such symmetry when K1 != K2; the guess bends the rod about d2 (it bulges along d1 = x):
+    soft = stability_of(solved(clamped_clamped(0.7, elements=50, K=(1.3, 1.0, 1.0))))  # K2 the smaller
+    stiff = stability_of(solved(clamped_clamped(0.7, elements=50, K=(1.0, 1.3, 1.0))))  # K2 the larger
+    assert soft.zero_modes == [] == stiff.zero_modes
+    assert soft.stable and stiff.negative_eigenvalues == 1  # it would rather bend about the soft axis
+
+
+# -- buckled modes ---------------------------------------------------------------------------
+
+
+def test_first_clamped_mode_is_stable_and_the_s_shaped_second_unstable():
+    first = rodopt.solve(build_scene(clamped_clamped(0.5, elements=80)))
+    second = rodopt.solve(build_scene(clamped_clamped(0.5, elements=80, initial_guess={"mode": 2})))
+    assert first.converged and second.converged, second.variational.message
+    e1, e2 = first.equilibrium, second.equilibrium
+    mid = len(e2.s) // 2
+    assert abs(e1.r[mid, 0]) > 0.3 and abs(e2.r[mid, 0]) < 1e-6  # symmetric arch, antisymmetric S
+    assert e2.energy > e1.energy and e2.force[2] < e1.force[2] < 0  # higher energy, more compression
+    assert first.variational.stability.stable
+    assert not second.variational.stability.stable and second.variational.stability.negative_eigenvalues >= 1
+
+
+# -- critical loads and twists against theory ------------------------------------------------
+
+
+def _critical(mapping, param, to, steps=4):
+    result = sweep(build_scene(mapping), param=param, to=to, steps=steps, method="arclength")
+    assert result.completed, result.message
+    first = result.bifurcations[0]
+    assert first["negative_eigenvalues_before"] == 0 and first["negative_eigenvalues_after"] >= 1
+    # stable up to it, unstable beyond it
+    for row in result.rows:
+        before = (row["parameter"] - first["parameter"]) * np.sign(to) < 0
+        assert bool(row["stable"]) == before
+    return first
+
+
+@pytest.mark.parametrize("ends", ["clamped-clamped", "pinned-pinned", "clamped-free", "clamped-pinned"])
+def test_euler_loads_for_each_end_type_converge_as_h2(ends):
+    exact = euler_load(ends)
+    Ns = np.array([16, 32, 64])
+    errors = []
+    for N in Ns:
+        b = _critical(compressed(ends, 0.0, int(N)), "ends.end.force[2]", -1.3 * exact)
+        assert b["kind"] == "bifurcation"
+        errors.append(abs(-b["parameter"] - exact) / exact)
+    assert errors[-1] < 2 * (np.sqrt(exact) / Ns[-1]) ** 2  # (lambda h)^2, lambda = sqrt(P/K)
+    assert _fitted_order(errors, Ns) == pytest.approx(2, abs=0.15)
+
+
+def test_twisted_clamped_rod_loses_stability_at_8_98682():
+    exact = twisted_rod_critical_moment("clamped")
+    Ns = np.array([16, 32, 64])
+    errors = []
+    for N in Ns:
+        b = _critical(twisted("clamped", 0.0, int(N)), "ends.end.rotation.angle", 1.2 * exact)
+        M = b["end_moment"][2]  # the twisting moment at the loss of stability, K3 = K = L = 1
+        errors.append(abs(M - exact) / exact)
+    assert errors[-1] < (exact / Ns[-1]) ** 2
+    assert _fitted_order(errors, Ns) == pytest.approx(2, abs=0.15)
+
+
+# -- the hook in solve, result.json and the CLI ---------------------------------------------
+
+
+def test_stability_can_be_switched_off_and_is_reported_in_plain_words(tmp_path, root):
+    scene = build_scene(clamped_clamped(0.8, elements=40, solver={"stability": False}))
+    assert rodopt.solve(scene).variational.stability is None
+    assert "stability" not in rodopt.solve(scene).to_dict()["variational"]
+    path = tmp_path / "s.yaml"
+    path.write_text("rod: {length: 1, stiffness: [1, 1, 1]}\nends:\n  start: {position: [0,0,0], rotation: identity}\n"
+                    "  end: {position: [0,0,0.5], rotation: identity}\ndiscretisation: {elements: 80}\n"
+                    "initial_guess: {mode: 2}\n")
+    env = {"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}
+    out = subprocess.run([sys.executable, "-m", "rodopt", "run", str(path), "--out", str(tmp_path / "run")],
+                         cwd=root, env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "UNSTABLE" in out.stdout and "Morse index" in out.stdout
+    saved = json.loads((tmp_path / "run" / "result.json").read_text())["variational"]["stability"]
+    assert saved["stable"] is False and saved["negative_eigenvalues"] >= 1
+    with pytest.raises(rodopt.SceneError, match="solver.stability"):
+        build_scene(clamped_clamped(0.8, solver={"stability": "yes"}))
