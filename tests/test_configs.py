@@ -1,0 +1,78 @@
+"""Every shipped scene runs, converges and pins a number against theory."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from analytic import bisshopp_drucker, elastica_clamped_clamped, elastica_pinned_pinned, helix_frames
+
+import rodopt
+from rodopt.variational.solve import solve_variational
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+def run(name, elements=None):
+    scene = rodopt.load_scene(CONFIGS / f"{name}.yaml")
+    if elements:
+        scene = scene.with_elements(elements)
+    r = solve_variational(scene)
+    assert r.converged, r.message
+    return scene, r.equilibrium
+
+
+def test_every_config_is_pinned_here():
+    pinned = {name[len("test_config_"):].replace("_", "-") for name in globals() if name.startswith("test_config_")}
+    shipped = {p.stem for p in CONFIGS.glob("*.yaml")}
+    assert shipped <= pinned, f"configs without a test: {sorted(shipped - pinned)}"
+
+
+def test_config_euler_clamped_clamped():
+    scene, e = run("euler-clamped-clamped")
+    exact = elastica_clamped_clamped(0.9)
+    N = scene.discretisation.elements
+    assert -e.force[2] == pytest.approx(exact["P"], rel=exact["P"] / N**2)
+    assert -e.force[2] == pytest.approx(41.5703, abs=5e-3)
+
+
+def test_config_euler_pinned_pinned():
+    scene, e = run("euler-pinned-pinned")
+    exact = elastica_pinned_pinned(0.9)
+    assert -e.force[2] == pytest.approx(exact["P"], rel=2 * exact["P"] / scene.discretisation.elements**2)
+
+
+def test_config_cantilever():
+    scene, e = run("cantilever")
+    assert e.end_position[0] == pytest.approx(bisshopp_drucker(2.0)["delta_over_L"], abs=2 / 200**2)
+
+
+def test_config_natural_helix():
+    scene, e = run("natural-helix")
+    uhat = np.array(scene.rod.intrinsic_strains.constant)
+    exact = helix_frames(e.s, uhat)
+    h = scene.rod.length / scene.discretisation.elements
+    assert np.max(np.abs(e.r - exact["r"])) < scene.rod.length * (h * np.linalg.norm(uhat)) ** 2
+    assert np.max(np.abs(e.m)) < 1e-9
+
+
+def test_config_twisted_clamped():
+    scene, e = run("twisted-clamped")
+    angle, K3, L = 6.0, 0.6, 1.0
+    theta = angle / scene.discretisation.elements  # rotation per element
+    assert np.allclose(e.r[:, :2], 0, atol=1e-9)  # straight
+    assert e.end_position[2] == pytest.approx(L, abs=1e-12)
+    assert np.allclose(e.force, [0, 0, 2.0])
+    # m3 = K3 angle / L up to the O(theta^2) of the midpoint strains
+    assert np.allclose(e.m[:, 2], K3 * angle / L, rtol=theta**2 / 4)
+
+
+def test_config_anisotropic_tapered():
+    scene, e = run("anisotropic-tapered")
+    # moment balance m(0) = (r(L) - r(0)) x n, m(L) = 0
+    assert np.allclose(e.start_moment, np.cross(e.end_position - e.start_position, e.force), atol=1e-8)
+    # second-order convergence towards the extrapolated limit
+    tips = [run("anisotropic-tapered", N)[1].end_position for N in (200, 400, 800)]
+    limit = (4 * tips[2] - tips[1]) / 3
+    e200, e400 = np.linalg.norm(tips[0] - limit), np.linalg.norm(tips[1] - limit)
+    assert e200 / e400 == pytest.approx(4, rel=0.1)
+    assert np.linalg.norm(e.end_position - limit) < 1e-4
