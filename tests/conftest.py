@@ -42,3 +42,14 @@ def cantilever(alpha=1.0, elements=100, L=1.0, K=1.0):
 @pytest.fixture
 def root():
     return ROOT
+
+
+# Fuzz tests replay the same examples in CI (a red build must mean a regression, not a new
+# random draw); HYPOTHESIS_PROFILE=explore searches widely.
+import os  # noqa: E402
+
+from hypothesis import settings  # noqa: E402
+
+settings.register_profile("ci", derandomize=True)
+settings.register_profile("explore", max_examples=2000, derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))

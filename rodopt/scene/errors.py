@@ -30,6 +30,8 @@ def key_path(loc) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        else:
+        elif str(part).isidentifier():
             out += ("." if out else "") + str(part)
+        else:  # odd keys (spaces, newlines, empty) shown quoted so the message stays one line
+            out += f"[{str(part)!r}]"
     return out

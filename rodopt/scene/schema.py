@@ -175,6 +175,10 @@ class Rod(Frozen):
         return self.stiffness.is_constant and self.intrinsic_strains.is_constant
 
 
+MAX_ANGLE = 1e4
+MAX_ELEMENTS = 5_000_000
+
+
 def _rotation(v: Any):
     if v is None:
         return None
@@ -190,12 +194,16 @@ def _rotation(v: Any):
         angle = _real(v["angle"])
         if np.linalg.norm(axis) == 0:
             raise ValueError("axis: must not be the zero vector")
+        if abs(angle) > MAX_ANGLE:
+            raise ValueError(f"angle: {angle:g} rad is beyond the {MAX_ANGLE:g} rad (about 1600 turns) rodopt accepts")
         omega = axis / np.linalg.norm(axis) * angle
         return {"kind": "axis-angle", "quaternion": quat.from_rotation_vector(omega).tolist(), "rotation_vector": omega.tolist()}
     if keys == {"quaternion"}:
         q = np.array(_vector(4)(v["quaternion"]))
-        if np.linalg.norm(q) < 1e-12:
+        scale = np.max(np.abs(q))
+        if scale == 0 or np.linalg.norm(q / scale) * scale < 1e-12:
             raise ValueError("quaternion: must not be zero")
+        q = q / scale
         q = q / np.linalg.norm(q)
         return {"kind": "quaternion", "quaternion": q.tolist(), "rotation_vector": quat.to_rotation_vector(q).tolist()}
     if {"kind", "quaternion", "rotation_vector"} <= keys:
@@ -242,8 +250,8 @@ class Ends(Frozen):
 
 
 class Discretisation(Frozen):
-    elements: Count = Field(200, ge=2)
-    coarse_to_fine: Count | None = Field(None, ge=2, description="solve first on this many elements, then interpolate")
+    elements: Count = Field(200, ge=2, le=MAX_ELEMENTS)
+    coarse_to_fine: Count | None = Field(None, ge=2, le=MAX_ELEMENTS, description="solve first on this many elements, then interpolate")
 
 
 class Solver(Frozen):

@@ -115,6 +115,10 @@ def rigid_rotations(scene: Scene) -> np.ndarray:
     A = np.array(rows) if rows else np.zeros((0, 6))
     if A.shape[0] == 0:
         return np.eye(6)
+    # rows mix lengths and forces of any magnitude: normalise so the rank test sees each
+    big = np.max(np.abs(A), axis=1)
+    A = A[big > 0] / big[big > 0, None]
+    A = A / np.linalg.norm(A, axis=1, keepdims=True)
     _, sv, vt = np.linalg.svd(A)
     rank = int(np.sum(sv > 1e-10 * max(1.0, sv[0])))
     return vt[rank:]

@@ -309,6 +309,10 @@ class Problem:
             opts = {
                 "print_time": False,
                 "error_on_fail": False,
+                # NaN at a trial point is Ipopt's to handle (it backtracks); the status says so
+                "show_eval_warnings": False,
+                # there are no bounds and no use for parameter sensitivities: skip that work
+                "calc_lam_p": False,
                 "ipopt": dict(ipopt_options),
                 **self.derivatives,
             }

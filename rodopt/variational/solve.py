@@ -204,7 +204,16 @@ def solve_variational(
     progress: bool = False,
     ipopt_overrides: dict | None = None,
 ) -> VariationalResult:
-    """Solve the discrete energy of a scene. ``guess`` is q at the nodes, (N+1, 4)."""
+    """Solve the discrete energy of a scene. ``guess`` is q at the nodes, (N+1, 4).
+
+    Never raises for numerical trouble: overflow or NaN (extreme scenes, a bad guess) ends as
+    a result with Ipopt's status, not converged.
+    """
+    with np.errstate(all="ignore"):
+        return _solve(scene, guess=guess, lam_g=lam_g, progress=progress, ipopt_overrides=ipopt_overrides)
+
+
+def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResult:
     t_start = time.perf_counter()
     sup = supports_of(scene)
     N = scene.discretisation.elements
@@ -226,7 +235,7 @@ def solve_variational(
         guess_info["source"] = f"from {scene.initial_guess.from_}"
     elif scene.discretisation.coarse_to_fine is not None and scene.discretisation.coarse_to_fine < N:
         M = scene.discretisation.coarse_to_fine
-        coarse = solve_variational(scene.with_elements(M), progress=progress, ipopt_overrides=ipopt_overrides)
+        coarse = _solve(scene.with_elements(M), guess=None, lam_g=None, progress=progress, ipopt_overrides=ipopt_overrides)
         coarse_seconds = coarse.total_seconds
         if not coarse.converged:
             log.warning("coarse solve on %d elements did not converge (%s); using its last iterate", M, coarse.status)
