@@ -255,7 +255,7 @@ class Discretisation(Frozen):
 
 
 class Solver(Frozen):
-    tol: Real = Field(1e-10, gt=0)
+    tol: Real | None = Field(None, gt=0, description="Ipopt tol; default max(1e-10, 1e-14 N)")
     max_iter: Count = Field(1000, ge=0)
     max_seconds: Real | None = Field(None, gt=0)
     print_level: Count = Field(0, ge=0, le=12)

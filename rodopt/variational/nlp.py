@@ -304,7 +304,9 @@ class Problem:
 
     # -- solver --------------------------------------------------------------------------
     def solver(self, ipopt_options: dict, *, callback=None) -> ca.Function:
-        key = (tuple(sorted(ipopt_options.items())), callback is not None)
+        """An Ipopt solver for these options and iteration callback (cached: reuse the same
+        callback object across solves to keep the cache hit)."""
+        key = (tuple(sorted(ipopt_options.items())), id(callback) if callback is not None else None)
         if key not in self._solvers:
             opts = {
                 "print_time": False,

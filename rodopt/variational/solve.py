@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import signal
+import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -136,16 +139,22 @@ def _positions(sup: Supports, mesh: Mesh, q: np.ndarray) -> np.ndarray:
 # -- the solve ---------------------------------------------------------------------------
 
 
-class _Progress(ca.Callback):
-    """Logs Ipopt's iterations once a solve has run for a while."""
+class _Monitor(ca.Callback):
+    """Called by Ipopt after every iteration: logs progress once a solve has run for a while,
+    and stops the solve cleanly (User_Requested_Stop) when the user pressed Ctrl-C."""
 
     def __init__(self, nx: int, ng: int, np_: int, after: float = 1.0):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.np_ = nx, ng, np_
         self.after = after
+        self.reset(progress=False)
+        self.construct("rodopt_monitor", {})
+
+    def reset(self, *, progress: bool) -> None:
+        self.progress = progress
         self.start = time.perf_counter()
         self.count = 0
-        self.construct("rodopt_progress", {})
+        self.interrupted = False
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -161,7 +170,7 @@ class _Progress(ca.Callback):
 
     def get_sparsity_in(self, i):
         n = ca.nlpsol_out(i)
-        if n in ("f",):
+        if n == "f":
             return ca.Sparsity.scalar()
         if n in ("x", "lam_x"):
             return ca.Sparsity.dense(self.nx)
@@ -173,19 +182,56 @@ class _Progress(ca.Callback):
 
     def eval(self, arg):
         self.count += 1
+        if self.interrupted:
+            return [1]
         elapsed = time.perf_counter() - self.start
-        if elapsed > self.after:
-            g = np.asarray(arg[ca.nlpsol_out().index("g")]).ravel()
+        if self.progress and elapsed > self.after:
+            names = ca.nlpsol_out()
+            g = np.asarray(arg[names.index("g")]).ravel()
             log.info("  Ipopt iteration %d: energy %.10g, constraint violation %.2e (%.1f s)",
-                     self.count, float(arg[ca.nlpsol_out().index("f")]), np.max(np.abs(g)) if g.size else 0.0, elapsed)
+                     self.count, float(arg[names.index("f")]), np.max(np.abs(g)) if g.size else 0.0, elapsed)
         return [0]
+
+
+def _monitor_of(problem: Problem) -> _Monitor:
+    """One monitor per problem, so that its Ipopt solvers stay cached."""
+    if getattr(problem, "monitor", None) is None:
+        problem.monitor = _Monitor(problem.layout.n_x, problem.layout.n_g, problem.params.size)
+    return problem.monitor
+
+
+@contextlib.contextmanager
+def _interruptible(monitor: _Monitor):
+    """Ctrl-C during Ipopt (which never returns to Python) is turned into a request to stop
+    at the next iteration; KeyboardInterrupt is raised once Ipopt has returned."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        monitor.interrupted = True
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if monitor.interrupted:
+        raise KeyboardInterrupt
+
+
+def default_tol(elements: int) -> float:
+    """Ipopt's tol when the scene sets none. Strains (2/h) q_k+1.B q_k carry a rounding error
+    of order eps/h, which puts a floor of about 1e-15 N under the dual infeasibility (1.4e-10
+    seen at N = 10^5); 1e-10 is reachable below 10^4 elements."""
+    return max(1e-10, 1e-14 * elements)
 
 
 def ipopt_options(scene: Scene) -> dict:
     opts = {
         "print_level": scene.solver.print_level,
         "sb": "yes",
-        "tol": scene.solver.tol,
+        "tol": scene.solver.tol if scene.solver.tol is not None else default_tol(scene.discretisation.elements),
         "max_iter": scene.solver.max_iter,
         # QAMD copes with the few dense chord rows; the default ordering does not (5x at 10^5)
         "mumps_pivot_order": 6,
@@ -275,9 +321,10 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
     opts = ipopt_options(scene)
     if ipopt_overrides:
         opts.update(ipopt_overrides)
-    callback = _Progress(layout.n_x, layout.n_g, problem.params.size) if progress else None
+    monitor = _monitor_of(problem)
+    monitor.reset(progress=progress)
     t_build = time.perf_counter()
-    solver = problem.solver(opts, callback=callback)
+    solver = problem.solver(opts, callback=monitor)
     build_seconds += time.perf_counter() - t_build
 
     x0 = q0[layout.free_nodes].ravel()
@@ -286,7 +333,8 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
         args["lam_g0"] = lam_g
     t_solve = time.perf_counter()
     try:
-        sol = solver(**args)
+        with _interruptible(monitor):
+            sol = solver(**args)
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         iterations = int(stats.get("iter_count", -1))
