@@ -127,7 +127,6 @@ def bend_to_chord(
 
     chord_full = np.zeros(3)
     chord_full[comps] = target
-    held_dist = np.linalg.norm(target)
     preferred = None
     if bend_direction is not None:
         preferred = np.asarray(bend_direction, float)
@@ -137,7 +136,7 @@ def bend_to_chord(
         preferred = quat.directors(sup.end_clamp)[:, 0]
     mean_dir = quat.d3(base_q).mean(0)
     if np.linalg.norm(mean_dir) < 1e-9:
-        mean_dir = chord_full if held_dist > 0 else np.array([0.0, 0.0, 1.0])
+        mean_dir = chord_full if np.linalg.norm(chord_full) > 0 else np.array([0.0, 0.0, 1.0])
     bend = _perpendicular(mean_dir, preferred)
     axis = np.cross(mean_dir / np.linalg.norm(mean_dir), bend)
     axis /= np.linalg.norm(axis)
@@ -147,17 +146,12 @@ def bend_to_chord(
         return L * quat.d3(_exp_left(omega, base_q)).mean(0)
 
     c = np.zeros(3 * len(basis))
-    if amplitude is None:
-        along = mean_dir / np.linalg.norm(mean_dir)
-        want = float(np.dot(chord_full, along)) if len(comps) == 3 else float(held_dist)
-        f = lambda A: float(np.dot(chord_of(A, c), along)) - want  # noqa: E731
-        grid = np.linspace(0.0, 4.0, 81)
-        vals = np.array([f(A) for A in grid])
-        crossing = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
-        A = brentq(f, grid[crossing[0]], grid[crossing[0] + 1]) if len(crossing) else grid[np.argmin(np.abs(vals))]
-    else:
+    if amplitude is not None:
         A = float(amplitude)
-
+    elif np.max(np.abs(chord_of(0.0, c)[comps] - target)) < 1e-12 * L:
+        A = 0.0  # the base path already meets the held components
+    else:
+        A = _mode_amplitude(chord_of, c, mean_dir, chord_full, comps)
     # Minimum-norm Gauss-Newton on the correction coefficients
     for _ in range(30):
         r = chord_of(A, c)[comps] - target
@@ -173,6 +167,25 @@ def bend_to_chord(
         "ji,jq->qi", c.reshape(-1, 3), _correction_basis(sup, t)
     )
     return _exp_left(omega, base), {"bent": True, "amplitude": float(A), "chord_residual": residual}
+
+
+def _mode_amplitude(chord_of, c, mean_dir, chord_full, comps) -> float:
+    """Amplitude of the mode shape that brings the chord along the rod's mean direction to
+    its held length; zero when that direction is not held (free components take up length)."""
+    along = mean_dir / np.linalg.norm(mean_dir)
+    held = np.zeros(3)
+    held[comps] = along[comps]
+    if np.linalg.norm(held) < 0.5:
+        return 0.0
+    direction = held / np.linalg.norm(held)
+    want = float(np.dot(chord_full, direction))
+    f = lambda A: float(np.dot(chord_of(A, c), direction)) - want  # noqa: E731
+    grid = np.linspace(0.0, 4.0, 81)
+    vals = np.array([f(A) for A in grid])
+    crossing = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
+    if len(crossing):
+        return float(brentq(f, grid[crossing[0]], grid[crossing[0] + 1]))
+    return float(grid[np.argmin(np.abs(vals))])
 
 
 def _interpolate_path(s: np.ndarray, q: np.ndarray, at: np.ndarray) -> np.ndarray:
