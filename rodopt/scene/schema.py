@@ -252,6 +252,7 @@ class Ends(Frozen):
 class Discretisation(Frozen):
     elements: Count = Field(200, ge=2, le=MAX_ELEMENTS)
     coarse_to_fine: Count | None = Field(None, ge=2, le=MAX_ELEMENTS, description="solve first on this many elements, then interpolate")
+    grading: Real = Field(0.0, ge=0.0, lt=1.0, description="0 uniform; g makes end elements (1 - g) times the uniform size")
 
 
 class Solver(Frozen):

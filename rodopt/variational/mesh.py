@@ -37,6 +37,21 @@ def uniform_mesh(length: float, elements: int) -> Mesh:
     return Mesh(np.linspace(0.0, length, elements + 1))
 
 
+def graded_mesh(length: float, elements: int, grading: float = 0.0) -> Mesh:
+    """Nodes s = L (x - g sin(2 pi x)/(2 pi)) for uniform x: elements (1 - g) times the uniform
+    size at both ends, (1 + g) times in the middle, for end boundary layers. The map is smooth,
+    so the error still expands in even powers of the uniform spacing."""
+    x = np.linspace(0.0, 1.0, elements + 1)
+    nodes = length * (x - grading * np.sin(2 * np.pi * x) / (2 * np.pi))
+    nodes[0], nodes[-1] = 0.0, length
+    return Mesh(nodes)
+
+
+def scene_mesh(scene) -> Mesh:
+    d = scene.discretisation
+    return graded_mesh(scene.rod.length, d.elements, d.grading)
+
+
 def element_material(rod: Rod, mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     """Element stiffness and unstressed strains, (N, 3) each.
 

@@ -19,7 +19,7 @@ from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
 from .elements import element_functions, tangents
 from .guess import default_guess, interpolated_guess
-from .mesh import Mesh, element_material, node_material, uniform_mesh
+from .mesh import Mesh, element_material, node_material, scene_mesh
 from .nlp import Layout, Problem
 
 log = logging.getLogger("rodopt.variational")
@@ -235,6 +235,10 @@ def ipopt_options(scene: Scene) -> dict:
         "max_iter": scene.solver.max_iter,
         # QAMD copes with the few dense chord rows; the default ordering does not (5x at 10^5)
         "mumps_pivot_order": 6,
+        # Full dual steps: the chord multiplier (the force) can be 10^4 times its start value
+        # (a curved rod pulled straight); tied to short primal steps it crawls (726 iterations
+        # against 28 on such a scene; never worse on the configs).
+        "alpha_for_y": "full",
     }
     if scene.solver.max_seconds is not None:
         opts["max_wall_time"] = scene.solver.max_seconds
@@ -263,7 +267,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
     t_start = time.perf_counter()
     sup = supports_of(scene)
     N = scene.discretisation.elements
-    mesh = uniform_mesh(scene.rod.length, N)
+    mesh = scene_mesh(scene)
     K, uhat = element_material(scene.rod, mesh)
     guess_info: dict = {}
     coarse_seconds = 0.0
