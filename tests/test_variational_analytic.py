@@ -142,3 +142,17 @@ def test_public_api_round_trip(tmp_path):
     for key in ("energy", "force", "start_moment", "end_position", "end_quaternion", "iterations", "seconds",
                 "build_seconds", "solve_seconds"):
         assert key in v
+
+
+def test_graded_mesh_keeps_second_order():
+    """Grading maps a uniform mesh smoothly: the error still falls as h^2."""
+    exact = bisshopp_drucker(3.0)["delta_over_L"]
+    Ns = np.array([50, 100, 200, 400])
+    errors = []
+    for N in Ns:
+        scene = cantilever(3.0, elements=int(N))
+        scene["discretisation"]["grading"] = 0.6
+        r = solved(scene)
+        assert r.equilibrium.s[1] == pytest.approx(0.4 / N, rel=1e-2)  # end elements (1 - g) h
+        errors.append(abs(r.equilibrium.end_position[0] - exact))
+    assert _fitted_order(errors, Ns) == pytest.approx(ORDER, abs=0.05)

@@ -1,0 +1,105 @@
+"""The hard-case suite (configs/hard/): each scene converges or fails honestly, and its
+number is pinned against theory where theory exists."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from analytic import elastica_clamped_clamped
+
+import rodopt
+from rodopt.geometry import quaternion as quat
+from rodopt.variational.solve import solve_variational
+
+HARD = Path(__file__).resolve().parents[1] / "configs" / "hard"
+
+
+def solve(name, **replace):
+    scene = rodopt.load_scene(HARD / f"{name}.yaml")
+    for path, value in replace.items():
+        scene = scene.replace(path, value)
+    r = solve_variational(scene)
+    assert r.converged, f"{name}: {r.message}"
+    return scene, r
+
+
+def test_every_hard_scene_states_what_makes_it_hard():
+    for path in HARD.glob("*.yaml"):
+        text = path.read_text()
+        assert "# HARD:" in text and "# RIGHT OUTCOME:" in text, path.name
+
+
+def test_01_nearly_straight_enormous_tension():
+    scene, r = solve("01-nearly-straight-tension")
+    e = r.equilibrium
+    kappa0, K, L = np.pi, 1.0, 1.0
+    lam = (kappa0**2 * L / (2 * 1e-6)) ** (1 / 3)  # small-deflection theory: excess length 1e-6
+    assert e.force[2] == pytest.approx(lam**2 * K, rel=3 * (kappa0 / lam) ** 2)
+    assert np.max(np.hypot(e.r[:, 0], e.r[:, 1])) < 1.5 * kappa0 / lam**2
+    assert [g["symmetry"] for g in r.gauges] == ["rigid rotation"]
+
+
+def test_02_long_rod_strong_tension_boundary_layer():
+    scene, r = solve("02-long-rod-strong-tension")
+    e = r.equilibrium
+    lam, a = 50.0, 0.5
+    h_end = scene.rod.length / scene.discretisation.elements * (1 - scene.discretisation.grading)
+    tol = 4 * (lam * h_end) ** 2
+    assert np.linalg.norm(e.end_moment) == pytest.approx(2 * lam * np.sin(a / 2), rel=tol)
+    assert e.end_position[1] == pytest.approx(-2 / lam * np.sin(a / 2), rel=tol)
+    assert e.end_position[2] == pytest.approx(1 - 2 / lam * (1 - np.cos(a / 2)), abs=tol / lam)
+
+
+def test_04_same_frame_by_a_and_a_plus_2pi_are_distinct():
+    _, ra = solve("04-same-frame-a")
+    _, rb = solve("04-same-frame-a-plus-2pi")
+    a, b = ra.equilibrium, rb.equilibrium
+    assert np.allclose(quat.directors(a.q[-1]), quat.directors(b.q[-1]), atol=1e-12)
+    assert np.allclose(a.q[-1], -b.q[-1], atol=1e-12)
+    assert abs(a.energy - b.energy) > 1.0
+    assert np.linalg.norm(a.force - b.force) > 1.0
+
+
+@pytest.mark.parametrize("name, D", [("05-ends-touching", 0.0), ("05-past-touching", -0.3)])
+def test_05_compression_to_and_past_touching(name, D):
+    scene, r = solve(name)
+    exact = elastica_clamped_clamped(D)
+    N = scene.discretisation.elements
+    assert -r.equilibrium.force[2] == pytest.approx(exact["P"], rel=exact["P"] / N**2)
+    assert np.max(np.abs(r.equilibrium.r - exact["shape"](r.equilibrium.s))) < exact["P"] / N**2
+
+
+def test_06_ribbon_converges_with_balanced_moments():
+    _, r = solve("06-ribbon")
+    e = r.equilibrium
+    # fixed-frame balance m(L) - m(0) = -(r(L) - r(0)) x n
+    assert np.allclose(e.end_moment - e.start_moment, -np.cross(e.end_position - e.start_position, e.force), atol=1e-6)
+
+
+def test_07_intrinsic_turns_balance():
+    _, r = solve("07-intrinsic-turns")
+    e = r.equilibrium
+    assert np.allclose(e.start_moment, np.cross(e.end_position - e.start_position, e.force), atol=1e-8)
+    assert np.max(np.abs(e.m[-1])) < 1e-8
+
+
+def test_08_jumps_keep_second_order():
+    tips = [solve("08-jumps", **{"discretisation.elements": N})[1].equilibrium.end_position for N in (100, 200, 400)]
+    ratio = np.linalg.norm(tips[0] - tips[1]) / np.linalg.norm(tips[1] - tips[2])
+    assert ratio == pytest.approx(4, rel=0.1)
+
+
+def test_09_hundred_thousand_elements():
+    scene, r = solve("09-100k-elements")
+    coarse = solve_variational(scene.with_elements(200))
+    assert coarse.converged
+    # the 200-element force differs from the fine one by its O(h^2) error
+    diff = np.linalg.norm(coarse.equilibrium.force - r.equilibrium.force) / np.linalg.norm(r.equilibrium.force)
+    assert 1e-7 < diff < 20 / 200**2
+
+
+@pytest.mark.parametrize("name", ["10-below-buckling", "10-above-buckling"])
+def test_10_straight_state_near_threshold(name):
+    _, r = solve(name)
+    e = r.equilibrium
+    assert np.allclose(e.r[:, :2], 0, atol=1e-12) and e.energy < 1e-20
