@@ -116,6 +116,13 @@ class NewtonResult:
     message: str
 
 
+def solver_tol(scene) -> float:
+    """The scene's solver.tol, or the default the Ipopt solve uses for its mesh."""
+    from ..variational.solve import default_tol
+
+    return scene.solver.tol if scene.solver.tol is not None else default_tol(scene.discretisation.elements)
+
+
 def tolerance(tol: float, grad_scale: float) -> float:
     """Absolute tolerance on |F|_inf: the solver tolerance relative to the size of grad f."""
     return tol * max(1.0, grad_scale)
@@ -155,10 +162,10 @@ def newton(kkt: KKTSystem, x, lam, p, *, tol: float, max_iter: int = 25, gauges=
 def setup_of(scene, result):
     """The DiscreteProblem a VariationalResult was solved with (its layout, p and gauges)."""
     from ..scene.supports import supports_of
-    from ..variational.mesh import element_material, uniform_mesh
+    from ..variational.mesh import element_material, scene_mesh
     from ..variational.solve import DiscreteProblem, problem_for
 
-    mesh = uniform_mesh(scene.rod.length, scene.discretisation.elements)
+    mesh = scene_mesh(scene)
     K, uhat = element_material(scene.rod, mesh)
     problem, _ = problem_for(result.layout)
     return DiscreteProblem(supports_of(scene), mesh, K, uhat, result.layout, problem, result.p, result.gauges, 0.0)
@@ -175,7 +182,7 @@ def polish(scene, result):
         return result
     setup = setup_of(scene, result)
     kkt = KKTSystem.of(setup.problem)
-    nr = newton(kkt, result.x, result.lam_g, result.p, tol=scene.solver.tol, gauges=result.gauges)
+    nr = newton(kkt, result.x, result.lam_g, result.p, tol=solver_tol(scene), gauges=result.gauges)
     if not nr.converged:
         return result
     polished = result_at(scene, setup, nr.x, nr.lam, status=result.status, converged=True,

@@ -24,7 +24,7 @@ from ..scene.schema import Scene, Sweep
 from ..stability import negative_count, stability_of
 from ..variational.solve import problem_for, result_at, solve_variational
 from .arclength import Arclength, Correction, Tangent
-from .kkt import KKTSystem, newton, polish
+from .kkt import KKTSystem, newton, polish, solver_tol
 from .parameter import LayoutChanged, ParameterPath, parameter_value
 from .point import Point
 
@@ -156,7 +156,7 @@ class Sweeper:
             lam0 = np.zeros(setup.layout.n_g)
         if len(x0) != setup.layout.n_x:
             return Correction(x0, lam0, value, False, 0, np.inf, "the layout changed")
-        nr = newton(KKTSystem.of(setup.problem), x0, lam0, setup.p, tol=self.scene.solver.tol, gauges=setup.gauges)
+        nr = newton(KKTSystem.of(setup.problem), x0, lam0, setup.p, tol=solver_tol(self.scene), gauges=setup.gauges)
         return Correction(nr.x, nr.lam, value, nr.converged, nr.iterations, nr.residual, nr.message)
 
     def _rebase(self, point: Point) -> Point:
@@ -191,7 +191,7 @@ class Sweeper:
         problem, _ = problem_for(self.layout)
         gauges = self.path.setup(self.points[-1].value).gauges if self.points else ()
         return Arclength(KKTSystem.of(problem), self.path, self.layout, span=self.s.span,
-                         tol=self.scene.solver.tol, gauges=gauges)
+                         tol=solver_tol(self.scene), gauges=gauges)
 
     # -- driver ---------------------------------------------------------------------------
     def run(self, saved=None) -> SweepResult:

@@ -304,11 +304,17 @@ class Problem:
 
     # -- solver --------------------------------------------------------------------------
     def solver(self, ipopt_options: dict, *, callback=None) -> ca.Function:
-        key = (tuple(sorted(ipopt_options.items())), callback is not None)
+        """An Ipopt solver for these options and iteration callback (cached: reuse the same
+        callback object across solves to keep the cache hit)."""
+        key = (tuple(sorted(ipopt_options.items())), id(callback) if callback is not None else None)
         if key not in self._solvers:
             opts = {
                 "print_time": False,
                 "error_on_fail": False,
+                # NaN at a trial point is Ipopt's to handle (it backtracks); the status says so
+                "show_eval_warnings": False,
+                # there are no bounds and no use for parameter sensitivities: skip that work
+                "calc_lam_p": False,
                 "ipopt": dict(ipopt_options),
                 **self.derivatives,
             }
