@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.linalg import splu
 
-from .kkt import KKTSystem, bordered, pad, tolerance
+from .kkt import KKTSystem, augmented, pad, tolerance
 from .parameter import ParameterPath
 
 
@@ -59,25 +59,31 @@ class Arclength:
     def inner(self, a: Tangent, b: Tangent) -> float:
         return float(self.w_x * a.x @ b.x + a.v * b.v)
 
-    def _jacobian(self, x, lam, v, row: Tangent):
+    def distance(self, A, ds: float, c: "Correction") -> float:
+        """How far the corrector moved from the predictor A + ds tau_A (the metric's length):
+        more than a fraction of the step means it converged onto another part of the curve."""
+        dx = c.x - (A.x + ds * A.tangent.x)
+        dv = c.v - (A.value + ds * A.tangent.v)
+        return float(np.sqrt(self.w_x * dx @ dx + dv**2))
+
+    def _jacobian(self, x, lam, v, row: Tangent, dp=None):
+        """The bordered Jacobian [[dF/d(x,lam), G, dF/dv], [G^T, 0, 0], [w_x row_x, 0, row_v]]
+        (G: generators of the symmetries the NLP leaves ungauged) and the size k of G."""
         p = self.path.p(v, self.layout)
-        dp = self.path.dp(v, self.layout, self.span)
-        K = self.kkt.matrix(x, lam, p)
+        if dp is None:
+            dp = self.path.dp(v, self.layout, self.span)
         Fv = self.kkt.residual_dp(x, lam, p, dp)
         n = self.kkt.n_x + self.kkt.n_g
         G = self.kkt.generators(x, p, self.gauges)
-        cols = [pad(G[:, j], n) for j in range(G.shape[1])]
-        k = len(cols)
-        cols_full = [np.concatenate([c, np.zeros(1)]) for c in cols]
-        arc_row = np.concatenate([pad(self.w_x * row.x, n), np.zeros(k), [row.v]])
-        Fv_col = np.concatenate([Fv, np.zeros(k)])
-        inner = bordered(K, cols, cols)
-        M = bordered(inner, [Fv_col], [arc_row[: n + k]], corner=[[row.v]])
-        return M, p, k
+        k = G.shape[1]
+        cols = [pad(G[:, j], n + k + 1) for j in range(k)] + [np.concatenate([Fv, np.zeros(k + 1)])]
+        rows = [pad(G[:, j], n + k + 1) for j in range(k)]
+        rows.append(np.concatenate([pad(self.w_x * row.x, n), np.zeros(k), [row.v]]))
+        return augmented(self.kkt.triplets(x, lam, p), n, cols, rows), k
 
     def tangent(self, x, lam, v, previous: Tangent) -> Tangent:
         """The unit tangent at a point of the branch, oriented along ``previous``."""
-        M, _, k = self._jacobian(x, lam, v, previous)
+        M, k = self._jacobian(x, lam, v, previous)
         n = self.kkt.n_x + self.kkt.n_g
         rhs = np.zeros(n + k + 1)
         rhs[-1] = 1.0
@@ -93,6 +99,7 @@ class Arclength:
         v = v0 + ds * tangent.v
         n = self.kkt.n_x + self.kkt.n_g
         res = np.inf
+        dp = None
         for it in range(self.max_iter + 1):
             try:
                 p = self.path.p(v, self.layout)
@@ -107,7 +114,9 @@ class Arclength:
                 return Correction(x, lam, v, True, it, res, "converged")
             if it == self.max_iter:
                 break
-            M, _, k = self._jacobian(x, lam, v, tangent)
+            if dp is None:  # dp/dv once per corrector: p is affine in most parameters, smooth in the rest
+                dp = self.path.dp(v, self.layout, self.span)
+            M, k = self._jacobian(x, lam, v, tangent, dp)
             rhs = np.concatenate([-F, np.zeros(k), [-a]])
             try:
                 d = splu(M).solve(rhs)

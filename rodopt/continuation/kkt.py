@@ -57,12 +57,25 @@ class KKTSystem:
     def residual_dp(self, x, lam, p, dp) -> np.ndarray:
         return np.asarray(self._Fp(x, lam, p, dp)).ravel()
 
-    def matrix(self, x, lam, p) -> sp.csc_matrix:
-        H = _to_scipy(self.problem.derivatives["hess_lag"](x, p, 1.0, lam))
-        H = H + H.T - sp.diags(H.diagonal())
+    def triplets(self, x, lam, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rows, cols, values) of the symmetric matrix [[Hess L, J^T], [J, 0]]."""
+        H = self.problem.derivatives["hess_lag"](x, p, 1.0, lam)
+        hr, hc = H.sparsity().get_triplet()
+        hv = np.asarray(H.nonzeros(), float)
+        hr, hc = np.asarray(hr), np.asarray(hc)
+        off = hr != hc
         _, J = self.problem.derivatives["jac_g"](x, p)
-        J = _to_scipy(J)
-        return sp.bmat([[H, J.T], [J, None]], format="csc")
+        jr, jc = J.sparsity().get_triplet()
+        jv = np.asarray(J.nonzeros(), float)
+        jr, jc = np.asarray(jr) + self.n_x, np.asarray(jc)
+        rows = np.concatenate([hr, hc[off], jr, jc])
+        cols = np.concatenate([hc, hr[off], jc, jr])
+        return rows, cols, np.concatenate([hv, hv[off], jv, jv])
+
+    def matrix(self, x, lam, p) -> sp.csc_matrix:
+        n = self.n_x + self.n_g
+        r, c, v = self.triplets(x, lam, p)
+        return sp.csc_matrix((v, (r, c)), shape=(n, n))
 
     def generators(self, x, p, gauges=()) -> np.ndarray:
         """Columns (n_x x k): directions of the symmetries the NLP leaves ungauged at x: the
@@ -90,14 +103,29 @@ class KKTSystem:
         return np.column_stack(cols) if cols else np.zeros((self.n_x, 0))
 
 
-def bordered(K: sp.spmatrix, columns: list[np.ndarray], rows: list[np.ndarray], corner=None) -> sp.csc_matrix:
-    """[[K, cols], [rows, corner]]: rows and columns given as dense vectors of K's size."""
-    if not columns:
-        return sp.csc_matrix(K)
-    Cc = sp.csc_matrix(np.column_stack(columns))
-    Rr = sp.csr_matrix(np.vstack(rows))
-    D = sp.csr_matrix(corner) if corner is not None else None
-    return sp.bmat([[K, Cc], [Rr, D]], format="csc")
+def augmented(triplets, n: int, columns=(), rows=(), corner=None) -> sp.csc_matrix:
+    """[[K, columns], [rows, corner]] from K's triplets (n x n) and dense border vectors of
+    length n (or longer: the entries past n fall into the corner block), in one assembly."""
+    r, c, v = (list(a) for a in ([t] for t in triplets))
+    k = max(len(columns), len(rows))
+    for j, col in enumerate(columns):
+        nz = np.flatnonzero(col)
+        r.append(nz)
+        c.append(np.full(len(nz), n + j))
+        v.append(col[nz])
+    for i, row in enumerate(rows):
+        nz = np.flatnonzero(row)
+        r.append(np.full(len(nz), n + i))
+        c.append(nz)
+        v.append(row[nz])
+    if corner is not None:
+        corner = np.atleast_2d(np.asarray(corner, float))
+        ci, cj = np.nonzero(corner)
+        r.append(n + ci)
+        c.append(n + cj)
+        v.append(corner[ci, cj])
+    m = n + k
+    return sp.csc_matrix((np.concatenate(v), (np.concatenate(r), np.concatenate(c))), shape=(m, m))
 
 
 def pad(v: np.ndarray, n: int) -> np.ndarray:
@@ -146,9 +174,8 @@ def newton(kkt: KKTSystem, x, lam, p, *, tol: float, max_iter: int = 25, gauges=
             break
         if res > 1e6 * max(first, 1e-300):
             return NewtonResult(x, lam, False, it, res, "Newton diverged")
-        K = kkt.matrix(x, lam, p)
         cols = [pad(G[:, j], n) for j in range(G.shape[1])]
-        M = bordered(K, cols, cols)
+        M = augmented(kkt.triplets(x, lam, p), n, cols, cols)
         rhs = np.concatenate([-F, np.zeros(len(cols))])
         try:
             d = splu(M).solve(rhs)

@@ -67,7 +67,7 @@ class SweepSettings:
 
     @property
     def smallest_step(self) -> float:
-        return self.min_step if self.min_step is not None else 1e-5 * self.first_step
+        return self.min_step if self.min_step is not None else 1e-4 * self.first_step
 
     @property
     def point_limit(self) -> int:
@@ -207,8 +207,12 @@ class Sweeper:
                 self.listener("resumed", self.points[0])
             else:
                 self._accept(self.start())
-            stepper = self._run_arclength if self.s.method == "arclength" else self._run_natural
-            status, message = stepper()
+            if saved is not None and self._crossed(self.points[0].value):
+                status, message = "completed", (f"already at {self.s.param} = {self.points[0].value:.10g}; "
+                                                f"give --to to go further")
+            else:
+                stepper = self._run_arclength if self.s.method == "arclength" else self._run_natural
+                status, message = stepper()
         except KeyboardInterrupt:
             status, message = "interrupted", "interrupted by the user; every point so far is kept"
         except LayoutChanged as e:
@@ -245,13 +249,13 @@ class Sweeper:
 
     def _lost(self, where: float, why: str) -> tuple[str, str]:
         msg = f"lost the branch at {self.s.param} = {where:.10g}: {why}"
-        st = self.points[-1].result.stability if self.points else None
-        if st is not None and st.smallest_eigenvalues and abs(st.smallest_eigenvalues[0]) < 1e-2 * max(
-                1.0, abs(st.smallest_eigenvalues[-1])):
-            msg += "; the lowest eigenvalue is nearly zero there (a fold?)"
-            if self.s.method == "natural":
-                msg += ": method arclength passes folds"
-        msg += f"; every point so far is kept; resume with --resume"
+        lowest = [p.result.stability.smallest_eigenvalues[0] for p in self.points
+                  if p.branch == self.points[-1].branch and p.result.stability.smallest_eigenvalues]
+        if len(lowest) >= 2 and 0 <= lowest[-1] < 0.2 * max(lowest):
+            msg += f"; the lowest eigenvalue has fallen to {lowest[-1]:.3g} there (from {max(lowest):.3g}): a fold?"
+        if self.s.method == "natural":
+            msg += "; method arclength passes folds"
+        msg += "; every point so far is kept; resume with --resume"
         log.warning(msg)
         return "lost", msg
 
@@ -276,8 +280,10 @@ class Sweeper:
             res = solve_variational(scene_v, guess=q_guess, lam_g=A.lam)
             if res.status == "Solved_To_Acceptable_Level":
                 res = polish(scene_v, res)
-            if not res.converged:
-                last_failure = f"Ipopt: {res.status} ({res.message})"
+            jumped = res.converged and self._jumped(prev, A, q_guess, res, v)
+            if not res.converged or jumped:
+                last_failure = (f"Ipopt: {res.status} ({res.message})" if not res.converged else
+                                f"Ipopt converged to a shape far from the predicted one (another branch) at {v:.10g}")
                 step *= 0.5
                 if step < self.s.smallest_step:
                     return self._lost(A.value, last_failure)
@@ -292,6 +298,19 @@ class Sweeper:
             if self._crossed(v):
                 return "completed", f"reached {self.s.param} = {v:.10g}"
             step = self._adapt(step, res.iterations, easy=3, hard=8)
+
+    def _jumped(self, prev: Point | None, A: Point, q_guess, res, v: float) -> bool:
+        """Whether Ipopt left the branch: its answer is further from the secant predictor than
+        the previous step was long, and than the secant slope allows (distances in the
+        arclength metric; near a fold the slope grows, so the step length is the bound)."""
+        if prev is None or prev.branch != A.branch or prev.value == A.value:
+            return False
+        w = self.s.span / np.sqrt(max(1, len(A.result.equilibrium.q)))
+        dist = lambda a, b: w * float(np.linalg.norm(a - b))  # noqa: E731
+        last = dist(A.result.equilibrium.q, prev.result.equilibrium.q)
+        slope = last / abs(A.value - prev.value)
+        off = dist(res.equilibrium.q, q_guess)
+        return off > max(last, 0.5 * abs(v - A.value) * max(1.0, slope))
 
     # -- pseudo-arclength continuation -----------------------------------------------------
     def _run_arclength(self) -> tuple[str, str]:
@@ -310,6 +329,8 @@ class Sweeper:
             c = self.arc.correct(A.x, A.lam, A.value, A.tangent, ds)
             why = c.message
             tB = None
+            if c.converged and self.arc.distance(A, ds, c) > 0.5 * ds:
+                c.converged, why = False, "the corrector went far from the predictor (another branch?)"
             if c.converged:
                 tB = self.arc.tangent(c.x, c.lam, c.v, A.tangent)
                 if self.arc.inner(A.tangent, tB) < 0.8 and ds > self.s.smallest_step * 1.01:
@@ -438,6 +459,9 @@ class Sweeper:
             e = res.equilibrium
             record.update(force=e.force.tolist(), end_moment=e.end_moment.tolist(), energy=e.energy,
                           eigenvalue_nearest_zero=_nearest_zero(res.stability.smallest_eigenvalues))
+            if fold:  # the parameter is stationary along the branch there: tau_v ~ 0
+                t = self.arc.tangent(near.x, near.lam, near.v, A.tangent)
+                record["tangent_parameter"] = t.v
             critical = Point(index=-1, branch=A.branch, value=near.v, arclength=record["arclength"], result=res,
                              iterations=near.iterations, solver="newton", step=0.0,
                              tangent=None)
