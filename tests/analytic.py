@@ -122,7 +122,36 @@ def euler_load(ends: str) -> float:
     }[ends]
 
 
+def _pinned_twist_determinant(kappa: float, follow: float) -> complex:
+    """Linearised straight rod, L = K = 1, no tension, twisting moment M = kappa, lateral
+    displacement w = x + i y held at both pins: i w'' + kappa w' + i s f = c0 (moment
+    balance), with the end couple's lateral part m_perp = follow * kappa * w' at both ends
+    (0: a dead axial couple, Greenhill; 1/2: semi-tangential; 1: tangential). Unknowns of
+    v = w' = C e^{i kappa s} + alpha + beta s: (C, c0, f); returns det of the end conditions."""
+    E = np.exp(1j * kappa)
+    cols = []
+    for C, a, b in np.eye(3):  # a = -i c0, b = -f (K = 1)
+        beta = 1j * b / kappa
+        alpha = -1j * (beta - a) / kappa
+        v0, vL = C + alpha, C * E + alpha + beta
+        integral = C * (E - 1) / (1j * kappa) + alpha + beta / 2  # w(L) - w(0) = 0
+        cols.append([a + 1j * kappa * follow * v0, kappa * follow * (vL - v0) - 1j * b, integral])
+    return np.linalg.det(np.array(cols).T)
+
+
 def twisted_rod_critical_moment(ends: str) -> float:
     """M L/K at which a straight twisted rod without tension loses stability: clamped ends
-    2x with tan x = x (8.98682); ball joints with an axial couple, Greenhill's 2 pi."""
-    return {"clamped": 2 * _tan_root(), "ball-jointed": 2 * np.pi}[ends]
+    2x with tan x = x (8.98682); pins with a dead axial couple, Greenhill's 2 pi (a load with
+    no potential); pins whose couple is semi-tangential (the reaction of an end whose twist
+    is held and whose swing is free, as through a constant-velocity joint), the first root of
+    the determinant of the linearised problem (4.91129)."""
+    if ends == "clamped":
+        return 2 * _tan_root()
+    if ends == "ball-jointed":
+        return 2 * np.pi
+    if ends == "semi-tangential":
+        from scipy.optimize import minimize_scalar
+
+        r = minimize_scalar(lambda k: abs(_pinned_twist_determinant(k, 0.5)), bracket=(4.8, 4.9, 5.0), tol=1e-12)
+        return float(r.x)
+    raise KeyError(ends)

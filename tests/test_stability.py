@@ -201,3 +201,48 @@ def test_stability_can_be_switched_off_and_is_reported_in_plain_words(tmp_path, 
     assert saved["stable"] is False and saved["negative_eigenvalues"] >= 1
     with pytest.raises(rodopt.SceneError, match="solver.stability"):
         build_scene(clamped_clamped(0.8, solver={"stability": "yes"}))
+
+
+def test_twisted_rod_between_joints_that_hold_only_the_twist_semi_tangential_greenhill():
+    """Moment-free pins cannot carry a twisting moment (m3 is constant and vanishes at such
+    ends), and Greenhill's 2 pi belongs to a dead axial couple, which has no potential. The
+    conservative ball joint that transmits torque holds the end's twist and lets it swing
+    (v.q(end) = 0 with v = Q (e3, 0): the swing-twist split of a constant-velocity joint); its
+    reaction couple turns by half the end's tilt, a semi-tangential couple. Scenes have no
+    such end, so the NLP is built by hand here, and the inertia of the same reduced Hessian
+    against the linearised theory, h^2."""
+    from rodopt.continuation.kkt import KKTSystem, newton
+    from rodopt.geometry import quaternion as quat
+    from rodopt.stability.inertia import count_below, orthonormal_rows
+    from rodopt.stability.reduced import _to_scipy
+    from rodopt.variational.mesh import uniform_mesh
+    from rodopt.variational.nlp import Layout, Problem
+
+    def critical(N):
+        layout = Layout(elements=N, clamp_start=False, clamp_end=False, chord=(0, 1), frame_gauges=(0, N))
+        problem, mesh = Problem(layout), uniform_mesh(1.0, N)
+
+        def unstable(phi):
+            v = [quat.multiply(quat.from_rotation_vector([0, 0, a]), [0, 0, 1.0, 0]) for a in (0.0, phi)]
+            p = problem.params.pack({"h": mesh.h, "K": np.ones((3, N)), "uhat": np.zeros((3, N)), "w": np.zeros(3),
+                                     "chord_target": np.zeros(2), "frame_gauge": np.column_stack(v)})
+            straight = quat.from_rotation_vector(np.outer(mesh.nodes * phi, [0, 0, 1.0])).ravel()
+            sol = newton(KKTSystem.of(problem), straight, np.zeros(layout.n_g), p, tol=1e-12)
+            assert sol.converged
+            red = reduced_hessian(problem, sol.x, p, sol.lam)
+            _, J = problem.derivatives["jac_g"](sol.x, p)
+            joints = np.asarray((_to_scipy(J).tocsr()[layout.row_slices()["frame_gauge"]] @ red.basis).todense())
+            return count_below(red.A, orthonormal_rows(np.vstack([red.C, joints])), -1e-9) > 0
+
+        lo, hi = 3.0, 8.0
+        assert not unstable(lo) and unstable(hi)
+        while hi - lo > 1e-9:
+            lo, hi = (lo, 0.5 * (lo + hi)) if unstable(0.5 * (lo + hi)) else (0.5 * (lo + hi), hi)
+        return lo  # -> M L/K as h -> 0: K3 = K = L = 1, and the straight rod twists uniformly
+
+    exact = twisted_rod_critical_moment("semi-tangential")
+    Ns = np.array([16, 32, 64])
+    errors = [abs(critical(int(N)) - exact) / exact for N in Ns]
+    assert errors[-1] < (exact / Ns[-1]) ** 2
+    assert _fitted_order(errors, Ns) == pytest.approx(2, abs=0.15)
+    assert exact < twisted_rod_critical_moment("ball-jointed") < twisted_rod_critical_moment("clamped")

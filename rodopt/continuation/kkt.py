@@ -21,7 +21,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from ..geometry import quaternion as quat
-from ..stability.reduced import _to_scipy, tangent_basis
+from ..stability.reduced import patterns, tangent_basis, triplet_pattern
 from ..stability.symmetries import clamp_axis, counter_spin_theta
 
 _SYSTEMS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -59,15 +59,15 @@ class KKTSystem:
 
     def triplets(self, x, lam, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rows, cols, values) of the symmetric matrix [[Hess L, J^T], [J, 0]]."""
+        cache = patterns(self.problem)
         H = self.problem.derivatives["hess_lag"](x, p, 1.0, lam)
-        hr, hc = H.sparsity().get_triplet()
+        hr, hc = triplet_pattern(H, cache, "hess")
         hv = np.asarray(H.nonzeros(), float)
-        hr, hc = np.asarray(hr), np.asarray(hc)
         off = hr != hc
         _, J = self.problem.derivatives["jac_g"](x, p)
-        jr, jc = J.sparsity().get_triplet()
+        jr, jc = triplet_pattern(J, cache, "jac")
         jv = np.asarray(J.nonzeros(), float)
-        jr, jc = np.asarray(jr) + self.n_x, np.asarray(jc)
+        jr = jr + self.n_x
         rows = np.concatenate([hr, hc[off], jr, jc])
         cols = np.concatenate([hc, hr[off], jc, jr])
         return rows, cols, np.concatenate([hv, hv[off], jv, jv])

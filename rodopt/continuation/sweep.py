@@ -124,6 +124,7 @@ class Sweeper:
         self.bifurcations: list[dict] = []
         self.rows: list[dict] = []
         self.switched = False
+        self.first_row = 0  # rows before this run (a resumed sweep's): max_points counts the new ones
         self.path: ParameterPath | None = None
         self.arc: Arclength | None = None
         self.layout = None
@@ -201,6 +202,7 @@ class Sweeper:
         try:
             if saved is not None:
                 self.rows = list(saved.rows)
+                self.first_row = len(self.rows)
                 self.bifurcations = list(saved.bifurcations)
                 self.switched = any(b.get("switched") for b in self.bifurcations)
                 self.points = [self._resumed(saved.last)]
@@ -266,8 +268,9 @@ class Sweeper:
         last_failure = ""
         while True:
             A = self.points[-1]
-            if len(self.rows) >= self.s.point_limit:
-                return "max_points", f"stopped after {len(self.rows)} points (sweep.max_points)"
+            if len(self.rows) - self.first_row >= self.s.point_limit:
+                return "max_points", (f"stopped after {len(self.rows) - self.first_row} points at {self.s.param} = {A.value:.10g} "
+                                      f"(sweep.max_points); raise it, or the step (sweep.max_step)")
             v = A.value + self.s.direction * step
             if self._crossed(v):
                 v = self.s.to
@@ -324,8 +327,9 @@ class Sweeper:
         ds = float(np.clip(ds, self.s.smallest_step, self.s.largest_step))
         while True:
             A = self.points[-1]
-            if len(self.rows) >= self.s.point_limit:
-                return "max_points", f"stopped after {len(self.rows)} points (sweep.max_points)"
+            if len(self.rows) - self.first_row >= self.s.point_limit:
+                return "max_points", (f"stopped after {len(self.rows) - self.first_row} points at {self.s.param} = {A.value:.10g} "
+                                      f"(sweep.max_points); raise it, or the step (sweep.max_step)")
             c = self.arc.correct(A.x, A.lam, A.value, A.tangent, ds)
             why = c.message
             tB = None

@@ -43,10 +43,28 @@ class ReducedHessian:
         return float(abs(self.A).sum(axis=1).max()) if self.size else 0.0
 
 
-def _to_scipy(M) -> sp.csc_matrix:
-    sparsity = M.sparsity()
-    rows, cols = sparsity.get_triplet()
+def triplet_pattern(M, cache: dict | None = None, key=None) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols) of a CasADi matrix's nonzeros; the patterns of a problem never change,
+    so they are kept in ``cache`` under ``key``."""
+    if cache is not None and key in cache:
+        return cache[key]
+    rows, cols = M.sparsity().get_triplet()
+    out = (np.asarray(rows), np.asarray(cols))
+    if cache is not None:
+        cache[key] = out
+    return out
+
+
+def _to_scipy(M, cache: dict | None = None, key=None) -> sp.csc_matrix:
+    rows, cols = triplet_pattern(M, cache, key)
     return sp.csc_matrix((np.asarray(M.nonzeros(), float), (rows, cols)), shape=M.shape)
+
+
+def patterns(problem) -> dict:
+    """The cache of sparsity patterns kept on a problem."""
+    if getattr(problem, "_triplet_patterns", None) is None:
+        problem._triplet_patterns = {}
+    return problem._triplet_patterns
 
 
 def node_weights(h: np.ndarray) -> np.ndarray:
@@ -69,10 +87,11 @@ def tangent_basis(q: np.ndarray) -> sp.csr_matrix:
 def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.ndarray) -> ReducedHessian:
     """The second variation at a converged point (x, lam_g) of ``problem`` with parameters p."""
     lay: Layout = problem.layout
-    H_upper = _to_scipy(problem.derivatives["hess_lag"](x, p, 1.0, lam_g))
+    cache = patterns(problem)
+    H_upper = _to_scipy(problem.derivatives["hess_lag"](x, p, 1.0, lam_g), cache, "hess")
     H = (H_upper + H_upper.T - sp.diags(H_upper.diagonal())).tocsc()
     _, J = problem.derivatives["jac_g"](x, p)
-    J = _to_scipy(J).tocsr()
+    J = _to_scipy(J, cache, "jac").tocsr()
 
     q = x.reshape(-1, 4)
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
