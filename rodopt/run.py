@@ -19,7 +19,8 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
 
         variational = polish(scene, variational)
     if variational.converged and scene.solver.stability:
-        from .stability import stability_of
+        from .stability import second_opinion, stability_of
 
         variational.stability = stability_of(variational)
+        second_opinion(variational.stability, scene, variational.equilibrium, variational.gauges)
     return Result(scene=scene, variational=variational)

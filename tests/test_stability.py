@@ -246,3 +246,43 @@ def test_twisted_rod_between_joints_that_hold_only_the_twist_semi_tangential_gre
     assert errors[-1] < (exact / Ns[-1]) ** 2
     assert _fitted_order(errors, Ns) == pytest.approx(2, abs=0.15)
     assert exact < twisted_rod_critical_moment("ball-jointed") < twisted_rod_critical_moment("clamped")
+
+
+# -- the Hamiltonian side: conjugate points -----------------------------------------------------
+
+
+@pytest.mark.parametrize("name, mapping", [
+    ("first clamped mode", clamped_clamped(0.5, elements=80)),
+    ("S-shaped second mode", clamped_clamped(0.5, elements=80, initial_guess={"mode": 2})),
+    ("straight, below 4 pi^2", compressed("clamped-clamped", 0.9 * 4 * np.pi**2, 60)),
+    ("straight, above 4 pi^2", compressed("clamped-clamped", 1.1 * 4 * np.pi**2, 60)),
+    ("cantilever above pi^2/4", compressed("clamped-free", 1.2 * np.pi**2 / 4, 60)),
+    ("twisted below", twisted("clamped", 8.5, 60)),
+    ("twisted above", twisted("clamped", 9.4, 60)),
+])
+def test_conjugate_points_agree_with_the_inertia(name, mapping):
+    st = rodopt.solve(build_scene(mapping)).variational.stability
+    c = st.conjugate
+    assert c["applies"] and c["agrees"], (name, c, st.negative_eigenvalues)
+    assert c["count"] == st.negative_eigenvalues
+
+
+def test_first_conjugate_point_of_a_straight_rod_is_where_its_length_would_be_critical():
+    """On a straight rod the start state is exact at any mesh, and the first conjugate point
+    s* is the length at which this load (or twist) would be the critical one."""
+    from analytic import _tan_root
+    from rodopt.stability.conjugate import conjugate_points_of
+
+    x = _tan_root()
+    for ends, root in (("clamped-free", np.pi / 2), ("clamped-clamped", 2 * np.pi), ("clamped-pinned", x)):
+        P = 1.3 * euler_load(ends)
+        scene = build_scene(compressed(ends, P, 40))
+        test = conjugate_points_of(scene, solved(compressed(ends, P, 40)).equilibrium)
+        assert test.points[0]["s"] == pytest.approx(root / np.sqrt(P), rel=1e-8), ends
+        assert test.points[0]["multiplicity"] == 2  # bending in x and in y
+    e = solved(twisted("clamped", 9.4, 40)).equilibrium
+    test = conjugate_points_of(build_scene(twisted("clamped", 9.4, 40)), e)
+    M = e.m[0, 2]  # the twisting moment of the state integrated
+    assert test.points[0]["s"] * M == pytest.approx(twisted_rod_critical_moment("clamped"), rel=1e-8)
+    pinned = rodopt.solve(build_scene(pinned_pinned(0.8, elements=40))).variational.stability.conjugate
+    assert not pinned["applies"] and "symmetry" in pinned["reason"]

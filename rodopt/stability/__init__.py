@@ -42,6 +42,7 @@ class Stability:
     notes: list[str] = field(default_factory=list)
     vectors: np.ndarray | None = None  # theta~ eigenvectors (columns), for mode shapes
     reduced: ReducedHessian | None = None
+    conjugate: dict | None = None  # the Hamiltonian side's second opinion (rodopt.stability.conjugate)
 
     def to_dict(self) -> dict:
         return {
@@ -54,6 +55,7 @@ class Stability:
             "zero_tolerance": self.zero_tolerance,
             "seconds": self.seconds,
             "notes": self.notes,
+            **({"conjugate_points": self.conjugate} if self.conjugate is not None else {}),
         }
 
     def mode(self, j: int = 0) -> np.ndarray:
@@ -72,7 +74,13 @@ class Stability:
         else:
             k = self.negative_eigenvalues
             head = f"UNSTABLE: {k} negative eigenvalue{'s' if k > 1 else ''} of the second variation (Morse index {k})"
-        return f"{head}{zm}; lowest eigenvalues {low}"
+        line = f"{head}{zm}; lowest eigenvalues {low}"
+        c = self.conjugate
+        if c is not None and c.get("applies"):
+            verdict = "agrees" if c["agrees"] else "DISAGREES"
+            line += (f"\n  conjugate-point test (Jacobi equations along the solution) {verdict}: "
+                     f"{c['count']} conjugate point{'s' if c['count'] != 1 else ''} in (0, L)")
+        return line
 
 
 def _material_scale(problem, p: np.ndarray) -> float:
@@ -156,4 +164,19 @@ def stability_at(problem, x, p, lam_g, gauges, *, count: int = 4) -> Stability:
     )
 
 
-__all__ = ["Stability", "stability_of", "stability_at", "negative_count", "InertiaError"]
+def second_opinion(stability: Stability, scene, equilibrium, gauges, *, along: str = "the variational solution") -> dict:
+    """Attach the conjugate-point test (where it applies) and whether it agrees with the inertia."""
+    from .conjugate import conjugate_points_of
+
+    test = conjugate_points_of(scene, equilibrium, gauges=gauges).to_dict()
+    test["along"] = f"integrated from the state at s = 0 of {along}"
+    if test["applies"]:
+        test["agrees"] = test["count"] == stability.negative_eigenvalues
+        if not test["agrees"]:
+            stability.notes.append(f"the conjugate-point test counts {test['count']} conjugate points, the inertia "
+                                   f"{stability.negative_eigenvalues} negative eigenvalues")
+    stability.conjugate = test
+    return test
+
+
+__all__ = ["Stability", "stability_of", "stability_at", "negative_count", "second_opinion", "InertiaError"]
