@@ -10,7 +10,7 @@ import math
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, StrictBool, model_validator
 
 from ..geometry import quaternion as quat
 
@@ -261,6 +261,31 @@ class InitialGuess(Frozen):
     amplitude: Real | None = None
 
 
+def _segments(v: Any):
+    if isinstance(v, str):
+        if v.strip().lower() == "auto":
+            return "auto"
+        raise ValueError(f"expected 'auto' or a whole number >= 1, got {_describe(v)}")
+    n = _count(v)
+    if n < 1:
+        raise ValueError(f"expected 'auto' or a whole number >= 1, got {n}")
+    return n
+
+
+class Hamiltonian(Frozen):
+    """The Hamiltonian shooting cross-check (7.154-7.162), run after a converged variational solve."""
+
+    enabled: StrictBool = True
+    segments: Annotated[Literal["auto"] | int, BeforeValidator(_segments)] = Field(
+        "auto", description="shooting segments: 1 is single shooting; 'auto' follows sinh(L sqrt(|n|/K))"
+    )
+    rtol: Real = Field(1e-14, gt=0, lt=1, description="CVODES relative tolerance (dimensionless states)")
+    atol: Real = Field(1e-14, gt=0)
+    tol: Real = Field(1e-10, gt=0, description="Newton tolerance on the scaled residual")
+    max_newton_iterations: Count = Field(25, ge=0)
+    agreement_factor: Real = Field(10.0, gt=0, description="verdict thresholds, in units of (lambda h)^2")
+
+
 class Scene(Frozen):
     name: str = "scene"
     rod: Rod
@@ -268,6 +293,7 @@ class Scene(Frozen):
     discretisation: Discretisation = Field(default_factory=Discretisation)
     solver: Solver = Field(default_factory=Solver)
     initial_guess: InitialGuess = Field(default_factory=InitialGuess)
+    hamiltonian: Hamiltonian = Field(default_factory=Hamiltonian)
 
     _raw: dict = PrivateAttr(default_factory=dict)
 

@@ -1,0 +1,53 @@
+"""A symmetry the supports do not list: rigid rotation about an axis with a counter-spin.
+
+For an isotropic rod (K1 = K2, u^1 = u^2 = 0) a constant spin of the material frame about d3
+costs nothing. Turning the whole rod by theta about an axis a through p and spinning its
+frame back by -theta leaves a clamp whose d3 lies along a unchanged, so whenever every clamp
+points along a and the held positions and dead loads are invariant under the rotation, the
+equilibria come in one-parameter families (the plane of a buckled clamped-clamped elastica
+between ends on its axis, of a column with an axial load, ...). Its Noether integral is
+    J = (mbar + (r - p) x n).a - m3,
+the difference of the axial moment (7.160) and m3 (isotropic); J = 0 at both ends. Newton
+then needs a gauge (the unknowns at s = 0 kept orthogonal to the orbit) and one end
+condition less (the one J(L) = J(0) already implies).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry import quaternion as quat
+from ..scene.schema import Scene
+from ..scene.supports import _invariance_rows
+
+ALIGNED = 1e-9
+
+
+@dataclass(frozen=True)
+class CounterSpin:
+    axis: np.ndarray  # unit, along d3 of the clamps
+    point: np.ndarray  # a point on the axis
+
+
+def counter_spin(scene: Scene) -> CounterSpin | None:
+    """The rotation-with-counter-spin symmetry of a scene, if it has one."""
+    ends = scene.ends
+    clamps = [np.asarray(e.rotation.quaternion, float) for e in (ends.start, ends.end) if e.clamped]
+    if not scene.rod.isotropic or not clamps:
+        return None
+    axis = quat.d3(clamps[0])
+    axis = axis / np.linalg.norm(axis)
+    if any(np.linalg.norm(quat.d3(Q) / np.linalg.norm(quat.d3(Q)) - axis) > ALIGNED for Q in clamps[1:]):
+        return None
+    rows = _invariance_rows(ends.start, False) + _invariance_rows(ends.end, False)
+    A = np.array(rows) if rows else np.zeros((0, 6))
+    # the translation v that makes omega = axis a free motion, if there is one
+    if A.shape[0] == 0:
+        return CounterSpin(axis=axis, point=np.zeros(3))
+    Aw, Av = A[:, :3], A[:, 3:]
+    v, *_ = np.linalg.lstsq(Av, -Aw @ axis, rcond=None)
+    if np.max(np.abs(Aw @ axis + Av @ v)) > ALIGNED * max(1.0, np.max(np.abs(A))):
+        return None
+    return CounterSpin(axis=axis, point=np.cross(axis, v))

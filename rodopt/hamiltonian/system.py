@@ -1,0 +1,108 @@
+"""The Hamiltonian system (7.154-7.159) of a linearly elastic rod, written once in CasADi SX.
+
+Phase variables x = (r, q, n, nu), 14 numbers. With m_i = nu.B_i q / 2 (7.155) and
+u_i = u^_i + m_i / K_i (7.157),
+    H   = sum_i (m_i^2 / (2 K_i) + u^_i m_i) + n.d3(q)                        (7.158)
+    r'  = d3(q),   q' = 1/2 sum_i u_i B_i q,   n' = 0,
+    nu' = 1/2 sum_i u_i B_i nu - (dd3/dq)^T n                                 (7.159)
+K(s) and u^(s) come in as arguments, so the same expressions serve uniform rods and
+piecewise-linear tables. The system is invariant under the scaling s -> L s, r -> L r,
+n -> (K0/L^2) n, nu -> (K0/L) nu, K -> K0 K, u^ -> u^/L: the shooting integrates it in these
+dimensionless numbers, so that one absolute tolerance fits every component.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from ..geometry import quaternion as quat
+
+STATE = 14
+SLICES = {"r": slice(0, 3), "q": slice(3, 7), "n": slice(7, 10), "nu": slice(10, 14)}
+
+
+def split(x):
+    return tuple(x[SLICES[k]] for k in ("r", "q", "n", "nu"))
+
+
+def d3_sx(q):
+    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
+    return ca.vertcat(2 * (q1 * q3 + q2 * q4), 2 * (q2 * q3 - q1 * q4), -(q1**2) - q2**2 + q3**2 + q4**2)
+
+
+def d3_jacobian_sx(q):
+    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
+    return 2 * ca.vertcat(
+        ca.horzcat(q3, q4, q1, q2),
+        ca.horzcat(-q4, q3, q2, -q1),
+        ca.horzcat(-q1, -q2, q3, q4),
+    )
+
+
+def body_moments_sx(q, nu):
+    """m_i = nu.B_i q / 2 (7.155)."""
+    return ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(ca.DM(Bi), q)) for Bi in quat.B])
+
+
+def fixed_moments_sx(q, nu):
+    """mbar_i = nu.F_i q / 2 (7.160)."""
+    return ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(ca.DM(Fi), q)) for Fi in quat.F])
+
+
+def vector_field_sx(x, K, uhat):
+    """Right-hand side of (7.159) and the Hamiltonian (7.158) at one point."""
+    r, q, n, nu = split(x)
+    m = body_moments_sx(q, nu)
+    u = uhat + m / K
+    Bq = [ca.mtimes(ca.DM(Bi), q) for Bi in quat.B]
+    Bnu = [ca.mtimes(ca.DM(Bi), nu) for Bi in quat.B]
+    dq = 0.5 * (u[0] * Bq[0] + u[1] * Bq[1] + u[2] * Bq[2])
+    dnu = 0.5 * (u[0] * Bnu[0] + u[1] * Bnu[1] + u[2] * Bnu[2]) - ca.mtimes(d3_jacobian_sx(q).T, n)
+    H = ca.sum1(m**2 / (2 * K) + uhat * m) + ca.dot(n, d3_sx(q))
+    return ca.vertcat(d3_sx(q), dq, ca.SX.zeros(3), dnu), H
+
+
+@lru_cache(maxsize=None)
+def functions() -> dict[str, ca.Function]:
+    """SX Functions of (x, K, u^): the vector field, H, and the integrals (7.160-7.162)."""
+    x = ca.SX.sym("x", STATE)
+    K, uhat = ca.SX.sym("K", 3), ca.SX.sym("uhat", 3)
+    f, H = vector_field_sx(x, K, uhat)
+    r, q, n, nu = split(x)
+    m = body_moments_sx(q, nu)
+    integrals = ca.vertcat(n, fixed_moments_sx(q, nu) + ca.cross(r, n), ca.dot(q, q), ca.dot(nu, q) + 2 * ca.dot(r, n), m[2], H)
+    return {
+        "vector_field": ca.Function("hamiltonian_vector_field", [x, K, uhat], [f], ["x", "K", "uhat"], ["dx"]),
+        "hamiltonian": ca.Function("hamiltonian", [x, K, uhat], [H], ["x", "K", "uhat"], ["H"]),
+        "integrals": ca.Function("hamiltonian_integrals", [x, K, uhat], [integrals], ["x", "K", "uhat"], ["I"]),
+    }
+
+
+# Names and row slices of the output of functions()["integrals"].
+INTEGRALS = {"n": slice(0, 3), "moment": slice(3, 6), "q_norm": slice(6, 7), "gauge": slice(7, 8), "m3": slice(8, 9), "H": slice(9, 10)}
+
+
+# -- numpy companions ----------------------------------------------------------------------
+
+
+def body_moments(q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """m_i = nu.B_i q / 2 along a sampled solution, (..., 3)."""
+    return 0.5 * np.einsum("...j,ijl,...l->...i", nu, quat.B, q)
+
+
+def conjugate_from_moments(q: np.ndarray, m: np.ndarray, r: np.ndarray, n: np.ndarray, gauge: float = 0.0) -> np.ndarray:
+    """nu = 2 sum_i m_i B_i q + c q, with c fixed by nu.q + 2 r.n = gauge (7.162)."""
+    q = np.asarray(q, float)
+    qq = np.sum(q * q, -1, keepdims=True)
+    c = (gauge - 2 * np.sum(np.asarray(r) * n, -1, keepdims=True)) / qq
+    return 2 * np.einsum("...i,ijl,...l->...j", m, quat.B, q) + c * q
+
+
+def state(r, q, n, nu) -> np.ndarray:
+    """Phase-space points (..., 14) from their parts."""
+    r, q, nu = (np.asarray(a, float) for a in (r, q, nu))
+    n = np.broadcast_to(np.asarray(n, float), r.shape)
+    return np.concatenate([r, q, n, nu], -1)
