@@ -42,8 +42,15 @@ def load_for_run(args):
 
 
 def write_artifacts(stage, result, args) -> list[str]:
-    """Files besides result.json and the arrays; each writer returns the names it wrote."""
-    return []
+    """Files besides result.json and the arrays; each writer returns the names it wrote.
+    The report goes last: it is built from the files in the stage, and embeds the PNGs
+    listed under result.json's "pictures" by any writer before it."""
+    from ..io.hamiltonian import write_hamiltonian
+    from ..report import write_report
+
+    written = write_hamiltonian(stage, result)
+    written += write_report(stage)
+    return written
 
 
 def summary(result, out) -> list[str]:
@@ -63,8 +70,29 @@ def summary(result, out) -> list[str]:
     ]
     for g in v.gauges:
         lines.append(f"  gauge: {g['symmetry']} removed ({g['kind']})")
-    lines.append(f"  wrote {out}")
+    lines += cross_check_lines(result)
+    lines.append(f"  wrote {out} (report: {out}/report.html)")
     return lines
+
+
+def cross_check_lines(result) -> list[str]:
+    h = result.sections.get("hamiltonian")
+    comp = result.sections.get("comparison") or {}
+    agreement = comp.get("agreement", {})
+    word = agreement.get("verdict")
+    if h is None or word is None:
+        return []
+    if word == "not run":
+        return [f"  Hamiltonian cross-check not run: {agreement.get('reason', '')}"]
+    if word == "cross-check failed":
+        return [f"  Hamiltonian cross-check FAILED: {agreement.get('reason', '')}",
+                "  (the variational answer stands, without a second opinion)"]
+    return [
+        f"  Hamiltonian shooting: {h.status}, {h.segments} segment(s), residual {h.residual:.2e}, {h.seconds:.3f} s",
+        f"  cross-check: {word.upper()}: max |r_var - r_ham| = {comp['max_position_difference']:.3e}, "
+        f"|n_var - n_ham| = {comp['force_difference']:.3e}"
+        + (f" (exceeds: {', '.join(agreement['exceeded'])})" if agreement.get("exceeded") else ""),
+    ]
 
 
 def handle(args) -> int:

@@ -170,7 +170,8 @@ def _equilibrium(scene, sup, scales: Scales, s: np.ndarray, X: np.ndarray, energ
         force=n.copy(),
         energy=energy,
         nu=nu,
-        extras={"total_energy": energy + potential, "shooting_nodes": np.asarray(shooting_s, float)},
+        extras={"total_energy": energy + potential, "shooting_nodes": np.asarray(shooting_s, float),
+                "n_along": x[:, 7:10].copy()},
     )
 
 

@@ -283,7 +283,7 @@ class Hamiltonian(Frozen):
     atol: Real = Field(1e-14, gt=0)
     tol: Real = Field(1e-10, gt=0, description="Newton tolerance on the scaled residual")
     max_newton_iterations: Count = Field(25, ge=0)
-    agreement_factor: Real = Field(10.0, gt=0, description="verdict thresholds, in units of (lambda h)^2")
+    agreement_factor: Real = Field(5.0, gt=0, description="verdict thresholds, in units of (lambda h)^2")
 
 
 class Scene(Frozen):

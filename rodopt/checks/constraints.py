@@ -1,0 +1,35 @@
+"""The constraints |q| = 1, r' = d3 (a unit tangent: inextensibility), q.q' = 0.
+
+Along a Hamiltonian trajectory r' = d3(q) and q' are the flow (7.159): |d3(q)| = |q|^2, and
+q.q' = sum u_i q.B_i q / 2 vanishes by skew-symmetry, so both reduce to the drift of |q|.
+On a discrete solution they are its own discrete forms: |r_k+1 - r_k|/h = 1 and
+(|q_k+1|^2 - |q_k|^2)/(2h) = 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..equilibrium import Equilibrium
+from ..geometry import quaternion as quat
+from ..scene.schema import Rod
+from . import material
+
+
+def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
+    q = eq.q
+    out = {"unit_norm": float(np.max(np.abs(np.linalg.norm(q, axis=-1) - 1)))}
+    if eq.method == "hamiltonian":
+        from ..hamiltonian import system
+
+        K, uhat = material.at(rod, eq.s)
+        X = system.state(eq.r, q, eq.force, eq.nu)
+        dX = np.asarray(system.functions()["vector_field"].map(len(eq.s))(X.T, K.T, uhat.T)).T
+        out["tangent"] = float(np.max(np.abs(np.linalg.norm(dX[:, 0:3], axis=-1) - 1)))
+        out["q_dot_q_prime"] = float(np.max(np.abs(np.sum(q * dX[:, 3:7], -1))))
+    else:
+        h = np.diff(eq.s)
+        out["tangent"] = float(np.max(np.abs(np.linalg.norm(np.diff(eq.r, axis=0), axis=-1) / h - 1)))
+        qq = np.sum(quat.make_continuous(q) ** 2, -1)
+        out["q_dot_q_prime"] = float(np.max(np.abs(np.diff(qq) / (2 * h))))
+    return out

@@ -1,0 +1,21 @@
+"""rodopt report DIR: rebuild DIR/report.html and DIR/report.md from the saved results."""
+
+from __future__ import annotations
+
+
+def register(sub) -> None:
+    p = sub.add_parser("report", help="rebuild the report of a saved run (report.html, report.md)")
+    p.add_argument("directory", help="a run directory written by rodopt run")
+    p.add_argument("--quiet", action="store_true", help="print nothing")
+    p.set_defaults(handler=handle)
+
+
+def handle(args) -> int:
+    from pathlib import Path
+
+    from ..report import write_report
+
+    written = write_report(args.directory)
+    if not args.quiet:
+        print("wrote " + ", ".join(str(Path(args.directory) / name) for name in written))
+    return 0

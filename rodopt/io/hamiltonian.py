@@ -1,0 +1,20 @@
+"""hamiltonian.npz: the shooting solution's arrays (hamiltonian_last_iterate.npz when it failed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .rundir import write_arrays
+
+HAMILTONIAN = "hamiltonian.npz"
+HAMILTONIAN_LAST = "hamiltonian_last_iterate.npz"
+
+
+def write_hamiltonian(stage: Path, result) -> list[str]:
+    h = result.sections.get("hamiltonian")
+    eq = getattr(h, "equilibrium", None)
+    if eq is None:
+        return []
+    name = HAMILTONIAN if h.converged else HAMILTONIAN_LAST
+    write_arrays(Path(stage) / name, eq.arrays())
+    return [name]

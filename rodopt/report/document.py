@@ -1,0 +1,53 @@
+"""A report as a list of blocks, rendered once to HTML and once to Markdown."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Document:
+    title: str
+    blocks: list[tuple] = field(default_factory=list)
+
+    def heading(self, text: str):
+        self.blocks.append(("h2", text))
+
+    def text(self, text: str):
+        self.blocks.append(("p", text))
+
+    def banner(self, level: str, text: str):
+        """level: "good", "warn" or "bad"."""
+        self.blocks.append(("banner", level, text))
+
+    def table(self, headers: list[str], rows: list[list]):
+        self.blocks.append(("table", headers, rows))
+
+    def figure(self, caption: str, png_base64: str):
+        self.blocks.append(("figure", caption, png_base64))
+
+    def preformatted(self, text: str):
+        self.blocks.append(("pre", text))
+
+
+def fmt(x, digits: int = 6) -> str:
+    """Numbers, vectors, None and text in one short form."""
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    if isinstance(x, (float, np.floating)):
+        x = float(x)
+        if not math.isfinite(x):
+            return str(x)
+        return f"{x:.{digits}g}"
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(fmt(v, digits) for v in x) + "]"
+    if isinstance(x, dict):
+        return ", ".join(f"{k}: {fmt(v, digits)}" for k, v in x.items())
+    return str(x)

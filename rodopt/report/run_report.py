@@ -1,0 +1,178 @@
+"""The report of one run: the variational solution, its Hamiltonian cross-check, the verdict."""
+
+from __future__ import annotations
+
+import base64
+import logging
+
+import numpy as np
+
+from . import plots
+from .data import Run, along_s
+from .document import Document, fmt
+
+log = logging.getLogger("rodopt.report")
+
+
+def verdict(run: Run) -> tuple[str, str]:
+    """(level, plain sentence) for the top of the report."""
+    res = run.result
+    v = res.get("variational", {})
+    comp = res.get("comparison", {}) or {}
+    agreement = comp.get("agreement", {}) or {}
+    word = agreement.get("verdict", "not run")
+    N = v.get("elements")
+    if res.get("status") != "converged":
+        return "bad", f"NOT CONVERGED: the variational solve stopped with {v.get('status')} ({v.get('message', '')}). There is no answer."
+    head = f"The variational solution converged ({v.get('status')}, {N} elements)"
+    if word == "agree":
+        t = agreement.get("thresholds", {})
+        return "good", (f"{head}, and the Hamiltonian shooting, an independent solution of the same equations, agrees "
+                        f"within the expected discretisation error: positions differ by at most "
+                        f"{fmt(comp.get('max_position_difference'), 3)} (allowed {fmt(t.get('position'), 3)}), frames by "
+                        f"{fmt(comp.get('max_rotation_difference'), 3)} rad (allowed {fmt(t.get('rotation'), 3)}), the force by "
+                        f"{fmt(comp.get('force_difference'), 3)} (allowed {fmt(t.get('force'), 3)}).")
+    if word == "disagree":
+        return "warn", (f"{head}, but the Hamiltonian solution differs by more than the expected discretisation error in "
+                        f"{', '.join(agreement.get('exceeded', []))}: refine the mesh, or the two are different equilibria.")
+    if word == "cross-check failed":
+        return "bad", (f"{head}, but the Hamiltonian cross-check FAILED ({agreement.get('reason', '')}). "
+                       "The variational answer stands without a second opinion.")
+    return "warn", f"{head}; no Hamiltonian cross-check was run ({agreement.get('reason', 'disabled')})."
+
+
+def _vector_rows(v: dict, h: dict) -> list[list]:
+    rows = []
+    for key, label in [("force", "force n"), ("start_moment", "start moment m(0)"), ("end_moment", "end moment m(L)"),
+                       ("start_position", "start position r(0)"), ("end_position", "end position r(L)"),
+                       ("end_quaternion", "end quaternion q(L)"), ("energy", "elastic energy"),
+                       ("total_energy", "total energy (with loads)")]:
+        a, b = v.get(key), h.get(key)
+        diff = None
+        if a is not None and b is not None:
+            diff = float(np.linalg.norm(np.subtract(a, b)))
+        rows.append([label, fmt(a, 10), fmt(b, 10), fmt(diff, 3)])
+    return rows
+
+
+def _scene_text(run: Run) -> str:
+    from ruamel.yaml import YAML
+    import io
+
+    buf = io.StringIO()
+    yaml = YAML()
+    yaml.default_flow_style = None
+    yaml.dump(run.result.get("scene_input", {}), buf)
+    return buf.getvalue()
+
+
+def _figures(doc: Document, run: Run) -> None:
+    curves = [(lbl, eq) for lbl, eq in (("variational", run.variational), ("hamiltonian", run.hamiltonian)) if eq is not None]
+    if not curves:
+        return
+    doc.heading("Both solutions")
+    doc.figure("Centre line r(s) in three projections; dots mark the ends.", plots.shape([(l, e.r) for l, e in curves]))
+    doc.figure("Strains u_i(s) (body components).", plots.components([(l, e.s, e.u) for l, e in curves], "u"))
+    doc.figure("Body moments m_i(s) = m.d_i.", plots.components([(l, e.s, e.m) for l, e in curves], "m"))
+    extra = along_s(run)
+    if "differences" in extra:
+        d = extra["differences"]
+        doc.heading("Differences along s")
+        doc.figure("|r_var - r_ham| and the angle between the two frames (log scale).",
+                   plots.log_lines([("position |Δr|", d["s"], d["position"]), ("frame angle [rad]", d["s"], d["rotation"]),
+                                    ("moment |Δm|", d["s"], d["moment"]), ("strain |Δu|", d["s"], d["strain"])],
+                                   "variational − Hamiltonian"))
+    series = []
+    for label in ("variational", "hamiltonian"):
+        if f"balance_{label}" in extra:
+            s, body, fixed = extra[f"balance_{label}"]
+            series += [(f"{label}: body (7.145-7.147)", s, body), (f"{label}: fixed (7.127-7.128)", s, fixed)]
+    if series:
+        doc.heading("Balance residuals and integrals")
+        doc.figure("Moment balance residuals along s (variational: centred differences, O(h²); "
+                   "Hamiltonian: the integrated flow, rounding).", plots.log_lines(series, "moment balance residual"))
+    for label in ("variational", "hamiltonian"):
+        drift = extra.get(f"drift_{label}")
+        if drift:
+            s = (run.variational if label == "variational" else run.hamiltonian).s
+            doc.figure(f"Drift |I(s) − I(0)| of the integrals (7.160-7.162) along the {label} solution.",
+                       plots.log_lines([(k, s, v) for k, v in drift.items() if v is not None], f"integral drift ({label})"))
+
+
+def _pictures(doc: Document, run: Run) -> None:
+    names = run.pictures
+    if not names:
+        return
+    doc.heading("Pictures")
+    for name in names:
+        path = run.directory / name
+        if path.suffix.lower() != ".png" or not path.is_file():
+            doc.text(f"{name}: listed in result.json but not a PNG file in {run.directory}")
+            continue
+        doc.figure(name, base64.b64encode(path.read_bytes()).decode("ascii"))
+
+
+def build(run: Run, *, figures: bool = True) -> Document:
+    res = run.result
+    v = res.get("variational", {})
+    h = res.get("hamiltonian", {}) if isinstance(res.get("hamiltonian"), dict) else {}
+    c = res.get("comparison", {}) or {}
+    doc = Document(f"rodopt report: {run.name}")
+    doc.banner(*verdict(run))
+    doc.heading("Results side by side")
+    doc.table(["quantity", "variational", "hamiltonian", "|difference|"], _vector_rows(v, h))
+    if "max_position_difference" in c:
+        t = (c.get("agreement") or {}).get("thresholds", {})
+        doc.table(["comparison", "value", "threshold"], [
+            ["max over s of |r_var − r_ham|", fmt(c["max_position_difference"], 4), fmt(t.get("position"), 3)],
+            ["max over s of the frame angle [rad]", fmt(c["max_rotation_difference"], 4), fmt(t.get("rotation"), 3)],
+            ["|n_var − n_ham|", fmt(c["force_difference"], 4), fmt(t.get("force"), 3)],
+            ["max over s of |m_var − m_ham|", fmt(c.get("max_moment_difference"), 4), "—"],
+        ])
+        doc.text(f"Thresholds: {t.get('basis', '—')}.")
+    doc.heading("Solvers")
+    doc.table(["", "variational (Ipopt)", "hamiltonian (shooting)"], [
+        ["status", fmt(v.get("status")), fmt(h.get("status"))],
+        ["message", fmt(v.get("message")), fmt(h.get("message"))],
+        ["discretisation", f"{v.get('elements')} elements, order {v.get('order', 2)}",
+         f"{h.get('shooting', '—')} shooting, {h.get('segments', '—')} segments, CVODES rtol {fmt((h.get('integrator') or {}).get('rtol'))}"],
+        ["iterations", fmt(v.get("iterations")), fmt(h.get("iterations"))],
+        ["residual", fmt(v.get("residuals")), f"{fmt(h.get('residual'), 3)} (scaled)"],
+        ["seconds", f"{fmt(v.get('seconds'), 3)} (build {fmt(v.get('build_seconds'), 3)}, solve {fmt(v.get('solve_seconds'), 3)})",
+         f"{fmt(h.get('seconds'), 3)} (build {fmt(h.get('build_seconds'), 3)})"],
+        ["gauges / symmetries", fmt([g.get("symmetry") for g in v.get("gauges", [])]), fmt(h.get("symmetries"))],
+    ])
+    if h.get("gauge"):
+        doc.text(f"Gauge of the conjugate ν: {h['gauge']}.")
+    _checks(doc, c)
+    if figures:
+        _figures(doc, run)
+        _pictures(doc, run)
+    doc.heading("Scene")
+    for note in v.get("notes", []):
+        doc.text(note)
+    doc.preformatted(_scene_text(run))
+    doc.text(f"Written by rodopt {res.get('rodopt_version', '?')} from result.json, solution.npz and hamiltonian.npz.")
+    for note in run.notes:
+        doc.text(note)
+    return doc
+
+
+def _checks(doc: Document, c: dict) -> None:
+    if not c.get("balance_residual"):
+        return
+    doc.heading("Checks")
+    br, fr = c.get("balance_residual", {}), c.get("fixed_frame_balance_residual", {})
+    doc.table(["largest residual", "variational", "hamiltonian"], [
+        ["moment balance, body (7.145-7.147)", fmt(br.get("variational"), 3), fmt(br.get("hamiltonian"), 3)],
+        ["moment balance, fixed frame (7.127-7.128)", fmt(fr.get("variational"), 3), fmt(fr.get("hamiltonian"), 3)],
+    ] + [[f"constraint {k}", fmt(((c.get("constraints") or {}).get("variational") or {}).get(k), 3),
+          fmt(((c.get("constraints") or {}).get("hamiltonian") or {}).get(k), 3)]
+         for k in ("unit_norm", "tangent", "q_dot_q_prime")])
+    rows = []
+    for name, d in (c.get("integrals_drift") or {}).items():
+        if d is None:
+            rows.append([name, "does not apply", "does not apply"])
+        else:
+            rows.append([name, fmt(d.get("variational"), 3), fmt(d.get("hamiltonian"), 3)])
+    doc.table(["integral drift max|I(s) − I(0)|", "variational", "hamiltonian"], rows)

@@ -1,0 +1,42 @@
+"""Writing reports next to the runs they describe."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from . import html, markdown
+from .data import read_run
+
+REPORT_HTML, REPORT_MD = "report.html", "report.md"
+COMPARE_HTML, COMPARE_MD = "compare.html", "compare.md"
+
+
+def write_report(directory, *, figures: bool = True) -> list[str]:
+    """DIR/report.html and DIR/report.md from the files saved in DIR; returns the names."""
+    from .run_report import build
+
+    d = Path(directory)
+    doc = build(read_run(d), figures=figures)
+    (d / REPORT_HTML).write_text(html.render(doc))
+    (d / REPORT_MD).write_text(markdown.render(doc, html_name=REPORT_HTML))
+    return [REPORT_HTML, REPORT_MD]
+
+
+def comparison_document(dir_a, dir_b, *, figures: bool = True):
+    from .compare_report import build
+
+    return build(read_run(dir_a), read_run(dir_b), figures=figures)
+
+
+def write_comparison(dir_a, dir_b, out, *, figures: bool = True) -> tuple[str, list[Path]]:
+    """The comparison of two runs as Markdown (returned) and, in out, compare.html/.md."""
+    doc = comparison_document(dir_a, dir_b, figures=figures)
+    md = markdown.render(doc, html_name=COMPARE_HTML)
+    written = []
+    if out is not None:
+        o = Path(out)
+        o.mkdir(parents=True, exist_ok=True)
+        (o / COMPARE_HTML).write_text(html.render(doc))
+        (o / COMPARE_MD).write_text(md)
+        written = [o / COMPARE_HTML, o / COMPARE_MD]
+    return md, written
