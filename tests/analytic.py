@@ -104,3 +104,29 @@ def helix_frames(s: np.ndarray, uhat: np.ndarray, q0=(0.0, 0.0, 0.0, 1.0)) -> di
         out.append(R0 @ (along + rot))
     frames = [R0 @ expm(si * W) for si in np.atleast_1d(s)]
     return {"r": np.array(out), "R": np.array(frames)}
+
+
+def tension_boundary_layer(T: float, beta: float, L: float = 1.0, K: float = 1.0) -> dict:
+    """Cantilever clamped along +z with a dead tip force of size T at the angle beta from z in
+    the x-z plane, in the limit of strong tension (lambda = sqrt(T/K), lambda L >> 1).
+
+    The tangent angle theta(s) from z obeys K theta'' = -T sin(beta - theta); with phi =
+    beta - theta the solution that aligns with the force is the pendulum's separatrix,
+    tan(phi/4) = tan(beta/4) exp(-lambda s), so that m(0) = K theta'(0) = 2 sqrt(K T) sin(beta/2)
+    and, integrating sin theta and cos theta with ds = -dphi / (2 lambda sin(phi/2)),
+        x(L) = L sin(beta) - (2/lambda)(sin(beta) - sin(beta/2)),
+        z(L) = L cos(beta) - (2/lambda)(cos(beta) - cos(beta/2)).
+    The finite rod's m(L) = 0 differs from the separatrix by O(exp(-lambda L))."""
+    lam = np.sqrt(T / K)
+
+    def theta(s):
+        return beta - 4 * np.arctan(np.tan(beta / 4) * np.exp(-lam * np.asarray(s)))
+
+    return {
+        "lambda": lam,
+        "start_moment": 2 * np.sqrt(K * T) * np.sin(beta / 2),
+        "tip": np.array([L * np.sin(beta) - 2 / lam * (np.sin(beta) - np.sin(beta / 2)), 0.0,
+                         L * np.cos(beta) - 2 / lam * (np.cos(beta) - np.cos(beta / 2))]),
+        "theta": theta,
+        "force": T * np.array([np.sin(beta), 0.0, np.cos(beta)]),
+    }

@@ -42,3 +42,26 @@ def cantilever(alpha=1.0, elements=100, L=1.0, K=1.0):
 @pytest.fixture
 def root():
     return ROOT
+
+
+def tension_cantilever(T=2500.0, beta=1.0, elements=400, L=1.0, K=1.0, **extra):
+    """A cantilever in strong tension: L sqrt(T/K) = 50 at the defaults."""
+    import numpy as np
+
+    return {
+        "name": "tension-cantilever",
+        "rod": {"length": L, "stiffness": [K, K, K]},
+        "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
+                 "end": {"force": [float(T * np.sin(beta)), 0.0, float(T * np.cos(beta))]}},
+        "discretisation": {"elements": elements},
+        **extra,
+    }
+
+
+def natural_helix(elements=100, uhat=(2.0, 0.0, 1.5), L=3.0, K=(1.0, 1.3, 0.8)):
+    return {
+        "name": "natural-helix",
+        "rod": {"length": L, "stiffness": list(K), "intrinsic_strains": list(uhat)},
+        "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}},
+        "discretisation": {"elements": elements},
+    }

@@ -113,9 +113,11 @@ class ShootingProblem:
         self.residual_jacobian = ca.Function("shooting_jacobian", [w, p], [F, ca.jacobian(F, w)], ["w", "p"], ["F", "J"])
         self.states = ca.Function("shooting_states", [w, p], [ca.horzcat(*starts), X], ["w", "p"], ["starts", "end"])
 
-    def unknowns(self, start_states: np.ndarray) -> np.ndarray:
-        """w from scaled states at the segment starts, (segments, 14)."""
-        w0 = self.boundary.unknowns_from(start_states[0])
+    @staticmethod
+    def unknowns(boundary: Boundary, start_states: np.ndarray) -> np.ndarray:
+        """w from scaled states at the segment starts, (segments, 14); ``boundary`` carries this
+        scene's numbers (a cached problem only shares their structure)."""
+        w0 = boundary.unknowns_from(start_states[0])
         return np.concatenate([w0, np.ravel(start_states[1:])])
 
 

@@ -246,7 +246,7 @@ def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
     magnitude = max(1.0, float(np.max(np.abs(X0))))
     return Shooting(scene=scene, settings=settings, segments=segments, growth=growth, grid=grid, shooting_s=shooting_s,
                     boundary=boundary, problem=problem, build_seconds=build_seconds, material=material,
-                    p=np.concatenate([boundary.pack(), material.ravel()]), w0=problem.unknowns(X0),
+                    p=np.concatenate([boundary.pack(), material.ravel()]), w0=problem.unknowns(boundary, X0),
                     magnitude=magnitude, scales=scales)
 
 
