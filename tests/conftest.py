@@ -65,3 +65,14 @@ def natural_helix(elements=100, uhat=(2.0, 0.0, 1.5), L=3.0, K=(1.0, 1.3, 0.8)):
         "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}},
         "discretisation": {"elements": elements},
     }
+
+
+# Fuzz tests replay the same examples in CI (a red build must mean a regression, not a new
+# random draw); HYPOTHESIS_PROFILE=explore searches widely.
+import os  # noqa: E402
+
+from hypothesis import settings  # noqa: E402
+
+settings.register_profile("ci", derandomize=True)
+settings.register_profile("explore", max_examples=2000, derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))

@@ -52,7 +52,7 @@ def thresholds(scene: Scene, reference: Equilibrium, factor: float) -> dict:
     from ..hamiltonian.material import scales_of
 
     L = scene.rod.length
-    h = L / scene.discretisation.elements
+    h = float(np.max(np.diff(reference.s)))  # the coarsest element of a graded mesh
     lam = wavenumber(scene, reference)
     eps = factor * (lam * h) ** 2
     sc = scales_of(scene.rod)
