@@ -4,9 +4,9 @@ The arc [0, L] is cut into intervals at the shooting nodes and at the breakpoint
 material tables; on each interval the dimensionless flow is one CVODES call over
 tau in [0, 1] (s = a + tau h), the material linear in tau. Segment k > 0 starts from an
 unknown state x_k (14 numbers): the residual is
-    [ x_k - Phi_k(x_{k-1}) for every interior node ;  end conditions(Phi(x_{M-1})) ]
-and the Jacobian is CasADi's derivative of that graph: CVODES forward sensitivities, not
-finite differences. A problem is built once per structure (boundary layout, intervals,
+    [ Phi_{k-1}(x_{k-1}) - x_k for every interior node ;  end conditions(Phi(x_{M-1})) ]
+and its Jacobian is assembled from the intervals' sensitivity matrices, which CVODES
+integrates with the flow (forward sensitivities, not finite differences). A problem is built once per structure (boundary layout, intervals,
 segments, tolerances) and called with the numbers.
 """
 
@@ -19,6 +19,7 @@ from functools import cached_property
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sp
 
 from . import system
 from .boundary import Boundary
@@ -70,7 +71,12 @@ class Structure:
 
 
 class ShootingProblem:
-    """The residual and Jacobian of one structure as CasADi Functions of (w, p)."""
+    """The residual and its Jacobian for one structure, as numbers from CasADi Functions.
+
+    The flow of an interval and its 14 x 14 sensitivity matrix come from one CVODES call with
+    forward sensitivities; the block-bidiagonal multiple-shooting Jacobian is assembled from
+    them, d x(0)/d w0 and d(end conditions)/d x(L), so the cost is one forward-sensitivity
+    integration of the arc, whatever the number of segments."""
 
     def __init__(self, structure: Structure, boundary: Boundary):
         t0 = time.perf_counter()
@@ -78,40 +84,84 @@ class ShootingProblem:
         self.boundary = boundary
         self.flow = ca.integrator("interval_flow", "cvodes", interval_dae(), 0.0, 1.0,
                                   integrator_options(structure.rtol, structure.atol))
-        self._build()
+        x = ca.MX.sym("x", system.STATE)
+        pm = ca.MX.sym("p", MATERIAL)
+        xf = self.flow(x0=x, p=pm)["xf"]
+        self.flow_jacobian = ca.Function("interval_flow_jacobian", [x, pm], [xf, ca.jacobian(xf, x)])
+        w0 = ca.MX.sym("w0", boundary.n_unknowns)
+        pb = ca.MX.sym("pb", Boundary.param_size())
+        x0 = boundary.initial_state(w0, pb)
+        self.start = ca.Function("shooting_start", [w0, pb], [x0, ca.jacobian(x0, w0)])
+        xL = ca.MX.sym("xL", system.STATE)
+        C = boundary.conditions(xL, pb)
+        self.end = ca.Function("shooting_end", [xL, pb], [C, ca.jacobian(C, xL)])
         self.build_seconds = time.perf_counter() - t0
 
     @property
     def n_w(self) -> int:
         return self.boundary.n_unknowns + system.STATE * (self.structure.segments - 1)
 
-    @property
-    def n_p(self) -> int:
-        return Boundary.param_size() + MATERIAL * self.structure.intervals
-
-    def _build(self) -> None:
-        st, bd = self.structure, self.boundary
-        w = ca.MX.sym("w", self.n_w)
-        p = ca.MX.sym("p", self.n_p)
+    def _split(self, w, p):
+        d0 = self.boundary.n_unknowns
         pb = p[: Boundary.param_size()]
-        mat = ca.reshape(p[Boundary.param_size():], MATERIAL, st.intervals)
-        d0 = bd.n_unknowns
-        X = bd.initial_state(w[:d0], pb)
-        starts, residual = [], []
-        segment = 0
-        for j in range(st.intervals):
-            if j > 0 and j in st.segment_starts:
+        mat = np.reshape(p[Boundary.param_size():], (self.structure.intervals, MATERIAL))
+        nodes = np.reshape(w[d0:], (-1, system.STATE))
+        return w[:d0], nodes, pb, mat
+
+    def _sweep(self, w, p, jacobians: bool):
+        """Integrate every interval; returns interval start states, the residual pieces and,
+        with jacobians, the chained sensitivities of each segment."""
+        w0, nodes, pb, mat = self._split(np.asarray(w, float), np.asarray(p, float))
+        out = self.start(w0, pb)
+        X = np.asarray(out[0]).ravel()
+        dX0 = np.asarray(out[1]).reshape(system.STATE, -1)
+        starts, gaps, chains = [], [], []
+        segment, S = 0, np.eye(system.STATE)
+        for j in range(self.structure.intervals):
+            if j > 0 and j in self.structure.segment_starts:
+                gaps.append(X - nodes[segment])
+                chains.append(S)
+                X, S = nodes[segment].copy(), np.eye(system.STATE)
                 segment += 1
-                xk = w[d0 + system.STATE * (segment - 1): d0 + system.STATE * segment]
-                residual.append(X - xk)
-                X = xk
             starts.append(X)
-            X = self.flow(x0=X, p=mat[:, j])["xf"]
-        residual.append(bd.conditions(X, pb))
-        F = ca.vertcat(*residual)
-        self.residual = ca.Function("shooting_residual", [w, p], [F], ["w", "p"], ["F"])
-        self.residual_jacobian = ca.Function("shooting_jacobian", [w, p], [F, ca.jacobian(F, w)], ["w", "p"], ["F", "J"])
-        self.states = ca.Function("shooting_states", [w, p], [ca.horzcat(*starts), X], ["w", "p"], ["starts", "end"])
+            if jacobians:
+                xf, Jf = self.flow_jacobian(X, mat[j])
+                X, S = np.asarray(xf).ravel(), np.asarray(Jf) @ S
+            else:
+                X = np.asarray(self.flow(x0=X, p=mat[j])["xf"]).ravel()
+            if not np.all(np.isfinite(X)):
+                raise RuntimeError("the integrated flow is not finite")
+        chains.append(S)
+        C, dC = self.end(X, pb)
+        return np.array(starts), X, gaps, chains, np.asarray(C).ravel(), np.asarray(dC).reshape(-1, system.STATE), dX0
+
+    def residual(self, w, p) -> np.ndarray:
+        _, _, gaps, _, C, _, _ = self._sweep(w, p, False)
+        return np.concatenate(gaps + [C])
+
+    def residual_jacobian(self, w, p):
+        """(F, sparse J) with rows: continuity gaps of the interior nodes, then end conditions."""
+        _, _, gaps, chains, C, dC, dX0 = self._sweep(w, p, True)
+        M, n, d0 = self.structure.segments, system.STATE, self.boundary.n_unknowns
+        blocks = [[None] * M for _ in range(M)]
+        first = chains[0] @ dX0  # d x(s_1^-) / d w0
+        for k in range(M - 1):  # gap k: Phi_k(x_k) - x_{k+1}
+            blocks[k][k] = sp.csr_matrix(first if k == 0 else chains[k])
+            blocks[k][k + 1] = -sp.identity(n, format="csr")
+        blocks[M - 1][M - 1] = sp.csr_matrix(dC @ (first if M == 1 else chains[M - 1]))
+        # columns: w0 (d0) then the interior node states
+        widths = [d0] + [n] * (M - 1)
+        heights = [n] * (M - 1) + [len(C)]
+        for k in range(M):
+            for c in range(M):
+                if blocks[k][c] is None and (k == c or k + 1 == c):
+                    blocks[k][c] = sp.csr_matrix((heights[k], widths[c]))
+        J = sp.bmat(blocks, format="csc")
+        return np.concatenate(gaps + [C]), J
+
+    def states(self, w, p):
+        starts, X, *_ = self._sweep(w, p, False)
+        return starts.T, X
 
     @staticmethod
     def unknowns(boundary: Boundary, start_states: np.ndarray) -> np.ndarray:

@@ -211,11 +211,11 @@ class Shooting:
     scales: Scales
 
     def residual(self, w) -> np.ndarray:
-        return np.asarray(self.problem.residual(w, self.p)).ravel() / self.magnitude
+        return self.problem.residual(w, self.p) / self.magnitude
 
     def residual_jacobian(self, w):
         F, J = self.problem.residual_jacobian(w, self.p)
-        return np.asarray(F).ravel() / self.magnitude, J.sparse() / self.magnitude
+        return F / self.magnitude, J / self.magnitude
 
 
 def _settings(scene: Scene, options: dict) -> dict:
