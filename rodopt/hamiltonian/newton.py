@@ -28,8 +28,9 @@ class NewtonOutcome:
     iterations: int
     status: str
     history: list[float] = field(default_factory=list)
-    condition: float = float("nan")  # 2-norm condition number of the last Jacobian
+    condition: float = float("nan")  # 1-norm condition number of the last Jacobian
     detail: str = ""
+    minimum_norm_steps: int = 0  # steps taken by least squares where LU's did not reduce F
 
     @property
     def converged(self) -> bool:
@@ -48,6 +49,15 @@ def _solve(J, F) -> np.ndarray:
     with np.errstate(all="ignore"):
         lu = spla.splu(sp.csc_matrix(J))
         return lu.solve(F)
+
+
+def _minimum_norm(J, F) -> np.ndarray | None:
+    """The least-squares step of smallest norm, for a numerically singular J (an ungauged
+    family of equilibria): it moves across the family, not along it."""
+    if J.shape[0] > 2000:
+        return None
+    with np.errstate(all="ignore"):
+        return np.linalg.lstsq(J.toarray() if sp.issparse(J) else J, F, rcond=1e-11)[0]
 
 
 def condition(J) -> float:
@@ -76,6 +86,16 @@ def _polish(fun, w, F, J, res, cond):
     return (trial, rt, cond) if np.isfinite(rt) and rt < res else (w, res, cond)
 
 
+def _try(fun, w, step, res, t=1.0):
+    """(accepted, trial point, its residual) for the Armijo test on max|F|."""
+    trial = w + step
+    try:
+        rt = _norm(fun(trial))
+    except RuntimeError:
+        rt = float("inf")
+    return bool(np.isfinite(rt) and rt <= (1 - 1e-4 * t) * res), trial, rt
+
+
 def newton(
     fun: Callable[[np.ndarray], np.ndarray],
     fun_jac: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
@@ -94,41 +114,50 @@ def newton(
     res = _norm(F)
     history = [res]
     cond = float("nan")
+    minimum_norm = 0
+
+    def outcome(status, it, detail="", condition_=None):
+        return NewtonOutcome(w, res, it, status, history, cond if condition_ is None else condition_, detail, minimum_norm)
+
     for it in range(max_iterations + 1):
         if not np.isfinite(res):
-            return NewtonOutcome(w, res, it, INTEGRATION_FAILED, history, cond, "the integrated flow is not finite")
+            return outcome(INTEGRATION_FAILED, it, "the integrated flow is not finite")
         if res <= tol:
             w, res, cond = _polish(fun, w, F, J, res, condition(J))
             history.append(res)
-            return NewtonOutcome(w, res, it, CONVERGED, history, cond)
+            return outcome(CONVERGED, it)
         if it == max_iterations:
             break
         try:
             step = -_solve(J, F)
         except RuntimeError:  # SuperLU: exactly singular
-            return NewtonOutcome(w, res, it, SINGULAR, history, float("inf"), "the Newton matrix is singular")
+            step = _minimum_norm(J, -F)
+            if step is None:
+                return outcome(SINGULAR, it, "the Newton matrix is singular", float("inf"))
         if not np.all(np.isfinite(step)):
-            return NewtonOutcome(w, res, it, SINGULAR, history, float("inf"), "the Newton step is not finite")
+            return outcome(SINGULAR, it, "the Newton step is not finite", float("inf"))
+        ok, trial, rt = _try(fun, w, step, res)
+        if not ok:  # a nearly singular matrix (an ungauged family) spoils the LU step
+            alternative = _minimum_norm(J, -F)
+            if alternative is not None:
+                ok, trial2, rt2 = _try(fun, w, alternative, res)
+                if ok:
+                    trial, rt = trial2, rt2
+                    minimum_norm += 1
         t = 1.0
-        while True:
-            trial = w + t * step
-            try:
-                Ft = fun(trial)
-                rt = _norm(Ft)
-            except RuntimeError:
-                rt = float("inf")
-            if np.isfinite(rt) and rt <= (1 - 1e-4 * t) * res:
-                break
+        while not ok:
             t *= 0.5
             if t < MIN_STEP:
-                return NewtonOutcome(w, res, it, LINE_SEARCH_FAILED, history, condition(J),
-                                     f"no step of length >= {MIN_STEP:g} reduces the residual {res:.3e}")
+                return outcome(LINE_SEARCH_FAILED, it, f"no step of length >= {MIN_STEP:g} reduces the residual {res:.3e}",
+                               condition(J))
+            ok, trial, rt = _try(fun, w, t * step, res, t)
         w = trial
         try:
             F, J = fun_jac(w)
         except RuntimeError as e:
-            return NewtonOutcome(w, rt, it + 1, INTEGRATION_FAILED, history, cond, str(e).splitlines()[0])
+            res = rt
+            return outcome(INTEGRATION_FAILED, it + 1, str(e).splitlines()[0])
         res = _norm(F)
         history.append(res)
         log.debug("  Newton %d: residual %.3e (step %.3g)", it + 1, res, t)
-    return NewtonOutcome(w, res, max_iterations, MAX_ITERATIONS, history, condition(J))
+    return outcome(MAX_ITERATIONS, max_iterations, condition_=condition(J))

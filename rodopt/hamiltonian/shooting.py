@@ -44,6 +44,20 @@ def interval_dae(quadrature: bool = False) -> dict:
     return dae
 
 
+def variational_dae() -> dict:
+    """The flow with its forward sensitivities: (x, S) with S' = (df/dx) S, S(0) = I, so that
+    S(1) = dPhi/dx(0) to the integrator's tolerance. Written out symbolically, one CVODES call
+    integrates both (CasADi's own derivative of an integrator call costs 20x more here)."""
+    dae = interval_dae()
+    x, f = dae["x"], dae["ode"]
+    S = ca.SX.sym("S", system.STATE, system.STATE)
+    return {"x": ca.vertcat(x, ca.vec(S)), "t": dae["t"], "p": dae["p"],
+            "ode": ca.vertcat(f, ca.vec(ca.mtimes(ca.jacobian(f, x), S)))}
+
+
+IDENTITY = np.eye(system.STATE).ravel(order="F")
+
+
 def integrator_options(rtol: float, atol: float) -> dict:
     # Adams: the flow is not stiff, and at tight tolerances it takes fewer steps than BDF.
     return {
@@ -52,7 +66,6 @@ def integrator_options(rtol: float, atol: float) -> dict:
         "max_num_steps": 200000,
         "linear_multistep_method": "adams",
         "nonlinear_solver_iteration": "functional",
-        "fsens_err_con": True,
         "print_stats": False,
     }
 
@@ -73,8 +86,8 @@ class Structure:
 class ShootingProblem:
     """The residual and its Jacobian for one structure, as numbers from CasADi Functions.
 
-    The flow of an interval and its 14 x 14 sensitivity matrix come from one CVODES call with
-    forward sensitivities; the block-bidiagonal multiple-shooting Jacobian is assembled from
+    The flow of an interval and its 14 x 14 sensitivity matrix come from one CVODES call on
+    the flow and its variational equations (forward sensitivities); the block-bidiagonal multiple-shooting Jacobian is assembled from
     them, d x(0)/d w0 and d(end conditions)/d x(L), so the cost is one forward-sensitivity
     integration of the arc, whatever the number of segments."""
 
@@ -84,10 +97,8 @@ class ShootingProblem:
         self.boundary = boundary
         self.flow = ca.integrator("interval_flow", "cvodes", interval_dae(), 0.0, 1.0,
                                   integrator_options(structure.rtol, structure.atol))
-        x = ca.MX.sym("x", system.STATE)
-        pm = ca.MX.sym("p", MATERIAL)
-        xf = self.flow(x0=x, p=pm)["xf"]
-        self.flow_jacobian = ca.Function("interval_flow_jacobian", [x, pm], [xf, ca.jacobian(xf, x)])
+        self.sensitivity = ca.integrator("interval_sensitivity", "cvodes", variational_dae(), 0.0, 1.0,
+                                         integrator_options(structure.rtol, structure.atol))
         w0 = ca.MX.sym("w0", boundary.n_unknowns)
         pb = ca.MX.sym("pb", Boundary.param_size())
         x0 = boundary.initial_state(w0, pb)
@@ -125,8 +136,8 @@ class ShootingProblem:
                 segment += 1
             starts.append(X)
             if jacobians:
-                xf, Jf = self.flow_jacobian(X, mat[j])
-                X, S = np.asarray(xf).ravel(), np.asarray(Jf) @ S
+                xf = np.asarray(self.sensitivity(x0=np.r_[X, IDENTITY], p=mat[j])["xf"]).ravel()
+                X, S = xf[: system.STATE], xf[system.STATE:].reshape(system.STATE, system.STATE, order="F") @ S
             else:
                 X = np.asarray(self.flow(x0=X, p=mat[j])["xf"]).ravel()
             if not np.all(np.isfinite(X)):
@@ -193,7 +204,6 @@ class Sampler:
 
     def __init__(self, rtol: float, atol: float):
         self.options = integrator_options(rtol, atol)
-        self.options.pop("fsens_err_con")
         self._cache: dict = {}
 
     def _integrator(self, grid: tuple[float, ...]):

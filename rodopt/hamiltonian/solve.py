@@ -59,6 +59,7 @@ class HamiltonianResult:
     symmetries: tuple[str, ...] = ()
     history: list[float] = field(default_factory=list)
     scales: Scales | None = None
+    minimum_norm_steps: int = 0
 
     @property
     def shooting(self) -> str:
@@ -78,6 +79,7 @@ class HamiltonianResult:
             "boundary_residual": self.boundary_residual,
             "residual_history": self.history,
             "jacobian_condition": self.condition,
+            "minimum_norm_steps": self.minimum_norm_steps,
             "tension_parameter": self.tension_parameter,
             "seconds": self.seconds,
             "build_seconds": self.build_seconds,
@@ -297,6 +299,9 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
     if converged and boundary_residual and max(boundary_residual.values()) > allowed:
         converged, status = False, "boundary_conditions_not_met"
     message = _message(outcome, sh.segments, sh.growth)
+    if converged and outcome.condition > 1e13:
+        message += (f"; the Newton matrix is numerically singular (condition {outcome.condition:.1e}): this equilibrium "
+                    "lies on a family that the gauges do not remove, and the shooting returned the member nearest the start")
     if status == WRONG_BRANCH:
         message = ("not converged: q(L) = -Q, the end clamp turned by a further 2 pi (a different literal angle, "
                    "a different equilibrium); start closer to the intended one")
@@ -325,4 +330,5 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
         symmetries=boundary.symmetries,
         history=outcome.history,
         scales=scales,
+        minimum_norm_steps=outcome.minimum_norm_steps,
     )
