@@ -119,3 +119,12 @@ def test_unknown_option_is_refused():
     v = solve_variational(scene)
     with pytest.raises(TypeError, match="segmnts"):
         solve_hamiltonian(scene, v.equilibrium, segmnts=2)
+
+
+def test_disagreement_beyond_the_thresholds_is_a_verdict_not_a_status():
+    """Thresholds far below the mesh error: the verdict says disagree and names what exceeded,
+    the variational answer keeps its status."""
+    d = rodopt.solve(build_scene(cantilever(2.0, elements=40) | {"hamiltonian": {"agreement_factor": 1e-6}})).to_dict()
+    assert d["status"] == "converged" and d["hamiltonian"]["status"] == "converged"
+    assert d["cross_check"] == "disagree"
+    assert set(d["comparison"]["agreement"]["exceeded"]) == {"position", "rotation"}  # n = F: no force difference

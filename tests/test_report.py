@@ -101,3 +101,15 @@ def test_report_says_when_the_cross_check_failed(tmp_path):
     assert "hamiltonian_last_iterate.npz" in written
     html = (tmp_path / "r" / "report.html").read_text()
     assert "Hamiltonian cross-check FAILED" in html
+
+
+def test_unconverged_variational_run_reports_no_answer(tmp_path):
+    scene = tmp_path / "f.yaml"
+    scene.write_text(SCENE.replace("end: {force: [2.0, 0, 0]}", "end: {position: [0, 0, 0.5], rotation: identity}")
+                     + "solver: {max_iter: 1}\n")
+    assert main(["run", str(scene), "--out", str(tmp_path / "f"), "--quiet"]) == 3
+    md = (tmp_path / "f" / "report.md").read_text()
+    assert "NOT CONVERGED" in md and "There is no answer" in md
+    assert not (tmp_path / "f" / "hamiltonian.npz").exists()
+    d = json.loads((tmp_path / "f" / "result.json").read_text())
+    assert d["hamiltonian"]["status"] == "not run" and d["cross_check"] == "not run"
