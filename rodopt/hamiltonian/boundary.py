@@ -147,7 +147,7 @@ class Boundary:
     def conditions(self, xL, p):
         """The end conditions at s = L (CasADi expressions), n_conditions rows."""
         P = self.unpack(p)
-        r, q, n, nu = xL[0:3], xL[3:7], xL[7:10], xL[10:14]
+        r, q, nu = xL[0:3], xL[3:7], xL[10:14]
         rows = [r[j] - P["r_end"][j] for j in self.held_end]
         if self.end_clamped:
             rows += [ca.dot(ca.mtimes(ca.DM(Bi), P["q_end"]), q) for Bi in quat.B]
@@ -220,7 +220,7 @@ def _counter_spin_gauge(b: Boundary, cs: CounterSpin, scales: Scales, x0: np.nda
     g = np.concatenate(g)
     # linearised J(L) = J(0) = 0: (n x a).dr + (a x mbar).theta = 0 at a clamped end,
     # (a - d3).mbar = 0 at a moment-free one
-    rL, qL, nL, nuL = xL[0:3], xL[3:7], xL[7:10], xL[10:14]
+    qL, nL, nuL = xL[3:7], xL[7:10], xL[10:14]
     mbar = 0.5 * np.einsum("j,ijl,l->i", nuL, quat.F, qL)
     y = [np.cross(nL, a)[list(b.held_end)]]
     if b.end_clamped:

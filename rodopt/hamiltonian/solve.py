@@ -148,7 +148,8 @@ def _sample(problem, w, p, nodes, material, samples_scaled, sampler: Sampler):
     for j in range(len(nodes) - 1):
         here = np.nonzero(owner == j)[0]
         a, b = nodes[j], nodes[j + 1]
-        taus = np.clip((samples_scaled[here] - a) / (b - a), 0.0, 1.0)
+        # tau in (0, 1]: a sample on a node belongs to the interval it ends
+        taus = np.clip((samples_scaled[here] - a) / (b - a), 1e-14, 1.0)
         xs, e = sampler.interval(starts[:, j], material[j], taus)
         out[here] = xs.T
         energy += e
@@ -275,7 +276,8 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
     t_start = time.perf_counter()
     sh = set_up(scene, start, **options)
     settings, boundary, grid, scales = sh.settings, sh.boundary, sh.grid, sh.scales
-    samples = np.asarray(options.get("samples", start.s), float)
+    samples = options.get("samples")
+    samples = np.asarray(start.s if samples is None else samples, float)
     sup = supports_of(scene)
     outcome = nt.newton(sh.residual, sh.residual_jacobian, sh.w0, tol=float(settings["tol"]),
                         max_iterations=int(settings["max_newton_iterations"]))

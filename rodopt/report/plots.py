@@ -72,8 +72,12 @@ def log_lines(series: list[tuple[str, np.ndarray, np.ndarray]], title: str, ylab
         style = dict(STYLES[k % len(STYLES)])
         style["lw"] = 1.3
         ax.semilogy(s, v, label=label, **style)
-    if values:
-        lo, hi = min(float(np.min(v)) for v in values), max(float(np.max(v)) for v in values)
+    positive = [v[v > FLOOR] for v in values if np.any(v > FLOOR)]
+    if positive:
+        # the bulk of each curve decides the range: an exact zero at a clamped end would
+        # otherwise stretch the axis down to the floor
+        lo = max(FLOOR, min(float(np.percentile(v, 2)) for v in positive) / 10)
+        hi = max(float(np.max(v)) for v in positive)
         ax.set_ylim(10 ** np.floor(np.log10(lo)), 10 ** np.ceil(np.log10(max(hi, lo * 10))))
     ax.yaxis.set_major_locator(LogLocator(numticks=8))
     ax.yaxis.set_minor_locator(NullLocator())
