@@ -10,7 +10,7 @@ import math
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, StrictBool, field_validator, model_validator
 
 from ..geometry import quaternion as quat
 
@@ -261,6 +261,74 @@ class InitialGuess(Frozen):
     amplitude: Real | None = None
 
 
+def _pixels(v: Any):
+    if not isinstance(v, (list, tuple)) or len(v) != 2:
+        raise ValueError(f"expected [width, height] in pixels, got {_describe(v)}")
+    out = tuple(_count(x) for x in v)
+    if not all(16 <= x <= 8192 for x in out):
+        raise ValueError(f"expected pixel counts between 16 and 8192, got {list(out)}")
+    return out
+
+
+def _colour(v: Any):
+    from matplotlib.colors import to_hex  # lazily, and only when a colour is given
+
+    try:
+        return to_hex(v if isinstance(v, str) else tuple(v))
+    except (ValueError, TypeError):
+        raise ValueError(f"expected a colour name, '#rrggbb' or [r, g, b] in 0..1, got {_describe(v)}") from None
+
+
+def _colormap(v: Any):
+    if v is None:
+        return None
+    import matplotlib  # lazily, and only when a colormap is given
+
+    if not isinstance(v, str) or v not in matplotlib.colormaps:
+        close = __import__("difflib").get_close_matches(str(v), list(matplotlib.colormaps), n=1)
+        raise ValueError(f"unknown colormap {_describe(v)}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    return v
+
+
+View = Literal["iso", "xy", "xz", "yz"]
+ColourField = Literal[
+    "bending_moment", "twist", "twisting_moment", "curvature", "moment", "arc_length",
+    "u1", "u2", "u3", "m1", "m2", "m3", "none",
+]  # fmt: skip
+
+
+class Render(Frozen):
+    """Pictures of the solved rod (rodopt.render); every key optional."""
+
+    enabled: StrictBool = True
+    size: Annotated[tuple[int, int], BeforeValidator(_pixels)] = (800, 600)  # width, height of each view
+    views: tuple[View, ...] = ("iso", "xy", "xz", "yz")
+    panel: StrictBool = True  # the views side by side in one more image
+    field: ColourField = "bending_moment"  # what colours the tube
+    colormap: Annotated[str | None, BeforeValidator(_colormap)] = None  # default: viridis, or coolwarm for signed fields
+    background: Annotated[str, BeforeValidator(_colour)] = "#ffffff"
+    amplify: Real | Literal["auto"] = Field(1.0, description="factor on the difference of two overlaid shapes")
+    radius: Real | None = Field(None, gt=0, description="tube radius in length units (default: from the frame size)")
+
+    @field_validator("views")
+    @classmethod
+    def _views(cls, v):
+        if not v:
+            raise ValueError("expected at least one of iso, xy, xz, yz")
+        if len(set(v)) != len(v):
+            raise ValueError(f"each view at most once, got {list(v)}")
+        return v
+
+    @field_validator("amplify", mode="before")
+    @classmethod
+    def _amplify(cls, v):
+        if v == "auto":
+            return v
+        if not _real(v) > 0:
+            raise ValueError(f"expected a positive number or 'auto', got {v}")
+        return v
+
+
 class Scene(Frozen):
     name: str = "scene"
     rod: Rod
@@ -268,6 +336,7 @@ class Scene(Frozen):
     discretisation: Discretisation = Field(default_factory=Discretisation)
     solver: Solver = Field(default_factory=Solver)
     initial_guess: InitialGuess = Field(default_factory=InitialGuess)
+    render: Render = Field(default_factory=Render)
 
     _raw: dict = PrivateAttr(default_factory=dict)
 
