@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import logging
 import time
 from importlib import resources
@@ -18,6 +19,8 @@ def register(sub) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace the files of an earlier run in --out")
     p.add_argument("--elements", type=int, help="override discretisation.elements")
     p.add_argument("--quiet", action="store_true", help="no progress or summary, only errors")
+    p.add_argument("--render", action=argparse.BooleanOptionalAction, default=None,
+                   help="draw the pictures and rod.vtp (default: the scene's render.enabled, true)")  # fmt: skip
     p.set_defaults(handler=handle)
 
 
@@ -43,7 +46,9 @@ def load_for_run(args):
 
 def write_artifacts(stage, result, args) -> list[str]:
     """Files besides result.json and the arrays; each writer returns the names it wrote."""
-    return []
+    from ..render.outputs import render_run
+
+    return render_run(stage, result, enabled=getattr(args, "render", None))
 
 
 def summary(result, out) -> list[str]:

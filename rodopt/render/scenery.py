@@ -1,0 +1,113 @@
+"""What a picture shows besides the rod: how each end is held, and what acts on it there.
+
+The external force on the rod at s = L is n and at s = 0 it is -n; the external couple is
+m(L) at s = L and -m(0) at s = 0 (n, m: the force and moment of the s+ side on the s- side,
+7.127-7.128). These hold whatever the supports are, so a bare solution.npz gets its arrows
+right too; only the kind of each end (clamped, pinned, ...) needs the scene.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..equilibrium import Equilibrium
+
+# A load below this share of its natural unit (K/L^2 for forces, K/L for couples) is the
+# round-off of a zero (a free end's n, a moment-free end's m) and is not drawn.
+NEGLIGIBLE = 1e-7
+
+
+@dataclass(frozen=True)
+class EndMark:
+    where: str  # "start" (s = 0) or "end" (s = L)
+    point: np.ndarray
+    kind: str  # clamped, pinned (position held), guided (some components held), free, unknown
+    frame: np.ndarray  # 3x3, columns d1, d2, d3 of the rod at this end
+    outward: np.ndarray  # unit tangent pointing out of the rod: -d3 at s = 0, d3 at s = L
+    free_axes: tuple[int, ...] = ()  # position components a guided end may slide along
+
+
+@dataclass(frozen=True)
+class Load:
+    where: str
+    point: np.ndarray
+    vector: np.ndarray  # fixed frame
+    kind: str  # "force" or "moment"
+    source: str  # "load", "reaction", "load+reaction", or "" when the scene is unknown
+    outward: np.ndarray
+
+    @property
+    def magnitude(self) -> float:
+        return float(np.linalg.norm(self.vector))
+
+    @property
+    def label(self) -> str:
+        """F a load, R a reaction, F+R both (a partly held end), M a couple; F where unknown."""
+        if self.kind == "moment":
+            symbol = "M"
+        else:
+            symbol = {"reaction": "R", "load+reaction": "F+R"}.get(self.source, "F")
+        return f"{symbol} = {self.magnitude:.3g}"
+
+
+def mean_stiffness(eq: Equilibrium, scene=None) -> float:
+    if scene is not None:
+        return float(np.mean(scene.rod.stiffness.sample(np.asarray(eq.s))))
+    K = eq.extras.get("K_mid")
+    return float(np.mean(K)) if isinstance(K, np.ndarray) and K.size else 1.0
+
+
+def _length(eq: Equilibrium) -> float:
+    return float(eq.s[-1] - eq.s[0]) or 1.0
+
+
+def end_marks(eq: Equilibrium, scene=None) -> list[EndMark]:
+    D = eq.directors
+    marks = []
+    for where, k, sign in (("start", 0, -1.0), ("end", -1, 1.0)):
+        kind, free = "unknown", ()
+        if scene is not None:
+            end = getattr(scene.ends, where)
+            held = end.held
+            free = tuple(j for j in range(3) if not held[j])
+            if end.clamped:
+                kind = "clamped"
+            elif all(held):
+                kind = "pinned"
+            elif any(held):
+                kind = "guided"
+            else:
+                kind = "free"
+            if all(held) or not any(held):
+                free = ()  # rails only where some components are held and others are not
+        marks.append(EndMark(where, np.asarray(eq.r[k], float), kind, D[k], sign * D[k][:, 2], free))
+    return marks
+
+
+def _source(end, kind: str) -> str:
+    if end is None:
+        return ""
+    if kind == "moment":
+        return "reaction"  # a couple acts only where the frame is clamped (no dead couples)
+    held = end.held
+    if all(held):
+        return "reaction"
+    if any(held):
+        return "load+reaction" if end.force is not None and any(end.force) else "reaction"
+    return "load"
+
+
+def end_loads(eq: Equilibrium, scene=None) -> list[Load]:
+    """The force and couple the supports and loads apply at each end, where they are not zero."""
+    K, L = mean_stiffness(eq, scene), _length(eq)
+    D = eq.directors
+    M = eq.moment_fixed
+    out = []
+    for where, k, sign in (("start", 0, -1.0), ("end", -1, 1.0)):
+        end = None if scene is None else getattr(scene.ends, where)
+        for kind, vector, unit in (("force", sign * eq.force, K / L**2), ("moment", sign * M[k], K / L)):
+            if np.linalg.norm(vector) > NEGLIGIBLE * unit:
+                out.append(Load(where, np.asarray(eq.r[k], float), np.asarray(vector, float), kind, _source(end, kind), sign * D[k][:, 2]))
+    return out

@@ -1,0 +1,207 @@
+"""Pictures of a rod from the isometric and the three axis views, and a panel of them."""
+
+from __future__ import annotations
+
+import logging
+import textwrap
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .draw import Picture, pyvista
+from .framing import REGION, VIEWS, Camera, frame, nice_length
+
+log = logging.getLogger("rodopt.render")
+
+
+LINE = 2.0  # a text line's height in pixels per point of font size (measured: 1.9)
+BANNER = "#c0392b"
+
+
+def text_colour(background: str) -> str:
+    from matplotlib.colors import to_rgb
+
+    r, g, b = to_rgb(background)
+    return "#000000" if 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5 else "#ffffff"
+
+
+def font_size(height: int) -> int:
+    return max(7, round(height / 40))
+
+
+class Canvas:
+    """One off-screen plotter that draws a picture from several cameras."""
+
+    def __init__(self, size: tuple[int, int], background: str = "#ffffff"):
+        pv = pyvista()
+        self.size = tuple(int(x) for x in size)
+        self.background = background
+        self.ink = text_colour(background)
+        self.plotter = pv.Plotter(off_screen=True, window_size=list(self.size))
+        self.plotter.set_background(background)
+        self.plotter.enable_parallel_projection()
+        self.plotter.enable_anti_aliasing("ssaa")
+        self._header_actors = 0
+
+    def show(self, picture: Picture, *, title: str = "", banner: str = "") -> None:
+        """Replace what is drawn by ``picture`` (the camera is set by ``shoot``)."""
+        p, fs = self.plotter, font_size(self.size[1])
+        p.clear_actors()  # meshes, labels, texts and the colour bar of the last picture
+        p.scalar_bars.clear()
+        notes = list(picture.notes)
+        for item in picture.items:
+            kw = dict(smooth_shading=True, opacity=item.opacity, specular=0.2)
+            if item.scalars is not None:
+                lim = picture.limits
+                label = picture.colours.label
+                # the bar's title is centred over it, in the right margin: shrink it to fit, or
+                # name the field in the header where even that is too small to read
+                title_fs = min(fs, int(0.27 * self.size[0] / (0.9 * len(label))))
+                if title_fs < 7:
+                    notes.insert(0, f"colour: {label}")
+                    label, title_fs = "", fs
+                bar = dict(
+                    title=label, vertical=True, position_x=0.84, position_y=0.14, width=0.05, height=0.64,
+                    fmt="%.3g", n_labels=5, title_font_size=title_fs, label_font_size=round(0.85 * fs), color=self.ink, bold=False,
+                )  # fmt: skip
+                p.add_mesh(item.mesh, scalars=item.scalars, cmap=picture.colormap, clim=(lim.low, lim.high), scalar_bar_args=bar, **kw)
+            else:
+                p.add_mesh(item.mesh, color=item.colour, **kw)
+        for point, text, colour in picture.labels:
+            p.add_point_labels(
+                np.atleast_2d(point), [text], font_size=fs, text_color=colour, shape=None, show_points=False,
+                always_visible=True, bold=False,
+            )  # fmt: skip
+        self.title, self.banner = title, banner
+        small = max(6, round(0.8 * fs))
+        width = max(20, int(0.96 * self.size[0] / (0.95 * small)))  # characters per line, roughly
+        self.notes = [ln for note in notes for ln in textwrap.wrap(note, width)]
+        if not getattr(self, "_axes", False):
+            p.add_axes(interactive=False, color=self.ink, line_width=2, viewport=(0.0, 0.0, 0.16, 0.16))
+            self._axes = True
+
+    def header(self, view_title: str = "") -> list[tuple[str, int, str]]:
+        """Lines above the drawing: (text, font size, colour)."""
+        fs = font_size(self.size[1])
+        small = max(6, round(0.8 * fs))
+        lines = [(f"{self.title}{': ' if self.title and view_title else ''}{view_title}", fs, self.ink)]
+        if self.banner:
+            lines.append((self.banner, fs, BANNER))
+        return lines + [(note, small, self.ink) for note in self.notes]
+
+    def header_height(self) -> float:
+        """Pixels the header takes at the top of the image."""
+        return 0.04 * self.size[1] + sum(LINE * size for _, size, _ in self.header("x"))
+
+    def shoot(self, camera: Camera, title: str) -> np.ndarray:
+        """The image seen by ``camera``, with ``title`` and a scale bar, as (height, width, 3) uint8."""
+        p, (W, H) = self.plotter, self.size
+        fs = font_size(H)
+        p.camera_position = camera.as_pyvista()
+        p.camera.parallel_scale = camera.parallel_scale
+        p.renderer.ResetCameraClippingRange()
+        y = H - 0.02 * H
+        for k, (text, size, colour) in enumerate(self.header(title)):
+            y -= LINE * size
+            p.add_text(text, position=(int(0.02 * W), int(y)), font_size=size, color=colour, name=f"header-{k}")
+        for k in range(len(self.header(title)), self._header_actors):
+            p.remove_actor(f"header-{k}")
+        self._header_actors = max(self._header_actors, len(self.header(title)))
+        self._scale_bar(2 * camera.parallel_scale / H, fs)
+        return p.screenshot(return_img=True)
+
+    def _scale_bar(self, per_pixel: float, fs: int) -> None:
+        from vtkmodules.vtkCommonCore import vtkPoints
+        from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
+        from vtkmodules.vtkRenderingCore import vtkActor2D, vtkPolyDataMapper2D
+
+        p, (W, H) = self.plotter, self.size
+        length = nice_length(0.2 * W * per_pixel)
+        px = length / per_pixel
+        x0, y0, tick = 0.2 * W, 0.06 * H, 0.012 * H
+        pts = vtkPoints()
+        for x, y in ((x0, y0 + tick), (x0, y0), (x0 + px, y0), (x0 + px, y0 + tick)):
+            pts.InsertNextPoint(x, y, 0)
+        cells = vtkCellArray()
+        cells.InsertNextCell(4)
+        for k in range(4):
+            cells.InsertCellPoint(k)
+        poly = vtkPolyData()
+        poly.SetPoints(pts)
+        poly.SetLines(cells)
+        mapper = vtkPolyDataMapper2D()
+        mapper.SetInputData(poly)
+        if getattr(self, "_bar", None) is not None:
+            p.renderer.RemoveActor(self._bar)
+        self._bar = vtkActor2D()
+        self._bar.SetMapper(mapper)
+        self._bar.GetProperty().SetColor(*pyvista().Color(self.ink).float_rgb)
+        self._bar.GetProperty().SetLineWidth(max(1, round(H / 300)))
+        p.renderer.AddActor(self._bar)
+        p.add_text(f"{length:g}", position=(int(x0 + px + 0.01 * W), int(y0 - 0.3 * fs)), font_size=fs, color=self.ink, name="scale")
+
+    def close(self) -> None:
+        self.plotter.close()
+
+
+def panel(images: list[np.ndarray], background: str) -> np.ndarray:
+    """The images side by side: one row for two, two rows of two for three or four."""
+    from matplotlib.colors import to_rgb
+
+    h, w, _ = images[0].shape
+    cols = 1 if len(images) == 1 else 2
+    rows = -(-len(images) // cols)
+    out = np.empty((rows * h, cols * w, 3), np.uint8)
+    out[:] = (np.array(to_rgb(background)) * 255).round().astype(np.uint8)
+    for k, img in enumerate(images):
+        i, j = divmod(k, cols)
+        out[i * h : (i + 1) * h, j * w : (j + 1) * w] = img
+    return out
+
+
+def save_png(image: np.ndarray, path: Path) -> None:
+    from PIL import Image
+
+    Image.fromarray(image).save(path)
+
+
+@dataclass
+class Rendered:
+    files: list[str] = field(default_factory=list)  # names relative to the output directory
+    seconds: dict[str, float] = field(default_factory=dict)  # per file
+
+
+def render_views(
+    picture: Picture, directory: Path, *, views, size, background="#ffffff", panel_too=True, prefix="rod", title="", banner=""
+) -> Rendered:
+    """``prefix``_<view>.png for each view and ``prefix``_panel.png, into ``directory``."""
+    directory = Path(directory)
+    out = Rendered()
+    t0 = time.perf_counter()
+    canvas = Canvas(size, background)
+    try:
+        canvas.show(picture, title=title, banner=banner)
+        top = 1 - canvas.header_height() / size[1]  # the drawing stays below the header
+        cameras = frame(picture.points(), views, size, region=(*REGION[:3], top))
+        images = []
+        for view in views:
+            t = time.perf_counter()
+            img = canvas.shoot(cameras[view], VIEWS[view][2])
+            name = f"{prefix}_{view}.png"
+            save_png(img, directory / name)
+            images.append(img)
+            out.files.append(name)
+            # the first image also pays for the window and the OpenGL context
+            out.seconds[name] = time.perf_counter() - (t0 if len(images) == 1 else t)
+    finally:
+        canvas.close()
+    if panel_too and len(images) > 1:
+        t = time.perf_counter()
+        name = f"{prefix}_panel.png"
+        save_png(panel(images, background), directory / name)
+        out.files.append(name)
+        out.seconds[name] = time.perf_counter() - t
+    log.debug("rendered %s in %.2f s", ", ".join(out.files), time.perf_counter() - t0)
+    return out
