@@ -346,3 +346,45 @@ def test_render_section_defaults_and_errors():
     for bad, where in [({"size": [0, 10]}, "render.size"), ({"fild": "twist"}, "render.fild"), ({"colormap": "virdis"}, "render.colormap"), ({"views": ["iso", "iso"]}, "render.views")]:
         with pytest.raises(rodopt.SceneError, match=where.replace(".", r"\.")):
             rodopt.load_scene({**cantilever(), "render": bad})
+
+
+def test_run_overlays_the_hamiltonian_shape_when_there_is_one(tmp_path, backend):
+    """The hook draws result.sections['hamiltonian'] over the variational shape (issue 3)."""
+    import dataclasses
+
+    from rodopt.io.rundir import write_result
+    from rodopt.render.outputs import render_run
+    from rodopt.render.overlay import difference
+
+    scene = rodopt.load_scene({**cantilever(2.0, elements=20), "render": {"size": [160, 120], "views": ["iso"], "amplify": "auto"}})
+    result = rodopt.solve(scene)
+    other = dataclasses.replace(rodopt.solve(scene.with_elements(60)).equilibrium, method="hamiltonian")
+
+    class Section:  # what a result section looks like: its equilibrium, and its result.json part
+        equilibrium = other
+
+        def to_dict(self):
+            return {"status": "converged"}
+
+    result.sections["hamiltonian"] = Section()
+    write_result(tmp_path, result)
+    files = render_run(tmp_path, result)
+    on_disk = json.loads((tmp_path / "result.json").read_text())
+    assert on_disk["pictures"] == ["rod_iso.png", "overlay_iso.png"] and set(on_disk["pictures"]) <= set(files)
+    expected = difference(result.equilibrium, other, "auto")[0]
+    assert on_disk["render"]["overlay"] == {"of": ["variational", "hamiltonian"], "max_distance": expected.max_distance, "amplify": expected.amplify}
+    assert expected.amplify > 1  # a difference too small to see is drawn larger, and says so
+
+
+def test_animation_as_mp4_where_imageio_ffmpeg_is_installed(tmp_path, backend):
+    ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    from rodopt.render import animate
+
+    scene = rodopt.load_scene({**cantilever(0.5, elements=20), "render": {"size": [121, 91]}})
+    eqs = [rodopt.solve(scene.replace("ends.end.force[0]", a)).equilibrium for a in (0.5, 2.0, 5.0, 9.0)]
+    animate(eqs, tmp_path / "sweep.mp4", scene=scene, fps=5)
+    frames = ffmpeg.read_frames(str(tmp_path / "sweep.mp4"))
+    meta = next(frames)
+    assert meta["size"] == (122, 92) and sum(1 for _ in frames) == 4  # padded to even sizes for yuv420p
+    with pytest.raises(ValueError, match=".gif or .mp4"):
+        animate(eqs, tmp_path / "sweep.avi", scene=scene)

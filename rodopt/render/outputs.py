@@ -121,7 +121,8 @@ def render_run(stage: Path, result, *, enabled: bool | None = None) -> list[str]
         log.warning("no pictures: %s", report.unavailable)
     else:
         total = sum(v for k, v in report.seconds.items() if k.endswith(".png"))
-        log.info("rendered %d pictures with %s in %.2f s", len(report.pictures), report.backend, total)
+        n = len(report.pictures)
+        log.info("rendered %d picture%s with %s in %.2f s", n, "" if n == 1 else "s", report.backend, total)
     result.sections["pictures"] = report.pictures
     result.sections["render"] = report.to_dict()
     write_json(stage / RESULT, result.to_dict())

@@ -86,17 +86,17 @@ def end_marks(eq: Equilibrium, scene=None) -> list[EndMark]:
     return marks
 
 
-def _source(end, kind: str) -> str:
+def _source(end, kind: str, vector: np.ndarray, negligible: float) -> str:
+    """Whether the supports (held components: a reaction) or the loads (free components with a
+    dead force) apply this force; a couple acts only where the frame is clamped (a reaction)."""
     if end is None:
         return ""
     if kind == "moment":
-        return "reaction"  # a couple acts only where the frame is clamped (no dead couples)
-    held = end.held
-    if all(held):
         return "reaction"
-    if any(held):
-        return "load+reaction" if end.force is not None and any(end.force) else "reaction"
-    return "load"
+    held = np.array(end.held)
+    reaction = np.linalg.norm(vector[held]) > negligible
+    load = np.linalg.norm(vector[~held]) > negligible
+    return "load+reaction" if reaction and load else "reaction" if reaction else "load"
 
 
 def end_loads(eq: Equilibrium, scene=None) -> list[Load]:
@@ -109,5 +109,6 @@ def end_loads(eq: Equilibrium, scene=None) -> list[Load]:
         end = None if scene is None else getattr(scene.ends, where)
         for kind, vector, unit in (("force", sign * eq.force, K / L**2), ("moment", sign * M[k], K / L)):
             if np.linalg.norm(vector) > NEGLIGIBLE * unit:
-                out.append(Load(where, np.asarray(eq.r[k], float), np.asarray(vector, float), kind, _source(end, kind), sign * D[k][:, 2]))
+                source = _source(end, kind, vector, NEGLIGIBLE * unit)
+                out.append(Load(where, np.asarray(eq.r[k], float), np.asarray(vector, float), kind, source, sign * D[k][:, 2]))
     return out

@@ -42,7 +42,7 @@ class Canvas:
         self.plotter = pv.Plotter(off_screen=True, window_size=list(self.size))
         self.plotter.set_background(background)
         self.plotter.enable_parallel_projection()
-        self.plotter.enable_anti_aliasing("ssaa")
+        self.plotter.enable_anti_aliasing("msaa", multi_samples=4)
         self._header_actors = 0
 
     def show(self, picture: Picture, *, title: str = "", banner: str = "") -> None:
@@ -79,7 +79,7 @@ class Canvas:
         width = max(20, int(0.96 * self.size[0] / (0.95 * small)))  # characters per line, roughly
         self.notes = [ln for note in notes for ln in textwrap.wrap(note, width)]
         if not getattr(self, "_axes", False):
-            p.add_axes(interactive=False, color=self.ink, line_width=2, viewport=(0.0, 0.0, 0.16, 0.16))
+            p.add_axes(interactive=False, color=self.ink, line_width=2, viewport=(0.86, 0.0, 1.0, 0.14))  # under the colour bar
             self._axes = True
 
     def header(self, view_title: str = "") -> list[tuple[str, int, str]]:
@@ -93,7 +93,8 @@ class Canvas:
 
     def header_height(self) -> float:
         """Pixels the header takes at the top of the image."""
-        return 0.04 * self.size[1] + sum(LINE * size for _, size, _ in self.header("x"))
+        fs = font_size(self.size[1])  # and half a label's height: labels are centred on their points
+        return 0.04 * self.size[1] + sum(LINE * size for _, size, _ in self.header("x")) + 0.5 * LINE * fs
 
     def shoot(self, camera: Camera, title: str) -> np.ndarray:
         """The image seen by ``camera``, with ``title`` and a scale bar, as (height, width, 3) uint8."""
@@ -120,7 +121,7 @@ class Canvas:
         p, (W, H) = self.plotter, self.size
         length = nice_length(0.2 * W * per_pixel)
         px = length / per_pixel
-        x0, y0, tick = 0.2 * W, 0.06 * H, 0.012 * H
+        x0, y0, tick = 0.03 * W, 0.05 * H, 0.012 * H
         pts = vtkPoints()
         for x, y in ((x0, y0 + tick), (x0, y0), (x0 + px, y0), (x0 + px, y0 + tick)):
             pts.InsertNextPoint(x, y, 0)
