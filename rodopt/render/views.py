@@ -79,7 +79,7 @@ class Canvas:
         width = max(20, int(0.96 * self.size[0] / (0.95 * small)))  # characters per line, roughly
         self.notes = [ln for note in notes for ln in textwrap.wrap(note, width)]
         if not getattr(self, "_axes", False):
-            p.add_axes(interactive=False, color=self.ink, line_width=2, viewport=(0.86, 0.0, 1.0, 0.14))  # under the colour bar
+            p.add_axes(interactive=False, color=self.ink, line_width=2, viewport=(0.84, 0.0, 0.98, 0.14))  # under the colour bar
             self._axes = True
 
     def header(self, view_title: str = "") -> list[tuple[str, int, str]]:
