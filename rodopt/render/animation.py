@@ -17,7 +17,7 @@ from .draw import RADIUS, extent, load_scales, rod_picture
 from .fields import colour_field, limits
 from .framing import VIEWS, frame
 from .scenery import end_loads, mean_stiffness
-from .views import REGION, Canvas
+from .views import REGION, Canvas, header_height, plan_notes
 
 log = logging.getLogger("rodopt.render")
 
@@ -88,15 +88,12 @@ def animate(
         for e in eqs
     ]  # fmt: skip
     titles = titles or [f"{k + 1} / {len(eqs)}" for k in range(len(eqs))]
+    header = max(header_height(options.size, "", plan_notes(p, options.size)[0]) for p in pictures)
+    top = 1 - header / options.size[1]
+    camera = frame(np.vstack([p.points() for p in pictures]), [view], options.size, region=(*REGION[:3], top))[view]
     canvas = Canvas(options.size, options.background)
     images = []
     try:
-        header = 0.0
-        for pic, title in zip(pictures, titles):
-            canvas.show(pic, title=title)
-            header = max(header, canvas.header_height())
-        top = 1 - header / options.size[1]
-        camera = frame(np.vstack([p.points() for p in pictures]), [view], options.size, region=(*REGION[:3], top))[view]
         for pic, title in zip(pictures, titles):
             canvas.show(pic, title=title)
             images.append(canvas.shoot(camera, VIEWS[view][2]))

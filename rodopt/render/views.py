@@ -31,6 +31,42 @@ def font_size(height: int) -> int:
     return max(7, round(height / 40))
 
 
+def plan_notes(picture: Picture, size) -> tuple[list[str], str, int]:
+    """The header's note lines (wrapped), and the colour bar's title and its font size."""
+    W, H = size
+    fs = font_size(H)
+    notes = list(picture.notes)
+    label, title_fs = "", fs
+    if picture.colours is not None and not picture.limits.constant:
+        label = picture.colours.label
+        # the bar's title is centred over it, in the right margin: shrink it to fit, or name
+        # the field in the header where even that would be too small to read
+        title_fs = min(fs, int(0.27 * W / (0.9 * len(label))))
+        if title_fs < 7:
+            notes.insert(0, f"colour: {label}")
+            label, title_fs = "", fs
+    small = max(6, round(0.8 * fs))
+    width = max(20, int(0.96 * W / (0.95 * small)))  # characters per line, roughly
+    return [ln for note in notes for ln in textwrap.wrap(note, width)], label, title_fs
+
+
+def header_lines(size, title: str, view_title: str, banner: str, notes: list[str]) -> list[tuple[str, int, str]]:
+    """Lines above the drawing: (text, font size, colour); ink is filled in by the canvas."""
+    fs = font_size(size[1])
+    small = max(6, round(0.8 * fs))
+    lines = [(f"{title}{': ' if title and view_title else ''}{view_title}", fs, "")]
+    if banner:
+        lines.append((banner, fs, BANNER))
+    return lines + [(note, small, "") for note in notes]
+
+
+def header_height(size, banner: str, notes: list[str]) -> float:
+    """Pixels the header takes at the top of an image, and half a label's height (labels are
+    centred on their points)."""
+    H = size[1]
+    return 0.04 * H + sum(LINE * s for _, s, _ in header_lines(size, "x", "x", banner, notes)) + 0.5 * LINE * font_size(H)
+
+
 class Canvas:
     """One off-screen plotter that draws a picture from several cameras."""
 
@@ -50,21 +86,14 @@ class Canvas:
         p, fs = self.plotter, font_size(self.size[1])
         p.clear_actors()  # meshes, labels, texts and the colour bar of the last picture
         p.scalar_bars.clear()
-        notes = list(picture.notes)
+        self.notes, bar_title, bar_fs = plan_notes(picture, self.size)
         for item in picture.items:
-            kw = dict(smooth_shading=True, opacity=item.opacity, specular=0.2)
+            kw = dict(smooth_shading=True, opacity=item.opacity, specular=0.2, render=False)
             if item.scalars is not None:
                 lim = picture.limits
-                label = picture.colours.label
-                # the bar's title is centred over it, in the right margin: shrink it to fit, or
-                # name the field in the header where even that is too small to read
-                title_fs = min(fs, int(0.27 * self.size[0] / (0.9 * len(label))))
-                if title_fs < 7:
-                    notes.insert(0, f"colour: {label}")
-                    label, title_fs = "", fs
                 bar = dict(
-                    title=label, vertical=True, position_x=0.84, position_y=0.14, width=0.05, height=0.64,
-                    fmt="%.3g", n_labels=5, title_font_size=title_fs, label_font_size=round(0.85 * fs), color=self.ink, bold=False,
+                    title=bar_title, vertical=True, position_x=0.84, position_y=0.14, width=0.05, height=0.64,
+                    fmt="%.3g", n_labels=5, title_font_size=bar_fs, label_font_size=round(0.85 * fs), color=self.ink, bold=False,
                 )  # fmt: skip
                 p.add_mesh(item.mesh, scalars=item.scalars, cmap=picture.colormap, clim=(lim.low, lim.high), scalar_bar_args=bar, **kw)
             else:
@@ -72,29 +101,15 @@ class Canvas:
         for point, text, colour in picture.labels:
             p.add_point_labels(
                 np.atleast_2d(point), [text], font_size=fs, text_color=colour, shape=None, show_points=False,
-                always_visible=True, bold=False,
+                always_visible=True, bold=False, render=False,
             )  # fmt: skip
         self.title, self.banner = title, banner
-        small = max(6, round(0.8 * fs))
-        width = max(20, int(0.96 * self.size[0] / (0.95 * small)))  # characters per line, roughly
-        self.notes = [ln for note in notes for ln in textwrap.wrap(note, width)]
         if not getattr(self, "_axes", False):
             p.add_axes(interactive=False, color=self.ink, line_width=2, viewport=(0.84, 0.0, 0.98, 0.14))  # under the colour bar
             self._axes = True
 
     def header(self, view_title: str = "") -> list[tuple[str, int, str]]:
-        """Lines above the drawing: (text, font size, colour)."""
-        fs = font_size(self.size[1])
-        small = max(6, round(0.8 * fs))
-        lines = [(f"{self.title}{': ' if self.title and view_title else ''}{view_title}", fs, self.ink)]
-        if self.banner:
-            lines.append((self.banner, fs, BANNER))
-        return lines + [(note, small, self.ink) for note in self.notes]
-
-    def header_height(self) -> float:
-        """Pixels the header takes at the top of the image."""
-        fs = font_size(self.size[1])  # and half a label's height: labels are centred on their points
-        return 0.04 * self.size[1] + sum(LINE * size for _, size, _ in self.header("x")) + 0.5 * LINE * fs
+        return [(text, s, colour or self.ink) for text, s, colour in header_lines(self.size, self.title, view_title, self.banner, self.notes)]
 
     def shoot(self, camera: Camera, title: str) -> np.ndarray:
         """The image seen by ``camera``, with ``title`` and a scale bar, as (height, width, 3) uint8."""
@@ -106,11 +121,12 @@ class Canvas:
         y = H - 0.02 * H
         for k, (text, size, colour) in enumerate(self.header(title)):
             y -= LINE * size
-            p.add_text(text, position=(int(0.02 * W), int(y)), font_size=size, color=colour, name=f"header-{k}")
+            p.add_text(text, position=(int(0.02 * W), int(y)), font_size=size, color=colour, name=f"header-{k}", render=False)
         for k in range(len(self.header(title)), self._header_actors):
-            p.remove_actor(f"header-{k}")
+            p.remove_actor(f"header-{k}", render=False)
         self._header_actors = max(self._header_actors, len(self.header(title)))
         self._scale_bar(2 * camera.parallel_scale / H, fs)
+        p.render()  # nothing above renders by itself (each would cost a frame)
         return p.screenshot(return_img=True)
 
     def _scale_bar(self, per_pixel: float, fs: int) -> None:
@@ -141,7 +157,7 @@ class Canvas:
         self._bar.GetProperty().SetColor(*pyvista().Color(self.ink).float_rgb)
         self._bar.GetProperty().SetLineWidth(max(1, round(H / 300)))
         p.renderer.AddActor(self._bar)
-        p.add_text(f"{length:g}", position=(int(x0 + px + 0.01 * W), int(y0 - 0.3 * fs)), font_size=fs, color=self.ink, name="scale")
+        p.add_text(f"{length:g}", position=(int(x0 + px + 0.01 * W), int(y0 - 0.3 * fs)), font_size=fs, color=self.ink, name="scale", render=False)
 
     def close(self) -> None:
         self.plotter.close()
@@ -184,7 +200,7 @@ def render_views(
     canvas = Canvas(size, background)
     try:
         canvas.show(picture, title=title, banner=banner)
-        top = 1 - canvas.header_height() / size[1]  # the drawing stays below the header
+        top = 1 - header_height(size, banner, canvas.notes) / size[1]  # the drawing stays below the header
         cameras = frame(picture.points(), views, size, region=(*REGION[:3], top))
         images = []
         for view in views:
