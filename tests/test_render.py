@@ -302,6 +302,11 @@ def test_render_command_on_a_run_and_on_a_bare_npz(tmp_path, backend):
     assert main(["render", str(out), "--views", "iso", "--quiet"]) == 0
     assert json.loads((out / "result.json").read_text())["pictures"] == ["rod_iso.png"]
     assert not (out / "rod_xz.png").exists()  # the earlier render's picture went with its entry
+    coarse = tmp_path / "coarse"
+    assert main(["run", str(scene_file(tmp_path)), "--out", str(coarse), "--quiet", "--no-render", "--elements", "6"]) == 0
+    assert main(["render", str(out), "--views", "iso", "--overlay", str(coarse), "--amplify", "auto", "--quiet"]) == 0
+    result = json.loads((out / "result.json").read_text())
+    assert result["pictures"] == ["rod_iso.png", "overlay_iso.png"] and result["render"]["overlay"]["of"] == ["variational", "coarse"]
     bare = tmp_path / "bare"
     bare.mkdir()
     (bare / "shape.npz").write_bytes((out / "solution.npz").read_bytes())

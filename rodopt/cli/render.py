@@ -103,9 +103,12 @@ def _pictures(args, src) -> int:
 
     options = options_from(args, src.scene)
     out = _out_dir(args, src.directory)
-    other = read_source(args.overlay).equilibrium if args.overlay else None
-    if other is not None and other.method == src.equilibrium.method == "variational":
-        other = _renamed(other, "other")
+    if args.overlay:
+        other = read_source(args.overlay).equilibrium
+        if other.method == src.equilibrium.method:
+            other = _renamed(other, Path(args.overlay).name)
+    else:
+        other = saved_hamiltonian(src.directory)
     title = src.scene.name if src.scene is not None else src.directory.name
     try:
         report = render_solution(
@@ -126,6 +129,14 @@ def _pictures(args, src) -> int:
             seconds = report.seconds.get(name)
             print(f"  wrote {out / name}" + (f"  ({seconds:.2f} s)" if seconds is not None else ""))
     return 0
+
+
+def saved_hamiltonian(directory: Path):
+    """The Hamiltonian solution saved in a run directory, if any (``*hamiltonian*.npz``)."""
+    from ..render.sources import read_source
+
+    found = sorted(directory.glob("*hamiltonian*.npz"))
+    return read_source(found[0]).equilibrium if found else None
 
 
 def _renamed(eq, method):
