@@ -8,7 +8,6 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -73,7 +72,7 @@ def test_drawn_loads_hold_the_rod_in_equilibrium(mapping):
     assert np.linalg.norm(sum(ld.vector for ld in forces)) < 1e-12 * scale
     about = np.array([0.3, -0.2, 0.5])
     total = sum(np.cross(ld.point - about, ld.vector) for ld in forces) + sum(ld.vector for ld in couples)
-    assert np.linalg.norm(total) < 1e-6 * scale  # the discrete moment balance is O(h^2)-consistent, the sum exact to round-off
+    assert np.linalg.norm(total) < 1e-12 * scale  # the discrete end moments balance exactly (7.128 summed over the rod)
     # nothing drawn where nothing acts: no couple at a moment-free (free or pinned) end
     assert all(ld.where == "start" or scene.ends.end.clamped for ld in couples)
 
@@ -276,6 +275,12 @@ def test_run_without_rendering(tmp_path):
     out2 = tmp_path / "run2"
     assert main(["run", str(scene_file(tmp_path, enabled=False)), "--out", str(out2), "--quiet"]) == 0
     assert sorted(p.name for p in out2.iterdir()) == ["result.json", "solution.npz"]
+
+
+def test_run_render_flag_overrides_a_scene_that_disables_rendering(tmp_path, backend):
+    out = tmp_path / "run"
+    assert main(["run", str(scene_file(tmp_path, enabled=False, views=["xz"], panel=False)), "--out", str(out), "--quiet", "--render"]) == 0
+    assert json.loads((out / "result.json").read_text())["pictures"] == ["rod_xz.png"]
 
 
 def test_run_where_no_backend_works_completes_with_one_line(tmp_path):

@@ -291,10 +291,12 @@ def _colour(v: Any):
 def _colormap(v: Any):
     if v is None:
         return None
+    import difflib
+
     import matplotlib  # lazily, and only when a colormap is given
 
     if not isinstance(v, str) or v not in matplotlib.colormaps:
-        close = __import__("difflib").get_close_matches(str(v), list(matplotlib.colormaps), n=1)
+        close = difflib.get_close_matches(str(v), list(matplotlib.colormaps), n=1)
         raise ValueError(f"unknown colormap {_describe(v)}" + (f" (did you mean {close[0]!r}?)" if close else ""))
     return v
 
