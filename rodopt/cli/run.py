@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import logging
 import time
 from importlib import resources
@@ -18,6 +19,8 @@ def register(sub) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace the files of an earlier run in --out")
     p.add_argument("--elements", type=int, help="override discretisation.elements")
     p.add_argument("--quiet", action="store_true", help="no progress or summary, only errors")
+    p.add_argument("--render", action=argparse.BooleanOptionalAction, default=None,
+                   help="draw the pictures and rod.vtp (default: the scene's render.enabled, true)")  # fmt: skip
     p.set_defaults(handler=handle)
 
 
@@ -43,12 +46,14 @@ def load_for_run(args):
 
 def write_artifacts(stage, result, args) -> list[str]:
     """Files besides result.json and the arrays; each writer returns the names it wrote.
-    The report goes last: it is built from the files in the stage, and embeds the PNGs
-    listed under result.json's "pictures" by any writer before it."""
+    The report goes last: it is built from the files in the stage, and embeds the PNGs the
+    renderer listed under result.json's "pictures"."""
     from ..io.hamiltonian import write_hamiltonian
+    from ..render.outputs import render_run
     from ..report import write_report
 
-    written = write_hamiltonian(stage, result)
+    written = render_run(stage, result, enabled=getattr(args, "render", None))
+    written += write_hamiltonian(stage, result)
     written += write_report(stage)
     return written
 
