@@ -260,7 +260,8 @@ def test_run_renders_by_default_and_records_the_pictures(tmp_path, backend):
     out = tmp_path / "run"
     assert main(["run", str(scene_file(tmp_path)), "--out", str(out), "--quiet"]) == 0
     result = json.loads((out / "result.json").read_text())
-    assert result["pictures"] == ["rod_iso.png", "rod_xz.png", "rod_panel.png"]
+    # the converged Hamiltonian cross-check (issue 3) is drawn over the variational shape
+    assert result["pictures"] == ["rod_iso.png", "rod_xz.png", "rod_panel.png", "overlay_iso.png"]
     assert result["render"]["status"] == "rendered" and result["render"]["backend"] == backend.label
     for name in result["pictures"]:
         assert (out / name).is_file()
@@ -270,17 +271,18 @@ def test_run_renders_by_default_and_records_the_pictures(tmp_path, backend):
 def test_run_without_rendering(tmp_path):
     out = tmp_path / "run"
     assert main(["run", str(scene_file(tmp_path)), "--out", str(out), "--quiet", "--no-render"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["result.json", "solution.npz"]
+    drawn = {".png", ".vtp"}
+    assert not [p.name for p in out.iterdir() if p.suffix in drawn]
     assert "pictures" not in json.loads((out / "result.json").read_text())
     out2 = tmp_path / "run2"
     assert main(["run", str(scene_file(tmp_path, enabled=False)), "--out", str(out2), "--quiet"]) == 0
-    assert sorted(p.name for p in out2.iterdir()) == ["result.json", "solution.npz"]
+    assert not [p.name for p in out2.iterdir() if p.suffix in drawn]
 
 
 def test_run_render_flag_overrides_a_scene_that_disables_rendering(tmp_path, backend):
     out = tmp_path / "run"
     assert main(["run", str(scene_file(tmp_path, enabled=False, views=["xz"], panel=False)), "--out", str(out), "--quiet", "--render"]) == 0
-    assert json.loads((out / "result.json").read_text())["pictures"] == ["rod_xz.png"]
+    assert json.loads((out / "result.json").read_text())["pictures"] == ["rod_xz.png", "overlay_iso.png"]
 
 
 def test_run_where_no_backend_works_completes_with_one_line(tmp_path):
@@ -295,7 +297,8 @@ def test_run_where_no_backend_works_completes_with_one_line(tmp_path):
     result = json.loads((out / "result.json").read_text())
     assert result["status"] == "converged" and result["pictures"] == []
     assert result["render"]["status"] == "unavailable"
-    assert sorted(p.name for p in out.iterdir()) == ["result.json", "rod.vtp", "solution.npz"]
+    assert sorted(p.name for p in out.iterdir()) == ["hamiltonian.npz", "report.html", "report.md", "result.json", "rod.vtp",
+                                                     "solution.npz"]
 
 
 def test_render_command_on_a_run_and_on_a_bare_npz(tmp_path, backend):
@@ -303,9 +306,10 @@ def test_render_command_on_a_run_and_on_a_bare_npz(tmp_path, backend):
     assert main(["run", str(scene_file(tmp_path)), "--out", str(out), "--quiet", "--no-render"]) == 0
     assert main(["render", str(out), "--views", "xz", "--field", "twist", "--quiet"]) == 0
     result = json.loads((out / "result.json").read_text())
-    assert result["pictures"] == ["rod_xz.png"] and result["variational"]["status"]
+    # the run's hamiltonian.npz (issue 3) is overlaid
+    assert result["pictures"] == ["rod_xz.png", "overlay_iso.png"] and result["variational"]["status"]
     assert main(["render", str(out), "--views", "iso", "--quiet"]) == 0
-    assert json.loads((out / "result.json").read_text())["pictures"] == ["rod_iso.png"]
+    assert json.loads((out / "result.json").read_text())["pictures"] == ["rod_iso.png", "overlay_iso.png"]
     assert not (out / "rod_xz.png").exists()  # the earlier render's picture went with its entry
     coarse = tmp_path / "coarse"
     assert main(["run", str(scene_file(tmp_path)), "--out", str(coarse), "--quiet", "--no-render", "--elements", "6"]) == 0

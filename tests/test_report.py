@@ -53,6 +53,8 @@ def test_run_writes_the_report_and_the_shooting_arrays(runs):
         assert h["s"].shape == (41,) and "nu" in h.files
     d = json.loads((a / "result.json").read_text())
     assert d["hamiltonian"]["status"] == "converged" and d["cross_check"] == "agree"
+    for name in d.get("pictures", []):  # the renderer ran before the report: its PNGs are inside
+        assert base64.b64encode((a / name).read_bytes()).decode() in html, name
     assert d["comparison"]["max_position_difference"] == pytest.approx(
         np.max(np.linalg.norm(np.load(a / "solution.npz")["r"] - np.load(a / "hamiltonian.npz")["r"], axis=1)))
 

@@ -132,10 +132,11 @@ def _pictures(args, src) -> int:
 
 
 def saved_hamiltonian(directory: Path):
-    """The Hamiltonian solution saved in a run directory, if any (``*hamiltonian*.npz``)."""
+    """The Hamiltonian solution saved in a run directory, if any (``*hamiltonian*.npz``; a
+    failed shooting's ``hamiltonian_last_iterate.npz`` is no solution)."""
     from ..render.sources import read_source
 
-    found = sorted(directory.glob("*hamiltonian*.npz"))
+    found = sorted(p for p in directory.glob("*hamiltonian*.npz") if "last_iterate" not in p.name)
     return read_source(found[0]).equilibrium if found else None
 
 
