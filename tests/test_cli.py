@@ -53,12 +53,12 @@ def test_explicit_out_refused_unless_overwrite(tmp_path):
     scene = tmp_path / "tip.yaml"
     scene.write_text(CANTILEVER)
     out = tmp_path / "out"
-    assert cli("run", str(scene), "--out", str(out), "--quiet", cwd=tmp_path).returncode == 0
+    assert cli("run", "--no-render", str(scene), "--out", str(out), "--quiet", cwd=tmp_path).returncode == 0
     first = json.loads((out / "result.json").read_text())
-    p = cli("run", str(scene), "--out", str(out), "--elements", "80", cwd=tmp_path)
+    p = cli("run", "--no-render", str(scene), "--out", str(out), "--elements", "80", cwd=tmp_path)
     assert p.returncode == 2 and "--overwrite" in p.stderr and "Traceback" not in p.stderr
     assert json.loads((out / "result.json").read_text()) == first
-    p = cli("run", str(scene), "--out", str(out), "--elements", "80", "--overwrite", "--quiet", cwd=tmp_path)
+    p = cli("run", "--no-render", str(scene), "--out", str(out), "--elements", "80", "--overwrite", "--quiet", cwd=tmp_path)
     assert p.returncode == 0
     assert json.loads((out / "result.json").read_text())["variational"]["elements"] == 80
     assert not [x for x in tmp_path.iterdir() if x.name.startswith(".")]  # no staging leftovers
@@ -68,7 +68,7 @@ def test_not_converged_is_exit_3_with_last_iterate(tmp_path):
     scene = tmp_path / "tip.yaml"
     scene.write_text(CANTILEVER + "solver: {max_iter: 1}\n")
     out = tmp_path / "out"
-    p = cli("run", str(scene), "--out", str(out), cwd=tmp_path)
+    p = cli("run", "--no-render", str(scene), "--out", str(out), cwd=tmp_path)
     assert p.returncode == 3
     assert "NOT CONVERGED" in p.stdout and "Maximum_Iterations_Exceeded" in p.stdout
     result = json.loads((out / "result.json").read_text())
@@ -89,10 +89,10 @@ def test_check_describes_the_model(tmp_path):
 def test_guess_from_an_earlier_run(tmp_path):
     scene = tmp_path / "tip.yaml"
     scene.write_text(CANTILEVER)
-    assert cli("run", str(scene), "--out", str(tmp_path / "a"), "--quiet", cwd=tmp_path).returncode == 0
+    assert cli("run", "--no-render", str(scene), "--out", str(tmp_path / "a"), "--quiet", cwd=tmp_path).returncode == 0
     again = tmp_path / "again.yaml"
     again.write_text(CANTILEVER.replace("elements: 60", "elements: 120") + f"initial_guess: {{from: {tmp_path / 'a'}}}\n")
-    assert cli("run", str(again), "--out", str(tmp_path / "b"), "--quiet", cwd=tmp_path).returncode == 0
+    assert cli("run", "--no-render", str(again), "--out", str(tmp_path / "b"), "--quiet", cwd=tmp_path).returncode == 0
     a = json.loads((tmp_path / "a" / "result.json").read_text())["variational"]
     b = json.loads((tmp_path / "b" / "result.json").read_text())["variational"]
     assert b["iterations"] < a["iterations"]

@@ -121,7 +121,7 @@ def test_cli_on_mutated_yaml(tmp_path_factory, mapping):
         YAML().dump(mapping, f)
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        code = main(["run", str(path), "--out", str(d / "out"), "--quiet"])
+        code = main(["run", "--no-render", str(path), "--out", str(d / "out"), "--quiet"])
     assert code in (0, 2, 3), code
     if code == 2:
         assert len(err.getvalue().strip().splitlines()) == 1, err.getvalue()

@@ -81,7 +81,7 @@ def _run_twice(tmp_path, name):
     outs = []
     for k in range(2):
         out = tmp_path / f"{name}-{k}"
-        subprocess.run([sys.executable, "-m", "rodopt", "run", str(scene), "--out", str(out), "--quiet"],
+        subprocess.run([sys.executable, "-m", "rodopt", "run", "--no-render", str(scene), "--out", str(out), "--quiet"],
                        check=True, cwd=tmp_path, env=env)
         outs.append(np.load(out / "solution.npz"))
     return outs
