@@ -1,0 +1,248 @@
+"""Single and multiple shooting for (7.159), with exact sensitivities of the integrated flow.
+
+The arc [0, L] is cut into intervals at the shooting nodes and at the breakpoints of the
+material tables; on each interval the dimensionless flow is one CVODES call over
+tau in [0, 1] (s = a + tau h), the material linear in tau. Segment k > 0 starts from an
+unknown state x_k (14 numbers): the residual is
+    [ Phi_{k-1}(x_{k-1}) - x_k for every interior node ;  end conditions(Phi(x_{M-1})) ]
+and its Jacobian is assembled from the intervals' sensitivity matrices, which CVODES
+integrates with the flow (forward sensitivities, not finite differences). A problem is built once per structure (boundary layout, intervals,
+segments, tolerances) and called with the numbers.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+
+from . import system
+from .boundary import Boundary
+
+MATERIAL = 13  # per interval: h, K_a, K_b, u^_a, u^_b
+
+
+def interval_dae(quadrature: bool = False) -> dict:
+    """The flow of one interval in tau in [0, 1]; p = (h, K_a, K_b, u^_a, u^_b)."""
+    x = ca.SX.sym("x", system.STATE)
+    tau = ca.SX.sym("tau")
+    p = ca.SX.sym("p", MATERIAL)
+    h, Ka, Kb, ua, ub = p[0], p[1:4], p[4:7], p[7:10], p[10:13]
+    K = Ka + tau * (Kb - Ka)
+    uhat = ua + tau * (ub - ua)
+    f, _ = system.vector_field_sx(x, K, uhat)
+    dae = {"x": x, "t": tau, "p": p, "ode": h * f}
+    if quadrature:
+        _, q, _, nu = system.split(x)
+        m = system.body_moments_sx(q, nu)
+        dae["quad"] = h * ca.sum1(m**2 / (2 * K))  # elastic energy W* (7.153)
+    return dae
+
+
+def variational_dae() -> dict:
+    """The flow with its forward sensitivities: (x, S) with S' = (df/dx) S, S(0) = I, so that
+    S(1) = dPhi/dx(0) to the integrator's tolerance. Written out symbolically, one CVODES call
+    integrates both (CasADi's own derivative of an integrator call costs 20x more here)."""
+    dae = interval_dae()
+    x, f = dae["x"], dae["ode"]
+    S = ca.SX.sym("S", system.STATE, system.STATE)
+    return {"x": ca.vertcat(x, ca.vec(S)), "t": dae["t"], "p": dae["p"],
+            "ode": ca.vertcat(f, ca.vec(ca.mtimes(ca.jacobian(f, x), S)))}
+
+
+IDENTITY = np.eye(system.STATE).ravel(order="F")
+
+
+def integrator_options(rtol: float, atol: float) -> dict:
+    # Adams: the flow is not stiff, and at tight tolerances it takes fewer steps than BDF.
+    return {
+        "reltol": rtol,
+        "abstol": atol,
+        "max_num_steps": 200000,
+        "linear_multistep_method": "adams",
+        "nonlinear_solver_iteration": "functional",
+        "print_stats": False,
+    }
+
+
+@dataclass(frozen=True)
+class Structure:
+    boundary: tuple
+    intervals: int
+    segment_starts: tuple[int, ...]  # interval index where each segment begins (0 first)
+    rtol: float
+    atol: float
+
+    @property
+    def segments(self) -> int:
+        return len(self.segment_starts)
+
+
+class ShootingProblem:
+    """The residual and its Jacobian for one structure, as numbers from CasADi Functions.
+
+    The flow of an interval and its 14 x 14 sensitivity matrix come from one CVODES call on
+    the flow and its variational equations (forward sensitivities); the block-bidiagonal multiple-shooting Jacobian is assembled from
+    them, d x(0)/d w0 and d(end conditions)/d x(L), so the cost is one forward-sensitivity
+    integration of the arc, whatever the number of segments."""
+
+    def __init__(self, structure: Structure, boundary: Boundary):
+        t0 = time.perf_counter()
+        self.structure = structure
+        self.boundary = boundary
+        self.flow = ca.integrator("interval_flow", "cvodes", interval_dae(), 0.0, 1.0,
+                                  integrator_options(structure.rtol, structure.atol))
+        self.sensitivity = ca.integrator("interval_sensitivity", "cvodes", variational_dae(), 0.0, 1.0,
+                                         integrator_options(structure.rtol, structure.atol))
+        w0 = ca.MX.sym("w0", boundary.n_unknowns)
+        pb = ca.MX.sym("pb", Boundary.param_size())
+        x0 = boundary.initial_state(w0, pb)
+        self.start = ca.Function("shooting_start", [w0, pb], [x0, ca.jacobian(x0, w0)])
+        xL = ca.MX.sym("xL", system.STATE)
+        C = boundary.conditions(xL, pb)
+        self.end = ca.Function("shooting_end", [xL, pb], [C, ca.jacobian(C, xL)])
+        self.build_seconds = time.perf_counter() - t0
+
+    @property
+    def n_w(self) -> int:
+        return self.boundary.n_unknowns + system.STATE * (self.structure.segments - 1)
+
+    def _split(self, w, p):
+        d0 = self.boundary.n_unknowns
+        pb = p[: Boundary.param_size()]
+        mat = np.reshape(p[Boundary.param_size():], (self.structure.intervals, MATERIAL))
+        nodes = np.reshape(w[d0:], (-1, system.STATE))
+        return w[:d0], nodes, pb, mat
+
+    def _sweep(self, w, p, jacobians: bool):
+        """Integrate every interval; returns interval start states, the residual pieces and,
+        with jacobians, the chained sensitivities of each segment."""
+        w0, nodes, pb, mat = self._split(np.asarray(w, float), np.asarray(p, float))
+        out = self.start(w0, pb)
+        X = np.asarray(out[0]).ravel()
+        dX0 = np.asarray(out[1]).reshape(system.STATE, -1)
+        starts, gaps, chains = [], [], []
+        segment, S = 0, np.eye(system.STATE)
+        for j in range(self.structure.intervals):
+            if j > 0 and j in self.structure.segment_starts:
+                gaps.append(X - nodes[segment])
+                chains.append(S)
+                X, S = nodes[segment].copy(), np.eye(system.STATE)
+                segment += 1
+            starts.append(X)
+            if jacobians:
+                xf = np.asarray(self.sensitivity(x0=np.r_[X, IDENTITY], p=mat[j])["xf"]).ravel()
+                X, S = xf[: system.STATE], xf[system.STATE:].reshape(system.STATE, system.STATE, order="F") @ S
+            else:
+                X = np.asarray(self.flow(x0=X, p=mat[j])["xf"]).ravel()
+            if not np.all(np.isfinite(X)):
+                raise RuntimeError("the integrated flow is not finite")
+        chains.append(S)
+        C, dC = self.end(X, pb)
+        return np.array(starts), X, gaps, chains, np.asarray(C).ravel(), np.asarray(dC).reshape(-1, system.STATE), dX0
+
+    def residual(self, w, p) -> np.ndarray:
+        _, _, gaps, _, C, _, _ = self._sweep(w, p, False)
+        return np.concatenate(gaps + [C])
+
+    def residual_jacobian(self, w, p):
+        """(F, sparse J) with rows: continuity gaps of the interior nodes, then end conditions."""
+        _, _, gaps, chains, C, dC, dX0 = self._sweep(w, p, True)
+        M, n, d0 = self.structure.segments, system.STATE, self.boundary.n_unknowns
+        blocks = [[None] * M for _ in range(M)]
+        first = chains[0] @ dX0  # d x(s_1^-) / d w0
+        for k in range(M - 1):  # gap k: Phi_k(x_k) - x_{k+1}
+            blocks[k][k] = sp.csr_matrix(first if k == 0 else chains[k])
+            blocks[k][k + 1] = -sp.identity(n, format="csr")
+        blocks[M - 1][M - 1] = sp.csr_matrix(dC @ (first if M == 1 else chains[M - 1]))
+        # columns: w0 (d0) then the interior node states
+        widths = [d0] + [n] * (M - 1)
+        heights = [n] * (M - 1) + [len(C)]
+        for k in range(M):
+            for c in range(M):
+                if blocks[k][c] is None and (k == c or k + 1 == c):
+                    blocks[k][c] = sp.csr_matrix((heights[k], widths[c]))
+        J = sp.bmat(blocks, format="csc")
+        return np.concatenate(gaps + [C]), J
+
+    def states(self, w, p):
+        starts, X, *_ = self._sweep(w, p, False)
+        return starts.T, X
+
+    @staticmethod
+    def unknowns(boundary: Boundary, start_states: np.ndarray) -> np.ndarray:
+        """w from scaled states at the segment starts, (segments, 14); ``boundary`` carries this
+        scene's numbers (a cached problem only shares their structure)."""
+        w0 = boundary.unknowns_from(start_states[0])
+        return np.concatenate([w0, np.ravel(start_states[1:])])
+
+
+_PROBLEMS: "OrderedDict[tuple, ShootingProblem]" = OrderedDict()
+_MAX_CACHED = 8
+
+
+def problem_for(structure: Structure, boundary: Boundary) -> tuple[ShootingProblem, float]:
+    """The cached problem of a structure and the seconds spent building it now."""
+    key = (structure, boundary.key)
+    if key in _PROBLEMS:
+        _PROBLEMS.move_to_end(key)
+        return _PROBLEMS[key], 0.0
+    problem = ShootingProblem(structure, boundary)
+    _PROBLEMS[key] = problem
+    while len(_PROBLEMS) > _MAX_CACHED:
+        _PROBLEMS.popitem(last=False)
+    return problem, problem.build_seconds
+
+
+class Sampler:
+    """Dense output: the converged trajectory at given s, with the elastic energy."""
+
+    def __init__(self, rtol: float, atol: float):
+        self.options = integrator_options(rtol, atol)
+        self._cache: dict = {}
+
+    def _integrator(self, grid: tuple[float, ...]):
+        if grid not in self._cache:
+            self._cache[grid] = ca.integrator("interval_samples", "cvodes", interval_dae(quadrature=True), 0.0,
+                                              list(grid), self.options)
+        return self._cache[grid]
+
+    def interval(self, x0: np.ndarray, material: np.ndarray, taus: np.ndarray):
+        """States at tau in (0, 1] (each column) and the energy over the whole interval."""
+        grid = tuple(np.round(np.r_[taus, 1.0], 15))
+        grid = tuple(sorted(set(grid)))
+        out = self._integrator(grid)(x0=x0, p=material)
+        xf = np.asarray(out["xf"])
+        qf = np.asarray(out["qf"]).ravel()
+        index = {g: i for i, g in enumerate(grid)}
+        cols = [index[float(np.round(t, 15))] for t in taus]
+        return xf[:, cols], float(qf[-1])
+
+
+@dataclass(frozen=True)
+class Intervals:
+    """Interval nodes (dimensionless s in [0, 1]) and where each shooting segment starts."""
+
+    nodes: np.ndarray
+    segment_starts: tuple[int, ...]
+
+    @cached_property
+    def count(self) -> int:
+        return len(self.nodes) - 1
+
+
+def intervals(segments: int, breaks: np.ndarray) -> Intervals:
+    """Uniform shooting nodes merged with the material breakpoints (all scaled by L)."""
+    shooting = np.linspace(0.0, 1.0, segments + 1)
+    nodes = np.unique(np.concatenate([shooting, breaks]))
+    # merge nodes closer than rounding so that no interval is degenerate
+    keep = np.r_[True, np.diff(nodes) > 1e-12]
+    nodes = nodes[keep]
+    nodes[-1] = 1.0
+    starts = sorted({int(np.argmin(np.abs(nodes - s))) for s in shooting[:-1]})
+    return Intervals(nodes=nodes, segment_starts=tuple(starts))
