@@ -129,7 +129,7 @@ def test_cli_sweep_writes_its_directory_loses_the_branch_at_a_fold_and_resumes_p
     path = tmp_path / "arch.yaml"
     path.write_text(json.dumps(twisted_arch(elements=20, to=7.5)))  # JSON is YAML
     out = tmp_path / "sweep"
-    lost = _cli(["sweep", str(path), "--method", "natural", "--min-step", "0.01", "--out", str(out)], root)
+    lost = _cli(["sweep", str(path), "--method", "natural", "--min-step", "0.01", "--out", str(out), "--no-render"], root)
     assert lost.returncode == 3, lost.stderr
     assert "LOST THE BRANCH" in lost.stdout and "fold" in lost.stdout and "--resume" in lost.stdout
     rows = list(csv.DictReader(open(out / "branch.csv")))
@@ -140,7 +140,7 @@ def test_cli_sweep_writes_its_directory_loses_the_branch_at_a_fold_and_resumes_p
     assert summary["status"] == "lost" and "Ipopt" in summary["message"]
     assert (out / "diagram.png").stat().st_size > 10_000
 
-    again = _cli(["sweep", "--resume", str(out), "--method", "arclength"], root)
+    again = _cli(["sweep", "--resume", str(out), "--method", "arclength", "--no-render"], root)
     assert again.returncode == 0, again.stderr
     resumed = list(csv.DictReader(open(out / "branch.csv")))
     index = [int(r["index"]) for r in resumed]
@@ -148,6 +148,8 @@ def test_cli_sweep_writes_its_directory_loses_the_branch_at_a_fold_and_resumes_p
     assert float(resumed[-1]["parameter"]) == pytest.approx(7.5)
     kinds = [b["kind"] for b in json.loads((out / "bifurcations.json").read_text())]
     assert kinds == ["fold", "fold"]
+    report = (out / "report.md").read_text()
+    assert "completed" in report and report.count("| fold |") == 2 and "Bifurcation diagram" in report
     with np.load(out / "points" / f"{index[-1]:04d}.npz") as saved:
         assert saved["q"].shape == (21, 4) and float(saved["parameter"]) == pytest.approx(7.5)
         assert json.loads(str(saved["stability"]))["stable"] is True
@@ -156,3 +158,17 @@ def test_cli_sweep_writes_its_directory_loses_the_branch_at_a_fold_and_resumes_p
     assert refused.returncode == 2 and "--overwrite" in refused.stderr and refused.stderr.count("\n") == 1
     no_param = _cli(["sweep", str(tmp_path / "arch.yaml"), "--param", "rod.nothing[0]", "--out", str(tmp_path / "x")], root)
     assert no_param.returncode == 2 and "sweep.param" in no_param.stderr
+
+
+def test_cli_sweep_animates_the_branch_or_says_why_not(tmp_path, root):
+    path = tmp_path / "arch.yaml"
+    path.write_text(json.dumps({**twisted_arch(elements=12, to=2.0), "sweep": {"param": "ends.end.rotation.angle",
+                                                                              "to": 2.0, "steps": 3}}))
+    out = tmp_path / "sweep"
+    run = _cli(["sweep", str(path), "--out", str(out), "--quiet"], root)
+    assert run.returncode == 0, run.stderr
+    animation = json.loads((out / "summary.json").read_text())["animation"]
+    if "file" in animation:
+        assert (out / animation["file"]).stat().st_size > 1000 and animation["frames"] >= 2
+    else:
+        assert animation["note"].startswith("no animation:")

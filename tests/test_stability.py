@@ -193,12 +193,15 @@ def test_stability_can_be_switched_off_and_is_reported_in_plain_words(tmp_path, 
                     "  end: {position: [0,0,0.5], rotation: identity}\ndiscretisation: {elements: 80}\n"
                     "initial_guess: {mode: 2}\n")
     env = {"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}
-    out = subprocess.run([sys.executable, "-m", "rodopt", "run", str(path), "--out", str(tmp_path / "run")],
+    out = subprocess.run([sys.executable, "-m", "rodopt", "run", str(path), "--out", str(tmp_path / "run"), "--no-render"],
                          cwd=root, env=env, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert "UNSTABLE" in out.stdout and "Morse index" in out.stdout
     saved = json.loads((tmp_path / "run" / "result.json").read_text())["variational"]["stability"]
     assert saved["stable"] is False and saved["negative_eigenvalues"] >= 1
+    assert saved["conjugate_points"]["agrees"] and "shooting" in saved["conjugate_points"]["along"]
+    report = (tmp_path / "run" / "report.md").read_text()
+    assert "## Stability" in report and "Unstable:" in report and "conjugate points in (0, L)" in report
     with pytest.raises(rodopt.SceneError, match="solver.stability"):
         build_scene(clamped_clamped(0.8, solver={"stability": "yes"}))
 

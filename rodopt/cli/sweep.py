@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import argparse
 import logging
 import sys
+from pathlib import Path
 
 log = logging.getLogger("rodopt")
 
@@ -24,6 +26,8 @@ def register(sub) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace the files of an earlier sweep in --out")
     p.add_argument("--resume", metavar="DIR", help="continue a sweep that stopped, from its last point")
     p.add_argument("--elements", type=int, help="override discretisation.elements")
+    p.add_argument("--render", action=argparse.BooleanOptionalAction, default=None,
+                   help="animate the shapes along the branch (default: the scene's render.enabled)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary, only errors")
     p.set_defaults(handler=handle)
 
@@ -109,8 +113,6 @@ def handle(args) -> int:
 
     scene, settings, saved = _scene_and_settings(args)
     if saved is not None:
-        from pathlib import Path
-
         out = Path(args.resume)
     else:
         out = choose_output(args.out, f"{scene.name}-sweep", overwrite=args.overwrite)
@@ -143,8 +145,15 @@ def handle(args) -> int:
                                                                   out / DIAGRAM, response=settings.response)}
     except Exception as e:  # a plot must never lose the sweep
         extras["diagram"] = {"error": f"{type(e).__name__}: {e}"}
-    extras["animation"] = animation(result, out)
+    enabled = args.render if args.render is not None else scene.render.enabled
+    extras["animation"] = animation(result, out, scene) if enabled else {"note": "no animation (render disabled)"}
     writer.summary(summary(result, extras=extras))
+    try:
+        from ..report.sweep_report import write_sweep_report
+
+        write_sweep_report(out)
+    except Exception as e:  # noqa: BLE001 - a report must never lose the sweep
+        log.warning("no report: %s: %s", type(e).__name__, e)
     if not args.quiet:
         print("\n".join(summary_lines(result, out)))
         note = extras["animation"].get("note")
@@ -155,15 +164,28 @@ def handle(args) -> int:
     return EXIT_INTERRUPTED if result.status == "interrupted" else EXIT_NOT_CONVERGED
 
 
-def animation(result, out) -> dict:
-    """The shapes along the branch, drawn by the renderer when it is installed (issue 4)."""
+MAX_FRAMES = 40
+
+
+def animation(result, out, scene) -> dict:
+    """The shapes along the branch (at most MAX_FRAMES, evenly spread), drawn by the renderer."""
+    import numpy as np
+
     try:
-        from ..render import animate
+        from ..render import RenderUnavailable, animate
     except ImportError:
-        return {"note": "no animation: the renderer (rodopt.render.animate) is not available in this version"}
-    path = out / "animation.mp4"
+        return {"note": "no animation: the renderer (rodopt.render) is not available in this version"}
+    points = result.points
+    if len(points) < 2:
+        return {"note": "no animation: fewer than two points in this run"}
+    pick = np.unique(np.linspace(0, len(points) - 1, min(MAX_FRAMES, len(points))).round().astype(int))
+    titles = [f"{result.settings.param} = {points[i].value:.6g}, "
+              + ("stable" if points[i].result.stability.stable else f"unstable ({points[i].negative})") for i in pick]
+    path = out / "animation.gif"
     try:
-        written = animate([p.result.equilibrium for p in result.points], path)
+        written = animate([points[i].result.equilibrium for i in pick], path, scene=scene, titles=titles)
+    except RenderUnavailable as e:
+        return {"note": f"no animation: {e}"}
     except Exception as e:  # noqa: BLE001 - a drawing must never lose the sweep
         return {"note": f"no animation: the renderer failed ({type(e).__name__}: {e})"}
-    return {"file": str(getattr(written, "name", None) or path.name)}
+    return {"file": Path(written).name, "frames": len(pick)}

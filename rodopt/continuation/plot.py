@@ -42,6 +42,18 @@ def _segments(rows: list[dict]):
                 start = i
 
 
+def _value_at(record: dict, column: str, rows: list[dict]) -> float:
+    """The response at a located fold or bifurcation: from the record where it has it, else
+    from the row nearest along the branch (a branch can take several values at one parameter)."""
+    name, _, axis = column.rpartition("_")
+    if name in ("force", "end_moment") and axis in AXES and name in record:
+        return float(record[name][AXES.index(axis)])
+    if column == "energy" and "energy" in record:
+        return float(record["energy"])
+    same = [r for r in rows if r["branch"] == record["branch"]] or rows
+    return float(min(same, key=lambda r: abs(r["arclength"] - record["arclength"]))[column])
+
+
 def diagram(rows: list[dict], bifurcations: list[dict], param: str, path: Path, *, response: str | None = None) -> str:
     """Write the diagram; returns the column plotted."""
     import matplotlib
@@ -60,7 +72,7 @@ def diagram(rows: list[dict], bifurcations: list[dict], param: str, path: Path, 
         bx.plot(v, [r["lowest_eigenvalue"] for r in seg], style, color=colour, lw=1.4)
     for b in bifurcations:
         marker = "v" if b["kind"] == "fold" else "o"
-        y = np.interp(b["parameter"], *zip(*sorted((r["parameter"], r[column]) for r in rows if r["branch"] == b["branch"])))
+        y = _value_at(b, column, rows)
         ax.plot([b["parameter"]], [y], marker, color="k", ms=7, mfc="none")
         ax.annotate(b["kind"], (b["parameter"], y), textcoords="offset points", xytext=(6, 6), fontsize=8)
     ax.set_ylabel(column)

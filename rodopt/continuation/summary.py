@@ -60,5 +60,5 @@ def summary_lines(result, out_dir) -> list[str]:
         lines.append(f"  {b['kind']} at {s.param} = {b['parameter']:.10g} ({change}{extra})")
     if not result.bifurcations:
         lines.append("  no change of stability along the branch")
-    lines.append(f"  wrote {out_dir}")
+    lines.append(f"  wrote {out_dir} (report: {out_dir}/report.html)")
     return lines

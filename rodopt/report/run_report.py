@@ -7,7 +7,7 @@ import logging
 
 import numpy as np
 
-from . import plots
+from . import plots, stability_section
 from .data import Run, along_s
 from .document import Document, fmt
 
@@ -130,6 +130,7 @@ def build(run: Run, *, figures: bool = True) -> Document:
             ["max over s of |m_var − m_ham|", fmt(c.get("max_moment_difference"), 4), "—"],
         ])
         doc.text(f"Thresholds: {t.get('basis', '—')}.")
+    stability_section.add(doc, v)
     doc.heading("Solvers")
     doc.table(["", "variational (Ipopt)", "hamiltonian (shooting)"], [
         ["status", fmt(v.get("status")), fmt(h.get("status"))],

@@ -42,18 +42,12 @@ METHOD = ("conjugate points of the Jacobi equations (linearised 7.159) along the
 
 @lru_cache(maxsize=None)
 def _functions() -> dict[str, ca.Function]:
-    """The vector field of (7.159) and its Jacobian, CasADi SX in (x, K, u^)."""
+    """The vector field of (7.159) (rodopt.hamiltonian.system) and its Jacobian in x."""
+    from ..hamiltonian.system import vector_field_sx
+
     x = ca.SX.sym("x", STATE)
     K, uhat = ca.SX.sym("K", 3), ca.SX.sym("uhat", 3)
-    r, q, n, nu = x[R], x[Q], x[N], x[NU]
-    B = [ca.DM(Bi) for Bi in quat.B]
-    m = ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(Bi, q)) for Bi in B])
-    u = uhat + m / K
-    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
-    d3 = ca.vertcat(2 * (q1 * q3 + q2 * q4), 2 * (q2 * q3 - q1 * q4), -(q1**2) - q2**2 + q3**2 + q4**2)
-    dq = 0.5 * sum(u[i] * ca.mtimes(B[i], q) for i in range(3))
-    dnu = 0.5 * sum(u[i] * ca.mtimes(B[i], nu) for i in range(3)) - ca.mtimes(ca.jacobian(d3, q).T, n)
-    f = ca.vertcat(d3, dq, ca.SX.zeros(3), dnu)
+    f, _ = vector_field_sx(x, K, uhat)
     return {"f": ca.Function("hamiltonian_field", [x, K, uhat], [f]),
             "df": ca.Function("hamiltonian_field_jacobian", [x, K, uhat], [ca.jacobian(f, x)])}
 
