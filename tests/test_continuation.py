@@ -172,3 +172,25 @@ def test_cli_sweep_animates_the_branch_or_says_why_not(tmp_path, root):
         assert (out / animation["file"]).stat().st_size > 1000 and animation["frames"] >= 2
     else:
         assert animation["note"].startswith("no animation:")
+
+
+def test_planar_clamped_arch_loses_stability_out_of_plane_the_same_in_both_methods():
+    """Pushing the ends of a clamped isotropic rod together (K3 = K1): the planar first mode
+    becomes unstable to an out-of-plane perturbation at an end distance the continuation
+    locates; natural and pseudo-arclength steps find the same point of the same discrete
+    branch, the place converges as h^2, and the conjugate-point test of the shooting
+    solution (an independent formulation) confirms the Morse index on both sides."""
+    found = []
+    for N in (20, 40, 80):
+        natural = sweep(build_scene(clamped_clamped(0.9, elements=N)), param="ends.end.position[2]", to=0.2,
+                        steps=7, method="natural")
+        assert natural.completed and len(natural.bifurcations) == 1, natural.message
+        found.append(natural.bifurcations[0]["parameter"])
+    b = natural.bifurcations[0]
+    assert (b["kind"], b["negative_eigenvalues_before"], b["negative_eigenvalues_after"]) == ("bifurcation", 0, 1)
+    arc = sweep(build_scene(clamped_clamped(0.9, elements=80)), param="ends.end.position[2]", to=0.2, steps=7)
+    assert arc.bifurcations[0]["parameter"] == pytest.approx(found[-1], abs=1e-6)
+    assert np.log2((found[1] - found[0]) / (found[2] - found[1])) == pytest.approx(2, abs=0.15)
+    for D, index in ((found[-1] + 0.02, 0), (found[-1] - 0.03, 1)):
+        st = rodopt.solve(build_scene(clamped_clamped(D, elements=80, render={"enabled": False}))).variational.stability
+        assert st.negative_eigenvalues == index and st.conjugate["count"] == index and st.conjugate["agrees"]

@@ -257,6 +257,8 @@ def test_twisted_rod_between_joints_that_hold_only_the_twist_semi_tangential_gre
 @pytest.mark.parametrize("name, mapping", [
     ("first clamped mode", clamped_clamped(0.5, elements=80)),
     ("S-shaped second mode", clamped_clamped(0.5, elements=80, initial_guess={"mode": 2})),
+    ("planar arch past its out-of-plane loss", clamped_clamped(0.1, elements=80)),
+    ("planar arch past the ends crossing", clamped_clamped(-0.2, elements=80)),
     ("straight, below 4 pi^2", compressed("clamped-clamped", 0.9 * 4 * np.pi**2, 60)),
     ("straight, above 4 pi^2", compressed("clamped-clamped", 1.1 * 4 * np.pi**2, 60)),
     ("cantilever above pi^2/4", compressed("clamped-free", 1.2 * np.pi**2 / 4, 60)),

@@ -218,7 +218,7 @@ class Sweeper:
         except KeyboardInterrupt:
             status, message = "interrupted", "interrupted by the user; every point so far is kept"
         except LayoutChanged as e:
-            status, message = "lost", f"stopped: {e}; sweep the two ranges separately"
+            status, message = "lost", f"stopped: {e}; sweep each side of that value separately"
         return SweepResult(self.s, self.points, self.bifurcations, status, message, time.perf_counter() - t0,
                            rows=self.rows)
 
@@ -279,19 +279,13 @@ class Sweeper:
                 ratio = (v - A.value) / (A.value - prev.value)
                 q_guess = q_guess + ratio * (q_guess - prev.result.equilibrium.q)
                 q_guess = q_guess / np.linalg.norm(q_guess, axis=1, keepdims=True)
-            scene_v = self.path.scene_at(v)
-            res = solve_variational(scene_v, guess=q_guess, lam_g=A.lam)
-            if res.status == "Solved_To_Acceptable_Level":
-                res = polish(scene_v, res)
-            jumped = res.converged and self._jumped(prev, A, q_guess, res, v)
-            if not res.converged or jumped:
-                last_failure = (f"Ipopt: {res.status} ({res.message})" if not res.converged else
-                                f"Ipopt converged to a shape far from the predicted one (another branch) at {v:.10g}")
+            res, solver, last_failure = self._natural_step(prev, A, v, q_guess)
+            if res is None:
                 step *= 0.5
                 if step < self.s.smallest_step:
                     return self._lost(A.value, last_failure)
                 continue
-            B = self._point(res, value=v, iterations=res.iterations, solver="ipopt", step=abs(v - A.value),
+            B = self._point(res, value=v, iterations=res.iterations, solver=solver, step=abs(v - A.value),
                             branch=A.branch, arclength=A.arclength + abs(v - A.value))
             if self._check(A, B, None):
                 prev = None  # continue on the bifurcating branch from its first point
@@ -300,7 +294,53 @@ class Sweeper:
             prev = A
             if self._crossed(v):
                 return "completed", f"reached {self.s.param} = {v:.10g}"
-            step = self._adapt(step, res.iterations, easy=3, hard=8)
+            easy, hard = (4, 10) if solver == "ipopt" else (2, 5)
+            step = self._adapt(step, res.iterations, easy=easy, hard=hard)
+
+    def _natural_step(self, prev, A: Point, v: float, q_guess):
+        """(result, solver, why not) of one natural step. Ipopt looks for minima: from a
+        stable point it is the robust choice, but on an unstable branch it crawls (its inertia
+        correction regularises every step) or slides off, so from an unstable point Newton on
+        the first-order conditions goes first; each is the other's fallback."""
+        failures = []
+
+        def ipopt():
+            scene_v = self.path.scene_at(v)
+            res = solve_variational(scene_v, guess=q_guess, lam_g=A.lam)
+            if res.status == "Solved_To_Acceptable_Level":
+                res = polish(scene_v, res)
+            if not res.converged:
+                failures.append(f"Ipopt: {res.status} ({res.message})")
+                return None
+            return res
+
+        def newton_():
+            res = self._newton_from(A, v, q_guess)
+            if res is None:
+                failures.append("Newton on the first-order conditions did not converge")
+            return res
+
+        order = [("ipopt", ipopt), ("newton", newton_)] if A.negative == 0 else [("newton", newton_), ("ipopt", ipopt)]
+        for name, attempt in order:
+            res = attempt()
+            if res is None:
+                continue
+            if self._jumped(prev, A, q_guess, res, v):
+                failures.append(f"{'Ipopt' if name == 'ipopt' else 'Newton'} converged to a shape far from the "
+                                f"predicted one (another branch) at {v:.10g}")
+                continue
+            return res, name, ""
+        return None, "", "; ".join(failures)
+
+    def _newton_from(self, A: Point, v: float, q_guess):
+        """Newton at the value v from the predictor q_guess, in the gauges chosen on A."""
+        self.path.rechoose_gauges(A.result.equilibrium.q)
+        setup = self.path.setup(v)
+        lam0 = A.lam if len(A.lam) == setup.layout.n_g else np.zeros(setup.layout.n_g)
+        c = self._newton_at(v, q_guess[setup.layout.free_nodes].ravel(), lam0)
+        if not c.converged:
+            return None
+        return self._newton_result(v, c.x, c.lam, c.iterations, 0.0)
 
     def _jumped(self, prev: Point | None, A: Point, q_guess, res, v: float) -> bool:
         """Whether Ipopt left the branch: its answer is further from the secant predictor than

@@ -223,7 +223,9 @@ def conjugate_points(scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, 
         res = minimize_scalar(lambda s: sigma(s)[-1], bounds=(a, b), method="bounded",
                               options={"xatol": 1e-12 * L})
         sv = sigma(res.x)
-        mult = int(np.count_nonzero(sv < vanish ** 0.5 * sv[0]))
+        # the vanishing singular values: within a factor of the smallest one (a double point,
+        # by symmetry, has two of the same size), not merely small
+        mult = int(np.count_nonzero(sv <= min(1e3 * sv[-1], 1e-4 * sv[0])))
         if sv[-1] < vanish * sv[0] and not any(abs(p["s"] - res.x) < 1e-6 * L for p in points):
             points.append({"s": float(res.x), "multiplicity": max(mult, 1), "smallest_singular_value": float(sv[-1])})
     return ConjugateTest(True, "", points, sum(p["multiplicity"] for p in points), closure, time.perf_counter() - t0)
