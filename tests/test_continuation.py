@@ -5,6 +5,7 @@ import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -194,3 +195,34 @@ def test_planar_clamped_arch_loses_stability_out_of_plane_the_same_in_both_metho
     for D, index in ((found[-1] + 0.02, 0), (found[-1] - 0.03, 1)):
         st = rodopt.solve(build_scene(clamped_clamped(D, elements=80, render={"enabled": False}))).variational.stability
         assert st.negative_eigenvalues == index and st.conjugate["count"] == index and st.conjugate["agrees"]
+
+
+SWEEPS = Path(__file__).resolve().parents[1] / "configs" / "sweeps"
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in SWEEPS.glob("*.yaml")))
+def test_shipped_sweeps_run_and_pin_their_numbers(name):
+    scene = rodopt.load_scene(SWEEPS / f"{name}.yaml")
+    r = sweep(scene)
+    assert r.completed, r.message
+    b = r.bifurcations
+    N = scene.discretisation.elements
+    if name == "euler-cantilever":
+        exact = euler_load("clamped-free")
+        assert len(b) == 1 and -b[0]["parameter"] == pytest.approx(exact, rel=exact / N**2)
+        assert b[0]["multiplicity"] == 2
+    elif name == "twisted-arch":
+        assert [x["kind"] for x in b] == ["fold", "fold"]
+        assert b[0]["parameter"] == pytest.approx(7.2199, abs=1e-4)  # 7.2446 as h -> 0 (h^2 above)
+        assert b[0]["parameter"] + b[1]["parameter"] == pytest.approx(4 * np.pi, abs=1e-7)
+    elif name == "clamped-arch-shortening":
+        assert [(x["negative_eigenvalues_before"], x["negative_eigenvalues_after"]) for x in b] == [(0, 1), (1, 2)]
+        # on 80 elements; it converges as h^2 (the planar-arch test above), Richardson on
+        # 20/40/80/160 elements gives 0.333334: no closed form is known to us
+        assert b[0]["parameter"] == pytest.approx(0.332804, abs=1e-5)
+        assert abs(b[1]["parameter"]) < 1e-5
+        for row in r.rows:
+            exact = elastica_clamped_clamped(row["parameter"])["P"]
+            assert -row["force_z"] == pytest.approx(exact, rel=exact / N**2)
+    else:
+        raise AssertionError(f"configs/sweeps/{name}.yaml has no pinned number here")

@@ -1,0 +1,15 @@
+"""Continuation: follow an equilibrium while one scalar of the scene changes (rodopt sweep).
+
+    from rodopt.continuation import sweep
+    result = sweep(scene, param="ends.end.rotation.angle", to=9.0, steps=20)
+    result.rows, result.bifurcations, result.status, result.message
+
+``kkt`` (the first-order conditions and Newton), ``parameter`` (a scene scalar as p(value)),
+``arclength`` (pseudo-arclength predictor and corrector), ``sweep`` (the driver: steps,
+labels, bisection of Morse-index changes, branch switching), ``output`` and ``plot`` (the
+sweep directory and its diagram), ``summary`` (counts and plain words).
+"""
+
+from .sweep import SweepResult, SweepSettings, sweep
+
+__all__ = ["SweepResult", "SweepSettings", "sweep"]
