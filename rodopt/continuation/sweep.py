@@ -515,8 +515,8 @@ class Sweeper:
 
     def _switch(self, critical: Point, record: dict, ds: float) -> bool:
         """Leave the branch at a bifurcation along the critical eigenvector."""
-        if self.arc is None:
-            self.arc = self._arclength()
+        self.layout = self.path.setup(critical.value).layout  # natural steps: the layout chosen on A
+        self.arc = self._arclength()
         st = critical.result.stability
         j = int(np.argmin(np.abs(np.asarray(st.smallest_eigenvalues))))
         dx = st.mode(j)
