@@ -18,7 +18,8 @@ def layout_of(mapping):
     "mapping, free_nodes, chord, gauges",
     [
         (cantilever(1.0, elements=30), 30, (), 0),  # clamp at s = 0 is a parameter; no chord row
-        (clamped_clamped(0.8, elements=30), 29, (0, 1, 2), 0),  # both clamps parameters, full chord
+        (clamped_clamped(0.8, elements=30), 29, (0, 1, 2), 1),  # both clamps parameters, full chord;
+        # isotropic and clamped along the axis: turning about it with the frame spun back is free
         (pinned_pinned(0.8, elements=30), 31, (0, 1, 2), 2),  # spin + chord rotation gauges
         ({"rod": {"length": 1, "stiffness": [1, 2, 1]},
           "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
@@ -35,12 +36,28 @@ def test_unknowns_and_constraints(mapping, free_nodes, chord, gauges):
     assert layout.n_g == len(chord) + free_nodes + gauges  # no redundant rows (LICQ)
 
 
-def test_gauge_multipliers_vanish():
+@pytest.mark.parametrize("mapping", [pinned_pinned(0.7, elements=60), clamped_clamped(0.6, elements=60)], ids=["pinned", "clamped"])
+def test_gauge_multipliers_vanish(mapping):
     """A gauge only fixes a symmetry: its multiplier is zero at the solution."""
-    layout, r = layout_of(pinned_pinned(0.7, elements=60))
+    layout, r = layout_of(mapping)
     rows = layout.row_slices()
-    assert np.max(np.abs(r.lam_g[rows["frame_gauge"]])) < 1e-8
-    assert np.max(np.abs(r.lam_g[rows["position_gauge"]])) < 1e-8
+    assert r.gauges
+    assert np.max(np.abs(r.lam_g[rows["frame_gauge"]]), initial=0) < 1e-8
+    assert np.max(np.abs(r.lam_g[rows["position_gauge"]]), initial=0) < 1e-8
+
+
+def test_counter_spin_found_only_where_it_exists():
+    from rodopt.scene import supports_of
+
+    assert supports_of(build_scene(clamped_clamped(0.8))).counter_axis is not None
+    assert supports_of(build_scene(clamped_clamped(0.8, K=(1, 2, 1)))).counter_axis is None  # anisotropic
+    tilted = clamped_clamped(0.8)
+    tilted["ends"]["end"]["rotation"] = {"axis": [1, 0, 0], "angle": 0.3}  # clamps not along one axis
+    assert supports_of(build_scene(tilted)).counter_axis is None
+    assert supports_of(build_scene(cantilever(1.0))).counter_axis is None  # transverse load
+    column = cantilever(1.0)
+    column["ends"]["end"]["force"] = [0, 0, -3.0]  # axial load: the column may turn about its axis
+    assert supports_of(build_scene(column)).counter_axis is not None
 
 
 def test_coarse_to_fine_reaches_the_same_answer():
@@ -51,7 +68,11 @@ def test_coarse_to_fine_reaches_the_same_answer():
     staged = solve_variational(build_scene(staged_scene))
     assert direct.converged and staged.converged
     assert staged.guess["source"].startswith("coarse-to-fine")
-    # the force is a multiplier: Ipopt's dual tolerance 1e-10 bounds it to about tol N |n|
-    n = direct.equilibrium.force
-    assert np.max(np.abs(staged.equilibrium.force - n)) < 1e-10 * 800 * 10 * np.linalg.norm(n)
+    # The scene has the counter-spin family (equilibria turned about the axis): the two gauges,
+    # set on two guesses, pick members a few 1e-4 rad apart. Compare what the family shares.
+    # The force is a multiplier: Ipopt's dual tolerance bounds it to about tol N |n|.
+    n, m = direct.equilibrium.force, staged.equilibrium.force
+    tol = 1e-10 * 800 * 10 * np.linalg.norm(n)
+    assert abs(m[2] - n[2]) < tol and abs(np.linalg.norm(m) - np.linalg.norm(n)) < tol
+    assert staged.equilibrium.energy == pytest.approx(direct.equilibrium.energy, rel=1e-10)
     assert staged.iterations <= direct.iterations

@@ -18,11 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import quaternion as quat
 from ..scene.schema import Scene
-from ..scene.supports import _invariance_rows
-
-ALIGNED = 1e-9
+from ..scene.supports import counter_spin as _counter_spin
 
 
 @dataclass(frozen=True)
@@ -33,21 +30,5 @@ class CounterSpin:
 
 def counter_spin(scene: Scene) -> CounterSpin | None:
     """The rotation-with-counter-spin symmetry of a scene, if it has one."""
-    ends = scene.ends
-    clamps = [np.asarray(e.rotation.quaternion, float) for e in (ends.start, ends.end) if e.clamped]
-    if not scene.rod.isotropic or not clamps:
-        return None
-    axis = quat.d3(clamps[0])
-    axis = axis / np.linalg.norm(axis)
-    if any(np.linalg.norm(quat.d3(Q) / np.linalg.norm(quat.d3(Q)) - axis) > ALIGNED for Q in clamps[1:]):
-        return None
-    rows = _invariance_rows(ends.start, False) + _invariance_rows(ends.end, False)
-    A = np.array(rows) if rows else np.zeros((0, 6))
-    # the translation v that makes omega = axis a free motion, if there is one
-    if A.shape[0] == 0:
-        return CounterSpin(axis=axis, point=np.zeros(3))
-    Aw, Av = A[:, :3], A[:, 3:]
-    v, *_ = np.linalg.lstsq(Av, -Aw @ axis, rcond=None)
-    if np.max(np.abs(Aw @ axis + Av @ v)) > ALIGNED * max(1.0, np.max(np.abs(A))):
-        return None
-    return CounterSpin(axis=axis, point=np.cross(axis, v))
+    found = _counter_spin(scene)
+    return None if found is None else CounterSpin(axis=found[0], point=found[1])

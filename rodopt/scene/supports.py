@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..geometry import quaternion as quat
 from .schema import End, Scene
 
 AXES = "xyz"
@@ -32,6 +33,8 @@ class Supports:
     rotation_axis: np.ndarray | None = None  # a rigid rotation left free: its axis ...
     rotation_point: np.ndarray | None = None  # ... and a point on it
     spin: bool = False  # isotropic rod between moment-free ends: spin about d3
+    counter_axis: np.ndarray | None = None  # rotation about this axis with the frame spun back ...
+    counter_point: np.ndarray | None = None  # ... (isotropic rod, clamps along the axis)
     notes: tuple[str, ...] = field(default_factory=tuple)
 
     @property
@@ -78,6 +81,8 @@ class Supports:
             out.append("rotation")
         if self.spin:
             out.append("spin")
+        if self.counter_axis is not None:
+            out.append("counter-spin")
         return tuple(out)
 
 
@@ -124,6 +129,39 @@ def rigid_rotations(scene: Scene) -> np.ndarray:
     return vt[rank:]
 
 
+ALIGNED = 1e-9
+
+
+def counter_spin(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
+    """Axis and point of the rotation-with-counter-spin symmetry, if the scene has it.
+
+    A constant spin of the material frame about d3 costs an isotropic rod nothing. Turning
+    the whole rod about an axis a and spinning its frame back leaves a clamp whose d3 lies
+    along a unchanged; when every clamp points along a and the held positions and dead loads
+    are invariant under the rotation, equilibria come in one-parameter families (the plane of
+    a buckled clamped-clamped elastica between ends on its axis, a column under an axial
+    load). Its Noether integral is (mbar + (r - p) x n).a - m3.
+    """
+    ends = scene.ends
+    clamps = [np.asarray(e.rotation.quaternion, float) for e in (ends.start, ends.end) if e.clamped]
+    if not scene.rod.isotropic or not clamps:
+        return None
+    axis = quat.d3(clamps[0])
+    axis = axis / np.linalg.norm(axis)
+    if any(np.linalg.norm(quat.d3(Q) / np.linalg.norm(quat.d3(Q)) - axis) > ALIGNED for Q in clamps[1:]):
+        return None
+    rows = _invariance_rows(ends.start, False) + _invariance_rows(ends.end, False)
+    if not rows:
+        return axis, np.zeros(3)
+    A = np.array(rows)
+    Aw, Av = A[:, :3], A[:, 3:]
+    # the translation v that makes omega = axis a free motion, if there is one
+    v, *_ = np.linalg.lstsq(Av, -Aw @ axis, rcond=None)
+    if np.max(np.abs(Aw @ axis + Av @ v)) > ALIGNED * max(1.0, np.max(np.abs(A))):
+        return None
+    return axis, np.cross(axis, v)
+
+
 def supports_of(scene: Scene) -> Supports:
     s, e = scene.ends.start, scene.ends.end
 
@@ -150,6 +188,12 @@ def supports_of(scene: Scene) -> Supports:
     spin = scene.rod.isotropic and not s.clamped and not e.clamped
     if spin:
         notes.append("isotropic rod between moment-free ends: spin about its own axis removed by a gauge")
+    counter = counter_spin(scene)
+    if counter is not None:
+        notes.append(
+            f"isotropic rod clamped along {np.round(counter[0], 12).tolist()}: rotation about that axis with the "
+            "frame spun back is free; removed by a gauge where the shape leaves the axis"
+        )
     return Supports(
         length=scene.rod.length,
         start_clamp=clamp(s),
@@ -165,5 +209,7 @@ def supports_of(scene: Scene) -> Supports:
         rotation_axis=axis,
         rotation_point=point,
         spin=spin,
+        counter_axis=None if counter is None else counter[0],
+        counter_point=None if counter is None else counter[1],
         notes=tuple(notes),
     )

@@ -99,33 +99,37 @@ def _gauges(sup: Supports, mesh: Mesh, q_guess: np.ndarray, r_guess: np.ndarray)
     params: dict = {}
     frame_nodes, frame_vectors, described = [], [], []
     position_gauge = None
-    first_free = 0  # symmetries only exist without clamps, so node 0 is free
+    first_free = 0  # spin and rigid rotations exist only without clamps, so node 0 is free
     if sup.spin:
         v = quat.multiply(q_guess[first_free], np.array([0.0, 0.0, 1.0, 0.0]))
         frame_nodes.append(first_free)
         frame_vectors.append(v)
         described.append({"symmetry": "spin", "kind": "frame", "node": first_free})
-    if sup.rotation_axis is not None:
-        a, p = sup.rotation_axis, sup.rotation_point
+    turning = [(name, a, p) for name, a, p in (("rigid rotation", sup.rotation_axis, sup.rotation_point),
+                                               ("counter-spin", sup.counter_axis, sup.counter_point)) if a is not None]
+    for name, a, p in turning:  # at most one: the first needs no clamp, the second a clamp
         c = N // 2
         off = r_guess[c] - p
         perp = off - np.dot(off, a) * a
         if np.linalg.norm(perp) > 1e-6 * sup.length:
+            # the orbit moves the mid-length node about the axis: hold it in its half-plane
             b = np.cross(a, perp / np.linalg.norm(perp))
             free_start = ~np.asarray(sup.held_start)
-            known = np.where(sup.held_start, sup.start_position, sup.end_position)
-            known = np.nan_to_num(known)
+            known = np.nan_to_num(np.where(sup.held_start, sup.start_position, sup.end_position))
             params.update(gauge_before=b, gauge_all=-b * free_start, gauge_target=[np.dot(b, p) - np.dot(b, known)])
             position_gauge = c
-            described.append({"symmetry": "rigid rotation", "kind": "position", "node": c, "axis": a.tolist()})
+            described.append({"symmetry": name, "kind": "position", "node": c, "axis": a.tolist()})
+        elif name == "counter-spin":
+            # on a guess along the axis the orbit is trivial (turn and spin-back cancel)
+            described.append({"symmetry": name, "kind": "none: trivial on the straight guess", "axis": a.tolist()})
         else:
             tangent = quat.d3(q_guess[first_free])
             if sup.spin and np.linalg.norm(np.cross(tangent, a)) < 1e-6:
-                described.append({"symmetry": "rigid rotation", "kind": "same as spin on the straight guess", "axis": a.tolist()})
+                described.append({"symmetry": name, "kind": "same as spin on the straight guess", "axis": a.tolist()})
             else:
                 frame_nodes.append(first_free)
                 frame_vectors.append(quat.multiply(np.r_[a, 0.0], q_guess[first_free]))
-                described.append({"symmetry": "rigid rotation", "kind": "frame", "node": first_free, "axis": a.tolist()})
+                described.append({"symmetry": name, "kind": "frame", "node": first_free, "axis": a.tolist()})
     params["frame_gauge"] = np.array(frame_vectors).T if frame_vectors else np.zeros((4, 0))
     return position_gauge, tuple(frame_nodes), params, described
 
