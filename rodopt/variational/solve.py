@@ -111,11 +111,14 @@ def _gauges(sup: Supports, mesh: Mesh, q_guess: np.ndarray, r_guess: np.ndarray)
     turning = [(name, a, p) for name, a, p in (("rigid rotation", sup.rotation_axis, sup.rotation_point),
                                                ("counter-spin", sup.counter_axis, sup.counter_point)) if a is not None]
     for name, a, p in turning:  # at most one: the first needs no clamp, the second a clamp
-        c = N // 2
-        off = r_guess[c] - p
-        perp = off - np.dot(off, a) * a
+        # hold the interior node farthest from the axis: the gauge is the better conditioned
+        # the more the orbit moves it (an S-shaped guess crosses the axis at mid-length)
+        offs = r_guess[1:N] - p
+        perps = offs - np.outer(offs @ a, a)
+        c = 1 + int(np.argmax(np.linalg.norm(perps, axis=1))) if N > 1 else 0
+        perp = perps[c - 1] if N > 1 else np.zeros(3)
         if np.linalg.norm(perp) > 1e-6 * sup.length:
-            # the orbit moves the mid-length node about the axis: hold it in its half-plane
+            # the orbit moves node c about the axis: hold it in its half-plane
             b = np.cross(a, perp / np.linalg.norm(perp))
             free_start = ~np.asarray(sup.held_start)
             known = np.nan_to_num(np.where(sup.held_start, sup.start_position, sup.end_position))
