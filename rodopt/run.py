@@ -18,7 +18,12 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
         from .scene.loader import load_scene
 
         scene = load_scene(scene)
-    variational = solve_variational(scene, progress=progress, **options)
+    if scene.solver.method == "newton" and not options:
+        from .continuation.kkt import solve_by_newton
+
+        variational = solve_by_newton(scene, progress=progress)
+    else:
+        variational = solve_variational(scene, progress=progress, **options)
     if variational.status == "Solved_To_Acceptable_Level":
         from .continuation.kkt import polish
 

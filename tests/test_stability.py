@@ -78,7 +78,8 @@ def test_spectrum_of_a_compressed_pinned_rod_is_the_jacobi_operators():
 
 
 def test_sparse_inertia_and_lanczos_agree_with_a_dense_decomposition():
-    r = rodopt.solve(build_scene(clamped_clamped(0.5, elements=80, initial_guess={"mode": 2}))).variational
+    r = rodopt.solve(build_scene(clamped_clamped(0.5, elements=80, initial_guess={"mode": 2},
+                                                 solver={"method": "newton"}, hamiltonian={"enabled": False}))).variational
     assert r.converged
     st = stability_of(r, count=5)
     problem, _ = problem_for(r.layout)
@@ -117,7 +118,7 @@ def test_counter_spin_zero_mode_of_a_bent_isotropic_rod_between_clamps_on_one_ax
     """Turning a bent rod about the common axis of its clamps while spinning it back leaves both
     clamps and the isotropic energy unchanged: an exact zero mode the solve does not gauge."""
     st = stability_of(solved(clamped_clamped(0.7, elements=50)))
-    assert [m["symmetry"] for m in st.zero_modes] == ["rotation about the clamp axis with counter-spin"]
+    assert [m["symmetry"] for m in st.zero_modes] == ["counter-spin"]
     assert abs(st.zero_modes[0]["eigenvalue"]) < 1e-7 and st.stable
     # no such symmetry when K1 != K2; the guess bends the rod about d2 (it bulges along d1 = x):
     soft = stability_of(solved(clamped_clamped(0.7, elements=50, K=(1.3, 1.0, 1.0))))  # K2 the smaller
@@ -130,15 +131,23 @@ def test_counter_spin_zero_mode_of_a_bent_isotropic_rod_between_clamps_on_one_ax
 
 
 def test_first_clamped_mode_is_stable_and_the_s_shaped_second_unstable():
+    """Ipopt, a minimiser, walks away from the S-shaped start to the first mode (or lands on
+    the S only at its acceptable level, then polished); Newton on the first-order conditions
+    (solver.method: newton) goes to the critical point nearest the start: the S."""
     first = rodopt.solve(build_scene(clamped_clamped(0.5, elements=80)))
-    second = rodopt.solve(build_scene(clamped_clamped(0.5, elements=80, initial_guess={"mode": 2})))
+    second = rodopt.solve(build_scene(clamped_clamped(0.5, elements=80, initial_guess={"mode": 2},
+                                                      solver={"method": "newton"})))
     assert first.converged and second.converged, second.variational.message
+    assert second.variational.status == "Newton_Converged" and second.variational.iterations <= 6
     e1, e2 = first.equilibrium, second.equilibrium
     mid = len(e2.s) // 2
     assert abs(e1.r[mid, 0]) > 0.3 and abs(e2.r[mid, 0]) < 1e-6  # symmetric arch, antisymmetric S
     assert e2.energy > e1.energy and e2.force[2] < e1.force[2] < 0  # higher energy, more compression
     assert first.variational.stability.stable
-    assert not second.variational.stability.stable and second.variational.stability.negative_eigenvalues >= 1
+    s2 = second.variational.stability
+    assert not s2.stable and s2.negative_eigenvalues == 2  # in its plane, and out of it
+    assert s2.conjugate["agrees"] and s2.conjugate["count"] == 2  # along the shooting solution
+    assert second.sections["cross_check"] != "cross-check failed"
 
 
 # -- critical loads and twists against theory ------------------------------------------------
@@ -191,7 +200,7 @@ def test_stability_can_be_switched_off_and_is_reported_in_plain_words(tmp_path, 
     path = tmp_path / "s.yaml"
     path.write_text("rod: {length: 1, stiffness: [1, 1, 1]}\nends:\n  start: {position: [0,0,0], rotation: identity}\n"
                     "  end: {position: [0,0,0.5], rotation: identity}\ndiscretisation: {elements: 80}\n"
-                    "initial_guess: {mode: 2}\n")
+                    "initial_guess: {mode: 2}\nsolver: {method: newton}\n")
     env = {"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}
     out = subprocess.run([sys.executable, "-m", "rodopt", "run", str(path), "--out", str(tmp_path / "run"), "--no-render"],
                          cwd=root, env=env, capture_output=True, text=True)
@@ -256,7 +265,7 @@ def test_twisted_rod_between_joints_that_hold_only_the_twist_semi_tangential_gre
 
 @pytest.mark.parametrize("name, mapping", [
     ("first clamped mode", clamped_clamped(0.5, elements=80)),
-    ("S-shaped second mode", clamped_clamped(0.5, elements=80, initial_guess={"mode": 2})),
+    ("S-shaped second mode", clamped_clamped(0.5, elements=80, initial_guess={"mode": 2}, solver={"method": "newton"})),
     ("planar arch past its out-of-plane loss", clamped_clamped(0.1, elements=80)),
     ("planar arch past the ends crossing", clamped_clamped(-0.2, elements=80)),
     ("straight, below 4 pi^2", compressed("clamped-clamped", 0.9 * 4 * np.pi**2, 60)),

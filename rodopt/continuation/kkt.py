@@ -198,6 +198,31 @@ def setup_of(scene, result):
     return DiscreteProblem(supports_of(scene), mesh, K, uhat, result.layout, problem, result.p, result.gauges, 0.0)
 
 
+def solve_by_newton(scene, *, progress: bool = False, max_iter: int = 50):
+    """Newton on the first-order conditions from the scene's initial guess (solver.method:
+    newton): it converges to the critical point nearest the guess, saddles included (an
+    S-shaped start gives the S-shaped, unstable, equilibrium), with no globalisation. The
+    guess, layout and gauges are those of an Ipopt solve stopped before its first step."""
+    from ..variational.solve import result_at, solve_variational
+
+    start = solve_variational(scene, progress=progress, ipopt_overrides={"max_iter": 0})
+    if start.x is None or start.p is None or not np.all(np.isfinite(start.x)):
+        return start
+    setup = setup_of(scene, start)
+    nr = newton(KKTSystem.of(setup.problem), start.x, np.zeros(start.layout.n_g), start.p, tol=solver_tol(scene),
+                max_iter=max_iter, gauges=start.gauges)
+    status = NEWTON_CONVERGED if nr.converged else "Newton_Failed"
+    message = ("converged by Newton on the first-order conditions from the initial guess" if nr.converged else
+               f"not converged: Newton on the first-order conditions from the initial guess: {nr.message}")
+    res = result_at(scene, setup, nr.x, nr.lam, status=status, converged=nr.converged, iterations=nr.iterations,
+                    seconds=start.total_seconds, message=message)
+    res.guess = start.guess
+    return res
+
+
+NEWTON_CONVERGED = "Newton_Converged"
+
+
 def polish(scene, result):
     """Finish with Newton on the first-order conditions where Ipopt stopped at its acceptable
     level: at a saddle Ipopt's inertia correction regularises every step (THEORY.md pitfalls)

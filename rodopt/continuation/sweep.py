@@ -24,13 +24,12 @@ from ..scene.schema import Scene, Sweep
 from ..stability import negative_count, stability_of
 from ..variational.solve import problem_for, result_at, solve_variational
 from .arclength import Arclength, Correction, Tangent
-from .kkt import KKTSystem, newton, polish, solver_tol
+from .kkt import NEWTON_CONVERGED, KKTSystem, newton, polish, solve_by_newton, solver_tol
 from .parameter import LayoutChanged, ParameterPath, parameter_value
 from .point import Point
 
 log = logging.getLogger("rodopt.continuation")
 
-NEWTON_STATUS = "Newton_Converged"
 
 
 @dataclass(frozen=True)
@@ -147,7 +146,7 @@ class Sweeper:
 
     def _newton_result(self, value: float, x, lam, iterations: int, seconds: float):
         setup = self.path.setup(value)
-        return result_at(self.path.scene_at(value), setup, x, lam, status=NEWTON_STATUS, converged=True,
+        return result_at(self.path.scene_at(value), setup, x, lam, status=NEWTON_CONVERGED, converged=True,
                          iterations=iterations, seconds=seconds)
 
     def _newton_at(self, value: float, x0, lam0) -> Correction:
@@ -177,7 +176,7 @@ class Sweeper:
     # -- start ----------------------------------------------------------------------------
     def start(self) -> Point:
         scene0 = self.scene.replace(self.s.param, self.s.start)
-        res = solve_variational(scene0)
+        res = solve_by_newton(scene0) if scene0.solver.method == "newton" else solve_variational(scene0)
         if res.status == "Solved_To_Acceptable_Level":
             res = polish(scene0, res)
         if not res.converged:

@@ -262,6 +262,9 @@ class Solver(Frozen):
     print_level: Count = Field(0, ge=0, le=12)
     ipopt: dict[str, Real | Count | str] = Field(default_factory=dict)
     stability: StrictBool = Field(True, description="label every converged solution stable or unstable")
+    method: Literal["ipopt", "newton"] = Field(
+        "ipopt", description="newton: Newton on the first-order conditions from the guess (the nearest critical "
+        "point, saddles included: Ipopt, a minimiser, walks away from them)")
 
 
 class InitialGuess(Frozen):

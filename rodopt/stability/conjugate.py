@@ -186,8 +186,11 @@ def conjugate_points(scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, 
                      samples: int = 1200, vanish: float = 1e-6) -> ConjugateTest:
     """Conjugate points in (0, L) of the solution of (7.159) from the state x0 at s = 0."""
     t0 = time.perf_counter()
-    if gauges:
-        names = ", ".join(g["symmetry"] for g in gauges)
+    # spin and rigid rotations give Jacobi fields meeting every end condition at every s*; the
+    # counter-spin's meets the clamp's only where d3 lies along its axis (at s = L)
+    everywhere = [g["symmetry"] for g in gauges if g["symmetry"] in ("spin", "rigid rotation")]
+    if everywhere:
+        names = ", ".join(everywhere)
         return ConjugateTest(False, f"a symmetry ({names}) gives a Jacobi field meeting every end condition")
     L = scene.rod.length
     Kmin = float(np.min(scene.rod.stiffness.sample(np.linspace(0.0, L, 9))))

@@ -12,8 +12,8 @@ pitfalls). The generators are known in closed form:
     loads and held chord are along a): the rigid rotation about a composed with the opposite
     spin, exp(t a/2) * q_k * exp(-t e3/2), maps each clamp frame to itself; theta_k = R_k^T a - e3.
     It leaves a straight rod on the axis fixed, and turns any bent one.
-The solve removed the first two with gauges (``VariationalResult.gauges``); the third is not
-gauged by the solve. Here the stability is computed on the orthogonal complement of the
+The solve removes them with gauges (``VariationalResult.gauges``; the third only where the
+guess leaves the axis, so a branch that bends later carries it ungauged). Here the stability is computed on the orthogonal complement of the
 generators, which does not depend on how a gauge was chosen.
 """
 
@@ -61,7 +61,7 @@ def clamp_axis_generator(problem, p: np.ndarray, reduced: ReducedHessian) -> tup
     v = (np.sqrt(reduced.weights)[:, None] * theta).ravel()
     if np.linalg.norm(v) < 1e-6 * np.sqrt(np.sum(reduced.weights)):
         return None  # a straight rod on the axis is a fixed point: no orbit, no zero mode
-    return {"symmetry": "rotation about the clamp axis with counter-spin", "axis": a.tolist()}, v
+    return {"symmetry": "counter-spin", "about": COUNTER_SPIN, "axis": a.tolist()}, v
 
 
 def generators(gauges: list[dict], reduced: ReducedHessian, extra=None) -> list[tuple[dict, np.ndarray]]:
@@ -76,12 +76,19 @@ def generators(gauges: list[dict], reduced: ReducedHessian, extra=None) -> list[
             a = np.asarray(g["axis"], float)
             theta = quat.fixed_to_body(reduced.q, np.broadcast_to(a, (len(reduced.q), 3)))
             out.append(({"symmetry": "rigid rotation", "axis": a.tolist()}, (sqrt_w * theta).ravel()))
-    if extra is not None:
+        elif g["symmetry"] == "counter-spin":
+            a = np.asarray(g["axis"], float)
+            theta = counter_spin_theta(reduced.q, a)
+            if np.max(np.linalg.norm(theta, axis=1)) > 1e-6:  # a straight rod on the axis: no orbit
+                out.append(({"symmetry": "counter-spin", "about": COUNTER_SPIN, "axis": a.tolist()},
+                            (sqrt_w * theta).ravel()))
+    if extra is not None and not any(g["symmetry"] == "counter-spin" for g in gauges):
         out.append(extra)
     return out
 
 
 SYMMETRY_RESIDUAL = 1e-7
+COUNTER_SPIN = "rotation about the common axis of the clamps with the frame spun back"
 
 
 def zero_modes(gauges: list[dict], reduced: ReducedHessian, problem=None, p=None) -> tuple[list[dict], np.ndarray]:
