@@ -415,8 +415,13 @@ class Sweeper:
         self.path.rechoose_gauges(B.result.equilibrium.q)
         setup = self.path.setup(B.value)
         if setup.layout != self.layout:
-            self.path.rechoose_gauges(old)
-            return
+            same_shape = (setup.layout.n_x, setup.layout.n_g) == (self.layout.n_x, self.layout.n_g)
+            if not same_shape:  # another kind of gauge: keep the old one
+                self.path.rechoose_gauges(old)
+                return
+            # the same gauge held at another node (the one now farthest from the axis)
+            self.layout = setup.layout
+            self.arc = self._arclength()
         if np.allclose(setup.p, B.result.p):
             return
         c = self._newton_at(B.value, B.x, B.lam)
