@@ -72,3 +72,7 @@ def _check_ends(scene: Scene) -> None:
 def check_scene(scene: Scene) -> None:
     _check_tables(scene)
     _check_ends(scene)
+    if scene.reference is not None:
+        from ..references import check_reference
+
+        check_reference(scene)

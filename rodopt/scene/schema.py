@@ -261,6 +261,30 @@ class InitialGuess(Frozen):
     amplitude: Real | None = None
 
 
+REFERENCE_KINDS = ("bisshopp-drucker", "elastica", "natural-helix")
+_REFERENCE_KEYS = {"bisshopp-drucker": {"alpha"}, "elastica": {"ends", "distance"}, "natural-helix": set()}
+
+
+class Reference(Frozen):
+    """A built-in closed form the scene is an instance of (rodopt.references): parameters
+    are optional, and where given they must match the scene."""
+
+    kind: Literal["bisshopp-drucker", "elastica", "natural-helix"]
+    alpha: Real | None = Field(None, gt=0, description="bisshopp-drucker: P L^2/K")
+    ends: Literal["clamped", "pinned"] | None = Field(None, description="elastica: clamped or pinned ends")
+    distance: Real | None = Field(None, description="elastica: the end-to-end distance (along the clamps' d3 when clamped)")
+
+    @model_validator(mode="after")
+    def _check(self):
+        given = {k for k in ("alpha", "ends", "distance") if getattr(self, k) is not None}
+        extra = sorted(given - _REFERENCE_KEYS[self.kind])
+        if extra:
+            raise ValueError(f"{extra[0]}: does not apply to kind {self.kind!r}")
+        if self.kind == "elastica" and self.ends is None:
+            raise ValueError("ends: the elastica reference needs ends: clamped or ends: pinned")
+        return self
+
+
 class Scene(Frozen):
     name: str = "scene"
     rod: Rod
@@ -268,6 +292,7 @@ class Scene(Frozen):
     discretisation: Discretisation = Field(default_factory=Discretisation)
     solver: Solver = Field(default_factory=Solver)
     initial_guess: InitialGuess = Field(default_factory=InitialGuess)
+    reference: Reference | None = None
 
     _raw: dict = PrivateAttr(default_factory=dict)
 
