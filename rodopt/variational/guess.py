@@ -24,6 +24,11 @@ def _exp_left(omega: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 def unstressed_path(s: np.ndarray, q0: np.ndarray, uhat: np.ndarray) -> np.ndarray:
     """Frames of the unloaded rod from q(s_0) = q0: q_k+1 = q_k * exp(h u^_k) in the body frame."""
+    uhat = np.asarray(uhat, float)
+    if np.all(uhat == uhat[0]):
+        # a constant body rate: the product of the steps is exp((s - s_0) u^) in closed form
+        rot = quat.from_rotation_vector((s - s[0])[:, None] * uhat[0])
+        return quat.multiply(np.broadcast_to(q0, rot.shape), rot)
     out = np.empty((len(s), 4))
     out[0] = q0
     h = np.diff(s)
