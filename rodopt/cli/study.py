@@ -1,0 +1,85 @@
+"""rodopt study SCENE.yaml: every route's time and error on a ladder of meshes, and a recommendation."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+
+def register(sub) -> None:
+    p = sub.add_parser("study", help="speed against error: a convergence study of a scene over a ladder of meshes")
+    p.add_argument("scene", help="scene YAML file (a reference: section gives the closed form to measure against)")
+    p.add_argument("--elements", help="comma-separated ladder of element counts (default 25,50,...,3200)")
+    p.add_argument("--out", help="output directory (default: runs/<scene name>-study, never overwritten)")
+    p.add_argument("--overwrite", action="store_true", help="replace the files of an earlier study in --out")
+    p.add_argument("--repeats", type=int, default=3, help="timing runs per measurement when a run is cheap (median)")
+    p.add_argument("--measure", help="the error ranked on the chart: force, moment, position, frame or energy")
+    p.add_argument("--target", action="append", type=float, help="an error target for the recommendation (repeatable)")
+    p.add_argument("--no-hamiltonian", action="store_true", help="skip the Hamiltonian refinement")
+    p.add_argument("--report", action="store_true", help="also write report.html with the study section")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.set_defaults(handler=handle)
+
+
+def parse_ladder(text: str | None) -> tuple[int, ...] | None:
+    from . import UsageError
+
+    if text is None:
+        return None
+    try:
+        ladder = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise UsageError(f"--elements: expected comma-separated whole numbers, got {text!r}") from None
+    if len(ladder) < 2 or min(ladder) < 2:
+        raise UsageError(f"--elements: expected at least two element counts, each >= 2, got {text!r}")
+    return ladder
+
+
+class ProgressBar:
+    """A one-line bar on stderr."""
+
+    def __init__(self, stream=sys.stderr, width: int = 30):
+        self.stream, self.width = stream, width
+        self.start = time.perf_counter()
+
+    def __call__(self, done: int, total: int, label: str) -> None:
+        filled = int(self.width * done / max(total, 1))
+        bar = "#" * filled + "-" * (self.width - filled)
+        self.stream.write(f"\r[{bar}] {done}/{total} {label:<28.28} {time.perf_counter() - self.start:6.1f} s")
+        if done >= total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def handle(args) -> int:
+    from ..io.rundir import choose_output, staged
+    from ..scene.loader import load_scene
+    from ..study import run_study
+    from ..study.output import standalone_html, write_study
+    from . import EXIT_OK, UsageError
+
+    scene = load_scene(args.scene)
+    ladder = parse_ladder(args.elements)
+    if args.repeats < 1:
+        raise UsageError(f"--repeats: expected a whole number >= 1, got {args.repeats}")
+    out = choose_output(args.out, f"{scene.name}-study", overwrite=args.overwrite)
+    kwargs = {} if not args.target else {"targets": tuple(args.target)}
+    study = run_study(scene, elements=ladder, repeats=args.repeats, hamiltonian=not args.no_hamiltonian,
+                      measure=args.measure, progress=None if args.quiet else ProgressBar(), **kwargs)
+    with staged(out) as stage:
+        names = write_study(stage, study)
+        if args.report:
+            (stage / "report.html").write_text(standalone_html((stage / "report_section.html").read_text(),
+                                                               f"rodopt study: {scene.name}"))
+            names.append("report.html")
+    if not args.quiet:
+        print(f"{scene.name}: study over N = {', '.join(map(str, study.ladder))} against {study.reference.description} "
+              f"({study.reference_source}), {study.seconds:.1f} s")
+        for name, entry in study.orders.items():
+            v = entry.get("variational")
+            if v:
+                print(f"  {name}: observed order {v['fitted']:.2f} (declared {v['declared']})")
+        for r in study.recommendations:
+            print(f"  {r['text']}")
+        print(f"  wrote {out}: {', '.join(names)}")
+    return EXIT_OK
