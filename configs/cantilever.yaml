@@ -13,3 +13,4 @@ ends:
     force: [2.0, 0, 0]
 discretisation:
   elements: 200
+reference: {kind: bisshopp-drucker, alpha: 2}

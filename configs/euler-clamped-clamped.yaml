@@ -14,3 +14,4 @@ ends:
     rotation: identity
 discretisation:
   elements: 200
+reference: {kind: elastica, ends: clamped, distance: 0.9}

@@ -12,3 +12,4 @@ ends:
     position: [0, 0, 0.9]
 discretisation:
   elements: 200
+reference: {kind: elastica, ends: pinned, distance: 0.9}

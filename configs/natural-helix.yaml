@@ -12,3 +12,4 @@ ends:
     rotation: identity
 discretisation:
   elements: 400
+reference: {kind: natural-helix}

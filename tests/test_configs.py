@@ -76,3 +76,14 @@ def test_config_anisotropic_tapered():
     e200, e400 = np.linalg.norm(tips[0] - limit), np.linalg.norm(tips[1] - limit)
     assert e200 / e400 == pytest.approx(4, rel=0.1)
     assert np.linalg.norm(e.end_position - limit) < 1e-4
+
+
+def test_config_cantilever_alpha3():
+    """The study scene of issue 5: its reference: section names the closed form it pins."""
+    from rodopt.references import reference_errors, reference_solution
+
+    scene, e = run("cantilever-alpha3")
+    exact = bisshopp_drucker(3.0)
+    assert e.end_position[0] == pytest.approx(exact["delta_over_L"], abs=2 / 200**2)
+    errors = reference_errors(e, reference_solution(scene))
+    assert errors["position"] < 2 / 200**2 and errors["energy"] < 3 * 3 / 200**2
