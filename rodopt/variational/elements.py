@@ -81,3 +81,21 @@ def tangents(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
 
     qm = 0.5 * (qa + qb)
     return d3(qm) / np.sum(qm * qm, -1, keepdims=True)
+
+
+def legendre(qa, qb, h, K, uhat, n) -> tuple[np.ndarray, np.ndarray]:
+    """Discrete Legendre transforms of L_d = W - n.T at both nodes of every element, (N, 4)
+    each: numpy version of element_functions()["legendre"] (no SX to build after a solve).
+    With m = K (u - u^): dW/dqa = 2 sum m_i B_i^T qb, dW/dqb = 2 sum m_i B_i qa, and
+    dT/dqa = dT/dqb = (h/2) (J(qm)/|qm|^2 - 2 d3(qm) qm^T/|qm|^4)."""
+    from ..geometry.quaternion import d3, d3_jacobian
+
+    h = np.asarray(h, float)
+    m = K * (strains(qa, qb, h) - uhat)
+    dWa = 2 * np.einsum("ki,ilj,kl->kj", m, B, qb)
+    dWb = 2 * np.einsum("ki,ijl,kl->kj", m, B, qa)
+    qm = 0.5 * (qa + qb)
+    s = np.sum(qm * qm, -1, keepdims=True)
+    nJ = np.einsum("i,kij->kj", n, d3_jacobian(qm))
+    dnT = 0.5 * h[:, None] * (nJ / s - 2 * (d3(qm) @ n)[:, None] * qm / s**2)
+    return -(dWa - dnT), dWb - dnT

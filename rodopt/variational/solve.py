@@ -17,7 +17,7 @@ from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
-from .elements import element_functions, tangents
+from .elements import legendre, strains, tangents
 from .guess import default_guess, interpolated_guess
 from .mesh import Mesh, element_material, node_material, uniform_mesh
 from .nlp import Layout, Problem
@@ -404,11 +404,9 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
     n[list(layout.chord)] = -lam[rows["chord"]]  # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n
     n = np.nan_to_num(n)
 
-    fns = element_functions()
-    u_mid = np.asarray(fns["strains"].map(N)(qa.T, qb.T, h[None, :])).T
+    u_mid = strains(qa, qb, h)
     m_mid = K * (u_mid - uhat)
-    pa, pb = fns["legendre"].map(N)(qa.T, qb.T, h[None, :], K.T, uhat.T, n)
-    pa, pb = np.asarray(pa).T, np.asarray(pb).T
+    pa, pb = legendre(qa, qb, h, K, uhat, n)
     # Discrete conjugate of q at the nodes: the two one-sided transforms differ only along q_k
     # (the norm multiplier), which drops out of every moment m_i = p.B_i q / 2.
     p_nodes = np.empty((N + 1, 4))
