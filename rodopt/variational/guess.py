@@ -123,8 +123,10 @@ def bend_to_chord(
         return base, {"bent": False}
     L = sup.length
     target = sup.chord_target
-    quad = 400
-    tq = (np.arange(quad) + 0.5) / quad
+    # Gauss-Legendre in s: the bent path is smooth, so 48 points integrate its chord to
+    # rounding where midpoints needed hundreds (the guess is a cost of every solve)
+    xq, wq = np.polynomial.legendre.leggauss(48)
+    tq, wq = 0.5 * (xq + 1), 0.5 * wq
     sq = tq * L
     base_q = _interpolate_path(s, base, sq)
     psi = _mode_shape(sup, tq, mode)
@@ -146,9 +148,13 @@ def bend_to_chord(
     axis = np.cross(mean_dir / np.linalg.norm(mean_dir), bend)
     axis /= np.linalg.norm(axis)
 
-    def chord_of(A: float, c: np.ndarray) -> np.ndarray:
-        omega = (A * psi)[:, None] * axis + np.einsum("ji,jq->qi", c.reshape(-1, 3), basis)
-        return L * quat.d3(_exp_left(omega, base_q)).mean(0)
+    def chords(A: np.ndarray, C: np.ndarray) -> np.ndarray:
+        """Chords (B, 3) of a batch of amplitudes (B,) and correction coefficients (B, 3 nb)."""
+        omega = A[:, None, None] * psi[None, :, None] * axis + np.einsum("bji,jq->bqi", C.reshape(len(C), -1, 3), basis)
+        return L * np.einsum("q,bqi->bi", wq, quat.d3(_exp_left(omega, base_q[None])))
+
+    def chord_of(A, c: np.ndarray) -> np.ndarray:
+        return chords(np.atleast_1d(np.asarray(A, float)), c[None])[0]
 
     c = np.zeros(3 * len(basis))
     if amplitude is not None:
@@ -156,14 +162,16 @@ def bend_to_chord(
     elif np.max(np.abs(chord_of(0.0, c)[comps] - target)) < 1e-12 * L:
         A = 0.0  # the base path already meets the held components
     else:
-        A = _mode_amplitude(chord_of, c, mean_dir, chord_full, comps)
+        A = _mode_amplitude(chord_of, chords, c, mean_dir, chord_full, comps)
     # Minimum-norm Gauss-Newton on the correction coefficients
     for _ in range(30):
         r = chord_of(A, c)[comps] - target
         if np.max(np.abs(r)) < 1e-12 * L:
             break
         eps = 1e-7
-        J = np.stack([(chord_of(A, c + eps * e)[comps] - chord_of(A, c - eps * e)[comps]) / (2 * eps) for e in np.eye(len(c))], 1)
+        E = np.eye(len(c))
+        both = chords(np.full(2 * len(c), A), np.vstack([c + eps * E, c - eps * E]))[:, comps]
+        J = ((both[:len(c)] - both[len(c):]) / (2 * eps)).T
         c = c - np.linalg.lstsq(J, r, rcond=None)[0]
     residual = float(np.max(np.abs(chord_of(A, c)[comps] - target)))
 
@@ -174,7 +182,7 @@ def bend_to_chord(
     return _exp_left(omega, base), {"bent": True, "amplitude": float(A), "chord_residual": residual}
 
 
-def _mode_amplitude(chord_of, c, mean_dir, chord_full, comps) -> float:
+def _mode_amplitude(chord_of, chords, c, mean_dir, chord_full, comps) -> float:
     """Amplitude of the mode shape that brings the chord along the rod's mean direction to
     its held length; zero when that direction is not held (free components take up length)."""
     along = mean_dir / np.linalg.norm(mean_dir)
@@ -186,7 +194,7 @@ def _mode_amplitude(chord_of, c, mean_dir, chord_full, comps) -> float:
     want = float(np.dot(chord_full, direction))
     f = lambda A: float(np.dot(chord_of(A, c), direction)) - want  # noqa: E731
     grid = np.linspace(0.0, 4.0, 81)
-    vals = np.array([f(A) for A in grid])
+    vals = chords(grid, np.tile(c, (len(grid), 1))) @ direction - want  # the whole scan at once
     crossing = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
     if len(crossing):
         return float(brentq(f, grid[crossing[0]], grid[crossing[0] + 1]))
