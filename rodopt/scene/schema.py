@@ -10,7 +10,7 @@ import math
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, StrictBool, model_validator
 
 from ..geometry import quaternion as quat
 
@@ -260,6 +260,7 @@ class Solver(Frozen):
     max_seconds: Real | None = Field(None, gt=0)
     print_level: Count = Field(0, ge=0, le=12)
     ipopt: dict[str, Real | Count | str] = Field(default_factory=dict)
+    compiled: StrictBool = Field(False, description="generate C for the problem, compiled once per layout and cached on disk")
 
 
 class InitialGuess(Frozen):

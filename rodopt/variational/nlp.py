@@ -116,6 +116,8 @@ def parameter_layout(layout: Layout) -> ParameterLayout:
 class Problem:
     """The NLP of one layout: build once, solve many times with different numbers."""
 
+    solver_options: dict = {}  # further nlpsol options (see compiled.CompiledProblem)
+
     def __init__(self, layout: Layout, *, options: dict | None = None):
         self.layout = layout
         self.params = parameter_layout(layout)
@@ -317,6 +319,7 @@ class Problem:
                 "calc_lam_p": False,
                 "ipopt": dict(ipopt_options),
                 **self.derivatives,
+                **self.solver_options,
             }
             if callback is not None:
                 opts["iteration_callback"] = callback

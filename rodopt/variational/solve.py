@@ -25,18 +25,25 @@ from .nlp import Layout, Problem
 log = logging.getLogger("rodopt.variational")
 
 SUCCESS = "Solve_Succeeded"
-_PROBLEMS: "OrderedDict[Layout, Problem]" = OrderedDict()
+_PROBLEMS: "OrderedDict[tuple[Layout, bool], Problem]" = OrderedDict()
 _MAX_CACHED = 6
 
 
-def problem_for(layout: Layout) -> tuple[Problem, float]:
-    """The (cached) problem of a layout and the seconds spent building it now (0 if cached)."""
-    if layout in _PROBLEMS:
-        _PROBLEMS.move_to_end(layout)
-        return _PROBLEMS[layout], 0.0
+def problem_for(layout: Layout, compiled: bool = False) -> tuple[Problem, float]:
+    """The (cached) problem of a layout and the seconds spent building it now (0 if cached);
+    ``compiled``: its functions as generated C, from the disk cache (rodopt.variational.compiled)."""
+    key = (layout, compiled)
+    if key in _PROBLEMS:
+        _PROBLEMS.move_to_end(key)
+        return _PROBLEMS[key], 0.0
     t0 = time.perf_counter()
-    problem = Problem(layout)
-    _PROBLEMS[layout] = problem
+    if compiled:
+        from .compiled import compiled_problem
+
+        problem = compiled_problem(layout)
+    else:
+        problem = Problem(layout)
+    _PROBLEMS[key] = problem
     while len(_PROBLEMS) > _MAX_CACHED:
         _PROBLEMS.popitem(last=False)
     return problem, time.perf_counter() - t0
@@ -303,7 +310,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
         position_gauge=position_gauge,
         frame_gauges=frame_nodes,
     )
-    problem, build_seconds = problem_for(layout)
+    problem, build_seconds = problem_for(layout, scene.solver.compiled)
     values = {
         "h": mesh.h,
         "K": K.T,
