@@ -81,8 +81,21 @@ def solve_value(kind, param, N, **solver):
     return quantity(kind, r.equilibrium), r
 
 
-def extrapolated(kind, param, Ns, **solver) -> float:
-    vals = [solve_value(kind, param, N, **solver)[0] for N in Ns]
+def solve_value_from(kind, param, N, guess, **solver):
+    r = vs.solve_variational(scene_of(kind, param, N, **solver), guess=guess)
+    if not r.converged:
+        raise RuntimeError(f"{kind} {param} N={N}: {r.message}")
+    return quantity(kind, r.equilibrium), r
+
+
+def extrapolated(kind, param, Ns, *, chain: bool = True, **solver) -> float:
+    """Richardson over the meshes Ns; with ``chain`` each mesh starts from the previous
+    solution (interpolated), which saves Ipopt iterations."""
+    vals, guess = [], None
+    for N in Ns:
+        v, r = solve_value_from(kind, param, N, guess, **solver)
+        vals.append(v)
+        guess = r.equilibrium.q if chain else None
     return float(extrapolate([1.0 / N for N in Ns], vals))
 
 

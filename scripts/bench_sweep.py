@@ -1,0 +1,140 @@
+#!/usr/bin/env python
+"""A 100-step load sweep of the alpha = 3 cantilever (issue 5 target): every step a converged
+equilibrium with tip error <= 1e-9 against Bisshopp-Drucker, rodopt against scipy's
+solve_bvp (3-D Kirchhoff BVP) warm-started step by step.
+
+rodopt routes: Romberg (order 6) over N = 16, 32, 64 and Richardson (order 4) over
+N = 100, 200, each mesh's problem built once and every step started from the previous
+step's solution (primal q and the multipliers lam_g); variational then Hamiltonian where
+rodopt.hamiltonian is installed. solve_bvp: each step from the previous solution, at the
+loosest tolerance of the ladder for which every step meets 1e-9. Whole-sweep wall time,
+median of --repeats sweeps, in-process after import; the closed forms are not timed.
+
+    python scripts/bench_sweep.py [--steps 100] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import bench_common as bc  # noqa: E402
+import peers  # noqa: E402
+
+from rodopt.references import bisshopp_drucker  # noqa: E402
+from rodopt.study.extrapolate import extrapolate  # noqa: E402
+from rodopt.variational import solve as vs  # noqa: E402
+
+TARGET = 1e-9
+
+
+def rodopt_sweep(alphas, Ns, warm_options: dict) -> tuple[np.ndarray, dict]:
+    """Tip deflections along the sweep; each mesh warm-started from its previous step."""
+    scenes = {N: bc.cantilever(alphas[0], N) for N in Ns}
+    last: dict = {}
+    tips, iterations = [], []
+    for a in alphas:
+        vals = []
+        for N in Ns:
+            scene = scenes[N].replace("ends.end.force[0]", float(a))
+            prev = last.get(N)
+            r = vs.solve_variational(scene, guess=None if prev is None else prev.equilibrium.q,
+                                     lam_g=None if prev is None else prev.lam_g,
+                                     ipopt_overrides=warm_options if prev is not None else None)
+            if not r.converged:
+                raise RuntimeError(f"alpha {a} N={N}: {r.message}")
+            last[N] = r
+            vals.append(bc.quantity("cantilever", r.equilibrium))
+            iterations.append(r.iterations)
+        tips.append(extrapolate([1.0 / N for N in Ns], vals))
+    return np.array(tips), {"iterations_median": float(np.median(iterations))}
+
+
+def hamiltonian_sweep(alphas, N) -> tuple[np.ndarray, dict]:
+    ham = bc.hamiltonian_module()
+    start = vs.solve_variational(bc.cantilever(alphas[0], N))
+    eq = start.equilibrium
+    tips = []
+    for a in alphas:
+        h = ham.solve_hamiltonian(bc.cantilever(a, N), eq)
+        if not h.converged:
+            raise RuntimeError(f"alpha {a}: hamiltonian {h.status}")
+        eq = h.equilibrium
+        tips.append(bc.quantity("cantilever", eq))
+    return np.array(tips), {}
+
+
+def bvp_sweep(alphas, tol) -> tuple[np.ndarray, dict]:
+    guess, tips, nodes = None, [], []
+    for a in alphas:
+        tip, sol = peers.bvp3d_cantilever(a, tol, guess=guess)
+        if sol.status != 0:
+            raise RuntimeError(f"alpha {a}: solve_bvp {sol.message}")
+        guess = (sol.x, sol.y)
+        tips.append(tip)
+        nodes.append(sol.x.size)
+    return np.array(tips), {"nodes_median": float(np.median(nodes))}
+
+
+def timed(fn, repeats):
+    times, out = [], None
+    for _ in range(repeats):
+        vs._PROBLEMS.clear()  # every sweep builds its problems: construction is included
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--alpha", type=float, default=3.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    alphas = args.alpha * np.arange(1, args.steps + 1) / args.steps
+    exact = np.array([bisshopp_drucker(a)["delta_over_L"] for a in alphas])
+    bc.solve_value("cantilever", 1.0, 16)  # first-call costs of the process are no sweep's
+    peers.bvp3d_cantilever(1.0, 1e-3)
+    warm = {"warm_start_init_point": "yes"}
+    runs = [
+        ("rodopt Romberg 16+32+64, warm", lambda: rodopt_sweep(alphas, (16, 32, 64), warm)),
+        ("rodopt Romberg 16+32+64, primal warm start only", lambda: rodopt_sweep(alphas, (16, 32, 64), {})),
+        ("rodopt Richardson 100+200, warm", lambda: rodopt_sweep(alphas, (100, 200), warm)),
+    ]
+    if bc.hamiltonian_module() is not None:
+        runs.append(("rodopt N=25 then Hamiltonian, chained", lambda: hamiltonian_sweep(alphas, 25)))
+    for tol in (1e-6, 1e-7, 1e-8, 1e-9):
+        runs.append((f"solve_bvp 3-D tol {tol:.0e}, warm", lambda tol=tol: bvp_sweep(alphas, tol)))
+    print(f"{args.steps}-step load sweep alpha = {alphas[0]:g} ... {alphas[-1]:g}, every step <= {TARGET:.0e} required; "
+          f"medians of {args.repeats} sweeps (the machine is shared: times are noisy)")
+    print(f"{'route':<48} {'sweep s':>8} {'per step ms':>11} {'max error':>10}  ok")
+    rows = []
+    for label, fn in runs:
+        try:
+            t, (tips, info) = timed(fn, args.repeats)
+        except RuntimeError as e:
+            print(f"{label:<48} failed: {e}")
+            continue
+        err = float(np.max(np.abs(tips - exact)))
+        ok = err <= TARGET
+        rows.append((label, t, err, ok))
+        extra = ", ".join(f"{k} {v:g}" for k, v in info.items())
+        print(f"{label:<48} {t:>8.3f} {t / args.steps * 1e3:>11.2f} {err:>10.2e}  {'yes' if ok else 'no'}  {extra}", flush=True)
+    ours = [r for r in rows if r[0].startswith("rodopt") and r[3]]
+    theirs = [r for r in rows if r[0].startswith("solve_bvp") and r[3]]
+    if ours and theirs:
+        a, b = min(ours, key=lambda r: r[1]), min(theirs, key=lambda r: r[1])
+        ratio = b[1] / a[1]
+        print(f"\ntarget >= 10x faster than solve_bvp warm-started, every step <= {TARGET:.0e}: "
+              f"{a[0]} {a[1]:.3f} s vs {b[0]} {b[1]:.3f} s -> {ratio:.1f}x ({'met' if ratio >= 10 else 'NOT met'})")
+
+
+if __name__ == "__main__":
+    main()
