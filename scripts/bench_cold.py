@@ -57,6 +57,8 @@ def routes(have_hamiltonian: bool) -> list[tuple[str, str]]:
         ("variational:25:1e-8:1", "rodopt N=25, compiled"),
         ("extrapolated:16+32+64:0", "rodopt Romberg 16+32+64"),
         ("extrapolated:16+32+64:1", "rodopt Romberg 16+32+64, compiled"),
+        ("extrapolated:64+128:0", "rodopt Richardson 64+128"),
+        ("extrapolated:64+128:1", "rodopt Richardson 64+128, compiled"),
         ("extrapolated:100+200:0", "rodopt Richardson 100+200"),
         ("extrapolated:100+200:1", "rodopt Richardson 100+200, compiled"),
     ]

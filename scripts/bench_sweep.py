@@ -4,7 +4,7 @@ equilibrium with tip error <= 1e-9 against Bisshopp-Drucker, rodopt against scip
 solve_bvp (3-D Kirchhoff BVP) warm-started step by step.
 
 rodopt routes: Romberg (order 6) over N = 16, 32, 64 and Richardson (order 4) over
-N = 100, 200, each mesh's problem built once and every step started from the previous
+N = 64, 128 or 100, 200, each mesh's problem built once and every step started from the previous
 step's solution (primal q and the multipliers lam_g); variational then Hamiltonian where
 rodopt.hamiltonian is installed. solve_bvp: each step from the previous solution, at the
 loosest tolerance of the ladder for which every step meets 1e-9. Whole-sweep wall time,
@@ -106,6 +106,7 @@ def main() -> None:
     runs = [
         ("rodopt Romberg 16+32+64, warm", lambda: rodopt_sweep(alphas, (16, 32, 64), warm)),
         ("rodopt Romberg 16+32+64, primal warm start only", lambda: rodopt_sweep(alphas, (16, 32, 64), {})),
+        ("rodopt Richardson 64+128, warm", lambda: rodopt_sweep(alphas, (64, 128), warm)),
         ("rodopt Richardson 100+200, warm", lambda: rodopt_sweep(alphas, (100, 200), warm)),
     ]
     if bc.hamiltonian_module() is not None:

@@ -117,3 +117,19 @@ def test_cli_study(tmp_path):
     quiet = subprocess.run([sys.executable, "-m", "rodopt", "study", str(scene), "--elements", "10,20", "--quiet",
                             "--out", str(tmp_path / "q"), "--measure", "force"], cwd=ROOT, env=env, capture_output=True, text=True)
     assert quiet.returncode == 2 and "--measure" in quiet.stderr  # the dead load fixes the force: not a measure
+
+
+def test_hamiltonian_refinement_is_a_route_with_its_time_and_error():
+    pytest.importorskip("rodopt.hamiltonian", reason="the Hamiltonian solver (issue 3) is not installed")
+    m = cantilever(2.0)
+    m["reference"] = {"kind": "bisshopp-drucker"}
+    s = run_study(build_scene(m), elements=(10, 20, 40), repeats=1)
+    h = s.hamiltonian
+    assert h["available"] and h["converged"], h
+    (point,) = s.route_points("hamiltonian")
+    assert point.elements == (h["from_elements"],)
+    assert point.seconds >= point.detail["hamiltonian_seconds"] > 0
+    # shooting is exact up to its integrator: far below the mesh error it started from
+    start = next(p for p in s.route_points("variational") if p.elements == point.elements)
+    assert point.errors["position"] < 1e-3 * start.errors["position"]
+    assert point.errors["position"] < 1e-8
