@@ -16,9 +16,6 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
-import shutil
-import subprocess
-import tempfile
 from functools import lru_cache
 from pathlib import Path
 
@@ -68,6 +65,10 @@ class CompiledProblem(Problem):
 
 
 def _compile(problem: Problem, target: Path) -> None:
+    import shutil
+    import subprocess
+    import tempfile
+
     compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if compiler is None:
         raise RuntimeError("no C compiler found (set CC)")
@@ -84,6 +85,12 @@ def _compile(problem: Problem, target: Path) -> None:
         os.replace(so, target)  # atomic: a concurrent process sees the whole library or none
 
 
+def _called_process_error():
+    import subprocess
+
+    return subprocess.CalledProcessError
+
+
 def compiled_problem(layout: Layout) -> Problem:
     """The layout's problem from the disk cache, compiling it first when it is not there.
     Falls back to the CasADi graph (with a warning) where compiling is not possible."""
@@ -95,7 +102,7 @@ def compiled_problem(layout: Layout) -> Problem:
             return problem
         try:
             _compile(problem, path)
-        except (OSError, RuntimeError, subprocess.CalledProcessError) as e:
+        except (OSError, RuntimeError, _called_process_error()) as e:
             log.warning("could not compile the problem (%s): using the CasADi graph", str(e).splitlines()[0])
             return problem
     return CompiledProblem(layout, path)

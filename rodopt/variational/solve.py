@@ -17,6 +17,7 @@ from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
+from .compiled import compiled_problem
 from .elements import legendre, strains, tangents
 from .guess import default_guess, interpolated_guess
 from .mesh import Mesh, element_material, node_material, scene_mesh
@@ -38,8 +39,6 @@ def problem_for(layout: Layout, compiled: bool = False) -> tuple[Problem, float]
         return _PROBLEMS[key], 0.0
     t0 = time.perf_counter()
     if compiled:
-        from .compiled import compiled_problem
-
         problem = compiled_problem(layout)
     else:
         problem = Problem(layout)
