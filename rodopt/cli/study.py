@@ -16,6 +16,7 @@ def register(sub) -> None:
     p.add_argument("--measure", help="the error ranked on the chart: force, moment, position, frame or energy")
     p.add_argument("--target", action="append", type=float, help="an error target for the recommendation (repeatable)")
     p.add_argument("--no-hamiltonian", action="store_true", help="skip the Hamiltonian refinement")
+    p.add_argument("--compiled", action="store_true", help="solve with generated C (solver.compiled: true)")
     p.add_argument("--report", action="store_true", help="also write report.html with the study section")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.set_defaults(handler=handle)
@@ -59,6 +60,8 @@ def handle(args) -> int:
     from . import EXIT_OK, UsageError
 
     scene = load_scene(args.scene)
+    if args.compiled:
+        scene = scene.replace("solver.compiled", True)
     ladder = parse_ladder(args.elements)
     if args.repeats < 1:
         raise UsageError(f"--repeats: expected a whole number >= 1, got {args.repeats}")

@@ -31,6 +31,7 @@ from ..references import ReferenceSolution, error_of, measured
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from ..variational.elements import ORDER
+from ..variational.compiled import compiled_problem
 from ..variational.nlp import Problem
 from ..variational.solve import ipopt_options, solve_variational
 from .extrapolate import ROUTES, asymptotic_points, extrapolate, fitted_order, pareto_front
@@ -125,7 +126,7 @@ def _variational(scene: Scene, N: int, repeats: int) -> dict:
     opts = ipopt_options(s)
 
     def build():
-        problem = Problem(first.layout)
+        problem = compiled_problem(first.layout) if s.solver.compiled else Problem(first.layout)
         problem.solver(opts)
         return problem
 
