@@ -77,6 +77,10 @@ def test_study_files(cantilever_study, tmp_path):
     assert data["reference"]["source"] == "closed form"
     assert {p["route"] for p in data["points"]} >= {"variational", "variational-repeat", "richardson", "romberg"}
     assert len(data["recommendations"]) == 3 and data["pareto"]
+    # the extrapolated values themselves, and their errors against the closed form
+    rich = next(p for p in data["points"] if p["route"] == "richardson")
+    exact = cantilever_study.reference.position
+    assert np.linalg.norm(np.array(rich["values"]["position"]) - exact) == pytest.approx(rich["errors"]["position"], rel=1e-9)
     csv = (tmp_path / "study.csv").read_text().splitlines()
     assert csv[0].startswith("route,elements,order,seconds") and len(csv) == 1 + len(data["points"])
     md = (tmp_path / "study.md").read_text()

@@ -63,7 +63,8 @@ class Point:
 
     def to_dict(self) -> dict:
         return {"route": self.route, "elements": list(self.elements), "seconds": self.seconds,
-                "converged": self.converged, "order": self.order, "errors": self.errors, **self.detail}
+                "converged": self.converged, "order": self.order, "errors": self.errors,
+                "values": {k: np.asarray(v).tolist() for k, v in self.values.items()}, **self.detail}
 
 
 @dataclass
