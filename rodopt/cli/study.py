@@ -55,9 +55,9 @@ class ProgressBar:
 def handle(args) -> int:
     from ..io.rundir import choose_output, staged
     from ..scene.loader import load_scene
-    from ..study import run_study
+    from ..study import StudyError, run_study
     from ..study.output import standalone_html, write_study
-    from . import EXIT_OK, UsageError
+    from . import EXIT_NOT_CONVERGED, EXIT_OK, UsageError
 
     scene = load_scene(args.scene)
     if args.compiled:
@@ -67,8 +67,12 @@ def handle(args) -> int:
         raise UsageError(f"--repeats: expected a whole number >= 1, got {args.repeats}")
     out = choose_output(args.out, f"{scene.name}-study", overwrite=args.overwrite)
     kwargs = {} if not args.target else {"targets": tuple(args.target)}
-    study = run_study(scene, elements=ladder, repeats=args.repeats, hamiltonian=not args.no_hamiltonian,
-                      measure=args.measure, progress=None if args.quiet else ProgressBar(), **kwargs)
+    try:
+        study = run_study(scene, elements=ladder, repeats=args.repeats, hamiltonian=not args.no_hamiltonian,
+                          measure=args.measure, progress=None if args.quiet else ProgressBar(), **kwargs)
+    except StudyError as e:
+        print(f"rodopt study: {e}", file=sys.stderr)
+        return EXIT_NOT_CONVERGED
     with staged(out) as stage:
         names = write_study(stage, study)
         if args.report:

@@ -44,6 +44,10 @@ CHEAP_SECONDS = 1.0  # repeat a measurement only when one run is cheaper than th
 ROUNDING = 1e-14  # relative floor below which errors are rounding, not discretisation
 
 
+class StudyError(RuntimeError):
+    """A study that cannot be scored: no mesh converged, or nothing to measure against."""
+
+
 @dataclass
 class Point:
     """One route evaluated once: its wall time and its errors against the reference."""
@@ -294,8 +298,8 @@ def _fallback_reference(scene, ladder, runs, ham, ham_info):
             return computed_reference(scene, best.equilibrium, "the Hamiltonian solution started from the finest mesh"), "hamiltonian"
     route = max((r for r in ROUTES if r.meshes <= len(ladder)), key=lambda r: r.meshes, default=None)
     if route is None or not finest.converged:
-        raise ValueError("no reference: the scene has no reference: section, no Hamiltonian solution converged, "
-                         "and the ladder is too short to extrapolate")
+        raise StudyError("no reference to measure against: the scene has no reference: section, no Hamiltonian "
+                         "solution converged, and the finest meshes did not converge or are too few to extrapolate")
     Ns = ladder[-route.meshes:]
     pseudo = computed_reference(scene, finest.equilibrium, "")
     vals = _extrapolated([_values(runs[N]["result"].equilibrium, pseudo) for N in Ns], [scene.rod.length / N for N in Ns])
