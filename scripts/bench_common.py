@@ -116,14 +116,18 @@ def refined(kind, param, N, **solver) -> float:
 
 
 def rodopt_routes(quick: bool = False) -> list[tuple[str, tuple[int, ...], dict, callable]]:
-    """(route, meshes, solver options, fn(kind, param) -> value) for every rodopt route benchmarked."""
+    """(route, meshes, solver options, fn(kind, param) -> value) for every rodopt route benchmarked;
+    "compiled" routes load generated C from the disk cache (compiled on their first run)."""
     routes = []
-    for N in ((25, 100, 400) if quick else (10, 25, 100, 400, 1600)):
-        routes.append(("variational", (N,), {}, lambda k, p, N=N: solve_value(k, p, N)[0]))
-    for Ns in ((25, 50), (50, 100), (100, 200)):
-        routes.append(("richardson", Ns, {}, lambda k, p, Ns=Ns: extrapolated(k, p, Ns)))
-    for Ns in ((12, 24, 48), (16, 32, 64), (25, 50, 100)):
-        routes.append(("romberg", Ns, {}, lambda k, p, Ns=Ns: extrapolated(k, p, Ns)))
+    for compiled in (False, True):
+        opts = {"compiled": True} if compiled else {}
+        tag = " compiled" if compiled else ""
+        for N in ((25, 100) if compiled or quick else (10, 25, 100, 400, 1600)):
+            routes.append(("variational" + tag, (N,), opts, lambda k, p, N=N, o=opts: solve_value(k, p, N, **o)[0]))
+        for Ns in (((64, 128),) if compiled else ((25, 50), (50, 100), (64, 128), (100, 200))):
+            routes.append(("richardson" + tag, Ns, opts, lambda k, p, Ns=Ns, o=opts: extrapolated(k, p, Ns, **o)))
+        for Ns in (((16, 32, 64), (25, 50, 100)) if compiled else ((12, 24, 48), (16, 32, 64), (25, 50, 100))):
+            routes.append(("romberg" + tag, Ns, opts, lambda k, p, Ns=Ns, o=opts: extrapolated(k, p, Ns, **o)))
     if hamiltonian_module() is not None:
         for N in (10, 25, 100):
             routes.append(("variational+hamiltonian", (N,), {}, lambda k, p, N=N: refined(k, p, N)))

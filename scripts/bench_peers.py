@@ -125,6 +125,7 @@ def chart(results, path):
 
     fig, axes = plt.subplots(1, len(results), figsize=(5 * len(results), 4.5), squeeze=False)
     styles = {"rodopt variational": "o-", "rodopt richardson": "s-", "rodopt romberg": "D-",
+              "rodopt variational compiled": "o:", "rodopt richardson compiled": "s:", "rodopt romberg compiled": "D:",
               "rodopt variational+hamiltonian": "*", "solve_bvp 3-D": "v--", "solve_bvp planar": "^--", "PyElastica": "x:"}
     for ax, (name, res) in zip(axes[0], results.items()):
         groups: dict = {}
