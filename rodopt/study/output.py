@@ -139,7 +139,10 @@ def speed_chart(study: Study, path: Path) -> None:
     ax.set_ylabel(f"error in {m}: {UNITS[m]}")
     ax.set_title(f"{study.scene.name}: speed against error ({study.reference_source} reference)", fontsize=10)
     ax.grid(True, which="both", alpha=0.2)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    else:  # every error is zero to rounding: nothing to draw on log axes
+        ax.text(0.5, 0.5, "all errors are zero to rounding", transform=ax.transAxes, ha="center")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -176,7 +179,10 @@ def order_chart(study: Study, path: Path) -> None:
     ax.set_ylabel("error")
     ax.set_title(f"{study.scene.name}: error against N (declared order 2)", fontsize=10)
     ax.grid(True, which="both", alpha=0.2)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    else:  # every error is zero to rounding: nothing to draw on log axes
+        ax.text(0.5, 0.5, "all errors are zero to rounding", transform=ax.transAxes, ha="center")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
