@@ -65,6 +65,14 @@ def elastica_points(param, sizes, radius):
     return rows
 
 
+LINES: list[str] = []
+
+
+def say(text: str = "") -> None:
+    print(text, flush=True)
+    LINES.append(text)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
@@ -82,17 +90,17 @@ def main() -> None:
 
             have_elastica = True
         except ImportError:
-            print("PyElastica not installed (pip install -e '.[bench]'): skipped")
+            say("PyElastica not installed (pip install -e '.[bench]'): skipped")
     results = {}
     for kind, param in scenes(args.quick):
         name = f"{kind} {'alpha' if kind == 'cantilever' else 'D/L'} = {param:g}"
-        print(f"\n== {name}: error in {'tip deflection' if kind == 'cantilever' else 'compressive force'}", flush=True)
+        say(f"\n== {name}: error in {'tip deflection' if kind == 'cantilever' else 'compressive force'}", flush=True)
         ours = []
         for route, Ns, solver, fn in bc.rodopt_routes(args.quick):
             try:
                 r = bc.time_route(fn, kind, param, args.repeats)
             except RuntimeError as e:
-                print(f"  rodopt {route} {Ns}: failed: {e}")
+                say(f"  rodopt {route} {Ns}: failed: {e}")
                 continue
             r.update(solver=f"rodopt {route}", setting="N=" + "+".join(map(str, Ns)))
             ours.append(r)
@@ -102,18 +110,19 @@ def main() -> None:
         for p in theirs:
             p["ratio"], best = bc.matched_ratio(p["seconds"], p["error"], ours)
             p["rodopt_match"] = None if best is None else f"{best['solver']} {best['setting']}"
-        print(f"  {'solver':<32} {'setting':<22} {'cold ms':>9} {'repeat ms':>9} {'error':>9}")
+        say(f"  {'solver':<32} {'setting':<22} {'cold ms':>9} {'repeat ms':>9} {'error':>9}")
         for r in ours:
-            print(f"  {r['solver']:<32} {r['setting']:<22} {bc.fmt_ms(r['cold']):>9} {bc.fmt_ms(r['repeat']):>9} {r['error']:>9.2e}")
-        print(f"  {'peer':<32} {'setting':<22} {'ms':>9} {'error':>9}  time / rodopt's at matched accuracy")
+            say(f"  {r['solver']:<32} {r['setting']:<22} {bc.fmt_ms(r['cold']):>9} {bc.fmt_ms(r['repeat']):>9} {r['error']:>9.2e}")
+        say(f"  {'peer':<32} {'setting':<22} {'ms':>9} {'error':>9}  time / rodopt's at matched accuracy")
         for p in theirs:
             flag = "" if p["converged"] else " (not converged)"
             ratio = "—" if not np.isfinite(p["ratio"]) else f"{p['ratio']:.3g}x ({p['rodopt_match']})"
-            print(f"  {p['solver']:<32} {p['setting']:<22} {bc.fmt_ms(p['seconds']):>9} {p['error']:>9.2e}  {ratio}{flag}")
+            say(f"  {p['solver']:<32} {p['setting']:<22} {bc.fmt_ms(p['seconds']):>9} {p['error']:>9.2e}  {ratio}{flag}")
         results[name] = {"rodopt": ours, "peers": theirs}
     (out / "bench_peers.json").write_text(json.dumps(results, indent=2, default=float) + "\n")
+    (out / "bench_peers.md").write_text("```\n" + "\n".join(LINES) + "\n```\n")
     chart(results, out / "bench_peers.png")
-    print(f"\nwrote {out / 'bench_peers.json'} and {out / 'bench_peers.png'} "
+    say(f"\nwrote {out / 'bench_peers.json'}, bench_peers.md and {out / 'bench_peers.png'} "
           "(medians; the machine is shared with other workers, so times are noisy)")
 
 
