@@ -94,7 +94,7 @@ def main() -> None:
     results = {}
     for kind, param in scenes(args.quick):
         name = f"{kind} {'alpha' if kind == 'cantilever' else 'D/L'} = {param:g}"
-        say(f"\n== {name}: error in {'tip deflection' if kind == 'cantilever' else 'compressive force.}")
+        say(f"\n== {name}: error in {'tip deflection' if kind == 'cantilever' else 'compressive force'}")
         ours = []
         for route, Ns, solver, fn in bc.rodopt_routes(args.quick):
             try:
