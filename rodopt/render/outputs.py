@@ -45,6 +45,8 @@ class RenderReport:
 def other_shape(result) -> Equilibrium | None:
     """The Hamiltonian solution of a result, when one was computed (issue 3)."""
     section = getattr(result, "sections", {}).get("hamiltonian")
+    if getattr(section, "converged", True) is False:  # a failed shooting's last iterate is no solution
+        return None
     for candidate in (section, getattr(section, "equilibrium", None)):
         if isinstance(candidate, Equilibrium) and candidate.s is not None:
             return candidate

@@ -293,6 +293,33 @@ class Reference(Frozen):
         if self.kind == "elastica" and self.ends is None:
             raise ValueError("ends: the elastica reference needs ends: clamped or ends: pinned")
         return self
+
+
+def _segments(v: Any):
+    if isinstance(v, str):
+        if v.strip().lower() == "auto":
+            return "auto"
+        raise ValueError(f"expected 'auto' or a whole number >= 1, got {_describe(v)}")
+    n = _count(v)
+    if n < 1:
+        raise ValueError(f"expected 'auto' or a whole number >= 1, got {n}")
+    return n
+
+
+class Hamiltonian(Frozen):
+    """The Hamiltonian shooting cross-check (7.154-7.162), run after a converged variational solve."""
+
+    enabled: StrictBool = True
+    segments: Annotated[Literal["auto"] | int, BeforeValidator(_segments)] = Field(
+        "auto", description="shooting segments: 1 is single shooting; 'auto' follows sinh(L sqrt(|n|/K))"
+    )
+    rtol: Real = Field(1e-14, gt=0, lt=1, description="CVODES relative tolerance (dimensionless states)")
+    atol: Real = Field(1e-14, gt=0)
+    tol: Real = Field(1e-10, gt=0, description="Newton tolerance on the scaled residual")
+    max_newton_iterations: Count = Field(25, ge=0)
+    agreement_factor: Real = Field(5.0, gt=0, description="verdict thresholds, in units of (lambda h)^2")
+
+
 def _pixels(v: Any):
     if not isinstance(v, (list, tuple)) or len(v) != 2:
         raise ValueError(f"expected [width, height] in pixels, got {_describe(v)}")
@@ -371,6 +398,7 @@ class Scene(Frozen):
     solver: Solver = Field(default_factory=Solver)
     initial_guess: InitialGuess = Field(default_factory=InitialGuess)
     reference: Reference | None = None
+    hamiltonian: Hamiltonian = Field(default_factory=Hamiltonian)
     render: Render = Field(default_factory=Render)
 
     _raw: dict = PrivateAttr(default_factory=dict)
