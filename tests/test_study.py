@@ -114,7 +114,8 @@ def test_cli_study(tmp_path):
     assert run.returncode == 0, run.stderr
     assert "for error 1e-05 in position" in run.stdout and "observed order" in run.stdout
     assert "[" in run.stderr  # the progress bar
-    assert (out / "report.html").exists() and (out / "study.csv").exists()
+    assert (out / "study.csv").exists()
+    assert "Speed against error" in (out / "report.html").read_text() and (out / "report.md").exists()
     bad = subprocess.run([sys.executable, "-m", "rodopt", "study", str(scene), "--elements", "10,x"], cwd=ROOT, env=env,
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "--elements" in bad.stderr and "Traceback" not in bad.stderr
@@ -137,3 +138,19 @@ def test_hamiltonian_refinement_is_a_route_with_its_time_and_error():
     start = next(p for p in s.route_points("variational") if p.elements == point.elements)
     assert point.errors["position"] < 1e-3 * start.errors["position"]
     assert point.errors["position"] < 1e-8
+
+
+def test_run_with_study_puts_the_section_in_the_run_report(tmp_path):
+    scene = tmp_path / "c.yaml"
+    scene.write_text("rod: {length: 1, stiffness: [1, 1, 1]}\nends:\n  start: {position: [0,0,0], rotation: identity}\n"
+                     "  end: {force: [1.0, 0, 0]}\ndiscretisation: {elements: 20}\nreference: {kind: bisshopp-drucker}\n"
+                     "hamiltonian: {enabled: false}\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = tmp_path / "run"
+    run = subprocess.run([sys.executable, "-m", "rodopt", "run", str(scene), "--out", str(out), "--no-render", "--quiet",
+                          "--study", "10,20,40"], cwd=ROOT, env=env, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    data = json.loads((out / "study" / "study.json").read_text())
+    assert data["elements"] == [10, 20, 40] and data["reference"]["kind"] == "bisshopp-drucker"
+    report = (out / "report.html").read_text()
+    assert "Speed against error" in report and "for error 1e-06 in position" in report

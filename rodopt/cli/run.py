@@ -21,6 +21,9 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress or summary, only errors")
     p.add_argument("--render", action=argparse.BooleanOptionalAction, default=None,
                    help="draw the pictures and rod.vtp (default: the scene's render.enabled, true)")  # fmt: skip
+    p.add_argument("--study", nargs="?", const="", metavar="LADDER",
+                   help="also run the speed-against-error study (optionally on e.g. 25,50,100) into DIR/study "
+                        "and add it to the report")
     p.set_defaults(handler=handle)
 
 
@@ -54,6 +57,10 @@ def write_artifacts(stage, result, args) -> list[str]:
 
     written = render_run(stage, result, enabled=getattr(args, "render", None))
     written += write_hamiltonian(stage, result)
+    if getattr(args, "study", None) is not None:
+        from .study import run_into
+
+        written += run_into(stage, result.scene, args)
     written += write_report(stage)
     return written
 

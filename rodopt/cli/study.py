@@ -17,7 +17,7 @@ def register(sub) -> None:
     p.add_argument("--target", action="append", type=float, help="an error target for the recommendation (repeatable)")
     p.add_argument("--no-hamiltonian", action="store_true", help="skip the Hamiltonian refinement")
     p.add_argument("--compiled", action="store_true", help="solve with generated C (solver.compiled: true)")
-    p.add_argument("--report", action="store_true", help="also write report.html with the study section")
+    p.add_argument("--report", action="store_true", help="also write report.html and report.md (the run report's style)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.set_defaults(handler=handle)
 
@@ -56,7 +56,8 @@ def handle(args) -> int:
     from ..io.rundir import choose_output, staged
     from ..scene.loader import load_scene
     from ..study import StudyError, run_study
-    from ..study.output import standalone_html, write_study
+    from ..study.output import write_study
+    from ..study.report import write_study_report
     from . import EXIT_NOT_CONVERGED, EXIT_OK, UsageError
 
     scene = load_scene(args.scene)
@@ -76,9 +77,7 @@ def handle(args) -> int:
     with staged(out) as stage:
         names = write_study(stage, study)
         if args.report:
-            (stage / "report.html").write_text(standalone_html((stage / "report_section.html").read_text(),
-                                                               f"rodopt study: {scene.name}"))
-            names.append("report.html")
+            names += write_study_report(stage, f"rodopt study: {scene.name}")
     if not args.quiet:
         print(f"{scene.name}: study over N = {', '.join(map(str, study.ladder))} against {study.reference.description} "
               f"({study.reference_source}), {study.seconds:.1f} s")
@@ -90,3 +89,24 @@ def handle(args) -> int:
             print(f"  {r['text']}")
         print(f"  wrote {out}: {', '.join(names)}")
     return EXIT_OK
+
+
+def run_into(stage, scene, args) -> list[str]:
+    """rodopt run --study: the study of the run's scene, written to STAGE/study/."""
+    from ..study import StudyError, run_study
+    from ..study.output import write_study
+    from ..study.report import STUDY_DIR
+
+    ladder = parse_ladder(args.study) if args.study else None
+    try:
+        study = run_study(scene, elements=ladder, progress=None if args.quiet else ProgressBar())
+    except StudyError as e:
+        print(f"rodopt run: study skipped: {e}", file=sys.stderr)
+        return []
+    d = stage / STUDY_DIR
+    d.mkdir()
+    names = [f"{STUDY_DIR}/{n}" for n in write_study(d, study)]
+    if not args.quiet:
+        for r in study.recommendations:
+            print(f"  study: {r['text']}")
+    return names

@@ -112,6 +112,13 @@ def _pictures(doc: Document, run: Run) -> None:
         doc.figure(name, base64.b64encode(path.read_bytes()).decode("ascii"))
 
 
+def _study(doc: Document, run: Run) -> None:
+    """The convergence study saved with the run (rodopt run --study), if any."""
+    from ..study.report import STUDY_DIR, add_study_section
+
+    add_study_section(doc, run.directory / STUDY_DIR)
+
+
 def build(run: Run, *, figures: bool = True) -> Document:
     res = run.result
     v = res.get("variational", {})
@@ -148,6 +155,7 @@ def build(run: Run, *, figures: bool = True) -> Document:
     if figures:
         _figures(doc, run)
         _pictures(doc, run)
+    _study(doc, run)
     doc.heading("Scene")
     for note in v.get("notes", []):
         doc.text(note)

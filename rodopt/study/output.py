@@ -238,10 +238,3 @@ def write_study(directory: Path, study: Study) -> list[str]:
     (directory / FRAGMENT_MD).write_text(markdown(study))
     (directory / FRAGMENT_HTML).write_text(html_fragment(study, directory))
     return [JSON, CSV, MARKDOWN, SPEED_CHART, ORDER_CHART, FRAGMENT_MD, FRAGMENT_HTML]
-
-
-def standalone_html(fragment: str, title: str) -> str:
-    return (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-            "<style>body{font-family:sans-serif;max-width:60em;margin:2em auto}table{border-collapse:collapse;"
-            "font-size:85%}td,th{border:1px solid #ccc;padding:2px 6px}</style></head><body>\n"
-            + fragment + "</body></html>\n")
