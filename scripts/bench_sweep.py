@@ -34,22 +34,28 @@ from rodopt.variational import solve as vs  # noqa: E402
 TARGET = 1e-9
 
 
-def rodopt_sweep(alphas, Ns, warm_options: dict) -> tuple[np.ndarray, dict]:
-    """Tip deflections along the sweep; each mesh warm-started from its previous step."""
-    scenes = {N: bc.cantilever(alphas[0], N) for N in Ns}
+def rodopt_sweep(alphas, Ns, warm_options: dict, *, secant: bool = False, **solver) -> tuple[np.ndarray, dict]:
+    """Tip deflections along the sweep; each mesh warm-started from its previous step (with
+    ``secant``, from the line through its previous two steps: a first-order predictor)."""
+    scenes = {N: bc.cantilever(alphas[0], N, **solver) for N in Ns}
     last: dict = {}
+    before: dict = {}
     tips, iterations = [], []
     for a in alphas:
         vals = []
         for N in Ns:
             scene = scenes[N].replace("ends.end.force[0]", float(a))
-            prev = last.get(N)
-            r = vs.solve_variational(scene, guess=None if prev is None else prev.equilibrium.q,
-                                     lam_g=None if prev is None else prev.lam_g,
+            prev, older = last.get(N), before.get(N)
+            guess = lam = None
+            if prev is not None:
+                guess, lam = prev.equilibrium.q, prev.lam_g
+                if secant and older is not None:
+                    guess, lam = 2 * guess - older.equilibrium.q, 2 * lam - older.lam_g
+            r = vs.solve_variational(scene, guess=guess, lam_g=lam,
                                      ipopt_overrides=warm_options if prev is not None else None)
             if not r.converged:
                 raise RuntimeError(f"alpha {a} N={N}: {r.message}")
-            last[N] = r
+            before[N], last[N] = prev, r
             vals.append(bc.quantity("cantilever", r.equilibrium))
             iterations.append(r.iterations)
         tips.append(extrapolate([1.0 / N for N in Ns], vals))
@@ -106,6 +112,11 @@ def main() -> None:
     runs = [
         ("rodopt Romberg 16+32+64, warm", lambda: rodopt_sweep(alphas, (16, 32, 64), warm)),
         ("rodopt Romberg 16+32+64, primal warm start only", lambda: rodopt_sweep(alphas, (16, 32, 64), {})),
+        ("rodopt Romberg 16+32+64, warm, secant predictor", lambda: rodopt_sweep(alphas, (16, 32, 64), warm, secant=True)),
+        ("rodopt Romberg 16+32+64, warm, secant, compiled",
+         lambda: rodopt_sweep(alphas, (16, 32, 64), warm, secant=True, compiled=True)),
+        ("rodopt Richardson 64+128, warm, secant, compiled",
+         lambda: rodopt_sweep(alphas, (64, 128), warm, secant=True, compiled=True)),
         ("rodopt Richardson 64+128, warm", lambda: rodopt_sweep(alphas, (64, 128), warm)),
         ("rodopt Richardson 100+200, warm", lambda: rodopt_sweep(alphas, (100, 200), warm)),
     ]
