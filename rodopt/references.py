@@ -180,7 +180,9 @@ class ReferenceSolution:
     frame: np.ndarray | None = None
     frame_kind: str = "frame"
     energy: float | None = None
-    plane_from_solution: bool = False  # elastica: the bending plane is the solution's
+    # The solution's own frame about the chord (see chord_symmetry): force, moment, position
+    # and tangent are compared in the basis of bending_basis, not in the fixed frame.
+    plane_from_solution: bool = False
     chord: np.ndarray | None = None
     params: dict = field(default_factory=dict)
 
@@ -291,7 +293,7 @@ def _elastica(scene, spec) -> ReferenceSolution:
     if spec.distance is not None and not _close(spec.distance, D):
         raise SceneError("reference.distance", f"the scene's ends are at distance {D:.12g}, not {spec.distance:.12g}")
     exact = (elastica_clamped_clamped if ends == "clamped" else elastica_pinned_pinned)(D, L, K[0])
-    common = dict(kind="elastica", primary="force", force=-exact["P"] * axis, energy=exact["energy"],
+    common = dict(kind="elastica", primary="force", force=np.array([0.0, 0.0, -exact["P"]]), energy=exact["energy"],
                   plane_from_solution=True, chord=axis, params={"ends": ends, "distance": D, "m": exact["m"], "P": exact["P"]})
     what = f"inflectional elastica, {ends} ends at distance {D:.6g} (first mode)"
     if ends == "clamped":
@@ -345,8 +347,28 @@ def check_reference(scene) -> None:
 # -- errors of an equilibrium ------------------------------------------------------------
 
 
-def _bending_basis(eq, chord: np.ndarray) -> np.ndarray:
-    """(e_x, e_y, e_z) of a planar elastica: e_z the chord, e_x toward its farthest node."""
+def chord_symmetry(scene) -> np.ndarray | None:
+    """The chord direction where turning the whole rod about its chord, together with a
+    uniform spin of the frames about d3, maps equilibria to equilibria: an isotropic rod
+    (K1 = K2, u^1 = u^2 = 0) with both ends held and clamped along the chord (the spin undoes
+    the turn at each clamp). Its equilibria come in families; only invariant measures (those
+    in the solution's own basis about the chord) are comparable. None where there is none."""
+    s, e = scene.ends.start, scene.ends.end
+    if not (scene.rod.isotropic and _held_all(s) and _held_all(e) and s.clamped and e.clamped):
+        return None
+    chord = np.asarray(e.position, float) - np.asarray(s.position, float)
+    if np.linalg.norm(chord) == 0:
+        return None
+    c = chord / np.linalg.norm(chord)
+    for end in (s, e):
+        if np.linalg.norm(np.cross(quat.d3(np.asarray(end.rotation.quaternion)), c)) > 1e-12:
+            return None
+    return c
+
+
+def bending_basis(eq, chord: np.ndarray) -> np.ndarray:
+    """(e_x, e_y, e_z) of a solution about its chord: e_z the chord, e_x toward its farthest
+    node from the chord line (columns)."""
     d = eq.r - eq.r[0]
     perp = d - np.outer(d @ chord, chord)
     ex = perp[np.argmax(np.linalg.norm(perp, axis=1))]
@@ -356,14 +378,14 @@ def _bending_basis(eq, chord: np.ndarray) -> np.ndarray:
 
 def measured(eq, ref: ReferenceSolution) -> dict[str, np.ndarray | float]:
     """The equilibrium's values of the reference's measures (in the reference's frame)."""
-    basis = _bending_basis(eq, ref.chord) if ref.plane_from_solution else np.eye(3)
+    basis = bending_basis(eq, ref.chord) if ref.plane_from_solution else np.eye(3)
     out: dict = {}
     if ref.force is not None:
-        out["force"] = eq.force
+        out["force"] = basis.T @ eq.force
     if ref.moment is not None:
-        out["moment"] = basis.T @ eq.start_moment if ref.plane_from_solution else eq.start_moment
+        out["moment"] = basis.T @ eq.start_moment
     if ref.position is not None:
-        out["position"] = eq.end_position
+        out["position"] = basis.T @ (eq.end_position - eq.r[0]) if ref.plane_from_solution else eq.end_position
     if ref.frame is not None:
         out["frame"] = (basis.T @ quat.d3(eq.end_quaternion)) if ref.frame_kind == "tangent" else eq.end_quaternion
     if ref.energy is not None:

@@ -154,3 +154,22 @@ def test_run_with_study_puts_the_section_in_the_run_report(tmp_path):
     assert data["elements"] == [10, 20, 40] and data["reference"]["kind"] == "bisshopp-drucker"
     report = (out / "report.html").read_text()
     assert "Speed against error" in report and "for error 1e-06 in position" in report
+
+
+def test_without_a_closed_form_the_tightest_hamiltonian_solution_is_the_reference():
+    """An isotropic rod clamped along its chord at both ends has a family of equilibria
+    turned about the chord: errors are measured in each solution's own basis about it, so
+    the Hamiltonian refinement of a coarse mesh agrees with the reference to its tolerance."""
+    pytest.importorskip("rodopt.hamiltonian", reason="the Hamiltonian solver (issue 3) is not installed")
+    scene = build_scene({
+        "rod": {"length": 1.0, "stiffness": [1.0, 1.0, 0.7]},
+        "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
+                 "end": {"position": [0, 0, 0.7], "rotation": {"axis": [0, 0, 1], "angle": 1.0}}},
+    })
+    s = run_study(scene, elements=(40, 80, 160, 320), repeats=1)
+    assert s.reference_source == "hamiltonian" and s.reference.plane_from_solution
+    (h,) = s.route_points("hamiltonian")
+    assert max(h.errors.values()) < 1e-9
+    for name in ("force", "moment", "energy"):
+        assert s.orders[name]["variational"]["fitted"] == pytest.approx(ORDER, abs=0.15), name
+        assert s.orders[name]["richardson"]["fitted"] == pytest.approx(RICHARDSON.order, abs=0.3), name

@@ -163,21 +163,29 @@ def _hamiltonian_module():
 
 
 def computed_reference(scene: Scene, eq: Equilibrium, description: str) -> ReferenceSolution:
-    """A reference from a (much more accurate) solution: every measure the scene leaves free."""
+    """A reference from a (much more accurate) solution: every measure the scene leaves free,
+    in the solution's own basis about the chord where the scene's equilibria come in a
+    family turned about it (references.chord_symmetry)."""
     sup = supports_of(scene)
     s, e = scene.ends.start, scene.ends.end
-    spin = sup.spin
-    return ReferenceSolution(
+    axis = references.chord_symmetry(scene)
+    tangent = sup.spin or axis is not None
+    free = ReferenceSolution(
         kind="computed",
         description=description,
         primary="force" if sup.chord_components else "position",
-        force=np.array(eq.force) if sup.chord_components else None,
-        moment=np.array(eq.start_moment) if s.clamped else None,
-        position=np.array(eq.end_position) if not all(e.held) else None,
-        frame=(quat.d3(eq.end_quaternion) if spin else np.array(eq.end_quaternion)) if not e.clamped else None,
-        frame_kind="tangent" if spin else "frame",
-        energy=float(eq.energy),
+        force=np.zeros(3) if sup.chord_components else None,
+        moment=np.zeros(3) if s.clamped else None,
+        position=np.zeros(3) if not all(e.held) else None,
+        frame=(np.zeros(3) if tangent else np.zeros(4)) if not e.clamped else None,
+        frame_kind="tangent" if tangent else "frame",
+        energy=0.0,
+        plane_from_solution=axis is not None,
+        chord=axis,
     )
+    values = measured(eq, free)
+    return ReferenceSolution(**{**free.__dict__, **{k: np.asarray(v, float) if k != "energy" else float(v)
+                                                   for k, v in values.items()}})
 
 
 def _values(eq: Equilibrium, ref: ReferenceSolution) -> dict:
