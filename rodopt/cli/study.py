@@ -58,6 +58,7 @@ def handle(args) -> int:
     from ..study import StudyError, run_study
     from ..study.output import write_study
     from ..study.report import write_study_report
+    from ..study.run import MeasureError
     from . import EXIT_NOT_CONVERGED, EXIT_OK, UsageError
 
     scene = load_scene(args.scene)
@@ -71,6 +72,8 @@ def handle(args) -> int:
     try:
         study = run_study(scene, elements=ladder, repeats=args.repeats, hamiltonian=not args.no_hamiltonian,
                           measure=args.measure, progress=None if args.quiet else ProgressBar(), **kwargs)
+    except MeasureError as e:
+        raise UsageError(f"--measure: {e}") from None
     except StudyError as e:
         print(f"rodopt study: {e}", file=sys.stderr)
         return EXIT_NOT_CONVERGED

@@ -48,6 +48,10 @@ class StudyError(RuntimeError):
     """A study that cannot be scored: no mesh converged, or nothing to measure against."""
 
 
+class MeasureError(ValueError):
+    """A measure the study's reference does not fix (bad input)."""
+
+
 @dataclass
 class Point:
     """One route evaluated once: its wall time and its errors against the reference."""
@@ -245,9 +249,7 @@ def run_study(
     if ref is None:
         ref, source = _fallback_reference(scene, ladder, runs, ham, ham_info)
     if measure is not None and measure not in ref.measures:
-        from ..cli import UsageError
-
-        raise UsageError(f"--measure: {measure!r} is not fixed by this reference; choose one of {', '.join(ref.measures)}")
+        raise MeasureError(f"{measure!r} is not a measure of this reference; choose one of {', '.join(ref.measures)}")
     measure = measure or ref.primary
 
     progress(done, total, "extrapolation and fits")
