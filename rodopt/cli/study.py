@@ -67,6 +67,13 @@ def handle(args) -> int:
     ladder = parse_ladder(args.elements)
     if args.repeats < 1:
         raise UsageError(f"--repeats: expected a whole number >= 1, got {args.repeats}")
+    if args.measure is not None:
+        from ..references import MEASURES, reference_solution
+
+        ref = reference_solution(scene)
+        allowed = ref.measures if ref is not None else MEASURES
+        if args.measure not in allowed:
+            raise UsageError(f"--measure: expected one of {', '.join(allowed)}, got {args.measure!r}")
     out = choose_output(args.out, f"{scene.name}-study", overwrite=args.overwrite)
     kwargs = {} if not args.target else {"targets": tuple(args.target)}
     try:
