@@ -53,6 +53,7 @@ def routes(have_hamiltonian: bool) -> list[tuple[str, str]]:
     out = [
         ("variational:10:1e-6:0", "rodopt N=10, tol 1e-6"),
         ("variational:10:1e-6:1", "rodopt N=10, tol 1e-6, compiled"),
+        ("variational:12:1e-3:1", "rodopt N=12, tol 1e-3, compiled"),
         ("variational:25:1e-8:0", "rodopt N=25"),
         ("variational:25:1e-8:1", "rodopt N=25, compiled"),
         ("extrapolated:16+32+64:0", "rodopt Romberg 16+32+64"),
