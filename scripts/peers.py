@@ -8,7 +8,6 @@ force for the clamped-clamped rod) and info holds the solver's own verdict.
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 from scipy.integrate import solve_bvp

@@ -26,7 +26,6 @@ import numpy as np
 
 from .. import references
 from ..equilibrium import Equilibrium
-from ..geometry import quaternion as quat
 from ..references import ReferenceSolution, error_of, measured
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
