@@ -184,6 +184,7 @@ class ReferenceSolution:
     # and tangent are compared in the basis of bending_basis, not in the fixed frame.
     plane_from_solution: bool = False
     chord: np.ndarray | None = None
+    axis_point: np.ndarray | None = None  # a point of the axis (default: the solution's r(0))
     params: dict = field(default_factory=dict)
 
     @property
@@ -347,29 +348,20 @@ def check_reference(scene) -> None:
 # -- errors of an equilibrium ------------------------------------------------------------
 
 
-def chord_symmetry(scene) -> np.ndarray | None:
-    """The chord direction where turning the whole rod about its chord, together with a
-    uniform spin of the frames about d3, maps equilibria to equilibria: an isotropic rod
-    (K1 = K2, u^1 = u^2 = 0) with both ends held and clamped along the chord (the spin undoes
-    the turn at each clamp). Its equilibria come in families; only invariant measures (those
-    in the solution's own basis about the chord) are comparable. None where there is none."""
-    s, e = scene.ends.start, scene.ends.end
-    if not (scene.rod.isotropic and _held_all(s) and _held_all(e) and s.clamped and e.clamped):
-        return None
-    chord = np.asarray(e.position, float) - np.asarray(s.position, float)
-    if np.linalg.norm(chord) == 0:
-        return None
-    c = chord / np.linalg.norm(chord)
-    for end in (s, e):
-        if np.linalg.norm(np.cross(quat.d3(np.asarray(end.rotation.quaternion)), c)) > 1e-12:
-            return None
-    return c
+def chord_symmetry(scene) -> tuple[np.ndarray, np.ndarray] | None:
+    """Axis and point of the scene's rotation-with-counter-spin family (an isotropic rod
+    clamped along the axis: rodopt.scene.supports.counter_spin), or None. Its equilibria
+    are turned copies of each other, so only measures in the solution's own basis about the
+    axis are comparable."""
+    from .scene.supports import counter_spin
+
+    return counter_spin(scene)
 
 
-def bending_basis(eq, chord: np.ndarray) -> np.ndarray:
-    """(e_x, e_y, e_z) of a solution about its chord: e_z the chord, e_x toward its farthest
-    node from the chord line (columns)."""
-    d = eq.r - eq.r[0]
+def bending_basis(eq, chord: np.ndarray, point: np.ndarray | None = None) -> np.ndarray:
+    """(e_x, e_y, e_z) of a solution about an axis (through point, default r(0)): e_z the
+    axis, e_x toward the node farthest from it (columns)."""
+    d = eq.r - (eq.r[0] if point is None else point)
     perp = d - np.outer(d @ chord, chord)
     ex = perp[np.argmax(np.linalg.norm(perp, axis=1))]
     ex = ex / np.linalg.norm(ex)
@@ -378,14 +370,15 @@ def bending_basis(eq, chord: np.ndarray) -> np.ndarray:
 
 def measured(eq, ref: ReferenceSolution) -> dict[str, np.ndarray | float]:
     """The equilibrium's values of the reference's measures (in the reference's frame)."""
-    basis = bending_basis(eq, ref.chord) if ref.plane_from_solution else np.eye(3)
+    basis = bending_basis(eq, ref.chord, ref.axis_point) if ref.plane_from_solution else np.eye(3)
+    origin = eq.r[0] if ref.axis_point is None else ref.axis_point
     out: dict = {}
     if ref.force is not None:
         out["force"] = basis.T @ eq.force
     if ref.moment is not None:
         out["moment"] = basis.T @ eq.start_moment
     if ref.position is not None:
-        out["position"] = basis.T @ (eq.end_position - eq.r[0]) if ref.plane_from_solution else eq.end_position
+        out["position"] = basis.T @ (eq.end_position - origin) if ref.plane_from_solution else eq.end_position
     if ref.frame is not None:
         out["frame"] = (basis.T @ quat.d3(eq.end_quaternion)) if ref.frame_kind == "tangent" else eq.end_quaternion
     if ref.energy is not None:

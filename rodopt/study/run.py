@@ -171,7 +171,8 @@ def computed_reference(scene: Scene, eq: Equilibrium, description: str) -> Refer
     family turned about it (references.chord_symmetry)."""
     sup = supports_of(scene)
     s, e = scene.ends.start, scene.ends.end
-    axis = references.chord_symmetry(scene)
+    family = references.chord_symmetry(scene)
+    axis, point = (None, None) if family is None else family
     tangent = sup.spin or axis is not None
     free = ReferenceSolution(
         kind="computed",
@@ -185,6 +186,7 @@ def computed_reference(scene: Scene, eq: Equilibrium, description: str) -> Refer
         energy=0.0,
         plane_from_solution=axis is not None,
         chord=axis,
+        axis_point=point,
     )
     values = measured(eq, free)
     return ReferenceSolution(**{**free.__dict__, **{k: np.asarray(v, float) if k != "energy" else float(v)
