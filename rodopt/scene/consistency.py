@@ -96,3 +96,7 @@ def check_scene(scene: Scene) -> None:
     _check_tables(scene)
     _check_ends(scene)
     _check_ipopt_options(scene)
+    if scene.reference is not None:
+        from ..references import check_reference
+
+        check_reference(scene)

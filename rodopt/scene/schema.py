@@ -265,6 +265,7 @@ class Solver(Frozen):
     method: Literal["ipopt", "newton"] = Field(
         "ipopt", description="newton: Newton on the first-order conditions from the guess (the nearest critical "
         "point, saddles included: Ipopt, a minimiser, walks away from them)")
+    compiled: StrictBool = Field(False, description="generate C for the problem, compiled once per layout and cached on disk")
 
 
 class InitialGuess(Frozen):
@@ -290,6 +291,30 @@ class Sweep(Frozen):
     switch_direction: Literal[1, -1] = 1
     max_points: Count | None = Field(None, ge=1)
     response: str | None = Field(None, description="quantity on the diagram's vertical axis, e.g. force[2]")
+
+
+REFERENCE_KINDS = ("bisshopp-drucker", "elastica", "natural-helix")
+_REFERENCE_KEYS = {"bisshopp-drucker": {"alpha"}, "elastica": {"ends", "distance"}, "natural-helix": set()}
+
+
+class Reference(Frozen):
+    """A built-in closed form the scene is an instance of (rodopt.references): parameters
+    are optional, and where given they must match the scene."""
+
+    kind: Literal["bisshopp-drucker", "elastica", "natural-helix"]
+    alpha: Real | None = Field(None, gt=0, description="bisshopp-drucker: P L^2/K")
+    ends: Literal["clamped", "pinned"] | None = Field(None, description="elastica: clamped or pinned ends")
+    distance: Real | None = Field(None, description="elastica: the end-to-end distance (along the clamps' d3 when clamped)")
+
+    @model_validator(mode="after")
+    def _check(self):
+        given = {k for k in ("alpha", "ends", "distance") if getattr(self, k) is not None}
+        extra = sorted(given - _REFERENCE_KEYS[self.kind])
+        if extra:
+            raise ValueError(f"{extra[0]}: does not apply to kind {self.kind!r}")
+        if self.kind == "elastica" and self.ends is None:
+            raise ValueError("ends: the elastica reference needs ends: clamped or ends: pinned")
+        return self
 
 
 def _segments(v: Any):
@@ -394,6 +419,7 @@ class Scene(Frozen):
     discretisation: Discretisation = Field(default_factory=Discretisation)
     solver: Solver = Field(default_factory=Solver)
     initial_guess: InitialGuess = Field(default_factory=InitialGuess)
+    reference: Reference | None = None
     hamiltonian: Hamiltonian = Field(default_factory=Hamiltonian)
     render: Render = Field(default_factory=Render)
     sweep: Sweep | None = None

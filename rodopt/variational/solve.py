@@ -17,7 +17,8 @@ from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
-from .elements import element_functions, tangents
+from .compiled import compiled_problem
+from .elements import legendre, strains, tangents
 from .guess import default_guess, interpolated_guess
 from .mesh import Mesh, element_material, node_material, scene_mesh
 from .nlp import Layout, Problem
@@ -25,18 +26,23 @@ from .nlp import Layout, Problem
 log = logging.getLogger("rodopt.variational")
 
 SUCCESS = "Solve_Succeeded"
-_PROBLEMS: "OrderedDict[Layout, Problem]" = OrderedDict()
+_PROBLEMS: "OrderedDict[tuple[Layout, bool], Problem]" = OrderedDict()
 _MAX_CACHED = 6
 
 
-def problem_for(layout: Layout) -> tuple[Problem, float]:
-    """The (cached) problem of a layout and the seconds spent building it now (0 if cached)."""
-    if layout in _PROBLEMS:
-        _PROBLEMS.move_to_end(layout)
-        return _PROBLEMS[layout], 0.0
+def problem_for(layout: Layout, compiled: bool = False) -> tuple[Problem, float]:
+    """The (cached) problem of a layout and the seconds spent building it now (0 if cached);
+    ``compiled``: its functions as generated C, from the disk cache (rodopt.variational.compiled)."""
+    key = (layout, compiled)
+    if key in _PROBLEMS:
+        _PROBLEMS.move_to_end(key)
+        return _PROBLEMS[key], 0.0
     t0 = time.perf_counter()
-    problem = Problem(layout)
-    _PROBLEMS[layout] = problem
+    if compiled:
+        problem = compiled_problem(layout)
+    else:
+        problem = Problem(layout)
+    _PROBLEMS[key] = problem
     while len(_PROBLEMS) > _MAX_CACHED:
         _PROBLEMS.popitem(last=False)
     return problem, time.perf_counter() - t0
@@ -236,7 +242,7 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
         position_gauge=position_gauge,
         frame_gauges=frame_nodes,
     )
-    problem, build_seconds = problem_for(layout)
+    problem, build_seconds = problem_for(layout, getattr(scene.solver, "compiled", False))
     values = {
         "h": mesh.h,
         "K": K.T,
@@ -485,11 +491,9 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
     n[list(layout.chord)] = -lam[rows["chord"]]  # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n
     n = np.nan_to_num(n)
 
-    fns = element_functions()
-    u_mid = np.asarray(fns["strains"].map(N)(qa.T, qb.T, h[None, :])).T
+    u_mid = strains(qa, qb, h)
     m_mid = K * (u_mid - uhat)
-    pa, pb = fns["legendre"].map(N)(qa.T, qb.T, h[None, :], K.T, uhat.T, n)
-    pa, pb = np.asarray(pa).T, np.asarray(pb).T
+    pa, pb = legendre(qa, qb, h, K, uhat, n)
     # Discrete conjugate of q at the nodes: the two one-sided transforms differ only along q_k
     # (the norm multiplier), which drops out of every moment m_i = p.B_i q / 2.
     p_nodes = np.empty((N + 1, 4))
