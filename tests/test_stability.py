@@ -300,3 +300,72 @@ def test_first_conjugate_point_of_a_straight_rod_is_where_its_length_would_be_cr
     assert test.points[0]["s"] * M == pytest.approx(twisted_rod_critical_moment("clamped"), rel=1e-8)
     pinned = rodopt.solve(build_scene(pinned_pinned(0.8, elements=40))).variational.stability.conjugate
     assert not pinned["applies"] and "symmetry" in pinned["reason"]
+
+
+def test_greenhill_two_pi_from_adjacent_equilibria_of_the_jacobi_equations():
+    """Ball-jointed ends with a dead axial couple M (Greenhill): a load without potential,
+    so no energy and no reduced Hessian exist for it, but adjacent equilibria do. Along the
+    straight twisted state, the Jacobi fields of (7.159) that leave s = 0 with the position
+    held and the fixed-frame moment unchanged (dm_body = -dtheta x m) reach, at the first s*
+    where the same conditions can be met again, s* M/K = 2 pi. The rigid turn about the axis
+    meets them everywhere (a symmetry), and so does an axial force on the inextensible
+    straight rod (its tension is indeterminate): their start fields (dtheta_3, dn_3) and the
+    rows they satisfy identically (the axial moment, by the m3 integral, and dr_3, second
+    order) are left out: a 4 x 4 problem in the lateral deflections."""
+    from rodopt.geometry import quaternion as quat
+    from rodopt.stability.conjugate import NU, Q, STATE, _conjugate_momentum_jacobian, _integrate
+
+    M, K = 3.0, 1.0
+    scene = build_scene({"rod": {"length": 4.0, "stiffness": [K, K, K]},
+                         "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}}})
+    q0 = np.array([0.0, 0.0, 0.0, 1.0])
+    m0 = np.array([0.0, 0.0, M])
+    nu0 = 2 * np.einsum("i,ijl,l->j", m0, quat.B, q0)
+    x0 = np.concatenate([np.zeros(3), q0, np.zeros(3), nu0])
+    dq_dth, d_r, d_th, d_n, d_m = _conjugate_momentum_jacobian(np.zeros(3), q0, np.zeros(3), m0)
+    cols = []
+    for j in range(2):  # position held: the force is free
+        v = np.zeros(STATE)
+        v[7 + j] = 1.0
+        v[NU] = d_n[:, j]
+        cols.append(v)
+    for i in range(2):  # the frame is free and the dead couple keeps its fixed-frame components
+        v = np.zeros(STATE)
+        v[Q] = dq_dth[:, i]
+        v[NU] = d_th[:, i] + d_m @ (-np.cross(np.eye(3)[i], m0))
+        cols.append(v)
+    Y0 = np.column_stack(cols)
+    sol = _integrate(scene, x0, Y0, 1e-11)
+    assert sol.status == 0
+
+    def smallest_singular_value(s):
+        z = sol.sol(s)
+        x, Y = z[:STATE], z[STATE:].reshape(STATE, 4)
+        q, nu = x[Q], x[NU]
+        m = 0.5 * np.einsum("j,ijl,l->i", nu, quat.B, q)
+        Bq = np.einsum("ijl,l->ij", quat.B, q)
+        Bnu = np.einsum("ijl,l->ij", quat.B, nu)
+        rows = [np.eye(STATE)[j] for j in range(2)]  # dr = 0
+        for i in range(2):  # d(mbar) = R (dm + dtheta x m) = 0, dtheta_j = 2 (B_j q).dq
+            b = np.zeros(STATE)
+            b[NU] = 0.5 * Bq[i]
+            b[Q] = -0.5 * Bnu[i]
+            for j in range(3):
+                for k in range(3):
+                    eps = np.linalg.det(np.eye(3)[[i, j, k]])
+                    b[Q] += eps * m[k] * 2 * Bq[j]
+            rows.append(b)
+        D = np.vstack(rows) @ Y
+        return np.linalg.svd(D * np.r_[[1.0] * 2, [1 / K] * 2][:, None], compute_uv=False)[-1]
+
+    from scipy.optimize import minimize_scalar
+
+    grid = np.linspace(0.5, 3.5, 301)
+    values = [smallest_singular_value(s) for s in grid]
+    i = int(np.argmin(values))
+    s_star = minimize_scalar(smallest_singular_value, bounds=(grid[i - 1], grid[i + 1]), method="bounded",
+                             options={"xatol": 1e-12}).x
+    assert smallest_singular_value(s_star) < 1e-8 * max(values)
+    assert s_star * M / K == pytest.approx(twisted_rod_critical_moment("ball-jointed"), rel=1e-8), s_star * M / K
+    before = [v for v, s in zip(values, grid) if s < s_star - 0.05]
+    assert min(before) > 1e-3 * max(values)  # no adjacent equilibrium before s*
