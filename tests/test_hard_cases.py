@@ -103,3 +103,21 @@ def test_10_straight_state_near_threshold(name):
     _, r = solve(name)
     e = r.equilibrium
     assert np.allclose(e.r[:, :2], 0, atol=1e-12) and e.energy < 1e-20
+
+
+def test_03_twisted_until_it_loops(tmp_path):
+    """Continuation in the end angle: the straight branch loses stability, the sweep switches
+    to the looped branch and follows it through its folds until it closes on itself."""
+    from rodopt.continuation import sweep
+
+    scene = rodopt.load_scene(HARD / "03-twisted-loops.yaml").with_elements(40)
+    result = sweep(scene)
+    assert result.completed and result.status == "closed", result.message
+    kinds = [b["kind"] for b in result.bifurcations]
+    first = next(b for b in result.bifurcations if b["kind"] == "bifurcation")
+    # the straight twisted rod under a small tension: above the tensionless 8.98682, h^2 close
+    assert 8.98682 < first["parameter"] < 9.3
+    assert kinds.count("fold") >= 2
+    looped = [p for p in result.points if p.branch == 1]
+    assert any(p.result.stability.stable for p in looped) and any(not p.result.stability.stable for p in looped)
+    assert all(p.result.converged for p in result.points)

@@ -159,7 +159,7 @@ def handle(args) -> int:
         note = extras["animation"].get("note")
         if note:
             print(f"  {note}")
-    if result.status == "completed":
+    if result.completed:
         return EXIT_OK
     return EXIT_INTERRUPTED if result.status == "interrupted" else EXIT_NOT_CONVERGED
 

@@ -44,6 +44,7 @@ def summary_lines(result, out_dir) -> list[str]:
     s = result.settings
     head = {
         "completed": f"sweep of {s.param} from {s.start:.8g} to {s.to:.8g}: completed",
+        "closed": f"sweep of {s.param} from {s.start:.8g}: completed, the branch is a closed loop",
         "lost": "sweep LOST THE BRANCH",
         "interrupted": "sweep interrupted",
         "max_points": "sweep stopped at its point limit",

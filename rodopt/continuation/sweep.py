@@ -98,14 +98,14 @@ class SweepResult:
     settings: SweepSettings
     points: list[Point]
     bifurcations: list[dict]
-    status: str  # "completed", "lost", "interrupted", "max_points"
+    status: str  # "completed", "closed" (the branch is a loop, followed once round), "lost", "interrupted", "max_points"
     message: str
     seconds: float
     rows: list[dict] = field(default_factory=list)  # every row, resumed ones included
 
     @property
     def completed(self) -> bool:
-        return self.status == "completed"
+        return self.status in ("completed", "closed")
 
 
 class SweepStartError(RuntimeError):
@@ -396,7 +396,26 @@ class Sweeper:
             self._regauge()
             if crossed and self.points[-1] is B:
                 return "completed", f"reached {self.s.param} = {c.v:.10g}"
+            closed = self._closed(B, ds)
+            if closed:
+                return "closed", closed
             ds = self._adapt(ds, c.iterations, easy=2, hard=5)
+
+    def _closed(self, B: Point, ds: float) -> str:
+        """A message when B has come back to the first point of its branch: the branch is a
+        closed loop (between folds), and going on would only go round it again."""
+        branch = [p for p in self.points if p.branch == B.branch]
+        if len(branch) < 20 or B is branch[0]:
+            return ""
+        first = branch[0]
+        scale = max(np.linalg.norm(first.x), 1.0)
+        far = max(np.linalg.norm(p.x - first.x) for p in branch) / scale
+        here = np.linalg.norm(B.x - first.x) / scale
+        if abs(B.value - first.value) > 2 * ds or here > 0.05 * far:
+            return ""
+        values = [p.value for p in branch]
+        return (f"the branch closed on itself after {len(branch)} points (a loop over {self.s.param} in "
+                f"[{min(values):.10g}, {max(values):.10g}]); it was followed once round")
 
     def _land(self, A: Point, c: Correction, tB: Tangent) -> tuple[Correction, Tangent]:
         """The point at exactly ``to`` between A and the step that passed it."""
