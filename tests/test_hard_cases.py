@@ -14,12 +14,23 @@ from rodopt.variational.solve import solve_variational
 HARD = Path(__file__).resolve().parents[1] / "configs" / "hard"
 
 
-def solve(name, **replace):
+def solve(name, *, stable=None, negative=0, zero_modes=(), **replace):
+    """The whole pipeline on a hard scene: converged, the Hamiltonian cross-check agreeing,
+    and the stability label expected (None: not checked); returns the variational result."""
     scene = rodopt.load_scene(HARD / f"{name}.yaml")
     for path, value in replace.items():
         scene = scene.replace(path, value)
-    r = solve_variational(scene)
+    result = rodopt.solve(scene)
+    r = result.variational
     assert r.converged, f"{name}: {r.message}"
+    assert result.sections["hamiltonian"].converged, result.sections["hamiltonian"].message
+    assert result.sections["cross_check"] == "agree", result.sections["comparison"]["agreement"]
+    if stable is not None:
+        st = r.stability
+        assert (st.stable, st.negative_eigenvalues) == (stable, negative), st.to_dict()
+        assert sorted(z["symmetry"] for z in st.zero_modes) == sorted(zero_modes)
+        if st.conjugate and st.conjugate.get("applies"):
+            assert st.conjugate["agrees"], st.conjugate
     return scene, r
 
 
@@ -30,7 +41,7 @@ def test_every_hard_scene_states_what_makes_it_hard():
 
 
 def test_01_nearly_straight_enormous_tension():
-    scene, r = solve("01-nearly-straight-tension")
+    scene, r = solve("01-nearly-straight-tension", stable=True, zero_modes=["rigid rotation"])
     e = r.equilibrium
     kappa0, K, L = np.pi, 1.0, 1.0
     lam = (kappa0**2 * L / (2 * 1e-6)) ** (1 / 3)  # small-deflection theory: excess length 1e-6
@@ -40,7 +51,7 @@ def test_01_nearly_straight_enormous_tension():
 
 
 def test_02_long_rod_strong_tension_boundary_layer():
-    scene, r = solve("02-long-rod-strong-tension")
+    scene, r = solve("02-long-rod-strong-tension", stable=True)
     e = r.equilibrium
     lam, a = 50.0, 0.5
     h_end = scene.rod.length / scene.discretisation.elements * (1 - scene.discretisation.grading)
@@ -51,8 +62,8 @@ def test_02_long_rod_strong_tension_boundary_layer():
 
 
 def test_04_same_frame_by_a_and_a_plus_2pi_are_distinct():
-    _, ra = solve("04-same-frame-a")
-    _, rb = solve("04-same-frame-a-plus-2pi")
+    _, ra = solve("04-same-frame-a", stable=True, zero_modes=["counter-spin"])
+    _, rb = solve("04-same-frame-a-plus-2pi", stable=True, zero_modes=["counter-spin"])
     a, b = ra.equilibrium, rb.equilibrium
     assert np.allclose(quat.directors(a.q[-1]), quat.directors(b.q[-1]), atol=1e-12)
     assert np.allclose(a.q[-1], -b.q[-1], atol=1e-12)
@@ -60,9 +71,9 @@ def test_04_same_frame_by_a_and_a_plus_2pi_are_distinct():
     assert np.linalg.norm(a.force - b.force) > 1.0
 
 
-@pytest.mark.parametrize("name, D", [("05-ends-touching", 0.0), ("05-past-touching", -0.3)])
-def test_05_compression_to_and_past_touching(name, D):
-    scene, r = solve(name)
+@pytest.mark.parametrize("name, D, negative", [("05-ends-touching", 0.0, 1), ("05-past-touching", -0.3, 2)])
+def test_05_compression_to_and_past_touching(name, D, negative):
+    scene, r = solve(name, stable=False, negative=negative, zero_modes=["counter-spin"])
     exact = elastica_clamped_clamped(D)
     N = scene.discretisation.elements
     assert -r.equilibrium.force[2] == pytest.approx(exact["P"], rel=exact["P"] / N**2)
@@ -70,27 +81,29 @@ def test_05_compression_to_and_past_touching(name, D):
 
 
 def test_06_ribbon_converges_with_balanced_moments():
-    _, r = solve("06-ribbon")
+    _, r = solve("06-ribbon", stable=True)
     e = r.equilibrium
     # fixed-frame balance m(L) - m(0) = -(r(L) - r(0)) x n
     assert np.allclose(e.end_moment - e.start_moment, -np.cross(e.end_position - e.start_position, e.force), atol=1e-6)
 
 
 def test_07_intrinsic_turns_balance():
-    _, r = solve("07-intrinsic-turns")
+    _, r = solve("07-intrinsic-turns", stable=True)
     e = r.equilibrium
     assert np.allclose(e.start_moment, np.cross(e.end_position - e.start_position, e.force), atol=1e-8)
     assert np.max(np.abs(e.m[-1])) < 1e-8
 
 
 def test_08_jumps_keep_second_order():
-    tips = [solve("08-jumps", **{"discretisation.elements": N})[1].equilibrium.end_position for N in (100, 200, 400)]
+    solve("08-jumps", stable=True)
+    tips = [solve_variational(rodopt.load_scene(HARD / "08-jumps.yaml").with_elements(N)).equilibrium.end_position
+            for N in (100, 200, 400)]
     ratio = np.linalg.norm(tips[0] - tips[1]) / np.linalg.norm(tips[1] - tips[2])
     assert ratio == pytest.approx(4, rel=0.1)
 
 
 def test_09_hundred_thousand_elements():
-    scene, r = solve("09-100k-elements")
+    scene, r = solve("09-100k-elements", stable=True, zero_modes=["counter-spin"])
     coarse = solve_variational(scene.with_elements(200))
     assert coarse.converged
     # the 200-element force differs from the fine one by its O(h^2) error
@@ -98,9 +111,9 @@ def test_09_hundred_thousand_elements():
     assert 1e-7 < diff < 20 / 200**2
 
 
-@pytest.mark.parametrize("name", ["10-below-buckling", "10-above-buckling"])
-def test_10_straight_state_near_threshold(name):
-    _, r = solve(name)
+@pytest.mark.parametrize("name, stable, negative", [("10-below-buckling", True, 0), ("10-above-buckling", False, 2)])
+def test_10_straight_state_near_threshold(name, stable, negative):
+    _, r = solve(name, stable=stable, negative=negative)
     e = r.equilibrium
     assert np.allclose(e.r[:, :2], 0, atol=1e-12) and e.energy < 1e-20
 

@@ -5,7 +5,8 @@
 # steps), the mesh is graded toward the ends, and single shooting is hopeless.
 # RIGHT OUTCOME: converged, nearly straight, stable; T agrees with small-deflection theory
 # (pi^2 L/(2 lambda^3) = 1e-6, T = lambda^2 K = 28978) to the size of the neglected terms
-# (kappa0/lambda)^2 ~ 3e-4; the chord rotation is gauged; multiple shooting agrees.
+# (kappa0/lambda)^2 ~ 3e-4; the chord rotation is gauged (a zero mode, not instability);
+# multiple shooting agrees.
 name: hard-01-nearly-straight-tension
 rod:
   length: 1.0

@@ -4,7 +4,7 @@
 # RIGHT OUTCOME: converged, stable. Up to exp(-50) the bending is a boundary layer at s = L
 # with closed form (first integral K theta'^2/2 = T (1 - cos theta)): end moment
 # 2 K lambda sin(a/2) = 24.740, y(L) = -(2/lambda) sin(a/2), z(L) = L - (2/lambda)(1 - cos(a/2));
-# multiple shooting agrees.
+# multiple shooting agrees; labelled stable.
 name: hard-02-long-rod-strong-tension
 rod:
   length: 1.0

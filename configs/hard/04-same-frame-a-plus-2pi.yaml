@@ -2,7 +2,7 @@
 # The clamp frames are identical; the Euler parameters are q and -q, and the boundary value
 # problems differ (SO(3) is doubly covered): a twisted rod cannot untwist by 2 pi.
 # RIGHT OUTCOME: both converge, to distinct equilibria (different energy, twist and force)
-# with identical end frames.
+# with identical end frames; both labelled stable.
 name: hard-04-same-frame-a-plus-2pi
 rod:
   length: 1.0

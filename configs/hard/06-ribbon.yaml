@@ -1,7 +1,8 @@
 # HARD: a ribbon-like rod, K1/K2 = 100, clamped at both ends, shortened to 80% and twisted
 # by 3 rad. Strong anisotropy couples bending and twist: the rod bends about its soft axis
 # and must rotate its cross-section to do so; far from the straight state, no symmetry.
-# RIGHT OUTCOME: converged, the Hamiltonian cross-check agreeing, a definite stability label.
+# RIGHT OUTCOME: converged, the Hamiltonian cross-check agreeing, labelled stable (the
+# conjugate-point test agreeing).
 name: hard-06-ribbon
 rod:
   length: 1.0

@@ -2,7 +2,7 @@
 # (radius 0.047), pulled at its free end by a dead tension of 5. The frame rotates by about
 # 21 rad along the rod; a coarse mesh aliases the turns.
 # RIGHT OUTCOME: converged, a stretched helix; m(0) = (r(L) - r(0)) x n exactly balanced;
-# the Hamiltonian cross-check agreeing.
+# the Hamiltonian cross-check agreeing; labelled stable.
 name: hard-07-intrinsic-turns
 rod:
   length: 1.0

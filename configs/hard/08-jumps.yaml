@@ -2,7 +2,7 @@
 # a cantilever whose outer half is stiff, with a kink of natural curvature, under a tip load.
 # Curvature jumps where the stiffness does; a shooting integrator must stop at the jumps.
 # RIGHT OUTCOME: converged; the jumps fall on nodes, so the error stays O(h^2); moment
-# balance m(0) = (r(L) - r(0)) x n; the Hamiltonian cross-check agreeing.
+# balance m(0) = (r(L) - r(0)) x n; the Hamiltonian cross-check agreeing; labelled stable.
 name: hard-08-jumps
 rod:
   length: 1.0

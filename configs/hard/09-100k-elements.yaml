@@ -4,7 +4,7 @@
 # (2/h) q_k+1.B q_k puts a floor of ~1e-15 N under Ipopt's dual infeasibility (tol default
 # max(1e-10, 1e-14 N) = 1e-9 here).
 # RIGHT OUTCOME: converged in under 20 s and 4 GiB, agreeing with the 200-element solution to
-# its O(h^2) error.
+# its O(h^2) error; labelled stable (the counter-spin zero mode identified, not counted).
 name: hard-09-100k-elements
 rod:
   length: 1.0
