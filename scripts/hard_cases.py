@@ -24,10 +24,18 @@ HARD = ROOT / "configs" / "hard"
 
 
 def _first_comment(path: Path) -> str:
+    """The first sentence of the scene's '# HARD:' paragraph."""
+    text, inside = [], False
     for line in path.read_text().splitlines():
         if line.startswith("# HARD:"):
-            return line[len("# HARD:"):].strip().rstrip(".")
-    return ""
+            inside, line = True, line.replace("# HARD:", "#", 1)
+        elif line.startswith("# RIGHT OUTCOME:") or not line.startswith("#"):
+            inside = False
+        if inside:
+            text.append(line[1:].strip())
+    paragraph = " ".join(text)
+    cut = paragraph.find(". ")
+    return (paragraph if cut < 0 else paragraph[:cut]).rstrip(".").replace("|", "/")
 
 
 def run_case(path: Path) -> dict:
