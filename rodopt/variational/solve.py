@@ -25,6 +25,13 @@ from .nlp import Layout, Problem
 
 log = logging.getLogger("rodopt.variational")
 
+try:
+    # Every solve needs Ipopt: load CasADi's plugin (and MUMPS) with rodopt, ~2 ms, rather
+    # than inside the first solve.
+    ca.load_nlpsol("ipopt")
+except RuntimeError:  # pragma: no cover - reported by the first solve that needs it
+    pass
+
 SUCCESS = "Solve_Succeeded"
 _PROBLEMS: "OrderedDict[tuple[Layout, bool], Problem]" = OrderedDict()
 _MAX_CACHED = 6
@@ -259,6 +266,11 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
     return DiscreteProblem(sup, mesh, K, uhat, layout, problem, p, gauges, build_seconds)
 
 
+# Below this many elements a solve takes milliseconds: Ctrl-C simply lands when Ipopt
+# returns, and the per-iteration callback (a fifth of such a solve) is not worth it.
+MONITOR_FROM = 2000
+
+
 def _monitor_of(problem: Problem) -> _Monitor:
     """One monitor per problem, so that its Ipopt solvers stay cached."""
     if getattr(problem, "monitor", None) is None:
@@ -370,8 +382,9 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
     opts = ipopt_options(scene)
     if ipopt_overrides:
         opts.update(ipopt_overrides)
-    monitor = _monitor_of(problem)
-    monitor.reset(progress=progress)
+    monitor = _monitor_of(problem) if layout.elements >= MONITOR_FROM else None
+    if monitor is not None:
+        monitor.reset(progress=progress)
     t_build = time.perf_counter()
     solver = problem.solver(opts, callback=monitor)
     build_seconds += time.perf_counter() - t_build
@@ -382,7 +395,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
         args["lam_g0"] = lam_g
     t_solve = time.perf_counter()
     try:
-        with _interruptible(monitor):
+        with _interruptible(monitor) if monitor is not None else contextlib.nullcontext():
             sol = solver(**args)
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
