@@ -76,6 +76,18 @@ def hamiltonian_sweep(alphas, N) -> tuple[np.ndarray, dict]:
     return np.array(tips), {}
 
 
+def shooting_sweep(alphas, N, *, compiled: bool) -> tuple[np.ndarray, dict]:
+    """rodopt.hamiltonian.sweep.follow: one variational solve at the first load (N elements),
+    then Hamiltonian shooting (rk8) warm-started step by step with a secant predictor."""
+    from rodopt.hamiltonian.sweep import follow
+
+    r = follow(bc.cantilever(alphas[0], N), "ends.end.force[0]", alphas, compiled=compiled)
+    if not r.completed:
+        bad = next(p for p in r.points if not p.converged)
+        raise RuntimeError(f"alpha {bad.value}: shooting {bad.status}")
+    return r.end_positions()[:, 0], {"newton_iterations_mean": float(np.mean([p.iterations for p in r.points]))}
+
+
 def bvp_sweep(alphas, tol) -> tuple[np.ndarray, dict]:
     guess, tips, nodes = None, [], []
     for a in alphas:
@@ -92,6 +104,10 @@ def timed(fn, repeats):
     times, out = [], None
     for _ in range(repeats):
         vs._PROBLEMS.clear()  # every sweep builds its problems: construction is included
+        if bc.hamiltonian_module() is not None:
+            from rodopt.hamiltonian import shooting
+
+            shooting._PROBLEMS.clear()
         t0 = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
@@ -122,6 +138,8 @@ def main() -> None:
     ]
     if bc.hamiltonian_module() is not None:
         runs.append(("rodopt N=25 then Hamiltonian, chained", lambda: hamiltonian_sweep(alphas, 25)))
+        runs.append(("rodopt shooting sweep (rk8), from N=25", lambda: shooting_sweep(alphas, 25, compiled=False)))
+        runs.append(("rodopt shooting sweep (rk8, compiled), from N=25", lambda: shooting_sweep(alphas, 25, compiled=True)))
     for tol in (1e-6, 1e-7, 1e-8, 1e-9):
         runs.append((f"solve_bvp 3-D tol {tol:.0e}, warm", lambda tol=tol: bvp_sweep(alphas, tol)))
     print(f"{args.steps}-step load sweep alpha = {alphas[0]:g} ... {alphas[-1]:g}, every step <= {TARGET:.0e} required; "

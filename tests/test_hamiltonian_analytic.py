@@ -13,12 +13,22 @@ from rodopt.scene import build_scene
 from rodopt.variational.solve import solve_variational
 
 EXACT = 1e-9
+INTEGRATOR = {"name": "cvodes"}
+
+
+@pytest.fixture(params=["cvodes", "rk8"], autouse=True)
+def integrator(request):
+    """Every closed form is met by both integrators: CVODES and the fixed-step order 8."""
+    INTEGRATOR["name"] = request.param
+    yield request.param
+    INTEGRATOR["name"] = "cvodes"
 
 
 def shoot(mapping, **options):
     scene = build_scene(mapping)
     v = solve_variational(scene)
     assert v.converged, v.message
+    options.setdefault("integrator", INTEGRATOR["name"])
     h = solve_hamiltonian(scene, v.equilibrium, **options)
     assert h.converged, h.message
     assert h.residual <= scene.hamiltonian.tol
@@ -88,7 +98,7 @@ def test_starts_from_a_rough_coarse_solution():
     v = solve_variational(scene)
     exact = elastica_clamped_clamped(0.5)
     fine_s = np.linspace(0, 1, 201)
-    h = solve_hamiltonian(scene, v.equilibrium, samples=fine_s)
+    h = solve_hamiltonian(scene, v.equilibrium, samples=fine_s, integrator=INTEGRATOR["name"])
     assert h.converged, h.message
     assert len(h.equilibrium.s) == 201
     assert abs(-h.equilibrium.force[2] - exact["P"]) < EXACT * exact["P"]

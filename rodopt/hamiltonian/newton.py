@@ -47,6 +47,11 @@ def _solve(J, F) -> np.ndarray:
     if F.size == 0:
         return np.zeros(0)
     with np.errstate(all="ignore"):
+        if not sp.issparse(J):  # single shooting: a few unknowns
+            try:
+                return np.linalg.solve(J, F)
+            except np.linalg.LinAlgError:
+                raise RuntimeError("singular Newton matrix") from None
         lu = spla.splu(sp.csc_matrix(J))
         return lu.solve(F)
 

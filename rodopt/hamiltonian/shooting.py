@@ -77,6 +77,9 @@ class Structure:
     segment_starts: tuple[int, ...]  # interval index where each segment begins (0 first)
     rtol: float
     atol: float
+    integrator: str = "cvodes"  # or "rk8" (rodopt.hamiltonian.rk)
+    steps: int = 0  # rk8: uniform steps per interval
+    compiled: bool = False  # rk8: generated C (rodopt.codegen)
 
     @property
     def segments(self) -> int:
@@ -95,10 +98,18 @@ class ShootingProblem:
         t0 = time.perf_counter()
         self.structure = structure
         self.boundary = boundary
-        self.flow = ca.integrator("interval_flow", "cvodes", interval_dae(), 0.0, 1.0,
-                                  integrator_options(structure.rtol, structure.atol))
-        self.sensitivity = ca.integrator("interval_sensitivity", "cvodes", variational_dae(), 0.0, 1.0,
-                                         integrator_options(structure.rtol, structure.atol))
+        if structure.integrator == "rk8":
+            from . import rk
+
+            if structure.compiled:
+                self.flow, self.sensitivity = rk.compiled(structure.steps)
+            else:
+                self.flow, self.sensitivity = rk.flow(structure.steps), rk.sensitivity(structure.steps)
+        else:
+            self.flow = ca.integrator("interval_flow", "cvodes", interval_dae(), 0.0, 1.0,
+                                      integrator_options(structure.rtol, structure.atol))
+            self.sensitivity = ca.integrator("interval_sensitivity", "cvodes", variational_dae(), 0.0, 1.0,
+                                             integrator_options(structure.rtol, structure.atol))
         w0 = ca.MX.sym("w0", boundary.n_unknowns)
         pb = ca.MX.sym("pb", Boundary.param_size())
         x0 = boundary.initial_state(w0, pb)
@@ -106,7 +117,38 @@ class ShootingProblem:
         xL = ca.MX.sym("xL", system.STATE)
         C = boundary.conditions(xL, pb)
         self.end = ca.Function("shooting_end", [xL, pb], [C, ca.jacobian(C, xL)])
+        self.single = self._single_shooting(w0, pb) if structure.integrator == "rk8" and structure.segments == 1 else None
         self.build_seconds = time.perf_counter() - t0
+
+    def _single_shooting(self, w0, pb):
+        """Single shooting with rk8 as one Function of (w0, p): start, every interval's flow
+        and the end conditions composed, the Jacobian by forward AD in the few unknowns
+        (not the 14 x 14 sensitivity). Generated C with ``structure.compiled``."""
+        from . import rk
+
+        st = self.structure
+        flow = rk.flow(st.steps)  # the CasADi graph (a compiled flow has no derivatives)
+        mat = ca.MX.sym("mat", st.intervals * MATERIAL)
+        x = self.boundary.initial_state(w0, pb)
+        for j in range(st.intervals):
+            x = flow(x, mat[j * MATERIAL:(j + 1) * MATERIAL])
+        C = self.boundary.conditions(x, pb)
+        p = ca.vertcat(pb, mat)
+        residual = ca.Function("single_residual", [w0, p], [C])
+        jacobian = ca.Function("single_jacobian", [w0, p], [C, ca.jacobian(C, w0)])
+        if not st.compiled:
+            return residual, jacobian
+        from pathlib import Path
+
+        from .. import codegen
+
+        here = Path(__file__).parent
+        sources = [here / n for n in ("shooting.py", "rk.py", "system.py", "boundary.py")]
+        try:
+            fns = codegen.cached("single", repr((st, self.boundary.key)), sources, lambda: [residual, jacobian])
+            return fns["single_residual"], fns["single_jacobian"]
+        except (OSError, codegen.CompileError):
+            return residual, jacobian
 
     @property
     def n_w(self) -> int:
@@ -147,11 +189,23 @@ class ShootingProblem:
         return np.array(starts), X, gaps, chains, np.asarray(C).ravel(), np.asarray(dC).reshape(-1, system.STATE), dX0
 
     def residual(self, w, p) -> np.ndarray:
+        if self.single is not None:
+            F = np.asarray(self.single[0](w, p)).ravel()
+            if not np.all(np.isfinite(F)):
+                raise RuntimeError("the integrated flow is not finite")
+            return F
         _, _, gaps, _, C, _, _ = self._sweep(w, p, False)
         return np.concatenate(gaps + [C])
 
     def residual_jacobian(self, w, p):
-        """(F, sparse J) with rows: continuity gaps of the interior nodes, then end conditions."""
+        """(F, J) with rows: continuity gaps of the interior nodes, then end conditions; J
+        sparse, or dense for the few unknowns of single shooting with rk8."""
+        if self.single is not None:
+            F, J = self.single[1](w, p)
+            F = np.asarray(F).ravel()
+            if not np.all(np.isfinite(F)):
+                raise RuntimeError("the integrated flow is not finite")
+            return F, np.asarray(J)
         _, _, gaps, chains, C, dC, dX0 = self._sweep(w, p, True)
         M, n, d0 = self.structure.segments, system.STATE, self.boundary.n_unknowns
         blocks = [[None] * M for _ in range(M)]

@@ -34,7 +34,7 @@ GROWTH_PER_SEGMENT = 4.0  # sensitivities grow at most like sinh(4) ~ 27 across 
 MAX_SEGMENTS = 400
 WRONG_BRANCH = "wrong_branch"
 
-OPTIONS = ("segments", "rtol", "atol", "tol", "max_newton_iterations")
+OPTIONS = ("segments", "rtol", "atol", "tol", "max_newton_iterations", "integrator", "steps", "compiled")
 
 
 @dataclass
@@ -60,6 +60,8 @@ class HamiltonianResult:
     history: list[float] = field(default_factory=list)
     scales: Scales | None = None
     minimum_norm_steps: int = 0
+    integrator: str = "cvodes"
+    steps: int = 0
 
     @property
     def shooting(self) -> str:
@@ -83,7 +85,10 @@ class HamiltonianResult:
             "tension_parameter": self.tension_parameter,
             "seconds": self.seconds,
             "build_seconds": self.build_seconds,
-            "integrator": {"method": "cvodes (Adams), forward sensitivities", "rtol": self.rtol, "atol": self.atol},
+            "integrator": ({"method": "cvodes (Adams), forward sensitivities", "rtol": self.rtol, "atol": self.atol}
+                           if self.integrator == "cvodes" else
+                           {"method": "rk8: explicit Runge-Kutta of order 8 (DOP853 tableau), fixed steps, AD sensitivities",
+                            "steps_per_interval": self.steps}),
             "newton_tol": self.tol,
             "residual_scaling": "lengths by L, moments by K0/L, forces by K0/L^2 (K0 = mean bending stiffness)",
             "gauge": GAUGE,
@@ -221,6 +226,18 @@ class Shooting:
         return F / self.magnitude, J / self.magnitude
 
 
+def rk_steps(scene: Scene, start: Equilibrium, grid) -> int:
+    """RK8 steps per interval: the solution turns at most at the rate of its largest strain
+    or, in tension, of the boundary-layer decay sqrt(|n|/K), both per unit dimensionless s."""
+    from .rk import steps_for
+
+    L = scene.rod.length
+    strain = float(np.max(np.abs(start.u))) if start.u.size else 0.0
+    layer = math.sqrt(float(np.linalg.norm(start.force)) / min_bending_stiffness(scene.rod))
+    rate = L * max(strain, layer) + 1.0
+    return steps_for(rate, float(np.max(np.diff(grid.nodes))))
+
+
 def _settings(scene: Scene, options: dict) -> dict:
     unknown = set(options) - set(OPTIONS) - {"samples"}
     if unknown:
@@ -240,7 +257,11 @@ def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
     X0 = start_states(start, shooting_s, scales, sup.start_clamp)
     XL = start_states(start, np.array([L]), scales, sup.start_clamp)[0]
     boundary = boundary_of(sup, scales, X0[0], XL, counter_spin(scene))
-    structure = Structure(boundary.key, grid.count, grid.segment_starts, float(settings["rtol"]), float(settings["atol"]))
+    steps = 0
+    if settings["integrator"] == "rk8":
+        steps = settings["steps"] if settings["steps"] != "auto" else rk_steps(scene, start, grid)
+    structure = Structure(boundary.key, grid.count, grid.segment_starts, float(settings["rtol"]), float(settings["atol"]),
+                          settings["integrator"], int(steps), bool(settings["compiled"]) and settings["integrator"] == "rk8")
     problem, build_seconds = problem_for(structure, boundary)
     material = interval_material(scene.rod, grid.nodes * L, scales)
     material = np.column_stack([np.diff(grid.nodes), material])
@@ -285,7 +306,12 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
     equilibrium, boundary_residual = None, {}
     status = outcome.status
     try:
-        sampler = Sampler(float(settings["rtol"]), float(settings["atol"]))
+        if sh.problem.structure.integrator == "rk8":
+            from .rk import Sampler as RKSampler
+
+            sampler = RKSampler(sh.problem.structure.steps)
+        else:
+            sampler = Sampler(float(settings["rtol"]), float(settings["atol"]))
         X, energy, xL = _sample(sh.problem, outcome.w, sh.p, grid.nodes, sh.material, samples / scales.length, sampler)
         equilibrium = _equilibrium(scene, sup, scales, samples, X, energy * scales.moment, sh.shooting_s)
         boundary_residual = {k: v / sh.magnitude for k, v in boundary.full_residual(xL).items()}
@@ -333,4 +359,6 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
         history=outcome.history,
         scales=scales,
         minimum_norm_steps=outcome.minimum_norm_steps,
+        integrator=sh.problem.structure.integrator,
+        steps=sh.problem.structure.steps,
     )

@@ -335,6 +335,11 @@ class Hamiltonian(Frozen):
     segments: Annotated[Literal["auto"] | int, BeforeValidator(_segments)] = Field(
         "auto", description="shooting segments: 1 is single shooting; 'auto' follows sinh(L sqrt(|n|/K))"
     )
+    integrator: Literal["cvodes", "rk8"] = Field(
+        "cvodes", description="cvodes (adaptive, rtol/atol) or rk8 (fixed-step order 8, exact discrete sensitivities)")
+    steps: Annotated[Literal["auto"] | int, BeforeValidator(_segments)] = Field(
+        "auto", description="rk8: steps per interval; 'auto' resolves the largest strain and boundary layer")
+    compiled: StrictBool = Field(False, description="rk8: the flow as generated C, compiled once and cached")
     rtol: Real = Field(1e-14, gt=0, lt=1, description="CVODES relative tolerance (dimensionless states)")
     atol: Real = Field(1e-14, gt=0)
     tol: Real = Field(1e-10, gt=0, description="Newton tolerance on the scaled residual")

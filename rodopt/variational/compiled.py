@@ -7,20 +7,18 @@ system C compiler into a shared library, and kept under ``$RODOPT_CACHE`` (defau
 modules that define the functions. A later process loads the library in about a
 millisecond instead of building the CasADi graph, and Ipopt then calls compiled code
 instead of CasADi's virtual machine. The first solve of a layout pays the compilation
-(about a second at small N), so this is opted into: ``solver.compiled: true`` or
+(about a second at small N; rodopt.codegen), so this is opted into: ``solver.compiled: true`` or
 ``solve_variational(..., compiled=True)``.
 """
 
 from __future__ import annotations
 
-import hashlib
 import logging
-import os
-from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
 
+from .. import codegen
 from .nlp import Layout, Problem, parameter_layout
 
 log = logging.getLogger("rodopt.variational")
@@ -29,22 +27,9 @@ FUNCTIONS = ("nlp", "grad_f", "jac_g", "hess_lag")
 MAX_ELEMENTS = 20000  # beyond this the sparsity index tables make compiling slower than it saves
 
 
-def cache_dir() -> Path:
-    return Path(os.environ.get("RODOPT_CACHE") or Path.home() / ".cache" / "rodopt")
-
-
-@lru_cache(maxsize=None)
-def _source_hash() -> str:
-    here = Path(__file__).parent
-    h = hashlib.sha256(ca.__version__.encode())
-    for name in ("nlp.py", "elements.py", "compiled.py"):
-        h.update((here / name).read_bytes())
-    return h.hexdigest()[:16]
-
-
 def library_path(layout: Layout) -> Path:
-    key = hashlib.sha256(f"{_source_hash()}|{layout!r}".encode()).hexdigest()[:24]
-    return cache_dir() / f"rod_{key}.so"
+    here = Path(__file__).parent
+    return codegen.library_path("rod", repr(layout), [here / n for n in ("nlp.py", "elements.py", "compiled.py")])
 
 
 class CompiledProblem(Problem):
@@ -65,30 +50,8 @@ class CompiledProblem(Problem):
 
 
 def _compile(problem: Problem, target: Path) -> None:
-    import shutil
-    import subprocess
-    import tempfile
-
-    compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
-    if compiler is None:
-        raise RuntimeError("no C compiler found (set CC)")
     nlp = ca.Function("nlp", [problem.x, problem.p], [problem.nlp["f"], problem.nlp["g"]], ["x", "p"], ["f", "g"])
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
-        gen = ca.CodeGenerator("rod.c", {"with_header": False})
-        for fn in (nlp, *(problem.derivatives[n] for n in FUNCTIONS[1:])):
-            gen.add(fn)
-        gen.generate(tmp + os.sep)
-        so = Path(tmp) / "rod.so"
-        subprocess.run([compiler, "-O2", "-fPIC", "-shared", str(Path(tmp) / "rod.c"), "-o", str(so), "-lm"],
-                       check=True, capture_output=True)
-        os.replace(so, target)  # atomic: a concurrent process sees the whole library or none
-
-
-def _called_process_error():
-    import subprocess
-
-    return subprocess.CalledProcessError
+    codegen.compile_library([nlp, *(problem.derivatives[n] for n in FUNCTIONS[1:])], target)
 
 
 def compiled_problem(layout: Layout) -> Problem:
@@ -102,7 +65,7 @@ def compiled_problem(layout: Layout) -> Problem:
             return problem
         try:
             _compile(problem, path)
-        except (OSError, RuntimeError, _called_process_error()) as e:
+        except (OSError, codegen.CompileError) as e:
             log.warning("could not compile the problem (%s): using the CasADi graph", str(e).splitlines()[0])
             return problem
     return CompiledProblem(layout, path)
