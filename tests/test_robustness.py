@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 from conftest import cantilever, clamped_clamped
 
 from rodopt.scene import build_scene

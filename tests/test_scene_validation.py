@@ -4,7 +4,6 @@ exit status 2, no traceback, nothing written."""
 import os
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest

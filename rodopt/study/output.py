@@ -139,6 +139,12 @@ def speed_chart(study: Study, path: Path) -> None:
     ax.set_ylabel(f"error in {m}: {UNITS[m]}")
     ax.set_title(f"{study.scene.name}: speed against error ({study.reference_source} reference)", fontsize=10)
     ax.grid(True, which="both", alpha=0.2)
+    _finish(fig, ax, path)
+
+
+def _finish(fig, ax, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
     else:  # every error is zero to rounding: nothing to draw on log axes
@@ -179,13 +185,7 @@ def order_chart(study: Study, path: Path) -> None:
     ax.set_ylabel("error")
     ax.set_title(f"{study.scene.name}: error against N (declared order 2)", fontsize=10)
     ax.grid(True, which="both", alpha=0.2)
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=8)
-    else:  # every error is zero to rounding: nothing to draw on log axes
-        ax.text(0.5, 0.5, "all errors are zero to rounding", transform=ax.transAxes, ha="center")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _finish(fig, ax, path)
 
 
 def _embedded(path: Path) -> str:

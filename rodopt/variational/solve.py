@@ -376,7 +376,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
         guess_info.update(source="default", **info)
 
     setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(K, uhat))
-    layout, problem, p, gauges = setup.layout, setup.problem, setup.p, setup.gauges
+    layout, problem, p = setup.layout, setup.problem, setup.p
     build_seconds = setup.build_seconds
 
     opts = ipopt_options(scene)
@@ -406,30 +406,11 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
     solve_seconds = time.perf_counter() - t_solve
 
     x = np.asarray(sol["x"]).ravel()
-    lam = np.asarray(sol["lam_g"]).ravel()
-    equilibrium, residuals = _postprocess(scene, sup, mesh, layout, K, uhat, x, lam)
-    converged = status == SUCCESS and np.all(np.isfinite(x))
-    message = "converged" if converged else _failure_message(status, scene)
-    return VariationalResult(
-        scene_name=scene.name,
-        status=status,
-        converged=bool(converged),
-        message=message,
-        equilibrium=equilibrium,
-        elements=N,
-        iterations=iterations,
-        build_seconds=build_seconds,
-        solve_seconds=solve_seconds,
-        total_seconds=time.perf_counter() - t_start,
-        gauges=gauges,
-        notes=list(sup.notes),
-        residuals=residuals,
-        guess=guess_info,
-        x=x,
-        lam_g=lam,
-        layout=layout,
-        p=p,
-    )
+    converged = status == SUCCESS and bool(np.all(np.isfinite(x)))
+    return result_at(scene, setup, x, np.asarray(sol["lam_g"]).ravel(), status=status, converged=converged,
+                     iterations=iterations, seconds=solve_seconds,
+                     message="converged" if converged else _failure_message(status, scene),
+                     build_seconds=build_seconds, total_seconds=time.perf_counter() - t_start, guess=guess_info)
 
 
 def result_at(
@@ -443,9 +424,12 @@ def result_at(
     iterations: int,
     seconds: float,
     message: str | None = None,
+    build_seconds: float | None = None,
+    total_seconds: float | None = None,
+    guess: dict | None = None,
 ) -> VariationalResult:
-    """A VariationalResult for a point (x, lam_g) of ``setup`` found by another solver
-    (continuation's Newton corrector): the same post-processing as after Ipopt."""
+    """A VariationalResult for a point (x, lam_g) of ``setup``, found by Ipopt or by another
+    solver (continuation's Newton corrector): the one post-processing."""
     equilibrium, residuals = _postprocess(scene, setup.sup, setup.mesh, setup.layout, setup.K, setup.uhat, x, lam_g)
     return VariationalResult(
         scene_name=scene.name,
@@ -455,13 +439,13 @@ def result_at(
         equilibrium=equilibrium,
         elements=setup.mesh.elements,
         iterations=iterations,
-        build_seconds=setup.build_seconds,
+        build_seconds=setup.build_seconds if build_seconds is None else build_seconds,
         solve_seconds=seconds,
-        total_seconds=seconds,
+        total_seconds=seconds if total_seconds is None else total_seconds,
         gauges=setup.gauges,
         notes=list(setup.sup.notes),
         residuals=residuals,
-        guess={"source": "continuation"},
+        guess={"source": "continuation"} if guess is None else guess,
         x=np.asarray(x, float),
         lam_g=np.asarray(lam_g, float),
         layout=setup.layout,
