@@ -44,7 +44,7 @@ def test_discrete_balance_residual_and_H_drift_fall_like_h2(sequence):
     _, runs = sequence
     for values in ([d["comparison"]["balance_residual"]["variational"] for d in runs],
                    [d["comparison"]["fixed_frame_balance_residual"]["variational"] for d in runs],
-                   [d["comparison"]["integrals_drift"]["H"]["variational"] for d in runs]):
+                   [d["comparison"]["integrals_drift_by_solution"]["H"]["variational"] for d in runs]):
         assert fitted_order(values) == pytest.approx(ORDER, abs=0.05)
     # along the Hamiltonian trajectory the balance laws hold to rounding
     assert max(d["comparison"]["balance_residual"]["hamiltonian"] for d in runs) < 1e-9

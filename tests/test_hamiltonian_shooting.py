@@ -93,7 +93,9 @@ def test_stiffness_table_with_a_jump():
     assert h.intervals >= 3
     c = result.to_dict()["comparison"]
     for name in ("moment", "q_norm", "gauge"):
-        assert c["integrals_drift"][name]["hamiltonian"] < 1e-9, name
+        assert c["integrals_drift_by_solution"][name]["hamiltonian"] < 1e-9, name
+        flat = c["integrals_drift"][name]
+        assert isinstance(flat, float) and flat == max(c["integrals_drift_by_solution"][name].values())
     assert c["integrals_drift"]["H"] is None and c["integrals_drift"]["m3"] is None
     assert c["agreement"]["verdict"] == "agree"
     scene = result.scene

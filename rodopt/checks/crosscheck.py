@@ -29,9 +29,14 @@ def compare_solutions(scene: Scene, variational, hamiltonian) -> dict:
     }
     dv = integrals.drifts(v, rod)
     dh = integrals.drifts(hamiltonian, rod) if hamiltonian is not None else {k: None for k in dv}
-    out["integrals_drift"] = {
+    by_solution = {
         name: None if dv[name] is None else {"variational": dv[name], "hamiltonian": dh[name]} for name in integrals.NAMES
     }
+    # one number per integral: its largest drift over both solutions (null where it does not apply)
+    out["integrals_drift"] = {
+        name: None if d is None else max(x for x in d.values() if x is not None) for name, d in by_solution.items()
+    }
+    out["integrals_drift_by_solution"] = by_solution
     if hamiltonian is None:
         return out
     h = hamiltonian

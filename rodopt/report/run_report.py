@@ -179,7 +179,7 @@ def _checks(doc: Document, c: dict) -> None:
           fmt(((c.get("constraints") or {}).get("hamiltonian") or {}).get(k), 3)]
          for k in ("unit_norm", "tangent", "q_dot_q_prime")])
     rows = []
-    for name, d in (c.get("integrals_drift") or {}).items():
+    for name, d in (c.get("integrals_drift_by_solution") or {}).items():
         if d is None:
             rows.append([name, "does not apply", "does not apply"])
         else:
