@@ -212,13 +212,19 @@ def _close(a: float, b: float, rel: float = 1e-9) -> bool:
     return abs(a - b) <= rel * max(1.0, abs(a), abs(b))
 
 
-def _bisshopp_drucker(scene, spec) -> ReferenceSolution:
-    path = "reference"
+def _clamped_free(scene, kind: str):
+    """The ends of a cantilever (clamped and held start, free end), or the SceneError."""
     s, e = scene.ends.start, scene.ends.end
     if not (s.clamped and _held_all(s)):
-        raise SceneError(path, "bisshopp-drucker needs a clamped start with its position held (ends.start.position, ends.start.rotation)")
+        raise SceneError("reference", f"{kind} needs a clamped start with its position held (ends.start.position, ends.start.rotation)")
     if not _free(e):
-        raise SceneError(path, "bisshopp-drucker needs a free end: no ends.end.position and no ends.end.rotation")
+        raise SceneError("reference", f"{kind} needs a free end: no ends.end.position and no ends.end.rotation")
+    return s, e
+
+
+def _bisshopp_drucker(scene, spec) -> ReferenceSolution:
+    path = "reference"
+    s, e = _clamped_free(scene, "bisshopp-drucker")
     if np.any(s.dead_force != 0):
         raise SceneError(path, "bisshopp-drucker has no load at the start: remove ends.start.force")
     _uniform_straight(scene, path)
@@ -306,11 +312,7 @@ def _elastica(scene, spec) -> ReferenceSolution:
 
 def _natural_helix(scene, spec) -> ReferenceSolution:
     path = "reference"
-    s, e = scene.ends.start, scene.ends.end
-    if not (s.clamped and _held_all(s)):
-        raise SceneError(path, "natural-helix needs a clamped start with its position held")
-    if not _free(e):
-        raise SceneError(path, "natural-helix needs a free end: no ends.end.position and no ends.end.rotation")
+    s, e = _clamped_free(scene, "natural-helix")
     if np.any(s.dead_force != 0) or np.any(e.dead_force != 0):
         raise SceneError(path, "natural-helix is the unloaded rod: remove ends.*.force")
     if not scene.rod.uniform:
@@ -353,9 +355,10 @@ def chord_symmetry(scene) -> tuple[np.ndarray, np.ndarray] | None:
     clamped along the axis: rodopt.scene.supports.counter_spin), or None. Its equilibria
     are turned copies of each other, so only measures in the solution's own basis about the
     axis are comparable."""
-    from .scene.supports import counter_spin
+    from .scene.supports import supports_of
 
-    return counter_spin(scene)
+    sup = supports_of(scene)
+    return None if sup.counter_axis is None else (sup.counter_axis, sup.counter_point)
 
 
 def bending_basis(eq, chord: np.ndarray, point: np.ndarray | None = None) -> np.ndarray:

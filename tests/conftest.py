@@ -8,6 +8,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 ROOT = Path(__file__).resolve().parents[1]
 
 
+# result.json variational keys the core issue says users rely on
+VARIATIONAL_KEYS = ("status", "elements", "energy", "force", "start_moment", "end_position", "end_quaternion",
+                    "iterations", "seconds", "build_seconds", "solve_seconds")
+
+
 def clamped_clamped(D=0.9, elements=100, L=1.0, K=(1.0, 1.0, 1.0), **extra):
     return {
         "name": "clamped-clamped",

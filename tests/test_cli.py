@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from conftest import VARIATIONAL_KEYS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,9 +35,7 @@ def test_default_scene_runs_and_never_overwrites(tmp_path):
     assert result["status"] == "converged" and result["scene"] == "buckled-twisted"
     v = result["variational"]
     assert v["status"] == "Solve_Succeeded" and v["elements"] == 200
-    for key in ("energy", "force", "start_moment", "end_position", "end_quaternion", "iterations", "seconds",
-                "build_seconds", "solve_seconds"):
-        assert key in v
+    assert set(VARIATIONAL_KEYS) <= set(v)
     arrays = np.load(out / "solution.npz")
     assert arrays["s"].shape == (201,) and arrays["q"].shape == (201, 4) and arrays["r"].shape == (201, 3)
     assert arrays["u"].shape == (201, 3) and arrays["m"].shape == (201, 3)

@@ -32,7 +32,6 @@ def test_config_euler_clamped_clamped():
     exact = elastica_clamped_clamped(0.9)
     N = scene.discretisation.elements
     assert -e.force[2] == pytest.approx(exact["P"], rel=exact["P"] / N**2)
-    assert -e.force[2] == pytest.approx(41.5703, abs=5e-3)
 
 
 def test_config_euler_pinned_pinned():

@@ -59,8 +59,12 @@ def mutated(draw):
         try:
             for part in path[:-1]:
                 node = node[part]
-            action = draw(st.sampled_from(["replace", "delete", "add"]))
-            if action == "replace":
+            action = draw(st.sampled_from(["replace", "perturb", "delete", "add"]))
+            old = node[path[-1]]
+            if action == "perturb" and isinstance(old, (int, float)) and not isinstance(old, bool):
+                # a nearby number: mostly still a valid scene, so the solver is exercised too
+                node[path[-1]] = old * draw(st.floats(-2.0, 2.0)) + draw(st.floats(-0.5, 0.5))
+            elif action in ("replace", "perturb"):
                 node[path[-1]] = draw(values)
             elif action == "delete" and isinstance(node, dict):
                 node.pop(path[-1], None)
@@ -88,19 +92,19 @@ def _check_outcome(mapping):
     return "not converged"
 
 
-OUTCOMES = {"refused": 0, "converged": 0, "not converged": 0}
+def test_mutated_scenes():
+    """Mutations of a valid scene end in a solution, an honest failure or one validation
+    line; they must reach the solver too, not only the validator."""
+    outcomes = {"refused": 0, "converged": 0, "not converged": 0}
 
+    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(mutated())
+    def check(mapping):
+        outcomes[_check_outcome(mapping)] += 1
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(mutated())
-def test_mutated_scenes(mapping):
-    OUTCOMES[_check_outcome(mapping)] += 1
-
-
-def test_mutations_reach_the_solver():
-    """The mutations above must exercise the solve path too, not only the validator."""
-    assert OUTCOMES["converged"] + OUTCOMES["not converged"] >= 10, OUTCOMES
-    assert OUTCOMES["refused"] >= 10, OUTCOMES
+    check()
+    assert outcomes["converged"] + outcomes["not converged"] >= 10, outcomes
+    assert outcomes["refused"] >= 10, outcomes
 
 
 @settings(max_examples=60, deadline=None)

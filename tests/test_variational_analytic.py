@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from analytic import bisshopp_drucker, elastica_clamped_clamped, elastica_pinned_pinned, helix_frames
-from conftest import cantilever, clamped_clamped, pinned_pinned
+from conftest import VARIATIONAL_KEYS, cantilever, clamped_clamped, pinned_pinned
 
 import rodopt
 from rodopt.geometry import quaternion as quat
@@ -139,9 +139,7 @@ def test_public_api_round_trip(tmp_path):
     assert d["status"] == "converged" and d["scene"] == "c"
     v = d["variational"]
     assert v["status"] == "Solve_Succeeded" and v["elements"] == 60
-    for key in ("energy", "force", "start_moment", "end_position", "end_quaternion", "iterations", "seconds",
-                "build_seconds", "solve_seconds"):
-        assert key in v
+    assert set(VARIATIONAL_KEYS) <= set(v)
 
 
 def test_graded_mesh_keeps_second_order():

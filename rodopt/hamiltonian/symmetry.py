@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene.schema import Scene
-from ..scene.supports import counter_spin as _counter_spin
+from ..scene.supports import supports_of
 
 
 @dataclass(frozen=True)
@@ -30,5 +30,5 @@ class CounterSpin:
 
 def counter_spin(scene: Scene) -> CounterSpin | None:
     """The rotation-with-counter-spin symmetry of a scene, if it has one."""
-    found = _counter_spin(scene)
-    return None if found is None else CounterSpin(axis=found[0], point=found[1])
+    sup = supports_of(scene)
+    return None if sup.counter_axis is None else CounterSpin(axis=sup.counter_axis, point=sup.counter_point)

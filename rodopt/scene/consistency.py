@@ -6,7 +6,7 @@ import numpy as np
 
 from .errors import SceneError
 from .schema import Scene
-from .supports import AXES, rigid_rotations
+from .supports import AXES, supports_of
 
 
 def _check_tables(scene: Scene) -> None:
@@ -60,11 +60,11 @@ def _check_ends(scene: Scene) -> None:
                 f"{what} {dist:.12g} is not shorter than the rod length {L:.12g} "
                 "(an inextensible rod cannot reach; at equality the tension is undetermined)",
             )
-    basis = rigid_rotations(scene)
-    if len(basis) >= 2:
+    free = supports_of(scene).free_rotations
+    if free >= 2:
         raise SceneError(
             "ends",
-            f"nothing holds the rod's orientation: {len(basis)} independent rigid rotations are free; "
+            f"nothing holds the rod's orientation: {free} independent rigid rotations are free; "
             "clamp an end (rotation: ...), or hold or load more position components",
         )
 

@@ -430,6 +430,7 @@ class Scene(Frozen):
     sweep: Sweep | None = None
 
     _raw: dict = PrivateAttr(default_factory=dict)
+    _supports: Any = PrivateAttr(default=None)  # rodopt.scene.supports.supports_of's answer
 
     @property
     def raw(self) -> dict:

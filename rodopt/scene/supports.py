@@ -35,6 +35,7 @@ class Supports:
     spin: bool = False  # isotropic rod between moment-free ends: spin about d3
     counter_axis: np.ndarray | None = None  # rotation about this axis with the frame spun back ...
     counter_point: np.ndarray | None = None  # ... (isotropic rod, clamps along the axis)
+    free_rotations: int = 0  # independent rigid rotations the supports leave free
     notes: tuple[str, ...] = field(default_factory=tuple)
 
     @property
@@ -73,17 +74,6 @@ class Supports:
         """r(0) once the chord r(L) - r(0) is known."""
         r0 = np.where(self.held_start, self.start_position, self.end_position - chord)
         return np.nan_to_num(r0)
-
-    @property
-    def gauges(self) -> tuple[str, ...]:
-        out = []
-        if self.rotation_axis is not None:
-            out.append("rotation")
-        if self.spin:
-            out.append("spin")
-        if self.counter_axis is not None:
-            out.append("counter-spin")
-        return tuple(out)
 
 
 def _skew(a: np.ndarray) -> np.ndarray:
@@ -163,6 +153,16 @@ def counter_spin(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def supports_of(scene: Scene) -> Supports:
+    """The scene's supports, worked out once per (frozen) scene: validation, the variational
+    and the Hamiltonian set-up, stability and the CLI all ask for them."""
+    cached = scene.__pydantic_private__.get("_supports") if scene.__pydantic_private__ else None
+    if cached is None:
+        cached = _supports(scene)
+        scene._supports = cached
+    return cached
+
+
+def _supports(scene: Scene) -> Supports:
     s, e = scene.ends.start, scene.ends.end
 
     def position(end: End) -> np.ndarray:
@@ -211,5 +211,6 @@ def supports_of(scene: Scene) -> Supports:
         spin=spin,
         counter_axis=None if counter is None else counter[0],
         counter_point=None if counter is None else counter[1],
+        free_rotations=len(basis),
         notes=tuple(notes),
     )

@@ -18,7 +18,7 @@ from ..geometry import quaternion as quat
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
 from .compiled import compiled_problem
-from .elements import legendre, strains, tangents
+from .elements import ORDER, legendre, strains, tangents
 from .guess import default_guess, interpolated_guess
 from .mesh import Mesh, element_material, node_material, scene_mesh
 from .nlp import Layout, Problem
@@ -101,7 +101,7 @@ class VariationalResult:
             "notes": self.notes,
             "residuals": self.residuals,
             "initial_guess": self.guess,
-            "order": 2,
+            "order": ORDER,
             **({"stability": self.stability.to_dict()} if self.stability is not None else {}),
         }
 
