@@ -1,0 +1,114 @@
+"""How well a mesh resolves the frames it carries: the resolution guard of a discrete solution.
+
+The element strain (2/h) q_k+1.B_i q_k (7.134 at the midpoint) of two unit quaternions a
+literal angle theta apart is (2/h) sin(theta/2) times the axis component: it grows with
+theta only up to theta = pi and then falls again. Past pi an element can carry more turning
+for less energy (aliasing); at q_k.q_k+1 = -1 it absorbs a whole turn for free, because
+W(-u) = W(u) and the chord term vanishes with the midpoint qm (a phase slip). Neither is a
+solution of the continuous problem, however well Ipopt converged.
+
+Below pi the midpoint rule is consistent but its error expansion C (theta)^2 is only
+asymptotic: MAX_ROTATION is the largest rotation per element at which rodopt calls a mesh
+resolved (relative strain error 1 - sin(theta/2)/(theta/2) = 2.5 % at pi/2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+MAX_ROTATION = 0.5 * math.pi  # rad per element; beyond it a mesh is under-resolved
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """The resolution guard's measures of one discrete solution."""
+
+    max_rotation: float  # largest literal rotation angle between neighbouring frames, rad
+    worst_element: int  # the element where it occurs (0-based, element k joins nodes k, k+1)
+    min_neighbour_dot: float  # smallest q_k.q_k+1 / (|q_k| |q_k+1|); <= 0 is a phase slip
+    lambda_h: float | None  # the rod's wavenumber times the coarsest element, when known
+    elements: int
+
+    @property
+    def phase_slip(self) -> bool:
+        return self.min_neighbour_dot <= 0.0
+
+    @property
+    def resolved(self) -> bool:
+        return not self.phase_slip and self.max_rotation <= MAX_ROTATION
+
+    @property
+    def elements_needed(self) -> int:
+        """The fewest elements, doubling from this mesh, that bring every element below
+        MAX_ROTATION if the shape stays as it is (a lower bound where the mesh aliases)."""
+        return elements_needed(self.elements, self.max_rotation)
+
+    def problem(self) -> str | None:
+        """One line naming what is wrong, or None when the mesh resolves the solution."""
+        k = self.worst_element
+        if self.phase_slip:
+            return (f"phase slip at element {k}: neighbouring frames q_{k}.q_{k + 1} = {self.min_neighbour_dot:.3f} "
+                    f"(a turn of {math.degrees(self.max_rotation):.0f} deg in one element); "
+                    f"at least {self.elements_needed} elements are needed")
+        if self.max_rotation > MAX_ROTATION:
+            return (f"under-resolved at element {k}: the frame turns {math.degrees(self.max_rotation):.0f} deg "
+                    f"in one element (at most {math.degrees(MAX_ROTATION):.0f} deg resolved); "
+                    f"at least {self.elements_needed} elements are needed")
+        return None
+
+    def to_dict(self) -> dict:
+        return {
+            "max_rotation_per_element": self.max_rotation,
+            "worst_element": self.worst_element,
+            "min_neighbour_dot": self.min_neighbour_dot,
+            "lambda_h": self.lambda_h,
+            "limit": MAX_ROTATION,
+            "resolved": self.resolved,
+            "phase_slip": self.phase_slip,
+            "elements_needed": self.elements_needed,
+        }
+
+
+def neighbour_rotations(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(literal rotation angle in [0, 2 pi], normalised dot q_k.q_k+1) of every element.
+
+    Literal: q and -q are the same frame but a turn apart, so the angle is 2 acos(dot),
+    not the frame angle min(theta, 2 pi - theta)."""
+    q = np.asarray(q, float)
+    norms = np.linalg.norm(q, axis=-1)
+    dot = np.sum(q[:-1] * q[1:], -1) / (norms[:-1] * norms[1:])
+    dot = np.clip(dot, -1.0, 1.0)
+    half_sine = np.linalg.norm(_vector_part(q[:-1], q[1:]), axis=-1) / (norms[:-1] * norms[1:])
+    return 2.0 * np.arctan2(half_sine, dot), dot
+
+
+def _vector_part(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+    """Vector part of conj(qa) * qb: |.| = sin(theta/2), computed without cancellation."""
+    a, a4 = qa[:, :3], qa[:, 3:4]
+    b, b4 = qb[:, :3], qb[:, 3:4]
+    return a4 * b - b4 * a - np.cross(a, b)
+
+
+def resolution(q: np.ndarray, s: np.ndarray, wavenumber: float | None = None) -> Resolution:
+    """The resolution guard of node frames q (N+1, 4) at nodes s (N+1,); ``wavenumber`` the
+    rod's lambda (see rodopt.checks.comparison.wavenumber) when the caller knows it."""
+    theta, dot = neighbour_rotations(q)
+    k = int(np.argmax(theta))
+    h = float(np.max(np.diff(np.asarray(s, float))))
+    return Resolution(
+        max_rotation=float(theta[k]),
+        worst_element=k,
+        min_neighbour_dot=float(np.min(dot)),
+        lambda_h=None if wavenumber is None else float(wavenumber * h),
+        elements=len(theta),
+    )
+
+
+def elements_needed(elements: int, max_rotation: float, limit: float = MAX_ROTATION) -> int:
+    """Doublings of ``elements`` until max_rotation / 2^k <= limit."""
+    if not math.isfinite(max_rotation) or max_rotation <= limit:
+        return elements
+    return elements * 2 ** math.ceil(math.log2(max_rotation / limit))
