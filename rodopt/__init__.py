@@ -15,6 +15,13 @@ from .run import solve
 from .scene import Scene, SceneError
 
 
+def fit(scene, data, free, **options):
+    """Fit free numbers of a scene to measured data (rodopt.fitting.fit): a FitResult."""
+    from .fitting import fit as _fit
+
+    return _fit(scene, data, free, **options)
+
+
 def load_scene(source):
     """A validated scene from a YAML path or a mapping (raises SceneError on bad input)."""
     from .scene.loader import load_scene as _load
@@ -22,4 +29,4 @@ def load_scene(source):
     return _load(source)
 
 
-__all__ = ["Equilibrium", "Scene", "SceneError", "load_scene", "solve", "__version__"]
+__all__ = ["Equilibrium", "Scene", "SceneError", "fit", "load_scene", "solve", "__version__"]

@@ -49,6 +49,18 @@ class Result:
     def equilibrium(self):
         return self.variational.equilibrium
 
+    def sensitivities(self, paths, *, hamiltonian: bool = True):
+        """Derivatives of the answers (force, moments, end position and frame, energy, r(s),
+        q(s)) with respect to scalars of the scene by key path, e.g. ``["ends.end.force[0]",
+        "rod.stiffness[1]"]``: see rodopt.sensitivity. Kept with the result, so that
+        ``to_dict()`` (result.json) has them under ``sensitivities``."""
+        from .sensitivity import sensitivities
+
+        out = sensitivities(self, paths, hamiltonian=hamiltonian)
+        earlier = self.sections.get("sensitivities")
+        self.sections["sensitivities"] = earlier.merged(out) if earlier is not None else out
+        return out
+
     def to_dict(self) -> dict:
         from . import __version__
 

@@ -24,6 +24,9 @@ def register(sub) -> None:
     p.add_argument("--study", nargs="?", const="", metavar="LADDER",
                    help="also run the speed-against-error study (optionally on e.g. 25,50,100) into DIR/study "
                         "and add it to the report")
+    p.add_argument("--sensitivities", metavar="PATH[,PATH...]",
+                   help="derivatives of the answers with respect to these scalars of the scene (key paths, e.g. "
+                        "ends.end.force[0],rod.stiffness[1]), written to result.json under sensitivities")
     p.set_defaults(handler=handle)
 
 
@@ -85,6 +88,7 @@ def summary(result, out) -> list[str]:
     if v.stability is not None:
         lines.append(f"  {v.stability.describe()}")
     lines += cross_check_lines(result)
+    lines += sensitivity_lines(result)
     lines.append(f"  wrote {out} (report: {out}/report.html)")
     return lines
 
@@ -109,16 +113,46 @@ def cross_check_lines(result) -> list[str]:
     ]
 
 
+def sensitivity_lines(result) -> list[str]:
+    sens = result.sections.get("sensitivities")
+    if sens is None:
+        return []
+    fmt = lambda a: "[" + ", ".join(f"{x:.6g}" for x in a) + "]"  # noqa: E731
+    lines = []
+    for path in sens:
+        e = sens[path]
+        if e.status != "computed":
+            lines.append(f"  d/d {path}: {e.status.upper()}: {e.message}")
+            continue
+        d = e.derivatives
+        line = (f"  d/d {path}: end position {fmt(d['end_position'])}, force {fmt(d['force'])}, "
+                f"start moment {fmt(d['start_moment'])}, energy {float(d['energy']):.6g}")
+        if e.comparison is not None:
+            line += (f" (Hamiltonian route {e.comparison['verdict']}s: largest relative difference "
+                     f"{e.comparison['max_relative_difference']:.1e})")
+        else:
+            line += f" (Hamiltonian route {e.hamiltonian_status}: {e.hamiltonian_message})"
+        lines.append(line)
+    return lines
+
+
 def handle(args) -> int:
     from ..io.rundir import choose_output, staged, write_result
     from ..run import solve
     from . import EXIT_NOT_CONVERGED, EXIT_OK
 
     scene = load_for_run(args)
+    paths = None
+    if args.sensitivities is not None:
+        from ..sensitivity import check_paths
+
+        paths = check_paths(scene, args.sensitivities, key="--sensitivities")
     out = choose_output(args.out, scene.name, overwrite=args.overwrite)
     log.info("solving %s on %d elements", scene.name, scene.discretisation.elements)
     t0 = time.perf_counter()
     result = solve(scene, progress=not args.quiet)
+    if paths and result.converged:
+        result.sensitivities(paths)
     with staged(out) as stage:
         write_result(stage, result)
         write_artifacts(stage, result, args)

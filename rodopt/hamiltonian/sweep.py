@@ -22,7 +22,8 @@ from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from . import newton as nt
 from .boundary import boundary_of
-from .material import interval_material
+from .material import breakpoints, interval_material
+from .shooting import intervals
 from .solve import set_up, start_states
 from .symmetry import counter_spin
 
@@ -57,16 +58,25 @@ class ShootingSweep:
         return np.array([p.end_state[7:10] for p in self.points])
 
 
-def _packed(sh, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray) -> np.ndarray:
-    """The shooting parameters of a scene on ``sh``'s structure, gauges kept from the start."""
-    sup = supports_of(scene)
-    b = boundary_of(sup, sh.scales, x0_ref, xL_ref, counter_spin(scene))
+def shooting_parameters(sh, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray, *, supports=None) -> np.ndarray:
+    """The shooting parameters of a scene on ``sh``'s structure, gauges kept from the start.
+
+    ``supports``: (Supports, CounterSpin or None) to use instead of the scene's, e.g. those of
+    the start where another value only breaks a symmetry (rodopt.sensitivity). The intervals
+    move with the rod's length and its tables' breakpoints (their count must not change), in
+    the start's units, so that the length and a breakpoint's position are parameters too."""
+    sup, counter = (supports_of(scene), counter_spin(scene)) if supports is None else supports
+    b = boundary_of(sup, sh.scales, x0_ref, xL_ref, counter)
     # which end condition the counter-spin gauge leaves out is chosen on the start and kept
     # (like the gauges' numbers below): any row the integral implies would do
     if b.key[:-1] != sh.boundary.key[:-1]:
         raise ValueError("the sweep changes what the ends hold (the shooting structure)")
-    material = interval_material(scene.rod, sh.grid.nodes * sh.scales.length, sh.scales)
-    material = np.column_stack([np.diff(sh.grid.nodes), material])
+    L = scene.rod.length
+    grid = intervals(sh.segments, breakpoints(scene.rod) / L)
+    if grid.count != sh.grid.count or grid.segment_starts != sh.grid.segment_starts:
+        raise ValueError("the sweep changes the integration intervals (a breakpoint crosses a shooting node)")
+    material = interval_material(scene.rod, grid.nodes * L, sh.scales)
+    material = np.column_stack([np.diff(grid.nodes) * (L / sh.scales.length), material])
     values = dict(b.values)
     for name in ("slice", "axis", "perp", "w_ref", "w_basis"):  # the gauges stay those of the start
         values[name] = sh.boundary.values[name]
@@ -95,7 +105,7 @@ def follow(scene: Scene, param: str, values, *, start: Equilibrium | None = None
 
     probe = values[[0, len(values) // 2, -1]] if len(values) >= 3 else values
     slope = None
-    packed = [_packed(sh, scene.replace(param, float(v)), x0_ref, xL_ref) for v in probe]
+    packed = [shooting_parameters(sh, scene.replace(param, float(v)), x0_ref, xL_ref) for v in probe]
     affine = False
     if len(probe) == 3 and probe[2] != probe[0]:
         slope = (packed[2] - packed[0]) / (probe[2] - probe[0])
@@ -108,7 +118,7 @@ def follow(scene: Scene, param: str, values, *, start: Equilibrium | None = None
     history: list[tuple[float, np.ndarray]] = []
     w = sh.w0
     for v in values:
-        p = packed[0] + slope * (v - probe[0]) if affine else _packed(sh, scene.replace(param, float(v)), x0_ref, xL_ref)
+        p = packed[0] + slope * (v - probe[0]) if affine else shooting_parameters(sh, scene.replace(param, float(v)), x0_ref, xL_ref)
         if len(history) >= 2:  # secant predictor through the last two converged points
             (va, wa), (vb, wb) = history[-2], history[-1]
             w = wb + (wb - wa) * (v - vb) / (vb - va) if vb != va else wb

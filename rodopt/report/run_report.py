@@ -7,7 +7,7 @@ import logging
 
 import numpy as np
 
-from . import plots, stability_section
+from . import plots, sensitivity_section, stability_section
 from .data import Run, along_s
 from .document import Document, fmt
 
@@ -138,6 +138,7 @@ def build(run: Run, *, figures: bool = True) -> Document:
         ])
         doc.text(f"Thresholds: {t.get('basis', '—')}.")
     stability_section.add(doc, v)
+    sensitivity_section.add(doc, res.get("sensitivities"))
     doc.heading("Solvers")
     doc.table(["", "variational (Ipopt)", "hamiltonian (shooting)"], [
         ["status", fmt(v.get("status")), fmt(h.get("status"))],
