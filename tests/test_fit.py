@@ -3,6 +3,7 @@ that cover the truth as often as they should on noisy data, an unidentifiable pa
 be one, inverse design of a table, bounds, bad data refused, and the fit directory."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -228,3 +229,39 @@ def test_bad_data_is_one_line_exit_2_and_nothing_written(fit_files, capsys, args
     assert why in err and len(err.strip().splitlines()) == 1, err
     assert "Traceback" not in err
     assert not (d / "out").exists()
+
+
+FITS = Path(__file__).resolve().parents[1] / "configs" / "fit"
+
+
+def test_every_fit_config_is_pinned_here():
+    pinned = {name[len("test_config_fit_"):].replace("_", "-") for name in globals() if name.startswith("test_config_fit_")}
+    assert {p.stem for p in FITS.glob("*.yaml") if not p.stem.endswith("-data")} <= pinned
+
+
+def test_config_fit_filament():
+    """The photographed filament: its bending stiffness, 5e-3 N m^2 in the model that made
+    the data, is found within three standard errors, the standard error is what 0.5 mm of
+    noise on 25 points and a tip measured to 0.25 mm allow, and the fitted equilibrium is
+    stable and confirmed by the shooting."""
+    fit = rodopt.fit(FITS / "filament.yaml", FITS / "filament-data.yaml", free=["rod.stiffness[1]"])
+    assert fit.status == "converged", fit.message
+    EI, se = fit.parameters["rod.stiffness[1]"], fit.standard_errors["rod.stiffness[1]"]
+    assert abs(EI - 5e-3) < 3 * se
+    assert 6e-6 < se < 1.2e-5  # 8.5e-6 (0.17 %)
+    assert 4e-4 < fit.residual_rms < 8e-4  # the noise, 0.5 mm on each of three coordinates
+    assert fit.checks["stability"]["stable"] and fit.checks["cross_check"] == "agree"
+
+
+def test_config_fit_hook():
+    """Inverse design of the hook: the intrinsic curvature table that bends an unloaded rod
+    onto a straight shank and an arc of radius 0.2 has u2^ ~ 5 = 1/0.2 along the arc and
+    ~0 along the shank (the table's linear pieces cannot jump at s = 0.4: the misfit is
+    there), with every target point within 1 % of the length."""
+    fit = rodopt.fit(FITS / "hook.yaml", FITS / "hook-target.csv", free=["rod.intrinsic_strains.values[*][1]"],
+                     smooth=1e-5, check=False)
+    assert fit.status == "converged", fit.message
+    u = [fit.parameters[f"rod.intrinsic_strains.values[{i}][1]"] for i in range(6)]
+    assert abs(u[0]) < 0.6 and abs(u[1]) < 0.6
+    assert all(abs(v - 5.0) < 0.25 for v in u[4:])
+    assert np.max(fit.distances) < 0.01

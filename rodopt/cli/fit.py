@@ -103,8 +103,7 @@ def handle(args) -> int:
     result = fit(scene, args.data, args.free, bounds=bounds, smooth=args.smooth, max_iterations=args.max_iterations,
                  check=not args.no_check, keys=("--free", "--bounds", "--data"))
     with staged(out) as stage:
-        record = result.to_dict()
-        record["scene"] = scene.name
+        record = {**result.to_dict(), "scene": scene.name}
         write_json(stage / FIT_JSON, record)
         if result.scene is not None:
             (stage / FITTED_YAML).write_text(fitted_yaml(result, args.scene, args.data))

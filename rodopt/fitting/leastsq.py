@@ -84,6 +84,7 @@ class FitResult:
         out = {
             "status": self.status,
             "message": self.message,
+            "scene": None if self.scene is None else self.scene.name,
             "method": self.method,
             "parameters": self.parameters,
             "standard_errors": self.standard_errors,

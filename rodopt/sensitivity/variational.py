@@ -28,7 +28,7 @@ from scipy.sparse.linalg import splu
 from ..continuation.kkt import KKTSystem, augmented, newton, pad, solver_tol, tolerance
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
-from ..variational.solve import DiscreteProblem, VariationalResult, discrete_problem, result_at
+from ..variational.solve import DiscreteProblem, VariationalResult, discrete_problem, problem_for, result_at
 from .scalars import Scalar, base_scene, scalar, scene_at
 from .stencil import Stencil, stencil
 
@@ -61,6 +61,20 @@ def held_supports(sup: Supports, base: Supports) -> tuple[Supports, list[str]]:
     return (replace(sup, **changes) if changes else sup), broken
 
 
+def _carried(lam: np.ndarray, old, new) -> np.ndarray:
+    """Multipliers of one layout in another with the same physical rows (the gauges
+    re-chosen on the solution may hold another node, or add a frame row that a straight
+    guess did not need): a gauge's multiplier vanishes at a critical point."""
+    if old is None or old == new:
+        return lam
+    a, b = old.row_slices(), new.row_slices()
+    out = np.zeros(new.n_g)
+    for name in ("chord", "norm"):
+        if a[name].stop - a[name].start == b[name].stop - b[name].start:
+            out[b[name]] = lam[a[name]]
+    return out
+
+
 @dataclass
 class Direction:
     """The first-order change of the solution along one scalar."""
@@ -87,11 +101,14 @@ class Linearisation:
         self.scene = base_scene(scene)
         self.q_ref = np.array(result.equilibrium.q)
         setup = discrete_problem(self.scene, self.q_ref)
-        if setup.layout.n_x != len(result.x) or setup.layout.n_g != len(result.lam_g):
+        if not hasattr(setup.problem, "x"):  # generated C (solver.compiled) has no graph to differentiate
+            setup = replace(setup, problem=problem_for(setup.layout)[0])
+        if setup.layout.n_x != len(result.x):
             raise Unavailable("the solution does not fit the problem of its own scene")
         self.setup = setup
         self.kkt = kkt = KKTSystem.of(setup.problem)
-        x, lam, p = np.array(result.x, float), np.array(result.lam_g, float), setup.p
+        x, p = np.array(result.x, float), setup.p
+        lam = _carried(np.asarray(result.lam_g, float), result.layout, setup.layout)
         F, gscale = kkt.residual(x, lam, p)
         tol = solver_tol(scene)
         if not np.max(np.abs(F), initial=0.0) <= 10 * tolerance(tol, gscale):
