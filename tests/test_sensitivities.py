@@ -244,15 +244,18 @@ def test_buckled_elastica_dP_dD():
     assert 1.8 < slope < 2.3, (errors, slope)
 
 
-def test_the_two_routes_differ_by_the_discretisation_error():
+@pytest.mark.parametrize("make, path", [(cantilever_3d, "ends.end.force[1]"), (tabulated, "rod.stiffness.s[1]"),
+                                        (tabulated, "rod.length")])
+def test_the_two_routes_differ_by_the_discretisation_error(make, path):
     """The variational derivatives carry the O(h²) error of the discretisation, the shooting
-    ones only the integrator's: on a fully 3-D scene their difference falls like h²."""
+    ones only the integrator's: their difference falls like h², on a fully 3-D scene and for
+    a breakpoint and the length of tabulated material (where the shooting's intervals move)."""
     diffs, Ns = [], (8, 16, 32)
     for N in Ns:
-        raw = cantilever_3d(N)
+        raw = make(N)
         raw["hamiltonian"] = {"enabled": True}
         res = rodopt.solve(rodopt.load_scene(raw))
-        e = res.sensitivities(["ends.end.force[1]"])["ends.end.force[1]"]
+        e = res.sensitivities([path])[path]
         assert e.hamiltonian_status == "computed", e.hamiltonian_message
         diffs.append(e.comparison["max_relative_difference"])
     slope = np.polyfit(np.log(1 / np.array(Ns)), np.log(diffs), 1)[0]

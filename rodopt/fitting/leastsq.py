@@ -26,7 +26,7 @@ from ..scene.errors import SceneError
 from ..scene.schema import Scene
 from ..sensitivity.scalars import base_scene, expand, scalar
 from ..sensitivity.variational import Unavailable
-from .data import DataError, FitData, load_data
+from .data import FitData, load_data
 from .model import Model, State
 from .residuals import Residuals, tables_of
 from .statistics import statistics
@@ -314,12 +314,15 @@ def fit(scene, data, free, *, bounds=None, smooth: float = 0.0, max_iterations: 
         message = message or f"no convergence in {max_iterations} iterations"
     elif not stats["identifiable"]:
         status = UNIDENTIFIABLE
-        message = ("UNIDENTIFIABLE: " + "; ".join(u["text"] for u in stats["unidentifiable"]) +
+        message = ("; ".join(u["text"] for u in stats["unidentifiable"]) +
                    ". The values are one point of a family that fits equally well; free fewer numbers or add data "
                    "that separate them (e.g. a measured force)")
     else:
         status = CONVERGED
         message = f"converged in {iterations} iterations" + (f"; at a bound: {', '.join(at_bounds)}" if at_bounds else "")
+        if stats["degrees_of_freedom"] <= 0:
+            message += ("; as many measured numbers as free ones: the data are met exactly and no standard error "
+                        "can be estimated (measure more)")
     corr = {p: {q: (None if not np.isfinite(stats["correlation"][i, j]) else float(stats["correlation"][i, j]))
                 for j, q in enumerate(paths)} for i, p in enumerate(paths)}
     model_points, model_s = residuals.model_points(state.result.equilibrium)

@@ -57,11 +57,12 @@ def build(directory, *, figures: bool = True) -> Document:
     fit = json.loads((d / "fit.json").read_text())
     doc = Document(f"rodopt fit: {fit.get('scene', d.name)}")
     status = fit.get("status")
-    doc.banner(LEVEL.get(status, "warn"), f"{status}: {fit.get('message', '')}")
+    message = str(fit.get("message", ""))
+    doc.banner(LEVEL.get(status, "warn"), message if message.startswith(str(status)) else f"{status}: {message}")
     data = fit.get("data") or {}
     doc.text(f"Data: {data.get('source')}: {data.get('points')} points ({data.get('points_with_s')} at a measured s, "
              f"the others by their closest point), end quantities {fmt(data.get('end')) if data.get('end') else 'none'}; "
-             f"{data.get('measurements')} measured numbers for {len(fit.get('parameters') or {})} free ones.")
+             f"{data.get('measurements')} measured numbers for {len(fit.get('parameters') or {})} free number(s).")
     doc.heading("Fitted numbers")
     se = fit.get("standard_errors") or {}
     bounds = fit.get("bounds") or {}

@@ -38,7 +38,9 @@ class ShootingLinearisation:
     def __init__(self, scene, hamiltonian_result):
         eq = getattr(hamiltonian_result, "equilibrium", None)
         if not getattr(hamiltonian_result, "converged", False) or eq is None:
-            raise Unavailable("the Hamiltonian shooting did not converge (or did not run): no second route")
+            why = (hamiltonian_result.get("message") if isinstance(hamiltonian_result, dict) else
+                   getattr(hamiltonian_result, "message", None)) or "it did not run"
+            raise Unavailable(f"no second route: the Hamiltonian shooting did not converge ({why})")
         self.scene = scene
         sh = set_up(scene, eq)
         settings = sh.settings
