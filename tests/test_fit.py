@@ -54,6 +54,20 @@ def test_exact_synthetic_data_recover_the_numbers():
     assert abs(fit.parameters["ends.end.force[1]"] - 1.0) < 1e-6
 
 
+def test_end_quantities_alone_determine_numbers():
+    """No points at all: the measured tip frame (a quaternion, of either sign) and the clamp
+    moment, in a YAML mapping with weights, give back two stiffnesses exactly."""
+    raw = cantilever()
+    target = rodopt.load_scene(raw).replace("rod.stiffness[1]", 1.9).replace("rod.stiffness[0]", 0.8)
+    eq = shape_of(target.raw)
+    data = {"end": {"frame": {"quaternion": (-eq.end_quaternion).tolist()}, "start_moment": eq.start_moment.tolist()},
+            "weights": {"frame": 2.0, "start_moment": 0.5}}
+    fit = rodopt.fit(rodopt.load_scene(raw), data, free=["rod.stiffness[0]", "rod.stiffness[1]"], check=False)
+    assert fit.status == "converged", fit.message
+    assert abs(fit.parameters["rod.stiffness[1]"] - 1.9) < 1e-6 and abs(fit.parameters["rod.stiffness[0]"] - 0.8) < 1e-6
+    assert fit.data.measurements == 6
+
+
 def test_noisy_data_are_covered_by_three_standard_errors():
     """100 seeded trials of Gaussian noise (sigma = 1e-3 L on each coordinate) on 10 points:
     each fit's numbers lie within three of its standard errors of the truth in at least 95 %

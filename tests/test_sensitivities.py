@@ -355,3 +355,21 @@ def test_a_change_that_breaks_a_symmetry_is_said_to():
     e = res.sensitivities(["rod.stiffness[0]"])["rod.stiffness[0]"]
     assert e.status == "computed"
     assert any("counter-spin" in n for n in e.notes)
+
+
+def test_the_routes_comparison_can_disagree():
+    """Mutation: the same comparison that agrees on a cantilever disagrees once the
+    variational derivative of the tip is off by 20 % (more than the allowed 5 (lambda h)^2)."""
+    from rodopt.sensitivity import compare
+    from rodopt.sensitivity.outputs import output_units
+
+    raw = cantilever_3d(24)
+    raw["hamiltonian"] = {"enabled": True}
+    res = rodopt.solve(rodopt.load_scene(raw))
+    e = res.sensitivities(["ends.end.force[0]"])["ends.end.force[0]"]
+    assert e.comparison["verdict"] == "agree"
+    units, scale, threshold = output_units(res.scene), 1.2, e.comparison["threshold"]
+    assert compare(e.derivatives, e.hamiltonian, units, scale, threshold)["verdict"] == "agree"
+    wrong = dict(e.derivatives, end_position=e.derivatives["end_position"] * 1.2)
+    verdict = compare(wrong, e.hamiltonian, units, scale, threshold)
+    assert verdict["verdict"] == "disagree" and verdict["relative_difference"]["end_position"] > threshold
