@@ -74,6 +74,15 @@ class ShootingLinearisation:
         except ValueError as e:
             raise Unavailable(f"no shooting derivative: {e}") from None
 
+    def _residual(self, p: np.ndarray) -> np.ndarray:
+        """The shooting's own (scaled) residual at the converged unknowns with parameters p."""
+        base = self.sh.p
+        try:
+            self.sh.p = p
+            return self.sh.residual(self.w)
+        finally:
+            self.sh.p = base
+
     def _outputs(self, scene, w, p) -> dict[str, np.ndarray]:
         sh = self.sh
         L0, L = sh.scales.length, scene.rod.length
@@ -88,7 +97,7 @@ class ShootingLinearisation:
         """The outputs' derivatives along a variational Direction's scalar (same stencil points)."""
         st = direction.stencil
         ps = [self._parameters(sc) for sc in direction.scenes]
-        dR = st.apply([self.sh.problem.residual(self.w, p) / self.sh.magnitude for p in ps])
+        dR = st.apply([self._residual(p) for p in ps])
         dw = -self.lu.solve(dR)
         values = [self._outputs(sc, self.w + t * dw, p) for sc, t, p in zip(direction.scenes, st.offsets, ps)]
         return {k: st.apply([v[k] for v in values]) for k in values[0]}
