@@ -193,7 +193,8 @@ def test_planar_clamped_arch_loses_stability_out_of_plane_the_same_in_both_metho
     assert arc.bifurcations[0]["parameter"] == pytest.approx(found[-1], abs=1e-6)
     assert np.log2((found[1] - found[0]) / (found[2] - found[1])) == pytest.approx(2, abs=0.15)
     for D, index in ((found[-1] + 0.02, 0), (found[-1] - 0.03, 1)):
-        st = rodopt.solve(build_scene(clamped_clamped(D, elements=80, render={"enabled": False}))).variational.stability
+        st = rodopt.solve(build_scene(clamped_clamped(D, elements=80, render={"enabled": False},
+                                                      solver={"second_opinion": "always"}))).variational.stability
         assert st.negative_eigenvalues == index and st.conjugate["count"] == index and st.conjugate["agrees"]
 
 

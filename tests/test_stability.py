@@ -13,7 +13,7 @@ from conftest import clamped_clamped, pinned_pinned
 import rodopt
 from rodopt.continuation.sweep import sweep
 from rodopt.scene import build_scene
-from rodopt.stability import stability_of
+from rodopt.stability import SECOND_OPINION_MARGIN, stability_of
 from rodopt.stability.spectrum import _dense, nearest_eigenpairs
 from rodopt.stability.reduced import reduced_hessian
 from rodopt.variational.solve import problem_for, solve_variational
@@ -136,7 +136,7 @@ def test_first_clamped_mode_is_stable_and_the_s_shaped_second_unstable():
     (solver.method: newton) goes to the critical point nearest the start: the S."""
     first = rodopt.solve(build_scene(clamped_clamped(0.5, elements=80)))
     second = rodopt.solve(build_scene(clamped_clamped(0.5, elements=80, initial_guess={"mode": 2},
-                                                      solver={"method": "newton"})))
+                                                      solver={"method": "newton", "second_opinion": "always"})))
     assert first.converged and second.converged, second.variational.message
     assert second.variational.status == "Newton_Converged" and second.variational.iterations <= 6
     e1, e2 = first.equilibrium, second.equilibrium
@@ -200,7 +200,7 @@ def test_stability_can_be_switched_off_and_is_reported_in_plain_words(tmp_path, 
     path = tmp_path / "s.yaml"
     path.write_text("rod: {length: 1, stiffness: [1, 1, 1]}\nends:\n  start: {position: [0,0,0], rotation: identity}\n"
                     "  end: {position: [0,0,0.5], rotation: identity}\ndiscretisation: {elements: 80}\n"
-                    "initial_guess: {mode: 2}\nsolver: {method: newton}\n")
+                    "initial_guess: {mode: 2}\nsolver: {method: newton, second_opinion: always}\n")
     env = {"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}
     out = subprocess.run([sys.executable, "-m", "rodopt", "run", str(path), "--out", str(tmp_path / "run"), "--no-render"],
                          cwd=root, env=env, capture_output=True, text=True)
@@ -263,6 +263,30 @@ def test_twisted_rod_between_joints_that_hold_only_the_twist_semi_tangential_gre
 # -- the Hamiltonian side: conjugate points -----------------------------------------------------
 
 
+def always(mapping: dict) -> dict:
+    """The scene with the conjugate-point test forced (solver.second_opinion: always)."""
+    return {**mapping, "solver": {**mapping.get("solver", {}), "second_opinion": "always"}}
+
+
+def test_the_conjugate_point_test_runs_where_the_label_is_near_a_zero_eigenvalue():
+    """auto: skipped, and said so, where the eigenvalue nearest zero is far from it (a column
+    at 60 % of Euler's load); run at 99 % of it, where the label is in doubt; always and
+    never do as they say."""
+    far = rodopt.solve(build_scene(compressed("clamped-free", 0.6 * np.pi**2 / 4, 40))).variational.stability
+    assert far.stable and far.conjugate["skipped"] and not far.conjugate["applies"]
+    assert "far from zero" in far.conjugate["reason"] and "second_opinion: always" in far.conjugate["reason"]
+    assert abs(min(far.smallest_eigenvalues, key=abs)) > SECOND_OPINION_MARGIN * far.scale
+    near = rodopt.solve(build_scene(compressed("clamped-free", 0.99 * np.pi**2 / 4, 40))).variational.stability
+    assert near.conjugate["applies"] and near.conjugate["agrees"] and near.conjugate["count"] == 0
+    forced = rodopt.solve(build_scene(always(compressed("clamped-free", 0.6 * np.pi**2 / 4, 40)))).variational.stability
+    assert forced.conjugate["applies"] and forced.conjugate["agrees"]
+    never = compressed("clamped-free", 0.99 * np.pi**2 / 4, 40)
+    never["solver"] = {**never.get("solver", {}), "second_opinion": "never"}
+    assert rodopt.solve(build_scene(never)).variational.stability.conjugate["skipped"]
+    with pytest.raises(rodopt.SceneError, match="solver.second_opinion"):
+        build_scene({**never, "solver": {"second_opinion": "sometimes"}})
+
+
 @pytest.mark.parametrize("name, mapping", [
     ("first clamped mode", clamped_clamped(0.5, elements=80)),
     ("S-shaped second mode", clamped_clamped(0.5, elements=80, initial_guess={"mode": 2}, solver={"method": "newton"})),
@@ -275,7 +299,7 @@ def test_twisted_rod_between_joints_that_hold_only_the_twist_semi_tangential_gre
     ("twisted above", twisted("clamped", 9.4, 60)),
 ])
 def test_conjugate_points_agree_with_the_inertia(name, mapping):
-    st = rodopt.solve(build_scene(mapping)).variational.stability
+    st = rodopt.solve(build_scene(always(mapping))).variational.stability
     c = st.conjugate
     assert c["applies"] and c["agrees"], (name, c, st.negative_eigenvalues)
     assert c["count"] == st.negative_eigenvalues

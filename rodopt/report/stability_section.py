@@ -43,6 +43,8 @@ def add(doc: Document, variational: dict) -> None:
             verdict = "agrees with the inertia" if c.get("agrees") else "DISAGREES with the inertia"
             rows.append(["conjugate points in (0, L)", f"{c.get('count')}: {pts}; {verdict}"])
             rows.append(["Jacobi fields", f"{c.get('along', '')}; closure {fmt(c.get('closure'), 3)}"])
+        elif c.get("skipped"):
+            rows.append(["conjugate-point test", c.get("reason")])
         else:
             rows.append(["conjugate-point test", f"does not apply: {c.get('reason')}"])
     doc.table(["", "value"], rows)

@@ -43,6 +43,7 @@ class Stability:
     vectors: np.ndarray | None = None  # theta~ eigenvectors (columns), for mode shapes
     reduced: ReducedHessian | None = None
     conjugate: dict | None = None  # the Hamiltonian side's second opinion (rodopt.stability.conjugate)
+    scale: float = 0.0  # the material scale K_max/L^2 the eigenvalues are measured against
 
     def to_dict(self) -> dict:
         return {
@@ -53,6 +54,7 @@ class Stability:
             "method": self.method,
             "units": UNITS,
             "zero_tolerance": self.zero_tolerance,
+            "scale": self.scale,
             "seconds": self.seconds,
             "notes": self.notes,
             **({"conjugate_points": self.conjugate} if self.conjugate is not None else {}),
@@ -161,13 +163,48 @@ def stability_at(problem, x, p, lam_g, gauges, *, count: int = 4) -> Stability:
         notes=notes,
         vectors=vecs,
         reduced=red,
+        scale=scale,
     )
 
 
-def second_opinion(stability: Stability, scene, equilibrium, gauges, *, along: str = "the variational solution") -> dict:
-    """Attach the conjugate-point test (where it applies) and whether it agrees with the inertia."""
-    from .conjugate import conjugate_points_of
+# The inertia count can only be wrong where an eigenvalue of the second variation is within the
+# discretisation's and the solve's error of zero; a lowest |eigenvalue| above this fraction of
+# the material scale K/L^2 (a compressed column within 0.5 % of Euler's load has 0.1 pi^2/4
+# ~ 0.25 at a clamped-free end, 0.4 pinned) is far from any such error (O((lambda h)^2) of
+# it, 1e-4 at 200 elements), and the test would only repeat the label.
+SECOND_OPINION_MARGIN = 0.05
 
+
+def nearest_zero(stability: Stability) -> float:
+    """The eigenvalue nearest zero among those computed (symmetry zero modes excluded)."""
+    vals = np.asarray(stability.smallest_eigenvalues, float)
+    return float(vals[np.argmin(np.abs(vals))]) if vals.size else float("nan")
+
+
+def second_opinion_needed(stability: Stability, mode: str = "auto") -> tuple[bool, str]:
+    """Whether the conjugate-point test adds information, and why not where it does not."""
+    if mode == "always":
+        return True, ""
+    if mode == "never":
+        return False, "not run: solver.second_opinion is never"
+    lam = nearest_zero(stability)
+    scale = stability.scale
+    if not np.isfinite(lam) or not scale or abs(lam) < SECOND_OPINION_MARGIN * scale:
+        return True, ""
+    return False, (f"not run: the eigenvalue nearest zero, {lam:.4g} ({abs(lam) / scale:.3g} K/L^2), is far "
+                   f"from zero (margin {SECOND_OPINION_MARGIN:g} K/L^2), so the inertia label stands on its own; "
+                   "solver.second_opinion: always runs the test")
+
+
+def second_opinion(stability: Stability, scene, equilibrium, gauges, *, along: str = "the variational solution") -> dict:
+    """Attach the conjugate-point test (where it applies and adds information: see
+    ``second_opinion_needed`` and ``solver.second_opinion``) and whether it agrees with the inertia."""
+    from .conjugate import conjugate_points_of, inapplicable, state_of
+
+    run, reason = second_opinion_needed(stability, getattr(scene.solver, "second_opinion", "auto"))
+    if not run and not inapplicable(scene, state_of(equilibrium, 0), gauges):
+        stability.conjugate = {"applies": False, "skipped": True, "reason": reason}
+        return stability.conjugate
     test = conjugate_points_of(scene, equilibrium, gauges=gauges).to_dict()
     test["along"] = f"integrated from the state at s = 0 of {along}"
     if test["applies"]:

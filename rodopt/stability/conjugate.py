@@ -14,8 +14,10 @@ formulation. Where a symmetry leaves a Jacobi field meeting every end condition 
 s* (the spin of an isotropic rod between moment-free ends, a free rigid rotation), D(s) is
 singular everywhere and the test does not apply.
 
-Conjugate points are found on a fine grid of s as sign changes of det D and as local minima
-of its smallest singular value (a double point, as for the straight isotropic rod, does not
+The state and the six fields are integrated in one call (a CasADi mapaccum of RK8 steps,
+the fields the exact derivative of the discrete flow), and D is evaluated on the whole grid
+at once. Conjugate points are found on that grid (lambda ds <= 0.15) as sign changes of
+det D and as local minima of its smallest singular value (a double point, as for the straight isotropic rod, does not
 change the sign), each refined by Brent's method; the multiplicity is the number of
 singular values that vanish there.
 """
@@ -28,8 +30,6 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.optimize import minimize_scalar
 
 from ..geometry import quaternion as quat
 
@@ -37,19 +37,8 @@ STATE = 14
 MAX_GROWTH = 20.0  # L sqrt(|n|/K) beyond which single integration loses the Jacobi fields
 R, Q, N, NU = slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 14)
 METHOD = ("conjugate points of the Jacobi equations (linearised 7.159) along the solution, "
-          "integrated from s = 0 (DOP853); det and singular values of the 6 x 6 end-condition matrix")
-
-
-@lru_cache(maxsize=None)
-def _functions() -> dict[str, ca.Function]:
-    """The vector field of (7.159) (rodopt.hamiltonian.system) and its Jacobian in x."""
-    from ..hamiltonian.system import vector_field_sx
-
-    x = ca.SX.sym("x", STATE)
-    K, uhat = ca.SX.sym("K", 3), ca.SX.sym("uhat", 3)
-    f, _ = vector_field_sx(x, K, uhat)
-    return {"f": ca.Function("hamiltonian_field", [x, K, uhat], [f]),
-            "df": ca.Function("hamiltonian_field_jacobian", [x, K, uhat], [ca.jacobian(f, x)])}
+          "integrated from s = 0 (fixed-step RK8, DOP853 tableau, one call); det and singular values "
+          "of the 6 x 6 end-condition matrix")
 
 
 @dataclass
@@ -109,58 +98,113 @@ def start_family(x0: np.ndarray, held: tuple[bool, bool, bool], clamped: bool) -
 
 
 def end_conditions(x: np.ndarray, held: tuple[bool, bool, bool], clamped: bool) -> np.ndarray:
-    """B (6 x 14): the linearised end conditions at a point x (dr_j or dn_j, dq or dm)."""
-    q, nu = x[Q], x[NU]
-    rows = []
+    """B (6 x 14): the linearised end conditions at a point x (dr_j or dn_j, dq or dm);
+    x may be (M, 14): then B is (M, 6, 14)."""
+    x = np.asarray(x, float)
+    X = np.atleast_2d(x)
+    q, nu = X[:, Q], X[:, NU]
+    out = np.zeros((len(X), 6, STATE))
     for j in range(3):
-        b = np.zeros(STATE)
-        b[(R if held[j] else N).start + j] = 1.0
-        rows.append(b)
-    Bq = np.einsum("ijl,l->ij", quat.B, q)  # rows B_i q
-    Bnu = np.einsum("ijl,l->ij", quat.B, nu)
-    for i in range(3):
-        b = np.zeros(STATE)
-        if clamped:  # dq . B_i q = 0: no small rotation of the frame
-            b[Q] = Bq[i]
-        else:  # dm_i = (dnu . B_i q + nu . B_i dq) / 2 = 0
-            b[NU] = 0.5 * Bq[i]
-            b[Q] = -0.5 * Bnu[i]  # nu . B_i dq = -(B_i nu) . dq (B_i skew)
-        rows.append(b)
-    return np.vstack(rows)
+        out[:, j, (R if held[j] else N).start + j] = 1.0
+    Bq = np.einsum("ijl,ml->mij", quat.B, q)  # rows B_i q
+    if clamped:  # dq . B_i q = 0: no small rotation of the frame
+        out[:, 3:, Q] = Bq
+    else:  # dm_i = (dnu . B_i q + nu . B_i dq) / 2 = 0
+        out[:, 3:, NU] = 0.5 * Bq
+        out[:, 3:, Q] = -0.5 * np.einsum("ijl,ml->mij", quat.B, nu)  # nu . B_i dq = -(B_i nu) . dq
+    return out[0] if x.ndim == 1 else out
 
 
 # -- integration and the search ---------------------------------------------------------------
 
+RESOLUTION = 0.15  # lambda * ds per step of the Jacobi integration (the conjugate points' grid)
+MIN_STEPS = 32  # at least this many steps over [0, L]: the grid the sign changes are read on
 
-def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float):
-    from ..variational.mesh import node_material
 
-    fns = _functions()
+@lru_cache(maxsize=None)
+def jacobi_step(k: int) -> ca.Function:
+    """One RK8 step (rodopt.hamiltonian.rk, the DOP853 tableau) of the state and of k Jacobi
+    fields: z = (x, vec Y) -> (x after dt, (d x_next / d x) Y). The fields are the exact
+    derivative of the discrete flow (forward AD), so they are the Jacobi fields to the order
+    of the flow; the material of the interval in p (rk.MATERIAL numbers)."""
+    from ..hamiltonian import rk
+
+    one = rk.step(False)
+    x = ca.SX.sym("x", STATE)
+    Y = ca.SX.sym("Y", STATE, k)
+    tau, dt = ca.SX.sym("tau"), ca.SX.sym("dt")
+    p = ca.SX.sym("p", one.size1_in(3))
+    xn = one(x, tau, dt, p)
+    Yn = ca.jtimes(xn, x, Y)
+    return ca.Function("jacobi_step", [ca.vertcat(x, ca.vec(Y)), tau, dt, p], [ca.vertcat(xn, ca.vec(Yn))],
+                       ["z", "tau", "dt", "p"], ["zf"])
+
+
+@lru_cache(maxsize=None)
+def _jacobi_steps(k: int, count: int) -> ca.Function:
+    return jacobi_step(k).mapaccum("jacobi_steps", count, [0], [0])
+
+
+class JacobiFields:
+    """The state and the Jacobi fields on a grid of s (one mapaccum call), and between the grid
+    points by one partial step from the point before: ``sol(s)`` is z = (x, Y row-major)."""
+
+    def __init__(self, s: np.ndarray, Z: np.ndarray, taus, dts, P, interval, k: int):
+        self.s, self.Z = s, Z  # (M+1,), (M+1, 14 + 14 k) with Y row-major (14 x k)
+        self.taus, self.dts, self.P, self.interval, self.k = taus, dts, P, interval, k
+        finite = bool(np.all(np.isfinite(Z)))
+        self.status = 0 if finite else -1
+        self.message = "" if finite else "the Jacobi fields overflowed"
+
+    def sol(self, s: float) -> np.ndarray:
+        j = int(np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2))
+        ds = s - self.s[j]
+        if ds == 0.0:
+            return self.Z[j]
+        h = self.P[0, j]
+        z0 = self._casadi(self.Z[j])
+        zf = np.asarray(jacobi_step(self.k)(z0, self.taus[j], ds / h, self.P[:, j])).ravel()
+        return self._numpy(zf)
+
+    def _casadi(self, z: np.ndarray) -> np.ndarray:
+        return np.r_[z[:STATE], z[STATE:].reshape(STATE, self.k).ravel(order="F")]
+
+    def _numpy(self, z: np.ndarray) -> np.ndarray:
+        return np.r_[z[:STATE], z[STATE:].reshape(self.k, STATE).T.ravel()]
+
+
+def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float = 0.0, rate: float | None = None,
+               min_steps: int = MIN_STEPS) -> JacobiFields:
+    """The Jacobi fields Y' = (df/dx) Y, Y(0) = Y0, with the solution from x0, by the fixed-step
+    RK8 on a grid fine enough to read conjugate points off it: lambda ds <= RESOLUTION with
+    lambda = ``rate`` (the solution's turning rate, max(|u|, sqrt(|n|/K), 1/L)), steps
+    uniform inside each linear piece of the material tables. ``rtol`` is unused (the order-8
+    fixed step at this resolution is exact to ~1e-12 relative)."""
+    from ..hamiltonian.material import Scales, breakpoints, interval_material
+
     L = scene.rod.length
-    uniform = scene.rod.uniform
-    K0, u0 = node_material(scene.rod, np.array([0.0]))
-    K0, u0 = K0[0], u0[0]
-
-    def material(s):
-        if uniform:
-            return K0, u0
-        K, u = node_material(scene.rod, np.array([s]))
-        return K[0], u[0]
-
+    if rate is None:
+        Kmin = float(np.min(scene.rod.stiffness.sample(np.linspace(0.0, L, 9))[:, :2]))
+        x0 = np.asarray(x0, float)
+        m0 = 0.5 * np.einsum("j,ijl,l->i", x0[NU], quat.B, x0[Q])
+        rate = max(np.sqrt(np.linalg.norm(x0[N]) / Kmin), np.linalg.norm(m0) / Kmin, 1.0 / L)
+    nodes = np.r_[0.0, breakpoints(scene.rod), L]
+    mat = interval_material(scene.rod, nodes, Scales(length=1.0, stiffness=1.0))
+    lengths = np.diff(nodes)
+    total = max(min_steps, int(np.ceil(rate * L / RESOLUTION)))
+    total = int(32 * np.ceil(total / 32))  # few distinct step counts: their Functions are cached
+    per = np.maximum(2, np.round(total * lengths / L)).astype(int)
+    interval = np.repeat(np.arange(len(lengths)), per)
+    taus = np.concatenate([np.arange(c) / c for c in per])
+    dts = np.concatenate([np.full(c, 1.0 / c) for c in per])
+    P = np.vstack([lengths[interval], mat[interval].T])  # (13, M): h, K_a, K_b, u^_a, u^_b
+    s = np.r_[0.0, nodes[interval] + lengths[interval] * (taus + dts)]
     k = Y0.shape[1]
-
-    def rhs(s, z):
-        K, u = material(s)
-        x = z[:STATE]
-        f = np.asarray(fns["f"](x, K, u)).ravel()
-        J = np.asarray(fns["df"](x, K, u))
-        Y = z[STATE:].reshape(STATE, k)
-        return np.concatenate([f, (J @ Y).ravel()])
-
-    z0 = np.concatenate([x0, Y0.ravel()])
-    breaks = np.unique(np.concatenate([[0.0, L], scene.rod.stiffness.breakpoints(), scene.rod.intrinsic_strains.breakpoints()]))
-    return solve_ivp(rhs, (0.0, L), z0, method="DOP853", rtol=rtol, atol=rtol * 1e-2, dense_output=True,
-                     t_eval=None, first_step=None, max_step=np.min(np.diff(breaks)) if len(breaks) > 2 else np.inf)
+    z0 = np.r_[x0, np.ravel(Y0, order="F")]
+    Z = np.asarray(_jacobi_steps(k, len(taus))(z0, taus[None, :], dts[None, :], P))
+    Z = np.column_stack([z0, Z]).T  # (M+1, 14 + 14 k), Y column-major
+    Y = Z[:, STATE:].reshape(len(Z), k, STATE).transpose(0, 2, 1).reshape(len(Z), -1)
+    return JacobiFields(s, np.column_stack([Z[:, :STATE], Y]), taus, dts, P, interval, k)
 
 
 def units(scene) -> tuple[np.ndarray, np.ndarray]:
@@ -175,62 +219,83 @@ def units(scene) -> tuple[np.ndarray, np.ndarray]:
     return np.array(rows), np.array(cols)
 
 
-def _matrix(sol, s: float, end_held, end_clamped, k: int, scaling) -> np.ndarray:
-    z = sol.sol(s)
-    D = end_conditions(z[:STATE], end_held, end_clamped) @ z[STATE:].reshape(STATE, k)
-    rows, cols = scaling
-    return rows[:, None] * D * cols[None, :]
-
-
-def conjugate_points(scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, gauges=(), rtol: float = 1e-11,
-                     samples: int = 1200, vanish: float = 1e-6) -> ConjugateTest:
-    """Conjugate points in (0, L) of the solution of (7.159) from the state x0 at s = 0."""
-    t0 = time.perf_counter()
+def inapplicable(scene, x0: np.ndarray, gauges=()) -> str:
+    """Why the test cannot apply to this scene and start state ("" where it can)."""
     # spin and rigid rotations give Jacobi fields meeting every end condition at every s*; the
     # counter-spin's meets the clamp's only where d3 lies along its axis (at s = L)
     everywhere = [g["symmetry"] for g in gauges if g["symmetry"] in ("spin", "rigid rotation")]
     if everywhere:
         names = ", ".join(everywhere)
-        return ConjugateTest(False, f"a symmetry ({names}) gives a Jacobi field meeting every end condition")
+        return f"a symmetry ({names}) gives a Jacobi field meeting every end condition"
     L = scene.rod.length
     Kmin = float(np.min(scene.rod.stiffness.sample(np.linspace(0.0, L, 9))))
     growth = L * np.sqrt(np.linalg.norm(np.asarray(x0)[N]) / Kmin)
     if growth > MAX_GROWTH:
-        return ConjugateTest(False, f"the Jacobi fields grow like exp(L sqrt(|n|/K)) = exp({growth:.3g}): one "
-                                    "integration from s = 0 cannot resolve them")
+        return (f"the Jacobi fields grow like exp(L sqrt(|n|/K)) = exp({growth:.3g}): one "
+                "integration from s = 0 cannot resolve them")
+    return ""
+
+
+def _matrices(Z: np.ndarray, end_held, end_clamped, k: int, scaling) -> np.ndarray:
+    """D(s) (M, 6, k) at the states z (M, 14 + 14 k), scaled by ``units``."""
+    Z = np.atleast_2d(Z)
+    D = end_conditions(Z[:, :STATE], end_held, end_clamped) @ Z[:, STATE:].reshape(len(Z), STATE, k)
+    rows, cols = scaling
+    return rows[None, :, None] * D * cols[None, None, :]
+
+
+def conjugate_points(scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, gauges=(), rtol: float = 1e-11,
+                     samples: int = MIN_STEPS, vanish: float = 1e-6, rate: float | None = None) -> ConjugateTest:
+    """Conjugate points in (0, L) of the solution of (7.159) from the state x0 at s = 0.
+    ``rate``: the solution's largest turning rate (sets the grid; from x0 when not given)."""
+    t0 = time.perf_counter()
+    reason = inapplicable(scene, x0, gauges)
+    if reason:
+        return ConjugateTest(False, reason)
+    L = scene.rod.length
     ends = scene.ends
     start_held, end_held = ends.start.held, ends.end.held
     Y0 = start_family(np.asarray(x0, float), start_held, ends.start.clamped)
-    sol = _integrate(scene, np.asarray(x0, float), Y0, rtol)
+    sol = _integrate(scene, np.asarray(x0, float), Y0, rtol, rate=rate, min_steps=samples)
     if sol.status != 0:
         return ConjugateTest(False, f"the integration failed: {sol.message}", seconds=time.perf_counter() - t0)
     k = Y0.shape[1]
-    closure = float(np.max(np.abs(sol.sol(L)[:STATE][:7] - x_end[:7]))) if x_end is not None else float("nan")
+    closure = float(np.max(np.abs(sol.Z[-1, :7] - x_end[:7]))) if x_end is not None else float("nan")
     lo, hi = 1e-3 * L, (1 - 1e-3) * L
-    grid = np.linspace(lo, hi, samples)
+    inside = (sol.s > lo) & (sol.s < hi)
+    grid = np.r_[lo, sol.s[inside], hi]
+    Z = np.vstack([sol.sol(lo), sol.Z[inside], sol.sol(hi)])
     scaling = units(scene)
-    svals, dets = [], []
-    for s in grid:
-        D = _matrix(sol, s, end_held, ends.end.clamped, k, scaling)
-        svals.append(np.linalg.svd(D, compute_uv=False))
-        dets.append(np.linalg.det(D))
-    svals, dets = np.array(svals), np.array(dets)
-    smallest = svals[:, -1]
+    D = _matrices(Z, end_held, ends.end.clamped, k, scaling)
+    svals = np.linalg.svd(D, compute_uv=False)
+    dets = np.linalg.det(D)
+    # a double point (by symmetry) does not change the sign of det D: every local minimum of
+    # the relative smallest singular value is refined too (the grid is coarse, lambda ds ~ 0.15,
+    # so no threshold is put on the sampled value beyond "clearly not a minimum of a zero")
+    smallest = svals[:, -1] / svals[:, 0]
     candidates = set(np.nonzero(np.sign(dets[:-1]) != np.sign(dets[1:]))[0])
-    minima = np.nonzero((smallest[1:-1] <= smallest[:-2]) & (smallest[1:-1] <= smallest[2:]))[0] + 1
-    candidates |= {int(i) for i in minima if smallest[i] < 1e-2 * svals[i, 0]}
+    # minima inside and at the far end (a point just short of L lies between the last two
+    # samples); not at s -> 0, where D(s) is singular (s = 0 is trivially conjugate to itself)
+    right = np.r_[smallest[2:], np.inf]
+    minima = np.nonzero((smallest[1:] <= smallest[:-1]) & (smallest[1:] <= right))[0] + 1
+    candidates |= {int(i) for i in minima if smallest[i] < 0.3}
     points = []
-    sigma = lambda s: np.linalg.svd(_matrix(sol, s, end_held, ends.end.clamped, k, scaling), compute_uv=False)  # noqa: E731
-    for i in sorted(candidates):
-        a, b = grid[max(i - 1, 0)], grid[min(i + 2, len(grid) - 1)]
-        res = minimize_scalar(lambda s: sigma(s)[-1], bounds=(a, b), method="bounded",
-                              options={"xatol": 1e-12 * L})
-        sv = sigma(res.x)
-        # the vanishing singular values: within a factor of the smallest one (a double point,
-        # by symmetry, has two of the same size), not merely small
-        mult = int(np.count_nonzero(sv <= min(1e3 * sv[-1], 1e-4 * sv[0])))
-        if sv[-1] < vanish * sv[0] and not any(abs(p["s"] - res.x) < 1e-6 * L for p in points):
-            points.append({"s": float(res.x), "multiplicity": max(mult, 1), "smallest_singular_value": float(sv[-1])})
+    if candidates:
+        from scipy.optimize import minimize_scalar
+
+        sigma = lambda s: np.linalg.svd(_matrices(sol.sol(s), end_held, ends.end.clamped, k, scaling)[0],  # noqa: E731
+                                        compute_uv=False)
+        for i in sorted(candidates):
+            a, b = grid[max(i - 1, 0)], grid[min(i + 2, len(grid) - 1)]
+            res = minimize_scalar(lambda s: sigma(s)[-1], bounds=(a, b), method="bounded",
+                                  options={"xatol": 1e-12 * L})
+            sv = sigma(res.x)
+            # the vanishing singular values: within a factor of the smallest one (a double point,
+            # by symmetry, has two of the same size), not merely small
+            mult = int(np.count_nonzero(sv <= min(1e3 * sv[-1], 1e-4 * sv[0])))
+            at_end = res.x > hi - 1e-6 * L  # the minimum is at the end of the grid: L itself, not in (0, L)
+            if sv[-1] < vanish * sv[0] and not at_end and not any(abs(p["s"] - res.x) < 1e-6 * L for p in points):
+                points.append({"s": float(res.x), "multiplicity": max(mult, 1), "smallest_singular_value": float(sv[-1])})
     return ConjugateTest(True, "", points, sum(p["multiplicity"] for p in points), closure, time.perf_counter() - t0)
 
 
@@ -242,4 +307,14 @@ def state_of(equilibrium, index: int = 0) -> np.ndarray:
 
 def conjugate_points_of(scene, equilibrium, gauges=(), **options) -> ConjugateTest:
     """The test along the solution from the state of ``equilibrium`` at s = 0."""
+    if "rate" not in options:
+        options["rate"] = turning_rate(scene, equilibrium)
     return conjugate_points(scene, state_of(equilibrium, 0), x_end=state_of(equilibrium, -1), gauges=gauges, **options)
+
+
+def turning_rate(scene, equilibrium) -> float:
+    """max(|u|, sqrt(|n|/K_min), 1/L) along a solution: the rate its fields turn at."""
+    L = scene.rod.length
+    Kmin = float(np.min(scene.rod.stiffness.sample(np.linspace(0.0, L, 9))[:, :2]))
+    u = float(np.max(np.linalg.norm(equilibrium.u, axis=1))) if len(equilibrium.u) else 0.0
+    return max(u, float(np.sqrt(np.linalg.norm(equilibrium.force) / Kmin)), 1.0 / L)
