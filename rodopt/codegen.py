@@ -9,13 +9,20 @@ place in one step, so a concurrent process sees all of it or none.
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
+
+
+log = logging.getLogger("rodopt.codegen")
+
+SAY_AFTER = 1.0  # seconds: a compile still running then says so, and how long it took at the end
 
 
 class CompileError(RuntimeError):
@@ -34,7 +41,37 @@ def library_path(prefix: str, key: str, sources: list[Path]) -> Path:
     return cache_dir() / f"{prefix}_{h.hexdigest()[:24]}.so"
 
 
-def compile_library(functions: list[ca.Function], target: Path) -> None:
+def _level() -> int:
+    """INFO where rodopt's log is shown (the command line sets it up; --quiet hides it), WARNING
+    for a library user who configured no logging, so that a long wait is never silent."""
+    return logging.INFO if logging.getLogger("rodopt").handlers else logging.WARNING
+
+
+def _run_compiler(command: list[str], *, what: str, size: int, target: Path) -> None:
+    """Run the C compiler; past SAY_AFTER seconds say what is compiled and, at the end, how long it took."""
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    except OSError as e:
+        raise CompileError(f"the C compiler failed: {str(e).splitlines()[0]}") from None
+    said = False
+    try:
+        out, err = proc.communicate(timeout=SAY_AFTER)
+    except subprocess.TimeoutExpired:
+        said = True
+        log.log(_level(), "compiling %s (%.0f kB of generated C, once: cached in %s) ...", what, size / 1024, target.parent)
+        out, err = proc.communicate()
+    seconds = time.perf_counter() - t0
+    if proc.returncode != 0:
+        first = (err.decode(errors="replace").strip().splitlines() or ["exit status %d" % proc.returncode])[0]
+        raise CompileError(f"the C compiler failed: {first}")
+    if said:
+        log.log(_level(), "compiled %s in %.1f s", what, seconds)
+
+
+def compile_library(functions: list[ca.Function], target: Path, *, what: str | None = None) -> None:
+    """Generate C for ``functions``, compile it and move the library to ``target``;
+    ``what`` names it in the messages of a compile that takes more than a second."""
     compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if compiler is None:
         raise CompileError("no C compiler found (set CC)")
@@ -45,11 +82,9 @@ def compile_library(functions: list[ca.Function], target: Path) -> None:
             gen.add(fn)
         gen.generate(tmp + os.sep)
         so = Path(tmp) / "lib.so"
-        try:
-            subprocess.run([compiler, "-O2", "-fPIC", "-shared", str(Path(tmp) / "lib.c"), "-o", str(so), "-lm"],
-                           check=True, capture_output=True)
-        except (OSError, subprocess.CalledProcessError) as e:
-            raise CompileError(f"the C compiler failed: {str(e).splitlines()[0]}") from None
+        source = Path(tmp) / "lib.c"
+        _run_compiler([compiler, "-O2", "-fPIC", "-shared", str(source), "-o", str(so), "-lm"],
+                      what=what or ", ".join(fn.name() for fn in functions), size=source.stat().st_size, target=target)
         names = Path(tmp) / "lib.names"
         names.write_text(" ".join(fn.name() for fn in functions))
         os.replace(names, target.with_suffix(".names"))
@@ -60,10 +95,11 @@ def load(names: list[str], library: Path) -> dict[str, ca.Function]:
     return {name: ca.external(name, str(library)) for name in names}
 
 
-def cached(prefix: str, key: str, sources: list[Path], build) -> dict[str, ca.Function]:
-    """The functions ``build()`` returns (a list), from the cache or compiled into it now."""
+def cached(prefix: str, key: str, sources: list[Path], build, *, what: str | None = None) -> dict[str, ca.Function]:
+    """The functions ``build()`` returns (a list), from the cache or compiled into it now
+    (``what`` names them in the messages of a long compile)."""
     path = library_path(prefix, key, sources)
     names = path.with_suffix(".names")
     if not (path.exists() and names.exists()):
-        compile_library(build(), path)
+        compile_library(build(), path, what=what or f"the {prefix} functions")
     return load(names.read_text().split(), path)

@@ -34,3 +34,42 @@ def test_compiled_must_be_a_boolean():
     with pytest.raises(SceneError) as e:
         build_scene(dict(clamped_clamped(0.7), solver={"compiled": "yes"}))
     assert e.value.path == "solver.compiled"
+
+
+def test_a_compile_longer_than_a_second_says_so_while_it_runs_and_how_long_it_took(tmp_path, monkeypatch, caplog):
+    """The compiler is slowed down (a wrapper that sleeps past codegen.SAY_AFTER): the first
+    message comes while it still runs, the second with its duration; a fast one says nothing."""
+    import logging
+    import os
+    import sys
+
+    import casadi as ca
+
+    from rodopt import codegen
+
+    x = ca.SX.sym("x")
+    fn = ca.Function("square", [x], [x * x])
+    slow = tmp_path / "slowcc"
+    real = shutil.which("cc") or shutil.which("gcc")
+    slow.write_text(f"#!{sys.executable}\nimport subprocess, sys, time\ntime.sleep(0.6)\n"
+                    f"sys.exit(subprocess.call([{real!r}] + sys.argv[1:]))\n")
+    slow.chmod(0o755)
+    monkeypatch.setattr(codegen, "SAY_AFTER", 0.3)
+    monkeypatch.setenv("RODOPT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", str(slow))
+    stamps = []
+    real_log = codegen.log.log
+    monkeypatch.setattr(codegen.log, "log", lambda *a, **k: (stamps.append(os.path.exists(tmp_path / "cache") and
+                                                                      list((tmp_path / "cache").glob("*.so"))), real_log(*a, **k)))
+    with caplog.at_level(logging.INFO, logger="rodopt.codegen"):
+        fns = codegen.cached("test", "square", [], lambda: [fn], what="the square")
+    assert float(fns["square"](3.0)) == 9.0
+    messages = [r.getMessage() for r in caplog.records if r.name == "rodopt.codegen"]
+    assert len(messages) == 2 and messages[0].startswith("compiling the square") and "cached in" in messages[0]
+    assert messages[1].startswith("compiled the square in ") and messages[1].endswith(" s")
+    assert stamps[0] == []  # the first message came before the library existed: while compiling
+    caplog.clear()
+    monkeypatch.setattr(codegen, "SAY_AFTER", 30.0)
+    with caplog.at_level(logging.INFO, logger="rodopt.codegen"):
+        codegen.cached("test", "square again", [], lambda: [fn])
+    assert not [r for r in caplog.records if r.name == "rodopt.codegen"]

@@ -100,7 +100,8 @@ def compiled(count: int) -> tuple[ca.Function, ca.Function]:
     here = Path(__file__).parent
     try:
         fns = codegen.cached("rk8", f"steps={count}", [here / "rk.py", here / "system.py"],
-                             lambda: [flow(count), sensitivity(count)])
+                             lambda: [flow(count), sensitivity(count)],
+                             what=f"the rk8 flow and its sensitivity ({count} steps per interval)")
         return fns["rk8_flow"], fns["rk8_sensitivity"]
     except (OSError, codegen.CompileError) as e:
         logging.getLogger("rodopt.hamiltonian").warning("rk8 not compiled (%s): using the CasADi graph", e)

@@ -145,7 +145,8 @@ class ShootingProblem:
         here = Path(__file__).parent
         sources = [here / n for n in ("shooting.py", "rk.py", "system.py", "boundary.py")]
         try:
-            fns = codegen.cached("single", repr((st, self.boundary.key)), sources, lambda: [residual, jacobian])
+            fns = codegen.cached("single", repr((st, self.boundary.key)), sources, lambda: [residual, jacobian],
+                                 what=f"the single-shooting residual and Jacobian (rk8, {st.intervals} intervals)")
             return fns["single_residual"], fns["single_jacobian"]
         except (OSError, codegen.CompileError):
             return residual, jacobian

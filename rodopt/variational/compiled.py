@@ -51,7 +51,8 @@ class CompiledProblem(Problem):
 
 def _compile(problem: Problem, target: Path) -> None:
     nlp = ca.Function("nlp", [problem.x, problem.p], [problem.nlp["f"], problem.nlp["g"]], ["x", "p"], ["f", "g"])
-    codegen.compile_library([nlp, *(problem.derivatives[n] for n in FUNCTIONS[1:])], target)
+    codegen.compile_library([nlp, *(problem.derivatives[n] for n in FUNCTIONS[1:])], target,
+                            what=f"the problem of {problem.layout.elements} elements")
 
 
 def compiled_problem(layout: Layout) -> Problem:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.polynomial import legendre
-from scipy.optimize import brentq
 
 from ..geometry import quaternion as quat
 from ..scene.supports import Supports
@@ -197,6 +196,8 @@ def _mode_amplitude(chord_of, chords, c, mean_dir, chord_full, comps) -> float:
     vals = chords(grid, np.tile(c, (len(grid), 1))) @ direction - want  # the whole scan at once
     crossing = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
     if len(crossing):
+        from scipy.optimize import brentq  # scipy.optimize costs ~0.1 s to import: only where needed
+
         return float(brentq(f, grid[crossing[0]], grid[crossing[0] + 1]))
     return float(grid[np.argmin(np.abs(vals))])
 
