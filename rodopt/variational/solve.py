@@ -76,6 +76,8 @@ class VariationalResult:
     layout: Layout | None = None
     p: np.ndarray | None = None  # the NLP parameters (numbers of the scene, gauges chosen on the guess)
     stability: object | None = None  # rodopt.stability.Stability, when computed
+    model: str = "spatial"  # or "planar": solved with one angle per node (rodopt.planar)
+    planar: dict | None = None  # the planar model's plane and Newton record
 
     def to_dict(self) -> dict:
         e = self.equilibrium
@@ -102,6 +104,8 @@ class VariationalResult:
             "residuals": self.residuals,
             "initial_guess": self.guess,
             "order": ORDER,
+            "model": self.model,
+            **({"planar": {k: v for k, v in self.planar.items() if k != "residual_history"}} if self.planar else {}),
             **({"stability": self.stability.to_dict()} if self.stability is not None else {}),
         }
 

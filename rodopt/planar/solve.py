@@ -1,0 +1,143 @@
+"""Scene -> planar energy -> Newton -> the 3-D VariationalResult of the same discretisation.
+
+The answer is handed to the rest of the pipeline as the spatial model's would be: the frames
+q_k = exp(theta_k e/2) q_ref, the multipliers of the held chord (the force) and of |q_k| = 1
+(from the 3-D gradient at the solution, rodopt.planar.spatial), the layout, gauges and
+parameters of the spatial problem, so that stability, sensitivities, sweeps and warm starts
+read it unchanged (and build the spatial CasADi problem only if they need it).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..scene.schema import Scene
+from ..scene.supports import supports_of
+from ..variational import solve as vs
+from ..variational.mesh import element_material, scene_mesh
+from ..variational.nlp import Layout, parameter_layout
+from . import newton, spatial
+from .energy import PlanarEnergy
+from .model import Plane, plane_of
+
+STATUS = "Planar_Newton_Converged"
+
+
+def _table(field) -> np.ndarray:
+    return np.atleast_2d(np.asarray(field.constant if field.constant is not None else field.values, float))
+
+
+def planar_setup(scene: Scene, guess: np.ndarray | None = None):
+    """(plane or None, why not, supports, mesh, K, uhat, q0): what deciding on the model needs;
+    q0 is the start the spatial model would take (the default guess, or ``guess``)."""
+    sup = supports_of(scene)
+    mesh = scene_mesh(scene)
+    K, uhat = element_material(scene.rod, mesh)
+    if guess is not None:
+        q0 = np.asarray(guess, float)
+    elif scene.initial_guess.from_ is not None:
+        return None, "the start is read from initial_guess.from", sup, mesh, K, uhat, None
+    else:
+        ig = scene.initial_guess
+        q0, _ = vs.default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude)
+    plane, why = plane_of(scene, sup, _table(scene.rod.intrinsic_strains), q0)
+    return plane, why, sup, mesh, K, uhat, q0
+
+
+def energy_of(plane: Plane, mesh, K, uhat) -> PlanarEnergy:
+    a = plane.axis
+    return PlanarEnergy(h=mesh.h, K=K[:, a], ubar=plane.sign * uhat[:, a], load=plane.load,
+                        rows=plane.rows, target=plane.target)
+
+
+def moment_scale(scene, sup) -> float:
+    L = scene.rod.length
+    K0 = float(np.max(np.asarray(_table(scene.rod.stiffness))))
+    forces = max(np.linalg.norm(sup.end_force), np.linalg.norm(sup.start_force))
+    return max(K0 / L, forces * L)
+
+
+def solve_planar(scene: Scene, setup=None, *, minimise: bool | None = None) -> vs.VariationalResult | None:
+    """The planar model's solve of a planar scene (None where the scene is not planar).
+    A result that did not converge is returned as such (the caller may try the spatial model)."""
+    t0 = time.perf_counter()
+    plane, why, sup, mesh, K, uhat, q0 = setup if setup is not None else planar_setup(scene)
+    if plane is None:
+        return None
+    energy = energy_of(plane, mesh, K, uhat)
+    theta0 = np.array(plane.theta_guess, float)
+    free = np.ones(len(theta0), bool)
+    if plane.theta_start is not None:
+        theta0[0], free[0] = plane.theta_start, False
+    if plane.theta_end is not None:
+        theta0[-1], free[-1] = plane.theta_end, False
+    if minimise is None:
+        minimise = scene.solver.method != "newton"
+    t_solve = time.perf_counter()
+    out = newton.solve(energy, theta0, free, minimise=minimise, max_iter=max(scene.solver.max_iter, 1),
+                       moment_scale=moment_scale(scene, sup))
+    solve_seconds = time.perf_counter() - t_solve
+    result = embed(scene, plane, sup, mesh, K, uhat, q0, out.theta, out.nu, status=STATUS if out.converged else
+                   "Planar_Newton_Failed", converged=out.converged, iterations=out.iterations, seconds=solve_seconds,
+                   message="converged" if out.converged else f"not converged: planar Newton: {out.message}",
+                   total_seconds=time.perf_counter() - t0)
+    result.planar = {"plane": plane.to_dict(), "newton_residual": out.residual, "inertia_corrections": out.corrections,
+                     "residual_history": out.history}
+    return result
+
+
+def lam_chord(plane: Plane, sup, nu: np.ndarray) -> np.ndarray:
+    """The spatial model's chord multipliers from the planar ones: sum_j lam_j e_j projected on
+    the plane is R^T nu, and the force along e vanishes (the reflection symmetry)."""
+    comps = list(sup.chord_components)
+    if not comps:
+        return np.zeros(0)
+    t, b, e = plane.t, plane.b, plane.normal
+    M = np.array([[t[j] for j in comps], [b[j] for j in comps], [e[j] for j in comps]])
+    rhs = np.r_[plane.rows.T @ nu if len(plane.rows) else np.zeros(2), 0.0]
+    return np.linalg.lstsq(M, rhs, rcond=None)[0]
+
+
+def spatial_problem(sup, mesh, q0):
+    """Layout, gauges (chosen on q0 as the spatial solve chooses them) and the parameters."""
+    r_guess = vs._positions(sup, mesh, q0)
+    position_gauge, frame_nodes, gauge_params, gauges = vs._gauges(sup, mesh, q0, r_guess)
+    layout = Layout(elements=mesh.elements, clamp_start=sup.start_clamp is not None, clamp_end=sup.end_clamp is not None,
+                    chord=sup.chord_components, position_gauge=position_gauge, frame_gauges=frame_nodes)
+    return layout, gauges, gauge_params
+
+
+def embed(scene, plane, sup, mesh, K, uhat, q0, theta, nu, **status) -> vs.VariationalResult:
+    """The VariationalResult of the spatial discretisation at the planar solution theta, nu."""
+    layout, gauges, gauge_params = spatial_problem(sup, mesh, q0)
+    q = plane.frames(theta)
+    if sup.start_clamp is not None:
+        q[0] = sup.start_clamp  # literally, not to rounding
+    if sup.end_clamp is not None:
+        q[-1] = sup.end_clamp
+    lam = lam_chord(plane, sup, nu)
+    coeff = sup.load_coefficients.copy()
+    for j, c in zip(sup.chord_components, lam):
+        coeff[j] += c
+    da, db = spatial.element_gradients(q, mesh.h, K, uhat, coeff)
+    grad = spatial.node_sum(da, db)
+    mu = -0.5 * np.sum(grad * q, 1)  # grad + 2 mu q = 0 along q_k (|q_k| = 1)
+    rows = layout.row_slices()
+    lam_g = np.zeros(layout.n_g)
+    lam_g[rows["chord"]] = lam
+    lam_g[rows["norm"]] = mu[layout.free_nodes]
+    x = q[layout.free_nodes].ravel()
+    values = {"h": mesh.h, "K": K.T, "uhat": uhat.T, "w": sup.load_coefficients, "chord_target": sup.chord_target,
+              **gauge_params}
+    if layout.clamp_start:
+        values["q_start"] = sup.start_clamp
+    if layout.clamp_end:
+        values["q_end"] = sup.end_clamp
+    p = parameter_layout(layout).pack(values)
+    setup = vs.DiscreteProblem(sup, mesh, K, uhat, layout, None, p, gauges, 0.0)
+    result = vs.result_at(scene, setup, x, lam_g, guess={"source": "default", "model": "planar"}, build_seconds=0.0,
+                          **status)
+    result.model = "planar"
+    return result

@@ -1,0 +1,96 @@
+"""The full 3-D discretisation (7.137) at a planar solution, in numpy: what the planar model
+needs to hand its answer to the 3-D pipeline (the multipliers of |q_k| = 1) and to label it
+(the second variation sees out-of-plane modes: lateral-torsional buckling).
+
+Element derivatives for the quadratic energy with diagonal stiffness (the planar model's
+scope), with u_i = (2/h) qb.B_i qa, W = (h/2) sum K_i (u_i - u^_i)^2 and c.T = h qm^T M qm /
+qm^T qm, qm = (qa + qb)/2, M = sum_j c_j A_j (d3_j(q) = q^T A_j q):
+    dW/dqa = h sum m_i (2/h) B_i^T qb,  dW/dqb = h sum m_i (2/h) B_i qa      (m = K (u - u^))
+    d2W    = h sum K_i grad u_i grad u_i^T + h sum m_i (2/h) [[0, B_i^T], [B_i, 0]]
+    phi = f/g: grad = 2Mq/g - 2 f q/g^2,
+    hess = 2M/g - 4 (Mq q^T + q q^T M)/g^2 - 2 f I/g^2 + 8 f q q^T/g^3, each qm block / 4.
+The same expressions CasADi differentiates in rodopt.variational.elements; a test compares them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry import quaternion as quat
+
+A = np.zeros((3, 4, 4))
+A[0, 0, 2] = A[0, 2, 0] = A[0, 1, 3] = A[0, 3, 1] = 1.0
+A[1, 1, 2] = A[1, 2, 1] = 1.0
+A[1, 0, 3] = A[1, 3, 0] = -1.0
+A[2] = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def _strain_gradients(qa, qb, h):
+    ga = (2.0 / h)[:, None, None] * np.einsum("ilj,kl->kij", quat.B, qb)  # d u_i / d qa
+    gb = (2.0 / h)[:, None, None] * np.einsum("ijl,kl->kij", quat.B, qa)  # d u_i / d qb
+    return ga, gb
+
+
+def _ratio(qm, c):
+    """phi = qm^T M qm / qm^T qm (M = sum c_j A_j per element): gradient and Hessian in qm."""
+    M = np.einsum("kj,jab->kab", c, A)
+    Mq = np.einsum("kab,kb->ka", M, qm)
+    g = np.sum(qm * qm, 1)[:, None]
+    f = np.sum(qm * Mq, 1)[:, None]
+    grad = 2 * Mq / g - 2 * f * qm / g**2
+    outer = np.einsum("ka,kb->kab", Mq, qm)
+    hess = (2 * M / g[:, :, None] - 4 * (outer + outer.transpose(0, 2, 1)) / g[:, :, None] ** 2
+            - 2 * (f / g**2)[:, :, None] * np.eye(4) + 8 * (f / g**3)[:, :, None] * np.einsum("ka,kb->kab", qm, qm))
+    return grad, hess
+
+
+def element_gradients(q, h, K, uhat, c):
+    """d/dqa, d/dqb (N, 4 each) of W + c.T per element (c: (N, 3) or (3,))."""
+    qa, qb = q[:-1], q[1:]
+    u = (2.0 / h)[:, None] * np.einsum("kj,ijl,kl->ki", qb, quat.B, qa)
+    m = K * (u - uhat)
+    ga, gb = _strain_gradients(qa, qb, h)
+    gphi, _ = _ratio(0.5 * (qa + qb), np.broadcast_to(c, (len(h), 3)))
+    da = h[:, None] * np.einsum("ki,kij->kj", m, ga) + 0.5 * h[:, None] * gphi
+    db = h[:, None] * np.einsum("ki,kij->kj", m, gb) + 0.5 * h[:, None] * gphi
+    return da, db
+
+
+def element_hessians(q, h, K, uhat, c):
+    """The 8 x 8 Hessian of W + c.T per element, (N, 8, 8), nodes (qa, qb)."""
+    qa, qb = q[:-1], q[1:]
+    u = (2.0 / h)[:, None] * np.einsum("kj,ijl,kl->ki", qb, quat.B, qa)
+    m = K * (u - uhat)
+    ga, gb = _strain_gradients(qa, qb, h)
+    G = np.concatenate([ga, gb], 2)  # (N, 3, 8)
+    H = h[:, None, None] * np.einsum("ki,kia,kib->kab", K, G, G)
+    cross = 2 * np.einsum("ki,ilj->klj", m, quat.B)  # h sum m_i (2/h) B_i, rows qb, columns qa
+    H[:, 4:, :4] += cross
+    H[:, :4, 4:] += cross.transpose(0, 2, 1)
+    _, hphi = _ratio(0.5 * (qa + qb), np.broadcast_to(c, (len(h), 3)))
+    quarter = 0.25 * h[:, None, None] * hphi
+    for a in (slice(0, 4), slice(4, 8)):
+        for b in (slice(0, 4), slice(4, 8)):
+            H[:, a, b] += quarter
+    return H
+
+
+def node_sum(da, db):
+    """Node values (N+1, 4) from element contributions at their first and second node."""
+    out = np.zeros((len(da) + 1, da.shape[1]))
+    out[:-1] += da
+    out[1:] += db
+    return out
+
+
+def chord_jacobian(q, h, components) -> np.ndarray:
+    """d (sum_k T_k)_j / d q at every node, (len(components), N+1, 4)."""
+    qm = 0.5 * (q[:-1] + q[1:])
+    rows = []
+    for j in components:
+        e = np.zeros(3)
+        e[j] = 1.0
+        gphi, _ = _ratio(qm, np.broadcast_to(e, (len(h), 3)))
+        half = 0.5 * h[:, None] * gphi
+        rows.append(node_sum(half, half))
+    return np.array(rows).reshape(len(components), len(q), 4)
