@@ -18,11 +18,12 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
         from .scene.loader import load_scene
 
         scene = load_scene(scene)
-    if scene.solver.method == "newton" and not options:
+    variational = _planar(scene, options)
+    if variational is None and scene.solver.method == "newton" and not options:
         from .continuation.kkt import solve_by_newton
 
         variational = solve_by_newton(scene, progress=progress)
-    else:
+    elif variational is None:
         variational = solve_variational(scene, progress=progress, **options)
     if variational.status == "Solved_To_Acceptable_Level":
         from .continuation.kkt import polish
@@ -38,6 +39,29 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
     if labelled:
         _second_opinion(result)
     return result
+
+
+def _planar(scene: Scene, options: dict):
+    """The planar model's result where the scene qualifies (solver.model auto or planar), else
+    None. A planar Newton that does not converge hands over to the spatial model (noted)."""
+    if scene.solver.model == "spatial" or set(options) - {"guess"}:
+        return None
+    from .planar import planar_setup, solve_planar
+
+    setup = planar_setup(scene, options.get("guess"))
+    if setup[0] is None:
+        if scene.solver.model == "planar":
+            from .scene import SceneError
+
+            raise SceneError("solver.model", f"planar, but the scene is not planar: {setup[1]}")
+        return None
+    result = solve_planar(scene, setup)
+    if result.converged:
+        return result
+    import logging
+
+    logging.getLogger("rodopt.variational").info("planar model: %s; solving the spatial model", result.message)
+    return None
 
 
 def _cross_check(result: Result) -> None:

@@ -94,3 +94,36 @@ def chord_jacobian(q, h, components) -> np.ndarray:
         half = 0.5 * h[:, None] * gphi
         rows.append(node_sum(half, half))
     return np.array(rows).reshape(len(components), len(q), 4)
+
+
+def hessian_blocks(result, scene=None):
+    """The Hessian of the spatial Lagrangian at a VariationalResult, by node blocks of the free
+    nodes: (D (nf, 4, 4) diagonal, U (nf-1, 4, 4) upper, chord Jacobian (r, nf, 4)), with the
+    2 mu_k I of the unit-norm rows and the multipliers of the chord rows (gauge rows have zero
+    multipliers at a critical point: their symmetry leaves the energy unchanged)."""
+    from ..variational.nlp import parameter_layout
+
+    lay = result.layout
+    off = parameter_layout(lay).offsets
+    p = result.p
+    N = lay.elements
+    h = np.asarray(p[off["h"]])
+    K = np.asarray(p[off["K"]]).reshape(N, 3)
+    uhat = np.asarray(p[off["uhat"]]).reshape(N, 3)
+    q = np.asarray(result.equilibrium.q, float)
+    rows = lay.row_slices()
+    lam = np.asarray(result.lam_g)
+    coeff = np.asarray(p[off["w"]], float).copy()
+    for j, c in zip(lay.chord, lam[rows["chord"]]):
+        coeff[j] += c
+    He = element_hessians(q, h, K, uhat, coeff)
+    D = np.zeros((N + 1, 4, 4))
+    D[:-1] += He[:, :4, :4]
+    D[1:] += He[:, 4:, 4:]
+    U = He[:, :4, 4:]
+    free = lay.free_nodes
+    mu = np.zeros(N + 1)
+    mu[free] = lam[rows["norm"]]
+    D += 2 * mu[:, None, None] * np.eye(4)
+    Jc = chord_jacobian(q, h, lay.chord)[:, free] if lay.chord else np.zeros((0, len(free), 4))
+    return D[free], U[free[:-1]], Jc

@@ -266,6 +266,8 @@ class Solver(Frozen):
         "ipopt", description="newton: Newton on the first-order conditions from the guess (the nearest critical "
         "point, saddles included: Ipopt, a minimiser, walks away from them)")
     compiled: StrictBool = Field(False, description="generate C for the problem, compiled once per layout and cached on disk")
+    model: Literal["auto", "planar", "spatial"] = Field(
+        "auto", description="auto: the planar model (one angle per node) where the scene lies in a plane, else spatial")
     second_opinion: Literal["auto", "always", "never"] = Field(
         "auto", description="the conjugate-point test: auto runs it where the inertia label is near a zero "
         "eigenvalue, always runs it, never skips it")

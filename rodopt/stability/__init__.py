@@ -93,11 +93,31 @@ def _material_scale(problem, p: np.ndarray) -> float:
 
 
 def stability_of(result, *, count: int = 4) -> Stability:
-    """Stability of a converged variational result (its x, lam_g, p, layout and gauges)."""
+    """Stability of a converged variational result (its x, lam_g, p, layout and gauges).
+    A planar model's result is labelled on the full 3-D second variation, assembled in numpy
+    at its frames (rodopt.planar.spatial): out-of-plane modes count."""
+    if getattr(result, "model", "spatial") == "planar":
+        return planar_stability(result, count=count)
     from ..variational.solve import problem_for
 
     problem, _ = problem_for(result.layout)
     return stability_at(problem, result.x, result.p, result.lam_g, result.gauges, count=count)
+
+
+def planar_stability(result, *, count: int = 4) -> Stability:
+    """The label of a planar solution on the spatial second variation, without a CasADi graph."""
+    from types import SimpleNamespace
+
+    from ..planar.spatial import hessian_blocks
+    from ..variational.nlp import parameter_layout
+    from .reduced import node_weights, reduced_from_blocks
+
+    lay = result.layout
+    params = parameter_layout(lay)
+    h = np.asarray(result.p[params.offsets["h"]])
+    D, U, Jc = hessian_blocks(result)
+    red = reduced_from_blocks(D, U, Jc, np.asarray(result.equilibrium.q)[lay.free_nodes], node_weights(h)[lay.free_nodes])
+    return stability_from(red, SimpleNamespace(layout=lay, params=params), result.p, result.gauges, count=count)
 
 
 def _complete(A, C, shift, k, tol, scale):
@@ -135,6 +155,12 @@ def stability_at(problem, x, p, lam_g, gauges, *, count: int = 4) -> Stability:
     """Stability at the point (x, lam_g) of ``problem`` with parameters p."""
     t0 = time.perf_counter()
     red = reduced_hessian(problem, np.asarray(x, float), np.asarray(p, float), np.asarray(lam_g, float))
+    return stability_from(red, problem, p, gauges, count=count, t0=t0)
+
+
+def stability_from(red: ReducedHessian, problem, p, gauges, *, count: int = 4, t0: float | None = None) -> Stability:
+    """Stability from the reduced Hessian (``problem``: its layout and parameter offsets)."""
+    t0 = time.perf_counter() if t0 is None else t0
     modes, Xi = zero_modes(gauges, red, problem, p)
     C = orthonormal_rows(np.vstack([red.C, Xi.T]) if Xi.shape[1] else red.C)
     scale = _material_scale(problem, p)

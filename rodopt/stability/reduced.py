@@ -104,3 +104,29 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
     chord = J[lay.row_slices()["chord"]]
     C = np.asarray((chord @ S).todense()) if chord.shape[0] else np.zeros((0, A.shape[0]))
     return ReducedHessian(A=A.tocsc(), C=C, basis=S, weights=w, q=q)
+
+
+def reduced_from_blocks(D: np.ndarray, U: np.ndarray, Jc: np.ndarray, q: np.ndarray, w: np.ndarray) -> ReducedHessian:
+    """The second variation from the Hessian's node blocks (free nodes: D diagonal (nf, 4, 4),
+    U coupling node k to k+1 (nf-1, 4, 4)) and the chord rows' node gradients Jc (r, nf, 4):
+    A = S^T H S block by block, 3 x 3 per node pair, S_k = [B_i q_k] / (2 sqrt(w_k))."""
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    nf = len(q)
+    Sb = np.einsum("ijl,kl->kji", quat.B, q) * (0.5 / np.sqrt(w))[:, None, None]  # (nf, 4, 3)
+    St = Sb.transpose(0, 2, 1)
+    Ad = St @ D @ Sb
+    Au = St[:-1] @ U @ Sb[1:]
+    k = np.arange(nf)
+    i, j = np.meshgrid(np.arange(3), np.arange(3), indexing="ij")
+    rows = np.concatenate([(3 * k[:, None, None] + i).ravel(), (3 * k[:-1, None, None] + i).ravel(),
+                           (3 * k[1:, None, None] + i).ravel()])
+    cols = np.concatenate([(3 * k[:, None, None] + j).ravel(), (3 * k[1:, None, None] + j).ravel(),
+                           (3 * k[:-1, None, None] + j).ravel()])
+    data = np.concatenate([Ad.ravel(), Au.ravel(), Au.transpose(0, 2, 1).ravel()])
+    A = sp.csc_matrix((data, (rows, cols)), shape=(3 * nf, 3 * nf))
+    A = (0.5 * (A + A.T)).tocsc()
+    basis = sp.csr_matrix((Sb.ravel(), ((4 * k[:, None, None] + np.arange(4)[None, :, None]).repeat(3, 2).ravel(),
+                                        (3 * k[:, None, None] + np.arange(3)[None, None, :]).repeat(4, 1).ravel())),
+                          shape=(4 * nf, 3 * nf))
+    C = np.einsum("rka,kai->rki", Jc, Sb).reshape(len(Jc), 3 * nf) if len(Jc) else np.zeros((0, 3 * nf))
+    return ReducedHessian(A=A, C=C, basis=basis, weights=w, q=q)

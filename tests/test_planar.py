@@ -1,0 +1,153 @@
+"""The planar model: the restriction of (7.137) to one plane gives the spatial model's answer,
+and its stability label still sees the out-of-plane modes (lateral-torsional buckling)."""
+
+import numpy as np
+import pytest
+from conftest import clamped_clamped, pinned_pinned
+
+import rodopt
+from rodopt.planar import planar_setup, solve_planar
+from rodopt.planar.spatial import hessian_blocks
+from rodopt.scene import build_scene
+from rodopt.stability import stability_of
+from rodopt.stability.reduced import node_weights, reduced_from_blocks, reduced_hessian
+from rodopt.variational.solve import problem_for, solve_variational
+
+
+def cantilever(P=3.0, K=(1.0, 1.0, 1.0), elements=60, uhat=(0.0, 0.0, 0.0), **extra):
+    return {"rod": {"length": 1.0, "stiffness": list(K), "intrinsic_strains": list(uhat)},
+            "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {"force": [P, 0, 0]}},
+            "discretisation": {"elements": elements}, **extra}
+
+
+def spatial(scene):
+    """The spatial model's answer, finished by Newton on its first-order conditions so that it
+    is exact to rounding (Ipopt's tol leaves ~1e-10)."""
+    from rodopt.continuation.kkt import KKTSystem, newton, setup_of
+    from rodopt.variational.solve import result_at
+
+    result = solve_variational(scene)
+    assert result.converged, result.message
+    setup = setup_of(scene, result)
+    nr = newton(KKTSystem.of(setup.problem), result.x, result.lam_g, result.p, tol=1e-14, gauges=result.gauges)
+    F, _ = KKTSystem.of(setup.problem).residual(nr.x, nr.lam, result.p)
+    assert np.max(np.abs(F)) < 1e-12, np.max(np.abs(F))  # rounding: the last Newton steps change nothing
+    return result_at(scene, setup, nr.x, nr.lam, status="reference", converged=True, iterations=0, seconds=0.0)
+
+
+PLANAR_SCENES = {
+    "cantilever alpha = 3": cantilever(3.0),
+    "tapered anisotropic cantilever": {**cantilever(2.0, elements=50),
+                                        "rod": {"length": 1.0, "stiffness": {"s": [0, 1], "values": [[3.0, 2.0, 1.0],
+                                                                                                  [1.0, 0.5, 0.7]]}}},
+    "intrinsically curved cantilever": cantilever(-1.5, uhat=(0.0, 2.0, 0.0)),
+    "clamped elastica": clamped_clamped(0.7, elements=60),
+    "pinned elastica": pinned_pinned(0.8, elements=60),
+}
+
+
+@pytest.mark.parametrize("name", list(PLANAR_SCENES))
+def test_planar_and_spatial_models_give_the_same_answer_to_1e_12(name):
+    scene = build_scene(PLANAR_SCENES[name])
+    planar = solve_planar(scene)
+    assert planar is not None and planar.converged, planar and planar.message
+    full = spatial(scene)
+    a, b = planar.equilibrium, full.equilibrium
+    L, K0 = scene.rod.length, 3.0
+    assert np.max(np.abs(a.r - b.r)) < 1e-12 * L
+    assert np.max(np.abs(a.directors[..., 2] - b.directors[..., 2])) < 1e-12  # d3, whatever the spin gauge
+    assert np.max(np.abs(a.moment_fixed - b.moment_fixed)) < 1e-12 * K0 / L
+    assert np.max(np.abs(a.force - b.force)) < 1e-12 * max(1.0, np.linalg.norm(b.force))
+    assert abs(a.energy - b.energy) < 1e-12 * max(1.0, b.energy)
+    if scene.ends.start.clamped:  # frames are gauge-free: the same to rounding
+        assert np.max(np.abs(a.q - b.q)) < 1e-12
+    # the embedding is a critical point of the spatial discretisation: its KKT residual vanishes
+    from rodopt.continuation.kkt import KKTSystem
+
+    problem, _ = problem_for(planar.layout)
+    F, _ = KKTSystem.of(problem).residual(planar.x, planar.lam_g, planar.p)
+    assert np.max(np.abs(F)) < 1e-11 * K0
+
+
+def test_planar_results_say_so_and_the_model_can_be_chosen():
+    scene = build_scene(cantilever(3.0, elements=40))
+    result = rodopt.solve(scene)
+    d = result.to_dict()["variational"]
+    assert d["model"] == "planar" and d["planar"]["plane"]["normal"] == [0.0, 1.0, 0.0]
+    assert d["planar"]["plane"]["bending_axis"] == "d2"
+    forced = rodopt.solve(scene.replace("solver.model", "spatial")).to_dict()["variational"]
+    assert forced["model"] == "spatial"
+    assert np.allclose(forced["end_position"], d["end_position"], atol=1e-9)
+    twisted = rodopt.load_scene("configs/twisted-clamped.yaml")
+    plane, why, *_ = planar_setup(twisted)
+    assert plane is None and "twist" in why
+    assert rodopt.solve(twisted.with_elements(30)).to_dict()["variational"]["model"] == "spatial"
+    with pytest.raises(rodopt.SceneError) as e:
+        rodopt.solve(twisted.replace("solver.model", "planar"))
+    assert e.value.path == "solver.model" and "not planar" in e.value.message
+    out_of_plane = build_scene({**cantilever(3.0, elements=20), "ends": {
+        "start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {"force": [3.0, 1.0, 0]}}})
+    assert planar_setup(out_of_plane)[0] is None
+
+
+def test_the_numpy_second_variation_is_casadis():
+    """The spatial Hessian the planar label is computed on (rodopt.planar.spatial, numpy) is
+    the one CasADi differentiates from the element energy, at the planar solution."""
+    for mapping in (PLANAR_SCENES["tapered anisotropic cantilever"], PLANAR_SCENES["clamped elastica"]):
+        scene = build_scene(mapping)
+        r = solve_planar(scene)
+        problem, _ = problem_for(r.layout)
+        A = reduced_hessian(problem, r.x, r.p, r.lam_g)
+        D, U, Jc = hessian_blocks(r)
+        h = np.asarray(r.p[problem.params.offsets["h"]])
+        B = reduced_from_blocks(D, U, Jc, r.equilibrium.q[r.layout.free_nodes], node_weights(h)[r.layout.free_nodes])
+        assert abs(A.A - B.A).max() < 1e-13 * abs(A.A).max()
+        assert A.C.shape == B.C.shape and np.max(np.abs(A.C - B.C), initial=0.0) < 1e-14
+
+
+def _lowest(P, N, K2):
+    r = solve_planar(build_scene(cantilever(P, K=(1.0, K2, 1.0), elements=N)))
+    assert r.converged, r.message
+    return min(stability_of(r).smallest_eigenvalues)
+
+
+def test_a_strip_loaded_in_its_stiff_plane_buckles_sideways_at_prandtls_load():
+    """A cantilever strip (weak bending B = K1 = 1, torsion C = K3 = 1, stiff K2 = 10^4) with a
+    tip load P in its stiff plane: the planar model solves the in-plane bending, and the label
+    on the 3-D second variation finds lateral-torsional buckling at Prandtl's (Michell's) load
+    P_cr = 4.0126 sqrt(B C)/L^2 (small in-plane deflection; the finite K2 raises it by the
+    factor 1/(1 - B/K2)^(1/2) (1 - C/K2)^(1/2) to first order). Located by bisection of the
+    lowest eigenvalue at N = 20, 40, Richardson-extrapolated (order 2)."""
+    from scipy.optimize import brentq
+
+    K2 = 1e4
+    found = [brentq(lambda P: _lowest(P, N, K2), 3.5, 4.5, xtol=1e-9) for N in (20, 40)]
+    extrapolated = (4 * found[1] - found[0]) / 3
+    exact = 4.0126 / np.sqrt((1 - 1 / K2) * (1 - 1 / K2))
+    assert extrapolated == pytest.approx(exact, rel=2e-4)
+    assert found[0] > found[1] > extrapolated  # the discrete load converges from above, as h^2
+    below = rodopt.solve(build_scene(cantilever(0.9 * 4.0126, K=(1.0, K2, 1.0), elements=30)))
+    above = rodopt.solve(build_scene(cantilever(1.1 * 4.0126, K=(1.0, K2, 1.0), elements=30)))
+    assert below.variational.model == above.variational.model == "planar"
+    assert below.variational.stability.stable
+    st = above.variational.stability
+    assert not st.stable and st.negative_eigenvalues == 1
+    mode = st.vectors[:, 0].reshape(-1, 3)  # theta~ per free node: the mode twists and bends sideways
+    assert np.max(np.abs(mode[:, 0])) > 0.1 and np.max(np.abs(mode[:, 2])) > 0.1 and np.max(np.abs(mode[:, 1])) < 1e-8
+    # the spatial model's label agrees
+    spatial_label = stability_of(solve_variational(build_scene(cantilever(1.1 * 4.0126, K=(1.0, K2, 1.0), elements=30))))
+    assert spatial_label.negative_eigenvalues == 1
+
+
+def test_the_minimiser_walks_away_from_an_s_shaped_start_and_newton_stays_on_it():
+    """As Ipopt and solver.method newton do in the spatial model (test_stability): from the
+    S-shaped second mode the planar minimiser (inertia correction) lands on the first mode,
+    Newton on the S, which the 3-D label counts twice unstable (in its plane and out of it)."""
+    first = rodopt.solve(build_scene(clamped_clamped(0.5, elements=60, initial_guess={"mode": 2})))
+    second = rodopt.solve(build_scene(clamped_clamped(0.5, elements=60, initial_guess={"mode": 2},
+                                                      solver={"method": "newton"})))
+    assert first.variational.model == second.variational.model == "planar"
+    assert first.variational.stability.stable and first.variational.planar["inertia_corrections"] > 0
+    e2 = second.equilibrium
+    assert abs(e2.r[len(e2.s) // 2, 0]) < 1e-9  # antisymmetric S
+    assert second.variational.stability.negative_eigenvalues == 2
