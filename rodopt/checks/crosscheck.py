@@ -70,7 +70,12 @@ def cross_check(scene: Scene, variational_result) -> tuple[object, dict]:
         reason = "the variational solve did not converge: nothing to cross-check"
         return {"status": "not run", "message": reason}, {"agreement": {"verdict": comparison.NOT_RUN, "reason": reason}}
     try:
-        ham = solve_hamiltonian(scene, v)
+        if getattr(variational_result, "model", "spatial") == "planar":
+            from ..planar.shooting import solve_planar_hamiltonian
+
+            ham = solve_planar_hamiltonian(scene, variational_result)
+        else:
+            ham = solve_hamiltonian(scene, v)
     except RuntimeError as e:  # CasADi could not even set the problem up
         msg = f"shooting failed: {str(e).splitlines()[0]}"
         log.warning(msg)

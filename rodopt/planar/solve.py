@@ -83,6 +83,7 @@ def solve_planar(scene: Scene, setup=None, *, minimise: bool | None = None) -> v
                    "Planar_Newton_Failed", converged=out.converged, iterations=out.iterations, seconds=solve_seconds,
                    message="converged" if out.converged else f"not converged: planar Newton: {out.message}",
                    total_seconds=time.perf_counter() - t0)
+    result.plane = plane
     result.planar = {"plane": plane.to_dict(), "newton_residual": out.residual, "inertia_corrections": out.corrections,
                      "residual_history": out.history}
     return result
