@@ -151,3 +151,25 @@ def test_the_minimiser_walks_away_from_an_s_shaped_start_and_newton_stays_on_it(
     e2 = second.equilibrium
     assert abs(e2.r[len(e2.s) // 2, 0]) < 1e-9  # antisymmetric S
     assert second.variational.stability.negative_eigenvalues == 2
+
+
+@pytest.mark.parametrize("name", ["tapered anisotropic cantilever", "clamped elastica", "pinned elastica"])
+def test_the_planar_shooting_meets_the_spatial_shooting(name):
+    """Two integrations of the continuous equations from the same start, four states against
+    fourteen: the same solution to the integrators' accuracy; and the planar cross-check of
+    the default path agrees with the variational answer."""
+    from rodopt.hamiltonian import solve_hamiltonian
+    from rodopt.planar.shooting import solve_planar_hamiltonian
+
+    scene = build_scene(PLANAR_SCENES[name])
+    v = solve_planar(scene)
+    a = solve_planar_hamiltonian(scene, v)
+    b = solve_hamiltonian(scene, v.equilibrium)
+    assert a.converged and b.converged and a.iterations <= 4
+    ea, eb = a.equilibrium, b.equilibrium
+    assert np.max(np.abs(ea.r - eb.r)) < 1e-10
+    assert np.max(np.abs(ea.moment_fixed - eb.moment_fixed)) < 1e-9
+    assert np.max(np.abs(ea.force - eb.force)) < 1e-9 and abs(ea.energy - eb.energy) < 1e-9
+    result = rodopt.solve(scene)
+    assert result.sections["cross_check"] == "agree"
+    assert result.to_dict()["hamiltonian"]["model"] == "planar"
