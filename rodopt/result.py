@@ -49,13 +49,29 @@ class Result:
     def equilibrium(self):
         return self.variational.equilibrium
 
+    @property
+    def summary(self) -> dict | None:
+        """The engineering summary (rodopt.summary) of a converged result; None otherwise
+        (a last iterate is not an equilibrium to summarise)."""
+        if not self.converged:
+            return None
+        if "_summary" not in self.__dict__:
+            from .summary import engineering_summary
+
+            self.__dict__["_summary"] = engineering_summary(self.scene, self.equilibrium)
+        return self.__dict__["_summary"]
+
     def to_dict(self) -> dict:
         from . import __version__
+
+        from .summary.rod import rod_properties
 
         out = {
             "status": self.status,
             "scene": self.scene.name,
             "rodopt_version": __version__,
+            **({"summary": self.summary} if self.summary is not None else {}),
+            "rod": rod_properties(self.scene.rod),
             "variational": self.variational.to_dict(),
         }
         for key, section in self.sections.items():

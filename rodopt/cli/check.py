@@ -27,9 +27,48 @@ def describe(scene) -> list[str]:
         + (f", chord r(L) - r(0) in {chord} (multiplier: the force)" if chord else "")
         + (f"; dead load potential in {''.join(loads)}" if loads else ""),
     ]
+    lines += section_lines(scene)
     for note in sup.notes:
         lines.append(f"  symmetry: {note}")
+    lines += rotation_lines(scene)
     return lines
+
+
+def section_lines(scene) -> list[str]:
+    """The section, the material and the stiffness they give (nothing when K is given)."""
+    rod = scene.rod
+    if rod.section is None:
+        return []
+    g = lambda x: f"{x:.6g}"  # noqa: E731
+    sec, mat = rod.section.at_stations(), rod.material.material()
+    dims = ", ".join(f"{k} {_range(v)}" for k, v in sec.dimensions.items())
+    lines = [f"  section: {sec.shape}, {dims}" + (" (tapered)" if rod.section.tapered else ""),
+             f"    area {_range(sec.area)}, I1 {_range(sec.I1)}, I2 {_range(sec.I2)}, J {_range(sec.J)} "
+             f"(I1 about d1, I2 about d2)",
+             f"  material: E {g(mat.youngs_modulus)}, G {g(mat.shear_modulus)}, nu {g(mat.poissons_ratio)}"]
+    K = rod.stiffness
+    if K.constant is not None:
+        lines.append(f"  stiffness K = [E I1, E I2, G J] = [{', '.join(g(k) for k in K.constant)}]")
+    else:
+        lines.append(f"  stiffness K = [E I1, E I2, G J]: a table of {len(K.s)} points in s, within "
+                     f"{rod._taper_error:.1e} (relative) of the taper's exact stiffness between them")
+    return lines
+
+
+def _range(v) -> str:
+    import numpy as np
+
+    a = np.atleast_1d(np.asarray(v, float))
+    return f"{a.min():.6g}" if np.ptp(a) == 0 else f"{a[0]:.6g} .. {a[-1]:.6g}"
+
+
+def rotation_lines(scene) -> list[str]:
+    """Every clamp's rotation in radians, degrees and turns, and the notes on large angles."""
+    from ..scene.angles import angle_notes, describe_rotation
+
+    lines = [f"  ends.{name}.rotation: {describe_rotation(end.rotation)}"
+             for name, end in (("start", scene.ends.start), ("end", scene.ends.end)) if end.rotation is not None]
+    return lines + [f"  note: {n}" for n in angle_notes(scene)]
 
 
 def handle(args) -> int:

@@ -74,8 +74,10 @@ def summary(result, out) -> list[str]:
         if v.converged
         else f"{result.scene.name}: NOT CONVERGED: {v.message}"
     )
-    lines = [
-        head,
+    from ..scene.angles import angle_notes
+    from .engineering import engineering_lines
+
+    lines = [head, *(f"  note: {n}" for n in angle_notes(result.scene)), *engineering_lines(result.summary),
         f"  {v.elements} elements; build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s",
         f"  force n = {fmt(e.force)}   start moment m(0) = {fmt(e.start_moment)}",
         f"  end position r(L) = {fmt(e.end_position)}   elastic energy = {e.energy:.10g}",

@@ -1,7 +1,8 @@
 """A scalar of the scene as the continuation parameter: its key path, its value, p(value).
 
 Any number of the scene can be followed by its key path ('ends.end.position[2]',
-'ends.end.rotation.angle', 'rod.stiffness[2]', 'ends.end.force[0]'). A value is applied by
+'ends.end.rotation.angle', 'ends.end.rotation.angle_deg', 'rod.stiffness[2]',
+'rod.section.thickness', 'ends.end.force[0]'), in the unit the scene gives it. A value is applied by
 revalidating the scene (scene.replace), so a sweep can never leave what the schema accepts;
 the NLP keeps its layout (built once), only its parameter vector p changes, with the gauges
 chosen once on a reference shape so that p is a smooth function of the value.
@@ -29,10 +30,26 @@ def parameter_value(scene: Scene, path: str, *, key: str = "sweep.param") -> flo
     try:
         value = get_path(scene.raw, path)
     except SceneError:
-        raise SceneError(key, f"{path!r} is not a key of the scene (write it in the scene explicitly to sweep it)") from None
+        raise SceneError(key, f"{path!r} is not a key of the scene ({_given_as(scene, path)})") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise SceneError(key, f"{path!r} holds {value!r}, not a number")
     return float(value)
+
+
+def _given_as(scene: Scene, path: str) -> str:
+    """Where a rotation's angle was given in another unit, say which key to sweep instead."""
+    from ..scene.schema import ANGLE_KEYS
+
+    head, _, last = path.rpartition(".")
+    if last in ANGLE_KEYS and head:
+        try:
+            rotation = get_path(scene.raw, head)
+        except SceneError:
+            rotation = None
+        given = [k for k in ANGLE_KEYS if isinstance(rotation, dict) and k in rotation]
+        if given:
+            return f"the scene gives this rotation as {given[0]}: sweep {head}.{given[0]}"
+    return "write it in the scene explicitly to sweep it"
 
 
 @dataclass

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..scene.paths import unit_of
 from .point import AXES, VECTORS
 
 _SPEC = re.compile(r"^(?P<name>[a-z_]+)(\[(?P<i>[0-2])\])?$")
@@ -79,7 +80,8 @@ def diagram(rows: list[dict], bifurcations: list[dict], param: str, path: Path, 
     ax.set_title(f"{column} against {param}: stable solid, unstable dashed")
     bx.axhline(0.0, color="0.6", lw=0.8)
     bx.set_ylabel("lowest eigenvalue")
-    bx.set_xlabel(param)
+    unit = unit_of(param)
+    bx.set_xlabel(f"{param} [{unit}]" if unit else param)
     for a in (ax, bx):
         a.grid(alpha=0.3)
     fig.tight_layout()

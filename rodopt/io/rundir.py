@@ -81,10 +81,14 @@ def write_arrays(path: Path, arrays: dict) -> None:
 
 
 def write_result(stage: Path, result) -> None:
-    """result.json and the node arrays (solution.npz, or last_iterate.npz when it failed)."""
+    """result.json and the node arrays (solution.npz and along.csv, or last_iterate.npz and
+    last_iterate_along.csv when it failed)."""
+    from .along import write_along
+
     write_json(stage / RESULT, result.to_dict())
     arrays = result.equilibrium.arrays()
     write_arrays(stage / (SOLUTION if result.converged else LAST_ITERATE), arrays)
+    write_along(stage, result)
 
 
 def read_result(directory: str | os.PathLike) -> dict:

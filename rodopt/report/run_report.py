@@ -7,7 +7,7 @@ import logging
 
 import numpy as np
 
-from . import plots, stability_section
+from . import plots, stability_section, summary_section
 from .data import Run, along_s
 from .document import Document, fmt
 
@@ -126,6 +126,9 @@ def build(run: Run, *, figures: bool = True) -> Document:
     c = res.get("comparison", {}) or {}
     doc = Document(f"rodopt report: {run.name}")
     doc.banner(*verdict(run))
+    summary_section.add(doc, res)
+    if figures:
+        _pictures(doc, run)
     doc.heading("Results side by side")
     doc.table(["quantity", "variational", "hamiltonian", "|difference|"], _vector_rows(v, h))
     if "max_position_difference" in c:
@@ -155,7 +158,6 @@ def build(run: Run, *, figures: bool = True) -> Document:
     _checks(doc, c)
     if figures:
         _figures(doc, run)
-        _pictures(doc, run)
     _study(doc, run)
     doc.heading("Scene")
     for note in v.get("notes", []):

@@ -10,7 +10,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from .consistency import check_scene
-from .errors import SceneError, key_path
+from .errors import BelowKey, SceneError, key_path
 from .schema import Scene
 
 
@@ -96,6 +96,9 @@ def build_scene(mapping: Any, *, name: str | None = None) -> Scene:
         # An unknown key usually explains a missing one (a misspelling): report it first.
         err = next((x for x in errors if x["type"] == "extra_forbidden"), errors[0])
         loc = _trim(tuple(err["loc"]), data)
+        cause = (err.get("ctx") or {}).get("error")
+        if isinstance(cause, BelowKey):
+            raise SceneError(key_path(loc + cause.key), cause.message) from None
         raise SceneError(key_path(loc), _message(err, loc)) from None
     check_scene(scene)
     scene._raw = data

@@ -35,3 +35,13 @@ def key_path(loc) -> str:
         else:  # odd keys (spaces, newlines, empty) shown quoted so the message stays one line
             out += f"[{str(part)!r}]"
     return out
+
+
+class BelowKey(ValueError):
+    """Raised inside a validator about a key below the one it validates: pydantic reports the
+    validated model's location, and the scene builder appends ``key`` (a tuple of parts)."""
+
+    def __init__(self, key: tuple, message: str):
+        self.key = tuple(key)
+        self.message = message
+        super().__init__(message)

@@ -62,3 +62,15 @@ def replace_path(scene, path: str, value: Any):
     from .build import build_scene
 
     return build_scene(set_path(scene.raw, path, value))
+
+
+_UNITS = {"angle": "rad", "angle_deg": "deg", "turns": "turns"}
+
+
+def unit_of(path: str) -> str | None:
+    """The unit a key path's number is in, where the key says it (angles); None otherwise."""
+    try:
+        last = parse_path(path)[-1]
+    except SceneError:
+        return None
+    return _UNITS.get(last) if isinstance(last, str) else None

@@ -6,6 +6,7 @@ validate. Numbers must be finite; booleans and strings are never taken for numbe
 
 from __future__ import annotations
 
+import difflib
 import math
 from typing import Annotated, Any, Literal
 
@@ -13,6 +14,8 @@ import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, StrictBool, field_validator, model_validator
 
 from ..geometry import quaternion as quat
+from .errors import BelowKey
+from .section import MaterialSpec, SectionSpec, derived_stiffness, sample_table
 
 
 def _describe(v: Any) -> str:
@@ -84,15 +87,7 @@ class Table(Frozen):
 
     def sample(self, s: np.ndarray) -> np.ndarray:
         """Values at s, shape (len(s), 3); at a jump the value on the right."""
-        table_s = np.asarray(self.s)
-        vals = np.asarray(self.values)
-        out = np.empty((len(s), 3))
-        idx = np.clip(np.searchsorted(table_s, s, side="right") - 1, 0, len(table_s) - 2)
-        s0, s1 = table_s[idx], table_s[idx + 1]
-        span = np.where(s1 > s0, s1 - s0, 1.0)
-        t = np.clip((s - s0) / span, 0.0, 1.0)[:, None]
-        out[:] = (1 - t) * vals[idx] + t * vals[idx + 1]
-        return out
+        return sample_table(self.s, self.values, s)
 
 
 def _constant_or_table(v: Any):
@@ -159,8 +154,31 @@ MaterialField = Annotated[Field3, BeforeValidator(_constant_or_table)]
 
 class Rod(Frozen):
     length: Real = Field(gt=0)
-    stiffness: MaterialField
+    stiffness: MaterialField | None = None  # given, or derived from section + material
     intrinsic_strains: MaterialField = Field(default_factory=lambda: Field3(constant=(0.0, 0.0, 0.0)))
+    section: SectionSpec | None = None
+    material: MaterialSpec | None = None
+    _taper_error: float = PrivateAttr(default=0.0)  # of a stiffness table derived from a tapered section
+
+    @model_validator(mode="after")
+    def _stiffness_from_section(self):
+        """Exactly one of ``stiffness`` or ``section`` + ``material``; the latter give K =
+        (E I1, E I2, G J), which is what the rest of rodopt reads."""
+        if self.stiffness is not None:
+            if self.section is not None or self.material is not None:
+                extra = "section" if self.section is not None else "material"
+                raise BelowKey((extra,), "give either stiffness or section + material, not both")
+            return self
+        if self.section is None and self.material is None:
+            raise BelowKey(("stiffness",), "required: give stiffness: [K1, K2, K3], or section: and material:")
+        if self.material is None:
+            raise BelowKey(("material",), "required with section: {youngs_modulus, shear_modulus or poissons_ratio}")
+        if self.section is None:
+            raise BelowKey(("section",), "required with material: {shape, and its dimensions}")
+        derived, error = derived_stiffness(self.section, self.material, self.length)
+        object.__setattr__(self, "stiffness", Field3(**derived))
+        self._taper_error = error
+        return self
 
     @property
     def isotropic(self) -> bool:
@@ -179,47 +197,105 @@ MAX_ANGLE = 1e4
 MAX_ELEMENTS = 5_000_000
 
 
+# The keys that give a rotation's angle, with their unit's size in radians.
+ANGLE_KEYS = {"angle": 1.0, "angle_deg": math.pi / 180, "turns": 2 * math.pi}
+_UNIT_WORDS = {"angle": "radians", "angle_deg": "degrees", "turns": "turns"}
+_FORMS = "'identity', {axis, angle}, {axis, angle_deg}, {axis, turns} or {quaternion}"
+
+
+def _angle_value(key: str, v: Any) -> float:
+    """The number under angle, angle_deg or turns; a string gets a message naming the unit."""
+    try:
+        return _real(v)
+    except ValueError as e:
+        if isinstance(v, str):
+            import re
+
+            m = re.match(r"\s*([-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*(\S*)", v)
+            n, word = (m.group(1), m.group(4).lower()) if m else (None, "")
+            said = next((k for k, words in (("angle_deg", ("d", "°")), ("turns", ("t",)), ("angle", ("r",)))
+                         if word.startswith(words)), None) if n else None
+            if said and said != key:
+                hint = f"for {_UNIT_WORDS[said]} write {said}: {n} instead of {key}"
+            elif said:
+                hint = f"write the number alone: {key}: {n}"
+            else:
+                hint = "write a number" + (" (for degrees use angle_deg, for turns turns)" if key == "angle" else "")
+            raise BelowKey((key,), f"expected a number in {_UNIT_WORDS[key]}, got {_describe(v)}; {hint}") from None
+        raise BelowKey((key,), str(e)) from None
+
+
 def _rotation(v: Any):
     if v is None:
         return None
     if isinstance(v, str):
         if v.strip().lower() == "identity":
             return {"kind": "identity", "quaternion": quat.IDENTITY.tolist(), "rotation_vector": [0.0, 0.0, 0.0]}
-        raise ValueError(f"expected 'identity', {{axis, angle}} or {{quaternion}}, got {_describe(v)}")
+        raise ValueError(f"expected {_FORMS}, got {_describe(v)}")
     if not isinstance(v, dict):
-        raise ValueError(f"expected 'identity', {{axis, angle}} or {{quaternion}}, got {_describe(v)}")
+        raise ValueError(f"expected {_FORMS}, got {_describe(v)}")
     keys = set(v)
-    if keys == {"axis", "angle"}:
-        axis = np.array(_vector(3)(v["axis"]))
-        angle = _real(v["angle"])
-        if np.linalg.norm(axis) == 0:
-            raise ValueError("axis: must not be the zero vector")
-        if abs(angle) > MAX_ANGLE:
-            raise ValueError(f"angle: {angle:g} rad is beyond the {MAX_ANGLE:g} rad (about 1600 turns) rodopt accepts")
-        omega = axis / np.linalg.norm(axis) * angle
-        return {"kind": "axis-angle", "quaternion": quat.from_rotation_vector(omega).tolist(), "rotation_vector": omega.tolist()}
-    if keys == {"quaternion"}:
-        q = np.array(_vector(4)(v["quaternion"]))
+    if {"kind", "quaternion", "rotation_vector"} <= keys:
+        return v  # already validated (a Rotation's own fields)
+    unknown = sorted(keys - {"axis", "quaternion", *ANGLE_KEYS})
+    if unknown:
+        close = difflib.get_close_matches(unknown[0], ["axis", "quaternion", *ANGLE_KEYS], n=1)
+        raise BelowKey((unknown[0],), "unknown key" + (f" (did you mean {close[0]!r}?)" if close else f": expected {_FORMS}"))
+    angles = [k for k in ANGLE_KEYS if k in keys]
+    if len(angles) > 1:
+        raise BelowKey((angles[1],), f"give one of angle (radians), angle_deg or turns, not both {angles[0]} and {angles[1]}")
+    if "quaternion" in keys:
+        if keys != {"quaternion"}:
+            other = sorted(keys - {"quaternion"})[0]
+            raise BelowKey((other,), "does not go with quaternion: give {quaternion} alone, or {axis, angle}")
+        try:
+            q = np.array(_vector(4)(v["quaternion"]))
+        except ValueError as e:
+            raise BelowKey(("quaternion",), str(e)) from None
         scale = np.max(np.abs(q))
         if scale == 0 or np.linalg.norm(q / scale) * scale < 1e-12:
-            raise ValueError("quaternion: must not be zero")
+            raise BelowKey(("quaternion",), "must not be zero")
         q = q / scale
         q = q / np.linalg.norm(q)
         return {"kind": "quaternion", "quaternion": q.tolist(), "rotation_vector": quat.to_rotation_vector(q).tolist()}
-    if {"kind", "quaternion", "rotation_vector"} <= keys:
-        return v
-    unknown = sorted(keys - {"axis", "angle", "quaternion"})
-    if unknown:
-        raise ValueError(f"unknown key {unknown[0]!r}: expected {{axis, angle}} or {{quaternion}}")
-    raise ValueError("expected both 'axis' and 'angle', or 'quaternion' alone")
+    if "axis" not in keys:
+        raise BelowKey(("axis",), f"required beside {angles[0]}" if angles else f"expected {_FORMS}")
+    if not angles:
+        raise BelowKey(("angle",), "required beside axis (radians; or angle_deg, or turns)")
+    key = angles[0]
+    try:
+        axis = np.array(_vector(3)(v["axis"]))
+    except ValueError as e:
+        raise BelowKey(("axis",), str(e)) from None
+    value = _angle_value(key, v[key])
+    angle = value * ANGLE_KEYS[key]
+    if np.linalg.norm(axis) == 0:
+        raise BelowKey(("axis",), "must not be the zero vector")
+    if abs(angle) > MAX_ANGLE:
+        raise BelowKey((key,), f"{value:g} {_UNIT_WORDS[key]} is beyond the {MAX_ANGLE:g} rad (about 1600 turns) rodopt accepts")
+    omega = axis / np.linalg.norm(axis) * angle
+    return {"kind": "axis-angle", "quaternion": quat.from_rotation_vector(omega).tolist(), "rotation_vector": omega.tolist(),
+            "unit": key, "value": value, "axis": (axis / np.linalg.norm(axis)).tolist()}
 
 
 class Rotation(Frozen):
-    """A clamped frame. ``quaternion`` is literal: angle a and a + 2 pi give q and -q."""
+    """A clamped frame. ``quaternion`` is literal: angle a and a + 2 pi give q and -q.
+    ``unit`` is the key the angle was given by (angle, angle_deg or turns), ``value`` the
+    number as given and ``axis`` the unit axis (axis-angle rotations only)."""
 
     kind: Literal["identity", "axis-angle", "quaternion"]
     quaternion: Vec4
     rotation_vector: Vec3
+    unit: Literal["angle", "angle_deg", "turns"] | None = None
+    value: Real | None = None
+    axis: Vec3 | None = None
+
+    @property
+    def angle(self) -> float:
+        """The literal angle in radians (signed about ``axis``; |rotation vector| otherwise)."""
+        if self.value is not None:
+            return self.value * ANGLE_KEYS[self.unit]
+        return float(np.linalg.norm(self.rotation_vector))
 
 
 ClampSpec = Annotated[Rotation | None, BeforeValidator(_rotation)]
