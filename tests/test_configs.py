@@ -86,3 +86,47 @@ def test_config_cantilever_alpha3():
     assert e.end_position[0] == pytest.approx(exact["delta_over_L"], abs=2 / 200**2)
     errors = reference_errors(e, reference_solution(scene))
     assert errors["position"] < 2 / 200**2 and errors["energy"] < 3 * 3 / 200**2
+
+
+def _strip_elastica(P, EI, L):
+    """The planar elastica of a cantilever under a dead tip force P perpendicular to its clamp,
+    solved here: theta' = M/EI, M' = -P cos(theta) (M = P (z(L) - z(s))), y' = sin, z' = cos."""
+    from scipy.integrate import solve_bvp
+
+    s = np.linspace(0, L, 101)
+    sol = solve_bvp(lambda x, y: np.vstack([y[1] / EI, -P * np.cos(y[0]), np.sin(y[0]), np.cos(y[0])]),
+                    lambda a, b: np.array([a[0], b[1], a[2], a[3]]), s,
+                    np.vstack([P * L**2 / (2 * EI) * s / L, P * (L - s), 0 * s, s]), tol=1e-12, max_nodes=100000)
+    assert sol.status == 0
+    theta, M, y, z = sol.sol(L)
+    return {"y": y, "z": z, "theta": theta, "root_moment": sol.sol(0.0)[1]}
+
+
+def test_config_steel_strip():
+    """SI units, a section and a material: the tip load of the strip against the planar
+    elastica solved here, and small-deflection beam theory to its O(alpha^2)."""
+    scene = rodopt.load_scene(CONFIGS / "steel-strip.yaml")
+    E, G, w, t, L, P = 2.0e11, 8.0e10, 0.02, 0.0005, 0.3, 0.1
+    EI = E * w * t**3 / 12
+    assert scene.rod.stiffness.constant[:2] == pytest.approx((EI, E * t * w**3 / 12), rel=1e-15)
+    # Saint-Venant's J (Roark's approximation agrees to 1e-4), not the thin strip's w t^3/3
+    a, b = w / 2, t / 2
+    assert scene.rod.stiffness.constant[2] == pytest.approx(G * a * b**3 * (16 / 3 - 3.36 * b / a), rel=1e-4)
+    s = rodopt.solve(scene.replace("hamiltonian.enabled", False)).summary
+    ref = _strip_elastica(P, EI, L)
+    tol = 2 / scene.discretisation.elements**2  # relative: the mesh's O(h^2)
+    d = s["tip_displacement"]["value"]
+    assert d[0] == 0.0
+    assert d[1] == pytest.approx(ref["y"], rel=tol)
+    assert d[2] == pytest.approx(ref["z"] - L, rel=tol)
+    assert s["tip_rotation"]["angle"] == pytest.approx(ref["theta"], rel=tol)
+    assert s["max_bending_moment"]["value"] == pytest.approx(ref["root_moment"], rel=tol)
+    assert s["stresses"]["max_bending_stress"]["value"] == pytest.approx(ref["root_moment"] * (t / 2) / (w * t**3 / 12), rel=tol)
+    assert s["stresses"]["max_bending_stress"]["s"] == 0.0
+    assert s["reactions"]["start"]["force"] == pytest.approx([0, -P, 0], abs=1e-15)
+    # small-deflection theory: 21.6 mm, 0.108 rad, 36 MPa, each high by O(alpha^2)
+    alpha = P * L**2 / EI
+    for value, beam in ((d[1], P * L**3 / (3 * EI)), (s["tip_rotation"]["angle"], P * L**2 / (2 * EI)),
+                        (s["stresses"]["max_bending_stress"]["value"], P * L * (t / 2) / (w * t**3 / 12))):
+        assert 0 < beam / value - 1 < alpha**2 / 4
+    assert d[1] == pytest.approx(0.021486, abs=1e-6)  # the numbers the scene's comments quote

@@ -213,3 +213,34 @@ def test_no_clamp_means_no_tip_displacement():
     assert "tip_displacement" not in s and "no end is clamped" in s["not_applicable"]["tip_displacement"]
     assert set(s["reactions"]) == {"start", "end"}
     assert np.allclose(s["reactions"]["start"]["moment"], 0)
+
+
+def test_a_closed_twisted_ring_links_once():
+    """Ends at one point with the same clamp frame, literally (q(L) = +q(0)): the ring with one
+    turn of twist. The Gauss linking number of the centre line and its push-off is ±1, and
+    Tw + Wr meets it at second order in the mesh."""
+    defects = []
+    for N in (80, 160):
+        m = {"name": "ring", "rod": {"length": 1.0, "stiffness": [1, 1, 1]},
+             "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
+                      "end": {"position": [0, 0, 0], "rotation": "identity"}},
+             "discretisation": {"elements": N}, "initial_guess": {"mode": 2}}
+        scene, e = solved(m)
+        s = engineering_summary(scene, e)
+        k = s["link_twist_writhe"]
+        assert k["closure"].startswith("closed rod")
+        assert abs(k["link_expected"]) == pytest.approx(1.0, abs=1e-6)
+        assert abs(k["writhe"]) < 1e-4  # a (nearly) planar circle
+        assert "note" not in s["twist_angle"]
+        defects.append(abs(k["defect"]))
+    assert defects[1] < 1e-4 and defects[0] / defects[1] == pytest.approx(4, rel=0.15)
+    # the check can fail: the same frames with the quaternions' sign flipped from mid-length on
+    # (a phase slip, what an under-resolved solve can land on) carry one more literal turn about
+    # the element's rotation axis, whose d3 part (here 1/sqrt(2) of it) spoils the twist
+    import dataclasses
+
+    q = e.q.copy()
+    q[N // 2:] *= -1
+    slipped = engineering_summary(scene, dataclasses.replace(e, q=q))
+    assert "1 phase slip" in slipped["twist_angle"]["note"]
+    assert abs(slipped["link_twist_writhe"]["defect"]) == pytest.approx(2**-0.5, abs=1e-2)

@@ -37,7 +37,7 @@ def link_twist_writhe(scene: Scene, eq: Equilibrium) -> dict:
     if np.linalg.norm(chord) <= ON_AXIS * L:
         if quat.frame_angle(q0, qL) > 1e-9:
             raise DoesNotApply("the ends meet but the clamp frames differ: the ribbon does not close")
-        wr = topology.writhe(points, closed=True)
+        wr = topology.writhe(points[:-1], closed=True)  # r(L) is r(0): one vertex, not a tiny closing edge
         expected = _gauss_link(eq, every)
         closure = "closed rod: r(L) = r(0) with the same clamp frame"
         basis = "the Gauss linking number of the centre line and its push-off along d1"

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..scene.schema import Scene
+from ..variational.resolution import neighbour_rotations
 from .topology import twist
 
 
@@ -34,5 +35,10 @@ def twist_angle(scene: Scene, eq: Equilibrium) -> dict:
     total = 2 * math.pi * twist(eq.q)
     uhat = scene.rod.intrinsic_strains.element_average(np.asarray(eq.s, float))[:, 2]
     natural = float(np.sum(np.diff(eq.s) * uhat))
-    return {"angle": total, "angle_deg": math.degrees(total), "turns": total / (2 * math.pi),
-            "elastic": total - natural}
+    out = {"angle": total, "angle_deg": math.degrees(total), "turns": total / (2 * math.pi), "elastic": total - natural}
+    _, dot = neighbour_rotations(eq.q)
+    slips = int(np.sum(dot <= 0))
+    if slips:
+        out["note"] = (f"{slips} phase slip(s): neighbouring frames more than half a turn apart (q_k.q_k+1 <= 0), "
+                       "so the discrete rod is not resolved there and each slip adds its literal turn")
+    return out

@@ -76,10 +76,9 @@ def polygon(points: np.ndarray, max_edges: int = MAX_EDGES) -> tuple[np.ndarray,
 
 def writhe(points: np.ndarray, *, closed: bool) -> float:
     """Writhe of the polygon through ``points`` ((n, 3)); ``closed``: the last point joins the
-    first (leave it out or repeat it: a repeated first point is dropped)."""
+    first (give each vertex once: a repeated first point would make a closing edge of zero
+    length, whose neighbours' pair is then ill-conditioned)."""
     p = np.asarray(points, float)
-    if closed and np.allclose(p[0], p[-1], rtol=0, atol=1e-14 * np.ptp(p)):
-        p = p[:-1]
     a0 = p if closed else p[:-1]
     a1 = np.roll(p, -1, axis=0) if closed else p[1:]
     m = len(a0)
