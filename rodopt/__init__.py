@@ -10,6 +10,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from . import sections
 from .equilibrium import Equilibrium
 from .run import solve
 from .scene import Scene, SceneError
@@ -22,4 +23,4 @@ def load_scene(source):
     return _load(source)
 
 
-__all__ = ["Equilibrium", "Scene", "SceneError", "load_scene", "solve", "__version__"]
+__all__ = ["Equilibrium", "Scene", "SceneError", "load_scene", "sections", "solve", "__version__"]

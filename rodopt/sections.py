@@ -22,7 +22,6 @@ numbers or numpy arrays (a tapered rod: one value per station) and returns the s
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np

@@ -3,7 +3,6 @@ bends, tapers, and what result.json says about them."""
 
 import json
 
-import numpy as np
 import pytest
 from scipy.integrate import quad
 from test_cli import cli

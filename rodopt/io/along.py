@@ -20,14 +20,11 @@ def along_table(scene, eq) -> tuple[list[str], np.ndarray]:
     """Column names and values (one row per node) of an equilibrium; with a section, the
     stresses of rodopt.summary.stresses as well."""
     from ..summary.errors import DoesNotApply
-    from ..summary.ends import end_forces
+    from ..summary.ends import force_along
     from ..summary.stresses import along as stresses_along
 
     D = eq.directors  # (N+1, 3, 3), columns d1, d2, d3
-    n = eq.extras.get("n_along")
-    if not (isinstance(n, np.ndarray) and n.shape == (len(eq.s), 3)):
-        n = np.tile(end_forces(eq)[0], (len(eq.s), 1))
-    cols = [eq.s[:, None], eq.r, D[:, :, 0], D[:, :, 1], D[:, :, 2], eq.u, eq.m, eq.moment_fixed, n]
+    cols = [eq.s[:, None], eq.r, D[:, :, 0], D[:, :, 1], D[:, :, 2], eq.u, eq.m, eq.moment_fixed, force_along(eq)]
     names = list(COLUMNS)
     try:
         st = stresses_along(scene, eq)

@@ -126,6 +126,11 @@ def build(run: Run, *, figures: bool = True) -> Document:
     c = res.get("comparison", {}) or {}
     doc = Document(f"rodopt report: {run.name}")
     doc.banner(*verdict(run))
+    if run.scene is not None:
+        from ..scene.angles import angle_notes
+
+        for note in angle_notes(run.scene):
+            doc.banner("warn", f"Note: {note}.")
     summary_section.add(doc, res)
     if figures:
         _pictures(doc, run)

@@ -78,6 +78,15 @@ def check_stations(s: tuple[float, ...]) -> None:
         raise ValueError("a value may repeat at most once (a jump)")
 
 
+def _keyed(make) -> None:
+    """Call a rodopt.sections constructor; its 'key: why' ValueError becomes a BelowKey."""
+    try:
+        make()
+    except ValueError as e:
+        key, _, why = str(e).partition(": ")
+        raise BelowKey((key,), why) from None
+
+
 class SectionSpec(_Frozen):
     """A cross-section by its shape and dimensions (lengths in the scene's unit)."""
 
@@ -111,11 +120,7 @@ class SectionSpec(_Frozen):
             for n in tabulated:
                 if len(getattr(self, n)) != len(self.s):
                     raise BelowKey((n,), f"expected {len(self.s)} values (one per s), got {len(getattr(self, n))}")
-        try:
-            self.at_stations()
-        except ValueError as e:
-            key, _, why = str(e).partition(": ")
-            raise BelowKey((key,), why) from None
+        _keyed(self.at_stations)
         return self
 
     @property
@@ -154,11 +159,7 @@ class MaterialSpec(_Frozen):
             raise ValueError("give shear_modulus or poissons_ratio beside youngs_modulus")
         if self.shear_modulus is not None and self.poissons_ratio is not None:
             raise BelowKey(("poissons_ratio",), "give shear_modulus or poissons_ratio, not both")
-        try:
-            self.material()
-        except ValueError as e:
-            key, _, why = str(e).partition(": ")
-            raise BelowKey((key,), why) from None
+        _keyed(self.material)
         return self
 
     def material(self) -> sections.Material:

@@ -79,13 +79,19 @@ def tip_rotation(scene: Scene, eq: Equilibrium) -> dict:
     return {"angle": angle, "angle_deg": math.degrees(angle), "axis": axis, "tip": tip, "reference": wording}
 
 
-def end_forces(eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
-    """n(0) and n(L): the rows of ``n_along`` where the solution carries n(s) (loads along
-    the rod), else the constant force."""
+def force_along(eq: Equilibrium) -> np.ndarray:
+    """n(s) at the nodes, (len(s), 3): ``n_along`` where the solution carries it (loads along
+    the rod, a shooting trajectory), else the constant force."""
     n = eq.extras.get("n_along")
     if isinstance(n, np.ndarray) and n.shape == (len(eq.s), 3):
-        return n[0], n[-1]
-    return np.asarray(eq.force, float), np.asarray(eq.force, float)
+        return n
+    return np.tile(np.asarray(eq.force, float), (len(eq.s), 1))
+
+
+def end_forces(eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
+    """n(0) and n(L)."""
+    n = force_along(eq)
+    return n[0], n[-1]
 
 
 def reactions(scene: Scene, eq: Equilibrium) -> dict:

@@ -9,7 +9,7 @@ import numpy as np
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Scene
-from .ends import end_forces
+from .ends import force_along
 from .errors import DoesNotApply
 
 
@@ -19,10 +19,7 @@ def along(scene: Scene, eq: Equilibrium) -> dict[str, np.ndarray]:
     section = scene.rod.section
     if section is None:
         raise DoesNotApply("the scene gives stiffnesses, not a section (rod.section and rod.material)")
-    n0, nL = end_forces(eq)
-    n = eq.extras.get("n_along", None)
-    n = n if isinstance(n, np.ndarray) and n.shape == (len(eq.s), 3) else np.tile(n0, (len(eq.s), 1))
-    tension = np.einsum("ki,ki->k", n, quat.d3(eq.q / np.linalg.norm(eq.q, axis=1, keepdims=True)))
+    tension = np.einsum("ki,ki->k", force_along(eq), quat.d3(eq.q / np.linalg.norm(eq.q, axis=1, keepdims=True)))
     eps = 1e-12 * scene.rod.length
     out = None
     for s in (eq.s, np.maximum(eq.s - eps, 0.0)):  # right and left limits
