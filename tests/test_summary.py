@@ -139,19 +139,36 @@ def test_reactions_balance_the_rod_held_at_both_ends():
 
 
 def test_unstressed_shape_is_the_natural_helix():
+    """The unstressed shape in closed form (constant û) and by integration (the same û as a
+    table) agree with each other and with the helix; an unloaded rod barely leaves it."""
     scene, e = solved(natural_helix(elements=80))
     uhat = np.array(scene.rod.intrinsic_strains.constant)
     L = scene.rod.length
-    r, q = unstressed_tip(scene, np.zeros(3), quat.IDENTITY)
+    as_table = natural_helix(elements=80)
+    as_table["rod"]["intrinsic_strains"] = {"s": [0.0, L], "values": [list(uhat), list(uhat)]}
+    table_scene = rodopt.load_scene(as_table)
     exact = helix_frames(np.array([L]), uhat)
-    assert np.allclose(r, exact["r"][0], atol=1e-10)
-    assert np.allclose(quat.directors(q), exact["R"][0], atol=1e-10)
-    # the unloaded rod barely moves from it: only the mesh's O(h^2)
+    for sc in (scene, table_scene):
+        r, q = unstressed_tip(sc, np.zeros(3), quat.IDENTITY)
+        assert np.allclose(r, exact["r"][0], atol=1e-10)
+        assert np.allclose(quat.directors(q), exact["R"][0], atol=1e-10)
+        # placed at a clamped end instead, back to s = 0
+        back, q0 = unstressed_tip(sc, exact["r"][0], quat.from_matrix(exact["R"][0]), backwards=True)
+        assert np.allclose(back, 0, atol=1e-10) and quat.frame_angle(q0, quat.IDENTITY) < 1e-10
     h = L / 80
     assert engineering_summary(scene, e)["tip_displacement"]["magnitude"] < L * (h * np.linalg.norm(uhat)) ** 2
-    # placed at a clamped end instead, integrated back to s = 0
-    back, _ = unstressed_tip(scene, exact["r"][0], quat.from_matrix(exact["R"][0]), backwards=True)
-    assert np.allclose(back, 0, atol=1e-10)
+
+
+def test_an_unloaded_rod_with_varying_intrinsic_strains_stays_unstressed():
+    """û varying along s (the integrated path): the solved unloaded rod is the unstressed shape,
+    so its tip displacement is the mesh's error, falling at second order."""
+    tips = []
+    for N in (40, 80):
+        m = natural_helix(elements=N)
+        m["rod"]["intrinsic_strains"] = {"s": [0.0, 1.5, 3.0], "values": [[2.0, 0.0, 1.5], [0.5, 1.0, 0.0], [1.0, -1.0, 2.0]]}
+        scene, e = solved(m)
+        tips.append(engineering_summary(scene, e)["tip_displacement"]["magnitude"])
+    assert tips[1] < 1e-3 and tips[0] / tips[1] == pytest.approx(4, rel=0.15)
 
 
 def test_link_twist_writhe_of_a_buckled_twisted_rod():

@@ -16,14 +16,27 @@ from .errors import DoesNotApply
 
 
 def unstressed_tip(scene: Scene, r0: np.ndarray, q0: np.ndarray, *, backwards: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Position and (literal) frame at the far end of the unstressed rod, r' = d3(q),
-    q' = ½ Σ û_i B_i q (7.134 with u = û), placed at s = 0 with (r0, q0), or at s = L and
-    integrated back to s = 0 with ``backwards``."""
+    """Position and frame at the far end of the unstressed rod, r' = d3(q), q' = ½ Σ û_i B_i q
+    (7.134 with u = û), placed at s = 0 with (r0, q0), or at s = L and integrated back to
+    s = 0 with ``backwards``: in closed form for constant û, by DOP853 between the breakpoints
+    of a table."""
     rod = scene.rod
     L = rod.length
     uh = rod.intrinsic_strains
-    if uh.constant is not None and not np.any(uh.constant):
-        return r0 + (-L if backwards else L) * quat.d3(q0), np.array(q0, float)
+    if uh.constant is not None:
+        # constant û: the frame turns at the constant body rate, R(s) = R(0) exp(s [û]x) (a helix)
+        from scipy.linalg import expm
+
+        from ..references import helix_frames
+
+        W = np.array([[0, -uh.constant[2], uh.constant[1]], [uh.constant[2], 0, -uh.constant[0]],
+                      [-uh.constant[1], uh.constant[0], 0]])
+        R_clamp = quat.directors(np.asarray(q0, float))
+        R_start = R_clamp @ expm(-L * W) if backwards else R_clamp
+        tip = helix_frames(np.array([L]), np.asarray(uh.constant, float), quat.from_matrix(R_start))
+        if backwards:
+            return r0 - tip["r"][0], quat.from_matrix(R_start)
+        return r0 + tip["r"][0], quat.from_matrix(tip["R"][0])
 
     def rhs(s, y):
         q = y[3:]
