@@ -297,8 +297,8 @@ def test_run_where_no_backend_works_completes_with_one_line(tmp_path):
     result = json.loads((out / "result.json").read_text())
     assert result["status"] == "converged" and result["pictures"] == []
     assert result["render"]["status"] == "unavailable"
-    assert sorted(p.name for p in out.iterdir()) == ["hamiltonian.npz", "report.html", "report.md", "result.json", "rod.vtp",
-                                                     "solution.npz"]
+    assert sorted(p.name for p in out.iterdir()) == ["along.csv", "hamiltonian.npz", "report.html", "report.md", "result.json",
+                                                     "rod.vtp", "solution.npz"]
 
 
 def test_render_command_on_a_run_and_on_a_bare_npz(tmp_path, backend):

@@ -112,7 +112,7 @@ def test_tapered_thickness_against_beam_theory_with_the_exact_taper():
     for tol in (1e-4, 1e-5):
         section = {"shape": "rectangle", "s": [0.0, L], "width": w, "thickness": [0.0005, 0.00025], "tolerance": tol}
         s = rodopt.load_scene(scene(section=section, force=(0, P, 0), elements=120))
-        assert s.rod._taper_error <= tol and len(s.rod.stiffness.s) < 400
+        assert s.rod.stiffness_table_error <= tol and len(s.rod.stiffness.s) < 400
         errors[tol] = abs(solve_variational(s).equilibrium.end_position[1] / beam - 1)
         assert errors[tol] < tol + 1e-5  # 1e-5: the mesh's share at 120 elements
     assert errors[1e-5] < errors[1e-4] / 3

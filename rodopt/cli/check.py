@@ -51,7 +51,7 @@ def section_lines(scene) -> list[str]:
         lines.append(f"  stiffness K = [E I1, E I2, G J] = [{', '.join(g(k) for k in K.constant)}]")
     else:
         lines.append(f"  stiffness K = [E I1, E I2, G J]: a table of {len(K.s)} points in s, within "
-                     f"{rod._taper_error:.1e} (relative) of the taper's exact stiffness between them")
+                     f"{rod.stiffness_table_error:.1e} (relative) of the taper's exact stiffness between them")
     return lines
 
 

@@ -181,6 +181,12 @@ class Rod(Frozen):
         return self
 
     @property
+    def stiffness_table_error(self) -> float:
+        """Largest relative error of a stiffness table derived from a tapered section against
+        the exact E I(s), G J(s) between its points (0 otherwise)."""
+        return self._taper_error
+
+    @property
     def isotropic(self) -> bool:
         """K1 == K2 and u1^ == u2^ == 0 everywhere: m3 is an integral (7.162 ff.)."""
         k = self.stiffness

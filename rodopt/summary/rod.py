@@ -22,5 +22,5 @@ def rod_properties(rod: Rod) -> dict:
         out["section"] = props
         out["material"] = rod.material.material().to_dict()
         if K.constant is None:
-            out["stiffness_table_error"] = rod._taper_error
+            out["stiffness_table_error"] = rod.stiffness_table_error
     return out
