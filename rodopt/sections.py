@@ -22,7 +22,7 @@ numbers or numpy arrays (a tapered rod: one value per station) and returns the s
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -89,7 +89,14 @@ class Section:
     c1: np.ndarray | float
     c2: np.ndarray | float
     torsion_modulus: np.ndarray | float
-    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def __post_init__(self):
+        # numbers in, numbers out: a section of scalar dimensions holds plain floats
+        for name in ("area", "I1", "I2", "J", "c1", "c2", "torsion_modulus"):
+            value = np.asarray(getattr(self, name), float)
+            object.__setattr__(self, name, float(value) if value.ndim == 0 else value)
+        object.__setattr__(self, "dimensions", {k: (float(v) if np.ndim(v) == 0 else np.asarray(v, float))
+                                                for k, v in self.dimensions.items()})
 
     def stiffness(self, mat: Material) -> np.ndarray:
         """``[E I1, E I2, G J]`` (shape (3,) or (n, 3) for a tapered section)."""
