@@ -139,3 +139,19 @@ def test_result_json_has_the_stiffness_used_and_the_section():
     assert rod["material"]["shear_modulus"] == 8e10 and rod["material"]["poissons_ratio"] == pytest.approx(0.25)
     given = rodopt.solve(rodopt.load_scene(scene(section=None, material=None, stiffness=[1, 2, 3]))).to_dict()["rod"]
     assert given["stiffness"] == [1, 2, 3] and "section" not in given
+
+
+def test_sensitivities_to_section_dimensions_and_moduli():
+    """d(tip)/d(thickness) by the implicit-function theorem equals central differences of
+    solves; the planar deflection feels only K1 = E w t^3/12, so d/dw = (E/w) d/dE exactly and
+    d/dt = (3E/t) d/dE. The chain-rule step is measured against the section (a step of 1e-3
+    of the rod's length would be twice the strip's thickness)."""
+    s = rodopt.load_scene(scene(force=(0, 0.05, 0)))
+    res = rodopt.solve(s)
+    d = res.sensitivities(["rod.section.thickness", "rod.section.width", "rod.material.youngs_modulus"]).to_dict()
+    dt, dw, dE = (d[k]["end_position"][1] for k in ("rod.section.thickness", "rod.section.width", "rod.material.youngs_modulus"))
+    h = 1e-8
+    y = [solve_variational(s.replace("rod.section.thickness", 0.0005 + k * h)).equilibrium.end_position[1] for k in (-1, 1)]
+    assert dt == pytest.approx((y[1] - y[0]) / (2 * h), rel=1e-6)
+    assert dw == pytest.approx(2e11 / 0.02 * dE, rel=1e-6)
+    assert dt == pytest.approx(3 * 2e11 / 0.0005 * dE, rel=1e-6)

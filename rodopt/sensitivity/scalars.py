@@ -19,6 +19,8 @@ import math
 import re
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..scene.build import build_scene
 from ..scene.errors import SceneError
 from ..scene.paths import get_path, parse_path, set_path
@@ -30,7 +32,12 @@ WHOLE_NUMBERS = ("discretisation.elements", "discretisation.coarse_to_fine")
 
 # The size of a key's numbers where its value is zero (a step must have a scale): by name.
 _UNITS = {"force": "force", "position": "length", "length": "length", "s": "length", "stiffness": "stiffness",
-          "intrinsic_strains": "strain", "angle": "angle", "axis": "angle", "quaternion": "angle"}
+          "intrinsic_strains": "strain", "angle": "angle", "axis": "angle", "quaternion": "angle",
+          "angle_deg": "degree", "turns": "turn", "poissons_ratio": "ratio",
+          # a section's dimensions are measured against the section, not the rod's length (a
+          # step of 1e-3 L would be several times a strip's thickness)
+          **{k: "dimension" for k in ("width", "thickness", "diameter", "outer_diameter", "inner_diameter")},
+          **{k: "modulus" for k in ("youngs_modulus", "shear_modulus")}}
 
 WILDCARD = "[*]"
 
@@ -60,8 +67,13 @@ def _unit(scene: Scene, parts: list) -> float:
 
     sc = scales_of(scene.rod)
     kind = next((_UNITS[p] for p in reversed(parts) if isinstance(p, str) and p in _UNITS), None)
+    if kind == "dimension":  # the section's smallest dimension (its values are positive)
+        sec = scene.rod.section.at_stations()
+        return float(min(np.min(v) for v in sec.dimensions.values() if np.max(v) > 0))
+    if kind == "modulus":
+        return float(scene.rod.material.youngs_modulus)
     return {"force": sc.force, "length": sc.length, "stiffness": sc.stiffness, "strain": 1.0 / sc.length,
-            "angle": 1.0, None: 1.0}[kind]
+            "angle": 1.0, "degree": 180 / math.pi, "turn": 1 / (2 * math.pi), "ratio": 1.0, None: 1.0}[kind]
 
 
 def _hint(node) -> str:
