@@ -104,7 +104,9 @@ def _scene_and_settings(args):
 
 
 def handle(args) -> int:
-    from ..continuation.output import DIAGRAM, SweepWriter
+    from dataclasses import asdict
+
+    from ..continuation.output import DIAGRAM, STATE, SweepWriter, atomic_json
     from ..continuation.plot import diagram
     from ..continuation.summary import summary, summary_lines
     from ..continuation.sweep import Sweeper, SweepStartError
@@ -117,6 +119,9 @@ def handle(args) -> int:
     else:
         out = choose_output(args.out, f"{scene.name}-sweep", overwrite=args.overwrite)
     writer = SweepWriter(out, scene.raw, settings, resume=saved is not None)
+    if saved is not None and asdict(settings) != saved.settings:
+        # the settings given on --resume (--to, --max-step, ...) hold for this run and the next resume
+        atomic_json(out / STATE, {"scene": saved.scene, "settings": asdict(settings)})
     bar = None if args.quiet else ProgressBar(settings)
 
     def listener(kind, payload):

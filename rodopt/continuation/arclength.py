@@ -22,6 +22,24 @@ from .kkt import KKTSystem, augmented, pad, tolerance
 from .parameter import ParameterPath
 
 
+TARGET_TURN = 0.15  # radians between consecutive tangents (in the metric) the step aims at
+TARGET_ITERATIONS = 3  # corrector iterations the step aims at
+MAX_GROWTH, MAX_SHRINK = 2.0, 0.5
+
+
+def next_step(ds: float, iterations: int, turn: float, *, smallest: float, largest: float) -> float:
+    """The step after a converged one of length ds: grown while the corrector converges in
+    few iterations and the branch turns little over the step, shrunk where either struggles.
+    The branch turns by about kappa ds (kappa its curvature in the metric, which weighs the
+    shape against the parameter), so ds TARGET_TURN / turn is the step that would have turned
+    by TARGET_TURN; Newton's iterations grow with the predictor's error (~ kappa ds^2), each
+    one above TARGET_ITERATIONS costs a factor sqrt(2). The change is at most x2, /2 per step."""
+    by_turn = TARGET_TURN / max(turn, 1e-12)
+    by_iterations = 2.0 ** ((TARGET_ITERATIONS - iterations) / 2)
+    factor = float(np.clip(min(by_turn, by_iterations), MAX_SHRINK, MAX_GROWTH))
+    return float(np.clip(ds * factor, smallest, largest))
+
+
 @dataclass
 class Tangent:
     x: np.ndarray
@@ -58,6 +76,10 @@ class Arclength:
 
     def inner(self, a: Tangent, b: Tangent) -> float:
         return float(self.w_x * a.x @ b.x + a.v * b.v)
+
+    def turn(self, a: Tangent, b: Tangent) -> float:
+        """The angle between two unit tangents in the metric (radians)."""
+        return float(np.arccos(np.clip(self.inner(a, b), -1.0, 1.0)))
 
     def distance(self, A, ds: float, c: "Correction") -> float:
         """How far the corrector moved from the predictor A + ds tau_A (the metric's length):

@@ -23,7 +23,7 @@ from ..scene.errors import SceneError
 from ..scene.schema import Scene, Sweep
 from ..stability import negative_count, stability_of
 from ..variational.solve import problem_for, result_at, solve_variational
-from .arclength import Arclength, Correction, Tangent
+from .arclength import Arclength, Correction, Tangent, next_step
 from .kkt import NEWTON_CONVERGED, KKTSystem, newton, polish, solve_by_newton, solver_tol
 from .parameter import LayoutChanged, ParameterPath, parameter_value
 from .point import Point
@@ -127,6 +127,7 @@ class Sweeper:
         self.path: ParameterPath | None = None
         self.arc: Arclength | None = None
         self.layout = None
+        self.resume_step: float | None = None  # the first step of a resumed sweep given a new max_step
 
     # -- points ---------------------------------------------------------------------------
     def _label(self, result) -> None:
@@ -205,6 +206,8 @@ class Sweeper:
                 self.bifurcations = list(saved.bifurcations)
                 self.switched = any(b.get("switched") for b in self.bifurcations)
                 self.points = [self._resumed(saved.last)]
+                if self.s.max_step is not None and saved.settings.get("max_step") != self.s.max_step:
+                    self.resume_step = self.s.max_step  # asked for on --resume: honoured from the first step
                 self.listener("resumed", self.points[0])
             else:
                 self._accept(self.start())
@@ -363,6 +366,8 @@ class Sweeper:
             start = Tangent(np.zeros_like(x), np.zeros_like(lam), float(np.sign(self.s.to - A.value)) or self.s.direction)
             A.tangent = self.arc.tangent(x, lam, A.value, start)
         ds = A.step if A.step > 0 else self.s.first_step
+        if self.resume_step is not None:  # resumed with another sweep.max_step: start from it
+            ds, self.resume_step = self.resume_step, None
         ds = float(np.clip(ds, self.s.smallest_step, self.s.largest_step))
         while True:
             A = self.points[-1]
@@ -399,7 +404,8 @@ class Sweeper:
             closed = self._closed(B, ds)
             if closed:
                 return "closed", closed
-            ds = self._adapt(ds, c.iterations, easy=2, hard=5)
+            ds = next_step(ds, c.iterations, self.arc.turn(A.tangent, tB), smallest=self.s.smallest_step,
+                           largest=self.s.largest_step)
 
     def _closed(self, B: Point, ds: float) -> str:
         """A message when B has come back to the first point of its branch: the branch is a

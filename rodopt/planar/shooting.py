@@ -108,9 +108,14 @@ def _grid(scene, plane: Plane, rate: float):
     return s, mat[:, a], mat[:, 3 + a], plane.sign * mat[:, 6 + a], plane.sign * mat[:, 9 + a]
 
 
-def solve_planar_hamiltonian(scene, variational, *, tol: float = 1e-12, max_iterations: int = 25) -> HamiltonianResult:
-    """Shoot the planar Hamiltonian system from a planar variational result (model "planar")."""
+def solve_planar_hamiltonian(scene, variational, *, tol: float | None = None,
+                             max_iterations: int | None = None) -> HamiltonianResult:
+    """Shoot the planar Hamiltonian system from a planar variational result (model "planar").
+    Newton's tolerance (on the scaled residual) and iterations: hamiltonian.tol and
+    hamiltonian.max_newton_iterations unless given; it goes on to rounding within them."""
     t0 = time.perf_counter()
+    tol = scene.hamiltonian.tol if tol is None else tol
+    max_iterations = scene.hamiltonian.max_newton_iterations if max_iterations is None else max_iterations
     plane: Plane = variational.plane
     sup = supports_of(scene)
     eq = variational.equilibrium
@@ -174,14 +179,16 @@ def solve_planar_hamiltonian(scene, variational, *, tol: float = 1e-12, max_iter
         F, Jm = residual(Z)
         res = float(np.max(np.abs(F)))
         history.append(res)
-        if not np.isfinite(res):
+        if not np.isfinite(res) or it == max_iterations:
             break
         try:
             dZ = np.linalg.solve(Jm, -F)
         except np.linalg.LinAlgError:
             break
         Z = Z + dZ.reshape(Z.shape)
-        if res <= tol and float(np.max(np.abs(dZ))) <= 1e-12 * max(1.0, float(np.max(np.abs(Z)))):
+        # converged once within tol and the step has reached rounding (or within 1e-3 tol: done)
+        small = float(np.max(np.abs(dZ))) <= 1e-12 * max(1.0, float(np.max(np.abs(Z))))
+        if res <= tol and (small or res <= 1e-3 * tol):
             converged = True
             cond = float(np.linalg.cond(Jm))
             break

@@ -22,9 +22,6 @@ from . import newton, spatial
 from .energy import PlanarEnergy
 from .model import Plane, plane_of
 
-STATUS = "Planar_Newton_Converged"
-
-
 def _table(field) -> np.ndarray:
     return np.atleast_2d(np.asarray(field.constant if field.constant is not None else field.values, float))
 
@@ -79,7 +76,10 @@ def solve_planar(scene: Scene, setup=None, *, minimise: bool | None = None) -> v
     out = newton.solve(energy, theta0, free, minimise=minimise, max_iter=max(scene.solver.max_iter, 1),
                        moment_scale=moment_scale(scene, sup))
     solve_seconds = time.perf_counter() - t_solve
-    result = embed(scene, plane, sup, mesh, K, uhat, q0, out.theta, out.nu, status=STATUS if out.converged else
+    # the statuses of the spatial routes, so that what reads them need not know the model:
+    # converged to solver.tol as a minimiser (Ipopt's word) or as Newton (solver.method: newton)
+    done = "Solve_Succeeded" if minimise else "Newton_Converged"
+    result = embed(scene, plane, sup, mesh, K, uhat, q0, out.theta, out.nu, status=done if out.converged else
                    "Planar_Newton_Failed", converged=out.converged, iterations=out.iterations, seconds=solve_seconds,
                    message="converged" if out.converged else f"not converged: planar Newton: {out.message}",
                    total_seconds=time.perf_counter() - t0)
