@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from .result import Result
 from .scene.schema import Scene
+from .threads import blas_threads
 from .variational.solve import solve_variational
 
 
@@ -18,6 +19,11 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
         from .scene.loader import load_scene
 
         scene = load_scene(scene)
+    with blas_threads():
+        return _solve(scene, progress, options)
+
+
+def _solve(scene: Scene, progress: bool, options: dict) -> Result:
     variational = _planar(scene, options)
     if variational is None and scene.solver.method == "newton" and not options:
         from .continuation.kkt import solve_by_newton

@@ -197,6 +197,12 @@ class Sweeper:
     # -- driver ---------------------------------------------------------------------------
     def run(self, saved=None) -> SweepResult:
         """Run from the start, or on from the last point of a saved sweep (rodopt.continuation.output)."""
+        from ..threads import blas_threads
+
+        with blas_threads():
+            return self._run(saved)
+
+    def _run(self, saved=None) -> SweepResult:
         t0 = time.perf_counter()
         status, message = "completed", ""
         try:

@@ -73,23 +73,25 @@ class PlanarFlow:
         """One RK8 step of size h (per row) from z (M, n): z after it, d z_after / d z (M, n, n),
         and with ``energy`` the integral of M^2/(2K) over the step."""
         A, B, C = _tableau()
-        n = z.shape[1]
-        ks, dks, es = [], [], []
+        S, (M, n) = len(B), z.shape
+        ks = np.zeros((S, M, n))
+        dks = np.zeros((S, M, n, n)) if jacobian else None
+        es = np.zeros((S, M)) if energy else None
         eye = np.eye(n)
-        for i in range(len(B)):
-            zi = z + h[:, None] * sum(A[i, j] * ks[j] for j in range(i) if A[i, j] != 0) if i else z
+        hz, hj = h[:, None], h[:, None, None]
+        for i in range(S):
+            zi = z + hz * np.tensordot(A[i, :i], ks[:i], 1) if i else z
             K = Ka + C[i] * (Kb - Ka)
-            ub_i = ua + C[i] * (ub - ua)
-            f, J = self.field(zi, K, ub_i, jacobian)
-            ks.append(f)
+            f, J = self.field(zi, K, ua + C[i] * (ub - ua), jacobian)
+            ks[i] = f
             if energy:
-                es.append(zi[:, 1] ** 2 / (2 * K))
+                es[i] = zi[:, 1] ** 2 / (2 * K)
             if jacobian:
-                dzi = eye + h[:, None, None] * sum(A[i, j] * dks[j] for j in range(i) if A[i, j] != 0) if i else eye
-                dks.append(J @ dzi)
-        zn = z + h[:, None] * sum(B[i] * ks[i] for i in range(len(B)) if B[i] != 0)
-        dz = eye + h[:, None, None] * sum(B[i] * dks[i] for i in range(len(B)) if B[i] != 0) if jacobian else None
-        e = h * sum(B[i] * es[i] for i in range(len(B)) if B[i] != 0) if energy else None
+                dzi = eye + hj * np.tensordot(A[i, :i], dks[:i], 1) if i else eye
+                dks[i] = J @ dzi
+        zn = z + hz * np.tensordot(B, ks, 1)
+        dz = eye + hj * np.tensordot(B, dks, 1) if jacobian else None
+        e = h * (B @ es) if energy else None
         return zn, dz, e
 
 

@@ -1,0 +1,162 @@
+#!/usr/bin/env python
+"""The default path against the issue 17 targets, side by side in one run (medians).
+
+  1. alpha = 3 cantilever (configs/cantilever-alpha3.yaml), rodopt.solve(scene) with every
+     default check, against scipy's solve_bvp on the 3-D Kirchhoff BVP (tol 1e-7) and on the
+     planar elastica (tol 1e-9, no Jacobian), as users write them (scripts/peers.py):
+     first call in a fresh process (each timed inside its own new interpreter, after its
+     imports: `import rodopt` + load_scene, `from scipy.integrate import solve_bvp`), and a
+     repeated call in one process. Targets: first <= 1.0x solve_bvp 3-D, repeated <= 0.5x;
+     first and repeated <= 1.0x planar solve_bvp.
+  2. The default pipeline at 1,000 elements (<= 0.2 s) and 100,000 elements (<= 3 s, <= 1 GiB:
+     hard case 9, the default scene on a fine mesh), each in a fresh process.
+  3. `rodopt run` of the default scene, wall time of the command: <= 1.5 s with --no-render,
+     <= 2.5 s with pictures.
+The sweep target has its own script (scripts/bench_twist_sweep.py). Every figure is measured
+on whatever machine runs this; on a shared machine the ratios (peer measured in the same run)
+are what to read.
+
+    python scripts/bench_default.py [--repeats 5] [--fresh 5] [--skip-large] [--skip-run]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPTS = Path(__file__).resolve().parent
+ENV = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{SCRIPTS}", "MPLBACKEND": "Agg"}
+
+FRESH_RODOPT = """
+import json, time, resource
+import rodopt
+scene = rodopt.load_scene({path!r})
+t0 = time.perf_counter()
+result = rodopt.solve(scene)
+first = time.perf_counter() - t0
+repeats = []
+for _ in range({repeats}):
+    t0 = time.perf_counter(); result = rodopt.solve(scene); repeats.append(time.perf_counter() - t0)
+d = result.to_dict()
+print(json.dumps({{"first": first, "repeats": repeats, "status": d["status"], "cross_check": d.get("cross_check"),
+                  "model": d["variational"]["model"], "stable": d["variational"].get("stability", {{}}).get("stable"),
+                  "tip": d["variational"]["end_position"], "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
+"""
+
+FRESH_PEER = """
+import json, time
+from scipy.integrate import solve_bvp
+import peers
+fn = peers.{fn}
+t0 = time.perf_counter()
+value, sol = fn(3.0, {tol})
+first = time.perf_counter() - t0
+repeats = []
+for _ in range({repeats}):
+    t0 = time.perf_counter(); value, sol = fn(3.0, {tol}); repeats.append(time.perf_counter() - t0)
+print(json.dumps({{"first": first, "repeats": repeats, "status": int(sol.status), "tip": float(value)}}))
+"""
+
+
+def fresh(code: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", code], env=ENV, cwd=ROOT, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def median(xs):
+    return statistics.median(xs)
+
+
+def verdict(ok: bool) -> str:
+    return "MET" if ok else "NOT MET"
+
+
+def cantilever(args) -> list[str]:
+    path = str(ROOT / "configs" / "cantilever-alpha3.yaml")
+    runs = {"rodopt": [], "bvp3d": [], "planar": []}
+    for _ in range(args.fresh):  # interleaved, so that the machine's load hits all alike
+        runs["rodopt"].append(fresh(FRESH_RODOPT.format(path=path, repeats=args.repeats)))
+        runs["bvp3d"].append(fresh(FRESH_PEER.format(fn="bvp3d_cantilever", tol=1e-7, repeats=args.repeats)))
+        runs["planar"].append(fresh(FRESH_PEER.format(fn="planar_cantilever", tol=1e-9, repeats=args.repeats)))
+    first = {k: median([r["first"] for r in v]) for k, v in runs.items()}
+    again = {k: median([x for r in v for x in r["repeats"]]) for k, v in runs.items()}
+    from rodopt.references import bisshopp_drucker
+
+    exact = bisshopp_drucker(3.0)["delta_over_L"]
+    r0 = runs["rodopt"][0]
+    lines = ["## alpha = 3 cantilever, every default check (medians; fresh processes: %d)" % args.fresh, "",
+             "| | rodopt.solve | solve_bvp 3-D, tol 1e-7 | planar solve_bvp, tol 1e-9 |", "|---|---|---|---|",
+             f"| first call in a fresh process | {1e3 * first['rodopt']:.1f} ms | {1e3 * first['bvp3d']:.1f} ms | "
+             f"{1e3 * first['planar']:.1f} ms |",
+             f"| repeated call | {1e3 * again['rodopt']:.1f} ms | {1e3 * again['bvp3d']:.1f} ms | {1e3 * again['planar']:.1f} ms |",
+             f"| tip error against Bisshopp-Drucker | {abs(r0['tip'][0] - exact):.1e} | "
+             f"{abs(runs['bvp3d'][0]['tip'] - exact):.1e} | {abs(runs['planar'][0]['tip'] - exact):.1e} |", "",
+             f"rodopt: {r0['status']}, model {r0['model']}, cross-check {r0['cross_check']}, stable {r0['stable']}", ""]
+    checks = [("first call <= 1.0x solve_bvp 3-D", first["rodopt"] / first["bvp3d"], 1.0),
+              ("repeated call <= 0.5x solve_bvp 3-D", again["rodopt"] / again["bvp3d"], 0.5),
+              ("first call <= 1.0x planar solve_bvp", first["rodopt"] / first["planar"], 1.0),
+              ("repeated call <= 1.0x planar solve_bvp", again["rodopt"] / again["planar"], 1.0)]
+    for name, ratio, limit in checks:
+        lines.append(f"- {name}: {ratio:.2f}x -> {verdict(ratio <= limit)}")
+    return lines
+
+
+def large(args) -> list[str]:
+    lines = ["", "## The default pipeline on fine meshes (fresh process each, first call)", ""]
+    for N, limit in ((1000, 0.2), (100000, 3.0)):
+        path = ROOT / "configs" / "hard" / "09-100k-elements.yaml"
+        code = FRESH_RODOPT.format(path=str(path), repeats=0).replace(
+            "scene = rodopt.load_scene(", "scene = rodopt.load_scene(").replace(
+            "t0 = time.perf_counter()\nresult", f"scene = scene.with_elements({N})\nt0 = time.perf_counter()\nresult", 1)
+        r = fresh(code)
+        lines.append(f"- {N:,} elements ({r['model']}, {r['status']}, cross-check {r['cross_check']}): "
+                     f"{r['first']:.2f} s (target <= {limit:g} s) -> {verdict(r['first'] <= limit)}; "
+                     f"peak memory {r['rss_mb']:.0f} MiB" + (f" (target <= 1024) -> {verdict(r['rss_mb'] <= 1024)}"
+                                                              if N == 100000 else ""))
+    return lines
+
+
+def run_command(args) -> list[str]:
+    lines = ["", "## rodopt run of the default scene (wall time of the command, median of %d)" % args.fresh, ""]
+    for flags, limit in ((["--no-render"], 1.5), ([], 2.5)):
+        times = []
+        for _ in range(args.fresh):
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                out = subprocess.run([sys.executable, "-m", "rodopt", "run", "--out", str(Path(tmp) / "r"), "--quiet",
+                                      *flags], env=ENV, cwd=ROOT, capture_output=True, text=True)
+                times.append(time.perf_counter() - t0)
+                if out.returncode != 0:
+                    lines.append(f"  (exit {out.returncode}: {out.stderr.strip()[:200]})")
+        t = median(times)
+        name = " ".join(flags) or "with pictures"
+        lines.append(f"- rodopt run {name}: {t:.2f} s (target <= {limit:g} s) -> {verdict(t <= limit)}")
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5, help="repeated calls per process")
+    ap.add_argument("--fresh", type=int, default=5, help="fresh processes per route")
+    ap.add_argument("--skip-large", action="store_true")
+    ap.add_argument("--skip-run", action="store_true")
+    args = ap.parse_args()
+    sys.path.insert(0, str(ROOT))
+    lines = cantilever(args)
+    if not args.skip_large:
+        lines += large(args)
+    if not args.skip_run:
+        lines += run_command(args)
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
