@@ -97,6 +97,34 @@ def _candidates(q: np.ndarray) -> list[np.ndarray]:
     return [D[:, 1], D[:, 0]]
 
 
+def quick_reason(scene, sup, uhat_table: np.ndarray) -> str:
+    """Why the scene is not planar, from its data alone (before any guess is made), or ""
+    where it may be: the clamps turned about an axis that is no bending axis, strains of
+    more than one bending axis or of twist, loads, chord and clamp tangents not in one plane."""
+    if not _uncoupled(scene):
+        return "the stiffness couples bending and twist"
+    u = np.asarray(uhat_table)
+    if np.any(u[:, 2] != 0) or (np.any(u[:, 0] != 0) and np.any(u[:, 1] != 0)):
+        return "the unstressed strains bend the rod out of one plane or twist it"
+    clamps = [c for c in (sup.start_clamp, sup.end_clamp) if c is not None]
+    if len(clamps) == 2:
+        p = quat.multiply(clamps[1], quat.conjugate(clamps[0]))
+        if np.linalg.norm(p[:3]) > 1e-12:
+            axis = p[:3] / np.linalg.norm(p[:3])
+            D = quat.directors(clamps[0])
+            if max(abs(axis @ D[:, 0]), abs(axis @ D[:, 1])) < 1 - TOL:
+                return "the clamps are turned about an axis that is not a bending axis (the rod is twisted)"
+    vectors = [sup.start_force, sup.end_force] + [quat.d3(c) for c in clamps]
+    chord = np.zeros(3)
+    for j, target in zip(sup.chord_components, sup.chord_target):
+        chord[j] = target
+    vectors.append(chord)
+    V = np.array([v / np.linalg.norm(v) for v in vectors if np.linalg.norm(v) > 0])
+    if len(V) >= 3 and np.linalg.svd(V, compute_uv=False)[2] > 1e-9:
+        return "the loads, the held chord and the clamps' tangents do not lie in one plane"
+    return ""
+
+
 def plane_of(scene, sup, uhat_table: np.ndarray, q_guess: np.ndarray) -> tuple[Plane | None, str]:
     """The plane of a planar scene, or None and why the scene is not planar (one sentence).
 

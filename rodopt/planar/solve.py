@@ -20,7 +20,7 @@ from ..variational.mesh import element_material, scene_mesh
 from ..variational.nlp import Layout, parameter_layout
 from . import newton, spatial
 from .energy import PlanarEnergy
-from .model import Plane, plane_of
+from .model import Plane, plane_of, quick_reason
 
 def _table(field) -> np.ndarray:
     return np.atleast_2d(np.asarray(field.constant if field.constant is not None else field.values, float))
@@ -32,6 +32,9 @@ def planar_setup(scene: Scene, guess: np.ndarray | None = None):
     sup = supports_of(scene)
     mesh = scene_mesh(scene)
     K, uhat = element_material(scene.rod, mesh)
+    quick = quick_reason(scene, sup, _table(scene.rod.intrinsic_strains))
+    if quick:  # no guess to make: the spatial model will make its own
+        return None, quick, sup, mesh, K, uhat, None
     if guess is not None:
         q0 = np.asarray(guess, float)
     elif scene.initial_guess.from_ is not None:

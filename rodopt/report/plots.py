@@ -28,7 +28,8 @@ def _png(fig) -> str:
 
     FigureCanvasAgg(fig)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png")
+    # zlib level 1: a third of the encoding time, a few percent larger files
+    fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1})
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
@@ -41,7 +42,7 @@ def shape(curves: list[tuple[str, np.ndarray]]) -> str:
             ax.plot(r[[0, -1], i], r[[0, -1], j], "o", ms=3, color=STYLES[k % len(STYLES)]["color"])
         ax.set_xlabel("xyz"[i])
         ax.set_ylabel("xyz"[j])
-        ax.set_title(title, fontsize=9)
+        ax.set_title(title, fontsize=9, y=1.0)
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
@@ -55,7 +56,7 @@ def components(curves: list[tuple[str, np.ndarray, np.ndarray]], symbol: str, un
         for k, (label, s, v) in enumerate(curves):
             ax.plot(s, v[:, i], label=label, **STYLES[k % len(STYLES)])
         ax.set_xlabel("s")
-        ax.set_title(f"{symbol}{i + 1}(s){unit}", fontsize=9)
+        ax.set_title(f"{symbol}{i + 1}(s){unit}", fontsize=9, y=1.0)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     return _png(fig)
@@ -65,7 +66,7 @@ def log_lines(series: list[tuple[str, np.ndarray, np.ndarray]], title: str, ylab
     """Non-negative quantities along s on a log scale (zeros drawn at the floor)."""
     fig, axes = _figure(height=3.0)
     ax = axes[0]
-    from matplotlib.ticker import LogLocator, NullLocator
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
     values = [np.maximum(np.abs(v), FLOOR) for _, _, v in series]
     for k, ((label, s, _), v) in enumerate(zip(series, values)):
@@ -81,9 +82,11 @@ def log_lines(series: list[tuple[str, np.ndarray, np.ndarray]], title: str, ylab
         ax.set_ylim(10 ** np.floor(np.log10(lo)), 10 ** np.ceil(np.log10(max(hi, lo * 10))))
     ax.yaxis.set_major_locator(LogLocator(numticks=8))
     ax.yaxis.set_minor_locator(NullLocator())
+    # plain "1e-08" labels: the default 10^k labels go through mathtext's parser (a tenth of the report)
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"1e{int(round(np.log10(v))):+03d}" if v > 0 else ""))
     ax.set_xlabel("s")
     ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=9)
+    ax.set_title(title, fontsize=9, y=1.0)
     ax.grid(alpha=0.3)
     if series:
         ax.legend(fontsize=7, ncol=2)
