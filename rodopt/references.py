@@ -200,6 +200,14 @@ def _uniform_straight(scene, path: str) -> None:
         raise SceneError(path, "this closed form needs a rod that is straight when unstressed (rod.intrinsic_strains = 0)")
 
 
+def _quadratic(scene, path: str) -> None:
+    """The elastica closed forms are those of the quadratic energy (7.152) with a diagonal
+    stiffness (the natural helix holds for every W: it is unstressed)."""
+    if scene.rod.energy is not None or scene.rod.stiffness.coupled:
+        raise SceneError(path, "this closed form is for the quadratic energy (7.152) with a diagonal stiffness; "
+                               "remove rod.energy (and give rod.stiffness as [K1, K2, K3])")
+
+
 def _held_all(end) -> bool:
     return all(end.held)
 
@@ -228,6 +236,7 @@ def _bisshopp_drucker(scene, spec) -> ReferenceSolution:
     if np.any(s.dead_force != 0):
         raise SceneError(path, "bisshopp-drucker has no load at the start: remove ends.start.force")
     _uniform_straight(scene, path)
+    _quadratic(scene, path)
     F = e.dead_force
     P = float(np.linalg.norm(F))
     if P == 0:
@@ -273,6 +282,7 @@ def _elastica(scene, spec) -> ReferenceSolution:
     if not (_held_all(s) and _held_all(e)):
         raise SceneError(path, "elastica needs both end positions held in x, y and z")
     _uniform_straight(scene, path)
+    _quadratic(scene, path)
     K = np.asarray(scene.rod.stiffness.constant)
     if K[0] != K[1]:
         raise SceneError(path, "elastica needs equal bending stiffnesses K1 = K2 (rod.stiffness)")

@@ -52,10 +52,13 @@ class Result:
     def to_dict(self) -> dict:
         from . import __version__
 
+        from .constitutive import constitutive_of
+
         out = {
             "status": self.status,
             "scene": self.scene.name,
             "rodopt_version": __version__,
+            "constitutive": constitutive_of(self.scene.rod).describe(),
             "variational": self.variational.to_dict(),
         }
         for key, section in self.sections.items():

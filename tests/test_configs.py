@@ -86,3 +86,30 @@ def test_config_cantilever_alpha3():
     assert e.end_position[0] == pytest.approx(exact["delta_over_L"], abs=2 / 200**2)
     errors = reference_errors(e, reference_solution(scene))
     assert errors["position"] < 2 / 200**2 and errors["energy"] < 3 * 3 / 200**2
+
+
+def test_config_stiffening_arc():
+    """The arc of any convex W: curvature theta/L, moment dW/dw1 = K1 w + beta w^3 at w = 1.5."""
+    scene, e = run("stiffening-arc")
+    h = scene.rod.length / scene.discretisation.elements
+    w = 1.5
+    assert np.allclose(e.u, [w, 0, 0], atol=(w * h) ** 2)
+    assert np.allclose(e.start_moment, [w + 2.0 * w**3, 0, 0], rtol=(w * h) ** 2, atol=1e-9)
+    assert e.start_moment[0] == pytest.approx(8.25, rel=(w * h) ** 2)
+
+
+def test_config_coupled_helix():
+    """Turned about an eigen-axis a of the coupled stiffness matrix: u = theta a/L, m = lambda u,
+    the centre line the helix of a constant rotation rate about a."""
+    scene, e = run("coupled-helix")
+    K = scene.rod.stiffness.matrices()[0]
+    a = np.asarray(scene.ends.end.rotation.rotation_vector) / 2.0
+    lam = 1.5 + np.sqrt(0.5)
+    assert np.allclose(K @ a, lam * a, atol=1e-12)  # the scene turns it about an eigen-axis
+    h, kappa = 1.0 / scene.discretisation.elements, 2.0
+    assert np.allclose(e.u, kappa * a, atol=(kappa * h) ** 2)
+    assert np.allclose(e.moment_fixed, lam * kappa * a, atol=lam * (kappa * h) ** 2)
+    ez = np.array([0.0, 0.0, 1.0])
+    tip = (np.sin(kappa) / kappa * ez + (1 - np.cos(kappa)) / kappa * np.cross(a, ez)
+           + (1 - np.sin(kappa) / kappa) * np.dot(a, ez) * a)
+    assert np.allclose(e.end_position, tip, atol=(kappa * h) ** 2)

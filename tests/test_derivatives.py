@@ -19,7 +19,7 @@ def _random_point(problem, rng):
     x = rng.normal(size=lay.n_x)
     p = rng.normal(size=problem.params.size)
     p[problem.params.offsets["h"]] = rng.uniform(0.1, 0.3, lay.elements)
-    p[problem.params.offsets["K"]] = rng.uniform(0.5, 2.0, 3 * lay.elements)
+    p[problem.params.offsets["material"]] = rng.uniform(0.5, 2.0, 3 * lay.elements)
     return x, p
 
 

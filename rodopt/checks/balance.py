@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..constitutive import constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Rod
-from . import material
 
 
 def _rhs(m: np.ndarray, u: np.ndarray, D: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -32,15 +32,16 @@ def hamiltonian_balance(eq: Equilibrium, rod: Rod) -> dict[str, np.ndarray]:
     """Pointwise residuals (len(s), 3) of both forms along a Hamiltonian trajectory."""
     from ..hamiltonian import system
 
-    K, uhat = material.at(rod, eq.s)
+    law = constitutive_of(rod)
+    rows, uhat = law.at(eq.s)
     X = system.state(eq.r, eq.q, eq.force, eq.nu)
-    f = system.functions()["vector_field"].map(len(eq.s))
-    dX = np.asarray(f(X.T, K.T, uhat.T)).T
+    f = system.functions(law.law)["vector_field"].map(len(eq.s))
+    dX = np.asarray(f(X.T, rows.T, uhat.T)).T
     q, nu, dq, dnu = X[:, 3:7], X[:, 10:14], dX[:, 3:7], dX[:, 10:14]
     dm = 0.5 * (np.einsum("kj,ijl,kl->ki", dnu, quat.B, q) + np.einsum("kj,ijl,kl->ki", nu, quat.B, dq))
     dmbar = 0.5 * (np.einsum("kj,ijl,kl->ki", dnu, quat.F, q) + np.einsum("kj,ijl,kl->ki", nu, quat.F, dq))
     m = system.body_moments(q, nu)
-    u = uhat + m / K
+    u = uhat + law.law.strain(m, rows)
     D = quat.directors(q / np.linalg.norm(q, axis=-1, keepdims=True))
     body = dm - _rhs(m, u, D, eq.force)
     fixed = dmbar + np.cross(quat.d3(q), eq.force)

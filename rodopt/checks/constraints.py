@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..constitutive import constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Rod
-from . import material
 
 
 def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
@@ -22,9 +22,10 @@ def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
     if eq.method == "hamiltonian":
         from ..hamiltonian import system
 
-        K, uhat = material.at(rod, eq.s)
+        law = constitutive_of(rod)
+        rows, uhat = law.at(eq.s)
         X = system.state(eq.r, q, eq.force, eq.nu)
-        dX = np.asarray(system.functions()["vector_field"].map(len(eq.s))(X.T, K.T, uhat.T)).T
+        dX = np.asarray(system.functions(law.law)["vector_field"].map(len(eq.s))(X.T, rows.T, uhat.T)).T
         out["tangent"] = float(np.max(np.abs(np.linalg.norm(dX[:, 0:3], axis=-1) - 1)))
         out["q_dot_q_prime"] = float(np.max(np.abs(np.sum(q * dX[:, 3:7], -1))))
     else:

@@ -1,7 +1,7 @@
 """The integrals (7.160-7.162) along a sampled solution, and their largest drifts.
 
     n,  mbar + r x n (mbar from the F_i, 7.160),  |q|^2,  nu.q + 2 r.n (7.162),
-    m3 where the rod is isotropic,  H (7.158) where it is uniform.
+    m3 where the rod is isotropic,  H = W*(m) + u^.m + n.d3 (7.154) where it is uniform.
 Along a Hamiltonian trajectory these are exact integrals of the flow, so their drift is the
 integrator's error. Along a discrete variational solution they are evaluated from its node
 values (moments from the discrete Legendre transform) and drift like h^2; n is one
@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..constitutive import constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Rod
-from . import material
 
 NAMES = ("n", "moment", "q_norm", "gauge", "m3", "H")
 
@@ -36,8 +36,9 @@ def along(eq: Equilibrium, rod: Rod) -> dict[str, np.ndarray | None]:
         "H": None,
     }
     if rod.uniform:
-        K, uhat = material.at(rod, eq.s)
-        out["H"] = (np.sum(eq.m**2 / (2 * K) + uhat * eq.m, -1) + quat.d3(q) @ n)[:, None]
+        law = constitutive_of(rod)
+        rows, uhat = law.at(eq.s)
+        out["H"] = (law.law.conjugate(eq.m, rows) + np.sum(uhat * eq.m, -1) + quat.d3(q) @ n)[:, None]
     return out
 
 

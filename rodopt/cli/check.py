@@ -11,9 +11,11 @@ def register(sub) -> None:
 
 
 def describe(scene) -> list[str]:
+    from ..constitutive import constitutive_of
     from ..scene.supports import AXES, supports_of
 
     sup = supports_of(scene)
+    law = constitutive_of(scene.rod).describe()
     N = scene.discretisation.elements
     free_nodes = N + 1 - (sup.start_clamp is not None) - (sup.end_clamp is not None)
     chord = "".join(AXES[j] for j in sup.chord_components)
@@ -22,6 +24,7 @@ def describe(scene) -> list[str]:
         f"scene {scene.name!r}: valid",
         f"  rod: length {scene.rod.length:g}, {'isotropic' if scene.rod.isotropic else 'anisotropic'}, "
         f"{'uniform' if scene.rod.uniform else 's-dependent'}",
+        f"  energy: {law['law']}" + (f", parameters {law['parameters']}" if law.get("parameters") else ""),
         f"  mesh: {N} elements; unknowns: Euler parameters at {free_nodes} free nodes ({4 * free_nodes} numbers)",
         f"  constraints: unit norm at {free_nodes} nodes"
         + (f", chord r(L) - r(0) in {chord} (multiplier: the force)" if chord else "")

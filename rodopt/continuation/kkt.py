@@ -188,14 +188,16 @@ def newton(kkt: KKTSystem, x, lam, p, *, tol: float, max_iter: int = 25, gauges=
 
 def setup_of(scene, result):
     """The DiscreteProblem a VariationalResult was solved with (its layout, p and gauges)."""
+    from ..constitutive import constitutive_of
     from ..scene.supports import supports_of
-    from ..variational.mesh import element_material, scene_mesh
+    from ..variational.mesh import scene_mesh
     from ..variational.solve import DiscreteProblem, problem_for
 
     mesh = scene_mesh(scene)
-    K, uhat = element_material(scene.rod, mesh)
+    law = constitutive_of(scene.rod)
+    rows, uhat = law.element(mesh.nodes)
     problem, _ = problem_for(result.layout)
-    return DiscreteProblem(supports_of(scene), mesh, K, uhat, result.layout, problem, result.p, result.gauges, 0.0)
+    return DiscreteProblem(supports_of(scene), mesh, rows, uhat, result.layout, problem, result.p, result.gauges, 0.0, law)
 
 
 def solve_by_newton(scene, *, progress: bool = False, max_iter: int = 50):

@@ -17,11 +17,12 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ..constitutive import Diagonal, Law
 from . import system
+from .shooting import interval_field, law_sources, material_size
 
 ORDER = 8
 STEP_RESOLUTION = 0.25  # lambda * dt per step: the error ~ (0.25)^8 times the tableau's constant
-MATERIAL = 13  # per interval: h, K_a, K_b, u^_a, u^_b (the layout of shooting.interval_dae)
 
 
 @lru_cache(maxsize=None)
@@ -32,64 +33,57 @@ def _tableau():
     return np.asarray(dop.A[:s, :s], float), np.asarray(dop.B, float), np.asarray(dop.C[:s], float)
 
 
-def _field(x, tau, p, energy: bool):
-    h, Ka, Kb, ua, ub = p[0], p[1:4], p[4:7], p[7:10], p[10:13]
-    K = Ka + tau * (Kb - Ka)
-    uhat = ua + tau * (ub - ua)
-    f, _ = system.vector_field_sx(x[: system.STATE], K, uhat)
-    if not energy:
-        return h * f
-    _, q, _, nu = system.split(x[: system.STATE])
-    m = system.body_moments_sx(q, nu)
-    return ca.vertcat(h * f, h * ca.sum1(m**2 / (2 * K)))  # and the elastic energy W* (7.153)
+def _field(x, tau, p, energy: bool, law: Law):
+    f, w = interval_field(x[: system.STATE], tau, p, law)
+    return ca.vertcat(f, w) if energy else f  # with the elastic energy int W ds
 
 
 @lru_cache(maxsize=None)
-def step(energy: bool = False) -> ca.Function:
-    """One step (x, tau, dt, p) -> x after dt; with ``energy`` the state carries int W* ds."""
+def step(energy: bool = False, law: Law = Diagonal()) -> ca.Function:
+    """One step (x, tau, dt, p) -> x after dt; with ``energy`` the state carries int W ds."""
     A, B, C = _tableau()
     n = system.STATE + (1 if energy else 0)
     x = ca.SX.sym("x", n)
     tau, dt = ca.SX.sym("tau"), ca.SX.sym("dt")
-    p = ca.SX.sym("p", MATERIAL)
+    p = ca.SX.sym("p", material_size(law))
     k = []
     for i in range(len(B)):
         xi = x + dt * sum(A[i, j] * k[j] for j in range(i) if A[i, j] != 0) if i else x
-        k.append(_field(xi, tau + C[i] * dt, p, energy))
+        k.append(_field(xi, tau + C[i] * dt, p, energy, law))
     xn = x + dt * sum(B[i] * k[i] for i in range(len(B)) if B[i] != 0)
     return ca.Function("rk8_step", [x, tau, dt, p], [xn], ["x", "tau", "dt", "p"], ["xf"])
 
 
 @lru_cache(maxsize=None)
-def _steps(count: int, energy: bool) -> ca.Function:
+def _steps(count: int, energy: bool, law: Law = Diagonal()) -> ca.Function:
     """count steps with given (tau_k, dt_k): x0 -> the state after every step (n x count)."""
-    one = step(energy)
+    one = step(energy, law)
     return one.mapaccum("rk8_steps", count, [0], [0])
 
 
 @lru_cache(maxsize=None)
-def flow(count: int) -> ca.Function:
-    """x0 (14), p (13) -> xf: the interval [0, 1] in tau in ``count`` uniform steps."""
+def flow(count: int, law: Law = Diagonal()) -> ca.Function:
+    """x0 (14), p (the interval's material) -> xf: tau in [0, 1] in ``count`` uniform steps."""
     x0 = ca.MX.sym("x0", system.STATE)
-    p = ca.MX.sym("p", MATERIAL)
+    p = ca.MX.sym("p", material_size(law))
     taus = ca.DM(np.arange(count) / count).T
-    X = _steps(count, False)(x0, taus, ca.DM.ones(1, count) / count, p)
+    X = _steps(count, False, law)(x0, taus, ca.DM.ones(1, count) / count, p)
     return ca.Function("rk8_flow", [x0, p], [X[:, -1]], ["x0", "p"], ["xf"])
 
 
 @lru_cache(maxsize=None)
-def sensitivity(count: int) -> ca.Function:
+def sensitivity(count: int, law: Law = Diagonal()) -> ca.Function:
     """Like CVODES on the variational equations: x0 = (x, vec S0) -> xf = (x(1), vec dx(1)/dx(0)).
     S0 is ignored (the identity): the derivative is of the discrete flow, by forward AD."""
     x0 = ca.MX.sym("x", system.STATE)
-    p = ca.MX.sym("p", MATERIAL)
-    xf = flow(count)(x0, p)
+    p = ca.MX.sym("p", material_size(law))
+    xf = flow(count, law)(x0, p)
     inner = ca.Function("rk8_flow_jacobian", [x0, p], [ca.vertcat(xf, ca.vec(ca.jacobian(xf, x0)))])
     z0 = ca.MX.sym("x0", system.STATE * (system.STATE + 1))
     return ca.Function("rk8_sensitivity", [z0, p], [inner(z0[: system.STATE], p)], ["x0", "p"], ["xf"])
 
 
-def compiled(count: int) -> tuple[ca.Function, ca.Function]:
+def compiled(count: int, law: Law = Diagonal()) -> tuple[ca.Function, ca.Function]:
     """flow and sensitivity of ``count`` steps as generated C (rodopt.codegen's disk cache);
     the CasADi graph where no compiler works."""
     import logging
@@ -99,12 +93,13 @@ def compiled(count: int) -> tuple[ca.Function, ca.Function]:
 
     here = Path(__file__).parent
     try:
-        fns = codegen.cached("rk8", f"steps={count}", [here / "rk.py", here / "system.py"],
-                             lambda: [flow(count), sensitivity(count)])
+        fns = codegen.cached("rk8", f"steps={count} law={law!r}",
+                             [here / "rk.py", here / "system.py", here / "shooting.py"] + law_sources(),
+                             lambda: [flow(count, law), sensitivity(count, law)])
         return fns["rk8_flow"], fns["rk8_sensitivity"]
     except (OSError, codegen.CompileError) as e:
         logging.getLogger("rodopt.hamiltonian").warning("rk8 not compiled (%s): using the CasADi graph", e)
-        return flow(count), sensitivity(count)
+        return flow(count, law), sensitivity(count, law)
 
 
 def steps_for(rate: float, interval: float) -> int:
@@ -117,8 +112,9 @@ class Sampler:
     """States inside an interval (and its energy) from the same RK8 map, on a grid holding
     every sample point, each gap cut into steps of at most 1/count."""
 
-    def __init__(self, count: int):
+    def __init__(self, count: int, law: Law = Diagonal()):
         self.count = count
+        self.law = law
 
     def interval(self, x0: np.ndarray, material: np.ndarray, taus: np.ndarray):
         taus = np.asarray(taus, float)
@@ -128,7 +124,7 @@ class Sampler:
             pieces = max(1, int(np.ceil((b - a) * self.count - 1e-9)))
             grid += list(a + (b - a) * np.arange(1, pieces + 1) / pieces)
         grid = np.array(grid)
-        fn = _steps(len(grid) - 1, True)
+        fn = _steps(len(grid) - 1, True, self.law)
         X = np.asarray(fn(np.r_[x0, 0.0], grid[:-1][None, :], np.diff(grid)[None, :], material))
         X = np.column_stack([np.r_[x0, 0.0], X])
         index = np.searchsorted(grid, taus - 1e-15)

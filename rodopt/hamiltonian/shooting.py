@@ -21,34 +21,45 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
+from ..constitutive import Diagonal, Law, sources as law_sources
 from . import system
 from .boundary import Boundary
 
-MATERIAL = 13  # per interval: h, K_a, K_b, u^_a, u^_b
+
+def material_size(law: Law) -> int:
+    """Numbers per interval: h, k_a, k_b (the law's P each), u^_a, u^_b."""
+    return 1 + 2 * law.size + 6
 
 
-def interval_dae(quadrature: bool = False) -> dict:
-    """The flow of one interval in tau in [0, 1]; p = (h, K_a, K_b, u^_a, u^_b)."""
+def interval_field(x, tau, p, law: Law):
+    """h f(x) on one interval at tau in [0, 1], the material linear in tau between its ends,
+    p = (h, k_a, k_b, u^_a, u^_b); and h W(phi(m)), the elastic energy density there."""
+    P = law.size
+    h, ka, kb, ua, ub = p[0], p[1:1 + P], p[1 + P:1 + 2 * P], p[1 + 2 * P:4 + 2 * P], p[4 + 2 * P:7 + 2 * P]
+    k = ka + tau * (kb - ka)
+    uhat = ua + tau * (ub - ua)
+    f, _ = system.vector_field_sx(x, k, uhat, law)
+    _, q, _, nu = system.split(x)
+    return h * f, h * law.energy_at_moment_sx(system.body_moments_sx(q, nu), k)
+
+
+def interval_dae(quadrature: bool = False, law: Law = Diagonal()) -> dict:
+    """The flow of one interval in tau in [0, 1]; p = (h, k_a, k_b, u^_a, u^_b)."""
     x = ca.SX.sym("x", system.STATE)
     tau = ca.SX.sym("tau")
-    p = ca.SX.sym("p", MATERIAL)
-    h, Ka, Kb, ua, ub = p[0], p[1:4], p[4:7], p[7:10], p[10:13]
-    K = Ka + tau * (Kb - Ka)
-    uhat = ua + tau * (ub - ua)
-    f, _ = system.vector_field_sx(x, K, uhat)
-    dae = {"x": x, "t": tau, "p": p, "ode": h * f}
+    p = ca.SX.sym("p", material_size(law))
+    f, energy = interval_field(x, tau, p, law)
+    dae = {"x": x, "t": tau, "p": p, "ode": f}
     if quadrature:
-        _, q, _, nu = system.split(x)
-        m = system.body_moments_sx(q, nu)
-        dae["quad"] = h * ca.sum1(m**2 / (2 * K))  # elastic energy W* (7.153)
+        dae["quad"] = energy  # the elastic energy int W ds
     return dae
 
 
-def variational_dae() -> dict:
+def variational_dae(law: Law = Diagonal()) -> dict:
     """The flow with its forward sensitivities: (x, S) with S' = (df/dx) S, S(0) = I, so that
     S(1) = dPhi/dx(0) to the integrator's tolerance. Written out symbolically, one CVODES call
     integrates both (CasADi's own derivative of an integrator call costs 20x more here)."""
-    dae = interval_dae()
+    dae = interval_dae(law=law)
     x, f = dae["x"], dae["ode"]
     S = ca.SX.sym("S", system.STATE, system.STATE)
     return {"x": ca.vertcat(x, ca.vec(S)), "t": dae["t"], "p": dae["p"],
@@ -80,6 +91,7 @@ class Structure:
     integrator: str = "cvodes"  # or "rk8" (rodopt.hamiltonian.rk)
     steps: int = 0  # rk8: uniform steps per interval
     compiled: bool = False  # rk8: generated C (rodopt.codegen)
+    law: Law = Diagonal()  # the form of the constitutive law, in its scaled form
 
     @property
     def segments(self) -> int:
@@ -102,13 +114,13 @@ class ShootingProblem:
             from . import rk
 
             if structure.compiled:
-                self.flow, self.sensitivity = rk.compiled(structure.steps)
+                self.flow, self.sensitivity = rk.compiled(structure.steps, structure.law)
             else:
-                self.flow, self.sensitivity = rk.flow(structure.steps), rk.sensitivity(structure.steps)
+                self.flow, self.sensitivity = rk.flow(structure.steps, structure.law), rk.sensitivity(structure.steps, structure.law)
         else:
-            self.flow = ca.integrator("interval_flow", "cvodes", interval_dae(), 0.0, 1.0,
+            self.flow = ca.integrator("interval_flow", "cvodes", interval_dae(law=structure.law), 0.0, 1.0,
                                       integrator_options(structure.rtol, structure.atol))
-            self.sensitivity = ca.integrator("interval_sensitivity", "cvodes", variational_dae(), 0.0, 1.0,
+            self.sensitivity = ca.integrator("interval_sensitivity", "cvodes", variational_dae(structure.law), 0.0, 1.0,
                                              integrator_options(structure.rtol, structure.atol))
         w0 = ca.MX.sym("w0", boundary.n_unknowns)
         pb = ca.MX.sym("pb", Boundary.param_size())
@@ -127,11 +139,12 @@ class ShootingProblem:
         from . import rk
 
         st = self.structure
-        flow = rk.flow(st.steps)  # the CasADi graph (a compiled flow has no derivatives)
-        mat = ca.MX.sym("mat", st.intervals * MATERIAL)
+        flow = rk.flow(st.steps, st.law)  # the CasADi graph (a compiled flow has no derivatives)
+        size = material_size(st.law)
+        mat = ca.MX.sym("mat", st.intervals * size)
         x = self.boundary.initial_state(w0, pb)
         for j in range(st.intervals):
-            x = flow(x, mat[j * MATERIAL:(j + 1) * MATERIAL])
+            x = flow(x, mat[j * size:(j + 1) * size])
         C = self.boundary.conditions(x, pb)
         p = ca.vertcat(pb, mat)
         residual = ca.Function("single_residual", [w0, p], [C])
@@ -143,7 +156,7 @@ class ShootingProblem:
         from .. import codegen
 
         here = Path(__file__).parent
-        sources = [here / n for n in ("shooting.py", "rk.py", "system.py", "boundary.py")]
+        sources = [here / n for n in ("shooting.py", "rk.py", "system.py", "boundary.py")] + law_sources()
         try:
             fns = codegen.cached("single", repr((st, self.boundary.key)), sources, lambda: [residual, jacobian])
             return fns["single_residual"], fns["single_jacobian"]
@@ -157,7 +170,7 @@ class ShootingProblem:
     def _split(self, w, p):
         d0 = self.boundary.n_unknowns
         pb = p[: Boundary.param_size()]
-        mat = np.reshape(p[Boundary.param_size():], (self.structure.intervals, MATERIAL))
+        mat = np.reshape(p[Boundary.param_size():], (self.structure.intervals, material_size(self.structure.law)))
         nodes = np.reshape(w[d0:], (-1, system.STATE))
         return w[:d0], nodes, pb, mat
 
@@ -256,13 +269,14 @@ def problem_for(structure: Structure, boundary: Boundary) -> tuple[ShootingProbl
 class Sampler:
     """Dense output: the converged trajectory at given s, with the elastic energy."""
 
-    def __init__(self, rtol: float, atol: float):
+    def __init__(self, rtol: float, atol: float, law: Law = Diagonal()):
         self.options = integrator_options(rtol, atol)
+        self.law = law
         self._cache: dict = {}
 
     def _integrator(self, grid: tuple[float, ...]):
         if grid not in self._cache:
-            self._cache[grid] = ca.integrator("interval_samples", "cvodes", interval_dae(quadrature=True), 0.0,
+            self._cache[grid] = ca.integrator("interval_samples", "cvodes", interval_dae(True, self.law), 0.0,
                                               list(grid), self.options)
         return self._cache[grid]
 

@@ -15,11 +15,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..constitutive import Constitutive, constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
-from ..variational.mesh import node_material
 from . import newton as nt
 from . import system
 from .boundary import Boundary, boundary_of
@@ -33,6 +33,17 @@ GAUGE = "nu.q + 2 r.n = 0: nu = 2 sum_i m_i B_i q + c q with c = -2 r.n/|q|^2 (7
 GROWTH_PER_SEGMENT = 4.0  # sensitivities grow at most like sinh(4) ~ 27 across one segment
 MAX_SEGMENTS = 400
 WRONG_BRANCH = "wrong_branch"
+INVERSE_FAILED = "inverse_failed"
+INVERSE_TOL = 1e-10  # relative residual of phi(m) in the flow, at the samples
+
+
+def _inverse_check(sh, equilibrium: Equilibrium) -> float:
+    """How well the flow's phi = (dW/dw)^-1 met m = dW/dw(phi(m)) along the solution (0 for a
+    quadratic law, whose phi is explicit)."""
+    if sh.law.law.explicit:
+        return 0.0
+    rows, _ = sh.law.at(equilibrium.s)
+    return sh.law.law.inverse_residual(equilibrium.m / sh.scales.moment, rows)
 
 OPTIONS = ("segments", "rtol", "atol", "tol", "max_newton_iterations", "integrator", "steps", "compiled")
 
@@ -166,14 +177,15 @@ def _equilibrium(scene, sup, scales: Scales, s: np.ndarray, X: np.ndarray, energ
     x = X * scales.state()
     r, q, n, nu = x[:, 0:3], x[:, 3:7], x[0, 7:10], x[:, 10:14]
     m = system.body_moments(q, nu)
-    K, uhat = node_material(scene.rod, s)
+    law = constitutive_of(scene.rod)
+    rows, uhat = law.at(s)
     potential = -float(np.dot(sup.end_force, r[-1]) + np.dot(sup.start_force, r[0]))
     return Equilibrium(
         method="hamiltonian",
         s=np.asarray(s, float).copy(),
         r=r,
         q=q,
-        u=uhat + m / K,
+        u=uhat + law.law.strain(m, rows),
         m=m,
         force=n.copy(),
         energy=energy,
@@ -217,6 +229,7 @@ class Shooting:
     w0: np.ndarray
     magnitude: float  # the residual is divided by max(1, largest scaled phase variable)
     scales: Scales
+    law: Constitutive  # the rod's law in the shooting's units
 
     def residual(self, w) -> np.ndarray:
         return self.problem.residual(w, self.p) / self.magnitude
@@ -250,6 +263,7 @@ def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
     settings = _settings(scene, options)
     sup = supports_of(scene)
     scales = scales_of(scene.rod)
+    law = constitutive_of(scene.rod).scaled(scales.length, scales.stiffness)
     L = scales.length
     segments, growth = segment_count(settings["segments"], scene, start.force)
     grid = intervals(segments, breakpoints(scene.rod) / L)
@@ -261,9 +275,10 @@ def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
     if settings["integrator"] == "rk8":
         steps = settings["steps"] if settings["steps"] != "auto" else rk_steps(scene, start, grid)
     structure = Structure(boundary.key, grid.count, grid.segment_starts, float(settings["rtol"]), float(settings["atol"]),
-                          settings["integrator"], int(steps), bool(settings["compiled"]) and settings["integrator"] == "rk8")
+                          settings["integrator"], int(steps), bool(settings["compiled"]) and settings["integrator"] == "rk8",
+                          law.law)
     problem, build_seconds = problem_for(structure, boundary)
-    material = interval_material(scene.rod, grid.nodes * L, scales)
+    material = interval_material(law, grid.nodes * L)
     material = np.column_stack([np.diff(grid.nodes), material])
     # Rows relative to the largest phase variable: the gauge term c = -2 r.n of nu and a
     # strong tension make some states large, and the integrator's noise is relative.
@@ -271,7 +286,7 @@ def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
     return Shooting(scene=scene, settings=settings, segments=segments, growth=growth, grid=grid, shooting_s=shooting_s,
                     boundary=boundary, problem=problem, build_seconds=build_seconds, material=material,
                     p=np.concatenate([boundary.pack(), material.ravel()]), w0=problem.unknowns(boundary, X0),
-                    magnitude=magnitude, scales=scales)
+                    magnitude=magnitude, scales=scales, law=law)
 
 
 def diagnose(scene: Scene, equilibrium: Equilibrium, **options) -> dict:
@@ -309,9 +324,9 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
         if sh.problem.structure.integrator == "rk8":
             from .rk import Sampler as RKSampler
 
-            sampler = RKSampler(sh.problem.structure.steps)
+            sampler = RKSampler(sh.problem.structure.steps, sh.law.law)
         else:
-            sampler = Sampler(float(settings["rtol"]), float(settings["atol"]))
+            sampler = Sampler(float(settings["rtol"]), float(settings["atol"]), sh.law.law)
         X, energy, xL = _sample(sh.problem, outcome.w, sh.p, grid.nodes, sh.material, samples / scales.length, sampler)
         equilibrium = _equilibrium(scene, sup, scales, samples, X, energy * scales.moment, sh.shooting_s)
         boundary_residual = {k: v / sh.magnitude for k, v in boundary.full_residual(xL).items()}
@@ -321,6 +336,9 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
         log.warning("the last Newton iterate could not be integrated: %s", str(e).splitlines()[0])
         if outcome.converged:
             status = nt.INTEGRATION_FAILED
+    inverse = _inverse_check(sh, equilibrium) if equilibrium is not None else 0.0
+    if status == nt.CONVERGED and inverse > INVERSE_TOL:
+        status = INVERSE_FAILED
     converged = status == nt.CONVERGED
     # Rows a symmetry gauge left out hold through an integral, i.e. to the integrator's accuracy.
     allowed = 10 * float(settings["tol"]) + 1e4 * max(float(settings["rtol"]), float(settings["atol"]))
@@ -335,6 +353,9 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
                    "a different equilibrium); start closer to the intended one")
     elif status == "boundary_conditions_not_met":
         message = f"not converged: Newton met its conditions but the full end conditions miss by {boundary_residual}"
+    elif status == INVERSE_FAILED:
+        message = (f"not converged: the strains phi(m) = (dW/dw)^-1(m) (7.150) solved inside the flow miss the moments "
+                   f"by {inverse:.1e} (relative) along the solution: the energy is too steep or too flat at these strains")
     elif status == nt.INTEGRATION_FAILED and outcome.converged:
         message = "not converged: the converged unknowns could not be integrated again for the output"
     return HamiltonianResult(

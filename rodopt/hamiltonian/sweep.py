@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..constitutive import constitutive_of
 from ..equilibrium import Equilibrium
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
@@ -65,7 +66,8 @@ def _packed(sh, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray) -> np.ndar
     # (like the gauges' numbers below): any row the integral implies would do
     if b.key[:-1] != sh.boundary.key[:-1]:
         raise ValueError("the sweep changes what the ends hold (the shooting structure)")
-    material = interval_material(scene.rod, sh.grid.nodes * sh.scales.length, sh.scales)
+    law = constitutive_of(scene.rod).scaled(sh.scales.length, sh.scales.stiffness)
+    material = interval_material(law, sh.grid.nodes * sh.scales.length)
     material = np.column_stack([np.diff(sh.grid.nodes), material])
     values = dict(b.values)
     for name in ("slice", "axis", "perp", "w_ref", "w_basis"):  # the gauges stay those of the start

@@ -1,14 +1,16 @@
-"""The Hamiltonian system (7.154-7.159) of a linearly elastic rod, written once in CasADi SX.
+"""The Hamiltonian system (7.154-7.159) of a hyperelastic rod, written once in CasADi SX.
 
 Phase variables x = (r, q, n, nu), 14 numbers. With m_i = nu.B_i q / 2 (7.155) and
-u_i = u^_i + m_i / K_i (7.157),
-    H   = sum_i (m_i^2 / (2 K_i) + u^_i m_i) + n.d3(q)                        (7.158)
+u = u^ + phi(m) (7.156), phi = (dW/dw)^-1 the rod's constitutive law (rodopt.constitutive;
+m_i / K_i for the quadratic, 7.157),
+    H   = W*(m) + u^.m + n.d3(q)                                              (7.154)
     r'  = d3(q),   q' = 1/2 sum_i u_i B_i q,   n' = 0,
     nu' = 1/2 sum_i u_i B_i nu - (dd3/dq)^T n                                 (7.159)
-K(s) and u^(s) come in as arguments, so the same expressions serve uniform rods and
-piecewise-linear tables. The system is invariant under the scaling s -> L s, r -> L r,
-n -> (K0/L^2) n, nu -> (K0/L) nu, K -> K0 K, u^ -> u^/L: the shooting integrates it in these
-dimensionless numbers, so that one absolute tolerance fits every component.
+The law's material numbers k(s) and u^(s) come in as arguments, so the same expressions serve
+uniform rods and piecewise-linear tables. The system is invariant under the scaling
+s -> L s, r -> L r, n -> (K0/L^2) n, nu -> (K0/L) nu, W -> (K0/L^2) W, u^ -> u^/L (the law's
+``scaled`` form): the shooting integrates it in these dimensionless numbers, so that one
+absolute tolerance fits every component.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ..constitutive import Diagonal, Law
 from ..geometry import quaternion as quat
 
 STATE = 14
@@ -52,25 +55,26 @@ def fixed_moments_sx(q, nu):
     return ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(ca.DM(Fi), q)) for Fi in quat.F])
 
 
-def vector_field_sx(x, K, uhat):
-    """Right-hand side of (7.159) and the Hamiltonian (7.158) at one point."""
+def vector_field_sx(x, K, uhat, law: Law = Diagonal()):
+    """Right-hand side of (7.159) and the Hamiltonian (7.154) at one point; K holds the law's
+    material numbers there."""
     r, q, n, nu = split(x)
     m = body_moments_sx(q, nu)
-    u = uhat + m / K
+    u = uhat + law.strain_sx(m, K)
     Bq = [ca.mtimes(ca.DM(Bi), q) for Bi in quat.B]
     Bnu = [ca.mtimes(ca.DM(Bi), nu) for Bi in quat.B]
     dq = 0.5 * (u[0] * Bq[0] + u[1] * Bq[1] + u[2] * Bq[2])
     dnu = 0.5 * (u[0] * Bnu[0] + u[1] * Bnu[1] + u[2] * Bnu[2]) - ca.mtimes(d3_jacobian_sx(q).T, n)
-    H = ca.sum1(m**2 / (2 * K) + uhat * m) + ca.dot(n, d3_sx(q))
+    H = law.conjugate_sx(m, K) + ca.dot(uhat, m) + ca.dot(n, d3_sx(q))
     return ca.vertcat(d3_sx(q), dq, ca.SX.zeros(3), dnu), H
 
 
 @lru_cache(maxsize=None)
-def functions() -> dict[str, ca.Function]:
-    """SX Functions of (x, K, u^): the vector field, H, and the integrals (7.160-7.162)."""
+def functions(law: Law = Diagonal()) -> dict[str, ca.Function]:
+    """SX Functions of (x, k, u^): the vector field, H, and the integrals (7.160-7.162)."""
     x = ca.SX.sym("x", STATE)
-    K, uhat = ca.SX.sym("K", 3), ca.SX.sym("uhat", 3)
-    f, H = vector_field_sx(x, K, uhat)
+    K, uhat = ca.SX.sym("K", law.size), ca.SX.sym("uhat", 3)
+    f, H = vector_field_sx(x, K, uhat, law)
     r, q, n, nu = split(x)
     m = body_moments_sx(q, nu)
     integrals = ca.vertcat(n, fixed_moments_sx(q, nu) + ca.cross(r, n), ca.dot(q, q), ca.dot(nu, q) + 2 * ca.dot(r, n), m[2], H)

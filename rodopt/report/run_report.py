@@ -126,6 +126,14 @@ def build(run: Run, *, figures: bool = True) -> Document:
     c = res.get("comparison", {}) or {}
     doc = Document(f"rodopt report: {run.name}")
     doc.banner(*verdict(run))
+    law = res.get("constitutive") or {}
+    if law:
+        text = f"Strain energy: {law.get('law', law.get('kind'))}"
+        if law.get("parameters"):
+            text += ", parameters " + ", ".join(f"{k} = {fmt(v_)}" for k, v_ in law["parameters"].items())
+        if law.get("stiffness_matrix"):
+            text += f"; stiffness matrix {fmt(law['stiffness_matrix'])}"
+        doc.text(text + ".")
     doc.heading("Results side by side")
     doc.table(["quantity", "variational", "hamiltonian", "|difference|"], _vector_rows(v, h))
     if "max_position_difference" in c:

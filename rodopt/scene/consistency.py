@@ -26,7 +26,16 @@ def _check_tables(scene: Scene) -> None:
         for j, k in enumerate(row):
             if not k > 0:
                 where = "rod.stiffness" + (f"[{j}]" if K.constant is not None else f".values[{i}][{j}]")
+                if K.matrix:
+                    where = "rod.stiffness" + (f"[{j}][{j}]" if K.constant is not None else f".values[{i}][{j}][{j}]")
                 raise SceneError(where, f"stiffnesses must be positive, got {k:g}")
+    if K.coupled:
+        for i, M in enumerate(K.matrices()):
+            eig = np.linalg.eigvalsh(M)
+            if not eig[0] > 1e-12 * eig[-1]:
+                where = "rod.stiffness" + ("" if K.constant is not None else f".values[{i}]")
+                raise SceneError(where, "the stiffness matrix must be symmetric positive definite; its eigenvalues are "
+                                        + ", ".join(f"{e:.6g}" for e in eig))
 
 
 def _check_ends(scene: Scene) -> None:
@@ -94,6 +103,10 @@ def _check_ipopt_options(scene: Scene) -> None:
 
 def check_scene(scene: Scene) -> None:
     _check_tables(scene)
+    if scene.rod.energy is not None:
+        from .energy_checks import check_energy
+
+        check_energy(scene)
     _check_ends(scene)
     _check_ipopt_options(scene)
     if scene.reference is not None:

@@ -135,6 +135,20 @@ class Field3(Frozen):
     def breakpoints(self) -> np.ndarray:
         return np.array([] if self.constant is not None else self.s)
 
+    def limits(self, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+        """Values at a (from the right) and b (from the left) of the linear piece holding [a, b]."""
+        if self.constant is not None:
+            v = np.asarray(self.constant, float)
+            return v, v
+        s = np.asarray(self.s, float)
+        vals = np.asarray(self.values, float)
+        i = int(np.clip(np.searchsorted(s, 0.5 * (a + b), side="right") - 1, 0, len(s) - 2))
+        while i < len(s) - 2 and s[i + 1] <= s[i]:
+            i += 1
+        s0, s1 = s[i], s[i + 1]
+        line = lambda t: vals[i] + (vals[i + 1] - vals[i]) * (t - s0) / (s1 - s0)  # noqa: E731
+        return line(a), line(b)
+
     def element_average(self, nodes: np.ndarray, weight: "Field3 | None" = None) -> np.ndarray:
         """Exact averages over [s_k, s_k+1] of the field (or of weight*field / mean weight)."""
         pts = np.unique(np.concatenate([nodes, self.breakpoints(), weight.breakpoints() if weight else []]))
@@ -157,22 +171,154 @@ class Field3(Frozen):
 MaterialField = Annotated[Field3, BeforeValidator(_constant_or_table)]
 
 
+def _is_matrix(v: Any) -> bool:
+    return isinstance(v, (list, tuple)) and len(v) == 3 and all(isinstance(r, (list, tuple)) for r in v)
+
+
+def _split_matrix(v: Any, where: str = "") -> tuple[tuple, tuple]:
+    """A symmetric 3x3 matrix -> (diagonal, off-diagonal (K23, K13, K12))."""
+    rows = []
+    for i, r in enumerate(v):
+        try:
+            rows.append(_vector(3)(r))
+        except ValueError as e:
+            raise ValueError(f"{where}row {i} of the stiffness matrix: {e}") from None
+    M = np.array(rows)
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        if M[i, j] != M[j, i]:
+            raise ValueError(f"{where}the stiffness matrix must be symmetric: K[{i}][{j}] = {M[i, j]:g} but "
+                             f"K[{j}][{i}] = {M[j, i]:g}")
+    return tuple(np.diag(M).tolist()), (M[1, 2], M[0, 2], M[0, 1])
+
+
+def _stiffness(v: Any):
+    """[K1, K2, K3], a symmetric 3x3 matrix, or a table whose rows are either."""
+    if _is_matrix(v):
+        diagonal, off = _split_matrix(v)
+        return {"constant": diagonal, "coupling": off if any(off) else None, "matrix": True}
+    if isinstance(v, dict) and isinstance(v.get("values"), (list, tuple)) and any(_is_matrix(r) for r in v["values"]):
+        diagonals, offs = [], []
+        for i, row in enumerate(v["values"]):
+            if _is_matrix(row):
+                d, o = _split_matrix(row, f"values[{i}]: ")
+            else:
+                d, o = row, (0.0, 0.0, 0.0)
+            diagonals.append(d)
+            offs.append(o)
+        return {**v, "values": diagonals, "coupling_values": offs if any(any(o) for o in offs) else None, "matrix": True}
+    return _constant_or_table(v)
+
+
+OFF_DIAGONAL = ((1, 2), (0, 2), (0, 1))  # the entries (K23, K13, K12)
+
+
+class Stiffness(Field3):
+    """The stiffness: its diagonal K1, K2, K3 (the fields of Field3: the scale of the problem)
+    and, for a coupled matrix, the off-diagonal entries (K23, K13, K12), constant or one row per
+    table point (the matrix is then piecewise linear in s, entry by entry, like the diagonal)."""
+
+    coupling: Vec3 | None = None
+    coupling_values: tuple[Vec3, ...] | None = None
+    matrix: StrictBool = False  # given as 3x3 matrices (where error messages point)
+
+    @model_validator(mode="after")
+    def _check_coupling(self):
+        if self.coupling is not None and self.constant is None:
+            raise ValueError("a constant coupling needs a constant stiffness; give a table of matrices instead")
+        if self.coupling_values is not None and (self.values is None or len(self.coupling_values) != len(self.values)):
+            raise ValueError("coupling_values: one row per table point")
+        return self
+
+    @property
+    def coupled(self) -> bool:
+        return self.coupling is not None or self.coupling_values is not None
+
+    @property
+    def off_diagonal(self) -> Field3:
+        """(K23, K13, K12) as a field of its own (zero where the matrix is diagonal)."""
+        if self.constant is not None:
+            return Field3(constant=self.coupling or (0.0, 0.0, 0.0))
+        return Field3(s=self.s, values=self.coupling_values or tuple((0.0, 0.0, 0.0) for _ in self.values))
+
+    @property
+    def is_constant(self) -> bool:
+        return super().is_constant and self.off_diagonal.is_constant
+
+    def matrices(self) -> list[np.ndarray]:
+        """Every matrix the scene gives (one, or one per table row)."""
+        d = np.atleast_2d(np.asarray(self.constant if self.constant is not None else self.values, float))
+        o = self.off_diagonal
+        o = np.atleast_2d(np.asarray(o.constant if o.constant is not None else o.values, float))
+        out = []
+        for di, oi in zip(d, o):
+            M = np.diag(di)
+            for c, (i, j) in enumerate(OFF_DIAGONAL):
+                M[i, j] = M[j, i] = oi[c]
+            out.append(M)
+        return out
+
+
+class Energy(Frozen):
+    """A strain energy W(w, s) other than the quadratic (7.152): an expression in w1 w2 w3 (the
+    strain deviations u - u^), s, K1 K2 K3 (the diagonal of rod.stiffness) and the parameters
+    (rodopt.scene.energy). Checked before any solve (rodopt.scene.consistency): known names
+    only, dW/dw(0) = 0 (7.148), a Hessian positive definite over the strains the scene can reach."""
+
+    expression: str
+    parameters: dict[str, Real] = Field(default_factory=dict)
+
+    @field_validator("expression", mode="before")
+    @classmethod
+    def _text(cls, v):
+        if not isinstance(v, str):
+            raise ValueError(f"expected the strain energy as text, got {_describe(v)}")
+        return v
+
+    @property
+    def tree(self):
+        from .energy import parse
+
+        return parse(self.expression, tuple(self.parameters))
+
+    @property
+    def depends_on_s(self) -> bool:
+        from .energy import ARC, names_in
+
+        return ARC in names_in(self.tree)
+
+
 class Rod(Frozen):
     length: Real = Field(gt=0)
-    stiffness: MaterialField
+    stiffness: Annotated[Stiffness, BeforeValidator(_stiffness)]
     intrinsic_strains: MaterialField = Field(default_factory=lambda: Field3(constant=(0.0, 0.0, 0.0)))
+    energy: Energy | None = None
 
     @property
     def isotropic(self) -> bool:
-        """K1 == K2 and u1^ == u2^ == 0 everywhere: m3 is an integral (7.162 ff.)."""
-        k = self.stiffness
-        kv = [k.constant] if k.constant is not None else k.values
+        """W unchanged by turning (w1, w2), and u^1 == u^2 == 0 everywhere (K1 == K2 and no
+        coupling for a quadratic): the spin about d3 is a symmetry, m3 an integral (7.162 ff.)."""
         uv = [self.intrinsic_strains.constant] if self.intrinsic_strains.constant is not None else self.intrinsic_strains.values
-        return all(v[0] == v[1] for v in kv) and all(v[0] == 0 and v[1] == 0 for v in uv)
+        if not all(v[0] == 0 and v[1] == 0 for v in uv):
+            return False
+        k = self.stiffness
+        if self.energy is not None:
+            from .energy import isotropic
+
+            pts = np.unique(np.r_[0.0, self.length, k.breakpoints()])
+            env = {"K1": None, "K2": None, "K3": None, "s": None, **self.energy.parameters}
+            for s, d in zip(pts, k.sample(pts)):
+                env.update(K1=d[0], K2=d[1], K3=d[2], s=s)
+                if not isotropic(self.energy.tree, env, 1.0 / self.length):
+                    return False
+            return True
+        kv = [k.constant] if k.constant is not None else k.values
+        return not k.coupled and all(v[0] == v[1] for v in kv)
 
     @property
     def uniform(self) -> bool:
-        return self.stiffness.is_constant and self.intrinsic_strains.is_constant
+        """Nothing depends on s: H is an integral (7.154)."""
+        varies = self.energy is not None and self.energy.depends_on_s
+        return self.stiffness.is_constant and self.intrinsic_strains.is_constant and not varies
 
 
 MAX_ANGLE = 1e4

@@ -84,8 +84,10 @@ class Stability:
 
 
 def _material_scale(problem, p: np.ndarray) -> float:
+    """K0/L^2 (K0 the largest diagonal stiffness): the unit of the second variation."""
     off = problem.params.offsets
-    K = np.asarray(p[off["K"]])
+    law = problem.layout.law
+    K = law.diagonal(np.asarray(p[off["material"]]).reshape(-1, law.size))
     L = float(np.sum(p[off["h"]]))
     return float(K.max()) / L**2
 

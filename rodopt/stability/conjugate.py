@@ -7,7 +7,8 @@ sets n; at a clamp dq = 0 with the moment free, at a moment-free end dm = 0 with
 free; nu follows from m through nu = 2 sum m_i B_i q - 2 (r.n) q, the gauge of 7.162). A
 point s* is conjugate to 0 when some Jacobi field of that family also meets the linearised
 end conditions of the scene at s* (the same rules, 6 conditions): det D(s*) = 0 for the
-6 x 6 matrix D(s) = B(s) Phi(s) Y0. With the Legendre condition K > 0, the Morse index of
+6 x 6 matrix D(s) = B(s) Phi(s) Y0. With the Legendre condition d2W/dw2 > 0 (strict convexity, checked
+before any solve), the Morse index of
 the equilibrium is the number of conjugate points in (0, L) counted with multiplicity
 (Jacobi, Morse): the same number the inertia of the reduced Hessian gives, from the other
 formulation. Where a symmetry leaves a Jacobi field meeting every end condition for every
@@ -41,13 +42,13 @@ METHOD = ("conjugate points of the Jacobi equations (linearised 7.159) along the
 
 
 @lru_cache(maxsize=None)
-def _functions() -> dict[str, ca.Function]:
+def _functions(law) -> dict[str, ca.Function]:
     """The vector field of (7.159) (rodopt.hamiltonian.system) and its Jacobian in x."""
     from ..hamiltonian.system import vector_field_sx
 
     x = ca.SX.sym("x", STATE)
-    K, uhat = ca.SX.sym("K", 3), ca.SX.sym("uhat", 3)
-    f, _ = vector_field_sx(x, K, uhat)
+    K, uhat = ca.SX.sym("K", law.size), ca.SX.sym("uhat", 3)
+    f, _ = vector_field_sx(x, K, uhat, law)
     return {"f": ca.Function("hamiltonian_field", [x, K, uhat], [f]),
             "df": ca.Function("hamiltonian_field_jacobian", [x, K, uhat], [ca.jacobian(f, x)])}
 
@@ -133,18 +134,19 @@ def end_conditions(x: np.ndarray, held: tuple[bool, bool, bool], clamped: bool) 
 
 
 def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float):
-    from ..variational.mesh import node_material
+    from ..constitutive import constitutive_of
 
-    fns = _functions()
+    law = constitutive_of(scene.rod)
+    fns = _functions(law.law)
     L = scene.rod.length
     uniform = scene.rod.uniform
-    K0, u0 = node_material(scene.rod, np.array([0.0]))
+    K0, u0 = law.at(np.array([0.0]))
     K0, u0 = K0[0], u0[0]
 
     def material(s):
         if uniform:
             return K0, u0
-        K, u = node_material(scene.rod, np.array([s]))
+        K, u = law.at(np.array([s]))
         return K[0], u[0]
 
     k = Y0.shape[1]

@@ -4,7 +4,7 @@ An exact symmetry G_t of the discrete energy and constraints gives, at every con
 critical point, a tangent direction xi = dG_t/dt with Hess(L) xi in the range of J^T: an
 exact zero eigenvalue of the second variation, which is not instability (THEORY.md,
 pitfalls). The generators are known in closed form:
-  - spin of an isotropic rod (K1 = K2, u^1 = u^2 = 0) between moment-free ends,
+  - spin of an isotropic rod (W unchanged by turning (w1, w2), u^1 = u^2 = 0) between moment-free ends,
     q_k -> q_k * exp(t e3/2): B3 q_k at every node, theta_k = e3;
   - rigid rotation about a fixed axis a, q_k -> exp(t a/2) * q_k: F_a q_k = q_k * (R_k^T a, 0),
     theta_k = R_k^T a, the body components of a (THEORY.md, 7.160);
@@ -33,9 +33,10 @@ def clamp_axis(problem, p: np.ndarray) -> np.ndarray | None:
     clamps = [np.asarray(p[off[name]]) for name in ("q_start", "q_end") if name in off]
     if not clamps or lay.position_gauge is not None or lay.frame_gauges:
         return None
-    K = np.asarray(p[off["K"]]).reshape(-1, 3)
+    law = lay.law
+    rows = np.asarray(p[off["material"]]).reshape(-1, law.size)
     uhat = np.asarray(p[off["uhat"]]).reshape(-1, 3)
-    if not (np.allclose(K[:, 0], K[:, 1], rtol=1e-13, atol=0) and not np.any(uhat[:, :2])):
+    if np.any(uhat[:, :2]) or not law.isotropic(rows, 1.0 / float(np.sum(p[off["h"]]))):
         return None
     tangents = [quat.d3(c) / np.dot(c, c) for c in clamps]
     a = tangents[0]

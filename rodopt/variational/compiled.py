@@ -18,7 +18,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from .. import codegen
+from .. import codegen, constitutive
 from .nlp import Layout, Problem, parameter_layout
 
 log = logging.getLogger("rodopt.variational")
@@ -29,7 +29,8 @@ MAX_ELEMENTS = 20000  # beyond this the sparsity index tables make compiling slo
 
 def library_path(layout: Layout) -> Path:
     here = Path(__file__).parent
-    return codegen.library_path("rod", repr(layout), [here / n for n in ("nlp.py", "elements.py", "compiled.py")])
+    files = [here / n for n in ("nlp.py", "elements.py", "compiled.py")] + constitutive.sources()
+    return codegen.library_path("rod", repr(layout), files)
 
 
 class CompiledProblem(Problem):

@@ -3,9 +3,11 @@
 On element [s_k, s_k+1] with node parameters qa = q_k, qb = q_k+1 and length h:
   q' ~ (qb - qa)/h, q ~ (qa + qb)/2, so by the skew-symmetry of B_i
   u_i = 2 q'.B_i q ~ (2/h) qb.B_i qa                                    (7.134)
-  W   = (h/2) sum K_i (u_i - u^_i)^2                                    (7.130)
+  W   = h W(u - u^; k)  (the rod's constitutive law, rodopt.constitutive; for the
+        quadratic (7.130) (h/2) sum K_i (u_i - u^_i)^2)
   T   = h d3(qm)/|qm|^2, qm = (qa + qb)/2  (the element's share of r(L) - r(0), 7.140)
 Every quantity is a midpoint rule, so the discretisation error expands in even powers of h.
+k holds the law's material numbers of the element (``Law.rows``).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ..constitutive import Diagonal, Law
 from ..geometry.quaternion import B
 
 ORDER = 2  # declared order of the discretisation; tests fit it.
@@ -33,17 +36,17 @@ def strains_sx(qa, qb, h):
 
 
 @lru_cache(maxsize=None)
-def element_functions() -> dict[str, ca.Function]:
+def element_functions(law: Law = Diagonal()) -> dict[str, ca.Function]:
     qa, qb = ca.SX.sym("qa", 4), ca.SX.sym("qb", 4)
     h = ca.SX.sym("h")
-    K, uh = ca.SX.sym("K", 3), ca.SX.sym("uh", 3)
+    K, uh = ca.SX.sym("K", law.size), ca.SX.sym("uh", 3)
     w, c = ca.SX.sym("w", 3), ca.SX.sym("c", 3)
     sigma = ca.SX.sym("sigma")
     n = ca.SX.sym("n", 3)
     z = ca.vertcat(qa, qb)
 
     u = strains_sx(qa, qb, h)
-    W = 0.5 * h * ca.dot(K, (u - uh) ** 2)
+    W = law.energy_sx(u - uh, K, h)
     qm = 0.5 * (qa + qb)
     T = h * _d3(qm) / ca.dot(qm, qm)
 
@@ -83,15 +86,15 @@ def tangents(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     return d3(qm) / np.sum(qm * qm, -1, keepdims=True)
 
 
-def legendre(qa, qb, h, K, uhat, n) -> tuple[np.ndarray, np.ndarray]:
+def legendre(qa, qb, h, m, n) -> tuple[np.ndarray, np.ndarray]:
     """Discrete Legendre transforms of L_d = W - n.T at both nodes of every element, (N, 4)
-    each: numpy version of element_functions()["legendre"] (no SX to build after a solve).
-    With m = K (u - u^): dW/dqa = 2 sum m_i B_i^T qb, dW/dqb = 2 sum m_i B_i qa, and
+    each: numpy version of element_functions()["legendre"] (no SX to build after a solve),
+    from the element moments m = dW/dw(u - u^) (7.149).
+    dW/dqa = 2 sum m_i B_i^T qb, dW/dqb = 2 sum m_i B_i qa, and
     dT/dqa = dT/dqb = (h/2) (J(qm)/|qm|^2 - 2 d3(qm) qm^T/|qm|^4)."""
     from ..geometry.quaternion import d3, d3_jacobian
 
     h = np.asarray(h, float)
-    m = K * (strains(qa, qb, h) - uhat)
     dWa = 2 * np.einsum("ki,ilj,kl->kj", m, B, qb)
     dWb = 2 * np.einsum("ki,ijl,kl->kj", m, B, qa)
     qm = 0.5 * (qa + qb)

@@ -1,4 +1,4 @@
-"""The mesh and the material sampled on it."""
+"""The mesh (the material on it comes from rodopt.constitutive)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..scene.schema import Rod
 
 
 @dataclass(frozen=True)
@@ -50,30 +49,3 @@ def graded_mesh(length: float, elements: int, grading: float = 0.0) -> Mesh:
 def scene_mesh(scene) -> Mesh:
     d = scene.discretisation
     return graded_mesh(scene.rod.length, d.elements, d.grading)
-
-
-def element_material(rod: Rod, mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
-    """Element stiffness and unstressed strains, (N, 3) each.
-
-    K is the exact element average of the table and u^ its K-weighted average, so that
-    sum_k h K (u - u^)^2 / 2 equals the exact integral of W up to a constant when u is
-    constant on the element: a jump inside an element costs no more than O(h) locally.
-    """
-    K, uh = rod.stiffness, rod.intrinsic_strains
-    n = mesh.elements
-    if K.constant is not None:
-        Kbar = np.tile(np.asarray(K.constant, float), (n, 1))
-    else:
-        Kbar = K.element_average(mesh.nodes)
-    if uh.constant is not None:
-        ubar = np.tile(np.asarray(uh.constant, float), (n, 1))
-    elif K.constant is not None:
-        ubar = uh.element_average(mesh.nodes)
-    else:
-        ubar = uh.element_average(mesh.nodes, weight=K) / Kbar
-    return Kbar, ubar
-
-
-def node_material(rod: Rod, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """K and u^ at given points (right limits at a jump)."""
-    return rod.stiffness.sample(np.asarray(s, float)), rod.intrinsic_strains.sample(np.asarray(s, float))

@@ -23,6 +23,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from ..constitutive import Diagonal, Law
 from .elements import TRIU4, element_functions
 
 DIAG_IN_TRIU = [TRIU4.index((i, i)) for i in range(4)]
@@ -38,6 +39,7 @@ class Layout:
     chord: tuple[int, ...]  # components j with sum T_j = target (held at both ends)
     position_gauge: int | None = None  # node c of the position gauge row, if any
     frame_gauges: tuple[int, ...] = ()  # nodes with a frame gauge row
+    law: Law = Diagonal()  # the form of the strain energy (its numbers are the "material" parameters)
 
     @property
     def nodes(self) -> int:
@@ -102,7 +104,7 @@ class ParameterLayout:
 
 def parameter_layout(layout: Layout) -> ParameterLayout:
     N = layout.elements
-    sizes = [("h", N), ("K", 3 * N), ("uhat", 3 * N), ("w", 3), ("chord_target", len(layout.chord))]
+    sizes = [("h", N), ("material", layout.law.size * N), ("uhat", 3 * N), ("w", 3), ("chord_target", len(layout.chord))]
     if layout.clamp_start:
         sizes.append(("q_start", 4))
     if layout.clamp_end:
@@ -131,7 +133,7 @@ class Problem:
         get = lambda name: p[off[name]]  # noqa: E731
         out = {
             "h": ca.reshape(get("h"), 1, N),
-            "K": ca.reshape(get("K"), 3, N),
+            "material": ca.reshape(get("material"), self.layout.law.size, N),
             "uhat": ca.reshape(get("uhat"), 3, N),
             "w": get("w"),
             "chord_target": get("chord_target"),
@@ -179,7 +181,7 @@ class Problem:
     def _build(self) -> None:
         lay = self.layout
         N, nf, nt = lay.elements, len(lay.free_nodes), lay.tangent_rows
-        fns = element_functions()
+        fns = element_functions(lay.law)
         value = fns["value"].map(N)
         grad = fns["gradient"].map(N)
         tjac = fns["tangent_jacobian"].map(N)
@@ -194,7 +196,7 @@ class Problem:
         QA, QB = Q[:, :-1], Q[:, 1:]
         Xm = ca.reshape(x, 4, nf)
 
-        W, T = value(QA, QB, P["h"], P["K"], P["uhat"])
+        W, T = value(QA, QB, P["h"], P["material"], P["uhat"])
         Tsum = ca.sum2(T)
         f = ca.sum1(ca.sum2(W)) + ca.dot(P["w"], Tsum)
 
@@ -210,7 +212,7 @@ class Problem:
         g = ca.vertcat(*tangent_rows, ca.transpose(ca.sum1(Xm * Xm) - 1), *frame_rows)
 
         # gradient of f
-        ga, gb = grad(QA, QB, P["h"], P["K"], P["uhat"], P["w"])
+        ga, gb = grad(QA, QB, P["h"], P["material"], P["uhat"], P["w"])
         grad_f = ca.vec(self._free_columns(self._scatter(ga, gb)))
 
         # Jacobian of g, compressed-column order
@@ -232,7 +234,7 @@ class Problem:
         C = ca.repmat(lam_f * P["w"], 1, N)
         for r, Wr in enumerate(weights):
             C = C + lam_t[r] * Wr
-        Haa, Hab, Hbb = hess(QA, QB, P["h"], P["K"], P["uhat"], lam_f, C)
+        Haa, Hab, Hbb = hess(QA, QB, P["h"], P["material"], P["uhat"], lam_f, C)
         diag = self._scatter(Haa, Hbb)
         mu_nodes = ca.horzcat(*(
             ([ca.MX.zeros(1, 1)] if lay.clamp_start else [])

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ..constitutive import Constitutive, constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Scene
@@ -20,7 +21,7 @@ from ..scene.supports import Supports, supports_of
 from .compiled import compiled_problem
 from .elements import ORDER, legendre, strains, tangents
 from .guess import default_guess, interpolated_guess
-from .mesh import Mesh, element_material, node_material, scene_mesh
+from .mesh import Mesh, scene_mesh
 from .nlp import Layout, Problem
 
 log = logging.getLogger("rodopt.variational")
@@ -222,13 +223,14 @@ class DiscreteProblem:
 
     sup: Supports
     mesh: Mesh
-    K: np.ndarray  # (N, 3) element stiffnesses
+    material: np.ndarray  # (N, P) element rows of the constitutive law (rodopt.constitutive)
     uhat: np.ndarray  # (N, 3) element unstressed strains
     layout: Layout
     problem: Problem
     p: np.ndarray
     gauges: list[dict]
     build_seconds: float
+    constitutive: Constitutive | None = None
 
 
 def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, material=None) -> DiscreteProblem:
@@ -238,7 +240,8 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
     another parameter value and the same gauges (chosen on the same q0)."""
     sup = supports_of(scene) if sup is None else sup
     mesh = scene_mesh(scene) if mesh is None else mesh
-    K, uhat = element_material(scene.rod, mesh) if material is None else material
+    law = constitutive_of(scene.rod)
+    rows, uhat = law.element(mesh.nodes) if material is None else material
     r_guess = _positions(sup, mesh, q0)
     position_gauge, frame_nodes, gauge_params, gauges = _gauges(sup, mesh, q0, r_guess)
     layout = Layout(
@@ -248,11 +251,12 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
         chord=sup.chord_components,
         position_gauge=position_gauge,
         frame_gauges=frame_nodes,
+        law=law.law,
     )
     problem, build_seconds = problem_for(layout, getattr(scene.solver, "compiled", False))
     values = {
         "h": mesh.h,
-        "K": K.T,
+        "material": rows.T,
         "uhat": uhat.T,
         "w": sup.load_coefficients,
         "chord_target": sup.chord_target,
@@ -263,7 +267,7 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
     if layout.clamp_end:
         values["q_end"] = sup.end_clamp
     p = problem.params.pack(values)
-    return DiscreteProblem(sup, mesh, K, uhat, layout, problem, p, gauges, build_seconds)
+    return DiscreteProblem(sup, mesh, rows, uhat, layout, problem, p, gauges, build_seconds, law)
 
 
 # Below this many elements a solve takes milliseconds: Ctrl-C simply lands when Ipopt
@@ -346,7 +350,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
     sup = supports_of(scene)
     N = scene.discretisation.elements
     mesh = scene_mesh(scene)
-    K, uhat = element_material(scene.rod, mesh)
+    rows, uhat = constitutive_of(scene.rod).element(mesh.nodes)
     guess_info: dict = {}
     coarse_seconds = 0.0
 
@@ -375,7 +379,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
         q0, info = default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude)
         guess_info.update(source="default", **info)
 
-    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(K, uhat))
+    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(rows, uhat))
     layout, problem, p = setup.layout, setup.problem, setup.p
     build_seconds = setup.build_seconds
 
@@ -430,7 +434,8 @@ def result_at(
 ) -> VariationalResult:
     """A VariationalResult for a point (x, lam_g) of ``setup``, found by Ipopt or by another
     solver (continuation's Newton corrector): the one post-processing."""
-    equilibrium, residuals = _postprocess(scene, setup.sup, setup.mesh, setup.layout, setup.K, setup.uhat, x, lam_g)
+    law = setup.constitutive or constitutive_of(scene.rod)
+    equilibrium, residuals = _postprocess(setup.sup, setup.mesh, setup.layout, law, setup.material, setup.uhat, x, lam_g)
     return VariationalResult(
         scene_name=scene.name,
         status=status,
@@ -443,7 +448,7 @@ def result_at(
         solve_seconds=seconds,
         total_seconds=seconds if total_seconds is None else total_seconds,
         gauges=setup.gauges,
-        notes=list(setup.sup.notes),
+        notes=list(setup.sup.notes) + _convexity_notes(law, setup.material, equilibrium),
         residuals=residuals,
         guess={"source": "continuation"} if guess is None else guess,
         x=np.asarray(x, float),
@@ -451,6 +456,21 @@ def result_at(
         layout=setup.layout,
         p=setup.p,
     )
+
+
+def _convexity_notes(law: Constitutive, material: np.ndarray, eq: Equilibrium) -> list[str]:
+    """Where a solution leaves the strains on which W was checked to be strictly convex."""
+    if law.law.explicit:
+        return []
+    w = eq.extras["u_mid"] - eq.extras["uhat_mid"]
+    with np.errstate(all="ignore"):
+        low = np.linalg.eigvalsh(law.law.hessian(w, material))[:, 0]
+    if np.all(low > 0):
+        return []
+    j = int(np.argmin(np.where(np.isfinite(low), low, -np.inf)))
+    return [f"the solution reaches strains where W is not strictly convex (smallest Hessian eigenvalue {low[j]:.3g} at "
+            f"s = {eq.extras['s_mid'][j]:.6g}, w = {np.round(w[j], 6).tolist()}): the moments do not determine the strains "
+            "there (7.150), and the Hamiltonian cross-check cannot hold"]
 
 
 def _failure_message(status: str, scene: Scene) -> str:
@@ -468,7 +488,7 @@ def _failure_message(status: str, scene: Scene) -> str:
     return f"not converged: {status}" + (f" ({hints[status]})" if status in hints else "")
 
 
-def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
+def _postprocess(sup, mesh, layout, law: Constitutive, material, uhat, x, lam):
     N = mesh.elements
     q = np.empty((N + 1, 4))
     q[layout.free_nodes] = x.reshape(-1, 4)
@@ -489,8 +509,8 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
     n = np.nan_to_num(n)
 
     u_mid = strains(qa, qb, h)
-    m_mid = K * (u_mid - uhat)
-    pa, pb = legendre(qa, qb, h, K, uhat, n)
+    m_mid = law.law.moment(u_mid - uhat, material)
+    pa, pb = legendre(qa, qb, h, m_mid, n)
     # Discrete conjugate of q at the nodes: the two one-sided transforms differ only along q_k
     # (the norm multiplier), which drops out of every moment m_i = p.B_i q / 2.
     p_nodes = np.empty((N + 1, 4))
@@ -498,11 +518,11 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
     p_nodes[1:-1] = 0.5 * (pb[:-1] + pa[1:])
     qn = q / np.linalg.norm(q, axis=1, keepdims=True)
     m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn)
-    K_nodes, uhat_nodes = node_material(scene.rod, mesh.nodes)
-    u = uhat_nodes + m / K_nodes
+    material_nodes, uhat_nodes = law.at(mesh.nodes)
+    u = uhat_nodes + law.law.strain(m, material_nodes)
     nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) - 2 * (r @ n)[:, None] * qn
 
-    elastic = float(np.sum(0.5 * h[:, None] * K * (u_mid - uhat) ** 2))
+    elastic = float(np.sum(h * law.law.energy(u_mid - uhat, material)))
     potential = -float(np.dot(sup.end_force, r[-1]) + np.dot(sup.start_force, r[0]))
     norm_res = float(np.max(np.abs(np.sum(q * q, 1) - 1)))
     chord_res = float(np.max(np.abs(chord[list(layout.chord)] - sup.chord_target))) if layout.chord else 0.0
@@ -517,7 +537,7 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
         force=n,
         energy=elastic,
         nu=nu,
-        extras={"s_mid": mesh.midpoints, "u_mid": u_mid, "m_mid": m_mid, "K_mid": K, "uhat_mid": uhat,
+        extras={"s_mid": mesh.midpoints, "u_mid": u_mid, "m_mid": m_mid, "K_mid": law.law.diagonal(material), "uhat_mid": uhat,
                 "total_energy": elastic + potential},
     )
     return eq, residuals
