@@ -136,7 +136,8 @@ def test_stiffening_twist_law_loses_stability_where_the_moment_reaches_the_criti
 
 def test_continuation_in_an_energy_parameter_follows_the_exact_moment():
     """The arc of the clamped end turned by theta about d1 (tests/test_hyperelastic_arc.py) has
-    m1 = K1 w + beta w^3 at w = theta/L for every beta: the branch in beta is a straight line."""
+    m1 = K1 w + beta w^3 at w = theta/L for every beta: the branch in beta is a straight line,
+    and its derivatives in beta are known."""
     theta = 1.0
     mapping = {"name": "arc", "rod": {"length": 1.0, "stiffness": [1.0, 3.0, 2.0],
                                       "energy": {"expression": QUADRATIC + " + 0.25*beta*w1**4", "parameters": {"beta": 0.5}}},
@@ -151,6 +152,12 @@ def test_continuation_in_an_energy_parameter_follows_the_exact_moment():
     for row in result.rows:
         assert row["stable"]
         assert row["start_moment_x"] == pytest.approx(w + row["parameter"] * w**3, rel=(theta * h) ** 2)
+    # and the sensitivities: dm1/dbeta = w^3, dE/dbeta = L w^4/4 (the element energy exactly;
+    # the node moments of the discrete Legendre transform to O(h^2))
+    res = rodopt.solve(build_scene(mapping))
+    d = res.sensitivities(["rod.energy.parameters.beta"])["rod.energy.parameters.beta"]
+    assert d["start_moment"] == pytest.approx([w**3, 0, 0], rel=(theta * h) ** 2, abs=1e-9)
+    assert d["energy"] == pytest.approx(w**4 / 4, rel=1e-7)
 
 
 def test_study_of_a_general_W_fits_the_declared_orders():
