@@ -4,7 +4,8 @@ Kirchhoff equations written here (rotation matrices, not rodopt's Euler paramete
     u = phi(R^T m), phi = (dW/dw)^-1,
 clamped at s = 0 (r = 0, R = I) with m(L) = 0, by shooting on m(0) (DOP853 at rtol 1e-12 and
 Newton with finite-difference Jacobians). phi is written out by hand: Cardano's root of
-K w + beta w^3 = v for the separable quartic, K^-1 v for the coupled matrix. The variational
+K w + beta w^3 = v for the separable quartic, K^-1 v for the coupled matrix, with K and beta
+varying along s for the tabulated cases. The variational
 error falls as h^2 (fitted), and the Hamiltonian cross-check agrees."""
 
 import numpy as np
@@ -22,15 +23,31 @@ BETA = np.array([2.0, 1.0, 3.0])
 KM = np.array([[1.0, 0.25, 0.3], [0.25, 2.5, 0.2], [0.3, 0.2, 0.7]])  # bend-twist and bend-bend coupling
 
 
-def phi_quartic(v):
-    """The real root of beta w^3 + K w - v = 0 (Cardano: one real root for K, beta > 0)."""
-    p, q = KD / BETA, -v / BETA
+KM_END = np.array([[2.0, -0.2, 0.1], [-0.2, 1.0, 0.3], [0.1, 0.3, 1.5]])  # the far end of a table of matrices
+
+
+def cardano(K, beta, v):
+    """The real root of beta w^3 + K w - v = 0 (one real root for K, beta > 0)."""
+    p, q = K / beta, -v / beta
     D = np.sqrt(q**2 / 4 + p**3 / 27)
     return np.cbrt(-q / 2 + D) + np.cbrt(-q / 2 - D)
 
 
-def phi_matrix(v):
+def phi_quartic(v, s):
+    return cardano(KD, BETA, v)
+
+
+def phi_tapered_quartic(v, s):
+    """K from the table [KD at 0, KD/2 at L], beta(s) = BETA (1 + s)."""
+    return cardano(KD * (1 - 0.5 * s / L), BETA * (1 + s), v)
+
+
+def phi_matrix(v, s):
     return np.linalg.solve(KM, v)
+
+
+def phi_matrix_table(v, s):
+    return np.linalg.solve(KM + (KM_END - KM) * s / L, v)
 
 
 def _skew(u):
@@ -43,7 +60,7 @@ def kirchhoff(phi):
     def rhs(s, y):
         R = y[3:12].reshape(3, 3)
         m = y[12:15]
-        u = phi(R.T @ m)
+        u = phi(R.T @ m, s)
         return np.concatenate([R[:, 2], (R @ _skew(u)).ravel(), -np.cross(R[:, 2], F)])
 
     def shoot(m0):
@@ -65,10 +82,16 @@ def scene(stiffness, energy, elements):
                         "discretisation": {"elements": elements}, "solver": {"stability": False}})
 
 
+QUARTIC = "0.5*(K1*w1**2 + K2*w2**2 + K3*w3**2) + 0.25*(b1*w1**4 + b2*w2**4 + b3*w3**4)"
 CASES = {
-    "quartic": (KD.tolist(), {"expression": "0.5*(K1*w1**2 + K2*w2**2 + K3*w3**2) + 0.25*(b1*w1**4 + b2*w2**4 + b3*w3**4)",
-                              "parameters": dict(zip(("b1", "b2", "b3"), BETA.tolist()))}, phi_quartic),
+    "quartic": (KD.tolist(), {"expression": QUARTIC, "parameters": dict(zip(("b1", "b2", "b3"), BETA.tolist()))},
+                phi_quartic),
     "coupled matrix": (KM.tolist(), None, phi_matrix),
+    # tables in s: the diagonal tabulated under an expression that also reads s, and a table of matrices
+    "tapered quartic": ({"s": [0, L], "values": [KD.tolist(), (KD / 2).tolist()]},
+                        {"expression": QUARTIC.replace("0.25*(", "0.25*(1 + s)*("),
+                         "parameters": dict(zip(("b1", "b2", "b3"), BETA.tolist()))}, phi_tapered_quartic),
+    "table of matrices": ({"s": [0, L], "values": [KM.tolist(), KM_END.tolist()]}, None, phi_matrix_table),
 }
 
 

@@ -166,3 +166,38 @@ def test_study_of_a_general_W_fits_the_declared_orders():
     assert s.reference_source == "hamiltonian"
     for name in ("position", "moment"):
         assert s.orders[name]["variational"]["fitted"] == pytest.approx(ORDER, abs=0.15), name
+
+
+def test_a_coupling_can_be_followed_by_its_key_path():
+    """rod.stiffness[0][2] sets K13 and K31 (the matrix stays symmetric), and a stiffness given as a
+    matrix keeps its form at zero coupling: the sweep from 0 keeps one problem layout. Turning the
+    free end of a rod clamped at s = 0 about d1 bends it; the coupling K13 then twists it too."""
+    mapping = {"name": "coupling", "rod": {"length": 1.0, "stiffness": [[1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 0.8]]},
+               "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
+                        "end": {"rotation": {"axis": [1, 0, 0], "angle": 0.5}}},
+               "discretisation": {"elements": 10}, "solver": {"stability": False}}
+    scene = build_scene(mapping)
+    M = scene.replace("rod.stiffness[0][2]", 0.3).rod.stiffness.matrices()[0]
+    assert M[0, 2] == M[2, 0] == 0.3
+    result = sweep(scene, param="rod.stiffness[0][2]", to=0.3, steps=2, method="arclength")
+    assert result.completed, result.message
+    # uncoupled: the arc, m along d1 only; coupled, m = K u has a twisting part m3 = K13 u1 + K33 u3
+    # that the clamps hold (a uniform arc would need u along an eigenvector of K)
+    assert abs(result.rows[0]["start_moment_z"]) < 1e-9
+    assert abs(result.rows[-1]["start_moment_z"]) > 1e-3
+
+
+def test_a_shooting_whose_phi_misses_the_moments_is_not_converged(monkeypatch):
+    """The check of phi along the Hamiltonian solution can fail: with its tolerance below the
+    residual phi reaches (rounding), the same converged shooting is reported inverse_failed."""
+    from rodopt.hamiltonian import solve as hs
+
+    scene = cantilever([1.0, 2.5, 0.7], QUADRATIC + " + 0.25*(w1**4 + w2**4 + w3**4)", 10)
+    v = solve_variational(scene)
+    assert solve_hamiltonian(scene, v.equilibrium).converged
+    monkeypatch.setattr(hs, "INVERSE_TOL", 0.0)
+    h = solve_hamiltonian(scene, v.equilibrium)
+    assert not h.converged and h.status == "inverse_failed" and "(7.150)" in h.message
+    # a quadratic's phi is explicit: nothing to miss
+    q = cantilever([1.0, 2.5, 0.7], None, 10)
+    assert solve_hamiltonian(q, solve_variational(q).equilibrium).converged

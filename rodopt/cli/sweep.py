@@ -139,7 +139,9 @@ def handle(args) -> int:
     if bar is not None:
         bar.close()
     writer.tables(result.rows, result.bifurcations)
-    extras = {}
+    from ..constitutive import constitutive_of
+
+    extras = {"constitutive": constitutive_of(scene.rod).describe()}
     try:
         extras["diagram"] = {"file": DIAGRAM, "response": diagram(result.rows, result.bifurcations, settings.param,
                                                                   out / DIAGRAM, response=settings.response)}

@@ -29,7 +29,9 @@ def sources() -> list[Path]:
 def law_of(rod: Rod) -> Law:
     if rod.energy is not None:
         return Expression(rod.energy.expression, tuple(rod.energy.parameters))
-    return Coupled() if rod.stiffness.coupled else Diagonal()
+    # a stiffness given as a matrix keeps its form when its coupling is zero, so that a sweep
+    # of an off-diagonal entry from 0 keeps one problem layout
+    return Coupled() if rod.stiffness.coupled or rod.stiffness.matrix else Diagonal()
 
 
 def constitutive_of(rod: Rod) -> Constitutive:

@@ -64,7 +64,7 @@ class Constitutive:
             uhat = uh.element_average(nodes)
         else:
             uhat = uh.element_average(nodes, weight=K) / diagonal
-        coupling = K.off_diagonal.element_average(nodes) if K.coupled else np.zeros((n, 3))
+        coupling = K.off_diagonal.element_average(nodes) if K.coupled else np.zeros((n, 3))  # (zero: no table to average)
         return self._rows(diagonal, coupling, 0.5 * (nodes[1:] + nodes[:-1])), uhat * self.length
 
     def at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -89,6 +89,6 @@ class Constitutive:
         out = {"kind": self.law.kind, "law": self.law.describe()}
         if self.rod.energy is not None:
             out.update(expression=self.rod.energy.expression, parameters=dict(self.rod.energy.parameters))
-        if self.rod.stiffness.coupled:
+        if self.rod.stiffness.coupled or self.rod.stiffness.matrix:
             out["stiffness_matrix"] = [M.tolist() for M in self.rod.stiffness.matrices()]
         return out

@@ -51,3 +51,15 @@ def fmt(x, digits: int = 6) -> str:
     if isinstance(x, dict):
         return ", ".join(f"{k}: {fmt(v, digits)}" for k, v in x.items())
     return str(x)
+
+
+def energy_text(law: dict | None) -> str | None:
+    """'Strain energy: ...' from result.json's (or summary.json's, study.json's) ``constitutive``."""
+    if not law:
+        return None
+    text = f"Strain energy: {law.get('law', law.get('kind'))}"
+    if law.get("parameters"):
+        text += ", parameters " + ", ".join(f"{k} = {fmt(v)}" for k, v in law["parameters"].items())
+    if law.get("stiffness_matrix"):
+        text += f"; stiffness matrix {fmt(law['stiffness_matrix'])}"
+    return text + "."

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import plots, sensitivity_section, stability_section
 from .data import Run, along_s
-from .document import Document, fmt
+from .document import Document, energy_text, fmt
 
 log = logging.getLogger("rodopt.report")
 
@@ -126,14 +126,8 @@ def build(run: Run, *, figures: bool = True) -> Document:
     c = res.get("comparison", {}) or {}
     doc = Document(f"rodopt report: {run.name}")
     doc.banner(*verdict(run))
-    law = res.get("constitutive") or {}
-    if law:
-        text = f"Strain energy: {law.get('law', law.get('kind'))}"
-        if law.get("parameters"):
-            text += ", parameters " + ", ".join(f"{k} = {fmt(v_)}" for k, v_ in law["parameters"].items())
-        if law.get("stiffness_matrix"):
-            text += f"; stiffness matrix {fmt(law['stiffness_matrix'])}"
-        doc.text(text + ".")
+    if energy_text(res.get("constitutive")):
+        doc.text(energy_text(res.get("constitutive")))
     doc.heading("Results side by side")
     doc.table(["quantity", "variational", "hamiltonian", "|difference|"], _vector_rows(v, h))
     if "max_position_difference" in c:

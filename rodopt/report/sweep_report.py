@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 from . import html, markdown
-from .document import Document, fmt
+from .document import Document, energy_text, fmt
 
 REPORT_HTML, REPORT_MD = "report.html", "report.md"
 
@@ -25,6 +25,8 @@ def build(directory) -> Document:
              f"{summary.get('method')} continuation: {summary.get('points')} points on {summary.get('branches')} "
              f"branch(es), {summary.get('stable_points')} stable and {summary.get('unstable_points')} unstable, "
              f"in {fmt(summary.get('seconds'), 3)} s.")
+    if energy_text(summary.get("constitutive")):
+        doc.text(energy_text(summary.get("constitutive")))
     if bifurcations:
         doc.heading("Changes of stability")
         doc.table(["kind", param, "negative eigenvalues", "force", "end moment", "note"], [

@@ -33,9 +33,36 @@ def get_path(mapping: dict, path: str) -> Any:
     return node
 
 
+def _mirror(mapping: dict, parts: list) -> list | None:
+    """The transposed entry of an off-diagonal element of a stiffness matrix (rod.stiffness[i][j],
+    rod.stiffness.values[r][i][j]), or None."""
+    head = parts[:-2]
+    if head not in (["rod", "stiffness"], ["rod", "stiffness", "values", *parts[3:4]]) or len(parts) < 4:
+        return None
+    i, j = parts[-2], parts[-1]
+    if not (isinstance(i, int) and isinstance(j, int)) or i == j:
+        return None
+    try:
+        rows = get_path(mapping, ".".join(str(p) for p in head[:2]) + "".join(
+            f".{p}" if isinstance(p, str) else f"[{p}]" for p in head[2:]))
+    except SceneError:
+        return None
+    square = isinstance(rows, list) and len(rows) == 3 and all(isinstance(r, list) and len(r) == 3 for r in rows)
+    return head + [j, i] if square else None
+
+
 def set_path(mapping: dict, path: str, value: Any) -> dict:
-    """Set the value at path in place, creating mappings on the way; returns mapping."""
+    """Set the value at path in place, creating mappings on the way; returns mapping. An
+    off-diagonal entry of a stiffness matrix sets its transpose too: the matrix stays symmetric
+    (a sweep or a sensitivity can follow a coupling)."""
     parts = parse_path(path)
+    mirror = _mirror(mapping, parts)
+    if mirror is not None:
+        _set(mapping, mirror, path, value)
+    return _set(mapping, parts, path, value)
+
+
+def _set(mapping: dict, parts: list, path: str, value: Any) -> dict:
     node: Any = mapping
     for part, nxt in zip(parts[:-1], parts[1:]):
         if isinstance(part, str):

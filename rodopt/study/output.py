@@ -74,6 +74,10 @@ def markdown(study: Study, *, images: bool = True) -> str:
     lines.append(f"Reference: {ref.description} ({study.reference_source}). Ranked by the error in **{m}** "
                  f"({UNITS[m]}). Times are medians of up to {study.repeats} runs in one process"
                  " (the machine may have been shared).")
+    from ..constitutive import constitutive_of
+    from ..report.document import energy_text
+
+    lines += ["", energy_text(constitutive_of(study.scene.rod).describe())]
     lines += ["", "**Recommendation**", ""]
     lines += [f"- {r['text']}" for r in study.recommendations]
     lines += ["", "| route | N | order | time (ms) | build (ms) | solve (ms) | iterations | "

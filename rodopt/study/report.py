@@ -36,6 +36,10 @@ def add_study_section(doc, directory) -> bool:
     doc.heading("Speed against error")
     doc.text(f"Reference: {ref['description']} ({ref['source']}). Errors in {m}; times in ms are medians of up to "
              f"{data['repeats']} runs in one process (the machine may have been shared).")
+    from ..report.document import energy_text
+
+    if energy_text(data.get("constitutive")):
+        doc.text(energy_text(data.get("constitutive")))
     for r in data["recommendations"]:
         doc.text(r["text"])
     front = set(data["pareto"])

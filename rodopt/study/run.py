@@ -94,8 +94,11 @@ class Study:
 
     def to_dict(self) -> dict:
         ref = self.reference
+        from ..constitutive import constitutive_of
+
         return {
             "scene": self.scene.name,
+            "constitutive": constitutive_of(self.scene.rod).describe(),
             "reference": {"kind": ref.kind, "description": ref.description, "source": self.reference_source,
                           "measures": list(ref.measures), "params": ref.params},
             "measure": self.measure,
