@@ -36,6 +36,8 @@ WRONG_BRANCH = "wrong_branch"
 INVERSE_FAILED = "inverse_failed"
 INVERSE_TOL = 1e-10  # relative residual of phi(m) in the flow, at the samples
 
+OPTIONS = ("segments", "rtol", "atol", "tol", "max_newton_iterations", "integrator", "steps", "compiled")
+
 
 def _inverse_check(sh, equilibrium: Equilibrium) -> float:
     """How well the flow's phi = (dW/dw)^-1 met m = dW/dw(phi(m)) along the solution (0 for a
@@ -44,8 +46,6 @@ def _inverse_check(sh, equilibrium: Equilibrium) -> float:
         return 0.0
     rows, _ = sh.law.at(equilibrium.s)
     return sh.law.law.inverse_residual(equilibrium.m / sh.scales.moment, rows)
-
-OPTIONS = ("segments", "rtol", "atol", "tol", "max_newton_iterations", "integrator", "steps", "compiled")
 
 
 @dataclass

@@ -234,8 +234,7 @@ class Jet:
             return self
         if c == 2:
             return self * self
-        d2 = c * (c - 1) * self.f ** (c - 2) if c != 1 else np.zeros_like(self.f)
-        return self._chain(self.f**c, c * self.f ** (c - 1), d2)
+        return self._chain(self.f**c, c * self.f ** (c - 1), c * (c - 1) * self.f ** (c - 2))
 
     def __rpow__(self, o):
         return exp(self * np.log(np.asarray(o, float)))
