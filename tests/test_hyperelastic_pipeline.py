@@ -2,6 +2,7 @@
 labels and conjugate points against theory, continuation in an energy parameter, studies."""
 
 import shutil
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
@@ -201,3 +202,28 @@ def test_a_shooting_whose_phi_misses_the_moments_is_not_converged(monkeypatch):
     # a quadratic's phi is explicit: nothing to miss
     q = cantilever([1.0, 2.5, 0.7], None, 10)
     assert solve_hamiltonian(q, solve_variational(q).equilibrium).converged
+
+
+def test_the_report_and_result_json_state_the_energy_used(tmp_path):
+    from rodopt.cli.run import write_artifacts
+    from rodopt.io.rundir import staged, write_result
+
+    energy = QUADRATIC + " + 0.25*beta*(w1**4 + w2**4)"
+    scene = build_scene({"name": "strip", "rod": {"length": 0.3, "section": {"shape": "rectangle", "width": 0.02,
+                                                                          "thickness": 0.0005},
+                                                  "material": {"youngs_modulus": 2.0e11, "shear_modulus": 8.0e10},
+                                                  "energy": {"expression": energy, "parameters": {"beta": 1e-4}}},
+                         "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {"force": [0, 0.1, 0]}},
+                         "discretisation": {"elements": 20}, "solver": {"stability": False}})
+    result = rodopt.solve(scene)
+    with staged(tmp_path / "r") as stage:
+        write_result(stage, result)
+        write_artifacts(stage, result, SimpleNamespace(render=False))
+    md = (tmp_path / "r" / "report.md").read_text()
+    assert f"Strain energy: expression: W = {energy}, parameters beta = 0.0001." in md
+    d = result.to_dict()
+    assert d["constitutive"] == {"kind": "expression", "law": f"expression: W = {energy}", "expression": energy,
+                                 "parameters": {"beta": 1e-4}}
+    # the section's K = (E I1, E I2, G J) are the expression's K1, K2, K3; its stresses M c/I
+    # are linear elasticity's, which this W is not
+    assert "stresses" in result.summary["not_applicable"] and "rod.energy" in result.summary["not_applicable"]["stresses"]
