@@ -11,8 +11,9 @@ from .geometry import quaternion as quat
 
 @dataclass(frozen=True)
 class Equilibrium:
-    """Node values along s. ``m`` are body components m_i = m.d_i, ``force`` the constant n
-    (force of the s+ side on the s- side, fixed frame)."""
+    """Node values along s. ``m`` are body components m_i = m.d_i, ``force`` is n(0), the force
+    of the s+ side on the s- side at s = 0 in the fixed frame (the constant n where no load acts
+    along the rod; ``n_along`` is n at every s)."""
 
     method: str
     s: np.ndarray  # (N+1,)
@@ -41,6 +42,13 @@ class Equilibrium:
     @property
     def end_moment(self) -> np.ndarray:
         return self.moment_fixed[-1]
+
+    @property
+    def n_along(self) -> np.ndarray:
+        """n at every s, (N+1, 3): n' = -f and n(s_p+) = n(s_p-) - P_p (loads along the rod);
+        n(0) at s = 0 and the left limit at a point load. Constant where nothing acts along the rod."""
+        n = self.extras.get("n_along")
+        return np.asarray(n, float) if n is not None else np.tile(np.asarray(self.force, float), (len(self.s), 1))
 
     @property
     def start_position(self) -> np.ndarray:

@@ -8,7 +8,9 @@ toward +x; scipy's parameter m = k^2.
 from __future__ import annotations
 
 import numpy as np
+from scipy.integrate import solve_bvp
 from scipy.optimize import brentq
+from scipy.special import jv
 
 from rodopt.references import (  # noqa: F401
     bisshopp_drucker,
@@ -96,3 +98,35 @@ def twisted_rod_critical_moment(ends: str) -> float:
         r = minimize_scalar(lambda k: abs(_pinned_twist_determinant(k, 0.5)), bracket=(4.8, 4.9, 5.0), tol=1e-12)
         return float(r.x)
     raise KeyError(ends)
+
+
+def heavy_cantilever_bvp(w, F, K=1.0, L=1.0):
+    """The planar Kirchhoff equations of a cantilever clamped along z at s = 0, bending in the
+    x-z plane, under f = (-w, 0, 0) and a tip force F = (Fx, 0, Fz): the force is known in
+    closed form, n(s) = F + f (L - s); theta the angle of d3 from z (a rotation about y),
+    m = K theta' e_y and m' + d3 x n = 0 give K theta'' = sin(theta) n_z - cos(theta) n_x,
+    theta(0) = 0, theta'(L) = 0; x' = sin(theta), z' = cos(theta). Returns the tip and m(0)."""
+    def n(s):
+        return F[0] - w * (L - s), F[2]
+
+    def ode(s, y):
+        nx, nz = n(s)
+        return np.vstack([y[1], (np.sin(y[0]) * nz - np.cos(y[0]) * nx) / K, np.sin(y[0]), np.cos(y[0])])
+
+    def bc(a, b):
+        return np.array([a[0], b[1], a[2], a[3]])
+
+    s = np.linspace(0, L, 101)
+    side = np.sign(F[0] - w * L) or 1.0  # the rod turns towards n_x(0)
+    guess = np.vstack([0.5 * side * s, 0.5 * side * np.ones_like(s), 0.25 * side * s**2, s])
+    sol = solve_bvp(ode, bc, s, guess, tol=1e-11, max_nodes=100000)
+    assert sol.success, sol.message
+    end = sol.sol(L)
+    return np.array([end[2], 0.0, end[3]]), np.array([0.0, K * sol.sol(0.0)[1], 0.0])
+
+
+def greenhill_weight() -> float:
+    """w L^3/K at which a column clamped at its foot buckles under its own weight: the first
+    zero of J_{-1/3}(2/3 sqrt(w L^3/K)) (Greenhill 1881)."""
+    x = brentq(lambda x: jv(-1.0 / 3.0, x), 1.0, 2.5)
+    return (1.5 * x) ** 2

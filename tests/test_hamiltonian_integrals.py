@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from rodopt.hamiltonian import system
+from rodopt.hamiltonian.loads import LOAD
 from rodopt.hamiltonian.shooting import integrator_options, interval_dae
 
 rng = np.random.default_rng(3)
@@ -19,7 +20,7 @@ def trajectory(Ka, Kb, ua, ub, length=1.0):
     q /= np.linalg.norm(q)
     x0 = np.r_[rng.normal(size=3), q, rng.normal(size=3), rng.normal(size=4)]
     F = ca.integrator("random", "cvodes", interval_dae(), 0.0, list(GRID), integrator_options(1e-13, 1e-13))
-    p = np.r_[length, Ka, Kb, ua, ub]
+    p = np.r_[length, Ka, Kb, ua, ub, np.zeros(LOAD)]  # no load along the rod
     X = np.column_stack([x0, np.asarray(F(x0=x0, p=p)["xf"])])
     taus = np.r_[0.0, GRID]
     K = np.outer(1 - taus, Ka) + np.outer(taus, Kb)

@@ -6,6 +6,7 @@ from analytic import bisshopp_drucker, tension_boundary_layer
 from conftest import cantilever, clamped_clamped
 
 from rodopt.hamiltonian import rk, solve_hamiltonian
+from rodopt.hamiltonian.loads import LOAD
 from rodopt.hamiltonian.sweep import follow
 from rodopt.scene import build_scene
 from rodopt.variational.solve import solve_variational
@@ -25,7 +26,7 @@ def test_declared_order_on_the_natural_helix():
 
     uhat, L = np.array([2.0, 0.0, 1.5]), 6.0
     x0 = np.r_[np.zeros(3), 0, 0, 0, 1.0, np.zeros(3), np.zeros(4)]
-    p = np.r_[1.0, [1.0] * 6, uhat * L, uhat * L]  # dimensionless: h = 1, u^ scaled by L
+    p = np.r_[1.0, [1.0] * 6, uhat * L, uhat * L, np.zeros(LOAD)]  # dimensionless: h = 1, u^ scaled by L; no load
     exact = helix_frames(np.array([L]), uhat)["r"][0] / L
     steps = np.array([12, 16, 24, 32])
     errors = [np.max(np.abs(np.asarray(rk.flow(int(n))(x0, p)).ravel()[:3] - exact)) for n in steps]
@@ -40,7 +41,7 @@ def test_order_on_a_loaded_rod_approaches_the_declared_one():
     scene, start = _start(cantilever(3.0, elements=40))
     e = solve_hamiltonian(scene, start, integrator="rk8").equilibrium
     x0 = np.concatenate([e.r[0], e.q[0], e.force, e.nu[0]])
-    p = np.r_[1.0, [1.0] * 6, [0.0] * 6]
+    p = np.r_[1.0, [1.0] * 6, [0.0] * 6, np.zeros(LOAD)]
     ref = np.asarray(rk.flow(512)(x0, p)).ravel()
     assert np.max(np.abs(ref[:3] - e.end_position)) < 1e-10  # the map is the solution's
     err = {n: np.max(np.abs(np.asarray(rk.flow(n)(x0, p)).ravel() - ref)) for n in (2, 4, 8, 16)}

@@ -62,6 +62,12 @@ BAD = [
     ("malformed YAML", ("stiffness: [1.0, 1.0, 1.0]", "stiffness: [1.0, 1.0, 1.0"), "", None),
     ("duplicate key", ("  length: 1.0\n", "  length: 1.0\n  length: 2.0\n"), "", 4),
     ("not a mapping", (GOOD, "- 1\n- 2\n"), "", None),
+    ("point load outside the rod", ("elements: 40\n", "elements: 40\nloads:\n  point:\n    - {s: 1.5, force: [1, 0, 0]}\n"),
+     "loads.point[0].s", 16),
+    ("load range backwards", ("elements: 40\n", "elements: 40\nloads:\n  distributed:\n"
+                              "    - {force_per_length: [0, 0, -1], from: 0.6, to: 0.2}\n"), "loads.distributed[0].to", 16),
+    ("non-finite weight", ("elements: 40\n", "elements: 40\nloads:\n  gravity: {weight_per_length: .inf}\n"),
+     "loads.gravity.weight_per_length", 15),
 ]
 
 
@@ -102,7 +108,7 @@ def _cli(*args, cwd):
     return subprocess.run([sys.executable, "-m", "rodopt", *args], capture_output=True, text=True, cwd=cwd, env=env)
 
 
-@pytest.mark.parametrize("what", ["negative stiffness", "malformed YAML", "too far apart", "misspelt key"])
+@pytest.mark.parametrize("what", ["negative stiffness", "malformed YAML", "too far apart", "misspelt key", "point load outside the rod"])
 def test_cli_refuses_bad_scene_and_writes_nothing(tmp_path, what):
     replace = next(b[1] for b in BAD if b[0] == what)
     path = tmp_path / "bad.yaml"

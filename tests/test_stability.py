@@ -236,7 +236,7 @@ def test_twisted_rod_between_joints_that_hold_only_the_twist_semi_tangential_gre
 
         def unstable(phi):
             v = [quat.multiply(quat.from_rotation_vector([0, 0, a]), [0, 0, 1.0, 0]) for a in (0.0, phi)]
-            p = problem.params.pack({"h": mesh.h, "K": np.ones((3, N)), "uhat": np.zeros((3, N)), "w": np.zeros(3),
+            p = problem.params.pack({"h": mesh.h, "K": np.ones((3, N)), "uhat": np.zeros((3, N)), "w": np.zeros((3, N)),
                                      "chord_target": np.zeros(2), "frame_gauge": np.column_stack(v)})
             straight = quat.from_rotation_vector(np.outer(mesh.nodes * phi, [0, 0, 1.0])).ravel()
             sol = newton(KKTSystem.of(problem), straight, np.zeros(layout.n_g), p, tol=1e-12)

@@ -2,13 +2,24 @@
 
     m' = m x u + (d2.n, -d1.n, 0)        (7.145-7.147, body components)
     n' = 0,  mbar' + d3 x n = 0          (7.127-7.128, fixed components)
+With loads along the rod n' + f = 0 and n jumps by -P at a point load; both moment forms keep
+their shape with n = n(s) (rodopt.hamiltonian.loads).
 
 Along a Hamiltonian trajectory m' and mbar' come from the flow (7.159) at each sample:
 m_i' = (nu'.B_i q + nu.B_i q')/2, mbar_i' = (nu'.F_i q + nu.F_i q')/2. The residual then
 measures whether the integrated vector field is the one the balance laws imply (rounding).
 On a discrete variational solution the element moments sit at the midpoints; the centred
 difference across node k with node values averaged from its two elements is a consistent
-second-order form, so its residual falls like h^2 (a test fits it).
+second-order form, so its residual falls like h^2 (a test fits it). With loads along the
+rod m' has a kink where f jumps and a jump at a point load, where that centred form is only
+O(h): there the balance is checked in integrated form (``loaded_balance``), the change of the
+element moments across node k against the trapezoid rule of m' on each half element, with
+the node's own moments and n from either side, second order on each smooth piece. Where the
+load is singular, at a point load or where f jumps (the ends of a load range), the element
+moments carry a local O(h^2) defect (the discretisation integrates n between element midpoints
+as if it were smooth there) that is consistent, positions and moments still converge like h^2,
+but makes any pointwise residual O(h) at that node: those nodes are left out of the residual
+(their s is not listed), and the check covers every other node.
 """
 
 from __future__ import annotations
@@ -17,34 +28,37 @@ import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
+from ..scene.loads import LoadModel
 from ..scene.schema import Rod
 from . import material
 
 
 def _rhs(m: np.ndarray, u: np.ndarray, D: np.ndarray, n: np.ndarray) -> np.ndarray:
     """m x u + (d2.n, -d1.n, 0) for body moments m, strains u, directors D (columns d_i)."""
-    d1n = D[..., :, 0] @ n
-    d2n = D[..., :, 1] @ n
+    d1n = np.sum(D[..., :, 0] * n, -1)
+    d2n = np.sum(D[..., :, 1] * n, -1)
     return np.cross(m, u) + np.stack([d2n, -d1n, np.zeros_like(d1n)], -1)
 
 
-def hamiltonian_balance(eq: Equilibrium, rod: Rod) -> dict[str, np.ndarray]:
+def hamiltonian_balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None) -> dict[str, np.ndarray]:
     """Pointwise residuals (len(s), 3) of both forms along a Hamiltonian trajectory."""
     from ..hamiltonian import system
 
     K, uhat = material.at(rod, eq.s)
-    X = system.state(eq.r, eq.q, eq.force, eq.nu)
+    n = eq.n_along
+    load = material.load_at(loads, eq.s)
+    X = system.state(eq.r, eq.q, n, eq.nu)
     f = system.functions()["vector_field"].map(len(eq.s))
-    dX = np.asarray(f(X.T, K.T, uhat.T)).T
+    dX = np.asarray(f(X.T, K.T, uhat.T, load.T)).T
     q, nu, dq, dnu = X[:, 3:7], X[:, 10:14], dX[:, 3:7], dX[:, 10:14]
     dm = 0.5 * (np.einsum("kj,ijl,kl->ki", dnu, quat.B, q) + np.einsum("kj,ijl,kl->ki", nu, quat.B, dq))
     dmbar = 0.5 * (np.einsum("kj,ijl,kl->ki", dnu, quat.F, q) + np.einsum("kj,ijl,kl->ki", nu, quat.F, dq))
     m = system.body_moments(q, nu)
     u = uhat + m / K
     D = quat.directors(q / np.linalg.norm(q, axis=-1, keepdims=True))
-    body = dm - _rhs(m, u, D, eq.force)
-    fixed = dmbar + np.cross(quat.d3(q), eq.force)
-    return {"s": eq.s, "body": body, "fixed": fixed, "force": dX[:, 7:10]}
+    body = dm - _rhs(m, u, D, n)
+    fixed = dmbar + np.cross(quat.d3(q), n)
+    return {"s": eq.s, "body": body, "fixed": fixed, "force": dX[:, 7:10] + load}
 
 
 def discrete_balance(eq: Equilibrium) -> dict[str, np.ndarray]:
@@ -66,10 +80,42 @@ def discrete_balance(eq: Equilibrium) -> dict[str, np.ndarray]:
     return {"s": eq.s[1:-1], "body": body, "fixed": fixed, "force": np.zeros((len(inner), 3))}
 
 
-def balance(eq: Equilibrium, rod: Rod) -> dict[str, np.ndarray]:
-    """The residuals appropriate to how the equilibrium was computed."""
+def loaded_balance(eq: Equilibrium, loads: LoadModel) -> dict[str, np.ndarray]:
+    """Integrated residuals at the interior nodes of a discrete solution under loads along the rod:
+        [m(mid_k) - m(mid_k-1) - (h_k-1/4)(m'(mid_k-1) + m'(s_k-)) - (h_k/4)(m'(s_k+) + m'(mid_k))] / D_k
+    with m' the right-hand side of (7.145-7.147) (body) or -d3 x n (7.128, fixed), the element
+    values at the midpoints (n on the element, ``n_mid``), the node's moments and n(s_k-+) at the
+    node, D_k = (h_k-1 + h_k)/2. n' = -f holds by construction of the discrete n: not checked."""
+    ex = eq.extras
+    m_mid, u_mid, n_mid = ex["m_mid"], ex["u_mid"], ex["n_mid"]
+    h = np.diff(eq.s)
+    a, b, span = h[:-1, None] / 4, h[1:, None] / 4, 0.5 * (h[:-1] + h[1:])[:, None]
+    qm = quat.make_continuous(eq.q)
+    q_mid = 0.5 * (qm[1:] + qm[:-1])
+    D_mid = quat.directors(q_mid / np.linalg.norm(q_mid, axis=-1, keepdims=True))
+    D = quat.directors((eq.q / np.linalg.norm(eq.q, axis=-1, keepdims=True))[1:-1])
+    inner = eq.s[1:-1]
+    n_left, n_right = (loads.force_along(eq.force, inner, side=side) for side in ("left", "right"))
+    m, u = eq.m[1:-1], eq.u[1:-1]
+    rate_mid = _rhs(m_mid, u_mid, D_mid, n_mid)
+    body = (m_mid[1:] - m_mid[:-1] - a * (rate_mid[:-1] + _rhs(m, u, D, n_left))
+            - b * (_rhs(m, u, D, n_right) + rate_mid[1:])) / span
+    mbar_mid = quat.body_to_fixed(q_mid / np.linalg.norm(q_mid, axis=-1, keepdims=True), m_mid)
+    torque_mid = np.cross(D_mid[:, :, 2], n_mid)
+    d3 = D[:, :, 2]
+    fixed = (mbar_mid[1:] - mbar_mid[:-1] + a * (torque_mid[:-1] + np.cross(d3, n_left))
+             + b * (np.cross(d3, n_right) + torque_mid[1:])) / span
+    smooth = np.all(loads.density(inner, side="left") == loads.density(inner, side="right"), axis=1)
+    smooth &= ~np.isin(inner, loads.point_s)
+    return {"s": inner[smooth], "body": body[smooth], "fixed": fixed[smooth], "force": np.zeros((int(smooth.sum()), 3))}
+
+
+def balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None) -> dict[str, np.ndarray]:
+    """The residuals appropriate to how the equilibrium was computed (``loads`` along the rod, if any)."""
     if eq.method == "hamiltonian" or "m_mid" not in eq.extras:
-        return hamiltonian_balance(eq, rod)
+        return hamiltonian_balance(eq, rod, loads)
+    if loads is not None and loads.active and "n_mid" in eq.extras:
+        return loaded_balance(eq, loads)
     return discrete_balance(eq)
 
 

@@ -44,7 +44,8 @@ def wavenumber(scene: Scene, eq: Equilibrium) -> float:
     from ..hamiltonian.material import min_bending_stiffness
 
     L = scene.rod.length
-    return float(max(np.sqrt(np.linalg.norm(eq.force) / min_bending_stiffness(scene.rod)),
+    largest = float(np.max(np.linalg.norm(eq.n_along, axis=-1)))  # n(s) varies under loads along the rod
+    return float(max(np.sqrt(largest / min_bending_stiffness(scene.rod)),
                      np.max(np.linalg.norm(eq.u, axis=-1)), 1.0 / L))
 
 

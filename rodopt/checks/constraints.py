@@ -23,8 +23,9 @@ def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
         from ..hamiltonian import system
 
         K, uhat = material.at(rod, eq.s)
-        X = system.state(eq.r, q, eq.force, eq.nu)
-        dX = np.asarray(system.functions()["vector_field"].map(len(eq.s))(X.T, K.T, uhat.T)).T
+        # r' and q' do not depend on n or on the loads
+        X = system.state(eq.r, q, eq.n_along, eq.nu)
+        dX = np.asarray(system.functions()["vector_field"].map(len(eq.s))(X.T, K.T, uhat.T, np.zeros((3, len(eq.s))))).T
         out["tangent"] = float(np.max(np.abs(np.linalg.norm(dX[:, 0:3], axis=-1) - 1)))
         out["q_dot_q_prime"] = float(np.max(np.abs(np.sum(q * dX[:, 3:7], -1))))
     else:

@@ -11,6 +11,7 @@ import logging
 
 import numpy as np
 
+from ..scene.loads import load_model
 from ..scene.schema import Scene
 from . import balance, comparison, constraints, integrals
 
@@ -20,15 +21,16 @@ log = logging.getLogger("rodopt.checks")
 def compare_solutions(scene: Scene, variational, hamiltonian) -> dict:
     """The comparison section for two equilibria of one scene (the second may be None)."""
     rod = scene.rod
+    loads = load_model(scene)
     v = variational
-    vb = balance.largest(balance.balance(v, rod))
+    vb = balance.largest(balance.balance(v, rod, loads))
     out = {
         "balance_residual": {"variational": vb["body"], "hamiltonian": None},
         "fixed_frame_balance_residual": {"variational": vb["fixed"], "hamiltonian": None},
         "constraints": {"variational": constraints.residuals(v, rod), "hamiltonian": None},
     }
-    dv = integrals.drifts(v, rod)
-    dh = integrals.drifts(hamiltonian, rod) if hamiltonian is not None else {k: None for k in dv}
+    dv = integrals.drifts(v, rod, loads)
+    dh = integrals.drifts(hamiltonian, rod, loads) if hamiltonian is not None else {k: None for k in dv}
     by_solution = {
         name: None if dv[name] is None else {"variational": dv[name], "hamiltonian": dh[name]} for name in integrals.NAMES
     }
@@ -37,10 +39,12 @@ def compare_solutions(scene: Scene, variational, hamiltonian) -> dict:
         name: None if d is None else max(x for x in d.values() if x is not None) for name, d in by_solution.items()
     }
     out["integrals_drift_by_solution"] = by_solution
+    if loads.active:
+        out["integrals_under_loads"] = integrals.UNDER_LOADS
     if hamiltonian is None:
         return out
     h = hamiltonian
-    hb = balance.largest(balance.balance(h, rod))
+    hb = balance.largest(balance.balance(h, rod, loads))
     out["balance_residual"]["hamiltonian"] = hb["body"]
     out["fixed_frame_balance_residual"]["hamiltonian"] = hb["fixed"]
     out["constraints"]["hamiltonian"] = constraints.residuals(h, rod)

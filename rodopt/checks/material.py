@@ -1,4 +1,4 @@
-"""K(s) and u^(s) at the points of a sampled equilibrium (right limits at a jump)."""
+"""K(s), u^(s) and the load f(s) at the points of a sampled equilibrium (right limits at a jump)."""
 
 from __future__ import annotations
 
@@ -10,3 +10,14 @@ from ..scene.schema import Rod
 def at(rod: Rod, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     s = np.asarray(s, float)
     return rod.stiffness.sample(s), rod.intrinsic_strains.sample(s)
+
+
+def load_at(loads, s: np.ndarray) -> np.ndarray:
+    """f at the samples (len(s), 3), zero without loads: the left limit at a jump (a sample on
+    an interval node is the state where that interval ends), the right limit at s = 0."""
+    s = np.asarray(s, float)
+    if loads is None or not loads.active:
+        return np.zeros((len(s), 3))
+    f = loads.density(s, side="left")
+    f[s <= s[0]] = loads.density(s[s <= s[0]], side="right")
+    return f

@@ -2,8 +2,9 @@
 
 All numbers are dimensionless (``material.Scales``). Unknowns w0 at s = 0:
   - r(0)_j for the position components the start leaves free (the end holds them);
-  - n_j for the components held at both ends (the chord multipliers, 7.140-7.141); the other
-    components of n are the dead loads, n = F(L) or -F(0): force balance holds by n' = 0;
+  - n_j(0) for the components held at both ends (the chord multipliers, 7.140-7.141); the
+    other components of n(0) are set by the dead loads, n(0) = F(L) + all loads along the rod
+    or -F(0) (rodopt.scene.loads.start_force): force balance holds by n' = -f and the jumps;
   - a clamped start: q(0) is the literal clamp and the body moments m(0) are unknown;
     a moment-free start: m(0) = 0 and q(0) = exp(psi) q_ref through the normalised
     q_ref + 1/2 sum_i psi_i F_i q_ref, psi restricted to the directions that no free
@@ -35,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 from ..geometry import quaternion as quat
+from ..scene.loads import LoadModel, start_force
 from ..scene.supports import Supports
 from . import system
 from .material import Scales
@@ -201,7 +203,8 @@ class Boundary:
             out["end_moment"] = float(np.max(np.abs(mbar)))
         known = [j for j in range(3) if j not in self.chord]
         if known:
-            out["force_balance"] = float(np.max(np.abs(n[known] - v["n"][known])))
+            expected = v.get("n_end", v["n"])  # n(L) = n(0) - all the loads along the rod
+            out["force_balance"] = float(np.max(np.abs(n[known] - expected[known])))
         return out
 
 
@@ -247,9 +250,10 @@ def _complement_n(g: np.ndarray) -> np.ndarray:
 
 
 def boundary_of(sup: Supports, scales: Scales, x0: np.ndarray, xL: np.ndarray | None = None,
-                counter: CounterSpin | None = None) -> Boundary:
+                counter: CounterSpin | None = None, model: LoadModel | None = None) -> Boundary:
     """The boundary layout of a scene's supports. x0 (and xL) are the start's scaled states at
-    s = 0 (and L); ``counter`` the counter-spin symmetry of the scene, if any."""
+    s = 0 (and L); ``counter`` the counter-spin symmetry of the scene, if any; ``model`` its
+    loads along the rod, if any."""
     q_ref = x0[3:7]
     L, Fs = scales.length, scales.force
     held_start = sup.held_start
@@ -257,7 +261,8 @@ def boundary_of(sup: Supports, scales: Scales, x0: np.ndarray, xL: np.ndarray | 
     chord = sup.chord_components
     held_end = tuple(j for j in range(3) if sup.held_end[j])
     r0 = np.nan_to_num(sup.start_position) / L
-    n = np.nan_to_num(sup.dead_force) / Fs
+    dead = sup.dead_force if model is None else start_force(sup, model)
+    n = np.nan_to_num(dead) / Fs
     r_end = np.nan_to_num(sup.end_position) / L
     start_clamped = sup.start_clamp is not None
     end_clamped = sup.end_clamp is not None
@@ -293,6 +298,7 @@ def boundary_of(sup: Supports, scales: Scales, x0: np.ndarray, xL: np.ndarray | 
         "perp": perp,
         "w_ref": np.zeros(Boundary.MAX_W),
         "w_basis": np.zeros((Boundary.MAX_W, Boundary.MAX_W)),
+        "n_end": n - (0.0 if model is None else model.total() / Fs),  # checked, not a parameter
     }
     b = Boundary(
         free_start=free_start,

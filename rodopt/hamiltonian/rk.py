@@ -18,10 +18,12 @@ import casadi as ca
 import numpy as np
 
 from . import system
+from .loads import LOAD, density_sx
 
 ORDER = 8
 STEP_RESOLUTION = 0.25  # lambda * dt per step: the error ~ (0.25)^8 times the tableau's constant
-MATERIAL = 13  # per interval: h, K_a, K_b, u^_a, u^_b (the layout of shooting.interval_dae)
+MATERIAL = 13  # per interval: h, K_a, K_b, u^_a, u^_b (the layout of shooting.interval_dae) ...
+PER_INTERVAL = MATERIAL + LOAD  # ... then the loads along the rod (rodopt.hamiltonian.loads)
 
 
 @lru_cache(maxsize=None)
@@ -36,7 +38,7 @@ def _field(x, tau, p, energy: bool):
     h, Ka, Kb, ua, ub = p[0], p[1:4], p[4:7], p[7:10], p[10:13]
     K = Ka + tau * (Kb - Ka)
     uhat = ua + tau * (ub - ua)
-    f, _ = system.vector_field_sx(x[: system.STATE], K, uhat)
+    f, _ = system.vector_field_sx(x[: system.STATE], K, uhat, density_sx(p[MATERIAL:], tau))
     if not energy:
         return h * f
     _, q, _, nu = system.split(x[: system.STATE])
@@ -51,7 +53,7 @@ def step(energy: bool = False) -> ca.Function:
     n = system.STATE + (1 if energy else 0)
     x = ca.SX.sym("x", n)
     tau, dt = ca.SX.sym("tau"), ca.SX.sym("dt")
-    p = ca.SX.sym("p", MATERIAL)
+    p = ca.SX.sym("p", PER_INTERVAL)
     k = []
     for i in range(len(B)):
         xi = x + dt * sum(A[i, j] * k[j] for j in range(i) if A[i, j] != 0) if i else x
@@ -71,7 +73,7 @@ def _steps(count: int, energy: bool) -> ca.Function:
 def flow(count: int) -> ca.Function:
     """x0 (14), p (13) -> xf: the interval [0, 1] in tau in ``count`` uniform steps."""
     x0 = ca.MX.sym("x0", system.STATE)
-    p = ca.MX.sym("p", MATERIAL)
+    p = ca.MX.sym("p", PER_INTERVAL)
     taus = ca.DM(np.arange(count) / count).T
     X = _steps(count, False)(x0, taus, ca.DM.ones(1, count) / count, p)
     return ca.Function("rk8_flow", [x0, p], [X[:, -1]], ["x0", "p"], ["xf"])
@@ -82,7 +84,7 @@ def sensitivity(count: int) -> ca.Function:
     """Like CVODES on the variational equations: x0 = (x, vec S0) -> xf = (x(1), vec dx(1)/dx(0)).
     S0 is ignored (the identity): the derivative is of the discrete flow, by forward AD."""
     x0 = ca.MX.sym("x", system.STATE)
-    p = ca.MX.sym("p", MATERIAL)
+    p = ca.MX.sym("p", PER_INTERVAL)
     xf = flow(count)(x0, p)
     inner = ca.Function("rk8_flow_jacobian", [x0, p], [ca.vertcat(xf, ca.vec(ca.jacobian(xf, x0)))])
     z0 = ca.MX.sym("x0", system.STATE * (system.STATE + 1))
@@ -99,7 +101,7 @@ def compiled(count: int) -> tuple[ca.Function, ca.Function]:
 
     here = Path(__file__).parent
     try:
-        fns = codegen.cached("rk8", f"steps={count}", [here / "rk.py", here / "system.py"],
+        fns = codegen.cached("rk8", f"steps={count}", [here / "rk.py", here / "system.py", here / "loads.py"],
                              lambda: [flow(count), sensitivity(count)])
         return fns["rk8_flow"], fns["rk8_sensitivity"]
     except (OSError, codegen.CompileError) as e:

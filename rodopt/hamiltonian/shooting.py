@@ -8,6 +8,9 @@ unknown state x_k (14 numbers): the residual is
 and its Jacobian is assembled from the intervals' sensitivity matrices, which CVODES
 integrates with the flow (forward sensitivities, not finite differences). A problem is built once per structure (boundary layout, intervals,
 segments, tolerances) and called with the numbers.
+Loads along the rod (rodopt.hamiltonian.loads) come in with each interval's numbers: f linear
+inside it, and the jump n(s_p+) = n(s_p-) - P where an interval ends at a point load, so
+point loads are interval nodes and, where multiple shooting cuts there, segment boundaries.
 """
 
 from __future__ import annotations
@@ -23,19 +26,22 @@ import scipy.sparse as sp
 
 from . import system
 from .boundary import Boundary
+from .loads import LOAD, density_sx, jump_of
 
 MATERIAL = 13  # per interval: h, K_a, K_b, u^_a, u^_b
+PER_INTERVAL = MATERIAL + LOAD  # ... then the loads: f_a, f_b, the jump of n at the end
+N_SLOTS = system.SLICES["n"]
 
 
 def interval_dae(quadrature: bool = False) -> dict:
-    """The flow of one interval in tau in [0, 1]; p = (h, K_a, K_b, u^_a, u^_b)."""
+    """The flow of one interval in tau in [0, 1]; p = (h, K_a, K_b, u^_a, u^_b, loads)."""
     x = ca.SX.sym("x", system.STATE)
     tau = ca.SX.sym("tau")
-    p = ca.SX.sym("p", MATERIAL)
+    p = ca.SX.sym("p", PER_INTERVAL)
     h, Ka, Kb, ua, ub = p[0], p[1:4], p[4:7], p[7:10], p[10:13]
     K = Ka + tau * (Kb - Ka)
     uhat = ua + tau * (ub - ua)
-    f, _ = system.vector_field_sx(x, K, uhat)
+    f, _ = system.vector_field_sx(x, K, uhat, density_sx(p[MATERIAL:], tau))
     dae = {"x": x, "t": tau, "p": p, "ode": h * f}
     if quadrature:
         _, q, _, nu = system.split(x)
@@ -128,10 +134,12 @@ class ShootingProblem:
 
         st = self.structure
         flow = rk.flow(st.steps)  # the CasADi graph (a compiled flow has no derivatives)
-        mat = ca.MX.sym("mat", st.intervals * MATERIAL)
+        mat = ca.MX.sym("mat", st.intervals * PER_INTERVAL)
         x = self.boundary.initial_state(w0, pb)
         for j in range(st.intervals):
-            x = flow(x, mat[j * MATERIAL:(j + 1) * MATERIAL])
+            pj = mat[j * PER_INTERVAL:(j + 1) * PER_INTERVAL]
+            x = flow(x, pj)
+            x = x + ca.vertcat(ca.MX.zeros(N_SLOTS.start), jump_of(pj[MATERIAL:]), ca.MX.zeros(system.STATE - N_SLOTS.stop))
         C = self.boundary.conditions(x, pb)
         p = ca.vertcat(pb, mat)
         residual = ca.Function("single_residual", [w0, p], [C])
@@ -143,7 +151,7 @@ class ShootingProblem:
         from .. import codegen
 
         here = Path(__file__).parent
-        sources = [here / n for n in ("shooting.py", "rk.py", "system.py", "boundary.py")]
+        sources = [here / n for n in ("shooting.py", "rk.py", "system.py", "boundary.py", "loads.py")]
         try:
             fns = codegen.cached("single", repr((st, self.boundary.key)), sources, lambda: [residual, jacobian])
             return fns["single_residual"], fns["single_jacobian"]
@@ -157,7 +165,7 @@ class ShootingProblem:
     def _split(self, w, p):
         d0 = self.boundary.n_unknowns
         pb = p[: Boundary.param_size()]
-        mat = np.reshape(p[Boundary.param_size():], (self.structure.intervals, MATERIAL))
+        mat = np.reshape(p[Boundary.param_size():], (self.structure.intervals, PER_INTERVAL))
         nodes = np.reshape(w[d0:], (-1, system.STATE))
         return w[:d0], nodes, pb, mat
 
@@ -182,6 +190,7 @@ class ShootingProblem:
                 X, S = xf[: system.STATE], xf[system.STATE:].reshape(system.STATE, system.STATE, order="F") @ S
             else:
                 X = np.asarray(self.flow(x0=X, p=mat[j])["xf"]).ravel()
+            X[N_SLOTS] += jump_of(mat[j, MATERIAL:])  # n(s_p+) = n(s_p-) - P (its sensitivity is I)
             if not np.all(np.isfinite(X)):
                 raise RuntimeError("the integrated flow is not finite")
         chains.append(S)

@@ -17,9 +17,11 @@ import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
+from ..scene.loads import LoadModel, gauge_along, load_model
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from ..variational.mesh import node_material
+from . import loads
 from . import newton as nt
 from . import system
 from .boundary import Boundary, boundary_of
@@ -97,6 +99,7 @@ class HamiltonianResult:
         if e is not None:
             out.update(
                 force=e.force.tolist(),
+                end_force=e.n_along[-1].tolist(),
                 start_moment=e.start_moment.tolist(),
                 end_moment=e.end_moment.tolist(),
                 start_position=e.start_position.tolist(),
@@ -122,14 +125,27 @@ def _interpolate(start: Equilibrium, s: np.ndarray):
     return lerp(start.r), qi / np.linalg.norm(qi, axis=-1, keepdims=True), lerp(start.m)
 
 
-def start_states(start: Equilibrium, s: np.ndarray, scales: Scales, clamp: np.ndarray | None) -> np.ndarray:
-    """Scaled phase-space states of the start at s, (len(s), 14)."""
+def start_states(start: Equilibrium, s: np.ndarray, scales: Scales, clamp: np.ndarray | None,
+                 model: LoadModel | None = None) -> np.ndarray:
+    """Scaled phase-space states of the start at s, (len(s), 14); with loads along the rod, n(s)
+    from the start's n(0) (after a point load at s: the state a segment starts from)."""
     r, q, m = _interpolate(start, s)
     if clamp is not None and np.dot(q[0], clamp) < 0:
         q = -q
     n = np.asarray(start.force, float)
-    nu = system.conjugate_from_moments(q, m, r, n)
+    gauge = 0.0
+    if model is not None and model.active:
+        n = loads.segment_forces(model, n, s)
+        along = gauge_along(model, start.s, start.r, quat.d3(start.q))
+        gauge = np.interp(s, start.s, along)[:, None]
+    nu = system.conjugate_from_moments(q, m, r, n, gauge)
     return system.state(r, q, n, nu) / scales.state()
+
+
+def _largest_force(eq: Equilibrium) -> np.ndarray:
+    """The force n(s) of largest size along the rod (n(0) where no load acts along it)."""
+    n = eq.n_along
+    return n[int(np.argmax(np.linalg.norm(n, axis=1)))]
 
 
 def segment_count(option, scene: Scene, force: np.ndarray) -> tuple[int, float]:
@@ -168,6 +184,7 @@ def _equilibrium(scene, sup, scales: Scales, s: np.ndarray, X: np.ndarray, energ
     m = system.body_moments(q, nu)
     K, uhat = node_material(scene.rod, s)
     potential = -float(np.dot(sup.end_force, r[-1]) + np.dot(sup.start_force, r[0]))
+    potential += loads.potential(load_model(scene), s, r, quat.d3(q))  # r' = d3(q)
     return Equilibrium(
         method="hamiltonian",
         s=np.asarray(s, float).copy(),
@@ -233,7 +250,7 @@ def rk_steps(scene: Scene, start: Equilibrium, grid) -> int:
 
     L = scene.rod.length
     strain = float(np.max(np.abs(start.u))) if start.u.size else 0.0
-    layer = math.sqrt(float(np.linalg.norm(start.force)) / min_bending_stiffness(scene.rod))
+    layer = math.sqrt(float(np.linalg.norm(_largest_force(start))) / min_bending_stiffness(scene.rod))
     rate = L * max(strain, layer) + 1.0
     return steps_for(rate, float(np.max(np.diff(grid.nodes))))
 
@@ -245,26 +262,34 @@ def _settings(scene: Scene, options: dict) -> dict:
     return {k: options.get(k, getattr(scene.hamiltonian, k)) for k in OPTIONS}
 
 
+def interval_parameters(scene: Scene, nodes: np.ndarray, scales: Scales) -> np.ndarray:
+    """Each interval's numbers (dimensionless length, material, loads): shooting.PER_INTERVAL columns."""
+    L = scales.length
+    material = interval_material(scene.rod, nodes * L, scales)
+    return np.column_stack([np.diff(nodes), material, loads.interval_loads(load_model(scene), nodes * L, scales)])
+
+
 def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
     """The shooting problem of a scene with its unknowns taken from ``start``."""
     settings = _settings(scene, options)
     sup = supports_of(scene)
     scales = scales_of(scene.rod)
     L = scales.length
-    segments, growth = segment_count(settings["segments"], scene, start.force)
-    grid = intervals(segments, breakpoints(scene.rod) / L)
+    model = load_model(scene)
+    segments, growth = segment_count(settings["segments"], scene, _largest_force(start))
+    # point loads (jumps of n) and the kinks of f are interval nodes, as the material's are
+    grid = intervals(segments, np.union1d(breakpoints(scene.rod), model.breakpoints()) / L)
     shooting_s = grid.nodes[list(grid.segment_starts)] * L
-    X0 = start_states(start, shooting_s, scales, sup.start_clamp)
-    XL = start_states(start, np.array([L]), scales, sup.start_clamp)[0]
-    boundary = boundary_of(sup, scales, X0[0], XL, counter_spin(scene))
+    X0 = start_states(start, shooting_s, scales, sup.start_clamp, model)
+    XL = start_states(start, np.array([L]), scales, sup.start_clamp, model)[0]
+    boundary = boundary_of(sup, scales, X0[0], XL, counter_spin(scene), model)
     steps = 0
     if settings["integrator"] == "rk8":
         steps = settings["steps"] if settings["steps"] != "auto" else rk_steps(scene, start, grid)
     structure = Structure(boundary.key, grid.count, grid.segment_starts, float(settings["rtol"]), float(settings["atol"]),
                           settings["integrator"], int(steps), bool(settings["compiled"]) and settings["integrator"] == "rk8")
     problem, build_seconds = problem_for(structure, boundary)
-    material = interval_material(scene.rod, grid.nodes * L, scales)
-    material = np.column_stack([np.diff(grid.nodes), material])
+    material = interval_parameters(scene, grid.nodes, scales)
     # Rows relative to the largest phase variable: the gauge term c = -2 r.n of nu and a
     # strong tension make some states large, and the integrator's noise is relative.
     magnitude = max(1.0, float(np.max(np.abs(X0))))

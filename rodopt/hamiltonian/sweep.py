@@ -18,12 +18,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..equilibrium import Equilibrium
+from ..scene.loads import load_model
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from . import newton as nt
 from .boundary import boundary_of
-from .material import interval_material
-from .solve import set_up, start_states
+from .solve import interval_parameters, set_up, start_states
 from .symmetry import counter_spin
 
 
@@ -60,13 +60,12 @@ class ShootingSweep:
 def _packed(sh, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray) -> np.ndarray:
     """The shooting parameters of a scene on ``sh``'s structure, gauges kept from the start."""
     sup = supports_of(scene)
-    b = boundary_of(sup, sh.scales, x0_ref, xL_ref, counter_spin(scene))
+    b = boundary_of(sup, sh.scales, x0_ref, xL_ref, counter_spin(scene), load_model(scene))
     # which end condition the counter-spin gauge leaves out is chosen on the start and kept
     # (like the gauges' numbers below): any row the integral implies would do
     if b.key[:-1] != sh.boundary.key[:-1]:
         raise ValueError("the sweep changes what the ends hold (the shooting structure)")
-    material = interval_material(scene.rod, sh.grid.nodes * sh.scales.length, sh.scales)
-    material = np.column_stack([np.diff(sh.grid.nodes), material])
+    material = interval_parameters(scene, sh.grid.nodes, sh.scales)
     values = dict(b.values)
     for name in ("slice", "axis", "perp", "w_ref", "w_basis"):  # the gauges stay those of the start
         values[name] = sh.boundary.values[name]
@@ -90,8 +89,9 @@ def follow(scene: Scene, param: str, values, *, start: Equilibrium | None = None
             raise RuntimeError(f"the variational start at {param} = {values[0]:g} did not converge: {v.message}")
         start = v.equilibrium
     sh = set_up(first, start, integrator=integrator, compiled=compiled, **options)
-    x0_ref = start_states(start, np.array([0.0]), sh.scales, supports_of(first).start_clamp)[0]
-    xL_ref = start_states(start, np.array([first.rod.length]), sh.scales, supports_of(first).start_clamp)[0]
+    model = load_model(first)
+    x0_ref = start_states(start, np.array([0.0]), sh.scales, supports_of(first).start_clamp, model)[0]
+    xL_ref = start_states(start, np.array([first.rod.length]), sh.scales, supports_of(first).start_clamp, model)[0]
 
     probe = values[[0, len(values) // 2, -1]] if len(values) >= 3 else values
     slope = None

@@ -5,6 +5,7 @@ u_i = u^_i + m_i / K_i (7.157),
     H   = sum_i (m_i^2 / (2 K_i) + u^_i m_i) + n.d3(q)                        (7.158)
     r'  = d3(q),   q' = 1/2 sum_i u_i B_i q,   n' = 0,
     nu' = 1/2 sum_i u_i B_i nu - (dd3/dq)^T n                                 (7.159)
+A dead load per length f(s) adds f.r to H, so that n' = -f (rodopt.hamiltonian.loads derives it).
 K(s) and u^(s) come in as arguments, so the same expressions serve uniform rods and
 piecewise-linear tables. The system is invariant under the scaling s -> L s, r -> L r,
 n -> (K0/L^2) n, nu -> (K0/L) nu, K -> K0 K, u^ -> u^/L: the shooting integrates it in these
@@ -52,8 +53,9 @@ def fixed_moments_sx(q, nu):
     return ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(ca.DM(Fi), q)) for Fi in quat.F])
 
 
-def vector_field_sx(x, K, uhat):
-    """Right-hand side of (7.159) and the Hamiltonian (7.158) at one point."""
+def vector_field_sx(x, K, uhat, f=None):
+    """Right-hand side of (7.159) and the Hamiltonian (7.158) at one point; ``f`` a dead force
+    per length there (H + f.r, n' = -f), none by default."""
     r, q, n, nu = split(x)
     m = body_moments_sx(q, nu)
     u = uhat + m / K
@@ -62,21 +64,26 @@ def vector_field_sx(x, K, uhat):
     dq = 0.5 * (u[0] * Bq[0] + u[1] * Bq[1] + u[2] * Bq[2])
     dnu = 0.5 * (u[0] * Bnu[0] + u[1] * Bnu[1] + u[2] * Bnu[2]) - ca.mtimes(d3_jacobian_sx(q).T, n)
     H = ca.sum1(m**2 / (2 * K) + uhat * m) + ca.dot(n, d3_sx(q))
-    return ca.vertcat(d3_sx(q), dq, ca.SX.zeros(3), dnu), H
+    if f is None:
+        return ca.vertcat(d3_sx(q), dq, ca.SX.zeros(3), dnu), H
+    return ca.vertcat(d3_sx(q), dq, -f, dnu), H + ca.dot(f, r)
 
 
 @lru_cache(maxsize=None)
 def functions() -> dict[str, ca.Function]:
-    """SX Functions of (x, K, u^): the vector field, H, and the integrals (7.160-7.162)."""
+    """SX Functions: the vector field and H of (x, K, u^, f) (f the dead force per length), and
+    the integrals (7.160-7.162) of (x, K, u^), which hold where no load acts along the rod."""
     x = ca.SX.sym("x", STATE)
     K, uhat = ca.SX.sym("K", 3), ca.SX.sym("uhat", 3)
-    f, H = vector_field_sx(x, K, uhat)
+    load = ca.SX.sym("f", 3)
+    field, H_loaded = vector_field_sx(x, K, uhat, load)
+    _, H = vector_field_sx(x, K, uhat)
     r, q, n, nu = split(x)
     m = body_moments_sx(q, nu)
     integrals = ca.vertcat(n, fixed_moments_sx(q, nu) + ca.cross(r, n), ca.dot(q, q), ca.dot(nu, q) + 2 * ca.dot(r, n), m[2], H)
     return {
-        "vector_field": ca.Function("hamiltonian_vector_field", [x, K, uhat], [f], ["x", "K", "uhat"], ["dx"]),
-        "hamiltonian": ca.Function("hamiltonian", [x, K, uhat], [H], ["x", "K", "uhat"], ["H"]),
+        "vector_field": ca.Function("hamiltonian_vector_field", [x, K, uhat, load], [field], ["x", "K", "uhat", "f"], ["dx"]),
+        "hamiltonian": ca.Function("hamiltonian", [x, K, uhat, load], [H_loaded], ["x", "K", "uhat", "f"], ["H"]),
         "integrals": ca.Function("hamiltonian_integrals", [x, K, uhat], [integrals], ["x", "K", "uhat"], ["I"]),
     }
 

@@ -69,6 +69,24 @@ def _check_ends(scene: Scene) -> None:
         )
 
 
+def _check_loads(scene: Scene) -> None:
+    from .loads import check_loads, load_model
+
+    for key, message in check_loads(scene.loads, scene.rod.length):
+        raise SceneError(key, message)
+    if not scene.loads.given:
+        return
+    pieces = len(load_model(scene).mesh_points()) + 1
+    d = scene.discretisation
+    for key, n in (("elements", d.elements), ("coarse_to_fine", d.coarse_to_fine)):
+        if n is not None and n < pieces:
+            raise SceneError(f"discretisation.{key}", f"{n} elements cannot put a node at each of the "
+                             f"{pieces - 1} point loads and load-range ends; use at least {pieces}")
+    if scene.reference is not None and load_model(scene).active:
+        raise SceneError("reference", f"the {scene.reference.kind} closed form has no loads along the rod: "
+                         "remove loads or reference")
+
+
 def _check_ipopt_options(scene: Scene) -> None:
     """Ipopt refuses unknown options and wrong types only when a solver is made: probe each
     option on a one-variable problem now, so that the scene is refused before any solve."""
@@ -94,6 +112,7 @@ def _check_ipopt_options(scene: Scene) -> None:
 
 def check_scene(scene: Scene) -> None:
     _check_tables(scene)
+    _check_loads(scene)
     _check_ends(scene)
     _check_ipopt_options(scene)
     if scene.reference is not None:

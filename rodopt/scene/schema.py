@@ -417,10 +417,15 @@ class Render(Frozen):
         return v
 
 
+# The loads' models are built from the pieces above (a late import keeps them in their own module).
+from .loads import Loads  # noqa: E402
+
+
 class Scene(Frozen):
     name: str = "scene"
     rod: Rod
     ends: Ends
+    loads: Loads = Field(default_factory=Loads)
     discretisation: Discretisation = Field(default_factory=Discretisation)
     solver: Solver = Field(default_factory=Solver)
     initial_guess: InitialGuess = Field(default_factory=InitialGuess)
@@ -431,6 +436,7 @@ class Scene(Frozen):
 
     _raw: dict = PrivateAttr(default_factory=dict)
     _supports: Any = PrivateAttr(default=None)  # rodopt.scene.supports.supports_of's answer
+    _loads: Any = PrivateAttr(default=None)  # rodopt.scene.loads.load_model's answer
 
     @property
     def raw(self) -> dict:

@@ -103,10 +103,23 @@ def _invariance_rows(end: End, clamped: bool) -> list[np.ndarray]:
     return rows
 
 
+def _load_rows(scene: Scene) -> list[np.ndarray]:
+    """Rows keeping the potential of the loads along the rod invariant: each load vector F acts
+    on a point that can be anywhere, so omega must be parallel to F and F.v = 0."""
+    from .loads import load_model
+
+    rows: list[np.ndarray] = []
+    for F in load_model(scene).directions():
+        rows.append(np.r_[np.zeros(3), F])
+        rows += [np.r_[np.cross(np.eye(3)[i], F), np.zeros(3)] for i in range(3)]
+    return rows
+
+
 def rigid_rotations(scene: Scene) -> np.ndarray:
-    """Basis (k x 6) of the infinitesimal rigid rotations (omega, v) the supports leave free."""
+    """Basis (k x 6) of the infinitesimal rigid rotations (omega, v) the supports and loads leave free."""
     rows = _invariance_rows(scene.ends.start, scene.ends.start.clamped)
     rows += _invariance_rows(scene.ends.end, scene.ends.end.clamped)
+    rows += _load_rows(scene)
     A = np.array(rows) if rows else np.zeros((0, 6))
     if A.shape[0] == 0:
         return np.eye(6)
@@ -140,7 +153,7 @@ def counter_spin(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
     axis = axis / np.linalg.norm(axis)
     if any(np.linalg.norm(quat.d3(Q) / np.linalg.norm(quat.d3(Q)) - axis) > ALIGNED for Q in clamps[1:]):
         return None
-    rows = _invariance_rows(ends.start, False) + _invariance_rows(ends.end, False)
+    rows = _invariance_rows(ends.start, False) + _invariance_rows(ends.end, False) + _load_rows(scene)
     if not rows:
         return axis, np.zeros(3)
     A = np.array(rows)

@@ -18,6 +18,11 @@ Conjugate points are found on a fine grid of s as sign changes of det D and as l
 of its smallest singular value (a double point, as for the straight isotropic rod, does not
 change the sign), each refined by Brent's method; the multiplicity is the number of
 singular values that vanish there.
+
+Loads along the rod (rodopt.hamiltonian.loads): the solution obeys n' = -f and jumps by -P at
+a point load; a dead load does not depend on the state, so the Jacobi equations keep the
+linearisation of (7.159) with n = n(s), and dn does not jump. The start family and the end
+conditions are unchanged (a free end's n(L) = F(L) is fixed, so dn(L) = 0 there).
 """
 
 from __future__ import annotations
@@ -42,14 +47,15 @@ METHOD = ("conjugate points of the Jacobi equations (linearised 7.159) along the
 
 @lru_cache(maxsize=None)
 def _functions() -> dict[str, ca.Function]:
-    """The vector field of (7.159) (rodopt.hamiltonian.system) and its Jacobian in x."""
+    """The vector field of (7.159) (rodopt.hamiltonian.system) with a dead load per length, and
+    its Jacobian in x (which the load does not enter)."""
     from ..hamiltonian.system import vector_field_sx
 
     x = ca.SX.sym("x", STATE)
-    K, uhat = ca.SX.sym("K", 3), ca.SX.sym("uhat", 3)
-    f, _ = vector_field_sx(x, K, uhat)
-    return {"f": ca.Function("hamiltonian_field", [x, K, uhat], [f]),
-            "df": ca.Function("hamiltonian_field_jacobian", [x, K, uhat], [ca.jacobian(f, x)])}
+    K, uhat, load = ca.SX.sym("K", 3), ca.SX.sym("uhat", 3), ca.SX.sym("f", 3)
+    f, _ = vector_field_sx(x, K, uhat, load)
+    return {"f": ca.Function("hamiltonian_field", [x, K, uhat, load], [f]),
+            "df": ca.Function("hamiltonian_field_jacobian", [x, K, uhat, load], [ca.jacobian(f, x)])}
 
 
 @dataclass
@@ -132,10 +138,25 @@ def end_conditions(x: np.ndarray, held: tuple[bool, bool, bool], clamped: bool) 
 # -- integration and the search ---------------------------------------------------------------
 
 
+class _Pieces:
+    """solve_ivp results on consecutive pieces of [0, L], read as one dense output."""
+
+    def __init__(self, results, starts):
+        self.results, self.starts = results, np.asarray(starts)
+        self.status = max(r.status for r in results)
+        self.message = "; ".join(r.message for r in results if r.status != 0)
+
+    def sol(self, s):
+        i = int(np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, len(self.results) - 1))
+        return self.results[i].sol(s)
+
+
 def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float):
+    from ..scene.loads import load_model
     from ..variational.mesh import node_material
 
     fns = _functions()
+    loads = load_model(scene)
     L = scene.rod.length
     uniform = scene.rod.uniform
     K0, u0 = node_material(scene.rod, np.array([0.0]))
@@ -151,16 +172,30 @@ def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float):
 
     def rhs(s, z):
         K, u = material(s)
+        load = loads.density(np.array([s]))[0]
         x = z[:STATE]
-        f = np.asarray(fns["f"](x, K, u)).ravel()
-        J = np.asarray(fns["df"](x, K, u))
+        f = np.asarray(fns["f"](x, K, u, load)).ravel()
+        J = np.asarray(fns["df"](x, K, u, load))
         Y = z[STATE:].reshape(STATE, k)
         return np.concatenate([f, (J @ Y).ravel()])
 
     z0 = np.concatenate([x0, Y0.ravel()])
-    breaks = np.unique(np.concatenate([[0.0, L], scene.rod.stiffness.breakpoints(), scene.rod.intrinsic_strains.breakpoints()]))
-    return solve_ivp(rhs, (0.0, L), z0, method="DOP853", rtol=rtol, atol=rtol * 1e-2, dense_output=True,
-                     t_eval=None, first_step=None, max_step=np.min(np.diff(breaks)) if len(breaks) > 2 else np.inf)
+    breaks = np.unique(np.concatenate([[0.0, L], scene.rod.stiffness.breakpoints(), scene.rod.intrinsic_strains.breakpoints(),
+                                       loads.breakpoints()]))
+    max_step = np.min(np.diff(breaks)) if len(breaks) > 2 else np.inf
+    # pieces end at the point loads, where n (not the Jacobi fields) jumps by -P
+    cuts = np.r_[0.0, loads.point_s, L]
+    results = []
+    for j, (a, b) in enumerate(zip(cuts[:-1], cuts[1:])):
+        res = solve_ivp(rhs, (a, b), z0, method="DOP853", rtol=rtol, atol=rtol * 1e-2, dense_output=True,
+                        t_eval=None, first_step=None, max_step=max_step)
+        results.append(res)
+        if res.status != 0:
+            break
+        z0 = res.y[:, -1].copy()
+        if j < len(loads.point_s):
+            z0[N] -= loads.point_forces[j]
+    return results[0] if len(results) == 1 else _Pieces(results, cuts[:len(results)])
 
 
 def units(scene) -> tuple[np.ndarray, np.ndarray]:
@@ -192,9 +227,12 @@ def conjugate_points(scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, 
     if everywhere:
         names = ", ".join(everywhere)
         return ConjugateTest(False, f"a symmetry ({names}) gives a Jacobi field meeting every end condition")
+    from ..scene.loads import load_model
+
     L = scene.rod.length
     Kmin = float(np.min(scene.rod.stiffness.sample(np.linspace(0.0, L, 9))))
-    growth = L * np.sqrt(np.linalg.norm(np.asarray(x0)[N]) / Kmin)
+    n_along = load_model(scene).force_along(np.asarray(x0)[N], np.linspace(0.0, L, 65))
+    growth = L * np.sqrt(np.max(np.linalg.norm(n_along, axis=1)) / Kmin)
     if growth > MAX_GROWTH:
         return ConjugateTest(False, f"the Jacobi fields grow like exp(L sqrt(|n|/K)) = exp({growth:.3g}): one "
                                     "integration from s = 0 cannot resolve them")
@@ -237,7 +275,7 @@ def conjugate_points(scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, 
 def state_of(equilibrium, index: int = 0) -> np.ndarray:
     """(r, q, n, nu) of an equilibrium at one of its nodes (nu in the gauge of 7.162)."""
     q = equilibrium.q[index] / np.linalg.norm(equilibrium.q[index])
-    return np.concatenate([equilibrium.r[index], q, equilibrium.force, equilibrium.nu[index]])
+    return np.concatenate([equilibrium.r[index], q, equilibrium.n_along[index], equilibrium.nu[index]])
 
 
 def conjugate_points_of(scene, equilibrium, gauges=(), **options) -> ConjugateTest:

@@ -9,7 +9,7 @@ pitfalls). The generators are known in closed form:
   - rigid rotation about a fixed axis a, q_k -> exp(t a/2) * q_k: F_a q_k = q_k * (R_k^T a, 0),
     theta_k = R_k^T a, the body components of a (THEORY.md, 7.160);
   - an isotropic rod whose clamps both have their tangent d3 along one axis a (and whose
-    loads and held chord are along a): the rigid rotation about a composed with the opposite
+    loads, at the ends and along the rod, and held chord are along a): the rigid rotation about a composed with the opposite
     spin, exp(t a/2) * q_k * exp(-t e3/2), maps each clamp frame to itself; theta_k = R_k^T a - e3.
     It leaves a straight rod on the axis fixed, and turns any bent one.
 The solve removes them with gauges (``VariationalResult.gauges``; the third only where the
@@ -41,8 +41,8 @@ def clamp_axis(problem, p: np.ndarray) -> np.ndarray | None:
     a = tangents[0]
     if any(np.dot(t, a) < 1 - 1e-12 for t in tangents[1:]):
         return None
-    w = np.asarray(p[off["w"]])
-    if np.linalg.norm(np.cross(w, a)) > 1e-12 * max(1.0, np.linalg.norm(w)):
+    w = np.asarray(p[off["w"]]).reshape(-1, 3)  # the dead-load weight of every element
+    if np.max(np.linalg.norm(np.cross(w, a), axis=1)) > 1e-12 * max(1.0, np.max(np.abs(w))):
         return None
     return a
 

@@ -6,6 +6,7 @@ On element [s_k, s_k+1] with node parameters qa = q_k, qb = q_k+1 and length h:
   W   = (h/2) sum K_i (u_i - u^_i)^2                                    (7.130)
   T   = h d3(qm)/|qm|^2, qm = (qa + qb)/2  (the element's share of r(L) - r(0), 7.140)
 Every quantity is a midpoint rule, so the discretisation error expands in even powers of h.
+Dead loads add w.T per element (w: the load carried beyond the element, rodopt.variational.loads).
 """
 
 from __future__ import annotations
@@ -85,7 +86,8 @@ def tangents(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
 
 def legendre(qa, qb, h, K, uhat, n) -> tuple[np.ndarray, np.ndarray]:
     """Discrete Legendre transforms of L_d = W - n.T at both nodes of every element, (N, 4)
-    each: numpy version of element_functions()["legendre"] (no SX to build after a solve).
+    each: numpy version of element_functions()["legendre"] (no SX to build after a solve);
+    n is one force (3,) or the force on each element (N, 3), loads along the rod.
     With m = K (u - u^): dW/dqa = 2 sum m_i B_i^T qb, dW/dqb = 2 sum m_i B_i qa, and
     dT/dqa = dT/dqb = (h/2) (J(qm)/|qm|^2 - 2 d3(qm) qm^T/|qm|^4)."""
     from ..geometry.quaternion import d3, d3_jacobian
@@ -96,6 +98,7 @@ def legendre(qa, qb, h, K, uhat, n) -> tuple[np.ndarray, np.ndarray]:
     dWb = 2 * np.einsum("ki,ijl,kl->kj", m, B, qa)
     qm = 0.5 * (qa + qb)
     s = np.sum(qm * qm, -1, keepdims=True)
-    nJ = np.einsum("i,kij->kj", n, d3_jacobian(qm))
-    dnT = 0.5 * h[:, None] * (nJ / s - 2 * (d3(qm) @ n)[:, None] * qm / s**2)
+    n = np.broadcast_to(np.asarray(n, float), qm.shape[:1] + (3,))
+    nJ = np.einsum("ki,kij->kj", n, d3_jacobian(qm))
+    dnT = 0.5 * h[:, None] * (nJ / s - 2 * np.sum(d3(qm) * n, -1)[:, None] * qm / s**2)
     return -(dWa - dnT), dWb - dnT

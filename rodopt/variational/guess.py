@@ -48,7 +48,7 @@ def _aligning(direction: np.ndarray) -> np.ndarray:
     return quat.from_rotation_vector(axis / sin * np.arctan2(sin, cos))
 
 
-def base_path(sup: Supports, s: np.ndarray, uhat_mid: np.ndarray) -> np.ndarray:
+def base_path(sup: Supports, s: np.ndarray, uhat_mid: np.ndarray, along: np.ndarray | None = None) -> np.ndarray:
     L = sup.length
     t = (s / L)[:, None]
     if sup.start_clamp is not None and sup.end_clamp is not None:
@@ -61,18 +61,22 @@ def base_path(sup: Supports, s: np.ndarray, uhat_mid: np.ndarray) -> np.ndarray:
     if sup.end_clamp is not None:
         rev = unstressed_path(s[-1] - s[::-1], sup.end_clamp, -uhat_mid[::-1])
         return rev[::-1]
-    direction = _free_direction(sup)
+    direction = _free_direction(sup, along)
     return np.tile(_aligning(direction), (len(s), 1))
 
 
-def _free_direction(sup: Supports) -> np.ndarray:
-    """Direction of a rod with no clamp: along the held chord, else along the end load."""
+def _free_direction(sup: Supports, along: np.ndarray | None = None) -> np.ndarray:
+    """Direction of a rod with no clamp: along the held chord, else along the load (the end
+    loads and ``along``, everything the loads along the rod apply: a rod held at its start
+    hangs along it, one held at its end against it)."""
     chord = np.zeros(3)
     for j in sup.chord_components:
         chord[j] = sup.end_position[j] - sup.start_position[j]
     if np.linalg.norm(chord) > 1e-9 * sup.length:
         return chord
     load = sup.end_force - sup.start_force
+    if along is not None:
+        load = load + (along if any(sup.held_start) else -along)
     if np.linalg.norm(load) > 0:
         return load
     return np.array([0.0, 0.0, 1.0])
@@ -207,9 +211,11 @@ def _interpolate_path(s: np.ndarray, q: np.ndarray, at: np.ndarray) -> np.ndarra
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
-def default_guess(sup: Supports, mesh: Mesh, uhat_mid: np.ndarray, *, mode=1, bend_direction=None, amplitude=None):
+def default_guess(sup: Supports, mesh: Mesh, uhat_mid: np.ndarray, *, mode=1, bend_direction=None, amplitude=None,
+                  along=None):
+    """``along``: the total of the loads along the rod, which a rod without clamps hangs along."""
     s = mesh.nodes
-    base = base_path(sup, s, uhat_mid)
+    base = base_path(sup, s, uhat_mid, along)
     q, info = bend_to_chord(sup, s, base, mode=mode, bend_direction=bend_direction, amplitude=amplitude)
     return _enforce_clamps(sup, q), info
 

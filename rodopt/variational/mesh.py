@@ -37,19 +37,54 @@ def uniform_mesh(length: float, elements: int) -> Mesh:
     return Mesh(np.linspace(0.0, length, elements + 1))
 
 
-def graded_mesh(length: float, elements: int, grading: float = 0.0) -> Mesh:
+def graded_mesh(length: float, elements: int, grading: float = 0.0, through: np.ndarray | None = None) -> Mesh:
     """Nodes s = L (x - g sin(2 pi x)/(2 pi)) for uniform x: elements (1 - g) times the uniform
     size at both ends, (1 + g) times in the middle, for end boundary layers. The map is smooth,
-    so the error still expands in even powers of the uniform spacing."""
-    x = np.linspace(0.0, 1.0, elements + 1)
-    nodes = length * (x - grading * np.sin(2 * np.pi * x) / (2 * np.pi))
+    so the error still expands in even powers of the uniform spacing.
+
+    ``through``: points of (0, L) that must be nodes (point loads, the ends of load ranges).
+    The x between them are cut into pieces, each uniform in x with a share of the elements in
+    proportion to its length (at least one), so that a mesh of N elements stays as close to
+    uniform as the points allow (exactly uniform where they fall on the uniform nodes)."""
+    s_of = lambda x: length * (x - grading * np.sin(2 * np.pi * x) / (2 * np.pi))  # noqa: E731
+    cuts = np.r_[0.0, _inverse(s_of, np.asarray([] if through is None else through, float)), 1.0]
+    counts = _allocate(np.diff(cuts), elements)
+    x = np.concatenate([np.linspace(a, b, n + 1)[:-1] for a, b, n in zip(cuts[:-1], cuts[1:], counts)] + [[1.0]])
+    nodes = s_of(x)
     nodes[0], nodes[-1] = 0.0, length
+    inner = np.cumsum(counts)[:-1]
+    nodes[inner] = np.asarray(through, float) if through is not None and len(inner) else nodes[inner]
     return Mesh(nodes)
 
 
+def _inverse(s_of, s: np.ndarray) -> np.ndarray:
+    """x with s_of(x) = s for the increasing grading map (bisection: a few points, exact to rounding)."""
+    lo, hi = np.zeros(len(s)), np.ones(len(s))
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        below = s_of(mid) < s
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def _allocate(lengths: np.ndarray, total: int) -> np.ndarray:
+    """Whole numbers >= 1 summing to total, proportional to lengths (largest remainders)."""
+    ideal = total * lengths / lengths.sum()
+    n = np.maximum(1, np.floor(ideal).astype(int))
+    while n.sum() < total:
+        n[np.argmax(ideal - n)] += 1
+    while n.sum() > total:
+        spare = np.where(n > 1, n - ideal, -np.inf)
+        n[np.argmax(spare)] -= 1
+    return n
+
+
 def scene_mesh(scene) -> Mesh:
+    """The scene's mesh: graded as asked, with nodes at its point loads and load-range ends."""
+    from ..scene.loads import load_model
+
     d = scene.discretisation
-    return graded_mesh(scene.rod.length, d.elements, d.grading)
+    return graded_mesh(scene.rod.length, d.elements, d.grading, through=load_model(scene).mesh_points())
 
 
 def element_material(rod: Rod, mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:

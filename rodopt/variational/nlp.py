@@ -7,7 +7,8 @@ parameter, so no redundant constraint is ever posed). Constraints:
   - "tangent-sum" rows  sum_{k<c} a.T_k + sum_k b.T_k = target: the chord components held
     at both ends (7.140-7.141) and, where a rigid rotation is free, a position gauge;
   - "frame" rows  v.q_k = 0: gauges fixing a free spin or rotation at one node.
-Dead loads enter the objective as w . sum_k T_k.
+Dead loads, at the ends and along the rod, enter the objective as sum_k w_k . T_k, one weight
+per element (the load carried beyond it: rodopt.variational.loads), so positions stay eliminated.
 
 CasADi would find the Hessian of this graph by colouring and repeated sweeps, which costs
 more than the solve; the element Hessians (8x8, one SX function mapped over the elements)
@@ -102,7 +103,7 @@ class ParameterLayout:
 
 def parameter_layout(layout: Layout) -> ParameterLayout:
     N = layout.elements
-    sizes = [("h", N), ("K", 3 * N), ("uhat", 3 * N), ("w", 3), ("chord_target", len(layout.chord))]
+    sizes = [("h", N), ("K", 3 * N), ("uhat", 3 * N), ("w", 3 * N), ("chord_target", len(layout.chord))]
     if layout.clamp_start:
         sizes.append(("q_start", 4))
     if layout.clamp_end:
@@ -133,7 +134,7 @@ class Problem:
             "h": ca.reshape(get("h"), 1, N),
             "K": ca.reshape(get("K"), 3, N),
             "uhat": ca.reshape(get("uhat"), 3, N),
-            "w": get("w"),
+            "w": ca.reshape(get("w"), 3, N),
             "chord_target": get("chord_target"),
         }
         for name in ("q_start", "q_end", "gauge_before", "gauge_all", "gauge_target"):
@@ -196,7 +197,7 @@ class Problem:
 
         W, T = value(QA, QB, P["h"], P["K"], P["uhat"])
         Tsum = ca.sum2(T)
-        f = ca.sum1(ca.sum2(W)) + ca.dot(P["w"], Tsum)
+        f = ca.sum1(ca.sum2(W)) + ca.sum1(ca.sum2(P["w"] * T))
 
         weights = self._row_weights(P)
         tangent_rows = []
@@ -229,7 +230,7 @@ class Problem:
         # Hessian of the Lagrangian, upper triangle
         lam_t = lam_g[0:nt]
         mu = lam_g[nt:nt + nf]
-        C = ca.repmat(lam_f * P["w"], 1, N)
+        C = lam_f * P["w"]
         for r, Wr in enumerate(weights):
             C = C + lam_t[r] * Wr
         Haa, Hab, Hbb = hess(QA, QB, P["h"], P["K"], P["uhat"], lam_f, C)

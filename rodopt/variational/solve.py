@@ -15,8 +15,10 @@ import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
+from ..scene.loads import gauge_along, load_model
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
+from . import loads
 from .compiled import compiled_problem
 from .elements import ORDER, legendre, strains, tangents
 from .guess import default_guess, interpolated_guess
@@ -87,6 +89,7 @@ class VariationalResult:
             "energy": float(e.energy),
             "total_energy": float(e.extras.get("total_energy", np.nan)),
             "force": e.force.tolist(),
+            "end_force": e.n_along[-1].tolist(),
             "start_moment": e.start_moment.tolist(),
             "end_moment": e.end_moment.tolist(),
             "start_position": e.start_position.tolist(),
@@ -254,7 +257,7 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
         "h": mesh.h,
         "K": K.T,
         "uhat": uhat.T,
-        "w": sup.load_coefficients,
+        "w": loads.element_weights(sup, load_model(scene), mesh.nodes).T,
         "chord_target": sup.chord_target,
         **gauge_params,
     }
@@ -372,7 +375,8 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
                           coarse_iterations=coarse.iterations, coarse_status=coarse.status)
     else:
         ig = scene.initial_guess
-        q0, info = default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude)
+        q0, info = default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude,
+                                 along=load_model(scene).total())
         guess_info.update(source="default", **info)
 
     setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(K, uhat))
@@ -484,13 +488,17 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
     r = r0 + np.vstack([np.zeros(3), np.cumsum(T, 0)])
 
     rows = layout.row_slices()
-    n = sup.dead_force.copy()
-    n[list(layout.chord)] = -lam[rows["chord"]]  # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n
-    n = np.nan_to_num(n)
+    # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n (7.141), here n(s) with the loads
+    model = load_model(scene)
+    weights = loads.element_weights(sup, model, mesh.nodes)
+    chord_lam = lam[rows["chord"]]
+    n_mid = loads.element_forces(weights, layout.chord, chord_lam)
+    n = np.nan_to_num(loads.start_force(sup, model, chord_lam))
+    n_along = model.force_along(n, mesh.nodes)
 
     u_mid = strains(qa, qb, h)
     m_mid = K * (u_mid - uhat)
-    pa, pb = legendre(qa, qb, h, K, uhat, n)
+    pa, pb = legendre(qa, qb, h, K, uhat, n_mid)
     # Discrete conjugate of q at the nodes: the two one-sided transforms differ only along q_k
     # (the norm multiplier), which drops out of every moment m_i = p.B_i q / 2.
     p_nodes = np.empty((N + 1, 4))
@@ -500,10 +508,11 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
     m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn)
     K_nodes, uhat_nodes = node_material(scene.rod, mesh.nodes)
     u = uhat_nodes + m / K_nodes
-    nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) - 2 * (r @ n)[:, None] * qn
+    gauge = gauge_along(model, mesh.nodes, r, quat.d3(qn))  # nu.q + 2 r.n (7.162), 0 without loads
+    nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) + (gauge - 2 * np.sum(r * n_along, -1))[:, None] * qn
 
     elastic = float(np.sum(0.5 * h[:, None] * K * (u_mid - uhat) ** 2))
-    potential = -float(np.dot(sup.end_force, r[-1]) + np.dot(sup.start_force, r[0]))
+    potential = loads.potential(sup, model, mesh.nodes, r, T)
     norm_res = float(np.max(np.abs(np.sum(q * q, 1) - 1)))
     chord_res = float(np.max(np.abs(chord[list(layout.chord)] - sup.chord_target))) if layout.chord else 0.0
     residuals = {"unit_norm": norm_res, "chord": chord_res}
@@ -518,6 +527,6 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
         energy=elastic,
         nu=nu,
         extras={"s_mid": mesh.midpoints, "u_mid": u_mid, "m_mid": m_mid, "K_mid": K, "uhat_mid": uhat,
-                "total_energy": elastic + potential},
+                "total_energy": elastic + potential, "n_along": n_along, "n_mid": n_mid},
     )
     return eq, residuals
