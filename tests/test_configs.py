@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from analytic import bisshopp_drucker, elastica_clamped_clamped, elastica_pinned_pinned, helix_frames
+from analytic import bisshopp_drucker, elastica_clamped_clamped, elastica_pinned_pinned, heavy_cantilever_bvp, helix_frames
 
 import rodopt
 from rodopt.variational.solve import solve_variational
@@ -86,3 +86,14 @@ def test_config_cantilever_alpha3():
     assert e.end_position[0] == pytest.approx(exact["delta_over_L"], abs=2 / 200**2)
     errors = reference_errors(e, reference_solution(scene))
     assert errors["position"] < 2 / 200**2 and errors["energy"] < 3 * 3 / 200**2
+
+
+def test_config_heavy_cantilever():
+    """Clamped along +x, weight 3 and a tip load 1 along -z: the planar elastica of
+    analytic.heavy_cantilever_bvp (clamp along z, loads along +x there) turned onto the scene."""
+    scene, e = run("heavy-cantilever")
+    tip, m0 = heavy_cantilever_bvp(-3.0, np.array([1.0, 0.0, 0.0]))
+    exact = np.array([tip[2], 0.0, -tip[0]])  # the rotation about y by pi/2: z -> x, x -> -z
+    assert np.allclose(e.force, [0, 0, -4.0], atol=1e-12)  # n(0) = F + w L e_z: the clamp's reaction is -n(0)
+    assert np.max(np.abs(e.end_position - exact)) < 2e-5  # O(h^2): 1.1e-5 on 100 elements
+    assert np.max(np.abs(e.start_moment - m0)) < 2e-5 * np.linalg.norm(m0)

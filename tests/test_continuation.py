@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from analytic import bisshopp_drucker, elastica_clamped_clamped, elastica_pinned_pinned, euler_load
+from analytic import bisshopp_drucker, elastica_clamped_clamped, elastica_pinned_pinned, euler_load, greenhill_weight
 from conftest import cantilever, clamped_clamped
 
 import rodopt
@@ -224,5 +224,14 @@ def test_shipped_sweeps_run_and_pin_their_numbers(name):
         for row in r.rows:
             exact = elastica_clamped_clamped(row["parameter"])["P"]
             assert -row["force_z"] == pytest.approx(exact, rel=exact / N**2)
+    elif name == "greenhill-column":
+        exact = greenhill_weight()
+        assert len(b) == 1 and b[0]["multiplicity"] == 2 and b[0]["switched"]
+        assert b[0]["parameter"] == pytest.approx(exact, rel=1 / N**2)  # 2.6e-4 above it on 40 elements
+        straight = [row for row in r.rows if row["branch"] == 0]
+        buckled = [row for row in r.rows if row["branch"] == b[0]["new_branch"]]
+        assert all(row["stable"] and row["end_position_z"] == pytest.approx(1.0) for row in straight)
+        assert len(buckled) >= 2 and all(row["stable"] and row["zero_modes"] == 1 for row in buckled)  # counter-spin
+        assert buckled[-1]["end_position_z"] < buckled[0]["end_position_z"] < 0.99
     else:
         raise AssertionError(f"configs/sweeps/{name}.yaml has no pinned number here")

@@ -27,9 +27,31 @@ def describe(scene) -> list[str]:
         + (f", chord r(L) - r(0) in {chord} (multiplier: the force)" if chord else "")
         + (f"; dead load potential in {''.join(loads)}" if loads else ""),
     ]
+    lines += _loads_lines(scene)
     for note in sup.notes:
         lines.append(f"  symmetry: {note}")
     return lines
+
+
+def _loads_lines(scene) -> list[str]:
+    from ..scene.loads import load_model
+
+    loads = scene.loads
+    if not loads.given:
+        return []
+    model = load_model(scene)
+    parts = []
+    if loads.distributed:
+        parts.append(f"{len(loads.distributed)} distributed")
+    if loads.point:
+        parts.append(f"{len(loads.point)} point load{'s' if len(loads.point) > 1 else ''} at s = "
+                     + ", ".join(f"{s:g}" for s in model.point_s))
+    if loads.gravity is not None:
+        parts.append(f"gravity {loads.gravity.weight_per_length:g} per length")
+    total = ", ".join(f"{x:.6g}" for x in model.total())
+    nodes = len(model.mesh_points())
+    return [f"  loads along the rod: {'; '.join(parts)}; in all [{total}]; as one dead-load weight per element "
+            f"(n varies along s)" + (f"; mesh nodes at the {nodes} load positions" if nodes else "")]
 
 
 def handle(args) -> int:

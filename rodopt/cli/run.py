@@ -66,6 +66,8 @@ def write_artifacts(stage, result, args) -> list[str]:
 
 
 def summary(result, out) -> list[str]:
+    from ..scene.loads import load_model
+
     v = result.variational
     e = v.equilibrium
     fmt = lambda a: "[" + ", ".join(f"{x:.8g}" for x in a) + "]"  # noqa: E731
@@ -77,7 +79,8 @@ def summary(result, out) -> list[str]:
     lines = [
         head,
         f"  {v.elements} elements; build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s",
-        f"  force n = {fmt(e.force)}   start moment m(0) = {fmt(e.start_moment)}",
+        f"  force n = {fmt(e.force)}   start moment m(0) = {fmt(e.start_moment)}"
+        + (f"\n  loads along the rod: n(0) above, n(L) = {fmt(e.n_along[-1])}" if load_model(result.scene).active else ""),
         f"  end position r(L) = {fmt(e.end_position)}   elastic energy = {e.energy:.10g}",
     ]
     for g in v.gauges:

@@ -16,7 +16,7 @@ import numpy as np
 from .draw import RADIUS, extent, load_scales, rod_picture
 from .fields import colour_field, limits
 from .framing import VIEWS, frame
-from .scenery import end_loads, mean_stiffness
+from .scenery import loads_of, mean_stiffness
 from .views import REGION, Canvas, header_height, plan_notes
 
 log = logging.getLogger("rodopt.render")
@@ -82,7 +82,7 @@ def animate(
     radius = options.radius or RADIUS * size
     fields = [colour_field(options.field, e.s, e.u, e.m, stiffness=mean_stiffness(e, scene)) for e in eqs]
     shared = limits(fields) if fields[0] is not None else None
-    scales = load_scales([end_loads(e, scene) for e in eqs], size)
+    scales = load_scales([loads_of(e, scene) for e in eqs], size)
     pictures = [
         rod_picture(e, scene=scene, field_name=options.field, colormap=options.colormap, radius=radius, size=size, shared_limits=shared, scales=scales)
         for e in eqs

@@ -13,13 +13,13 @@ import numpy as np
 
 from ..equilibrium import Equilibrium
 from .fields import ColourField, Limits, colour_field, limits
-from .scenery import EndMark, Load, end_loads, end_marks, mean_stiffness
+from .scenery import EndMark, Load, end_marks, loads_of, mean_stiffness
 
 STRIPE = "#f4f4f4"  # the stripe along d1 and the d1 tick on a clamp: light on any colour map
 BACK_STRIPE = "#1e1e1e"  # the stripe along -d1, so that one of the two faces every camera
 MARK = {"clamped": "#505050", "pinned": "#303030", "guided": "#303030", "free": "#f2f2f2", "unknown": "#9a9a9a"}
 RAIL = "#8c8c8c"
-ARROW = {"force": "#d62728", "moment": "#7b3fb5"}
+ARROW = {"force": "#d62728", "moment": "#7b3fb5", "distributed": "#e07b00"}
 PLAIN = "#4a7fb5"  # the tube when it is not coloured by a field
 
 # shares of the drawing's size (bounding-box diagonal of the centreline)
@@ -27,7 +27,8 @@ RADIUS = 0.016
 FORCE_ARROW = 0.22  # the largest force arrow
 MOMENT_ARROW = 0.16  # the largest moment arrow
 SHORTEST = 0.25  # a smaller load still gets this share of the largest arrow, so it shows
-ARROW_SHARE = {"force": FORCE_ARROW, "moment": MOMENT_ARROW}
+DISTRIBUTED_ARROW = 0.12  # the largest force-per-length arrow along the rod
+ARROW_SHARE = {"force": FORCE_ARROW, "moment": MOMENT_ARROW, "distributed": DISTRIBUTED_ARROW}
 
 
 def pyvista():
@@ -162,7 +163,7 @@ def load_items(load: Load, radius: float, per_unit: float, size: float) -> tuple
     else:
         start = load.point + direction * gap
         anchor = start + direction * (length + clear)
-    mesh = arrow(start, direction * length, radius, heads=1 if load.kind == "force" else 2)
+    mesh = arrow(start, direction * length, radius, heads=2 if load.kind == "moment" else 1)
     return Item(mesh, ARROW[load.kind]), anchor
 
 
@@ -195,10 +196,11 @@ def rod_picture(
         pic.notes.append(f"{colours.label} = {pic.limits.low:.4g} along the rod")
     for mark in end_marks(eq, scene):
         pic.items += end_items(mark, radius)
-    loads = end_loads(eq, scene)
+    loads = loads_of(eq, scene)
     scales = scales or load_scales([loads], size)
     for ld in loads:
         item, anchor = load_items(ld, radius, scales[ld.kind], size)
         pic.items.append(item)
-        pic.labels.append((anchor, ld.label, ARROW[ld.kind]))
+        if ld.labelled:
+            pic.labels.append((anchor, ld.label, ARROW[ld.kind]))
     return pic

@@ -1,9 +1,11 @@
 """What a picture shows besides the rod: how each end is held, and what acts on it there.
 
-The external force on the rod at s = L is n and at s = 0 it is -n; the external couple is
-m(L) at s = L and -m(0) at s = 0 (n, m: the force and moment of the s+ side on the s- side,
+The external force on the rod at s = L is n(L) and at s = 0 it is -n(0); the external couple
+is m(L) at s = L and -m(0) at s = 0 (n, m: the force and moment of the s+ side on the s- side,
 7.127-7.128). These hold whatever the supports are, so a bare solution.npz gets its arrows
-right too; only the kind of each end (clamped, pinned, ...) needs the scene.
+right too; only the kind of each end (clamped, pinned, ...) needs the scene. Loads along the
+rod come from the scene: an arrow at each point load, and a row of arrows along each loaded
+range of a distributed load (force per length, on their own scale), labelled once.
 """
 
 from __future__ import annotations
@@ -34,9 +36,10 @@ class Load:
     where: str
     point: np.ndarray
     vector: np.ndarray  # fixed frame
-    kind: str  # "force" or "moment"
+    kind: str  # "force", "moment" or "distributed" (a force per length)
     source: str  # "load", "reaction", "load+reaction", or "" when the scene is unknown
     outward: np.ndarray
+    labelled: bool = True  # one arrow of a row along the rod carries the row's label
 
     @property
     def magnitude(self) -> float:
@@ -47,6 +50,8 @@ class Load:
         """F a load, R a reaction, F+R both (a partly held end), M a couple; F where unknown."""
         if self.kind == "moment":
             symbol = "M"
+        elif self.kind == "distributed":
+            return f"f = {self.magnitude:.3g} /length"
         else:
             symbol = {"reaction": "R", "load+reaction": "F+R"}.get(self.source, "F")
         return f"{symbol} = {self.magnitude:.3g}"
@@ -107,8 +112,46 @@ def end_loads(eq: Equilibrium, scene=None) -> list[Load]:
     out = []
     for where, k, sign in (("start", 0, -1.0), ("end", -1, 1.0)):
         end = None if scene is None else getattr(scene.ends, where)
-        for kind, vector, unit in (("force", sign * eq.force, K / L**2), ("moment", sign * M[k], K / L)):
+        for kind, vector, unit in (("force", sign * eq.n_along[k], K / L**2), ("moment", sign * M[k], K / L)):
             if np.linalg.norm(vector) > NEGLIGIBLE * unit:
                 source = _source(end, kind, vector, NEGLIGIBLE * unit)
                 out.append(Load(where, np.asarray(eq.r[k], float), np.asarray(vector, float), kind, source, sign * D[k][:, 2]))
     return out
+
+
+ROW = 12  # arrows along a distributed load that covers the whole rod
+
+
+def _at(eq: Equilibrium, s: float) -> np.ndarray:
+    return np.array([np.interp(s, eq.s, eq.r[:, i]) for i in range(3)])
+
+
+def along_loads(eq: Equilibrium, scene=None) -> list[Load]:
+    """Arrows of the loads along the rod (none without a scene): the point forces, and for each
+    loaded range of a distributed load a row of force-per-length arrows, the largest labelled.
+    An arrow along the rod points at it (its tip at the rod)."""
+    if scene is None:
+        return []
+    from ..scene.loads import load_model
+
+    model = load_model(scene)
+    L = _length(eq)
+    out = []
+    for piece in model.pieces:
+        a, b = float(piece.knots[0]), float(piece.knots[-1])
+        count = max(2, int(round(ROW * (b - a) / L)))
+        s = a + (np.arange(count) + 0.5) * (b - a) / count
+        f = model.density(s)
+        size = np.linalg.norm(f, axis=1)
+        biggest = int(np.argmax(size))
+        for j in np.nonzero(size > 0)[0]:
+            out.append(Load(f"s = {s[j]:.4g}", _at(eq, s[j]), f[j], "distributed", "load", -f[j] / size[j], j == biggest))
+    for sp, P in zip(model.point_s, model.point_forces):
+        if np.any(P):
+            out.append(Load(f"s = {sp:.4g}", _at(eq, sp), P, "force", "load", -P / np.linalg.norm(P)))
+    return out
+
+
+def loads_of(eq: Equilibrium, scene=None) -> list[Load]:
+    """Everything drawn as an arrow: the ends' forces and couples, then the loads along the rod."""
+    return end_loads(eq, scene) + along_loads(eq, scene)

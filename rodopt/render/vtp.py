@@ -23,7 +23,7 @@ def polydata(eq: Equilibrium):
 
     mesh = polyline(np.asarray(eq.r, float))
     D = eq.directors
-    arrays = {"s": eq.s, "u": eq.u, "m": eq.m, "q": eq.q, "moment": eq.moment_fixed}
+    arrays = {"s": eq.s, "u": eq.u, "m": eq.m, "q": eq.q, "moment": eq.moment_fixed, "n": eq.n_along}
     for i in range(3):
         arrays[f"u{i + 1}"] = eq.u[:, i]
         arrays[f"m{i + 1}"] = eq.m[:, i]

@@ -101,16 +101,19 @@ def along_s(run: Run) -> dict:
     scene = run.scene
     if scene is None:
         return out
+    from ..scene.loads import load_model
+
     rod = scene.rod
+    loads = load_model(scene)
     for label, eq in (("variational", run.variational), ("hamiltonian", run.hamiltonian)):
         if eq is None:
             continue
         try:
-            b = balance.balance(eq, rod)
+            b = balance.balance(eq, rod, loads)
         except (KeyError, ValueError):
             continue
         out[f"balance_{label}"] = (b["s"], np.linalg.norm(b["body"], axis=-1), np.linalg.norm(b["fixed"], axis=-1))
-        out[f"drift_{label}"] = {k: integrals.drift_along(v) for k, v in integrals.along(eq, rod).items()}
+        out[f"drift_{label}"] = {k: integrals.drift_along(v) for k, v in integrals.along(eq, rod, loads).items()}
     if run.variational is not None and run.hamiltonian is not None:
         out["differences"] = comparison.differences(run.variational, run.hamiltonian)
     return out

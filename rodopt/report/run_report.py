@@ -43,7 +43,7 @@ def verdict(run: Run) -> tuple[str, str]:
 
 def _vector_rows(v: dict, h: dict) -> list[list]:
     rows = []
-    for key, label in [("force", "force n"), ("start_moment", "start moment m(0)"), ("end_moment", "end moment m(L)"),
+    for key, label in [("force", "force n"), ("end_force", "force n(L)"), ("start_moment", "start moment m(0)"), ("end_moment", "end moment m(L)"),
                        ("start_position", "start position r(0)"), ("end_position", "end position r(L)"),
                        ("end_quaternion", "end quaternion q(L)"), ("energy", "elastic energy"),
                        ("total_energy", "total energy (with loads)")]:
@@ -74,6 +74,9 @@ def _figures(doc: Document, run: Run) -> None:
     doc.figure("Centre line r(s) in three projections; dots mark the ends.", plots.shape([(l, e.r) for l, e in curves]))
     doc.figure("Strains u_i(s) (body components).", plots.components([(l, e.s, e.u) for l, e in curves], "u"))
     doc.figure("Body moments m_i(s) = m.d_i.", plots.components([(l, e.s, e.m) for l, e in curves], "m"))
+    if any(np.ptp(e.n_along, axis=0).max() > 0 for _, e in curves):
+        doc.figure("Force n(s), fixed-frame components 1-3 = x, y, z: n' = -f and a jump -P at each point load "
+                   "(loads along the rod).", plots.components([(l, e.s, e.n_along) for l, e in curves], "n"))
     extra = along_s(run)
     if "differences" in extra:
         d = extra["differences"]
@@ -185,3 +188,5 @@ def _checks(doc: Document, c: dict) -> None:
         else:
             rows.append([name, fmt(d.get("variational"), 3), fmt(d.get("hamiltonian"), 3)])
     doc.table(["integral drift max|I(s) − I(0)|", "variational", "hamiltonian"], rows)
+    if c.get("integrals_under_loads"):
+        doc.text(f"With {c['integrals_under_loads']}.")
