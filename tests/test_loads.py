@@ -359,15 +359,21 @@ def test_discrete_balance_with_loads_falls_like_h2():
     loads = {"distributed": [{"force_per_length": [0.0, 1.0, -2.0], "from": 0.25, "to": 0.75}],
              "gravity": {"weight_per_length": 1.5, "direction": [-1, 0, 0]},
              "point": [{"s": 0.5, "force": [0.5, 0.0, 0.0]}]}
+    from rodopt.checks import integrals
+
     Ns = np.array([16, 32, 64])
-    body = []
+    body, moment = [], []
     for N in Ns:
         sc = scene(loads, N=int(N))
         e = solve_variational(sc).equilibrium
         b = balance.balance(e, sc.rod, load_model(sc))
         assert not set(b["s"]) & {0.25, 0.5, 0.75} and len(b["s"]) == N - 4
         body.append(balance.largest(b)["body"])
+        drift = integrals.drifts(e, sc.rod, load_model(sc))
+        moment.append(drift["moment"])  # the balance of mbar + r x n, over every node
+        assert drift["m3"] < 1e-12 and drift["H"] is None  # isotropic: m3 still conserved; point load: no H
     assert slope(1 / Ns, body) == pytest.approx(2.0, abs=0.2)
+    assert slope(1 / Ns, moment) == pytest.approx(2.0, abs=0.1)
 
 
 def test_the_balances_replacing_the_integrals_hold_along_the_flow_and_H_for_a_uniform_load():

@@ -34,7 +34,6 @@ P by K0/L^2, so that the scaled system is the same expression.
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 
 from ..scene.loads import LoadModel
