@@ -262,11 +262,21 @@ def _settings(scene: Scene, options: dict) -> dict:
     return {k: options.get(k, getattr(scene.hamiltonian, k)) for k in OPTIONS}
 
 
+def shooting_grid(scene: Scene, segments: int):
+    """Uniform shooting nodes merged with the breakpoints of the material tables and of the loads
+    (point loads, where n jumps, and the kinks of f), in units of the scene's length."""
+    breaks = np.union1d(breakpoints(scene.rod), load_model(scene).breakpoints())
+    return intervals(segments, breaks / scene.rod.length)
+
+
 def interval_parameters(scene: Scene, nodes: np.ndarray, scales: Scales) -> np.ndarray:
-    """Each interval's numbers (dimensionless length, material, loads): shooting.PER_INTERVAL columns."""
-    L = scales.length
-    material = interval_material(scene.rod, nodes * L, scales)
-    return np.column_stack([np.diff(nodes), material, loads.interval_loads(load_model(scene), nodes * L, scales)])
+    """Each interval's numbers (dimensionless length, material, loads: shooting.PER_INTERVAL
+    columns) for interval nodes in units of the scene's length, in the units of ``scales``
+    (a start's, whose length may differ from this scene's)."""
+    L = scene.rod.length
+    s = nodes * L
+    return np.column_stack([np.diff(nodes) * (L / scales.length), interval_material(scene.rod, s, scales),
+                            loads.interval_loads(load_model(scene), s, scales)])
 
 
 def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
@@ -277,8 +287,7 @@ def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
     L = scales.length
     model = load_model(scene)
     segments, growth = segment_count(settings["segments"], scene, _largest_force(start))
-    # point loads (jumps of n) and the kinks of f are interval nodes, as the material's are
-    grid = intervals(segments, np.union1d(breakpoints(scene.rod), model.breakpoints()) / L)
+    grid = shooting_grid(scene, segments)
     shooting_s = grid.nodes[list(grid.segment_starts)] * L
     X0 = start_states(start, shooting_s, scales, sup.start_clamp, model)
     XL = start_states(start, np.array([L]), scales, sup.start_clamp, model)[0]

@@ -23,7 +23,7 @@ from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from . import newton as nt
 from .boundary import boundary_of
-from .solve import interval_parameters, set_up, start_states
+from .solve import interval_parameters, set_up, shooting_grid, start_states
 from .symmetry import counter_spin
 
 
@@ -57,15 +57,23 @@ class ShootingSweep:
         return np.array([p.end_state[7:10] for p in self.points])
 
 
-def _packed(sh, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray) -> np.ndarray:
-    """The shooting parameters of a scene on ``sh``'s structure, gauges kept from the start."""
-    sup = supports_of(scene)
-    b = boundary_of(sup, sh.scales, x0_ref, xL_ref, counter_spin(scene), load_model(scene))
+def shooting_parameters(sh, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray, *, supports=None) -> np.ndarray:
+    """The shooting parameters of a scene on ``sh``'s structure, gauges kept from the start.
+
+    ``supports``: (Supports, CounterSpin or None) to use instead of the scene's, e.g. those of
+    the start where another value only breaks a symmetry (rodopt.sensitivity). The intervals
+    move with the rod's length and its tables' and loads' breakpoints (their count must not
+    change), in the start's units, so that the length and a breakpoint's position are parameters too."""
+    sup, counter = (supports_of(scene), counter_spin(scene)) if supports is None else supports
+    b = boundary_of(sup, sh.scales, x0_ref, xL_ref, counter, load_model(scene))
     # which end condition the counter-spin gauge leaves out is chosen on the start and kept
     # (like the gauges' numbers below): any row the integral implies would do
     if b.key[:-1] != sh.boundary.key[:-1]:
         raise ValueError("the sweep changes what the ends hold (the shooting structure)")
-    material = interval_parameters(scene, sh.grid.nodes, sh.scales)
+    grid = shooting_grid(scene, sh.segments)
+    if grid.count != sh.grid.count or grid.segment_starts != sh.grid.segment_starts:
+        raise ValueError("the sweep changes the integration intervals (a breakpoint crosses a shooting node)")
+    material = interval_parameters(scene, grid.nodes, sh.scales)
     values = dict(b.values)
     for name in ("slice", "axis", "perp", "w_ref", "w_basis"):  # the gauges stay those of the start
         values[name] = sh.boundary.values[name]
@@ -95,7 +103,7 @@ def follow(scene: Scene, param: str, values, *, start: Equilibrium | None = None
 
     probe = values[[0, len(values) // 2, -1]] if len(values) >= 3 else values
     slope = None
-    packed = [_packed(sh, scene.replace(param, float(v)), x0_ref, xL_ref) for v in probe]
+    packed = [shooting_parameters(sh, scene.replace(param, float(v)), x0_ref, xL_ref) for v in probe]
     affine = False
     if len(probe) == 3 and probe[2] != probe[0]:
         slope = (packed[2] - packed[0]) / (probe[2] - probe[0])
@@ -108,7 +116,7 @@ def follow(scene: Scene, param: str, values, *, start: Equilibrium | None = None
     history: list[tuple[float, np.ndarray]] = []
     w = sh.w0
     for v in values:
-        p = packed[0] + slope * (v - probe[0]) if affine else _packed(sh, scene.replace(param, float(v)), x0_ref, xL_ref)
+        p = packed[0] + slope * (v - probe[0]) if affine else shooting_parameters(sh, scene.replace(param, float(v)), x0_ref, xL_ref)
         if len(history) >= 2:  # secant predictor through the last two converged points
             (va, wa), (vb, wb) = history[-2], history[-1]
             w = wb + (wb - wa) * (v - vb) / (vb - va) if vb != va else wb
