@@ -467,3 +467,20 @@ def test_rodopt_check_says_what_the_loads_model(tmp_path):
                        capture_output=True, text=True, cwd=tmp_path, env=dict(os.environ, PYTHONPATH=str(root)))
     assert p.returncode == 0, p.stderr
     assert "loads along the rod: gravity 3 per length; in all [0, 0, -3]" in p.stdout
+
+
+def test_sensitivity_to_a_distributed_load_is_small_deflection_theory_on_both_routes():
+    """At zero load d(tip)/dw = L^4/(8 K2) and d m(0)/dw = L^2/2 e_y for a load along x (K2 the
+    stiffness of that bending plane): the variational route is exact here (the tip of this
+    determinate beam is, in linear theory), the Hamiltonian one to its integrator."""
+    L, K2 = 1.5, 2.0
+    sc = build_scene({"rod": {"length": L, "stiffness": [3.0, K2, 1.0]},
+                      "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {}},
+                      "loads": {"distributed": [{"force_per_length": [0.0, 0.0, 0.0]}]},
+                      "discretisation": {"elements": 16}})
+    key = "loads.distributed[0].force_per_length[0]"
+    d = rodopt.solve(sc).sensitivities([key], hamiltonian=True)[key]
+    assert d.hamiltonian_status == "computed", d.hamiltonian_message
+    for route in (d, d.hamiltonian):
+        assert route["end_position"][0] == pytest.approx(L**4 / (8 * K2), rel=1e-8)
+        assert np.allclose(route["start_moment"], [0, L**2 / 2, 0], rtol=0, atol=1e-8)

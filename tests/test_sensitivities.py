@@ -133,7 +133,7 @@ def test_the_difference_stencil_is_exact_for_affine_maps_and_fourth_order_for_th
     assert np.max(np.abs(forward - exact)) > 1e-5
 
     st, values = stencil(lambda t: p_at("ends.end.force[0]", 1.2 + t)[0], 1e-3)
-    dw = st.apply(values)[off["w"]]
+    dw = st.apply(values)[off["w"]].reshape(-1, 3)  # one weight per element (rodopt.variational.loads)
     assert np.max(np.abs(dw - [-1.0, 0.0, 0.0])) < 1e-12  # w = -F(L) where the start is held
 
     def one_sided(t):

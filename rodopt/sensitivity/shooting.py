@@ -19,11 +19,11 @@ from scipy.sparse.linalg import splu
 
 from ..hamiltonian import newton as nt
 from ..hamiltonian.boundary import Boundary
-from ..hamiltonian.material import breakpoints
-from ..hamiltonian.shooting import MATERIAL, Sampler, intervals
-from ..hamiltonian.solve import _equilibrium, _sample, set_up, start_states
+from ..hamiltonian.shooting import PER_INTERVAL, Sampler
+from ..hamiltonian.solve import _equilibrium, _sample, set_up, shooting_grid, start_states
 from ..hamiltonian.sweep import shooting_parameters
 from ..hamiltonian.symmetry import CounterSpin
+from ..scene.loads import load_model
 from ..scene.supports import supports_of
 from ..variational.mesh import scene_mesh
 from .outputs import outputs_of
@@ -57,8 +57,9 @@ class ShootingLinearisation:
         self.lu = splu(sp.csc_matrix(J))
         self.sup = supports_of(scene)
         clamp = self.sup.start_clamp
-        self.x0_ref = start_states(eq, np.array([0.0]), sh.scales, clamp)[0]
-        self.xL_ref = start_states(eq, np.array([scene.rod.length]), sh.scales, clamp)[0]
+        model = load_model(scene)
+        self.x0_ref = start_states(eq, np.array([0.0]), sh.scales, clamp, model)[0]
+        self.xL_ref = start_states(eq, np.array([scene.rod.length]), sh.scales, clamp, model)[0]
         if sh.problem.structure.integrator == "rk8":
             from ..hamiltonian.rk import Sampler as RKSampler
 
@@ -86,8 +87,8 @@ class ShootingLinearisation:
     def _outputs(self, scene, w, p) -> dict[str, np.ndarray]:
         sh = self.sh
         L0, L = sh.scales.length, scene.rod.length
-        grid = intervals(sh.segments, breakpoints(scene.rod) / L)
-        material = p[Boundary.param_size():].reshape(-1, MATERIAL)
+        grid = shooting_grid(scene, sh.segments)
+        material = p[Boundary.param_size():].reshape(-1, PER_INTERVAL)
         s = scene_mesh(scene).nodes  # where the variational solution has its nodes
         X, energy, _ = _sample(sh.problem, w, p, grid.nodes * (L / L0), material, s / L0, self.sampler)
         eq = _equilibrium(scene, supports_of(scene), sh.scales, s, X, energy * sh.scales.moment, sh.shooting_s)
