@@ -93,12 +93,9 @@ def tip_rotation(scene: Scene, eq: Equilibrium) -> dict:
 
 
 def force_along(eq: Equilibrium) -> np.ndarray:
-    """n(s) at the nodes, (len(s), 3): ``n_along`` where the solution carries it (loads along
-    the rod, a shooting trajectory), else the constant force."""
-    n = eq.extras.get("n_along")
-    if isinstance(n, np.ndarray) and n.shape == (len(eq.s), 3):
-        return n
-    return np.tile(np.asarray(eq.force, float), (len(eq.s), 1))
+    """n(s) at the nodes, (len(s), 3): ``Equilibrium.n_along`` (loads along the rod, a shooting
+    trajectory), the constant force where nothing acts along the rod."""
+    return eq.n_along
 
 
 def end_forces(eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
