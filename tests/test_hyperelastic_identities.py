@@ -94,7 +94,7 @@ def test_vector_field_is_hamiltons_equations_of_H_for_a_general_W(law, k):
     fns = system.functions(law)
     x = ca.SX.sym("x", 14)
     kk, uhat = ca.SX.sym("k", law.size), ca.SX.sym("uhat", 3)
-    f, H = system.vector_field_sx(x, kk, uhat, law)
+    f, H = system.vector_field_sx(x, kk, uhat, law=law)
     g = ca.gradient(H, x)
     check = ca.Function("check", [x, kk, uhat], [f, ca.vertcat(g[7:10], g[10:14], -g[0:3], -g[3:7])])
     for _ in range(4):
@@ -107,7 +107,7 @@ def test_vector_field_is_hamiltons_equations_of_H_for_a_general_W(law, k):
         uv = rng.normal(size=3) * 0.3
         a, b = (np.asarray(z).ravel() for z in check(xv, k, uv))
         assert np.allclose(a, b, atol=1e-10)
-        Hn = lambda z: float(fns["hamiltonian"](z, k, uv))  # noqa: E731
+        Hn = lambda z: float(fns["hamiltonian"](z, k, uv, np.zeros(3)))  # noqa: E731
         eps = 1e-6
         grad = np.array([(Hn(xv + eps * e) - Hn(xv - eps * e)) / (2 * eps) for e in np.eye(14)])
         assert np.allclose(a, np.concatenate([grad[7:10], grad[10:14], -grad[0:3], -grad[3:7]]), atol=1e-6)

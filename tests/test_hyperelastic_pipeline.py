@@ -86,7 +86,7 @@ def test_the_general_law_generates_C(tmp_path):
 
     law = Expression(QUADRATIC + " + 0.25*beta*(w1**4 + w2**4) + c*(cosh(w3) - 1)", ("beta", "c")).scaled()
     x, k, u = ca.SX.sym("x", 14), ca.SX.sym("k", law.size), ca.SX.sym("u", 3)
-    f, H = system.vector_field_sx(x, k, u, law)
+    f, H = system.vector_field_sx(x, k, u, law=law)
     graph = ca.Function("field", [x, k, u], [f, ca.jacobian(f, x), H])
     codegen.compile_library([graph], tmp_path / "field.so")
     compiled = ca.external("field", str(tmp_path / "field.so"))

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..constitutive import Diagonal, Law
 from . import system
-from .shooting import interval_field, law_sources, material_size
+from .shooting import interval_field, law_sources, per_interval
 
 ORDER = 8
 STEP_RESOLUTION = 0.25  # lambda * dt per step: the error ~ (0.25)^8 times the tableau's constant
@@ -45,7 +45,7 @@ def step(energy: bool = False, law: Law = Diagonal()) -> ca.Function:
     n = system.STATE + (1 if energy else 0)
     x = ca.SX.sym("x", n)
     tau, dt = ca.SX.sym("tau"), ca.SX.sym("dt")
-    p = ca.SX.sym("p", material_size(law))
+    p = ca.SX.sym("p", per_interval(law))
     k = []
     for i in range(len(B)):
         xi = x + dt * sum(A[i, j] * k[j] for j in range(i) if A[i, j] != 0) if i else x
@@ -63,9 +63,9 @@ def _steps(count: int, energy: bool, law: Law = Diagonal()) -> ca.Function:
 
 @lru_cache(maxsize=None)
 def flow(count: int, law: Law = Diagonal()) -> ca.Function:
-    """x0 (14), p (the interval's material) -> xf: tau in [0, 1] in ``count`` uniform steps."""
+    """x0 (14), p (the interval's numbers) -> xf: tau in [0, 1] in ``count`` uniform steps."""
     x0 = ca.MX.sym("x0", system.STATE)
-    p = ca.MX.sym("p", material_size(law))
+    p = ca.MX.sym("p", per_interval(law))
     taus = ca.DM(np.arange(count) / count).T
     X = _steps(count, False, law)(x0, taus, ca.DM.ones(1, count) / count, p)
     return ca.Function("rk8_flow", [x0, p], [X[:, -1]], ["x0", "p"], ["xf"])
@@ -76,7 +76,7 @@ def sensitivity(count: int, law: Law = Diagonal()) -> ca.Function:
     """Like CVODES on the variational equations: x0 = (x, vec S0) -> xf = (x(1), vec dx(1)/dx(0)).
     S0 is ignored (the identity): the derivative is of the discrete flow, by forward AD."""
     x0 = ca.MX.sym("x", system.STATE)
-    p = ca.MX.sym("p", material_size(law))
+    p = ca.MX.sym("p", per_interval(law))
     xf = flow(count, law)(x0, p)
     inner = ca.Function("rk8_flow_jacobian", [x0, p], [ca.vertcat(xf, ca.vec(ca.jacobian(xf, x0)))])
     z0 = ca.MX.sym("x0", system.STATE * (system.STATE + 1))
@@ -94,7 +94,7 @@ def compiled(count: int, law: Law = Diagonal()) -> tuple[ca.Function, ca.Functio
     here = Path(__file__).parent
     try:
         fns = codegen.cached("rk8", f"steps={count} law={law!r}",
-                             [here / "rk.py", here / "system.py", here / "shooting.py"] + law_sources(),
+                             [here / n for n in ("rk.py", "system.py", "shooting.py", "loads.py")] + law_sources(),
                              lambda: [flow(count, law), sensitivity(count, law)])
         return fns["rk8_flow"], fns["rk8_sensitivity"]
     except (OSError, codegen.CompileError) as e:

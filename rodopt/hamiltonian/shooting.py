@@ -8,6 +8,9 @@ unknown state x_k (14 numbers): the residual is
 and its Jacobian is assembled from the intervals' sensitivity matrices, which CVODES
 integrates with the flow (forward sensitivities, not finite differences). A problem is built once per structure (boundary layout, intervals,
 segments, tolerances) and called with the numbers.
+Loads along the rod (rodopt.hamiltonian.loads) come in with each interval's numbers: f linear
+inside it, and the jump n(s_p+) = n(s_p-) - P where an interval ends at a point load, so
+point loads are interval nodes and, where multiple shooting cuts there, segment boundaries.
 """
 
 from __future__ import annotations
@@ -24,30 +27,38 @@ import scipy.sparse as sp
 from ..constitutive import Diagonal, Law, sources as law_sources
 from . import system
 from .boundary import Boundary
+from .loads import LOAD, density_sx, jump_of
+
+N_SLOTS = system.SLICES["n"]
 
 
 def material_size(law: Law) -> int:
-    """Numbers per interval: h, k_a, k_b (the law's P each), u^_a, u^_b."""
+    """Numbers per interval before the loads: h, k_a, k_b (the law's P each), u^_a, u^_b."""
     return 1 + 2 * law.size + 6
 
 
+def per_interval(law: Law) -> int:
+    """Numbers per interval: the material, then the loads (f_a, f_b, the jump of n at the end)."""
+    return material_size(law) + LOAD
+
+
 def interval_field(x, tau, p, law: Law):
-    """h f(x) on one interval at tau in [0, 1], the material linear in tau between its ends,
-    p = (h, k_a, k_b, u^_a, u^_b); and h W(phi(m)), the elastic energy density there."""
+    """h f(x) on one interval at tau in [0, 1], the material and the load linear in tau between
+    its ends, p = (h, k_a, k_b, u^_a, u^_b, loads); and h W(phi(m)), the elastic energy there."""
     P = law.size
     h, ka, kb, ua, ub = p[0], p[1:1 + P], p[1 + P:1 + 2 * P], p[1 + 2 * P:4 + 2 * P], p[4 + 2 * P:7 + 2 * P]
     k = ka + tau * (kb - ka)
     uhat = ua + tau * (ub - ua)
-    f, _ = system.vector_field_sx(x, k, uhat, law)
+    f, _ = system.vector_field_sx(x, k, uhat, density_sx(p[material_size(law):], tau), law)
     _, q, _, nu = system.split(x)
     return h * f, h * law.energy_at_moment_sx(system.body_moments_sx(q, nu), k)
 
 
 def interval_dae(quadrature: bool = False, law: Law = Diagonal()) -> dict:
-    """The flow of one interval in tau in [0, 1]; p = (h, k_a, k_b, u^_a, u^_b)."""
+    """The flow of one interval in tau in [0, 1]; p = (h, k_a, k_b, u^_a, u^_b, loads)."""
     x = ca.SX.sym("x", system.STATE)
     tau = ca.SX.sym("tau")
-    p = ca.SX.sym("p", material_size(law))
+    p = ca.SX.sym("p", per_interval(law))
     f, energy = interval_field(x, tau, p, law)
     dae = {"x": x, "t": tau, "p": p, "ode": f}
     if quadrature:
@@ -140,11 +151,13 @@ class ShootingProblem:
 
         st = self.structure
         flow = rk.flow(st.steps, st.law)  # the CasADi graph (a compiled flow has no derivatives)
-        size = material_size(st.law)
+        size, loads = per_interval(st.law), material_size(st.law)
         mat = ca.MX.sym("mat", st.intervals * size)
         x = self.boundary.initial_state(w0, pb)
         for j in range(st.intervals):
-            x = flow(x, mat[j * size:(j + 1) * size])
+            pj = mat[j * size:(j + 1) * size]
+            x = flow(x, pj)
+            x = x + ca.vertcat(ca.MX.zeros(N_SLOTS.start), jump_of(pj[loads:]), ca.MX.zeros(system.STATE - N_SLOTS.stop))
         C = self.boundary.conditions(x, pb)
         p = ca.vertcat(pb, mat)
         residual = ca.Function("single_residual", [w0, p], [C])
@@ -156,7 +169,7 @@ class ShootingProblem:
         from .. import codegen
 
         here = Path(__file__).parent
-        sources = [here / n for n in ("shooting.py", "rk.py", "system.py", "boundary.py")] + law_sources()
+        sources = [here / n for n in ("shooting.py", "rk.py", "system.py", "boundary.py", "loads.py")] + law_sources()
         try:
             fns = codegen.cached("single", repr((st, self.boundary.key)), sources, lambda: [residual, jacobian])
             return fns["single_residual"], fns["single_jacobian"]
@@ -170,7 +183,7 @@ class ShootingProblem:
     def _split(self, w, p):
         d0 = self.boundary.n_unknowns
         pb = p[: Boundary.param_size()]
-        mat = np.reshape(p[Boundary.param_size():], (self.structure.intervals, material_size(self.structure.law)))
+        mat = np.reshape(p[Boundary.param_size():], (self.structure.intervals, per_interval(self.structure.law)))
         nodes = np.reshape(w[d0:], (-1, system.STATE))
         return w[:d0], nodes, pb, mat
 
@@ -195,6 +208,7 @@ class ShootingProblem:
                 X, S = xf[: system.STATE], xf[system.STATE:].reshape(system.STATE, system.STATE, order="F") @ S
             else:
                 X = np.asarray(self.flow(x0=X, p=mat[j])["xf"]).ravel()
+            X[N_SLOTS] += jump_of(mat[j, material_size(self.structure.law):])  # n(s_p+) = n(s_p-) - P (its sensitivity is I)
             if not np.all(np.isfinite(X)):
                 raise RuntimeError("the integrated flow is not finite")
         chains.append(S)

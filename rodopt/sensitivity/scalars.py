@@ -34,6 +34,9 @@ WHOLE_NUMBERS = ("discretisation.elements", "discretisation.coarse_to_fine")
 _UNITS = {"force": "force", "position": "length", "length": "length", "s": "length", "stiffness": "stiffness",
           "intrinsic_strains": "strain", "angle": "angle", "axis": "angle", "quaternion": "angle",
           "angle_deg": "degree", "turns": "turn", "poissons_ratio": "ratio",
+          # loads along the rod (rodopt.scene.loads)
+          "force_per_length": "force_per_length", "weight_per_length": "force_per_length", "from": "length",
+          "to": "length", "direction": "ratio",
           # a section's dimensions are measured against the section, not the rod's length (a
           # step of 1e-3 L would be several times a strip's thickness)
           **{k: "dimension" for k in ("width", "thickness", "diameter", "outer_diameter", "inner_diameter")},
@@ -72,7 +75,8 @@ def _unit(scene: Scene, parts: list) -> float:
         return float(min(np.min(v) for v in sec.dimensions.values() if np.max(v) > 0))
     if kind == "modulus":
         return float(scene.rod.material.youngs_modulus)
-    return {"force": sc.force, "length": sc.length, "stiffness": sc.stiffness, "strain": 1.0 / sc.length,
+    return {"force": sc.force, "force_per_length": sc.force / sc.length, "length": sc.length, "stiffness": sc.stiffness,
+            "strain": 1.0 / sc.length,
             "angle": 1.0, "degree": 180 / math.pi, "turn": 1 / (2 * math.pi), "ratio": 1.0, None: 1.0}[kind]
 
 

@@ -16,8 +16,10 @@ import numpy as np
 from ..constitutive import Constitutive, constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
+from ..scene.loads import gauge_along, load_model
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
+from . import loads
 from .compiled import compiled_problem
 from .elements import ORDER, legendre, strains, tangents
 from .guess import default_guess, interpolated_guess
@@ -88,6 +90,7 @@ class VariationalResult:
             "energy": float(e.energy),
             "total_energy": float(e.extras.get("total_energy", np.nan)),
             "force": e.force.tolist(),
+            "end_force": e.n_along[-1].tolist(),
             "start_moment": e.start_moment.tolist(),
             "end_moment": e.end_moment.tolist(),
             "start_position": e.start_position.tolist(),
@@ -258,7 +261,7 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
         "h": mesh.h,
         "material": rows.T,
         "uhat": uhat.T,
-        "w": sup.load_coefficients,
+        "w": loads.element_weights(sup, load_model(scene), mesh.nodes).T,
         "chord_target": sup.chord_target,
         **gauge_params,
     }
@@ -376,7 +379,8 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
                           coarse_iterations=coarse.iterations, coarse_status=coarse.status)
     else:
         ig = scene.initial_guess
-        q0, info = default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude)
+        q0, info = default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude,
+                                 along=load_model(scene).total())
         guess_info.update(source="default", **info)
 
     setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(rows, uhat))
@@ -435,7 +439,7 @@ def result_at(
     """A VariationalResult for a point (x, lam_g) of ``setup``, found by Ipopt or by another
     solver (continuation's Newton corrector): the one post-processing."""
     law = setup.constitutive or constitutive_of(scene.rod)
-    equilibrium, residuals = _postprocess(setup.sup, setup.mesh, setup.layout, law, setup.material, setup.uhat, x, lam_g)
+    equilibrium, residuals = _postprocess(scene, setup.sup, setup.mesh, setup.layout, law, setup.material, setup.uhat, x, lam_g)
     return VariationalResult(
         scene_name=scene.name,
         status=status,
@@ -488,7 +492,7 @@ def _failure_message(status: str, scene: Scene) -> str:
     return f"not converged: {status}" + (f" ({hints[status]})" if status in hints else "")
 
 
-def _postprocess(sup, mesh, layout, law: Constitutive, material, uhat, x, lam):
+def _postprocess(scene, sup, mesh, layout, law: Constitutive, material, uhat, x, lam):
     N = mesh.elements
     q = np.empty((N + 1, 4))
     q[layout.free_nodes] = x.reshape(-1, 4)
@@ -504,13 +508,17 @@ def _postprocess(sup, mesh, layout, law: Constitutive, material, uhat, x, lam):
     r = r0 + np.vstack([np.zeros(3), np.cumsum(T, 0)])
 
     rows = layout.row_slices()
-    n = sup.dead_force.copy()
-    n[list(layout.chord)] = -lam[rows["chord"]]  # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n
-    n = np.nan_to_num(n)
+    # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n (7.141), here n(s) with the loads
+    model = load_model(scene)
+    weights = loads.element_weights(sup, model, mesh.nodes)
+    chord_lam = lam[rows["chord"]]
+    n_mid = loads.element_forces(weights, layout.chord, chord_lam)
+    n = np.nan_to_num(loads.start_force(sup, model, chord_lam))
+    n_along = model.force_along(n, mesh.nodes)
 
     u_mid = strains(qa, qb, h)
     m_mid = law.law.moment(u_mid - uhat, material)
-    pa, pb = legendre(qa, qb, h, m_mid, n)
+    pa, pb = legendre(qa, qb, h, m_mid, n_mid)
     # Discrete conjugate of q at the nodes: the two one-sided transforms differ only along q_k
     # (the norm multiplier), which drops out of every moment m_i = p.B_i q / 2.
     p_nodes = np.empty((N + 1, 4))
@@ -520,10 +528,11 @@ def _postprocess(sup, mesh, layout, law: Constitutive, material, uhat, x, lam):
     m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn)
     material_nodes, uhat_nodes = law.at(mesh.nodes)
     u = uhat_nodes + law.law.strain(m, material_nodes)
-    nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) - 2 * (r @ n)[:, None] * qn
+    gauge = gauge_along(model, mesh.nodes, r, quat.d3(qn))  # nu.q + 2 r.n (7.162), 0 without loads
+    nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) + (gauge - 2 * np.sum(r * n_along, -1))[:, None] * qn
 
     elastic = float(np.sum(h * law.law.energy(u_mid - uhat, material)))
-    potential = -float(np.dot(sup.end_force, r[-1]) + np.dot(sup.start_force, r[0]))
+    potential = loads.potential(sup, model, mesh.nodes, r, T)
     norm_res = float(np.max(np.abs(np.sum(q * q, 1) - 1)))
     chord_res = float(np.max(np.abs(chord[list(layout.chord)] - sup.chord_target))) if layout.chord else 0.0
     residuals = {"unit_norm": norm_res, "chord": chord_res}
@@ -538,6 +547,6 @@ def _postprocess(sup, mesh, layout, law: Constitutive, material, uhat, x, lam):
         energy=elastic,
         nu=nu,
         extras={"s_mid": mesh.midpoints, "u_mid": u_mid, "m_mid": m_mid, "K_mid": law.law.diagonal(material), "uhat_mid": uhat,
-                "total_energy": elastic + potential},
+                "total_energy": elastic + potential, "n_along": n_along, "n_mid": n_mid},
     )
     return eq, residuals
