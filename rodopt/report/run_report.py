@@ -9,7 +9,7 @@ import numpy as np
 
 from . import plots, sensitivity_section, stability_section, summary_section
 from .data import Run, along_s
-from .document import Document, fmt
+from .document import Document, energy_text, fmt
 
 log = logging.getLogger("rodopt.report")
 
@@ -129,6 +129,8 @@ def build(run: Run, *, figures: bool = True) -> Document:
     c = res.get("comparison", {}) or {}
     doc = Document(f"rodopt report: {run.name}")
     doc.banner(*verdict(run))
+    if energy_text(res.get("constitutive")):
+        doc.text(energy_text(res.get("constitutive")))
     if run.scene is not None:
         from ..scene.angles import angle_notes
 
