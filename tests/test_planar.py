@@ -43,6 +43,12 @@ PLANAR_SCENES = {
     "intrinsically curved cantilever": cantilever(-1.5, uhat=(0.0, 2.0, 0.0)),
     "clamped elastica": clamped_clamped(0.7, elements=60),
     "pinned elastica": pinned_pinned(0.8, elements=60),
+    "heavy cantilever (gravity and a tip force)": {
+        "rod": {"length": 1.0, "stiffness": [1.0, 1.0, 1.0]},
+        "ends": {"start": {"position": [0, 0, 0], "rotation": {"axis": [0, 1, 0], "angle": 1.5707963267948966}},
+                 "end": {"force": [0, 0, -1.0]}},
+        "loads": {"gravity": {"weight_per_length": 3.0, "direction": [0, 0, -1]}},
+        "discretisation": {"elements": 60}},
 }
 
 

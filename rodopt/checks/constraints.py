@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..constitutive import constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Rod
-from . import material
 
 
 def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
@@ -22,9 +22,12 @@ def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
     if eq.method == "hamiltonian":
         from ..hamiltonian import system
 
-        K, uhat = material.at(rod, eq.s)
-        X = system.state(eq.r, q, eq.force, eq.nu)
-        dX = np.asarray(system.functions()["vector_field"].map(len(eq.s))(X.T, K.T, uhat.T)).T
+        law = constitutive_of(rod)
+        rows, uhat = law.at(eq.s)
+        # r' and q' do not depend on n or on the loads
+        X = system.state(eq.r, q, eq.n_along, eq.nu)
+        field = system.functions(law.law)["vector_field"].map(len(eq.s))
+        dX = np.asarray(field(X.T, rows.T, uhat.T, np.zeros((3, len(eq.s))))).T
         out["tangent"] = float(np.max(np.abs(np.linalg.norm(dX[:, 0:3], axis=-1) - 1)))
         out["q_dot_q_prime"] = float(np.max(np.abs(np.sum(q * dX[:, 3:7], -1))))
     else:

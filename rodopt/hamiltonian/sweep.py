@@ -18,13 +18,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..equilibrium import Equilibrium
+from ..scene.loads import load_model
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from . import newton as nt
 from .boundary import boundary_of
-from .material import breakpoints, interval_material
-from .shooting import intervals
-from .solve import set_up, start_states
+from .solve import interval_parameters, set_up, shooting_grid, start_states
 from .symmetry import counter_spin
 
 
@@ -63,20 +62,18 @@ def shooting_parameters(sh, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray
 
     ``supports``: (Supports, CounterSpin or None) to use instead of the scene's, e.g. those of
     the start where another value only breaks a symmetry (rodopt.sensitivity). The intervals
-    move with the rod's length and its tables' breakpoints (their count must not change), in
-    the start's units, so that the length and a breakpoint's position are parameters too."""
+    move with the rod's length and its tables' and loads' breakpoints (their count must not
+    change), in the start's units, so that the length and a breakpoint's position are parameters too."""
     sup, counter = (supports_of(scene), counter_spin(scene)) if supports is None else supports
-    b = boundary_of(sup, sh.scales, x0_ref, xL_ref, counter)
+    b = boundary_of(sup, sh.scales, x0_ref, xL_ref, counter, load_model(scene))
     # which end condition the counter-spin gauge leaves out is chosen on the start and kept
     # (like the gauges' numbers below): any row the integral implies would do
     if b.key[:-1] != sh.boundary.key[:-1]:
         raise ValueError("the sweep changes what the ends hold (the shooting structure)")
-    L = scene.rod.length
-    grid = intervals(sh.segments, breakpoints(scene.rod) / L)
+    grid = shooting_grid(scene, sh.segments)
     if grid.count != sh.grid.count or grid.segment_starts != sh.grid.segment_starts:
         raise ValueError("the sweep changes the integration intervals (a breakpoint crosses a shooting node)")
-    material = interval_material(scene.rod, grid.nodes * L, sh.scales)
-    material = np.column_stack([np.diff(grid.nodes) * (L / sh.scales.length), material])
+    material = interval_parameters(scene, grid.nodes, sh.scales)
     values = dict(b.values)
     for name in ("slice", "axis", "perp", "w_ref", "w_basis"):  # the gauges stay those of the start
         values[name] = sh.boundary.values[name]
@@ -100,8 +97,9 @@ def follow(scene: Scene, param: str, values, *, start: Equilibrium | None = None
             raise RuntimeError(f"the variational start at {param} = {values[0]:g} did not converge: {v.message}")
         start = v.equilibrium
     sh = set_up(first, start, integrator=integrator, compiled=compiled, **options)
-    x0_ref = start_states(start, np.array([0.0]), sh.scales, supports_of(first).start_clamp)[0]
-    xL_ref = start_states(start, np.array([first.rod.length]), sh.scales, supports_of(first).start_clamp)[0]
+    model = load_model(first)
+    x0_ref = start_states(start, np.array([0.0]), sh.scales, supports_of(first).start_clamp, model)[0]
+    xL_ref = start_states(start, np.array([first.rod.length]), sh.scales, supports_of(first).start_clamp, model)[0]
 
     probe = values[[0, len(values) // 2, -1]] if len(values) >= 3 else values
     slope = None

@@ -23,7 +23,7 @@ class PlanarEnergy:
     h: np.ndarray
     K: np.ndarray
     ubar: np.ndarray
-    load: np.ndarray  # w (2)
+    load: np.ndarray  # w (N, 2) per element (or (2,)): the load potential sum_k w_k . T_k
     rows: np.ndarray  # R (r x 2)
     target: np.ndarray  # rho (r)
 
@@ -40,7 +40,9 @@ class PlanarEnergy:
 
     def value(self, theta: np.ndarray) -> float:
         """The energy with the load potential (no constraints)."""
-        return self.elastic(theta) + float(self.load @ self.chord(theta))
+        m = 0.5 * (theta[1:] + theta[:-1])
+        w = np.broadcast_to(self.load, (len(self.h), 2))
+        return self.elastic(theta) + float(np.sum(self.h * (w[:, 0] * np.cos(m) + w[:, 1] * np.sin(m))))
 
     def constraints(self, theta: np.ndarray) -> np.ndarray:
         return self.rows @ self.chord(theta) - self.target
@@ -54,10 +56,10 @@ class PlanarEnergy:
         moment = self.K * (2.0 / self.h * s - self.ubar)  # K (kappa - u^)
         dW = moment * c  # dW/dd, dkappa/dd = cos(d/2)/h
         d2W = self.K * c * c / self.h - 0.5 * moment * s  # d2W/dd2
-        coeff = self.load + self.rows.T @ nu  # the linear coefficient of the chord in L
+        coeff = np.broadcast_to(self.load, (len(self.h), 2)) + self.rows.T @ nu  # T's coefficients in L
         cm, sm = np.cos(m), np.sin(m)
-        dphi = self.h * (-coeff[0] * sm + coeff[1] * cm)  # d(coeff . T)/dthetam
-        d2phi = -self.h * (coeff[0] * cm + coeff[1] * sm)
+        dphi = self.h * (-coeff[:, 0] * sm + coeff[:, 1] * cm)  # d(coeff . T)/dthetam
+        d2phi = -self.h * (coeff[:, 0] * cm + coeff[:, 1] * sm)
         grad = np.zeros(len(theta))
         grad[:-1] += -dW + 0.5 * dphi
         grad[1:] += dW + 0.5 * dphi

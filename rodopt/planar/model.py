@@ -44,7 +44,7 @@ class Plane:
     theta_end: float | None
     rows: np.ndarray  # R (r x 2): the held chord rows in plane coordinates
     target: np.ndarray  # rho (r): R chi = rho, chi = int (cos theta, sin theta) ds
-    load: np.ndarray  # w (2): the load potential w . chi
+    load: np.ndarray  # w (N, 2) per element, or (2,): the load potential sum_k w_k . T_k
     dead_force: np.ndarray  # n where the loads set it (2; zero on the held rows)
     theta_guess: np.ndarray  # the guess's angles at the nodes
 
@@ -125,7 +125,8 @@ def quick_reason(scene, sup, uhat_table: np.ndarray) -> str:
     return ""
 
 
-def plane_of(scene, sup, uhat_table: np.ndarray, q_guess: np.ndarray) -> tuple[Plane | None, str]:
+def plane_of(scene, sup, uhat_table: np.ndarray, q_guess: np.ndarray, weights: np.ndarray | None = None
+             ) -> tuple[Plane | None, str]:
     """The plane of a planar scene, or None and why the scene is not planar (one sentence).
 
     ``q_guess`` (N+1, 4) is the start the spatial model would use: it must be planar too, and
@@ -138,7 +139,7 @@ def plane_of(scene, sup, uhat_table: np.ndarray, q_guess: np.ndarray) -> tuple[P
     q_ref = np.asarray(q_ref, float) / np.linalg.norm(q_ref)
     reasons = []
     for e in _candidates(q):
-        plane, why = _try(scene, sup, uhat_table, q, q_ref, e / np.linalg.norm(e))
+        plane, why = _try(scene, sup, uhat_table, q, q_ref, e / np.linalg.norm(e), weights)
         if plane is not None:
             return plane, ""
         reasons.append(why)
@@ -146,12 +147,14 @@ def plane_of(scene, sup, uhat_table: np.ndarray, q_guess: np.ndarray) -> tuple[P
 
 
 def _uncoupled(scene) -> bool:
-    """A diagonal quadratic energy (the only law before rodopt.constitutive): always."""
-    law = getattr(scene.rod, "energy", None)
-    return law is None
+    """The quadratic energy with a diagonal stiffness (rodopt.constitutive.Diagonal): no
+    coupling of bending with twist, and the planar energy is exactly its restriction."""
+    from ..constitutive import Diagonal, law_of
+
+    return isinstance(law_of(scene.rod), Diagonal)
 
 
-def _try(scene, sup, uhat_table, q, q_ref, e):
+def _try(scene, sup, uhat_table, q, q_ref, e, weights=None):
     L = sup.length
     D = quat.directors(q_ref)
     along = D.T @ e
@@ -176,6 +179,8 @@ def _try(scene, sup, uhat_table, q, q_ref, e):
     for name, F in (("start", sup.start_force), ("end", sup.end_force)):
         if abs(np.dot(F, e)) > TOL * max(1.0, np.linalg.norm(F)):
             return None, f"the {name} force has a component out of the plane"
+    if weights is not None and np.any(np.abs(weights @ e) > TOL * max(1.0, float(np.max(np.abs(weights))))):
+        return None, "a load along the rod has a component out of the plane"
     if sup.rotation_axis is not None and np.linalg.norm(np.cross(sup.rotation_axis, e)) < 1e-9:
         return None, "a rigid rotation in the plane is left free"
     t = quat.d3(q_ref)
@@ -191,8 +196,8 @@ def _try(scene, sup, uhat_table, q, q_ref, e):
         if np.max(np.abs(P @ chi - goal)) > TOL * L:
             return None, "the held chord leaves the plane"
         rows, target = Vt[:r], Vt[:r] @ chi
-    w3 = sup.load_coefficients
+    w3 = sup.load_coefficients if weights is None else weights
     n3 = np.nan_to_num(sup.dead_force)
     plane = Plane(e, q_ref, axis, sign, theta_start, theta_end, rows, target,
-                  np.array([w3 @ t, w3 @ b]), np.array([n3 @ t, n3 @ b]), theta)
+                  np.stack([w3 @ t, w3 @ b], -1), np.array([n3 @ t, n3 @ b]), theta)
     return plane, ""

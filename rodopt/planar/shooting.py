@@ -22,11 +22,11 @@ from functools import lru_cache
 import numpy as np
 
 from ..hamiltonian import system
-from ..hamiltonian.material import Scales, breakpoints, interval_material
+from ..hamiltonian.material import Scales, breakpoints
 from ..hamiltonian.solve import HamiltonianResult
 from ..equilibrium import Equilibrium
 from ..scene.supports import supports_of
-from ..variational.mesh import node_material
+from ..constitutive import constitutive_of
 from .model import Plane, angles
 
 RESOLUTION = 0.15
@@ -97,6 +97,8 @@ class PlanarFlow:
 
 def _grid(scene, plane: Plane, rate: float):
     """Interval ends in s and the material (K_a, sigma u^_a at both ends) of each interval."""
+    from ..hamiltonian.solve import interval_parameters
+
     L = scene.rod.length
     pieces = np.r_[0.0, breakpoints(scene.rod), L]
     total = max(MIN_INTERVALS, int(np.ceil(rate * L / RESOLUTION)))
@@ -105,14 +107,15 @@ def _grid(scene, plane: Plane, rate: float):
         k = max(1, int(np.ceil(total * (b - a) / L)))
         nodes.append(a + (b - a) * np.arange(1, k + 1) / k)
     s = np.concatenate(nodes)
-    mat = interval_material(scene.rod, s, Scales(length=1.0, stiffness=1.0))  # (M, 12)
+    mat = interval_parameters(scene, s / L, Scales(length=1.0, stiffness=1.0))  # h, K_a, K_b, u^_a, u^_b, loads
     a = plane.axis
-    return s, mat[:, a], mat[:, 3 + a], plane.sign * mat[:, 6 + a], plane.sign * mat[:, 9 + a]
+    return s, mat[:, 1 + a], mat[:, 4 + a], plane.sign * mat[:, 7 + a], plane.sign * mat[:, 10 + a]
 
 
 def solve_planar_hamiltonian(scene, variational, *, tol: float | None = None,
                              max_iterations: int | None = None) -> HamiltonianResult:
-    """Shoot the planar Hamiltonian system from a planar variational result (model "planar").
+    """Shoot the planar Hamiltonian system from a planar variational result (model "planar")
+    of a scene loaded at its ends only (n constant; see ``applies``).
     Newton's tolerance (on the scaled residual) and iterations: hamiltonian.tol and
     hamiltonian.max_newton_iterations unless given; it goes on to rounding within them."""
     t0 = time.perf_counter()
@@ -129,7 +132,7 @@ def solve_planar_hamiltonian(scene, variational, *, tol: float | None = None,
     M_v = eq.moment_fixed @ e
     n_plane = np.array([eq.force @ t, eq.force @ b])
     eta0 = plane.rows @ (plane.dead_force - n_plane) if r else np.zeros(0)
-    K_min = float(np.min(node_material(scene.rod, eq.s)[0][:, plane.axis]))
+    K_min = float(np.min(constitutive_of(scene.rod).at(eq.s)[0][:, plane.axis]))
     kappa = np.max(np.abs(np.gradient(theta_v, eq.s))) if len(eq.s) > 2 else 0.0
     rate = max(kappa, np.sqrt(np.linalg.norm(n_plane) / K_min), 1.0 / L)
     s, Ka, Kb, ua, ub = _grid(scene, plane, rate)
@@ -209,6 +212,14 @@ def solve_planar_hamiltonian(scene, variational, *, tol: float | None = None,
         integrator="rk8", steps=1)
 
 
+def applies(scene, variational) -> bool:
+    """The planar shooting takes a planar result whose loads act at the ends only (n constant);
+    loads along the rod are cross-checked by the spatial shooting, which takes them."""
+    from ..scene.loads import load_model
+
+    return getattr(variational, "model", "spatial") == "planar" and not load_model(scene).active
+
+
 class PlanarHamiltonianResult(HamiltonianResult):
     def to_dict(self) -> dict:
         out = super().to_dict()
@@ -240,7 +251,7 @@ def _sampled(scene, plane, sup, flow, Z, s, h, Ka, Kb, ua, ub, samples) -> Equil
     q = plane.frames(z[:, 0])
     m = np.zeros((len(samples), 3))
     m[:, plane.axis] = plane.sign * z[:, 1]
-    K_nodes, uhat_nodes = node_material(scene.rod, samples)
+    K_nodes, uhat_nodes = constitutive_of(scene.rod).at(samples)
     u = uhat_nodes + m / K_nodes
     nu = system.conjugate_from_moments(q, m, r, n)
     energy = float(np.sum(e))

@@ -13,10 +13,13 @@ import time
 
 import numpy as np
 
+from ..constitutive import constitutive_of
+from ..scene.loads import load_model
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
+from ..variational import loads as element_loads
 from ..variational import solve as vs
-from ..variational.mesh import element_material, scene_mesh
+from ..variational.mesh import scene_mesh
 from ..variational.nlp import Layout, parameter_layout
 from . import newton, spatial
 from .energy import PlanarEnergy
@@ -31,7 +34,8 @@ def planar_setup(scene: Scene, guess: np.ndarray | None = None):
     q0 is the start the spatial model would take (the default guess, or ``guess``)."""
     sup = supports_of(scene)
     mesh = scene_mesh(scene)
-    K, uhat = element_material(scene.rod, mesh)
+    law = constitutive_of(scene.rod)
+    K, uhat = law.element(mesh.nodes)  # (N, 3) each: the diagonal stiffness rows where planar
     quick = quick_reason(scene, sup, _table(scene.rod.intrinsic_strains))
     if quick:  # no guess to make: the spatial model will make its own
         return None, quick, sup, mesh, K, uhat, None
@@ -42,7 +46,8 @@ def planar_setup(scene: Scene, guess: np.ndarray | None = None):
     else:
         ig = scene.initial_guess
         q0, _ = vs.default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude)
-    plane, why = plane_of(scene, sup, _table(scene.rod.intrinsic_strains), q0)
+    weights = element_loads.element_weights(sup, load_model(scene), mesh.nodes)
+    plane, why = plane_of(scene, sup, _table(scene.rod.intrinsic_strains), q0, weights)
     return plane, why, sup, mesh, K, uhat, q0
 
 
@@ -104,27 +109,29 @@ def lam_chord(plane: Plane, sup, nu: np.ndarray) -> np.ndarray:
     return np.linalg.lstsq(M, rhs, rcond=None)[0]
 
 
-def spatial_problem(sup, mesh, q0):
+def spatial_problem(sup, mesh, q0, law):
     """Layout, gauges (chosen on q0 as the spatial solve chooses them) and the parameters."""
     r_guess = vs._positions(sup, mesh, q0)
     position_gauge, frame_nodes, gauge_params, gauges = vs._gauges(sup, mesh, q0, r_guess)
     layout = Layout(elements=mesh.elements, clamp_start=sup.start_clamp is not None, clamp_end=sup.end_clamp is not None,
-                    chord=sup.chord_components, position_gauge=position_gauge, frame_gauges=frame_nodes)
+                    chord=sup.chord_components, position_gauge=position_gauge, frame_gauges=frame_nodes,
+                    law=law)
     return layout, gauges, gauge_params
 
 
 def embed(scene, plane, sup, mesh, K, uhat, q0, theta, nu, **status) -> vs.VariationalResult:
     """The VariationalResult of the spatial discretisation at the planar solution theta, nu."""
-    layout, gauges, gauge_params = spatial_problem(sup, mesh, q0)
+    layout, gauges, gauge_params = spatial_problem(sup, mesh, q0, constitutive_of(scene.rod).law)
     q = plane.frames(theta)
     if sup.start_clamp is not None:
         q[0] = sup.start_clamp  # literally, not to rounding
     if sup.end_clamp is not None:
         q[-1] = sup.end_clamp
     lam = lam_chord(plane, sup, nu)
-    coeff = sup.load_coefficients.copy()
+    weights = element_loads.element_weights(sup, load_model(scene), mesh.nodes)
+    coeff = weights.copy()
     for j, c in zip(sup.chord_components, lam):
-        coeff[j] += c
+        coeff[:, j] += c
     da, db = spatial.element_gradients(q, mesh.h, K, uhat, coeff)
     grad = spatial.node_sum(da, db)
     mu = -0.5 * np.sum(grad * q, 1)  # grad + 2 mu q = 0 along q_k (|q_k| = 1)
@@ -133,14 +140,14 @@ def embed(scene, plane, sup, mesh, K, uhat, q0, theta, nu, **status) -> vs.Varia
     lam_g[rows["chord"]] = lam
     lam_g[rows["norm"]] = mu[layout.free_nodes]
     x = q[layout.free_nodes].ravel()
-    values = {"h": mesh.h, "K": K.T, "uhat": uhat.T, "w": sup.load_coefficients, "chord_target": sup.chord_target,
+    values = {"h": mesh.h, "material": K.T, "uhat": uhat.T, "w": weights.T, "chord_target": sup.chord_target,
               **gauge_params}
     if layout.clamp_start:
         values["q_start"] = sup.start_clamp
     if layout.clamp_end:
         values["q_end"] = sup.end_clamp
     p = parameter_layout(layout).pack(values)
-    setup = vs.DiscreteProblem(sup, mesh, K, uhat, layout, None, p, gauges, 0.0)
+    setup = vs.DiscreteProblem(sup, mesh, K, uhat, layout, None, p, gauges, 0.0, constitutive_of(scene.rod))
     result = vs.result_at(scene, setup, x, lam_g, guess={"source": "default", "model": "planar"}, build_seconds=0.0,
                           **status)
     result.model = "planar"

@@ -108,14 +108,14 @@ def hessian_blocks(result, scene=None):
     p = result.p
     N = lay.elements
     h = np.asarray(p[off["h"]])
-    K = np.asarray(p[off["K"]]).reshape(N, 3)
+    K = np.asarray(p[off["material"]]).reshape(N, 3)  # the diagonal law's rows: K1, K2, K3
     uhat = np.asarray(p[off["uhat"]]).reshape(N, 3)
     q = np.asarray(result.equilibrium.q, float)
     rows = lay.row_slices()
     lam = np.asarray(result.lam_g)
-    coeff = np.asarray(p[off["w"]], float).copy()
+    coeff = np.asarray(p[off["w"]], float).reshape(N, 3).copy()  # per element
     for j, c in zip(lay.chord, lam[rows["chord"]]):
-        coeff[j] += c
+        coeff[:, j] += c
     He = element_hessians(q, h, K, uhat, coeff)
     D = np.zeros((N + 1, 4, 4))
     D[:-1] += He[:, :4, :4]

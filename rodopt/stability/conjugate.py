@@ -20,6 +20,13 @@ at once. Conjugate points are found on that grid (lambda ds <= 0.15) as sign cha
 det D and as local minima of its smallest singular value (a double point, as for the straight isotropic rod, does not
 change the sign), each refined by Brent's method; the multiplicity is the number of
 singular values that vanish there.
+
+Loads along the rod (rodopt.hamiltonian.loads): the solution obeys n' = -f and jumps by -P at
+a point load; a dead load does not depend on the state, so the Jacobi equations keep the
+linearisation of (7.159) with n = n(s), and dn does not jump. The start family and the end
+conditions are unchanged (a free end's n(L) = F(L) is fixed, so dn(L) = 0 there). The
+integration takes each interval's numbers as the shooting does (law, material, loads:
+rodopt.hamiltonian.solve.interval_parameters) and adds the jump of n at a point load.
 """
 
 from __future__ import annotations
@@ -122,14 +129,15 @@ MIN_STEPS = 32  # at least this many steps over [0, L]: the grid the sign change
 
 
 @lru_cache(maxsize=None)
-def jacobi_step(k: int) -> ca.Function:
+def jacobi_step(k: int, law=None) -> ca.Function:
     """One RK8 step (rodopt.hamiltonian.rk, the DOP853 tableau) of the state and of k Jacobi
     fields: z = (x, vec Y) -> (x after dt, (d x_next / d x) Y). The fields are the exact
     derivative of the discrete flow (forward AD), so they are the Jacobi fields to the order
-    of the flow; the material of the interval in p (rk.MATERIAL numbers)."""
+    of the flow; the interval's numbers in p (rodopt.hamiltonian.shooting.per_interval)."""
+    from ..constitutive import Diagonal
     from ..hamiltonian import rk
 
-    one = rk.step(False)
+    one = rk.step(False, Diagonal() if law is None else law)
     x = ca.SX.sym("x", STATE)
     Y = ca.SX.sym("Y", STATE, k)
     tau, dt = ca.SX.sym("tau"), ca.SX.sym("dt")
@@ -141,17 +149,17 @@ def jacobi_step(k: int) -> ca.Function:
 
 
 @lru_cache(maxsize=None)
-def _jacobi_steps(k: int, count: int) -> ca.Function:
-    return jacobi_step(k).mapaccum("jacobi_steps", count, [0], [0])
+def _jacobi_steps(k: int, count: int, law=None) -> ca.Function:
+    return jacobi_step(k, law).mapaccum("jacobi_steps", count, [0], [0])
 
 
 class JacobiFields:
     """The state and the Jacobi fields on a grid of s (one mapaccum call), and between the grid
     points by one partial step from the point before: ``sol(s)`` is z = (x, Y row-major)."""
 
-    def __init__(self, s: np.ndarray, Z: np.ndarray, taus, dts, P, interval, k: int):
+    def __init__(self, s: np.ndarray, Z: np.ndarray, taus, dts, P, interval, k: int, law=None):
         self.s, self.Z = s, Z  # (M+1,), (M+1, 14 + 14 k) with Y row-major (14 x k)
-        self.taus, self.dts, self.P, self.interval, self.k = taus, dts, P, interval, k
+        self.taus, self.dts, self.P, self.interval, self.k, self.law = taus, dts, P, interval, k, law
         finite = bool(np.all(np.isfinite(Z)))
         self.status = 0 if finite else -1
         self.message = "" if finite else "the Jacobi fields overflowed"
@@ -163,7 +171,7 @@ class JacobiFields:
             return self.Z[j]
         h = self.P[0, j]
         z0 = self._casadi(self.Z[j])
-        zf = np.asarray(jacobi_step(self.k)(z0, self.taus[j], ds / h, self.P[:, j])).ravel()
+        zf = np.asarray(jacobi_step(self.k, self.law)(z0, self.taus[j], ds / h, self.P[:, j])).ravel()
         return self._numpy(zf)
 
     def _casadi(self, z: np.ndarray) -> np.ndarray:
@@ -178,18 +186,26 @@ def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float = 0.0, rate: f
     """The Jacobi fields Y' = (df/dx) Y, Y(0) = Y0, with the solution from x0, by the fixed-step
     RK8 on a grid fine enough to read conjugate points off it: lambda ds <= RESOLUTION with
     lambda = ``rate`` (the solution's turning rate, max(|u|, sqrt(|n|/K), 1/L)), steps
-    uniform inside each linear piece of the material tables. ``rtol`` is unused (the order-8
-    fixed step at this resolution is exact to ~1e-12 relative)."""
-    from ..hamiltonian.material import Scales, breakpoints, interval_material
+    uniform inside each interval between the breakpoints of the material and the loads, n
+    jumping by -P at a point load. ``rtol`` is unused (the order-8 fixed step at this
+    resolution is exact to ~1e-12 relative)."""
+    from ..constitutive import constitutive_of
+    from ..hamiltonian.loads import jump_of
+    from ..hamiltonian.material import Scales, breakpoints
+    from ..hamiltonian.shooting import material_size
+    from ..hamiltonian.solve import interval_parameters
+    from ..scene.loads import load_model
 
     L = scene.rod.length
+    law = constitutive_of(scene.rod).law
+    x0 = np.asarray(x0, float)
     if rate is None:
         Kmin = float(np.min(scene.rod.stiffness.sample(np.linspace(0.0, L, 9))[:, :2]))
-        x0 = np.asarray(x0, float)
         m0 = 0.5 * np.einsum("j,ijl,l->i", x0[NU], quat.B, x0[Q])
         rate = max(np.sqrt(np.linalg.norm(x0[N]) / Kmin), np.linalg.norm(m0) / Kmin, 1.0 / L)
-    nodes = np.r_[0.0, breakpoints(scene.rod), L]
-    mat = interval_material(scene.rod, nodes, Scales(length=1.0, stiffness=1.0))
+    inner = np.union1d(breakpoints(scene.rod), load_model(scene).breakpoints())
+    nodes = np.unique(np.r_[0.0, inner[(inner > 1e-12 * L) & (inner < (1 - 1e-12) * L)], L])
+    mat = interval_parameters(scene, nodes / L, Scales(length=1.0, stiffness=1.0))  # (J, per_interval)
     lengths = np.diff(nodes)
     total = max(min_steps, int(np.ceil(rate * L / RESOLUTION)))
     total = int(32 * np.ceil(total / 32))  # few distinct step counts: their Functions are cached
@@ -197,14 +213,25 @@ def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float = 0.0, rate: f
     interval = np.repeat(np.arange(len(lengths)), per)
     taus = np.concatenate([np.arange(c) / c for c in per])
     dts = np.concatenate([np.full(c, 1.0 / c) for c in per])
-    P = np.vstack([lengths[interval], mat[interval].T])  # (13, M): h, K_a, K_b, u^_a, u^_b
+    P = mat[interval].T  # (per_interval, M): h, the law's material, the loads
     s = np.r_[0.0, nodes[interval] + lengths[interval] * (taus + dts)]
     k = Y0.shape[1]
-    z0 = np.r_[x0, np.ravel(Y0, order="F")]
-    Z = np.asarray(_jacobi_steps(k, len(taus))(z0, taus[None, :], dts[None, :], P))
-    Z = np.column_stack([z0, Z]).T  # (M+1, 14 + 14 k), Y column-major
+    jumps = mat[:, material_size(law):]
+    cuts = [j for j in range(len(lengths) - 1) if np.any(jump_of(jumps[j]) != 0)]  # n jumps at the end of j
+    ends = np.cumsum(per)
+    z = np.r_[x0, np.ravel(Y0, order="F")]
+    pieces, start = [z[:, None]], 0
+    for stop in [int(ends[j]) for j in cuts] + [len(taus)]:
+        Z = np.asarray(_jacobi_steps(k, stop - start, law)(z, taus[None, start:stop], dts[None, start:stop],
+                                                            P[:, start:stop]))
+        pieces.append(Z)
+        z = Z[:, -1].copy()
+        if stop < len(taus):
+            z[N] += jump_of(jumps[interval[stop - 1]])  # n(s_p+) = n(s_p-) - P; the fields do not jump
+        start = stop
+    Z = np.column_stack(pieces).T  # (M+1, 14 + 14 k), Y column-major
     Y = Z[:, STATE:].reshape(len(Z), k, STATE).transpose(0, 2, 1).reshape(len(Z), -1)
-    return JacobiFields(s, np.column_stack([Z[:, :STATE], Y]), taus, dts, P, interval, k)
+    return JacobiFields(s, np.column_stack([Z[:, :STATE], Y]), taus, dts, P, interval, k, law)
 
 
 def units(scene) -> tuple[np.ndarray, np.ndarray]:
@@ -227,9 +254,12 @@ def inapplicable(scene, x0: np.ndarray, gauges=()) -> str:
     if everywhere:
         names = ", ".join(everywhere)
         return f"a symmetry ({names}) gives a Jacobi field meeting every end condition"
+    from ..scene.loads import load_model
+
     L = scene.rod.length
     Kmin = float(np.min(scene.rod.stiffness.sample(np.linspace(0.0, L, 9))))
-    growth = L * np.sqrt(np.linalg.norm(np.asarray(x0)[N]) / Kmin)
+    n_along = load_model(scene).force_along(np.asarray(x0)[N], np.linspace(0.0, L, 65))
+    growth = L * np.sqrt(np.max(np.linalg.norm(n_along, axis=1)) / Kmin)
     if growth > MAX_GROWTH:
         return (f"the Jacobi fields grow like exp(L sqrt(|n|/K)) = exp({growth:.3g}): one "
                 "integration from s = 0 cannot resolve them")
@@ -302,7 +332,7 @@ def conjugate_points(scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, 
 def state_of(equilibrium, index: int = 0) -> np.ndarray:
     """(r, q, n, nu) of an equilibrium at one of its nodes (nu in the gauge of 7.162)."""
     q = equilibrium.q[index] / np.linalg.norm(equilibrium.q[index])
-    return np.concatenate([equilibrium.r[index], q, equilibrium.force, equilibrium.nu[index]])
+    return np.concatenate([equilibrium.r[index], q, equilibrium.n_along[index], equilibrium.nu[index]])
 
 
 def conjugate_points_of(scene, equilibrium, gauges=(), **options) -> ConjugateTest:
@@ -317,4 +347,5 @@ def turning_rate(scene, equilibrium) -> float:
     L = scene.rod.length
     Kmin = float(np.min(scene.rod.stiffness.sample(np.linspace(0.0, L, 9))[:, :2]))
     u = float(np.max(np.linalg.norm(equilibrium.u, axis=1))) if len(equilibrium.u) else 0.0
-    return max(u, float(np.sqrt(np.linalg.norm(equilibrium.force) / Kmin)), 1.0 / L)
+    n = float(np.max(np.linalg.norm(equilibrium.n_along, axis=1)))
+    return max(u, float(np.sqrt(n / Kmin)), 1.0 / L)
