@@ -23,7 +23,7 @@ from .parameter import ParameterPath
 
 
 TARGET_TURN = 0.15  # radians between consecutive tangents (in the metric) the step aims at
-TARGET_ITERATIONS = 3  # corrector iterations the step aims at
+TARGET_ITERATIONS = 4  # corrector iterations the step aims at (3 is Newton from a good predictor)
 MAX_GROWTH, MAX_SHRINK = 2.0, 0.5
 
 
@@ -33,7 +33,7 @@ def next_step(ds: float, iterations: int, turn: float, *, smallest: float, large
     The branch turns by about kappa ds (kappa its curvature in the metric, which weighs the
     shape against the parameter), so ds TARGET_TURN / turn is the step that would have turned
     by TARGET_TURN; Newton's iterations grow with the predictor's error (~ kappa ds^2), each
-    one above TARGET_ITERATIONS costs a factor sqrt(2). The change is at most x2, /2 per step."""
+    one above (below) TARGET_ITERATIONS costs (gains) a factor sqrt(2). The change is at most x2, /2 per step."""
     by_turn = TARGET_TURN / max(turn, 1e-12)
     by_iterations = 2.0 ** ((TARGET_ITERATIONS - iterations) / 2)
     factor = float(np.clip(min(by_turn, by_iterations), MAX_SHRINK, MAX_GROWTH))

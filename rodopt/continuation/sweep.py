@@ -65,6 +65,15 @@ class SweepSettings:
         return self.max_step if self.max_step is not None else self.first_step
 
     @property
+    def largest_arclength_step(self) -> float:
+        """The cap on an arclength step: sweep.max_step where given, else the whole range. The
+        metric counts a change of shape of size one over the rod as the whole range of the
+        parameter, so where the shape changes with the parameter (a rod twisted through turns)
+        a cap of range/steps would hold the parameter's step to about 1/steps of a radian
+        whatever the range: the step controller (arclength.next_step) sets the length instead."""
+        return self.max_step if self.max_step is not None else self.span
+
+    @property
     def smallest_step(self) -> float:
         return self.min_step if self.min_step is not None else 1e-4 * self.first_step
 
@@ -374,7 +383,7 @@ class Sweeper:
         ds = A.step if A.step > 0 else self.s.first_step
         if self.resume_step is not None:  # resumed with another sweep.max_step: start from it
             ds, self.resume_step = self.resume_step, None
-        ds = float(np.clip(ds, self.s.smallest_step, self.s.largest_step))
+        ds = float(np.clip(ds, self.s.smallest_step, self.s.largest_arclength_step))
         while True:
             A = self.points[-1]
             if len(self.rows) - self.first_row >= self.s.point_limit:
@@ -411,7 +420,7 @@ class Sweeper:
             if closed:
                 return "closed", closed
             ds = next_step(ds, c.iterations, self.arc.turn(A.tangent, tB), smallest=self.s.smallest_step,
-                           largest=self.s.largest_step)
+                           largest=self.s.largest_arclength_step)
 
     def _closed(self, B: Point, ds: float) -> str:
         """A message when B has come back to the first point of its branch: the branch is a
