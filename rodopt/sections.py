@@ -209,24 +209,27 @@ def thin_strip_limit(width, thickness) -> float:
     return float(max(width, thickness) * min(width, thickness) ** 3 / 3)
 
 
+def line_errors(f, p: np.ndarray) -> np.ndarray:
+    """Per piece [p_j, p_j+1]: the largest relative error, at the piece's quarter points, of the
+    straight line between f(p_j) and f(p_j+1) against the vector function f."""
+    ts = np.array([0.25, 0.5, 0.75])
+    lo, hi = p[:-1], p[1:]
+    flo, fhi = f(lo), f(hi)
+    x = lo[:, None] + ts * (hi - lo)[:, None]
+    exact = f(x.ravel()).reshape(x.shape + (-1,))
+    line = (1 - ts)[None, :, None] * flo[:, None] + ts[None, :, None] * fhi[:, None]
+    return np.max(np.abs(line - exact) / np.abs(exact), axis=(1, 2))
+
+
 def tolerance_points(f, a: float, b: float, rtol: float, max_pieces: int = 512) -> tuple[np.ndarray, float]:
     """Points a = p0 < ... < pm = b such that the straight lines between f(p_j) meet the
     vector function f within rtol (relative, at each piece's quarter points), and the largest
     relative error found (above rtol only where max_pieces stopped the refinement). A piece
     that misses is cut into up to three equal parts (the error falls like 1/m²) until every
     piece meets rtol, so the points crowd where f curves most (the thin end of a taper)."""
-    ts = np.array([0.25, 0.5, 0.75])
-
-    def error(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        flo, fhi = f(lo), f(hi)
-        x = lo[:, None] + ts * (hi - lo)[:, None]
-        exact = f(x.ravel()).reshape(x.shape + (-1,))
-        line = (1 - ts)[None, :, None] * flo[:, None] + ts[None, :, None] * fhi[:, None]
-        return np.max(np.abs(line - exact) / np.abs(exact), axis=(1, 2))
-
     p = np.array([a, b], float)
     while True:
-        err = error(p[:-1], p[1:])
+        err = line_errors(f, p)
         worst = float(np.max(err))
         if worst <= rtol or len(p) - 1 >= max_pieces:
             return p, worst

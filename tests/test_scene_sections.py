@@ -3,6 +3,8 @@ bends, tapers, and what result.json says about them."""
 
 import json
 
+import numpy as np
+
 import pytest
 from scipy.integrate import quad
 from test_cli import cli
@@ -155,3 +157,37 @@ def test_sensitivities_to_section_dimensions_and_moduli():
     assert dt == pytest.approx((y[1] - y[0]) / (2 * h), rel=1e-6)
     assert dw == pytest.approx(2e11 / 0.02 * dE, rel=1e-6)
     assert dt == pytest.approx(3 * 2e11 / 0.0005 * dE, rel=1e-6)
+
+
+def test_sensitivities_of_a_tapered_section_hold_its_table_points():
+    """A tapered section's stiffness table has as many points as its tolerance needs, so a
+    dimension changed by the chain rule's step (1e-3 of the thinnest dimension) adds or drops
+    one (79 -> 80 -> 78 here) and the stencil differentiated that jump: d tip / d t(L) came out
+    -18.867 against -18.837 from differences of solves at steps too small to move a point, and
+    the shooting route was refused (its intervals moved). The points are held: both routes meet
+    the differences to 1e-8. rod.length stretches the section's s with the rod (it was refused:
+    the table no longer ended at the length)."""
+    L = 0.3
+    section = {"shape": "rectangle", "s": [0.0, L], "width": 0.02, "thickness": [0.0005, 0.00025]}
+    raw = scene(section=section, force=(0, 0.02, 0), elements=40)
+    raw["hamiltonian"] = {"enabled": True}
+    s = rodopt.load_scene(raw)
+    points = len(s.rod.stiffness.s)
+    assert {len(s.replace("rod.section.thickness[1]", 0.00025 + k * 2.5e-7).rod.stiffness.s) for k in (-2, 1)} != {points}
+    res = rodopt.solve(s)
+    from rodopt.sensitivity.scalars import scene_at
+
+    for path, h in (("rod.section.thickness[1]", 2.5e-9), ("rod.length", 1e-7)):
+        e = res.sensitivities([path])[path]
+        assert e.status == "computed" and e.hamiltonian_status == "computed", e.hamiltonian_message
+        moved = [scene_at(s, path, float(rodopt.sensitivity.scalars.read(s, path)) + k * h) for k in (-1, 1)]
+        assert all(len(m.rod.stiffness.s) == points for m in moved)  # the differences see no jump
+        y = [solve_variational(m).equilibrium.end_position for m in moved]
+        fd = (y[1] - y[0]) / (2 * h)
+        # 5e-10 and 7e-11 measured: the differences of solves converged to Ipopt's tol over the step
+        assert np.max(np.abs(e["end_position"] - fd)) < 1e-8 * np.max(np.abs(fd)), (path, e["end_position"], fd)
+        assert e.comparison["verdict"] == "agree"
+    # the table's tolerance is a setting of the computation (like the mesh), not a number to differentiate
+    tol_scene = rodopt.load_scene({**raw, "rod": {**raw["rod"], "section": {**section, "tolerance": 1e-4}}})
+    with pytest.raises(rodopt.SceneError, match="rod.section.tolerance' is a setting"):
+        rodopt.solve(tol_scene.replace("hamiltonian.enabled", False)).sensitivities(["rod.section.tolerance"])

@@ -82,15 +82,16 @@ def _message(err: dict, loc: tuple) -> str:
     return f"{msg[0].lower()}{msg[1:]} (got {value!r})"
 
 
-def build_scene(mapping: Any, *, name: str | None = None) -> Scene:
-    """Validate a plain mapping (as read from YAML) into a frozen Scene, or raise SceneError."""
+def build_scene(mapping: Any, *, name: str | None = None, context: dict | None = None) -> Scene:
+    """Validate a plain mapping (as read from YAML) into a frozen Scene, or raise SceneError.
+    ``context``: pydantic's validation context (rodopt.scene.section.TAPER_LAYOUT)."""
     if not isinstance(mapping, dict):
         raise SceneError("", f"a scene must be a mapping of keys, got {type(mapping).__name__}")
     data = copy.deepcopy(mapping)
     if name is not None and "name" not in data:
         data["name"] = name
     try:
-        scene = Scene.model_validate(data)
+        scene = Scene.model_validate(data, context=context)
     except ValidationError as e:
         errors = e.errors()
         # An unknown key usually explains a missing one (a misspelling): report it first.

@@ -11,11 +11,12 @@ import math
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, StrictBool, field_validator, model_validator
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, StrictBool, ValidationInfo, field_validator,
+                      model_validator)
 
 from ..geometry import quaternion as quat
 from .errors import BelowKey
-from .section import MaterialSpec, SectionSpec, derived_stiffness, sample_table
+from .section import TAPER_LAYOUT, MaterialSpec, SectionSpec, derived_stiffness, sample_table
 
 
 def _describe(v: Any) -> str:
@@ -159,9 +160,10 @@ class Rod(Frozen):
     section: SectionSpec | None = None
     material: MaterialSpec | None = None
     _taper_error: float = PrivateAttr(default=0.0)  # of a stiffness table derived from a tapered section
+    _taper_layout: tuple | None = PrivateAttr(default=None)  # where its points lie (derived_stiffness)
 
     @model_validator(mode="after")
-    def _stiffness_from_section(self):
+    def _stiffness_from_section(self, info: ValidationInfo):
         """Exactly one of ``stiffness`` or ``section`` + ``material``; the latter give K =
         (E I1, E I2, G J), which is what the rest of rodopt reads."""
         if self.stiffness is not None:
@@ -175,9 +177,10 @@ class Rod(Frozen):
             raise BelowKey(("material",), "required with section: {youngs_modulus, shear_modulus or poissons_ratio}")
         if self.section is None:
             raise BelowKey(("section",), "required with material: {shape, and its dimensions}")
-        derived, error = derived_stiffness(self.section, self.material, self.length)
+        held = (info.context or {}).get(TAPER_LAYOUT) if info is not None else None
+        derived, error, layout = derived_stiffness(self.section, self.material, self.length, held)
         object.__setattr__(self, "stiffness", Field3(**derived))
-        self._taper_error = error
+        self._taper_error, self._taper_layout = error, layout
         return self
 
     @property
@@ -185,6 +188,13 @@ class Rod(Frozen):
         """Largest relative error of a stiffness table derived from a tapered section against
         the exact E I(s), G J(s) between its points (0 otherwise)."""
         return self._taper_error
+
+    @property
+    def taper_layout(self) -> tuple | None:
+        """Where the points of a stiffness table derived from a tapered section lie: per piece
+        of the section's table, their relative positions (None otherwise). Built with it in
+        the validation context (``TAPER_LAYOUT``), a scene puts its table's points there."""
+        return self._taper_layout
 
     @property
     def isotropic(self) -> bool:

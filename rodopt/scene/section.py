@@ -8,7 +8,7 @@ piecewise-linear table in s whose points are chosen so that it meets the exact `
 is cubic in a tapered thickness: a straight line between the table's ends alone is 33 % off
 at mid-length for a thickness halving). Every point of the table is an interval boundary of
 the Hamiltonian cross-check, so the tolerance trades accuracy against time: 1e-4 puts about
-60 points on a halving thickness.
+80 points on a halving thickness (79 for a strip 0.5 to 0.25 mm thick).
 """
 
 from __future__ import annotations
@@ -166,12 +166,24 @@ class MaterialSpec(_Frozen):
         return sections.material(self.youngs_modulus, self.shear_modulus, self.poissons_ratio)
 
 
-def derived_stiffness(section: SectionSpec, material: MaterialSpec, length: float) -> dict:
+# The validation context key under which a scene is built with the points of another's
+# derived stiffness table (rodopt.scene.build.build_scene(..., context=...)).
+TAPER_LAYOUT = "taper_layout"
+
+
+def derived_stiffness(section: SectionSpec, material: MaterialSpec, length: float,
+                      layout: tuple | None = None) -> tuple[dict, float, tuple | None]:
     """The ``rod.stiffness`` mapping (constant, or a table in s) of a section and a material,
-    and the table's largest relative error against the exact stiffness between its points."""
+    the table's largest relative error against the exact stiffness between its points, and its
+    layout: per piece of the section's table, the relative positions (0 to 1) of its points.
+
+    A ``layout`` given (that of the same section at other values of its numbers) places the
+    points there instead of choosing them for the tolerance: the chosen points jump (one more
+    or one fewer) as a dimension changes, so the stiffness would not be a smooth function of
+    it; a derivative holds the layout of the scene it differentiates (rodopt.sensitivity)."""
     mat = material.material()
     if not section.tapered:
-        return {"constant": tuple(section.at_stations().stiffness(mat)[0].tolist())}, 0.0
+        return {"constant": tuple(section.at_stations().stiffness(mat)[0].tolist())}, 0.0, None
     st = np.asarray(section.s, float)
     tol = 1e-12 * length
     if abs(st[0]) > tol or abs(st[-1] - length) > tol:
@@ -181,19 +193,24 @@ def derived_stiffness(section: SectionSpec, material: MaterialSpec, length: floa
     def K(s):
         return section.at(s).stiffness(mat)
 
-    points, values, worst = [], [], 0.0
-    for i in range(len(st) - 1):
-        a, b = st[i], st[i + 1]
-        if b == a:
-            continue  # a jump: both sides are listed by their neighbouring pieces
-        # evaluate strictly inside the piece so that a jump at either end is not crossed
-        eps = 1e-13 * max(1.0, length)
-
+    pieces = [(a, b) for a, b in zip(st[:-1], st[1:]) if b > a]  # a jump (b == a) is listed by its neighbours
+    if layout is not None and len(layout) != len(pieces):
+        layout = None  # another table of the section: choose its points afresh
+    points, values, worst, relative = [], [], 0.0, []
+    # evaluate strictly inside each piece so that a jump at either end is not crossed
+    eps = 1e-13 * max(1.0, length)
+    for i, (a, b) in enumerate(pieces):
         def piece(x, a=a, b=b):
             return K(np.clip(x, a + eps, b - eps))
 
-        p, err = sections.tolerance_points(piece, a, b, section.tolerance)
+        if layout is None:
+            p, err = sections.tolerance_points(piece, a, b, section.tolerance)
+        else:
+            p = a + np.asarray(layout[i], float) * (b - a)
+            p[0], p[-1] = a, b
+            err = float(np.max(sections.line_errors(piece, p)))
         worst = max(worst, err)
+        relative.append(tuple(((p - a) / (b - a)).tolist()))
         points += p.tolist()
         values += piece(p).tolist()
     # neighbouring pieces share their end point: keep one where the value is continuous
@@ -201,4 +218,4 @@ def derived_stiffness(section: SectionSpec, material: MaterialSpec, length: floa
                                                            np.allclose(values[j], values[j - 1], rtol=1e-15, atol=0))]
     pts = [points[j] for j in keep]
     vals = [tuple(values[j]) for j in keep]
-    return {"s": tuple(pts), "values": tuple(vals)}, worst
+    return {"s": tuple(pts), "values": tuple(vals)}, worst, tuple(relative)

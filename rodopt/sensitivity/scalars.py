@@ -25,10 +25,12 @@ from ..scene.build import build_scene
 from ..scene.errors import SceneError
 from ..scene.paths import get_path, parse_path, set_path
 from ..scene.schema import Scene
+from ..scene.section import TAPER_LAYOUT
 
 # Sections and keys that set up the computation, not the rod or what holds it.
 SETTINGS = ("name", "solver", "initial_guess", "reference", "hamiltonian", "render", "sweep")
-WHOLE_NUMBERS = ("discretisation.elements", "discretisation.coarse_to_fine")
+# and settings inside the other sections: the mesh, the tolerance a taper's stiffness table is built to
+SETTING_PATHS = ("discretisation.elements", "discretisation.coarse_to_fine", "rod.section.tolerance")
 
 # The size of a key's numbers where its value is zero (a step must have a scale): by name.
 _UNITS = {"force": "force", "position": "length", "length": "length", "s": "length", "stiffness": "stiffness",
@@ -93,7 +95,7 @@ def scalar(scene: Scene, path: str, *, key: str) -> Scalar:
         parts = parse_path(path)
     except SceneError:
         raise SceneError(key, f"{path!r} is not a key path (expected e.g. ends.end.force[0])") from None
-    if parts[0] in SETTINGS or path in WHOLE_NUMBERS:
+    if parts[0] in SETTINGS or path in SETTING_PATHS:
         raise SceneError(key, f"{path!r} is a setting of the computation, not a number the equilibrium depends on")
     try:
         node = read(scene, path)
@@ -156,27 +158,32 @@ def base_scene(scene: Scene) -> Scene:
 _LENGTH = "rod.length"
 
 
-def scene_with(scene: Scene, values: dict[str, float]) -> Scene:
+def scene_with(scene: Scene, values: dict[str, float], *, hold_table: bool = False) -> Scene:
     """The (revalidated) scene with the scalars at the paths set to the values, in one
     validation; SceneError if the schema refuses it. ``rod.length`` stretches the material
-    tables with it (their s scale with the rod), applied before the other paths."""
+    tables and a tapered section's table with it (their s scale with the rod), applied before
+    the other paths. ``hold_table``: a stiffness table derived from a tapered section keeps
+    the points of ``scene``'s (rodopt.scene.section.derived_stiffness), so that a stencil of
+    such scenes differentiates a smooth function, not the jumps of points added or dropped
+    for the tolerance."""
     if not values:
         return scene
     raw = scene.raw
     if _LENGTH in values:
         ratio = float(values[_LENGTH]) / scene.rod.length
-        for key in ("stiffness", "intrinsic_strains"):
+        for key in ("stiffness", "intrinsic_strains", "section"):
             table = raw["rod"].get(key)
             if isinstance(table, dict) and isinstance(table.get("s"), list):
                 table["s"] = [x * ratio if isinstance(x, (int, float)) and not isinstance(x, bool) else x for x in table["s"]]
     for path, value in values.items():
         set_path(raw, path, float(value))
-    return build_scene(raw)
+    layout = scene.rod.taper_layout if hold_table else None
+    return build_scene(raw, context=None if layout is None else {TAPER_LAYOUT: layout})
 
 
-def scene_at(scene: Scene, path: str, value: float) -> Scene:
+def scene_at(scene: Scene, path: str, value: float, *, hold_table: bool = False) -> Scene:
     """The scene with one scalar changed (see scene_with)."""
-    return scene_with(scene, {path: value})
+    return scene_with(scene, {path: value}, hold_table=hold_table)
 
 
 def split_paths(text: str) -> list[str]:

@@ -158,7 +158,7 @@ class Linearisation:
         def at(t: float):
             if t == 0:
                 return self.scene, base, []
-            scene_t = scene_at(self.scene, path, value + t)
+            scene_t = scene_at(self.scene, path, value + t, hold_table=True)
             sup_t, broken = held_supports(supports_of(scene_t), base.sup)
             setup_t = discrete_problem(scene_t, self.q_ref, sup=sup_t)
             if setup_t.layout != base.layout:
