@@ -114,16 +114,22 @@ def test_config_steel_strip():
     assert scene.rod.stiffness.constant[2] == pytest.approx(G * a * b**3 * (16 / 3 - 3.36 * b / a), rel=1e-4)
     s = rodopt.solve(scene.replace("hamiltonian.enabled", False)).summary
     ref = _strip_elastica(P, EI, L)
-    tol = 2 / scene.discretisation.elements**2  # relative: the mesh's O(h^2)
+    # relative, the mesh's O(h^2); measured: -0.24/N^2 (y), -0.61/N^2 (z), 0.0067/N^2 (tip
+    # angle), 0.0019/N^2 (root moment), asserted with some room
+    N = scene.discretisation.elements
+    tol, tol_moment = 1 / N**2, 0.02 / N**2
     d = s["tip_displacement"]["value"]
     assert d[0] == 0.0
     assert d[1] == pytest.approx(ref["y"], rel=tol)
     assert d[2] == pytest.approx(ref["z"] - L, rel=tol)
-    assert s["tip_rotation"]["angle"] == pytest.approx(ref["theta"], rel=tol)
-    assert s["max_bending_moment"]["value"] == pytest.approx(ref["root_moment"], rel=tol)
-    assert s["stresses"]["max_bending_stress"]["value"] == pytest.approx(ref["root_moment"] * (t / 2) / (w * t**3 / 12), rel=tol)
+    assert s["tip_rotation"]["angle"] == pytest.approx(ref["theta"], rel=tol_moment)
+    assert s["max_bending_moment"]["value"] == pytest.approx(ref["root_moment"], rel=tol_moment)
+    assert s["stresses"]["max_bending_stress"]["value"] == pytest.approx(ref["root_moment"] * (t / 2) / (w * t**3 / 12),
+                                                                        rel=tol_moment)
     assert s["stresses"]["max_bending_stress"]["s"] == 0.0
     assert s["reactions"]["start"]["force"] == pytest.approx([0, -P, 0], abs=1e-15)
+    # the clamp's couple balances the load's moment about it: -(r(L) - r(0)) x F = [P z(L), 0, 0]
+    assert s["reactions"]["start"]["moment"] == pytest.approx([P * (L + d[2]), 0, 0], rel=1e-10, abs=1e-18)
     # small-deflection theory: 21.6 mm, 0.108 rad, 36 MPa, each high by O(alpha^2)
     alpha = P * L**2 / EI
     for value, beam in ((d[1], P * L**3 / (3 * EI)), (s["tip_rotation"]["angle"], P * L**2 / (2 * EI)),

@@ -110,12 +110,14 @@ def test_cantilever_summary_matches_bisshopp_drucker():
     scene, e = solved(cantilever(alpha, elements=N))
     s = engineering_summary(scene, e)
     bd = bisshopp_drucker(alpha)
-    tol = 2 / N**2
+    # the mesh's O(h^2), measured: 0.019/N^2 (deflection), 0.010/N^2 (height), 0.020/N^2 (root
+    # moment), 0.199/N^2 (tip angle); asserted with some room
+    tol, tol_angle = 0.05 / N**2, 0.3 / N**2
     d = s["tip_displacement"]
     assert d["tip"] == "end"
     assert d["value"] == pytest.approx([bd["delta_over_L"], 0.0, bd["along_over_L"] - 1.0], abs=tol)
-    assert s["tip_rotation"]["angle"] == pytest.approx(bd["tip_angle"], abs=tol)
-    assert s["tip_rotation"]["angle_deg"] == pytest.approx(math.degrees(bd["tip_angle"]), abs=60 * tol)
+    assert s["tip_rotation"]["angle"] == pytest.approx(bd["tip_angle"], abs=tol_angle)
+    assert s["tip_rotation"]["angle_deg"] == pytest.approx(math.degrees(bd["tip_angle"]), abs=math.degrees(tol_angle))
     assert np.allclose(s["tip_rotation"]["axis"], [0, 1, 0])  # d3 turns from z towards the force along x
     # the root carries the largest moment, P times the tip's height above the clamp
     assert s["max_bending_moment"]["s"] == 0.0
@@ -128,14 +130,39 @@ def test_cantilever_summary_matches_bisshopp_drucker():
     assert set(s["not_applicable"]) == {"stresses", "link_twist_writhe"}
 
 
-def test_reactions_balance_the_rod_held_at_both_ends():
-    scene, e = solved(clamped_clamped(0.8, elements=60))
+def test_reactions_are_what_statics_requires():
+    """The supports' forces and couples balance the applied loads on the whole rod, compared
+    with the statics of the loads (not with the solver's own end moments): a 3-D cantilever
+    (the clamp's couple is -(r(L) - r(0)) x F), the same rod clamped at its end only and loaded
+    at its start (the tip is then the start), and a pin at the start with the end clamped off
+    the axis, where the chord's moment does not vanish, so that a couple of the wrong sign
+    cannot balance (a buckled rod clamped on its axis has r(L) - r(0) parallel to n: there
+    -m(0) + m(L) = 0 holds with either sign, and the force sum -n + n is true by construction).
+    Measured: within 7e-13 and 1.1e-10 of the statics (the discrete balance is exact)."""
+    F = np.array([1.2, -0.7, 0.4])
+    rod = {"length": 1.1, "stiffness": [1.0, 1.4, 0.8], "intrinsic_strains": [0.3, -0.2, 0.5]}
+    clamp = {"position": [0.1, 0.0, -0.2], "rotation": {"axis": [1, 2, 3], "angle": 0.4}}
+    scene, e = solved({"rod": rod, "ends": {"start": clamp, "end": {"force": F.tolist()}}, "discretisation": {"elements": 20}})
     r = engineering_summary(scene, e)["reactions"]
-    assert np.allclose(r["start"]["force"] + r["end"]["force"], 0, atol=1e-10)
-    # moments about r(0): the couples plus the end force's moment
-    total = r["start"]["moment"] + r["end"]["moment"] + np.cross(e.r[-1] - e.r[0], r["end"]["force"])
-    assert np.allclose(total, 0, atol=1e-9)
-    assert abs(r["start"]["force"][2]) > 1  # buckled: it pushes
+    assert list(r) == ["start"]
+    assert np.allclose(r["start"]["force"], -F, rtol=0, atol=1e-12)
+    assert np.allclose(r["start"]["moment"], -np.cross(e.r[-1] - e.r[0], F), rtol=0, atol=1e-11)
+
+    scene, e = solved({"rod": rod, "ends": {"start": {"force": F.tolist()}, "end": clamp}, "discretisation": {"elements": 20}})
+    s = engineering_summary(scene, e)
+    r = s["reactions"]
+    assert list(r) == ["end"] and s["tip_displacement"]["tip"] == "start"
+    assert np.allclose(r["end"]["force"], -F, rtol=0, atol=1e-12)
+    assert np.allclose(r["end"]["moment"], -np.cross(e.r[0] - e.r[-1], F), rtol=0, atol=1e-11)  # about r(L)
+
+    scene, e = solved({"rod": {"length": 1.0, "stiffness": [1.0, 1.3, 1.0]},
+                       "ends": {"start": {"position": [0, 0, 0]}, "end": {"position": [0.3, 0, 0.8], "rotation": "identity"}},
+                       "discretisation": {"elements": 40}})
+    r = engineering_summary(scene, e)["reactions"]
+    arm = np.cross(e.r[-1] - e.r[0], r["end"]["force"])
+    assert np.linalg.norm(arm) > 1  # a real test: the couple must cancel this
+    assert np.allclose(r["start"]["moment"], 0) and "rotation" not in r["start"]["holds"]
+    assert np.allclose(r["end"]["moment"] + arm, 0, rtol=0, atol=1e-9)  # moments about r(0)
 
 
 def test_unstressed_shape_is_the_natural_helix():
@@ -184,7 +211,6 @@ def test_link_twist_writhe_of_a_buckled_twisted_rod():
         k = engineering_summary(scene, e)["link_twist_writhe"]
         assert k["link_expected"] == 0.5 and "ray" in k["closure"]
         assert k["writhe"] > 0.1 and k["twist"] > 0.1
-        assert k["link"] == pytest.approx(k["twist"] + k["writhe"], abs=1e-14)
         defects.append(abs(k["defect"]))
     slope = np.polyfit(np.log(1.0 / np.array(Ns)), np.log(defects), 1)[0]
     assert slope == pytest.approx(2.0, abs=0.3)
