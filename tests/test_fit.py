@@ -72,26 +72,45 @@ def test_noisy_data_are_covered_by_three_standard_errors():
     """100 seeded trials of Gaussian noise (sigma = 1e-3 L on each coordinate) on 10 points:
     each fit's numbers lie within three of its standard errors of the truth in at least 95 %
     of the trials (the theory: 99.7 % for each), and within one in about 68 % (between 55 %
-    and 80 % of the 200 estimates): standard errors three times too large or too small would
-    fail one or the other. The fit starts at the truth (warm), as a statistician's would."""
+    and 80 % of the 200 estimates). The standard errors are also held to linear least-squares
+    theory computed here, sigma sqrt(diag (J^T J)^-1) with J from central differences of full
+    solves (not the fit's Jacobian): their mean over the trials is that times E[s]/sigma =
+    c4(28) = 0.991 to within 5 % (its sampling error is 1.3 %), and the spread of the 100
+    fitted values is that within 25 % (sampling error 7 %). Standard errors 20 % too large
+    passed the coverage counts alone. The fit starts at the truth (warm), as a statistician's would."""
     raw = cantilever(N=10)
     scene = rodopt.load_scene(raw)
     eq = shape_of(raw)
     exact = np.column_stack([eq.s, eq.r])[1:]
     truth = {"rod.stiffness[0]": 1.0, "rod.stiffness[1]": 1.5}
+    sigma = 1e-3
+    columns = []
+    for p, v in truth.items():
+        h = 1e-4 * v
+        r = [shape_of(scene.replace(p, v + k * h).raw).r[1:] for k in (-1, 1)]
+        columns.append(((r[1] - r[0]) / (2 * h)).ravel())
+    J = np.column_stack(columns)
+    theory = sigma * np.sqrt(np.diag(np.linalg.inv(J.T @ J)))
     rng = np.random.default_rng(20240614)
     within3 = within1 = 0
     trials = 100
+    estimates, errors = [], []
     for _ in range(trials):
         pts = exact.copy()
-        pts[:, 1:] += 1e-3 * rng.normal(size=pts[:, 1:].shape)
+        pts[:, 1:] += sigma * rng.normal(size=pts[:, 1:].shape)
         fit = rodopt.fit(scene, pts, free=list(truth), check=False)
         assert fit.status == "converged", fit.message
         z = [abs(fit.parameters[p] - v) / fit.standard_errors[p] for p, v in truth.items()]
         within3 += all(x <= 3 for x in z)
         within1 += sum(x <= 1 for x in z)
+        estimates.append([fit.parameters[p] for p in truth])
+        errors.append([fit.standard_errors[p] for p in truth])
+    assert fit.stats["degrees_of_freedom"] == 3 * len(exact) - len(truth)
     assert within3 >= 95, within3
     assert 0.55 <= within1 / (2 * trials) <= 0.80, within1
+    c4 = 1 - 1 / (4 * 28) - 7 / (32 * 28**2)
+    assert np.all(np.abs(np.mean(errors, axis=0) / (c4 * theory) - 1) < 0.05), (np.mean(errors, axis=0), theory)
+    assert np.all(np.abs(np.std(estimates, axis=0, ddof=1) / theory - 1) < 0.25), (np.std(estimates, axis=0), theory)
 
 
 def test_an_unidentifiable_pair_is_reported_as_such(tmp_path, capsys):
