@@ -95,6 +95,11 @@ def test_round_and_elliptical_sections_exact():
     assert e.J == pytest.approx(np.pi * a**3 * b**3 / (a**2 + b**2), rel=1e-15)
     assert e.torsion_modulus == pytest.approx(np.pi * a * b**2 / 2, rel=1e-15)  # tau = 2T/(pi a b^2)
     assert sections.ellipse(w, w).J == pytest.approx(sections.circle(w).J, rel=1e-15)
+    # turned a quarter turn (thickness > width): the same J and largest shear, I1 and I2 swapped
+    for make in (sections.ellipse, sections.rectangle):
+        a_, b_ = make(w, t), make(t, w)
+        assert (b_.J, b_.torsion_modulus, b_.I1, b_.I2, b_.c1) == pytest.approx(
+            (a_.J, a_.torsion_modulus, a_.I2, a_.I1, a_.c2), rel=1e-14)
 
 
 def test_second_moments_by_quadrature_over_the_section():

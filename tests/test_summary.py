@@ -248,6 +248,27 @@ def test_torsional_shear_stress_of_a_twisted_wire():
     assert st["max_axial_stress"]["value"] == pytest.approx(1.0 / (np.pi * D**2 / 4), rel=1e-9)
 
 
+def test_normal_stress_of_a_strip_under_an_oblique_tip_load():
+    """A steel strip clamped at its root, its tip pulled along its length and through its
+    thickness: at the root the fibre stress is N/A + |M| c/I1 with N = F.d3(0) the tension and
+    M = |(r(L) - r(0)) x F| the load's moment about the clamp (statics, not the solver's m),
+    the bending and axial parts there as well."""
+    w, t, L, F = 0.02, 0.0005, 0.3, np.array([0.0, 0.05, 40.0])
+    m = {"rod": {"length": L, "section": {"shape": "rectangle", "width": w, "thickness": t},
+                 "material": {"youngs_modulus": 2.0e11, "shear_modulus": 8.0e10}},
+         "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {"force": F.tolist()}},
+         "discretisation": {"elements": 40}}
+    scene, e = solved(m)
+    st = engineering_summary(scene, e)["stresses"]
+    A, I1 = w * t, w * t**3 / 12
+    M = np.linalg.norm(np.cross(e.r[-1] - e.r[0], F))
+    assert M < 0.2 * F[1] * L  # the tension straightens it: the moment is far from P L
+    bending, axial = M * (t / 2) / I1, F[2] / A
+    assert axial > 0.05 * bending  # both parts count
+    assert st["max_normal_stress"] == pytest.approx({"value": bending + axial, "s": 0.0}, rel=1e-9)
+    assert st["max_bending_stress"] == pytest.approx({"value": bending, "s": 0.0}, rel=1e-9)
+
+
 def test_no_clamp_means_no_tip_displacement():
     m = {"name": "pp", "rod": {"length": 1.0, "stiffness": [1, 1, 1]},
          "ends": {"start": {"position": [0, 0, 0]}, "end": {"position": [0, 0, 0.9]}}, "discretisation": {"elements": 40}}
