@@ -169,7 +169,10 @@ def test_small_load_cantilever_tip_derivative_is_L3_over_3K():
             assert np.max(np.abs(h["end_position"][1:])) < 1e-10
     slope = np.polyfit(np.log(1 / np.array(Ns)), np.log(errors), 1)[0]
     assert 1.8 < slope < 2.3, (errors, slope)
-    assert errors[-1] < 2e-3
+    # and exactly as the discretisation says: the element curvatures are M/K at the midpoints,
+    # so the node angles theta_k are exact, and the tip deflection sums h (theta_k + theta_k+1)/2,
+    # the trapezoid rule on theta(s) = P (L s - s^2/2)/K, low by (h^2/12) P L/K: 1/(4 N^2) relative
+    assert np.allclose(errors, 1 / (4 * np.array(Ns) ** 2), rtol=1e-6, atol=0), errors
 
 
 def _closed_form_derivative(f, x, h):
@@ -239,7 +242,8 @@ def test_buckled_elastica_dP_dD():
             assert abs(h["force"][2] + dP) < 1e-7 * abs(dP)
             hm = res.sections["hamiltonian"].equilibrium.start_moment
             assert abs(hm @ h["start_moment"] / np.linalg.norm(hm) - dM) < 1e-7 * abs(dM)
-            assert abs(m @ e["start_moment"] / np.linalg.norm(m) - dM) < 0.1 * abs(dM)
+            # the variational route's O(h^2): 3.7/N^2 relative measured (0.36 % at N = 32)
+            assert abs(m @ e["start_moment"] / np.linalg.norm(m) - dM) < 1e-2 * abs(dM)
     slope = np.polyfit(np.log(1 / np.array(Ns)), np.log(errors), 1)[0]
     assert 1.8 < slope < 2.3, (errors, slope)
 
