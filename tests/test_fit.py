@@ -54,6 +54,34 @@ def test_exact_synthetic_data_recover_the_numbers():
     assert abs(fit.parameters["ends.end.force[1]"] - 1.0) < 1e-6
 
 
+def _polyline_distance(points, r):
+    """The distance of each point from the polyline through r (written here, for the test)."""
+    a, e = r[:-1], np.diff(r, axis=0)
+    t = np.clip(np.einsum("mkj,kj->mk", points[:, None] - a, e) / np.sum(e * e, 1), 0, 1)
+    return np.min(np.linalg.norm(points[:, None] - (a + t[..., None] * e), axis=2), axis=1)
+
+
+def test_the_length_from_closest_points_including_the_tip():
+    """Photographed points (no s), the last the tip, of a rod 0.85 long and stiffer than the
+    scene's (0.75 long), fitted by the length alone (a misfit remains): the tip's closest point is the
+    rod's end, which moves with the length. It was frozen at its old s, where the shorter
+    rod's end element was continued past its end, so the Jacobian missed the end's move and
+    the fit stopped short ("no step reduces the residuals" on the filament). The fitted length
+    must minimise the sum of squared distances, computed here from solves on either side."""
+    raw = cantilever()
+    truth = rodopt.load_scene(raw).replace("rod.length", 0.85).replace("rod.stiffness[1]", 2.2)
+    X = shape_of(truth.raw).r[2::2]
+    scene = rodopt.load_scene(raw).replace("rod.length", 0.75)  # short of the tip: its closest point is the end
+    fit = rodopt.fit(scene, X, free=["rod.length"], check=False)
+    assert fit.status == "converged", fit.message
+    L, h = fit.parameters["rod.length"], 1e-3
+    cost = [float(np.sum(_polyline_distance(X, shape_of(scene.replace("rod.length", L + k * h).raw).r) ** 2))
+            for k in (-1, 0, 1)]
+    assert cost[1] == pytest.approx(fit.cost, rel=1e-9)
+    slope, curvature = (cost[2] - cost[0]) / (2 * h), (cost[2] - 2 * cost[1] + cost[0]) / h**2
+    assert curvature > 0 and abs(slope / curvature) < 1e-5  # the minimum, to 1e-5 in the length
+
+
 def test_end_quantities_alone_determine_numbers():
     """No points at all: the measured tip frame (a quaternion, of either sign) and the clamp
     moment, in a YAML mapping with weights, give back two stiffnesses exactly."""

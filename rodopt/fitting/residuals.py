@@ -3,9 +3,10 @@
 Points at a measured s are compared with r(s), the centre line interpolated linearly between
 the nodes (second order, like the discretisation; past an end, the end element continued).
 A point without s is compared with the closest point of the centre line: at a point of the
-Gauss-Newton iteration the closest arc lengths s* and the normal projector P = I - t t^T of
-their elements are frozen, and the residual P (r(s*) - X) has the derivative -P dr(s*)/dp
-(the change of s* is second order: the envelope theorem). The objective is the true squared
+Gauss-Newton iteration the closest points (their elements and the fraction along them) and
+the normal projector P = I - t t^T of their elements are frozen, and the residual P (r* - X)
+has the derivative P dr*/dp (the change of the closest point along the rod is second order:
+the envelope theorem; a point whose closest is the rod's end keeps the end, P = I). The objective is the true squared
 distance, recomputed at every trial point.
 """
 
@@ -37,6 +38,15 @@ class Closest:
     s: np.ndarray  # (m,)
     projectors: np.ndarray  # (m, 3, 3)
     distance: np.ndarray  # (m,)
+    element: np.ndarray  # (m,) the element of each closest point ...
+    fraction: np.ndarray  # (m,) ... and where along it (0 to 1)
+
+    def points(self, r_nodes: np.ndarray) -> np.ndarray:
+        """The closest points carried by their elements to another shape r_nodes: a point at
+        the rod's end stays at its end when a change moves the nodes' s (rod.length), where
+        r at the frozen s would continue the end element past it."""
+        k, t = self.element, self.fraction[:, None]
+        return (1 - t) * r_nodes[k] + t * r_nodes[k + 1]
 
 
 def closest(s_nodes: np.ndarray, r_nodes: np.ndarray, X: np.ndarray) -> Closest:
@@ -55,7 +65,7 @@ def closest(s_nodes: np.ndarray, r_nodes: np.ndarray, X: np.ndarray) -> Closest:
     inside = (tk > 0) & (tk < 1)  # at a node (or past an end) the whole offset counts
     P[inside] -= np.einsum("mi,mj->mij", unit[inside], unit[inside])
     s = s_nodes[k] + tk * (s_nodes[k + 1] - s_nodes[k])
-    return Closest(s=s, projectors=P, distance=d[rows, k])
+    return Closest(s=s, projectors=P, distance=d[rows, k], element=k, fraction=tk)
 
 
 def frame_residual(q_model: np.ndarray, q_measured: np.ndarray) -> np.ndarray:
@@ -118,7 +128,7 @@ class Residuals:
             parts.append((self._sw[has, None] * (along(eq.s, eq.r, d.s[has]) - d.points[has])).ravel())
         if frozen is not None:
             X = d.points[~has]
-            e = np.einsum("mij,mj->mi", frozen.projectors, along(eq.s, eq.r, frozen.s) - X)
+            e = np.einsum("mij,mj->mi", frozen.projectors, frozen.points(eq.r) - X)
             parts.append((self._sw[~has, None] * e).ravel())
         values = {"position": eq.end_position, "force": eq.force, "start_moment": eq.start_moment,
                   "end_moment": eq.end_moment}
