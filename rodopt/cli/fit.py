@@ -101,7 +101,7 @@ def handle(args) -> int:
     out = choose_output(args.out if args.out is not None else None, f"{scene.name}-fit", overwrite=args.overwrite)
     t0 = time.perf_counter()
     result = fit(scene, args.data, args.free, bounds=bounds, smooth=args.smooth, max_iterations=args.max_iterations,
-                 check=not args.no_check, keys=("--free", "--bounds", "--data"))
+                 check=not args.no_check, keys=("--free", "--bounds", "--data", "--smooth"))
     with staged(out) as stage:
         record = {**result.to_dict(), "scene": scene.name}
         write_json(stage / FIT_JSON, record)

@@ -252,7 +252,7 @@ class _Fit:
 
 
 def fit(scene, data, free, *, bounds=None, smooth: float = 0.0, max_iterations: int = 50, check: bool = True,
-        keys: tuple[str, str, str] = ("free", "bounds", "data")) -> FitResult:
+        keys: tuple[str, ...] = ("free", "bounds", "data", "smooth")) -> FitResult:
     """Fit the free numbers of a scene (key paths; a table path frees its values at every
     breakpoint, ``[*]`` ranges over an index) to measured data (rodopt.fitting.data).
 
@@ -265,7 +265,7 @@ def fit(scene, data, free, *, bounds=None, smooth: float = 0.0, max_iterations: 
         from ..scene.loader import load_scene
 
         scene = load_scene(scene)
-    kf, kb, kd = keys
+    kf, kb, kd, ks = keys
     base = base_scene(scene)
     paths = free_paths(base, free, key=kf)
     limits = parse_bounds(base, bounds, paths, key=kb)
@@ -273,10 +273,10 @@ def fit(scene, data, free, *, bounds=None, smooth: float = 0.0, max_iterations: 
     data.check(base.rod.length, len(paths), key=kd)
     smooth = float(smooth)
     if not (math.isfinite(smooth) and smooth >= 0):
-        raise SceneError("smooth", f"expected a weight >= 0, got {smooth}")
+        raise SceneError(ks, f"expected a weight >= 0, got {smooth}")
     tables = tables_of(base, paths)
     if smooth > 0 and not tables:
-        raise SceneError("smooth", "smoothness applies to freed table values (e.g. --free rod.intrinsic_strains), "
+        raise SceneError(ks, "smoothness applies to freed table values (e.g. --free rod.intrinsic_strains), "
                                    "and none is free")
     scalars = [scalar(base, p, key=kf) for p in paths]
     theta0 = np.array([s.value for s in scalars])
