@@ -377,3 +377,39 @@ def test_the_routes_comparison_can_disagree():
     wrong = dict(e.derivatives, end_position=e.derivatives["end_position"] * 1.2)
     verdict = compare(wrong, e.hamiltonian, units, scale, threshold)
     assert verdict["verdict"] == "disagree" and verdict["relative_difference"]["end_position"] > threshold
+
+
+def test_the_routes_compare_up_to_the_gauge_of_a_family_of_equilibria():
+    """An isotropic rod clamped at both ends on one axis, twisted by 1 + 2 pi and buckled
+    (configs/hard/04): its equilibria form a family turned about the axis with the frames
+    spun back, and each route holds its own member. d/dK3 of the force and the moments then
+    differed by 0.147 times the generator (a x n, a x m): 8 % at every mesh, a false
+    'disagree'. The invariants agree (|n|, the energy); with the generator's multiple taken
+    out the rest is the discretisation's, falling like h^2, and a derivative off by 20 % (not
+    along the generator) still disagrees."""
+    from rodopt.sensitivity import compare
+    from rodopt.sensitivity.outputs import output_units
+
+    rest = []
+    for N in (40, 80):
+        raw = {"rod": {"length": 1.0, "stiffness": [1.0, 1.0, 1.0]},
+               "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
+                        "end": {"position": [0, 0, 0.9], "rotation": {"axis": [0, 0, 1], "angle": 1 + 2 * np.pi}}},
+               "discretisation": {"elements": N}, "solver": {"stability": False}}
+        res = rodopt.solve(rodopt.load_scene(raw))
+        e = res.sensitivities(["rod.stiffness[2]"])["rod.stiffness[2]"]
+        c = e.comparison
+        assert c["verdict"] == "agree", c
+        assert abs(c["gauge"]["coefficients"][0]) > 0.1 and c["gauge"]["largest_difference_explained"] > 0.05
+        n = res.equilibrium.force
+        dn_var, dn_ham = n @ e["force"] / np.linalg.norm(n), n @ e.hamiltonian["force"] / np.linalg.norm(n)
+        assert abs(dn_var - dn_ham) < c["threshold"] * abs(dn_ham)  # d|n| needs no gauge
+        rest.append(c["max_relative_difference"])
+    assert rest[0] / rest[1] == pytest.approx(4, rel=0.1)
+    units = output_units(res.scene)
+    from rodopt.scene.supports import supports_of
+    from rodopt.sensitivity.symmetry import generators
+
+    gens = generators(supports_of(res.scene), res.equilibrium)
+    wrong = dict(e.derivatives, force=e.derivatives["force"] * 1.2)
+    assert compare(wrong, e.hamiltonian, units, 1.0, c["threshold"], gens)["verdict"] == "disagree"

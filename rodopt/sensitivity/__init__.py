@@ -22,8 +22,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..scene.errors import SceneError
+from ..scene.supports import supports_of
 from .outputs import ALONG, END, OUTPUTS, output_units, outputs_of
 from .scalars import base_scene, expand, scalar, split_paths
+from .symmetry import gauge_part, generators
 from .variational import Linearisation, Unavailable
 
 METHOD = ("implicit function theorem on the KKT system of the converged solve (one factorisation, one "
@@ -126,23 +128,36 @@ class Sensitivities:
         return out
 
 
-def compare(variational: dict, hamiltonian: dict, units: dict, scale: float, factor: float) -> dict:
+def compare(variational: dict, hamiltonian: dict, units: dict, scale: float, factor: float,
+            generators: list | tuple = ()) -> dict:
     """The two routes' derivatives side by side: per output the largest difference, and that
     relative to max(|Hamiltonian derivative|, the output's natural size per unit of the
     scalar's size), as the cross-check measures the force against max(|n|, K0/L^2): a
-    derivative that vanishes (m(L) at a free end) is compared with its natural scale."""
-    diff, relative = {}, {}
+    derivative that vanishes (m(L) at a free end) is compared with its natural scale.
+    ``generators`` (rodopt.sensitivity.symmetry): where the scene has a family of equilibria,
+    the multiple of each symmetry's generator that the two gauges make the derivatives differ
+    by is taken out first (``gauge``), so that only what no gauge explains is compared."""
+    sizes, raw = {}, {}
     for k in OUTPUTS:
         a, b = np.asarray(variational[k], float), np.asarray(hamiltonian[k], float)
-        d = float(np.max(np.abs(a - b))) if a.size else 0.0
-        size = float(np.max(np.abs(b))) if b.size else 0.0
-        diff[k] = d
-        relative[k] = d / max(size, units[k] / scale)
+        sizes[k] = max(float(np.max(np.abs(b))) if b.size else 0.0, units[k] / scale)
+        raw[k] = a - b
+    c, rest = gauge_part(raw, list(generators), sizes)
+    diff = {k: float(np.max(np.abs(rest[k]))) if rest[k].size else 0.0 for k in OUTPUTS}
+    relative = {k: diff[k] / sizes[k] for k in OUTPUTS}
     worst = max(relative.values())
-    return {"difference": diff, "relative_difference": relative, "max_relative_difference": worst,
-            "verdict": "agree" if worst <= factor else "disagree", "threshold": factor,
-            "note": "differences of the O(h^2)-accurate variational derivatives from the shooting's; the threshold "
-                    "is the cross-check's, agreement_factor (lambda h)^2, relative"}
+    out = {"difference": diff, "relative_difference": relative, "max_relative_difference": worst,
+           "verdict": "agree" if worst <= factor else "disagree", "threshold": factor,
+           "note": "differences of the O(h^2)-accurate variational derivatives from the shooting's; the threshold "
+                   "is the cross-check's, agreement_factor (lambda h)^2, relative"}
+    if len(c):
+        out["gauge"] = {"coefficients": c.tolist(),
+                        "largest_difference_explained": float(max(np.max(np.abs(raw[k] - rest[k])) / sizes[k]
+                                                                  for k in OUTPUTS)),
+                        "note": "the scene has a family of equilibria (a symmetry, see variational.gauges) and the "
+                                "routes hold different members: their derivatives differ by these multiples of the "
+                                "symmetry's generator, taken out before comparing (invariants are unaffected)"}
+    return out
 
 
 def _threshold(result) -> float:
@@ -179,6 +194,7 @@ def sensitivities(result, paths, *, hamiltonian: bool = True, key: str = "sensit
         except RuntimeError as e:  # CasADi could not integrate the flow
             why = f"the shooting failed: {str(e).splitlines()[0]}"
     units = output_units(lin.scene)
+    gens = generators(supports_of(lin.scene), result.variational.equilibrium)
     factor = _threshold(result)
     entries = {}
     for p in paths:
@@ -201,7 +217,7 @@ def sensitivities(result, paths, *, hamiltonian: bool = True, key: str = "sensit
             try:
                 entry.hamiltonian = shooting.derivatives(d)
                 entry.hamiltonian_status, entry.hamiltonian_message = COMPUTED, "computed"
-                entry.comparison = compare(derivs, entry.hamiltonian, units, d.scalar.scale, factor)
+                entry.comparison = compare(derivs, entry.hamiltonian, units, d.scalar.scale, factor, gens)
             except Unavailable as e:
                 entry.hamiltonian_status, entry.hamiltonian_message = UNAVAILABLE, str(e)
             except RuntimeError as e:
