@@ -225,6 +225,8 @@ def test_the_straight_twisted_rod_has_its_twist_exactly_and_no_writhe():
     scene, e = solved(m)
     s = engineering_summary(scene, e)
     assert s["twist_angle"]["angle"] == pytest.approx(6.0, abs=1e-12)  # literal turns between frames
+    # m3 is uniform (to rounding): its largest is reported at the first node, not where rounding put it (s = 0.79)
+    assert s["max_twisting_moment"]["s"] == 0.0
     assert s["link_twist_writhe"]["writhe"] == pytest.approx(0.0, abs=1e-12)
     assert s["link_twist_writhe"]["defect"] == pytest.approx(0.0, abs=1e-12)
 

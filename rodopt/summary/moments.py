@@ -12,9 +12,17 @@ from ..variational.resolution import neighbour_rotations
 from .topology import twist
 
 
+# Values within this (relative) of the largest count as equal to it: a uniform moment (a
+# straight twisted rod) differs from node to node by rounding only, and its largest is then
+# reported at the first node, not wherever the rounding put it.
+TIE = 1e-9
+
+
 def _largest(values: np.ndarray, s: np.ndarray) -> tuple[float, float, int]:
-    k = int(np.argmax(values))
-    return float(values[k]), float(s[k]), k
+    """The largest value, at the first node (smallest s) within TIE of it."""
+    top = float(np.max(values))
+    k = int(np.argmax(values >= top * (1 - TIE)))
+    return top, float(s[k]), k
 
 
 def max_bending_moment(scene: Scene, eq: Equilibrium) -> dict:
