@@ -246,6 +246,7 @@ def test_torsional_shear_stress_of_a_twisted_wire():
     st = engineering_summary(scene, e)["stresses"]
     theta = 1.0 / 40
     assert st["max_shear_stress"]["value"] == pytest.approx(G * D / 2 * 1.0 / L, rel=theta**2 / 4)
+    assert st["max_shear_stress"]["s"] == 0.0  # uniform: the first node, not where rounding put the largest
     assert st["max_bending_stress"]["value"] < 1e-6 * st["max_shear_stress"]["value"]
     assert st["max_axial_stress"]["value"] == pytest.approx(1.0 / (np.pi * D**2 / 4), rel=1e-9)
 

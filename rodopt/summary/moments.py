@@ -18,7 +18,7 @@ from .topology import twist
 TIE = 1e-9
 
 
-def _largest(values: np.ndarray, s: np.ndarray) -> tuple[float, float, int]:
+def largest(values: np.ndarray, s: np.ndarray) -> tuple[float, float, int]:
     """The largest value, at the first node (smallest s) within TIE of it."""
     top = float(np.max(values))
     k = int(np.argmax(values >= top * (1 - TIE)))
@@ -27,13 +27,13 @@ def _largest(values: np.ndarray, s: np.ndarray) -> tuple[float, float, int]:
 
 def max_bending_moment(scene: Scene, eq: Equilibrium) -> dict:
     """max over the nodes of sqrt(m1² + m2²) (body components), where, and its components."""
-    value, s, k = _largest(np.hypot(eq.m[:, 0], eq.m[:, 1]), eq.s)
+    value, s, k = largest(np.hypot(eq.m[:, 0], eq.m[:, 1]), eq.s)
     return {"value": value, "s": s, "m1": float(eq.m[k, 0]), "m2": float(eq.m[k, 1])}
 
 
 def max_twisting_moment(scene: Scene, eq: Equilibrium) -> dict:
     """max over the nodes of |m3|, where, and m3 there (signed)."""
-    value, s, k = _largest(np.abs(eq.m[:, 2]), eq.s)
+    value, s, k = largest(np.abs(eq.m[:, 2]), eq.s)
     return {"value": value, "s": s, "m3": float(eq.m[k, 2])}
 
 

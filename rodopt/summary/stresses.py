@@ -11,6 +11,7 @@ from ..geometry import quaternion as quat
 from ..scene.schema import Scene
 from .ends import force_along
 from .errors import DoesNotApply
+from .moments import largest
 
 
 def along(scene: Scene, eq: Equilibrium) -> dict[str, np.ndarray]:
@@ -38,8 +39,8 @@ def stresses(scene: Scene, eq: Equilibrium) -> dict:
              "shear": "max_shear_stress"}
     out = {}
     for key, name in names.items():
-        k = int(np.argmax(fields[key]))
-        out[name] = {"value": float(fields[key][k]), "s": float(eq.s[k])}
+        value, s, _ = largest(fields[key], eq.s)
+        out[name] = {"value": value, "s": s}
     out["basis"] = ("bending: |m1| c2/I1 and |m2| c1/I2 combined at the worst fibre; axial: |n.d3|/A; normal: "
                     "both; shear: torsion |m3|/Z_t (Saint-Venant); transverse shear from n is left out")
     return out
