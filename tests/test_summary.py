@@ -158,7 +158,11 @@ def test_reactions_are_what_statics_requires():
     scene, e = solved({"rod": {"length": 1.0, "stiffness": [1.0, 1.3, 1.0]},
                        "ends": {"start": {"position": [0, 0, 0]}, "end": {"position": [0.3, 0, 0.8], "rotation": "identity"}},
                        "discretisation": {"elements": 40}})
-    r = engineering_summary(scene, e)["reactions"]
+    s = engineering_summary(scene, e)
+    r = s["reactions"]
+    # the tip (the start) is pinned: its displacement is what the pin imposes, and the summary says so
+    assert s["tip_displacement"]["tip"] == "start" and "position xyz is held" in s["tip_displacement"]["reference"]
+    assert s["tip_displacement"]["value"] == pytest.approx([-0.3, 0, 0.2], abs=1e-12)  # r(0) - (r(L) - L e_z)
     arm = np.cross(e.r[-1] - e.r[0], r["end"]["force"])
     assert np.linalg.norm(arm) > 1  # a real test: the couple must cancel this
     assert np.allclose(r["start"]["moment"], 0) and "rotation" not in r["start"]["holds"]

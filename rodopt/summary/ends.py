@@ -58,16 +58,25 @@ def unstressed_tip(scene: Scene, r0: np.ndarray, q0: np.ndarray, *, backwards: b
     return y[:3], y[3:] / np.linalg.norm(y[3:])
 
 
+def _imposed(tip) -> str:
+    """Where the tip's support holds it, the values are what the support imposes: say so."""
+    if tip.clamped:
+        return " (the tip is clamped too: the values are what its clamp imposes)"
+    held = "".join(a for a, h in zip(AXES, tip.held) if h)
+    return f" (the tip's position {held} is held: those components are what its support imposes)" if held else ""
+
+
 def _placed(scene: Scene, eq: Equilibrium) -> tuple[str, int, np.ndarray, np.ndarray, str]:
     """(tip name, tip node, reference tip position, reference tip frame, wording)."""
     start, end = scene.ends.start, scene.ends.end
     if start.clamped:
         r, q = unstressed_tip(scene, eq.r[0], np.asarray(start.rotation.quaternion))
-        held = " (the end clamp holds the tip: the values are what it imposes)" if end.clamped else ""
-        return "end", -1, r, q, f"the unstressed shape clamped at s = 0 (position r(0), frame of ends.start.rotation){held}"
+        return "end", -1, r, q, ("the unstressed shape clamped at s = 0 (position r(0), frame of ends.start.rotation)"
+                                 + _imposed(end))
     if end.clamped:
         r, q = unstressed_tip(scene, eq.r[-1], np.asarray(end.rotation.quaternion), backwards=True)
-        return "start", 0, r, q, "the unstressed shape clamped at s = L (position r(L), frame of ends.end.rotation)"
+        return "start", 0, r, q, ("the unstressed shape clamped at s = L (position r(L), frame of ends.end.rotation)"
+                                  + _imposed(start))
     raise DoesNotApply("no end is clamped, so the unstressed shape has no place and direction to start from")
 
 
