@@ -13,6 +13,7 @@ FIT_JSON, FITTED_YAML, SOLUTION, INITIAL = "fit.json", "fitted.yaml", "solution.
 
 
 def register(sub) -> None:
+    """Add ``rodopt fit`` and its options to the command line."""
     p = sub.add_parser("fit", help="fit numbers of a scene (stiffnesses, loads, intrinsic strains, ...) to measured "
                                    "points and end quantities")
     p.add_argument("scene", help="scene YAML file (its numbers are the start of the fit)")
@@ -36,6 +37,7 @@ def register(sub) -> None:
 
 
 def parse_bounds(items: list[str]) -> dict:
+    """{path: (low, high)} from ``--bounds PATH=LO:HI`` options (an empty side is None)."""
     from . import UsageError
 
     out = {}
@@ -75,6 +77,7 @@ def fitted_yaml(fit, scene_source: str, data_source: str) -> str:
 
 
 def summary(fit, out) -> list[str]:
+    """The lines ``rodopt fit`` prints: status, every number with its standard error, the residual."""
     lines = [f"{fit.status.upper()}: {fit.message}" if fit.status != "converged" else f"fit converged: {fit.message}"]
     for p, v in fit.parameters.items():
         se = fit.standard_errors.get(p)
@@ -88,6 +91,7 @@ def summary(fit, out) -> list[str]:
 
 
 def handle(args) -> int:
+    """Run ``rodopt fit``: validate, fit, write the fit directory; the exit status (0, 2, 3 or 6)."""
     from ..fitting import CONVERGED, UNIDENTIFIABLE, fit
     from ..io.rundir import choose_output, staged, write_arrays, write_json
     from ..report.fit_report import write_fit_report

@@ -55,6 +55,7 @@ class FitData:
 
     @property
     def with_s(self) -> np.ndarray:
+        """Which points were measured at a known arc length."""
         return np.isfinite(self.s)
 
     @property
@@ -64,6 +65,7 @@ class FitData:
         return int(3 * np.count_nonzero(self.with_s) + 2 * np.count_nonzero(~self.with_s) + 3 * len(self.end))
 
     def summary(self) -> dict:
+        """fit.json's ``data``: the source, how many points (with s), the end quantities and weights."""
         return {"source": self.source, "points": int(len(self.points)),
                 "points_with_s": int(np.count_nonzero(self.with_s)), "end": sorted(self.end),
                 "weights": {"points": "per point" if len(set(self.point_weights.tolist())) > 1 else
@@ -128,6 +130,7 @@ def _rows_to_points(rows: list[list], names: list[str] | None, source: str):
 
 
 def read_csv(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points, their s (NaN where not given) and weights from a CSV file (see the module)."""
     source = str(path)
     try:
         text = path.read_text()

@@ -76,9 +76,11 @@ class FitResult:
 
     @property
     def converged(self) -> bool:
+        """True when the fit converged to identifiable numbers."""
         return self.status == CONVERGED
 
     def to_dict(self) -> dict:
+        """fit.json (see the README's table of its keys)."""
         from ..result import jsonable
 
         out = {
@@ -145,6 +147,7 @@ def parse_bounds(scene: Scene, bounds, paths: list[str], *, key: str = "--bounds
 
 
 def free_paths(scene: Scene, free, *, key: str = "--free") -> list[str]:
+    """The scalar paths the ``--free`` options name (tables and ``[*]`` expanded), each once."""
     if isinstance(free, str):
         free = [free]
     paths: list[str] = []

@@ -34,15 +34,18 @@ class State:
 
 
 class Model:
+    """The equilibrium of ``scene`` as a function of the numbers at ``paths`` (see the module)."""
     def __init__(self, scene: Scene, paths: list[str]):
         self.scene = scene
         self.paths = list(paths)
         self.tol = solver_tol(scene)
 
     def scene_at(self, theta: np.ndarray) -> Scene:
+        """The scene with the free numbers set to theta (revalidated; SceneError where invalid)."""
         return scene_with(self.scene, dict(zip(self.paths, map(float, theta))))
 
     def linearise(self, state: State) -> tuple[Linearisation, list[Direction]]:
+        """The KKT linearisation at an iterate and the direction of each free number (second-order stencil)."""
         lin = Linearisation(state.scene, state.result, check=False)
         return lin, [lin.direction(p, key="--free", order=2) for p in self.paths]
 

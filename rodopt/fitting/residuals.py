@@ -117,10 +117,12 @@ class Residuals:
 
     # -- data ---------------------------------------------------------------------------
     def freeze(self, eq) -> Closest | None:
+        """The closest points of the points without s on this shape (held through one iteration), or None."""
         X = self.data.points[~self.data.with_s]
         return closest(eq.s, eq.r, X) if len(X) else None
 
     def data_rows(self, eq, frozen: Closest | None) -> np.ndarray:
+        """The weighted residuals: points (3 per point; a closest point's normal offset), then end quantities."""
         d = self.data
         parts = []
         has = d.with_s

@@ -53,6 +53,7 @@ def picture(fit: dict, fitted: dict | None, initial: dict | None) -> str:
 
 
 def build(directory, *, figures: bool = True) -> Document:
+    """The fit report's Document from a fit directory (fit.json, fit.png)."""
     d = Path(directory)
     fit = json.loads((d / "fit.json").read_text())
     doc = Document(f"rodopt fit: {fit.get('scene', d.name)}")

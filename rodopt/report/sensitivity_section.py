@@ -9,6 +9,7 @@ END = ("force", "start_moment", "end_moment", "end_position", "end_quaternion", 
 
 
 def add(doc: Document, sensitivities: dict | None) -> None:
+    """The Sensitivities section: both routes' derivatives side by side, per path."""
     if not sensitivities:
         return
     doc.heading("Sensitivities")

@@ -49,6 +49,7 @@ def _rows(summary: dict) -> list[list]:
 
 
 def add(doc: Document, result: dict) -> None:
+    """The engineering summary's table and notes, at the top of a run's report."""
     summary = result.get("summary")
     if not summary:
         return

@@ -125,6 +125,7 @@ class SectionSpec(_Frozen):
 
     @property
     def tapered(self) -> bool:
+        """True when some dimension changes along s (then the stiffness is a table)."""
         return self.s is not None and any(len(set(v)) > 1 for v in self._columns().values())
 
     def _columns(self) -> dict[str, np.ndarray]:
@@ -163,6 +164,7 @@ class MaterialSpec(_Frozen):
         return self
 
     def material(self) -> sections.Material:
+        """The rodopt.sections.Material of these moduli."""
         return sections.material(self.youngs_modulus, self.shear_modulus, self.poissons_ratio)
 
 

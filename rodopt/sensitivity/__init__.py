@@ -76,6 +76,7 @@ class PathSensitivity:
         return self.derivatives[output]
 
     def to_dict(self) -> dict:
+        """result.json's ``sensitivities.<path>``: status, value, the derivatives, the shooting route and the comparison."""
         out: dict = {"status": self.status, "message": self.message, "value": self.value}
         if self.derivatives is not None:
             out.update({k: self.derivatives[k] for k in OUTPUTS})
@@ -115,6 +116,7 @@ class Sensitivities:
         return path in self.entries
 
     def merged(self, other: "Sensitivities") -> "Sensitivities":
+        """These and another call's derivatives together (the other's paths win)."""
         return Sensitivities({**self.entries, **other.entries}, other.singular, other.message, other.lowest_eigenvalue,
                              self.seconds + other.seconds, other.method)
 

@@ -47,6 +47,7 @@ class Stencil:
 
     def apply(self, values) -> np.ndarray:
         # the weights sum to zero: differences from the first value keep a constant exactly 0
+        """sum_i w_i f(t_i) of the values at the offsets (arrays of any one shape)."""
         values = [np.asarray(v, float) for v in values]
         return sum(w * (v - values[0]) for w, v in zip(self.weights, values))
 
