@@ -314,4 +314,10 @@ def test_a_closed_twisted_ring_links_once():
     q[N // 2:] *= -1
     slipped = engineering_summary(scene, dataclasses.replace(e, q=q))
     assert "1 phase slip" in slipped["twist_angle"]["note"]
+    # and the command line and the report say it (they left the note out)
+    from rodopt.cli.engineering import engineering_lines
+    from rodopt.report.summary_section import _rows
+
+    assert any("note: 1 phase slip" in line for line in engineering_lines(slipped))
+    assert any("1 phase slip" in str(row[1]) for row in _rows(slipped))
     assert abs(slipped["link_twist_writhe"]["defect"]) == pytest.approx(2**-0.5, abs=1e-2)

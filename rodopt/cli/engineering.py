@@ -43,6 +43,8 @@ def engineering_lines(summary: dict | None) -> list[str]:
         t = summary["twist_angle"]
         lines.append(f"  twist ∫u3 ds = {_g(t['angle'])} rad = {_g(t['angle_deg'])} deg = {_g(t['turns'])} turns"
                      + (f" (elastic part {_g(t['elastic'])} rad)" if abs(t["elastic"] - t["angle"]) > 1e-12 * max(1, abs(t["angle"])) else ""))
+        if t.get("note"):
+            lines.append(f"    note: {t['note']}")
     if "max_bending_moment" in summary or "max_twisting_moment" in summary:
         parts = [f"{name} {_at(summary[key])}" for key, name in (("max_bending_moment", "max bending moment"),
                                                                  ("max_twisting_moment", "max twisting moment"))

@@ -27,7 +27,8 @@ def _rows(summary: dict) -> list[list]:
             rows.append([_LABELS[key], f"{fmt(item['angle_deg'])} deg = {fmt(item['angle'])} rad{about}"])
         elif key == "twist_angle":
             rows.append([_LABELS[key], f"{fmt(item['angle'])} rad = {fmt(item['angle_deg'])} deg = "
-                                       f"{fmt(item['turns'])} turns (elastic part {fmt(item['elastic'])} rad)"])
+                                       f"{fmt(item['turns'])} turns (elastic part {fmt(item['elastic'])} rad)"
+                                       + (f"; {item['note']}" if item.get("note") else "")])
         elif key in ("max_bending_moment", "max_twisting_moment"):
             rows.append([_LABELS[key], f"{fmt(item['value'])} at s = {fmt(item['s'])}"])
         elif key == "reactions":
