@@ -75,6 +75,7 @@ class Result:
 
     def to_dict(self) -> dict:
         from . import __version__
+        from .constitutive import constitutive_of
         from .summary.rod import rod_properties
 
         out = {
@@ -83,6 +84,7 @@ class Result:
             "rodopt_version": __version__,
             **({"summary": self.summary} if self.summary is not None else {}),
             "rod": rod_properties(self.scene.rod),
+            "constitutive": constitutive_of(self.scene.rod).describe(),
             "variational": self.variational.to_dict(),
         }
         for key, section in self.sections.items():

@@ -11,9 +11,11 @@ def register(sub) -> None:
 
 
 def describe(scene) -> list[str]:
+    from ..constitutive import constitutive_of
     from ..scene.supports import AXES, supports_of
 
     sup = supports_of(scene)
+    law = constitutive_of(scene.rod).describe()
     N = scene.discretisation.elements
     free_nodes = N + 1 - (sup.start_clamp is not None) - (sup.end_clamp is not None)
     chord = "".join(AXES[j] for j in sup.chord_components)
@@ -22,16 +24,39 @@ def describe(scene) -> list[str]:
         f"scene {scene.name!r}: valid",
         f"  rod: length {scene.rod.length:g}, {'isotropic' if scene.rod.isotropic else 'anisotropic'}, "
         f"{'uniform' if scene.rod.uniform else 's-dependent'}",
+        f"  energy: {law['law']}" + (f", parameters {law['parameters']}" if law.get("parameters") else ""),
         f"  mesh: {N} elements; unknowns: Euler parameters at {free_nodes} free nodes ({4 * free_nodes} numbers)",
         f"  constraints: unit norm at {free_nodes} nodes"
         + (f", chord r(L) - r(0) in {chord} (multiplier: the force)" if chord else "")
         + (f"; dead load potential in {''.join(loads)}" if loads else ""),
     ]
     lines += section_lines(scene)
+    lines += _loads_lines(scene)
     for note in sup.notes:
         lines.append(f"  symmetry: {note}")
     lines += rotation_lines(scene)
     return lines
+
+
+def _loads_lines(scene) -> list[str]:
+    from ..scene.loads import load_model
+
+    loads = scene.loads
+    if not loads.given:
+        return []
+    model = load_model(scene)
+    parts = []
+    if loads.distributed:
+        parts.append(f"{len(loads.distributed)} distributed")
+    if loads.point:
+        parts.append(f"{len(loads.point)} point load{'s' if len(loads.point) > 1 else ''} at s = "
+                     + ", ".join(f"{s:g}" for s in model.point_s))
+    if loads.gravity is not None:
+        parts.append(f"gravity {loads.gravity.weight_per_length:g} per length")
+    total = ", ".join(f"{x:.6g}" for x in model.total())
+    nodes = len(model.mesh_points())
+    return [f"  loads along the rod: {'; '.join(parts)}; in all [{total}]; as one dead-load weight per element "
+            f"(n varies along s)" + (f"; mesh nodes at the {nodes} load positions" if nodes else "")]
 
 
 def section_lines(scene) -> list[str]:

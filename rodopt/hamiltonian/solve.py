@@ -15,11 +15,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..constitutive import Constitutive, constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
+from ..scene.loads import LoadModel, gauge_along, load_model
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
-from ..variational.mesh import node_material
+from . import loads
 from . import newton as nt
 from . import system
 from .boundary import Boundary, boundary_of
@@ -33,8 +35,19 @@ GAUGE = "nu.q + 2 r.n = 0: nu = 2 sum_i m_i B_i q + c q with c = -2 r.n/|q|^2 (7
 GROWTH_PER_SEGMENT = 4.0  # sensitivities grow at most like sinh(4) ~ 27 across one segment
 MAX_SEGMENTS = 400
 WRONG_BRANCH = "wrong_branch"
+INVERSE_FAILED = "inverse_failed"
+INVERSE_TOL = 1e-10  # relative residual of phi(m) in the flow, at the samples
 
 OPTIONS = ("segments", "rtol", "atol", "tol", "max_newton_iterations", "integrator", "steps", "compiled")
+
+
+def _inverse_check(sh, equilibrium: Equilibrium) -> float:
+    """How well the flow's phi = (dW/dw)^-1 met m = dW/dw(phi(m)) along the solution (0 for a
+    quadratic law, whose phi is explicit)."""
+    if sh.law.law.explicit:
+        return 0.0
+    rows, _ = sh.law.at(equilibrium.s)
+    return sh.law.law.inverse_residual(equilibrium.m / sh.scales.moment, rows)
 
 
 @dataclass
@@ -97,6 +110,7 @@ class HamiltonianResult:
         if e is not None:
             out.update(
                 force=e.force.tolist(),
+                end_force=e.n_along[-1].tolist(),
                 start_moment=e.start_moment.tolist(),
                 end_moment=e.end_moment.tolist(),
                 start_position=e.start_position.tolist(),
@@ -122,14 +136,27 @@ def _interpolate(start: Equilibrium, s: np.ndarray):
     return lerp(start.r), qi / np.linalg.norm(qi, axis=-1, keepdims=True), lerp(start.m)
 
 
-def start_states(start: Equilibrium, s: np.ndarray, scales: Scales, clamp: np.ndarray | None) -> np.ndarray:
-    """Scaled phase-space states of the start at s, (len(s), 14)."""
+def start_states(start: Equilibrium, s: np.ndarray, scales: Scales, clamp: np.ndarray | None,
+                 model: LoadModel | None = None) -> np.ndarray:
+    """Scaled phase-space states of the start at s, (len(s), 14); with loads along the rod, n(s)
+    from the start's n(0) (after a point load at s: the state a segment starts from)."""
     r, q, m = _interpolate(start, s)
     if clamp is not None and np.dot(q[0], clamp) < 0:
         q = -q
     n = np.asarray(start.force, float)
-    nu = system.conjugate_from_moments(q, m, r, n)
+    gauge = 0.0
+    if model is not None and model.active:
+        n = loads.segment_forces(model, n, s)
+        along = gauge_along(model, start.s, start.r, quat.d3(start.q))
+        gauge = np.interp(s, start.s, along)[:, None]
+    nu = system.conjugate_from_moments(q, m, r, n, gauge)
     return system.state(r, q, n, nu) / scales.state()
+
+
+def _largest_force(eq: Equilibrium) -> np.ndarray:
+    """The force n(s) of largest size along the rod (n(0) where no load acts along it)."""
+    n = eq.n_along
+    return n[int(np.argmax(np.linalg.norm(n, axis=1)))]
 
 
 def segment_count(option, scene: Scene, force: np.ndarray) -> tuple[int, float]:
@@ -166,14 +193,16 @@ def _equilibrium(scene, sup, scales: Scales, s: np.ndarray, X: np.ndarray, energ
     x = X * scales.state()
     r, q, n, nu = x[:, 0:3], x[:, 3:7], x[0, 7:10], x[:, 10:14]
     m = system.body_moments(q, nu)
-    K, uhat = node_material(scene.rod, s)
+    law = constitutive_of(scene.rod)
+    rows, uhat = law.at(s)
     potential = -float(np.dot(sup.end_force, r[-1]) + np.dot(sup.start_force, r[0]))
+    potential += loads.potential(load_model(scene), s, r, quat.d3(q))  # r' = d3(q)
     return Equilibrium(
         method="hamiltonian",
         s=np.asarray(s, float).copy(),
         r=r,
         q=q,
-        u=uhat + m / K,
+        u=uhat + law.law.strain(m, rows),
         m=m,
         force=n.copy(),
         energy=energy,
@@ -217,6 +246,7 @@ class Shooting:
     w0: np.ndarray
     magnitude: float  # the residual is divided by max(1, largest scaled phase variable)
     scales: Scales
+    law: Constitutive  # the rod's law in the shooting's units
 
     def residual(self, w) -> np.ndarray:
         return self.problem.residual(w, self.p) / self.magnitude
@@ -233,7 +263,7 @@ def rk_steps(scene: Scene, start: Equilibrium, grid) -> int:
 
     L = scene.rod.length
     strain = float(np.max(np.abs(start.u))) if start.u.size else 0.0
-    layer = math.sqrt(float(np.linalg.norm(start.force)) / min_bending_stiffness(scene.rod))
+    layer = math.sqrt(float(np.linalg.norm(_largest_force(start))) / min_bending_stiffness(scene.rod))
     rate = L * max(strain, layer) + 1.0
     return steps_for(rate, float(np.max(np.diff(grid.nodes))))
 
@@ -245,33 +275,53 @@ def _settings(scene: Scene, options: dict) -> dict:
     return {k: options.get(k, getattr(scene.hamiltonian, k)) for k in OPTIONS}
 
 
+def shooting_grid(scene: Scene, segments: int):
+    """Uniform shooting nodes merged with the breakpoints of the material tables and of the loads
+    (point loads, where n jumps, and the kinks of f), in units of the scene's length."""
+    breaks = np.union1d(breakpoints(scene.rod), load_model(scene).breakpoints())
+    return intervals(segments, breaks / scene.rod.length)
+
+
+def interval_parameters(scene: Scene, nodes: np.ndarray, scales: Scales) -> np.ndarray:
+    """Each interval's numbers (dimensionless length, the law's material, loads:
+    shooting.per_interval columns) for interval nodes in units of the scene's length, in the
+    units of ``scales`` (a start's, whose length may differ from this scene's)."""
+    L = scene.rod.length
+    s = nodes * L
+    law = constitutive_of(scene.rod).scaled(scales.length, scales.stiffness)
+    return np.column_stack([np.diff(nodes) * (L / scales.length), interval_material(law, s),
+                            loads.interval_loads(load_model(scene), s, scales)])
+
+
 def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
     """The shooting problem of a scene with its unknowns taken from ``start``."""
     settings = _settings(scene, options)
     sup = supports_of(scene)
     scales = scales_of(scene.rod)
+    law = constitutive_of(scene.rod).scaled(scales.length, scales.stiffness)
     L = scales.length
-    segments, growth = segment_count(settings["segments"], scene, start.force)
-    grid = intervals(segments, breakpoints(scene.rod) / L)
+    model = load_model(scene)
+    segments, growth = segment_count(settings["segments"], scene, _largest_force(start))
+    grid = shooting_grid(scene, segments)
     shooting_s = grid.nodes[list(grid.segment_starts)] * L
-    X0 = start_states(start, shooting_s, scales, sup.start_clamp)
-    XL = start_states(start, np.array([L]), scales, sup.start_clamp)[0]
-    boundary = boundary_of(sup, scales, X0[0], XL, counter_spin(scene))
+    X0 = start_states(start, shooting_s, scales, sup.start_clamp, model)
+    XL = start_states(start, np.array([L]), scales, sup.start_clamp, model)[0]
+    boundary = boundary_of(sup, scales, X0[0], XL, counter_spin(scene), model)
     steps = 0
     if settings["integrator"] == "rk8":
         steps = settings["steps"] if settings["steps"] != "auto" else rk_steps(scene, start, grid)
     structure = Structure(boundary.key, grid.count, grid.segment_starts, float(settings["rtol"]), float(settings["atol"]),
-                          settings["integrator"], int(steps), bool(settings["compiled"]) and settings["integrator"] == "rk8")
+                          settings["integrator"], int(steps), bool(settings["compiled"]) and settings["integrator"] == "rk8",
+                          law.law)
     problem, build_seconds = problem_for(structure, boundary)
-    material = interval_material(scene.rod, grid.nodes * L, scales)
-    material = np.column_stack([np.diff(grid.nodes), material])
+    material = interval_parameters(scene, grid.nodes, scales)
     # Rows relative to the largest phase variable: the gauge term c = -2 r.n of nu and a
     # strong tension make some states large, and the integrator's noise is relative.
     magnitude = max(1.0, float(np.max(np.abs(X0))))
     return Shooting(scene=scene, settings=settings, segments=segments, growth=growth, grid=grid, shooting_s=shooting_s,
                     boundary=boundary, problem=problem, build_seconds=build_seconds, material=material,
                     p=np.concatenate([boundary.pack(), material.ravel()]), w0=problem.unknowns(boundary, X0),
-                    magnitude=magnitude, scales=scales)
+                    magnitude=magnitude, scales=scales, law=law)
 
 
 def diagnose(scene: Scene, equilibrium: Equilibrium, **options) -> dict:
@@ -309,9 +359,9 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
         if sh.problem.structure.integrator == "rk8":
             from .rk import Sampler as RKSampler
 
-            sampler = RKSampler(sh.problem.structure.steps)
+            sampler = RKSampler(sh.problem.structure.steps, sh.law.law)
         else:
-            sampler = Sampler(float(settings["rtol"]), float(settings["atol"]))
+            sampler = Sampler(float(settings["rtol"]), float(settings["atol"]), sh.law.law)
         X, energy, xL = _sample(sh.problem, outcome.w, sh.p, grid.nodes, sh.material, samples / scales.length, sampler)
         equilibrium = _equilibrium(scene, sup, scales, samples, X, energy * scales.moment, sh.shooting_s)
         boundary_residual = {k: v / sh.magnitude for k, v in boundary.full_residual(xL).items()}
@@ -321,6 +371,9 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
         log.warning("the last Newton iterate could not be integrated: %s", str(e).splitlines()[0])
         if outcome.converged:
             status = nt.INTEGRATION_FAILED
+    inverse = _inverse_check(sh, equilibrium) if equilibrium is not None else 0.0
+    if status == nt.CONVERGED and inverse > INVERSE_TOL:
+        status = INVERSE_FAILED
     converged = status == nt.CONVERGED
     # Rows a symmetry gauge left out hold through an integral, i.e. to the integrator's accuracy.
     allowed = 10 * float(settings["tol"]) + 1e4 * max(float(settings["rtol"]), float(settings["atol"]))
@@ -335,6 +388,9 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
                    "a different equilibrium); start closer to the intended one")
     elif status == "boundary_conditions_not_met":
         message = f"not converged: Newton met its conditions but the full end conditions miss by {boundary_residual}"
+    elif status == INVERSE_FAILED:
+        message = (f"not converged: the strains phi(m) = (dW/dw)^-1(m) (7.150) solved inside the flow miss the moments "
+                   f"by {inverse:.1e} (relative) along the solution: the energy is too steep or too flat at these strains")
     elif status == nt.INTEGRATION_FAILED and outcome.converged:
         message = "not converged: the converged unknowns could not be integrated again for the output"
     return HamiltonianResult(

@@ -26,7 +26,16 @@ def _check_tables(scene: Scene) -> None:
         for j, k in enumerate(row):
             if not k > 0:
                 where = "rod.stiffness" + (f"[{j}]" if K.constant is not None else f".values[{i}][{j}]")
+                if K.matrix:
+                    where = "rod.stiffness" + (f"[{j}][{j}]" if K.constant is not None else f".values[{i}][{j}][{j}]")
                 raise SceneError(where, f"stiffnesses must be positive, got {k:g}")
+    if K.coupled:
+        for i, M in enumerate(K.matrices()):
+            eig = np.linalg.eigvalsh(M)
+            if not eig[0] > 1e-12 * eig[-1]:
+                where = "rod.stiffness" + ("" if K.constant is not None else f".values[{i}]")
+                raise SceneError(where, "the stiffness matrix must be symmetric positive definite; its eigenvalues are "
+                                        + ", ".join(f"{e:.6g}" for e in eig))
 
 
 def _check_ends(scene: Scene) -> None:
@@ -69,6 +78,24 @@ def _check_ends(scene: Scene) -> None:
         )
 
 
+def _check_loads(scene: Scene) -> None:
+    from .loads import check_loads, load_model
+
+    for key, message in check_loads(scene.loads, scene.rod.length):
+        raise SceneError(key, message)
+    if not scene.loads.given:
+        return
+    pieces = len(load_model(scene).mesh_points()) + 1
+    d = scene.discretisation
+    for key, n in (("elements", d.elements), ("coarse_to_fine", d.coarse_to_fine)):
+        if n is not None and n < pieces:
+            raise SceneError(f"discretisation.{key}", f"{n} elements cannot put a node at each of the "
+                             f"{pieces - 1} point loads and load-range ends; use at least {pieces}")
+    if scene.reference is not None and load_model(scene).active:
+        raise SceneError("reference", f"the {scene.reference.kind} closed form has no loads along the rod: "
+                         "remove loads or reference")
+
+
 def _check_ipopt_options(scene: Scene) -> None:
     """Ipopt refuses unknown options and wrong types only when a solver is made: probe each
     option on a one-variable problem now, so that the scene is refused before any solve."""
@@ -94,6 +121,11 @@ def _check_ipopt_options(scene: Scene) -> None:
 
 def check_scene(scene: Scene) -> None:
     _check_tables(scene)
+    if scene.rod.energy is not None:
+        from .energy_checks import check_energy
+
+        check_energy(scene)
+    _check_loads(scene)
     _check_ends(scene)
     _check_ipopt_options(scene)
     if scene.reference is not None:
