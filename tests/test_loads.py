@@ -180,6 +180,25 @@ def test_heavy_cantilever_large_deflection_both_formulations_against_the_elastic
     assert drift["moment"]["hamiltonian"] < 1e-7 and drift["gauge"]["hamiltonian"] < 1e-7  # Simpson in the samples
 
 
+def test_point_loads_next_to_the_ends_are_solved_and_checked_without_a_step_per_gap():
+    """Point loads at s = 1e-6 L and L - 1e-6 L: the mesh puts an element of 1e-6 L at each end;
+    the conjugate-point test used to limit its step to the shortest gap between breakpoints
+    (a million steps: it never finished), it now integrates piecewise. The tip load is
+    Bisshopp-Drucker's at alpha = 1 (delta/L = 0.301720773800, THEORY.md) to O(1e-6)."""
+    eps = 1e-6
+    sc = scene({"point": [{"s": eps, "force": [1.0, 0, 0]}, {"s": 1 - eps, "force": [0, 1.0, 0]}]}, N=20,
+               hamiltonian=True)
+    h = np.diff(scene_mesh(sc).nodes)
+    assert h[0] == pytest.approx(eps) and h[-1] == pytest.approx(eps)
+    result = rodopt.solve(sc)
+    d = result.to_dict()
+    assert d["status"] == "converged" and d["cross_check"] == "agree", d["comparison"]["agreement"]
+    opinion = result.variational.stability.conjugate
+    assert opinion["applies"] and opinion["agrees"] and opinion["count"] == 0, opinion
+    assert result.sections["hamiltonian"].equilibrium.end_position[1] == pytest.approx(0.301720773800, abs=1e-5)
+    assert result.variational.equilibrium.end_position[1] == pytest.approx(0.301720773800, abs=(1.2 / 20) ** 2)
+
+
 # -- Greenhill's heavy column --------------------------------------------------------------
 
 
@@ -443,6 +462,18 @@ def test_the_pictures_draw_the_loads_along_the_rod_and_the_ends_balance_them():
     ends = [ld for ld in end_loads(e, sc) if ld.kind == "force"]
     assert np.linalg.norm(sum(ld.vector for ld in ends) + load_model(sc).total()) < 1e-12
     assert along_loads(e) == [] and len(loads_of(e, sc)) == len(end_loads(e, sc)) + len(along)
+
+
+def test_two_point_loads_at_one_s_act_as_their_sum_in_both_stability_tests():
+    """The mid-height column of the test above with its load split in two at s = L/2 (several
+    loads at one s add up): above the lower half's Euler load, Morse index 2 and two conjugate
+    points counted across the single jump."""
+    P = 1.1 * np.pi**2
+    sc = scene({"point": [{"s": 0.5, "force": [0, 0, -0.3 * P]}, {"s": 0.5, "force": [0, 0, -0.7 * P]}]}, N=40)
+    r = solve_variational(sc, guess=np.tile(quat.IDENTITY, (41, 1)))
+    st = stability_of(r)
+    test = second_opinion(st, sc, r.equilibrium, r.gauges)
+    assert st.negative_eigenvalues == 2 and test["applies"] and test["agrees"] and test["count"] == 2, test
 
 
 def test_any_load_number_is_a_key_path():

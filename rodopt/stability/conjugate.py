@@ -172,9 +172,9 @@ def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float):
 
     k = Y0.shape[1]
 
-    def rhs(s, z):
+    def rhs(s, z, side):
         K, u = material(s)
-        load = loads.density(np.array([s]))[0]
+        load = loads.density(np.array([s]), side=side(s))[0]
         x = z[:STATE]
         f = np.asarray(fns["f"](x, K, u, load)).ravel()
         J = np.asarray(fns["df"](x, K, u, load))
@@ -182,21 +182,24 @@ def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float):
         return np.concatenate([f, (J @ Y).ravel()])
 
     z0 = np.concatenate([x0, Y0.ravel()])
-    breaks = np.unique(np.concatenate([[0.0, L], scene.rod.stiffness.breakpoints(), scene.rod.intrinsic_strains.breakpoints(),
-                                       loads.breakpoints()]))
-    max_step = np.min(np.diff(breaks)) if len(breaks) > 2 else np.inf
-    # pieces end at the point loads, where n (not the Jacobi fields) jumps by -P
-    cuts = np.r_[0.0, loads.point_s, L]
+    # One piece between consecutive breakpoints (the field is smooth on each, so no step size
+    # limit is needed: a limit of the shortest piece made a point load at s = 1e-6 L cost 1e6
+    # steps); at a point load n (not the Jacobi fields) jumps by -P.
+    cuts = np.unique(np.concatenate([[0.0, L], scene.rod.stiffness.breakpoints(), scene.rod.intrinsic_strains.breakpoints(),
+                                     loads.breakpoints()]))
+    jumps: dict[float, np.ndarray] = {}
+    for s, P in zip(loads.point_s, loads.point_forces):  # several loads at one s add up
+        jumps[float(s)] = jumps.get(float(s), 0.0) - P
     results = []
-    for j, (a, b) in enumerate(zip(cuts[:-1], cuts[1:])):
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        side = lambda s, b=b: "left" if s >= b else "right"  # noqa: E731  f of this piece at its end
         res = solve_ivp(rhs, (a, b), z0, method="DOP853", rtol=rtol, atol=rtol * 1e-2, dense_output=True,
-                        t_eval=None, first_step=None, max_step=max_step)
+                        t_eval=None, first_step=None, args=(side,))
         results.append(res)
         if res.status != 0:
             break
         z0 = res.y[:, -1].copy()
-        if j < len(loads.point_s):
-            z0[N] -= loads.point_forces[j]
+        z0[N] += jumps.get(float(b), 0.0)
     return results[0] if len(results) == 1 else _Pieces(results, cuts[:len(results)])
 
 
