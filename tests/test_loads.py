@@ -199,6 +199,26 @@ def test_point_loads_next_to_the_ends_are_solved_and_checked_without_a_step_per_
     assert result.variational.equilibrium.end_position[1] == pytest.approx(0.301720773800, abs=(1.2 / 20) ** 2)
 
 
+def test_richardson_extrapolation_keeps_order_four_with_a_point_load_off_the_uniform_nodes():
+    """A point load at s = L/3 with N = 25, 50, 100: the pieces either side of it get 8 + 17,
+    16 + 34, 32 + 68 elements (N and 2N nested, every h halved), so (4 A_h/2 - A_h)/3 removes
+    the h^2 term; with the largest-remainder split of each N (17 + 33 at N = 50) it fell like
+    h^3. The reference is the Hamiltonian shooting."""
+    from rodopt.hamiltonian import solve_hamiltonian
+
+    loads = {"point": [{"s": 1 / 3, "force": [1.5, 0, 0]}], "gravity": {"weight_per_length": 1.0, "direction": [1, 0, 0]}}
+    tips = {}
+    for N in (25, 50, 100):
+        sc = scene(loads, end={"force": [0, 0, -0.5]}, N=N)
+        tips[N] = solve_variational(sc).equilibrium
+    assert np.array_equal(scene_mesh(scene(loads, N=50)).nodes[::2], scene_mesh(scene(loads, N=25)).nodes)
+    ref = solve_hamiltonian(scene(loads, end={"force": [0, 0, -0.5]}, N=25), tips[25]).equilibrium.end_position
+    plain = [np.linalg.norm(tips[N].end_position - ref) for N in (25, 50, 100)]
+    extrapolated = [np.linalg.norm((4 * tips[b].end_position - tips[a].end_position) / 3 - ref) for a, b in ((25, 50), (50, 100))]
+    assert np.log2(plain[0] / plain[1]) == pytest.approx(2.0, abs=0.05)
+    assert np.log2(extrapolated[0] / extrapolated[1]) == pytest.approx(4.0, abs=0.2)
+
+
 # -- Greenhill's heavy column --------------------------------------------------------------
 
 

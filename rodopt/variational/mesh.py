@@ -44,7 +44,8 @@ def graded_mesh(length: float, elements: int, grading: float = 0.0, through: np.
     ``through``: points of (0, L) that must be nodes (point loads, the ends of load ranges).
     The x between them are cut into pieces, each uniform in x with a share of the elements in
     proportion to its length (at least one), so that a mesh of N elements stays as close to
-    uniform as the points allow (exactly uniform where they fall on the uniform nodes)."""
+    uniform as the points allow (exactly uniform where they fall on the uniform nodes), and
+    the mesh of 2N elements halves every element of the mesh of N (``_allocate``)."""
     s_of = lambda x: length * (x - grading * np.sin(2 * np.pi * x) / (2 * np.pi))  # noqa: E731
     cuts = np.r_[0.0, _inverse(s_of, np.asarray([] if through is None else through, float)), 1.0]
     counts = _allocate(np.diff(cuts), elements)
@@ -67,8 +68,16 @@ def _inverse(s_of, s: np.ndarray) -> np.ndarray:
 
 
 def _allocate(lengths: np.ndarray, total: int) -> np.ndarray:
-    """Whole numbers >= 1 summing to total, proportional to lengths (largest remainders)."""
+    """Whole numbers >= 1 summing to total, proportional to lengths: exactly where they can be
+    (the points fall on the uniform nodes), else twice the counts of total/2 where every piece
+    has at least two elements (so that N and 2N elements give nested meshes, every piece's h
+    halved: Richardson's (4 A_h/2 - A_h)/3 needs that), else the largest remainders."""
     ideal = total * lengths / lengths.sum()
+    whole = np.round(ideal)
+    if np.all(np.abs(ideal - whole) < 1e-9) and np.all(whole >= 1):
+        return whole.astype(int)
+    if total % 2 == 0 and np.all(ideal >= 2):
+        return 2 * _allocate(lengths, total // 2)
     n = np.maximum(1, np.floor(ideal).astype(int))
     while n.sum() < total:
         n[np.argmax(ideal - n)] += 1
