@@ -484,6 +484,21 @@ def test_the_pictures_draw_the_loads_along_the_rod_and_the_ends_balance_them():
     assert along_loads(e) == [] and len(loads_of(e, sc)) == len(end_loads(e, sc)) + len(along)
 
 
+def test_overlapping_distributed_loads_are_drawn_each_with_its_own_force_per_length():
+    """Gravity on the whole rod and a sideways load on 0.2 <= s <= 0.6: each row of arrows shows
+    its own load (the sum where they overlap would draw the overlap twice, and label it wrong)."""
+    from rodopt.render.scenery import along_loads
+
+    sc = scene({"gravity": {"weight_per_length": 1.0}, "distributed": [{"force_per_length": [0.5, 0, 0], "from": 0.2, "to": 0.6}]},
+               N=10)
+    rows = [ld for ld in along_loads(solve_variational(sc).equilibrium, sc) if ld.kind == "distributed"]
+    sideways = [ld for ld in rows if ld.vector[0] != 0]
+    weight = [ld for ld in rows if ld.vector[2] != 0]
+    assert len(sideways) + len(weight) == len(rows) and len(weight) == 12 and len(sideways) == 5
+    assert all(np.allclose(ld.vector, [0.5, 0, 0]) for ld in sideways) and all(np.allclose(ld.vector, [0, 0, -1]) for ld in weight)
+    assert {ld.label for ld in rows if ld.labelled} == {"f = 0.5 /length", "f = 1 /length"}
+
+
 def test_two_point_loads_at_one_s_act_as_their_sum_in_both_stability_tests():
     """The mid-height column of the test above with its load split in two at s = L/2 (several
     loads at one s add up): above the lower half's Euler load, Morse index 2 and two conjugate

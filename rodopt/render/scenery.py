@@ -141,7 +141,7 @@ def along_loads(eq: Equilibrium, scene=None) -> list[Load]:
         a, b = float(piece.knots[0]), float(piece.knots[-1])
         count = max(2, int(round(ROW * (b - a) / L)))
         s = a + (np.arange(count) + 0.5) * (b - a) / count
-        f = model.density(s)
+        f = piece.density(s)  # this load's own f: the sum would draw an overlap once per row
         size = np.linalg.norm(f, axis=1)
         biggest = int(np.argmax(size))
         for j in np.nonzero(size > 0)[0]:

@@ -105,6 +105,22 @@ class Piece:
     knots: np.ndarray  # (k,), non-decreasing; a repeated knot is a jump
     values: np.ndarray  # (k, 3)
 
+    def density(self, s: np.ndarray, side: str = "right") -> np.ndarray:
+        """This piece's f(s), (len(s), 3); at a jump the right (or left) limit."""
+        s = np.atleast_1d(np.asarray(s, float))
+        t, v = self.knots, self.values
+        if side == "right":
+            inside = (s >= t[0]) & (s < t[-1])
+            idx = np.searchsorted(t, s, side="right") - 1
+        else:
+            inside = (s > t[0]) & (s <= t[-1])
+            idx = np.searchsorted(t, s, side="left") - 1
+        idx = np.clip(idx, 0, len(t) - 2)
+        t0, t1 = t[idx], t[idx + 1]
+        span = np.where(t1 > t0, t1 - t0, 1.0)
+        x = np.clip((s - t0) / span, 0.0, 1.0)[:, None]
+        return np.where(inside[:, None], (1 - x) * v[idx] + x * v[idx + 1], 0.0)
+
 
 def _piece(field3: Field3, a: float, b: float) -> Piece:
     if field3.constant is not None:
@@ -162,21 +178,7 @@ class LoadModel:
     def density(self, s: np.ndarray, side: str = "right") -> np.ndarray:
         """f(s), (len(s), 3); at a jump the right (or left) limit."""
         s = np.atleast_1d(np.asarray(s, float))
-        out = np.zeros((len(s), 3))
-        for p in self.pieces:
-            t, v = p.knots, p.values
-            if side == "right":
-                inside = (s >= t[0]) & (s < t[-1])
-                idx = np.searchsorted(t, s, side="right") - 1
-            else:
-                inside = (s > t[0]) & (s <= t[-1])
-                idx = np.searchsorted(t, s, side="left") - 1
-            idx = np.clip(idx, 0, len(t) - 2)
-            t0, t1 = t[idx], t[idx + 1]
-            span = np.where(t1 > t0, t1 - t0, 1.0)
-            x = np.clip((s - t0) / span, 0.0, 1.0)[:, None]
-            out += np.where(inside[:, None], (1 - x) * v[idx] + x * v[idx + 1], 0.0)
-        return out
+        return sum((p.density(s, side) for p in self.pieces), np.zeros((len(s), 3)))
 
     def _moments(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(C, D) with C(s) = int_0^s f and D(s) = int_0^s sigma f(sigma), exactly, (len(s), 3) each."""
