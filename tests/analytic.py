@@ -103,12 +103,17 @@ def twisted_rod_critical_moment(ends: str) -> float:
 def heavy_cantilever_bvp(w, F, K=1.0, L=1.0):
     """The planar Kirchhoff equations of a cantilever clamped along z at s = 0, bending in the
     x-z plane, under f = (-w, 0, 0) and a tip force F = (Fx, 0, Fz): the force is known in
-    closed form, n(s) = F + f (L - s); theta the angle of d3 from z (a rotation about y),
-    m = K theta' e_y and m' + d3 x n = 0 give K theta'' = sin(theta) n_z - cos(theta) n_x,
-    theta(0) = 0, theta'(L) = 0; x' = sin(theta), z' = cos(theta). Returns the tip and m(0)."""
-    def n(s):
-        return F[0] - w * (L - s), F[2]
+    closed form, n(s) = F + f (L - s) (``planar_cantilever_bvp``). Returns the tip and m(0)."""
+    return planar_cantilever_bvp(lambda s: (F[0] - w * (L - s), F[2] + 0 * s), K, L)
 
+
+def planar_cantilever_bvp(n, K=1.0, L=1.0):
+    """A cantilever clamped along z at s = 0, free at s = L, bending in the x-z plane under
+    loads in that plane whose force n(s) = (n_x(s), 0, n_z(s)) is known in closed form (n(L)
+    the tip force, n' = -f); theta the angle of d3 from z (a rotation about y), m = K theta' e_y
+    and m' + d3 x n = 0 give K theta'' = sin(theta) n_z - cos(theta) n_x, theta(0) = 0,
+    theta'(L) = 0; x' = sin(theta), z' = cos(theta). Solved by scipy's solve_bvp to 1e-11.
+    Returns the tip and m(0)."""
     def ode(s, y):
         nx, nz = n(s)
         return np.vstack([y[1], (np.sin(y[0]) * nz - np.cos(y[0]) * nx) / K, np.sin(y[0]), np.cos(y[0])])
@@ -117,7 +122,7 @@ def heavy_cantilever_bvp(w, F, K=1.0, L=1.0):
         return np.array([a[0], b[1], a[2], a[3]])
 
     s = np.linspace(0, L, 101)
-    side = np.sign(F[0] - w * L) or 1.0  # the rod turns towards n_x(0)
+    side = np.sign(n(np.array([0.0]))[0][0]) or 1.0  # the rod turns towards n_x(0), the load it carries
     guess = np.vstack([0.5 * side * s, 0.5 * side * np.ones_like(s), 0.25 * side * s**2, s])
     sol = solve_bvp(ode, bc, s, guess, tol=1e-11, max_nodes=100000)
     assert sol.success, sol.message

@@ -4,7 +4,7 @@ Kirchhoff equations, Greenhill's heavy column and the inextensible catenary."""
 
 import numpy as np
 import pytest
-from analytic import heavy_cantilever_bvp, greenhill_weight
+from analytic import greenhill_weight, heavy_cantilever_bvp, planar_cantilever_bvp
 from scipy.optimize import brentq
 
 import rodopt
@@ -151,6 +151,67 @@ def test_pin_roller_beam_small_deflection_converges_with_order_two(kind, exact):
     assert errors[-1] < 2 / Ns[-1] ** 2
 
 
+def test_clamped_clamped_beam_under_a_uniform_load_small_deflection():
+    """Both ends clamped (the far one free to slide along the axis, as beam theory assumes):
+    mid-span w L^4/(384 K), end moments w L^2/12 (hogging at both ends), reactions w L/2 each;
+    the mid-span deflection and the end moments converge with order 2 (w L^3/K = 1e-3: the
+    nonlinear correction is far below the mesh error)."""
+    w = 1e-3
+    Ns = np.array([8, 16, 32, 64])
+    mid, moment = [], []
+    for N in Ns:
+        e = solve_variational(scene({"distributed": [{"force_per_length": [w, 0, 0]}]},
+                                    end={"position": [0, 0, None], "rotation": "identity"}, N=int(N))).equilibrium
+        mid.append(abs(e.r[N // 2, 0] / (w / 384) - 1))
+        moment.append(max(abs(e.start_moment[1] / (w / 12) - 1), abs(e.end_moment[1] / (w / 12) - 1)))
+        assert np.allclose(e.force, [w / 2, 0, 0], rtol=0, atol=1e-12) and np.allclose(e.n_along[-1], [-w / 2, 0, 0], atol=1e-12)
+    assert slope(1 / Ns, mid) == pytest.approx(2.0, abs=0.05) and slope(1 / Ns, moment) == pytest.approx(2.0, abs=0.05)
+    assert mid[-1] < 4.4 / Ns[-1] ** 2 and moment[-1] < 1.1 / Ns[-1] ** 2  # leading terms 4 h^2 and h^2 (L = 1)
+
+
+def test_cantilever_with_a_point_load_at_mid_span_small_deflection():
+    """P at s = L/2 on a cantilever: deflection P L^3/(24 K) under the load, 5 P L^3/(48 K) at
+    the tip (the free half stays straight), clamp moment P L/2; order 2 on the deflections."""
+    P = 1e-3
+    Ns = np.array([8, 16, 32, 64])
+    tip, under = [], []
+    for N in Ns:
+        e = solve_variational(scene({"point": [{"s": 0.5, "force": [P, 0, 0]}]}, N=int(N))).equilibrium
+        tip.append(abs(e.end_position[0] / (5 * P / 48) - 1))
+        under.append(abs(e.r[N // 2, 0] / (P / 24) - 1))
+        assert e.start_moment[1] == pytest.approx(P / 2, rel=1e-7)
+        assert np.allclose(e.n_along[N // 2 + 1:], 0, atol=1e-15)  # nothing beyond the load
+    assert slope(1 / Ns, tip) == pytest.approx(2.0, abs=0.05) and slope(1 / Ns, under) == pytest.approx(2.0, abs=0.05)
+    assert tip[-1] < 1 / Ns[-1] ** 2
+
+
+def test_pin_pin_beam_under_a_triangular_load_from_a_table_both_formulations():
+    """f = w0 s/L from a table in s on a pinned-pinned beam (axis free at one pin): mid-span
+    5 w0 L^4/(768 K) (half of the uniform load's, by symmetry), reactions w0 L/6 at s = 0 and
+    w0 L/3 at s = L (which tell the table's direction); the variational deflection with order 2,
+    the Hamiltonian shooting (f linear inside each interval) to linear theory at every mesh."""
+    from rodopt.hamiltonian import solve_hamiltonian
+
+    w0 = 1e-3
+    loads = {"distributed": [{"force_per_length": {"s": [0, 1], "values": [[0, 0, 0], [w0, 0, 0]]}}]}
+    Ns = np.array([8, 16, 32, 64])
+    errors = []
+    for N in Ns:
+        sc = pin_roller(loads, int(N))
+        e = solve_variational(sc).equilibrium
+        errors.append(abs(e.r[N // 2, 0] / (5 * w0 / 768) - 1))
+        assert np.allclose(e.force, [w0 / 6, 0, 0], rtol=0, atol=1e-11)
+        assert np.allclose(e.n_along[-1], [-w0 / 3, 0, 0], rtol=0, atol=1e-11)
+    assert slope(1 / Ns, errors) == pytest.approx(2.0, abs=0.05) and errors[-1] < 2 / Ns[-1] ** 2
+    h = solve_hamiltonian(sc, e)
+    assert h.converged, h.message
+    x = h.equilibrium.s
+    exact = w0 * x * (7 - 10 * x**2 + 3 * x**4) / 360  # the deflection curve of linear theory
+    assert np.max(np.abs(h.equilibrium.r[:, 0] - exact)) < 1e-6 * np.max(exact)  # nonlinear: (w0 L^3/K)^2
+    assert np.allclose(h.equilibrium.force, [w0 / 6, 0, 0], rtol=0, atol=1e-12)
+    assert np.allclose(h.equilibrium.n_along[-1], [-w0 / 3, 0, 0], rtol=0, atol=1e-12)
+
+
 # -- large deflection: an independent solution --------------------------------------------
 
 
@@ -178,6 +239,42 @@ def test_heavy_cantilever_large_deflection_both_formulations_against_the_elastic
     assert drift["n"]["hamiltonian"] < 1e-12  # n + int f, exact for a linear load
     assert drift["H"]["hamiltonian"] < 1e-10  # uniform rod, uniform load: H + f.r conserved
     assert drift["moment"]["hamiltonian"] < 1e-7 and drift["gauge"]["hamiltonian"] < 1e-7  # Simpson in the samples
+
+
+def test_cantilever_under_a_triangular_load_large_deflection_both_formulations_against_the_elastica():
+    """f = -w (s/L) e_x from a table, w L^3/K = 6, clamped along z: n(s) = -w (L^2 - s^2)/(2L) e_x
+    in closed form, the planar Kirchhoff equations solved independently (solve_bvp); the
+    Hamiltonian shooting meets them to its tolerance (its f is linear inside each interval), the
+    variational solve to its O(h^2)."""
+    w = 6.0
+    tip, m0 = planar_cantilever_bvp(lambda s: (-w * (1 - s**2) / 2, 0 * s))
+    sc = scene({"distributed": [{"force_per_length": {"s": [0, 1], "values": [[0, 0, 0], [-w, 0, 0]]}}]}, N=40,
+               hamiltonian=True)
+    result = rodopt.solve(sc)
+    d = result.to_dict()
+    assert d["status"] == "converged" and d["cross_check"] == "agree", d["comparison"]["agreement"]
+    h, v = result.sections["hamiltonian"].equilibrium, result.variational.equilibrium
+    assert np.max(np.abs(h.end_position - tip)) < 1e-8 and np.max(np.abs(h.start_moment - m0)) < 1e-8
+    assert np.allclose(h.n_along[:, 0], -w * (1 - h.s**2) / 2, rtol=0, atol=1e-9)
+    coarse = solve_variational(sc.replace("discretisation.elements", 20)).equilibrium
+    for name, exact in (("end_position", tip), ("start_moment", m0)):
+        errors = [np.linalg.norm(getattr(e, name) - exact) for e in (coarse, v)]
+        assert np.log2(errors[0] / errors[1]) == pytest.approx(2.0, abs=0.05), name
+        assert errors[1] < (np.sqrt(w / 2) / 40) ** 2 * np.linalg.norm(exact), name  # the (lambda h)^2 model
+
+
+def test_a_heavy_rod_hanging_from_a_pin_is_straight_with_tension_w_times_the_length_below():
+    """Pinned at its top, free below, its own weight w along -z: r(s) = -s e_z and the tension
+    n.d3 = w (L - s), exactly on any mesh and in both formulations; stable."""
+    w = 2.0
+    sc = scene({"gravity": {"weight_per_length": w}}, start={"position": [0, 0, 0]}, N=16, hamiltonian=True)
+    result = rodopt.solve(sc)
+    d = result.to_dict()
+    assert d["status"] == "converged" and d["variational"]["stability"]["stable"]
+    for e in (result.variational.equilibrium, result.sections["hamiltonian"].equilibrium):
+        assert np.allclose(e.r, np.column_stack([0 * e.s, 0 * e.s, -e.s]), rtol=0, atol=1e-10)
+        tension = np.sum(e.n_along * quat.d3(e.q), axis=1)
+        assert np.allclose(tension, w * (1 - e.s), rtol=0, atol=1e-10)
 
 
 def test_point_loads_next_to_the_ends_are_solved_and_checked_without_a_step_per_gap():
