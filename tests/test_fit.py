@@ -54,6 +54,34 @@ def test_exact_synthetic_data_recover_the_numbers():
     assert abs(fit.parameters["ends.end.force[1]"] - 1.0) < 1e-6
 
 
+def _polyline_distance(points, r):
+    """The distance of each point from the polyline through r (written here, for the test)."""
+    a, e = r[:-1], np.diff(r, axis=0)
+    t = np.clip(np.einsum("mkj,kj->mk", points[:, None] - a, e) / np.sum(e * e, 1), 0, 1)
+    return np.min(np.linalg.norm(points[:, None] - (a + t[..., None] * e), axis=2), axis=1)
+
+
+def test_the_length_from_closest_points_including_the_tip():
+    """Photographed points (no s), the last the tip, of a rod 0.85 long and stiffer than the
+    scene's (0.75 long), fitted by the length alone (a misfit remains): the tip's closest point is the
+    rod's end, which moves with the length. It was frozen at its old s, where the shorter
+    rod's end element was continued past its end, so the Jacobian missed the end's move and
+    the fit stopped short ("no step reduces the residuals" on the filament). The fitted length
+    must minimise the sum of squared distances, computed here from solves on either side."""
+    raw = cantilever()
+    truth = rodopt.load_scene(raw).replace("rod.length", 0.85).replace("rod.stiffness[1]", 2.2)
+    X = shape_of(truth.raw).r[2::2]
+    scene = rodopt.load_scene(raw).replace("rod.length", 0.75)  # short of the tip: its closest point is the end
+    fit = rodopt.fit(scene, X, free=["rod.length"], check=False)
+    assert fit.status == "converged", fit.message
+    L, h = fit.parameters["rod.length"], 1e-3
+    cost = [float(np.sum(_polyline_distance(X, shape_of(scene.replace("rod.length", L + k * h).raw).r) ** 2))
+            for k in (-1, 0, 1)]
+    assert cost[1] == pytest.approx(fit.cost, rel=1e-9)
+    slope, curvature = (cost[2] - cost[0]) / (2 * h), (cost[2] - 2 * cost[1] + cost[0]) / h**2
+    assert curvature > 0 and abs(slope / curvature) < 1e-5  # the minimum, to 1e-5 in the length
+
+
 def test_end_quantities_alone_determine_numbers():
     """No points at all: the measured tip frame (a quaternion, of either sign) and the clamp
     moment, in a YAML mapping with weights, give back two stiffnesses exactly."""
@@ -72,26 +100,45 @@ def test_noisy_data_are_covered_by_three_standard_errors():
     """100 seeded trials of Gaussian noise (sigma = 1e-3 L on each coordinate) on 10 points:
     each fit's numbers lie within three of its standard errors of the truth in at least 95 %
     of the trials (the theory: 99.7 % for each), and within one in about 68 % (between 55 %
-    and 80 % of the 200 estimates): standard errors three times too large or too small would
-    fail one or the other. The fit starts at the truth (warm), as a statistician's would."""
+    and 80 % of the 200 estimates). The standard errors are also held to linear least-squares
+    theory computed here, sigma sqrt(diag (J^T J)^-1) with J from central differences of full
+    solves (not the fit's Jacobian): their mean over the trials is that times E[s]/sigma =
+    c4(28) = 0.991 to within 5 % (its sampling error is 1.3 %), and the spread of the 100
+    fitted values is that within 25 % (sampling error 7 %). Standard errors 20 % too large
+    passed the coverage counts alone. The fit starts at the truth (warm), as a statistician's would."""
     raw = cantilever(N=10)
     scene = rodopt.load_scene(raw)
     eq = shape_of(raw)
     exact = np.column_stack([eq.s, eq.r])[1:]
     truth = {"rod.stiffness[0]": 1.0, "rod.stiffness[1]": 1.5}
+    sigma = 1e-3
+    columns = []
+    for p, v in truth.items():
+        h = 1e-4 * v
+        r = [shape_of(scene.replace(p, v + k * h).raw).r[1:] for k in (-1, 1)]
+        columns.append(((r[1] - r[0]) / (2 * h)).ravel())
+    J = np.column_stack(columns)
+    theory = sigma * np.sqrt(np.diag(np.linalg.inv(J.T @ J)))
     rng = np.random.default_rng(20240614)
     within3 = within1 = 0
     trials = 100
+    estimates, errors = [], []
     for _ in range(trials):
         pts = exact.copy()
-        pts[:, 1:] += 1e-3 * rng.normal(size=pts[:, 1:].shape)
+        pts[:, 1:] += sigma * rng.normal(size=pts[:, 1:].shape)
         fit = rodopt.fit(scene, pts, free=list(truth), check=False)
         assert fit.status == "converged", fit.message
         z = [abs(fit.parameters[p] - v) / fit.standard_errors[p] for p, v in truth.items()]
         within3 += all(x <= 3 for x in z)
         within1 += sum(x <= 1 for x in z)
+        estimates.append([fit.parameters[p] for p in truth])
+        errors.append([fit.standard_errors[p] for p in truth])
+    assert fit.stats["degrees_of_freedom"] == 3 * len(exact) - len(truth)
     assert within3 >= 95, within3
     assert 0.55 <= within1 / (2 * trials) <= 0.80, within1
+    c4 = 1 - 1 / (4 * 28) - 7 / (32 * 28**2)
+    assert np.all(np.abs(np.mean(errors, axis=0) / (c4 * theory) - 1) < 0.05), (np.mean(errors, axis=0), theory)
+    assert np.all(np.abs(np.std(estimates, axis=0, ddof=1) / theory - 1) < 0.25), (np.std(estimates, axis=0), theory)
 
 
 def test_an_unidentifiable_pair_is_reported_as_such(tmp_path, capsys):
@@ -224,7 +271,9 @@ def test_rodopt_fit_writes_the_fit_directory(fit_files, capsys):
     (["--free", "rod.stiffness[1]", "--bounds", "rod.stiffness[1]=2:1", "--data", "points.csv"], "not below"),
     (["--free", "rod.stiffness[1]", "--bounds", "rod.stiffness[0]=0:1", "--data", "points.csv"], "not a free number"),
     (["--free", "rod.stiffness[1]", "--bounds", "rod.stiffness[1]=x", "--data", "points.csv"], "PATH=LO:HI"),
-    (["--free", "rod.stiffness[1]", "--smooth", "1", "--data", "points.csv"], "table"),
+    (["--free", "rod.stiffness[1]", "--smooth", "1", "--data", "points.csv"], "--smooth: smoothness applies to freed table"),
+    (["--free", "rod.stiffness[1]", "--smooth", "-1", "--data", "points.csv"], "--smooth: expected a weight >= 0"),
+    (["--free", "rod.stiffness[1]", "--smooth", "nan", "--data", "points.csv"], "--smooth: expected a weight >= 0"),
     (["--free", "rod.stiffness[1]", "--data", "badcol.csv"], "unknown column"),
     (["--free", "rod.stiffness[1]", "--data", "missing.csv"], "cannot read"),
     (["--free", "rod.stiffness[1]", "--data", "bad.yaml"], "unknown quantity"),

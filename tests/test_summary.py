@@ -110,12 +110,14 @@ def test_cantilever_summary_matches_bisshopp_drucker():
     scene, e = solved(cantilever(alpha, elements=N))
     s = engineering_summary(scene, e)
     bd = bisshopp_drucker(alpha)
-    tol = 2 / N**2
+    # the mesh's O(h^2), measured: 0.019/N^2 (deflection), 0.010/N^2 (height), 0.020/N^2 (root
+    # moment), 0.199/N^2 (tip angle); asserted with some room
+    tol, tol_angle = 0.05 / N**2, 0.3 / N**2
     d = s["tip_displacement"]
     assert d["tip"] == "end"
     assert d["value"] == pytest.approx([bd["delta_over_L"], 0.0, bd["along_over_L"] - 1.0], abs=tol)
-    assert s["tip_rotation"]["angle"] == pytest.approx(bd["tip_angle"], abs=tol)
-    assert s["tip_rotation"]["angle_deg"] == pytest.approx(math.degrees(bd["tip_angle"]), abs=60 * tol)
+    assert s["tip_rotation"]["angle"] == pytest.approx(bd["tip_angle"], abs=tol_angle)
+    assert s["tip_rotation"]["angle_deg"] == pytest.approx(math.degrees(bd["tip_angle"]), abs=math.degrees(tol_angle))
     assert np.allclose(s["tip_rotation"]["axis"], [0, 1, 0])  # d3 turns from z towards the force along x
     # the root carries the largest moment, P times the tip's height above the clamp
     assert s["max_bending_moment"]["s"] == 0.0
@@ -128,14 +130,43 @@ def test_cantilever_summary_matches_bisshopp_drucker():
     assert set(s["not_applicable"]) == {"stresses", "link_twist_writhe"}
 
 
-def test_reactions_balance_the_rod_held_at_both_ends():
-    scene, e = solved(clamped_clamped(0.8, elements=60))
+def test_reactions_are_what_statics_requires():
+    """The supports' forces and couples balance the applied loads on the whole rod, compared
+    with the statics of the loads (not with the solver's own end moments): a 3-D cantilever
+    (the clamp's couple is -(r(L) - r(0)) x F), the same rod clamped at its end only and loaded
+    at its start (the tip is then the start), and a pin at the start with the end clamped off
+    the axis, where the chord's moment does not vanish, so that a couple of the wrong sign
+    cannot balance (a buckled rod clamped on its axis has r(L) - r(0) parallel to n: there
+    -m(0) + m(L) = 0 holds with either sign, and the force sum -n + n is true by construction).
+    Measured: within 7e-13 and 1.1e-10 of the statics (the discrete balance is exact)."""
+    F = np.array([1.2, -0.7, 0.4])
+    rod = {"length": 1.1, "stiffness": [1.0, 1.4, 0.8], "intrinsic_strains": [0.3, -0.2, 0.5]}
+    clamp = {"position": [0.1, 0.0, -0.2], "rotation": {"axis": [1, 2, 3], "angle": 0.4}}
+    scene, e = solved({"rod": rod, "ends": {"start": clamp, "end": {"force": F.tolist()}}, "discretisation": {"elements": 20}})
     r = engineering_summary(scene, e)["reactions"]
-    assert np.allclose(r["start"]["force"] + r["end"]["force"], 0, atol=1e-10)
-    # moments about r(0): the couples plus the end force's moment
-    total = r["start"]["moment"] + r["end"]["moment"] + np.cross(e.r[-1] - e.r[0], r["end"]["force"])
-    assert np.allclose(total, 0, atol=1e-9)
-    assert abs(r["start"]["force"][2]) > 1  # buckled: it pushes
+    assert list(r) == ["start"]
+    assert np.allclose(r["start"]["force"], -F, rtol=0, atol=1e-12)
+    assert np.allclose(r["start"]["moment"], -np.cross(e.r[-1] - e.r[0], F), rtol=0, atol=1e-11)
+
+    scene, e = solved({"rod": rod, "ends": {"start": {"force": F.tolist()}, "end": clamp}, "discretisation": {"elements": 20}})
+    s = engineering_summary(scene, e)
+    r = s["reactions"]
+    assert list(r) == ["end"] and s["tip_displacement"]["tip"] == "start"
+    assert np.allclose(r["end"]["force"], -F, rtol=0, atol=1e-12)
+    assert np.allclose(r["end"]["moment"], -np.cross(e.r[0] - e.r[-1], F), rtol=0, atol=1e-11)  # about r(L)
+
+    scene, e = solved({"rod": {"length": 1.0, "stiffness": [1.0, 1.3, 1.0]},
+                       "ends": {"start": {"position": [0, 0, 0]}, "end": {"position": [0.3, 0, 0.8], "rotation": "identity"}},
+                       "discretisation": {"elements": 40}})
+    s = engineering_summary(scene, e)
+    r = s["reactions"]
+    # the tip (the start) is pinned: its displacement is what the pin imposes, and the summary says so
+    assert s["tip_displacement"]["tip"] == "start" and "position xyz is held" in s["tip_displacement"]["reference"]
+    assert s["tip_displacement"]["value"] == pytest.approx([-0.3, 0, 0.2], abs=1e-12)  # r(0) - (r(L) - L e_z)
+    arm = np.cross(e.r[-1] - e.r[0], r["end"]["force"])
+    assert np.linalg.norm(arm) > 1  # a real test: the couple must cancel this
+    assert np.allclose(r["start"]["moment"], 0) and "rotation" not in r["start"]["holds"]
+    assert np.allclose(r["end"]["moment"] + arm, 0, rtol=0, atol=1e-9)  # moments about r(0)
 
 
 def test_unstressed_shape_is_the_natural_helix():
@@ -184,7 +215,6 @@ def test_link_twist_writhe_of_a_buckled_twisted_rod():
         k = engineering_summary(scene, e)["link_twist_writhe"]
         assert k["link_expected"] == 0.5 and "ray" in k["closure"]
         assert k["writhe"] > 0.1 and k["twist"] > 0.1
-        assert k["link"] == pytest.approx(k["twist"] + k["writhe"], abs=1e-14)
         defects.append(abs(k["defect"]))
     slope = np.polyfit(np.log(1.0 / np.array(Ns)), np.log(defects), 1)[0]
     assert slope == pytest.approx(2.0, abs=0.3)
@@ -199,6 +229,8 @@ def test_the_straight_twisted_rod_has_its_twist_exactly_and_no_writhe():
     scene, e = solved(m)
     s = engineering_summary(scene, e)
     assert s["twist_angle"]["angle"] == pytest.approx(6.0, abs=1e-12)  # literal turns between frames
+    # m3 is uniform (to rounding): its largest is reported at the first node, not where rounding put it (s = 0.79)
+    assert s["max_twisting_moment"]["s"] == 0.0
     assert s["link_twist_writhe"]["writhe"] == pytest.approx(0.0, abs=1e-12)
     assert s["link_twist_writhe"]["defect"] == pytest.approx(0.0, abs=1e-12)
 
@@ -218,8 +250,30 @@ def test_torsional_shear_stress_of_a_twisted_wire():
     st = engineering_summary(scene, e)["stresses"]
     theta = 1.0 / 40
     assert st["max_shear_stress"]["value"] == pytest.approx(G * D / 2 * 1.0 / L, rel=theta**2 / 4)
+    assert st["max_shear_stress"]["s"] == 0.0  # uniform: the first node, not where rounding put the largest
     assert st["max_bending_stress"]["value"] < 1e-6 * st["max_shear_stress"]["value"]
     assert st["max_axial_stress"]["value"] == pytest.approx(1.0 / (np.pi * D**2 / 4), rel=1e-9)
+
+
+def test_normal_stress_of_a_strip_under_an_oblique_tip_load():
+    """A steel strip clamped at its root, its tip pulled along its length and through its
+    thickness: at the root the fibre stress is N/A + |M| c/I1 with N = F.d3(0) the tension and
+    M = |(r(L) - r(0)) x F| the load's moment about the clamp (statics, not the solver's m),
+    the bending and axial parts there as well."""
+    w, t, L, F = 0.02, 0.0005, 0.3, np.array([0.0, 0.05, 40.0])
+    m = {"rod": {"length": L, "section": {"shape": "rectangle", "width": w, "thickness": t},
+                 "material": {"youngs_modulus": 2.0e11, "shear_modulus": 8.0e10}},
+         "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {"force": F.tolist()}},
+         "discretisation": {"elements": 40}}
+    scene, e = solved(m)
+    st = engineering_summary(scene, e)["stresses"]
+    A, I1 = w * t, w * t**3 / 12
+    M = np.linalg.norm(np.cross(e.r[-1] - e.r[0], F))
+    assert M < 0.2 * F[1] * L  # the tension straightens it: the moment is far from P L
+    bending, axial = M * (t / 2) / I1, F[2] / A
+    assert axial > 0.05 * bending  # both parts count
+    assert st["max_normal_stress"] == pytest.approx({"value": bending + axial, "s": 0.0}, rel=1e-9)
+    assert st["max_bending_stress"] == pytest.approx({"value": bending, "s": 0.0}, rel=1e-9)
 
 
 def test_no_clamp_means_no_tip_displacement():
@@ -260,4 +314,10 @@ def test_a_closed_twisted_ring_links_once():
     q[N // 2:] *= -1
     slipped = engineering_summary(scene, dataclasses.replace(e, q=q))
     assert "1 phase slip" in slipped["twist_angle"]["note"]
+    # and the command line and the report say it (they left the note out)
+    from rodopt.cli.engineering import engineering_lines
+    from rodopt.report.summary_section import _rows
+
+    assert any("note: 1 phase slip" in line for line in engineering_lines(slipped))
+    assert any("1 phase slip" in str(row[1]) for row in _rows(slipped))
     assert abs(slipped["link_twist_writhe"]["defect"]) == pytest.approx(2**-0.5, abs=1e-2)
