@@ -26,9 +26,22 @@ STEP_RESOLUTION = 0.25  # lambda * dt per step: the error ~ (0.25)^8 times the t
 
 
 @lru_cache(maxsize=None)
-def _tableau():
-    from scipy.integrate._ivp import dop853_coefficients as dop
+def dop853_tableau() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, b, c) of the order-8 Dormand-Prince tableau (the stages DOP853 steps with), from
+    scipy's coefficient file read on its own: importing scipy.integrate for it costs 30-70 ms
+    of a first solve (quadrature, BDF, cubature modules) that nothing else needs."""
+    import importlib.util
+    from pathlib import Path
 
+    import scipy
+
+    path = Path(scipy.__file__).parent / "integrate" / "_ivp" / "dop853_coefficients.py"
+    spec = importlib.util.spec_from_file_location("rodopt._dop853_coefficients", path)
+    if spec is not None and path.is_file():
+        dop = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(dop)
+    else:  # another layout of scipy: the ordinary import
+        from scipy.integrate._ivp import dop853_coefficients as dop
     s = dop.N_STAGES
     return np.asarray(dop.A[:s, :s], float), np.asarray(dop.B, float), np.asarray(dop.C[:s], float)
 
@@ -41,7 +54,7 @@ def _field(x, tau, p, energy: bool, law: Law):
 @lru_cache(maxsize=None)
 def step(energy: bool = False, law: Law = Diagonal()) -> ca.Function:
     """One step (x, tau, dt, p) -> x after dt; with ``energy`` the state carries int W ds."""
-    A, B, C = _tableau()
+    A, B, C = dop853_tableau()
     n = system.STATE + (1 if energy else 0)
     x = ca.SX.sym("x", n)
     tau, dt = ca.SX.sym("tau"), ca.SX.sym("dt")

@@ -17,12 +17,12 @@ continuous equations, not the discrete energy), so it checks the variational ans
 from __future__ import annotations
 
 import time
-from functools import lru_cache
 
 import numpy as np
 
 from ..hamiltonian import system
 from ..hamiltonian.material import Scales, breakpoints
+from ..hamiltonian.rk import dop853_tableau
 from ..hamiltonian.solve import HamiltonianResult
 from ..equilibrium import Equilibrium
 from ..scene.supports import supports_of
@@ -31,14 +31,6 @@ from .model import Plane, angles
 
 RESOLUTION = 0.15
 MIN_INTERVALS = 16
-
-
-@lru_cache(maxsize=None)
-def _tableau():
-    from scipy.integrate._ivp import dop853_coefficients as dop
-
-    s = dop.N_STAGES
-    return np.asarray(dop.A[:s, :s], float), np.asarray(dop.B, float), np.asarray(dop.C[:s], float)
 
 
 class PlanarFlow:
@@ -72,7 +64,7 @@ class PlanarFlow:
     def step(self, z, h, Ka, Kb, ua, ub, jacobian: bool = True, energy: bool = False):
         """One RK8 step of size h (per row) from z (M, n): z after it, d z_after / d z (M, n, n),
         and with ``energy`` the integral of M^2/(2K) over the step."""
-        A, B, C = _tableau()
+        A, B, C = dop853_tableau()
         S, (M, n) = len(B), z.shape
         ks = np.zeros((S, M, n))
         dks = np.zeros((S, M, n, n)) if jacobian else None

@@ -25,10 +25,6 @@ def nearest_eigenpairs(A: sp.spmatrix, C: np.ndarray, shift: float, k: int) -> t
         return np.zeros(0), np.zeros((n, 0))
     if n <= DENSE_BELOW or k >= n - m - 1:
         return _dense(A, C, shift, k)
-    if m == 0:
-        banded = _lowest_banded(A, shift, k)
-        if banded is not None:
-            return banded
     lu = splu((A - shift * sp.identity(n)).tocsc())
     Y = lu.solve(np.ascontiguousarray(C.T)) if m else np.zeros((n, 0))
     S = C @ Y
@@ -46,32 +42,6 @@ def nearest_eigenpairs(A: sp.spmatrix, C: np.ndarray, shift: float, k: int) -> t
     vals, vecs = eigsh(Aop, k=k, sigma=shift, which="LM", OPinv=OPinv, v0=v0, tol=1e-12)
     order = np.argsort(vals)
     return vals[order], vecs[:, order]
-
-
-BANDED = 16  # the widest band the banded eigensolver takes (block tridiagonal: 5)
-
-
-def _lowest_banded(A: sp.spmatrix, shift: float, k: int):
-    """Without constraint rows, the k lowest eigenpairs of a narrowly banded A by LAPACK's
-    banded reduction and bisection (dsbevx: O(n b^2), no factorisation to iterate with);
-    they are the k nearest ``shift`` when the shift lies below them (the label's shifts do),
-    else None (the caller takes Lanczos)."""
-    from scipy.linalg import eig_banded
-
-    A = A.tocsc()
-    n = A.shape[0]
-    cols = np.repeat(np.arange(n), np.diff(A.indptr))
-    rows = A.indices
-    upper = rows <= cols
-    width = int(np.max(cols[upper] - rows[upper])) if upper.any() else 0
-    if width > BANDED:
-        return None
-    ab = np.zeros((width + 1, n))
-    ab[width + rows[upper] - cols[upper], cols[upper]] = A.data[upper]
-    vals, vecs = eig_banded(ab, lower=False, select="i", select_range=(0, k - 1), check_finite=False)
-    if len(vals) < k or vals[0] < shift:
-        return None
-    return vals, vecs
 
 
 def _dense(A, C, shift, k):
