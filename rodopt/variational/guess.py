@@ -200,10 +200,32 @@ def _mode_amplitude(chord_of, chords, c, mean_dir, chord_full, comps) -> float:
     vals = chords(grid, np.tile(c, (len(grid), 1))) @ direction - want  # the whole scan at once
     crossing = np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]
     if len(crossing):
-        from scipy.optimize import brentq  # scipy.optimize costs ~0.1 s to import: only where needed
-
-        return float(brentq(f, grid[crossing[0]], grid[crossing[0] + 1]))
+        i = crossing[0]
+        return _root_between(f, grid[i], grid[i + 1], vals[i], vals[i + 1])
     return float(grid[np.argmin(np.abs(vals))])
+
+
+def _root_between(f, a: float, b: float, fa: float, fb: float, xtol: float = 2e-12) -> float:
+    """The root of f in [a, b] (f(a), f(b) of opposite signs) by the Illinois variant of regula
+    falsi (superlinear, never leaves the bracket). The guess needs nothing more, and
+    scipy.optimize's brentq would cost the first solve of a clamped rod its import (0.3-1.5 s)."""
+    c, side = a, 0
+    for _ in range(200):
+        c_old, c = c, (a * fb - b * fa) / (fb - fa)
+        fc = f(c)
+        if fc == 0.0 or abs(c - c_old) <= xtol + 4e-16 * abs(c) or abs(b - a) <= xtol:
+            break
+        if np.sign(fc) == np.sign(fb):  # the root lies in [a, c]
+            b, fb = c, fc
+            if side == -1:
+                fa *= 0.5  # the same end kept twice: halve its value so that it moves too
+            side = -1
+        else:
+            a, fa = c, fc
+            if side == 1:
+                fb *= 0.5
+            side = 1
+    return float(c)
 
 
 def _interpolate_path(s: np.ndarray, q: np.ndarray, at: np.ndarray) -> np.ndarray:
