@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 from scipy.special import ellipe, ellipj, ellipk
 
 from .geometry import quaternion as quat
@@ -56,6 +55,8 @@ def incomplete_f(phi, m):
 
 def elastica_parameter(D_over_L: float) -> float:
     """m with D/L = 2E(m)/K(m) - 1 (inflectional elastica, first mode)."""
+    from scipy.optimize import brentq  # here: importing scipy.optimize costs every run 0.1-0.5 s
+
     return brentq(lambda m: 2 * ellipe(m) / ellipk(m) - 1 - D_over_L, 1e-14, 1 - 1e-14, xtol=1e-15)
 
 
@@ -121,6 +122,8 @@ def bisshopp_drucker(alpha: float) -> dict:
         return np.arcsin(min(1.0, 1 / np.sqrt(2 * m)))
 
     f = lambda m: ellipk(m) - incomplete_f(phi1(m), m) - np.sqrt(alpha)  # noqa: E731
+    from scipy.optimize import brentq
+
     m = brentq(f, 0.5 + 1e-15, 1 - 1e-15, xtol=1e-16)
     delta = 1 - 2 / np.sqrt(alpha) * (ellipe(m) - incomplete_e(phi1(m), m))
     sin_tip = 2 * m - 1

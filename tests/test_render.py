@@ -274,6 +274,11 @@ def test_run_without_rendering(tmp_path):
     drawn = {".png", ".vtp"}
     assert not [p.name for p in out.iterdir() if p.suffix in drawn]
     assert "pictures" not in json.loads((out / "result.json").read_text())
+    # nor the report's plots (matplotlib costs a run as much as the pictures); it says how to get them
+    html = (out / "report.html").read_text()
+    assert "data:image/png" not in html and "rodopt report DIR" in html
+    assert main(["report", str(out), "--quiet"]) == 0
+    assert (out / "report.html").read_text().count("data:image/png;base64,") >= 4
     out2 = tmp_path / "run2"
     assert main(["run", str(scene_file(tmp_path, enabled=False)), "--out", str(out2), "--quiet"]) == 0
     assert not [p.name for p in out2.iterdir() if p.suffix in drawn]

@@ -64,7 +64,9 @@ def write_artifacts(stage, result, args) -> list[str]:
         from .study import run_into
 
         written += run_into(stage, result.scene, args)
-    written += write_report(stage)
+    # --no-render draws nothing: the report's plots cost a run 1-3 s of matplotlib, as much as
+    # the pictures; `rodopt report DIR` draws them later
+    written += write_report(stage, figures=getattr(args, "render", None) is not False)
     return written
 
 

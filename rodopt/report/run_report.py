@@ -169,6 +169,9 @@ def build(run: Run, *, figures: bool = True) -> Document:
     _checks(doc, c)
     if figures:
         _figures(doc, run)
+    else:
+        doc.text("Figures not drawn (rodopt run --no-render draws nothing); `rodopt report DIR` rebuilds this "
+                 "report with them.")
     _study(doc, run)
     doc.heading("Scene")
     for note in v.get("notes", []):

@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
@@ -42,6 +41,8 @@ def unstressed_tip(scene: Scene, r0: np.ndarray, q0: np.ndarray, *, backwards: b
         q = y[3:]
         u = uh.sample(np.array([s]))[0]
         return np.r_[quat.d3(q), 0.5 * np.einsum("i,ijk,k->j", u, quat.B, q)]
+
+    from scipy.integrate import solve_ivp  # here, not at import: it costs `import rodopt` 0.1-0.3 s
 
     # integrate piece by piece between the table's breakpoints, where û is smooth
     pts = np.unique(np.r_[0.0, uh.breakpoints(), L])
