@@ -56,6 +56,12 @@ def test_arclength_passes_both_folds_of_the_twisted_arch_and_continues_beyond():
     assert abs(first["eigenvalue_nearest_zero"]) < 1e-3 and abs(second["eigenvalue_nearest_zero"]) < 1e-3
     a = [found[N][1]["parameter"] for N in (20, 40, 80)]
     assert np.log2((a[1] - a[0]) / (a[2] - a[1])) == pytest.approx(2, abs=0.1)
+    # adaptive steps: short where the branch turns in the metric (at each fold), long again where
+    # it runs straight (rows[i]["step"] is the step that reached point i)
+    steps = np.array([row["step"] for row in r.rows])
+    for fold in (first, second):
+        assert steps[fold["after_point"]: fold["after_point"] + 4].min() < 0.25 * steps.max()
+    assert steps[-1] > 5 * steps[1:].min() and steps.max() > steps[1]
 
 
 def test_end_shortening_followed_through_the_ends_touching_matches_the_elastica():
@@ -141,11 +147,18 @@ def test_cli_sweep_writes_its_directory_loses_the_branch_at_a_fold_and_resumes_p
     assert summary["status"] == "lost" and "Ipopt" in summary["message"]
     assert (out / "diagram.png").stat().st_size > 10_000
 
-    again = _cli(["sweep", "--resume", str(out), "--method", "arclength", "--no-render"], root)
+    again = _cli(["sweep", "--resume", str(out), "--method", "arclength", "--max-step", "0.4", "--no-render"], root)
     assert again.returncode == 0, again.stderr
     resumed = list(csv.DictReader(open(out / "branch.csv")))
     index = [int(r["index"]) for r in resumed]
     assert resumed[: len(rows)] == rows and index == list(range(len(resumed)))
+    # --max-step given on --resume holds from the first step: tried at 0.4 (halved where the corrector
+    # fails next to the fold), not at the last saved step; none longer
+    new_steps = [float(r["step"]) for r in resumed[len(rows):]]
+    halvings = np.log2(0.4 / new_steps[0])
+    assert halvings == pytest.approx(round(halvings), abs=1e-9) and max(new_steps) <= 0.4 + 1e-12
+    assert float(rows[-1]["step"]) != pytest.approx(new_steps[0])
+    assert json.loads((out / "sweep.json").read_text())["settings"]["max_step"] == 0.4
     assert float(resumed[-1]["parameter"]) == pytest.approx(7.5)
     kinds = [b["kind"] for b in json.loads((out / "bifurcations.json").read_text())]
     assert kinds == ["fold", "fold"]
