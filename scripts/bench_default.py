@@ -48,7 +48,8 @@ for _ in range({repeats}):
 d = result.to_dict()
 print(json.dumps({{"first": first, "repeats": repeats, "status": d["status"], "cross_check": d.get("cross_check"),
                   "model": d["variational"]["model"], "stable": d["variational"].get("stability", {{}}).get("stable"),
-                  "tip": d["variational"]["end_position"], "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
+                  "tip": d["variational"]["end_position"], "tip_h": (d.get("hamiltonian") or {{}}).get("end_position"),
+                  "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
 """
 
 FRESH_PEER = """
@@ -97,7 +98,8 @@ def cantilever(args) -> list[str]:
              f"| first call in a fresh process | {1e3 * first['rodopt']:.1f} ms | {1e3 * first['bvp3d']:.1f} ms | "
              f"{1e3 * first['planar']:.1f} ms |",
              f"| repeated call | {1e3 * again['rodopt']:.1f} ms | {1e3 * again['bvp3d']:.1f} ms | {1e3 * again['planar']:.1f} ms |",
-             f"| tip error against Bisshopp-Drucker | {abs(r0['tip'][0] - exact):.1e} | "
+             f"| tip error against Bisshopp-Drucker | {abs(r0['tip'][0] - exact):.1e} (variational N = 200), "
+             f"{abs(r0['tip_h'][0] - exact) if r0['tip_h'] else float('nan'):.1e} (the cross-check's shooting) | "
              f"{abs(runs['bvp3d'][0]['tip'] - exact):.1e} | {abs(runs['planar'][0]['tip'] - exact):.1e} |", "",
              f"rodopt: {r0['status']}, model {r0['model']}, cross-check {r0['cross_check']}, stable {r0['stable']}", ""]
     checks = [("first call <= 1.0x solve_bvp 3-D", first["rodopt"] / first["bvp3d"], 1.0),
