@@ -107,7 +107,8 @@ def twisted(angle, beta, elements=40):
                                                   "parameters": {"beta": beta}}},
             "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
                      "end": {"position": [0, 0, None], "force": [0, 0, 0], "rotation": {"axis": [0, 0, 1], "angle": angle}}},
-            "discretisation": {"elements": elements}, "initial_guess": {"amplitude": 0}}
+            "discretisation": {"elements": elements}, "initial_guess": {"amplitude": 0},
+            "solver": {"second_opinion": "always"}}  # both stability tests, also far from a zero eigenvalue
 
 
 def test_stiffening_twist_law_loses_stability_where_the_moment_reaches_the_critical_one():
@@ -147,7 +148,7 @@ def test_continuation_in_an_energy_parameter_follows_the_exact_moment():
                "discretisation": {"elements": 20}}
     result = sweep(build_scene(mapping), param="rod.energy.parameters.beta", to=3.0, steps=4, method="arclength")
     assert result.completed, result.message
-    assert len(result.rows) >= 5
+    assert len(result.rows) >= 4  # the step doubles along the straight branch: 0.625, 1.25, then the end
     h = 1.0 / 20
     w = 2 / h * np.sin(theta * h / 2)  # the discrete strain of the arc
     for row in result.rows:

@@ -197,7 +197,7 @@ def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float = 0.0, rate: f
     from ..scene.loads import load_model
 
     L = scene.rod.length
-    law = constitutive_of(scene.rod).law
+    law = constitutive_of(scene.rod).scaled(1.0, 1.0).law  # the law interval_parameters writes rows for
     x0 = np.asarray(x0, float)
     if rate is None:
         Kmin = float(np.min(scene.rod.stiffness.sample(np.linspace(0.0, L, 9))[:, :2]))
