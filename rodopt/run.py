@@ -10,6 +10,11 @@ from .variational.solve import solve_variational
 def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
     """Solve a validated scene. Options go to :func:`solve_variational` (guess, lam_g, ...).
 
+    A solution the mesh does not resolve (a phase slip, or frames turning more than the
+    midpoint rule resolves per element) is solved again on a refined mesh
+    (rodopt.variational.refine) unless ``discretisation.refine`` is false; the Result's
+    scene is then the refined one.
+
     After a converged variational solve the Hamiltonian cross-check runs when
     ``scene.hamiltonian.enabled``; its sections (``hamiltonian``, ``comparison``,
     ``cross_check``) never change the top-level status, which is the variational answer's.
@@ -18,16 +23,22 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
         from .scene.loader import load_scene
 
         scene = load_scene(scene)
-    if scene.solver.method == "newton" and not options:
-        from .continuation.kkt import solve_by_newton
+    from .variational.refine import refine_until_resolved
 
-        variational = solve_by_newton(scene, progress=progress)
-    else:
-        variational = solve_variational(scene, progress=progress, **options)
-    if variational.status == "Solved_To_Acceptable_Level":
-        from .continuation.kkt import polish
+    def route(sc: Scene, guess=None):
+        """One solve of the scene's route; ``guess`` where refinement starts from a solution."""
+        from .continuation.kkt import NEAR_SOLUTION, polish, solve_by_newton
 
-        variational = polish(scene, variational)
+        opts = options if guess is None else {**{k: v for k, v in options.items() if k != "lam_g"}, "guess": guess}
+        if sc.solver.method == "newton" and set(opts) <= {"guess"}:
+            v = solve_by_newton(sc, progress=progress, guess=opts.get("guess"))
+        else:
+            v = solve_variational(sc, progress=progress, **opts)
+        return polish(sc, v) if v.status in NEAR_SOLUTION else v
+
+    # a phase slip or an aliased mesh is never the answer: refined (discretisation.refine)
+    # or failed; the scene of the result is the one solved (its elements where refined)
+    scene, variational = refine_until_resolved(scene, route(scene), route)
     labelled = variational.converged and scene.solver.stability
     if labelled:
         from .stability import stability_of

@@ -188,6 +188,7 @@ def newton(kkt: KKTSystem, x, lam, p, *, tol: float, max_iter: int = 25, gauges=
 
 def setup_of(scene, result):
     """The DiscreteProblem a VariationalResult was solved with (its layout, p and gauges)."""
+    from ..scene.scales import scales_of
     from ..scene.supports import supports_of
     from ..variational.mesh import element_material, scene_mesh
     from ..variational.solve import DiscreteProblem, problem_for
@@ -195,17 +196,19 @@ def setup_of(scene, result):
     mesh = scene_mesh(scene)
     K, uhat = element_material(scene.rod, mesh)
     problem, _ = problem_for(result.layout)
-    return DiscreteProblem(supports_of(scene), mesh, K, uhat, result.layout, problem, result.p, result.gauges, 0.0)
+    return DiscreteProblem(supports_of(scene), mesh, K, uhat, result.layout, problem, result.p, result.gauges, 0.0,
+                           scales_of(scene.rod))
 
 
-def solve_by_newton(scene, *, progress: bool = False, max_iter: int = 50):
+def solve_by_newton(scene, *, progress: bool = False, max_iter: int = 50, guess=None):
     """Newton on the first-order conditions from the scene's initial guess (solver.method:
-    newton): it converges to the critical point nearest the guess, saddles included (an
-    S-shaped start gives the S-shaped, unstable, equilibrium), with no globalisation. The
-    guess, layout and gauges are those of an Ipopt solve stopped before its first step."""
-    from ..variational.solve import result_at, solve_variational
+    newton), or from ``guess`` (node frames): it converges to the critical point nearest the
+    guess, saddles included (an S-shaped start gives the S-shaped, unstable, equilibrium),
+    with no globalisation. The guess, layout and gauges are those of an Ipopt solve stopped
+    before its first step."""
+    from ..variational.solve import note_distance_from_guess, result_at, solve_variational
 
-    start = solve_variational(scene, progress=progress, ipopt_overrides={"max_iter": 0})
+    start = solve_variational(scene, progress=progress, guess=guess, ipopt_overrides={"max_iter": 0})
     if start.x is None or start.p is None or not np.all(np.isfinite(start.x)):
         return start
     setup = setup_of(scene, start)
@@ -216,33 +219,74 @@ def solve_by_newton(scene, *, progress: bool = False, max_iter: int = 50):
                f"not converged: Newton on the first-order conditions from the initial guess: {nr.message}")
     res = result_at(scene, setup, nr.x, nr.lam, status=status, converged=nr.converged, iterations=nr.iterations,
                     seconds=start.total_seconds, message=message)
-    res.guess = start.guess
+    _carry(start, res)
+    if res.converged:
+        note_distance_from_guess(res, setup.sup, setup.mesh)
     return res
 
 
 NEWTON_CONVERGED = "Newton_Converged"
+# Ipopt's statuses at a point that may already be a solution: it met its acceptable level,
+# or its steps became too small to change x (rounding, at the solution, in the scaled units)
+NEAR_SOLUTION = ("Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")
+
+
+def _carry(before, after) -> None:
+    """What a result knew about its start, carried over to a result computed from it."""
+    after.guess = before.guess
+    after.notes = list(before.notes)
+    after.warnings = list(before.warnings)
+    after.q_guess = before.q_guess
+
+
+def optimality(kkt: KKTSystem, x, lam, p) -> float:
+    """The first-order residual |F|_inf relative to max(1, |grad f|_inf), in the scaled
+    units of the NLP: the measure ``solver.tol`` is compared with (see :func:`tolerance`)."""
+    F, gscale = kkt.residual(x, lam, p)
+    return float(np.max(np.abs(F)) / max(1.0, gscale)) if F.size else 0.0
 
 
 def polish(scene, result):
-    """Finish with Newton on the first-order conditions where Ipopt stopped at its acceptable
-    level: at a saddle Ipopt's inertia correction regularises every step (THEORY.md pitfalls)
-    and its convergence stalls, while Newton converges quadratically. Returns a converged
-    result (Ipopt's status kept, the Newton iterations noted), or the input unchanged."""
-    from ..variational.solve import result_at
+    """Finish a solve Ipopt ended at one of NEAR_SOLUTION. The first-order residual reached is
+    measured against the solver.tol asked for (``result.optimality``): where it meets it, the
+    point is the answer (converged, with a note saying what Ipopt reported); otherwise Newton
+    on the first-order conditions goes on from it (at a saddle Ipopt's inertia correction
+    regularises every step and its convergence stalls, THEORY.md pitfalls, while Newton
+    converges quadratically). Returns a converged result (Ipopt's status kept), or the input
+    with its message saying what was reached against what was asked."""
+    from ..variational.solve import note_distance_from_guess, result_at
 
     if result.x is None or result.p is None or not np.all(np.isfinite(result.x)):
         return result
     setup = setup_of(scene, result)
     kkt = KKTSystem.of(setup.problem)
-    nr = newton(kkt, result.x, result.lam_g, result.p, tol=solver_tol(scene), gauges=result.gauges)
-    if not nr.converged:
-        return result
-    polished = result_at(scene, setup, nr.x, nr.lam, status=result.status, converged=True,
-                         iterations=result.iterations, seconds=result.solve_seconds,
-                         message=f"converged: Ipopt stopped at {result.status}, then {nr.iterations} Newton "
-                                 f"iterations on the first-order conditions reached solver.tol (a saddle, typically)")
-    polished.guess = result.guess
+    tol = solver_tol(scene)
+    reached = optimality(kkt, result.x, result.lam_g, result.p)
+    info = {"solver_status": result.status, "reached": reached, "requested": tol,
+            "measure": "max |grad L, g| / max(1, max |grad f|), in the scene's scales"}
+    if reached <= tol:
+        x, lam, how = result.x, result.lam_g, "met"
+        message = (f"converged: Ipopt ended at {result.status}, with the first-order conditions met to "
+                   f"{reached:.2e} (solver.tol = {tol:g})")
+    else:
+        nr = newton(kkt, result.x, result.lam_g, result.p, tol=tol, gauges=result.gauges)
+        if not nr.converged:
+            result.optimality = {**info, "newton": nr.message}
+            result.message += (f"; the first-order conditions are met to {reached:.2e}, solver.tol asks {tol:g}, and "
+                               f"Newton from there: {nr.message}")
+            return result
+        x, lam, how = nr.x, nr.lam, f"reached by {nr.iterations} Newton iterations"
+        info["newton_iterations"] = nr.iterations
+        message = (f"converged: Ipopt stopped at {result.status} ({reached:.2e} against solver.tol = {tol:g}), then "
+                   f"{nr.iterations} Newton iterations on the first-order conditions reached solver.tol "
+                   "(a saddle, typically)")
+    polished = result_at(scene, setup, x, lam, status=result.status, converged=True, iterations=result.iterations,
+                         seconds=result.solve_seconds, message=message)
+    _carry(result, polished)
     polished.build_seconds = result.build_seconds
     polished.total_seconds = result.total_seconds
-    polished.notes = list(result.notes) + [f"polished by {nr.iterations} Newton iterations after Ipopt's {result.status}"]
+    polished.optimality = {**info, "final": optimality(kkt, x, lam, result.p)}
+    polished.notes.append(f"Ipopt ended at {result.status}; solver.tol {how} ({polished.optimality['final']:.2e})")
+    if polished.converged:
+        note_distance_from_guess(polished, setup.sup, setup.mesh)
     return polished

@@ -8,37 +8,10 @@ its right limit at a and its left limit at b.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from ..scene.scales import Scales, min_bending_stiffness, scales_of  # noqa: F401 (the shooting's units)
 from ..scene.schema import Field3, Rod
-
-
-@dataclass(frozen=True)
-class Scales:
-    """Units of the dimensionless shooting: lengths by L, stiffness by K0 (mean bending stiffness)."""
-
-    length: float
-    stiffness: float
-
-    @property
-    def force(self) -> float:
-        return self.stiffness / self.length**2
-
-    @property
-    def moment(self) -> float:
-        return self.stiffness / self.length
-
-    def state(self) -> np.ndarray:
-        """Unit of each of the 14 phase variables (r, q, n, nu)."""
-        return np.r_[np.full(3, self.length), np.ones(4), np.full(3, self.force), np.full(4, self.moment)]
-
-
-def scales_of(rod: Rod) -> Scales:
-    K = rod.stiffness
-    values = np.asarray([K.constant] if K.constant is not None else K.values, float)
-    return Scales(length=float(rod.length), stiffness=float(np.mean(values[:, :2])))
 
 
 def breakpoints(rod: Rod) -> np.ndarray:
@@ -72,9 +45,3 @@ def interval_material(rod: Rod, nodes: np.ndarray, scales: Scales) -> np.ndarray
         ua, ub = _limits(rod.intrinsic_strains, a, b)
         out.append(np.r_[Ka / scales.stiffness, Kb / scales.stiffness, ua * scales.length, ub * scales.length])
     return np.array(out)
-
-
-def min_bending_stiffness(rod: Rod) -> float:
-    K = rod.stiffness
-    values = np.asarray([K.constant] if K.constant is not None else K.values, float)
-    return float(values[:, :2].min())

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import SceneError
+from .memory import shortfall
+from .scales import check_magnitudes
 from .schema import Scene
 from .supports import AXES, supports_of
 
@@ -92,8 +94,16 @@ def _check_ipopt_options(scene: Scene) -> None:
             raise SceneError(f"solver.ipopt.{key}", why) from None
 
 
+def _check_memory(scene: Scene) -> None:
+    why = shortfall(scene.discretisation.elements)
+    if why is not None:
+        raise SceneError("discretisation.elements", why)
+
+
 def check_scene(scene: Scene) -> None:
     _check_tables(scene)
+    check_magnitudes(scene)
+    _check_memory(scene)
     _check_ends(scene)
     _check_ipopt_options(scene)
     if scene.reference is not None:

@@ -142,7 +142,7 @@ class Field3(Frozen):
         # Simpson is exact for the product of two piecewise-linear factors on each sub-interval.
         a, b = pts[:-1], pts[1:]
         mid = 0.5 * (a + b)
-        eps = 1e-14 * max(1.0, abs(nodes[-1]))
+        eps = 1e-14 * abs(nodes[-1] - nodes[0])  # relative: the same in any units
         fa, fm, fb = (self.sample(a + eps), self.sample(mid), self.sample(b - eps))
         if weight is not None:
             wa, wm, wb = (weight.sample(a + eps), weight.sample(mid), weight.sample(b - eps))
@@ -249,10 +249,21 @@ class Ends(Frozen):
     end: End = Field(default_factory=End)
 
 
+REFINE_UP_TO = 20_000  # default discretisation.max_elements: automatic refinement stops here
+
+
 class Discretisation(Frozen):
     elements: Count = Field(200, ge=2, le=MAX_ELEMENTS)
     coarse_to_fine: Count | None = Field(None, ge=2, le=MAX_ELEMENTS, description="solve first on this many elements, then interpolate")
     grading: Real = Field(0.0, ge=0.0, lt=1.0, description="0 uniform; g makes end elements (1 - g) times the uniform size")
+    refine: StrictBool = Field(True, description="double the mesh where a solution is under-resolved or phase-slipped "
+                               "(rodopt.variational.resolution); false: fail (exit 3) with the elements needed")
+    max_elements: Count | None = Field(None, ge=2, le=MAX_ELEMENTS, description="the largest mesh automatic refinement "
+                                       f"may reach (default max({REFINE_UP_TO}, elements))")
+
+    @property
+    def refine_cap(self) -> int:
+        return max(self.max_elements if self.max_elements is not None else REFINE_UP_TO, self.elements)
 
 
 class Solver(Frozen):

@@ -80,14 +80,15 @@ def _skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
 
 
-def _invariance_rows(end: End, clamped: bool) -> list[np.ndarray]:
+def _invariance_rows(end: End, clamped: bool, length: float) -> list[np.ndarray]:
     """Rows of the linear conditions on an infinitesimal rigid motion (omega, v) that keep this
-    end's supports and load potential invariant."""
+    end's supports and load potential invariant; lengths in units of the rod's ``length`` (so
+    v is too), so that the rank tests below see the same numbers in any units."""
     rows: list[np.ndarray] = []
     if clamped:
         rows += [np.r_[np.eye(3)[i], np.zeros(3)] for i in range(3)]
     held = end.held
-    c = np.array([0.0 if x is None else x for x in (end.position or (None,) * 3)])
+    c = np.array([0.0 if x is None else x for x in (end.position or (None,) * 3)]) / length
     free = [i for i in range(3) if not held[i]]
     for j in range(3):
         if not held[j]:
@@ -104,9 +105,11 @@ def _invariance_rows(end: End, clamped: bool) -> list[np.ndarray]:
 
 
 def rigid_rotations(scene: Scene) -> np.ndarray:
-    """Basis (k x 6) of the infinitesimal rigid rotations (omega, v) the supports leave free."""
-    rows = _invariance_rows(scene.ends.start, scene.ends.start.clamped)
-    rows += _invariance_rows(scene.ends.end, scene.ends.end.clamped)
+    """Basis (k x 6) of the infinitesimal rigid rotations (omega, v) the supports leave free
+    (v in units of the rod's length per unit rotation)."""
+    L = scene.rod.length
+    rows = _invariance_rows(scene.ends.start, scene.ends.start.clamped, L)
+    rows += _invariance_rows(scene.ends.end, scene.ends.end.clamped, L)
     A = np.array(rows) if rows else np.zeros((0, 6))
     if A.shape[0] == 0:
         return np.eye(6)
@@ -140,16 +143,19 @@ def counter_spin(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
     axis = axis / np.linalg.norm(axis)
     if any(np.linalg.norm(quat.d3(Q) / np.linalg.norm(quat.d3(Q)) - axis) > ALIGNED for Q in clamps[1:]):
         return None
-    rows = _invariance_rows(ends.start, False) + _invariance_rows(ends.end, False)
+    L = scene.rod.length
+    rows = _invariance_rows(ends.start, False, L) + _invariance_rows(ends.end, False, L)
     if not rows:
         return axis, np.zeros(3)
     A = np.array(rows)
+    big = np.max(np.abs(A), axis=1)
+    A = A[big > 0] / big[big > 0, None]  # a load row carries force units: each row relative
     Aw, Av = A[:, :3], A[:, 3:]
     # the translation v that makes omega = axis a free motion, if there is one
     v, *_ = np.linalg.lstsq(Av, -Aw @ axis, rcond=None)
-    if np.max(np.abs(Aw @ axis + Av @ v)) > ALIGNED * max(1.0, np.max(np.abs(A))):
+    if np.max(np.abs(Aw @ axis + Av @ v)) > ALIGNED:
         return None
-    return axis, np.cross(axis, v)
+    return axis, np.cross(axis, v) * L
 
 
 def supports_of(scene: Scene) -> Supports:
@@ -180,7 +186,7 @@ def _supports(scene: Scene) -> Supports:
     if len(basis) == 1:
         omega, v = basis[0][:3], basis[0][3:]
         axis = omega / np.linalg.norm(omega)
-        point = np.cross(omega, v) / np.dot(omega, omega)
+        point = np.cross(omega, v) / np.dot(omega, omega) * scene.rod.length
         notes.append(
             f"rigid rotation about the axis {np.round(axis, 12).tolist()} through {np.round(point, 12).tolist()} "
             "is free: removed by a gauge"

@@ -58,6 +58,15 @@ class Stability:
             **({"conjugate_points": self.conjugate} if self.conjugate is not None else {}),
         }
 
+    def in_units(self, unit: float) -> "Stability":
+        """The same labels with the eigenvalues of a scaled problem multiplied by ``unit``."""
+        self.smallest_eigenvalues = [v * unit for v in self.smallest_eigenvalues]
+        self.zero_tolerance *= unit
+        for m in self.zero_modes:
+            if "eigenvalue" in m:
+                m["eigenvalue"] *= unit
+        return self
+
     def mode(self, j: int = 0) -> np.ndarray:
         """The eigenvector j as a change dx of the NLP variables (q of the free nodes)."""
         return np.asarray(self.reduced.basis @ self.vectors[:, j]).ravel()
@@ -95,7 +104,10 @@ def stability_of(result, *, count: int = 4) -> Stability:
     from ..variational.solve import problem_for
 
     problem, _ = problem_for(result.layout)
-    return stability_at(problem, result.x, result.p, result.lam_g, result.gauges, count=count)
+    st = stability_at(problem, result.x, result.p, result.lam_g, result.gauges, count=count)
+    # the NLP is solved in the scene's scales: its eigenvalues are in units of K0/L^2
+    scales = getattr(result, "scales", None)
+    return st.in_units(scales.force) if scales is not None else st
 
 
 def _complete(A, C, shift, k, tol, scale):

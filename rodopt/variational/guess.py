@@ -66,16 +66,33 @@ def base_path(sup: Supports, s: np.ndarray, uhat_mid: np.ndarray) -> np.ndarray:
 
 
 def _free_direction(sup: Supports) -> np.ndarray:
-    """Direction of a rod with no clamp: along the held chord, else along the end load."""
+    """Direction of a rod with no clamp: along the held chord; upright along the free axis
+    where the end is held on the axis through the start (a column: +axis, as the identity
+    clamp points along +z, so that a dead load along -axis compresses it rather than hanging
+    it in tension); else along the end load."""
     chord = np.zeros(3)
     for j in sup.chord_components:
         chord[j] = sup.end_position[j] - sup.start_position[j]
     if np.linalg.norm(chord) > 1e-9 * sup.length:
         return chord
+    axis = column_axis(sup)
+    if axis is not None:
+        return axis
     load = sup.end_force - sup.start_force
     if np.linalg.norm(load) > 0:
         return load
     return np.array([0.0, 0.0, 1.0])
+
+
+def column_axis(sup: Supports) -> np.ndarray | None:
+    """+e_j where the start is held and the end is held on the axis e_j through it (two chord
+    components, both zero) and free along it: a pinned or clamped column on that axis."""
+    if not all(sup.held_start) or len(sup.chord_components) != 2:
+        return None
+    if np.max(np.abs(sup.chord_target)) > 1e-12 * sup.length:
+        return None
+    (j,) = [i for i in range(3) if i not in sup.chord_components]
+    return np.eye(3)[j]
 
 
 def _mode_shape(sup: Supports, t: np.ndarray, mode: int) -> np.ndarray:
@@ -207,11 +224,88 @@ def _interpolate_path(s: np.ndarray, q: np.ndarray, at: np.ndarray) -> np.ndarra
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
-def default_guess(sup: Supports, mesh: Mesh, uhat_mid: np.ndarray, *, mode=1, bend_direction=None, amplitude=None):
+def default_guess(sup: Supports, mesh: Mesh, uhat_mid: np.ndarray, K_mid: np.ndarray | None = None, *, mode=1,
+                  bend_direction=None, amplitude=None):
+    """The default start on the mesh: the base path bent to the held chord, or, for a column
+    under a dead compression above its critical load, its buckled first mode (the elastica)."""
     s = mesh.nodes
     base = base_path(sup, s, uhat_mid)
-    q, info = bend_to_chord(sup, s, base, mode=mode, bend_direction=bend_direction, amplitude=amplitude)
+    buckled = None
+    if K_mid is not None and mode == 1 and amplitude is None:
+        buckled = buckled_column(sup, s, base, uhat_mid, K_mid, bend_direction)
+    if buckled is not None:
+        q, info = buckled
+    else:
+        q, info = bend_to_chord(sup, s, base, mode=mode, bend_direction=bend_direction, amplitude=amplitude)
     return _enforce_clamps(sup, q), info
+
+
+# -- columns above their critical load ---------------------------------------------------------
+
+
+def column_load(sup: Supports, base: np.ndarray, uhat_mid: np.ndarray) -> tuple[str, float, np.ndarray] | None:
+    """(kind, P, axis) of a straight column under an axial dead compression P at its end:
+    "clamped-free" (clamped, held start; nothing held at the end; critical P L^2/K = pi^2/4)
+    or "pinned-pinned" (held, moment-free start; end held on the axis, free along it;
+    critical pi^2). None for any other scene, or a rod that is not straight when unloaded."""
+    if np.any(uhat_mid[:, :2]) or np.any(sup.start_force) or not all(sup.held_start) or sup.end_clamp is not None:
+        return None
+    F = sup.end_force
+    if sup.start_clamp is not None:
+        if any(sup.held_end):
+            return None
+        kind, axis = "clamped-free", quat.d3(sup.start_clamp) / np.dot(sup.start_clamp, sup.start_clamp)
+    else:
+        axis = column_axis(sup)
+        if axis is None:
+            return None
+        kind = "pinned-pinned"
+    P = -float(np.dot(F, axis))
+    if not P > 0 or np.linalg.norm(F + P * axis) > 1e-9 * P or np.max(np.abs(quat.d3(base) - axis)) > 1e-9:
+        return None
+    return kind, P, axis
+
+
+CRITICAL = {"clamped-free": np.pi**2 / 4, "pinned-pinned": np.pi**2}
+
+
+def buckled_column(sup: Supports, s: np.ndarray, base: np.ndarray, uhat_mid: np.ndarray, K_mid: np.ndarray,
+                   bend_direction=None) -> tuple[np.ndarray, dict] | None:
+    """The first buckled mode of a column above its critical load, or None: the tangent angle
+    of the inflectional elastica, sin(theta/2) = k sn(lambda s + c, m) (THEORY.md references):
+    clamped-free lambda L = K(m), c = 0, alpha = P L^2/K = K(m)^2; pinned-pinned lambda L =
+    2 K(m), c = K(m), alpha = 4 K(m)^2. It bends in the plane of the weaker bending stiffness
+    (or toward ``bend_direction``): from the straight column, which is a critical point with a
+    zero gradient, Ipopt would stay on the unstable straight state, and from a rod hanging
+    along the load it finds the tension state: neither is the column that was meant."""
+    found = column_load(sup, base, uhat_mid)
+    if found is None:
+        return None
+    kind, P, axis = found
+    L = sup.length
+    # bending about d1 (the tangent turns toward d2) or about d2 (toward d1, also when isotropic)
+    weak = 0 if np.mean(K_mid[:, 0]) < np.mean(K_mid[:, 1]) else 1
+    Kb = float(np.mean(K_mid[:, weak]))
+    alpha = P / Kb * L * L
+    if not alpha > CRITICAL[kind] * (1 + 1e-6):
+        return None
+    from scipy.special import ellipj, ellipk
+
+    target = np.sqrt(alpha) * (1.0 if kind == "clamped-free" else 0.5)  # K(m)
+    if target >= ellipk(1 - 1e-15):
+        return None  # beyond the elastica's reach in double precision: the straight guess
+    m = brentq(lambda m: ellipk(m) - target, 0.0, 1 - 1e-15, xtol=1e-15)
+    Km = ellipk(m)
+    t = s / L
+    sn = ellipj(Km * t if kind == "clamped-free" else 2 * Km * t + Km, m)[0]
+    theta = 2 * np.arcsin(np.clip(np.sqrt(m) * sn, -1.0, 1.0))
+    d = quat.directors(base[0])
+    bend = _perpendicular(axis, bend_direction if bend_direction is not None else d[:, 1 - weak])
+    rot_axis = np.cross(axis, bend)
+    q = _exp_left(theta[:, None] * rot_axis, base)
+    info = {"bent": True, "buckled": kind, "load_parameter": alpha, "critical": CRITICAL[kind],
+            "amplitude": float(2 * np.arcsin(np.sqrt(m)))}
+    return q, info
 
 
 def _enforce_clamps(sup: Supports, q: np.ndarray) -> np.ndarray:
@@ -223,13 +317,54 @@ def _enforce_clamps(sup: Supports, q: np.ndarray) -> np.ndarray:
     return q
 
 
-def interpolated_guess(sup: Supports, s_from: np.ndarray, q_from: np.ndarray, mesh: Mesh) -> np.ndarray:
-    """A solution on another mesh carried over to this one (sign continuity kept)."""
+def interpolated_guess(sup: Supports, s_from: np.ndarray, q_from: np.ndarray, mesh: Mesh) -> tuple[np.ndarray, list[str]]:
+    """A solution on another mesh carried over to this one (sign continuity kept), onto the
+    clamps (see :func:`onto_clamps`); returns (q at the nodes, notes)."""
     L = sup.length
     s_scaled = s_from * (L / s_from[-1])
     q = _interpolate_path(s_scaled, q_from, mesh.nodes)
+    return onto_clamps(sup, mesh.nodes, q)
+
+
+def onto_clamps(sup: Supports, s: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """A guess (not the default one) made to meet the literal clamps without a phase slip;
+    returns (q at the nodes s, notes saying what was changed).
+
+    The literal clamp is the boundary condition (a and a + 2 pi are different problems), so
+    the guess is continued to it, never the clamp to the guess. Neighbouring nodes more than
+    a half turn apart on S^3 (q_k.q_k+1 < 0: an element that would absorb a turn, as an
+    earlier phase-slipped solution has) are unwound by making the signs continuous; a guess
+    whose sign at the start is the other one is negated (the same frames). Where both ends
+    are clamped and the guess then ends on the other sheet, q(L).Q < 0 (a warm start for a
+    + 2 pi from the solution for a, or a guess file for the other sign), overwriting the last
+    node would put a whole turn into the last element; instead a full turn of twist about d3,
+    q(s) exp(+-pi s/L e3) (the centre line unchanged), is spread along the rod, with the sign
+    that keeps the guess nearer the literal interpolation of the clamps' rotation vectors."""
+    q = np.array(q, dtype=float)
+    notes: list[str] = []
+    slips = np.flatnonzero(np.sum(q[1:] * q[:-1], -1) < 0)
+    if len(slips):
+        q = quat.make_continuous(q)
+        where = ", ".join(str(int(k)) for k in slips[:5]) + (", ..." if len(slips) > 5 else "")
+        notes.append(f"the guess turns more than half a turn on S^3 (q_k.q_k+1 < 0, a phase slip) in element(s) "
+                     f"{where}: its signs were made continuous")
     if sup.start_clamp is not None and np.dot(q[0], sup.start_clamp) < 0:
         q = -q
     elif sup.start_clamp is None and sup.end_clamp is not None and np.dot(q[-1], sup.end_clamp) < 0:
         q = -q
-    return _enforce_clamps(sup, q)
+    if sup.start_clamp is not None and sup.end_clamp is not None and np.dot(q[-1], sup.end_clamp) < 0:
+        t = (s - s[0]) / (s[-1] - s[0])
+        literal = base_path(sup, s, np.zeros((len(s) - 1, 3)))  # both clamped: the rotation vectors interpolated
+        best = None
+        for sign in (1.0, -1.0):
+            spin = np.stack([np.zeros_like(t), np.zeros_like(t), sign * np.sin(np.pi * t), np.cos(np.pi * t)], -1)
+            cand = quat.multiply(q, spin)
+            closeness = float(np.sum(cand * literal))
+            if best is None or closeness > best[0]:
+                best = (closeness, sign, cand)
+        q = best[2]
+        notes.append("the guess ends on the other sheet from the end clamp (q(L).Q < 0: the same frame, a turn "
+                     f"apart); the clamp is the boundary condition, so the guess was continued by a full turn of "
+                     f"twist ({'+' if best[1] > 0 else '-'}2 pi about d3, spread along the rod) instead of its "
+                     "last node being overwritten")
+    return _enforce_clamps(sup, q), notes

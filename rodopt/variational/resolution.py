@@ -9,7 +9,10 @@ solution of the continuous problem, however well Ipopt converged.
 
 Below pi the midpoint rule is consistent but its error expansion C (theta)^2 is only
 asymptotic: MAX_ROTATION is the largest rotation per element at which rodopt calls a mesh
-resolved (relative strain error 1 - sin(theta/2)/(theta/2) = 2.5 % at pi/2).
+resolved. A uniform twist theta per element has the element strain (2/h) sin(theta/2) for
+theta/h, a relative error theta^2/24 + ... (10 % at pi/2), and the node moment of the
+discrete Legendre transform K sin(theta)/h, theta^2/6 + ... (36 % at pi/2). Resolved means
+"not aliased", not "accurate": the error bar is the discretisation error estimate's job.
 """
 
 from __future__ import annotations
@@ -69,6 +72,7 @@ class Resolution:
             "resolved": self.resolved,
             "phase_slip": self.phase_slip,
             "elements_needed": self.elements_needed,
+            "problem": self.problem(),
         }
 
 
@@ -105,6 +109,14 @@ def resolution(q: np.ndarray, s: np.ndarray, wavenumber: float | None = None) ->
         lambda_h=None if wavenumber is None else float(wavenumber * h),
         elements=len(theta),
     )
+
+
+def wavenumber(force: np.ndarray, u: np.ndarray, min_bending_stiffness: float, length: float) -> float:
+    """The rod's wavenumber lambda = max(sqrt(|n|/K_min), max |u|, 1/L): the frame turns at
+    |u|, and a tension or thrust sets the scale sqrt(|n|/K) of boundary layers and waves."""
+    n = float(np.linalg.norm(np.nan_to_num(force)))
+    u_max = float(np.max(np.linalg.norm(np.nan_to_num(u), axis=-1))) if len(u) else 0.0
+    return float(max(math.sqrt(n / min_bending_stiffness), u_max, 1.0 / length))
 
 
 def elements_needed(elements: int, max_rotation: float, limit: float = MAX_ROTATION) -> int:

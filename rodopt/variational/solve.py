@@ -15,13 +15,15 @@ import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
+from ..scene.scales import Scales, min_bending_stiffness, scales_of
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
 from .compiled import compiled_problem
 from .elements import ORDER, legendre, strains, tangents
-from .guess import default_guess, interpolated_guess
+from .guess import default_guess, interpolated_guess, onto_clamps
 from .mesh import Mesh, element_material, node_material, scene_mesh
 from .nlp import Layout, Problem
+from .resolution import Resolution, resolution, wavenumber
 
 log = logging.getLogger("rodopt.variational")
 
@@ -33,6 +35,8 @@ except RuntimeError:  # pragma: no cover - reported by the first solve that need
     pass
 
 SUCCESS = "Solve_Succeeded"
+# statuses of a solve that converged to a point the mesh does not resolve (rodopt.variational.resolution)
+PHASE_SLIP, UNDER_RESOLVED = "Phase_Slip", "Under_Resolved"
 _PROBLEMS: "OrderedDict[tuple[Layout, bool], Problem]" = OrderedDict()
 _MAX_CACHED = 6
 
@@ -74,13 +78,20 @@ class VariationalResult:
     x: np.ndarray | None = None  # the NLP primal and dual solution, for warm starts
     lam_g: np.ndarray | None = None
     layout: Layout | None = None
-    p: np.ndarray | None = None  # the NLP parameters (numbers of the scene, gauges chosen on the guess)
+    p: np.ndarray | None = None  # the NLP parameters (numbers of the scene in its scales, gauges chosen on the guess)
     stability: object | None = None  # rodopt.stability.Stability, when computed
+    scales: Scales | None = None  # the units x, lam_g and p are in (rodopt.scene.scales)
+    resolution: Resolution | None = None  # the resolution guard of the solution (rodopt.variational.resolution)
+    solver_status: str | None = None  # Ipopt's (or Newton's) own status, where ``status`` is the guard's
+    warnings: list[str] = field(default_factory=list)  # notes the user must see (the CLI prints them)
+    optimality: dict | None = None  # where Ipopt stopped short of solver.tol: what it reached
+    q_guess: np.ndarray | None = None  # the start the solve was given (node frames)
 
     def to_dict(self) -> dict:
         e = self.equilibrium
         return {
             "status": self.status,
+            "solver_status": self.solver_status or self.status,
             "converged": self.converged,
             "message": self.message,
             "elements": self.elements,
@@ -101,7 +112,11 @@ class VariationalResult:
             "notes": self.notes,
             "residuals": self.residuals,
             "initial_guess": self.guess,
+            "warnings": self.warnings,
             "order": ORDER,
+            "scales": self.scales.to_dict() if self.scales is not None else None,
+            "resolution": self.resolution.to_dict() if self.resolution is not None else None,
+            **({"optimality": self.optimality} if self.optimality is not None else {}),
             **({"stability": self.stability.to_dict()} if self.stability is not None else {}),
         }
 
@@ -226,9 +241,23 @@ class DiscreteProblem:
     uhat: np.ndarray  # (N, 3) element unstressed strains
     layout: Layout
     problem: Problem
-    p: np.ndarray
+    p: np.ndarray  # in the scene's scales (rodopt.scene.scales): h/L, K/K0, u^ L, loads by K0/L^2
     gauges: list[dict]
     build_seconds: float
+    scales: Scales
+
+
+def scaled_values(sup: Supports, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, sc: Scales) -> dict:
+    """The NLP's numbers in the scene's scales: the same dimensionless problem in any units.
+    Loads are divided by K0 before they are multiplied by L^2 (no overflow on the way)."""
+    L = sc.length
+    return {
+        "h": mesh.h / L,
+        "K": K.T / sc.stiffness,
+        "uhat": uhat.T * L,
+        "w": sup.load_coefficients / sc.stiffness * L * L,
+        "chord_target": sup.chord_target / L,
+    }
 
 
 def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, material=None) -> DiscreteProblem:
@@ -250,20 +279,16 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
         frame_gauges=frame_nodes,
     )
     problem, build_seconds = problem_for(layout, getattr(scene.solver, "compiled", False))
-    values = {
-        "h": mesh.h,
-        "K": K.T,
-        "uhat": uhat.T,
-        "w": sup.load_coefficients,
-        "chord_target": sup.chord_target,
-        **gauge_params,
-    }
+    sc = scales_of(scene.rod)
+    values = {**scaled_values(sup, mesh, K, uhat, sc), **gauge_params}
+    if "gauge_target" in values:
+        values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
     if layout.clamp_start:
         values["q_start"] = sup.start_clamp
     if layout.clamp_end:
         values["q_end"] = sup.end_clamp
     p = problem.params.pack(values)
-    return DiscreteProblem(sup, mesh, K, uhat, layout, problem, p, gauges, build_seconds)
+    return DiscreteProblem(sup, mesh, K, uhat, layout, problem, p, gauges, build_seconds, sc)
 
 
 # Below this many elements a solve takes milliseconds: Ctrl-C simply lands when Ipopt
@@ -350,16 +375,19 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
     guess_info: dict = {}
     coarse_seconds = 0.0
 
+    guess_notes: list[str] = []
     if guess is not None:
         q0 = np.asarray(guess, float)
         if q0.shape != (N + 1, 4):
-            q0 = interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
+            q0, guess_notes = interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
+        else:
+            q0, guess_notes = onto_clamps(sup, mesh.nodes, q0)
         guess_info["source"] = "given"
     elif scene.initial_guess.from_ is not None:
         from ..io.solution import read_solution
 
         saved = read_solution(scene.initial_guess.from_)
-        q0 = interpolated_guess(sup, saved["s"], saved["q"], mesh)
+        q0, guess_notes = interpolated_guess(sup, saved["s"], saved["q"], mesh)
         guess_info["source"] = f"from {scene.initial_guess.from_}"
     elif scene.discretisation.coarse_to_fine is not None and scene.discretisation.coarse_to_fine < N:
         M = scene.discretisation.coarse_to_fine
@@ -367,13 +395,16 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
         coarse_seconds = coarse.total_seconds
         if not coarse.converged:
             log.warning("coarse solve on %d elements did not converge (%s); using its last iterate", M, coarse.status)
-        q0 = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh)
+        q0, guess_notes = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh)
         guess_info.update(source=f"coarse-to-fine from {M} elements", coarse_seconds=coarse_seconds,
                           coarse_iterations=coarse.iterations, coarse_status=coarse.status)
     else:
         ig = scene.initial_guess
-        q0, info = default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude)
+        q0, info = default_guess(sup, mesh, uhat, K, mode=ig.mode, bend_direction=ig.bend_direction,
+                                 amplitude=ig.amplitude)
         guess_info.update(source="default", **info)
+    for note in guess_notes:
+        log.warning("%s: %s", scene.name, note)
 
     setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(K, uhat))
     layout, problem, p = setup.layout, setup.problem, setup.p
@@ -407,10 +438,16 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
 
     x = np.asarray(sol["x"]).ravel()
     converged = status == SUCCESS and bool(np.all(np.isfinite(x)))
-    return result_at(scene, setup, x, np.asarray(sol["lam_g"]).ravel(), status=status, converged=converged,
-                     iterations=iterations, seconds=solve_seconds,
-                     message="converged" if converged else _failure_message(status, scene),
-                     build_seconds=build_seconds, total_seconds=time.perf_counter() - t_start, guess=guess_info)
+    result = result_at(scene, setup, x, np.asarray(sol["lam_g"]).ravel(), status=status, converged=converged,
+                       iterations=iterations, seconds=solve_seconds,
+                       message="converged" if converged else _failure_message(status, scene),
+                       build_seconds=build_seconds, total_seconds=time.perf_counter() - t_start, guess=guess_info)
+    result.notes += guess_notes
+    result.warnings += guess_notes
+    result.q_guess = q0
+    if result.converged:
+        note_distance_from_guess(result, sup, mesh)
+    return result
 
 
 def result_at(
@@ -430,12 +467,24 @@ def result_at(
 ) -> VariationalResult:
     """A VariationalResult for a point (x, lam_g) of ``setup``, found by Ipopt or by another
     solver (continuation's Newton corrector): the one post-processing."""
-    equilibrium, residuals = _postprocess(scene, setup.sup, setup.mesh, setup.layout, setup.K, setup.uhat, x, lam_g)
+    equilibrium, residuals = _postprocess(scene, setup, x, lam_g)
+    guard = resolution(equilibrium.q, equilibrium.s,
+                       wavenumber(equilibrium.force, equilibrium.u, min_bending_stiffness(scene.rod), scene.rod.length))
+    solver_status = status
+    message = message or ("converged" if converged else f"not converged: {status}")
+    if converged and not guard.resolved:
+        # a phase slip or an aliased element is a stationary point of the discrete energy, not
+        # a solution of the continuous problem, however well the solver converged
+        converged = False
+        status = PHASE_SLIP if guard.phase_slip else UNDER_RESOLVED
+        message = f"not converged: {guard.problem()} ({solver_status} on {setup.mesh.elements} elements)"
     return VariationalResult(
         scene_name=scene.name,
         status=status,
+        solver_status=solver_status,
+        resolution=guard,
         converged=bool(converged),
-        message=message or ("converged" if converged else f"not converged: {status}"),
+        message=message,
         equilibrium=equilibrium,
         elements=setup.mesh.elements,
         iterations=iterations,
@@ -450,7 +499,45 @@ def result_at(
         lam_g=np.asarray(lam_g, float),
         layout=setup.layout,
         p=setup.p,
+        scales=setup.scales,
     )
+
+
+# How far a solve may move from its start before rodopt says the equilibrium found may not be
+# the one meant: frames turned by more than 120 deg somewhere, or a node moved by more than L.
+# A large-deflection cantilever from the straight start turns its tip by less than 90 deg and
+# moves it by less than L; a column that swings round into tension turns by 180 deg and
+# moves its end by 2 L.
+FAR_ROTATION = 2 * np.pi / 3
+FAR_DISPLACEMENT = 1.0  # in units of L
+
+
+def note_distance_from_guess(result: VariationalResult, sup: Supports, mesh: Mesh) -> dict | None:
+    """Record how far the solution lies from its start ``result.q_guess`` (frames sign-blind:
+    q and -q are one frame) in ``result.guess["distance"]``, and warn when it is far."""
+    q0 = result.q_guess
+    if q0 is None or q0.shape != result.equilibrium.q.shape:
+        return None
+    r0 = _positions(sup, mesh, q0)
+    e = result.equilibrium
+    L = float(e.s[-1] - e.s[0])
+    turned = quat.frame_angle(q0, e.q)
+    moved = np.linalg.norm(e.r - r0, axis=1) / L
+    k, j = int(np.argmax(turned)), int(np.argmax(moved))
+    far = bool(turned[k] > FAR_ROTATION or moved[j] > FAR_DISPLACEMENT)
+    distance = {"max_rotation": float(turned[k]), "node_of_max_rotation": k, "max_displacement": float(moved[j] * L),
+                "node_of_max_displacement": j, "far": far,
+                "limits": {"rotation": FAR_ROTATION, "displacement": FAR_DISPLACEMENT * L}}
+    result.guess["distance"] = distance
+    if far:
+        note = (f"far from the guess: the frames turned by up to {np.degrees(turned[k]):.0f} deg (node {k}) and the "
+                f"nodes moved by up to {moved[j]:.2f} L (node {j}) from the start: the equilibrium found may not be "
+                "the one meant; solver.method: newton converges to the critical point nearest the guess, and "
+                "rodopt sweep follows a branch from a state you trust")
+        result.notes.append(note)
+        result.warnings.append(note)
+        log.warning("%s: %s", result.scene_name, note)
+    return distance
 
 
 def _failure_message(status: str, scene: Scene) -> str:
@@ -468,7 +555,11 @@ def _failure_message(status: str, scene: Scene) -> str:
     return f"not converged: {status}" + (f" ({hints[status]})" if status in hints else "")
 
 
-def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
+def _postprocess(scene, setup: DiscreteProblem, x, lam):
+    """The Equilibrium at (x, lam): every product formed in the scaled units, multiplied out at
+    the end, so that a scene in extreme units neither overflows nor underflows on the way."""
+    sup, mesh, layout, sc = setup.sup, setup.mesh, setup.layout, setup.scales
+    L = sc.length
     N = mesh.elements
     q = np.empty((N + 1, 4))
     q[layout.free_nodes] = x.reshape(-1, 4)
@@ -476,15 +567,16 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
         q[0] = sup.start_clamp
     if layout.clamp_end:
         q[-1] = sup.end_clamp
-    h = mesh.h
+    values = scaled_values(sup, mesh, setup.K, setup.uhat, sc)
+    h, K, uhat = values["h"], values["K"].T, values["uhat"].T  # dimensionless
     qa, qb = q[:-1], q[1:]
     T = h[:, None] * tangents(qa, qb)
     chord = T.sum(0)
-    r0 = sup.start_from_chord(chord)
-    r = r0 + np.vstack([np.zeros(3), np.cumsum(T, 0)])
+    r0 = sup.start_from_chord(chord * L)
+    r = r0 + L * np.vstack([np.zeros(3), np.cumsum(T, 0)])
 
     rows = layout.row_slices()
-    n = sup.dead_force.copy()
+    n = sup.dead_force / sc.force
     n[list(layout.chord)] = -lam[rows["chord"]]  # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n
     n = np.nan_to_num(n)
 
@@ -497,15 +589,17 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
     p_nodes[0], p_nodes[-1] = pa[0], pb[-1]
     p_nodes[1:-1] = 0.5 * (pb[:-1] + pa[1:])
     qn = q / np.linalg.norm(q, axis=1, keepdims=True)
-    m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn)
+    m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn) * sc.moment
+    dead = np.isfinite(sup.dead_force)
+    n = np.where(dead, np.nan_to_num(sup.dead_force), n * sc.force)  # a dead load as given, not rescaled
     K_nodes, uhat_nodes = node_material(scene.rod, mesh.nodes)
     u = uhat_nodes + m / K_nodes
     nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) - 2 * (r @ n)[:, None] * qn
 
-    elastic = float(np.sum(0.5 * h[:, None] * K * (u_mid - uhat) ** 2))
+    elastic = float(np.sum(0.5 * h[:, None] * K * (u_mid - uhat) ** 2)) * sc.energy
     potential = -float(np.dot(sup.end_force, r[-1]) + np.dot(sup.start_force, r[0]))
     norm_res = float(np.max(np.abs(np.sum(q * q, 1) - 1)))
-    chord_res = float(np.max(np.abs(chord[list(layout.chord)] - sup.chord_target))) if layout.chord else 0.0
+    chord_res = float(np.max(np.abs(chord[list(layout.chord)] - values["chord_target"]))) * L if layout.chord else 0.0
     residuals = {"unit_norm": norm_res, "chord": chord_res}
     eq = Equilibrium(
         method="variational",
@@ -517,7 +611,7 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
         force=n,
         energy=elastic,
         nu=nu,
-        extras={"s_mid": mesh.midpoints, "u_mid": u_mid, "m_mid": m_mid, "K_mid": K, "uhat_mid": uhat,
-                "total_energy": elastic + potential},
+        extras={"s_mid": mesh.midpoints, "u_mid": u_mid / L, "m_mid": m_mid * sc.moment, "K_mid": setup.K,
+                "uhat_mid": setup.uhat, "total_energy": elastic + potential},
     )
     return eq, residuals
