@@ -132,3 +132,96 @@ def test_cli_on_mutated_yaml(tmp_path_factory, mapping):
         assert not (d / "out").exists()
     else:
         assert (d / "out" / "result.json").exists()
+
+
+# -- magnitudes and sizes -------------------------------------------------------------------
+
+from rodopt.scene.memory import BASE_BYTES, CHECK_FROM, available, estimate  # noqa: E402
+from rodopt.scene.scales import MAX_SCALE, MIN_SCALE, scales_of  # noqa: E402
+from rodopt.scene.schema import MAX_ELEMENTS  # noqa: E402
+
+CANTILEVER = {"name": "units", "rod": {"length": 1.0, "stiffness": [1.0, 1.3, 0.7]},
+              "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {"force": [1.2, 0.5, -0.3]}},
+              "discretisation": {"elements": 16}}
+
+
+def _in_units(a: float, b: float) -> dict:
+    """CANTILEVER with lengths times a and forces times b (stiffness times b a^2)."""
+    m = copy.deepcopy(CANTILEVER)
+    with np.errstate(over="ignore", under="ignore"):
+        m["rod"]["length"] = float(np.float64(a))
+        m["rod"]["stiffness"] = [float(np.float64(k) * b * a * a) for k in m["rod"]["stiffness"]]
+        m["ends"]["end"]["force"] = [float(np.float64(f) * b) for f in m["ends"]["end"]["force"]]
+    return m
+
+
+def _dimensionless(scene, e) -> np.ndarray:
+    sc = scales_of(scene.rod)
+    return np.concatenate([e.force / sc.force, e.start_moment / sc.moment, e.end_position / sc.length,
+                           e.end_quaternion, [e.energy / sc.energy]])
+
+
+_REFERENCE = {}
+
+
+def _reference():
+    if not _REFERENCE:
+        scene = build_scene(CANTILEVER)
+        r = solve_variational(scene)
+        _REFERENCE.update(iterations=r.iterations, answer=_dimensionless(scene, r.equilibrium))
+    return _REFERENCE
+
+
+def test_any_consistent_units_solve_alike_or_are_refused_in_one_line():
+    """Units from 1e-300 to 1e300: the same iterations and dimensionless answer as in the
+    scene's own units, or one validation line where a scale leaves double precision's range.
+    Both outcomes must be drawn."""
+    outcomes = {"refused": 0, "solved": 0}
+    exponents = st.one_of(st.floats(-300, 300), st.floats(-60, 60))
+
+    @settings(max_examples=40, deadline=None)
+    @given(exponents, exponents)
+    def check(length_exponent, force_exponent):
+        a, b = 10.0 ** length_exponent, 10.0 ** force_exponent
+        mapping = _in_units(a, b)
+        try:
+            scene = build_scene(mapping)
+        except SceneError as e:
+            assert "\n" not in str(e)
+            K0 = max(mapping["rod"]["stiffness"])
+            scales = [a, K0, K0 / a if a > 0 else math.inf, K0 / a / a if a > 0 else math.inf]
+            assert not all(math.isfinite(x) and MIN_SCALE <= x <= MAX_SCALE for x in scales), (str(e), scales)
+            outcomes["refused"] += 1
+            return
+        r = solve_variational(scene)
+        ref = _reference()
+        assert r.converged and r.iterations == ref["iterations"], r.message
+        got = _dimensionless(scene, r.equilibrium)
+        assert np.max(np.abs(got - ref["answer"]) / np.maximum(1.0, np.abs(ref["answer"]))) < 1e-9
+        outcomes["solved"] += 1
+
+    check()
+    assert outcomes["refused"] >= 5 and outcomes["solved"] >= 5, outcomes
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(2, MAX_ELEMENTS))
+def test_a_mesh_is_refused_before_it_is_built_exactly_when_it_will_not_fit(elements):
+    """The estimate against a 2 GiB limit (RODOPT_MEMORY_LIMIT): nothing is built to decide."""
+    import os
+
+    before = os.environ.get("RODOPT_MEMORY_LIMIT")
+    os.environ["RODOPT_MEMORY_LIMIT"] = str(2 * 1024**3)
+    try:
+        have = available().bytes
+        fits = estimate(elements) - BASE_BYTES < CHECK_FROM or estimate(elements) <= have
+        try:
+            build_scene({**CANTILEVER, "discretisation": {"elements": elements}})
+            assert fits
+        except SceneError as e:
+            assert not fits and str(e).startswith("discretisation.elements: ") and "GiB" in str(e)
+    finally:
+        if before is None:
+            del os.environ["RODOPT_MEMORY_LIMIT"]
+        else:
+            os.environ["RODOPT_MEMORY_LIMIT"] = before

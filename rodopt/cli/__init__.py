@@ -1,6 +1,8 @@
 """The command line: the only place that prints, and that turns outcomes into exit codes.
 
-Exit status: 0 converged (or valid), 2 bad input, 3 not converged, 130 interrupted.
+Exit status: 0 converged (or valid), 1 internal error (a bug: one line, RODOPT_DEBUG=1 for
+the traceback), 2 bad input (or a mesh that will not fit in memory), 3 not converged (Ipopt's
+status, or a solution the mesh does not resolve), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -8,9 +10,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import sys
 
-EXIT_OK, EXIT_INPUT, EXIT_NOT_CONVERGED, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_CONVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 # Every module of this package with a register(subparsers) is a subcommand; these come first.
 FIRST = ["run", "check"]
@@ -67,6 +70,18 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"rodopt {args.command}: interrupted; nothing was written", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except MemoryError:
+        # the estimate (rodopt.scene.memory) let the mesh through, but the machine disagreed
+        print(f"rodopt {args.command}: error: out of memory; nothing was written (use fewer elements, "
+              "or run where more memory is free)", file=sys.stderr)
+        return EXIT_INPUT
+    except Exception as e:  # noqa: BLE001  (the last boundary: a bug is one line, never a traceback)
+        if os.environ.get("RODOPT_DEBUG"):
+            raise
+        first = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        print(f"rodopt {args.command}: internal error (a bug in rodopt): {type(e).__name__}: {first}; "
+              "nothing was written; RODOPT_DEBUG=1 shows the traceback", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 def entry() -> None:

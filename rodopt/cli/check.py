@@ -11,6 +11,8 @@ def register(sub) -> None:
 
 
 def describe(scene) -> list[str]:
+    from ..scene.memory import estimate, gib
+    from ..scene.scales import scales_of
     from ..scene.supports import AXES, supports_of
 
     sup = supports_of(scene)
@@ -29,6 +31,12 @@ def describe(scene) -> list[str]:
     ]
     for note in sup.notes:
         lines.append(f"  symmetry: {note}")
+    sc = scales_of(scene.rod)
+    lines.append(f"  solved in scaled units: lengths by L = {sc.length:g}, stiffness by K0 = {sc.stiffness:g}, "
+                 f"moments by K0/L = {sc.moment:g}, forces by K0/L^2 = {sc.force:g}")
+    lines.append(f"  memory: about {gib(estimate(N))} for {N} elements"
+                 + (f"; automatic refinement up to {scene.discretisation.refine_cap} elements"
+                    if scene.discretisation.refine else "; automatic refinement off"))
     return lines
 
 

@@ -74,14 +74,20 @@ def summary(result, out) -> list[str]:
         if v.converged
         else f"{result.scene.name}: NOT CONVERGED: {v.message}"
     )
-    lines = [
-        head,
-        f"  {v.elements} elements; build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s",
+    lines = [head]
+    if v.converged and v.message != "converged":
+        lines.append(f"  {v.message}")  # how: Ipopt's acceptable level met solver.tol, a Newton polish, ...
+    refined = v.guess.get("refined_from")
+    lines += [
+        f"  {v.elements} elements" + (f" (refined from {refined})" if refined else "")
+        + f"; build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s",
         f"  force n = {fmt(e.force)}   start moment m(0) = {fmt(e.start_moment)}",
         f"  end position r(L) = {fmt(e.end_position)}   elastic energy = {e.energy:.10g}",
     ]
     for g in v.gauges:
         lines.append(f"  gauge: {g['symmetry']} removed ({g['kind']})")
+    for w in v.warnings:
+        lines.append(f"  warning: {w}")
     if v.stability is not None:
         lines.append(f"  {v.stability.describe()}")
     lines += cross_check_lines(result)

@@ -7,7 +7,7 @@ looks the same; arrow lengths derive from the size of the drawing, magnitudes go
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -55,6 +55,7 @@ class Picture:
     limits: Limits | None = None
     colormap: str | None = None
     notes: list[str] = field(default_factory=list)  # lines under the title
+    unit: float = 1.0  # scene length units per drawing unit (see drawing_unit)
 
     def points(self) -> np.ndarray:
         """Every point drawn, for framing; labels count with their anchor."""
@@ -66,7 +67,26 @@ class Picture:
 def extent(r: np.ndarray) -> float:
     """The size of a drawing: the centreline's bounding-box diagonal (never below a tenth of its length)."""
     length = float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1)))
-    return max(float(np.linalg.norm(np.ptp(r, axis=0))), 0.1 * length, 1e-12)
+    size = max(float(np.linalg.norm(np.ptp(r, axis=0))), 0.1 * length)
+    return size if size > 0 else 1.0  # relative to the rod: the same drawing in any units
+
+
+def drawing_unit(size: float) -> float:
+    """A power of ten that brings a drawing of this size near 1: OpenGL draws in single
+    precision, and VTK's filters have absolute tolerances, so a rod of 1e-10 or 1e20 in the
+    scene's units is drawn divided by it (the scale bar says the scene's lengths). 1 for the
+    sizes most scenes have, so their pictures are unchanged."""
+    if 1e-3 <= size <= 1e3 or not np.isfinite(size) or size <= 0:
+        return 1.0
+    return float(10.0 ** np.floor(np.log10(size)))
+
+
+def in_drawing_units(eq: Equilibrium, unit: float) -> Equilibrium:
+    """The equilibrium with its positions and arc length divided by ``unit`` (geometry only:
+    strains and moments are kept, colours come from the original)."""
+    if unit == 1.0:
+        return eq
+    return replace(eq, r=np.asarray(eq.r) / unit, s=np.asarray(eq.s) / unit)
 
 
 def polyline(points: np.ndarray):
@@ -184,7 +204,13 @@ def rod_picture(
     size = size or extent(eq.r)
     radius = radius or RADIUS * size
     colours = colour_field(field_name, eq.s, eq.u, eq.m, stiffness=mean_stiffness(eq, scene))
-    pic = Picture(colours=colours)
+    unit = drawing_unit(size)
+    marks = [replace(mk, point=mk.point / unit) for mk in end_marks(eq, scene)]
+    loads = [replace(ld, point=ld.point / unit) for ld in end_loads(eq, scene)]  # judged in the scene's units
+    if scales is not None:
+        scales = {kind: v / unit for kind, v in scales.items()}
+    eq, size, radius = in_drawing_units(eq, unit), size / unit, radius / unit
+    pic = Picture(colours=colours, unit=unit)
     if colours is not None:
         pic.limits = shared_limits or limits([colours])
         pic.colormap = pick_colormap(colours, colormap)
@@ -193,9 +219,8 @@ def rod_picture(
     pic.items += [tube_item, Item(stripe(eq, radius), STRIPE), Item(stripe(eq, radius, side=np.pi), BACK_STRIPE)]
     if colours is not None and pic.limits.constant:
         pic.notes.append(f"{colours.label} = {pic.limits.low:.4g} along the rod")
-    for mark in end_marks(eq, scene):
+    for mark in marks:
         pic.items += end_items(mark, radius)
-    loads = end_loads(eq, scene)
     scales = scales or load_scales([loads], size)
     for ld in loads:
         item, anchor = load_items(ld, radius, scales[ld.kind], size)

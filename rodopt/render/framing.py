@@ -60,7 +60,8 @@ def frame(points: np.ndarray, views, size: tuple[int, int], region=REGION) -> di
         scale = max(scale, (x.max() - x.min()) / ((right_edge - left) * W), (y.max() - y.min()) / ((top - bottom) * H))
     if not scale > 0:
         scale = 1.0 / H  # a single point: any scale frames it
-    depth = float(np.ptp(points, axis=0).max()) + 1.0
+    spread = float(np.ptp(points, axis=0).max())
+    depth = 2 * spread if spread > 0 else 1.0  # the camera beyond every point, in the drawing's units
     cameras = {}
     for view in views:
         back, right, up = view_axes(view)

@@ -7,12 +7,12 @@ at the arc lengths of the first, so their meshes may differ.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..equilibrium import Equilibrium
-from .draw import Item, Picture, end_items, extent, polyline, RADIUS
+from .draw import RADIUS, Item, Picture, drawing_unit, end_items, extent, polyline
 from .framing import nice_length
 from .scenery import end_marks
 
@@ -72,12 +72,14 @@ def difference(a, b, amplify: float | str = 1.0) -> tuple[Difference, np.ndarray
 def overlay_picture(a, b, *, amplify: float | str = 1.0, labels=("variational", "hamiltonian"), scene=None, radius=None) -> tuple[Picture, Difference]:
     diff, ra, rb = difference(a, b, amplify)
     radius = radius or RADIUS * extent(ra)
-    pic = Picture()
+    unit = drawing_unit(extent(ra))  # drawn near unit size, the scale bar in the scene's lengths
+    ra, rb, radius = ra / unit, rb / unit, radius / unit
+    pic = Picture(unit=unit)
     pic.items.append(Item(polyline(ra).tube(radius=radius, n_sides=24), REFERENCE, opacity=ENVELOPE_OPACITY))
     pic.items.append(Item(polyline(rb).tube(radius=0.45 * radius, n_sides=16), COMPARED))
     if isinstance(a, Equilibrium):
         for mark in end_marks(a, scene):
-            pic.items += end_items(mark, radius)
+            pic.items += end_items(replace(mark, point=mark.point / unit), radius)
     pic.notes.append(diff.describe(labels))
     return pic, diff
 

@@ -87,6 +87,7 @@ class Canvas:
         p.clear_actors()  # meshes, labels, texts and the colour bar of the last picture
         p.scalar_bars.clear()
         self.notes, bar_title, bar_fs = plan_notes(picture, self.size)
+        self.unit = picture.unit
         for item in picture.items:
             kw = dict(smooth_shading=True, opacity=item.opacity, specular=0.2, render=False)
             if item.scalars is not None:
@@ -157,7 +158,7 @@ class Canvas:
         self._bar.GetProperty().SetColor(*pyvista().Color(self.ink).float_rgb)
         self._bar.GetProperty().SetLineWidth(max(1, round(H / 300)))
         p.renderer.AddActor(self._bar)
-        p.add_text(f"{length:g}", position=(int(x0 + px + 0.01 * W), int(y0 - 0.3 * fs)), font_size=fs, color=self.ink, name="scale", render=False)
+        p.add_text(f"{length * getattr(self, 'unit', 1.0):g}", position=(int(x0 + px + 0.01 * W), int(y0 - 0.3 * fs)), font_size=fs, color=self.ink, name="scale", render=False)
 
     def close(self) -> None:
         self.plotter.close()

@@ -72,7 +72,8 @@ def log_lines(series: list[tuple[str, np.ndarray, np.ndarray]], title: str, ylab
         style = dict(STYLES[k % len(STYLES)])
         style["lw"] = 1.3
         ax.semilogy(s, v, label=label, **style)
-    positive = [v[v > FLOOR] for v in values if np.any(v > FLOOR)]
+    # finite values only: a failed solve's NaN or overflow must not set the axis limits
+    positive = [v[np.isfinite(v) & (v > FLOOR)] for v in values if np.any(np.isfinite(v) & (v > FLOOR))]
     if positive:
         # the bulk of each curve decides the range: an exact zero at a clamped end would
         # otherwise stretch the axis down to the floor

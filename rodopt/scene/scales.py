@@ -110,3 +110,31 @@ def check_magnitudes(scene: Scene) -> None:
         if not load <= DIMENSIONLESS:
             raise SceneError(f"ends.{name}.force", f"the load F L^2/K = {load:.3g} is beyond {DIMENSIONLESS:g} "
                              "(boundary layers thinner than double precision resolves)")
+
+
+def dimensionless(scene: Scene) -> Scene:
+    """The same scene in its own scales (length 1, K0 = 1, forces by K0/L^2, positions by L,
+    tables in s/L): for numerics written in the scene's units (absolute tolerances, step
+    sizes), so that they see the same numbers whatever units the scene was written in. Not
+    revalidated: it is the validated scene, rescaled."""
+    sc = scales_of(scene.rod)
+    L = sc.length
+
+    def field(f, factor: float):
+        if f.constant is not None:
+            return f.model_copy(update={"constant": tuple(v * factor for v in f.constant)})
+        return f.model_copy(update={"s": tuple(s / L for s in f.s),
+                                    "values": tuple(tuple(v * factor for v in row) for row in f.values)})
+
+    def end(e):
+        update = {}
+        if e.position is not None:
+            update["position"] = tuple(None if x is None else x / L for x in e.position)
+        if e.force is not None:
+            update["force"] = tuple(f / sc.stiffness * L * L for f in e.force)
+        return e.model_copy(update=update)
+
+    rod = scene.rod.model_copy(update={"length": 1.0, "stiffness": field(scene.rod.stiffness, 1.0 / sc.stiffness),
+                                       "intrinsic_strains": field(scene.rod.intrinsic_strains, L)})
+    ends = scene.ends.model_copy(update={"start": end(scene.ends.start), "end": end(scene.ends.end)})
+    return scene.model_copy(update={"rod": rod, "ends": ends})

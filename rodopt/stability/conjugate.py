@@ -58,7 +58,7 @@ class ConjugateTest:
     reason: str = ""
     points: list[dict] = field(default_factory=list)  # {"s": s*, "multiplicity": k}
     count: int = 0
-    closure: float = float("nan")  # |x(L) from the integration - the end state of the solution|
+    closure: float = float("nan")  # |x(L) from the integration - the end state of the solution| (scaled)
     seconds: float = 0.0
     method: str = METHOD
 
@@ -241,5 +241,15 @@ def state_of(equilibrium, index: int = 0) -> np.ndarray:
 
 
 def conjugate_points_of(scene, equilibrium, gauges=(), **options) -> ConjugateTest:
-    """The test along the solution from the state of ``equilibrium`` at s = 0."""
-    return conjugate_points(scene, state_of(equilibrium, 0), x_end=state_of(equilibrium, -1), gauges=gauges, **options)
+    """The test along the solution from the state of ``equilibrium`` at s = 0, integrated in
+    the scene's scales (rodopt.scene.scales: the integrator's tolerances are absolute), with
+    the conjugate points' s in the scene's units."""
+    from ..scene.scales import dimensionless, scales_of
+
+    sc = scales_of(scene.rod)
+    units = sc.state()
+    test = conjugate_points(dimensionless(scene), state_of(equilibrium, 0) / units,
+                            x_end=state_of(equilibrium, -1) / units, gauges=gauges, **options)
+    for p in test.points:
+        p["s"] *= sc.length
+    return test
