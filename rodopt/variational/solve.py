@@ -245,6 +245,7 @@ class DiscreteProblem:
     gauges: list[dict]
     build_seconds: float
     scales: Scales
+    r_guess: np.ndarray | None = None  # node positions of the frames the gauges were chosen on
 
 
 def scaled_values(sup: Supports, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, sc: Scales) -> dict:
@@ -288,7 +289,7 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
     if layout.clamp_end:
         values["q_end"] = sup.end_clamp
     p = problem.params.pack(values)
-    return DiscreteProblem(sup, mesh, K, uhat, layout, problem, p, gauges, build_seconds, sc)
+    return DiscreteProblem(sup, mesh, K, uhat, layout, problem, p, gauges, build_seconds, sc, r_guess)
 
 
 # Below this many elements a solve takes milliseconds: Ctrl-C simply lands when Ipopt
@@ -446,7 +447,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
     result.warnings += guess_notes
     result.q_guess = q0
     if result.converged:
-        note_distance_from_guess(result, sup, mesh)
+        note_distance_from_guess(result, sup, mesh, setup.r_guess)
     return result
 
 
@@ -512,16 +513,20 @@ FAR_ROTATION = 2 * np.pi / 3
 FAR_DISPLACEMENT = 1.0  # in units of L
 
 
-def note_distance_from_guess(result: VariationalResult, sup: Supports, mesh: Mesh) -> dict | None:
-    """Record how far the solution lies from its start ``result.q_guess`` (frames sign-blind:
-    q and -q are one frame) in ``result.guess["distance"]``, and warn when it is far."""
+def note_distance_from_guess(result: VariationalResult, sup: Supports, mesh: Mesh,
+                             r0: np.ndarray | None = None) -> dict | None:
+    """Record how far the solution lies from its start ``result.q_guess`` (node positions
+    ``r0``, computed where not given) in ``result.guess["distance"]``, and warn when it is far.
+    Frames are compared sign-blind (q and -q are one frame): 2 acos |q0.q|, which is coarse
+    near 0 but exact enough for a threshold of 120 deg."""
     q0 = result.q_guess
     if q0 is None or q0.shape != result.equilibrium.q.shape:
         return None
-    r0 = _positions(sup, mesh, q0)
+    r0 = _positions(sup, mesh, q0) if r0 is None else r0
     e = result.equilibrium
     L = float(e.s[-1] - e.s[0])
-    turned = quat.frame_angle(q0, e.q)
+    cos = np.abs(np.einsum("ij,ij->i", q0, e.q)) / np.sqrt(np.einsum("ij,ij->i", q0, q0) * np.einsum("ij,ij->i", e.q, e.q))
+    turned = 2 * np.arccos(np.clip(cos, 0.0, 1.0))
     moved = np.linalg.norm(e.r - r0, axis=1) / L
     k, j = int(np.argmax(turned)), int(np.argmax(moved))
     far = bool(turned[k] > FAR_ROTATION or moved[j] > FAR_DISPLACEMENT)
