@@ -196,8 +196,9 @@ def setup_of(scene, result):
     mesh = scene_mesh(scene)
     K, uhat = element_material(scene.rod, mesh)
     problem, _ = problem_for(result.layout)
+    scales = result.scales if result.scales is not None else scales_of(scene.rod)  # the units result.p is in
     return DiscreteProblem(supports_of(scene), mesh, K, uhat, result.layout, problem, result.p, result.gauges, 0.0,
-                           scales_of(scene.rod))
+                           scales)
 
 
 def solve_by_newton(scene, *, progress: bool = False, max_iter: int = 50, guess=None):

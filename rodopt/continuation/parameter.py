@@ -16,6 +16,7 @@ import numpy as np
 
 from ..scene.errors import SceneError
 from ..scene.paths import get_path
+from ..scene.scales import Scales, scales_of
 from ..scene.schema import Scene
 from ..variational.solve import DiscreteProblem, discrete_problem
 
@@ -45,12 +46,18 @@ class ParameterPath:
     def scene_at(self, value: float) -> Scene:
         return self.scene.replace(self.path, float(value))
 
+    @property
+    def scales(self) -> Scales:
+        """One unit system for the whole path (the scene's): p is then smooth in the value even
+        where the value is the largest stiffness (K0 = max K), and x, lam carry over."""
+        return scales_of(self.scene.rod)
+
     def setup(self, value: float) -> DiscreteProblem:
         key = float(value)
         if key not in self._cache:
             if len(self._cache) > 8:
                 self._cache.clear()
-            self._cache[key] = discrete_problem(self.scene_at(value), self.reference_q)
+            self._cache[key] = discrete_problem(self.scene_at(value), self.reference_q, scales=self.scales)
         return self._cache[key]
 
     def p(self, value: float, layout=None) -> np.ndarray:

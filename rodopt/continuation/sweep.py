@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..scene.errors import SceneError
+from ..scene.scales import scales_of
 from ..scene.schema import Scene, Sweep
 from ..stability import negative_count, stability_of
 from ..variational.solve import problem_for, result_at, solve_variational
@@ -176,7 +177,8 @@ class Sweeper:
     # -- start ----------------------------------------------------------------------------
     def start(self) -> Point:
         scene0 = self.scene.replace(self.s.param, self.s.start)
-        res = solve_by_newton(scene0) if scene0.solver.method == "newton" else solve_variational(scene0)
+        scales = scales_of(self.scene.rod)  # the path's units (ParameterPath.scales)
+        res = solve_by_newton(scene0) if scene0.solver.method == "newton" else solve_variational(scene0, scales=scales)
         if res.status == "Solved_To_Acceptable_Level":
             res = polish(scene0, res)
         if not res.converged:
@@ -305,7 +307,7 @@ class Sweeper:
 
         def ipopt():
             scene_v = self.path.scene_at(v)
-            res = solve_variational(scene_v, guess=q_guess, lam_g=A.lam)
+            res = solve_variational(scene_v, guess=q_guess, lam_g=A.lam, scales=self.path.scales)
             if res.status == "Solved_To_Acceptable_Level":
                 res = polish(scene_v, res)
             if not res.converged:

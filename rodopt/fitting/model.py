@@ -58,7 +58,7 @@ class Model:
         except SceneError as e:
             return f"the scene is invalid there ({e})"
         sup, _ = held_supports(supports_of(scene), lin.setup.sup)
-        setup = discrete_problem(scene, lin.q_ref, sup=sup)
+        setup = discrete_problem(scene, lin.q_ref, sup=sup, scales=lin.setup.scales)  # lin's units: lam carries over
         if setup.layout != lin.setup.layout:
             return "the free numbers change what the discrete problem models"
         step = np.asarray(theta, float) - state.theta

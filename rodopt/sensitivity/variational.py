@@ -100,7 +100,7 @@ class Linearisation:
             raise Unavailable("the variational solve did not converge: there is nothing to differentiate")
         self.scene = base_scene(scene)
         self.q_ref = np.array(result.equilibrium.q)
-        setup = discrete_problem(self.scene, self.q_ref)
+        setup = discrete_problem(self.scene, self.q_ref, scales=result.scales)  # the units of result.x, lam_g
         if not hasattr(setup.problem, "x"):  # generated C (solver.compiled) has no graph to differentiate
             setup = replace(setup, problem=problem_for(setup.layout)[0])
         if setup.layout.n_x != len(result.x):
@@ -162,7 +162,7 @@ class Linearisation:
                 return self.scene, base, []
             scene_t = scene_at(self.scene, path, value + t)
             sup_t, broken = held_supports(supports_of(scene_t), base.sup)
-            setup_t = discrete_problem(scene_t, self.q_ref, sup=sup_t)
+            setup_t = discrete_problem(scene_t, self.q_ref, sup=sup_t, scales=base.scales)  # one unit system
             if setup_t.layout != base.layout:
                 raise Unavailable(f"changing {path} changes what the discrete problem models "
                                   f"(gauges {[g['symmetry'] for g in setup_t.gauges]})")

@@ -261,11 +261,14 @@ def scaled_values(sup: Supports, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, sc
     }
 
 
-def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, material=None) -> DiscreteProblem:
+def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, material=None,
+                     scales: Scales | None = None) -> DiscreteProblem:
     """Layout, problem and parameters of a scene, the gauges chosen on the node frames q0 (N+1, 4).
 
     Everything a solve needs but the start; continuation calls it again with the numbers of
-    another parameter value and the same gauges (chosen on the same q0)."""
+    another parameter value and the same gauges (chosen on the same q0). ``scales``: the
+    units of p (default the scene's own); a family of scenes (a sweep, a derivative's
+    stencil) keeps one, since K0 = max K is not a smooth function of a stiffness."""
     sup = supports_of(scene) if sup is None else sup
     mesh = scene_mesh(scene) if mesh is None else mesh
     K, uhat = element_material(scene.rod, mesh) if material is None else material
@@ -280,7 +283,7 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
         frame_gauges=frame_nodes,
     )
     problem, build_seconds = problem_for(layout, getattr(scene.solver, "compiled", False))
-    sc = scales_of(scene.rod)
+    sc = scales_of(scene.rod) if scales is None else scales
     values = {**scaled_values(sup, mesh, K, uhat, sc), **gauge_params}
     if "gauge_target" in values:
         values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
@@ -357,6 +360,7 @@ def solve_variational(
     lam_g: np.ndarray | None = None,
     progress: bool = False,
     ipopt_overrides: dict | None = None,
+    scales: Scales | None = None,
 ) -> VariationalResult:
     """Solve the discrete energy of a scene. ``guess`` is q at the nodes, (N+1, 4).
 
@@ -364,10 +368,11 @@ def solve_variational(
     a result with Ipopt's status, not converged.
     """
     with np.errstate(all="ignore"):
-        return _solve(scene, guess=guess, lam_g=lam_g, progress=progress, ipopt_overrides=ipopt_overrides)
+        return _solve(scene, guess=guess, lam_g=lam_g, progress=progress, ipopt_overrides=ipopt_overrides,
+                      scales=scales)
 
 
-def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResult:
+def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> VariationalResult:
     t_start = time.perf_counter()
     sup = supports_of(scene)
     N = scene.discretisation.elements
@@ -407,7 +412,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
     for note in guess_notes:
         log.warning("%s: %s", scene.name, note)
 
-    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(K, uhat))
+    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(K, uhat), scales=scales)
     layout, problem, p = setup.layout, setup.problem, setup.p
     build_seconds = setup.build_seconds
 
