@@ -77,11 +77,14 @@ def summary(result, out) -> list[str]:
         if v.converged
         else f"{result.scene.name}: NOT CONVERGED: {v.message}"
     )
+    from ..scene.angles import angle_notes
+    from .engineering import engineering_lines
+
     lines = [head]
     if v.converged and v.message != "converged":
         lines.append(f"  {v.message}")  # how: Ipopt's acceptable level met solver.tol, a Newton polish, ...
     refined = v.guess.get("refined_from")
-    lines += [
+    lines += [*(f"  note: {n}" for n in angle_notes(result.scene)), *engineering_lines(result.summary),
         f"  {v.elements} elements" + (f" (refined from {refined})" if refined else "")
         + f"; build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s",
         f"  force n = {fmt(e.force)}   start moment m(0) = {fmt(e.start_moment)}",
