@@ -188,7 +188,7 @@ def test_any_consistent_units_solve_alike_or_are_refused_in_one_line():
             scene = build_scene(mapping)
         except SceneError as e:
             assert "\n" not in str(e)
-            K0 = max(mapping["rod"]["stiffness"])
+            K0 = min(mapping["rod"]["stiffness"])
             scales = [a, K0, K0 / a if a > 0 else math.inf, K0 / a / a if a > 0 else math.inf]
             assert not all(math.isfinite(x) and MIN_SCALE <= x <= MAX_SCALE for x in scales), (str(e), scales)
             outcomes["refused"] += 1

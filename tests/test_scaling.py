@@ -1,6 +1,6 @@
 """Unit-free convergence: one physical scene written in any consistent units is one problem.
 
-The NLP is solved in the scene's scales (lengths by L, stiffness by K0 = max K, forces by
+The NLP is solved in the scene's scales (lengths by L, stiffness by K0 = min K, forces by
 K0/L^2, moments by K0/L: rodopt.scene.scales), so a scene in m and N, in mm and N, in nm and
 pN, or with every base unit scaled by 1e6 (um and uN) must take the same Ipopt iterations,
 reach the same status and give the same dimensionless answer. Before the scaling, the steel
@@ -186,16 +186,16 @@ def test_extreme_but_representable_units_solve_to_the_same_answer(a, b):
 
 def test_the_scales_and_their_range():
     sc = scales_of(build_scene(TAPERED).rod)
-    assert sc.length == 2.0 and sc.stiffness == 4.0  # K0 = max K over the whole table
-    assert sc.moment == 2.0 and sc.force == 1.0
-    assert np.array_equal(sc.state(), np.r_[[2.0] * 3, [1.0] * 4, [1.0] * 3, [2.0] * 4])
+    assert sc.length == 2.0 and sc.stiffness == 0.25  # K0 = min K over the whole table
+    assert sc.moment == 0.125 and sc.force == 0.0625
+    assert np.array_equal(sc.state(), np.r_[[2.0] * 3, [1.0] * 4, [0.0625] * 3, [0.125] * 4])
     # the range is what keeps any product of two scales finite and normal
     assert MIN_SCALE**2 > np.finfo(float).tiny and MAX_SCALE**2 < np.finfo(float).max
     d = dimensionless(build_scene(in_units(TAPERED, 1e3, 1e-2)))
     check_magnitudes(d)
     assert d.rod.length == 1.0 and np.isclose(scales_of(d.rod).stiffness, 1.0)
     assert d.ends.end.position[2] == pytest.approx(0.75) and d.rod.stiffness.s[1] == pytest.approx(0.5)
-    assert d.ends.end.force[0] == pytest.approx(0.3 / 1.0)  # F L^2/K0 = 0.3 * 4 / 4
+    assert d.ends.end.force[0] == pytest.approx(0.3 * 4 / 0.25)  # F L^2/K0
 
 
 def test_the_conjugate_point_test_integrates_in_the_scales():
@@ -214,3 +214,31 @@ def test_the_conjugate_point_test_integrates_in_the_scales():
         test = conjugate_points_of(scene, solve_variational(scene).equilibrium)
         assert test.applies and test.count == 2  # bending in x and in y
         assert test.points[0]["s"] / a == pytest.approx(math.pi / 2 / math.sqrt(P), rel=1e-8)
+
+
+def test_the_default_tolerance_yields_to_the_rounding_floor_of_stiff_ratios():
+    """With K0 = min K the strains' rounding error eps/h becomes a residual 1e-15 N K_max/K_min
+    (5.2e-9 on the issue's 20,000-element strip, K2/K1 = 1600): where Ipopt stops at its
+    acceptable level within that floor, the default tol is met as far as the mesh allows and
+    the point is the answer; a solver.tol the user asked for is kept (Newton goes on)."""
+    from dataclasses import replace as dc_replace
+
+    from rodopt.continuation.kkt import polish
+
+    base = {"name": "ribbon", "rod": {"length": 1.0, "stiffness": [1e-3, 1e3, 1.0]},
+            "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {"force": [5e-4, 5e-4, 0]}},
+            "discretisation": {"elements": 40}}
+    scene = build_scene(base)
+    exact = solve_variational(scene)
+    rng = np.random.default_rng(0)
+    # multipliers off by 1e-8: a residual J^T dlam of ~1e-8 (x itself cannot be moved by less than the
+    # stiff direction's rounding: the floor here is 4e-7)
+    lam = exact.lam_g + 1e-8 * rng.standard_normal(exact.lam_g.shape)
+    stopped = dc_replace(exact, lam_g=lam, status="Solved_To_Acceptable_Level", converged=False)
+    r = polish(scene, stopped)
+    assert r.converged and 1e-10 < r.optimality["reached"] <= r.optimality["rounding_floor"] == pytest.approx(4e-7)
+    assert "at the rounding floor of 40 elements" in r.message
+    assert np.allclose(r.equilibrium.end_position, exact.equilibrium.end_position, atol=1e-7)
+    asked = build_scene({**base, "solver": {"tol": 1e-10}})
+    r = polish(asked, stopped)
+    assert r.converged and r.optimality["final"] <= 1e-10 and "Newton iterations" in r.message

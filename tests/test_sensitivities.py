@@ -135,7 +135,7 @@ def test_the_difference_stencil_is_exact_for_affine_maps_and_fourth_order_for_th
     st, values = stencil(lambda t: p_at("ends.end.force[0]", 1.2 + t)[0], 1e-3)
     dw = st.apply(values)[off["w"]]
     # w = -F(L) L^2/K0 where the start is held (the NLP's numbers are in the scene's scales)
-    L, K0 = scene.rod.length, max(scene.rod.stiffness.constant)
+    L, K0 = scene.rod.length, min(scene.rod.stiffness.constant)
     assert np.max(np.abs(dw - [-L**2 / K0, 0.0, 0.0])) < 1e-12
 
     def one_sided(t):

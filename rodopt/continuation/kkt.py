@@ -259,35 +259,50 @@ def polish(scene, result):
 
     if result.x is None or result.p is None or not np.all(np.isfinite(result.x)):
         return result
+    from ..scene.scales import stiffness_values
+    from ..variational.solve import rounding_floor
+
     setup = setup_of(scene, result)
     kkt = KKTSystem.of(setup.problem)
     tol = solver_tol(scene)
+    K = stiffness_values(scene.rod)
+    floor = rounding_floor(result.elements, float(K.max() / K.min()))
+    # a tol the user asked for is kept; the default one yields to the rounding floor of the mesh
+    limit = tol if scene.solver.tol is not None else max(tol, floor)
     reached = optimality(kkt, result.x, result.lam_g, result.p)
-    info = {"solver_status": result.status, "reached": reached, "requested": tol,
+    info = {"solver_status": result.status, "reached": reached, "requested": tol, "rounding_floor": floor,
             "measure": "max |grad L, g| / max(1, max |grad f|), in the scene's scales"}
-    if reached <= tol:
+
+    def accepted(r: float) -> str:
+        if r <= tol:
+            return f"met to {r:.2e} (solver.tol = {tol:g})"
+        return (f"met to {r:.2e}, at the rounding floor of {result.elements} elements with K_max/K_min = "
+                f"{K.max() / K.min():.3g} (1e-14 N K_max/K_min = {floor:.2e}), above the default solver.tol {tol:g}")
+
+    if reached <= limit:
         x, lam, how = result.x, result.lam_g, "met"
-        message = (f"converged: Ipopt ended at {result.status}, with the first-order conditions met to "
-                   f"{reached:.2e} (solver.tol = {tol:g})")
+        message = f"converged: Ipopt ended at {result.status}, with the first-order conditions {accepted(reached)}"
     else:
         nr = newton(kkt, result.x, result.lam_g, result.p, tol=tol, gauges=result.gauges)
-        if not nr.converged:
+        after = optimality(kkt, nr.x, nr.lam, result.p) if np.all(np.isfinite(nr.x)) else np.inf
+        if not nr.converged and not after <= limit:
             result.optimality = {**info, "newton": nr.message}
-            result.message += (f"; the first-order conditions are met to {reached:.2e}, solver.tol asks {tol:g}, and "
-                               f"Newton from there: {nr.message}")
+            result.message += (f"; the first-order conditions are met to {reached:.2e}, solver.tol asks {tol:g}"
+                               + (f" (the rounding floor is {floor:.2e})" if floor > tol else "")
+                               + f", and Newton from there: {nr.message}")
             return result
         x, lam, how = nr.x, nr.lam, f"reached by {nr.iterations} Newton iterations"
         info["newton_iterations"] = nr.iterations
         message = (f"converged: Ipopt stopped at {result.status} ({reached:.2e} against solver.tol = {tol:g}), then "
-                   f"{nr.iterations} Newton iterations on the first-order conditions reached solver.tol "
-                   "(a saddle, typically)")
+                   f"{nr.iterations} Newton iterations on the first-order conditions: {accepted(after)}"
+                   + (" (a saddle, typically)" if nr.converged else ""))
     polished = result_at(scene, setup, x, lam, status=result.status, converged=True, iterations=result.iterations,
                          seconds=result.solve_seconds, message=message)
     _carry(result, polished)
     polished.build_seconds = result.build_seconds
     polished.total_seconds = result.total_seconds
     polished.optimality = {**info, "final": optimality(kkt, x, lam, result.p)}
-    polished.notes.append(f"Ipopt ended at {result.status}; solver.tol {how} ({polished.optimality['final']:.2e})")
+    polished.notes.append(f"Ipopt ended at {result.status}; first-order residual {polished.optimality['final']:.2e} ({how})")
     if polished.converged:
         note_distance_from_guess(polished, setup.sup, setup.mesh)
     return polished

@@ -66,7 +66,7 @@ class ParameterPath:
     @property
     def scales(self) -> Scales:
         """One unit system for the whole path (the scene's): p is then smooth in the value even
-        where the value is the largest stiffness (K0 = max K), and x, lam carry over."""
+        where the value is the smallest stiffness (K0 = min K), and x, lam carry over."""
         return scales_of(self.scene.rod)
 
     def setup(self, value: float) -> DiscreteProblem:

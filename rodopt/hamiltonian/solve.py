@@ -90,7 +90,7 @@ class HamiltonianResult:
                            {"method": "rk8: explicit Runge-Kutta of order 8 (DOP853 tableau), fixed steps, AD sensitivities",
                             "steps_per_interval": self.steps}),
             "newton_tol": self.tol,
-            "residual_scaling": "lengths by L, moments by K0/L, forces by K0/L^2 (K0 = mean bending stiffness)",
+            "residual_scaling": "lengths by L, moments by K0/L, forces by K0/L^2 (K0 = the smallest stiffness: rodopt.scene.scales)",
             "gauge": GAUGE,
             "symmetries": list(self.symmetries),
         }

@@ -1,7 +1,12 @@
 """The scales of a scene: the units every solver works in, and the magnitudes it can solve.
 
-A rod of length L and stiffness K0 = max K_i has natural units: lengths L, energies and
-moments K0/L, forces K0/L^2 (7.130: W = K u^2 / 2 with u ~ 1/L). Written in them, the same
+A rod of length L and stiffness K0 = min K_i has natural units: lengths L, energies and
+moments K0/L, forces K0/L^2 (7.130: W = K u^2 / 2 with u ~ 1/L). K0 is the softest stiffness
+(over i and along s), because the softest mode is where a load shows: scaled by the largest
+one (K0 = max K), a 2 uN tip load on a steel strip bending about its weak axis (K2/K1 = 1600,
+16000 at a tapered tip) had a scaled gradient of 2e-11 per node, below Ipopt's tol, and the
+solve "converged" in 0 iterations with the tip undeflected. Every tolerance relative to
+K0/L is then a tolerance on the rotation of the softest mode. Written in them, the same
 physical scene in any consistent units is the same problem to rounding: the variational NLP
 (rodopt.variational) and the Hamiltonian shooting (rodopt.hamiltonian) take their numbers
 in these units, so they take the same iterations, reach the same status and give the same
@@ -33,7 +38,7 @@ DIMENSIONLESS = 1e12
 
 @dataclass(frozen=True)
 class Scales:
-    """Units of the scaled problem: lengths by L, stiffness by K0 (the largest K_i)."""
+    """Units of the scaled problem: lengths by L, stiffness by K0 (the smallest K_i)."""
 
     length: float
     stiffness: float
@@ -65,8 +70,8 @@ def stiffness_values(rod: Rod) -> np.ndarray:
 
 
 def scales_of(rod: Rod) -> Scales:
-    """The scene's units: L and K0 = max K_i over the rod."""
-    return Scales(length=float(rod.length), stiffness=float(np.max(stiffness_values(rod))))
+    """The scene's units: L and K0 = min K_i over the rod."""
+    return Scales(length=float(rod.length), stiffness=float(np.min(stiffness_values(rod))))
 
 
 def min_bending_stiffness(rod: Rod) -> float:
@@ -90,9 +95,9 @@ def check_magnitudes(scene: Scene) -> None:
                         ("force scale K/L^2", sc.force)):
         if not _in_range(value):
             raise SceneError("rod.stiffness", f"the {name} {value:g} is outside {MIN_SCALE:g} to {MAX_SCALE:g} "
-                             f"(K0 = max K = {sc.stiffness:g}, L = {sc.length:g}); {advice}")
+                             f"(K0 = min K = {sc.stiffness:g}, L = {sc.length:g}); {advice}")
     K = stiffness_values(rod)
-    ratio = float(K.min()) / sc.stiffness
+    ratio = sc.stiffness / float(K.max())
     if not ratio >= 1.0 / DIMENSIONLESS:
         raise SceneError("rod.stiffness", f"min K / max K = {ratio:.3g}: stiffness ratios below "
                          f"{1.0 / DIMENSIONLESS:g} are beyond double precision")

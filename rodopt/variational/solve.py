@@ -268,7 +268,7 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
     Everything a solve needs but the start; continuation calls it again with the numbers of
     another parameter value and the same gauges (chosen on the same q0). ``scales``: the
     units of p (default the scene's own); a family of scenes (a sweep, a derivative's
-    stencil) keeps one, since K0 = max K is not a smooth function of a stiffness."""
+    stencil) keeps one, since K0 = min K is not a smooth function of a stiffness."""
     sup = supports_of(scene) if sup is None else sup
     mesh = scene_mesh(scene) if mesh is None else mesh
     K, uhat = element_material(scene.rod, mesh) if material is None else material
@@ -332,6 +332,14 @@ def default_tol(elements: int) -> float:
     of order eps/h, which puts a floor of about 1e-15 N under the dual infeasibility (1.4e-10
     seen at N = 10^5); 1e-10 is reachable below 10^4 elements."""
     return max(1e-10, 1e-14 * elements)
+
+
+def rounding_floor(elements: int, stiffness_ratio: float) -> float:
+    """The first-order residual rounding alone leaves at a solution, in the scaled units
+    (K0 = min K): the strain error eps/h of each element becomes a moment error K_i eps N,
+    largest for the stiffest K_i, so the floor of default_tol grows by K_max/K_min (5.2e-9
+    measured on the steel strip, N = 20,000 and K2/K1 = 1600, against 3.2e-7 here)."""
+    return 1e-14 * elements * max(1.0, stiffness_ratio)
 
 
 def ipopt_options(scene: Scene) -> dict:
