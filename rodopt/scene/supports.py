@@ -104,12 +104,25 @@ def _invariance_rows(end: End, clamped: bool, length: float) -> list[np.ndarray]
     return rows
 
 
+def _load_rows(scene: Scene) -> list[np.ndarray]:
+    """Rows keeping the potential of the loads along the rod invariant: each load vector F acts
+    on a point that can be anywhere, so omega must be parallel to F and F.v = 0."""
+    from .loads import load_model
+
+    rows: list[np.ndarray] = []
+    for F in load_model(scene).directions():
+        rows.append(np.r_[np.zeros(3), F])
+        rows += [np.r_[np.cross(np.eye(3)[i], F), np.zeros(3)] for i in range(3)]
+    return rows
+
+
 def rigid_rotations(scene: Scene) -> np.ndarray:
-    """Basis (k x 6) of the infinitesimal rigid rotations (omega, v) the supports leave free
-    (v in units of the rod's length per unit rotation)."""
+    """Basis (k x 6) of the infinitesimal rigid rotations (omega, v) the supports and loads leave
+    free (v in units of the rod's length per unit rotation)."""
     L = scene.rod.length
     rows = _invariance_rows(scene.ends.start, scene.ends.start.clamped, L)
     rows += _invariance_rows(scene.ends.end, scene.ends.end.clamped, L)
+    rows += _load_rows(scene)
     A = np.array(rows) if rows else np.zeros((0, 6))
     if A.shape[0] == 0:
         return np.eye(6)
@@ -144,7 +157,7 @@ def counter_spin(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
     if any(np.linalg.norm(quat.d3(Q) / np.linalg.norm(quat.d3(Q)) - axis) > ALIGNED for Q in clamps[1:]):
         return None
     L = scene.rod.length
-    rows = _invariance_rows(ends.start, False, L) + _invariance_rows(ends.end, False, L)
+    rows = _invariance_rows(ends.start, False, L) + _invariance_rows(ends.end, False, L) + _load_rows(scene)
     if not rows:
         return axis, np.zeros(3)
     A = np.array(rows)

@@ -48,7 +48,7 @@ def _aligning(direction: np.ndarray) -> np.ndarray:
     return quat.from_rotation_vector(axis / sin * np.arctan2(sin, cos))
 
 
-def base_path(sup: Supports, s: np.ndarray, uhat_mid: np.ndarray) -> np.ndarray:
+def base_path(sup: Supports, s: np.ndarray, uhat_mid: np.ndarray, along: np.ndarray | None = None) -> np.ndarray:
     L = sup.length
     t = (s / L)[:, None]
     if sup.start_clamp is not None and sup.end_clamp is not None:
@@ -61,24 +61,27 @@ def base_path(sup: Supports, s: np.ndarray, uhat_mid: np.ndarray) -> np.ndarray:
     if sup.end_clamp is not None:
         rev = unstressed_path(s[-1] - s[::-1], sup.end_clamp, -uhat_mid[::-1])
         return rev[::-1]
-    direction = _free_direction(sup)
+    direction = _free_direction(sup, along)
     return np.tile(_aligning(direction), (len(s), 1))
 
 
-def _free_direction(sup: Supports) -> np.ndarray:
+def _free_direction(sup: Supports, along: np.ndarray | None = None) -> np.ndarray:
     """Direction of a rod with no clamp: along the held chord; upright along the free axis
-    where the end is held on the axis through the start (a column: +axis, as the identity
-    clamp points along +z, so that a dead load along -axis compresses it rather than hanging
-    it in tension); else along the end load."""
+    where the end is held on the axis through the start and no load acts along the rod (a
+    column: +axis, as the identity clamp points along +z, so that a dead end load along -axis
+    compresses it rather than hanging it in tension); else along the load (the end loads and ``along``, everything the loads
+    along the rod apply: a rod held at its start hangs along it, one held at its end against it)."""
     chord = np.zeros(3)
     for j in sup.chord_components:
         chord[j] = sup.end_position[j] - sup.start_position[j]
     if np.linalg.norm(chord) > 1e-9 * sup.length:
         return chord
-    axis = column_axis(sup)
+    axis = column_axis(sup) if along is None or not np.any(along) else None
     if axis is not None:
         return axis
     load = sup.end_force - sup.start_force
+    if along is not None:
+        load = load + (along if any(sup.held_start) else -along)
     if np.linalg.norm(load) > 0:
         return load
     return np.array([0.0, 0.0, 1.0])
@@ -225,13 +228,15 @@ def _interpolate_path(s: np.ndarray, q: np.ndarray, at: np.ndarray) -> np.ndarra
 
 
 def default_guess(sup: Supports, mesh: Mesh, uhat_mid: np.ndarray, K_mid: np.ndarray | None = None, *, mode=1,
-                  bend_direction=None, amplitude=None):
+                  bend_direction=None, amplitude=None, along=None):
     """The default start on the mesh: the base path bent to the held chord, or, for a column
-    under a dead compression above its critical load, its buckled first mode (the elastica)."""
+    under a dead compression above its critical load, its buckled first mode (the elastica).
+    ``along``: the total of the loads along the rod, which a rod without clamps hangs along."""
     s = mesh.nodes
-    base = base_path(sup, s, uhat_mid)
+    base = base_path(sup, s, uhat_mid, along)
     buckled = None
-    if K_mid is not None and mode == 1 and amplitude is None:
+    no_loads_along = along is None or not np.any(along)
+    if K_mid is not None and mode == 1 and amplitude is None and no_loads_along:
         buckled = buckled_column(sup, s, base, uhat_mid, K_mid, bend_direction)
     if buckled is not None:
         q, info = buckled

@@ -15,9 +15,11 @@ import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
+from ..scene.loads import gauge_along, load_model
 from ..scene.scales import Scales, min_bending_stiffness, scales_of
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
+from . import loads
 from .compiled import compiled_problem
 from .elements import ORDER, legendre, strains, tangents
 from .guess import default_guess, interpolated_guess, onto_clamps
@@ -98,6 +100,7 @@ class VariationalResult:
             "energy": float(e.energy),
             "total_energy": float(e.extras.get("total_energy", np.nan)),
             "force": e.force.tolist(),
+            "end_force": e.n_along[-1].tolist(),
             "start_moment": e.start_moment.tolist(),
             "end_moment": e.end_moment.tolist(),
             "start_position": e.start_position.tolist(),
@@ -248,17 +251,20 @@ class DiscreteProblem:
     r_guess: np.ndarray | None = None  # node positions of the frames the gauges were chosen on
 
 
-def scaled_values(sup: Supports, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, sc: Scales) -> dict:
+def scaled_values(sup: Supports, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, sc: Scales, model=None) -> dict:
     """The NLP's numbers in the scene's scales: the same dimensionless problem in any units.
-    Loads are divided by K0 before they are multiplied by L^2 (no overflow on the way)."""
+    The load weights w_j (rodopt.variational.loads) are divided by K0 before they are
+    multiplied by L^2 (no overflow on the way); without ``model`` they are not computed."""
     L = sc.length
-    return {
+    out = {
         "h": mesh.h / L,
         "K": K.T / sc.stiffness,
         "uhat": uhat.T * L,
-        "w": sup.load_coefficients / sc.stiffness * L * L,
         "chord_target": sup.chord_target / L,
     }
+    if model is not None:
+        out["w"] = loads.element_weights(sup, model, mesh.nodes).T / sc.stiffness * L * L
+    return out
 
 
 def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, material=None,
@@ -284,7 +290,7 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
     )
     problem, build_seconds = problem_for(layout, getattr(scene.solver, "compiled", False))
     sc = scales_of(scene.rod) if scales is None else scales
-    values = {**scaled_values(sup, mesh, K, uhat, sc), **gauge_params}
+    values = {**scaled_values(sup, mesh, K, uhat, sc, load_model(scene)), **gauge_params}
     if "gauge_target" in values:
         values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
     if layout.clamp_start:
@@ -415,7 +421,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> Va
     else:
         ig = scene.initial_guess
         q0, info = default_guess(sup, mesh, uhat, K, mode=ig.mode, bend_direction=ig.bend_direction,
-                                 amplitude=ig.amplitude)
+                                 amplitude=ig.amplitude, along=load_model(scene).total())
         guess_info.update(source="default", **info)
     for note in guess_notes:
         log.warning("%s: %s", scene.name, note)
@@ -594,13 +600,18 @@ def _postprocess(scene, setup: DiscreteProblem, x, lam):
     r = r0 + L * np.vstack([np.zeros(3), np.cumsum(T, 0)])
 
     rows = layout.row_slices()
-    n = sup.dead_force / sc.force
-    n[list(layout.chord)] = -lam[rows["chord"]]  # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n
-    n = np.nan_to_num(n)
+    # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n (7.141), here n(s) with the loads;
+    # the multipliers are in K0/L^2, the loads as given
+    model = load_model(scene)
+    weights = loads.element_weights(sup, model, mesh.nodes)
+    chord_lam = lam[rows["chord"]] * sc.force
+    n_mid = loads.element_forces(weights, layout.chord, chord_lam)
+    n = np.nan_to_num(loads.start_force(sup, model, chord_lam))
+    n_along = model.force_along(n, mesh.nodes)
 
     u_mid = strains(qa, qb, h)
     m_mid = K * (u_mid - uhat)
-    pa, pb = legendre(qa, qb, h, K, uhat, n)
+    pa, pb = legendre(qa, qb, h, K, uhat, n_mid / sc.force)
     # Discrete conjugate of q at the nodes: the two one-sided transforms differ only along q_k
     # (the norm multiplier), which drops out of every moment m_i = p.B_i q / 2.
     p_nodes = np.empty((N + 1, 4))
@@ -608,14 +619,13 @@ def _postprocess(scene, setup: DiscreteProblem, x, lam):
     p_nodes[1:-1] = 0.5 * (pb[:-1] + pa[1:])
     qn = q / np.linalg.norm(q, axis=1, keepdims=True)
     m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn) * sc.moment
-    dead = np.isfinite(sup.dead_force)
-    n = np.where(dead, np.nan_to_num(sup.dead_force), n * sc.force)  # a dead load as given, not rescaled
     K_nodes, uhat_nodes = node_material(scene.rod, mesh.nodes)
     u = uhat_nodes + m / K_nodes
-    nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) - 2 * (r @ n)[:, None] * qn
+    gauge = gauge_along(model, mesh.nodes, r, quat.d3(qn))  # nu.q + 2 r.n (7.162), 0 without loads
+    nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) + (gauge - 2 * np.sum(r * n_along, -1))[:, None] * qn
 
     elastic = float(np.sum(0.5 * h[:, None] * K * (u_mid - uhat) ** 2)) * sc.energy
-    potential = -float(np.dot(sup.end_force, r[-1]) + np.dot(sup.start_force, r[0]))
+    potential = loads.potential(sup, model, mesh.nodes, r, T * L)
     norm_res = float(np.max(np.abs(np.sum(q * q, 1) - 1)))
     chord_res = float(np.max(np.abs(chord[list(layout.chord)] - values["chord_target"]))) * L if layout.chord else 0.0
     residuals = {"unit_norm": norm_res, "chord": chord_res}
@@ -630,6 +640,6 @@ def _postprocess(scene, setup: DiscreteProblem, x, lam):
         energy=elastic,
         nu=nu,
         extras={"s_mid": mesh.midpoints, "u_mid": u_mid / L, "m_mid": m_mid * sc.moment, "K_mid": setup.K,
-                "uhat_mid": setup.uhat, "total_energy": elastic + potential},
+                "uhat_mid": setup.uhat, "total_energy": elastic + potential, "n_along": n_along, "n_mid": n_mid},
     )
     return eq, residuals
