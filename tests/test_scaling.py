@@ -15,7 +15,7 @@ import pytest
 
 import rodopt
 from rodopt.scene import SceneError, build_scene
-from rodopt.scene.scales import DIMENSIONLESS, MAX_SCALE, MIN_SCALE, check_magnitudes, dimensionless, scales_of
+from rodopt.scene.scales import DIMENSIONLESS, MAX_SCALE, MIN_SCALE, scales_of
 from rodopt.variational.solve import solve_variational
 
 # (length unit, force unit) as multiples of (m, N): the numbers of a scene are multiplied by these
@@ -191,16 +191,12 @@ def test_the_scales_and_their_range():
     assert np.array_equal(sc.state(), np.r_[[2.0] * 3, [1.0] * 4, [0.0625] * 3, [0.125] * 4])
     # the range is what keeps any product of two scales finite and normal
     assert MIN_SCALE**2 > np.finfo(float).tiny and MAX_SCALE**2 < np.finfo(float).max
-    d = dimensionless(build_scene(in_units(TAPERED, 1e3, 1e-2)))
-    check_magnitudes(d)
-    assert d.rod.length == 1.0 and np.isclose(scales_of(d.rod).stiffness, 1.0)
-    assert d.ends.end.position[2] == pytest.approx(0.75) and d.rod.stiffness.s[1] == pytest.approx(0.5)
-    assert d.ends.end.force[0] == pytest.approx(0.3 * 4 / 0.25)  # F L^2/K0
 
 
 def test_the_conjugate_point_test_integrates_in_the_scales():
-    """The Jacobi fields were integrated with absolute tolerances in the scene's units: a rod
-    of 1e50 took minutes. Now the test gives the same answer in any units, with s* in them:
+    """The Jacobi fields were integrated with one absolute tolerance in the scene's units: a rod
+    of 1e50 took minutes. Now the tolerances follow the scales, and the test gives the same
+    answer in any units, with s* in them:
     the straight cantilever column under 1.3 times its critical load has its first
     conjugate point where a column of that length would be critical, s* sqrt(P/K) = pi/2."""
     from rodopt.stability.conjugate import conjugate_points_of

@@ -1,15 +1,8 @@
-"""K(s), u^(s) and the load f(s) at the points of a sampled equilibrium (right limits at a jump)."""
+"""The load f(s) at the points of a sampled equilibrium (the material: rodopt.constitutive)."""
 
 from __future__ import annotations
 
 import numpy as np
-
-from ..scene.schema import Rod
-
-
-def at(rod: Rod, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    s = np.asarray(s, float)
-    return rod.stiffness.sample(s), rod.intrinsic_strains.sample(s)
 
 
 def load_at(loads, s: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ..constitutive import Constitutive, constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.loads import gauge_along, load_model
@@ -23,7 +24,7 @@ from . import loads
 from .compiled import compiled_problem
 from .elements import ORDER, legendre, strains, tangents
 from .guess import default_guess, interpolated_guess, onto_clamps
-from .mesh import Mesh, element_material, node_material, scene_mesh
+from .mesh import Mesh, scene_mesh
 from .nlp import Layout, Problem
 from .resolution import Resolution, resolution, wavenumber
 
@@ -240,26 +241,29 @@ class DiscreteProblem:
 
     sup: Supports
     mesh: Mesh
-    K: np.ndarray  # (N, 3) element stiffnesses
+    material: np.ndarray  # (N, P) element rows of the constitutive law (rodopt.constitutive), physical
     uhat: np.ndarray  # (N, 3) element unstressed strains
     layout: Layout
     problem: Problem
     p: np.ndarray  # in the scene's scales (rodopt.scene.scales): h/L, K/K0, u^ L, loads by K0/L^2
     gauges: list[dict]
     build_seconds: float
-    scales: Scales
+    constitutive: Constitutive | None = None  # the law in physical units
+    scales: Scales | None = None  # the units of p (default the scene's)
     r_guess: np.ndarray | None = None  # node positions of the frames the gauges were chosen on
 
 
-def scaled_values(sup: Supports, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, sc: Scales, model=None) -> dict:
-    """The NLP's numbers in the scene's scales: the same dimensionless problem in any units.
-    The load weights w_j (rodopt.variational.loads) are divided by K0 before they are
-    multiplied by L^2 (no overflow on the way); without ``model`` they are not computed."""
+def scaled_values(sup: Supports, mesh: Mesh, scaled: Constitutive, sc: Scales, model=None) -> dict:
+    """The NLP's numbers in the scene's scales: the same dimensionless problem in any units,
+    the material rows from the law's scaled copy (``Constitutive.scaled(L, K0)``). The load
+    weights w_j (rodopt.variational.loads) are divided by K0 before they are multiplied by
+    L^2 (no overflow on the way); without ``model`` they are not computed."""
     L = sc.length
+    rows, uhat = scaled.element(mesh.nodes)
     out = {
         "h": mesh.h / L,
-        "K": K.T / sc.stiffness,
-        "uhat": uhat.T * L,
+        "material": rows.T,
+        "uhat": uhat.T,
         "chord_target": sup.chord_target / L,
     }
     if model is not None:
@@ -277,7 +281,10 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
     stencil) keeps one, since K0 = min K is not a smooth function of a stiffness."""
     sup = supports_of(scene) if sup is None else sup
     mesh = scene_mesh(scene) if mesh is None else mesh
-    K, uhat = element_material(scene.rod, mesh) if material is None else material
+    law = constitutive_of(scene.rod)
+    rows, uhat = law.element(mesh.nodes) if material is None else material
+    sc = scales_of(scene.rod) if scales is None else scales
+    scaled = law.scaled(sc.length, sc.stiffness)
     r_guess = _positions(sup, mesh, q0)
     position_gauge, frame_nodes, gauge_params, gauges = _gauges(sup, mesh, q0, r_guess)
     layout = Layout(
@@ -287,10 +294,10 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
         chord=sup.chord_components,
         position_gauge=position_gauge,
         frame_gauges=frame_nodes,
+        law=scaled.law,
     )
     problem, build_seconds = problem_for(layout, getattr(scene.solver, "compiled", False))
-    sc = scales_of(scene.rod) if scales is None else scales
-    values = {**scaled_values(sup, mesh, K, uhat, sc, load_model(scene)), **gauge_params}
+    values = {**scaled_values(sup, mesh, scaled, sc, load_model(scene)), **gauge_params}
     if "gauge_target" in values:
         values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
     if layout.clamp_start:
@@ -298,7 +305,8 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
     if layout.clamp_end:
         values["q_end"] = sup.end_clamp
     p = problem.params.pack(values)
-    return DiscreteProblem(sup, mesh, K, uhat, layout, problem, p, gauges, build_seconds, sc, r_guess)
+    return DiscreteProblem(sup, mesh, rows, uhat, layout, problem, p, gauges, build_seconds, constitutive=law,
+                           scales=sc, r_guess=r_guess)
 
 
 # Below this many elements a solve takes milliseconds: Ctrl-C simply lands when Ipopt
@@ -391,7 +399,8 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> Va
     sup = supports_of(scene)
     N = scene.discretisation.elements
     mesh = scene_mesh(scene)
-    K, uhat = element_material(scene.rod, mesh)
+    law = constitutive_of(scene.rod)
+    rows, uhat = law.element(mesh.nodes)
     guess_info: dict = {}
     coarse_seconds = 0.0
 
@@ -420,13 +429,13 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> Va
                           coarse_iterations=coarse.iterations, coarse_status=coarse.status)
     else:
         ig = scene.initial_guess
-        q0, info = default_guess(sup, mesh, uhat, K, mode=ig.mode, bend_direction=ig.bend_direction,
+        q0, info = default_guess(sup, mesh, uhat, law.law.diagonal(rows), mode=ig.mode, bend_direction=ig.bend_direction,
                                  amplitude=ig.amplitude, along=load_model(scene).total())
         guess_info.update(source="default", **info)
     for note in guess_notes:
         log.warning("%s: %s", scene.name, note)
 
-    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(K, uhat), scales=scales)
+    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(rows, uhat), scales=scales)
     layout, problem, p = setup.layout, setup.problem, setup.p
     build_seconds = setup.build_seconds
 
@@ -487,7 +496,8 @@ def result_at(
 ) -> VariationalResult:
     """A VariationalResult for a point (x, lam_g) of ``setup``, found by Ipopt or by another
     solver (continuation's Newton corrector): the one post-processing."""
-    equilibrium, residuals = _postprocess(scene, setup, x, lam_g)
+    law = setup.constitutive or constitutive_of(scene.rod)
+    equilibrium, residuals = _postprocess(scene, setup, law, x, lam_g)
     guard = resolution(equilibrium.q, equilibrium.s,
                        wavenumber(equilibrium.force, equilibrium.u, min_bending_stiffness(scene.rod), scene.rod.length))
     solver_status = status
@@ -512,7 +522,7 @@ def result_at(
         solve_seconds=seconds,
         total_seconds=seconds if total_seconds is None else total_seconds,
         gauges=setup.gauges,
-        notes=list(setup.sup.notes),
+        notes=list(setup.sup.notes) + _convexity_notes(law, setup.material, equilibrium),
         residuals=residuals,
         guess={"source": "continuation"} if guess is None else guess,
         x=np.asarray(x, float),
@@ -579,10 +589,42 @@ def _failure_message(status: str, scene: Scene) -> str:
     return f"not converged: {status}" + (f" ({hints[status]})" if status in hints else "")
 
 
-def _postprocess(scene, setup: DiscreteProblem, x, lam):
+def _convexity_notes(law: Constitutive, material: np.ndarray, eq: Equilibrium) -> list[str]:
+    """Where a solution leaves the strains on which W was checked to be strictly convex."""
+    if law.law.explicit:
+        return []
+    w = eq.extras["u_mid"] - eq.extras["uhat_mid"]
+    with np.errstate(all="ignore"):
+        low = np.linalg.eigvalsh(law.law.hessian(w, material))[:, 0]
+    if np.all(low > 0):
+        return []
+    j = int(np.argmin(np.where(np.isfinite(low), low, -np.inf)))
+    return [f"the solution reaches strains where W is not strictly convex (smallest Hessian eigenvalue {low[j]:.3g} at "
+            f"s = {eq.extras['s_mid'][j]:.6g}, w = {np.round(w[j], 6).tolist()}): the moments do not determine the strains "
+            "there (7.150), and the Hamiltonian cross-check cannot hold"]
+
+
+def _failure_message(status: str, scene: Scene) -> str:
+    hints = {
+        "Maximum_Iterations_Exceeded": f"Ipopt stopped after solver.max_iter = {scene.solver.max_iter} iterations; "
+        "raise it, or start closer (initial_guess.from, discretisation.coarse_to_fine)",
+        "Maximum_WallTime_Exceeded": f"Ipopt stopped at solver.max_seconds = {scene.solver.max_seconds}",
+        "Solved_To_Acceptable_Level": "Ipopt reached only its 'acceptable' tolerance, not solver.tol; "
+        "loosen solver.tol or refine the start",
+        "Infeasible_Problem_Detected": "Ipopt found the constraints locally infeasible: check the held positions and clamps",
+        "Restoration_Failed": "Ipopt's feasibility restoration failed: the start is far from feasible; try initial_guess options",
+        "Invalid_Number_Detected": "a function returned NaN or Inf during the solve",
+        "Error_In_Step_Computation": "Ipopt could not compute a step (singular KKT system, e.g. redundant constraints)",
+    }
+    return f"not converged: {status}" + (f" ({hints[status]})" if status in hints else "")
+
+
+def _postprocess(scene, setup: DiscreteProblem, law: Constitutive, x, lam):
     """The Equilibrium at (x, lam): every product formed in the scaled units, multiplied out at
     the end, so that a scene in extreme units neither overflows nor underflows on the way."""
-    sup, mesh, layout, sc = setup.sup, setup.mesh, setup.layout, setup.scales
+    sup, mesh, layout = setup.sup, setup.mesh, setup.layout
+    sc = setup.scales if setup.scales is not None else scales_of(scene.rod)
+    scaled = law.scaled(sc.length, sc.stiffness)
     L = sc.length
     N = mesh.elements
     q = np.empty((N + 1, 4))
@@ -591,8 +633,8 @@ def _postprocess(scene, setup: DiscreteProblem, x, lam):
         q[0] = sup.start_clamp
     if layout.clamp_end:
         q[-1] = sup.end_clamp
-    values = scaled_values(sup, mesh, setup.K, setup.uhat, sc)
-    h, K, uhat = values["h"], values["K"].T, values["uhat"].T  # dimensionless
+    values = scaled_values(sup, mesh, scaled, sc)
+    h, material, uhat = values["h"], values["material"].T, values["uhat"].T  # dimensionless
     qa, qb = q[:-1], q[1:]
     T = h[:, None] * tangents(qa, qb)
     chord = T.sum(0)
@@ -610,8 +652,8 @@ def _postprocess(scene, setup: DiscreteProblem, x, lam):
     n_along = model.force_along(n, mesh.nodes)
 
     u_mid = strains(qa, qb, h)
-    m_mid = K * (u_mid - uhat)
-    pa, pb = legendre(qa, qb, h, K, uhat, n_mid / sc.force)
+    m_mid = scaled.law.moment(u_mid - uhat, material)
+    pa, pb = legendre(qa, qb, h, m_mid, n_mid / sc.force)
     # Discrete conjugate of q at the nodes: the two one-sided transforms differ only along q_k
     # (the norm multiplier), which drops out of every moment m_i = p.B_i q / 2.
     p_nodes = np.empty((N + 1, 4))
@@ -619,12 +661,12 @@ def _postprocess(scene, setup: DiscreteProblem, x, lam):
     p_nodes[1:-1] = 0.5 * (pb[:-1] + pa[1:])
     qn = q / np.linalg.norm(q, axis=1, keepdims=True)
     m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn) * sc.moment
-    K_nodes, uhat_nodes = node_material(scene.rod, mesh.nodes)
-    u = uhat_nodes + m / K_nodes
+    material_nodes, uhat_nodes = law.at(mesh.nodes)
+    u = uhat_nodes + law.law.strain(m, material_nodes)
     gauge = gauge_along(model, mesh.nodes, r, quat.d3(qn))  # nu.q + 2 r.n (7.162), 0 without loads
     nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) + (gauge - 2 * np.sum(r * n_along, -1))[:, None] * qn
 
-    elastic = float(np.sum(0.5 * h[:, None] * K * (u_mid - uhat) ** 2)) * sc.energy
+    elastic = float(np.sum(h * scaled.law.energy(u_mid - uhat, material))) * sc.energy
     potential = loads.potential(sup, model, mesh.nodes, r, T * L)
     norm_res = float(np.max(np.abs(np.sum(q * q, 1) - 1)))
     chord_res = float(np.max(np.abs(chord[list(layout.chord)] - values["chord_target"]))) * L if layout.chord else 0.0
@@ -639,7 +681,7 @@ def _postprocess(scene, setup: DiscreteProblem, x, lam):
         force=n,
         energy=elastic,
         nu=nu,
-        extras={"s_mid": mesh.midpoints, "u_mid": u_mid / L, "m_mid": m_mid * sc.moment, "K_mid": setup.K,
+        extras={"s_mid": mesh.midpoints, "u_mid": u_mid / L, "m_mid": m_mid * sc.moment, "K_mid": law.law.diagonal(setup.material),
                 "uhat_mid": setup.uhat, "total_energy": elastic + potential, "n_along": n_along, "n_mid": n_mid},
     )
     return eq, residuals
