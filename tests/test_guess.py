@@ -119,3 +119,48 @@ hamiltonian: {{enabled: false}}
         code = main(["run", "--no-render", str(path), "--out", str(tmp_path / "out")])
     assert code == 0
     assert any(line.startswith("  warning: far from the guess") for line in out.getvalue().splitlines())
+
+
+def _pinned_clamped_elastica(theta_guess, s_guess, chord=0.8, angle=0.5, K=1.0):
+    """The planar elastica of the pinned start and the end clamped at ``angle`` about y, its
+    end held at (0, 0, chord), by scipy's solve_bvp (written here, independent of rodopt):
+    theta the tangent's angle from z toward x, m_y = K theta', K theta'' = n_z sin theta -
+    n_x cos theta (the y component of m' = n x d3 with n constant); theta'(0) = 0, r(0) = 0,
+    theta(L) = angle, r(L) = (0, 0, chord); n = (n_x, 0, n_z) the unknown parameters."""
+    from scipy.integrate import solve_bvp
+
+    def f(s, y, p):
+        nx, nz = p
+        return np.vstack([y[1], (nz * np.sin(y[0]) - nx * np.cos(y[0])) / K, np.sin(y[0]), np.cos(y[0])])
+
+    def bc(a, b, p):
+        return np.array([a[1], a[2], a[3], b[0] - angle, b[2], b[3] - chord])
+
+    y0 = np.vstack([theta_guess, np.gradient(theta_guess, s_guess), np.zeros_like(s_guess), s_guess * chord])
+    sol = solve_bvp(f, bc, s_guess, y0, p=[0.0, 0.0], tol=1e-10, max_nodes=100_000)
+    assert sol.success, sol.message
+    return sol
+
+
+def test_a_pinned_start_and_an_end_clamp_off_the_chord_converge_to_the_elastica():
+    """Found by a reviewer: a pinned start and an end clamped 0.5 rad about y, its end held on
+    the axis at 0.8 L, ended Search_Direction_Becomes_Too_Small on 20 elements. The default
+    start did not meet the chord (0.87 L off): Gauss-Newton inverted singular values of
+    rounding size into steps of 1e8. Now the start meets the chord and Ipopt converges; the
+    force converges to the elastica's at the order 2 of the midpoint rule."""
+    def scene(N):
+        return build_scene({"name": "pinned-clamped", "rod": {"length": 1.0, "stiffness": [1.0, 1.0, 1.0]},
+                            "ends": {"start": {"position": [0, 0, 0]},
+                                     "end": {"position": [0, 0, 0.8], "rotation": {"axis": [0, 1, 0], "angle": 0.5}}},
+                            "discretisation": {"elements": N}, "hamiltonian": {"enabled": False}})
+
+    results = {N: solve_variational(scene(N)) for N in (20, 40, 80)}
+    r20 = results[20]
+    assert r20.converged and r20.status == "Solve_Succeeded" and r20.guess["chord_residual"] < 1e-12
+    d3 = quat.d3(r20.equilibrium.q)
+    sol = _pinned_clamped_elastica(np.arctan2(d3[:, 0], d3[:, 2]), r20.equilibrium.s)
+    exact = np.array([sol.p[0], 0.0, sol.p[1]])
+    errors = [np.max(np.abs(results[N].equilibrium.force - exact)) for N in results]
+    assert np.max(np.abs(exact)) > 1.0  # a bent rod with a force worth measuring
+    order = np.polyfit(np.log([1 / N for N in results]), np.log(errors), 1)[0]
+    assert order == pytest.approx(2.0, abs=0.2) and errors[-1] < 1e-2 * np.max(np.abs(exact))

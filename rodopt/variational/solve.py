@@ -574,21 +574,6 @@ def note_distance_from_guess(result: VariationalResult, sup: Supports, mesh: Mes
     return distance
 
 
-def _failure_message(status: str, scene: Scene) -> str:
-    hints = {
-        "Maximum_Iterations_Exceeded": f"Ipopt stopped after solver.max_iter = {scene.solver.max_iter} iterations; "
-        "raise it, or start closer (initial_guess.from, discretisation.coarse_to_fine)",
-        "Maximum_WallTime_Exceeded": f"Ipopt stopped at solver.max_seconds = {scene.solver.max_seconds}",
-        "Solved_To_Acceptable_Level": "Ipopt reached only its 'acceptable' tolerance, not solver.tol; "
-        "loosen solver.tol or refine the start",
-        "Infeasible_Problem_Detected": "Ipopt found the constraints locally infeasible: check the held positions and clamps",
-        "Restoration_Failed": "Ipopt's feasibility restoration failed: the start is far from feasible; try initial_guess options",
-        "Invalid_Number_Detected": "a function returned NaN or Inf during the solve",
-        "Error_In_Step_Computation": "Ipopt could not compute a step (singular KKT system, e.g. redundant constraints)",
-    }
-    return f"not converged: {status}" + (f" ({hints[status]})" if status in hints else "")
-
-
 def _convexity_notes(law: Constitutive, material: np.ndarray, eq: Equilibrium) -> list[str]:
     """Where a solution leaves the strains on which W was checked to be strictly convex."""
     if law.law.explicit:
