@@ -31,6 +31,8 @@ def column(kind, P, elements=40, K=(1.0, 1.0, 1.0), direction=-1.0):
         end["position"] = [0, 0, None]
     else:
         start["rotation"] = "identity"
+    if kind == "clamped-clamped":  # the end clamp slides along the axis
+        end.update(position=[0, 0, None], rotation="identity")
     return {"name": f"{kind}-column", "rod": {"length": 1.0, "stiffness": list(K)},
             "ends": {"start": start, "end": end}, "discretisation": {"elements": elements},
             "hamiltonian": {"enabled": False}}
@@ -41,27 +43,32 @@ def elastica_load(kind, eq) -> float:
     D = float(eq.end_position[2])
     if kind == "pinned":
         return elastica_pinned_pinned(D, L=1.0)["P"]
+    if kind == "clamped-clamped":
+        # theta' = 0 at L/4 and 3L/4: the middle half is a pinned-pinned elastica of length
+        # L/2, and so are the two outer quarters put end to end; each spans half of D
+        return elastica_pinned_pinned(D / 2, L=0.5)["P"]
     return elastica_pinned_pinned(2 * D, L=2.0)["P"]  # the clamped-free column: half of one of length 2 L
 
 
-@pytest.mark.parametrize("kind, P", [("pinned", 1.5 * math.pi**2), ("clamped", 4.0)])
+@pytest.mark.parametrize("kind, P", [("pinned", 1.5 * math.pi**2), ("clamped", 4.0), ("clamped-clamped", 6 * math.pi**2)])
 def test_a_column_above_its_critical_load_buckles_upright(kind, P):
     errors = []
     for N in (40, 80):
         r = rodopt.solve(build_scene(column(kind, P, N))).variational
         e = r.equilibrium
-        assert r.converged and r.guess["buckled"] == ("pinned-pinned" if kind == "pinned" else "clamped-free")
+        assert r.converged and r.guess["buckled"] == {"pinned": "pinned-pinned", "clamped": "clamped-free"}.get(kind, kind)
         assert r.stability.stable, r.stability.describe()
         assert 0 < e.end_position[2] < 0.9  # upright, shortened: not hanging along the load (z < 0)
-        assert np.max(e.r[:, 0]) > 0.2 and abs(e.end_position[0]) < (1e-9 if kind == "pinned" else 1.0)
+        assert np.max(np.abs(e.r[:, 0])) > 0.2 and abs(e.end_position[0]) < (1.0 if kind == "clamped" else 1e-9)
         assert not r.guess["distance"]["far"]
         errors.append(abs(elastica_load(kind, e) - P) / P)
-    # the discretisation error of the end distance, O(h^2)
-    assert errors[1] < 1e-3 and errors[0] / errors[1] == pytest.approx(4, rel=0.15)
+    # the discretisation error of the end distance, O(h^2), and a fraction of (lambda h)^2 =
+    # P h^2/K (0.17 to 0.21 measured on the three: the same per wavelength, whichever the ends)
+    assert errors[1] < 0.3 * P / 80**2 and errors[0] / errors[1] == pytest.approx(4, rel=0.15)
 
 
 def test_below_its_critical_load_the_column_stays_straight_and_upright():
-    for kind, P in (("pinned", 0.8 * math.pi**2), ("clamped", 0.8 * math.pi**2 / 4)):
+    for kind, P in (("pinned", 0.8 * math.pi**2), ("clamped", 0.8 * math.pi**2 / 4), ("clamped-clamped", 3.2 * math.pi**2)):
         r = rodopt.solve(build_scene(column(kind, P))).variational
         assert r.converged and r.stability.stable and "buckled" not in r.guess
         assert np.allclose(r.equilibrium.r[:, :2], 0, atol=1e-12)

@@ -113,9 +113,25 @@ def test_09_hundred_thousand_elements():
 
 @pytest.mark.parametrize("name, stable, negative", [("10-below-buckling", True, 0), ("10-above-buckling", False, 2)])
 def test_10_straight_state_near_threshold(name, stable, negative):
-    _, r = solve(name, stable=stable, negative=negative)
+    # above the threshold the straight state is reached from a straight start (amplitude 0);
+    # the default start there is the buckled column (below)
+    _, r = solve(name, stable=stable, negative=negative, **({"initial_guess.amplitude": 0.0} if negative else {}))
     e = r.equilibrium
     assert np.allclose(e.r[:, :2], 0, atol=1e-12) and e.energy < 1e-20
+
+
+def test_10_above_the_threshold_the_default_start_is_the_buckled_column():
+    """The column a laboratory sees: the first-mode elastica, stable, its end distance that
+    of the closed form (the middle half, between the points where theta' = 0, is a
+    pinned-pinned elastica of length L/2 spanning D/2), to O(h^2)."""
+    from rodopt.references import elastica_pinned_pinned
+
+    scene, r = solve("10-above-buckling", stable=True, zero_modes=["counter-spin"])
+    assert r.guess["buckled"] == "clamped-clamped"
+    P, N = 39.8732, scene.discretisation.elements
+    D = float(r.equilibrium.end_position[2])
+    assert 0.9 < D < 1.0 - 1e-3 and np.max(np.abs(r.equilibrium.r[:, 0])) > 0.02
+    assert abs(elastica_pinned_pinned(D / 2, L=0.5)["P"] - P) / P < 0.3 * P / N**2
 
 
 def test_03_twisted_until_it_loops(tmp_path):

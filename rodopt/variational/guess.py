@@ -274,13 +274,24 @@ def default_guess(sup: Supports, mesh: Mesh, uhat_mid: np.ndarray, K_mid: np.nda
 
 def column_load(sup: Supports, base: np.ndarray, uhat_mid: np.ndarray) -> tuple[str, float, np.ndarray] | None:
     """(kind, P, axis) of a straight column under an axial dead compression P at its end:
-    "clamped-free" (clamped, held start; nothing held at the end; critical P L^2/K = pi^2/4)
-    or "pinned-pinned" (held, moment-free start; end held on the axis, free along it;
-    critical pi^2). None for any other scene, or a rod that is not straight when unloaded."""
-    if np.any(uhat_mid[:, :2]) or np.any(sup.start_force) or not all(sup.held_start) or sup.end_clamp is not None:
+    "clamped-free" (clamped, held start; nothing held at the end; critical P L^2/K = pi^2/4),
+    "pinned-pinned" (held, moment-free start; end held on the axis, free along it;
+    critical pi^2) or "clamped-clamped" (both clamped in the same frame, the end held on the
+    axis and free along it; critical 4 pi^2). None for any other scene, or a rod that is not
+    straight when unloaded."""
+    if np.any(uhat_mid[:, :2]) or np.any(sup.start_force) or not all(sup.held_start):
         return None
     F = sup.end_force
-    if sup.start_clamp is not None:
+    if sup.end_clamp is not None:
+        # the same literal frame at both ends (no twist between them: a twisted column is
+        # another problem), the end sliding along the clamps' axis
+        if sup.start_clamp is None or not np.allclose(sup.end_clamp, sup.start_clamp, rtol=0, atol=1e-12):
+            return None
+        axis = column_axis(sup)
+        if axis is None or np.max(np.abs(quat.d3(sup.start_clamp) - axis)) > 1e-9:
+            return None
+        kind = "clamped-clamped"
+    elif sup.start_clamp is not None:
         if any(sup.held_end):
             return None
         kind, axis = "clamped-free", quat.d3(sup.start_clamp) / np.dot(sup.start_clamp, sup.start_clamp)
@@ -295,7 +306,9 @@ def column_load(sup: Supports, base: np.ndarray, uhat_mid: np.ndarray) -> tuple[
     return kind, P, axis
 
 
-CRITICAL = {"clamped-free": np.pi**2 / 4, "pinned-pinned": np.pi**2}
+CRITICAL = {"clamped-free": np.pi**2 / 4, "pinned-pinned": np.pi**2, "clamped-clamped": 4 * np.pi**2}
+# sin(theta/2) = k sn(lambda s + c, m): lambda L in quarter periods K(m), and c
+_PERIODS = {"clamped-free": (1, 0), "pinned-pinned": (2, 1), "clamped-clamped": (4, 0)}
 
 
 def buckled_column(sup: Supports, s: np.ndarray, base: np.ndarray, uhat_mid: np.ndarray, K_mid: np.ndarray,
@@ -303,7 +316,9 @@ def buckled_column(sup: Supports, s: np.ndarray, base: np.ndarray, uhat_mid: np.
     """The first buckled mode of a column above its critical load, or None: the tangent angle
     of the inflectional elastica, sin(theta/2) = k sn(lambda s + c, m) (THEORY.md references):
     clamped-free lambda L = K(m), c = 0, alpha = P L^2/K = K(m)^2; pinned-pinned lambda L =
-    2 K(m), c = K(m), alpha = 4 K(m)^2. It bends in the plane of the weaker bending stiffness
+    2 K(m), c = K(m), alpha = 4 K(m)^2; clamped-clamped lambda L = 4 K(m), c = 0, alpha =
+    16 K(m)^2 (a whole period: theta = 0 at both clamps and no sideways offset). It bends
+    in the plane of the weaker bending stiffness
     (or toward ``bend_direction``): from the straight column, which is a critical point with a
     zero gradient, Ipopt would stay on the unstable straight state, and from a rod hanging
     along the load it finds the tension state: neither is the column that was meant."""
@@ -320,13 +335,14 @@ def buckled_column(sup: Supports, s: np.ndarray, base: np.ndarray, uhat_mid: np.
         return None
     from scipy.special import ellipj, ellipk
 
-    target = np.sqrt(alpha) * (1.0 if kind == "clamped-free" else 0.5)  # K(m)
+    quarters, shift = _PERIODS[kind]
+    target = np.sqrt(alpha) / quarters  # K(m)
     if target >= ellipk(1 - 1e-15):
         return None  # beyond the elastica's reach in double precision: the straight guess
     m = brentq(lambda m: ellipk(m) - target, 0.0, 1 - 1e-15, xtol=1e-15)
     Km = ellipk(m)
     t = s / L
-    sn = ellipj(Km * t if kind == "clamped-free" else 2 * Km * t + Km, m)[0]
+    sn = ellipj(quarters * Km * t + shift * Km, m)[0]
     theta = 2 * np.arcsin(np.clip(np.sqrt(m) * sn, -1.0, 1.0))
     d = quat.directors(base[0])
     bend = _perpendicular(axis, bend_direction if bend_direction is not None else d[:, 1 - weak])
