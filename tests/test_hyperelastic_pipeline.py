@@ -39,19 +39,26 @@ ARRAYS = ("s", "r", "q", "u", "m", "nu")
 def test_the_quadratic_written_as_an_expression_gives_bit_identical_results():
     """The general path (the expression parsed into CasADi, exact derivatives by AD, phi by
     Newton with the implicit-function derivative) reduces to the explicit quadratic exactly:
-    the variational answer, its energy, iterations and stability spectrum bit for bit. The
-    Hamiltonian flow is bit-identical where the shooting's units (L, mean bending stiffness)
-    are powers of two; otherwise the dimensionless form (L^2/K0) W(w/L) rounds differently
-    from K/K0, by an ulp."""
+    the variational answer, its energy, iterations and stability spectrum bit for bit, and the
+    Hamiltonian flow, where the units of the scaled problems (L and K0 = min K for the NLP, L
+    and the mean bending stiffness for the shooting) are powers of two; otherwise the
+    dimensionless form (L^2/K0) W(w/L) rounds differently from K/K0, by an ulp."""
+    def same(x, y, exact, k):
+        x, y = np.asarray(x), np.asarray(y)
+        if exact:
+            assert np.array_equal(x, y), k
+        else:
+            assert np.max(np.abs(x - y)) <= 1e-13 * max(1.0, np.max(np.abs(x))), k
+
     for stiffness, exact_units in (([1.0, 2.5, 0.7], False), ([1.0, 3.0, 0.5], True)):
         a, b = rodopt.solve(cantilever(stiffness)), rodopt.solve(cantilever(stiffness, QUADRATIC))
         va, vb = a.variational, b.variational
         assert va.converged and vb.converged and va.iterations == vb.iterations
         for k in ARRAYS:
-            assert np.array_equal(getattr(va.equilibrium, k), getattr(vb.equilibrium, k)), k
-        assert np.array_equal(va.equilibrium.force, vb.equilibrium.force)
-        assert va.equilibrium.energy == vb.equilibrium.energy
-        assert va.stability.smallest_eigenvalues == vb.stability.smallest_eigenvalues
+            same(getattr(va.equilibrium, k), getattr(vb.equilibrium, k), exact_units, k)
+        same(va.equilibrium.force, vb.equilibrium.force, exact_units, "force")
+        same(va.equilibrium.energy, vb.equilibrium.energy, exact_units, "energy")
+        same(va.stability.smallest_eigenvalues, vb.stability.smallest_eigenvalues, exact_units, "eigenvalues")
         ha, hb = a.sections["hamiltonian"].equilibrium, b.sections["hamiltonian"].equilibrium
         for k in ARRAYS:
             x, y = getattr(ha, k), getattr(hb, k)

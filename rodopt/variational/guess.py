@@ -183,14 +183,19 @@ def bend_to_chord(
         A = 0.0  # the base path already meets the held components
     else:
         A = _mode_amplitude(chord_of, chords, c, mean_dir, chord_full, comps)
-    A, c = _corrected(chord_of, chords, comps, target, L, A, c)
-    if amplitude is None and A != 0.0 and np.max(np.abs(chord_of(A, c)[comps] - target)) > 1e-9 * L:
-        # the mode's amplitude measured along the base path's direction can be the wrong
-        # start where the held chord lies off it (one clamp, the chord held oblique to it):
-        # the corrections alone from the unbent path, the better of the two kept
-        A2, c2 = _corrected(chord_of, chords, comps, target, L, 0.0, np.zeros_like(c))
-        if np.linalg.norm(chord_of(A2, c2)[comps] - target) < np.linalg.norm(chord_of(A, c)[comps] - target):
-            A, c = A2, c2
+
+    def miss(A, c) -> float:
+        return float(np.linalg.norm(chord_of(A, c)[comps] - target))
+
+    found = [_corrected(chord_of, chords, comps, target, L, A, c, safeguarded=False)]
+    if miss(*found[0]) > 1e-9 * L:
+        # full minimum-norm steps can diverge from far away (one clamp holding the chord off
+        # its axis: 0.87 L off after 30 steps); then safeguarded steps, from the mode's
+        # amplitude and, where it was not given, from the unbent path; the best kept
+        found.append(_corrected(chord_of, chords, comps, target, L, A, c, safeguarded=True))
+        if amplitude is None and A != 0.0:
+            found.append(_corrected(chord_of, chords, comps, target, L, 0.0, np.zeros_like(c), safeguarded=True))
+    A, c = min(found, key=lambda Ac: miss(*Ac))
     residual = float(np.max(np.abs(chord_of(A, c)[comps] - target)))
 
     t = s / L
@@ -200,28 +205,29 @@ def bend_to_chord(
     return _exp_left(omega, base), {"bent": True, "amplitude": float(A), "chord_residual": residual}
 
 
-def _corrected(chord_of, chords, comps, target, L, A, c):
-    """Minimum-norm Gauss-Newton on the correction coefficients c at the amplitude A, its
-    steps halved until the residual falls (a full step from far away overshot, and left the
-    guess further from the chord than the base path); returns (A, c)."""
+def _corrected(chord_of, chords, comps, target, L, A, c, *, safeguarded: bool):
+    """Minimum-norm Gauss-Newton on the correction coefficients c at the amplitude A; returns
+    (A, c). ``safeguarded``: directions the chord does not feel (a rotation of a straight base
+    path about its own tangent) have singular values of rounding size and are cut (rcond),
+    not inverted into steps of 1e8, and each step is halved until the residual falls."""
     r = chord_of(A, c)[comps] - target
-    for _ in range(60):
+    for _ in range(60 if safeguarded else 30):
         if np.max(np.abs(r)) < 1e-12 * L:
             break
         eps = 1e-7
         E = np.eye(len(c))
         both = chords(np.full(2 * len(c), A), np.vstack([c + eps * E, c - eps * E]))[:, comps]
         J = ((both[:len(c)] - both[len(c):]) / (2 * eps)).T
-        # directions the chord does not feel (a rotation about a straight base path's own
-        # tangent) have singular values of rounding size: cut, not inverted into huge steps
-        step = np.linalg.lstsq(J, r, rcond=1e-6)[0]
-        for _ in range(12):
-            trial = chord_of(A, c - step)[comps] - target
+        step = np.linalg.lstsq(J, r, rcond=1e-6 if safeguarded else None)[0]
+        trial = chord_of(A, c - step)[comps] - target
+        for _ in range(12 if safeguarded else 0):
             if np.linalg.norm(trial) < np.linalg.norm(r):
                 break
             step = 0.5 * step
+            trial = chord_of(A, c - step)[comps] - target
         else:
-            break  # no descent along the Gauss-Newton direction: the best found is kept
+            if safeguarded:
+                break  # no descent along the Gauss-Newton direction: the best found is kept
         c, r = c - step, trial
     return A, c
 
