@@ -26,9 +26,10 @@ class Constitutive:
 
     @cached_property
     def K0(self) -> float:
-        """The stiffness scale of the problem: the largest diagonal stiffness anywhere (physical)."""
-        k = self.rod.stiffness
-        return float(np.max(np.asarray([k.constant] if k.constant is not None else k.values, float)))
+        """The stiffness scale of the problem (physical): the scene's, rodopt.scene.scales."""
+        from ..scene.scales import scales_of
+
+        return scales_of(self.rod).stiffness
 
     def scaled(self, length: float | None = None, stiffness: float | None = None) -> "Constitutive":
         """The same rod in units of ``length`` (default L) and ``stiffness`` (default K0)."""
