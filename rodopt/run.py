@@ -11,6 +11,11 @@ from .variational.solve import solve_variational
 def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
     """Solve a validated scene. Options go to :func:`solve_variational` (guess, lam_g, ...).
 
+    A solution the mesh does not resolve (a phase slip, or frames turning more than the
+    midpoint rule resolves per element) is solved again on a refined mesh
+    (rodopt.variational.refine) unless ``discretisation.refine`` is false; the Result's
+    scene is then the refined one.
+
     After a converged variational solve the Hamiltonian cross-check runs when
     ``scene.hamiltonian.enabled``; its sections (``hamiltonian``, ``comparison``,
     ``cross_check``) never change the top-level status, which is the variational answer's.
@@ -24,17 +29,25 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
 
 
 def _solve(scene: Scene, progress: bool, options: dict) -> Result:
-    variational = _planar(scene, options)
-    if variational is None and scene.solver.method == "newton" and not options:
-        from .continuation.kkt import solve_by_newton
+    from .variational.refine import refine_until_resolved
 
-        variational = solve_by_newton(scene, progress=progress)
-    elif variational is None:
-        variational = solve_variational(scene, progress=progress, **options)
-    if variational.status == "Solved_To_Acceptable_Level":
-        from .continuation.kkt import polish
+    def route(sc: Scene, guess=None):
+        """One solve of the scene's route; ``guess`` where refinement starts from a solution.
+        The planar model where the scene lies in a plane (it takes the same scales, guard and
+        refinement as the spatial one: its result is the spatial discretisation's)."""
+        from .continuation.kkt import NEAR_SOLUTION, polish, solve_by_newton
 
-        variational = polish(scene, variational)
+        opts = options if guess is None else {**{k: v for k, v in options.items() if k != "lam_g"}, "guess": guess}
+        v = _planar(sc, opts)
+        if v is None and sc.solver.method == "newton" and set(opts) <= {"guess"}:
+            v = solve_by_newton(sc, progress=progress, guess=opts.get("guess"))
+        elif v is None:
+            v = solve_variational(sc, progress=progress, **opts)
+        return polish(sc, v) if v.status in NEAR_SOLUTION else v
+
+    # a phase slip or an aliased mesh is never the answer: refined (discretisation.refine)
+    # or failed; the scene of the result is the one solved (its elements where refined)
+    scene, variational = refine_until_resolved(scene, route(scene), route)
     labelled = variational.converged and scene.solver.stability
     if labelled:
         from .stability import stability_of
@@ -62,8 +75,8 @@ def _planar(scene: Scene, options: dict):
             raise SceneError("solver.model", f"planar, but the scene is not planar: {setup[1]}")
         return None
     result = solve_planar(scene, setup)
-    if result.converged:
-        return result
+    if result.converged or result.solver_status != "Planar_Newton_Failed":
+        return result  # converged, or converged on a mesh the resolution guard refuses (it refines)
     import logging
 
     logging.getLogger("rodopt.variational").info("planar model: %s; solving the spatial model", result.message)

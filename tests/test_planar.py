@@ -179,3 +179,48 @@ def test_the_planar_shooting_meets_the_spatial_shooting(name):
     result = rodopt.solve(scene)
     assert result.sections["cross_check"] == "agree"
     assert result.to_dict()["hamiltonian"]["model"] == "planar"
+
+
+def test_the_planar_model_takes_the_scales_of_the_spatial_one():
+    """The alpha = 3 cantilever in four unit systems (tests/test_scaling.py): the planar model
+    works in the scene's scales as the spatial NLP does, so each takes the same Newton
+    iterations and gives the same dimensionless tip and end moment (to 1e-12), with the
+    stability eigenvalues in K0/L^2 (the same numbers divided by K0/L^2)."""
+    from test_scaling import UNITS, in_units
+
+    base = {"name": "cantilever", **cantilever(3.0, elements=40)}
+    seen = []
+    for a, b in UNITS.values():
+        scene = build_scene(in_units(base, a, b))
+        v = rodopt.solve(scene.replace("hamiltonian.enabled", False)).variational
+        assert v.converged and v.model == "planar", v.message
+        L, K = a, b * a * a
+        e = v.equilibrium
+        seen.append((v.iterations, e.end_position / L, e.start_moment / (K / L),
+                     np.array(v.stability.smallest_eigenvalues) / (K / L**2)))
+    for it, tip, moment, eig in seen[1:]:
+        assert it == seen[0][0]
+        assert np.allclose(tip, seen[0][1], rtol=0, atol=1e-12) and np.allclose(moment, seen[0][2], rtol=0, atol=1e-12)
+        assert np.allclose(eig, seen[0][3], rtol=1e-9)
+
+
+def test_the_planar_model_takes_the_resolution_guard_and_is_refined_like_the_spatial_one():
+    """A clamped end turned by 3 pi / 2 in the plane on 2 elements turns each frame by 135 deg
+    (the guard resolves at most 90 deg): not the answer on that mesh; the planar model's solve
+    is refined as the spatial one is, to the same mesh and the same arc (the pure bending of
+    constant curvature 3 pi/(2 L): every node moment K (2/h) sin(theta h/2) of the discrete arc)."""
+    arc = {"name": "arc", "rod": {"length": 1.0, "stiffness": [1.0, 1.0, 1.0]},
+           "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
+                    "end": {"rotation": {"axis": [0, 1, 0], "angle": 1.5 * np.pi}}},
+           "discretisation": {"elements": 2}, "hamiltonian": {"enabled": False}}
+    planar = rodopt.solve(build_scene(arc)).variational
+    spatial_ = rodopt.solve(build_scene({**arc, "solver": {"model": "spatial"}})).variational
+    assert planar.model == "planar" and spatial_.model == "spatial"
+    assert planar.converged and planar.elements == spatial_.elements == 4 and planar.resolution.resolved
+    assert any("refined from 2 to 4 elements" in n for n in planar.notes)
+    assert np.allclose(planar.equilibrium.q * np.sign(planar.equilibrium.q[:, 3:]),
+                       spatial_.equilibrium.q * np.sign(spatial_.equilibrium.q[:, 3:]), atol=1e-9)
+    # on 2 elements the equal-angle arc is no minimum of the discrete energy (d2W ~ cos 135 deg < 0):
+    # the planar minimiser does not stop there and hands over; Ipopt's stationary point is refused
+    no_refine = rodopt.solve(build_scene({**arc, "discretisation": {"elements": 2, "refine": False}})).variational
+    assert not no_refine.converged and no_refine.status == "Under_Resolved", no_refine.message

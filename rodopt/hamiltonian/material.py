@@ -8,38 +8,11 @@ its right limit at a and its left limit at b.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..constitutive import Constitutive
+from ..scene.scales import Scales, min_bending_stiffness, scales_of  # noqa: F401 (the shooting's units)
 from ..scene.schema import Rod
-
-
-@dataclass(frozen=True)
-class Scales:
-    """Units of the dimensionless shooting: lengths by L, stiffness by K0 (mean bending stiffness)."""
-
-    length: float
-    stiffness: float
-
-    @property
-    def force(self) -> float:
-        return self.stiffness / self.length**2
-
-    @property
-    def moment(self) -> float:
-        return self.stiffness / self.length
-
-    def state(self) -> np.ndarray:
-        """Unit of each of the 14 phase variables (r, q, n, nu)."""
-        return np.r_[np.full(3, self.length), np.ones(4), np.full(3, self.force), np.full(4, self.moment)]
-
-
-def scales_of(rod: Rod) -> Scales:
-    K = rod.stiffness
-    values = np.asarray([K.constant] if K.constant is not None else K.values, float)
-    return Scales(length=float(rod.length), stiffness=float(np.mean(values[:, :2])))
 
 
 def breakpoints(rod: Rod) -> np.ndarray:
@@ -53,9 +26,3 @@ def interval_material(law: Constitutive, nodes: np.ndarray) -> np.ndarray:
     """Per interval [nodes_j, nodes_j+1] (physical s): the law's (k_a, k_b, u^_a, u^_b) in its
     units (a scaled copy for the shooting), shape (J, 2P + 6)."""
     return np.array([law.interval(a, b) for a, b in zip(nodes[:-1], nodes[1:])])
-
-
-def min_bending_stiffness(rod: Rod) -> float:
-    K = rod.stiffness
-    values = np.asarray([K.constant] if K.constant is not None else K.values, float)
-    return float(values[:, :2].min())

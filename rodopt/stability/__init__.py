@@ -60,6 +60,16 @@ class Stability:
             **({"conjugate_points": self.conjugate} if self.conjugate is not None else {}),
         }
 
+    def in_units(self, unit: float) -> "Stability":
+        """The same labels with the eigenvalues of a scaled problem multiplied by ``unit``."""
+        self.smallest_eigenvalues = [v * unit for v in self.smallest_eigenvalues]
+        self.zero_tolerance *= unit
+        self.scale *= unit  # the material scale the eigenvalues are measured against, in their units
+        for m in self.zero_modes:
+            if "eigenvalue" in m:
+                m["eigenvalue"] *= unit
+        return self
+
     def mode(self, j: int = 0) -> np.ndarray:
         """The eigenvector j as a change dx of the NLP variables (q of the free nodes)."""
         return np.asarray(self.reduced.basis @ self.vectors[:, j]).ravel()
@@ -99,11 +109,15 @@ def stability_of(result, *, count: int = 4) -> Stability:
     A planar model's result is labelled on the full 3-D second variation, assembled in numpy
     at its frames (rodopt.planar.spatial): out-of-plane modes count."""
     if getattr(result, "model", "spatial") == "planar":
-        return planar_stability(result, count=count)
-    from ..variational.solve import problem_for
+        st = planar_stability(result, count=count)
+    else:
+        from ..variational.solve import problem_for
 
-    problem, _ = problem_for(result.layout)
-    return stability_at(problem, result.x, result.p, result.lam_g, result.gauges, count=count)
+        problem, _ = problem_for(result.layout)
+        st = stability_at(problem, result.x, result.p, result.lam_g, result.gauges, count=count)
+    # the NLP is solved in the scene's scales: its eigenvalues are in units of K0/L^2
+    scales = getattr(result, "scales", None)
+    return st.in_units(scales.force) if scales is not None else st
 
 
 def planar_stability(result, *, count: int = 4) -> Stability:
