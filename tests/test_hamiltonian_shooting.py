@@ -26,7 +26,8 @@ def test_multiple_shooting_solves_the_strong_tension_boundary_layer(tension):
     exact = tension_boundary_layer(2500.0, 1.0)
     assert h.converged, h.message
     assert h.tension_parameter == pytest.approx(50.0)
-    assert h.segments == 13 and h.shooting == "multiple"  # auto: ceil(50 / 4)
+    assert h.segments == 13 and h.shooting == "multiple"  # auto: ceil(50 / 4); the measured growth agrees
+    assert 20 < h.segment_growth < 200  # exp(50/13) = 47 in balanced units
     e = h.equilibrium
     assert abs(np.linalg.norm(e.start_moment) - exact["start_moment"]) < 1e-9 * exact["start_moment"]
     assert np.max(np.abs(e.end_position - exact["tip"])) < 1e-9
@@ -123,10 +124,13 @@ def test_unknown_option_is_refused():
         solve_hamiltonian(scene, v.equilibrium, segmnts=2)
 
 
-def test_disagreement_beyond_the_thresholds_is_a_verdict_not_a_status():
-    """Thresholds far below the mesh error: the verdict says disagree and names what exceeded,
-    the variational answer keeps its status."""
+def test_disagreement_beyond_the_thresholds_is_unconfirmed():
+    """Thresholds far below the mesh error: the verdict says disagree and names what exceeded
+    (every measure that carries a discretisation error), the answer is unconfirmed."""
     d = rodopt.solve(build_scene(cantilever(2.0, elements=40) | {"hamiltonian": {"agreement_factor": 1e-6}})).to_dict()
-    assert d["status"] == "converged" and d["hamiltonian"]["status"] == "converged"
-    assert d["cross_check"] == "disagree"
-    assert set(d["comparison"]["agreement"]["exceeded"]) == {"position", "rotation"}  # n = F: no force difference
+    assert d["variational"]["converged"] and d["hamiltonian"]["status"] == "converged"
+    assert d["cross_check"] == "disagree" and d["status"] == "unconfirmed"
+    exceeded = set(d["comparison"]["agreement"]["exceeded"])
+    assert {"position", "rotation", "quaternion", "start_moment", "energy", "variational balance"} <= exceeded
+    # a dead load: n = F in both formulations, so the force cannot differ and is not named
+    assert "force" not in exceeded and d["comparison"]["force_difference"] == 0.0

@@ -91,6 +91,22 @@ class Boundary:
         rows = {"all": 3, "spin": 2, "rotation": 2, "spin+rotation": 1, "none": 0}[self.end_moment_rows]
         return len(self.held_end) + (3 if self.end_clamped else 0) + rows - self.counter_spin
 
+    def condition_kinds(self) -> list[str]:
+        """What each end condition measures ("position", "frame" or "moment"), in row order."""
+        rows = {"all": 3, "spin": 2, "rotation": 2, "spin+rotation": 1, "none": 0}[self.end_moment_rows]
+        kinds = ["position"] * len(self.held_end) + (["frame"] * 3 if self.end_clamped else ["moment"] * rows)
+        if self.counter_spin:
+            del kinds[self.dropped_row]
+        return kinds
+
+    def unknown_kinds(self) -> list[str]:
+        """What each unknown of w0 is ("position", "force", "moment" or "frame"); under the
+        counter-spin gauge the unknowns mix them ("mixed")."""
+        if self.counter_spin:
+            return ["mixed"] * self.n_unknowns
+        return (["position"] * len(self.free_start) + ["force"] * len(self.chord)
+                + (["moment"] * 3 if self.start_clamped else ["frame"] * self.slice_dim))
+
     # -- parameters ----------------------------------------------------------------------
     MAX_W = 8
     PARAMS = (("r0", 3), ("n", 3), ("q0", 4), ("slice", 9), ("r_end", 3), ("q_end", 4), ("axis", 3), ("perp", 6),
@@ -186,6 +202,20 @@ class Boundary:
             return E.T @ (w - self.values["w_ref"][:d])
         return w
 
+    def dropped_row_allowance(self, X: np.ndarray) -> float:
+        """How far the end condition the counter-spin gauge leaves out may miss: the drift of
+        J = (mbar + (r - p) x n).a - m3 along the sampled trajectory X (scaled, (k, 14)) divided
+        by the condition's weight in the linearised J(L) = J(0) (a force nearly along the
+        axis weighs the held positions by |n x a| only). 0 without that gauge."""
+        if not self.counter_spin:
+            return 0.0
+        a, p = self.values["counter_axis"], self.values["counter_point"]
+        r, q, n, nu = X[:, 0:3], X[:, 3:7], X[:, 7:10], X[:, 10:14]
+        mbar = 0.5 * np.einsum("kj,ijl,kl->ki", nu, quat.F, q)
+        m3 = 0.5 * np.einsum("kj,jl,kl->k", nu, quat.B[2], q)
+        J = (mbar + np.cross(r - p, n)) @ a - m3
+        return float(np.max(np.abs(J - J[0]))) / max(self.values["dropped_weight"], 1e-300)
+
     def full_residual(self, xL: np.ndarray) -> dict[str, float]:
         """Every end condition of the scene at x(L), redundant ones included (scaled, max norms)."""
         v = self.values
@@ -237,7 +267,7 @@ def _counter_spin_gauge(b: Boundary, cs: CounterSpin, scales: Scales, x0: np.nda
     basis[:d, : d - 1] = _complement_n(g)
     w_ref = np.zeros(Boundary.MAX_W)
     w_ref[:d] = b.unknowns_from(x0)
-    return w_ref, basis, int(np.argmax(np.abs(y)))
+    return w_ref, basis, int(np.argmax(np.abs(y))), float(np.max(np.abs(y)))
 
 
 def _complement_n(g: np.ndarray) -> np.ndarray:
@@ -310,6 +340,8 @@ def boundary_of(sup: Supports, scales: Scales, x0: np.ndarray, xL: np.ndarray | 
     gauge = _counter_spin_gauge(b, counter, scales, np.asarray(x0, float), np.asarray(xL, float))
     if gauge is None:
         return b
-    w_ref, basis, row = gauge
-    values.update(w_ref=w_ref, w_basis=basis)
+    w_ref, basis, row, weight = gauge
+    # the dropped row holds through J(L) = J(0): to the integral's drift divided by its weight
+    values.update(w_ref=w_ref, w_basis=basis, dropped_weight=weight, counter_axis=np.asarray(counter.axis, float),
+                  counter_point=np.asarray(counter.point, float) / scales.length)
     return replace(b, values=values, symmetries=b.symmetries + ("counter-spin",), dropped_row=row)

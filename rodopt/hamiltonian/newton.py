@@ -1,4 +1,13 @@
-"""Damped Newton on a square system, with its outcome kept as data."""
+"""Damped Newton on a square system, then Levenberg-Marquardt where Newton stalls, with the
+outcome kept as data.
+
+Newton with backtracking converges in a few steps from a start inside its basin. Where the
+system has a soft direction (a near-symmetry: a localized helix on a long rod in tension
+slides along it for an energy ~ exp(-50), issue 10 case 5), the Newton step along it is
+huge and the linear model wrong that far out: the line search takes ever shorter steps and
+stalls. Levenberg-Marquardt (trust region in the Marquardt metric diag(J^T J), so that the
+columns' units do not matter) then takes the steps the linear model can be trusted with and
+re-linearises; it converged there in 27 steps where Newton stalled at 1e-6."""
 
 from __future__ import annotations
 
@@ -19,6 +28,7 @@ SINGULAR = "singular_jacobian"
 INTEGRATION_FAILED = "integration_failed"
 
 MIN_STEP = 2.0**-10
+LM_ITERATIONS = 100  # Levenberg-Marquardt steps after Newton gave up
 
 
 @dataclass
@@ -31,6 +41,9 @@ class NewtonOutcome:
     condition: float = float("nan")  # 1-norm condition number of the last Jacobian
     detail: str = ""
     minimum_norm_steps: int = 0  # steps taken by least squares where LU's did not reduce F
+    levenberg_marquardt: int = 0  # Levenberg-Marquardt steps taken after Newton stalled
+    step: float = float("nan")  # max |(J^-1 F)_j / columns_j| at w: the next Newton step, an error estimate of w
+    newton_status: str = ""  # how the Newton phase ended, where Levenberg-Marquardt followed
 
     @property
     def converged(self) -> bool:
@@ -56,18 +69,24 @@ def _solve(J, F) -> np.ndarray:
         return lu.solve(F)
 
 
-def _minimum_norm(J, F) -> np.ndarray | None:
-    """The least-squares step of smallest norm, for a numerically singular J (an ungauged
-    family of equilibria): it moves across the family, not along it."""
+def _minimum_norm(J, F, columns=None) -> np.ndarray | None:
+    """The least-squares step of smallest norm (in the unknowns' own units), for a
+    numerically singular J (an ungauged family of equilibria): it moves across the family,
+    not along it."""
     if J.shape[0] > 2000:
         return None
+    c = np.ones(J.shape[1]) if columns is None else np.asarray(columns, float)
     with np.errstate(all="ignore"):
-        return np.linalg.lstsq(J.toarray() if sp.issparse(J) else J, F, rcond=1e-11)[0]
+        A = (J.toarray() if sp.issparse(J) else np.asarray(J)) * c[None, :]
+        return c * np.linalg.lstsq(A, F, rcond=1e-11)[0]
 
 
-def condition(J) -> float:
-    """The 1-norm condition number of J (exact for small systems, estimated for large)."""
+def condition(J, columns=None) -> float:
+    """The 1-norm condition number of J with its columns in the unknowns' own units (exact for
+    small systems, estimated for large)."""
     J = sp.csc_matrix(J)
+    if columns is not None:
+        J = sp.csc_matrix(J @ sp.diags(np.asarray(columns, float)))
     if J.shape[0] == 0:
         return 1.0
     try:
@@ -80,15 +99,85 @@ def condition(J) -> float:
         return float("inf")
 
 
-def _polish(fun, w, F, J, res, cond):
+def _sq(F: np.ndarray) -> float:
+    return float(F @ F)
+
+
+def levenberg_marquardt(fun, fun_jac, w, F, J, *, tol: float, max_iterations: int):
+    """(w, F, J, steps, converged) after at most ``max_iterations`` accepted-or-rejected steps
+    on ||F||^2 with the gain-ratio update of mu (Nielsen); stops at max|F| <= tol or when
+    mu has grown so large that no step is trusted."""
+    sparse = sp.issparse(J)
+    steps = 0
+    mu = None
+    nu_ = 2.0
+    for _ in range(max_iterations):
+        if _norm(F) <= tol:
+            return w, F, J, steps, True
+        A = (J.T @ J).tocsc() if sparse else J.T @ J
+        g = J.T @ F
+        d = np.asarray(A.diagonal()).ravel().copy()
+        d[d <= 0] = max(float(np.max(d)) if d.size else 1.0, 1.0) * 1e-30
+        if mu is None:
+            mu = 1e-6
+        try:
+            with np.errstate(all="ignore"):
+                if sparse:
+                    step = -spla.spsolve(A + mu * sp.diags(d), g)
+                else:
+                    step = -np.linalg.solve(A + mu * np.diag(d), g)
+        except (np.linalg.LinAlgError, RuntimeError):
+            mu *= nu_
+            nu_ *= 2
+            continue
+        if not np.all(np.isfinite(step)):
+            mu *= nu_
+            nu_ *= 2
+            continue
+        try:
+            Ft = fun(w + step)
+        except RuntimeError:
+            Ft = None
+        predicted = _sq(F) - _sq(F + J @ step)
+        ratio = (_sq(F) - _sq(Ft)) / predicted if Ft is not None and np.all(np.isfinite(Ft)) and predicted > 0 else -1.0
+        if ratio > 1e-4:
+            w = w + step
+            steps += 1
+            try:
+                F, J = fun_jac(w)
+            except RuntimeError:
+                return w, Ft, J, steps, False
+            mu *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
+            nu_ = 2.0
+            log.debug("  Levenberg-Marquardt %d: residual %.3e (mu %.1e)", steps, _norm(F), mu)
+        else:
+            mu *= nu_
+            nu_ *= 2
+            if mu > 1e20:
+                break
+    return w, F, J, steps, _norm(F) <= tol
+
+
+def _polish(fun, w, F, J, res, cond, columns=None):
     """One more full step once converged: quadratic convergence takes the residual from tol
-    to the integrator's noise for the price of one solve; kept only if it helps."""
+    to the integrator's noise for the price of one solve; kept only if it helps. Returns
+    (w, residual, condition, the next step's size in the unknowns' units at w): the last is
+    Newton's own estimate of how far w is from the root (J taken at the point before)."""
+    c = np.ones(len(w)) if columns is None else np.asarray(columns, float)
     try:
-        trial = w - _solve(J, F)
-        rt = _norm(fun(trial))
+        step = _solve(J, F)
+        trial = w - step
+        Ft = fun(trial)
+        rt = _norm(Ft)
     except RuntimeError:
-        return w, res, cond
-    return (trial, rt, cond) if np.isfinite(rt) and rt < res else (w, res, cond)
+        return w, res, cond, float("nan")
+    if np.isfinite(rt) and rt < res:
+        try:
+            after = _norm(_solve(J, Ft) / c)
+        except RuntimeError:
+            after = float("nan")
+        return trial, rt, cond, after
+    return w, res, cond, _norm(step / c)
 
 
 def _try(fun, w, step, res, t=1.0):
@@ -108,9 +197,42 @@ def newton(
     *,
     tol: float,
     max_iterations: int,
+    columns: np.ndarray | None = None,
+    fallback: bool = True,
 ) -> NewtonOutcome:
-    """Newton with backtracking on max|F|. ``fun`` may raise RuntimeError (a failed
-    integration): a trial point that fails counts as a worse one."""
+    """Newton with backtracking on max|F|, then (``fallback``) Levenberg-Marquardt from the
+    last iterate where the line search failed or the iterations ran out. ``fun`` may raise
+    RuntimeError (a failed integration): a trial point that fails counts as a worse one.
+    ``columns``: the unknowns' typical sizes (minimum-norm steps and condition numbers are
+    taken in those units)."""
+    outcome = _newton(fun, fun_jac, w0, tol=tol, max_iterations=max_iterations, columns=columns)
+    if (outcome.converged or not fallback or max_iterations == 0
+            or outcome.status not in (LINE_SEARCH_FAILED, MAX_ITERATIONS, SINGULAR)):
+        return outcome
+    try:
+        F, J = fun_jac(outcome.w)
+    except RuntimeError:
+        return outcome
+    w, F, J, steps, ok = levenberg_marquardt(fun, fun_jac, outcome.w, F, J, tol=tol, max_iterations=LM_ITERATIONS)
+    res = _norm(F)
+    history = outcome.history + [res]
+    if not ok:
+        if res < outcome.residual:
+            outcome.w, outcome.residual = w, res
+        outcome.history = history
+        outcome.levenberg_marquardt = steps
+        outcome.newton_status = outcome.status
+        outcome.detail = (f"{outcome.detail}; then {steps} Levenberg-Marquardt steps reached residual {res:.3e}"
+                          if outcome.detail else f"{steps} Levenberg-Marquardt steps reached residual {res:.3e}")
+        return outcome
+    cond = condition(J, columns)
+    w, res, cond, after = _polish(fun, w, F, J, res, cond, columns)
+    history.append(res)
+    return NewtonOutcome(w, res, outcome.iterations + steps, CONVERGED, history, cond, "", outcome.minimum_norm_steps,
+                         steps, outcome.status, after)
+
+
+def _newton(fun, fun_jac, w0, *, tol: float, max_iterations: int, columns=None) -> NewtonOutcome:
     w = np.array(w0, float)
     try:
         F, J = fun_jac(w)
@@ -120,15 +242,17 @@ def newton(
     history = [res]
     cond = float("nan")
     minimum_norm = 0
+    after = float("nan")
 
     def outcome(status, it, detail="", condition_=None):
-        return NewtonOutcome(w, res, it, status, history, cond if condition_ is None else condition_, detail, minimum_norm)
+        return NewtonOutcome(w, res, it, status, history, cond if condition_ is None else condition_, detail, minimum_norm,
+                             step=after)
 
     for it in range(max_iterations + 1):
         if not np.isfinite(res):
             return outcome(INTEGRATION_FAILED, it, "the integrated flow is not finite")
         if res <= tol:
-            w, res, cond = _polish(fun, w, F, J, res, condition(J))
+            w, res, cond, after = _polish(fun, w, F, J, res, condition(J, columns), columns)
             history.append(res)
             return outcome(CONVERGED, it)
         if it == max_iterations:
@@ -136,14 +260,14 @@ def newton(
         try:
             step = -_solve(J, F)
         except RuntimeError:  # SuperLU: exactly singular
-            step = _minimum_norm(J, -F)
+            step = _minimum_norm(J, -F, columns)
             if step is None:
                 return outcome(SINGULAR, it, "the Newton matrix is singular", float("inf"))
         if not np.all(np.isfinite(step)):
             return outcome(SINGULAR, it, "the Newton step is not finite", float("inf"))
         ok, trial, rt = _try(fun, w, step, res)
         if not ok:  # a nearly singular matrix (an ungauged family) spoils the LU step
-            alternative = _minimum_norm(J, -F)
+            alternative = _minimum_norm(J, -F, columns)
             if alternative is not None:
                 ok, trial2, rt2 = _try(fun, w, alternative, res)
                 if ok:
@@ -154,7 +278,7 @@ def newton(
             t *= 0.5
             if t < MIN_STEP:
                 return outcome(LINE_SEARCH_FAILED, it, f"no step of length >= {MIN_STEP:g} reduces the residual {res:.3e}",
-                               condition(J))
+                               condition(J, columns))
             ok, trial, rt = _try(fun, w, t * step, res, t)
         w = trial
         try:
@@ -165,4 +289,4 @@ def newton(
         res = _norm(F)
         history.append(res)
         log.debug("  Newton %d: residual %.3e (step %.3g)", it + 1, res, t)
-    return outcome(MAX_ITERATIONS, max_iterations, condition_=condition(J))
+    return outcome(MAX_ITERATIONS, max_iterations, condition_=condition(J, columns))

@@ -3,9 +3,14 @@
 The arc [0, L] is cut into intervals at the shooting nodes and at the breakpoints of the
 material tables; on each interval the dimensionless flow is one CVODES call over
 tau in [0, 1] (s = a + tau h), the material linear in tau. Segment k > 0 starts from an
-unknown state x_k (14 numbers): the residual is
-    [ Phi_{k-1}(x_{k-1}) - x_k for every interior node ;  end conditions(Phi(x_{M-1})) ]
-and its Jacobian is assembled from the intervals' sensitivity matrices, which CVODES
+unknown state y_k (14 numbers): the residual is
+    [ T^-1(Phi_{k-1}(T(y_{k-1}))) - y_k for every interior node ;  end conditions(Phi(x_{M-1})) ]
+where y = T^-1(x) = (r, q, n, mu) replaces nu by its gauge-free part
+mu = nu + 2 (r.n) q/|q|^2 (= 2 sum_i m_i B_i q in the gauge nu.q + 2 r.n = 0, 7.162). In
+tension the gauge term -2 (r.n) q of nu grows along the rod (to 5,700 K0/L on a rod pulled by
+T L^2/K0 = 2,900), so that a node's q moved with its nu held would swing its moments by that
+much: in y the nodes are as well conditioned at s = L as at s = 0 (a segment's scaled
+sensitivity 74 where it was 1,800, issue 10 case 5). Its Jacobian is assembled from the intervals' sensitivity matrices, which CVODES
 integrates with the flow (forward sensitivities, not finite differences). A problem is built once per structure (boundary layout, intervals,
 segments, tolerances) and called with the numbers.
 """
@@ -56,6 +61,34 @@ def variational_dae() -> dict:
 
 
 IDENTITY = np.eye(system.STATE).ravel(order="F")
+
+
+def gauge_free(x: np.ndarray) -> np.ndarray:
+    """y = T^-1(x): nu -> mu = nu + 2 (r.n) q/|q|^2 (the node coordinates of multiple shooting)."""
+    y = np.array(x, float)
+    r, q, n = x[..., 0:3], x[..., 3:7], x[..., 7:10]
+    y[..., 10:14] += (2 * np.sum(r * n, -1) / np.sum(q * q, -1))[..., None] * q
+    return y
+
+
+def with_gauge(y: np.ndarray) -> np.ndarray:
+    """x = T(y): mu -> nu = mu - 2 (r.n) q/|q|^2."""
+    x = np.array(y, float)
+    r, q, n = y[..., 0:3], y[..., 3:7], y[..., 7:10]
+    x[..., 10:14] -= (2 * np.sum(r * n, -1) / np.sum(q * q, -1))[..., None] * q
+    return x
+
+
+def _gauge_jacobian(z: np.ndarray, sign: float) -> np.ndarray:
+    """d/dz of z -> z with its last four entries changed by sign 2 (r.n) q/|q|^2."""
+    r, q, n = z[0:3], z[3:7], z[7:10]
+    qq = float(q @ q)
+    rn = float(r @ n)
+    J = np.eye(system.STATE)
+    J[10:14, 0:3] = sign * 2 * np.outer(q, n) / qq
+    J[10:14, 7:10] = sign * 2 * np.outer(q, r) / qq
+    J[10:14, 3:7] = sign * 2 * rn * (np.eye(4) / qq - 2 * np.outer(q, q) / qq**2)
+    return J
 
 
 def integrator_options(rtol: float, atol: float) -> dict:
@@ -172,9 +205,11 @@ class ShootingProblem:
         segment, S = 0, np.eye(system.STATE)
         for j in range(self.structure.intervals):
             if j > 0 and j in self.structure.segment_starts:
-                gaps.append(X - nodes[segment])
-                chains.append(S)
-                X, S = nodes[segment].copy(), np.eye(system.STATE)
+                y = nodes[segment]
+                gaps.append(gauge_free(X) - y)
+                chains.append(_gauge_jacobian(X, 1.0) @ S)  # d y(s_k^-) / d (previous unknowns)
+                X = with_gauge(y)
+                S = _gauge_jacobian(y, -1.0) if jacobians else np.eye(system.STATE)
                 segment += 1
             starts.append(X)
             if jacobians:
@@ -233,7 +268,7 @@ class ShootingProblem:
         """w from scaled states at the segment starts, (segments, 14); ``boundary`` carries this
         scene's numbers (a cached problem only shares their structure)."""
         w0 = boundary.unknowns_from(start_states[0])
-        return np.concatenate([w0, np.ravel(start_states[1:])])
+        return np.concatenate([w0, np.ravel(gauge_free(np.asarray(start_states[1:], float)))])
 
 
 _PROBLEMS: "OrderedDict[tuple, ShootingProblem]" = OrderedDict()

@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
@@ -32,6 +33,10 @@ log = logging.getLogger("rodopt.hamiltonian")
 GAUGE = "nu.q + 2 r.n = 0: nu = 2 sum_i m_i B_i q + c q with c = -2 r.n/|q|^2 (7.162)"
 GROWTH_PER_SEGMENT = 4.0  # sensitivities grow at most like sinh(4) ~ 27 across one segment
 MAX_SEGMENTS = 400
+# A segment whose measured sensitivity (scaled) grows beyond exp(8) ~ 3,000, where the
+# estimate L sqrt(|n|/K) promised exp(4), is cut: the strains, not only a tension, can make
+# perturbations grow.
+GROWTH_LIMIT = math.exp(2 * GROWTH_PER_SEGMENT)
 WRONG_BRANCH = "wrong_branch"
 
 OPTIONS = ("segments", "rtol", "atol", "tol", "max_newton_iterations", "integrator", "steps", "compiled")
@@ -62,6 +67,9 @@ class HamiltonianResult:
     minimum_norm_steps: int = 0
     integrator: str = "cvodes"
     steps: int = 0
+    segment_growth: float = float("nan")  # largest measured sensitivity growth of a segment (scaled)
+    levenberg_marquardt: int = 0  # Levenberg-Marquardt steps after Newton stalled
+    newton_step: float = float("nan")  # size of the next Newton step at the answer, in the unknowns' units
 
     @property
     def shooting(self) -> str:
@@ -82,6 +90,9 @@ class HamiltonianResult:
             "residual_history": self.history,
             "jacobian_condition": self.condition,
             "minimum_norm_steps": self.minimum_norm_steps,
+            "levenberg_marquardt_steps": self.levenberg_marquardt,
+            "segment_growth": self.segment_growth,
+            "newton_step": self.newton_step,
             "tension_parameter": self.tension_parameter,
             "seconds": self.seconds,
             "build_seconds": self.build_seconds,
@@ -90,7 +101,9 @@ class HamiltonianResult:
                            {"method": "rk8: explicit Runge-Kutta of order 8 (DOP853 tableau), fixed steps, AD sensitivities",
                             "steps_per_interval": self.steps}),
             "newton_tol": self.tol,
-            "residual_scaling": "lengths by L, moments by K0/L, forces by K0/L^2 (K0 = mean bending stiffness)",
+            "residual_scaling": ("lengths by L, moments by K0/L, forces by K0/L^2 (K0 = mean bending stiffness); "
+                                 "each continuity gap by its component's size at the nodes, each end condition "
+                                 "by the size of what it measures"),
             "gauge": GAUGE,
             "symmetries": list(self.symmetries),
         }
@@ -183,20 +196,73 @@ def _equilibrium(scene, sup, scales: Scales, s: np.ndarray, X: np.ndarray, energ
     )
 
 
-def _message(outcome: nt.NewtonOutcome, segments: int, growth: float) -> str:
+def segment_growth(sh: "Shooting", J) -> np.ndarray:
+    """The measured growth of each interior segment: the 2-norm of its sensitivity matrix (a
+    diagonal block of the Newton matrix J of ``sh``) in balanced units, where the boundary
+    layer mode exp(lambda s) of a rod in tension (lambda = sqrt(|n|/K)) has a frame angle 1, a
+    displacement 1/lambda and a moment lambda K: so that a segment of length l shows
+    exp(lambda l), not the units of its states."""
+    M, d0 = sh.segments, sh.boundary.n_unknowns
+    if M < 3:
+        return np.zeros(0)
+    J = sp.csr_matrix(J)
+    lam = max(1.0, sh.growth)  # lambda L: scaled lengths are 1/lambda L, moments lambda L (K0/L)
+    comp = sh.columns[d0:d0 + system.STATE].copy()
+    comp[0:3] = 1.0 / lam
+    comp[10:14] = np.maximum(comp[10:14], 2.0 * lam)
+    rows = sh.rows[:system.STATE]
+    out = []
+    for k in range(1, M - 1):
+        c0 = d0 + system.STATE * (k - 1)
+        block = J[system.STATE * k:system.STATE * (k + 1), c0:c0 + system.STATE].toarray()
+        out.append(np.linalg.norm(block * rows[:, None] / comp[:, None] * comp[None, :], 2))
+    return np.array(out)
+
+
+def segments_for(growth: np.ndarray, segments: int) -> int:
+    """Segments that bring every segment's measured growth to about exp(GROWTH_PER_SEGMENT)."""
+    if not len(growth) or float(np.max(growth)) <= GROWTH_LIMIT:
+        return segments
+    logs = np.log(np.maximum(growth, math.e))
+    total = float(np.mean(logs)) * segments  # the first and last segments are not measured: as the mean
+    return int(min(MAX_SEGMENTS, max(segments + 1, math.ceil(total / GROWTH_PER_SEGMENT))))
+
+
+def _message(outcome: nt.NewtonOutcome, sh: "Shooting", start: Equilibrium, growth: np.ndarray) -> str:
+    """What happened and, where the shooting failed, what to try."""
     if outcome.converged:
-        return "converged"
+        text = "converged"
+        if outcome.levenberg_marquardt:
+            text += (f" (Newton: {outcome.newton_status}; then {outcome.levenberg_marquardt} "
+                     "Levenberg-Marquardt steps)")
+        return text
     text = f"not converged: {outcome.status}" + (f" ({outcome.detail})" if outcome.detail else "")
-    text += f"; residual {outcome.residual:.3e} after {outcome.iterations} Newton iterations"
-    per_segment = growth / segments
+    text += f"; residual {outcome.residual:.3e} after {outcome.iterations} iterations"
+    advice = []
+    per_segment = sh.growth / sh.segments
     if per_segment > 20:
-        need = math.ceil(growth / GROWTH_PER_SEGMENT)
-        text += (f". Across one segment the sensitivities grow like sinh(L sqrt(|n|/K)/segments) = "
-                 f"sinh({per_segment:.3g}) ~ {0.5 * math.exp(min(per_segment, 700)):.1e}, beyond double precision: "
-                 f"use hamiltonian.segments: auto (here {need}) or more")
-    elif outcome.status == nt.MAX_ITERATIONS:
-        text += ". Raise hamiltonian.max_newton_iterations or start closer (a finer variational mesh)"
-    return text
+        need = math.ceil(sh.growth / GROWTH_PER_SEGMENT)
+        advice.append(f"across one segment the sensitivities grow like sinh(L sqrt(|n|/K)/segments) = "
+                      f"sinh({per_segment:.3g}) ~ {0.5 * math.exp(min(per_segment, 700)):.1e}, beyond double precision: "
+                      f"use hamiltonian.segments: auto (here {need}) or more")
+    elif len(growth) and float(np.max(growth)) > GROWTH_LIMIT:
+        advice.append(f"a segment's sensitivities grow by {float(np.max(growth)):.1e}: "
+                      f"try hamiltonian.segments: {min(MAX_SEGMENTS, 2 * sh.segments)}")
+    h = float(np.max(np.diff(start.s))) if len(start.s) > 1 else sh.scene.rod.length
+    lam = max(float(np.max(np.linalg.norm(start.u, axis=-1))) if start.u.size else 0.0,
+              sh.growth / sh.scene.rod.length)
+    if lam * h > 0.05:
+        advice.append(f"start from a finer variational solution (lambda h = {lam * h:.2g} there: the shooting starts "
+                      f"from its states; try discretisation.elements: {2 * (len(start.s) - 1)})")
+    if np.isfinite(outcome.condition) and outcome.condition > 1e12:
+        advice.append(f"the Newton matrix is nearly singular (condition {outcome.condition:.1e}): the equilibrium is "
+                      "nearly one of a family (a near-symmetry; see the stability label, marginal where the second "
+                      "variation has a near-zero eigenvalue), so its position along the family is fixed only by tiny forces")
+    if outcome.status == nt.MAX_ITERATIONS:
+        advice.append("raise hamiltonian.max_newton_iterations")
+    if not advice:
+        advice.append("start closer (a finer variational mesh) or try hamiltonian.integrator: rk8")
+    return text + ". To try: " + "; ".join(advice)
 
 
 @dataclass
@@ -215,15 +281,44 @@ class Shooting:
     material: np.ndarray
     p: np.ndarray
     w0: np.ndarray
-    magnitude: float  # the residual is divided by max(1, largest scaled phase variable)
+    rows: np.ndarray  # the residual's rows are divided by these (``residual_scales``)
+    columns: np.ndarray  # typical size of each unknown
     scales: Scales
+    kinds: dict = field(default_factory=dict)  # natural size of a position, frame, force, moment (scaled)
 
     def residual(self, w) -> np.ndarray:
-        return self.problem.residual(w, self.p) / self.magnitude
+        return self.problem.residual(w, self.p) / self.rows
 
     def residual_jacobian(self, w):
         F, J = self.problem.residual_jacobian(w, self.p)
-        return F / self.magnitude, J / self.magnitude
+        if sp.issparse(J):
+            return F / self.rows, sp.diags(1.0 / self.rows) @ J
+        return F / self.rows, J / self.rows[:, None]
+
+
+def _kind_sizes(X0: np.ndarray) -> dict[str, float]:
+    """Natural size (scaled) of each kind of quantity, read off the start's states."""
+    m = system.body_moments(X0[:, 3:7], X0[:, 10:14])
+    moment = max(1.0, float(np.max(np.abs(m))))
+    force = max(1.0, float(np.max(np.abs(X0[:, 7:10]))))
+    return {"position": 1.0, "frame": 1.0, "force": force, "moment": moment, "mixed": max(force, moment)}
+
+
+def residual_scales(boundary: Boundary, nodes: np.ndarray, kinds: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """(row, column) scales of the shooting. A continuity gap is relative to the typical size of
+    its component at the nodes (in the gauge-free coordinates of ``shooting.gauge_free``), an
+    end condition to the size of what it measures; a node unknown likewise. So the tolerance
+    means the same for a frame and for a force of 3,000 K0/L^2, and a gap in q is not hidden
+    behind the size of nu (dividing every row by the largest state, as rodopt did, let q
+    jump by 2e-4 at the nodes of a localized helix under T L^2/K0 = 2,900 while the residual
+    read 4e-8)."""
+    from .shooting import gauge_free
+
+    per_component = np.maximum(1.0, np.max(np.abs(gauge_free(nodes)), axis=0)) if len(nodes) else np.ones(system.STATE)
+    segments = len(nodes) + 1
+    rows = np.r_[np.tile(per_component, segments - 1), [kinds[k] for k in boundary.condition_kinds()]]
+    columns = np.r_[[kinds[k] for k in boundary.unknown_kinds()], np.tile(per_component, segments - 1)]
+    return rows, columns
 
 
 def rk_steps(scene: Scene, start: Equilibrium, grid) -> int:
@@ -265,13 +360,21 @@ def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
     problem, build_seconds = problem_for(structure, boundary)
     material = interval_material(scene.rod, grid.nodes * L, scales)
     material = np.column_stack([np.diff(grid.nodes), material])
-    # Rows relative to the largest phase variable: the gauge term c = -2 r.n of nu and a
-    # strong tension make some states large, and the integrator's noise is relative.
-    magnitude = max(1.0, float(np.max(np.abs(X0))))
+    kinds = _kind_sizes(np.vstack([X0, XL]))
+    rows, columns = residual_scales(boundary, X0[1:], kinds)
     return Shooting(scene=scene, settings=settings, segments=segments, growth=growth, grid=grid, shooting_s=shooting_s,
                     boundary=boundary, problem=problem, build_seconds=build_seconds, material=material,
                     p=np.concatenate([boundary.pack(), material.ravel()]), w0=problem.unknowns(boundary, X0),
-                    magnitude=magnitude, scales=scales)
+                    rows=rows, columns=columns, scales=scales, kinds=kinds)
+
+
+def _first_jacobian(sh: Shooting):
+    """((F, J) at the start or None where it cannot be integrated, measured segment growth)."""
+    try:
+        F, J = sh.residual_jacobian(sh.w0)
+    except RuntimeError:
+        return None, np.zeros(0)
+    return (F, J), (segment_growth(sh, J) if sp.issparse(J) else np.zeros(0))
 
 
 def diagnose(scene: Scene, equilibrium: Equilibrium, **options) -> dict:
@@ -284,7 +387,8 @@ def diagnose(scene: Scene, equilibrium: Equilibrium, **options) -> dict:
         F, J = sh.residual_jacobian(sh.w0)
     except RuntimeError as e:
         return {"segments": sh.segments, "residual": float("inf"), "condition": float("nan"), "error": str(e).splitlines()[0]}
-    return {"segments": sh.segments, "residual": float(np.max(np.abs(F))) if F.size else 0.0, "condition": nt.condition(J)}
+    return {"segments": sh.segments, "residual": float(np.max(np.abs(F))) if F.size else 0.0,
+            "condition": nt.condition(J, sh.columns)}
 
 
 def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> HamiltonianResult:
@@ -296,14 +400,29 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
     """
     t_start = time.perf_counter()
     sh = set_up(scene, start, **options)
+    first, growth = _first_jacobian(sh)
+    need = segments_for(growth, sh.segments) if sh.settings["segments"] == "auto" else sh.segments
+    if need > sh.segments:
+        log.info("the measured sensitivities grow by up to %.1e per segment: %d segments instead of %d",
+                 float(np.max(growth)), need, sh.segments)
+        sh = set_up(scene, start, **{**options, "segments": need})
+        first, growth = _first_jacobian(sh)
     settings, boundary, grid, scales = sh.settings, sh.boundary, sh.grid, sh.scales
     samples = options.get("samples")
     samples = np.asarray(start.s if samples is None else samples, float)
     sup = supports_of(scene)
-    outcome = nt.newton(sh.residual, sh.residual_jacobian, sh.w0, tol=float(settings["tol"]),
-                        max_iterations=int(settings["max_newton_iterations"]))
 
-    equilibrium, boundary_residual = None, {}
+    def fun_jac(w):  # the first Newton matrix was computed to measure the growth: use it once
+        nonlocal first
+        if first is not None and np.array_equal(w, sh.w0):
+            out, first = first, None
+            return out
+        return sh.residual_jacobian(w)
+
+    outcome = nt.newton(sh.residual, fun_jac, sh.w0, tol=float(settings["tol"]),
+                        max_iterations=int(settings["max_newton_iterations"]), columns=sh.columns)
+
+    equilibrium, boundary_residual, dropped = None, {}, 0.0
     status = outcome.status
     try:
         if sh.problem.structure.integrator == "rk8":
@@ -314,7 +433,10 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
             sampler = Sampler(float(settings["rtol"]), float(settings["atol"]))
         X, energy, xL = _sample(sh.problem, outcome.w, sh.p, grid.nodes, sh.material, samples / scales.length, sampler)
         equilibrium = _equilibrium(scene, sup, scales, samples, X, energy * scales.moment, sh.shooting_s)
-        boundary_residual = {k: v / sh.magnitude for k, v in boundary.full_residual(xL).items()}
+        sizes = {"end_position": 1.0, "end_quaternion": 1.0, "end_moment": sh.kinds["moment"],
+                 "force_balance": sh.kinds["force"]}
+        boundary_residual = {k: v / sizes[k] for k, v in boundary.full_residual(xL).items()}
+        dropped = 10 * boundary.dropped_row_allowance(X)
         if outcome.converged and sup.end_clamp is not None and np.dot(xL[3:7], sup.end_clamp) < 0:
             status = WRONG_BRANCH
     except RuntimeError as e:
@@ -323,13 +445,14 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
             status = nt.INTEGRATION_FAILED
     converged = status == nt.CONVERGED
     # Rows a symmetry gauge left out hold through an integral, i.e. to the integrator's accuracy.
-    allowed = 10 * float(settings["tol"]) + 1e4 * max(float(settings["rtol"]), float(settings["atol"]))
+    allowed = 10 * float(settings["tol"]) + 1e4 * max(float(settings["rtol"]), float(settings["atol"])) + dropped
     if converged and boundary_residual and max(boundary_residual.values()) > allowed:
         converged, status = False, "boundary_conditions_not_met"
-    message = _message(outcome, sh.segments, sh.growth)
+    message = _message(outcome, sh, start, growth)
     if converged and outcome.condition > 1e13:
         message += (f"; the Newton matrix is numerically singular (condition {outcome.condition:.1e}): this equilibrium "
-                    "lies on a family that the gauges do not remove, and the shooting returned the member nearest the start")
+                    "lies on a family, or nearly (a near-symmetry), that the gauges do not remove, and the shooting "
+                    "returned the member nearest the start")
     if status == WRONG_BRANCH:
         message = ("not converged: q(L) = -Q, the end clamp turned by a further 2 pi (a different literal angle, "
                    "a different equilibrium); start closer to the intended one")
@@ -361,4 +484,7 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
         minimum_norm_steps=outcome.minimum_norm_steps,
         integrator=sh.problem.structure.integrator,
         steps=sh.problem.structure.steps,
+        segment_growth=float(np.max(growth)) if len(growth) else float("nan"),
+        levenberg_marquardt=outcome.levenberg_marquardt,
+        newton_step=outcome.step,
     )

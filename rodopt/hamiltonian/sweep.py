@@ -113,7 +113,7 @@ def follow(scene: Scene, param: str, values, *, start: Equilibrium | None = None
             (va, wa), (vb, wb) = history[-2], history[-1]
             w = wb + (wb - wa) * (v - vb) / (vb - va) if vb != va else wb
         sh.p = p
-        out = nt.newton(sh.residual, sh.residual_jacobian, w, tol=tol, max_iterations=max_it)
+        out = nt.newton(sh.residual, sh.residual_jacobian, w, tol=tol, max_iterations=max_it, columns=sh.columns)
         try:
             _, X = sh.problem.states(out.w, p)
             end = np.asarray(X).ravel() * sh.scales.state()
