@@ -30,20 +30,48 @@ def jsonable(value: Any) -> Any:
     return value
 
 
+CONVERGED, UNCONFIRMED, FAILED = "converged", "unconfirmed", "failed"
+
+
 @dataclass
 class Result:
     scene: Scene
     variational: VariationalResult
     # Further sections (hamiltonian, comparison, stability, ...) keyed by their result.json name.
     sections: dict[str, Any] = field(default_factory=dict)
+    # The answer rodopt stands behind (rodopt.answer.Answer), None where the solve failed.
+    answer: Any = None
 
     @property
     def converged(self) -> bool:
+        """The variational solve converged (whether or not its answer is confirmed)."""
         return self.variational.converged
 
     @property
     def status(self) -> str:
-        return "converged" if self.converged else "failed"
+        """``converged``: an answer backed by an independent check (the Hamiltonian
+        cross-check agreeing, or, where the shooting failed or did not run, three meshes
+        converging at the declared order), meeting discretisation.accuracy where one is asked;
+        ``unconfirmed``: a converged solve whose answer is not backed (the cross-check says
+        disagree or under-resolved, the meshes do not converge at order 2, the accuracy is
+        not met), exit status 5; ``failed``: the variational solve did not converge."""
+        if not self.converged:
+            return FAILED
+        a = self.answer
+        if a is None:
+            return CONVERGED  # no answer was formed (an equilibrium built by hand)
+        if not a.confirmed or a.meets_accuracy is False:
+            return UNCONFIRMED
+        return CONVERGED
+
+    @property
+    def why(self) -> str:
+        """One line: why the status is what it is, and what to do where it is not converged."""
+        if not self.converged:
+            return self.variational.message
+        if self.answer is None:
+            return "converged"
+        return self.answer.reason
 
     @property
     def equilibrium(self):
@@ -54,10 +82,13 @@ class Result:
 
         out = {
             "status": self.status,
+            "message": self.why,
             "scene": self.scene.name,
             "rodopt_version": __version__,
-            "variational": self.variational.to_dict(),
         }
+        if self.answer is not None:
+            out["answer"] = self.answer.to_dict()
+        out["variational"] = self.variational.to_dict()
         for key, section in self.sections.items():
             out[key] = section.to_dict() if hasattr(section, "to_dict") else section
         out["scene_input"] = self.scene.raw

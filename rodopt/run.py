@@ -11,13 +11,25 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
     """Solve a validated scene. Options go to :func:`solve_variational` (guess, lam_g, ...).
 
     After a converged variational solve the Hamiltonian cross-check runs when
-    ``scene.hamiltonian.enabled``; its sections (``hamiltonian``, ``comparison``,
-    ``cross_check``) never change the top-level status, which is the variational answer's.
+    ``scene.hamiltonian.enabled``, then ``rodopt.answer`` forms the answer with its error
+    bars (``Result.answer``), refining first where ``discretisation.accuracy`` asks for it.
+    The top-level status is ``converged`` only for an answer an independent check backs
+    (``Result.status``).
     """
     if not isinstance(scene, Scene):
         from .scene.loader import load_scene
 
         scene = load_scene(scene)
+    result = _pipeline(scene, progress=progress, **options)
+    if result.converged:
+        from .answer import settle
+
+        result = settle(result, lambda finer, guess: _pipeline(finer, progress=progress, guess=guess))
+    return result
+
+
+def _pipeline(scene: Scene, *, progress: bool = False, **options) -> Result:
+    """Variational solve, stability, cross-check, second opinion: one mesh."""
     if scene.solver.method == "newton" and not options:
         from .continuation.kkt import solve_by_newton
 

@@ -46,5 +46,9 @@ def test_discrete_balance_residual_and_H_drift_fall_like_h2(sequence):
                    [d["comparison"]["fixed_frame_balance_residual"]["variational"] for d in runs],
                    [d["comparison"]["integrals_drift_by_solution"]["H"]["variational"] for d in runs]):
         assert fitted_order(values) == pytest.approx(ORDER, abs=0.05)
-    # along the Hamiltonian trajectory the balance laws hold to rounding
-    assert max(d["comparison"]["balance_residual"]["hamiltonian"] for d in runs) < 1e-9
+    # along the Hamiltonian trajectory, measured on its samples: the integrated fixed-frame
+    # balance is exact between any two samples (it holds to the integrator's error), the body
+    # form by centred differences of the samples carries the difference formula's h^2
+    assert max(d["comparison"]["fixed_frame_balance_residual"]["hamiltonian"] for d in runs) < 1e-9
+    values = [d["comparison"]["balance_residual"]["hamiltonian"] for d in runs]
+    assert fitted_order(values) == pytest.approx(ORDER, abs=0.05)

@@ -51,10 +51,15 @@ def test_single_shooting_cannot_certify_it(tension):
 
 
 def test_failed_shooting_is_reported_as_failed():
+    """No second opinion, and on 40 elements (lambda h = 0.25) no coarser mesh resolved enough
+    to check the order of convergence: the answer stands unconfirmed, with the a-priori error bar."""
     scene = build_scene(clamped_clamped(0.5, elements=40, hamiltonian={"max_newton_iterations": 0}))
     result = rodopt.solve(scene)
     d = result.to_dict()
-    assert d["status"] == "converged"  # the variational answer stands
+    assert d["variational"]["converged"] and d["status"] == "unconfirmed"
+    assert d["message"].startswith("the cross-check failed") and "no coarser mesh resolves" in d["message"]
+    assert d["answer"]["source"] == "variational" and d["answer"]["elements"] == [40]
+    assert d["answer"]["error_basis"].startswith("the a-priori estimate")
     assert d["hamiltonian"]["status"] == "max_iterations" and d["hamiltonian"]["converged"] is False
     assert d["hamiltonian"]["residual"] > scene.hamiltonian.tol
     assert d["comparison"]["agreement"]["verdict"] == "cross-check failed"

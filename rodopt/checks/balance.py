@@ -3,9 +3,13 @@
     m' = m x u + (d2.n, -d1.n, 0)        (7.145-7.147, body components)
     n' = 0,  mbar' + d3 x n = 0          (7.127-7.128, fixed components)
 
-Along a Hamiltonian trajectory m' and mbar' come from the flow (7.159) at each sample:
-m_i' = (nu'.B_i q + nu.B_i q')/2, mbar_i' = (nu'.F_i q + nu.F_i q')/2. The residual then
-measures whether the integrated vector field is the one the balance laws imply (rounding).
+Both are measured on the samples a solution carries, never on the equations that produced
+it. Along a Hamiltonian trajectory (its samples at s_k, as integrated):
+  - fixed frame, integrated between neighbouring samples: since r' = d3 and n' = 0,
+    mbar(s_k+1) - mbar(s_k) + (r(s_k+1) - r(s_k)) x n = 0 exactly for any spacing, so the
+    residual (per unit length) is the integrator's error and nothing else;
+  - body frame, by second-order centred differences of the sampled m (non-uniform spacing):
+    the residual carries the difference formula's O(h^2) error besides.
 On a discrete variational solution the element moments sit at the midpoints; the centred
 difference across node k with node values averaged from its two elements is a consistent
 second-order form, so its residual falls like h^2 (a test fits it).
@@ -23,28 +27,33 @@ from . import material
 
 def _rhs(m: np.ndarray, u: np.ndarray, D: np.ndarray, n: np.ndarray) -> np.ndarray:
     """m x u + (d2.n, -d1.n, 0) for body moments m, strains u, directors D (columns d_i)."""
-    d1n = D[..., :, 0] @ n
-    d2n = D[..., :, 1] @ n
+    d1n = np.einsum("...i,...i->...", D[..., :, 0], n)
+    d2n = np.einsum("...i,...i->...", D[..., :, 1], n)
     return np.cross(m, u) + np.stack([d2n, -d1n, np.zeros_like(d1n)], -1)
 
 
-def hamiltonian_balance(eq: Equilibrium, rod: Rod) -> dict[str, np.ndarray]:
-    """Pointwise residuals (len(s), 3) of both forms along a Hamiltonian trajectory."""
-    from ..hamiltonian import system
+def _centred_derivative(s: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """dv/ds at the interior samples, second order on a non-uniform grid."""
+    a, b = np.diff(s)[:-1, None], np.diff(s)[1:, None]  # h-, h+
+    return (a**2 * v[2:] - b**2 * v[:-2] + (b**2 - a**2) * v[1:-1]) / (a * b * (a + b))
 
-    K, uhat = material.at(rod, eq.s)
-    X = system.state(eq.r, eq.q, eq.force, eq.nu)
-    f = system.functions()["vector_field"].map(len(eq.s))
-    dX = np.asarray(f(X.T, K.T, uhat.T)).T
-    q, nu, dq, dnu = X[:, 3:7], X[:, 10:14], dX[:, 3:7], dX[:, 10:14]
-    dm = 0.5 * (np.einsum("kj,ijl,kl->ki", dnu, quat.B, q) + np.einsum("kj,ijl,kl->ki", nu, quat.B, dq))
-    dmbar = 0.5 * (np.einsum("kj,ijl,kl->ki", dnu, quat.F, q) + np.einsum("kj,ijl,kl->ki", nu, quat.F, dq))
-    m = system.body_moments(q, nu)
-    u = uhat + m / K
-    D = quat.directors(q / np.linalg.norm(q, axis=-1, keepdims=True))
-    body = dm - _rhs(m, u, D, eq.force)
-    fixed = dmbar + np.cross(quat.d3(q), eq.force)
-    return {"s": eq.s, "body": body, "fixed": fixed, "force": dX[:, 7:10]}
+
+def hamiltonian_balance(eq: Equilibrium, rod: Rod) -> dict[str, np.ndarray]:
+    """Residuals along a sampled trajectory: body form at the interior samples (centred
+    differences), fixed form and n' per interval between neighbouring samples (exact)."""
+    s = np.asarray(eq.s, float)
+    q = eq.q / np.linalg.norm(eq.q, axis=-1, keepdims=True)
+    n_along = np.asarray(eq.extras.get("n_along", np.tile(eq.force, (len(s), 1))), float)
+    n = np.asarray(eq.force, float)
+    K, uhat = material.at(rod, s)
+    u = uhat + eq.m / K
+    D = quat.directors(q[1:-1])
+    body = _centred_derivative(s, eq.m) - _rhs(eq.m[1:-1], u[1:-1], D, n_along[1:-1])
+    h = np.diff(s)[:, None]
+    mbar = quat.body_to_fixed(q, eq.m)
+    fixed = (np.diff(mbar, axis=0) + np.cross(np.diff(eq.r, axis=0), n)) / h
+    force = np.diff(n_along, axis=0) / h
+    return {"s": s[1:-1], "body": body, "fixed": fixed, "force": force, "s_fixed": 0.5 * (s[1:] + s[:-1])}
 
 
 def discrete_balance(eq: Equilibrium) -> dict[str, np.ndarray]:
@@ -76,4 +85,4 @@ def balance(eq: Equilibrium, rod: Rod) -> dict[str, np.ndarray]:
 def largest(residuals: dict[str, np.ndarray]) -> dict[str, float]:
     """Max over s of the Euclidean norm of each form."""
     return {k: float(np.max(np.linalg.norm(v, axis=-1))) if len(v) else 0.0
-            for k, v in residuals.items() if k != "s"}
+            for k, v in residuals.items() if not k.startswith("s")}

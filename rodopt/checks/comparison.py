@@ -1,74 +1,258 @@
 """Two solutions of one scene side by side: their differences along s and a verdict.
 
-The variational solution carries a discretisation error C (lambda h)^2 with lambda the
-rod's own wavenumber, lambda = max(sqrt(|n|/K_min), max|u|, 1/L) (the frame turns at
-|u|, and a tension or thrust sets the scale sqrt(|n|/K) of boundary layers and waves); the Hamiltonian one
-is exact up to the integrator's tolerance. The verdict "agree" asks that every difference
-stay below factor (lambda h)^2 times its natural size (L for positions, 1 for angles,
-max(|n|, K0/L^2) for the force); the thresholds are reported with it.
+The variational solution carries a discretisation error C (lambda h)^2 (THEORY.md: every
+quantity of 7.137 is a midpoint rule); the Hamiltonian one is exact up to the integrator's
+tolerance. The verdict "agree" asks that every difference stay below
+``factor (lambda h)^2`` times its natural size (L for positions, 1 for frame angles, 1/2 for
+the literal quaternions, F0 = max(|n|, K0/L^2) for the force, M0 = max(max|m|, K0/L) for the
+moments, max(|E|, K0/L) for the energy), with lambda h the largest product of an element's
+size and the rod's local wavenumber there (``local_wavenumbers``).
+
+That estimate is an expansion in lambda h; it says nothing where lambda h is not small, nor
+where a mesh aliases (``rodopt.variational.resolution``: a turn of more than pi/2 per element,
+a phase slip). There the estimate is capped: the verdict is ``under-resolved``, never
+``agree``, whatever the differences are (case 1 of issue 10: 3 literal turns on 5 elements,
+each element turning 216 deg, m3 -2.94 against 18.85, used to "agree" because 5 (lambda h)^2
+had grown to 71).
 """
 
 from __future__ import annotations
+
+import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Scene
+from ..variational.resolution import MAX_ROTATION, Resolution, resolution
 
-AGREE, DISAGREE, FAILED, NOT_RUN = "agree", "disagree", "cross-check failed", "not run"
+AGREE, DISAGREE, UNDER_RESOLVED, FAILED, NOT_RUN = "agree", "disagree", "under-resolved", "cross-check failed", "not run"
+CONFIRMED = (AGREE,)
+UNCONFIRMED = (DISAGREE, UNDER_RESOLVED)
+
+# The largest lambda h at which the expansion C (lambda h)^2 of the discretisation error is
+# trusted (the rk8 integrator resolves lambda dt <= 0.25 for the same reason): beyond it the
+# verdict is under-resolved.
+LAMBDA_H_MAX = 0.25
+# Keys of the section holding each compared difference, and the measure's natural scale.
+MEASURES = {
+    "position": "max_position_difference",
+    "rotation": "max_rotation_difference",
+    "quaternion": "max_quaternion_difference",
+    "force": "force_difference",
+    "start_moment": "start_moment_difference",
+    "end_moment": "end_moment_difference",
+    "energy": "energy_difference",
+}
 
 
 def _on_common_s(a: Equilibrium, b: Equilibrium):
+    """b's r, q (literal signs kept), m, u at a's s."""
     if len(a.s) == len(b.s) and np.allclose(a.s, b.s, rtol=0, atol=1e-12 * max(1.0, a.s[-1])):
         return b.r, b.q, b.m, b.u
     at = a.s
     lerp = lambda v: np.stack([np.interp(at, b.s, v[:, i]) for i in range(v.shape[1])], -1)  # noqa: E731
-    q = lerp(quat.make_continuous(b.q))
+    q = lerp(b.q)  # literal: a continuous trajectory needs no sign fixing, and a slip must show
     return lerp(b.r), q / np.linalg.norm(q, axis=-1, keepdims=True), lerp(b.m), lerp(b.u)
 
 
+def _unit(q: np.ndarray) -> np.ndarray:
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
 def differences(a: Equilibrium, b: Equilibrium) -> dict[str, np.ndarray]:
-    """Pointwise differences along a's s (b interpolated there if it is sampled elsewhere)."""
+    """Pointwise differences along a's s (b interpolated there if it is sampled elsewhere):
+    positions, frame angles (the same for q and -q), literal quaternions |q_a - q_b| (a lost
+    2 pi gives 2), body moments, strains."""
     r, q, m, u = _on_common_s(a, b)
     return {
         "s": a.s,
         "position": np.linalg.norm(a.r - r, axis=-1),
         "rotation": quat.frame_angle(a.q, q),
+        "quaternion": np.linalg.norm(_unit(a.q) - _unit(q), axis=-1),
         "moment": np.linalg.norm(a.m - m, axis=-1),
         "strain": np.linalg.norm(a.u - u, axis=-1),
     }
 
 
-def wavenumber(scene: Scene, eq: Equilibrium) -> float:
+def summary_differences(a: Equilibrium, b: Equilibrium) -> dict[str, float]:
+    """The numbers the verdict compares (result.json's comparison section)."""
+    d = differences(a, b)
+    return {
+        "max_position_difference": float(np.max(d["position"])),
+        "max_rotation_difference": float(np.max(d["rotation"])),
+        "max_quaternion_difference": float(np.max(d["quaternion"])),
+        "end_quaternion_difference": float(d["quaternion"][-1]),
+        "max_moment_difference": float(np.max(d["moment"])),
+        "force_difference": float(np.linalg.norm(a.force - b.force)),
+        "start_moment_difference": float(np.linalg.norm(a.start_moment - b.start_moment)),
+        "end_moment_difference": float(np.linalg.norm(a.end_moment - b.end_moment)),
+        "energy_difference": float(abs(a.energy - b.energy)),
+    }
+
+
+# -- the error estimate ----------------------------------------------------------------
+
+
+def _min_bending_stiffness(scene: Scene) -> float:
     from ..hamiltonian.material import min_bending_stiffness
 
+    return min_bending_stiffness(scene.rod)
+
+
+def wavenumber(scene: Scene, eq: Equilibrium) -> float:
+    """The rod's global wavenumber max(sqrt(|n|/K_min), max|u|, 1/L)."""
     L = scene.rod.length
-    return float(max(np.sqrt(np.linalg.norm(eq.force) / min_bending_stiffness(scene.rod)),
+    return float(max(np.sqrt(np.linalg.norm(eq.force) / _min_bending_stiffness(scene)),
                      np.max(np.linalg.norm(eq.u, axis=-1)), 1.0 / L))
 
 
-def thresholds(scene: Scene, reference: Equilibrium, factor: float) -> dict:
+def local_wavenumbers(scene: Scene, *solutions: Equilibrium) -> np.ndarray:
+    """Per element of the first solution's mesh: the rate at which the solutions vary there,
+    lambda_k = max(|u|, sqrt(|n|/K_min) c_k, 1/L) over the element's two nodes and every
+    solution (all sampled at the first one's s).
+
+    |u| is how fast the frame turns. sqrt(|n|/K) is the rate of the waves and boundary layers a
+    force sets in bending; c_k = |u_perp,k| / max|u_perp| (bending strains u1, u2) weighs it
+    by how much the rod bends there: a tension boundary layer at one end makes the elements
+    there count, not the straight rest of the rod (a graded mesh is resolved where it is
+    fine); a compressed buckled rod bends throughout, so it counts everywhere."""
+    first = solutions[0]
+    L = scene.rod.length
+    Kmin = _min_bending_stiffness(scene)
+    nodes = []
+    for eq in solutions:
+        if len(eq.s) != len(first.s):
+            continue
+        u = np.asarray(eq.u, float)
+        bend = np.linalg.norm(u[:, :2], axis=-1)
+        top = float(np.max(bend)) if bend.size else 0.0
+        weight = bend / top if top > 0 else np.zeros_like(bend)
+        tension = math.sqrt(float(np.linalg.norm(eq.force)) / Kmin)
+        nodes.append(np.maximum(np.linalg.norm(u, axis=-1), tension * weight))
+    lam = np.max(nodes, axis=0)
+    return np.maximum(np.maximum(lam[:-1], lam[1:]), 1.0 / L)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The discretisation error the variational solution is expected to carry."""
+
+    factor: float  # hamiltonian.agreement_factor
+    lambda_h: float  # max_k lambda_k h_k
+    wavenumber: float  # max_k lambda_k
+    element: float  # h at the element where lambda_k h_k is largest
+    resolution: Resolution  # the literal rotation per element of the variational frames
+    scales: dict  # natural size of each measure
+
+    @property
+    def relative(self) -> float:
+        """factor (lambda h)^2: the expected relative error of every measure."""
+        return self.factor * self.lambda_h**2
+
+    @property
+    def capped(self) -> bool:
+        """True where no estimate can be given: the mesh aliases or lambda h is not small."""
+        return not self.resolution.resolved or self.lambda_h > LAMBDA_H_MAX
+
+    @property
+    def elements_needed(self) -> int:
+        """Elements (doubling) that bring lambda h below the cap and resolve every turn."""
+        N = self.resolution.elements
+        need = self.resolution.elements_needed
+        limit = LAMBDA_H_MAX
+        if self.lambda_h > limit:
+            need = max(need, N * 2 ** math.ceil(math.log2(self.lambda_h / limit)))
+        return need
+
+    def problem(self) -> str | None:
+        """Why the estimate is capped, with what to do; None where it is not."""
+        if not self.capped:
+            return None
+        res = self.resolution
+        k = res.worst_element
+        parts = []
+        if res.phase_slip:
+            parts.append(f"phase slip at element {k} (q_{k}.q_{k + 1} = {res.min_neighbour_dot:.3f}: the frame turns "
+                         f"{math.degrees(res.max_rotation):.0f} deg in one element, a turn absorbed for free)")
+        elif res.max_rotation > MAX_ROTATION:
+            parts.append(f"the frame turns {math.degrees(res.max_rotation):.0f} deg in element {k} (at most "
+                         f"{math.degrees(MAX_ROTATION):.0f} deg resolved: the discrete strain aliases)")
+        if self.lambda_h > LAMBDA_H_MAX:
+            parts.append(f"lambda h = {self.lambda_h:.3g} (wavenumber {self.wavenumber:.4g} on elements of "
+                         f"{self.element:.3g}) is beyond {LAMBDA_H_MAX:g}, where the expansion of the discretisation "
+                         "error in (lambda h)^2 no longer estimates it")
+        return "; ".join(parts) + f": refine to discretisation.elements >= {self.elements_needed}"
+
+    def thresholds(self) -> dict:
+        eps = self.relative
+        out = {k: eps * v for k, v in self.scales.items()}
+        out["basis"] = (f"{self.factor:g} (lambda h)^2 = {eps:.3g} times each measure's scale, lambda h = "
+                        f"{self.lambda_h:.4g} (wavenumber {self.wavenumber:.6g} on elements of {self.element:.4g})")
+        return out
+
+    def to_dict(self) -> dict:
+        return {"relative": self.relative, "lambda_h": self.lambda_h, "wavenumber": self.wavenumber,
+                "element": self.element, "factor": self.factor, "lambda_h_max": LAMBDA_H_MAX, "capped": self.capped,
+                "scales": self.scales, "resolution": self.resolution.to_dict()}
+
+
+def scales(scene: Scene, *solutions: Equilibrium) -> dict:
+    """Natural size of each compared measure (and of the balance residuals, a force per length
+    for m' and n')."""
     from ..hamiltonian.material import scales_of
 
-    L = scene.rod.length
-    h = float(np.max(np.diff(reference.s)))  # the coarsest element of a graded mesh
-    lam = wavenumber(scene, reference)
-    eps = factor * (lam * h) ** 2
     sc = scales_of(scene.rod)
-    return {
-        "position": eps * L,
-        "rotation": eps,
-        "force": eps * max(float(np.linalg.norm(reference.force)), sc.force),
-        "basis": f"{factor:g} (lambda h)^2 with lambda = {lam:.6g}, h = {h:.6g}",
-    }
+    L = scene.rod.length
+    F0 = max([sc.force] + [float(np.linalg.norm(e.force)) for e in solutions])
+    M0 = max([sc.moment] + [float(np.max(np.linalg.norm(e.m, axis=-1))) for e in solutions])
+    E0 = max([sc.moment] + [abs(float(e.energy)) for e in solutions if np.isfinite(e.energy)])
+    lam = max(wavenumber(scene, e) for e in solutions)
+    return {"position": L, "rotation": 1.0, "quaternion": 0.5, "force": F0, "start_moment": M0, "end_moment": M0,
+            "energy": E0, "balance": max(F0, lam * M0)}
 
 
-def verdict(values: dict, limits: dict) -> dict:
-    keys = {"position": "max_position_difference", "rotation": "max_rotation_difference", "force": "force_difference"}
-    exceeded = [k for k, name in keys.items() if not values[name] <= limits[k]]
-    return {
-        "verdict": AGREE if not exceeded else DISAGREE,
-        "exceeded": exceeded,
-        "thresholds": limits,
-    }
+def estimate(scene: Scene, variational: Equilibrium, *others: Equilibrium, factor: float | None = None) -> Estimate:
+    """The expected discretisation error of ``variational`` (others: solutions of the same
+    scene sampled at its s, whose strains count in the wavenumber)."""
+    factor = scene.hamiltonian.agreement_factor if factor is None else float(factor)
+    h = np.diff(variational.s)
+    lam = local_wavenumbers(scene, variational, *others)
+    k = int(np.argmax(lam * h))
+    res = resolution(variational.q, variational.s, float(np.max(lam)))
+    return Estimate(factor=factor, lambda_h=float(lam[k] * h[k]), wavenumber=float(np.max(lam)), element=float(h[k]),
+                    resolution=res, scales=scales(scene, variational, *others))
+
+
+def verdict(values: dict, est: Estimate, *, hamiltonian_checks: dict | None = None) -> dict:
+    """The agreement section: ``under-resolved`` where the estimate is capped, else ``agree``
+    when every difference and both balance residuals are within their thresholds and the
+    Hamiltonian trajectory keeps its integrals and balance (``hamiltonian_checks``: name ->
+    (value, limit)), ``disagree`` otherwise; ``exceeded`` names what failed."""
+    limits = est.thresholds()
+    exceeded = [k for k, name in MEASURES.items() if name in values and not values[name] <= limits[k]]
+    balance = values.get("balance_residual", {}).get("variational")
+    if balance is not None and not balance <= limits["balance"]:
+        exceeded.append("variational balance")
+    for name, (value, limit) in (hamiltonian_checks or {}).items():
+        if not value <= limit:
+            exceeded.append(name)
+    out = {"exceeded": exceeded, "thresholds": limits, "estimate": est.to_dict()}
+    if hamiltonian_checks:
+        out["hamiltonian_checks"] = {k: {"value": v, "limit": lim} for k, (v, lim) in hamiltonian_checks.items()}
+    problem = est.problem()
+    if problem is not None:
+        out.update(verdict=UNDER_RESOLVED, reason=f"under-resolved: {problem}")
+    elif exceeded:
+        out.update(verdict=DISAGREE, reason=(
+            f"the two solutions differ by more than the expected discretisation error in {', '.join(exceeded)}: "
+            "refine the mesh (discretisation.elements); if the difference stays, they are different equilibria"))
+    else:
+        out.update(verdict=AGREE, reason="every difference is within the expected discretisation error")
+    return out
+
+
+__all__ = ["AGREE", "DISAGREE", "UNDER_RESOLVED", "FAILED", "NOT_RUN", "Estimate", "estimate", "verdict", "differences",
+           "summary_differences", "wavenumber", "local_wavenumbers", "scales", "MAX_ROTATION"]

@@ -1,8 +1,11 @@
 """The Hamiltonian cross-check of a converged variational solve: result.json's
 ``hamiltonian`` and ``comparison`` sections.
 
-A failed shooting is reported as failed (verdict "cross-check failed"), never as a check
-that passed; the variational answer, which converged, stands on its own.
+``assess(scene, variational, hamiltonian)`` is the checker itself, a function of two sampled
+solutions: their differences (positions, frames both sign-blind and literal, force, both end
+moments, energy), both balance residuals and the Hamiltonian trajectory's integrals, against
+the error estimate of ``comparison``. A failed shooting is reported as failed (verdict
+"cross-check failed"), never as a check that passed.
 """
 
 from __future__ import annotations
@@ -15,6 +18,12 @@ from ..scene.schema import Scene
 from . import balance, comparison, constraints, integrals
 
 log = logging.getLogger("rodopt.checks")
+
+# Relative drift of an integral (7.160-7.162) along the Hamiltonian trajectory, and relative
+# residual of its integrated fixed-frame balance, beyond which the trajectory is not the
+# solution of (7.159) it claims to be. CVODES at its default tolerances (1e-14) keeps them to
+# 1e-11 on every scene of the test suite; rk8 at its default steps to 1e-10.
+TRAJECTORY_TOLERANCE = 1e-8
 
 
 def compare_solutions(scene: Scene, variational, hamiltonian) -> dict:
@@ -44,17 +53,52 @@ def compare_solutions(scene: Scene, variational, hamiltonian) -> dict:
     out["balance_residual"]["hamiltonian"] = hb["body"]
     out["fixed_frame_balance_residual"]["hamiltonian"] = hb["fixed"]
     out["constraints"]["hamiltonian"] = constraints.residuals(h, rod)
-    d = comparison.differences(v, h)
-    out.update(
-        max_position_difference=float(np.max(d["position"])),
-        max_rotation_difference=float(np.max(d["rotation"])),
-        max_moment_difference=float(np.max(d["moment"])),
-        force_difference=float(np.linalg.norm(v.force - h.force)),
-        start_moment_difference=float(np.linalg.norm(v.start_moment - h.start_moment)),
-        end_moment_difference=float(np.linalg.norm(v.end_moment - h.end_moment)),
-        energy_difference=float(abs(v.energy - h.energy)),
-    )
+    out.update(comparison.summary_differences(v, h))
     return out
+
+
+def integral_scales(scene: Scene, sc: dict) -> dict[str, float]:
+    """Natural size of each integral (7.160-7.162), from the measures' scales."""
+    from ..hamiltonian.material import scales_of
+
+    L, F0, M0 = scene.rod.length, sc["force"], sc["start_moment"]
+    K0 = scales_of(scene.rod).stiffness
+    return {"n": F0, "moment": M0 + L * F0, "q_norm": 1.0, "gauge": 2 * (M0 + L * F0), "m3": M0,
+            "H": F0 + M0**2 / K0}
+
+
+def trajectory_checks(scene: Scene, section: dict, est: comparison.Estimate) -> dict[str, tuple[float, float]]:
+    """What the Hamiltonian trajectory must satisfy to count as a solution of (7.159), each
+    (value, limit): its integrals kept, its fixed-frame balance (exact between samples), and
+    its body-frame balance (centred differences: O(h^2), the variational threshold)."""
+    out = {}
+    sc = integral_scales(scene, est.scales)
+    for name, d in (section.get("integrals_drift_by_solution") or {}).items():
+        if d is not None and d.get("hamiltonian") is not None:
+            out[f"hamiltonian {name} integral"] = (d["hamiltonian"] / sc[name], TRAJECTORY_TOLERANCE)
+    h = float(np.min(np.diff(section["_s"]))) if "_s" in section else scene.rod.length
+    fixed = section["fixed_frame_balance_residual"]["hamiltonian"]
+    if fixed is not None:
+        out["hamiltonian fixed-frame balance"] = (fixed * h / sc["moment"], TRAJECTORY_TOLERANCE)
+    body = section["balance_residual"]["hamiltonian"]
+    if body is not None:
+        out["hamiltonian body balance"] = (body, est.relative * est.scales["balance"])
+    return out
+
+
+def assess(scene: Scene, variational, hamiltonian) -> dict:
+    """The comparison section with its verdict, for two solutions of one scene sampled at
+    the same s (``hamiltonian`` a converged trajectory of 7.159)."""
+    section = compare_solutions(scene, variational, hamiltonian)
+    est = comparison.estimate(scene, variational, hamiltonian)
+    section["_s"] = variational.s
+    checks = trajectory_checks(scene, section, est)
+    del section["_s"]
+    values = dict(section)
+    values["balance_residual"] = {"variational": max(section["balance_residual"]["variational"],
+                                                     section["fixed_frame_balance_residual"]["variational"])}
+    section["agreement"] = comparison.verdict(values, est, hamiltonian_checks=checks)
+    return section
 
 
 def cross_check(scene: Scene, variational_result) -> tuple[object, dict]:
@@ -79,12 +123,9 @@ def cross_check(scene: Scene, variational_result) -> tuple[object, dict]:
     if ham.converged:
         log.info("Hamiltonian shooting: converged in %d Newton iterations (%d segments), residual %.2e, %.3f s",
                  ham.iterations, ham.segments, ham.residual, ham.seconds)
-    else:
-        log.warning("Hamiltonian shooting did not converge: %s", ham.message)
-    section = compare_solutions(scene, v, ham.equilibrium if ham.converged else None)
-    if ham.converged:
-        limits = comparison.thresholds(scene, ham.equilibrium, settings.agreement_factor)
-        section["agreement"] = comparison.verdict(section, limits)
-    else:
-        section["agreement"] = {"verdict": comparison.FAILED, "reason": f"the shooting did not converge ({ham.status}): {ham.message}"}
+        return ham, assess(scene, v, ham.equilibrium)
+    log.warning("Hamiltonian shooting did not converge: %s", ham.message)
+    section = compare_solutions(scene, v, None)
+    section["agreement"] = {"verdict": comparison.FAILED,
+                            "reason": f"the shooting did not converge ({ham.status}): {ham.message}"}
     return ham, section

@@ -1,6 +1,8 @@
 """The command line: the only place that prints, and that turns outcomes into exit codes.
 
-Exit status: 0 converged (or valid), 2 bad input, 3 not converged, 130 interrupted.
+Exit status: 0 converged (or valid), 2 bad input, 3 not converged, 5 converged but not
+confirmed (the cross-check disagrees or is under-resolved, the requested accuracy is not met),
+130 interrupted.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ import importlib
 import logging
 import sys
 
-EXIT_OK, EXIT_INPUT, EXIT_NOT_CONVERGED, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_OK, EXIT_INPUT, EXIT_NOT_CONVERGED, EXIT_UNCONFIRMED, EXIT_INTERRUPTED = 0, 2, 3, 5, 130
 
 # Every module of this package with a register(subparsers) is a subcommand; these come first.
 FIRST = ["run", "check"]

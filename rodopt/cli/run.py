@@ -65,21 +65,52 @@ def write_artifacts(stage, result, args) -> list[str]:
     return written
 
 
+def headline(result) -> str:
+    """The first line: the status and, where the answer is not confirmed, why and what to do."""
+    name = result.scene.name
+    v = result.variational
+    if not v.converged:
+        return f"{name}: NOT CONVERGED: {v.message}"
+    a = result.answer
+    if result.status == "unconfirmed":
+        return f"{name}: UNCONFIRMED (exit 5): {result.why}"
+    if a is None:
+        return f"{name}: converged in {v.iterations} Ipopt iterations"
+    met = f"; accuracy {a.accuracy:g} met" if a.accuracy is not None else ""
+    return f"{name}: converged, {a.describe()}{met}"
+
+
+def answer_lines(result) -> list[str]:
+    """The answer with its error bars, one quantity a line."""
+    a = result.answer
+    if a is None:
+        return []
+    fmt = lambda x: "[" + ", ".join(f"{c:.10g}" for c in x) + "]"  # noqa: E731
+    e = a.error_estimate or {}
+    pm = lambda m: f" +- {e[m]:.1e}" if e.get(m) is not None else " (no error bar)"  # noqa: E731
+    return [
+        f"  answer ({a.source}: {a.route.get('text', '')}):",
+        f"    force n = {fmt(a.force)}{pm('force')}",
+        f"    start moment m(0) = {fmt(a.start_moment)}{pm('start_moment')}   end moment m(L) = {fmt(a.end_moment)}{pm('end_moment')}",
+        f"    end position r(L) = {fmt(a.end_position)}{pm('end_position')}   elastic energy = {a.energy:.12g}{pm('energy')}",
+    ]
+
+
 def summary(result, out) -> list[str]:
     v = result.variational
     e = v.equilibrium
     fmt = lambda a: "[" + ", ".join(f"{x:.8g}" for x in a) + "]"  # noqa: E731
-    head = (
-        f"{result.scene.name}: converged in {v.iterations} Ipopt iterations"
-        if v.converged
-        else f"{result.scene.name}: NOT CONVERGED: {v.message}"
-    )
-    lines = [
-        head,
-        f"  {v.elements} elements; build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s",
-        f"  force n = {fmt(e.force)}   start moment m(0) = {fmt(e.start_moment)}",
-        f"  end position r(L) = {fmt(e.end_position)}   elastic energy = {e.energy:.10g}",
+    lines = [headline(result)]
+    lines += answer_lines(result)
+    lines += [
+        f"  variational: {v.status} in {v.iterations} Ipopt iterations on {v.elements} elements; "
+        f"build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s",
     ]
+    if result.answer is None:
+        lines += [
+            f"  force n = {fmt(e.force)}   start moment m(0) = {fmt(e.start_moment)}",
+            f"  end position r(L) = {fmt(e.end_position)}   elastic energy = {e.energy:.10g}",
+        ]
     for g in v.gauges:
         lines.append(f"  gauge: {g['symmetry']} removed ({g['kind']})")
     if v.stability is not None:
@@ -100,7 +131,7 @@ def cross_check_lines(result) -> list[str]:
         return [f"  Hamiltonian cross-check not run: {agreement.get('reason', '')}"]
     if word == "cross-check failed":
         return [f"  Hamiltonian cross-check FAILED: {agreement.get('reason', '')}",
-                "  (the variational answer stands, without a second opinion)"]
+                "  (the answer rests on the meshes' own convergence instead)"]
     return [
         f"  Hamiltonian shooting: {h.status}, {h.segments} segment(s), residual {h.residual:.2e}, {h.seconds:.3f} s",
         f"  cross-check: {word.upper()}: max |r_var - r_ham| = {comp['max_position_difference']:.3e}, "
@@ -112,7 +143,7 @@ def cross_check_lines(result) -> list[str]:
 def handle(args) -> int:
     from ..io.rundir import choose_output, staged, write_result
     from ..run import solve
-    from . import EXIT_NOT_CONVERGED, EXIT_OK
+    from . import EXIT_NOT_CONVERGED, EXIT_OK, EXIT_UNCONFIRMED
 
     scene = load_for_run(args)
     out = choose_output(args.out, scene.name, overwrite=args.overwrite)
@@ -125,4 +156,4 @@ def handle(args) -> int:
     log.info("done in %.2f s", time.perf_counter() - t0)
     if not args.quiet:
         print("\n".join(summary(result, out)))
-    return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
+    return {"converged": EXIT_OK, "unconfirmed": EXIT_UNCONFIRMED}.get(result.status, EXIT_NOT_CONVERGED)

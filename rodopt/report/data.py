@@ -109,7 +109,8 @@ def along_s(run: Run) -> dict:
             b = balance.balance(eq, rod)
         except (KeyError, ValueError):
             continue
-        out[f"balance_{label}"] = (b["s"], np.linalg.norm(b["body"], axis=-1), np.linalg.norm(b["fixed"], axis=-1))
+        out[f"balance_{label}"] = (b["s"], np.linalg.norm(b["body"], axis=-1),
+                                   b.get("s_fixed", b["s"]), np.linalg.norm(b["fixed"], axis=-1))
         out[f"drift_{label}"] = {k: integrals.drift_along(v) for k, v in integrals.along(eq, rod).items()}
     if run.variational is not None and run.hamiltonian is not None:
         out["differences"] = comparison.differences(run.variational, run.hamiltonian)

@@ -15,30 +15,54 @@ log = logging.getLogger("rodopt.report")
 
 
 def verdict(run: Run) -> tuple[str, str]:
-    """(level, plain sentence) for the top of the report."""
+    """(level, plain sentence) for the top of the report: the status and the answer first."""
     res = run.result
     v = res.get("variational", {})
     comp = res.get("comparison", {}) or {}
     agreement = comp.get("agreement", {}) or {}
     word = agreement.get("verdict", "not run")
+    answer = res.get("answer") or {}
     N = v.get("elements")
-    if res.get("status") != "converged":
+    if v.get("converged") is False or res.get("status") == "failed":
         return "bad", f"NOT CONVERGED: the variational solve stopped with {v.get('status')} ({v.get('message', '')}). There is no answer."
-    head = f"The variational solution converged ({v.get('status')}, {N} elements)"
+    route = (answer.get("route") or {}).get("text", answer.get("source", "variational solution"))
+    if res.get("status") == "unconfirmed":
+        return "bad", (f"UNCONFIRMED: {res.get('message') or answer.get('reason', '')}. The numbers below are the "
+                       f"{route}; no independent check backs them.")
+    head = f"The answer is the {route}"
     if word == "agree":
         t = agreement.get("thresholds", {})
-        return "good", (f"{head}, and the Hamiltonian shooting, an independent solution of the same equations, agrees "
-                        f"within the expected discretisation error: positions differ by at most "
-                        f"{fmt(comp.get('max_position_difference'), 3)} (allowed {fmt(t.get('position'), 3)}), frames by "
-                        f"{fmt(comp.get('max_rotation_difference'), 3)} rad (allowed {fmt(t.get('rotation'), 3)}), the force by "
-                        f"{fmt(comp.get('force_difference'), 3)} (allowed {fmt(t.get('force'), 3)}).")
-    if word == "disagree":
-        return "warn", (f"{head}, but the Hamiltonian solution differs by more than the expected discretisation error in "
-                        f"{', '.join(agreement.get('exceeded', []))}: refine the mesh, or the two are different equilibria.")
+        return "good", (f"{head}. The variational solution converged ({v.get('status')}, {N} elements), and the "
+                        f"Hamiltonian shooting, an independent solution of the same equations, agrees within the expected "
+                        f"discretisation error: positions differ by at most {fmt(comp.get('max_position_difference'), 3)} "
+                        f"(allowed {fmt(t.get('position'), 3)}), frames by {fmt(comp.get('max_rotation_difference'), 3)} rad "
+                        f"(allowed {fmt(t.get('rotation'), 3)}), the force by {fmt(comp.get('force_difference'), 3)} "
+                        f"(allowed {fmt(t.get('force'), 3)}).")
     if word == "cross-check failed":
-        return "bad", (f"{head}, but the Hamiltonian cross-check FAILED ({agreement.get('reason', '')}). "
-                       "The variational answer stands without a second opinion.")
-    return "warn", f"{head}; no Hamiltonian cross-check was run ({agreement.get('reason', 'disabled')})."
+        return "warn", (f"{head}: the Hamiltonian cross-check FAILED ({agreement.get('reason', '')}); the answer rests on "
+                        f"the meshes' own convergence ({answer.get('reason', '')}).")
+    return "warn", f"{head}; no Hamiltonian cross-check was run ({agreement.get('reason', 'disabled')}): {answer.get('reason', '')}."
+
+
+def _answer(doc: Document, run: Run) -> None:
+    """The lead: the answer's numbers with their error bars."""
+    a = run.result.get("answer")
+    if not a:
+        return
+    doc.heading("Answer")
+    e = a.get("error_estimate") or {}
+    t = a.get("targets") or {}
+    rows = []
+    for key, label in [("force", "force n"), ("start_moment", "start moment m(0)"), ("end_moment", "end moment m(L)"),
+                       ("end_position", "end position r(L)"), ("end_quaternion", "end quaternion q(L)"),
+                       ("energy", "elastic energy")]:
+        row = [label, fmt(a.get(key), 12), fmt(e.get(key), 2) if e else "none"]
+        if t:
+            row.append(fmt(t.get(key), 2))
+        rows.append(row)
+    doc.table(["quantity", "value", "error estimate (scene units; q(L): radians)"] + (["target"] if t else []), rows)
+    doc.text(f"Source: {a.get('source')} ({(a.get('route') or {}).get('text', '')}). Error estimate: {a.get('error_basis')}. "
+             f"{'Confirmed' if a.get('confirmed') else 'Not confirmed'}: {a.get('reason')}.")
 
 
 def _vector_rows(v: dict, h: dict) -> list[list]:
@@ -85,12 +109,13 @@ def _figures(doc: Document, run: Run) -> None:
     series = []
     for label in ("variational", "hamiltonian"):
         if f"balance_{label}" in extra:
-            s, body, fixed = extra[f"balance_{label}"]
-            series += [(f"{label}: body (7.145-7.147)", s, body), (f"{label}: fixed (7.127-7.128)", s, fixed)]
+            s, body, s_fixed, fixed = extra[f"balance_{label}"]
+            series += [(f"{label}: body (7.145-7.147)", s, body), (f"{label}: fixed (7.127-7.128)", s_fixed, fixed)]
     if series:
         doc.heading("Balance residuals and integrals")
-        doc.figure("Moment balance residuals along s (variational: centred differences, O(h²); "
-                   "Hamiltonian: the integrated flow, rounding).", plots.log_lines(series, "moment balance residual"))
+        doc.figure("Moment balance residuals along s, measured on each solution's samples (variational: centred "
+                   "differences, O(h²); Hamiltonian: body form by centred differences, O(h²), fixed form integrated "
+                   "between samples, exact up to the integrator).", plots.log_lines(series, "moment balance residual"))
     for label in ("variational", "hamiltonian"):
         drift = extra.get(f"drift_{label}")
         if drift:
@@ -126,6 +151,7 @@ def build(run: Run, *, figures: bool = True) -> Document:
     c = res.get("comparison", {}) or {}
     doc = Document(f"rodopt report: {run.name}")
     doc.banner(*verdict(run))
+    _answer(doc, run)
     doc.heading("Results side by side")
     doc.table(["quantity", "variational", "hamiltonian", "|difference|"], _vector_rows(v, h))
     if "max_position_difference" in c:

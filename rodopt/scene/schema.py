@@ -253,6 +253,9 @@ class Discretisation(Frozen):
     elements: Count = Field(200, ge=2, le=MAX_ELEMENTS)
     coarse_to_fine: Count | None = Field(None, ge=2, le=MAX_ELEMENTS, description="solve first on this many elements, then interpolate")
     grading: Real = Field(0.0, ge=0.0, lt=1.0, description="0 uniform; g makes end elements (1 - g) times the uniform size")
+    accuracy: Real | None = Field(None, gt=0.0, lt=1.0, description=(
+        "requested error of the answer, relative to L (positions), K0/L^2 (forces), K0/L (moments, energy), 1 (frames), "
+        "K0 = max K: rodopt picks the cheapest route (Hamiltonian polish, Richardson, a finer mesh) that meets it"))
 
 
 class Solver(Frozen):
