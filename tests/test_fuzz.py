@@ -126,7 +126,7 @@ def test_cli_on_mutated_yaml(tmp_path_factory, mapping):
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         code = main(["run", "--no-render", str(path), "--out", str(d / "out"), "--quiet"])
-    assert code in (0, 2, 3), code
+    assert code in (0, 2, 3, 5), code
     if code == 2:
         assert len(err.getvalue().strip().splitlines()) == 1, err.getvalue()
         assert not (d / "out").exists()

@@ -139,3 +139,21 @@ def test_disagreement_beyond_the_thresholds_is_unconfirmed():
     assert {"position", "rotation", "quaternion", "start_moment", "energy", "variational balance"} <= exceeded
     # a dead load: n = F in both formulations, so the force cannot differ and is not named
     assert "force" not in exceeded and d["comparison"]["force_difference"] == 0.0
+
+
+def test_gauge_free_node_coordinates_and_their_jacobians():
+    """y = (r, q, n, nu + 2 (r.n) q/|q|^2) and back, with the Jacobians the multiple-shooting
+    matrix is assembled from, against central differences."""
+    from rodopt.hamiltonian.shooting import _gauge_jacobian, gauge_free, with_gauge
+
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal(14) * np.r_[np.ones(7), 100 * np.ones(3), 50 * np.ones(4)]
+    y = gauge_free(x)
+    assert np.allclose(with_gauge(y), x, rtol=1e-14, atol=1e-12)
+    q, nu, r, n = x[3:7], x[10:14], x[0:3], x[7:10]
+    assert np.dot(y[10:14], q) == pytest.approx(np.dot(nu, q) + 2 * np.dot(r, n), rel=1e-12)
+    for f, z, sign in ((gauge_free, x, 1.0), (with_gauge, y, -1.0)):
+        J = _gauge_jacobian(z, sign)
+        eps = 1e-6
+        fd = np.column_stack([(f(z + eps * e) - f(z - eps * e)) / (2 * eps) for e in np.eye(14)])
+        assert np.allclose(J, fd, rtol=1e-7, atol=1e-6)

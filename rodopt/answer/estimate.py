@@ -65,6 +65,7 @@ def hamiltonian(scene, ham, section: dict, variational) -> tuple[dict, str]:
     checks = (section.get("agreement") or {}).get("hamiltonian_checks") or {}
     drift = max([c["value"] for name, c in checks.items() if "integral" in name or "fixed-frame" in name] + [0.0])
     parts = {"integrator floor": floor, "10 x Newton residual": 10 * ham.residual,
+             "the residual's noise floor": getattr(ham, "noise_floor", 0.0),
              "next Newton step": ham.newton_step if np.isfinite(ham.newton_step) else 10 * ham.residual,
              "10 x end-condition residual": 10 * max(list(ham.boundary_residual.values()) + [0.0]),
              "10 x integral drift": 10 * drift}

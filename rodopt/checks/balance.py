@@ -9,7 +9,8 @@ it. Along a Hamiltonian trajectory (its samples at s_k, as integrated):
     mbar(s_k+1) - mbar(s_k) + (r(s_k+1) - r(s_k)) x n = 0 exactly for any spacing, so the
     residual (per unit length) is the integrator's error and nothing else;
   - body frame, by second-order centred differences of the sampled m (non-uniform spacing):
-    the residual carries the difference formula's O(h^2) error besides.
+    the residual carries the difference formula's O(h^2) error besides (stencils across a
+    breakpoint of the material tables, where u jumps, are left out).
 On a discrete variational solution the element moments sit at the midpoints; the centred
 difference across node k with node values averaged from its two elements is a consistent
 second-order form, so its residual falls like h^2 (a test fits it).
@@ -49,11 +50,21 @@ def hamiltonian_balance(eq: Equilibrium, rod: Rod) -> dict[str, np.ndarray]:
     u = uhat + eq.m / K
     D = quat.directors(q[1:-1])
     body = _centred_derivative(s, eq.m) - _rhs(eq.m[1:-1], u[1:-1], D, n_along[1:-1])
+    # a stencil across a breakpoint of the material tables differentiates a kink (u jumps)
+    from ..hamiltonian.material import breakpoints
+
+    breaks = breakpoints(rod)
+    if len(breaks):
+        across = np.any((breaks[None, :] > s[:-2, None]) & (breaks[None, :] < s[2:, None]), axis=1)
+        body = body[~across]
+        s_body = s[1:-1][~across]
+    else:
+        s_body = s[1:-1]
     h = np.diff(s)[:, None]
     mbar = quat.body_to_fixed(q, eq.m)
     fixed = (np.diff(mbar, axis=0) + np.cross(np.diff(eq.r, axis=0), n)) / h
     force = np.diff(n_along, axis=0) / h
-    return {"s": s[1:-1], "body": body, "fixed": fixed, "force": force, "s_fixed": 0.5 * (s[1:] + s[:-1])}
+    return {"s": s_body, "body": body, "fixed": fixed, "force": force, "s_fixed": 0.5 * (s[1:] + s[:-1])}
 
 
 def discrete_balance(eq: Equilibrium) -> dict[str, np.ndarray]:

@@ -8,8 +8,8 @@ the literal quaternions, F0 = max(|n|, K0/L^2) for the force, M0 = max(max|m|, K
 moments, max(|E|, K0/L) for the energy), with lambda h the largest product of an element's
 size and the rod's local wavenumber there (``local_wavenumbers``).
 
-That estimate is an expansion in lambda h; it says nothing where lambda h is not small, nor
-where a mesh aliases (``rodopt.variational.resolution``: a turn of more than pi/2 per element,
+That estimate is an expansion in lambda h; it says nothing where it exceeds ESTIMATE_CAP of
+every measure's size, nor where a mesh aliases (``rodopt.variational.resolution``: a turn of more than pi/2 per element,
 a phase slip). There the estimate is capped: the verdict is ``under-resolved``, never
 ``agree``, whatever the differences are (case 1 of issue 10: 3 literal turns on 5 elements,
 each element turning 216 deg, m3 -2.94 against 18.85, used to "agree" because 5 (lambda h)^2
@@ -32,10 +32,11 @@ AGREE, DISAGREE, UNDER_RESOLVED, FAILED, NOT_RUN = "agree", "disagree", "under-r
 CONFIRMED = (AGREE,)
 UNCONFIRMED = (DISAGREE, UNDER_RESOLVED)
 
-# The largest lambda h at which the expansion C (lambda h)^2 of the discretisation error is
-# trusted (the rk8 integrator resolves lambda dt <= 0.25 for the same reason): beyond it the
-# verdict is under-resolved.
-LAMBDA_H_MAX = 0.25
+# The largest relative estimate factor (lambda h)^2 that still bounds anything: beyond it (lambda h
+# > 0.32 at the default factor 5) the verdict is under-resolved. The measured constants
+# |difference| / ((lambda h)^2 scale) are at most 0.72 over the configs and hard cases (frames of
+# a rod with intrinsic turns), 0.27 for every other measure.
+ESTIMATE_CAP = 0.5
 # Keys of the section holding each compared difference, and the measure's natural scale.
 MEASURES = {
     "position": "max_position_difference",
@@ -146,6 +147,7 @@ class Estimate:
     element: float  # h at the element where lambda_k h_k is largest
     resolution: Resolution  # the literal rotation per element of the variational frames
     scales: dict  # natural size of each measure
+    balance_floor: float = 0.0  # what rounding and the solver's tolerance leave in the discrete balance
 
     @property
     def relative(self) -> float:
@@ -155,14 +157,14 @@ class Estimate:
     @property
     def capped(self) -> bool:
         """True where no estimate can be given: the mesh aliases or lambda h is not small."""
-        return not self.resolution.resolved or self.lambda_h > LAMBDA_H_MAX
+        return not self.resolution.resolved or self.relative > ESTIMATE_CAP
 
     @property
     def elements_needed(self) -> int:
         """Elements (doubling) that bring lambda h below the cap and resolve every turn."""
         N = self.resolution.elements
         need = self.resolution.elements_needed
-        limit = LAMBDA_H_MAX
+        limit = math.sqrt(ESTIMATE_CAP / self.factor)
         if self.lambda_h > limit:
             need = max(need, N * 2 ** math.ceil(math.log2(self.lambda_h / limit)))
         return need
@@ -180,22 +182,23 @@ class Estimate:
         elif res.max_rotation > MAX_ROTATION:
             parts.append(f"the frame turns {math.degrees(res.max_rotation):.0f} deg in element {k} (at most "
                          f"{math.degrees(MAX_ROTATION):.0f} deg resolved: the discrete strain aliases)")
-        if self.lambda_h > LAMBDA_H_MAX:
+        if self.relative > ESTIMATE_CAP:
             parts.append(f"lambda h = {self.lambda_h:.3g} (wavenumber {self.wavenumber:.4g} on elements of "
-                         f"{self.element:.3g}) is beyond {LAMBDA_H_MAX:g}, where the expansion of the discretisation "
-                         "error in (lambda h)^2 no longer estimates it")
+                         f"{self.element:.3g}): the discretisation error estimate {self.factor:g} (lambda h)^2 = "
+                         f"{self.relative:.2g} of each measure's size exceeds {ESTIMATE_CAP:g} and bounds nothing")
         return "; ".join(parts) + f": refine to discretisation.elements >= {self.elements_needed}"
 
     def thresholds(self) -> dict:
         eps = self.relative
         out = {k: eps * v for k, v in self.scales.items()}
+        out["balance"] = max(out["balance"], self.balance_floor)
         out["basis"] = (f"{self.factor:g} (lambda h)^2 = {eps:.3g} times each measure's scale, lambda h = "
                         f"{self.lambda_h:.4g} (wavenumber {self.wavenumber:.6g} on elements of {self.element:.4g})")
         return out
 
     def to_dict(self) -> dict:
         return {"relative": self.relative, "lambda_h": self.lambda_h, "wavenumber": self.wavenumber,
-                "element": self.element, "factor": self.factor, "lambda_h_max": LAMBDA_H_MAX, "capped": self.capped,
+                "element": self.element, "factor": self.factor, "cap": ESTIMATE_CAP, "capped": self.capped,
                 "scales": self.scales, "resolution": self.resolution.to_dict()}
 
 
@@ -223,7 +226,21 @@ def estimate(scene: Scene, variational: Equilibrium, *others: Equilibrium, facto
     k = int(np.argmax(lam * h))
     res = resolution(variational.q, variational.s, float(np.max(lam)))
     return Estimate(factor=factor, lambda_h=float(lam[k] * h[k]), wavenumber=float(np.max(lam)), element=float(h[k]),
-                    resolution=res, scales=scales(scene, variational, *others))
+                    resolution=res, scales=scales(scene, variational, *others),
+                    balance_floor=balance_floor(scene, float(np.min(h))))
+
+
+def balance_floor(scene: Scene, h_min: float) -> float:
+    """The discrete balance residual a converged solve cannot go below: Ipopt stops where the
+    energy's gradient is tol (per node: h times the residual, so tol L/h in K0/L^2), and the
+    strains (2/h) q.B q carry eps/h, their moments' differences eps K0/h^2; ten times both."""
+    from ..hamiltonian.material import scales_of
+    from ..variational.solve import default_tol
+
+    L = scene.rod.length
+    N = L / h_min
+    tol = scene.solver.tol if scene.solver.tol is not None else default_tol(scene.discretisation.elements)
+    return 10.0 * (tol * N + np.finfo(float).eps * N**2) * scales_of(scene.rod).force
 
 
 def verdict(values: dict, est: Estimate, *, hamiltonian_checks: dict | None = None) -> dict:

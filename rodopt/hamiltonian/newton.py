@@ -103,7 +103,12 @@ def _sq(F: np.ndarray) -> float:
     return float(F @ F)
 
 
-def levenberg_marquardt(fun, fun_jac, w, F, J, *, tol: float, max_iterations: int):
+def _met(F: np.ndarray, tol) -> bool:
+    """Every row within its tolerance (a number, or one per row: tol plus the row's noise floor)."""
+    return bool(F.size == 0 or np.all(np.abs(F) <= tol))
+
+
+def levenberg_marquardt(fun, fun_jac, w, F, J, *, tol, max_iterations: int):
     """(w, F, J, steps, converged) after at most ``max_iterations`` accepted-or-rejected steps
     on ||F||^2 with the gain-ratio update of mu (Nielsen); stops at max|F| <= tol or when
     mu has grown so large that no step is trusted."""
@@ -112,7 +117,7 @@ def levenberg_marquardt(fun, fun_jac, w, F, J, *, tol: float, max_iterations: in
     mu = None
     nu_ = 2.0
     for _ in range(max_iterations):
-        if _norm(F) <= tol:
+        if _met(F, tol):
             return w, F, J, steps, True
         A = (J.T @ J).tocsc() if sparse else J.T @ J
         g = J.T @ F
@@ -155,7 +160,7 @@ def levenberg_marquardt(fun, fun_jac, w, F, J, *, tol: float, max_iterations: in
             nu_ *= 2
             if mu > 1e20:
                 break
-    return w, F, J, steps, _norm(F) <= tol
+    return w, F, J, steps, _met(F, tol)
 
 
 def _polish(fun, w, F, J, res, cond, columns=None):
@@ -195,7 +200,7 @@ def newton(
     fun_jac: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
     w0: np.ndarray,
     *,
-    tol: float,
+    tol,
     max_iterations: int,
     columns: np.ndarray | None = None,
     fallback: bool = True,
@@ -204,7 +209,7 @@ def newton(
     last iterate where the line search failed or the iterations ran out. ``fun`` may raise
     RuntimeError (a failed integration): a trial point that fails counts as a worse one.
     ``columns``: the unknowns' typical sizes (minimum-norm steps and condition numbers are
-    taken in those units)."""
+    taken in those units). ``tol``: a number, or one per row of F."""
     outcome = _newton(fun, fun_jac, w0, tol=tol, max_iterations=max_iterations, columns=columns)
     if (outcome.converged or not fallback or max_iterations == 0
             or outcome.status not in (LINE_SEARCH_FAILED, MAX_ITERATIONS, SINGULAR)):
@@ -232,7 +237,7 @@ def newton(
                          steps, outcome.status, after)
 
 
-def _newton(fun, fun_jac, w0, *, tol: float, max_iterations: int, columns=None) -> NewtonOutcome:
+def _newton(fun, fun_jac, w0, *, tol, max_iterations: int, columns=None) -> NewtonOutcome:
     w = np.array(w0, float)
     try:
         F, J = fun_jac(w)
@@ -251,7 +256,7 @@ def _newton(fun, fun_jac, w0, *, tol: float, max_iterations: int, columns=None) 
     for it in range(max_iterations + 1):
         if not np.isfinite(res):
             return outcome(INTEGRATION_FAILED, it, "the integrated flow is not finite")
-        if res <= tol:
+        if _met(F, tol):
             w, res, cond, after = _polish(fun, w, F, J, res, condition(J, columns), columns)
             history.append(res)
             return outcome(CONVERGED, it)

@@ -70,6 +70,7 @@ class HamiltonianResult:
     segment_growth: float = float("nan")  # largest measured sensitivity growth of a segment (scaled)
     levenberg_marquardt: int = 0  # Levenberg-Marquardt steps after Newton stalled
     newton_step: float = float("nan")  # size of the next Newton step at the answer, in the unknowns' units
+    noise_floor: float = 0.0  # the largest row's noise floor (scaled): below it the residual is the integrator's
 
     @property
     def shooting(self) -> str:
@@ -93,6 +94,7 @@ class HamiltonianResult:
             "levenberg_marquardt_steps": self.levenberg_marquardt,
             "segment_growth": self.segment_growth,
             "newton_step": self.newton_step,
+            "noise_floor": self.noise_floor,
             "tension_parameter": self.tension_parameter,
             "seconds": self.seconds,
             "build_seconds": self.build_seconds,
@@ -283,6 +285,7 @@ class Shooting:
     w0: np.ndarray
     rows: np.ndarray  # the residual's rows are divided by these (``residual_scales``)
     columns: np.ndarray  # typical size of each unknown
+    floor: np.ndarray  # each scaled row's noise floor: how well the integrator can meet it
     scales: Scales
     kinds: dict = field(default_factory=dict)  # natural size of a position, frame, force, moment (scaled)
 
@@ -302,6 +305,22 @@ def _kind_sizes(X0: np.ndarray) -> dict[str, float]:
     moment = max(1.0, float(np.max(np.abs(m))))
     force = max(1.0, float(np.max(np.abs(X0[:, 7:10]))))
     return {"position": 1.0, "frame": 1.0, "force": force, "moment": moment, "mixed": max(force, moment)}
+
+
+NOISE_FACTOR = 100.0  # a row's noise floor is this many times the integrator's tolerance on what feeds it
+
+
+def noise_floor(boundary: Boundary, states: np.ndarray, segments: int, rows: np.ndarray, tolerance: float) -> np.ndarray:
+    """The noise floor of each scaled residual row: NOISE_FACTOR x the integrator's relative
+    tolerance x the size of the integrated states the row is computed from, over the row's
+    scale. The integration is in nu, whose gauge term -2 (r.n) q is 5.8e4 K0/L on a rod under
+    T L^2/K0 = 2.9e4 while mu = nu + 2 (r.n) q/|q|^2 is 2: its rows cannot be met below
+    rtol x 5.8e4 / 2 (seen: 8e-10 between two evaluations at the same point)."""
+    raw = np.maximum(1.0, np.max(np.abs(states), axis=0))
+    nu = float(np.max(raw[10:14]))
+    ends = {"position": 1.0, "frame": 1.0, "moment": nu}
+    magnitude = np.r_[np.tile(raw, segments - 1), [ends[k] for k in boundary.condition_kinds()]]
+    return NOISE_FACTOR * tolerance * magnitude / rows
 
 
 def residual_scales(boundary: Boundary, nodes: np.ndarray, kinds: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
@@ -362,10 +381,11 @@ def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
     material = np.column_stack([np.diff(grid.nodes), material])
     kinds = _kind_sizes(np.vstack([X0, XL]))
     rows, columns = residual_scales(boundary, X0[1:], kinds)
+    floor = noise_floor(boundary, np.vstack([X0, XL]), segments, rows, max(float(settings["rtol"]), float(settings["atol"])))
     return Shooting(scene=scene, settings=settings, segments=segments, growth=growth, grid=grid, shooting_s=shooting_s,
                     boundary=boundary, problem=problem, build_seconds=build_seconds, material=material,
                     p=np.concatenate([boundary.pack(), material.ravel()]), w0=problem.unknowns(boundary, X0),
-                    rows=rows, columns=columns, scales=scales, kinds=kinds)
+                    rows=rows, columns=columns, floor=floor, scales=scales, kinds=kinds)
 
 
 def _first_jacobian(sh: Shooting):
@@ -419,7 +439,7 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
             return out
         return sh.residual_jacobian(w)
 
-    outcome = nt.newton(sh.residual, fun_jac, sh.w0, tol=float(settings["tol"]),
+    outcome = nt.newton(sh.residual, fun_jac, sh.w0, tol=float(settings["tol"]) + sh.floor,
                         max_iterations=int(settings["max_newton_iterations"]), columns=sh.columns)
 
     equilibrium, boundary_residual, dropped = None, {}, 0.0
@@ -445,7 +465,8 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
             status = nt.INTEGRATION_FAILED
     converged = status == nt.CONVERGED
     # Rows a symmetry gauge left out hold through an integral, i.e. to the integrator's accuracy.
-    allowed = 10 * float(settings["tol"]) + 1e4 * max(float(settings["rtol"]), float(settings["atol"])) + dropped
+    end_floor = float(np.max(sh.floor[-boundary.n_conditions:])) if boundary.n_conditions else 0.0
+    allowed = 10 * float(settings["tol"]) + 1e4 * max(float(settings["rtol"]), float(settings["atol"])) + dropped + 10 * end_floor
     if converged and boundary_residual and max(boundary_residual.values()) > allowed:
         converged, status = False, "boundary_conditions_not_met"
     message = _message(outcome, sh, start, growth)
@@ -487,4 +508,5 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
         segment_growth=float(np.max(growth)) if len(growth) else float("nan"),
         levenberg_marquardt=outcome.levenberg_marquardt,
         newton_step=outcome.step,
+        noise_floor=float(np.max(sh.floor)) if sh.floor.size else 0.0,
     )

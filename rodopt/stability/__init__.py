@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .inertia import InertiaError, orthonormal_rows, robust_count_below
+from ..geometry import quaternion as quat
 from .reduced import ReducedHessian, reduced_hessian
 from .spectrum import nearest_eigenpairs
 from .symmetries import zero_modes
@@ -28,6 +29,12 @@ METHOD = (
     "symmetry zero modes projected out"
 )
 UNITS = "eigenvalues of the second variation per unit rotation^2 in the L2 metric of the frame rotation (stiffness/length^2)"
+# An eigenvalue (not a symmetry's zero mode) within this multiple of the zero tolerance is
+# "marginal": neither its sign nor the label it would give can be trusted.
+MARGINAL_MULTIPLE = 1e3
+# Overlap with the derivative of the solution along s above which a marginal mode is the
+# pattern sliding along the rod.
+SLIDING_OVERLAP = 0.9
 
 
 @dataclass
@@ -43,10 +50,21 @@ class Stability:
     vectors: np.ndarray | None = None  # theta~ eigenvectors (columns), for mode shapes
     reduced: ReducedHessian | None = None
     conjugate: dict | None = None  # the Hamiltonian side's second opinion (rodopt.stability.conjugate)
+    marginal: dict | None = None  # the near-zero eigenvalue and its mode, where there is one
+
+    @property
+    def label(self) -> str:
+        """``marginal``, ``stable`` or ``unstable``: the word to read (``stable`` alone counts
+        the negative eigenvalues, which is what continuation follows)."""
+        if self.marginal is not None:
+            return "marginal"
+        return "stable" if self.stable else "unstable"
 
     def to_dict(self) -> dict:
         return {
+            "label": self.label,
             "stable": self.stable,
+            **({"marginal": self.marginal} if self.marginal is not None else {}),
             "negative_eigenvalues": self.negative_eigenvalues,
             "zero_modes": self.zero_modes,
             "smallest_eigenvalues": self.smallest_eigenvalues,
@@ -69,7 +87,9 @@ class Stability:
             names = ", ".join(m["symmetry"] for m in self.zero_modes)
             zm = f"; {len(self.zero_modes)} symmetry zero mode{'s' if len(self.zero_modes) > 1 else ''} ({names}) not counted"
         low = ", ".join(f"{v:.6g}" for v in self.smallest_eigenvalues[:3])
-        if self.stable:
+        if self.marginal is not None:
+            head = f"MARGINAL: {self.marginal['explanation']}"
+        elif self.stable:
             head = "stable: the second variation is positive"
         else:
             k = self.negative_eigenvalues
@@ -149,8 +169,7 @@ def stability_at(problem, x, p, lam_g, gauges, *, count: int = 4) -> Stability:
     vals, vecs = _complete(red.A, C, shift, negative + count, tol, scale)
     if len(vals) > negative and np.count_nonzero(vals < -tol) != negative:
         notes.append(f"Lanczos found {np.count_nonzero(vals < -tol)} negative eigenvalues, the inertia {negative}")
-    if len(vals) and abs(vals[np.argmin(np.abs(vals))]) < 1e3 * tol and negative == 0:
-        notes.append("an eigenvalue is zero to numerical accuracy: marginal (a bifurcation or fold is near)")
+    marginal = marginal_mode(red, C, vals, vecs, tol, free_node_s(problem, p))
     return Stability(
         stable=negative == 0,
         negative_eigenvalues=int(negative),
@@ -161,7 +180,63 @@ def stability_at(problem, x, p, lam_g, gauges, *, count: int = 4) -> Stability:
         notes=notes,
         vectors=vecs,
         reduced=red,
+        marginal=marginal,
     )
+
+
+def sliding_generator(red: ReducedHessian, s: np.ndarray) -> np.ndarray:
+    """The derivative of the frames along s minus the background the ends impose, theta~
+    coordinates: theta_k = u(s_k) - median(u) at the free nodes (q' = 1/2 sum u_i B_i q). A
+    localized pattern (a helix, a loop) on a long rod moved along it changes the frames by
+    this, to within the pattern's exponentially small tails at the ends."""
+    q = red.q
+    if len(q) < 3:
+        return np.zeros(red.size)
+    dq = np.gradient(q, s, axis=0)
+    u = 2 * np.einsum("kj,ijl,kl->ki", dq, quat.B, q)
+    theta = u - np.median(u, axis=0)
+    return (np.sqrt(red.weights)[:, None] * theta).ravel()
+
+
+def free_node_s(problem, p) -> np.ndarray:
+    """s at the free nodes of a problem with parameters p."""
+    h = np.asarray(p[problem.params.offsets["h"]], float).ravel()
+    return np.concatenate([[0.0], np.cumsum(h)])[list(problem.layout.free_nodes)]
+
+
+def marginal_mode(red: ReducedHessian, C: np.ndarray, vals, vecs, tol: float, s: np.ndarray) -> dict | None:
+    """The eigenvalue nearest zero where it lies within MARGINAL_MULTIPLE x tol, with what its
+    mode is: the pattern sliding along the rod (a near-symmetry), else a fold or bifurcation."""
+    vals = np.asarray(vals, float)
+    if not len(vals):
+        return None
+    j = int(np.argmin(np.abs(vals)))
+    value = float(vals[j])
+    if abs(value) > MARGINAL_MULTIPLE * tol:
+        return None
+    v = np.asarray(vecs[:, j], float)
+    g = sliding_generator(red, s)
+    if C.shape[0]:
+        g = g - C.T @ (C @ g)  # within the constraints, as the eigenvector is
+    overlap = float(abs(v @ g) / (np.linalg.norm(v) * np.linalg.norm(g))) if np.linalg.norm(g) > 0 else 0.0
+    energy = np.sum(v.reshape(-1, 3) ** 2, axis=1)
+    cum = np.cumsum(energy) / max(float(np.sum(energy)), 1e-300)
+    span = [float(s[min(np.searchsorted(cum, 0.05), len(s) - 1)]), float(s[min(np.searchsorted(cum, 0.95), len(s) - 1)])]
+    out = {"eigenvalue": value, "zero_tolerance": float(tol), "multiple": MARGINAL_MULTIPLE,
+           "sliding_overlap": overlap, "mode_extent": span}
+    head = (f"the eigenvalue {value:.3g} of the second variation is within {MARGINAL_MULTIPLE:g} x its zero tolerance "
+            f"{tol:.2g}, so its sign, and the label, cannot be trusted")
+    if overlap >= SLIDING_OVERLAP:
+        out["mode"] = "sliding"
+        out["explanation"] = (f"{head}; its mode is the pattern sliding along the rod (overlap {overlap:.2f} with the "
+                              f"derivative of the solution along s, 90% of it between s = {span[0]:.3g} and {span[1]:.3g}): a near-symmetry of a long rod, whose energy changes only by the exponentially "
+                              "small interaction of the pattern's tails with the ends, so where the pattern sits is barely "
+                              "determined (and the shooting's Newton matrix is nearly singular)")
+    else:
+        out["mode"] = "near-zero"
+        out["explanation"] = (f"{head}; its mode is not a sliding pattern (overlap {overlap:.2f}): a fold or "
+                              "bifurcation is near, or a near-symmetry the scene does not name")
+    return out
 
 
 def second_opinion(stability: Stability, scene, equilibrium, gauges, *, along: str = "the variational solution") -> dict:
@@ -179,4 +254,5 @@ def second_opinion(stability: Stability, scene, equilibrium, gauges, *, along: s
     return test
 
 
-__all__ = ["Stability", "stability_of", "stability_at", "negative_count", "second_opinion", "InertiaError"]
+__all__ = ["Stability", "stability_of", "stability_at", "negative_count", "second_opinion", "marginal_mode", "InertiaError",
+           "MARGINAL_MULTIPLE"]
