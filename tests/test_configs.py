@@ -60,21 +60,24 @@ def test_config_twisted_clamped():
     theta = angle / scene.discretisation.elements  # rotation per element
     assert np.allclose(e.r[:, :2], 0, atol=1e-9)  # straight
     assert e.end_position[2] == pytest.approx(L, abs=1e-12)
-    assert np.allclose(e.force, [0, 0, 2.0])
     # m3 = K3 angle / L up to the O(theta^2) of the midpoint strains
     assert np.allclose(e.m[:, 2], K3 * angle / L, rtol=theta**2 / 4)
 
 
 def test_config_anisotropic_tapered():
+    """No closed form: the meshes converge at order 2 towards the Hamiltonian shooting's
+    solution, an independent one of the same equations (7.159)."""
+    from rodopt.hamiltonian import solve_hamiltonian
+
     scene, e = run("anisotropic-tapered")
-    # moment balance m(0) = (r(L) - r(0)) x n, m(L) = 0
-    assert np.allclose(e.start_moment, np.cross(e.end_position - e.start_position, e.force), atol=1e-8)
-    # second-order convergence towards the extrapolated limit
+    h = solve_hamiltonian(scene, e)
+    assert h.converged, h.message
+    exact = h.equilibrium.end_position
     tips = [run("anisotropic-tapered", N)[1].end_position for N in (200, 400, 800)]
-    limit = (4 * tips[2] - tips[1]) / 3
-    e200, e400 = np.linalg.norm(tips[0] - limit), np.linalg.norm(tips[1] - limit)
-    assert e200 / e400 == pytest.approx(4, rel=0.1)
-    assert np.linalg.norm(e.end_position - limit) < 1e-4
+    errors = [np.linalg.norm(t - exact) for t in tips]
+    assert errors[0] / errors[1] == pytest.approx(4, rel=0.1) and errors[1] / errors[2] == pytest.approx(4, rel=0.1)
+    limit = (4 * tips[2] - tips[1]) / 3  # Richardson: order 4, far closer than either mesh
+    assert np.linalg.norm(limit - exact) < 0.05 * errors[2]
 
 
 def test_config_cantilever_alpha3():

@@ -137,8 +137,6 @@ def test_disagreement_beyond_the_thresholds_is_unconfirmed():
     assert d["cross_check"] == "disagree" and d["status"] == "unconfirmed"
     exceeded = set(d["comparison"]["agreement"]["exceeded"])
     assert {"position", "rotation", "quaternion", "start_moment", "energy", "variational balance"} <= exceeded
-    # a dead load: n = F in both formulations, so the force cannot differ and is not named
-    assert "force" not in exceeded and d["comparison"]["force_difference"] == 0.0
 
 
 def test_gauge_free_node_coordinates_and_their_jacobians():

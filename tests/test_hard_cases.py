@@ -14,9 +14,9 @@ from rodopt.variational.solve import solve_variational
 HARD = Path(__file__).resolve().parents[1] / "configs" / "hard"
 
 
-def solve(name, *, stable=None, negative=0, zero_modes=(), **replace):
+def run(name, *, stable=None, negative=0, zero_modes=(), **replace):
     """The whole pipeline on a hard scene: converged, the Hamiltonian cross-check agreeing,
-    and the stability label expected (None: not checked); returns the variational result."""
+    and the stability label expected (None: not checked); returns (scene, the Result)."""
     scene = rodopt.load_scene(HARD / f"{name}.yaml")
     for path, value in replace.items():
         scene = scene.replace(path, value)
@@ -25,13 +25,20 @@ def solve(name, *, stable=None, negative=0, zero_modes=(), **replace):
     assert r.converged, f"{name}: {r.message}"
     assert result.sections["hamiltonian"].converged, result.sections["hamiltonian"].message
     assert result.sections["cross_check"] == "agree", result.sections["comparison"]["agreement"]
+    assert result.status == "converged" and result.answer.source == "hamiltonian", result.why
     if stable is not None:
         st = r.stability
         assert (st.stable, st.negative_eigenvalues) == (stable, negative), st.to_dict()
         assert sorted(z["symmetry"] for z in st.zero_modes) == sorted(zero_modes)
         if st.conjugate and st.conjugate.get("applies"):
             assert st.conjugate["agrees"], st.conjugate
-    return scene, r
+    return scene, result
+
+
+def solve(name, **kwargs):
+    """``run``, returning (scene, the variational result)."""
+    scene, result = run(name, **kwargs)
+    return scene, result.variational
 
 
 def test_every_hard_scene_states_what_makes_it_hard():
@@ -80,18 +87,36 @@ def test_05_compression_to_and_past_touching(name, D, negative):
     assert np.max(np.abs(r.equilibrium.r - exact["shape"](r.equilibrium.s))) < exact["P"] / N**2
 
 
-def test_06_ribbon_converges_with_balanced_moments():
-    _, r = solve("06-ribbon", stable=True)
-    e = r.equilibrium
-    # fixed-frame balance m(L) - m(0) = -(r(L) - r(0)) x n
-    assert np.allclose(e.end_moment - e.start_moment, -np.cross(e.end_position - e.start_position, e.force), atol=1e-6)
+def converges_to_the_shooting_solution(scene, result, measures=("start_moment", "end_moment", "force", "end_position")):
+    """No closed form: the variational solutions on N/2 and N converge at order 2 towards the
+    Hamiltonian one (an independent solution of 7.159), which only the continuous solution
+    can make happen (the discrete balance m(0) = (r(L) - r(0)) x n holds at any stationary
+    point of the discrete energy, right or wrong)."""
+    from rodopt.answer.values import values_of
+
+    exact = values_of(result.sections["hamiltonian"].equilibrium)
+    fine = values_of(result.equilibrium)
+    half = values_of(solve_variational(scene.with_elements(scene.discretisation.elements // 2),
+                                       guess=result.equilibrium.q).equilibrium)
+    checked = 0
+    for m in measures:
+        e_half, e_fine = np.linalg.norm(half[m] - exact[m]), np.linalg.norm(fine[m] - exact[m])
+        if e_half < 1e-9 * max(1.0, np.linalg.norm(exact[m])):
+            continue  # exact on both meshes (a prescribed value)
+        assert e_half / e_fine == pytest.approx(4, rel=0.15), (m, e_half, e_fine)
+        checked += 1
+    assert checked >= 2
 
 
-def test_07_intrinsic_turns_balance():
-    _, r = solve("07-intrinsic-turns", stable=True)
-    e = r.equilibrium
-    assert np.allclose(e.start_moment, np.cross(e.end_position - e.start_position, e.force), atol=1e-8)
-    assert np.max(np.abs(e.m[-1])) < 1e-8
+def test_06_ribbon_converges_at_order_two_to_the_shooting_solution():
+    scene, result = run("06-ribbon", stable=True)
+    converges_to_the_shooting_solution(scene, result)
+
+
+def test_07_intrinsic_turns_converge_at_order_two_to_the_shooting_solution():
+    scene, result = run("07-intrinsic-turns", stable=True)
+    assert np.max(np.abs(result.equilibrium.m[-1])) < 1e-8  # the free end: m(L) = 0 (a natural boundary condition)
+    converges_to_the_shooting_solution(scene, result, ("start_moment", "end_position", "end_quaternion"))
 
 
 def test_08_jumps_keep_second_order():

@@ -65,16 +65,12 @@ def test_nan_in_the_functions_is_a_status_not_a_crash():
 
 
 def test_degenerate_guess_is_a_status_not_a_crash():
-    """All-zero Euler parameters make the midpoint tangent d3/|q|^2 undefined."""
+    """All-zero Euler parameters make the midpoint tangent d3/|q|^2 undefined (0/0): the
+    first evaluation is NaN, which Ipopt reports as such, not a crash and not a solution."""
     scene = build_scene(cantilever(1.0, elements=20))
     r = solve_variational(scene, guess=np.zeros((21, 4)))
-    assert r.status  # Ipopt's verdict, whichever it is
-    if r.converged:  # a solution, then, and a true one
-        e = r.equilibrium
-        assert np.all(np.isfinite(e.r)) and np.max(np.abs(np.linalg.norm(e.q, axis=1) - 1)) < 1e-8
-        assert np.allclose(e.start_moment, np.cross(e.end_position, e.force), atol=1e-8)
-    else:
-        assert r.message.startswith("not converged")
+    assert not r.converged and r.status == "Invalid_Number_Detected"
+    assert r.message.startswith("not converged: Invalid_Number_Detected")
 
 
 def _run_twice(tmp_path, name):

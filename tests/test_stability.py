@@ -147,7 +147,7 @@ def test_first_clamped_mode_is_stable_and_the_s_shaped_second_unstable():
     s2 = second.variational.stability
     assert not s2.stable and s2.negative_eigenvalues == 2  # in its plane, and out of it
     assert s2.conjugate["agrees"] and s2.conjugate["count"] == 2  # along the shooting solution
-    assert second.sections["cross_check"] != "cross-check failed"
+    assert second.sections["cross_check"] == "agree", second.sections["comparison"]["agreement"]
 
 
 # -- critical loads and twists against theory ------------------------------------------------

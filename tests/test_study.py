@@ -125,7 +125,7 @@ def test_cli_study(tmp_path):
 
 
 def test_hamiltonian_refinement_is_a_route_with_its_time_and_error():
-    pytest.importorskip("rodopt.hamiltonian", reason="the Hamiltonian solver (issue 3) is not installed")
+    import rodopt.hamiltonian  # noqa: F401  (part of rodopt: an import error fails, never skips)
     m = cantilever(2.0)
     m["reference"] = {"kind": "bisshopp-drucker"}
     s = run_study(build_scene(m), elements=(10, 20, 40), repeats=1)
@@ -160,7 +160,7 @@ def test_without_a_closed_form_the_tightest_hamiltonian_solution_is_the_referenc
     """An isotropic rod clamped along its chord at both ends has a family of equilibria
     turned about the chord: errors are measured in each solution's own basis about it, so
     the Hamiltonian refinement of a coarse mesh agrees with the reference to its tolerance."""
-    pytest.importorskip("rodopt.hamiltonian", reason="the Hamiltonian solver (issue 3) is not installed")
+    import rodopt.hamiltonian  # noqa: F401  (part of rodopt: an import error fails, never skips)
     scene = build_scene({
         "rod": {"length": 1.0, "stiffness": [1.0, 1.0, 0.7]},
         "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},

@@ -54,9 +54,10 @@ def test_bisshopp_drucker_cantilever(alpha):
     r = solved(cantilever(alpha, elements=400))
     e = r.equilibrium
     assert e.end_position[0] == pytest.approx(exact["delta_over_L"], abs=2e-6)
-    assert np.allclose(e.force, [alpha, 0, 0])
-    # moment balance m(0) = (r(L) - r(0)) x n with m(L) = 0
-    assert np.allclose(e.start_moment, np.cross(e.end_position - e.start_position, e.force), atol=1e-6)
+    assert e.end_position[2] == pytest.approx(exact["along_over_L"], abs=2e-6)
+    # the clamp's moment of the exact tip: alpha (z_L e_y), against the closed form, not the
+    # discrete solution's own balance (which holds at any stationary point of the discrete energy)
+    assert np.allclose(e.start_moment, [0.0, alpha * exact["along_over_L"], 0.0], atol=2e-6 * max(1.0, alpha))
     assert np.max(np.abs(e.m[-1])) < 1e-9
 
 

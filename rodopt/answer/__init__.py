@@ -125,12 +125,21 @@ def _coarser(scene: Scene, variational, N: int):
     return solve_variational(scene.with_elements(N), guess=variational.equilibrium.q)
 
 
-def _resolved_coarse(scene: Scene, v, M: int):
+# The third mesh N/4 is used only where its estimate 5 (lambda h)^2 is below this: coarser than
+# that its h^4 term can spoil the observed order (25 elements of a clamped elastica at
+# D = 0.7 L showed 2.9 for the force); 3N/4 is taken instead.
+SHARP = 0.1
+
+
+def _resolved_coarse(scene: Scene, v, M: int, *, sharp: bool = False):
     """The converged, resolved variational result on M elements, or None."""
     if M < MIN_COARSE_ELEMENTS or M >= v.elements:
         return None
     coarse = _coarser(scene, v, M)
-    if not coarse.converged or comparison.estimate(scene.with_elements(M), coarse.equilibrium).capped:
+    if not coarse.converged:
+        return None
+    est = comparison.estimate(scene.with_elements(M), coarse.equilibrium)
+    if est.capped or (sharp and est.relative > SHARP):
         return None
     return coarse
 
@@ -144,7 +153,7 @@ def _meshes(result) -> tuple[list, list[int], float]:
     half = _resolved_coarse(result.scene, v, N // 2)
     if half is None:
         return [v], [N], time.perf_counter() - t0
-    third = _resolved_coarse(result.scene, v, N // 4) or _resolved_coarse(result.scene, v, (3 * N) // 4)
+    third = _resolved_coarse(result.scene, v, N // 4, sharp=True) or _resolved_coarse(result.scene, v, (3 * N) // 4)
     found = sorted([r for r in (third, half, v) if r is not None], key=lambda r: r.elements)
     return found, [r.elements for r in found], time.perf_counter() - t0
 
@@ -253,6 +262,12 @@ def plan(result, answer: Answer, targets: dict) -> tuple[int, str] | None:
         others = [ham.equilibrium] if getattr(ham, "converged", False) and ham.equilibrium is not None else []
         est = comparison.estimate(result.scene, result.variational.equilibrium, *others)
         return max(2 * N, est.elements_needed), "under-resolved: refining to resolve the solution"
+    floor = estimate.solver_floor(result.scene, N)
+    sc = estimate.scales_for(result.scene, result.variational.equilibrium)
+    if any(floor * sc[m] > targets[m] for m in MEASURES):
+        answer.notes.append(f"the target is below what the solver's tolerance leaves ({floor:.1e} of each scale): "
+                            "lower solver.tol to reach it by meshes")
+        return None
     ratio = _ratio(answer.error_estimate, targets)
     if answer.source == "richardson":
         n_r = N * ratio ** (1 / 4)  # order 4

@@ -40,7 +40,7 @@ NOISE = 1e-9
 # the scale of each answer measure (the keys of comparison.scales)
 SCALE_OF = {"force": "force", "start_moment": "start_moment", "end_moment": "end_moment",
             "end_position": "position", "end_quaternion": "rotation", "energy": "energy"}
-AT_THE_END = ("end_moment", "end_position", "end_quaternion", "energy")
+AT_THE_END = ("end_moment", "end_position", "end_quaternion", "energy")  # carried across single shooting
 
 
 def scales_for(scene, *solutions) -> dict[str, float]:
@@ -50,11 +50,13 @@ def scales_for(scene, *solutions) -> dict[str, float]:
 
 
 def solver_floor(scene, elements: int) -> float:
-    """Relative error a converged Ipopt solve leaves: 100 x its tol (default max(1e-10, 1e-14 N))."""
+    """Relative error a converged Ipopt solve may leave: 10 x its tol (default max(1e-10, 1e-14 N)).
+    Measured: solves at tol 1e-10 and 1e-14 differ by at most 1e-12 of each measure's size
+    (cantilever, clamped elastica, strong tension, helix on 100 elements)."""
     from ..variational.solve import default_tol
 
     tol = scene.solver.tol if scene.solver.tol is not None else default_tol(elements)
-    return 100.0 * tol
+    return 10.0 * tol
 
 
 def hamiltonian(scene, ham, section: dict, variational) -> tuple[dict, str]:
@@ -64,25 +66,28 @@ def hamiltonian(scene, ham, section: dict, variational) -> tuple[dict, str]:
     floor = RK8_FLOOR if ham.integrator == "rk8" else CVODES_FLOOR_FACTOR * max(ham.rtol, ham.atol)
     checks = (section.get("agreement") or {}).get("hamiltonian_checks") or {}
     drift = max([c["value"] for name, c in checks.items() if "integral" in name or "fixed-frame" in name] + [0.0])
-    parts = {"integrator floor": floor, "10 x Newton residual": 10 * ham.residual,
-             "the residual's noise floor": getattr(ham, "noise_floor", 0.0),
-             "next Newton step": ham.newton_step if np.isfinite(ham.newton_step) else 10 * ham.residual,
-             "10 x end-condition residual": 10 * max(list(ham.boundary_residual.values()) + [0.0]),
-             "10 x integral drift": 10 * drift}
-    relative = max(parts.values())
-    growth = ham.segment_growth if np.isfinite(ham.segment_growth) else math.exp(min(ham.tension_parameter / ham.segments, 30))
-    growth = max(1.0, growth)
+    step = ham.newton_step if np.isfinite(ham.newton_step) else 10 * ham.residual
+    # the integration's own error (its floor, the integrals' drift along the whole trajectory)
+    # and the end conditions' residual hold everywhere; the error of the unknowns (the next
+    # Newton step) is that of every state where multiple shooting makes the states unknowns,
+    # and is carried to s = L by the growth exp(L sqrt(|n|/K)) of single shooting
+    growth = 1.0 if ham.segments > 1 else max(1.0, math.exp(min(ham.tension_parameter, 30)))
+    common = {"integrator floor": floor, "10 x Newton residual": 10 * ham.residual,
+              "10 x end-condition residual": 10 * max(list(ham.boundary_residual.values()) + [0.0]),
+              "10 x integral drift": 10 * drift}
+    start = max(max(common.values()), step)
+    end = max(max(common.values()), growth * step)
     thresholds = est_v.thresholds()
     diff = _differences_of(variational, ham.equilibrium, scene)
     out = {}
     for m in MEASURES:
-        own = relative * sc[m] * (growth if m in AT_THE_END else 1.0)
+        own = (end if m in AT_THE_END else start) * sc[m]
         cap = diff[m] + thresholds[SCALE_OF[m]]
         out[m] = float(min(own, cap))
+    parts = {**common, "next Newton step": step, "next Newton step carried to s = L": growth * step}
     top = max(parts, key=parts.get)
-    basis = (f"the shooting's own error, relative {relative:.1e} ({top}), times each measure's scale"
-             f"{f' and, at s = L, the last segment growth {growth:.3g}' if growth > 1 else ''}; "
-             "capped by the variational difference plus its allowed discretisation error")
+    basis = (f"the shooting's own error, relative {start:.1e} at s = 0 and {end:.1e} at s = L (largest: {top}), "
+             "times each measure's scale; capped by the variational difference plus its allowed discretisation error")
     return out, basis
 
 
