@@ -10,9 +10,17 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from . import sections
 from .equilibrium import Equilibrium
 from .run import solve
 from .scene import Scene, SceneError
+
+
+def fit(scene, data, free, **options):
+    """Fit free numbers of a scene to measured data (rodopt.fitting.fit): a FitResult."""
+    from .fitting import fit as _fit
+
+    return _fit(scene, data, free, **options)
 
 
 def load_scene(source):
@@ -22,4 +30,4 @@ def load_scene(source):
     return _load(source)
 
 
-__all__ = ["Equilibrium", "Scene", "SceneError", "load_scene", "solve", "__version__"]
+__all__ = ["Equilibrium", "Scene", "SceneError", "fit", "load_scene", "sections", "solve", "__version__"]

@@ -7,7 +7,7 @@ import logging
 
 import numpy as np
 
-from . import plots, stability_section
+from . import plots, sensitivity_section, stability_section, summary_section
 from .data import Run, along_s
 from .document import Document, fmt
 
@@ -152,6 +152,14 @@ def build(run: Run, *, figures: bool = True) -> Document:
     doc = Document(f"rodopt report: {run.name}")
     doc.banner(*verdict(run))
     _answer(doc, run)
+    if run.scene is not None:
+        from ..scene.angles import angle_notes
+
+        for note in angle_notes(run.scene):
+            doc.banner("warn", f"Note: {note}.")
+    summary_section.add(doc, res)
+    if figures:
+        _pictures(doc, run)
     doc.heading("Results side by side")
     doc.table(["quantity", "variational", "hamiltonian", "|difference|"], _vector_rows(v, h))
     if "max_position_difference" in c:
@@ -164,6 +172,7 @@ def build(run: Run, *, figures: bool = True) -> Document:
         ])
         doc.text(f"Thresholds: {t.get('basis', '—')}.")
     stability_section.add(doc, v)
+    sensitivity_section.add(doc, res.get("sensitivities"))
     doc.heading("Solvers")
     doc.table(["", "variational (Ipopt)", "hamiltonian (shooting)"], [
         ["status", fmt(v.get("status")), fmt(h.get("status"))],
@@ -181,7 +190,6 @@ def build(run: Run, *, figures: bool = True) -> Document:
     _checks(doc, c)
     if figures:
         _figures(doc, run)
-        _pictures(doc, run)
     _study(doc, run)
     doc.heading("Scene")
     for note in v.get("notes", []):
