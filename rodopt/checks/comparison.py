@@ -106,7 +106,8 @@ def _min_bending_stiffness(scene: Scene) -> float:
 def wavenumber(scene: Scene, eq: Equilibrium) -> float:
     """The rod's global wavenumber max(sqrt(|n|/K_min), max|u|, 1/L)."""
     L = scene.rod.length
-    return float(max(np.sqrt(np.linalg.norm(eq.force) / _min_bending_stiffness(scene)),
+    largest = float(np.max(np.linalg.norm(eq.n_along, axis=-1)))  # n(s) varies under loads along the rod
+    return float(max(np.sqrt(largest / _min_bending_stiffness(scene)),
                      np.max(np.linalg.norm(eq.u, axis=-1)), 1.0 / L))
 
 
@@ -131,7 +132,7 @@ def local_wavenumbers(scene: Scene, *solutions: Equilibrium) -> np.ndarray:
         bend = np.linalg.norm(u[:, :2], axis=-1)
         top = float(np.max(bend)) if bend.size else 0.0
         weight = bend / top if top > 0 else np.zeros_like(bend)
-        tension = math.sqrt(float(np.linalg.norm(eq.force)) / Kmin)
+        tension = np.sqrt(np.linalg.norm(eq.n_along, axis=-1) / Kmin)  # n(s) varies under loads along the rod
         nodes.append(np.maximum(np.linalg.norm(u, axis=-1), tension * weight))
     lam = np.max(nodes, axis=0)
     return np.maximum(np.maximum(lam[:-1], lam[1:]), 1.0 / L)
@@ -209,7 +210,7 @@ def scales(scene: Scene, *solutions: Equilibrium) -> dict:
 
     sc = scales_of(scene.rod)
     L = scene.rod.length
-    F0 = max([sc.force] + [float(np.linalg.norm(e.force)) for e in solutions])
+    F0 = max([sc.force] + [float(np.max(np.linalg.norm(e.n_along, axis=-1))) for e in solutions])
     M0 = max([sc.moment] + [float(np.max(np.linalg.norm(e.m, axis=-1))) for e in solutions])
     E0 = max([sc.moment] + [abs(float(e.energy)) for e in solutions if np.isfinite(e.energy)])
     lam = max(wavenumber(scene, e) for e in solutions)

@@ -14,6 +14,7 @@ import logging
 
 import numpy as np
 
+from ..scene.loads import load_model
 from ..scene.schema import Scene
 from . import balance, comparison, constraints, integrals
 
@@ -29,15 +30,16 @@ TRAJECTORY_TOLERANCE = 1e-8
 def compare_solutions(scene: Scene, variational, hamiltonian) -> dict:
     """The comparison section for two equilibria of one scene (the second may be None)."""
     rod = scene.rod
+    loads = load_model(scene)
     v = variational
-    vb = balance.largest(balance.balance(v, rod))
+    vb = balance.largest(balance.balance(v, rod, loads))
     out = {
         "balance_residual": {"variational": vb["body"], "hamiltonian": None},
         "fixed_frame_balance_residual": {"variational": vb["fixed"], "hamiltonian": None},
         "constraints": {"variational": constraints.residuals(v, rod), "hamiltonian": None},
     }
-    dv = integrals.drifts(v, rod)
-    dh = integrals.drifts(hamiltonian, rod) if hamiltonian is not None else {k: None for k in dv}
+    dv = integrals.drifts(v, rod, loads)
+    dh = integrals.drifts(hamiltonian, rod, loads) if hamiltonian is not None else {k: None for k in dv}
     by_solution = {
         name: None if dv[name] is None else {"variational": dv[name], "hamiltonian": dh[name]} for name in integrals.NAMES
     }
@@ -46,10 +48,12 @@ def compare_solutions(scene: Scene, variational, hamiltonian) -> dict:
         name: None if d is None else max(x for x in d.values() if x is not None) for name, d in by_solution.items()
     }
     out["integrals_drift_by_solution"] = by_solution
+    if loads.active:
+        out["integrals_under_loads"] = integrals.UNDER_LOADS
     if hamiltonian is None:
         return out
     h = hamiltonian
-    hb = balance.largest(balance.balance(h, rod))
+    hb = balance.largest(balance.balance(h, rod, loads))
     out["balance_residual"]["hamiltonian"] = hb["body"]
     out["fixed_frame_balance_residual"]["hamiltonian"] = hb["fixed"]
     out["constraints"]["hamiltonian"] = constraints.residuals(h, rod)
@@ -73,13 +77,17 @@ def trajectory_checks(scene: Scene, section: dict, est: comparison.Estimate) -> 
     its body-frame balance (centred differences: O(h^2), the variational threshold)."""
     out = {}
     sc = integral_scales(scene, est.scales)
+    # under loads along the rod the moment and gauge balances integrate r x f and r.f over the
+    # samples (Simpson, O(h^4)): a quadrature error, bounded by the discretisation estimate
+    quadrature = max(TRAJECTORY_TOLERANCE, est.relative) if load_model(scene).active else TRAJECTORY_TOLERANCE
     for name, d in (section.get("integrals_drift_by_solution") or {}).items():
         if d is not None and d.get("hamiltonian") is not None:
-            out[f"hamiltonian {name} integral"] = (d["hamiltonian"] / sc[name], TRAJECTORY_TOLERANCE)
-    h = float(np.min(np.diff(section["_s"]))) if "_s" in section else scene.rod.length
+            limit = quadrature if name in ("moment", "gauge") else TRAJECTORY_TOLERANCE
+            out[f"hamiltonian {name} integral"] = (d["hamiltonian"] / sc[name], limit)
+    h = float(np.max(np.diff(section["_s"]))) if "_s" in section else scene.rod.length
     fixed = section["fixed_frame_balance_residual"]["hamiltonian"]
     if fixed is not None:
-        out["hamiltonian fixed-frame balance"] = (fixed * h / sc["moment"], TRAJECTORY_TOLERANCE)
+        out["hamiltonian fixed-frame balance"] = (fixed * h / sc["moment"], quadrature)
     body = section["balance_residual"]["hamiltonian"]
     if body is not None:
         out["hamiltonian body balance"] = (body, est.relative * est.scales["balance"])

@@ -100,6 +100,8 @@ def answer_lines(result) -> list[str]:
 
 
 def summary(result, out) -> list[str]:
+    from ..scene.loads import load_model
+
     v = result.variational
     e = v.equilibrium
     fmt = lambda a: "[" + ", ".join(f"{x:.8g}" for x in a) + "]"  # noqa: E731
@@ -108,6 +110,8 @@ def summary(result, out) -> list[str]:
 
     lines = [headline(result)]
     lines += answer_lines(result)
+    if load_model(result.scene).active:
+        lines.append(f"  loads along the rod: the force above is n(0); n(L) = {fmt(e.n_along[-1])}")
     lines += [*(f"  note: {n}" for n in angle_notes(result.scene)), *engineering_lines(result.summary),
         f"  variational: {v.status} in {v.iterations} Ipopt iterations on {v.elements} elements; "
         f"build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s",
