@@ -2,11 +2,11 @@
 
 - ``hamiltonian``: the shooting solves (7.159) exactly up to its integrator and Newton. Its
   estimate is the largest of: the integrator's floor (1e3 max(rtol, atol) for CVODES, 1e-9
-  for rk8, what the closed-form tests show it meets), 10 x the Newton residual, the size of
-  the next Newton step, the end conditions' residual and the drift of the integrals along the
-  trajectory, all relative; quantities at s = L (carried across the last segment) times that
-  segment's measured growth. Capped by the cross-check: the true error is at most the
-  variational difference plus the variational error the verdict allowed.
+  for rk8, what the closed-form tests show it meets), 10 x the Newton residual, 10 x the end
+  conditions' residual and 10 x the drift of the integrals along the trajectory, all relative
+  to each measure's size, and 3 x the change of the measure the next Newton step would make
+  (``HamiltonianResult.newton_change``). Capped by the cross-check: the true error is at most
+  the variational difference plus the variational error the verdict allowed.
 - ``richardson``: (4 A_h/2 - A_h)/3 from N/2 and N elements (order 4); its error from a third
   mesh (N/4, or 3N/4 where N/4 is under-resolved): its distance to the order-6
   extrapolation of all three, the h^4 term it leaves.
@@ -28,6 +28,7 @@ from ..variational.elements import ORDER
 from .values import MEASURES, difference
 
 SAFETY = 3.0
+NEWTON_SAFETY = 3.0
 RK8_FLOOR = 1e-9
 CVODES_FLOOR_FACTOR = 1e3
 # An observed convergence order outside this range means the meshes are not in the asymptotic
@@ -40,7 +41,6 @@ NOISE = 1e-9
 # the scale of each answer measure (the keys of comparison.scales)
 SCALE_OF = {"force": "force", "start_moment": "start_moment", "end_moment": "end_moment",
             "end_position": "position", "end_quaternion": "rotation", "energy": "energy"}
-AT_THE_END = ("end_moment", "end_position", "end_quaternion", "energy")  # carried across single shooting
 
 
 def scales_for(scene, *solutions) -> dict[str, float]:
@@ -66,28 +66,28 @@ def hamiltonian(scene, ham, section: dict, variational) -> tuple[dict, str]:
     floor = RK8_FLOOR if ham.integrator == "rk8" else CVODES_FLOOR_FACTOR * max(ham.rtol, ham.atol)
     checks = (section.get("agreement") or {}).get("hamiltonian_checks") or {}
     drift = max([c["value"] for name, c in checks.items() if "integral" in name or "fixed-frame" in name] + [0.0])
-    step = ham.newton_step if np.isfinite(ham.newton_step) else 10 * ham.residual
     # the integration's own error (its floor, the integrals' drift along the whole trajectory)
-    # and the end conditions' residual hold everywhere; the error of the unknowns (the next
-    # Newton step) is that of every state where multiple shooting makes the states unknowns,
-    # and is carried to s = L by the growth exp(L sqrt(|n|/K)) of single shooting
-    growth = 1.0 if ham.segments > 1 else max(1.0, math.exp(min(ham.tension_parameter, 30)))
+    # and the end conditions' residual hold everywhere; what the converged unknowns still miss is
+    # the change of each answer the next Newton step would make (3 x, measure by measure: a
+    # pattern that may slide moves its unknowns far more than the answers)
     common = {"integrator floor": floor, "10 x Newton residual": 10 * ham.residual,
               "10 x end-condition residual": 10 * max(list(ham.boundary_residual.values()) + [0.0]),
               "10 x integral drift": 10 * drift}
-    start = max(max(common.values()), step)
-    end = max(max(common.values()), growth * step)
+    relative = max(common.values())
+    change = getattr(ham, "newton_change", {}) or {}
+    step = ham.newton_step if np.isfinite(ham.newton_step) else 10 * ham.residual
     thresholds = est_v.thresholds()
     diff = _differences_of(variational, ham.equilibrium, scene)
     out = {}
     for m in MEASURES:
-        own = (end if m in AT_THE_END else start) * sc[m]
+        newton = NEWTON_SAFETY * change[m] if m in change else step * sc[m]
+        own = max(relative * sc[m], newton)
         cap = diff[m] + thresholds[SCALE_OF[m]]
         out[m] = float(min(own, cap))
-    parts = {**common, "next Newton step": step, "next Newton step carried to s = L": growth * step}
-    top = max(parts, key=parts.get)
-    basis = (f"the shooting's own error, relative {start:.1e} at s = 0 and {end:.1e} at s = L (largest: {top}), "
-             "times each measure's scale; capped by the variational difference plus its allowed discretisation error")
+    top = max(common, key=common.get)
+    basis = (f"the shooting's own error: relative {relative:.1e} of each measure's scale (largest: {top}), or "
+             f"{NEWTON_SAFETY:g} x the change of the measure the next Newton step would make where larger; capped by "
+             "the variational difference plus its allowed discretisation error")
     return out, basis
 
 

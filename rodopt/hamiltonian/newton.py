@@ -43,6 +43,7 @@ class NewtonOutcome:
     minimum_norm_steps: int = 0  # steps taken by least squares where LU's did not reduce F
     levenberg_marquardt: int = 0  # Levenberg-Marquardt steps taken after Newton stalled
     step: float = float("nan")  # max |(J^-1 F)_j / columns_j| at w: the next Newton step, an error estimate of w
+    step_vector: np.ndarray | None = None  # that step itself (w + step_vector is Newton's next iterate)
     newton_status: str = ""  # how the Newton phase ended, where Levenberg-Marquardt followed
 
     @property
@@ -166,8 +167,8 @@ def levenberg_marquardt(fun, fun_jac, w, F, J, *, tol, max_iterations: int):
 def _polish(fun, w, F, J, res, cond, columns=None):
     """One more full step once converged: quadratic convergence takes the residual from tol
     to the integrator's noise for the price of one solve; kept only if it helps. Returns
-    (w, residual, condition, the next step's size in the unknowns' units at w): the last is
-    Newton's own estimate of how far w is from the root (J taken at the point before)."""
+    (w, residual, condition, the next step at w, its size in the unknowns' units): Newton's own
+    estimate of how far w is from the root (J taken at the point before)."""
     c = np.ones(len(w)) if columns is None else np.asarray(columns, float)
     try:
         step = _solve(J, F)
@@ -175,14 +176,20 @@ def _polish(fun, w, F, J, res, cond, columns=None):
         Ft = fun(trial)
         rt = _norm(Ft)
     except RuntimeError:
-        return w, res, cond, float("nan")
+        return w, res, cond, None
     if np.isfinite(rt) and rt < res:
         try:
-            after = _norm(_solve(J, Ft) / c)
+            after = -_solve(J, Ft)
         except RuntimeError:
-            after = float("nan")
+            after = None
         return trial, rt, cond, after
-    return w, res, cond, _norm(step / c)
+    return w, res, cond, -step
+
+
+def _size(step, columns) -> float:
+    if step is None or not np.all(np.isfinite(step)):
+        return float("nan")
+    return _norm(step / (np.ones(len(step)) if columns is None else np.asarray(columns, float)))
 
 
 def _try(fun, w, step, res, t=1.0):
@@ -234,7 +241,7 @@ def newton(
     w, res, cond, after = _polish(fun, w, F, J, res, cond, columns)
     history.append(res)
     return NewtonOutcome(w, res, outcome.iterations + steps, CONVERGED, history, cond, "", outcome.minimum_norm_steps,
-                         steps, outcome.status, after)
+                         steps, outcome.status, _size(after, columns), after)
 
 
 def _newton(fun, fun_jac, w0, *, tol, max_iterations: int, columns=None) -> NewtonOutcome:
@@ -247,11 +254,11 @@ def _newton(fun, fun_jac, w0, *, tol, max_iterations: int, columns=None) -> Newt
     history = [res]
     cond = float("nan")
     minimum_norm = 0
-    after = float("nan")
+    after = None
 
     def outcome(status, it, detail="", condition_=None):
         return NewtonOutcome(w, res, it, status, history, cond if condition_ is None else condition_, detail, minimum_norm,
-                             step=after)
+                             step=_size(after, columns), step_vector=after)
 
     for it in range(max_iterations + 1):
         if not np.isfinite(res):

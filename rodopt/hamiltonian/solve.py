@@ -73,6 +73,7 @@ class HamiltonianResult:
     levenberg_marquardt: int = 0  # Levenberg-Marquardt steps after Newton stalled
     newton_step: float = float("nan")  # size of the next Newton step at the answer, in the unknowns' units
     noise_floor: float = 0.0  # the largest row's noise floor (scaled): below it the residual is the integrator's
+    newton_change: dict = field(default_factory=dict)  # how far the next Newton step would move each answer (scene units)
 
     @property
     def shooting(self) -> str:
@@ -97,6 +98,7 @@ class HamiltonianResult:
             "segment_growth": self.segment_growth,
             "newton_step": self.newton_step,
             "noise_floor": self.noise_floor,
+            "newton_change": self.newton_change,
             "tension_parameter": self.tension_parameter,
             "seconds": self.seconds,
             "build_seconds": self.build_seconds,
@@ -422,6 +424,36 @@ def set_up(scene: Scene, start: Equilibrium, **options) -> Shooting:
                     rows=rows, columns=columns, floor=floor, scales=scales, kinds=kinds)
 
 
+def _answers(X0: np.ndarray, XL: np.ndarray, energy: float, scales: Scales) -> dict:
+    """force, start and end moments (fixed frame), end position and frame, energy of the scaled
+    states at s = 0 and L."""
+    def mbar(x):
+        return 0.5 * np.einsum("j,ijl,l->i", x[10:14], quat.F, x[3:7]) * scales.moment
+
+    q = XL[3:7] / np.linalg.norm(XL[3:7])
+    return {"force": X0[7:10] * scales.force, "start_moment": mbar(X0), "end_moment": mbar(XL),
+            "end_position": XL[0:3] * scales.length, "end_quaternion": q, "energy": energy * scales.moment}
+
+
+def _newton_change(sh: Shooting, outcome, X: np.ndarray, energy: float, sampler) -> dict:
+    """How far each answer would move with the next Newton step, in the scene's units (the
+    end frame as an angle): a first-order estimate of what the converged unknowns still miss,
+    measure by measure (a soft direction of the unknowns, a pattern that may slide, moves the
+    answers far less than the unknowns)."""
+    ends = np.array([0.0, 1.0])
+    try:
+        Xb, energy_b, _ = _sample(sh.problem, outcome.w + outcome.step_vector, sh.p, sh.grid.nodes, sh.material, ends, sampler)
+        if X is None:
+            X, energy, _ = _sample(sh.problem, outcome.w, sh.p, sh.grid.nodes, sh.material, ends, sampler)
+    except RuntimeError:
+        return {}
+    a = _answers(X[0], X[-1], energy, sh.scales)
+    b = _answers(Xb[0], Xb[-1], energy_b, sh.scales)
+    out = {k: float(np.linalg.norm(np.asarray(a[k]) - np.asarray(b[k]))) for k in a if k != "end_quaternion"}
+    out["end_quaternion"] = float(quat.frame_angle(a["end_quaternion"], b["end_quaternion"]))
+    return out
+
+
 def _first_jacobian(sh: Shooting):
     """((F, J) at the start or None where it cannot be integrated, measured segment growth)."""
     try:
@@ -476,7 +508,7 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
     outcome = nt.newton(sh.residual, fun_jac, sh.w0, tol=float(settings["tol"]) + sh.floor,
                         max_iterations=int(settings["max_newton_iterations"]), columns=sh.columns)
 
-    equilibrium, boundary_residual, dropped = None, {}, 0.0
+    equilibrium, boundary_residual, dropped, change = None, {}, 0.0, {}
     status = outcome.status
     try:
         if sh.problem.structure.integrator == "rk8":
@@ -491,6 +523,9 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
                  "force_balance": sh.kinds["force"]}
         boundary_residual = {k: v / sizes[k] for k, v in boundary.full_residual(xL).items()}
         dropped = 10 * boundary.dropped_row_allowance(X)
+        if outcome.converged and outcome.step_vector is not None:
+            whole = samples[0] <= 0.0 and samples[-1] >= scales.length * (1 - 1e-14)
+            change = _newton_change(sh, outcome, X if whole else None, energy, sampler)
         if outcome.converged and sup.end_clamp is not None and np.dot(xL[3:7], sup.end_clamp) < 0:
             status = WRONG_BRANCH
     except RuntimeError as e:
@@ -543,4 +578,5 @@ def solve_hamiltonian(scene: Scene, start: Equilibrium, **options) -> Hamiltonia
         levenberg_marquardt=outcome.levenberg_marquardt,
         newton_step=outcome.step,
         noise_floor=float(np.max(sh.floor)) if sh.floor.size else 0.0,
+        newton_change=change,
     )
