@@ -107,15 +107,14 @@ class Result:
 
         out = {
             "status": self.status,
-            "message": self.why,
             "scene": self.scene.name,
             "rodopt_version": __version__,
             **({"summary": self.summary} if self.summary is not None else {}),
+            "message": self.why,
+            **({"answer": self.answer.to_dict()} if self.answer is not None else {}),
             "rod": rod_properties(self.scene.rod),
+            "variational": self.variational.to_dict(),
         }
-        if self.answer is not None:
-            out["answer"] = self.answer.to_dict()
-        out["variational"] = self.variational.to_dict()
         for key, section in self.sections.items():
             out[key] = section.to_dict() if hasattr(section, "to_dict") else section
         out["scene_input"] = self.scene.raw

@@ -38,16 +38,20 @@ def test_multiple_shooting_solves_the_strong_tension_boundary_layer(tension):
 def test_single_shooting_cannot_certify_it(tension):
     """Started on the exact solution, single shooting already misses m(L) = 0 by far more than
     its tolerance: m(0) to double precision, amplified by the unstable mode, is not enough. From
-    the variational start Newton then fails or lands on another equilibrium."""
+    the variational start Newton lands on another equilibrium (the rod bent back against its
+    load), which the cross-check calls a disagreement."""
+    from rodopt.checks.crosscheck import assess
+
     scene, v, h = tension
     tol = scene.hamiltonian.tol
     single = diagnose(scene, h.equilibrium, segments=1)
     assert single["residual"] > 10 * tol
     s1 = solve_hamiltonian(scene, v, segments=1)
     exact = tension_boundary_layer(2500.0, 1.0)
-    assert not (s1.converged and np.max(np.abs(s1.equilibrium.end_position - exact["tip"])) < 1e-6)
-    if not s1.converged:
-        assert s1.status != "converged" and "sinh(50)" in s1.message
+    assert s1.converged, s1.message  # a solution of (7.159) ...
+    assert np.max(np.abs(s1.equilibrium.end_position - exact["tip"])) > 0.1  # ... but not this one
+    agreement = assess(scene, v, s1.equilibrium)["agreement"]
+    assert agreement["verdict"] == "disagree" and "position" in agreement["exceeded"]
 
 
 def test_failed_shooting_is_reported_as_failed():

@@ -108,14 +108,14 @@ def summary(result, out) -> list[str]:
     from ..scene.angles import angle_notes
     from .engineering import engineering_lines
 
-    lines = [headline(result)]
+    # the first line leads with the answer and its error bars; the engineering summary follows
+    # at once, then the answer's numbers
+    lines = [headline(result), *(f"  note: {n}" for n in angle_notes(result.scene)), *engineering_lines(result.summary)]
     lines += answer_lines(result)
     if load_model(result.scene).active:
         lines.append(f"  loads along the rod: the force above is n(0); n(L) = {fmt(e.n_along[-1])}")
-    lines += [*(f"  note: {n}" for n in angle_notes(result.scene)), *engineering_lines(result.summary),
-        f"  variational: {v.status} in {v.iterations} Ipopt iterations on {v.elements} elements; "
-        f"build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s",
-    ]
+    lines.append(f"  variational: {v.status} in {v.iterations} Ipopt iterations on {v.elements} elements; "
+                 f"build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s")
     if result.answer is None:
         lines += [
             f"  force n = {fmt(e.force)}   start moment m(0) = {fmt(e.start_moment)}",
