@@ -103,6 +103,7 @@ class Result:
 
     def to_dict(self) -> dict:
         from . import __version__
+        from .constitutive import constitutive_of
         from .summary.rod import rod_properties
 
         out = {
@@ -113,6 +114,7 @@ class Result:
             "message": self.why,
             **({"answer": self.answer.to_dict()} if self.answer is not None else {}),
             "rod": rod_properties(self.scene.rod),
+            "constitutive": constitutive_of(self.scene.rod).describe(),
             "variational": self.variational.to_dict(),
         }
         for key, section in self.sections.items():

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..constitutive import constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.loads import LoadModel
@@ -72,8 +73,9 @@ def hamiltonian_balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = Non
     s = np.asarray(eq.s, float)
     q = eq.q / np.linalg.norm(eq.q, axis=-1, keepdims=True)
     n = eq.n_along
-    K, uhat = material.at(rod, s)
-    u = uhat + eq.m / K
+    law = constitutive_of(rod)
+    rows, uhat = law.at(s)
+    u = uhat + law.law.strain(eq.m, rows)
     D = quat.directors(q[1:-1])
     body = _centred_derivative(s, eq.m) - _rhs(eq.m[1:-1], u[1:-1], D, n[1:-1])
     kinks = _kinks(rod, loads)
@@ -85,8 +87,6 @@ def hamiltonian_balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = Non
     force = np.diff(integrals.along(eq, rod, loads)["n"], axis=0) / h
     return {"s": s[1:-1][~across], "body": body[~across], "fixed": fixed, "force": force,
             "s_fixed": 0.5 * (s[1:] + s[:-1])}
-
-
 
 
 def discrete_balance(eq: Equilibrium) -> dict[str, np.ndarray]:

@@ -1,15 +1,17 @@
-"""The Hamiltonian system (7.154-7.159) of a linearly elastic rod, written once in CasADi SX.
+"""The Hamiltonian system (7.154-7.159) of a hyperelastic rod, written once in CasADi SX.
 
 Phase variables x = (r, q, n, nu), 14 numbers. With m_i = nu.B_i q / 2 (7.155) and
-u_i = u^_i + m_i / K_i (7.157),
-    H   = sum_i (m_i^2 / (2 K_i) + u^_i m_i) + n.d3(q)                        (7.158)
+u = u^ + phi(m) (7.156), phi = (dW/dw)^-1 the rod's constitutive law (rodopt.constitutive;
+m_i / K_i for the quadratic, 7.157),
+    H   = W*(m) + u^.m + n.d3(q)                                              (7.154)
     r'  = d3(q),   q' = 1/2 sum_i u_i B_i q,   n' = 0,
     nu' = 1/2 sum_i u_i B_i nu - (dd3/dq)^T n                                 (7.159)
 A dead load per length f(s) adds f.r to H, so that n' = -f (rodopt.hamiltonian.loads derives it).
-K(s) and u^(s) come in as arguments, so the same expressions serve uniform rods and
-piecewise-linear tables. The system is invariant under the scaling s -> L s, r -> L r,
-n -> (K0/L^2) n, nu -> (K0/L) nu, K -> K0 K, u^ -> u^/L: the shooting integrates it in these
-dimensionless numbers, so that one absolute tolerance fits every component.
+The law's material numbers k(s) and u^(s) come in as arguments, so the same expressions serve
+uniform rods and piecewise-linear tables. The system is invariant under the scaling
+s -> L s, r -> L r, n -> (K0/L^2) n, nu -> (K0/L) nu, W -> (K0/L^2) W, u^ -> u^/L (the law's
+``scaled`` form): the shooting integrates it in these dimensionless numbers, so that one
+absolute tolerance fits every component.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ..constitutive import Diagonal, Law
 from ..geometry import quaternion as quat
 
 STATE = 14
@@ -53,31 +56,32 @@ def fixed_moments_sx(q, nu):
     return ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(ca.DM(Fi), q)) for Fi in quat.F])
 
 
-def vector_field_sx(x, K, uhat, f=None):
-    """Right-hand side of (7.159) and the Hamiltonian (7.158) at one point; ``f`` a dead force
-    per length there (H + f.r, n' = -f), none by default."""
+def vector_field_sx(x, K, uhat, f=None, law: Law = Diagonal()):
+    """Right-hand side of (7.159) and the Hamiltonian (7.154) at one point; K holds the law's
+    material numbers there, ``f`` a dead force per length (H + f.r, n' = -f), none by default."""
     r, q, n, nu = split(x)
     m = body_moments_sx(q, nu)
-    u = uhat + m / K
+    u = uhat + law.strain_sx(m, K)
     Bq = [ca.mtimes(ca.DM(Bi), q) for Bi in quat.B]
     Bnu = [ca.mtimes(ca.DM(Bi), nu) for Bi in quat.B]
     dq = 0.5 * (u[0] * Bq[0] + u[1] * Bq[1] + u[2] * Bq[2])
     dnu = 0.5 * (u[0] * Bnu[0] + u[1] * Bnu[1] + u[2] * Bnu[2]) - ca.mtimes(d3_jacobian_sx(q).T, n)
-    H = ca.sum1(m**2 / (2 * K) + uhat * m) + ca.dot(n, d3_sx(q))
+    H = law.conjugate_sx(m, K) + ca.dot(uhat, m) + ca.dot(n, d3_sx(q))
     if f is None:
         return ca.vertcat(d3_sx(q), dq, ca.SX.zeros(3), dnu), H
     return ca.vertcat(d3_sx(q), dq, -f, dnu), H + ca.dot(f, r)
 
 
 @lru_cache(maxsize=None)
-def functions() -> dict[str, ca.Function]:
-    """SX Functions: the vector field and H of (x, K, u^, f) (f the dead force per length), and
-    the integrals (7.160-7.162) of (x, K, u^), which hold where no load acts along the rod."""
+def functions(law: Law = Diagonal()) -> dict[str, ca.Function]:
+    """SX Functions: the vector field and H of (x, k, u^, f) (k the law's material numbers, f the
+    dead force per length), and the integrals (7.160-7.162) of (x, k, u^), which hold where no
+    load acts along the rod."""
     x = ca.SX.sym("x", STATE)
-    K, uhat = ca.SX.sym("K", 3), ca.SX.sym("uhat", 3)
+    K, uhat = ca.SX.sym("K", law.size), ca.SX.sym("uhat", 3)
     load = ca.SX.sym("f", 3)
-    field, H_loaded = vector_field_sx(x, K, uhat, load)
-    _, H = vector_field_sx(x, K, uhat)
+    field, H_loaded = vector_field_sx(x, K, uhat, load, law)
+    _, H = vector_field_sx(x, K, uhat, law=law)
     r, q, n, nu = split(x)
     m = body_moments_sx(q, nu)
     integrals = ca.vertcat(n, fixed_moments_sx(q, nu) + ca.cross(r, n), ca.dot(q, q), ca.dot(nu, q) + 2 * ca.dot(r, n), m[2], H)
