@@ -46,3 +46,19 @@ def test_a_confirmed_answer_leads_with_its_error_bars(tmp_path, capsys):
     report = (tmp_path / "out" / "report.md").read_text()
     assert report.index("## Answer") < report.index("## Results side by side")
     assert "error estimate" in report.split("## Answer")[1].split("##")[0]
+
+
+def test_an_unconfirmed_run_is_read_back_as_a_solution_not_a_last_iterate(tmp_path, capsys):
+    """rodopt render and the report draw an unconfirmed answer (exit 5) as the converged solve
+    it is; a banner "not converged" over it would be a second wrong face."""
+    from rodopt.render.sources import read_source
+    from rodopt.report.data import read_run
+
+    code, _, d = _run(tmp_path, ALIASED, capsys)
+    assert code == 5 and d["status"] == "unconfirmed"
+    assert read_source(tmp_path / "out").converged is True
+    assert read_run(tmp_path / "out").variational_converged is True
+    d["status"] = "failed"  # the same arrays under a failed status are a last iterate
+    (tmp_path / "out" / "result.json").write_text(json.dumps(d))
+    assert read_source(tmp_path / "out").converged is False
+    assert read_run(tmp_path / "out").variational_converged is False

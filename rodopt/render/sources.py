@@ -82,7 +82,8 @@ def read_source(path: str | Path) -> Source:
     result, scene = _read_result(directory)
     method = "hamiltonian" if "hamiltonian" in npz.stem else "variational"
     section = (result or {}).get(method) or {}
-    converged = npz.name != LAST_ITERATE and (result or {}).get("status", "converged") == "converged"
+    # "unconfirmed" (exit 5) is a converged solve whose answer no check backs: drawn as a solution
+    converged = npz.name != LAST_ITERATE and (result or {}).get("status", "converged") in ("converged", "unconfirmed")
     eq = equilibrium_from_arrays(_read_npz(npz), method=method, energy=section.get("energy", float("nan")) or float("nan"))
     return Source(eq, directory, scene, result, converged)
 

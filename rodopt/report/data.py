@@ -88,7 +88,8 @@ def read_run(directory) -> Run:
         result=result,
         variational=equilibrium_from(arrays, "variational", v.get("energy") or np.nan) if arrays is not None else None,
         hamiltonian=equilibrium_from(ham, "hamiltonian", h.get("energy") or np.nan) if ham is not None else None,
-        variational_converged=v_ok and result.get("status") == "converged",
+        # an unconfirmed answer is a converged solve (exit 5), not a last iterate
+        variational_converged=v_ok and result.get("status") in ("converged", "unconfirmed"),
         hamiltonian_converged=h_ok and h.get("converged") is True,
     )
 
