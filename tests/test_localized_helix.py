@@ -2,8 +2,8 @@
 turns localizes into a helix in the middle (L sqrt(T/K) = 53). Before the gauge-free shooting
 coordinates the cross-check stopped at line_search_failed (residual 3.9e-8 against 1e-10 on
 this 400-element start, 14 segments); the lowest eigenvalue of the second variation (the helix
-sliding along the rod) was labelled plainly stable. scripts/localized_helix.py runs the full
-1,600-element case."""
+sliding along the rod) was labelled plainly stable. `python scripts/issue10_cases.py --case 5`
+runs the full 1,600-element case."""
 
 import math
 

@@ -162,10 +162,9 @@ def _variational(scene: Scene, N: int, repeats: int) -> dict:
 
 
 def _hamiltonian_module():
-    try:
-        return importlib.import_module("rodopt.hamiltonian")
-    except ImportError:
-        return None
+    # part of rodopt, not an optional route: an import error is a bug to see, not a study
+    # that quietly drops its Hamiltonian refinement (issue 10)
+    return importlib.import_module("rodopt.hamiltonian")
 
 
 def computed_reference(scene: Scene, eq: Equilibrium, description: str) -> ReferenceSolution:
