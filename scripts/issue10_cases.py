@@ -65,7 +65,8 @@ def case5(elements=1600):
     print(f"case 5: localized helix, {elements} elements (continuation {t1 - t0:.1f} s, solve {t2 - t1:.1f} s)")
     print(f"  L sqrt(T/K) = {h.tension_parameter:.2f}, segments {h.segments}, shooting {h.status} in {h.iterations} "
           f"iterations ({h.levenberg_marquardt} Levenberg-Marquardt), residual {h.residual:.2e}, "
-          f"condition {h.condition:.1e}, {h.seconds:.1f} s")
+          f"condition {h.condition:.1e}, {h.seconds:.1f} s; tol {r.scene.hamiltonian.tol:.0e} plus the integrator's "
+          f"noise floor {h.noise_floor:.1e} per row")
     print(f"  verdict {c['agreement']['verdict']}, status {r.status}, exit {EXIT[r.status]}; "
           f"max |r_var - r_ham| = {c['max_position_difference']:.2e}, |n_var - n_ham| = {c['force_difference']:.2e}")
     print(f"  stability: {st.label}; lowest eigenvalue {st.smallest_eigenvalues[0]:.3g}, zero tolerance {st.zero_tolerance:.3g}")
