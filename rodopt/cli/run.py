@@ -110,12 +110,17 @@ def summary(result, out) -> list[str]:
 
     # the first line leads with the answer and its error bars; the engineering summary follows
     # at once, then the answer's numbers
-    lines = [headline(result), *(f"  note: {n}" for n in angle_notes(result.scene)), *engineering_lines(result.summary)]
+    lines = [headline(result)]
+    if v.converged and v.message != "converged":
+        lines.append(f"  {v.message}")  # how: Ipopt's acceptable level met solver.tol, a Newton polish, ...
+    lines += [*(f"  note: {n}" for n in angle_notes(result.scene)), *engineering_lines(result.summary)]
     lines += answer_lines(result)
     if load_model(result.scene).active:
         lines.append(f"  loads along the rod: the force above is n(0); n(L) = {fmt(e.n_along[-1])}")
-    lines.append(f"  variational: {v.status} in {v.iterations} Ipopt iterations on {v.elements} elements; "
-                 f"build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s")
+    refined = v.guess.get("refined_from")
+    lines.append(f"  variational: {v.status} in {v.iterations} Ipopt iterations on {v.elements} elements"
+                 + (f" (refined from {refined})" if refined else "")
+                 + f"; build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s")
     if result.answer is None:
         lines += [
             f"  force n = {fmt(e.force)}   start moment m(0) = {fmt(e.start_moment)}",
@@ -123,6 +128,8 @@ def summary(result, out) -> list[str]:
         ]
     for g in v.gauges:
         lines.append(f"  gauge: {g['symmetry']} removed ({g['kind']})")
+    for w in v.warnings:
+        lines.append(f"  warning: {w}")
     if v.stability is not None:
         lines.append(f"  {v.stability.describe()}")
     lines += cross_check_lines(result)

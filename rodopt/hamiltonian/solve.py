@@ -118,9 +118,9 @@ class HamiltonianResult:
                            {"method": "rk8: explicit Runge-Kutta of order 8 (DOP853 tableau), fixed steps, AD sensitivities",
                             "steps_per_interval": self.steps}),
             "newton_tol": self.tol,
-            "residual_scaling": ("lengths by L, moments by K0/L, forces by K0/L^2 (K0 = mean bending stiffness); "
-                                 "each continuity gap by its component's size at the nodes, each end condition "
-                                 "by the size of what it measures"),
+            "residual_scaling": ("lengths by L, moments by K0/L, forces by K0/L^2 (K0 = the smallest stiffness: "
+                                 "rodopt.scene.scales); each continuity gap by its component's size at the nodes, "
+                                 "each end condition by the size of what it measures"),
             "gauge": GAUGE,
             "symmetries": list(self.symmetries),
         }
