@@ -26,19 +26,28 @@ from rodopt.variational.solve import solve_variational
 EXIT = {"converged": 0, "unconfirmed": 5, "failed": 3}
 
 
+def twisted(elements, **discretisation):
+    return rodopt.load_scene({"name": "three-turns", "rod": {"length": 1.0, "stiffness": [1, 1, 1]},
+                              "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
+                                       "end": {"force": [0, 0, 1.0], "rotation": {"axis": [0, 0, 1], "angle": 6 * math.pi}}},
+                              "discretisation": {"elements": elements, **discretisation}, "solver": {"stability": False}})
+
+
 def case1():
-    scene = rodopt.load_scene({"name": "three-turns-on-five-elements", "rod": {"length": 1.0, "stiffness": [1, 1, 1]},
-                               "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
-                                        "end": {"force": [0, 0, 1.0], "rotation": {"axis": [0, 0, 1], "angle": 6 * math.pi}}},
-                               "discretisation": {"elements": 5}, "solver": {"stability": False}})
-    r = rodopt.solve(scene)
-    a = r.to_dict()["comparison"]["agreement"]
-    print("case 1: three literal turns on 5 elements")
-    print(f"  variational m3 = {r.variational.equilibrium.m[0, 2]:.4f}, Hamiltonian m3 = "
-          f"{r.sections['hamiltonian'].equilibrium.m[0, 2]:.4f}, exact K3 6 pi / L = {6 * math.pi:.4f}")
-    print(f"  verdict {a['verdict']}, status {r.status}, exit {EXIT[r.status]}")
-    print(f"  {r.why}")
-    print(f"  error estimate: {r.answer.error_estimate}")
+    print("case 1: three literal turns (exact m3 = K3 6 pi / L = 18.8496)")
+    for N, extra in ((5, {}), (5, {"refine": False}), (24, {"refine": False}), (24, {})):
+        r = rodopt.solve(twisted(N, **extra))
+        v = r.variational
+        print(f"  {N} elements {extra or '(defaults)'}: status {r.status}, exit {EXIT[r.status]}, "
+              f"solved on {v.elements} elements, verdict {r.sections['cross_check']}")
+        if not v.converged:
+            print(f"    {v.message}")
+            continue
+        a = r.answer
+        e = (a.error_estimate or {}).get("start_moment")
+        print(f"    variational m3 = {v.equilibrium.m[0, 2]:.4f}; answer ({a.source}) m3 = {a.start_moment[2]:.10f}, "
+              f"true error {abs(a.start_moment[2] - 6 * math.pi):.1e}, estimate {'none' if e is None else f'{e:.1e}'}")
+        print(f"    {r.why[:200]}")
 
 
 def localized_helix(turns, elements, D=0.97):

@@ -6,6 +6,7 @@ Richardson extrapolation (the shooting disabled: three meshes), or the finest me
 h^2 estimate."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -199,3 +200,32 @@ def test_accuracy_that_cannot_be_met_is_unconfirmed():
     r = rodopt.solve(scene)
     assert r.answer.meets_accuracy is False and r.status == "unconfirmed"
     assert "requested accuracy 1e-13 is not met" in r.why
+
+
+def test_a_disagreement_that_converges_to_the_shooting_at_order_2_is_agreement():
+    """Hard case 10: a clamped-clamped column 1 % above its Euler load, buckled. Near the
+    bifurcation the discretisation error is amplified (the moments differ by 7.6 times the
+    a-priori constant), so the a-priori verdict is disagree; the variational solutions on 100
+    and 200 elements converge to the shooting's at order 2, and the answer is the shooting's,
+    within its error bars of the closed form (P = 16 K(m)^2 K/L^2, m(0) = 8 k K(m) K/L,
+    D/L = 2 E(m)/K(m) - 1, derived here)."""
+    from scipy.optimize import brentq
+    from scipy.special import ellipe, ellipk
+
+    scene = rodopt.load_scene(Path(__file__).resolve().parents[1] / "configs" / "hard" / "10-above-buckling.yaml")
+    r = rodopt.solve(scene.replace("solver.stability", False))
+    a = r.to_dict()["comparison"]["agreement"]
+    assert r.status == "converged" and r.sections["cross_check"] == "agree", a
+    assert set(a["a_priori_exceeded"]) >= {"start_moment", "energy"}
+    assert a["confirmed_by"]["elements"] == [100, 200]
+    assert all(1.8 < p < 2.2 for p in a["confirmed_by"]["orders"].values()), a["confirmed_by"]
+    P = 39.8732
+    m = brentq(lambda m: 16 * ellipk(m) ** 2 - P, 1e-12, 0.5)
+    exact_moment, exact_D = 8 * math.sqrt(m) * ellipk(m), 2 * ellipe(m) / ellipk(m) - 1
+    ans, err = r.answer, r.answer.error_estimate
+    assert ans.source == "hamiltonian"
+    assert abs(np.linalg.norm(ans.start_moment) - exact_moment) <= err["start_moment"]
+    assert abs(ans.end_position[2] - exact_D) <= err["end_position"]
+    # the variational answer alone is 0.8 % off, beyond its a-priori bar: what "agree" must not hide
+    v = r.variational.equilibrium
+    assert abs(np.linalg.norm(v.start_moment) - exact_moment) > a["thresholds"]["start_moment"]

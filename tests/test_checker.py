@@ -74,7 +74,9 @@ def test_aliased_mesh():
                                         "end": {"force": [0, 0, 1.0], "rotation": {"axis": [0, 0, 1], "angle": 6 * math.pi}}}})
     v = solve_variational(scene)
     h = solve_hamiltonian(scene, v.equilibrium)
-    assert v.converged and h.converged
+    # Ipopt converged to this stationary point of the discrete energy; the solve's resolution
+    # guard refuses it (Phase_Slip), and the checker fed it must refuse it on its own too
+    assert v.solver_status == "Solve_Succeeded" and v.status == "Phase_Slip" and h.converged
     assert h.equilibrium.m[0, 2] == pytest.approx(6 * math.pi, rel=1e-9)  # m3 = K3 theta / L
     assert abs(v.equilibrium.m[0, 2] - 6 * math.pi) > 3 * math.pi  # aliased: -2.94 when the issue was filed
     c = assess(scene, v.equilibrium, h.equilibrium)

@@ -55,15 +55,21 @@ def test_case_1_on_five_elements_is_a_phase_slip_not_a_solution():
 def test_case_1_is_refined_until_resolved_and_meets_the_exact_twisting_moment():
     result = rodopt.solve(build_scene(twisted_in_tension(5)))
     v = result.variational
-    assert v.converged and v.elements == 20 and result.scene.discretisation.elements == 20
+    # the guard stops at 20 elements (54 deg each, none aliased); there lambda h = 0.81 and the
+    # error estimate 5 (lambda h)^2 = 3.3 of each size bounds nothing, so rodopt.answer refines
+    # on to the 80 elements it needs (rodopt.answer._refined_until_estimated)
+    assert v.converged and v.elements == 80 and result.scene.discretisation.elements == 80
     assert v.resolution.resolved and v.resolution.max_rotation <= MAX_ROTATION
-    assert [n.split(":")[0] for n in v.notes[:2]] == [
+    assert [n.split(":")[0] for n in v.notes[:3]] == [
         "refined from 5 to 10 elements (from the scene's start)",
-        "refined from 10 to 20 elements (from the solution, every element halved)"]
-    assert v.warnings[:2] == v.notes[:2] and v.guess["refined_from"] == 5
+        "refined from 10 to 20 elements (from the solution, every element halved)",
+        "refined from 20 to 80 elements (the error estimate bounded nothing)"]
+    assert v.warnings[:3] == v.notes[:3] and v.guess["refined_from"] == 5
     # the discrete problem's own closed form, to rounding: the refined answer is the right one
     m3 = v.equilibrium.m[:, 2]
-    assert np.allclose(m3, discrete_twisting_moment(20), rtol=1e-9)
+    assert np.allclose(m3, discrete_twisting_moment(80), rtol=1e-9)
+    guarded = solve_variational(build_scene(twisted_in_tension(20)))  # where the guard alone stops
+    assert guarded.converged and np.allclose(guarded.equilibrium.m[:, 2], discrete_twisting_moment(20), rtol=1e-9)
     # and it tends to the exact m3 = 2 pi 3 K3/L with the declared order 2 (1 - sin x/x)
     exact = 2 * math.pi * TURNS
     Ns = [20, 40, 80]

@@ -10,7 +10,7 @@ Which solution to give, and how far to trust it:
      with its h^2 estimate from N/2, unconfirmed;
   3. the cross-check disagrees: the variational solution with the meshes' estimate, never
      confirmed; under-resolved: the variational solution with no error bar at all.
-With ``discretisation.accuracy`` (relative to L, K0/L^2, K0/L, K0 = max K), ``settle`` then
+With ``discretisation.accuracy`` (relative to L, K0/L^2, K0/L, K0 = min K: rodopt.scene.scales), ``settle`` then
 refines to the cheapest route that meets it (``route``).
 """
 
@@ -101,18 +101,14 @@ class Answer:
         return f"answer from the {self.route.get('text', self.source)}: {bars}"
 
 
-def stiffness_scale(scene: Scene) -> float:
-    """K0 = the largest stiffness of the rod (the unit of discretisation.accuracy)."""
-    K = scene.rod.stiffness
-    values = np.asarray([K.constant] if K.constant is not None else K.values, float)
-    return float(values.max())
-
-
 def targets_for(scene: Scene, accuracy: float) -> dict[str, float]:
-    """discretisation.accuracy in the scene's units: a L, a K0/L^2, a K0/L, a rad."""
-    L, K0 = scene.rod.length, stiffness_scale(scene)
-    return {"force": accuracy * K0 / L**2, "start_moment": accuracy * K0 / L, "end_moment": accuracy * K0 / L,
-            "end_position": accuracy * L, "end_quaternion": accuracy, "energy": accuracy * K0 / L}
+    """discretisation.accuracy in the scene's units: a L, a K0/L^2, a K0/L, a rad, in the
+    scales every solver works in (rodopt.scene.scales: K0 = min K)."""
+    from ..scene.scales import scales_of
+
+    sc = scales_of(scene.rod)
+    return {"force": accuracy * sc.force, "start_moment": accuracy * sc.moment, "end_moment": accuracy * sc.moment,
+            "end_position": accuracy * sc.length, "end_quaternion": accuracy, "energy": accuracy * sc.energy}
 
 
 # -- the answer of one run ------------------------------------------------------------------
@@ -207,6 +203,48 @@ def _from_meshes(result, *, confirmable: bool, reason: str) -> Answer:
                   {"name": "variational", "elements": Ns[-1], "text": text + f" (error from {Ns[0]})"}, seconds=seconds)
 
 
+def _converges_to_the_shooting(result) -> bool:
+    """A disagreement only in the compared measures (the balance and the trajectory's own checks
+    kept) may be the same equilibrium with a discretisation error the a-priori f (lambda h)^2
+    does not bound: near a bifurcation it is amplified by the inverse of the smallest
+    eigenvalue of the second variation (the column 1 % above its Euler load: the moments 7.6
+    times the estimate's constant). The variational solution on N/2 elements decides: where
+    every exceeded difference to the shooting shrinks from N/2 to N at an observed order in
+    ORDER_RANGE (declared 2), the two are one equilibrium, and the verdict becomes ``agree``
+    (result.json's agreement says how: ``confirmed_by``). Another branch, a wrong moment or a
+    lost turn does not shrink with h, and stays ``disagree``."""
+    section = result.sections.get("comparison") or {}
+    agreement = section.get("agreement") or {}
+    ham = result.sections.get("hamiltonian")
+    exceeded = agreement.get("exceeded") or []
+    if not exceeded or not getattr(ham, "converged", False) or any(k not in comparison.MEASURES for k in exceeded):
+        return False
+    v = result.variational
+    t0 = time.perf_counter()
+    half = _resolved_coarse(result.scene, v, v.elements // 2)
+    if half is None:
+        return False
+    fine = section
+    coarse = comparison.summary_differences(half.equilibrium, ham.equilibrium)
+    orders = {}
+    for k in exceeded:
+        name = comparison.MEASURES[k]
+        d_fine, d_coarse = float(fine[name]), float(coarse[name])
+        orders[k] = math.log2(d_coarse / d_fine) if d_fine > 0 and d_coarse > 0 else float("nan")
+    if not all(estimate.ORDER_RANGE[0] <= p <= estimate.ORDER_RANGE[1] for p in orders.values()):
+        return False
+    text = ", ".join(f"{k} {p:.2f}" for k, p in orders.items())
+    agreement.update(
+        verdict=comparison.AGREE, a_priori_exceeded=exceeded, exceeded=[],
+        confirmed_by={"elements": [half.elements, v.elements], "orders": orders, "seconds": time.perf_counter() - t0},
+        reason=(f"the differences in {', '.join(exceeded)} exceed the a-priori discretisation error, but the variational "
+                f"solutions on {half.elements} and {v.elements} elements converge to the shooting's at order {text} "
+                "(declared 2): one equilibrium, with a larger discretisation error than f (lambda h)^2 (near a "
+                "bifurcation it is amplified)"))
+    result.sections["cross_check"] = comparison.AGREE
+    return True
+
+
 def _orders_text(orders: dict | None) -> str:
     if not orders:
         return "-"
@@ -234,6 +272,8 @@ def answer_of(result) -> Answer | None:
         return Answer("variational", values_of(v.equilibrium), None, "under-resolved: no estimate", False,
                       agreement.get("reason", "under-resolved"), (N,),
                       {"name": "variational", "elements": N, "text": f"variational solution on {N} elements"})
+    if verdict == comparison.DISAGREE and _converges_to_the_shooting(result):
+        return answer_of(result)
     if verdict == comparison.DISAGREE:
         return _from_meshes(result, confirmable=False, reason=f"the cross-check disagrees ({agreement.get('reason', '')})")
     return _from_meshes(result, confirmable=True, reason=f"the cross-check {'failed' if verdict == comparison.FAILED else 'did not run'}")
@@ -284,12 +324,61 @@ def _round(n: float) -> int:
     return int(math.ceil(1.2 * n / 8.0) * 8)
 
 
+def _refined_until_estimated(result, answer: Answer, pipeline):
+    """Where the resolution guard (rodopt.variational.refine) has already left the scene's mesh
+    (it aliased) and stopped at the first mesh that does not, but the answer there has no error
+    bar (under-resolved: lambda h too large for the estimate to bound anything), the refinement
+    goes on to the elements the estimate needs, under the same ``discretisation.refine``,
+    ``discretisation.max_elements`` and memory limits, with a note. A mesh the user chose and
+    that does not alias is kept: its answer is unconfirmed (exit 5), with the elements needed.
+    Returns the last result and its answer (still under-resolved where it stops)."""
+    from ..scene.memory import shortfall
+
+    d = result.scene.discretisation
+    first = result.variational.guess.get("refined_from", result.variational.elements)
+    # the resolution guard's own refinements (rodopt.variational.refine) come first in the history
+    history = [n for n in result.variational.notes if n.startswith("refined from")]
+    guarded = len(history)
+    for _ in range(MAX_REFINEMENTS):
+        if answer is None or answer.error_estimate is not None:
+            break
+        if not d.refine:
+            answer.reason += "; not refined (discretisation.refine: false)"
+            break
+        N = result.variational.elements
+        target, _ = plan(result, answer, {})
+        if target > d.refine_cap:
+            answer.reason += (f"; automatic refinement stops at discretisation.max_elements = {d.refine_cap}: "
+                              f"set discretisation.elements: {target} (or more) to go on")
+            break
+        why = shortfall(target)
+        if why is not None:
+            answer.reason += f"; refinement stopped: {why}"
+            break
+        note = f"refined from {N} to {target} elements (the error estimate bounded nothing): {answer.reason}"
+        log.info("%s: %s", result.scene.name, note)
+        history.append(note)
+        result = pipeline(result.scene.with_elements(target), result.variational.equilibrium.q)
+        answer = answer_of(result)
+    if len(history) > guarded:
+        v = result.variational
+        v.notes = history + v.notes
+        v.warnings = history + v.warnings
+        v.guess["refined_from"] = first
+        if answer is not None:
+            answer.notes = history[guarded:] + answer.notes
+    return result, answer
+
+
 def settle(result, pipeline) -> object:
-    """Attach the answer to ``result``; with discretisation.accuracy, refine first (``pipeline``:
-    scene, guess -> a finished Result) until the answer meets it or refining cannot help."""
+    """Attach the answer to ``result``: refined first where it has no error bar
+    (``_refined_until_estimated``) and, with discretisation.accuracy, until it meets it or
+    refining cannot help (``pipeline``: scene, guess -> a finished Result)."""
     from ..scene.schema import MAX_ELEMENTS
 
     answer = answer_of(result)
+    if answer is not None and answer.error_estimate is None and "refined_from" in result.variational.guess:
+        result, answer = _refined_until_estimated(result, answer, pipeline)
     scene = result.scene
     acc = scene.discretisation.accuracy
     if answer is None or acc is None:

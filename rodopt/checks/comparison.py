@@ -26,7 +26,9 @@ import numpy as np
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Scene
+from ..scene.scales import min_bending_stiffness, scales_of
 from ..variational.resolution import MAX_ROTATION, Resolution, resolution
+from ..variational.resolution import wavenumber as resolution_wavenumber
 
 AGREE, DISAGREE, UNDER_RESOLVED, FAILED, NOT_RUN = "agree", "disagree", "under-resolved", "cross-check failed", "not run"
 CONFIRMED = (AGREE,)
@@ -97,18 +99,11 @@ def summary_differences(a: Equilibrium, b: Equilibrium) -> dict[str, float]:
 # -- the error estimate ----------------------------------------------------------------
 
 
-def _min_bending_stiffness(scene: Scene) -> float:
-    from ..hamiltonian.material import min_bending_stiffness
-
-    return min_bending_stiffness(scene.rod)
-
-
 def wavenumber(scene: Scene, eq: Equilibrium) -> float:
-    """The rod's global wavenumber max(sqrt(|n|/K_min), max|u|, 1/L)."""
-    L = scene.rod.length
-    largest = float(np.max(np.linalg.norm(eq.n_along, axis=-1)))  # n(s) varies under loads along the rod
-    return float(max(np.sqrt(largest / _min_bending_stiffness(scene)),
-                     np.max(np.linalg.norm(eq.u, axis=-1)), 1.0 / L))
+    """The rod's global wavenumber max(sqrt(|n|/K_min), max|u|, 1/L) (rodopt.variational.resolution),
+    with the largest |n(s)| (n varies under loads along the rod)."""
+    largest = eq.n_along[int(np.argmax(np.linalg.norm(eq.n_along, axis=-1)))]
+    return resolution_wavenumber(largest, eq.u, min_bending_stiffness(scene.rod), scene.rod.length)
 
 
 def local_wavenumbers(scene: Scene, *solutions: Equilibrium) -> np.ndarray:
@@ -123,7 +118,7 @@ def local_wavenumbers(scene: Scene, *solutions: Equilibrium) -> np.ndarray:
     fine); a compressed buckled rod bends throughout, so it counts everywhere."""
     first = solutions[0]
     L = scene.rod.length
-    Kmin = _min_bending_stiffness(scene)
+    Kmin = min_bending_stiffness(scene.rod)
     nodes = []
     for eq in solutions:
         if len(eq.s) != len(first.s):
@@ -206,8 +201,6 @@ class Estimate:
 def scales(scene: Scene, *solutions: Equilibrium) -> dict:
     """Natural size of each compared measure (and of the balance residuals, a force per length
     for m' and n')."""
-    from ..hamiltonian.material import scales_of
-
     sc = scales_of(scene.rod)
     L = scene.rod.length
     F0 = max([sc.force] + [float(np.max(np.linalg.norm(e.n_along, axis=-1))) for e in solutions])
@@ -235,7 +228,6 @@ def balance_floor(scene: Scene, h_min: float) -> float:
     """The discrete balance residual a converged solve cannot go below: Ipopt stops where the
     energy's gradient is tol (per node: h times the residual, so tol L/h in K0/L^2), and the
     strains (2/h) q.B q carry eps/h, their moments' differences eps K0/h^2; ten times both."""
-    from ..hamiltonian.material import scales_of
     from ..variational.solve import default_tol
 
     L = scene.rod.length

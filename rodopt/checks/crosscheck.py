@@ -62,8 +62,9 @@ def compare_solutions(scene: Scene, variational, hamiltonian) -> dict:
 
 
 def integral_scales(scene: Scene, sc: dict) -> dict[str, float]:
-    """Natural size of each integral (7.160-7.162), from the measures' scales."""
-    from ..hamiltonian.material import scales_of
+    """Natural size of each integral (7.160-7.162), from the measures' scales (H: n.d3 and
+    m.K^-1 m / 2, the second at most M0^2/K0 with K0 = min K)."""
+    from ..scene.scales import scales_of
 
     L, F0, M0 = scene.rod.length, sc["force"], sc["start_moment"]
     K0 = scales_of(scene.rod).stiffness

@@ -498,7 +498,9 @@ class Discretisation(Frozen):
         "requested error of the answer, relative to L (positions), K0/L^2 (forces), K0/L (moments, energy), 1 (frames), "
         "K0 = min K (rodopt.scene.scales): rodopt picks the cheapest route (Hamiltonian polish, Richardson, a finer mesh) that meets it"))
     refine: StrictBool = Field(True, description="double the mesh where a solution is under-resolved or phase-slipped "
-                               "(rodopt.variational.resolution); false: fail (exit 3) with the elements needed")
+                               "(rodopt.variational.resolution), then on to the elements the error estimate needs "
+                               "where it bounds nothing there (rodopt.answer); false: fail (exit 3) with the "
+                               "elements needed")
     max_elements: Count | None = Field(None, ge=2, le=MAX_ELEMENTS, description="the largest mesh automatic refinement "
                                        f"may reach (default max({REFINE_UP_TO}, elements))")
 
