@@ -5,9 +5,14 @@
 With loads along the rod n' + f = 0 and n jumps by -P at a point load; both moment forms keep
 their shape with n = n(s) (rodopt.hamiltonian.loads).
 
-Along a Hamiltonian trajectory m' and mbar' come from the flow (7.159) at each sample:
-m_i' = (nu'.B_i q + nu.B_i q')/2, mbar_i' = (nu'.F_i q + nu.F_i q')/2. The residual then
-measures whether the integrated vector field is the one the balance laws imply (rounding).
+Both are measured on the samples a solution carries, never on the equations that produced
+it. Along a Hamiltonian trajectory (its samples at s_k, as integrated):
+  - fixed frame, integrated between neighbouring samples: since r' = d3 and n' = 0,
+    mbar(s_k+1) - mbar(s_k) + (r(s_k+1) - r(s_k)) x n = 0 exactly for any spacing, so the
+    residual (per unit length) is the integrator's error and nothing else;
+  - body frame, by second-order centred differences of the sampled m (non-uniform spacing):
+    the residual carries the difference formula's O(h^2) error besides (stencils across a
+    breakpoint of the material tables, where u jumps, are left out).
 On a discrete variational solution the element moments sit at the midpoints; the centred
 difference across node k with node values averaged from its two elements is a consistent
 second-order form, so its residual falls like h^2 (a test fits it). With loads along the
@@ -41,26 +46,47 @@ def _rhs(m: np.ndarray, u: np.ndarray, D: np.ndarray, n: np.ndarray) -> np.ndarr
     return np.cross(m, u) + np.stack([d2n, -d1n, np.zeros_like(d1n)], -1)
 
 
-def hamiltonian_balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None) -> dict[str, np.ndarray]:
-    """Pointwise residuals (len(s), 3) of both forms along a Hamiltonian trajectory."""
-    from ..hamiltonian import system
+def _centred_derivative(s: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """dv/ds at the interior samples, second order on a non-uniform grid."""
+    a, b = np.diff(s)[:-1, None], np.diff(s)[1:, None]  # h-, h+
+    return (a**2 * v[2:] - b**2 * v[:-2] + (b**2 - a**2) * v[1:-1]) / (a * b * (a + b))
 
-    law = constitutive_of(rod)
-    rows, uhat = law.at(eq.s)
+
+def _kinks(rod: Rod, loads: LoadModel | None) -> np.ndarray:
+    """Where u or n' jump: the breakpoints of the material tables and of the loads, the point loads."""
+    from ..hamiltonian.material import breakpoints
+
+    pts = [breakpoints(rod)]
+    if loads is not None and loads.active:
+        pts += [np.asarray(loads.breakpoints(), float), np.asarray(loads.point_s, float)]
+    pts = np.unique(np.concatenate(pts))
+    return pts[(pts > 1e-12 * rod.length) & (pts < rod.length * (1 - 1e-12))]
+
+
+def hamiltonian_balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None) -> dict[str, np.ndarray]:
+    """Residuals along a sampled trajectory, from its samples: body form at the interior
+    samples (centred differences; stencils across a kink left out), fixed form per interval
+    between neighbouring samples (the change of the moment balance of ``integrals.along``:
+    exact without loads along the rod, O(h^4) with them)."""
+    from . import integrals
+
+    s = np.asarray(eq.s, float)
+    q = eq.q / np.linalg.norm(eq.q, axis=-1, keepdims=True)
     n = eq.n_along
-    load = material.load_at(loads, eq.s)
-    X = system.state(eq.r, eq.q, n, eq.nu)
-    f = system.functions(law.law)["vector_field"].map(len(eq.s))
-    dX = np.asarray(f(X.T, rows.T, uhat.T, load.T)).T
-    q, nu, dq, dnu = X[:, 3:7], X[:, 10:14], dX[:, 3:7], dX[:, 10:14]
-    dm = 0.5 * (np.einsum("kj,ijl,kl->ki", dnu, quat.B, q) + np.einsum("kj,ijl,kl->ki", nu, quat.B, dq))
-    dmbar = 0.5 * (np.einsum("kj,ijl,kl->ki", dnu, quat.F, q) + np.einsum("kj,ijl,kl->ki", nu, quat.F, dq))
-    m = system.body_moments(q, nu)
-    u = uhat + law.law.strain(m, rows)
-    D = quat.directors(q / np.linalg.norm(q, axis=-1, keepdims=True))
-    body = dm - _rhs(m, u, D, n)
-    fixed = dmbar + np.cross(quat.d3(q), n)
-    return {"s": eq.s, "body": body, "fixed": fixed, "force": dX[:, 7:10] + load}
+    law = constitutive_of(rod)
+    rows, uhat = law.at(s)
+    u = uhat + law.law.strain(eq.m, rows)
+    D = quat.directors(q[1:-1])
+    body = _centred_derivative(s, eq.m) - _rhs(eq.m[1:-1], u[1:-1], D, n[1:-1])
+    kinks = _kinks(rod, loads)
+    across = np.any((kinks[None, :] > s[:-2, None] - 1e-14) & (kinks[None, :] < s[2:, None] + 1e-14), axis=1) \
+        if len(kinks) else np.zeros(len(body), bool)
+    h = np.diff(s)[:, None]
+    moment = integrals.along(eq, rod, loads)["moment"]
+    fixed = np.diff(moment, axis=0) / h
+    force = np.diff(integrals.along(eq, rod, loads)["n"], axis=0) / h
+    return {"s": s[1:-1][~across], "body": body[~across], "fixed": fixed, "force": force,
+            "s_fixed": 0.5 * (s[1:] + s[:-1])}
 
 
 def discrete_balance(eq: Equilibrium) -> dict[str, np.ndarray]:
@@ -124,4 +150,4 @@ def balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None) -> dict[s
 def largest(residuals: dict[str, np.ndarray]) -> dict[str, float]:
     """Max over s of the Euclidean norm of each form."""
     return {k: float(np.max(np.linalg.norm(v, axis=-1))) if len(v) else 0.0
-            for k, v in residuals.items() if k != "s"}
+            for k, v in residuals.items() if not k.startswith("s")}
