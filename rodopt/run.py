@@ -17,18 +17,27 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
     scene is then the refined one.
 
     After a converged variational solve the Hamiltonian cross-check runs when
-    ``scene.hamiltonian.enabled``; its sections (``hamiltonian``, ``comparison``,
-    ``cross_check``) never change the top-level status, which is the variational answer's.
+    ``scene.hamiltonian.enabled``, then ``rodopt.answer`` forms the answer with its error
+    bars (``Result.answer``), refining first where ``discretisation.accuracy`` asks for it.
+    The top-level status is ``converged`` only for an answer an independent check backs
+    (``Result.status``).
     """
     if not isinstance(scene, Scene):
         from .scene.loader import load_scene
 
         scene = load_scene(scene)
     with blas_threads():
-        return _solve(scene, progress, options)
+        result = _pipeline(scene, progress=progress, **options)
+        if result.converged:
+            from .answer import settle
+
+            result = settle(result, lambda finer, guess: _pipeline(finer, progress=progress, guess=guess))
+    return result
 
 
-def _solve(scene: Scene, progress: bool, options: dict) -> Result:
+def _pipeline(scene: Scene, *, progress: bool = False, **options) -> Result:
+    """Variational solve (refined until its mesh resolves it), stability, cross-check, second
+    opinion."""
     from .variational.refine import refine_until_resolved
 
     def route(sc: Scene, guess=None):

@@ -207,8 +207,7 @@ def test_the_planar_model_takes_the_scales_of_the_spatial_one():
 def test_the_planar_model_takes_the_resolution_guard_and_is_refined_like_the_spatial_one():
     """A clamped end turned by 3 pi / 2 in the plane on 2 elements turns each frame by 135 deg
     (the guard resolves at most 90 deg): not the answer on that mesh; the planar model's solve
-    is refined as the spatial one is, to the same mesh and the same arc (the pure bending of
-    constant curvature 3 pi/(2 L): every node moment K (2/h) sin(theta h/2) of the discrete arc)."""
+    is refined as the spatial one is, to the same mesh and the same discrete arc."""
     arc = {"name": "arc", "rod": {"length": 1.0, "stiffness": [1.0, 1.0, 1.0]},
            "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"},
                     "end": {"rotation": {"axis": [0, 1, 0], "angle": 1.5 * np.pi}}},
@@ -216,11 +215,36 @@ def test_the_planar_model_takes_the_resolution_guard_and_is_refined_like_the_spa
     planar = rodopt.solve(build_scene(arc)).variational
     spatial_ = rodopt.solve(build_scene({**arc, "solver": {"model": "spatial"}})).variational
     assert planar.model == "planar" and spatial_.model == "spatial"
-    assert planar.converged and planar.elements == spatial_.elements == 4 and planar.resolution.resolved
-    assert any("refined from 2 to 4 elements" in n for n in planar.notes)
+    # refined by the guard (2 -> 4) and by the answer's error estimate (4 -> 16), both alike
+    assert planar.converged and planar.elements == spatial_.elements >= 4 and planar.resolution.resolved
+    assert planar.notes[0].startswith("refined from 2 to 4 elements") and planar.notes[:2] == spatial_.notes[:2]
     assert np.allclose(planar.equilibrium.q * np.sign(planar.equilibrium.q[:, 3:]),
                        spatial_.equilibrium.q * np.sign(spatial_.equilibrium.q[:, 3:]), atol=1e-9)
     # on 2 elements the equal-angle arc is no minimum of the discrete energy (d2W ~ cos 135 deg < 0):
     # the planar minimiser does not stop there and hands over; Ipopt's stationary point is refused
     no_refine = rodopt.solve(build_scene({**arc, "discretisation": {"elements": 2, "refine": False}})).variational
     assert not no_refine.converged and no_refine.status == "Under_Resolved", no_refine.message
+
+
+@pytest.mark.parametrize("resolution", [0.15, 0.6, 1.2])
+def test_the_planar_shootings_measured_integration_error_bounds_its_error(resolution, monkeypatch):
+    """The answer's error bar of a planar cross-check rests on the shooting's own measurement
+    of its integration error (step halving carried through its Newton matrix). Against the
+    Bisshopp-Drucker closed form at alpha = 2 (tests/analytic.py) it bounds the true tip error
+    on the default grid and on grids 4x and 8x coarser (errors up to 8^8 times larger), and
+    lies within 1e3 times it above rounding."""
+    from analytic import bisshopp_drucker
+
+    from rodopt.planar import shooting
+
+    monkeypatch.setattr(shooting, "RESOLUTION", resolution)
+    monkeypatch.setattr(shooting, "MIN_INTERVALS", 2)
+    scene = build_scene({**cantilever(2.0, elements=40), "solver": {"stability": False}})
+    result = rodopt.solve(scene)
+    ham = result.sections["hamiltonian"]
+    assert result.variational.model == "planar" and ham.converged
+    error = abs(ham.equilibrium.end_position[0] - bisshopp_drucker(2.0)["delta_over_L"])
+    assert error <= ham.integration_error
+    assert ham.integration_error <= 1e3 * max(error, 1e-14)
+    if resolution > 1:
+        assert error > 1e-8  # two intervals: the error is real, and measured

@@ -2,7 +2,8 @@
 
 Exit status: 0 converged (or valid), 1 internal error (a bug: one line, RODOPT_DEBUG=1 for
 the traceback), 2 bad input (or a mesh that will not fit in memory), 3 not converged (Ipopt's
-status, or a solution the mesh does not resolve), 130 interrupted.
+status, or a solution the mesh does not resolve), 5 converged but not confirmed (the
+cross-check disagrees or is under-resolved, the requested accuracy is not met), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import logging
 import os
 import sys
 
-EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_CONVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_NOT_CONVERGED, EXIT_UNCONFIRMED, EXIT_INTERRUPTED = 0, 1, 2, 3, 5, 130
 
 # Every module of this package with a register(subparsers) is a subcommand; these come first.
 FIRST = ["run", "check"]

@@ -193,15 +193,47 @@ def solve_planar_hamiltonian(scene, variational, *, tol: float | None = None,
     res = float(np.max(np.abs(F)))
     converged = converged and res <= tol
     equilibrium = _sampled(scene, plane, sup, flow, Z, s, h, Ka, Kb, ua, ub, eq.s) if np.all(np.isfinite(Z)) else None
+    integration_error = np.inf
+    if converged:
+        _, Jm = residual(Z)
+        integration_error = _integration_error(flow, Z, h, Ka, Kb, ua, ub, units, Jm)
     status = "converged" if converged else "max_iterations"
     message = ("converged" if converged else
                f"planar shooting did not converge in {it} Newton iterations (residual {res:.3g})")
-    return PlanarHamiltonianResult(
+    result = PlanarHamiltonianResult(
         scene_name=scene.name, status=status, converged=converged, message=message, equilibrium=equilibrium,
         residual=res, boundary_residual={"end": float(np.max(np.abs(F[-(1 + r):])))}, seconds=time.perf_counter() - t0,
         build_seconds=0.0, segments=len(h), intervals=len(h), iterations=it, tension_parameter=L * np.sqrt(
             np.linalg.norm(n_plane) / K_min), condition=cond, rtol=0.0, atol=0.0, tol=tol, history=history,
         integrator="rk8", steps=1)
+    result.integration_error = integration_error
+    return result
+
+
+# Safety factor on the step-halving estimate of the integration error (the estimate itself is
+# the coarse steps' error to a relative 1/256: order 8).
+INTEGRATION_SAFETY = 3.0
+
+
+def _integration_error(flow, Z, h, Ka, Kb, ua, ub, units, J) -> float:
+    """The integration's own error in the converged states, relative to each state's unit,
+    measured: the defects the converged shooting leaves against two half steps per interval
+    (order 8: the one-step defects' error to 1/256) carried through the shooting's Newton
+    matrix J, as the states would move to meet them; so the conditioning of the boundary value
+    problem (large near a bifurcation) is in it, not only the growth along s. INTEGRATION_SAFETY
+    times that, with the rounding of the states (1e-15 of their size) as the floor."""
+    full, _, _ = flow.step(Z[:-1], h, Ka, Kb, ua, ub, jacobian=False)
+    Km, um = 0.5 * (Ka + Kb), 0.5 * (ua + ub)
+    half, _, _ = flow.step(Z[:-1], 0.5 * h, Ka, Km, ua, um, jacobian=False)
+    two, _, _ = flow.step(half, 0.5 * h, Km, Kb, um, ub, jacobian=False)
+    F = np.zeros(J.shape[0])
+    F[3:3 + (two.size)] = ((full - two) / units).ravel()  # the defect rows: (Z_j+1 - step(Z_j)) / units
+    try:
+        dZ = np.linalg.solve(J, -F).reshape(Z.shape)
+    except np.linalg.LinAlgError:
+        return float("inf")
+    rounding = 1e-15 * float(np.max(np.abs(Z) / units))
+    return float(INTEGRATION_SAFETY * np.max(np.abs(dZ) / units) + rounding)
 
 
 def applies(scene, variational) -> bool:
@@ -221,6 +253,7 @@ class PlanarHamiltonianResult(HamiltonianResult):
                                        "interval, all intervals vectorised, exact discrete Jacobians",
                              "intervals": self.intervals}
         out["residual_scaling"] = "angles in radians, moments by max |M|, lengths by L, forces by max |M|/L"
+        out["integration_error"] = getattr(self, "integration_error", None)
         return out
 
 

@@ -41,8 +41,12 @@ def planar_setup(scene: Scene, guess: np.ndarray | None = None):
     quick = quick_reason(scene, sup, _table(scene.rod.intrinsic_strains))
     if quick:  # no guess to make: the spatial model will make its own
         return None, quick, sup, mesh, K, uhat, None, {}
-    if guess is not None:
+    if guess is not None:  # as the spatial solve takes it: onto this mesh and the clamps
         q0, info = np.asarray(guess, float), {"source": "given"}
+        if q0.shape != (mesh.elements + 1, 4):
+            q0, _ = vs.interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
+        else:
+            q0, _ = vs.onto_clamps(sup, mesh.nodes, q0)
     elif scene.initial_guess.from_ is not None:
         return None, "the start is read from initial_guess.from", sup, mesh, K, uhat, None, {}
     else:
