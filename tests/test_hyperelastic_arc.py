@@ -44,7 +44,7 @@ def test_the_arc_of_any_convex_energy_in_both_formulations(law):
     exact_m = moment(THETA / L)
     errors, hs = [], []
     for N in (10, 20, 40):
-        result = rodopt.solve(build_scene(arc(energy, N, solver={"stability": N == 40})))
+        result = rodopt.solve(build_scene(arc(energy, N, solver={"stability": N == 40, "second_opinion": "always"})))
         v = result.variational
         assert v.converged, v.message
         e = v.equilibrium
