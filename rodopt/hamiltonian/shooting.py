@@ -332,14 +332,13 @@ class Sampler:
 
     def interval(self, x0: np.ndarray, material: np.ndarray, taus: np.ndarray):
         """States at tau in (0, 1] (each column) and the energy over the whole interval."""
-        grid = tuple(np.round(np.r_[taus, 1.0], 15))
-        grid = tuple(sorted(set(grid)))
-        out = self._integrator(grid)(x0=x0, p=material)
+        # one rounding of the whole array (not one np.round per sample: 0.4 s at 10^5 elements)
+        rounded = np.round(np.r_[np.asarray(taus, float), 1.0], 15)
+        unique, cols = np.unique(rounded, return_inverse=True)
+        out = self._integrator(tuple(unique.tolist()))(x0=x0, p=material)
         xf = np.asarray(out["xf"])
         qf = np.asarray(out["qf"]).ravel()
-        index = {g: i for i, g in enumerate(grid)}
-        cols = [index[float(np.round(t, 15))] for t in taus]
-        return xf[:, cols], float(qf[-1])
+        return xf[:, cols.ravel()[:-1]], float(qf[-1])
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ import logging
 import os
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 from pathlib import Path
 
 from ..equilibrium import Equilibrium
@@ -62,7 +63,7 @@ def render_solution(
     from .backend import RenderUnavailable, select_backend
     from .draw import rod_picture
     from .overlay import overlay_picture
-    from .views import render_views
+    from .views import Canvas, render_views
 
     options = options or (scene.render if scene is not None else Render())
     directory = Path(directory)
@@ -81,14 +82,19 @@ def render_solution(
     report.seconds["probe"] = backend.probe_seconds
     common = dict(size=options.size, background=options.background, title=title, banner=banner)
     picture = rod_picture(eq, scene=scene, field_name=options.field, colormap=options.colormap, radius=options.radius)
-    done = render_views(picture, directory, views=options.views, panel_too=options.panel, prefix="rod", **common)
-    if other is not None:
-        labels = (eq.method, other.method)
-        pic, diff = overlay_picture(eq, other, amplify=options.amplify, labels=labels, scene=scene, radius=options.radius)
-        more = render_views(pic, directory, views=("iso",), panel_too=False, prefix="overlay", **common)
-        done.files += more.files
-        done.seconds.update(more.seconds)
-        report.overlay = {"of": list(labels), "max_distance": diff.max_distance, "amplify": diff.amplify}
+    canvas = Canvas(options.size, options.background)  # one window and OpenGL context for every view
+    try:
+        done = render_views(picture, directory, views=options.views, panel_too=options.panel, prefix="rod", canvas=canvas,
+                            **common)
+        if other is not None:
+            labels = (eq.method, other.method)
+            pic, diff = overlay_picture(eq, other, amplify=options.amplify, labels=labels, scene=scene, radius=options.radius)
+            more = render_views(pic, directory, views=("iso",), panel_too=False, prefix="overlay", canvas=canvas, **common)
+            done.files += more.files
+            done.seconds.update(more.seconds)
+            report.overlay = {"of": list(labels), "max_distance": diff.max_distance, "amplify": diff.amplify}
+    finally:
+        canvas.close()
     report.pictures = list(done.files)
     report.files += done.files
     report.seconds.update(done.seconds)
@@ -110,22 +116,38 @@ def record(result_json: Path, report: RenderReport) -> None:
 def render_run(stage: Path, result, *, enabled: bool | None = None) -> list[str]:
     """The hook of ``rodopt run``: render into the staging directory and rewrite result.json
     with the pictures. Whatever goes wrong here, the run's own files stay and are kept."""
+    return submit_render(stage, result, enabled=enabled)()
+
+
+def submit_render(stage: Path, result, *, enabled: bool | None = None, worker=None) -> Callable[[], list[str]]:
+    """``render_run`` in two steps: hand the pictures to ``worker`` (rodopt.render.worker;
+    None: draw them here, in the returned step) and return the step that waits for them, lists
+    them in result.json and returns the names written."""
     scene = result.scene
     if not (scene.render.enabled if enabled is None else enabled):
-        return []
+        if worker is not None:
+            worker.cancel()
+        return lambda: []
     banner = "" if result.converged else NOT_CONVERGED
-    try:
-        report = render_solution(result.equilibrium, stage, scene=scene, other=other_shape(result), title=scene.name, banner=banner)
-    except Exception as e:  # noqa: BLE001  (pictures are an extra: never lose a solve to them)
-        log.warning("rendering failed, no pictures: %s: %s", type(e).__name__, e)
-        return []
-    if report.unavailable:
-        log.warning("no pictures: %s", report.unavailable)
-    else:
-        total = sum(v for k, v in report.seconds.items() if k.endswith(".png"))
-        n = len(report.pictures)
-        log.info("rendered %d picture%s with %s in %.2f s", n, "" if n == 1 else "s", report.backend, total)
-    result.sections["pictures"] = report.pictures
-    result.sections["render"] = report.to_dict()
-    write_json(stage / RESULT, result.to_dict())
-    return report.files
+    kwargs = dict(eq=result.equilibrium, directory=stage, scene=scene, other=other_shape(result), title=scene.name,
+                  banner=banner)
+    draw = (lambda: worker.result()) if worker is not None and worker.submit(**kwargs) else (lambda: render_solution(**kwargs))
+
+    def finish() -> list[str]:
+        try:
+            report = draw()
+        except Exception as e:  # noqa: BLE001  (pictures are an extra: never lose a solve to them)
+            log.warning("rendering failed, no pictures: %s: %s", type(e).__name__, e)
+            return []
+        if report.unavailable:
+            log.warning("no pictures: %s", report.unavailable)
+        else:
+            total = sum(v for k, v in report.seconds.items() if k.endswith(".png"))
+            n = len(report.pictures)
+            log.info("rendered %d picture%s with %s in %.2f s", n, "" if n == 1 else "s", report.backend, total)
+        result.sections["pictures"] = report.pictures
+        result.sections["render"] = report.to_dict()
+        write_json(stage / RESULT, result.to_dict())
+        return report.files
+
+    return finish

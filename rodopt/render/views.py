@@ -192,13 +192,20 @@ class Rendered:
 
 
 def render_views(
-    picture: Picture, directory: Path, *, views, size, background="#ffffff", panel_too=True, prefix="rod", title="", banner=""
+    picture: Picture, directory: Path, *, views, size, background="#ffffff", panel_too=True, prefix="rod", title="", banner="",
+    canvas: Canvas | None = None,
 ) -> Rendered:
-    """``prefix``_<view>.png for each view and ``prefix``_panel.png, into ``directory``."""
+    """``prefix``_<view>.png for each view and ``prefix``_panel.png, into ``directory``.
+    ``canvas``: draw on this one (of the same size and background; the caller closes it), so
+    that several pictures share one off-screen window and its OpenGL context."""
     directory = Path(directory)
     out = Rendered()
     t0 = time.perf_counter()
-    canvas = Canvas(size, background)
+    own = canvas is None
+    if own:
+        canvas = Canvas(size, background)
+    elif canvas.size != tuple(int(x) for x in size) or canvas.background != background:
+        raise ValueError(f"canvas of {canvas.size} on {canvas.background}: expected {tuple(size)} on {background}")
     try:
         canvas.show(picture, title=title, banner=banner)
         top = 1 - header_height(size, banner, canvas.notes) / size[1]  # the drawing stays below the header
@@ -214,7 +221,8 @@ def render_views(
             # the first image also pays for the window and the OpenGL context
             out.seconds[name] = time.perf_counter() - (t0 if len(images) == 1 else t)
     finally:
-        canvas.close()
+        if own:
+            canvas.close()
     if panel_too and len(images) > 1:
         t = time.perf_counter()
         name = f"{prefix}_panel.png"

@@ -147,7 +147,16 @@ def _study(doc: Document, run: Run) -> None:
     add_study_section(doc, run.directory / STUDY_DIR)
 
 
-def build(run: Run, *, figures: bool = True) -> Document:
+def figures_section(run: Run) -> Document:
+    """The report's matplotlib figures of a run (most of the time a report takes), as blocks of
+    their own, for ``build(..., drawn=...)``."""
+    part = Document("")
+    _figures(part, run)
+    return part
+
+
+def build(run: Run, *, figures: bool = True, drawn: Document | None = None) -> Document:
+    """The report of a run; ``drawn``: its ``figures_section``, drawn already."""
     res = run.result
     v = res.get("variational", {})
     h = res.get("hamiltonian", {}) if isinstance(res.get("hamiltonian"), dict) else {}
@@ -194,7 +203,7 @@ def build(run: Run, *, figures: bool = True) -> Document:
         doc.text(f"Gauge of the conjugate ν: {h['gauge']}.")
     _checks(doc, c)
     if figures:
-        _figures(doc, run)
+        doc.blocks += (drawn if drawn is not None else figures_section(run)).blocks
     else:
         doc.text("Figures not drawn (rodopt run --no-render draws nothing); `rodopt report DIR` rebuilds this "
                  "report with them.")
