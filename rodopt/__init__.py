@@ -22,4 +22,12 @@ def load_scene(source):
     return _load(source)
 
 
-__all__ = ["Equilibrium", "Scene", "SceneError", "load_scene", "solve", "__version__"]
+def solve_many(scene, params=None, **options):
+    """Solve a scene at many points, in-process or on Dask workers; a Batch with ``.table``
+    (one row per point), ``.results`` and ``.failed``. See :func:`rodopt.batch.solve_many`."""
+    from .batch import solve_many as _solve_many
+
+    return _solve_many(scene, params, **options)
+
+
+__all__ = ["Equilibrium", "Scene", "SceneError", "load_scene", "solve", "solve_many", "__version__"]

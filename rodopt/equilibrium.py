@@ -54,6 +54,15 @@ class Equilibrium:
     def end_quaternion(self) -> np.ndarray:
         return self.q[-1]
 
+    @classmethod
+    def from_arrays(cls, arrays: dict, method: str = "variational", energy: float = float("nan")) -> "Equilibrium":
+        """The inverse of :meth:`arrays` (a saved solution.npz read back); arrays other than
+        the node values go to ``extras``."""
+        core = ("s", "r", "q", "u", "m", "force", "nu")
+        extras = {k: np.asarray(v) for k, v in arrays.items() if k not in core}
+        return cls(method=method, s=arrays["s"], r=arrays["r"], q=arrays["q"], u=arrays["u"], m=arrays["m"],
+                   force=np.asarray(arrays["force"], float), energy=float(energy), nu=arrays.get("nu"), extras=extras)
+
     def arrays(self) -> dict[str, np.ndarray]:
         out = {"s": self.s, "r": self.r, "q": self.q, "u": self.u, "m": self.m, "force": self.force}
         if self.nu is not None:

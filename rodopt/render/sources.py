@@ -30,12 +30,7 @@ def equilibrium_from_arrays(arrays: dict, *, method: str = "variational", energy
     for key in ("s", "r", "q", "u", "m", "force"):
         if key not in arrays:
             raise OutputError(f"the arrays have no {key!r}: not a rodopt solution")
-    core = {"s", "r", "q", "u", "m", "force", "nu"}
-    extras = {k: np.asarray(v) for k, v in arrays.items() if k not in core}
-    return Equilibrium(
-        method=method, s=arrays["s"], r=arrays["r"], q=arrays["q"], u=arrays["u"], m=arrays["m"], force=arrays["force"],
-        energy=float(energy), nu=arrays.get("nu"), extras=extras,
-    )  # fmt: skip
+    return Equilibrium.from_arrays(arrays, method, energy)
 
 
 def _read_npz(path: Path) -> dict:

@@ -11,13 +11,10 @@ import numpy as np
 from ..equilibrium import Equilibrium
 from ..io.hamiltonian import HAMILTONIAN, HAMILTONIAN_LAST
 from ..io.rundir import LAST_ITERATE, SOLUTION, OutputError, read_result
-BASE = ("s", "r", "q", "u", "m", "force", "nu")
 
 
 def equilibrium_from(arrays: dict, method: str, energy: float = float("nan")) -> Equilibrium:
-    extras = {k: v for k, v in arrays.items() if k not in BASE}
-    return Equilibrium(method=method, s=arrays["s"], r=arrays["r"], q=arrays["q"], u=arrays["u"], m=arrays["m"],
-                       force=np.asarray(arrays["force"], float), energy=energy, nu=arrays.get("nu"), extras=extras)
+    return Equilibrium.from_arrays(arrays, method, energy)
 
 
 def _load(path: Path) -> dict | None:

@@ -32,9 +32,21 @@ def orthonormal_rows(C: np.ndarray, tol: float = 1e-10) -> np.ndarray:
 
 
 def bordered(A: sp.spmatrix, C: np.ndarray, shift: float) -> sp.csc_matrix:
-    n = A.shape[0]
-    Cs = sp.csr_matrix(C)
-    return sp.bmat([[A - shift * sp.identity(n), Cs.T], [Cs, None]], format="csc")
+    """[[A - shift I, C^T], [C, 0]] in CSC, assembled from triplets in one step (the sparse
+    block constructors cost more than the factorisation at the sizes of a batch)."""
+    n, m = A.shape[0], C.shape[0]
+    Ac = A.tocoo()
+    k = np.arange(n)
+    rows = [Ac.row, k]
+    cols = [Ac.col, k]
+    vals = [Ac.data, np.full(n, -float(shift))]
+    if m:
+        border_r, border_c = np.repeat(np.arange(m) + n, n), np.tile(k, m)
+        rows += [border_r, border_c]
+        cols += [border_c, border_r]
+        vals += [C.ravel(), C.ravel()]
+    K = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n + m, n + m))
+    return K.tocsc()
 
 
 def count_below(A: sp.spmatrix, C: np.ndarray, shift: float) -> int:

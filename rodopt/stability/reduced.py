@@ -84,23 +84,93 @@ def tangent_basis(q: np.ndarray) -> sp.csr_matrix:
     return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(4 * nf, 3 * nf))
 
 
+def _block_slots(rows: np.ndarray, cols: np.ndarray, nf: int):
+    """Where each nonzero of the upper Hessian goes among the 4x4 node blocks: (diagonal
+    entries' node, row, column), (off-diagonal entries' node, row, column); None where the
+    pattern is not block tridiagonal in the nodes (then the general sparse path is taken)."""
+    br, bc = rows // 4, cols // 4
+    if np.any(rows > cols) or np.any(bc - br > 1):
+        return None
+    diag, off = bc == br, bc == br + 1
+    return (np.flatnonzero(diag), br[diag], rows[diag] % 4, cols[diag] % 4,
+            np.flatnonzero(off), br[off], rows[off] % 4, cols[off] % 4)
+
+
+def _tridiagonal_pattern(nf: int):
+    """CSC indices/indptr of a block tridiagonal matrix of 3x3 blocks (every block entry
+    stored) and the order that takes [diagonal blocks, upper blocks, lower blocks] there."""
+    k = np.arange(nf)
+    i, j = np.meshgrid(np.arange(3), np.arange(3), indexing="ij")
+    r = [(3 * k[:, None, None] + i).ravel(), (3 * k[:-1, None, None] + i).ravel(), (3 * k[1:, None, None] + i).ravel()]
+    c = [(3 * k[:, None, None] + j).ravel(), (3 * k[1:, None, None] + j).ravel(), (3 * k[:-1, None, None] + j).ravel()]
+    rows, cols = np.concatenate(r), np.concatenate(c)
+    order = np.lexsort((rows, cols))
+    indptr = np.searchsorted(cols[order], np.arange(3 * nf + 1))
+    return rows[order].astype(np.int32), indptr.astype(np.int32), order
+
+
+def _scaled_basis(q: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(nf, 4, 3): the columns B_i q_k / (2 sqrt(w_k)), dx_k = S_k theta~_k."""
+    return np.einsum("ijl,kl->kji", quat.B, q) * (0.5 / np.sqrt(w))[:, None, None]
+
+
 def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.ndarray) -> ReducedHessian:
-    """The second variation at a converged point (x, lam_g) of ``problem`` with parameters p."""
+    """The second variation at a converged point (x, lam_g) of ``problem`` with parameters p.
+
+    The Hessian of the Lagrangian couples neighbouring nodes only (every term of (7.137) and
+    of the chord rows lives on one element), so A = S^T H S is assembled block by block,
+    3x3 per node pair, into a pattern kept on the problem; a pattern that is not block
+    tridiagonal takes the general sparse products."""
     lay: Layout = problem.layout
     cache = patterns(problem)
-    H_upper = _to_scipy(problem.derivatives["hess_lag"](x, p, 1.0, lam_g), cache, "hess")
-    H = (H_upper + H_upper.T - sp.diags(H_upper.diagonal())).tocsc()
-    _, J = problem.derivatives["jac_g"](x, p)
-    J = _to_scipy(J, cache, "jac").tocsr()
-
     q = x.reshape(-1, 4)
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    nf = len(q)
     h = np.asarray(p[problem.params.offsets["h"]])
     w = node_weights(h)[lay.free_nodes]
-    # dx = 1/2 Z theta = 1/2 Z W^-1/2 theta~
-    S = (tangent_basis(q) @ sp.diags(np.repeat(0.5 / np.sqrt(w), 3))).tocsr()
-    A = (S.T @ H @ S).tocsc()
-    A = 0.5 * (A + A.T)
-    chord = J[lay.row_slices()["chord"]]
-    C = np.asarray((chord @ S).todense()) if chord.shape[0] else np.zeros((0, A.shape[0]))
-    return ReducedHessian(A=A.tocsc(), C=C, basis=S, weights=w, q=q)
+    Hc = problem.derivatives["hess_lag"](x, p, 1.0, lam_g)
+    rows, cols = triplet_pattern(Hc, cache, "hess")
+    if "hess_slots" not in cache:
+        cache["hess_slots"] = _block_slots(rows, cols, nf)
+    slots = cache["hess_slots"]
+    Sb = _scaled_basis(q, w)
+    basis = _basis_matrix(Sb, cache)
+    if slots is None:
+        H_upper = sp.csc_matrix((np.asarray(Hc.nonzeros(), float), (rows, cols)), shape=Hc.shape)
+        H = (H_upper + H_upper.T - sp.diags(H_upper.diagonal())).tocsc()
+        A = (basis.T @ H @ basis).tocsc()
+        A = 0.5 * (A + A.T)
+    else:
+        v = np.asarray(Hc.nonzeros(), float)
+        di, dk, da, db, oi, ok, oa, ob = slots
+        D = np.zeros((nf, 4, 4))
+        D[dk, da, db] = v[di]
+        D[dk, db, da] = v[di]
+        U = np.zeros((max(nf - 1, 0), 4, 4))
+        U[ok, oa, ob] = v[oi]
+        Ad = np.einsum("kai,kab,kbj->kij", Sb, D, Sb)
+        Au = np.einsum("kai,kab,kbj->kij", Sb[:-1], U, Sb[1:])
+        if ("tridiagonal", nf) not in cache:
+            cache[("tridiagonal", nf)] = _tridiagonal_pattern(nf)
+        indices, indptr, order = cache[("tridiagonal", nf)]
+        data = np.concatenate([Ad.ravel(), Au.ravel(), Au.transpose(0, 2, 1).ravel()])[order]
+        A = sp.csc_matrix((data, indices, indptr), shape=(3 * nf, 3 * nf))
+    chord_rows = lay.row_slices()["chord"]
+    if chord_rows.stop > chord_rows.start:
+        _, J = problem.derivatives["jac_g"](x, p)
+        J = _to_scipy(J, cache, "jac").tocsr()
+        C = np.asarray((J[chord_rows] @ basis).todense())
+    else:
+        C = np.zeros((0, A.shape[0]))
+    return ReducedHessian(A=A, C=C, basis=basis, weights=w, q=q)
+
+
+def _basis_matrix(Sb: np.ndarray, cache: dict) -> sp.csr_matrix:
+    """Block diagonal (4 nf x 3 nf) CSR of the scaled basis: row 4k+a holds S_k[a, :]."""
+    nf = len(Sb)
+    key = ("basis", nf)
+    if key not in cache:
+        cols = (3 * np.arange(nf)[:, None, None] + np.arange(3)[None, None, :]).repeat(4, axis=1).ravel()
+        cache[key] = (cols.astype(np.int32), np.arange(0, 12 * nf + 1, 3, dtype=np.int32))
+    indices, indptr = cache[key]
+    return sp.csr_matrix((Sb.ravel(), indices, indptr), shape=(4 * nf, 3 * nf))

@@ -1,0 +1,180 @@
+"""Solving one chunk of points in order, each from the solution of the one before.
+
+This is what runs in-process or on a worker: plain functions of plain data (the scene's
+mapping, the paths, the values), so that a worker needs nothing from the client but the
+chunk. The problem of a layout is built once per process and kept
+(``rodopt.variational.solve.problem_for``), so a worker builds it on its first chunk and
+every later point costs a solve.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..scene.errors import SceneError
+from ..scene.paths import get_path, set_path
+from .checks import Checks
+from .table import ERROR, INVALID, empty_row, row_of
+
+SAVE = ("none", "failed", "all")
+# Ipopt from the previous point: its multipliers as the start (warm_start_init_point) and a
+# small barrier parameter (there are no bounds, so mu only damps the first steps).
+WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-9}
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What every chunk of a batch shares."""
+
+    scene: dict  # the base scene, as the mapping it was validated from
+    paths: tuple[str, ...]
+    checks: Checks
+    full: frozenset = frozenset()  # point indices where every check runs
+    save: str = "all"  # which points keep their Result: none, failed, all
+    warm: bool = True  # start each point from the one before (False: every point from the scene's guess)
+
+
+@dataclass
+class Outcome:
+    index: int
+    row: dict
+    result: object | None = None  # the Result, in-process, where kept
+    payload: tuple[dict, dict] | None = field(default=None, repr=False)  # (result.json, arrays), from a worker
+
+
+def scene_at(base: dict, paths, values, level: str = "all"):
+    """The validated scene of a point: the base mapping with each path set (one validation)."""
+    from ..scene.build import build_scene
+
+    raw = copy.deepcopy(base)
+    for path, v in zip(paths, values):
+        v = float(v)
+        # a whole number where the scene holds one (elements, max_iter) stays one
+        if v.is_integer() and isinstance(get_path(base, path), int):
+            v = int(v)
+        set_path(raw, path, v)
+    if level != "all":
+        set_path(raw, "hamiltonian.enabled", False)
+        set_path(raw, "solver.stability", False)
+    return build_scene(raw)
+
+
+def label(result) -> None:
+    """The stability label by inertia alone (checks: label): the Morse index from one sparse
+    LDL^T of the bordered second variation, no eigenvalues, no conjugate points."""
+    from ..stability import Stability, negative_count
+    from ..variational.solve import problem_for
+
+    v = result.variational
+    t0 = time.perf_counter()
+    problem, _ = problem_for(v.layout)
+    k = negative_count(problem, v.x, v.p, v.lam_g, v.gauges)
+    v.stability = Stability(stable=k == 0, negative_eigenvalues=int(k), zero_modes=[], smallest_eigenvalues=[],
+                            zero_tolerance=float("nan"), seconds=time.perf_counter() - t0,
+                            method="inertia of the second variation only (batch checks: label); "
+                                   "no eigenvalues, zero modes not listed, no conjugate points",
+                            notes=[])
+
+
+def keeps(save: str, status: str) -> bool:
+    return save == "all" or (save == "failed" and status != "converged")
+
+
+def payload_of(result) -> tuple[dict, dict]:
+    """What is saved of a point: result.json and the arrays (solution.npz or last_iterate.npz,
+    with the NLP's x and multipliers for warm starts)."""
+    arrays = dict(result.equilibrium.arrays())
+    v = result.variational
+    if v.x is not None:
+        arrays["nlp_x"] = np.asarray(v.x, float)
+    if v.lam_g is not None:
+        arrays["nlp_lam_g"] = np.asarray(v.lam_g, float)
+    return result.to_dict(), arrays
+
+
+def _predicted(values, history):
+    """The start for a point from the converged points before it in its chunk: the last one,
+    or the secant through the last two where the point continues their line (the step along
+    it at most twice the last one), with the multipliers extrapolated the same way."""
+    (v1, r1) = history[-1]
+    q, lam = r1.equilibrium.q, r1.lam_g
+    if len(history) > 1:
+        (v0, r0) = history[-2]
+        d1, d2 = np.asarray(v1) - np.asarray(v0), np.asarray(values) - np.asarray(v1)
+        n1 = float(d1 @ d1)
+        ratio = float(d2 @ d1) / n1 if n1 > 0 else 0.0
+        aligned = n1 > 0 and np.linalg.norm(d2 - ratio * d1) <= 1e-9 * np.sqrt(n1) * max(1.0, abs(ratio))
+        same = r0.equilibrium.q.shape == q.shape and r0.lam_g is not None and lam is not None and r0.lam_g.shape == lam.shape
+        if aligned and same and 0 < ratio <= 2:
+            q = q + ratio * (q - r0.equilibrium.q)
+            q = q / np.linalg.norm(q, axis=1, keepdims=True)
+            lam = lam + ratio * (lam - r0.lam_g)
+    return q, lam
+
+
+def _solve(scene, values, history, warm: bool):
+    from ..run import solve
+
+    if warm and history and scene.solver.method != "newton":
+        q, lam = _predicted(values, history)
+        return solve(scene, guess=q, lam_g=lam, ipopt_overrides=dict(WARM_OPTIONS)), "warm"
+    return solve(scene), "cold"
+
+
+def solve_point(spec: Spec, index: int, values, history: list):
+    """(row, Result or None) of one point; ``history``: the (values, variational result) of
+    the converged points before it in its chunk, appended to when this one converges."""
+    point = {p: float(v) for p, v in zip(spec.paths, values)}
+    level = spec.checks.level_at(index, spec.full)
+    t0 = time.perf_counter()
+    try:
+        scene = scene_at(spec.scene, spec.paths, values, level)
+    except SceneError as e:
+        row = empty_row(index, point)
+        row.update(status=INVALID, message=str(e), checks=level, seconds=time.perf_counter() - t0)
+        return row, None
+    try:
+        result, start = _solve(scene, values, history, spec.warm)
+        if start == "warm" and not result.converged:
+            first = result.variational.status
+            result, _ = _solve(scene, values, [], False)
+            start = f"cold (the warm start ended {first})"
+        if level == "label" and result.converged:
+            label(result)
+    except Exception as e:  # noqa: BLE001 - one point's trouble is its row, never the batch's end
+        row = empty_row(index, point)
+        row.update(status=ERROR, message=f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}",
+                   checks=level, seconds=time.perf_counter() - t0)
+        return row, None
+    row = row_of(index, point, result, checks=level, start=start)
+    row["seconds"] = time.perf_counter() - t0
+    if result.converged:
+        history[:] = history[-1:] + [(np.array(values, float), result.variational)]
+    return row, result
+
+
+def solve_chunk(spec: Spec, indices, values, *, worker: str = "in-process", keep: str = "objects",
+                on_point: Callable[[Outcome], None] | None = None) -> list[Outcome]:
+    """Solve the points ``indices`` (values: one row each) in order; ``keep``: ``objects``
+    (Result objects, in-process) or ``payload`` (result.json and arrays, to ship back)."""
+    values = np.asarray(values, float).reshape(len(indices), len(spec.paths))
+    out = []
+    history: list = []
+    for index, vals in zip(indices, values):
+        row, result = solve_point(spec, int(index), vals, history)
+        row["worker"] = worker
+        outcome = Outcome(int(index), row)
+        if result is not None and keeps(spec.save, row["status"]):
+            if keep == "objects":
+                outcome.result = result
+            else:
+                outcome.payload = payload_of(result)
+        out.append(outcome)
+        if on_point is not None:
+            on_point(outcome)
+    return out

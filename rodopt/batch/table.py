@@ -1,0 +1,118 @@
+"""One row per point: the columns of a batch's table, and the row of a solved point.
+
+The table is what a user plots and filters: the parameters (one column per key path, named
+by the path as given), the answer (force, end position, start moment, energy), what the
+checks said (stable, cross_check, the error estimate) and where and how long it ran.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+AXES = "xyz"
+VECTORS = (("force", "force"), ("end", "end_position"), ("start_moment", "start_moment"), ("end_moment", "end_moment"))
+# result.answer.error_estimate keys -> columns (rodopt's verdict on the answer's accuracy)
+ERRORS = ("force", "start_moment", "end_position", "energy")
+
+# point statuses besides Result.status ("converged", "failed", ...):
+INVALID = "invalid"  # the scene's schema refuses the point's values (message: which key, why)
+ERROR = "error"  # an unexpected exception or a lost worker (message says which); retried on resume
+
+
+def output_columns() -> list[str]:
+    vec = [f"{name}_{a}" for name, _ in VECTORS for a in AXES]
+    return ["energy", "total_energy"] + vec
+
+
+def columns(paths) -> list[str]:
+    return (["index", *paths, "status", *output_columns(), "stable", "negative_eigenvalues", "cross_check",
+             *[f"error_{k}" for k in ERRORS], "checks", "start", "iterations", "solver_status", "seconds", "worker",
+             "message", "saved"])
+
+
+# numeric columns (float64 in the table, NaN where nothing applies); the rest are text or nullable
+FLOATS = ("energy", "total_energy", *[f"{n}_{a}" for n, _ in VECTORS for a in AXES],
+          *[f"error_{k}" for k in ERRORS], "seconds")
+INTEGERS = ("index", "negative_eigenvalues", "iterations")
+TEXT = ("status", "cross_check", "checks", "start", "solver_status", "worker", "message", "saved")
+
+
+def error_estimate(result) -> dict[str, float]:
+    """result.answer.error_estimate as {key: float} (NaN where rodopt gives none)."""
+    answer = getattr(result, "answer", None)
+    if answer is None:
+        answer = result.sections.get("answer") if hasattr(result, "sections") else None
+    est = getattr(answer, "error_estimate", None)
+    if est is None and isinstance(answer, dict):
+        est = answer.get("error_estimate")
+    out = {}
+    for k in ERRORS:
+        v = est.get(k) if isinstance(est, dict) else None
+        out[k] = _float(v)
+    return out
+
+
+def _float(v) -> float:
+    if v is None or isinstance(v, (bool, str)):
+        return math.nan
+    try:
+        arr = np.asarray(v, float)
+    except (TypeError, ValueError):
+        return math.nan
+    return float(np.linalg.norm(arr)) if arr.ndim else float(arr)
+
+
+def empty_row(index: int, point: dict[str, float]) -> dict:
+    row = {"index": index, **point}
+    row.update({c: math.nan for c in FLOATS})
+    row.update(status="", stable=None, negative_eigenvalues=None, cross_check="not run", checks="", start="",
+               iterations=None, solver_status="", worker="", message="", saved="")
+    return row
+
+
+def row_of(index: int, point: dict[str, float], result, *, checks: str, start: str) -> dict:
+    """The row of a solved point (converged or not: a failed point's numbers are its last
+    iterate's, for diagnosis; its status says it failed)."""
+    row = empty_row(index, point)
+    v = result.variational
+    e = result.equilibrium
+    row["status"] = str(result.status)
+    row["energy"] = float(e.energy)
+    row["total_energy"] = float(e.extras.get("total_energy", math.nan))
+    for name, attr in VECTORS:
+        vec = np.asarray(getattr(e, attr), float)
+        for j, a in enumerate(AXES):
+            row[f"{name}_{a}"] = float(vec[j])
+    st = v.stability
+    if st is not None:
+        row["stable"] = bool(st.stable)
+        row["negative_eigenvalues"] = int(st.negative_eigenvalues)
+    row["cross_check"] = str(result.sections.get("cross_check", "not run"))
+    for k, val in error_estimate(result).items():
+        row[f"error_{k}"] = val
+    row.update(checks=checks, start=start, iterations=int(v.iterations), solver_status=str(v.status),
+               message=str(v.message))
+    return row
+
+
+def frame(rows: list[dict], paths):
+    """The rows as a DataFrame with the batch's columns and dtypes, sorted by index."""
+    import pandas as pd
+
+    cols = columns(paths)
+    df = pd.DataFrame.from_records(rows, columns=cols) if rows else pd.DataFrame({c: [] for c in cols})
+    for c in cols:
+        if c in FLOATS or c in paths:
+            df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+        elif c in INTEGERS:
+            df[c] = pd.array(df[c].tolist(), dtype="Int64")
+        elif c == "stable":
+            df[c] = pd.array([None if (x is None or (isinstance(x, float) and math.isnan(x))) else bool(x)
+                              for x in df[c].tolist()], dtype="boolean")
+        else:
+            df[c] = df[c].fillna("").astype(str)
+    if len(df):
+        df = df.sort_values("index", kind="stable").reset_index(drop=True)
+    return df
