@@ -228,15 +228,16 @@ def test_results_on_disk_and_resume_after_an_interruption(tmp_path):
 
 
 GRID = {"rod.stiffness[1]": [1.0, 1.5], "ends.end.force[0]": list(np.linspace(0.5, 2.5, 4))}
+CHECKS = {"level": "label", "cross_check": [0, 7]}  # the cross-check and second opinion on two points
 
 
 @pytest.fixture(scope="module")
 def reference_table():
-    return rodopt.solve_many(cantilever(N=10), GRID, checks="auto", chunk=3).table
+    return rodopt.solve_many(cantilever(N=10), GRID, checks=CHECKS, chunk=3).table
 
 
 def test_local_cluster_of_two_workers_gives_the_same_table(reference_table):
-    b = rodopt.solve_many(cantilever(N=10), GRID, checks="auto", chunk=3, workers=2)
+    b = rodopt.solve_many(cantilever(N=10), GRID, checks=CHECKS, chunk=3, workers=2)
     same_table(b.table, reference_table)
     assert set(b.table.worker) <= {"0", "1"}
     assert b.results[5].equilibrium.end_position[0] == b.table.end_x[5]  # shipped back as saved data
@@ -279,7 +280,7 @@ def external_cluster(tmp_path):
 
 
 def test_external_scheduler_and_worker_give_the_same_table(external_cluster, reference_table, tmp_path):
-    b = rodopt.solve_many(cantilever(N=10), GRID, checks="auto", chunk=3, scheduler=external_cluster,
+    b = rodopt.solve_many(cantilever(N=10), GRID, checks=CHECKS, chunk=3, scheduler=external_cluster,
                           out=tmp_path / "ext")
     same_table(b.table, reference_table)
     assert set(b.table.worker) == {"external-0"}
@@ -313,3 +314,52 @@ def test_batch_command(tmp_path):
                           "--out", str(tmp_path / "x")], capture_output=True, text=True, env=env(), timeout=300)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "--grid" in bad.stderr
     assert not (tmp_path / "x").exists()
+
+
+# -- studies and several sweeps on workers -------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def two_workers():
+    from rodopt.batch.engine import cluster
+
+    with cluster(workers=2) as client:
+        yield client
+
+
+def test_study_meshes_on_workers_give_the_in_process_errors(two_workers):
+    from rodopt.study import run_study
+
+    scene = rodopt.load_scene(str(ROOT / "configs" / "cantilever.yaml"))
+    here = run_study(scene, elements=(8, 16, 32), repeats=1, hamiltonian=False)
+    there = run_study(scene, elements=(8, 16, 32), repeats=1, hamiltonian=False, client=two_workers)
+    assert there.ran_on == "2 Dask workers" and "each mesh on its worker" in there.to_dict()["timing_note"]
+    assert [p.label for p in there.points] == [p.label for p in here.points]
+    for a, b in zip(here.points, there.points):
+        assert a.errors == pytest.approx(b.errors, rel=1e-12, abs=1e-15)
+    assert there.orders["position"]["variational"]["fitted"] == pytest.approx(2.0, abs=0.05)  # the declared order
+
+
+def test_several_sweeps_one_after_another_and_on_workers(two_workers, tmp_path):
+    from rodopt.cli import main
+
+    scene = tmp_path / "c.yaml"
+    scene.write_text("rod: {length: 1.0, stiffness: [1, 1, 1]}\n"
+                     "ends: {start: {position: [0, 0, 0], rotation: identity}, end: {force: [1.0, 0, 0]}}\n"
+                     "discretisation: {elements: 10}\n")
+    args = ["sweep", str(scene), "--param", "ends.end.force[0]", "--to", "2", "--param", "rod.stiffness[1]", "--to",
+            "2", "--steps", "3", "--no-render", "--quiet"]
+    assert main(args + ["--out", str(tmp_path / "here")]) == 0
+    assert main(args + ["--out", str(tmp_path / "there"), "--scheduler", two_workers.scheduler.address]) == 0
+    for name in ("ends.end.force-0", "rod.stiffness-1"):
+        a = pd.read_csv(tmp_path / "here" / name / "branch.csv")
+        b = pd.read_csv(tmp_path / "there" / name / "branch.csv")
+        pd.testing.assert_frame_equal(a, b, rtol=1e-12)
+        assert (tmp_path / "there" / name / "report.html").is_file()  # written there, shipped back
+    index = json.loads((tmp_path / "there" / "sweeps.json").read_text())
+    assert [e["param"] for e in index] == ["ends.end.force[0]", "rod.stiffness[1]"] and all(e["exit"] == 0 for e in index)
+    # the tip moment of the cantilever is the load times the tip height: the physics survives the trip
+    b = pd.read_csv(tmp_path / "there" / "ends.end.force-0" / "branch.csv")
+    np.testing.assert_allclose(b.start_moment_y, b.force_x * b.end_position_z, rtol=1e-9)
+    assert main(args[:6] + ["--param", "rod.length", "--out", str(tmp_path / "bad")]) == 2  # one --to, two --param
+    assert not (tmp_path / "bad").exists()

@@ -19,6 +19,10 @@ def register(sub) -> None:
     p.add_argument("--compiled", action="store_true", help="solve with generated C (solver.compiled: true)")
     p.add_argument("--report", action="store_true", help="also write report.html and report.md (the run report's style)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="solve the meshes on a local Dask cluster of N single-threaded workers")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="solve the meshes on a running Dask scheduler")
     p.set_defaults(handler=handle)
 
 
@@ -76,9 +80,17 @@ def handle(args) -> int:
             raise UsageError(f"--measure: expected one of {', '.join(allowed)}, got {args.measure!r}")
     out = choose_output(args.out, f"{scene.name}-study", overwrite=args.overwrite)
     kwargs = {} if not args.target else {"targets": tuple(args.target)}
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers: expected a whole number >= 1, got {args.workers}")
+    from ..batch.engine import ClusterError, cluster
+
     try:
-        study = run_study(scene, elements=ladder, repeats=args.repeats, hamiltonian=not args.no_hamiltonian,
-                          measure=args.measure, progress=None if args.quiet else ProgressBar(), **kwargs)
+        with cluster(workers=args.workers, scheduler=args.scheduler) as client:
+            study = run_study(scene, elements=ladder, repeats=args.repeats, hamiltonian=not args.no_hamiltonian,
+                              measure=args.measure, progress=None if args.quiet else ProgressBar(), client=client,
+                              **kwargs)
+    except ClusterError as e:
+        raise UsageError(str(e)) from None
     except MeasureError as e:
         raise UsageError(f"--measure: {e}") from None
     except StudyError as e:

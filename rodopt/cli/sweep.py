@@ -13,9 +13,11 @@ log = logging.getLogger("rodopt")
 def register(sub) -> None:
     p = sub.add_parser("sweep", help="follow an equilibrium while one scalar of the scene changes (continuation)")
     p.add_argument("scene", nargs="?", help="scene YAML file (with --resume: optional, taken from the sweep)")
-    p.add_argument("--param", help="key path of the scalar, e.g. ends.end.position[2] (or sweep.param)")
-    p.add_argument("--to", type=float, help="end value (or sweep.to)")
-    p.add_argument("--from", dest="start", type=float, help="start value (default: the scene's value)")
+    p.add_argument("--param", action="append", help="key path of the scalar, e.g. ends.end.position[2] (or "
+                   "sweep.param); repeat --param/--to for several sweeps, one after another or on Dask workers")
+    p.add_argument("--to", type=float, action="append", help="end value (or sweep.to); one per --param")
+    p.add_argument("--from", dest="start", type=float, action="append",
+                   help="start value (default: the scene's value); none or one per --param")
     p.add_argument("--steps", type=int, help="number of steps over the range (default 20)")
     p.add_argument("--method", choices=["natural", "arclength"], help="natural steps, or pseudo-arclength (default)")
     p.add_argument("--max-step", type=float, help="largest step, parameter units")
@@ -29,6 +31,10 @@ def register(sub) -> None:
     p.add_argument("--render", action=argparse.BooleanOptionalAction, default=None,
                    help="animate the shapes along the branch (default: the scene's render.enabled)")
     p.add_argument("--quiet", action="store_true", help="no progress or summary, only errors")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="several sweeps: on a local Dask cluster of N workers (a sweep's own points follow one another)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="several sweeps: on a running Dask scheduler")
     p.set_defaults(handler=handle)
 
 
@@ -71,6 +77,10 @@ class ProgressBar:
             self.stream.flush()
 
 
+def _one(values, i: int = 0):
+    return values[i] if values else None
+
+
 def _scene_and_settings(args):
     from ..continuation.output import read_sweep
     from ..continuation.sweep import SweepSettings
@@ -79,8 +89,8 @@ def _scene_and_settings(args):
     from .run import load_for_run
 
     overrides = {
-        "param": args.param, "to": args.to, "start": args.start, "steps": args.steps, "method": args.method,
-        "max_step": args.max_step, "min_step": args.min_step, "switch_branch": args.switch_branch,
+        "param": _one(args.param), "to": _one(args.to), "start": _one(args.start), "steps": args.steps,
+        "method": args.method, "max_step": args.max_step, "min_step": args.min_step, "switch_branch": args.switch_branch,
     }
     if args.no_bifurcations:
         overrides["detect_bifurcations"] = False
@@ -104,20 +114,38 @@ def _scene_and_settings(args):
 
 
 def handle(args) -> int:
-    from ..continuation.output import DIAGRAM, SweepWriter
-    from ..continuation.plot import diagram
-    from ..continuation.summary import summary, summary_lines
-    from ..continuation.sweep import Sweeper, SweepStartError
     from ..io.rundir import choose_output
-    from . import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK
+    from . import UsageError
 
+    if args.param and len(args.param) > 1:
+        return _several(args)
+    for name in ("to", "start"):
+        if getattr(args, name) and len(getattr(args, name)) > 1:
+            raise UsageError(f"--{'from' if name == 'start' else name}: given {len(getattr(args, name))} times for one --param")
     scene, settings, saved = _scene_and_settings(args)
+    if args.workers is not None or args.scheduler is not None:
+        log.info("one sweep: its points follow one another, so it runs in this process "
+                 "(--workers and --scheduler spread several sweeps: repeat --param/--to)")
     if saved is not None:
         out = Path(args.resume)
     else:
         out = choose_output(args.out, f"{scene.name}-sweep", overwrite=args.overwrite)
+    code, lines = run_sweep(scene, settings, out, saved=saved, quiet=args.quiet, render=args.render)
+    if not args.quiet:
+        print("\n".join(lines))
+    return code
+
+
+def run_sweep(scene, settings, out, *, saved=None, quiet: bool = False, render=None) -> tuple[int, list[str]]:
+    """One sweep into ``out`` (written as it goes): (exit status, summary lines)."""
+    from ..continuation.output import DIAGRAM, SweepWriter
+    from ..continuation.plot import diagram
+    from ..continuation.summary import summary, summary_lines
+    from ..continuation.sweep import Sweeper, SweepStartError
+    from . import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK
+
     writer = SweepWriter(out, scene.raw, settings, resume=saved is not None)
-    bar = None if args.quiet else ProgressBar(settings)
+    bar = None if quiet else ProgressBar(settings)
 
     def listener(kind, payload):
         if kind == "point":
@@ -135,7 +163,7 @@ def handle(args) -> int:
         if bar is not None:
             bar.close()
         print(f"rodopt sweep: {e}", file=sys.stderr)
-        return EXIT_NOT_CONVERGED
+        return EXIT_NOT_CONVERGED, []
     if bar is not None:
         bar.close()
     writer.tables(result.rows, result.bifurcations)
@@ -145,7 +173,7 @@ def handle(args) -> int:
                                                                   out / DIAGRAM, response=settings.response)}
     except Exception as e:  # a plot must never lose the sweep
         extras["diagram"] = {"error": f"{type(e).__name__}: {e}"}
-    enabled = args.render if args.render is not None else scene.render.enabled
+    enabled = render if render is not None else scene.render.enabled
     extras["animation"] = animation(result, out, scene) if enabled else {"note": "no animation (render disabled)"}
     writer.summary(summary(result, extras=extras))
     try:
@@ -154,14 +182,131 @@ def handle(args) -> int:
         write_sweep_report(out)
     except Exception as e:  # noqa: BLE001 - a report must never lose the sweep
         log.warning("no report: %s: %s", type(e).__name__, e)
-    if not args.quiet:
-        print("\n".join(summary_lines(result, out)))
-        note = extras["animation"].get("note")
-        if note:
-            print(f"  {note}")
+    lines = summary_lines(result, out)
+    note = extras["animation"].get("note")
+    if note:
+        lines.append(f"  {note}")
     if result.completed:
+        return EXIT_OK, lines
+    return (EXIT_INTERRUPTED if result.status == "interrupted" else EXIT_NOT_CONVERGED), lines
+
+
+# -- several sweeps -----------------------------------------------------------------------
+
+SWEEPS = "sweeps.json"
+
+
+def _several(args) -> int:
+    """Several sweeps of one scene, each from the scene's own state along its --param: they are
+    independent, so with --workers or --scheduler each runs on a worker (into a directory
+    there, whose files come back here); without, one after another. OUT/<path>/ each."""
+    import json
+
+    from ..batch.engine import ClusterError, cluster, map_unordered
+    from ..continuation.output import atomic_bytes
+    from ..continuation.sweep import SweepSettings
+    from ..io.rundir import _safe, choose_output
+    from . import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK, UsageError
+    from .run import load_for_run
+
+    if args.resume:
+        raise UsageError("--resume continues one sweep: give one of the directories of a run of several sweeps")
+    n = len(args.param)
+    if not args.to or len(args.to) != n:
+        raise UsageError(f"--to: expected one per --param ({n}), got {len(args.to or [])}")
+    if args.start and len(args.start) != n:
+        raise UsageError(f"--from: expected none or one per --param ({n}), got {len(args.start)}")
+    if len(set(args.param)) != n:
+        raise UsageError("--param: the same key path given twice")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers: expected a whole number >= 1, got {args.workers}")
+    scene = load_for_run(args)
+    common = {"steps": args.steps, "method": args.method, "max_step": args.max_step, "min_step": args.min_step,
+              "switch_branch": args.switch_branch}
+    if args.no_bifurcations:
+        common["detect_bifurcations"] = False
+    settings = [SweepSettings.resolve(scene, param=p, to=t, start=args.start[i] if args.start else None, **common)
+                for i, (p, t) in enumerate(zip(args.param, args.to))]
+    for s in settings:
+        if s.steps < 1:
+            raise UsageError(f"--steps: expected a whole number >= 1, got {s.steps}")
+    out = choose_output(args.out, f"{scene.name}-sweeps", overwrite=args.overwrite)
+    names = [_safe(s.param.replace("[", "-").replace("]", "")) for s in settings]
+    out.mkdir(parents=True, exist_ok=True)
+    items = [(scene.raw, s.__dict__, args.render) for s in settings]
+    index = []
+    codes = []
+    try:
+        with cluster(workers=args.workers, scheduler=args.scheduler) as client:
+            if client is None:
+                for s, name in zip(settings, names):
+                    code, lines = run_sweep(scene, s, out / name, quiet=args.quiet, render=args.render)
+                    codes.append(code)
+                    index.append({"param": s.param, "from": s.start, "to": s.to, "directory": name, "exit": code})
+                    if not args.quiet:
+                        print("\n".join(lines))
+                    if code == EXIT_INTERRUPTED:
+                        break
+            else:
+                for i, got in map_unordered(remote_sweep, items, client=client, key="rodopt-sweep"):
+                    s, name = settings[i], names[i]
+                    if isinstance(got, BaseException):
+                        code = EXIT_NOT_CONVERGED
+                        lines = [f"sweep of {s.param}: lost on its worker: {type(got).__name__}: {got}"]
+                    else:
+                        code, lines, files = got
+                        _unpack(out / name, files)
+                        lines = [ln.replace(files.get("\0dir", b"").decode(), str(out / name)) for ln in lines]
+                    codes.append(code)
+                    index.append({"param": s.param, "from": s.start, "to": s.to, "directory": name, "exit": code})
+                    if not args.quiet:
+                        print("\n".join(lines))
+    except ClusterError as e:
+        raise UsageError(str(e)) from None
+    except KeyboardInterrupt:
+        print(f"rodopt sweep: interrupted; the sweeps that finished are in {out}", file=sys.stderr)
+        codes.append(EXIT_INTERRUPTED)
+    finally:
+        atomic_bytes(out / SWEEPS, (json.dumps(sorted(index, key=lambda e: names.index(e["directory"])),
+                                               indent=2) + "\n").encode())
+    if not codes or all(c == EXIT_OK for c in codes):
         return EXIT_OK
-    return EXIT_INTERRUPTED if result.status == "interrupted" else EXIT_NOT_CONVERGED
+    if any(c == EXIT_INTERRUPTED for c in codes):
+        return EXIT_INTERRUPTED
+    return max(c for c in codes if c != EXIT_OK)
+
+
+def remote_sweep(raw: dict, settings: dict, render) -> tuple[int, list[str], dict]:
+    """One sweep on a worker, into a temporary directory there: (exit status, summary lines,
+    {relative name: bytes} of every file written), so that no filesystem need be shared."""
+    import shutil
+    import tempfile
+
+    from ..continuation.sweep import SweepSettings
+    from ..scene.build import build_scene
+
+    d = Path(tempfile.mkdtemp(prefix="rodopt-sweep-"))
+    try:
+        out = d / "sweep"
+        code, lines = run_sweep(build_scene(raw), SweepSettings(**settings), out, quiet=True, render=render)
+        files = {str(f.relative_to(out)): f.read_bytes() for f in out.rglob("*") if f.is_file()}
+        files["\0dir"] = str(out).encode()
+        return code, lines, files
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def _unpack(directory: Path, files: dict) -> None:
+    """A sweep's files, written into a staged directory that replaces ``directory`` in one step."""
+    from ..io.rundir import staged
+
+    with staged(directory) as stage:
+        for name, data in files.items():
+            if name.startswith("\0"):
+                continue
+            target = stage / name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(data)
 
 
 MAX_FRAMES = 40

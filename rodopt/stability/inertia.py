@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import LinAlgError, cholesky_banded
 from scipy.sparse.linalg import splu
 
 
@@ -49,9 +50,38 @@ def bordered(A: sp.spmatrix, C: np.ndarray, shift: float) -> sp.csc_matrix:
     return K.tocsc()
 
 
+BANDED = 16  # the widest band for which a banded Cholesky is tried first
+
+
+def _positive_definite_banded(A: sp.spmatrix, shift: float) -> bool:
+    """Whether A - shift I is positive definite, by LAPACK's banded Cholesky (dpbtrf) where A
+    is narrowly banded (block tridiagonal in the nodes): no eigenvalue below ``shift``, which
+    is what most labelled points are, at a fraction of the cost of the LDL^T count."""
+    A = A.tocsc()
+    n = A.shape[0]
+    if n == 0:
+        return True
+    cols = np.repeat(np.arange(n), np.diff(A.indptr))
+    rows = A.indices
+    width = int(np.max(cols - rows)) if len(rows) else 0
+    if width > BANDED or np.any(rows - cols > BANDED):
+        return False
+    upper = rows <= cols
+    ab = np.zeros((width + 1, n))
+    ab[width + rows[upper] - cols[upper], cols[upper]] = A.data[upper]
+    ab[width] -= shift
+    try:
+        cholesky_banded(ab, lower=False, overwrite_ab=True, check_finite=False)
+    except LinAlgError:
+        return False
+    return True
+
+
 def count_below(A: sp.spmatrix, C: np.ndarray, shift: float) -> int:
     """Number of eigenvalues below ``shift`` of A restricted to null(C) (rows orthonormal)."""
     m = C.shape[0]
+    if m == 0 and _positive_definite_banded(A, shift):
+        return 0
     K = bordered(A, C, shift)
     try:
         lu = splu(K, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})

@@ -148,8 +148,9 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
         D[dk, db, da] = v[di]
         U = np.zeros((max(nf - 1, 0), 4, 4))
         U[ok, oa, ob] = v[oi]
-        Ad = np.einsum("kai,kab,kbj->kij", Sb, D, Sb)
-        Au = np.einsum("kai,kab,kbj->kij", Sb[:-1], U, Sb[1:])
+        St = Sb.transpose(0, 2, 1)
+        Ad = St @ D @ Sb
+        Au = St[:-1] @ U @ Sb[1:]
         if ("tridiagonal", nf) not in cache:
             cache[("tridiagonal", nf)] = _tridiagonal_pattern(nf)
         indices, indptr, order = cache[("tridiagonal", nf)]

@@ -25,6 +25,7 @@ from typing import Callable
 import numpy as np
 
 from .. import references
+from ..batch.engine import map_unordered
 from ..equilibrium import Equilibrium
 from ..references import ReferenceSolution, error_of, measured
 from ..scene.schema import Scene
@@ -88,6 +89,7 @@ class Study:
     recommendations: list[dict]
     repeats: int
     seconds: float
+    ran_on: str = "in-process"  # or "N Dask workers": where the meshes were solved and timed
 
     def route_points(self, route: str) -> list[Point]:
         return [p for p in self.points if p.route == route]
@@ -108,7 +110,10 @@ class Study:
             "recommendations": self.recommendations,
             "repeats": self.repeats,
             "seconds": self.seconds,
-            "timing_note": "wall times in this process; medians of repeated runs where a run is cheap; "
+            "ran_on": self.ran_on,
+            "timing_note": ("wall times in this process; " if self.ran_on == "in-process" else
+                            f"wall times of each mesh on its worker ({self.ran_on}, each mesh on one; workers "
+                            "sharing cores slow each other); ") + "medians of repeated runs where a run is cheap; "
             "'variational' includes building the CasADi problem and the Ipopt solver, "
             "'variational-repeat' reuses them",
         }
@@ -222,8 +227,13 @@ def run_study(
     targets: tuple[float, ...] = TARGETS,
     measure: str | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    client=None,
 ) -> Study:
-    """Solve the scene on every mesh of the ladder and evaluate every route against the reference."""
+    """Solve the scene on every mesh of the ladder and evaluate every route against the reference.
+
+    ``client``: a Dask client (rodopt.batch.engine.cluster): the meshes of the ladder are
+    independent and are solved and timed on its workers, each on one; the Hamiltonian
+    refinement and the fits follow here."""
     t_start = time.perf_counter()
     progress = progress or _progress_noop
     ladder = tuple(sorted(set(int(n) for n in (elements or DEFAULT_LADDER))))
@@ -232,12 +242,19 @@ def run_study(
     done = 0
 
     runs = {}
-    for N in ladder:
-        progress(done, total, f"variational N={N}")
-        runs[N] = _variational(scene, N, repeats)
-        if not runs[N]["converged"]:
-            log.warning("N=%d did not converge: %s", N, runs[N]["result"].message)
+    progress(done, total, f"variational N={ladder[0]}" if client is None else f"{len(ladder)} meshes on workers")
+    # the largest meshes first: on workers the longest jobs start first
+    order = sorted(ladder, reverse=client is not None)
+    for i, run in map_unordered(_variational, [(scene, N, repeats) for N in order], client=client, key="rodopt-study"):
+        N = order[i]
+        if isinstance(run, BaseException):
+            raise run
+        runs[N] = run
+        if not run["converged"]:
+            log.warning("N=%d did not converge: %s", N, run["result"].message)
         done += 1
+        following = [n for n in order if n not in runs]
+        progress(done, total, f"variational N={following[0]}" if following and client is None else f"N={N} done")
 
     ref = references.reference_solution(scene)
     source = "closed form"
@@ -285,6 +302,10 @@ def run_study(
     front = pareto_front([p.seconds if p.converged else np.nan for p in points],
                          [p.errors.get(measure, np.nan) for p in points])
     study = Study(scene, ref, source, measure, ladder, points, orders, ham_info, front.tolist(), [], repeats, 0.0)
+    if client is not None:
+        from ..batch.engine import workers_of
+
+        study.ran_on = f"{workers_of(client)} Dask workers"
     study.recommendations = [recommend(study, t) for t in targets]
     study.seconds = time.perf_counter() - t_start
     progress(total, total, "done")
