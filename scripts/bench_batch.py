@@ -11,8 +11,10 @@
    LocalCluster of 2 workers against one of 1 worker, both started before the timing (and
    rodopt imported on every worker), runs alternating between them. Target >= 1.7x.
 3. overhead: 1,000 trivial points (N = 2, checks="none") through a scheduler and a worker
-   started here as separate processes (`dask scheduler`, `dask worker`), against the same
-   points in-process: (cluster - in-process) / points. Target <= 5 ms a point.
+   started here as separate processes (`dask scheduler`, `dask worker`): the time that is
+   not solving, (wall time - the points' own seconds) / points, beside the same in-process
+   (and the plain difference of wall times, which on a busy machine is mostly the noise of
+   the solves). Target <= 5 ms a point.
 
 Every figure is a median of --repeats runs; the load average is printed with each, since
 on a shared machine the scaling figure means little when the cores are busy.
@@ -22,12 +24,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -107,18 +111,23 @@ def bench_scaling(repeats: int) -> None:
     clusters = {}
     try:
         for n in (1, 2):
-            lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, env=env)
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="Port .* is already in use")
+                lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, env=env,
+                                  silence_logs=logging.ERROR)
             c = Client(lc, set_as_default=False)
             c.run(lambda: __import__("rodopt.batch.chunk"))
             clusters[n] = (lc, c)
         inproc, _, ref = median_of(lambda: rodopt.solve_many(scene, params, checks="label", save="none"), 1)
         times = {1: [], 2: []}
+        busy = {1: [], 2: []}
         loads = []
         for _ in range(repeats):
             for n in (1, 2):
                 t0 = time.perf_counter()
                 b = rodopt.solve_many(scene, params, checks="label", save="none", client=clusters[n][1])
                 times[n].append(time.perf_counter() - t0)
+                busy[n].append(float(b.table.seconds.sum()))
                 loads.append(os.getloadavg()[0])
                 cols = ["end_x", "force_x", "start_moment_y", "energy"]
                 assert np.array_equal(b.table[cols].to_numpy(), ref.table[cols].to_numpy())
@@ -129,11 +138,20 @@ def bench_scaling(repeats: int) -> None:
         print(f"   speed-up {m1 / m2:.2f}x; target >= 1.7x: {'met' if m1 / m2 >= 1.7 else 'NOT met'}; "
               f"in-process {inproc:.2f} s; tables identical to the in-process one")
         print(f"   1-minute load average during the runs {min(loads):.1f}-{max(loads):.1f} "
-              f"(2 cores: above ~2 the workers share them with others)")
+              f"(2 cores: above ~2 the workers share them with others); the points' own seconds summed: "
+              f"1 worker {statistics.median(busy[1]):.2f} s, 2 workers {statistics.median(busy[2]):.2f} s "
+              f"(equal on free cores; larger when the two workers compete)")
     finally:
         for lc, c in clusters.values():
             c.close()
             lc.close()
+
+
+def _timed(fn) -> tuple[float, float]:
+    """(wall seconds, the sum of the points' own seconds) of one batch."""
+    t0 = time.perf_counter()
+    b = fn()
+    return time.perf_counter() - t0, float(b.table.seconds.sum())
 
 
 def bench_overhead(repeats: int) -> None:
@@ -157,16 +175,21 @@ def bench_overhead(repeats: int) -> None:
             c.wait_for_workers(1)
             c.run(lambda: __import__("rodopt.batch.chunk"))
         print(f"\n3. overhead per point through a scheduler and a worker in other processes ({load()})")
+        print("   overhead = (wall time - the points' own seconds) / points: what is not solving "
+              "(submitting, shipping, gathering, the table), robust to the noise of the solves themselves")
         for chunk in (25, 1):
             run = lambda **kw: rodopt.solve_many(scene, params, checks="none", save="none", chunk=chunk, **kw)  # noqa: E731
             run()
             run(scheduler=address)  # the worker builds its problem
-            here, _, _ = median_of(run, repeats)
-            there, times, _ = median_of(lambda: run(scheduler=address), repeats)
-            per = (there - here) / 1000
-            print(f"   chunk {chunk:>2}: 1,000 points in-process {here:.3f} s, through the scheduler {there:.3f} s "
-                  f"(median of {repeats}; connecting included): {1e3 * per:.2f} ms a point"
-                  + ("; target <= 5 ms: " + ("met" if per <= 5e-3 else "NOT met") if chunk == 25 else
+            here = [_timed(run) for _ in range(repeats)]
+            there = [_timed(lambda: run(scheduler=address)) for _ in range(repeats)]
+            oh_here = statistics.median((w - s) / 1000 for w, s in here)
+            oh_there = statistics.median((w - s) / 1000 for w, s in there)
+            raw = (statistics.median(w for w, _ in there) - statistics.median(w for w, _ in here)) / 1000
+            print(f"   chunk {chunk:>2}: in-process {1e3 * oh_here:.2f} ms a point besides the solves, through the "
+                  f"scheduler {1e3 * oh_there:.2f} ms (connecting included; medians of {repeats}); wall-time "
+                  f"difference {1e3 * raw:.2f} ms a point"
+                  + ("; target <= 5 ms: " + ("met" if oh_there <= 5e-3 else "NOT met") if chunk == 25 else
                      " (one task a point: the worst case)"))
         with Client(address, set_as_default=False) as c:
             c.shutdown()

@@ -15,6 +15,7 @@ import contextlib
 import logging
 import os
 import uuid
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
@@ -72,9 +73,12 @@ def cluster(*, workers: int | None = None, scheduler: str | None = None, client=
         return
     if workers < 1:
         raise ClusterError(f"workers: expected a whole number >= 1, got {workers}")
-    with d.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                        silence_logs=logging.ERROR, env=_worker_env()) as lc, \
-            d.Client(lc, set_as_default=False) as c:
+    with warnings.catch_warnings():
+        # the scheduler's small HTTP server (health checks) moves off a busy 8787 by itself
+        warnings.filterwarnings("ignore", message="Port .* is already in use")
+        lc = d.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                            silence_logs=logging.ERROR, env=_worker_env())
+    with lc, d.Client(lc, set_as_default=False) as c:
         yield c
 
 

@@ -15,7 +15,7 @@ from .checks import Checks
 from .chunk import SAVE, Outcome, Spec, payload_of, scene_at, solve_chunk
 from .engine import IN_PROCESS, cluster, map_unordered
 from .points import DEFAULT_CHUNK, Points, combine, grid as grid_points, samples as sample_points
-from .saved import Results, result_from
+from .saved import Results
 from .table import ERROR, INVALID, empty_row, frame
 
 
@@ -246,14 +246,13 @@ def solve_many(
 
     def accept(outcome: Outcome) -> None:
         i = outcome.index
-        kept = outcome.result if outcome.result is not None else None
-        if store is not None and (kept is not None or outcome.payload is not None):
-            outcome.row["saved"] = store.save_point(i, outcome.payload or payload_of(kept))
+        if store is not None and (outcome.result is not None or outcome.payload is not None):
+            outcome.row["saved"] = store.save_point(i, outcome.payload or payload_of(outcome.result))
             saved[i] = outcome.row["saved"]
-        elif kept is not None:
-            memory[i] = kept
+        elif outcome.result is not None:
+            memory[i] = outcome.result
         elif outcome.payload is not None:
-            memory[i] = result_from(*outcome.payload)
+            memory[i] = outcome.payload  # a Result is rebuilt from it when asked for
         rows[i] = outcome.row
         state["solved"] += 1
         state["failed"] += outcome.row["status"] != "converged"

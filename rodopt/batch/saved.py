@@ -76,9 +76,10 @@ def load_point(directory) -> Result:
 class Results(Sequence):
     """``results[i]``: the Result of point i, or None where it was not kept (``save``).
 
-    Results kept in memory are returned as they are; those written to a batch directory are
-    read from disk when asked for (and not held), so a batch of many points costs memory
-    only for the results in use."""
+    Results kept in memory are returned as they are (those that came from workers as saved
+    data are rebuilt on first use); those written to a batch directory are read from disk
+    when asked for (and not held), so a batch of many points costs memory only for the
+    results in use."""
 
     def __init__(self, n: int, memory: dict | None = None, directory: Path | None = None, saved=None):
         self._n = n
@@ -98,7 +99,10 @@ class Results(Sequence):
         if not 0 <= i < self._n:
             raise IndexError(f"point {i} of {self._n}")
         if i in self._memory:
-            return self._memory[i]
+            kept = self._memory[i]
+            if isinstance(kept, tuple):  # (result.json, arrays) from a worker
+                kept = self._memory[i] = result_from(*kept)
+            return kept
         name = self._saved.get(i)
         if name and self._dir is not None:
             return load_point(self._dir / name)

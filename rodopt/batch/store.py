@@ -68,6 +68,7 @@ class Store:
         self.resumed = False
         self.rows: dict[int, dict] = {}
         self._last_tables = 0.0
+        self._table_seconds = 0.0
         self._open(overwrite)
 
     # -- opening ------------------------------------------------------------------------------
@@ -149,7 +150,8 @@ class Store:
             if r.get("status") == ERROR:
                 self.rows.pop(int(r["index"]), None)
             self.rows[int(r["index"])] = r
-        if time.monotonic() - self._last_tables > TABLE_EVERY:
+        # rewriting the tables costs O(rows): at most a tenth of the time goes to it
+        if time.monotonic() - self._last_tables > max(TABLE_EVERY, 10 * self._table_seconds):
             self.tables()
 
     def table(self):
@@ -157,6 +159,7 @@ class Store:
 
     def tables(self):
         """results.csv and results.parquet from the rows so far, each replaced atomically."""
+        t0 = time.perf_counter()
         df = self.table()
         atomic_bytes(self.dir / CSV, df.to_csv(index=False, float_format="%.17g").encode())
         import io
@@ -165,6 +168,7 @@ class Store:
         df.to_parquet(buf, index=False)
         atomic_bytes(self.dir / PARQUET, buf.getvalue())
         self._last_tables = time.monotonic()
+        self._table_seconds = time.perf_counter() - t0
         return df
 
     def summary(self, data: dict) -> None:
