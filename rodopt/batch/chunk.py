@@ -25,6 +25,7 @@ SAVE = ("none", "failed", "all")
 # Ipopt from the previous point: its multipliers as the start (warm_start_init_point) and a
 # small barrier parameter (there are no bounds, so mu only damps the first steps).
 WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-9}
+PREDICTOR = 3  # points of the polynomial predictor along a line (quadratic)
 
 
 @dataclass(frozen=True)
@@ -99,21 +100,40 @@ def payload_of(result) -> tuple[dict, dict]:
 
 def _predicted(values, history):
     """The start for a point from the converged points before it in its chunk: the last one,
-    or the secant through the last two where the point continues their line (the step along
-    it at most twice the last one), with the multipliers extrapolated the same way."""
-    (v1, r1) = history[-1]
-    q, lam = r1.equilibrium.q, r1.lam_g
-    if len(history) > 1:
-        (v0, r0) = history[-2]
-        d1, d2 = np.asarray(v1) - np.asarray(v0), np.asarray(values) - np.asarray(v1)
-        n1 = float(d1 @ d1)
-        ratio = float(d2 @ d1) / n1 if n1 > 0 else 0.0
-        aligned = n1 > 0 and np.linalg.norm(d2 - ratio * d1) <= 1e-9 * np.sqrt(n1) * max(1.0, abs(ratio))
-        same = r0.equilibrium.q.shape == q.shape and r0.lam_g is not None and lam is not None and r0.lam_g.shape == lam.shape
-        if aligned and same and 0 < ratio <= 2:
-            q = q + ratio * (q - r0.equilibrium.q)
-            q = q / np.linalg.norm(q, axis=1, keepdims=True)
-            lam = lam + ratio * (lam - r0.lam_g)
+    or, where the point continues their line (a step along it at most twice the last one),
+    the polynomial through the last two or three (secant, then quadratic) evaluated at it,
+    for the node frames and the multipliers alike."""
+    v_new = np.asarray(values, float)
+    v_last, r_last = history[-1]
+    q, lam = r_last.equilibrium.q, r_last.lam_g
+    if len(history) < 2:
+        return q, lam
+    d = v_last - history[-2][0]
+    n = float(np.linalg.norm(d))
+    if n == 0:
+        return q, lam
+    d = d / n
+
+    def along(v):
+        """The coordinate of v on the line, or None if v is off it."""
+        t = float((v - v_last) @ d)
+        return t if np.linalg.norm(v - v_last - t * d) <= 1e-9 * max(n, abs(t)) else None
+
+    t_new = along(v_new)
+    if t_new is None or not 0 < t_new <= 2 * n:
+        return q, lam
+    usable = []
+    for v, r in reversed(history):
+        t = along(v)
+        if t is None or r.equilibrium.q.shape != q.shape or r.lam_g is None or lam is None or r.lam_g.shape != lam.shape:
+            break
+        usable.append((t, r))
+    ts = np.array([t for t, _ in usable])
+    # Lagrange weights of the points at t_new
+    w = np.array([np.prod([(t_new - tj) / (ti - tj) for tj in ts if tj != ti]) for ti in ts])
+    q = sum(wi * r.equilibrium.q for wi, (_, r) in zip(w, usable))
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    lam = sum(wi * r.lam_g for wi, (_, r) in zip(w, usable))
     return q, lam
 
 
@@ -154,7 +174,7 @@ def solve_point(spec: Spec, index: int, values, history: list):
     row = row_of(index, point, result, checks=level, start=start)
     row["seconds"] = time.perf_counter() - t0
     if result.converged:
-        history[:] = history[-1:] + [(np.array(values, float), result.variational)]
+        history[:] = history[-(PREDICTOR - 1):] + [(np.array(values, float), result.variational)]
     return row, result
 
 

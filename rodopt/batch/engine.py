@@ -19,8 +19,6 @@ import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
-log = logging.getLogger("rodopt.batch")
-
 IN_PROCESS = "in-process"
 
 

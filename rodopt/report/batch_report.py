@@ -8,10 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import html, markdown
 from .document import Document, fmt
 
-REPORT_HTML, REPORT_MD = "report.html", "report.md"
 OUTPUTS = ("energy", "end_x", "end_y", "end_z", "force_x", "force_y", "force_z",
            "start_moment_x", "start_moment_y", "start_moment_z")
 MAX_TABLE_ROWS = 500
@@ -137,25 +135,16 @@ def build(directory) -> Document:
 
 
 def _value(v):
-    if v is None or (isinstance(v, float) and np.isnan(v)):
-        return None
-    try:
-        import pandas as pd
+    import pandas as pd
 
-        if v is pd.NA:
-            return None
-    except ImportError:  # pragma: no cover
-        pass
+    if v is None or (not isinstance(v, str) and pd.isna(v)):
+        return None
     if isinstance(v, (np.bool_, bool)):
         return bool(v)
     return v
 
 
 def write_batch_report(directory) -> list[str]:
-    d = Path(directory)
-    doc = build(d)
-    from ..continuation.output import atomic_bytes
+    from .write import write_document
 
-    atomic_bytes(d / REPORT_HTML, html.render(doc).encode())
-    atomic_bytes(d / REPORT_MD, markdown.render(doc, html_name=REPORT_HTML).encode())
-    return [REPORT_HTML, REPORT_MD]
+    return write_document(directory, build(directory))

@@ -7,10 +7,8 @@ import base64
 import json
 from pathlib import Path
 
-from . import html, markdown
 from .document import Document, fmt
 
-REPORT_HTML, REPORT_MD = "report.html", "report.md"
 
 
 def build(directory) -> Document:
@@ -58,10 +56,6 @@ def build(directory) -> Document:
 
 
 def write_sweep_report(directory) -> list[str]:
-    d = Path(directory)
-    doc = build(d)
-    from ..continuation.output import atomic_bytes
+    from .write import write_document
 
-    atomic_bytes(d / REPORT_HTML, html.render(doc).encode())
-    atomic_bytes(d / REPORT_MD, markdown.render(doc, html_name=REPORT_HTML).encode())
-    return [REPORT_HTML, REPORT_MD]
+    return write_document(directory, build(directory))

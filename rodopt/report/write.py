@@ -22,6 +22,16 @@ def write_report(directory, *, figures: bool = True) -> list[str]:
     return [REPORT_HTML, REPORT_MD]
 
 
+def write_document(directory, doc) -> list[str]:
+    """DIR/report.html and DIR/report.md of a document, each replaced atomically."""
+    from ..continuation.output import atomic_bytes
+
+    d = Path(directory)
+    atomic_bytes(d / REPORT_HTML, html.render(doc).encode())
+    atomic_bytes(d / REPORT_MD, markdown.render(doc, html_name=REPORT_HTML).encode())
+    return [REPORT_HTML, REPORT_MD]
+
+
 def comparison_document(dir_a, dir_b, *, figures: bool = True):
     from .compare_report import build
 
