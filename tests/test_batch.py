@@ -224,6 +224,42 @@ def test_results_on_disk_and_resume_after_an_interruption(tmp_path):
         rodopt.solve_many(scene, {"ends.end.force[0]": [1.0]}, out=out)
 
 
+def test_a_killed_batch_leaves_whole_tables_and_resumes(tmp_path):
+    """SIGKILL in the middle of the command: what is on disk stays readable, and the same
+    command again gives every point once, as an uninterrupted batch does."""
+    import signal
+
+    scene = tmp_path / "c.yaml"
+    scene.write_text("rod: {length: 1.0, stiffness: [1, 1, 1]}\n"
+                     "ends: {start: {position: [0, 0, 0], rotation: identity}, end: {force: [1.0, 0, 0]}}\n"
+                     "discretisation: {elements: 6}\n")
+    out = tmp_path / "b"
+    cmd = [sys.executable, "-m", "rodopt", "batch", str(scene), "--grid", "ends.end.force[0]=0.1:3:150", "--chunk", "1",
+           "--checks", "none", "--save", "none", "--no-report", "--quiet", "--out", str(out)]
+    proc = subprocess.Popen(cmd, env=env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    journal = out / "rows.jsonl"
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and proc.poll() is None:
+        if journal.exists() and journal.read_bytes().count(b"\n") >= 3:
+            break
+        time.sleep(0.002)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL  # killed, not finished
+    done = journal.read_bytes().count(b"\n")
+    assert 3 <= done < 150
+    if (out / "results.csv").exists():  # a table from a moment before: whole, never half-written
+        assert len(pd.read_csv(out / "results.csv")) <= done
+    again = subprocess.run(cmd, env=env(), capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    t = pd.read_csv(out / "results.csv")
+    assert t["index"].tolist() == list(range(150)) and (t.status == "converged").all()
+    assert json.loads((out / "summary.json").read_text())["resumed_points"] >= done
+    whole = rodopt.solve_many(rodopt.load_scene(str(scene)), {"ends.end.force[0]": np.linspace(0.1, 3, 150)},
+                              checks="none", chunk=1, save="none")
+    np.testing.assert_array_equal(t.end_x.to_numpy(), whole.table.end_x.to_numpy())
+
+
 # -- Dask: local workers and an external scheduler ---------------------------------------
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 def register(sub) -> None:
     p = sub.add_parser("report", help="rebuild the report of a saved run (report.html, report.md)")
-    p.add_argument("directory", help="a run directory written by rodopt run")
+    p.add_argument("directory", help="a run directory written by rodopt run (or a batch directory of rodopt batch)")
     p.add_argument("--quiet", action="store_true", help="print nothing")
     p.set_defaults(handler=handle)
 
@@ -15,7 +15,12 @@ def handle(args) -> int:
 
     from ..report import write_report
 
-    written = write_report(args.directory)
+    if (Path(args.directory) / "batch.json").is_file() and (Path(args.directory) / "summary.json").is_file():
+        from ..report.batch_report import write_batch_report
+
+        written = write_batch_report(args.directory)
+    else:
+        written = write_report(args.directory)
     if not args.quiet:
         print("wrote " + ", ".join(str(Path(args.directory) / name) for name in written))
     return 0
