@@ -15,6 +15,13 @@ from .run import solve
 from .scene import Scene, SceneError
 
 
+def fit(scene, data, free, **options):
+    """Fit free numbers of a scene to measured data (rodopt.fitting.fit): a FitResult."""
+    from .fitting import fit as _fit
+
+    return _fit(scene, data, free, **options)
+
+
 def load_scene(source):
     """A validated scene from a YAML path or a mapping (raises SceneError on bad input)."""
     from .scene.loader import load_scene as _load
@@ -30,4 +37,4 @@ def solve_many(scene, params=None, **options):
     return _solve_many(scene, params, **options)
 
 
-__all__ = ["Equilibrium", "Scene", "SceneError", "load_scene", "solve", "solve_many", "__version__"]
+__all__ = ["Equilibrium", "Scene", "SceneError", "fit", "load_scene", "solve", "solve_many", "__version__"]
