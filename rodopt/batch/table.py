@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from ..geometry import quaternion as quat
+
 AXES = "xyz"
 VECTORS = (("force", "force"), ("end", "end_position"), ("start_moment", "start_moment"), ("end_moment", "end_moment"))
 # result.answer.error_estimate keys -> columns (rodopt's verdict on the answer's accuracy)
@@ -81,8 +83,10 @@ def row_of(index: int, point: dict[str, float], result, *, checks: str, start: s
     row["status"] = str(result.status)
     row["energy"] = float(e.energy)
     row["total_energy"] = float(e.extras.get("total_energy", math.nan))
+    ends = quat.body_to_fixed(e.q[[0, -1]], e.m[[0, -1]])  # m(0), m(L) in the fixed frame, as Equilibrium's
+    vectors = {"force": e.force, "end_position": e.end_position, "start_moment": ends[0], "end_moment": ends[1]}
     for name, attr in VECTORS:
-        vec = np.asarray(getattr(e, attr), float)
+        vec = np.asarray(vectors[attr], float)
         for j, a in enumerate(AXES):
             row[f"{name}_{a}"] = float(vec[j])
     st = v.stability
