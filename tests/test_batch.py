@@ -350,6 +350,10 @@ def test_batch_command(tmp_path):
                           "--out", str(tmp_path / "x")], capture_output=True, text=True, env=env(), timeout=300)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "--grid" in bad.stderr
     assert not (tmp_path / "x").exists()
+    nowhere = subprocess.run(cmd[:-6] + ["--scheduler", "nowhere://x", "--out", str(tmp_path / "y")],
+                             capture_output=True, text=True, env=env(), timeout=300)
+    assert nowhere.returncode == 2 and "--scheduler nowhere://x" in nowhere.stderr
+    assert len(nowhere.stderr.strip().splitlines()) == 1
 
 
 # -- studies and several sweeps on workers -------------------------------------------------

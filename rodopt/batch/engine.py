@@ -61,9 +61,19 @@ def cluster(*, workers: int | None = None, scheduler: str | None = None, client=
     d = _distributed()
     if scheduler is not None:
         try:
+            from distributed.comm import get_address_host_port, parse_address
+            from distributed.comm.registry import get_backend
+
+            # an address that cannot be one fails here, before a client exists (its clean-up
+            # would wait for a connection that never comes)
+            get_backend(parse_address(scheduler)[0])
+            get_address_host_port(scheduler)
+        except (ValueError, TypeError) as e:
+            raise ClusterError(f"--scheduler {scheduler}: not a scheduler address, e.g. tcp://host:8786 ({e})") from None
+        try:
             c = d.Client(scheduler, timeout="10s", set_as_default=False)
-        except (OSError, TimeoutError) as e:
-            raise ClusterError(f"cannot reach the scheduler at {scheduler}: {e}") from None
+        except (OSError, TimeoutError, ValueError) as e:  # refused, timed out, or not an address
+            raise ClusterError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({e})") from None
         try:
             yield c
         finally:

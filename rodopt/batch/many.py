@@ -264,6 +264,9 @@ def solve_many(
     names: set[str] = set()
     try:
         with cluster(workers=workers, scheduler=scheduler, client=client) as c:
+            if store is not None:
+                store.begin()
+                rows.update(store.rows)
             if c is None:
                 names.add(IN_PROCESS)
                 for idx in todo:
@@ -287,7 +290,7 @@ def solve_many(
                       points=points, checks=checks, seconds=time.perf_counter() - t_start,
                       workers=sorted(n for n in names if n), directory=store.dir if store else None,
                       resumed=resumed, completed=completed)
-        if store is not None:
+        if store is not None and store.begun:
             store.tables()
             store.summary(batch.summary())
     return batch

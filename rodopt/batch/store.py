@@ -69,44 +69,55 @@ class Store:
         self.rows: dict[int, dict] = {}
         self._last_tables = 0.0
         self._table_seconds = 0.0
-        self._open(overwrite)
+        self._overwrite = overwrite
+        self.begun = False
+        self._check()
+        self.rows = self._read_journal(truncate=False)
 
-    # -- opening ------------------------------------------------------------------------------
-    def _open(self, overwrite: bool) -> None:
+    def begin(self) -> None:
+        """Make the directory ready to take rows: the definition written (a new batch), an
+        earlier batch's files cleared (overwrite), a journal line cut short dropped."""
         d = self.dir
-        if d.exists() and not d.is_dir():
-            raise OutputError(f"--out {d}: exists and is not a directory")
-        existing = d / DEFINITION
-        if d.is_dir() and any(d.iterdir()):
-            if overwrite:
-                for name in FILES:
-                    p = d / name
-                    if p.is_dir():
-                        shutil.rmtree(p)
-                    elif p.exists():
-                        p.unlink()
-            elif existing.is_file():
-                try:
-                    old = json.loads(existing.read_text())
-                except (OSError, json.JSONDecodeError) as e:
-                    raise OutputError(f"--out {d}: {DEFINITION} cannot be read ({e}); pass --overwrite to start afresh") from None
-                diff = _differences(old, self.definition)
-                if diff:
-                    raise OutputError(f"--out {d}: holds another batch ({', '.join(diff)} differ); "
-                                      "run the same batch to resume it, or pass --overwrite or another directory")
-                self.resumed = True
-            else:
-                raise OutputError(f"--out {d}: already holds files that are not a batch; choose another directory "
-                                  "or pass --overwrite")
+        if self._overwrite and not self.resumed and d.is_dir():
+            for name in FILES:
+                p = d / name
+                if p.is_dir():
+                    shutil.rmtree(p)
+                elif p.exists():
+                    p.unlink()
         d.mkdir(parents=True, exist_ok=True)
         if not self.resumed:
             atomic_bytes(d / DEFINITION, (json.dumps(self.definition, indent=1) + "\n").encode())
-        self.rows = self._read_journal()
+        self.rows = self._read_journal(truncate=True)
+        self.begun = True
 
-    def _read_journal(self) -> dict[int, dict]:
+    # -- opening ------------------------------------------------------------------------------
+    def _check(self) -> None:
+        """Whether the directory can take this batch (reads only: nothing is written before
+        the work can start)."""
+        d = self.dir
+        if d.exists() and not d.is_dir():
+            raise OutputError(f"--out {d}: exists and is not a directory")
+        if not (d.is_dir() and any(d.iterdir())) or self._overwrite:
+            return
+        existing = d / DEFINITION
+        if not existing.is_file():
+            raise OutputError(f"--out {d}: already holds files that are not a batch; choose another directory "
+                              "or pass --overwrite")
+        try:
+            old = json.loads(existing.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise OutputError(f"--out {d}: {DEFINITION} cannot be read ({e}); pass --overwrite to start afresh") from None
+        diff = _differences(old, self.definition)
+        if diff:
+            raise OutputError(f"--out {d}: holds another batch ({', '.join(diff)} differ); "
+                              "run the same batch to resume it, or pass --overwrite or another directory")
+        self.resumed = True
+
+    def _read_journal(self, *, truncate: bool) -> dict[int, dict]:
         path = self.dir / JOURNAL
         rows: dict[int, dict] = {}
-        if not path.exists():
+        if self._overwrite and not self.resumed or not path.exists():
             return rows
         good = 0
         with open(path, "rb") as f:
@@ -121,7 +132,7 @@ class Store:
             for row in entry["rows"]:
                 rows[int(row["index"])] = _revive(row)
             good += len(line)
-        if good < len(data):
+        if truncate and good < len(data):
             with open(path, "r+b") as f:
                 f.truncate(good)
         return {i: r for i, r in rows.items() if r.get("status") != ERROR}
