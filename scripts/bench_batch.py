@@ -72,10 +72,6 @@ def bench_loads(repeats: int) -> None:
     t0 = time.perf_counter()
     rodopt.solve_many(scene, params, checks="label", save="none")
     first = time.perf_counter() - t0
-    med, times, batch = median_of(lambda: rodopt.solve_many(scene, params, checks="label"), repeats)
-    assert (batch.table.status == "converged").all()
-    its = batch.table.iterations.to_numpy()
-
     quiet = scene.replace("hamiltonian.enabled", False).replace("solver.stability", False)
 
     def hand_loop():
@@ -86,7 +82,16 @@ def bench_loads(repeats: int) -> None:
                                         lam_g=None if prev is None else prev.lam_g)
         return prev
 
-    hand, _, _ = median_of(hand_loop, repeats)
+    # interleaved, so that both see the same moments of a shared machine
+    times, loops, batch = [], [], None
+    for _ in range(repeats):
+        t, _, batch = median_of(lambda: rodopt.solve_many(scene, params, checks="label"), 1)
+        times.append(t)
+        loops.append(median_of(hand_loop, 1)[0])
+    med, hand = statistics.median(times), statistics.median(loops)
+    ratios = statistics.median(t / h for t, h in zip(times, loops))
+    assert (batch.table.status == "converged").all()
+    its = batch.table.iterations.to_numpy()
     t0 = time.perf_counter()
     for P in LOADS[:10]:
         solve(scene.replace("ends.end.force[0]", float(P)))
@@ -98,7 +103,8 @@ def bench_loads(repeats: int) -> None:
           f"(first point {its[0]}, then {np.mean(its[1:]):.2f} on average)")
     print(f"   first call in this process (problem built): {first:.3f} s")
     print(f"   peers, same run: hand-written loop, checks off, warm starts {hand:.3f} s "
-          f"(solve_many / loop = {med / hand:.2f}, with the stability label on every point); "
+          f"(solve_many / loop = {med / hand:.2f}, median of the {repeats} paired ratios {ratios:.2f}; "
+          f"solve_many labels every point too); "
           f"rodopt.solve per point, every check: {default:.1f} s (from 10 points; {default / med:.0f}x)")
 
 

@@ -66,8 +66,9 @@ def scene_at(base: dict, paths, values, level: str = "all"):
 
 
 def label(result) -> None:
-    """The stability label by inertia alone (checks: label): the Morse index from one sparse
-    LDL^T of the bordered second variation, no eigenvalues, no conjugate points."""
+    """The stability label by inertia alone (checks: label): the Morse index of the second
+    variation (a banded Cholesky where it is positive definite, else one sparse LDL^T of the
+    bordered matrix), no eigenvalues, no conjugate points."""
     from ..stability import Stability, negative_count
     from ..variational.solve import problem_for
 

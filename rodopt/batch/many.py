@@ -241,8 +241,13 @@ def solve_many(
         saved = {i: r["saved"] for i, r in rows.items() if r.get("saved")}
     todo = _pending(chunks, rows)
     remaining = sum(len(c) for c in todo)
-    state = {"solved": 0, "failed": sum(r["status"] != "converged" for r in rows.values())}
-    t_solve = time.perf_counter()
+    state = {"solved": 0, "failed": sum(r["status"] != "converged" for r in rows.values()),
+             "t": time.perf_counter()}
+    notes = []
+    if not warm:
+        notes.append("every point solved from the scene's own guess (warm starts off)")
+    elif scene.solver.method == "newton":
+        notes.append("every point solved from the scene's own guess (solver.method: newton)")
 
     def accept(outcome: Outcome) -> None:
         i = outcome.index
@@ -257,8 +262,8 @@ def solve_many(
         state["solved"] += 1
         state["failed"] += outcome.row["status"] != "converged"
         if progress is not None:
-            progress(Progress(len(rows), len(points), state["failed"], time.perf_counter() - t_solve, state["solved"],
-                              remaining - state["solved"]))
+            progress(Progress(len(rows), len(points), state["failed"], time.perf_counter() - state["t"],
+                              state["solved"], remaining - state["solved"]))
 
     completed = False
     names: set[str] = set()
@@ -267,6 +272,7 @@ def solve_many(
             if store is not None:
                 store.begin()
                 rows.update(store.rows)
+            state["t"] = time.perf_counter()  # the rate (and the time left) from here: not the cluster's start
             if c is None:
                 names.add(IN_PROCESS)
                 for idx in todo:
@@ -289,7 +295,7 @@ def solve_many(
         batch = Batch(table=table, results=Results(len(points), memory, store.dir if store else None, saved),
                       points=points, checks=checks, seconds=time.perf_counter() - t_start,
                       workers=sorted(n for n in names if n), directory=store.dir if store else None,
-                      resumed=resumed, completed=completed)
+                      resumed=resumed, completed=completed, notes=notes)
         if store is not None and store.begun:
             store.tables()
             store.summary(batch.summary())

@@ -140,7 +140,11 @@ def handle(args) -> int:
         print(f"{scene.name}: {batch.headline()}")
         print(f"  {len(batch.points)} points over {', '.join(batch.points.paths)}; {batch.checks.describe()}")
         extra = f" ({batch.resumed} done by an earlier run)" if batch.resumed else ""
-        print(f"  {batch.seconds:.1f} s on {', '.join(batch.workers) or 'nobody (all done before)'}{extra}")
+        where = {(): "nowhere (every point was done before)", ("in-process",): "in this process"}.get(
+            tuple(batch.workers), f"on {len(batch.workers)} workers ({', '.join(batch.workers)})")
+        print(f"  {batch.seconds:.1f} s, {where}{extra}")
+        for note in batch.notes:
+            print(f"  {note}")
         print(f"  wrote {batch.directory}: {', '.join(written)}" + (", points/" if args.save != "none" else ""))
     status = batch.status
     if status == "converged":
