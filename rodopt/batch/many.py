@@ -131,7 +131,9 @@ def validate_corners(scene: Scene, points: Points) -> None:
             scene_at(scene.raw, points.paths, points.values[i])
         except SceneError as e:
             at = ", ".join(f"{p} = {v:.12g}" for p, v in points.point(i).items())
-            raise SceneError(e.path, f"{e.message} (at point {i}: {at})") from None
+            hint = "; a batch that varies what reference: pins needs the scene without it" if e.path.startswith(
+                "reference") else ""
+            raise SceneError(e.path, f"{e.message} (at point {i}: {at}){hint}") from None
 
 
 def definition(scene: Scene, points: Points, checks: Checks, chunk: int, warm: bool) -> dict:

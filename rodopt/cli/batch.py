@@ -18,17 +18,18 @@ def register(sub) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N", help="start a local Dask cluster of N single-threaded workers")
     where.add_argument("--scheduler", metavar="ADDRESS", help="use a running Dask scheduler, e.g. tcp://host:8786")
-    p.add_argument("--out", required=True, help="the batch directory; the same command again resumes it")
+    p.add_argument("--out", required=True, metavar="DIR", help="the batch directory; the same command again resumes it")
     p.add_argument("--overwrite", action="store_true", help="start afresh in --out (the earlier batch's files go)")
     p.add_argument("--checks", default="auto", choices=["auto", "all", "label", "none"],
                    help="what runs per point (default auto: the stability label everywhere, all checks at 5 points)")
     p.add_argument("--cross-check", metavar="K", type=int,
-                   help="all checks (cross-check, conjugate points) at every K-th point too")
+                   help="all checks (cross-check, conjugate points) at every K-th point and the last, "
+                        "instead of auto's five")
     p.add_argument("--save", default="all", choices=["none", "failed", "all"],
                    help="which points keep their solution under DIR/points (default all)")
-    p.add_argument("--chunk", type=int, default=None, help="points per chunk along the fastest path (default 25)")
+    p.add_argument("--chunk", type=int, default=None, metavar="K", help="points per chunk along the fastest path (default 25)")
     p.add_argument("--cold", action="store_true", help="solve every point from the scene's guess (no warm starts)")
-    p.add_argument("--elements", type=int, help="override discretisation.elements")
+    p.add_argument("--elements", type=int, metavar="N", help="override discretisation.elements")
     p.add_argument("--no-report", action="store_true", help="skip report.html")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary, only errors")
     p.set_defaults(handler=handle)
