@@ -10,6 +10,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from . import sections
 from .equilibrium import Equilibrium
 from .run import solve
 from .scene import Scene, SceneError
@@ -37,4 +38,5 @@ def solve_many(scene, params=None, **options):
     return _solve_many(scene, params, **options)
 
 
-__all__ = ["Equilibrium", "Scene", "SceneError", "fit", "load_scene", "solve", "solve_many", "__version__"]
+__all__ = ["Equilibrium", "Scene", "SceneError", "fit", "load_scene", "sections", "solve", "solve_many",
+           "__version__"]
