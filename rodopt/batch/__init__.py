@@ -3,15 +3,28 @@
     points   grids, zips and samples of key paths; lines and chunks (warm starts follow them)
     checks   what runs per point (all, label, none, auto)
     chunk    one chunk solved in order, each point from the one before (in-process or on a worker)
-    engine   in-process, a LocalCluster, or an existing Dask cluster (imported only then)
+    engine   in-process, a LocalCluster, or an existing Dask cluster (imported only then):
+             ``map_unordered`` maps any function over items there, for studies, several
+             sweeps and whatever else needs many independent solves
     table    the columns and the row of a point
     store    the batch directory: journal, tables, saved points, resume
     saved    Results rebuilt from saved points, loaded lazily
+
+The names below are loaded on first use, so that ``rodopt.batch.engine`` can serve the
+layers below this one (``rodopt.study``) without importing the solve path.
 """
 
 from __future__ import annotations
 
-from .checks import Checks
-from .many import Batch, Progress, solve_many
+_NAMES = {"Batch": ".many", "Progress": ".many", "solve_many": ".many", "Checks": ".checks"}
+
+
+def __getattr__(name):
+    if name in _NAMES:
+        import importlib
+
+        return getattr(importlib.import_module(_NAMES[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["Batch", "Checks", "Progress", "solve_many"]
