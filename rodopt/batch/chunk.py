@@ -138,9 +138,17 @@ def _predicted(values, history):
     return q, lam
 
 
-def _solve(scene, values, history, warm: bool):
-    from ..run import solve
+def _solver(level: str):
+    """``rodopt.solve`` for every check; below that, the one-mesh pipeline where run.py has
+    one apart from it: an answer settled over further meshes is what ``all`` buys, not
+    what the label of every point should cost."""
+    from .. import run
 
+    return run.solve if level == "all" else getattr(run, "_pipeline", run.solve)
+
+
+def _solve(scene, values, history, warm: bool, level: str = "all"):
+    solve = _solver(level)
     if warm and history and scene.solver.method != "newton":
         q, lam = _predicted(values, history)
         return solve(scene, guess=q, lam_g=lam, ipopt_overrides=dict(WARM_OPTIONS)), "warm"
@@ -160,10 +168,10 @@ def solve_point(spec: Spec, index: int, values, history: list):
         row.update(status=INVALID, message=str(e), checks=level, seconds=time.perf_counter() - t0)
         return row, None
     try:
-        result, start = _solve(scene, values, history, spec.warm)
+        result, start = _solve(scene, values, history, spec.warm, level)
         if start == "warm" and not result.converged:
             first = result.variational.status
-            result, _ = _solve(scene, values, [], False)
+            result, _ = _solve(scene, values, [], False, level)
             start = f"cold (the warm start ended {first})"
         if level == "label" and result.converged:
             label(result)
