@@ -157,9 +157,7 @@ class Store:
             f.write(line.encode())
             f.flush()
             os.fsync(f.fileno())
-        for r in rows:
-            if r.get("status") == ERROR:
-                self.rows.pop(int(r["index"]), None)
+        for r in rows:  # an error row stays in this run's table; opened again, its point is retried
             self.rows[int(r["index"])] = r
         # rewriting the tables costs O(rows): at most a tenth of the time goes to it
         if time.monotonic() - self._last_tables > max(TABLE_EVERY, 10 * self._table_seconds):
@@ -184,9 +182,6 @@ class Store:
 
     def summary(self, data: dict) -> None:
         atomic_bytes(self.dir / SUMMARY, (json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n").encode())
-
-    def point_dir(self, index: int) -> Path:
-        return self.dir / POINTS / point_name(index, self.n)
 
 
 def _plain(row: dict) -> dict:
