@@ -63,9 +63,6 @@ class Points:
                 picks.update(hit[:1].tolist())
         return sorted(picks)
 
-    def to_dict(self) -> dict:
-        return {"paths": list(self.paths), "values": self.values.tolist(), "lines": self.line_of.tolist()}
-
 
 def _runs(labels: np.ndarray) -> Iterable[list[int]]:
     start = 0
