@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from analytic import bisshopp_drucker, elastica_clamped_clamped, elastica_pinned_pinned, helix_frames
+from analytic import bisshopp_drucker, elastica_clamped_clamped, elastica_pinned_pinned, heavy_cantilever_bvp, helix_frames
 
 import rodopt
 from rodopt.variational.solve import solve_variational
@@ -86,6 +86,44 @@ def test_config_cantilever_alpha3():
     assert e.end_position[0] == pytest.approx(exact["delta_over_L"], abs=2 / 200**2)
     errors = reference_errors(e, reference_solution(scene))
     assert errors["position"] < 2 / 200**2 and errors["energy"] < 3 * 3 / 200**2
+
+
+def test_config_stiffening_arc():
+    """The arc of any convex W: curvature theta/L, moment dW/dw1 = K1 w + beta w^3 at w = 1.5."""
+    scene, e = run("stiffening-arc")
+    h = scene.rod.length / scene.discretisation.elements
+    w = 1.5
+    assert np.allclose(e.u, [w, 0, 0], atol=(w * h) ** 2)
+    assert np.allclose(e.start_moment, [w + 2.0 * w**3, 0, 0], rtol=(w * h) ** 2, atol=1e-9)
+    assert e.start_moment[0] == pytest.approx(8.25, rel=(w * h) ** 2)
+
+
+def test_config_coupled_helix():
+    """Turned about an eigen-axis a of the coupled stiffness matrix: u = theta a/L, m = lambda u,
+    the centre line the helix of a constant rotation rate about a."""
+    scene, e = run("coupled-helix")
+    K = scene.rod.stiffness.matrices()[0]
+    a = np.asarray(scene.ends.end.rotation.rotation_vector) / 2.0
+    lam = 1.5 + np.sqrt(0.5)
+    assert np.allclose(K @ a, lam * a, atol=1e-12)  # the scene turns it about an eigen-axis
+    h, kappa = 1.0 / scene.discretisation.elements, 2.0
+    assert np.allclose(e.u, kappa * a, atol=(kappa * h) ** 2)
+    assert np.allclose(e.moment_fixed, lam * kappa * a, atol=lam * (kappa * h) ** 2)
+    ez = np.array([0.0, 0.0, 1.0])
+    tip = (np.sin(kappa) / kappa * ez + (1 - np.cos(kappa)) / kappa * np.cross(a, ez)
+           + (1 - np.sin(kappa) / kappa) * np.dot(a, ez) * a)
+    assert np.allclose(e.end_position, tip, atol=(kappa * h) ** 2)
+
+
+def test_config_heavy_cantilever():
+    """Clamped along +x, weight 3 and a tip load 1 along -z: the planar elastica of
+    analytic.heavy_cantilever_bvp (clamp along z, loads along +x there) turned onto the scene."""
+    scene, e = run("heavy-cantilever")
+    tip, m0 = heavy_cantilever_bvp(-3.0, np.array([1.0, 0.0, 0.0]))
+    exact = np.array([tip[2], 0.0, -tip[0]])  # the rotation about y by pi/2: z -> x, x -> -z
+    assert np.allclose(e.force, [0, 0, -4.0], atol=1e-12)  # n(0) = F + w L e_z: the clamp's reaction is -n(0)
+    assert np.max(np.abs(e.end_position - exact)) < 2e-5  # O(h^2): 1.1e-5 on 100 elements
+    assert np.max(np.abs(e.start_moment - m0)) < 2e-5 * np.linalg.norm(m0)
 
 
 def _strip_elastica(P, EI, L):

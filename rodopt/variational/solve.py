@@ -13,14 +13,17 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ..constitutive import Constitutive, constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
+from ..scene.loads import gauge_along, load_model
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
+from . import loads
 from .compiled import compiled_problem
 from .elements import ORDER, legendre, strains, tangents
 from .guess import default_guess, interpolated_guess
-from .mesh import Mesh, element_material, node_material, scene_mesh
+from .mesh import Mesh, scene_mesh
 from .nlp import Layout, Problem
 
 log = logging.getLogger("rodopt.variational")
@@ -87,6 +90,7 @@ class VariationalResult:
             "energy": float(e.energy),
             "total_energy": float(e.extras.get("total_energy", np.nan)),
             "force": e.force.tolist(),
+            "end_force": e.n_along[-1].tolist(),
             "start_moment": e.start_moment.tolist(),
             "end_moment": e.end_moment.tolist(),
             "start_position": e.start_position.tolist(),
@@ -222,13 +226,14 @@ class DiscreteProblem:
 
     sup: Supports
     mesh: Mesh
-    K: np.ndarray  # (N, 3) element stiffnesses
+    material: np.ndarray  # (N, P) element rows of the constitutive law (rodopt.constitutive)
     uhat: np.ndarray  # (N, 3) element unstressed strains
     layout: Layout
     problem: Problem
     p: np.ndarray
     gauges: list[dict]
     build_seconds: float
+    constitutive: Constitutive | None = None
 
 
 def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, material=None) -> DiscreteProblem:
@@ -238,7 +243,8 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
     another parameter value and the same gauges (chosen on the same q0)."""
     sup = supports_of(scene) if sup is None else sup
     mesh = scene_mesh(scene) if mesh is None else mesh
-    K, uhat = element_material(scene.rod, mesh) if material is None else material
+    law = constitutive_of(scene.rod)
+    rows, uhat = law.element(mesh.nodes) if material is None else material
     r_guess = _positions(sup, mesh, q0)
     position_gauge, frame_nodes, gauge_params, gauges = _gauges(sup, mesh, q0, r_guess)
     layout = Layout(
@@ -248,13 +254,14 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
         chord=sup.chord_components,
         position_gauge=position_gauge,
         frame_gauges=frame_nodes,
+        law=law.law,
     )
     problem, build_seconds = problem_for(layout, getattr(scene.solver, "compiled", False))
     values = {
         "h": mesh.h,
-        "K": K.T,
+        "material": rows.T,
         "uhat": uhat.T,
-        "w": sup.load_coefficients,
+        "w": loads.element_weights(sup, load_model(scene), mesh.nodes).T,
         "chord_target": sup.chord_target,
         **gauge_params,
     }
@@ -263,7 +270,7 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
     if layout.clamp_end:
         values["q_end"] = sup.end_clamp
     p = problem.params.pack(values)
-    return DiscreteProblem(sup, mesh, K, uhat, layout, problem, p, gauges, build_seconds)
+    return DiscreteProblem(sup, mesh, rows, uhat, layout, problem, p, gauges, build_seconds, law)
 
 
 # Below this many elements a solve takes milliseconds: Ctrl-C simply lands when Ipopt
@@ -346,7 +353,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
     sup = supports_of(scene)
     N = scene.discretisation.elements
     mesh = scene_mesh(scene)
-    K, uhat = element_material(scene.rod, mesh)
+    rows, uhat = constitutive_of(scene.rod).element(mesh.nodes)
     guess_info: dict = {}
     coarse_seconds = 0.0
 
@@ -372,10 +379,11 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
                           coarse_iterations=coarse.iterations, coarse_status=coarse.status)
     else:
         ig = scene.initial_guess
-        q0, info = default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude)
+        q0, info = default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude,
+                                 along=load_model(scene).total())
         guess_info.update(source="default", **info)
 
-    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(K, uhat))
+    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(rows, uhat))
     layout, problem, p = setup.layout, setup.problem, setup.p
     build_seconds = setup.build_seconds
 
@@ -430,7 +438,8 @@ def result_at(
 ) -> VariationalResult:
     """A VariationalResult for a point (x, lam_g) of ``setup``, found by Ipopt or by another
     solver (continuation's Newton corrector): the one post-processing."""
-    equilibrium, residuals = _postprocess(scene, setup.sup, setup.mesh, setup.layout, setup.K, setup.uhat, x, lam_g)
+    law = setup.constitutive or constitutive_of(scene.rod)
+    equilibrium, residuals = _postprocess(scene, setup.sup, setup.mesh, setup.layout, law, setup.material, setup.uhat, x, lam_g)
     return VariationalResult(
         scene_name=scene.name,
         status=status,
@@ -443,7 +452,7 @@ def result_at(
         solve_seconds=seconds,
         total_seconds=seconds if total_seconds is None else total_seconds,
         gauges=setup.gauges,
-        notes=list(setup.sup.notes),
+        notes=list(setup.sup.notes) + _convexity_notes(law, setup.material, equilibrium),
         residuals=residuals,
         guess={"source": "continuation"} if guess is None else guess,
         x=np.asarray(x, float),
@@ -451,6 +460,21 @@ def result_at(
         layout=setup.layout,
         p=setup.p,
     )
+
+
+def _convexity_notes(law: Constitutive, material: np.ndarray, eq: Equilibrium) -> list[str]:
+    """Where a solution leaves the strains on which W was checked to be strictly convex."""
+    if law.law.explicit:
+        return []
+    w = eq.extras["u_mid"] - eq.extras["uhat_mid"]
+    with np.errstate(all="ignore"):
+        low = np.linalg.eigvalsh(law.law.hessian(w, material))[:, 0]
+    if np.all(low > 0):
+        return []
+    j = int(np.argmin(np.where(np.isfinite(low), low, -np.inf)))
+    return [f"the solution reaches strains where W is not strictly convex (smallest Hessian eigenvalue {low[j]:.3g} at "
+            f"s = {eq.extras['s_mid'][j]:.6g}, w = {np.round(w[j], 6).tolist()}): the moments do not determine the strains "
+            "there (7.150), and the Hamiltonian cross-check cannot hold"]
 
 
 def _failure_message(status: str, scene: Scene) -> str:
@@ -468,7 +492,7 @@ def _failure_message(status: str, scene: Scene) -> str:
     return f"not converged: {status}" + (f" ({hints[status]})" if status in hints else "")
 
 
-def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
+def _postprocess(scene, sup, mesh, layout, law: Constitutive, material, uhat, x, lam):
     N = mesh.elements
     q = np.empty((N + 1, 4))
     q[layout.free_nodes] = x.reshape(-1, 4)
@@ -484,13 +508,17 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
     r = r0 + np.vstack([np.zeros(3), np.cumsum(T, 0)])
 
     rows = layout.row_slices()
-    n = sup.dead_force.copy()
-    n[list(layout.chord)] = -lam[rows["chord"]]  # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n
-    n = np.nan_to_num(n)
+    # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n (7.141), here n(s) with the loads
+    model = load_model(scene)
+    weights = loads.element_weights(sup, model, mesh.nodes)
+    chord_lam = lam[rows["chord"]]
+    n_mid = loads.element_forces(weights, layout.chord, chord_lam)
+    n = np.nan_to_num(loads.start_force(sup, model, chord_lam))
+    n_along = model.force_along(n, mesh.nodes)
 
     u_mid = strains(qa, qb, h)
-    m_mid = K * (u_mid - uhat)
-    pa, pb = legendre(qa, qb, h, K, uhat, n)
+    m_mid = law.law.moment(u_mid - uhat, material)
+    pa, pb = legendre(qa, qb, h, m_mid, n_mid)
     # Discrete conjugate of q at the nodes: the two one-sided transforms differ only along q_k
     # (the norm multiplier), which drops out of every moment m_i = p.B_i q / 2.
     p_nodes = np.empty((N + 1, 4))
@@ -498,12 +526,13 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
     p_nodes[1:-1] = 0.5 * (pb[:-1] + pa[1:])
     qn = q / np.linalg.norm(q, axis=1, keepdims=True)
     m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn)
-    K_nodes, uhat_nodes = node_material(scene.rod, mesh.nodes)
-    u = uhat_nodes + m / K_nodes
-    nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) - 2 * (r @ n)[:, None] * qn
+    material_nodes, uhat_nodes = law.at(mesh.nodes)
+    u = uhat_nodes + law.law.strain(m, material_nodes)
+    gauge = gauge_along(model, mesh.nodes, r, quat.d3(qn))  # nu.q + 2 r.n (7.162), 0 without loads
+    nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) + (gauge - 2 * np.sum(r * n_along, -1))[:, None] * qn
 
-    elastic = float(np.sum(0.5 * h[:, None] * K * (u_mid - uhat) ** 2))
-    potential = -float(np.dot(sup.end_force, r[-1]) + np.dot(sup.start_force, r[0]))
+    elastic = float(np.sum(h * law.law.energy(u_mid - uhat, material)))
+    potential = loads.potential(sup, model, mesh.nodes, r, T)
     norm_res = float(np.max(np.abs(np.sum(q * q, 1) - 1)))
     chord_res = float(np.max(np.abs(chord[list(layout.chord)] - sup.chord_target))) if layout.chord else 0.0
     residuals = {"unit_norm": norm_res, "chord": chord_res}
@@ -517,7 +546,7 @@ def _postprocess(scene, sup, mesh, layout, K, uhat, x, lam):
         force=n,
         energy=elastic,
         nu=nu,
-        extras={"s_mid": mesh.midpoints, "u_mid": u_mid, "m_mid": m_mid, "K_mid": K, "uhat_mid": uhat,
-                "total_energy": elastic + potential},
+        extras={"s_mid": mesh.midpoints, "u_mid": u_mid, "m_mid": m_mid, "K_mid": law.law.diagonal(material), "uhat_mid": uhat,
+                "total_energy": elastic + potential, "n_along": n_along, "n_mid": n_mid},
     )
     return eq, residuals
