@@ -13,7 +13,7 @@ from ..equilibrium import Equilibrium
 from ..io.rundir import LAST_ITERATE, RESULT, SOLUTION, OutputError
 from ..result import Result
 
-_TOP = ("status", "scene", "rodopt_version", "variational", "scene_input")
+_TOP = ("status", "scene", "rodopt_version", "variational", "scene_input", "answer", "message")
 
 
 def result_from(data: dict, arrays: dict) -> Result:
@@ -48,8 +48,27 @@ def result_from(data: dict, arrays: dict) -> Result:
         solve_seconds=_num(v.get("solve_seconds")), total_seconds=_num(v.get("seconds")),
         gauges=list(v.get("gauges") or []), notes=list(v.get("notes") or []), residuals=dict(v.get("residuals") or {}),
         guess=dict(v.get("initial_guess") or {}), x=x, lam_g=lam, stability=stability)
+    if "solver_status" in v:
+        variational.solver_status = str(v["solver_status"])
     sections = {k: val for k, val in data.items() if k not in _TOP}
-    return Result(scene=scene, variational=variational, sections=sections)
+    result = Result(scene=scene, variational=variational, sections=sections)
+    if isinstance(data.get("answer"), dict):
+        result.answer = answer_from(data["answer"])
+    return result
+
+
+def answer_from(d: dict):
+    """rodopt.answer.Answer from result.json's ``answer`` (its vectors as arrays), so that a
+    loaded point has the status, error bars and reason it was saved with."""
+    from ..answer import Answer
+    from ..answer.values import MEASURES
+
+    values = {m: (float(d[m]) if m == "energy" else np.asarray(d[m], float)) for m in MEASURES}
+    return Answer(source=str(d["source"]), values=values, error_estimate=d.get("error_estimate"),
+                  basis=str(d.get("error_basis", "")), confirmed=bool(d["confirmed"]), reason=str(d.get("reason", "")),
+                  elements=tuple(d.get("elements") or ()), route=dict(d.get("route") or {}), accuracy=d.get("accuracy"),
+                  targets=d.get("targets"), meets_accuracy=d.get("meets_accuracy"), orders=d.get("observed_orders"),
+                  seconds=_num(d.get("seconds", 0.0)), notes=list(d.get("notes") or []))
 
 
 def _num(v) -> float:

@@ -3,6 +3,12 @@
 The table is what a user plots and filters: the parameters (one column per key path, named
 by the path as given), the answer (force, end position, start moment, energy), what the
 checks said (stable, cross_check, the error estimate) and where and how long it ran.
+
+Where every check ran (``rodopt.solve``), the numbers are rodopt's answer
+(``Result.answer``: the Hamiltonian solution where the cross-check agrees, Richardson's
+extrapolation over meshes where it did not run) and the error columns bound those numbers;
+elsewhere they are the variational solution on the point's mesh, without an error bar. The
+``answer`` column says which.
 """
 
 from __future__ import annotations
@@ -30,25 +36,20 @@ def output_columns() -> list[str]:
 
 def columns(paths) -> list[str]:
     return (["index", *paths, "status", *output_columns(), "stable", "negative_eigenvalues", "cross_check",
-             *[f"error_{k}" for k in ERRORS], "checks", "start", "iterations", "solver_status", "seconds", "worker",
-             "message", "saved"])
+             *[f"error_{k}" for k in ERRORS], "answer", "elements", "checks", "start", "iterations", "solver_status",
+             "seconds", "worker", "message", "saved"])
 
 
 # numeric columns (float64 in the table, NaN where nothing applies); the rest are text or nullable
 FLOATS = ("energy", "total_energy", *[f"{n}_{a}" for n, _ in VECTORS for a in AXES],
           *[f"error_{k}" for k in ERRORS], "seconds")
-INTEGERS = ("index", "negative_eigenvalues", "iterations")
-TEXT = ("status", "cross_check", "checks", "start", "solver_status", "worker", "message", "saved")
+INTEGERS = ("index", "negative_eigenvalues", "elements", "iterations")
+TEXT = ("status", "cross_check", "answer", "checks", "start", "solver_status", "worker", "message", "saved")
 
 
-def error_estimate(result) -> dict[str, float]:
-    """result.answer.error_estimate as {key: float} (NaN where rodopt gives none)."""
-    answer = getattr(result, "answer", None)
-    if answer is None:
-        answer = result.sections.get("answer") if hasattr(result, "sections") else None
+def error_estimate(answer) -> dict[str, float]:
+    """The answer's error_estimate as {key: float} (NaN where rodopt gives none)."""
     est = getattr(answer, "error_estimate", None)
-    if est is None and isinstance(answer, dict):
-        est = answer.get("error_estimate")
     out = {}
     for k in ERRORS:
         v = est.get(k) if isinstance(est, dict) else None
@@ -69,22 +70,31 @@ def _float(v) -> float:
 def empty_row(index: int, point: dict[str, float]) -> dict:
     row = {"index": index, **point}
     row.update({c: math.nan for c in FLOATS})
-    row.update(status="", stable=None, negative_eigenvalues=None, cross_check="not run", checks="", start="",
-               iterations=None, solver_status="", worker="", message="", saved="")
+    row.update(status="", stable=None, negative_eigenvalues=None, cross_check="not run", answer="", elements=None,
+               checks="", start="", iterations=None, solver_status="", worker="", message="", saved="")
     return row
 
 
 def row_of(index: int, point: dict[str, float], result, *, checks: str, start: str) -> dict:
     """The row of a solved point (converged or not: a failed point's numbers are its last
-    iterate's, for diagnosis; its status says it failed)."""
+    iterate's, for diagnosis; its status says it failed): rodopt's answer where one was
+    formed, else the variational solution."""
     row = empty_row(index, point)
     v = result.variational
-    e = result.equilibrium
+    e = v.equilibrium
+    answer = getattr(result, "answer", None)
     row["status"] = str(result.status)
-    row["energy"] = float(e.energy)
+    # the load potential is the variational solution's alone (an answer gives the elastic energy)
     row["total_energy"] = float(e.extras.get("total_energy", math.nan))
-    ends = quat.body_to_fixed(e.q[[0, -1]], e.m[[0, -1]])  # m(0), m(L) in the fixed frame, as Equilibrium's
-    vectors = {"force": e.force, "end_position": e.end_position, "start_moment": ends[0], "end_moment": ends[1]}
+    if answer is not None:
+        vectors = {k: answer.values[k] for k in ("force", "end_position", "start_moment", "end_moment")}
+        row["energy"] = float(answer.values["energy"])
+        row["answer"] = str(answer.source)
+    else:
+        ends = quat.body_to_fixed(e.q[[0, -1]], e.m[[0, -1]])  # m(0), m(L) in the fixed frame, as Equilibrium's
+        vectors = {"force": e.force, "end_position": e.end_position, "start_moment": ends[0], "end_moment": ends[1]}
+        row["energy"] = float(e.energy)
+        row["answer"] = "variational" if result.converged else ""
     for name, attr in VECTORS:
         vec = np.asarray(vectors[attr], float)
         for j, a in enumerate(AXES):
@@ -94,10 +104,11 @@ def row_of(index: int, point: dict[str, float], result, *, checks: str, start: s
         row["stable"] = bool(st.stable)
         row["negative_eigenvalues"] = int(st.negative_eigenvalues)
     row["cross_check"] = str(result.sections.get("cross_check", "not run"))
-    for k, val in error_estimate(result).items():
+    for k, val in error_estimate(answer).items():
         row[f"error_{k}"] = val
-    row.update(checks=checks, start=start, iterations=int(v.iterations), solver_status=str(v.status),
-               message=str(v.message))
+    row.update(checks=checks, start=start, elements=int(v.elements), iterations=int(v.iterations),
+               solver_status=str(getattr(v, "solver_status", None) or v.status),
+               message=str(getattr(result, "why", v.message)))
     return row
 
 
