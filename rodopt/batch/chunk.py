@@ -148,11 +148,21 @@ def _solver(level: str):
 
 
 def _solve(scene, values, history, warm: bool, level: str = "all"):
+    """A point from the scene's guess (cold), or from the prediction of the points before it
+    (warm): after a planar model's solution (rodopt.planar), its frames alone, for the planar
+    Newton (which hands over to the spatial model where it does not converge); else Ipopt
+    from the frames and multipliers, in the units of the solution they came from
+    (rodopt.scene.scales), so that a chunk keeps the unit system of its first point as a
+    sweep keeps its path's, even where the points vary the smallest stiffness."""
     solve = _solver(level)
-    if warm and history and scene.solver.method != "newton":
-        q, lam = _predicted(values, history)
-        return solve(scene, guess=q, lam_g=lam, ipopt_overrides=dict(WARM_OPTIONS)), "warm"
-    return solve(scene), "cold"
+    if not (warm and history) or scene.solver.method == "newton":
+        return solve(scene), "cold"
+    q, lam = _predicted(values, history)
+    last = history[-1][1]
+    if getattr(last, "model", "spatial") == "planar":
+        return solve(scene, guess=q), "warm"
+    units = {"scales": last.scales} if getattr(last, "scales", None) is not None else {}
+    return solve(scene, guess=q, lam_g=lam, ipopt_overrides=dict(WARM_OPTIONS), **units), "warm"
 
 
 def solve_point(spec: Spec, index: int, values, history: list):
