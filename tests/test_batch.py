@@ -99,6 +99,21 @@ def test_in_process_grid_agrees_with_single_solves_and_the_closed_form():
     assert len(batch.failed) == 0
 
 
+def test_a_scale_free_family_over_eight_decades_of_stiffness():
+    """Bending stiffness and load scaled together (F L^2 / K = 1.5 throughout): one elastica in
+    every row, whatever the units; the warm points keep the unit system of their chunk's first
+    point (K0 = 1, where the last point's own would be 1e-8), and still land on it."""
+    K = [1.0, 1e-2, 1e-4, 1e-6, 1e-8]
+    b = rodopt.solve_many(cantilever(N=16), {"rod.stiffness[1]": K, "ends.end.force[0]": [1.5 * k for k in K]},
+                          grid=False, checks="label")
+    t = b.table
+    assert (t.status == "converged").all() and t.stable.all() and t.start.tolist()[1:] == ["warm"] * 4
+    np.testing.assert_allclose(t.end_x, t.end_x[0], rtol=1e-9)
+    assert abs(t.end_x[0] - bisshopp_drucker(1.5)["delta_over_L"]) < 2e-3 * t.end_x[0]  # O(h^2) of 16 elements
+    np.testing.assert_allclose(t.start_moment_y, 1.5 * np.array(K) * t.end_z, rtol=1e-8)  # m(0) = F z(L)
+    assert b.results[4].variational.scales.stiffness == b.results[0].variational.scales.stiffness == 1.0
+
+
 def test_stability_label_changes_at_eulers_load():
     """The straight column under an axial load: stable below pi^2 K/(4 L^2), Morse index 2
     (one buckling mode in each plane) above it; the label by inertia alone says so, and the
