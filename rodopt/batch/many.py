@@ -25,10 +25,11 @@ class Progress:
 
     done: int  # points with a row, this run and earlier ones
     total: int
-    failed: int  # rows whose status is not converged
+    failed: int  # rows that did not converge (status neither converged nor unconfirmed)
     elapsed: float  # seconds since this run started solving
     solved_now: int  # points solved in this run
     remaining: int
+    unconfirmed: int = 0  # rows that converged with an answer no independent check backs
 
     @property
     def eta(self) -> float | None:
@@ -110,6 +111,11 @@ class Batch:
     def __repr__(self) -> str:
         where = f", in {self.directory}" if self.directory is not None else ""
         return f"<Batch of {len(self.points)} points over {', '.join(self.points.paths)}: {self.headline()}{where}>"
+
+
+def _tally(status: str) -> str:
+    """Which count of the progress a row adds to: converged, unconfirmed, or failed (any other status)."""
+    return status if status in ("converged", "unconfirmed") else "failed"
 
 
 def _points(scene: Scene, params, samples, grid: bool) -> Points:
@@ -243,8 +249,9 @@ def solve_many(
         saved = {i: r["saved"] for i, r in rows.items() if r.get("saved")}
     todo = _pending(chunks, rows)
     remaining = sum(len(c) for c in todo)
-    state = {"solved": 0, "failed": sum(r["status"] != "converged" for r in rows.values()),
-             "t": time.perf_counter()}
+    state = {"solved": 0, "t": time.perf_counter(), "failed": 0, "unconfirmed": 0, "converged": 0}
+    for r in rows.values():
+        state[_tally(r["status"])] += 1
     notes = []
     if not warm:
         notes.append("every point solved from the scene's own guess (warm starts off)")
@@ -262,10 +269,10 @@ def solve_many(
             memory[i] = outcome.payload  # a Result is rebuilt from it when asked for
         rows[i] = outcome.row
         state["solved"] += 1
-        state["failed"] += outcome.row["status"] != "converged"
+        state[_tally(outcome.row["status"])] += 1
         if progress is not None:
             progress(Progress(len(rows), len(points), state["failed"], time.perf_counter() - state["t"],
-                              state["solved"], remaining - state["solved"]))
+                              state["solved"], remaining - state["solved"], state["unconfirmed"]))
 
     completed = False
     names: set[str] = set()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import sys
 import time
 
@@ -54,7 +55,8 @@ class ProgressBar:
         bar = "#" * int(round(frac * self.width))
         eta = p.eta
         left = "" if eta is None else f", about {_duration(eta)} left"
-        text = (f"[{bar:<{self.width}}] {p.done}/{p.total} points, {p.failed} not converged, "
+        unconfirmed = f", {p.unconfirmed} unconfirmed" if p.unconfirmed else ""
+        text = (f"[{bar:<{self.width}}] {p.done}/{p.total} points, {p.failed} not converged{unconfirmed}, "
                 f"{_duration(p.elapsed)}{left}")
         if self.tty:
             self.stream.write("\r\033[K" + text)
@@ -115,6 +117,9 @@ def handle(args) -> int:
         checks = Checks(checks.level, args.cross_check)
     samples = _samples(args.samples) if args.samples else None
     bar = None if args.quiet else ProgressBar()
+    # each point's own INFO lines (the shooting's record, ...) would bury the progress bar:
+    # the table has what they say; warnings still show
+    logging.getLogger("rodopt").setLevel(max(logging.getLogger("rodopt").level, logging.WARNING))
     try:
         batch = solve_many(scene, axes or None, samples=samples, grid=not args.zip, checks=checks, workers=args.workers,
                            scheduler=args.scheduler, out=args.out, save=args.save, chunk=chunk, warm=not args.cold,
