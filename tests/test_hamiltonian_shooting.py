@@ -26,7 +26,8 @@ def test_multiple_shooting_solves_the_strong_tension_boundary_layer(tension):
     exact = tension_boundary_layer(2500.0, 1.0)
     assert h.converged, h.message
     assert h.tension_parameter == pytest.approx(50.0)
-    assert h.segments == 13 and h.shooting == "multiple"  # auto: ceil(50 / 4)
+    assert h.segments == 13 and h.shooting == "multiple"  # auto: ceil(50 / 4); the measured growth agrees
+    assert 20 < h.segment_growth < 200  # exp(50/13) = 47 in balanced units
     e = h.equilibrium
     assert abs(np.linalg.norm(e.start_moment) - exact["start_moment"]) < 1e-9 * exact["start_moment"]
     assert np.max(np.abs(e.end_position - exact["tip"])) < 1e-9
@@ -37,23 +38,32 @@ def test_multiple_shooting_solves_the_strong_tension_boundary_layer(tension):
 def test_single_shooting_cannot_certify_it(tension):
     """Started on the exact solution, single shooting already misses m(L) = 0 by far more than
     its tolerance: m(0) to double precision, amplified by the unstable mode, is not enough. From
-    the variational start Newton then fails or lands on another equilibrium."""
+    the variational start Newton lands on another equilibrium (the rod bent back against its
+    load), which the cross-check calls a disagreement."""
+    from rodopt.checks.crosscheck import assess
+
     scene, v, h = tension
     tol = scene.hamiltonian.tol
     single = diagnose(scene, h.equilibrium, segments=1)
     assert single["residual"] > 10 * tol
     s1 = solve_hamiltonian(scene, v, segments=1)
     exact = tension_boundary_layer(2500.0, 1.0)
-    assert not (s1.converged and np.max(np.abs(s1.equilibrium.end_position - exact["tip"])) < 1e-6)
-    if not s1.converged:
-        assert s1.status != "converged" and "sinh(50)" in s1.message
+    assert s1.converged, s1.message  # a solution of (7.159) ...
+    assert np.max(np.abs(s1.equilibrium.end_position - exact["tip"])) > 0.1  # ... but not this one
+    agreement = assess(scene, v, s1.equilibrium)["agreement"]
+    assert agreement["verdict"] == "disagree" and "position" in agreement["exceeded"]
 
 
 def test_failed_shooting_is_reported_as_failed():
+    """No second opinion, and on 40 elements (lambda h = 0.25) no coarser mesh resolved enough
+    to check the order of convergence: the answer stands unconfirmed, with the a-priori error bar."""
     scene = build_scene(clamped_clamped(0.5, elements=40, hamiltonian={"max_newton_iterations": 0}))
     result = rodopt.solve(scene)
     d = result.to_dict()
-    assert d["status"] == "converged"  # the variational answer stands
+    assert d["variational"]["converged"] and d["status"] == "unconfirmed"
+    assert d["message"].startswith("the cross-check failed") and "no coarser mesh resolves" in d["message"]
+    assert d["answer"]["source"] == "variational" and d["answer"]["elements"] == [40]
+    assert d["answer"]["error_basis"].startswith("the a-priori estimate")
     assert d["hamiltonian"]["status"] == "max_iterations" and d["hamiltonian"]["converged"] is False
     assert d["hamiltonian"]["residual"] > scene.hamiltonian.tol
     assert d["comparison"]["agreement"]["verdict"] == "cross-check failed"
@@ -123,10 +133,29 @@ def test_unknown_option_is_refused():
         solve_hamiltonian(scene, v.equilibrium, segmnts=2)
 
 
-def test_disagreement_beyond_the_thresholds_is_a_verdict_not_a_status():
-    """Thresholds far below the mesh error: the verdict says disagree and names what exceeded,
-    the variational answer keeps its status."""
+def test_disagreement_beyond_the_thresholds_is_unconfirmed():
+    """Thresholds far below the mesh error: the verdict says disagree and names what exceeded
+    (every measure that carries a discretisation error), the answer is unconfirmed."""
     d = rodopt.solve(build_scene(cantilever(2.0, elements=40) | {"hamiltonian": {"agreement_factor": 1e-6}})).to_dict()
-    assert d["status"] == "converged" and d["hamiltonian"]["status"] == "converged"
-    assert d["cross_check"] == "disagree"
-    assert set(d["comparison"]["agreement"]["exceeded"]) == {"position", "rotation"}  # n = F: no force difference
+    assert d["variational"]["converged"] and d["hamiltonian"]["status"] == "converged"
+    assert d["cross_check"] == "disagree" and d["status"] == "unconfirmed"
+    exceeded = set(d["comparison"]["agreement"]["exceeded"])
+    assert {"position", "rotation", "quaternion", "start_moment", "energy", "variational balance"} <= exceeded
+
+
+def test_gauge_free_node_coordinates_and_their_jacobians():
+    """y = (r, q, n, nu + 2 (r.n) q/|q|^2) and back, with the Jacobians the multiple-shooting
+    matrix is assembled from, against central differences."""
+    from rodopt.hamiltonian.shooting import _gauge_jacobian, gauge_free, with_gauge
+
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal(14) * np.r_[np.ones(7), 100 * np.ones(3), 50 * np.ones(4)]
+    y = gauge_free(x)
+    assert np.allclose(with_gauge(y), x, rtol=1e-14, atol=1e-12)
+    q, nu, r, n = x[3:7], x[10:14], x[0:3], x[7:10]
+    assert np.dot(y[10:14], q) == pytest.approx(np.dot(nu, q) + 2 * np.dot(r, n), rel=1e-12)
+    for f, z, sign in ((gauge_free, x, 1.0), (with_gauge, y, -1.0)):
+        J = _gauge_jacobian(z, sign)
+        eps = 1e-6
+        fd = np.column_stack([(f(z + eps * e) - f(z - eps * e)) / (2 * eps) for e in np.eye(14)])
+        assert np.allclose(J, fd, rtol=1e-7, atol=1e-6)
