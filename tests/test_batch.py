@@ -418,3 +418,49 @@ def test_several_sweeps_one_after_another_and_on_workers(two_workers, tmp_path):
     np.testing.assert_allclose(b.start_moment_y, b.force_x * b.end_position_z, rtol=1e-9)
     assert main(args[:6] + ["--param", "rod.length", "--out", str(tmp_path / "bad")]) == 2  # one --to, two --param
     assert not (tmp_path / "bad").exists()
+    np.testing.assert_allclose(b.start_moment_y, b.force_x * b.end_position_z, rtol=1e-9)
+    assert main(args[:6] + ["--param", "rod.length", "--out", str(tmp_path / "bad")]) == 2  # one --to, two --param
+    assert not (tmp_path / "bad").exists()
+
+
+def test_a_row_is_the_answer_its_error_columns_bound(tmp_path):
+    """Where every check ran, the row's numbers are rodopt's answer and its error columns
+    bound their distance from the elastica (Bisshopp-Drucker); where only the label ran, the
+    variational solution on 16 elements, without an error bar, off by its O(h^2). A point
+    read back from disk keeps its answer and status."""
+    loads = [0.5, 1.0, 1.5, 2.0]
+    b = rodopt.solve_many(cantilever(N=16), {"ends.end.force[0]": loads}, checks={"level": "label", "cross_check": [0, 2]},
+                          out=tmp_path / "b")
+    t = b.table
+    assert t.answer.tolist() == ["hamiltonian", "variational", "hamiltonian", "variational"]
+    assert (t.elements == 16).all()
+    for i, P in enumerate(loads):
+        err = abs(t.end_x[i] - bisshopp_drucker(P)["delta_over_L"])
+        if t.checks[i] == "all":
+            assert err <= t.error_end_position[i] + 1e-12 and t.error_end_position[i] < 1e-8
+        else:
+            assert np.isnan(t.error_end_position[i]) and 1e-6 < err < 2e-3  # h^2 = 4e-3
+    back = b.results[2]
+    assert back.status == t.status[2] == "converged" and back.answer.source == "hamiltonian"
+    assert back.answer.end_position[0] == t.end_x[2] and back.why == t.message[2]
+
+
+def test_an_unconfirmed_point_is_a_row_and_the_batch_exits_5(tmp_path, capsys):
+    """An accuracy below the shooting's floor (1e-13): the point converged, its answer is not
+    confirmed; the batch says so first and exits 5, as rodopt run does."""
+    from rodopt.cli import main
+
+    scene = tmp_path / "c.yaml"
+    scene.write_text("rod: {length: 1.0, stiffness: [1, 1, 1]}\n"
+                     "ends: {start: {position: [0, 0, 0], rotation: identity}, end: {force: [1.0, 0, 0]}}\n"
+                     "discretisation: {elements: 12, accuracy: 1.0e-6}\n")
+    code = main(["batch", str(scene), "--grid", "discretisation.accuracy=1e-6,1e-13", "--checks", "all", "--no-report",
+                 "--save", "none", "--out", str(tmp_path / "b")])
+    out, err = capsys.readouterr()
+    assert code == 5
+    assert out.splitlines()[0].endswith("1 of 2 points converged, 1 unconfirmed; cross-check: 2 agree "
+                                        "(see the status and message columns)")
+    assert "0 not converged, 1 unconfirmed" in err
+    t = pd.read_csv(tmp_path / "b" / "results.csv")
+    assert t.status.tolist() == ["converged", "unconfirmed"] and "accuracy 1e-13 is not met" in t.message[1]
+    assert json.loads((tmp_path / "b" / "summary.json").read_text())["status"] == "unconfirmed"

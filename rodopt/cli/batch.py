@@ -39,9 +39,9 @@ def register(sub) -> None:
 class ProgressBar:
     """One line on stderr: points done, failures, time so far and an estimate of the time left."""
 
-    def __init__(self, stream=sys.stderr, width: int = 28):
-        self.stream, self.width = stream, width
-        self.tty = stream.isatty()
+    def __init__(self, stream=None, width: int = 28):
+        self.stream, self.width = sys.stderr if stream is None else stream, width  # the stderr of now
+        self.tty = self.stream.isatty()
         self.last = 0.0
         self.shown = False
 
