@@ -446,7 +446,7 @@ def test_a_row_is_the_answer_its_error_columns_bound(tmp_path):
 
 
 def test_an_unconfirmed_point_is_a_row_and_the_batch_exits_5(tmp_path, capsys):
-    """An accuracy below the shooting's floor (1e-13): the point converged, its answer is not
+    """An accuracy below any solution's rounding (1e-17): the point converged, its answer is not
     confirmed; the batch says so first and exits 5, as rodopt run does."""
     from rodopt.cli import main
 
@@ -454,7 +454,7 @@ def test_an_unconfirmed_point_is_a_row_and_the_batch_exits_5(tmp_path, capsys):
     scene.write_text("rod: {length: 1.0, stiffness: [1, 1, 1]}\n"
                      "ends: {start: {position: [0, 0, 0], rotation: identity}, end: {force: [1.0, 0, 0]}}\n"
                      "discretisation: {elements: 12, accuracy: 1.0e-6}\n")
-    code = main(["batch", str(scene), "--grid", "discretisation.accuracy=1e-6,1e-13", "--checks", "all", "--no-report",
+    code = main(["batch", str(scene), "--grid", "discretisation.accuracy=1e-6,1e-17", "--checks", "all", "--no-report",
                  "--save", "none", "--out", str(tmp_path / "b")])
     out, err = capsys.readouterr()
     assert code == 5
@@ -462,5 +462,5 @@ def test_an_unconfirmed_point_is_a_row_and_the_batch_exits_5(tmp_path, capsys):
                                         "(see the status and message columns)")
     assert "0 not converged, 1 unconfirmed" in err
     t = pd.read_csv(tmp_path / "b" / "results.csv")
-    assert t.status.tolist() == ["converged", "unconfirmed"] and "accuracy 1e-13 is not met" in t.message[1]
+    assert t.status.tolist() == ["converged", "unconfirmed"] and "accuracy 1e-17 is not met" in t.message[1]
     assert json.loads((tmp_path / "b" / "summary.json").read_text())["status"] == "unconfirmed"
