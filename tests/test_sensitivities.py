@@ -285,6 +285,8 @@ def _critical_column(N=12):
     a, b = 2.0, 2.6
     for _ in range(3):
         fa, fb = lowest(a), lowest(b)
+        if fb == fa:  # converged to rounding: the eigenvalue no longer changes between the two loads
+            break
         a, b = b, b - fb * (b - a) / (fb - fa)
     return scene.replace("ends.end.force[2]", -b), b
 
