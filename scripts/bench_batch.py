@@ -99,7 +99,7 @@ def bench_loads(repeats: int) -> None:
     print(f"\n1. 50 loads, N = 100, checks='label', in-process ({load()})")
     print(f"   solve_many: median {med:.3f} s of {repeats} ({', '.join(f'{t:.3f}' for t in times)}); "
           f"target <= 0.5 s: {'met' if med <= 0.5 else 'NOT met'}")
-    print(f"   per point {1e3 * med / len(LOADS):.2f} ms, Ipopt iterations {its.sum()} "
+    print(f"   per point {1e3 * med / len(LOADS):.2f} ms, solver iterations (Ipopt or the planar Newton) {its.sum()} "
           f"(first point {its[0]}, then {np.mean(its[1:]):.2f} on average)")
     print(f"   first call in this process (problem built): {first:.3f} s")
     print(f"   peers, same run: hand-written loop, checks off, warm starts {hand:.3f} s "
