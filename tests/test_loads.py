@@ -25,6 +25,9 @@ def scene(loads, *, start=None, end=None, N=40, K=1.0, L=1.0, hamiltonian=False,
     return build_scene(d)
 
 
+ALWAYS = {"second_opinion": "always"}  # tests of the conjugate-point test itself: by default it is skipped far from zero
+
+
 def slope(h, err):
     return float(np.polyfit(np.log(h), np.log(err), 1)[0])
 
@@ -287,7 +290,7 @@ def test_point_loads_next_to_the_ends_are_solved_and_checked_without_a_step_per_
     Bisshopp-Drucker's at alpha = 1 (delta/L = 0.301720773800, THEORY.md) to O(1e-6)."""
     eps = 1e-6
     sc = scene({"point": [{"s": eps, "force": [1.0, 0, 0]}, {"s": 1 - eps, "force": [0, 1.0, 0]}]}, N=20,
-               hamiltonian=True)
+               hamiltonian=True, solver=ALWAYS)
     h = np.diff(scene_mesh(sc).nodes)
     assert h[0] == pytest.approx(eps) and h[-1] == pytest.approx(eps)
     result = rodopt.solve(sc)
@@ -323,7 +326,7 @@ def test_richardson_extrapolation_keeps_order_four_with_a_point_load_off_the_uni
 
 
 def column(w, N=40):
-    return scene({"gravity": {"weight_per_length": w}}, N=N)
+    return scene({"gravity": {"weight_per_length": w}}, N=N, solver=ALWAYS)
 
 
 @pytest.mark.parametrize("share", [0.9, 1.1])
@@ -350,7 +353,7 @@ def test_a_column_loaded_at_mid_height_buckles_at_the_euler_load_of_its_lower_ha
     nothing, so the column buckles at P (L/2)^2/K = pi^2/4. The labels change there, and the
     Jacobi fields, integrated across the jump of n, count the same conjugate points."""
     P = share * np.pi**2  # (pi^2/4) K/(L/2)^2
-    sc = scene({"point": [{"s": 0.5, "force": [0, 0, -P]}]}, N=40)
+    sc = scene({"point": [{"s": 0.5, "force": [0, 0, -P]}]}, N=40, solver=ALWAYS)
     r = solve_variational(sc, guess=np.tile(quat.IDENTITY, (41, 1)))
     st = stability_of(r)
     test = second_opinion(st, sc, r.equilibrium, r.gauges)
@@ -604,7 +607,7 @@ def test_two_point_loads_at_one_s_act_as_their_sum_in_both_stability_tests():
     loads at one s add up): above the lower half's Euler load, Morse index 2 and two conjugate
     points counted across the single jump."""
     P = 1.1 * np.pi**2
-    sc = scene({"point": [{"s": 0.5, "force": [0, 0, -0.3 * P]}, {"s": 0.5, "force": [0, 0, -0.7 * P]}]}, N=40)
+    sc = scene({"point": [{"s": 0.5, "force": [0, 0, -0.3 * P]}, {"s": 0.5, "force": [0, 0, -0.7 * P]}]}, N=40, solver=ALWAYS)
     r = solve_variational(sc, guess=np.tile(quat.IDENTITY, (41, 1)))
     st = stability_of(r)
     test = second_opinion(st, sc, r.equilibrium, r.gauges)

@@ -69,13 +69,11 @@ def label(result) -> None:
     """The stability label by inertia alone (checks: label): the Morse index of the second
     variation (a banded Cholesky where it is positive definite, else one sparse LDL^T of the
     bordered matrix), no eigenvalues, no conjugate points."""
-    from ..stability import Stability, negative_count
-    from ..variational.solve import problem_for
+    from ..stability import Stability, morse_index
 
     v = result.variational
     t0 = time.perf_counter()
-    problem, _ = problem_for(v.layout)
-    k = negative_count(problem, v.x, v.p, v.lam_g, v.gauges)
+    k = morse_index(v)  # spatial or planar: a planar solution's on the full 3-D second variation
     v.stability = Stability(stable=k == 0, negative_eigenvalues=int(k), zero_modes=[], smallest_eigenvalues=[],
                             zero_tolerance=float("nan"), seconds=time.perf_counter() - t0,
                             method="inertia of the second variation only (batch checks: label); "

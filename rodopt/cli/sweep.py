@@ -138,13 +138,18 @@ def handle(args) -> int:
 
 def run_sweep(scene, settings, out, *, saved=None, quiet: bool = False, render=None) -> tuple[int, list[str]]:
     """One sweep into ``out`` (written as it goes): (exit status, summary lines)."""
-    from ..continuation.output import DIAGRAM, SweepWriter
+    from dataclasses import asdict
+
+    from ..continuation.output import DIAGRAM, STATE, SweepWriter, atomic_json
     from ..continuation.plot import diagram
     from ..continuation.summary import summary, summary_lines
     from ..continuation.sweep import Sweeper, SweepStartError
     from . import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK
 
     writer = SweepWriter(out, scene.raw, settings, resume=saved is not None)
+    if saved is not None and asdict(settings) != saved.settings:
+        # the settings given on --resume (--to, --max-step, ...) hold for this run and the next resume
+        atomic_json(out / STATE, {"scene": saved.scene, "settings": asdict(settings)})
     bar = None if quiet else ProgressBar(settings)
 
     def listener(kind, payload):

@@ -50,6 +50,7 @@ class Stability:
     vectors: np.ndarray | None = None  # theta~ eigenvectors (columns), for mode shapes
     reduced: ReducedHessian | None = None
     conjugate: dict | None = None  # the Hamiltonian side's second opinion (rodopt.stability.conjugate)
+    scale: float = 0.0  # the material scale K_max/L^2 the eigenvalues are measured against
     marginal: dict | None = None  # the near-zero eigenvalue and its mode, where there is one
 
     @property
@@ -71,6 +72,7 @@ class Stability:
             "method": self.method,
             "units": UNITS,
             "zero_tolerance": self.zero_tolerance,
+            "scale": self.scale,
             "seconds": self.seconds,
             "notes": self.notes,
             **({"conjugate_points": self.conjugate} if self.conjugate is not None else {}),
@@ -80,6 +82,7 @@ class Stability:
         """The same labels with the eigenvalues of a scaled problem multiplied by ``unit``."""
         self.smallest_eigenvalues = [v * unit for v in self.smallest_eigenvalues]
         self.zero_tolerance *= unit
+        self.scale *= unit  # the material scale the eigenvalues are measured against, in their units
         for m in self.zero_modes:
             if "eigenvalue" in m:
                 m["eigenvalue"] *= unit
@@ -122,14 +125,54 @@ def _material_scale(problem, p: np.ndarray) -> float:
 
 
 def stability_of(result, *, count: int = 4) -> Stability:
-    """Stability of a converged variational result (its x, lam_g, p, layout and gauges)."""
-    from ..variational.solve import problem_for
+    """Stability of a converged variational result (its x, lam_g, p, layout and gauges).
+    A planar model's result is labelled on the full 3-D second variation, assembled in numpy
+    at its frames (rodopt.planar.spatial): out-of-plane modes count."""
+    if getattr(result, "model", "spatial") == "planar":
+        st = planar_stability(result, count=count)
+    else:
+        from ..variational.solve import problem_for
 
-    problem, _ = problem_for(result.layout)
-    st = stability_at(problem, result.x, result.p, result.lam_g, result.gauges, count=count)
+        problem, _ = problem_for(result.layout)
+        st = stability_at(problem, result.x, result.p, result.lam_g, result.gauges, count=count)
     # the NLP is solved in the scene's scales: its eigenvalues are in units of K0/L^2
     scales = getattr(result, "scales", None)
     return st.in_units(scales.force) if scales is not None else st
+
+
+def planar_stability(result, *, count: int = 4) -> Stability:
+    """The label of a planar solution on the spatial second variation, without a CasADi graph."""
+    red, problem = _planar_reduced(result)
+    return stability_from(red, problem, result.p, result.gauges, count=count)
+
+
+def _planar_reduced(result):
+    """(reduced Hessian, what stands for the problem: its layout and parameter offsets) of a
+    planar result, from the Hessian's node blocks assembled in numpy (rodopt.planar.spatial)."""
+    from types import SimpleNamespace
+
+    from ..planar.spatial import hessian_blocks
+    from ..variational.nlp import parameter_layout
+    from .reduced import node_weights, reduced_from_blocks
+
+    lay = result.layout
+    params = parameter_layout(lay)
+    h = np.asarray(result.p[params.offsets["h"]])
+    D, U, Jc = hessian_blocks(result)
+    red = reduced_from_blocks(D, U, Jc, np.asarray(result.equilibrium.q)[lay.free_nodes], node_weights(h)[lay.free_nodes])
+    return red, SimpleNamespace(layout=lay, params=params)
+
+
+def morse_index(result) -> int:
+    """The Morse index alone of a converged variational result, spatial or planar (one
+    factorisation, no eigenvalues): the label of rodopt.solve_many's ``checks: label``."""
+    if getattr(result, "model", "spatial") == "planar":
+        red, problem = _planar_reduced(result)
+        return _count(red, problem, result.p, result.gauges)
+    from ..variational.solve import problem_for
+
+    problem, _ = problem_for(result.layout)
+    return negative_count(problem, result.x, result.p, result.lam_g, result.gauges)
 
 
 def _complete(A, C, shift, k, tol, scale):
@@ -156,6 +199,12 @@ def _complete(A, C, shift, k, tol, scale):
 def negative_count(problem, x, p, lam_g, gauges) -> int:
     """The Morse index alone (one sparse factorisation): what bisection needs."""
     red = reduced_hessian(problem, np.asarray(x, float), np.asarray(p, float), np.asarray(lam_g, float))
+    return _count(red, problem, p, gauges)
+
+
+def _count(red: ReducedHessian, problem, p, gauges) -> int:
+    """Eigenvalues below zero (beyond the zero tolerance) of the second variation ``red``,
+    the symmetries' zero modes excluded."""
     _, Xi = zero_modes(gauges, red, problem, p)
     C = orthonormal_rows(np.vstack([red.C, Xi.T]) if Xi.shape[1] else red.C)
     scale = _material_scale(problem, p)
@@ -167,6 +216,12 @@ def stability_at(problem, x, p, lam_g, gauges, *, count: int = 4) -> Stability:
     """Stability at the point (x, lam_g) of ``problem`` with parameters p."""
     t0 = time.perf_counter()
     red = reduced_hessian(problem, np.asarray(x, float), np.asarray(p, float), np.asarray(lam_g, float))
+    return stability_from(red, problem, p, gauges, count=count, t0=t0)
+
+
+def stability_from(red: ReducedHessian, problem, p, gauges, *, count: int = 4, t0: float | None = None) -> Stability:
+    """Stability from the reduced Hessian (``problem``: its layout and parameter offsets)."""
+    t0 = time.perf_counter() if t0 is None else t0
     modes, Xi = zero_modes(gauges, red, problem, p)
     C = orthonormal_rows(np.vstack([red.C, Xi.T]) if Xi.shape[1] else red.C)
     scale = _material_scale(problem, p)
@@ -194,6 +249,7 @@ def stability_at(problem, x, p, lam_g, gauges, *, count: int = 4) -> Stability:
         notes=notes,
         vectors=vecs,
         reduced=red,
+        scale=scale,
         marginal=marginal,
     )
 
@@ -253,10 +309,44 @@ def marginal_mode(red: ReducedHessian, C: np.ndarray, vals, vecs, tol: float, s:
     return out
 
 
-def second_opinion(stability: Stability, scene, equilibrium, gauges, *, along: str = "the variational solution") -> dict:
-    """Attach the conjugate-point test (where it applies) and whether it agrees with the inertia."""
-    from .conjugate import conjugate_points_of
+# The inertia count can only be wrong where an eigenvalue of the second variation is within the
+# discretisation's and the solve's error of zero; a lowest |eigenvalue| above this fraction of
+# the material scale K/L^2 (a compressed column within 0.5 % of Euler's load has 0.1 pi^2/4
+# ~ 0.25 at a clamped-free end, 0.4 pinned) is far from any such error (O((lambda h)^2) of
+# it, 1e-4 at 200 elements), and the test would only repeat the label.
+SECOND_OPINION_MARGIN = 0.05
 
+
+def nearest_zero(stability: Stability) -> float:
+    """The eigenvalue nearest zero among those computed (symmetry zero modes excluded)."""
+    vals = np.asarray(stability.smallest_eigenvalues, float)
+    return float(vals[np.argmin(np.abs(vals))]) if vals.size else float("nan")
+
+
+def second_opinion_needed(stability: Stability, mode: str = "auto") -> tuple[bool, str]:
+    """Whether the conjugate-point test adds information, and why not where it does not."""
+    if mode == "always":
+        return True, ""
+    if mode == "never":
+        return False, "not run: solver.second_opinion is never"
+    lam = nearest_zero(stability)
+    scale = stability.scale
+    if not np.isfinite(lam) or not scale or abs(lam) < SECOND_OPINION_MARGIN * scale:
+        return True, ""
+    return False, (f"not run: the eigenvalue nearest zero, {lam:.4g} ({abs(lam) / scale:.3g} K/L^2), is far "
+                   f"from zero (margin {SECOND_OPINION_MARGIN:g} K/L^2), so the inertia label stands on its own; "
+                   "solver.second_opinion: always runs the test")
+
+
+def second_opinion(stability: Stability, scene, equilibrium, gauges, *, along: str = "the variational solution") -> dict:
+    """Attach the conjugate-point test (where it applies and adds information: see
+    ``second_opinion_needed`` and ``solver.second_opinion``) and whether it agrees with the inertia."""
+    from .conjugate import conjugate_points_of, inapplicable, state_of
+
+    run, reason = second_opinion_needed(stability, getattr(scene.solver, "second_opinion", "auto"))
+    if not run and not inapplicable(scene, state_of(equilibrium, 0), gauges):
+        stability.conjugate = {"applies": False, "skipped": True, "reason": reason}
+        return stability.conjugate
     test = conjugate_points_of(scene, equilibrium, gauges=gauges).to_dict()
     test["along"] = f"integrated from the state at s = 0 of {along}"
     if test["applies"]:

@@ -133,9 +133,9 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
     if "hess_slots" not in cache:
         cache["hess_slots"] = _block_slots(rows, cols, nf)
     slots = cache["hess_slots"]
-    Sb = _scaled_basis(q, w)
-    basis = _basis_matrix(Sb, cache)
     if slots is None:
+        Sb = _scaled_basis(q, w)
+        basis = _basis_matrix(Sb, cache)
         H_upper = sp.csc_matrix((np.asarray(Hc.nonzeros(), float), (rows, cols)), shape=Hc.shape)
         H = (H_upper + H_upper.T - sp.diags(H_upper.diagonal())).tocsc()
         A = (basis.T @ H @ basis).tocsc()
@@ -148,14 +148,7 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
         D[dk, db, da] = v[di]
         U = np.zeros((max(nf - 1, 0), 4, 4))
         U[ok, oa, ob] = v[oi]
-        St = Sb.transpose(0, 2, 1)
-        Ad = St @ D @ Sb
-        Au = St[:-1] @ U @ Sb[1:]
-        if ("tridiagonal", nf) not in cache:
-            cache[("tridiagonal", nf)] = _tridiagonal_pattern(nf)
-        indices, indptr, order = cache[("tridiagonal", nf)]
-        data = np.concatenate([Ad.ravel(), Au.ravel(), Au.transpose(0, 2, 1).ravel()])[order]
-        A = sp.csc_matrix((data, indices, indptr), shape=(3 * nf, 3 * nf))
+        A, basis, Sb = _from_blocks(D, U, q, w, cache)
     chord_rows = lay.row_slices()["chord"]
     if chord_rows.stop > chord_rows.start:
         _, J = problem.derivatives["jac_g"](x, p)
@@ -164,6 +157,33 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
     else:
         C = np.zeros((0, A.shape[0]))
     return ReducedHessian(A=A, C=C, basis=basis, weights=w, q=q)
+
+
+def reduced_from_blocks(D: np.ndarray, U: np.ndarray, Jc: np.ndarray, q: np.ndarray, w: np.ndarray) -> ReducedHessian:
+    """The second variation from the Hessian's node blocks (free nodes: D diagonal (nf, 4, 4),
+    U coupling node k to k+1 (nf-1, 4, 4)) and the chord rows' node gradients Jc (r, nf, 4):
+    A = S^T H S block by block, 3 x 3 per node pair, S_k = [B_i q_k] / (2 sqrt(w_k))."""
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    nf = len(q)
+    A, basis, Sb = _from_blocks(np.asarray(D, float), np.asarray(U, float), q, w, {})
+    C = np.einsum("rka,kai->rki", Jc, Sb).reshape(len(Jc), 3 * nf) if len(Jc) else np.zeros((0, 3 * nf))
+    return ReducedHessian(A=A, C=C, basis=basis, weights=w, q=q)
+
+
+def _from_blocks(D: np.ndarray, U: np.ndarray, q: np.ndarray, w: np.ndarray, cache: dict):
+    """(A, basis, S): A = S^T H S assembled 3x3 block by block from the Hessian's node blocks
+    (D diagonal, U coupling node k to k+1) into a block tridiagonal pattern kept in ``cache``."""
+    nf = len(q)
+    Sb = _scaled_basis(q, w)
+    St = Sb.transpose(0, 2, 1)
+    Ad = St @ D @ Sb
+    Ad = 0.5 * (Ad + Ad.transpose(0, 2, 1))  # symmetric to rounding: exactly, for the factorisations
+    Au = St[:-1] @ U @ Sb[1:]
+    if ("tridiagonal", nf) not in cache:
+        cache[("tridiagonal", nf)] = _tridiagonal_pattern(nf)
+    indices, indptr, order = cache[("tridiagonal", nf)]
+    data = np.concatenate([Ad.ravel(), Au.ravel(), Au.transpose(0, 2, 1).ravel()])[order]
+    return sp.csc_matrix((data, indices, indptr), shape=(3 * nf, 3 * nf)), _basis_matrix(Sb, cache), Sb
 
 
 def _basis_matrix(Sb: np.ndarray, cache: dict) -> sp.csr_matrix:

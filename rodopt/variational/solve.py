@@ -83,6 +83,8 @@ class VariationalResult:
     layout: Layout | None = None
     p: np.ndarray | None = None  # the NLP parameters (numbers of the scene in its scales, gauges chosen on the guess)
     stability: object | None = None  # rodopt.stability.Stability, when computed
+    model: str = "spatial"  # or "planar": solved with one angle per node (rodopt.planar)
+    planar: dict | None = None  # the planar model's plane and Newton record
     scales: Scales | None = None  # the units x, lam_g and p are in (rodopt.scene.scales)
     resolution: Resolution | None = None  # the resolution guard of the solution (rodopt.variational.resolution)
     solver_status: str | None = None  # Ipopt's (or Newton's) own status, where ``status`` is the guard's
@@ -118,6 +120,8 @@ class VariationalResult:
             "initial_guess": self.guess,
             "warnings": self.warnings,
             "order": ORDER,
+            "model": self.model,
+            **({"planar": {k: v for k, v in self.planar.items() if k != "residual_history"}} if self.planar else {}),
             "scales": self.scales.to_dict() if self.scales is not None else None,
             "resolution": self.resolution.to_dict() if self.resolution is not None else None,
             **({"optimality": self.optimality} if self.optimality is not None else {}),
