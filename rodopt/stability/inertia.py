@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import LinAlgError, cholesky_banded
 from scipy.sparse.linalg import splu
 
 
@@ -32,14 +33,55 @@ def orthonormal_rows(C: np.ndarray, tol: float = 1e-10) -> np.ndarray:
 
 
 def bordered(A: sp.spmatrix, C: np.ndarray, shift: float) -> sp.csc_matrix:
+    """[[A - shift I, C^T], [C, 0]] in CSC, assembled from triplets in one step (the sparse
+    block constructors cost more than the factorisation at the sizes of a batch)."""
+    n, m = A.shape[0], C.shape[0]
+    Ac = A.tocoo()
+    k = np.arange(n)
+    rows = [Ac.row, k]
+    cols = [Ac.col, k]
+    vals = [Ac.data, np.full(n, -float(shift))]
+    if m:
+        border_r, border_c = np.repeat(np.arange(m) + n, n), np.tile(k, m)
+        rows += [border_r, border_c]
+        cols += [border_c, border_r]
+        vals += [C.ravel(), C.ravel()]
+    K = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n + m, n + m))
+    return K.tocsc()
+
+
+BANDED = 16  # the widest band for which a banded Cholesky is tried first
+
+
+def _positive_definite_banded(A: sp.spmatrix, shift: float) -> bool:
+    """Whether A - shift I is positive definite, by LAPACK's banded Cholesky (dpbtrf) where A
+    is narrowly banded (block tridiagonal in the nodes): no eigenvalue below ``shift``, which
+    is what most labelled points are, at a fraction of the cost of the LDL^T count."""
+    A = A.tocsc()
     n = A.shape[0]
-    Cs = sp.csr_matrix(C)
-    return sp.bmat([[A - shift * sp.identity(n), Cs.T], [Cs, None]], format="csc")
+    if n == 0:
+        return True
+    cols = np.repeat(np.arange(n), np.diff(A.indptr))
+    rows = A.indices
+    width = int(np.max(cols - rows)) if len(rows) else 0
+    if width > BANDED or np.any(rows - cols > BANDED):
+        return False
+    upper = rows <= cols
+    ab = np.zeros((width + 1, n))
+    ab[width + rows[upper] - cols[upper], cols[upper]] = A.data[upper]
+    ab[width] -= shift
+    try:
+        cholesky_banded(ab, lower=False, overwrite_ab=True, check_finite=False)
+    except LinAlgError:
+        return False
+    return True
 
 
 def count_below(A: sp.spmatrix, C: np.ndarray, shift: float) -> int:
     """Number of eigenvalues below ``shift`` of A restricted to null(C) (rows orthonormal)."""
     m = C.shape[0]
+    if m == 0 and _positive_definite_banded(A, shift):
+        return 0
     K = bordered(A, C, shift)
     try:
         lu = splu(K, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
