@@ -174,16 +174,6 @@ class Problem:
         return node_matrix[:, lo:hi]
 
     @staticmethod
-    def _weighting(N: int) -> ca.Function:
-        """(Ja, Jb, w) -> (sum_i w_i Ja_{3c+i}, sum_i w_i Jb_{3c+i})_c mapped over the elements:
-        the node gradients (4 x N) of a weighted tangent sum from the element tangent Jacobians
-        (12 x N, dT_i/dq_c in row 3c+i). One mapped function rather than row slices of the
-        12 x N matrices, each of which builds an index table of its own (0.6 s at 10^5)."""
-        ja, jb, w = ca.SX.sym("ja", 12), ca.SX.sym("jb", 12), ca.SX.sym("w", 3)
-        out = [ca.vertcat(*[ca.sum1(w * j[3 * c:3 * c + 3]) for c in range(4)]) for j in (ja, jb)]
-        return ca.Function("weighted_tangent_jacobian", [ja, jb, w], out).map(N)
-
-    @staticmethod
     def _scatter(a, b):
         """Node values from element contributions at their first (a) and second (b) node."""
         z = ca.MX(a.size1(), 1)
@@ -229,9 +219,9 @@ class Problem:
         # Jacobian of g, compressed-column order
         Ja, Jb = tjac(QA, QB, P["h"])
         blocks = []
-        weighted = self._weighting(N)
         for Wr in weights:
-            node_a, node_b = weighted(Ja, Jb, Wr)
+            node_a = ca.vertcat(*[ca.sum1(Wr * Ja[3 * c:3 * c + 3, :]) for c in range(4)])
+            node_b = ca.vertcat(*[ca.sum1(Wr * Jb[3 * c:3 * c + 3, :]) for c in range(4)])
             blocks.append(ca.transpose(ca.vec(self._free_columns(self._scatter(node_a, node_b)))))
         blocks.append(ca.transpose(2 * x))
         M = ca.vertcat(*blocks)  # (nt + 1) x n_x: column i holds the entries of variable i
