@@ -8,7 +8,7 @@ from .variational.solve import solve_variational
 
 
 def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
-    """Solve a validated scene. Options go to :func:`solve_variational` (guess, lam_g, ...).
+    """Solve a validated scene. Options go to :func:`rodopt.variational.solve_variational` (guess, lam_g, ...).
 
     After a converged variational solve the Hamiltonian cross-check runs when
     ``scene.hamiltonian.enabled``; its sections (``hamiltonian``, ``comparison``,
@@ -34,10 +34,20 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
 
         variational.stability = stability_of(variational)
     result = Result(scene=scene, variational=variational)
+    if variational.converged:
+        _summary(result)
     _cross_check(result)
     if labelled:
         _second_opinion(result)
     return result
+
+
+def _summary(result: Result) -> None:
+    """``summary`` of result.json: how close the rod comes to itself (rodopt does not model contact)."""
+    from .geometry.self_intersection import self_intersection
+
+    e = result.equilibrium
+    result.sections["summary"] = {"self_intersection": self_intersection(e.s, e.r, result.scene.rod.radius).to_dict()}
 
 
 def _cross_check(result: Result) -> None:

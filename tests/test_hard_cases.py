@@ -123,7 +123,8 @@ def test_03_twisted_until_it_loops(tmp_path):
     to the looped branch and follows it through its folds until it closes on itself."""
     from rodopt.continuation import sweep
 
-    scene = rodopt.load_scene(HARD / "03-twisted-loops.yaml").with_elements(40)
+    # a filament of radius L/100 (the radius changes nothing in the solve, only what is reported)
+    scene = rodopt.load_scene(HARD / "03-twisted-loops.yaml").with_elements(40).replace("rod.radius", 0.01)
     result = sweep(scene)
     assert result.completed and result.status == "closed", result.message
     kinds = [b["kind"] for b in result.bifurcations]
@@ -134,3 +135,14 @@ def test_03_twisted_until_it_loops(tmp_path):
     looped = [p for p in result.points if p.branch == 1]
     assert any(p.result.stability.stable for p in looped) and any(not p.result.stability.stable for p in looped)
     assert all(p.result.converged for p in result.points)
+    # no contact is modelled: on the looped branch the rod passes through itself, also where
+    # it is labelled stable, and every such row says so (checked by a dense search on a subset)
+    from test_self_intersection import flags_agree_with_the_geometry
+
+    subset = [(row, p.result.equilibrium.s, p.result.equilibrium.r) for row, p in zip(result.rows, result.points)][::12]
+    flagged, through = flags_agree_with_the_geometry(subset, 0.01, samples=1000)
+    assert [r["index"] for r in flagged] == [r["index"] for r in through] and len(flagged) >= 5
+    hit = [r for r in result.rows if r["self_intersects"]]
+    assert all(r["branch"] == 1 for r in hit) and sum(r["stable"] for r in hit) >= 0.5 * len(hit)
+    folds = [b for b in result.bifurcations if b["kind"] == "fold"]
+    assert sum("image_of" not in b for b in folds) * 2 <= len(folds)  # each fold met again as its image

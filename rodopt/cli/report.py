@@ -4,8 +4,8 @@ from __future__ import annotations
 
 
 def register(sub) -> None:
-    p = sub.add_parser("report", help="rebuild the report of a saved run (report.html, report.md)")
-    p.add_argument("directory", help="a run directory written by rodopt run")
+    p = sub.add_parser("report", help="rebuild the report of a saved run or sweep (report.html, report.md)")
+    p.add_argument("directory", help="a run directory written by rodopt run, or a sweep's by rodopt sweep")
     p.add_argument("--quiet", action="store_true", help="print nothing")
     p.set_defaults(handler=handle)
 
@@ -15,7 +15,13 @@ def handle(args) -> int:
 
     from ..report import write_report
 
-    written = write_report(args.directory)
+    d = Path(args.directory)
+    if (d / "sweep.json").is_file() and (d / "summary.json").is_file():
+        from ..report.sweep_report import write_sweep_report
+
+        written = write_sweep_report(d)
+    else:
+        written = write_report(d)
     if not args.quiet:
         print("wrote " + ", ".join(str(Path(args.directory) / name) for name in written))
     return 0

@@ -123,6 +123,8 @@ def handle(args) -> int:
         if kind == "point":
             writer.point(payload)
             writer.tables(sweeper.rows, sweeper.bifurcations)
+        if kind == "critical":
+            writer.critical(*payload)
         if bar is not None:
             bar(kind, payload)
 
@@ -147,7 +149,7 @@ def handle(args) -> int:
         extras["diagram"] = {"error": f"{type(e).__name__}: {e}"}
     enabled = args.render if args.render is not None else scene.render.enabled
     extras["animation"] = animation(result, out, scene) if enabled else {"note": "no animation (render disabled)"}
-    writer.summary(summary(result, extras=extras))
+    writer.summary(summary(result, radius=scene.rod.radius, extras=extras))
     try:
         from ..report.sweep_report import write_sweep_report
 
@@ -155,7 +157,7 @@ def handle(args) -> int:
     except Exception as e:  # noqa: BLE001 - a report must never lose the sweep
         log.warning("no report: %s: %s", type(e).__name__, e)
     if not args.quiet:
-        print("\n".join(summary_lines(result, out)))
+        print("\n".join(summary_lines(result, out, radius=scene.rod.radius)))
         note = extras["animation"].get("note")
         if note:
             print(f"  {note}")

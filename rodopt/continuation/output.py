@@ -2,6 +2,7 @@
 
     sweep.json          the scene and the settings (what --resume needs), written first
     points/0000.npz     every point: the equilibrium's arrays and the continuation state
+    critical/00.npz     the shape at each located fold or bifurcation (numbered as in bifurcations.json)
     branch.csv          one row a point (rewritten after every point)
     bifurcations.json   a list of {parameter, kind, ...} (rewritten after every point)
     summary.json        status, message, counts, iterations per step (at the end)
@@ -24,12 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.rundir import OutputError
+from ..io.rundir import OutputError, current_umask
 from ..result import jsonable
 from .point import Point, columns
 
 STATE = "sweep.json"
 POINTS = "points"
+CRITICAL = "critical"
 BRANCH = "branch.csv"
 BIFURCATIONS = "bifurcations.json"
 SUMMARY = "summary.json"
@@ -42,7 +44,7 @@ def atomic_bytes(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
-        os.chmod(tmp, 0o644)  # mkstemp's 0600 is for the temporary name only
+        os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp's 0600 is for the temporary name only
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -71,8 +73,9 @@ def read_rows(path: Path) -> list[dict]:
             for k, v in row.items():
                 if k == "solver":
                     parsed[k] = v
-                elif k in ("index", "branch", "stable", "negative_eigenvalues", "zero_modes", "iterations"):
-                    parsed[k] = int(v)
+                elif k in ("index", "branch", "stable", "negative_eigenvalues", "zero_modes", "iterations",
+                           "self_intersects"):
+                    parsed[k] = int(v) if v != "" else None  # a column the sweep's version did not write
                 else:
                     parsed[k] = float(v) if v not in ("", "nan") else float("nan")
             out.append(parsed)
@@ -98,6 +101,15 @@ class SweepWriter:
         buf = io.BytesIO()
         np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
         atomic_bytes(self.dir / POINTS / f"{point.index:04d}.npz", buf.getvalue())
+
+    def critical(self, index: int, point: Point) -> None:
+        """The shape at the index-th located fold or bifurcation."""
+        (self.dir / CRITICAL).mkdir(exist_ok=True)
+        arrays = dict(point.result.equilibrium.arrays(), parameter=point.value, arclength=point.arclength,
+                      negative_eigenvalues=point.negative)
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+        atomic_bytes(self.dir / CRITICAL / f"{index:02d}.npz", buf.getvalue())
 
     def tables(self, rows: list[dict], bifurcations: list[dict]) -> None:
         atomic_bytes(self.dir / BRANCH, csv_text(rows).encode())

@@ -70,13 +70,20 @@ def diagram(rows: list[dict], bifurcations: list[dict], param: str, path: Path, 
         v = [r["parameter"] for r in seg]
         ax.plot(v, [r[column] for r in seg], style, color=colour, lw=1.8)
         bx.plot(v, [r["lowest_eigenvalue"] for r in seg], style, color=colour, lw=1.4)
+    through = [r for r in rows if r.get("self_intersects")]
+    if through:
+        ax.plot([r["parameter"] for r in through], [r[column] for r in through], "x", color="#c0392b", ms=5,
+                mew=1.2, label="passes through itself", zorder=3)
+        ax.legend(fontsize=8, loc="best")
     for b in bifurcations:
         marker = "v" if b["kind"] == "fold" else "o"
         y = _value_at(b, column, rows)
         ax.plot([b["parameter"]], [y], marker, color="k", ms=7, mfc="none")
-        ax.annotate(b["kind"], (b["parameter"], y), textcoords="offset points", xytext=(6, 6), fontsize=8)
+        label = b["kind"] + {"mirror": " (mirror image)", "turned": " (again)"}.get(b.get("image"), "")
+        ax.annotate(label, (b["parameter"], y), textcoords="offset points", xytext=(6, 6), fontsize=8)
     ax.set_ylabel(column)
-    ax.set_title(f"{column} against {param}: stable solid, unstable dashed")
+    # two short lines: a long key path on one line ran off the figure
+    ax.set_title(f"{column} against {param}\nstable solid, unstable dashed", fontsize=10)
     bx.axhline(0.0, color="0.6", lw=0.8)
     bx.set_ylabel("lowest eigenvalue")
     bx.set_xlabel(param)

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.self_intersection import self_intersection
 from ..variational.solve import VariationalResult
 from .arclength import Tangent
 
@@ -37,7 +38,8 @@ class Point:
     def negative(self) -> int:
         return self.result.stability.negative_eigenvalues
 
-    def row(self) -> dict:
+    def row(self, radius: float | None = None) -> dict:
+        """The point's row of branch.csv (``radius``: the rod's, for the self-intersection test)."""
         e = self.result.equilibrium
         st = self.result.stability
         out = {
@@ -57,13 +59,24 @@ class Point:
             for j in range(3):
                 out[f"{name}_{AXES[j]}"] = float(vectors[name][j])
         out.update(iterations=self.iterations, solver=self.solver, step=self.step)
+        near = self_intersection(e.s, e.r, radius)
+        out.update(min_distance=_number(near.min_distance), min_distance_s1=_number(near.s1),
+                   min_distance_s2=_number(near.s2), self_intersects=int(near.intersects))
         return out
 
 
+def _number(x: float | None) -> float:
+    return np.nan if x is None else float(x)
+
+
+# how close the rod comes to itself (rodopt.geometry.self_intersection): NaN where it never
+# turns back towards itself; self_intersects 1 where it passes through itself
+CONTACT = ["min_distance", "min_distance_s1", "min_distance_s2", "self_intersects"]
 
 
 def columns() -> list[str]:
+    """The columns of branch.csv, in order."""
     head = ["index", "branch", "parameter", "arclength", "energy", "total_energy", "stable", "negative_eigenvalues",
             "lowest_eigenvalue", "zero_modes"]
     vec = [f"{name}_{a}" for name in VECTORS for a in AXES]
-    return head + vec + ["iterations", "solver", "step"]
+    return head + vec + ["iterations", "solver", "step"] + CONTACT

@@ -24,6 +24,7 @@ from ..scene.schema import Scene, Sweep
 from ..stability import negative_count, stability_of
 from ..variational.solve import problem_for, result_at, solve_variational
 from .arclength import Arclength, Correction, Tangent
+from .mirror import image_of
 from .kkt import NEWTON_CONVERGED, KKTSystem, newton, polish, solve_by_newton, solver_tol
 from .parameter import LayoutChanged, ParameterPath, parameter_value
 from .point import Point
@@ -102,6 +103,7 @@ class SweepResult:
     message: str
     seconds: float
     rows: list[dict] = field(default_factory=list)  # every row, resumed ones included
+    critical: list = field(default_factory=list)  # (index in bifurcations, Point) of the shapes located this run
 
     @property
     def completed(self) -> bool:
@@ -122,6 +124,7 @@ class Sweeper:
         self.points: list[Point] = []
         self.bifurcations: list[dict] = []
         self.rows: list[dict] = []
+        self.critical: list[tuple[int, Point]] = []
         self.switched = False
         self.first_row = 0  # rows before this run (a resumed sweep's): max_points counts the new ones
         self.path: ParameterPath | None = None
@@ -141,7 +144,7 @@ class Sweeper:
 
     def _accept(self, point: Point) -> None:
         self.points.append(point)
-        self.rows.append(point.row())
+        self.rows.append(point.row(self.scene.rod.radius))
         self.listener("point", point)
 
     def _newton_result(self, value: float, x, lam, iterations: int, seconds: float):
@@ -219,7 +222,7 @@ class Sweeper:
         except LayoutChanged as e:
             status, message = "lost", f"stopped: {e}; sweep each side of that value separately"
         return SweepResult(self.s, self.points, self.bifurcations, status, message, time.perf_counter() - t0,
-                           rows=self.rows)
+                           rows=self.rows, critical=self.critical)
 
     def _resumed(self, last: dict) -> Point:
         """The last saved point, converged again in the continuation's layout."""
@@ -460,8 +463,15 @@ class Sweeper:
         if not self.s.detect_bifurcations or A.negative == B.negative or A.branch != B.branch:
             return False
         record, critical = self._locate(A, B, ds)
+        tol = max(1e-5, 100 * self.s.bifurcation_tol)
+        image = image_of(record, self.bifurcations, rtol=tol, same=tol * self.s.span)
+        if image is not None:
+            record["image_of"], record["image"] = image
         self.bifurcations.append(record)
         self.listener("bifurcation", record)
+        if critical is not None:
+            self.critical.append((len(self.bifurcations) - 1, critical))
+            self.listener("critical", self.critical[-1])
         if self.s.switch_branch and not self.switched and record["kind"] == "bifurcation" and critical is not None:
             return self._switch(critical, record, ds if ds is not None else self.s.first_step)
         return False

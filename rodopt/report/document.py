@@ -26,8 +26,9 @@ class Document:
     def table(self, headers: list[str], rows: list[list]):
         self.blocks.append(("table", headers, rows))
 
-    def figure(self, caption: str, png_base64: str):
-        self.blocks.append(("figure", caption, png_base64))
+    def figure(self, caption: str, png_base64: str, mime: str = "image/png"):
+        """An embedded image (base64); ``mime`` for other than PNG (an animated GIF)."""
+        self.blocks.append(("figure", caption, png_base64, mime))
 
     def preformatted(self, text: str):
         self.blocks.append(("pre", text))

@@ -44,7 +44,8 @@ def render(doc: Document) -> str:
             rows = "".join("<tr>" + "".join(f"<td>{_cell(c)}</td>" for c in row) + "</tr>" for row in block[2])
             out.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
         elif kind == "figure":
-            out.append(f'<figure><img alt="{html.escape(block[1])}" src="data:image/png;base64,{block[2]}">'
+            mime = block[3] if len(block) > 3 else "image/png"
+            out.append(f'<figure><img alt="{html.escape(block[1])}" src="data:{mime};base64,{block[2]}">'
                        f"<figcaption>{html.escape(block[1])}</figcaption></figure>")
         elif kind == "pre":
             out.append(f"<pre>{html.escape(block[1])}</pre>")

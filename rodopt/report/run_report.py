@@ -126,6 +126,9 @@ def build(run: Run, *, figures: bool = True) -> Document:
     c = res.get("comparison", {}) or {}
     doc = Document(f"rodopt report: {run.name}")
     doc.banner(*verdict(run))
+    contact = (res.get("summary") or {}).get("self_intersection") or {}
+    if contact.get("warning"):
+        doc.banner("warn", contact["warning"][0].upper() + contact["warning"][1:] + ".")
     doc.heading("Results side by side")
     doc.table(["quantity", "variational", "hamiltonian", "|difference|"], _vector_rows(v, h))
     if "max_position_difference" in c:

@@ -20,6 +20,9 @@ def _check_tables(scene: Scene) -> None:
                 raise SceneError(
                     f"rod.{key}.s", f"the table must run from s = 0 to s = length = {L:g}, got {s[0]:g} to {s[-1]:g}"
                 )
+    if scene.rod.radius is not None and scene.rod.radius >= L / 2:
+        raise SceneError("rod.radius", f"{scene.rod.radius:g} is not small beside the length {L:g}: "
+                         "a rod is slender (radius well below length / 2)")
     K = scene.rod.stiffness
     values = [K.constant] if K.constant is not None else K.values
     for i, row in enumerate(values):
