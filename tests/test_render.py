@@ -402,3 +402,100 @@ def test_animation_as_mp4_where_imageio_ffmpeg_is_installed(tmp_path, backend):
     assert meta["size"] == (122, 92) and sum(1 for _ in frames) == 4  # padded to even sizes for yuv420p
     with pytest.raises(ValueError, match=".gif or .mp4"):
         animate(eqs, tmp_path / "sweep.avi", scene=scene)
+
+
+# -- what the pictures show: labels, tube radius, exaggeration (no OpenGL) ---------------------
+
+
+def test_labels_of_the_top_view_do_not_overlap():
+    """Seen from above, a straight column loaded along its axis has both end forces seen end
+    on at one point: their labels, at their anchors, are one on the other; placed, they
+    overlap no other label, cover neither the rod nor an arrow and stay in the drawing's region."""
+    from rodopt.render.draw import rod_picture
+    from rodopt.render.framing import frame
+    from rodopt.render.labels import HEIGHT, place, project, text_width
+
+    scene = rodopt.load_scene(ROOT / "configs" / "hard" / "10-below-buckling.yaml").with_elements(20)
+    eq = rodopt.solve(scene).equilibrium
+    pic = rod_picture(eq, scene=scene)
+    size, fs = (800, 600), 9
+    camera = frame(pic.points(), ["xy"], size)["xy"]
+    region = (8, 60, 670, 560)
+    # the tube, stripes and arrows (the clamp plates fill the view of a rod seen end on)
+    drawn = np.vstack([project(np.asarray(it.mesh.points), camera, size) for it in pic.items if it.mesh.n_points >= 64])
+
+    def boxes(corners):
+        return [(x, y, x + text_width(lb.text, fs), y + HEIGHT * fs) for lb, (x, y) in zip(pic.labels, corners)]
+
+    def overlaps(bs, others=()):
+        pairs = [(a, b) for i, a in enumerate(bs) for b in list(bs[i + 1:]) + list(others)]
+        return sum(a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3] for a, b in pairs)
+
+    def covered(bs):
+        return sum(int(np.count_nonzero((drawn[:, 0] > b[0]) & (drawn[:, 0] < b[2]) & (drawn[:, 1] > b[1]) & (drawn[:, 1] < b[3])))
+                   for b in bs)
+
+    centred = [project(lb.point, camera, size)[0] - [text_width(lb.text, fs) / 2, HEIGHT * fs / 2] for lb in pic.labels]
+    assert len(pic.labels) == 2 and overlaps(boxes(centred)) == 1  # the test can fail
+    placed = boxes(place(pic.labels, camera, size, fs, obstacles=[np.asarray(it.mesh.points) for it in pic.items], region=region))
+    assert overlaps(placed) == 0 and covered(placed) == 0
+    assert all(region[0] <= b[0] and region[1] <= b[1] and b[2] <= region[2] and b[3] <= region[3] for b in placed)
+
+
+def test_exaggeration_multiplies_the_displacement_from_the_axis_only():
+    """A cantilever under a small tip load (deflection P L^3 / 3K, 1.7 % of L): 'auto' draws
+    it about a tenth of L away from the clamp's axis; along the axis nothing moves."""
+    from rodopt.render.draw import rod_picture
+    from rodopt.render.shape import VISIBLE, axis_of, exaggerated, exaggeration, lateral
+
+    scene = rodopt.load_scene(cantilever(0.05, elements=40))
+    eq = rodopt.solve(scene).equilibrium
+    point, direction, what = axis_of(eq, scene)
+    assert np.allclose(direction, [0, 0, 1]) and what == "the start clamp's d3"
+    true = np.linalg.norm(lateral(eq.r, point, direction), axis=1).max()
+    assert true == pytest.approx(0.05 / 3, rel=0.02)  # small-deflection theory
+    factor = exaggeration([eq], "auto", scene)
+    assert factor in (1, 2, 5, 10, 20, 50) and 0.4 * VISIBLE <= factor * true <= VISIBLE
+    drawn = exaggerated(eq, factor, scene)
+    assert np.allclose(lateral(drawn.r, point, direction), factor * lateral(eq.r, point, direction), atol=1e-14)
+    assert np.allclose((drawn.r - point) @ direction, (eq.r - point) @ direction, atol=1e-14)
+    notes = rod_picture(eq, scene=scene, exaggerate="auto").notes
+    assert any(n.startswith(f"EXAGGERATED") and f"{factor:g} times" in n for n in notes)
+    bent = scene.replace("ends.end.force[0]", 3.0)
+    assert exaggeration([rodopt.solve(bent).equilibrium], "auto", bent) == 1.0  # large already
+
+
+def test_the_tube_follows_the_smallest_feature():
+    """A helix of radius 0.02 in a drawing of size ~0.6: the default tube (1.6 % of the size)
+    would be fatter than a quarter of the coil; it follows the curvature radius instead. A
+    straight rod keeps the default; rod.radius, when given, is the tube's."""
+    from rodopt.render.draw import tube_radius
+    from rodopt.render.shape import RADIUS, extent, smallest_curvature_radius
+
+    s = np.linspace(0, 3, 3001)
+    k = 1 / np.hypot(0.02, 0.004)
+    r = np.column_stack([0.02 * np.cos(k * s), 0.02 * np.sin(k * s), 0.004 * k * s])
+    eq = rodopt.Equilibrium("test", s, r, np.tile([0, 0, 0, 1.0], (len(s), 1)), 0 * r, 0 * r, np.zeros(3), 0.0)
+    curvature_radius = (0.02**2 + 0.004**2) / 0.02
+    assert smallest_curvature_radius(r) == pytest.approx(curvature_radius, rel=1e-3)
+    size = extent(r)
+    assert tube_radius(eq, None, size) == pytest.approx(0.25 * curvature_radius, rel=1e-3)
+    assert 0.25 * curvature_radius < RADIUS * size
+    line = rodopt.Equilibrium("test", s, np.column_stack([0 * s, 0 * s, s]), eq.q, 0 * r, 0 * r, np.zeros(3), 0.0)
+    assert tube_radius(line, None, 3.0) == pytest.approx(RADIUS * 3.0)
+    scene = rodopt.load_scene({**cantilever(), "rod": {"length": 1.0, "stiffness": [1, 1, 1], "radius": 0.004}})
+    assert tube_radius(line, scene, 3.0) == 0.004
+
+
+def test_render_of_a_sweep_point_uses_the_sweeps_scene(tmp_path):
+    """points/NNNN.npz of a sweep: the sweep's scene at that point's value (clamps, loads)."""
+    from rodopt.render.sources import read_source
+
+    d = tmp_path / "sweep"
+    assert main(["sweep", str(scene_file(tmp_path, enabled=False)), "--param", "ends.end.force[0]", "--to", "1.5",
+                 "--steps", "2", "--out", str(d), "--quiet"]) == 0
+    src = read_source(d / "points" / "0001.npz")
+    assert src.scene is not None and src.scene.ends.start.clamped
+    with np.load(d / "points" / "0001.npz") as p:
+        assert src.scene.ends.end.force[0] == pytest.approx(float(p["parameter"]))
+    assert [m.kind for m in end_marks(src.equilibrium, src.scene)] == ["clamped", "free"]

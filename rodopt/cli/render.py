@@ -13,7 +13,7 @@ from pathlib import Path
 
 EXIT_NO_BACKEND = 4
 
-FLAGS = ("field", "size", "views", "background", "colormap", "amplify", "radius")
+FLAGS = ("field", "size", "views", "background", "colormap", "amplify", "exaggerate", "radius")
 
 
 def register(sub) -> None:
@@ -29,6 +29,7 @@ def register(sub) -> None:
     p.add_argument("--radius", type=float, help="tube radius in length units")
     p.add_argument("--overlay", metavar="OTHER", help="another solution of the same rod to draw over this one")
     p.add_argument("--amplify", help="factor on the overlay's difference, or 'auto'")
+    p.add_argument("--exaggerate", help="factor on the displacement from the axis, or 'auto' (the picture says so)")
     p.add_argument("--animation", metavar="FILE", help="animation file name (.gif, or .mp4 with imageio-ffmpeg); default animation.gif")
     p.add_argument("--fps", type=float, default=8.0, help="animation frames per second (default 8)")
     p.add_argument("--quiet", action="store_true", help="print only errors")
@@ -55,11 +56,11 @@ def options_from(args, scene):
                 raise UsageError(f"--size: expected WIDTHxHEIGHT in pixels, got {args.size!r}") from None
         elif flag == "views":
             value = [v.strip() for v in value.split(",") if v.strip()]
-        elif flag == "amplify" and value != "auto":
+        elif flag in ("amplify", "exaggerate") and value != "auto":
             try:
                 value = float(value)
             except ValueError:
-                raise UsageError(f"--amplify: expected a positive number or 'auto', got {value!r}") from None
+                raise UsageError(f"--{flag}: expected a positive number or 'auto', got {value!r}") from None
         given[flag] = value
     if args.no_panel:
         given["panel"] = False

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .draw import RADIUS, extent, load_scales, rod_picture
+from .draw import load_scales, mark_size, rod_picture, tube_radius
+from .shape import exaggerated, exaggeration, extent
 from .fields import colour_field, limits
 from .framing import VIEWS, frame
 from .scenery import end_loads, mean_stiffness
@@ -78,17 +79,21 @@ def animate(
         raise ValueError("animate: no equilibria given")
     select_backend()
     t0 = time.perf_counter()
-    size = max(extent(e.r) for e in eqs)
-    radius = options.radius or RADIUS * size
+    factor = exaggeration(eqs, options.exaggerate, scene)
+    drawn = [exaggerated(e, factor, scene) for e in eqs]
+    size = max(extent(d.r) for d in drawn)
+    radius = options.radius or min(tube_radius(e, scene, size) for e in eqs)
+    marks = min(mark_size(e, scene, size, radius) for e in eqs)
     fields = [colour_field(options.field, e.s, e.u, e.m, stiffness=mean_stiffness(e, scene)) for e in eqs]
     shared = limits(fields) if fields[0] is not None else None
     scales = load_scales([end_loads(e, scene) for e in eqs], size)
     pictures = [
-        rod_picture(e, scene=scene, field_name=options.field, colormap=options.colormap, radius=radius, size=size, shared_limits=shared, scales=scales)
+        rod_picture(e, scene=scene, field_name=options.field, colormap=options.colormap, radius=radius, size=size,
+                    shared_limits=shared, scales=scales, exaggerate=factor, marks=marks)
         for e in eqs
     ]  # fmt: skip
     titles = titles or [f"{k + 1} / {len(eqs)}" for k in range(len(eqs))]
-    header = max(header_height(options.size, "", plan_notes(p, options.size)[0]) for p in pictures)
+    header = max(header_height(options.size, "", plan_notes(p, options.size)[0], t) for p, t in zip(pictures, titles))
     top = 1 - header / options.size[1]
     camera = frame(np.vstack([p.points() for p in pictures]), [view], options.size, region=(*REGION[:3], top))[view]
     canvas = Canvas(options.size, options.background)

@@ -12,7 +12,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..equilibrium import Equilibrium
+from ..geometry.self_intersection import self_intersection
 from .fields import ColourField, Limits, colour_field, limits
+from .labels import Label
+from .shape import axis_of, exaggerated, exaggeration, extent, feature_radius, lateral
 from .scenery import EndMark, Load, end_loads, end_marks, mean_stiffness
 
 STRIPE = "#f4f4f4"  # the stripe along d1 and the d1 tick on a clamp: light on any colour map
@@ -22,8 +25,7 @@ RAIL = "#8c8c8c"
 ARROW = {"force": "#d62728", "moment": "#7b3fb5"}
 PLAIN = "#4a7fb5"  # the tube when it is not coloured by a field
 
-# shares of the drawing's size (bounding-box diagonal of the centreline)
-RADIUS = 0.016
+# shares of the drawing's size (bounding-box diagonal of the centreline; the tube's: rodopt.render.shape)
 FORCE_ARROW = 0.22  # the largest force arrow
 MOMENT_ARROW = 0.16  # the largest moment arrow
 SHORTEST = 0.25  # a smaller load still gets this share of the largest arrow, so it shows
@@ -50,7 +52,7 @@ class Picture:
     """What one image holds before a camera looks at it."""
 
     items: list[Item] = field(default_factory=list)
-    labels: list[tuple[np.ndarray, str, str]] = field(default_factory=list)  # point, text, colour
+    labels: list[Label] = field(default_factory=list)  # placed per view (rodopt.render.labels)
     colours: ColourField | None = None
     limits: Limits | None = None
     colormap: str | None = None
@@ -59,14 +61,8 @@ class Picture:
     def points(self) -> np.ndarray:
         """Every point drawn, for framing; labels count with their anchor."""
         pts = [np.asarray(it.mesh.points) for it in self.items]
-        pts += [np.atleast_2d(p) for p, _, _ in self.labels]
+        pts += [np.atleast_2d(label.point) for label in self.labels]
         return np.vstack(pts)
-
-
-def extent(r: np.ndarray) -> float:
-    """The size of a drawing: the centreline's bounding-box diagonal (never below a tenth of its length)."""
-    length = float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1)))
-    return max(float(np.linalg.norm(np.ptp(r, axis=0))), 0.1 * length, 1e-12)
 
 
 def polyline(points: np.ndarray):
@@ -82,11 +78,22 @@ def tube(eq: Equilibrium, radius: float, colours: ColourField | None):
     return line.tube(radius=radius, n_sides=24, capping=True)
 
 
+def _across(eq: Equilibrium) -> np.ndarray:
+    """d1 and d2 made perpendicular to the drawn centre line (they are to O(h) on a solution;
+    an exaggerated shape's tangent is not d3): (N+1, 3, 2)."""
+    D = eq.directors
+    t = np.gradient(np.asarray(eq.r, float), axis=0)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    d1 = D[:, :, 0] - np.einsum("ij,ij->i", D[:, :, 0], t)[:, None] * t
+    d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
+    return np.stack([d1, np.cross(t, d1)], axis=2)
+
+
 def stripe(eq: Equilibrium, radius: float, *, side: float = 0.0, half_width: float = 0.4):
     """A band painted on the tube at the angle ``side`` from d1 towards d2 (half_width in
     radians): it winds round the rod as the material frame twists."""
     pv = pyvista()
-    D = eq.directors
+    D = _across(eq)
     angles = side + np.linspace(-half_width, half_width, 5)
     k = len(angles)
     ring = np.cos(angles)[None, :, None] * D[:, None, :, 0] + np.sin(angles)[None, :, None] * D[:, None, :, 1]
@@ -166,6 +173,23 @@ def load_items(load: Load, radius: float, per_unit: float, size: float) -> tuple
     return Item(mesh, ARROW[load.kind]), anchor
 
 
+def tube_radius(eq: Equilibrium, scene, size: float) -> float:
+    """The tube radius of an equilibrium drawn in a drawing of ``size``: the scene's
+    rod.radius, else from its features."""
+    if scene is not None and scene.rod.radius is not None:
+        return float(scene.rod.radius)
+    return mark_size(eq, scene, size)
+
+
+def mark_size(eq: Equilibrium, scene, size: float, radius: float | None = None) -> float:
+    """The length end marks and arrows are sized by: the default tube radius (from the
+    drawing's size and the rod's features), or a third of a thicker tube's, so that a clamp
+    still shows round a rod drawn at its own radius."""
+    point, direction, _ = axis_of(eq, scene)
+    default = feature_radius(eq.r, size, point, direction)
+    return max(default, radius / 3) if radius else default
+
+
 def rod_picture(
     eq: Equilibrium,
     *,
@@ -176,13 +200,23 @@ def rod_picture(
     size: float | None = None,
     shared_limits: Limits | None = None,
     scales: dict[str, float] | None = None,
+    exaggerate: float | str = 1.0,
+    marks: float | None = None,
 ) -> Picture:
     """Tube, stripe, end marks and loads of one equilibrium. ``size``, ``shared_limits`` and
-    ``scales`` fix the look across the frames of a sequence; by default they are its own."""
+    ``scales`` fix the look across the frames of a sequence; by default they are its own.
+    ``radius``: the tube's (default: the scene's rod.radius, else from the drawing's size and
+    the rod's smallest feature, rodopt.render.shape); ``marks``: the size of the end marks
+    and arrows (default: rodopt.render.draw.mark_size); ``exaggerate``: a factor on the
+    displacement from the axis, or 'auto'."""
     from .fields import colormap as pick_colormap
 
+    factor = exaggeration([eq], exaggerate, scene)
+    true, eq = eq, exaggerated(eq, factor, scene)
+    point, direction, axis = axis_of(eq, scene)
     size = size or extent(eq.r)
-    radius = radius or RADIUS * size
+    radius = radius or tube_radius(true, scene, size)  # the rod's features, not those exaggeration makes
+    marks = marks or mark_size(true, scene, size, radius)
     colours = colour_field(field_name, eq.s, eq.u, eq.m, stiffness=mean_stiffness(eq, scene))
     pic = Picture(colours=colours)
     if colours is not None:
@@ -193,12 +227,22 @@ def rod_picture(
     pic.items += [tube_item, Item(stripe(eq, radius), STRIPE), Item(stripe(eq, radius, side=np.pi), BACK_STRIPE)]
     if colours is not None and pic.limits.constant:
         pic.notes.append(f"{colours.label} = {pic.limits.low:.4g} along the rod")
+    amplitude = float(np.linalg.norm(lateral(eq.r, point, direction), axis=1).max())
+    if factor != 1:
+        pic.notes.append(f"EXAGGERATED: the displacement from the axis ({axis}) is drawn {factor:g} times larger")
+    elif 1e-8 * (eq.s[-1] - eq.s[0]) < amplitude < radius:
+        pic.notes.append(f"the largest displacement from the axis, {amplitude:.2g}, is thinner than the tube: "
+                         "render.exaggerate: auto shows it")
+    through = self_intersection(true.s, true.r, None if scene is None else scene.rod.radius)
+    if through.intersects:
+        pic.notes.append(f"the rod passes through itself (s = {through.s1:.3g} and {through.s2:.3g}): "
+                         "rodopt does not model contact")
     for mark in end_marks(eq, scene):
-        pic.items += end_items(mark, radius)
+        pic.items += end_items(mark, marks)
     loads = end_loads(eq, scene)
     scales = scales or load_scales([loads], size)
     for ld in loads:
-        item, anchor = load_items(ld, radius, scales[ld.kind], size)
+        item, anchor = load_items(ld, marks, scales[ld.kind], size)
         pic.items.append(item)
-        pic.labels.append((anchor, ld.label, ARROW[ld.kind]))
+        pic.labels.append(Label(anchor, ld.label, ARROW[ld.kind], ld.point))
     return pic

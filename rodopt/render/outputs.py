@@ -80,7 +80,8 @@ def render_solution(
     report.backend = backend.label
     report.seconds["probe"] = backend.probe_seconds
     common = dict(size=options.size, background=options.background, title=title, banner=banner)
-    picture = rod_picture(eq, scene=scene, field_name=options.field, colormap=options.colormap, radius=options.radius)
+    picture = rod_picture(eq, scene=scene, field_name=options.field, colormap=options.colormap, radius=options.radius,
+                          exaggerate=options.exaggerate)
     done = render_views(picture, directory, views=options.views, panel_too=options.panel, prefix="rod", **common)
     if other is not None:
         labels = (eq.method, other.method)

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..equilibrium import Equilibrium
-from .draw import Item, Picture, end_items, extent, polyline, RADIUS
+from .draw import Item, Picture, end_items, polyline
+from .shape import RADIUS, extent
 from .framing import nice_length
 from .scenery import end_marks
 

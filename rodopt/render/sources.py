@@ -66,9 +66,31 @@ def _read_result(directory: Path) -> tuple[dict | None, object | None]:
     return result, scene
 
 
+SWEEP_STATE = "sweep.json"  # rodopt.continuation.output.STATE (not imported: the core of a sweep is not needed here)
+
+
+def _sweep_scene(npz: Path, arrays: dict):
+    """The scene of a sweep's point (points/NNNN.npz, critical/NN.npz): the sweep's scene
+    (sweep.json in the directory above) with the swept scalar at the point's value."""
+    state = npz.parent.parent / SWEEP_STATE
+    if not state.is_file() or "parameter" not in arrays:
+        return None
+    from ..scene.build import build_scene
+    from ..scene.errors import SceneError
+
+    try:
+        saved = json.loads(state.read_text())
+        scene = build_scene(saved["scene"])
+        return scene.replace(saved["settings"]["param"], float(arrays["parameter"]))
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, SceneError) as e:
+        log.warning("%s: its sweep's scene cannot be read (%s); drawing without the supports", npz, e)
+        return None
+
+
 def read_source(path: str | Path) -> Source:
     """A run directory (solution.npz, else last_iterate.npz) or one .npz file; result.json
-    beside it, when there, supplies the scene (for the end marks) and the energy."""
+    beside it, when there, supplies the scene (for the end marks) and the energy; a point of
+    a sweep takes the sweep's scene at its parameter value."""
     path = Path(path)
     if path.is_dir():
         npz = path / SOLUTION if (path / SOLUTION).is_file() else path / LAST_ITERATE
@@ -83,7 +105,10 @@ def read_source(path: str | Path) -> Source:
     method = "hamiltonian" if "hamiltonian" in npz.stem else "variational"
     section = (result or {}).get(method) or {}
     converged = npz.name != LAST_ITERATE and (result or {}).get("status", "converged") == "converged"
-    eq = equilibrium_from_arrays(_read_npz(npz), method=method, energy=section.get("energy", float("nan")) or float("nan"))
+    arrays = _read_npz(npz)
+    if result is None:
+        scene = _sweep_scene(npz, arrays)
+    eq = equilibrium_from_arrays(arrays, method=method, energy=section.get("energy", float("nan")) or float("nan"))
     return Source(eq, directory, scene, result, converged)
 
 
@@ -111,6 +136,8 @@ def solutions(items) -> list[Source]:
             out.append(Source(item))
             continue
         p = Path(item)
+        if (p / SWEEP_STATE).is_file() and (p / "points").is_dir():  # a sweep directory: its points
+            p = p / "points"
         if p.is_dir() and not (p / SOLUTION).is_file() and not (p / LAST_ITERATE).is_file():
             found = sequence_paths(p)
             if not found:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import textwrap
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,6 +11,7 @@ import numpy as np
 
 from .draw import Picture, pyvista
 from .framing import REGION, VIEWS, Camera, frame, nice_length
+from .labels import place, wrap
 
 log = logging.getLogger("rodopt.render")
 
@@ -31,6 +31,11 @@ def font_size(height: int) -> int:
     return max(7, round(height / 40))
 
 
+def label_font_size(height: int) -> int:
+    """The load labels' font: smaller than the title's, as point labels were."""
+    return max(5, round(0.6 * font_size(height)))
+
+
 def plan_notes(picture: Picture, size) -> tuple[list[str], str, int]:
     """The header's note lines (wrapped), and the colour bar's title and its font size."""
     W, H = size
@@ -46,25 +51,28 @@ def plan_notes(picture: Picture, size) -> tuple[list[str], str, int]:
             notes.insert(0, f"colour: {label}")
             label, title_fs = "", fs
     small = max(6, round(0.8 * fs))
-    width = max(20, int(0.96 * W / (0.95 * small)))  # characters per line, roughly
-    return [ln for note in notes for ln in textwrap.wrap(note, width)], label, title_fs
+    return [ln for note in notes for ln in wrap(note, 0.96 * W, small)], label, title_fs
 
 
 def header_lines(size, title: str, view_title: str, banner: str, notes: list[str]) -> list[tuple[str, int, str]]:
     """Lines above the drawing: (text, font size, colour); ink is filled in by the canvas."""
     fs = font_size(size[1])
     small = max(6, round(0.8 * fs))
-    lines = [(f"{title}{': ' if title and view_title else ''}{view_title}", fs, "")]
+    width = 0.96 * size[0]
+    lines = [(ln, fs, "") for ln in wrap(f"{title}{': ' if title and view_title else ''}{view_title}", width, fs)]
     if banner:
-        lines.append((banner, fs, BANNER))
+        lines += [(ln, fs, BANNER) for ln in wrap(banner, width, fs)]
     return lines + [(note, small, "") for note in notes]
 
 
-def header_height(size, banner: str, notes: list[str]) -> float:
-    """Pixels the header takes at the top of an image, and half a label's height (labels are
-    centred on their points)."""
+LONGEST_VIEW_TITLE = max((v[2] for v in VIEWS.values()), key=len)
+
+
+def header_height(size, banner: str, notes: list[str], title: str = "") -> float:
+    """Pixels the header takes at the top of an image (with ``title`` and the longest view
+    title, so that every view of a panel or an animation keeps its drawing below it)."""
     H = size[1]
-    return 0.04 * H + sum(LINE * s for _, s, _ in header_lines(size, "x", "x", banner, notes)) + 0.5 * LINE * font_size(H)
+    return 0.04 * H + sum(LINE * s for _, s, _ in header_lines(size, title or "x", LONGEST_VIEW_TITLE, banner, notes))
 
 
 class Canvas:
@@ -79,7 +87,8 @@ class Canvas:
         self.plotter.set_background(background)
         self.plotter.enable_parallel_projection()
         self.plotter.enable_anti_aliasing("msaa", multi_samples=4)
-        self._header_actors = 0
+        self._header_actors = self._label_actors = 0
+        self.labels, self.drawn = [], []
 
     def show(self, picture: Picture, *, title: str = "", banner: str = "") -> None:
         """Replace what is drawn by ``picture`` (the camera is set by ``shoot``)."""
@@ -98,11 +107,9 @@ class Canvas:
                 p.add_mesh(item.mesh, scalars=item.scalars, cmap=picture.colormap, clim=(lim.low, lim.high), scalar_bar_args=bar, **kw)
             else:
                 p.add_mesh(item.mesh, color=item.colour, **kw)
-        for point, text, colour in picture.labels:
-            p.add_point_labels(
-                np.atleast_2d(point), [text], font_size=fs, text_color=colour, shape=None, show_points=False,
-                always_visible=True, bold=False, render=False,
-            )  # fmt: skip
+        self.labels = picture.labels
+        # every mesh's points, thinned to enough to see what a label would cover
+        self.drawn = [np.asarray(it.mesh.points)[:: max(1, it.mesh.n_points // 5000)] for it in picture.items]
         self.title, self.banner = title, banner
         if not getattr(self, "_axes", False):
             p.add_axes(interactive=False, color=self.ink, line_width=2, viewport=(0.84, 0.0, 0.98, 0.14))  # under the colour bar
@@ -125,6 +132,14 @@ class Canvas:
         for k in range(len(self.header(title)), self._header_actors):
             p.remove_actor(f"header-{k}", render=False)
         self._header_actors = max(self._header_actors, len(self.header(title)))
+        region = (0.01 * W, 0.1 * H, REGION[2] * W + 0.02 * W, y - 0.01 * H)  # below the header, left of the colour bar
+        lfs = label_font_size(H)
+        corners = place(self.labels, camera, self.size, lfs, obstacles=self.drawn, region=region)
+        for k, (label, corner) in enumerate(zip(self.labels, corners)):
+            p.add_text(label.text, position=(int(corner[0]), int(corner[1])), font_size=lfs, color=label.colour, name=f"label-{k}", render=False)
+        for k in range(len(self.labels), self._label_actors):
+            p.remove_actor(f"label-{k}", render=False)
+        self._label_actors = max(self._label_actors, len(self.labels))
         self._scale_bar(2 * camera.parallel_scale / H, fs)
         p.render()  # nothing above renders by itself (each would cost a frame)
         return p.screenshot(return_img=True)
@@ -200,7 +215,7 @@ def render_views(
     canvas = Canvas(size, background)
     try:
         canvas.show(picture, title=title, banner=banner)
-        top = 1 - header_height(size, banner, canvas.notes) / size[1]  # the drawing stays below the header
+        top = 1 - header_height(size, banner, canvas.notes, title) / size[1]  # the drawing stays below the header
         cameras = frame(picture.points(), views, size, region=(*REGION[:3], top))
         images = []
         for view in views:
