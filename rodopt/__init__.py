@@ -8,18 +8,23 @@
 
 from __future__ import annotations
 
+import os
+
 __version__ = "0.1.0"
 
 from .equilibrium import Equilibrium
+from .result import Result
 from .run import solve
 from .scene import Scene, SceneError
+from .variational import VariationalResult, solve_variational
 
 
-def load_scene(source):
+def load_scene(source: "str | os.PathLike | dict") -> Scene:
     """A validated scene from a YAML path or a mapping (raises SceneError on bad input)."""
     from .scene.loader import load_scene as _load
 
     return _load(source)
 
 
-__all__ = ["Equilibrium", "Scene", "SceneError", "load_scene", "solve", "__version__"]
+__all__ = ["Equilibrium", "Result", "Scene", "SceneError", "VariationalResult", "load_scene", "solve",
+           "solve_variational", "__version__"]

@@ -54,6 +54,14 @@ class Equilibrium:
     def end_quaternion(self) -> np.ndarray:
         return self.q[-1]
 
+    def __repr__(self) -> str:
+        from .reprs import equilibrium
+
+        return equilibrium(self)
+
+    def _repr_pretty_(self, printer, cycle) -> None:  # IPython: the same few lines
+        printer.text(repr(self))
+
     def arrays(self) -> dict[str, np.ndarray]:
         out = {"s": self.s, "r": self.r, "q": self.q, "u": self.u, "m": self.m, "force": self.force}
         if self.nu is not None:

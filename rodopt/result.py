@@ -62,3 +62,11 @@ class Result:
             out[key] = section.to_dict() if hasattr(section, "to_dict") else section
         out["scene_input"] = self.scene.raw
         return jsonable(out)
+
+    def __repr__(self) -> str:
+        from .reprs import result
+
+        return result(self)
+
+    def _repr_pretty_(self, printer, cycle) -> None:  # IPython: the same few lines
+        printer.text(repr(self))

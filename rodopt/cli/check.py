@@ -29,6 +29,11 @@ def describe(scene) -> list[str]:
     ]
     for note in sup.notes:
         lines.append(f"  symmetry: {note}")
+    if scene.initial_guess.from_ is not None:
+        from ..io.solution import read_solution
+
+        saved = read_solution(scene.initial_guess.from_)
+        lines.append(f"  initial guess: from {scene.initial_guess.from_} ({len(saved['s']) - 1} elements, interpolated)")
     return lines
 
 

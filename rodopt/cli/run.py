@@ -44,6 +44,10 @@ def load_for_run(args):
         if args.elements < 2:
             raise UsageError(f"--elements: expected a whole number >= 2, got {args.elements}")
         scene = scene.with_elements(args.elements)
+    if scene.initial_guess.from_ is not None:  # a bad guess file is bad input: say so before any solve
+        from ..io.solution import read_solution
+
+        read_solution(scene.initial_guess.from_)
     return scene
 
 
@@ -69,13 +73,17 @@ def summary(result, out) -> list[str]:
     v = result.variational
     e = v.equilibrium
     fmt = lambda a: "[" + ", ".join(f"{x:.8g}" for x in a) + "]"  # noqa: E731
+    solver = "Newton" if v.status.startswith("Newton") else "Ipopt"  # solver.method: newton
     head = (
-        f"{result.scene.name}: converged in {v.iterations} Ipopt iterations"
+        f"{result.scene.name}: converged in {v.iterations} {solver} iterations"
         if v.converged
         else f"{result.scene.name}: NOT CONVERGED: {v.message}"
     )
-    lines = [
-        head,
+    polished = [n for n in v.notes if n.startswith("polished by")]
+    if v.converged and polished:
+        head += f" ({polished[0]})"
+    contact = (result.sections.get("summary") or {}).get("self_intersection") or {}
+    lines = [head] + ([f"  WARNING: {contact['warning']}"] if contact.get("warning") else []) + [
         f"  {v.elements} elements; build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s",
         f"  force n = {fmt(e.force)}   start moment m(0) = {fmt(e.start_moment)}",
         f"  end position r(L) = {fmt(e.end_position)}   elastic energy = {e.energy:.10g}",

@@ -51,12 +51,20 @@ def _safe(name: str) -> str:
     return keep or "scene"
 
 
+def current_umask() -> int:
+    """The process umask (the mode bits new files and directories do not get)."""
+    mask = os.umask(0o022)  # reading the umask means setting it: put it straight back
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def staged(path: Path):
     """Yield a temporary sibling directory; on success it replaces ``path`` atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{path.name}.tmp-", dir=path.parent))
+    os.chmod(stage, 0o777 & ~current_umask())  # mkdtemp's 0700 is for the temporary name: the run gets mkdir's mode
     try:
         yield stage
     except BaseException:

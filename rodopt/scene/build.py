@@ -7,6 +7,7 @@ import difflib
 import typing
 from typing import Any
 
+import numpy as np
 from pydantic import BaseModel, ValidationError
 
 from .consistency import check_scene
@@ -82,11 +83,26 @@ def _message(err: dict, loc: tuple) -> str:
     return f"{msg[0].lower()}{msg[1:]} (got {value!r})"
 
 
+def plain(value: Any) -> Any:
+    """numpy arrays and scalars (np.float64, np.array([1., 0, 0]), 0-d arrays) as the plain
+    lists and numbers YAML gives, inside mappings and lists too (a copy)."""
+    if isinstance(value, np.ndarray):
+        return plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    return copy.deepcopy(value)
+
+
 def build_scene(mapping: Any, *, name: str | None = None) -> Scene:
-    """Validate a plain mapping (as read from YAML) into a frozen Scene, or raise SceneError."""
+    """Validate a plain mapping (as read from YAML) into a frozen Scene, or raise SceneError.
+    numpy values are taken as the lists and numbers they hold."""
     if not isinstance(mapping, dict):
         raise SceneError("", f"a scene must be a mapping of keys, got {type(mapping).__name__}")
-    data = copy.deepcopy(mapping)
+    data = plain(mapping)
     if name is not None and "name" not in data:
         data["name"] = name
     try:

@@ -41,7 +41,56 @@ def _plain(node: Any, loc: tuple, lines: dict) -> Any:
     return node
 
 
+def _indent(line: str) -> int:
+    return len(line) - len(line.lstrip(" "))
+
+
+def _meaningful(lines: list[str], before: int) -> list[str]:
+    """The lines above line index ``before`` that hold something (no blanks or comments)."""
+    return [ln for ln in lines[:before] if ln.strip() and not ln.lstrip().startswith("#")]
+
+
+def yaml_problem(problem: str, context: str, line: int, column: int, context_line: int | None, text: str) -> str:
+    """What a YAML parser's complaint means, in one line naming the cause (ruamel's own words
+    are about its tokens: 'expected <block end>, but found <block mapping start>')."""
+    lines = text.splitlines()
+    here = lines[line - 1] if 0 < line <= len(lines) else ""
+    shown = here.strip()
+    above = _meaningful(lines, line - 1)
+    if "mapping values are not allowed" in problem:
+        if above and _indent(here) > _indent(above[-1]):
+            return (f"'{shown}' is indented deeper than the line above it, so YAML reads it as part of that "
+                    "line's value: indent it like its neighbours")
+        if above and ":" not in above[-1]:
+            return f"the line above, '{above[-1].strip()}', has no ':' after its key"
+        return f"a second ': ' in '{shown}' (column {column + 1}): quote a value that contains ': '"
+    if "expected <block end>" in problem:
+        levels = sorted({_indent(ln) for ln in above})
+        if _indent(here) in levels:
+            return (f"'{shown}' stands among the items of a list ('- ...') at its indentation: a list holds "
+                    "'- item' lines, a mapping 'key: value' lines, not both")
+        n = _indent(here)
+        return (f"'{shown}' is indented by {n} space{'s' if n != 1 else ''}, which matches none of the levels above it "
+                f"({', '.join(map(str, levels))}): indent it like the keys it belongs with")
+    if "\t" in problem or "'\\t'" in problem:
+        return "a tab character in the indentation: YAML indents with spaces only"
+    if "duplicate key" in problem:
+        key = problem.split('"')[1] if '"' in problem else "?"
+        return f"the key '{key}' appears twice in one mapping" + (f" (first on line {context_line})" if context_line else "")
+    if "flow mapping" in context or "flow sequence" in context:
+        brackets = "{ }" if "mapping" in context else "[ ]"
+        where = f" on line {context_line}" if context_line else ""
+        return f"the '{brackets[0]}' opened{where} is not closed by '{brackets[2]}', or its items lack a ',' between them"
+    if "quoted scalar" in context:
+        return f"the quoted text that starts on line {context_line or line} is never closed"
+    if "could not find expected ':'" in problem:
+        return f"'{shown}': a key without ':' after it"
+    return f"{problem}" + (f" ({context})" if context else "")
+
+
 def read_yaml(text: str, source: str = "<scene>") -> tuple[Any, dict]:
+    """(plain data, {key path: line}) of a YAML text; malformed YAML raises SceneError with
+    the line and what is wrong."""
     from ruamel.yaml import YAML
     from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
@@ -50,8 +99,10 @@ def read_yaml(text: str, source: str = "<scene>") -> tuple[Any, dict]:
         data = yaml.load(text)
     except MarkedYAMLError as e:
         mark = e.problem_mark or e.context_mark
-        problem = (e.problem or e.context or "malformed YAML").strip()
-        raise SceneError("", f"malformed YAML: {problem}", source=source, line=mark.line + 1 if mark else None) from None
+        line = mark.line + 1 if mark else None
+        what = yaml_problem((e.problem or "").strip(), (e.context or "").strip(), line or 0, mark.column if mark else 0,
+                            e.context_mark.line + 1 if e.context_mark else None, text)
+        raise SceneError("", f"malformed YAML: {what}", source=source, line=line) from None
     except YAMLError as e:
         raise SceneError("", f"malformed YAML: {str(e).splitlines()[0]}", source=source) from None
     lines: dict = {}

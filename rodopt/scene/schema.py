@@ -161,6 +161,7 @@ class Rod(Frozen):
     length: Real = Field(gt=0)
     stiffness: MaterialField
     intrinsic_strains: MaterialField = Field(default_factory=lambda: Field3(constant=(0.0, 0.0, 0.0)))
+    radius: Real | None = Field(None, gt=0, description="the rod's radius: self-intersection test and tube radius of the pictures")
 
     @property
     def isotropic(self) -> bool:
@@ -396,7 +397,9 @@ class Render(Frozen):
     colormap: Annotated[str | None, BeforeValidator(_colormap)] = None  # default: viridis, or coolwarm for signed fields
     background: Annotated[str, BeforeValidator(_colour)] = "#ffffff"
     amplify: Real | Literal["auto"] = Field(1.0, description="factor on the difference of two overlaid shapes")
-    radius: Real | None = Field(None, gt=0, description="tube radius in length units (default: from the frame size)")
+    exaggerate: Real | Literal["auto"] = Field(1.0, description="factor on the displacement from the axis, or 'auto'")
+    radius: Real | None = Field(None, gt=0, description="tube radius in length units (default: rod.radius, else "
+                                "from the drawing's size and the rod's smallest feature)")
 
     @field_validator("views")
     @classmethod
@@ -407,7 +410,7 @@ class Render(Frozen):
             raise ValueError(f"each view at most once, got {list(v)}")
         return v
 
-    @field_validator("amplify", mode="before")
+    @field_validator("amplify", "exaggerate", mode="before")
     @classmethod
     def _amplify(cls, v):
         if v == "auto":
@@ -438,6 +441,17 @@ class Scene(Frozen):
         import copy
 
         return copy.deepcopy(self._raw)
+
+    def __repr__(self) -> str:
+        from ..reprs import scene
+
+        return scene(self)
+
+    def __str__(self) -> str:
+        return repr(self)
+
+    def _repr_pretty_(self, printer, cycle) -> None:  # IPython: the same few lines
+        printer.text(repr(self))
 
     def with_elements(self, n: int) -> "Scene":
         """The same scene on another mesh (a new object; this one is unchanged)."""
