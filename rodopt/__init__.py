@@ -19,6 +19,13 @@ from .scene import Scene, SceneError
 from .variational import VariationalResult, solve_variational
 
 
+def fit(scene, data, free, **options):
+    """Fit free numbers of a scene to measured data (rodopt.fitting.fit): a FitResult."""
+    from .fitting import fit as _fit
+
+    return _fit(scene, data, free, **options)
+
+
 def load_scene(source: "str | os.PathLike | dict") -> Scene:
     """A validated scene from a YAML path or a mapping (raises SceneError on bad input)."""
     from .scene.loader import load_scene as _load
@@ -26,5 +33,5 @@ def load_scene(source: "str | os.PathLike | dict") -> Scene:
     return _load(source)
 
 
-__all__ = ["Equilibrium", "Result", "Scene", "SceneError", "VariationalResult", "load_scene", "solve",
+__all__ = ["Equilibrium", "Result", "Scene", "SceneError", "VariationalResult", "fit", "load_scene", "solve",
            "solve_variational", "__version__"]

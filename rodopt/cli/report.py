@@ -4,8 +4,8 @@ from __future__ import annotations
 
 
 def register(sub) -> None:
-    p = sub.add_parser("report", help="rebuild the report of a saved run or sweep (report.html, report.md)")
-    p.add_argument("directory", help="a run directory written by rodopt run, or a sweep's by rodopt sweep")
+    p = sub.add_parser("report", help="rebuild the report of a saved run, sweep or fit (report.html, report.md)")
+    p.add_argument("directory", help="a run directory written by rodopt run (or a sweep's: rodopt sweep, a fit's: rodopt fit)")
     p.add_argument("--quiet", action="store_true", help="print nothing")
     p.set_defaults(handler=handle)
 
@@ -20,6 +20,10 @@ def handle(args) -> int:
         from ..report.sweep_report import write_sweep_report
 
         written = write_sweep_report(d)
+    elif (d / "fit.json").is_file() and not (d / "result.json").exists():
+        from ..report.fit_report import write_fit_report
+
+        written = write_fit_report(d)
     else:
         written = write_report(d)
     if not args.quiet:
