@@ -144,3 +144,16 @@ def test_public_functions_have_type_hints():
             if any(p.annotation is inspect.Parameter.empty for p in params):
                 unhinted.append(where)
     assert not unhinted, f"{len(unhinted)} public functions with parameters lacking hints:\n" + "\n".join(unhinted)
+
+
+def test_the_readme_fast_loop_runs_and_matches_rodopt_solve():
+    """The recipe as printed in the README, run as it is."""
+    text = (ROOT / "README.md").read_text()
+    block = text[text.index("**A fast loop.**"):]
+    code = block[block.index("```python\n") + 10:block.index("```\n", block.index("```python\n") + 10)]
+    space: dict = {}
+    exec(compile(code, "README.md (fast loop)", "exec"), space)
+    tips = np.array(space["tips"])
+    assert len(tips) == 40
+    last = space["s"]
+    assert np.allclose(tips[-1], rodopt.solve(last).equilibrium.end_position, atol=1e-9)
