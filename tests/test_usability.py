@@ -164,3 +164,15 @@ def test_the_diagram_title_stays_inside_the_figure(tmp_path):
     top = img[: img.shape[0] // 10]
     assert top.min() < 128  # the title is there
     assert top[:, :3].min() > 200 and top[:, -3:].min() > 200  # and does not reach the edges
+
+
+def test_check_says_what_the_radius_is_used_for(tmp_path, capsys):
+    mapping = {**cantilever(elements=10), "rod": {"length": 1.0, "stiffness": [1, 1, 1], "radius": 0.02}}
+    assert main(["check", str(scene_file(tmp_path, mapping))]) == 0
+    line = [ln for ln in capsys.readouterr().out.splitlines() if "radius" in ln]
+    assert line == ["  radius 0.02: the pictures' tube; parts of the rod closer than 0.04 pass through each other "
+                    "(reported, not prevented: no contact is modelled)"]
+    for bad, words in [(0.5, "rod.radius: 0.5 is not small beside the length 1"), (-1, "rod.radius: input should be greater than 0")]:
+        mapping["rod"]["radius"] = bad
+        assert main(["check", str(scene_file(tmp_path, mapping))]) == 2
+        assert words in capsys.readouterr().err

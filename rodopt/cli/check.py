@@ -29,6 +29,10 @@ def describe(scene) -> list[str]:
     ]
     for note in sup.notes:
         lines.append(f"  symmetry: {note}")
+    if scene.rod.radius is not None:
+        a = scene.rod.radius
+        lines.append(f"  radius {a:g}: the pictures' tube; parts of the rod closer than {2 * a:g} pass through each other "
+                     "(reported, not prevented: no contact is modelled)")
     if scene.initial_guess.from_ is not None:
         from ..io.solution import read_solution
 
