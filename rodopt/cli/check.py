@@ -4,6 +4,7 @@ from __future__ import annotations
 
 
 def register(sub) -> None:
+    """Add ``rodopt check`` to the command line."""
     p = sub.add_parser("check", help="validate a scene without solving it")
     p.add_argument("scene", help="scene YAML file")
     p.add_argument("--quiet", action="store_true", help="print nothing when the scene is valid")
@@ -11,6 +12,8 @@ def register(sub) -> None:
 
 
 def describe(scene) -> list[str]:
+    """The lines ``rodopt check`` prints: the rod, the mesh and its unknowns, the constraints
+    and loads the supports give, the symmetries gauged, the radius and a guess file."""
     from ..scene.supports import AXES, supports_of
 
     sup = supports_of(scene)
@@ -42,6 +45,7 @@ def describe(scene) -> list[str]:
 
 
 def handle(args) -> int:
+    """Validate the scene (SceneError: exit 2) and print what would be modelled; 0."""
     from ..scene.loader import load_scene
 
     scene = load_scene(args.scene)

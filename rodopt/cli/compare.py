@@ -5,6 +5,7 @@ from __future__ import annotations
 
 
 def register(sub) -> None:
+    """Add ``rodopt compare`` to the command line."""
     p = sub.add_parser("compare", help="compare two saved runs (e.g. two meshes, or one parameter changed)")
     p.add_argument("a", metavar="DIR_A", help="first run directory")
     p.add_argument("b", metavar="DIR_B", help="second run directory")
@@ -15,6 +16,7 @@ def register(sub) -> None:
 
 
 def handle(args) -> int:
+    """Compare two run directories: the Markdown on stdout, compare.html/.md with --out; 0."""
     from pathlib import Path
 
     from ..report.write import COMPARE_HTML, COMPARE_MD, write_comparison

@@ -17,6 +17,7 @@ FLAGS = ("field", "size", "views", "background", "colormap", "amplify", "exagger
 
 
 def register(sub) -> None:
+    """Add ``rodopt render`` to the command line."""
     p = sub.add_parser("render", help="draw saved solutions (PNG views, rod.vtp) or animate a sequence of them")
     p.add_argument("sources", nargs="+", metavar="SOURCE", help="run directory, solution .npz, or a directory of them (a sequence)")
     p.add_argument("--out", help="directory to write to (default: the source's directory)")
@@ -84,6 +85,8 @@ def _out_dir(args, default: Path) -> Path:
 
 
 def handle(args) -> int:
+    """Draw one saved solution (its pictures and rod.vtp) or animate several; 0, or 4 where no
+    backend renders."""
     from ..render.sources import solutions
     from . import EXIT_OK, UsageError
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 
 def register(sub) -> None:
+    """Add ``rodopt report`` to the command line."""
     p = sub.add_parser("report", help="rebuild the report of a saved run, sweep or fit (report.html, report.md)")
     p.add_argument("directory", help="a run directory written by rodopt run (or a sweep's: rodopt sweep, a fit's: rodopt fit)")
     p.add_argument("--quiet", action="store_true", help="print nothing")
@@ -11,6 +12,7 @@ def register(sub) -> None:
 
 
 def handle(args) -> int:
+    """Rebuild the report of a run, a sweep or a fit directory; 0."""
     from pathlib import Path
 
     from ..report import write_report

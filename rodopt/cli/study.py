@@ -7,6 +7,7 @@ import time
 
 
 def register(sub) -> None:
+    """Add ``rodopt study`` to the command line."""
     p = sub.add_parser("study", help="speed against error: a convergence study of a scene over a ladder of meshes")
     p.add_argument("scene", help="scene YAML file (a reference: section gives the closed form to measure against)")
     p.add_argument("--elements", help="comma-separated ladder of element counts (default 25,50,...,3200)")
@@ -23,6 +24,8 @@ def register(sub) -> None:
 
 
 def parse_ladder(text: str | None) -> tuple[int, ...] | None:
+    """The element counts of ``--elements 25,50,100`` (None where not given); UsageError for
+    fewer than two or any below 2."""
     from . import UsageError
 
     if text is None:
@@ -53,6 +56,8 @@ class ProgressBar:
 
 
 def handle(args) -> int:
+    """Run the convergence study of a scene and write its directory; 0, 2 for bad input, 3
+    where the study cannot be made (no converged solve to measure)."""
     from ..io.rundir import choose_output, staged
     from ..scene.loader import load_scene
     from ..study import StudyError, run_study

@@ -11,6 +11,7 @@ log = logging.getLogger("rodopt")
 
 
 def register(sub) -> None:
+    """Add ``rodopt sweep`` to the command line."""
     p = sub.add_parser("sweep", help="follow an equilibrium while one scalar of the scene changes (continuation)")
     p.add_argument("scene", nargs="?", help="scene YAML file (with --resume: optional, taken from the sweep)")
     p.add_argument("--param", help="key path of the scalar, e.g. ends.end.position[2] (or sweep.param)")
@@ -66,6 +67,7 @@ class ProgressBar:
         self.stream.flush()
 
     def close(self) -> None:
+        """End the bar's line on a terminal."""
         if self.tty:
             self.stream.write("\n")
             self.stream.flush()
@@ -104,6 +106,8 @@ def _scene_and_settings(args):
 
 
 def handle(args) -> int:
+    """Run (or resume) a sweep into its directory, then its diagram, animation, summary and
+    report; 0 when completed or closed, 3 when it lost the branch, 130 when interrupted."""
     from ..continuation.output import DIAGRAM, SweepWriter
     from ..continuation.plot import diagram
     from ..continuation.summary import summary, summary_lines

@@ -24,16 +24,21 @@ from .parameter import ParameterPath
 
 @dataclass
 class Tangent:
+    """A tangent of the branch in the unknowns of the continuation: the NLP primal ``x``, the
+    multipliers ``lam`` and the parameter ``v``."""
     x: np.ndarray
     lam: np.ndarray
     v: float
 
     def flipped(self) -> "Tangent":
+        """The same tangent pointing the other way along the branch."""
         return Tangent(-self.x, -self.lam, -self.v)
 
 
 @dataclass
 class Correction:
+    """The outcome of one corrector (or of Newton at a fixed parameter): the point reached,
+    whether it converged, the Newton iterations, the final residual |F|_inf, and why not."""
     x: np.ndarray
     lam: np.ndarray
     v: float
@@ -44,6 +49,10 @@ class Correction:
 
 
 class Arclength:
+    """Pseudo-arclength continuation of the first-order conditions F(x, lam; p(v)) = 0 along one
+    parameter path: tangents from the bordered Jacobian, a predictor along the tangent and a
+    Newton corrector on the hyperplane w_x tau_x.(x - x0) + tau_v (v - v0) = ds. The weight
+    w_x = span^2 / (n_x / 4) makes the parameter and the shape count alike in the arclength."""
     def __init__(self, kkt: KKTSystem, path: ParameterPath, layout, *, span: float, tol: float,
                  max_iter: int = 12, gauges=()):
         self.kkt, self.path, self.layout = kkt, path, layout
@@ -54,9 +63,11 @@ class Arclength:
         self.gauges = gauges
 
     def norm(self, t: Tangent) -> float:
+        """The length of a tangent in the arclength metric, sqrt(w_x |x|^2 + v^2)."""
         return float(np.sqrt(self.w_x * t.x @ t.x + t.v**2))
 
     def inner(self, a: Tangent, b: Tangent) -> float:
+        """The inner product of two tangents in the arclength metric (1 for the same unit tangent)."""
         return float(self.w_x * a.x @ b.x + a.v * b.v)
 
     def distance(self, A, ds: float, c: "Correction") -> float:

@@ -45,6 +45,7 @@ class KKTSystem:
 
     @classmethod
     def of(cls, problem) -> "KKTSystem":
+        """The KKTSystem of ``problem``, built on first use and cached with the problem."""
         if problem not in _SYSTEMS:
             _SYSTEMS[problem] = cls(problem)
         return _SYSTEMS[problem]
@@ -55,6 +56,7 @@ class KKTSystem:
         return np.asarray(F).ravel(), float(np.max(np.abs(np.asarray(grad)))) if self.n_x else 0.0
 
     def residual_dp(self, x, lam, p, dp) -> np.ndarray:
+        """dF/dp along the direction ``dp`` of the NLP parameters (a forward derivative)."""
         return np.asarray(self._Fp(x, lam, p, dp)).ravel()
 
     def triplets(self, x, lam, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -73,6 +75,7 @@ class KKTSystem:
         return rows, cols, np.concatenate([hv, hv[off], jv, jv])
 
     def matrix(self, x, lam, p) -> sp.csc_matrix:
+        """The symmetric matrix [[Hess L, J^T], [J, 0]] as a sparse CSC matrix."""
         n = self.n_x + self.n_g
         r, c, v = self.triplets(x, lam, p)
         return sp.csc_matrix((v, (r, c)), shape=(n, n))
@@ -129,6 +132,7 @@ def augmented(triplets, n: int, columns=(), rows=(), corner=None) -> sp.csc_matr
 
 
 def pad(v: np.ndarray, n: int) -> np.ndarray:
+    """``v`` followed by zeros up to length ``n``."""
     out = np.zeros(n)
     out[: len(v)] = v
     return out
@@ -136,6 +140,8 @@ def pad(v: np.ndarray, n: int) -> np.ndarray:
 
 @dataclass
 class NewtonResult:
+    """Newton's outcome on the first-order conditions: the primal and dual point reached,
+    whether |F|_inf met the tolerance, the iterations, the final residual and a message."""
     x: np.ndarray
     lam: np.ndarray
     converged: bool

@@ -39,6 +39,8 @@ DIAGRAM = "diagram.png"
 
 
 def atomic_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` under a temporary name in the same directory and move it into
+    place in one step (the file gets the umask's mode): never half-written."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-", dir=path.parent)
     try:
@@ -53,10 +55,12 @@ def atomic_bytes(path: Path, data: bytes) -> None:
 
 
 def atomic_json(path: Path, data) -> None:
+    """``data`` as JSON (arrays as lists, NaN and infinities as null), written atomically."""
     atomic_bytes(path, (json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n").encode())
 
 
 def csv_text(rows: list[dict]) -> str:
+    """branch.csv's text: the header of ``columns()`` and one line a row (floats to 15 digits)."""
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=columns(), extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
@@ -66,6 +70,8 @@ def csv_text(rows: list[dict]) -> str:
 
 
 def read_rows(path: Path) -> list[dict]:
+    """The rows of a saved branch.csv, with its integer columns as ints (empty where an older
+    version did not write the column) and the rest as floats (NaN where empty)."""
     out = []
     with open(path, newline="") as f:
         for row in csv.DictReader(f):
@@ -83,6 +89,9 @@ def read_rows(path: Path) -> list[dict]:
 
 
 class SweepWriter:
+    """The sweep directory, written as the sweep goes: sweep.json first (unless resuming), then
+    every point, the tables after every point, the critical shapes as they are located, and
+    summary.json at the end."""
     def __init__(self, directory: Path, scene_raw: dict, settings, *, resume: bool = False):
         self.dir = Path(directory)
         self.dir.mkdir(parents=True, exist_ok=True)
@@ -91,6 +100,8 @@ class SweepWriter:
             atomic_json(self.dir / STATE, {"scene": scene_raw, "settings": asdict(settings)})
 
     def point(self, point: Point) -> None:
+        """points/NNNN.npz of a point: its equilibrium's arrays, the NLP state (x, lam_g, p), the
+        parameter, branch, arclength, step, iterations, stability and tangent."""
         arrays = dict(point.result.equilibrium.arrays())
         arrays.update(x=point.x, lam_g=point.lam, p=point.result.p, parameter=point.value, branch=point.branch,
                       index=point.index, arclength=point.arclength, step=point.step, iterations=point.iterations,
@@ -112,15 +123,19 @@ class SweepWriter:
         atomic_bytes(self.dir / CRITICAL / f"{index:02d}.npz", buf.getvalue())
 
     def tables(self, rows: list[dict], bifurcations: list[dict]) -> None:
+        """Rewrite branch.csv and bifurcations.json."""
         atomic_bytes(self.dir / BRANCH, csv_text(rows).encode())
         atomic_json(self.dir / BIFURCATIONS, bifurcations)
 
     def summary(self, data: dict) -> None:
+        """Write summary.json."""
         atomic_json(self.dir / SUMMARY, data)
 
 
 @dataclass
 class SavedSweep:
+    """A sweep directory read back for --resume: the scene and settings of sweep.json, the rows
+    of branch.csv, the located points and the arrays of the last point."""
     scene: dict
     settings: dict
     rows: list[dict]
@@ -129,6 +144,8 @@ class SavedSweep:
 
 
 def read_sweep(directory) -> SavedSweep:
+    """The saved sweep in ``directory`` (raises OutputError where it is not one, or is damaged,
+    or has no point to resume from)."""
     d = Path(directory)
     try:
         state = json.loads((d / STATE).read_text())

@@ -37,15 +37,19 @@ def parameter_value(scene: Scene, path: str, *, key: str = "sweep.param") -> flo
 
 @dataclass
 class ParameterPath:
+    """One scalar of a scene as a path of NLP parameters p(v): the scene at each value, its
+    discrete problem (gauges chosen on ``reference_q``, a few cached), p and dp/dv."""
     scene: Scene
     path: str
     reference_q: np.ndarray  # (N+1, 4): the shape the gauges are chosen on
     _cache: dict = field(default_factory=dict, repr=False)
 
     def scene_at(self, value: float) -> Scene:
+        """The scene with the scalar at ``value`` (validated again)."""
         return self.scene.replace(self.path, float(value))
 
     def setup(self, value: float) -> DiscreteProblem:
+        """The discrete problem at ``value`` (layout, p, gauges), cached for the last few values."""
         key = float(value)
         if key not in self._cache:
             if len(self._cache) > 8:
@@ -54,6 +58,8 @@ class ParameterPath:
         return self._cache[key]
 
     def p(self, value: float, layout=None) -> np.ndarray:
+        """The NLP parameters at ``value``; LayoutChanged where the supports there change what is
+        modelled (another layout than ``layout``)."""
         s = self.setup(value)
         if layout is not None and s.layout != layout:
             raise LayoutChanged(f"at {self.path} = {value:.12g} the supports change what is modelled "
@@ -72,5 +78,6 @@ class ParameterPath:
                 return (self.p(value + eps, layout) - self.p(value, layout)) / eps
 
     def rechoose_gauges(self, q: np.ndarray) -> None:
+        """Choose the gauges again on the shape ``q`` (the cache of problems is cleared)."""
         self.reference_q = np.array(q)
         self._cache.clear()

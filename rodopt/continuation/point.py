@@ -16,6 +16,9 @@ VECTORS = ("force", "start_moment", "end_moment", "end_position")
 
 @dataclass
 class Point:
+    """A converged, labelled point of a branch: its index and branch, the parameter value and the
+    arclength to it, the variational result (with .stability), the iterations and solver that
+    found it, the step that reached it, and its tangent (arclength steps)."""
     index: int
     branch: int
     value: float
@@ -28,14 +31,17 @@ class Point:
 
     @property
     def x(self) -> np.ndarray:
+        """The NLP primal solution at the point."""
         return self.result.x
 
     @property
     def lam(self) -> np.ndarray:
+        """The multipliers of the constraints at the point."""
         return self.result.lam_g
 
     @property
     def negative(self) -> int:
+        """The number of negative eigenvalues of the second variation (the Morse index)."""
         return self.result.stability.negative_eigenvalues
 
     def row(self, radius: float | None = None) -> dict:

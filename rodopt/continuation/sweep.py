@@ -35,6 +35,9 @@ log = logging.getLogger("rodopt.continuation")
 
 @dataclass(frozen=True)
 class SweepSettings:
+    """What a sweep follows and how (the scene's sweep section with the command line's on top):
+    the key path, the start and end values, the steps, the step limits, the method, the
+    bifurcation options and the response of the diagram."""
     param: str
     start: float
     to: float
@@ -51,26 +54,32 @@ class SweepSettings:
 
     @property
     def span(self) -> float:
+        """|to - from|, the range of the parameter."""
         return abs(self.to - self.start)
 
     @property
     def direction(self) -> float:
+        """+1 when the parameter increases from the start to the end, -1 when it decreases."""
         return float(np.sign(self.to - self.start))
 
     @property
     def first_step(self) -> float:
+        """The first step: the range over the number of steps."""
         return self.span / self.steps
 
     @property
     def largest_step(self) -> float:
+        """sweep.max_step, else the first step."""
         return self.max_step if self.max_step is not None else self.first_step
 
     @property
     def smallest_step(self) -> float:
+        """sweep.min_step, else 1e-4 of the first step: below it the branch counts as lost."""
         return self.min_step if self.min_step is not None else 1e-4 * self.first_step
 
     @property
     def point_limit(self) -> int:
+        """sweep.max_points, else 50 points a step and 100 more."""
         return self.max_points if self.max_points is not None else 50 * self.steps + 100
 
     @classmethod
@@ -96,6 +105,9 @@ class SweepSettings:
 
 @dataclass
 class SweepResult:
+    """What a sweep found: its settings, the points computed in this run, every row (resumed
+    ones included), the located folds and bifurcations, the shapes located this run, how it
+    ended (status and message) and how long it took."""
     settings: SweepSettings
     points: list[Point]
     bifurcations: list[dict]
@@ -107,6 +119,7 @@ class SweepResult:
 
     @property
     def completed(self) -> bool:
+        """True where the sweep reached its end value, or followed a closed branch once round."""
         return self.status in ("completed", "closed")
 
 
@@ -178,6 +191,8 @@ class Sweeper:
 
     # -- start ----------------------------------------------------------------------------
     def start(self) -> Point:
+        """The first point: the scene at the start value solved (Ipopt, or Newton for
+        solver.method: newton), labelled, and carried into the continuation's gauges."""
         scene0 = self.scene.replace(self.s.param, self.s.start)
         res = solve_by_newton(scene0) if scene0.solver.method == "newton" else solve_variational(scene0)
         if res.status == "Solved_To_Acceptable_Level":

@@ -71,6 +71,7 @@ def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def conjugate(q: np.ndarray) -> np.ndarray:
+    """The conjugate quaternion (-q1, -q2, -q3, q4): the inverse rotation of a unit q."""
     q = np.array(q, dtype=float)
     q[..., :3] *= -1
     return q
@@ -86,6 +87,8 @@ def from_rotation_vector(omega: np.ndarray) -> np.ndarray:
 
 
 def from_axis_angle(axis, angle: float) -> np.ndarray:
+    """The unit quaternion of a rotation by ``angle`` about ``axis`` (normalised), taken
+    literally: ``angle`` and ``angle + 2 pi`` give q and -q (7.132)."""
     axis = np.asarray(axis, dtype=float)
     return from_rotation_vector(axis / np.linalg.norm(axis) * angle)
 
@@ -138,6 +141,7 @@ def body_to_fixed(q: np.ndarray, body: np.ndarray) -> np.ndarray:
 
 
 def fixed_to_body(q: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    """Body components fixed . d_i(q) of fixed-frame vectors: the inverse of body_to_fixed."""
     return np.einsum("...ji,...j->...i", directors(q), fixed)
 
 

@@ -11,6 +11,8 @@ HAMILTONIAN_LAST = "hamiltonian_last_iterate.npz"
 
 
 def write_hamiltonian(stage: Path, result) -> list[str]:
+    """hamiltonian.npz (hamiltonian_last_iterate.npz when the shooting failed) in the staging
+    directory, where the result has a Hamiltonian solution; returns the names written."""
     h = result.sections.get("hamiltonian")
     eq = getattr(h, "equilibrium", None)
     if eq is None:

@@ -22,6 +22,7 @@ class OutputError(ValueError):
 
 
 def holds_run(path: Path) -> bool:
+    """Whether ``path`` is a directory with something in it (an earlier run)."""
     return path.is_dir() and any(path.iterdir())
 
 
@@ -80,10 +81,12 @@ def staged(path: Path):
 
 
 def write_json(path: Path, data: dict) -> None:
+    """``data`` as indented JSON (no NaN: result.to_dict has turned them into null)."""
     path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
 def write_arrays(path: Path, arrays: dict) -> None:
+    """The arrays as one compressed .npz file."""
     with open(path, "wb") as f:
         np.savez_compressed(f, **{k: np.asarray(v) for k, v in arrays.items()})
 
@@ -96,6 +99,7 @@ def write_result(stage: Path, result) -> None:
 
 
 def read_result(directory: str | os.PathLike) -> dict:
+    """result.json of a run directory; OutputError where it cannot be read or is not JSON."""
     path = Path(directory) / RESULT
     try:
         return json.loads(path.read_text())

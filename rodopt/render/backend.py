@@ -63,12 +63,15 @@ class RenderUnavailable(RuntimeError):
 
 @dataclass(frozen=True)
 class Backend:
+    """The OpenGL backend that drew the probe picture: its short name (egl, osmesa, x), vtk's
+    render window class, and the seconds the probe took."""
     name: str  # egl, osmesa, x
     window: str  # the vtk render window class
     probe_seconds: float
 
     @property
     def label(self) -> str:
+        """The backend's name for people (EGL, OSMesa, X)."""
         return LABELS.get(self.name, self.name)
 
 

@@ -33,6 +33,7 @@ ARROW_SHARE = {"force": FORCE_ARROW, "moment": MOMENT_ARROW}
 
 
 def pyvista():
+    """The pyvista module, imported on first use and set to draw off screen."""
     import pyvista as pv
 
     pv.OFF_SCREEN = True
@@ -41,6 +42,8 @@ def pyvista():
 
 @dataclass
 class Item:
+    """One mesh of a picture: a fixed colour, or the name of the point-data array that colours
+    it, and its opacity."""
     mesh: object
     colour: str | None = None
     scalars: str | None = None
@@ -66,12 +69,14 @@ class Picture:
 
 
 def polyline(points: np.ndarray):
+    """The points joined in order as one pyvista polyline (the centre line, before it is a tube)."""
     pv = pyvista()
     n = len(points)
     return pv.PolyData(np.asarray(points, float), lines=np.r_[n, np.arange(n)])
 
 
 def tube(eq: Equilibrium, radius: float, colours: ColourField | None):
+    """The centre line as a tube of ``radius``, carrying the colour field's values at the nodes."""
     line = polyline(eq.r)
     if colours is not None:
         line.point_data[colours.name] = colours.values
@@ -114,6 +119,9 @@ def _oriented_box(centre, frame, lengths):
 
 
 def end_items(mark: EndMark, radius: float) -> list[Item]:
+    """The mark of one end, sized by ``radius``: a plate across a clamped frame with a tick along
+    its d1, a ball at a pinned, guided or free end, rails along the directions a guided end
+    may slide."""
     pv = pyvista()
     p, out = mark.point, mark.outward
     items = []

@@ -26,6 +26,8 @@ FLAT = 1e-6
 
 @dataclass(frozen=True)
 class ColourField:
+    """A field along the rod for the tube's colours: its name and label, the values at the
+    nodes, whether it has a sign (a diverging map), and its natural unit (1/L, K/L or L)."""
     name: str
     label: str
     values: np.ndarray  # at the nodes
@@ -35,6 +37,8 @@ class ColourField:
 
 @dataclass(frozen=True)
 class Limits:
+    """The colour range of one or several pictures; ``constant`` where the field does not vary
+    beyond round-off (drawn in one colour, its value stated)."""
     low: float
     high: float
     constant: bool  # no spread beyond round-off: painted in one colour, its value stated
@@ -65,6 +69,7 @@ def limits(fields: list[ColourField]) -> Limits:
 
 
 def colormap(field: ColourField, chosen: str | None) -> str:
+    """The colormap asked for, else coolwarm for a signed field and viridis otherwise."""
     if chosen:
         return chosen
     return "coolwarm" if field.signed else "viridis"

@@ -27,6 +27,8 @@ REGION = (0.05, 0.13, 0.80, 0.90)
 
 @dataclass(frozen=True)
 class Camera:
+    """A parallel-projection camera: where it stands, what it looks at, its up and right
+    directions, and half the image height in world units."""
     position: np.ndarray
     focal_point: np.ndarray
     up: np.ndarray
@@ -34,6 +36,7 @@ class Camera:
     right: np.ndarray
 
     def as_pyvista(self):
+        """The camera as pyvista's [position, focal point, view up]."""
         return [tuple(self.position), tuple(self.focal_point), tuple(self.up)]
 
 

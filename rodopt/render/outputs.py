@@ -25,6 +25,9 @@ NOT_CONVERGED = "NOT CONVERGED: the last iterate, not a solution"
 
 @dataclass
 class RenderReport:
+    """What a render wrote: the pictures (for result.json's ``pictures``), every file (rod.vtp
+    too), the backend, seconds per file, why nothing was drawn where no backend works, and the
+    overlay's figures."""
     pictures: list[str] = field(default_factory=list)
     files: list[str] = field(default_factory=list)  # pictures and rod.vtp
     backend: str | None = None
@@ -33,6 +36,7 @@ class RenderReport:
     overlay: dict | None = None
 
     def to_dict(self) -> dict:
+        """The ``render`` section of result.json."""
         out = {"status": "unavailable" if self.unavailable else "rendered", "backend": self.backend, "files": self.files}
         if self.unavailable:
             out["message"] = self.unavailable

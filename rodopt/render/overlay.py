@@ -25,11 +25,14 @@ VISIBLE = 0.05  # 'auto' amplifies the largest difference to this share of the d
 
 @dataclass(frozen=True)
 class Difference:
+    """How far apart two shapes of one rod are: the largest distance over s, the rod's length,
+    and the factor the drawing multiplies the difference by."""
     max_distance: float  # max over s of |r_b(s) - r_a(s)|
     length: float
     amplify: float
 
     def describe(self, labels: tuple[str, str]) -> str:
+        """The picture's note: which shape is which colour, the largest distance, the amplification."""
         text = f"red: {labels[1]}, blue: {labels[0]}; largest distance {self.max_distance:.2e} ({self.max_distance / self.length:.1e} L)"
         return text + (f", drawn {self.amplify:g} times larger" if self.amplify != 1 else "")
 
@@ -48,6 +51,7 @@ def shape(x, s_range: tuple[float, float] | None = None) -> tuple[np.ndarray, np
 
 
 def resampled(s_to: np.ndarray, s: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Positions ``r`` given at ``s``, interpolated linearly at ``s_to``, (len(s_to), 3)."""
     return np.column_stack([np.interp(s_to, s, r[:, j]) for j in range(3)])
 
 
@@ -71,6 +75,8 @@ def difference(a, b, amplify: float | str = 1.0) -> tuple[Difference, np.ndarray
 
 
 def overlay_picture(a, b, *, amplify: float | str = 1.0, labels=("variational", "hamiltonian"), scene=None, radius=None) -> tuple[Picture, Difference]:
+    """The picture of shape ``b`` drawn thin and red inside a translucent tube of shape ``a``,
+    their difference multiplied by ``amplify`` (a factor, or 'auto'), and the Difference."""
     diff, ra, rb = difference(a, b, amplify)
     radius = radius or RADIUS * extent(ra)
     pic = Picture()

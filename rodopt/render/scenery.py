@@ -21,6 +21,8 @@ NEGLIGIBLE = 1e-7
 
 @dataclass(frozen=True)
 class EndMark:
+    """How one end is held, for its mark: where it is, its kind (clamped, pinned, guided, free,
+    unknown), the rod's frame there, the outward tangent and the axes a guided end slides along."""
     where: str  # "start" (s = 0) or "end" (s = L)
     point: np.ndarray
     kind: str  # clamped, pinned (position held), guided (some components held), free, unknown
@@ -31,6 +33,8 @@ class EndMark:
 
 @dataclass(frozen=True)
 class Load:
+    """A force or couple acting on the rod at one end (fixed frame), whether a load or a support
+    provides it, and the outward tangent there."""
     where: str
     point: np.ndarray
     vector: np.ndarray  # fixed frame
@@ -40,6 +44,7 @@ class Load:
 
     @property
     def magnitude(self) -> float:
+        """The load's magnitude |vector|."""
         return float(np.linalg.norm(self.vector))
 
     @property
@@ -53,6 +58,8 @@ class Load:
 
 
 def mean_stiffness(eq: Equilibrium, scene=None) -> float:
+    """The rod's mean stiffness (over s and the three K_i): the scale that tells a load from the
+    round-off of a zero. From the scene, else from the saved element stiffnesses, else 1."""
     if scene is not None:
         return float(np.mean(scene.rod.stiffness.sample(np.asarray(eq.s))))
     K = eq.extras.get("K_mid")
@@ -64,6 +71,8 @@ def _length(eq: Equilibrium) -> float:
 
 
 def end_marks(eq: Equilibrium, scene=None) -> list[EndMark]:
+    """The marks of both ends (start first): their kinds from the scene's supports, 'unknown'
+    without a scene."""
     D = eq.directors
     marks = []
     for where, k, sign in (("start", 0, -1.0), ("end", -1, 1.0)):

@@ -19,6 +19,8 @@ log = logging.getLogger("rodopt.render")
 
 @dataclass(frozen=True)
 class Source:
+    """A solution to draw: the equilibrium, the run directory it came from, the scene and
+    result.json found beside it, and whether it is a converged solution."""
     equilibrium: Equilibrium
     directory: Path | None = None  # where the solution lives (its run directory)
     scene: object | None = None  # the Scene, when result.json beside the arrays has it
@@ -27,6 +29,8 @@ class Source:
 
 
 def equilibrium_from_arrays(arrays: dict, *, method: str = "variational", energy: float = float("nan")) -> Equilibrium:
+    """An Equilibrium from saved arrays (solution.npz's ``s, r, q, u, m, force``, ``nu`` when
+    there; other arrays become extras). Raises OutputError naming a missing array."""
     for key in ("s", "r", "q", "u", "m", "force"):
         if key not in arrays:
             raise OutputError(f"the arrays have no {key!r}: not a rodopt solution")

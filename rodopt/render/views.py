@@ -21,6 +21,7 @@ BANNER = "#c0392b"
 
 
 def text_colour(background: str) -> str:
+    """Black on a light background, white on a dark one (by its luminance)."""
     from matplotlib.colors import to_rgb
 
     r, g, b = to_rgb(background)
@@ -28,6 +29,7 @@ def text_colour(background: str) -> str:
 
 
 def font_size(height: int) -> int:
+    """The title's font size for an image ``height`` pixels high (at least 7)."""
     return max(7, round(height / 40))
 
 
@@ -116,6 +118,7 @@ class Canvas:
             self._axes = True
 
     def header(self, view_title: str = "") -> list[tuple[str, int, str]]:
+        """The header's lines above the drawing for ``view_title``, with the canvas's ink filled in."""
         return [(text, s, colour or self.ink) for text, s, colour in header_lines(self.size, self.title, view_title, self.banner, self.notes)]
 
     def shoot(self, camera: Camera, title: str) -> np.ndarray:
@@ -175,6 +178,7 @@ class Canvas:
         p.add_text(f"{length:g}", position=(int(x0 + px + 0.01 * W), int(y0 - 0.3 * fs)), font_size=fs, color=self.ink, name="scale", render=False)
 
     def close(self) -> None:
+        """Release the off-screen plotter (and its OpenGL context)."""
         self.plotter.close()
 
 
@@ -194,6 +198,7 @@ def panel(images: list[np.ndarray], background: str) -> np.ndarray:
 
 
 def save_png(image: np.ndarray, path: Path) -> None:
+    """Write an (h, w, 3) uint8 image as a PNG file."""
     from PIL import Image
 
     Image.fromarray(image).save(path)
@@ -201,6 +206,7 @@ def save_png(image: np.ndarray, path: Path) -> None:
 
 @dataclass
 class Rendered:
+    """The files render_views wrote (names relative to its directory) and the seconds each took."""
     files: list[str] = field(default_factory=list)  # names relative to the output directory
     seconds: dict[str, float] = field(default_factory=dict)  # per file
 

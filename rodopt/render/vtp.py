@@ -19,6 +19,8 @@ NAME = "rod.vtp"
 
 
 def polydata(eq: Equilibrium):
+    """The equilibrium as a VTK polyline: point data s, u, m, q, the directors, the fixed-frame
+    moment and each component; field data force, energy, method."""
     from .draw import polyline
 
     mesh = polyline(np.asarray(eq.r, float))
@@ -37,6 +39,8 @@ def polydata(eq: Equilibrium):
 
 
 def write_vtp(eq: Equilibrium, path: str | Path) -> Path:
+    """Write rod.vtp (``path`` a file, or a directory to write rod.vtp into); needs no OpenGL.
+    Returns the file's path."""
     path = Path(path)
     if path.is_dir():
         path = path / NAME

@@ -27,6 +27,7 @@ def _flatten(d, prefix="") -> dict:
 
 
 def scene_differences(a: Run, b: Run) -> list[tuple[str, object, object]]:
+    """The keys whose values differ between two runs' scenes, as (key path, first, second)."""
     fa, fb = _flatten(a.result.get("scene_input", {})), _flatten(b.result.get("scene_input", {}))
     return [(k, fa.get(k), fb.get(k)) for k in sorted(set(fa) | set(fb)) if fa.get(k) != fb.get(k)]
 
@@ -77,6 +78,8 @@ def observed_orders(a: Run, b: Run) -> list[list]:
 
 
 def build(a: Run, b: Run, *, figures: bool = True) -> Document:
+    """The comparison of two saved runs (two meshes, or one number of the scene changed) as a
+    Document: their answers side by side and their differences."""
     doc = Document(f"rodopt comparison: {a.name} ({a.directory}) vs {b.name} ({b.directory})")
     diffs = scene_differences(a, b)
     doc.heading("What differs in the scenes")

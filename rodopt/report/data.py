@@ -15,6 +15,7 @@ BASE = ("s", "r", "q", "u", "m", "force", "nu")
 
 
 def equilibrium_from(arrays: dict, method: str, energy: float = float("nan")) -> Equilibrium:
+    """An Equilibrium from saved node arrays (as in solution.npz; other arrays become extras)."""
     extras = {k: v for k, v in arrays.items() if k not in BASE}
     return Equilibrium(method=method, s=arrays["s"], r=arrays["r"], q=arrays["q"], u=arrays["u"], m=arrays["m"],
                        force=np.asarray(arrays["force"], float), energy=energy, nu=arrays.get("nu"), extras=extras)
@@ -32,6 +33,9 @@ def _load(path: Path) -> dict | None:
 
 @dataclass
 class Run:
+    """A saved run as the report reads it: result.json, the variational and Hamiltonian
+    equilibria from their .npz files, the pictures result.json lists, and notes on what was
+    missing."""
     directory: Path
     result: dict
     variational: Equilibrium | None
@@ -42,6 +46,7 @@ class Run:
 
     @property
     def name(self) -> str:
+        """The scene's name, else the directory's."""
         return str(self.result.get("scene", self.directory.name))
 
     @cached_property
@@ -67,10 +72,12 @@ class Run:
 
     @property
     def elements(self) -> int | None:
+        """The variational solution's number of elements N."""
         return self.result.get("variational", {}).get("elements")
 
 
 def read_run(directory) -> Run:
+    """A run directory as a Run (raises OutputError where result.json is unreadable)."""
     d = Path(directory)
     if not d.is_dir():
         raise OutputError(f"{d}: not a run directory")

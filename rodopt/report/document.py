@@ -10,13 +10,17 @@ import numpy as np
 
 @dataclass
 class Document:
+    """A report as a list of blocks (headings, text, banners, tables, figures, preformatted
+    text), rendered once to HTML and once to Markdown."""
     title: str
     blocks: list[tuple] = field(default_factory=list)
 
     def heading(self, text: str):
+        """A section heading."""
         self.blocks.append(("h2", text))
 
     def text(self, text: str):
+        """A paragraph."""
         self.blocks.append(("p", text))
 
     def banner(self, level: str, text: str):
@@ -24,6 +28,7 @@ class Document:
         self.blocks.append(("banner", level, text))
 
     def table(self, headers: list[str], rows: list[list]):
+        """A table: the header row and rows of cells (numbers are shown by ``fmt``)."""
         self.blocks.append(("table", headers, rows))
 
     def figure(self, caption: str, png_base64: str, mime: str = "image/png"):
@@ -31,6 +36,7 @@ class Document:
         self.blocks.append(("figure", caption, png_base64, mime))
 
     def preformatted(self, text: str):
+        """Text kept as it is (the scene's YAML)."""
         self.blocks.append(("pre", text))
 
 

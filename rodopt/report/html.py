@@ -28,6 +28,7 @@ def _cell(v) -> str:
 
 
 def render(doc: Document) -> str:
+    """The document as one self-contained HTML page: inline CSS, figures as data URIs, no scripts."""
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
            f"<title>{html.escape(doc.title)}</title><style>{CSS}</style></head><body>",
            f"<h1>{html.escape(doc.title)}</h1>"]

@@ -12,6 +12,7 @@ def _cell(v) -> str:
 
 
 def render(doc: Document, *, html_name: str | None = None) -> str:
+    """The document as Markdown: tables and text, figures named (they live in ``html_name``)."""
     out = [f"# {doc.title}", ""]
     figures = 0
     for block in doc.blocks:

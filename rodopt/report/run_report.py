@@ -120,6 +120,9 @@ def _study(doc: Document, run: Run) -> None:
 
 
 def build(run: Run, *, figures: bool = True) -> Document:
+    """The report of one run as a Document: the verdict at the top, both solutions side by side,
+    stability, solvers, checks (7.127-7.128, 7.145-7.147, 7.160-7.162), figures, pictures, a
+    study when saved, and the scene."""
     res = run.result
     v = res.get("variational", {})
     h = res.get("hamiltonian", {}) if isinstance(res.get("hamiltonian"), dict) else {}

@@ -7,6 +7,7 @@ from .document import Document, fmt
 
 
 def plain_words(st: dict) -> str:
+    """The stability label (result.json's variational.stability) in one plain sentence."""
     k = st.get("negative_eigenvalues", 0)
     if st.get("stable"):
         text = "Stable: the second variation of the energy is positive on every admissible perturbation."
@@ -21,6 +22,8 @@ def plain_words(st: dict) -> str:
 
 
 def add(doc: Document, variational: dict) -> None:
+    """The stability section of a run's report: the label, the lowest eigenvalues, the symmetry
+    zero modes, and the conjugate-point test's second opinion."""
     st = variational.get("stability")
     if not st:
         return

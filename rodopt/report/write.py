@@ -23,6 +23,7 @@ def write_report(directory, *, figures: bool = True) -> list[str]:
 
 
 def comparison_document(dir_a, dir_b, *, figures: bool = True):
+    """The comparison of two run directories as a Document (rodopt compare)."""
     from .compare_report import build
 
     return build(read_run(dir_a), read_run(dir_b), figures=figures)

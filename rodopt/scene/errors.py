@@ -12,6 +12,7 @@ class SceneError(ValueError):
         super().__init__(str(self))
 
     def located(self, source: str | None, line: int | None) -> "SceneError":
+        """The same error with the YAML file and line it came from."""
         return SceneError(self.path, self.message, source=source, line=line)
 
     def __str__(self) -> str:

@@ -11,6 +11,8 @@ _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
 
 
 def parse_path(path: str) -> list[str | int]:
+    """The parts of a key path: 'ends.end.force[0]' -> ['ends', 'end', 'force', 0]; SceneError
+    for anything else."""
     parts: list[str | int] = []
     pos = 0
     for chunk in path.split("."):
@@ -24,6 +26,7 @@ def parse_path(path: str) -> list[str | int]:
 
 
 def get_path(mapping: dict, path: str) -> Any:
+    """The value at a key path of a mapping; SceneError where there is no such key."""
     node: Any = mapping
     for part in parse_path(path):
         try:
@@ -59,6 +62,7 @@ def set_path(mapping: dict, path: str, value: Any) -> dict:
 
 
 def replace_path(scene, path: str, value: Any):
+    """A new scene, validated again, from ``scene``'s input with the value at ``path`` replaced."""
     from .build import build_scene
 
     return build_scene(set_path(scene.raw, path, value))

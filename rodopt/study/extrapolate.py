@@ -21,6 +21,7 @@ class ExtrapolationRoute:
 
     @property
     def order(self) -> int:
+        """The declared order: 2 per mesh (the error expansion is even in h)."""
         return 2 * self.meshes
 
 

@@ -37,6 +37,7 @@ def _fmt(x, spec=".2e") -> str:
 
 
 def rows(study: Study) -> list[dict]:
+    """study.csv's rows: per point the route, meshes, order, timings, iterations and errors."""
     out = []
     for p in study.points:
         row = {
@@ -56,6 +57,7 @@ def rows(study: Study) -> list[dict]:
 
 
 def write_csv(path: Path, study: Study) -> None:
+    """Write study.csv."""
     data = rows(study)
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(data[0]))
@@ -68,6 +70,8 @@ UNITS = {"force": "|n - n*|", "moment": "|m(0) - m*(0)|", "position": "|r(L) - r
 
 
 def markdown(study: Study, *, images: bool = True) -> str:
+    """study.md: the reference, the table of routes, the fitted orders, the recommendations
+    (and the charts, with ``images``)."""
     ref = study.reference
     m = study.measure
     lines = [f"## Speed against error: {study.scene.name}", ""]
@@ -112,6 +116,7 @@ def markdown(study: Study, *, images: bool = True) -> str:
 
 
 def speed_chart(study: Study, path: Path) -> None:
+    """speed_error.png: each route's error against its wall time, the Pareto front marked."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -155,6 +160,7 @@ def _finish(fig, ax, path: Path) -> None:
 
 
 def order_chart(study: Study, path: Path) -> None:
+    """error_vs_elements.png: the errors against N, with the fitted and declared orders."""
     import matplotlib
 
     matplotlib.use("Agg")

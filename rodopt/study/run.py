@@ -66,9 +66,11 @@ class Point:
 
     @property
     def label(self) -> str:
+        """'route N=25+50': the route and its meshes."""
         return f"{self.route} N={'+'.join(map(str, self.elements))}"
 
     def to_dict(self) -> dict:
+        """The point as study.json holds it."""
         return {"route": self.route, "elements": list(self.elements), "seconds": self.seconds,
                 "converged": self.converged, "order": self.order, "errors": self.errors,
                 "values": {k: np.asarray(v).tolist() for k, v in self.values.items()}, **self.detail}
@@ -76,6 +78,9 @@ class Point:
 
 @dataclass
 class Study:
+    """A convergence study: the scene, the reference it is measured against and where it came
+    from, the measure ranked, the ladder of meshes, every route's points, the fitted orders,
+    the Hamiltonian refinement, the Pareto front, the recommendations and the timings."""
     scene: Scene
     reference: ReferenceSolution
     reference_source: str  # "closed form", "hamiltonian", "extrapolation (estimate)"
@@ -90,9 +95,11 @@ class Study:
     seconds: float
 
     def route_points(self, route: str) -> list[Point]:
+        """The points of one route, in ladder order."""
         return [p for p in self.points if p.route == route]
 
     def to_dict(self) -> dict:
+        """study.json: every point, the orders, the Pareto front and the recommendations."""
         ref = self.reference
         return {
             "scene": self.scene.name,
@@ -407,6 +414,8 @@ def _needed(study: Study, target: float) -> str:
 
 
 def describe(p: Point) -> str:
+    """A point's route in words ('the variational solve on N = 200 elements', 'romberg
+    extrapolation (order 6) of N = 50, 100, 200')."""
     if p.route == "variational":
         return f"the variational solve on N = {p.elements[0]} elements"
     if p.route == "variational-repeat":
