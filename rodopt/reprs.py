@@ -4,9 +4,14 @@ characters)."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .equilibrium import Equilibrium
+    from .result import Result
+    from .scene.schema import Scene
 
 
 def vector(v: Any, digits: int = 6) -> str:
@@ -14,14 +19,14 @@ def vector(v: Any, digits: int = 6) -> str:
     return "[" + ", ".join(f"{float(x):.{digits}g}" for x in np.asarray(v, float).ravel()) + "]"
 
 
-def equilibrium(eq) -> str:
+def equilibrium(eq: Equilibrium) -> str:
     """<Equilibrium variational: 201 nodes on s in [0, 1], energy 0.5 / force [...], end position [...]>."""
     s = np.asarray(eq.s)
     return (f"<Equilibrium {eq.method}: {len(s)} nodes on s in [{s[0]:.6g}, {s[-1]:.6g}], energy {eq.energy:.8g}\n"
             f"  force n = {vector(eq.force)}, end position r(L) = {vector(eq.end_position)}>")
 
 
-def result(res) -> str:
+def result(res: Result) -> str:
     """Status, scene, mesh and solver; the force, end moment and position; stability, the
     cross-check and a self-intersection warning where there is one."""
     v = res.variational
@@ -59,7 +64,7 @@ def _end(end) -> str:
     return ", ".join(parts)
 
 
-def scene(sc) -> str:
+def scene(sc: Scene) -> str:
     """Name, rod, mesh and how each end is held and loaded."""
     rod = sc.rod
     K = rod.stiffness

@@ -2,8 +2,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 
-def register(sub) -> None:
+if TYPE_CHECKING:
+    import argparse
+
+    from ..scene.schema import Scene
+
+
+def register(sub: argparse._SubParsersAction) -> None:
     """Add ``rodopt check`` to the command line."""
     p = sub.add_parser("check", help="validate a scene without solving it")
     p.add_argument("scene", help="scene YAML file")
@@ -11,7 +18,7 @@ def register(sub) -> None:
     p.set_defaults(handler=handle)
 
 
-def describe(scene) -> list[str]:
+def describe(scene: Scene) -> list[str]:
     """The lines ``rodopt check`` prints: the rod, the mesh and its unknowns, the constraints
     and loads the supports give, the symmetries gauged, the radius and a guess file."""
     from ..scene.supports import AXES, supports_of
@@ -44,7 +51,7 @@ def describe(scene) -> list[str]:
     return lines
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
     """Validate the scene (SceneError: exit 2) and print what would be modelled; 0."""
     from ..scene.loader import load_scene
 

@@ -3,8 +3,13 @@ writes DIR/compare.html and DIR/compare.md)."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 
-def register(sub) -> None:
+if TYPE_CHECKING:
+    import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
     """Add ``rodopt compare`` to the command line."""
     p = sub.add_parser("compare", help="compare two saved runs (e.g. two meshes, or one parameter changed)")
     p.add_argument("a", metavar="DIR_A", help="first run directory")
@@ -15,7 +20,7 @@ def register(sub) -> None:
     p.set_defaults(handler=handle)
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
     """Compare two run directories: the Markdown on stdout, compare.html/.md with --out; 0."""
     from pathlib import Path
 

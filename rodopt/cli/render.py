@@ -10,13 +10,20 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import argparse
+
+    from ..equilibrium import Equilibrium
+    from ..scene.schema import Render, Scene
 
 EXIT_NO_BACKEND = 4
 
 FLAGS = ("field", "size", "views", "background", "colormap", "amplify", "exaggerate", "radius")
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     """Add ``rodopt render`` to the command line."""
     p = sub.add_parser("render", help="draw saved solutions (PNG views, rod.vtp) or animate a sequence of them")
     p.add_argument("sources", nargs="+", metavar="SOURCE", help="run directory, solution .npz, or a directory of them (a sequence)")
@@ -37,7 +44,7 @@ def register(sub) -> None:
     p.set_defaults(handler=handle)
 
 
-def options_from(args, scene):
+def options_from(args: argparse.Namespace, scene: Scene | None) -> Render:
     """The scene's render options (or the defaults) with the command line's on top."""
     from pydantic import ValidationError
 
@@ -84,7 +91,7 @@ def _out_dir(args, default: Path) -> Path:
     return out
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
     """Draw one saved solution (its pictures and rod.vtp) or animate several; 0, or 4 where no
     backend renders."""
     from ..render.sources import solutions
@@ -135,7 +142,7 @@ def _pictures(args, src) -> int:
     return 0
 
 
-def saved_hamiltonian(directory: Path):
+def saved_hamiltonian(directory: Path) -> Equilibrium | None:
     """The Hamiltonian solution saved in a run directory, if any (``*hamiltonian*.npz``; a
     failed shooting's ``hamiltonian_last_iterate.npz`` is no solution)."""
     from ..render.sources import read_source

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 
-def register(sub) -> None:
+if TYPE_CHECKING:
+    import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
     """Add ``rodopt report`` to the command line."""
     p = sub.add_parser("report", help="rebuild the report of a saved run, sweep or fit (report.html, report.md)")
     p.add_argument("directory", help="a run directory written by rodopt run (or a sweep's: rodopt sweep, a fit's: rodopt fit)")
@@ -11,7 +16,7 @@ def register(sub) -> None:
     p.set_defaults(handler=handle)
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
     """Rebuild the report of a run, a sweep or a fit directory; 0."""
     from pathlib import Path
 

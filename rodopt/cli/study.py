@@ -4,9 +4,16 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import argparse
+    from pathlib import Path
+
+    from ..scene.schema import Scene
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     """Add ``rodopt study`` to the command line."""
     p = sub.add_parser("study", help="speed against error: a convergence study of a scene over a ladder of meshes")
     p.add_argument("scene", help="scene YAML file (a reference: section gives the closed form to measure against)")
@@ -55,7 +62,7 @@ class ProgressBar:
         self.stream.flush()
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
     """Run the convergence study of a scene and write its directory; 0, 2 for bad input, 3
     where the study cannot be made (no converged solve to measure)."""
     from ..io.rundir import choose_output, staged
@@ -106,7 +113,7 @@ def handle(args) -> int:
     return EXIT_OK
 
 
-def run_into(stage, scene, args) -> list[str]:
+def run_into(stage: Path, scene: Scene, args: argparse.Namespace) -> list[str]:
     """rodopt run --study: the study of the run's scene, written to STAGE/study/."""
     from ..study import StudyError, run_study
     from ..study.output import write_study

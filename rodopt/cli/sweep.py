@@ -6,11 +6,16 @@ import argparse
 import logging
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..continuation.sweep import SweepResult
+    from ..scene.schema import Scene
 
 log = logging.getLogger("rodopt")
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     """Add ``rodopt sweep`` to the command line."""
     p = sub.add_parser("sweep", help="follow an equilibrium while one scalar of the scene changes (continuation)")
     p.add_argument("scene", nargs="?", help="scene YAML file (with --resume: optional, taken from the sweep)")
@@ -105,7 +110,7 @@ def _scene_and_settings(args):
     return scene, settings, saved
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
     """Run (or resume) a sweep into its directory, then its diagram, animation, summary and
     report; 0 when completed or closed, 3 when it lost the branch, 130 when interrupted."""
     from ..continuation.output import DIAGRAM, SweepWriter
@@ -173,7 +178,7 @@ def handle(args) -> int:
 MAX_FRAMES = 40
 
 
-def animation(result, out, scene) -> dict:
+def animation(result: SweepResult, out: Path, scene: Scene) -> dict:
     """The shapes along the branch (at most MAX_FRAMES, evenly spread), drawn by the renderer."""
     import numpy as np
 

@@ -14,12 +14,16 @@ as much as a change of the parameter over its whole sweep.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.sparse.linalg import splu
 
 from .kkt import KKTSystem, augmented, pad, tolerance
 from .parameter import ParameterPath
+
+if TYPE_CHECKING:
+    from .point import Point
 
 
 @dataclass
@@ -70,7 +74,7 @@ class Arclength:
         """The inner product of two tangents in the arclength metric (1 for the same unit tangent)."""
         return float(self.w_x * a.x @ b.x + a.v * b.v)
 
-    def distance(self, A, ds: float, c: "Correction") -> float:
+    def distance(self, A: Point, ds: float, c: "Correction") -> float:
         """How far the corrector moved from the predictor A + ds tau_A (the metric's length):
         more than a fraction of the step means it converged onto another part of the curve."""
         dx = c.x - (A.x + ds * A.tangent.x)
@@ -92,7 +96,7 @@ class Arclength:
         rows.append(np.concatenate([pad(self.w_x * row.x, n), np.zeros(k), [row.v]]))
         return augmented(self.kkt.triplets(x, lam, p), n, cols, rows), k
 
-    def tangent(self, x, lam, v, previous: Tangent) -> Tangent:
+    def tangent(self, x: np.ndarray, lam: np.ndarray, v: float, previous: Tangent) -> Tangent:
         """The unit tangent at a point of the branch, oriented along ``previous``."""
         M, k = self._jacobian(x, lam, v, previous)
         n = self.kkt.n_x + self.kkt.n_g
@@ -103,7 +107,7 @@ class Arclength:
         s = self.norm(t)
         return Tangent(t.x / s, t.lam / s, t.v / s)
 
-    def correct(self, x0, lam0, v0, tangent: Tangent, ds: float) -> Correction:
+    def correct(self, x0: np.ndarray, lam0: np.ndarray, v0: float, tangent: Tangent, ds: float) -> Correction:
         """Predictor along the tangent, Newton corrector on the arclength hyperplane."""
         x = x0 + ds * tangent.x
         lam = lam0 + ds * tangent.lam

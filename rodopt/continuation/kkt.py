@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -23,6 +24,13 @@ from scipy.sparse.linalg import splu
 from ..geometry import quaternion as quat
 from ..stability.reduced import patterns, tangent_basis, triplet_pattern
 from ..stability.symmetries import clamp_axis, counter_spin_theta
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from ..scene.schema import Scene
+    from ..variational.nlp import Problem
+    from ..variational.solve import DiscreteProblem, VariationalResult
 
 _SYSTEMS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
@@ -44,22 +52,22 @@ class KKTSystem:
         self.n_x, self.n_g = lay.n_x, lay.n_g
 
     @classmethod
-    def of(cls, problem) -> "KKTSystem":
+    def of(cls, problem: Problem) -> "KKTSystem":
         """The KKTSystem of ``problem``, built on first use and cached with the problem."""
         if problem not in _SYSTEMS:
             _SYSTEMS[problem] = cls(problem)
         return _SYSTEMS[problem]
 
-    def residual(self, x, lam, p) -> tuple[np.ndarray, float]:
+    def residual(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float]:
         """F and the size of grad f (the scale that the tolerance is relative to)."""
         F, grad = self._F(x, lam, p)
         return np.asarray(F).ravel(), float(np.max(np.abs(np.asarray(grad)))) if self.n_x else 0.0
 
-    def residual_dp(self, x, lam, p, dp) -> np.ndarray:
+    def residual_dp(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray, dp: np.ndarray) -> np.ndarray:
         """dF/dp along the direction ``dp`` of the NLP parameters (a forward derivative)."""
         return np.asarray(self._Fp(x, lam, p, dp)).ravel()
 
-    def triplets(self, x, lam, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def triplets(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rows, cols, values) of the symmetric matrix [[Hess L, J^T], [J, 0]]."""
         cache = patterns(self.problem)
         H = self.problem.derivatives["hess_lag"](x, p, 1.0, lam)
@@ -74,13 +82,13 @@ class KKTSystem:
         cols = np.concatenate([hc, hr[off], jc, jr])
         return rows, cols, np.concatenate([hv, hv[off], jv, jv])
 
-    def matrix(self, x, lam, p) -> sp.csc_matrix:
+    def matrix(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> sp.csc_matrix:
         """The symmetric matrix [[Hess L, J^T], [J, 0]] as a sparse CSC matrix."""
         n = self.n_x + self.n_g
         r, c, v = self.triplets(x, lam, p)
         return sp.csc_matrix((v, (r, c)), shape=(n, n))
 
-    def generators(self, x, p, gauges=()) -> np.ndarray:
+    def generators(self, x: np.ndarray, p: np.ndarray, gauges: Sequence[dict] = ()) -> np.ndarray:
         """Columns (n_x x k): directions of the symmetries the NLP leaves ungauged at x: the
         counter-spin about a common clamp axis, and a rigid rotation that the solve took for
         the spin because its start was straight (it is not once the rod bends)."""
@@ -106,7 +114,7 @@ class KKTSystem:
         return np.column_stack(cols) if cols else np.zeros((self.n_x, 0))
 
 
-def augmented(triplets, n: int, columns=(), rows=(), corner=None) -> sp.csc_matrix:
+def augmented(triplets: tuple[np.ndarray, np.ndarray, np.ndarray], n: int, columns: Sequence[np.ndarray] = (), rows: Sequence[np.ndarray] = (), corner: np.ndarray | None = None) -> sp.csc_matrix:
     """[[K, columns], [rows, corner]] from K's triplets (n x n) and dense border vectors of
     length n (or longer: the entries past n fall into the corner block), in one assembly."""
     r, c, v = (list(a) for a in ([t] for t in triplets))
@@ -150,7 +158,7 @@ class NewtonResult:
     message: str
 
 
-def solver_tol(scene) -> float:
+def solver_tol(scene: Scene) -> float:
     """The scene's solver.tol, or the default the Ipopt solve uses for its mesh."""
     from ..variational.solve import default_tol
 
@@ -162,7 +170,7 @@ def tolerance(tol: float, grad_scale: float) -> float:
     return tol * max(1.0, grad_scale)
 
 
-def newton(kkt: KKTSystem, x, lam, p, *, tol: float, max_iter: int = 25, gauges=()) -> NewtonResult:
+def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol: float, max_iter: int = 25, gauges: Sequence[dict] = ()) -> NewtonResult:
     """Newton on F(x, lam; p) = 0 at fixed p (converges to saddles as to minima)."""
     x, lam = np.array(x, float), np.array(lam, float)
     n = kkt.n_x + kkt.n_g
@@ -192,7 +200,7 @@ def newton(kkt: KKTSystem, x, lam, p, *, tol: float, max_iter: int = 25, gauges=
     return NewtonResult(x, lam, False, max_iter, res, f"no convergence in {max_iter} Newton iterations")
 
 
-def setup_of(scene, result):
+def setup_of(scene: Scene, result: VariationalResult) -> DiscreteProblem:
     """The DiscreteProblem a VariationalResult was solved with (its layout, p and gauges)."""
     from ..scene.supports import supports_of
     from ..variational.mesh import element_material, scene_mesh
@@ -204,7 +212,7 @@ def setup_of(scene, result):
     return DiscreteProblem(supports_of(scene), mesh, K, uhat, result.layout, problem, result.p, result.gauges, 0.0)
 
 
-def solve_by_newton(scene, *, progress: bool = False, max_iter: int = 50):
+def solve_by_newton(scene: Scene, *, progress: bool = False, max_iter: int = 50) -> VariationalResult:
     """Newton on the first-order conditions from the scene's initial guess (solver.method:
     newton): it converges to the critical point nearest the guess, saddles included (an
     S-shaped start gives the S-shaped, unstable, equilibrium), with no globalisation. The
@@ -229,7 +237,7 @@ def solve_by_newton(scene, *, progress: bool = False, max_iter: int = 50):
 NEWTON_CONVERGED = "Newton_Converged"
 
 
-def polish(scene, result):
+def polish(scene: Scene, result: VariationalResult) -> VariationalResult:
     """Finish with Newton on the first-order conditions where Ipopt stopped at its acceptable
     level: at a saddle Ipopt's inertia correction regularises every step (THEORY.md pitfalls)
     and its convergence stalls, while Newton converges quadratically. Returns a converged

@@ -22,12 +22,16 @@ import os
 import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..io.rundir import OutputError, current_umask
 from ..result import jsonable
 from .point import Point, columns
+
+if TYPE_CHECKING:
+    import os
 
 STATE = "sweep.json"
 POINTS = "points"
@@ -54,7 +58,7 @@ def atomic_bytes(path: Path, data: bytes) -> None:
         raise
 
 
-def atomic_json(path: Path, data) -> None:
+def atomic_json(path: Path, data: object) -> None:
     """``data`` as JSON (arrays as lists, NaN and infinities as null), written atomically."""
     atomic_bytes(path, (json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n").encode())
 
@@ -143,7 +147,7 @@ class SavedSweep:
     last: dict  # arrays of the last point
 
 
-def read_sweep(directory) -> SavedSweep:
+def read_sweep(directory: str | os.PathLike) -> SavedSweep:
     """The saved sweep in ``directory`` (raises OutputError where it is not one, or is damaged,
     or has no point to resume from)."""
     d = Path(directory)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,6 +19,9 @@ from ..scene.errors import SceneError
 from ..scene.paths import get_path
 from ..scene.schema import Scene
 from ..variational.solve import DiscreteProblem, discrete_problem
+
+if TYPE_CHECKING:
+    from ..variational.nlp import Layout
 
 
 class LayoutChanged(RuntimeError):
@@ -57,7 +61,7 @@ class ParameterPath:
             self._cache[key] = discrete_problem(self.scene_at(value), self.reference_q)
         return self._cache[key]
 
-    def p(self, value: float, layout=None) -> np.ndarray:
+    def p(self, value: float, layout: Layout | None = None) -> np.ndarray:
         """The NLP parameters at ``value``; LayoutChanged where the supports there change what is
         modelled (another layout than ``layout``)."""
         s = self.setup(value)
@@ -66,7 +70,7 @@ class ParameterPath:
                                 f"(gauges {[g['symmetry'] for g in s.gauges]})")
         return s.p
 
-    def dp(self, value: float, layout=None, scale: float = 1.0) -> np.ndarray:
+    def dp(self, value: float, layout: Layout | None = None, scale: float = 1.0) -> np.ndarray:
         """dp/dvalue by central differences (p is affine in most scalars, smooth in angles)."""
         eps = 1e-6 * max(abs(value), scale, 1e-3)
         try:

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    import os
+
+    from .sweep import SweepResult
 
 
 def _iterations(rows: list[dict], solver: str) -> dict:
@@ -46,7 +53,7 @@ def self_intersection(rows: list[dict], radius: float | None) -> dict:
     return out
 
 
-def summary(result, *, radius: float | None = None, extras: dict | None = None) -> dict:
+def summary(result: SweepResult, *, radius: float | None = None, extras: dict | None = None) -> dict:
     """summary.json of a sweep (``radius``: the rod's, as used for the self-intersection test)."""
     s = result.settings
     rows = result.rows
@@ -103,7 +110,7 @@ def counted(bifurcations: list[dict]) -> str:
     return ", ".join(parts)
 
 
-def summary_lines(result, out_dir, *, radius: float | None = None) -> list[str]:
+def summary_lines(result: SweepResult, out_dir: str | os.PathLike, *, radius: float | None = None) -> list[str]:
     """What the CLI prints at the end of a sweep."""
     d = summary(result, radius=radius)
     s = result.settings

@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,6 +29,11 @@ from .mirror import image_of
 from .kkt import NEWTON_CONVERGED, KKTSystem, newton, polish, solve_by_newton, solver_tol
 from .parameter import LayoutChanged, ParameterPath, parameter_value
 from .point import Point
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from .output import SavedSweep
 
 log = logging.getLogger("rodopt.continuation")
 
@@ -212,7 +218,7 @@ class Sweeper:
                          tol=solver_tol(self.scene), gauges=gauges)
 
     # -- driver ---------------------------------------------------------------------------
-    def run(self, saved=None) -> SweepResult:
+    def run(self, saved: SavedSweep | None = None) -> SweepResult:
         """Run from the start, or on from the last point of a saved sweep (rodopt.continuation.output)."""
         t0 = time.perf_counter()
         status, message = "completed", ""
@@ -603,7 +609,7 @@ def _nearest_zero(values) -> float | None:
     return float(values[np.argmin(np.abs(values))]) if values.size else None
 
 
-def sweep(scene: Scene, settings: SweepSettings | None = None, *, listener=None, **overrides) -> SweepResult:
+def sweep(scene: Scene, settings: SweepSettings | None = None, *, listener: Callable[[str, object], None] | None = None, **overrides) -> SweepResult:
     """Run a sweep of ``scene`` (its sweep section, or settings / keyword overrides)."""
     settings = settings or SweepSettings.resolve(scene, **overrides)
     return Sweeper(scene, settings, listener=listener).run()

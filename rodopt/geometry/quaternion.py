@@ -7,7 +7,12 @@ Every function accepts arrays whose last axis holds the four parameters.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 # Generators of rotation about the body axes d_i (7.134): u_i = 2 q'.B_i q.
 B = np.array(
@@ -86,7 +91,7 @@ def from_rotation_vector(omega: np.ndarray) -> np.ndarray:
     return np.concatenate([omega * half_sinc, np.cos(angle / 2)], -1)
 
 
-def from_axis_angle(axis, angle: float) -> np.ndarray:
+def from_axis_angle(axis: np.ndarray | Sequence[float], angle: float) -> np.ndarray:
     """The unit quaternion of a rotation by ``angle`` about ``axis`` (normalised), taken
     literally: ``angle`` and ``angle + 2 pi`` give q and -q (7.132)."""
     axis = np.asarray(axis, dtype=float)

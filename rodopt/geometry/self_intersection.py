@@ -71,7 +71,7 @@ class SelfIntersection:
         }
 
 
-def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray):
+def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Distances between segments ``p0 p1`` and ``q0 q1`` (arrays of shape (n, 3)) and the
     parameters ``t, u`` in [0, 1] of their closest points (Ericson, Real-Time Collision
     Detection, 5.1.9). Segments must have positive length."""

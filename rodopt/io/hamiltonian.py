@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .rundir import write_arrays
+
+if TYPE_CHECKING:
+    from ..result import Result
 
 HAMILTONIAN = "hamiltonian.npz"
 HAMILTONIAN_LAST = "hamiltonian_last_iterate.npz"
 
 
-def write_hamiltonian(stage: Path, result) -> list[str]:
+def write_hamiltonian(stage: Path, result: Result) -> list[str]:
     """hamiltonian.npz (hamiltonian_last_iterate.npz when the shooting failed) in the staging
     directory, where the result has a Hamiltonian solution; returns the names written."""
     h = result.sections.get("hamiltonian")

@@ -9,8 +9,14 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+    from ..result import Result
 
 RESULT = "result.json"
 SOLUTION = "solution.npz"
@@ -60,7 +66,7 @@ def current_umask() -> int:
 
 
 @contextlib.contextmanager
-def staged(path: Path):
+def staged(path: Path) -> Iterator[Path]:
     """Yield a temporary sibling directory; on success it replaces ``path`` atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -91,7 +97,7 @@ def write_arrays(path: Path, arrays: dict) -> None:
         np.savez_compressed(f, **{k: np.asarray(v) for k, v in arrays.items()})
 
 
-def write_result(stage: Path, result) -> None:
+def write_result(stage: Path, result: Result) -> None:
     """result.json and the node arrays (solution.npz, or last_iterate.npz when it failed)."""
     write_json(stage / RESULT, result.to_dict())
     arrays = result.equilibrium.arrays()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,6 +20,13 @@ from .fields import colour_field, limits
 from .framing import VIEWS, frame
 from .scenery import end_loads, mean_stiffness
 from .views import REGION, Canvas, header_height, plan_notes
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Iterable
+
+    from ..equilibrium import Equilibrium
+    from ..scene.schema import Render, Scene
 
 log = logging.getLogger("rodopt.render")
 
@@ -56,11 +64,11 @@ def _write_mp4(path: Path, images: list[np.ndarray], fps: float) -> None:
 
 
 def animate(
-    equilibria,
+    equilibria: Equilibrium | str | os.PathLike | Iterable[Equilibrium | str | os.PathLike],
     path: str | Path,
     *,
-    scene=None,
-    options=None,
+    scene: Scene | None = None,
+    options: Render | None = None,
     view: str = "iso",
     fps: float = 8.0,
     titles: list[str] | None = None,

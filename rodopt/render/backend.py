@@ -18,6 +18,10 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
 
 log = logging.getLogger("rodopt.render")
 
@@ -75,7 +79,7 @@ class Backend:
         return LABELS.get(self.name, self.name)
 
 
-def candidates(environ=os.environ) -> list[str]:
+def candidates(environ: Mapping[str, str] = os.environ) -> list[str]:
     """Window classes to try, best first."""
     chosen = environ.get("RODOPT_RENDER_BACKEND", "").strip().lower()
     if chosen == "none":

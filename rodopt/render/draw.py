@@ -8,6 +8,7 @@ looks the same; arrow lengths derive from the size of the drawing, magnitudes go
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +18,13 @@ from .fields import ColourField, Limits, colour_field, limits
 from .labels import Label
 from .shape import axis_of, exaggerated, exaggeration, extent, feature_radius, lateral
 from .scenery import EndMark, Load, end_loads, end_marks, mean_stiffness
+
+if TYPE_CHECKING:
+    from types import ModuleType
+
+    from pyvista import PolyData
+
+    from ..scene.schema import Scene
 
 STRIPE = "#f4f4f4"  # the stripe along d1 and the d1 tick on a clamp: light on any colour map
 BACK_STRIPE = "#1e1e1e"  # the stripe along -d1, so that one of the two faces every camera
@@ -32,7 +40,7 @@ SHORTEST = 0.25  # a smaller load still gets this share of the largest arrow, so
 ARROW_SHARE = {"force": FORCE_ARROW, "moment": MOMENT_ARROW}
 
 
-def pyvista():
+def pyvista() -> ModuleType:
     """The pyvista module, imported on first use and set to draw off screen."""
     import pyvista as pv
 
@@ -68,14 +76,14 @@ class Picture:
         return np.vstack(pts)
 
 
-def polyline(points: np.ndarray):
+def polyline(points: np.ndarray) -> PolyData:
     """The points joined in order as one pyvista polyline (the centre line, before it is a tube)."""
     pv = pyvista()
     n = len(points)
     return pv.PolyData(np.asarray(points, float), lines=np.r_[n, np.arange(n)])
 
 
-def tube(eq: Equilibrium, radius: float, colours: ColourField | None):
+def tube(eq: Equilibrium, radius: float, colours: ColourField | None) -> PolyData:
     """The centre line as a tube of ``radius``, carrying the colour field's values at the nodes."""
     line = polyline(eq.r)
     if colours is not None:
@@ -94,7 +102,7 @@ def _across(eq: Equilibrium) -> np.ndarray:
     return np.stack([d1, np.cross(t, d1)], axis=2)
 
 
-def stripe(eq: Equilibrium, radius: float, *, side: float = 0.0, half_width: float = 0.4):
+def stripe(eq: Equilibrium, radius: float, *, side: float = 0.0, half_width: float = 0.4) -> PolyData:
     """A band painted on the tube at the angle ``side`` from d1 towards d2 (half_width in
     radians): it winds round the rod as the material frame twists."""
     pv = pyvista()
@@ -141,7 +149,7 @@ def end_items(mark: EndMark, radius: float) -> list[Item]:
     return items
 
 
-def arrow(start: np.ndarray, vector: np.ndarray, radius: float, heads: int = 1):
+def arrow(start: np.ndarray, vector: np.ndarray, radius: float, heads: int = 1) -> PolyData:
     """A straight arrow from start along vector, its thickness set by the rod's radius."""
     pv = pyvista()
     length = float(np.linalg.norm(vector))
@@ -181,7 +189,7 @@ def load_items(load: Load, radius: float, per_unit: float, size: float) -> tuple
     return Item(mesh, ARROW[load.kind]), anchor
 
 
-def tube_radius(eq: Equilibrium, scene, size: float) -> float:
+def tube_radius(eq: Equilibrium, scene: Scene | None, size: float) -> float:
     """The tube radius of an equilibrium drawn in a drawing of ``size``: the scene's
     rod.radius, else from its features."""
     if scene is not None and scene.rod.radius is not None:
@@ -189,7 +197,7 @@ def tube_radius(eq: Equilibrium, scene, size: float) -> float:
     return mark_size(eq, scene, size)
 
 
-def mark_size(eq: Equilibrium, scene, size: float, radius: float | None = None) -> float:
+def mark_size(eq: Equilibrium, scene: Scene | None, size: float, radius: float | None = None) -> float:
     """The length end marks and arrows are sized by: the default tube radius (from the
     drawing's size and the rod's features), or a third of a thicker tube's, so that a clamp
     still shows round a rod drawn at its own radius."""
@@ -201,7 +209,7 @@ def mark_size(eq: Equilibrium, scene, size: float, radius: float | None = None) 
 def rod_picture(
     eq: Equilibrium,
     *,
-    scene=None,
+    scene: Scene | None = None,
     field_name: str = "bending_moment",
     colormap: str | None = None,
     radius: float | None = None,

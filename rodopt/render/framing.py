@@ -9,8 +9,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 # view: (direction from the focal point to the camera, view-up, title)
 VIEWS = {
@@ -35,7 +39,7 @@ class Camera:
     parallel_scale: float  # half the image height, in world units
     right: np.ndarray
 
-    def as_pyvista(self):
+    def as_pyvista(self) -> list[tuple[float, float, float]]:
         """The camera as pyvista's [position, focal point, view up]."""
         return [tuple(self.position), tuple(self.focal_point), tuple(self.up)]
 
@@ -49,7 +53,7 @@ def view_axes(view: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return back, right, np.cross(right, -back)
 
 
-def frame(points: np.ndarray, views, size: tuple[int, int], region=REGION) -> dict[str, Camera]:
+def frame(points: np.ndarray, views: Sequence[str], size: tuple[int, int], region: tuple[float, float, float, float] = REGION) -> dict[str, Camera]:
     """One camera per view, with the points inside ``region`` of a ``size`` = (width, height) image."""
     points = np.asarray(points, float)
     W, H = size

@@ -12,8 +12,12 @@ better.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .framing import Camera
 
 HEIGHT = 1.5  # a line's height in pixels per point of font size (VTK's Arial, measured)
 # character widths likewise, by kind (measured to within 8 % on sentences, capitals, digits)
@@ -51,7 +55,7 @@ class Label:
     base: np.ndarray
 
 
-def project(points: np.ndarray, camera, size) -> np.ndarray:
+def project(points: np.ndarray, camera: Camera, size: tuple[int, int]) -> np.ndarray:
     """Pixel coordinates (x right, y up, from the lower left corner) of 3-D points seen by ``camera``."""
     W, H = size
     per_pixel = 2 * camera.parallel_scale / H
@@ -74,7 +78,7 @@ def _overlap(a, b) -> bool:
 SOLID = 64  # a mesh with fewer points (a clamp's plate) covers its whole outline on screen
 
 
-def place(labels: list[Label], camera, size, font_size: int, *, obstacles: list[np.ndarray], region) -> list[np.ndarray]:
+def place(labels: list[Label], camera: Camera, size: tuple[int, int], font_size: int, *, obstacles: list[np.ndarray], region: tuple[float, float, float, float]) -> list[np.ndarray]:
     """The lower-left pixel of each label's text. ``obstacles``: the 3-D points of each mesh
     drawn; ``region``: (left, bottom, right, top) in pixels that labels must stay inside."""
     if not labels:

@@ -13,10 +13,15 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..equilibrium import Equilibrium
 from ..io.rundir import RESULT, write_json
 from .vtp import NAME as VTP, write_vtp
+
+if TYPE_CHECKING:
+    from ..result import Result
+    from ..scene.schema import Render, Scene
 
 log = logging.getLogger("rodopt.render")
 
@@ -46,7 +51,7 @@ class RenderReport:
         return out
 
 
-def other_shape(result) -> Equilibrium | None:
+def other_shape(result: Result) -> Equilibrium | None:
     """The Hamiltonian solution of a result, when one was computed (issue 3)."""
     section = getattr(result, "sections", {}).get("hamiltonian")
     if getattr(section, "converged", True) is False:  # a failed shooting's last iterate is no solution
@@ -58,7 +63,7 @@ def other_shape(result) -> Equilibrium | None:
 
 
 def render_solution(
-    eq: Equilibrium, directory: str | Path, *, scene=None, options=None, other: Equilibrium | None = None, title: str = "", banner: str = ""
+    eq: Equilibrium, directory: str | Path, *, scene: Scene | None = None, options: Render | None = None, other: Equilibrium | None = None, title: str = "", banner: str = ""
 ) -> RenderReport:
     """rod.vtp, rod_<view>.png and rod_panel.png of ``eq`` in ``directory`` (and overlay_iso.png
     with ``other`` drawn over it). Raises nothing when no backend works: the report says why."""
@@ -112,7 +117,7 @@ def record(result_json: Path, report: RenderReport) -> None:
     os.replace(tmp, result_json)
 
 
-def render_run(stage: Path, result, *, enabled: bool | None = None) -> list[str]:
+def render_run(stage: Path, result: Result, *, enabled: bool | None = None) -> list[str]:
     """The hook of ``rodopt run``: render into the staging directory and rewrite result.json
     with the pictures. Whatever goes wrong here, the run's own files stay and are kept."""
     scene = result.scene

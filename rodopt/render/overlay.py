@@ -8,6 +8,7 @@ at the arc lengths of the first, so their meshes may differ.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +17,11 @@ from .draw import Item, Picture, end_items, polyline
 from .shape import RADIUS, extent
 from .framing import nice_length
 from .scenery import end_marks
+
+if TYPE_CHECKING:
+    import os
+
+    from ..scene.schema import Render, Scene
 
 REFERENCE = "#7fa7d6"  # translucent envelope of the first shape
 COMPARED = "#c0392b"  # the second shape, thin and opaque inside it
@@ -37,7 +43,7 @@ class Difference:
         return text + (f", drawn {self.amplify:g} times larger" if self.amplify != 1 else "")
 
 
-def shape(x, s_range: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def shape(x: Equilibrium | np.ndarray, s_range: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(s, r) of an Equilibrium, or of an (n, 3) array of node positions: those are taken at
     equal steps of s over ``s_range`` (the other shape's), else over their polygon's length."""
     if isinstance(x, Equilibrium):
@@ -55,7 +61,7 @@ def resampled(s_to: np.ndarray, s: np.ndarray, r: np.ndarray) -> np.ndarray:
     return np.column_stack([np.interp(s_to, s, r[:, j]) for j in range(3)])
 
 
-def difference(a, b, amplify: float | str = 1.0) -> tuple[Difference, np.ndarray, np.ndarray]:
+def difference(a: Equilibrium | np.ndarray, b: Equilibrium | np.ndarray, amplify: float | str = 1.0) -> tuple[Difference, np.ndarray, np.ndarray]:
     """The difference of b from a, and (positions of a, amplified positions of b) on a's grid."""
     if isinstance(b, Equilibrium) and not isinstance(a, Equilibrium):
         sb, rb = shape(b)
@@ -74,7 +80,7 @@ def difference(a, b, amplify: float | str = 1.0) -> tuple[Difference, np.ndarray
     return Difference(dmax, float(La), float(amplify)), ra, ra + amplify * delta
 
 
-def overlay_picture(a, b, *, amplify: float | str = 1.0, labels=("variational", "hamiltonian"), scene=None, radius=None) -> tuple[Picture, Difference]:
+def overlay_picture(a: Equilibrium | np.ndarray, b: Equilibrium | np.ndarray, *, amplify: float | str = 1.0, labels: tuple[str, str] = ("variational", "hamiltonian"), scene: Scene | None = None, radius: float | None = None) -> tuple[Picture, Difference]:
     """The picture of shape ``b`` drawn thin and red inside a translucent tube of shape ``a``,
     their difference multiplied by ``amplify`` (a factor, or 'auto'), and the Difference."""
     diff, ra, rb = difference(a, b, amplify)
@@ -89,7 +95,7 @@ def overlay_picture(a, b, *, amplify: float | str = 1.0, labels=("variational", 
     return pic, diff
 
 
-def render_overlay(a, b, path, *, amplify: float | str = 1.0, labels=None, scene=None, options=None, view: str = "iso", title: str = "") -> Difference:
+def render_overlay(a: Equilibrium | np.ndarray, b: Equilibrium | np.ndarray, path: str | os.PathLike, *, amplify: float | str = 1.0, labels: tuple[str, str] | None = None, scene: Scene | None = None, options: Render | None = None, view: str = "iso", title: str = "") -> Difference:
     """One PNG at ``path`` of shape b drawn on shape a (Equilibrium objects or (n, 3) arrays)."""
     from pathlib import Path
 

@@ -9,10 +9,14 @@ right too; only the kind of each end (clamped, pinned, ...) needs the scene.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..equilibrium import Equilibrium
+
+if TYPE_CHECKING:
+    from ..scene.schema import Scene
 
 # A load below this share of its natural unit (K/L^2 for forces, K/L for couples) is the
 # round-off of a zero (a free end's n, a moment-free end's m) and is not drawn.
@@ -57,7 +61,7 @@ class Load:
         return f"{symbol} = {self.magnitude:.3g}"
 
 
-def mean_stiffness(eq: Equilibrium, scene=None) -> float:
+def mean_stiffness(eq: Equilibrium, scene: Scene | None = None) -> float:
     """The rod's mean stiffness (over s and the three K_i): the scale that tells a load from the
     round-off of a zero. From the scene, else from the saved element stiffnesses, else 1."""
     if scene is not None:
@@ -70,7 +74,7 @@ def _length(eq: Equilibrium) -> float:
     return float(eq.s[-1] - eq.s[0]) or 1.0
 
 
-def end_marks(eq: Equilibrium, scene=None) -> list[EndMark]:
+def end_marks(eq: Equilibrium, scene: Scene | None = None) -> list[EndMark]:
     """The marks of both ends (start first): their kinds from the scene's supports, 'unknown'
     without a scene."""
     D = eq.directors
@@ -108,7 +112,7 @@ def _source(end, kind: str, vector: np.ndarray, negligible: float) -> str:
     return "load+reaction" if reaction and load else "reaction" if reaction else "load"
 
 
-def end_loads(eq: Equilibrium, scene=None) -> list[Load]:
+def end_loads(eq: Equilibrium, scene: Scene | None = None) -> list[Load]:
     """The force and couple the supports and loads apply at each end, where they are not zero."""
     K, L = mean_stiffness(eq, scene), _length(eq)
     D = eq.directors

@@ -17,10 +17,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..equilibrium import Equilibrium
+
+if TYPE_CHECKING:
+    from ..scene.schema import Scene
 
 RADIUS = 0.016  # share of the drawing's size (bounding-box diagonal of the centre line)
 FEATURE = 0.25  # the tube's radius at most this share of the smallest feature
@@ -35,7 +39,7 @@ def extent(r: np.ndarray) -> float:
     return max(float(np.linalg.norm(np.ptp(r, axis=0))), 0.1 * length, 1e-12)
 
 
-def axis_of(eq: Equilibrium, scene=None) -> tuple[np.ndarray, np.ndarray, str]:
+def axis_of(eq: Equilibrium, scene: Scene | None = None) -> tuple[np.ndarray, np.ndarray, str]:
     """(a point, the unit direction, what it is) of the rod's axis."""
     D = eq.directors
     clamped = [] if scene is None else [k for k, end in ((0, scene.ends.start), (-1, scene.ends.end)) if end.clamped]
@@ -54,7 +58,7 @@ def lateral(r: np.ndarray, point: np.ndarray, direction: np.ndarray) -> np.ndarr
     return off - np.outer(off @ direction, direction)
 
 
-def exaggeration(equilibria: list[Equilibrium], factor: float | str, scene=None) -> float:
+def exaggeration(equilibria: list[Equilibrium], factor: float | str, scene: Scene | None = None) -> float:
     """The factor on the displacement from the axis: ``factor`` itself, or for 'auto' a round
     number (1, 2 or 5 times a power of ten) that makes the largest displacement of any of
     ``equilibria`` about VISIBLE of the length (1 where it is already that large, or zero)."""
@@ -69,7 +73,7 @@ def exaggeration(equilibria: list[Equilibrium], factor: float | str, scene=None)
     return float(min(MOST, max(1.0, nice_length(VISIBLE * length / largest))))
 
 
-def exaggerated(eq: Equilibrium, factor: float, scene=None) -> Equilibrium:
+def exaggerated(eq: Equilibrium, factor: float, scene: Scene | None = None) -> Equilibrium:
     """The same equilibrium with its displacement from the axis multiplied by ``factor``
     (directors, strains and moments unchanged: only the drawing moves)."""
     if factor == 1:
@@ -93,7 +97,7 @@ def smallest_curvature_radius(r: np.ndarray) -> float:
     return float(radii.min()) if radii.size else math.inf
 
 
-def feature_radius(r: np.ndarray, size: float, point=None, direction=None) -> float:
+def feature_radius(r: np.ndarray, size: float, point: np.ndarray | None = None, direction: np.ndarray | None = None) -> float:
     """The default tube radius of a drawn centre line ``r`` in a drawing of ``size``."""
     base = RADIUS * size
     radius = min(base, FEATURE * smallest_curvature_radius(r))

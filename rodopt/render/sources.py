@@ -8,11 +8,16 @@ import logging
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..io.rundir import LAST_ITERATE, RESULT, SOLUTION, OutputError
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Iterable
 
 log = logging.getLogger("rodopt.render")
 
@@ -129,7 +134,7 @@ def sequence_paths(directory: Path) -> list[Path]:
     return files
 
 
-def solutions(items) -> list[Source]:
+def solutions(items: Equilibrium | str | os.PathLike | Iterable[Equilibrium | str | os.PathLike]) -> list[Source]:
     """Sources of Equilibrium objects, files and directories; a directory that is not a run
     directory is a sequence."""
     if isinstance(items, (str, Path, Equilibrium)):

@@ -6,12 +6,16 @@ import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .draw import Picture, pyvista
 from .framing import REGION, VIEWS, Camera, frame, nice_length
 from .labels import place, wrap
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 log = logging.getLogger("rodopt.render")
 
@@ -38,7 +42,7 @@ def label_font_size(height: int) -> int:
     return max(5, round(0.6 * font_size(height)))
 
 
-def plan_notes(picture: Picture, size) -> tuple[list[str], str, int]:
+def plan_notes(picture: Picture, size: tuple[int, int]) -> tuple[list[str], str, int]:
     """The header's note lines (wrapped), and the colour bar's title and its font size."""
     W, H = size
     fs = font_size(H)
@@ -56,7 +60,7 @@ def plan_notes(picture: Picture, size) -> tuple[list[str], str, int]:
     return [ln for note in notes for ln in wrap(note, 0.96 * W, small)], label, title_fs
 
 
-def header_lines(size, title: str, view_title: str, banner: str, notes: list[str]) -> list[tuple[str, int, str]]:
+def header_lines(size: tuple[int, int], title: str, view_title: str, banner: str, notes: list[str]) -> list[tuple[str, int, str]]:
     """Lines above the drawing: (text, font size, colour); ink is filled in by the canvas."""
     fs = font_size(size[1])
     small = max(6, round(0.8 * fs))
@@ -70,7 +74,7 @@ def header_lines(size, title: str, view_title: str, banner: str, notes: list[str
 LONGEST_VIEW_TITLE = max((v[2] for v in VIEWS.values()), key=len)
 
 
-def header_height(size, banner: str, notes: list[str], title: str = "") -> float:
+def header_height(size: tuple[int, int], banner: str, notes: list[str], title: str = "") -> float:
     """Pixels the header takes at the top of an image (with ``title`` and the longest view
     title, so that every view of a panel or an animation keeps its drawing below it)."""
     H = size[1]
@@ -212,7 +216,7 @@ class Rendered:
 
 
 def render_views(
-    picture: Picture, directory: Path, *, views, size, background="#ffffff", panel_too=True, prefix="rod", title="", banner=""
+    picture: Picture, directory: Path, *, views: Sequence[str], size: tuple[int, int], background: str = "#ffffff", panel_too: bool = True, prefix: str = "rod", title: str = "", banner: str = ""
 ) -> Rendered:
     """``prefix``_<view>.png for each view and ``prefix``_panel.png, into ``directory``."""
     directory = Path(directory)

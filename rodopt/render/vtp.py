@@ -10,15 +10,19 @@ In ParaView: Tube (radius ~L/60) coloured by any array; Glyph with d1 shows the 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..equilibrium import Equilibrium
 
+if TYPE_CHECKING:
+    from pyvista import PolyData
+
 NAME = "rod.vtp"
 
 
-def polydata(eq: Equilibrium):
+def polydata(eq: Equilibrium) -> PolyData:
     """The equilibrium as a VTK polyline: point data s, u, m, q, the directors, the fixed-frame
     moment and each component; field data force, energy, method."""
     from .draw import polyline

@@ -5,12 +5,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..io.hamiltonian import HAMILTONIAN, HAMILTONIAN_LAST
 from ..io.rundir import LAST_ITERATE, SOLUTION, OutputError, read_result
+
+if TYPE_CHECKING:
+    import os
 BASE = ("s", "r", "q", "u", "m", "force", "nu")
 
 
@@ -76,7 +80,7 @@ class Run:
         return self.result.get("variational", {}).get("elements")
 
 
-def read_run(directory) -> Run:
+def read_run(directory: str | os.PathLike) -> Run:
     """A run directory as a Run (raises OutputError where result.json is unreadable)."""
     d = Path(directory)
     if not d.is_dir():

@@ -15,32 +15,32 @@ class Document:
     title: str
     blocks: list[tuple] = field(default_factory=list)
 
-    def heading(self, text: str):
+    def heading(self, text: str) -> None:
         """A section heading."""
         self.blocks.append(("h2", text))
 
-    def text(self, text: str):
+    def text(self, text: str) -> None:
         """A paragraph."""
         self.blocks.append(("p", text))
 
-    def banner(self, level: str, text: str):
+    def banner(self, level: str, text: str) -> None:
         """level: "good", "warn" or "bad"."""
         self.blocks.append(("banner", level, text))
 
-    def table(self, headers: list[str], rows: list[list]):
+    def table(self, headers: list[str], rows: list[list]) -> None:
         """A table: the header row and rows of cells (numbers are shown by ``fmt``)."""
         self.blocks.append(("table", headers, rows))
 
-    def figure(self, caption: str, png_base64: str, mime: str = "image/png"):
+    def figure(self, caption: str, png_base64: str, mime: str = "image/png") -> None:
         """An embedded image (base64); ``mime`` for other than PNG (an animated GIF)."""
         self.blocks.append(("figure", caption, png_base64, mime))
 
-    def preformatted(self, text: str):
+    def preformatted(self, text: str) -> None:
         """Text kept as it is (the scene's YAML)."""
         self.blocks.append(("pre", text))
 
 
-def fmt(x, digits: int = 6) -> str:
+def fmt(x: object, digits: int = 6) -> str:
     """Numbers, vectors, None and text in one short form."""
     if x is None:
         return "—"

@@ -7,12 +7,16 @@ from __future__ import annotations
 import base64
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import html, markdown
 from .document import Document, fmt
 from .plots import STYLES, _figure, _png
+
+if TYPE_CHECKING:
+    import os
 
 REPORT_HTML, REPORT_MD = "report.html", "report.md"
 PICTURE = "fit.png"
@@ -52,7 +56,7 @@ def picture(fit: dict, fitted: dict | None, initial: dict | None) -> str:
     return _png(fig)
 
 
-def build(directory, *, figures: bool = True) -> Document:
+def build(directory: str | os.PathLike, *, figures: bool = True) -> Document:
     d = Path(directory)
     fit = json.loads((d / "fit.json").read_text())
     doc = Document(f"rodopt fit: {fit.get('scene', d.name)}")
@@ -114,7 +118,7 @@ def build(directory, *, figures: bool = True) -> Document:
     return doc
 
 
-def write_fit_report(directory, *, figures: bool = True) -> list[str]:
+def write_fit_report(directory: str | os.PathLike, *, figures: bool = True) -> list[str]:
     """DIR/fit.png, DIR/report.html and DIR/report.md from the saved fit."""
     d = Path(directory)
     written = []

@@ -7,11 +7,15 @@ from __future__ import annotations
 import base64
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import html, markdown
 from .document import Document, fmt
+
+if TYPE_CHECKING:
+    import os
 
 REPORT_HTML, REPORT_MD = "report.html", "report.md"
 
@@ -63,7 +67,7 @@ def _critical_shapes(doc: Document, d: Path, bifurcations: list[dict], param: st
                  "drawn again.")
 
 
-def build(directory) -> Document:
+def build(directory: str | os.PathLike) -> Document:
     """The sweep report as a Document, from the files of a sweep directory."""
     d = Path(directory)
     summary = json.loads((d / "summary.json").read_text())
@@ -125,7 +129,7 @@ def build(directory) -> Document:
     return doc
 
 
-def write_sweep_report(directory) -> list[str]:
+def write_sweep_report(directory: str | os.PathLike) -> list[str]:
     """DIR/report.html and DIR/report.md of a sweep directory; returns the names."""
     d = Path(directory)
     doc = build(d)

@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from . import html, markdown
 from .data import read_run
+
+if TYPE_CHECKING:
+    import os
+
+    from .document import Document
 
 REPORT_HTML, REPORT_MD = "report.html", "report.md"
 COMPARE_HTML, COMPARE_MD = "compare.html", "compare.md"
 
 
-def write_report(directory, *, figures: bool = True) -> list[str]:
+def write_report(directory: str | os.PathLike, *, figures: bool = True) -> list[str]:
     """DIR/report.html and DIR/report.md from the files saved in DIR; returns the names."""
     from .run_report import build
 
@@ -22,14 +28,14 @@ def write_report(directory, *, figures: bool = True) -> list[str]:
     return [REPORT_HTML, REPORT_MD]
 
 
-def comparison_document(dir_a, dir_b, *, figures: bool = True):
+def comparison_document(dir_a: str | os.PathLike, dir_b: str | os.PathLike, *, figures: bool = True) -> Document:
     """The comparison of two run directories as a Document (rodopt compare)."""
     from .compare_report import build
 
     return build(read_run(dir_a), read_run(dir_b), figures=figures)
 
 
-def write_comparison(dir_a, dir_b, out, *, figures: bool = True) -> tuple[str, list[Path]]:
+def write_comparison(dir_a: str | os.PathLike, dir_b: str | os.PathLike, out: str | os.PathLike | None, *, figures: bool = True) -> tuple[str, list[Path]]:
     """The comparison of two runs as Markdown (returned) and, in out, compare.html/.md."""
     doc = comparison_document(dir_a, dir_b, figures=figures)
     md = markdown.render(doc, html_name=COMPARE_HTML)

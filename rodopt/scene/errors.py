@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+
 
 class SceneError(ValueError):
     def __init__(self, path: str, message: str, *, source: str | None = None, line: int | None = None):
@@ -25,7 +30,7 @@ class SceneError(ValueError):
         return f"{where}{key}{self.message}"
 
 
-def key_path(loc) -> str:
+def key_path(loc: Iterable[str | int]) -> str:
     """('rod', 'stiffness', 1) -> 'rod.stiffness[1]'."""
     out = ""
     for part in loc:

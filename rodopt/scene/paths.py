@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import re
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .errors import SceneError
+
+if TYPE_CHECKING:
+    from .schema import Scene
 
 _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
 
@@ -61,7 +64,7 @@ def set_path(mapping: dict, path: str, value: Any) -> dict:
     return mapping
 
 
-def replace_path(scene, path: str, value: Any):
+def replace_path(scene: Scene, path: str, value: Any) -> Scene:
     """A new scene, validated again, from ``scene``'s input with the value at ``path`` replaced."""
     from .build import build_scene
 

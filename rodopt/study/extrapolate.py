@@ -8,8 +8,12 @@ Eliminating the first j terms from j + 1 meshes gives a route of order 2(j + 1).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 
 @dataclass(frozen=True)
@@ -30,7 +34,7 @@ ROMBERG = ExtrapolationRoute("romberg", 3)  # declared order 6
 ROUTES = (RICHARDSON, ROMBERG)
 
 
-def extrapolate(hs, values, base_order: int = 2) -> np.ndarray:
+def extrapolate(hs: Sequence[float] | np.ndarray, values: Sequence[float | np.ndarray] | np.ndarray, base_order: int = 2) -> np.ndarray:
     """A(h -> 0) from values A(h_j) (arrays of one shape), assuming
     A_h = A + sum_{i=1}^{J-1} c_i h^(base_order i): a Vandermonde solve in h^base_order."""
     hs = np.asarray(hs, float)
@@ -40,7 +44,7 @@ def extrapolate(hs, values, base_order: int = 2) -> np.ndarray:
     return np.tensordot(weights, vals, axes=1)
 
 
-def fitted_order(elements, errors) -> float:
+def fitted_order(elements: Sequence[float] | np.ndarray, errors: Sequence[float] | np.ndarray) -> float:
     """The log-log slope -d log(error)/d log(N) by least squares (NaN with < 2 usable points)."""
     N, e = np.asarray(elements, float), np.asarray(errors, float)
     ok = np.isfinite(e) & (e > 0)
@@ -49,7 +53,7 @@ def fitted_order(elements, errors) -> float:
     return float(-np.polyfit(np.log(N[ok]), np.log(e[ok]), 1)[0])
 
 
-def asymptotic_points(elements, errors, *, floor: float, keep: int = 4) -> np.ndarray:
+def asymptotic_points(elements: Sequence[float] | np.ndarray, errors: Sequence[float] | np.ndarray, *, floor: float, keep: int = 4) -> np.ndarray:
     """Indices of the finest meshes whose errors stand clear of the rounding floor (at least
     100 floor), at most ``keep`` of them: the range the fitted order is taken on."""
     e = np.asarray(errors, float)
@@ -57,7 +61,7 @@ def asymptotic_points(elements, errors, *, floor: float, keep: int = 4) -> np.nd
     return ok[-keep:]
 
 
-def pareto_front(times, errors) -> np.ndarray:
+def pareto_front(times: Sequence[float] | np.ndarray, errors: Sequence[float] | np.ndarray) -> np.ndarray:
     """Indices of the points no other point beats in both time and error, fastest first."""
     t, e = np.asarray(times, float), np.asarray(errors, float)
     ok = np.nonzero(np.isfinite(t) & np.isfinite(e))[0]

@@ -10,8 +10,14 @@ import base64
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .output import JSON, ORDER_CHART, SPEED_CHART
+
+if TYPE_CHECKING:
+    import os
+
+    from ..report.document import Document
 
 STUDY_DIR = "study"
 
@@ -24,7 +30,7 @@ def _e(x) -> str:
     return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.2e}"
 
 
-def add_study_section(doc, directory) -> bool:
+def add_study_section(doc: Document, directory: str | os.PathLike) -> bool:
     """Append the study saved in ``directory`` to the document; False if there is none."""
     d = Path(directory)
     path = d / JSON
@@ -62,7 +68,7 @@ def add_study_section(doc, directory) -> bool:
     return True
 
 
-def write_study_report(directory, title: str) -> list[str]:
+def write_study_report(directory: str | os.PathLike, title: str) -> list[str]:
     """report.html and report.md of a study directory, in the run report's style."""
     from ..report import html, markdown
     from ..report.document import Document
