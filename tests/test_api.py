@@ -136,14 +136,18 @@ def test_every_public_name_has_a_docstring():
 
 
 def test_public_functions_have_type_hints():
+    """Every parameter (but self, cls, *args and **kwargs) and every return is annotated."""
     unhinted = []
+    variadic = (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
     for where, obj in _public():
-        if inspect.isfunction(obj) and not where.split(".")[-1].startswith("test"):
+        if inspect.isfunction(obj):
             sig = inspect.signature(obj)
-            params = [p for name, p in sig.parameters.items() if name not in ("self", "cls", "args", "kwargs")]
+            params = [p for name, p in sig.parameters.items() if name not in ("self", "cls") and p.kind not in variadic]
             if any(p.annotation is inspect.Parameter.empty for p in params):
-                unhinted.append(where)
-    assert not unhinted, f"{len(unhinted)} public functions with parameters lacking hints:\n" + "\n".join(unhinted)
+                unhinted.append(f"{where}: parameters")
+            if sig.return_annotation is inspect.Signature.empty and obj.__name__ != "__init__":
+                unhinted.append(f"{where}: return")
+    assert not unhinted, f"{len(unhinted)} public functions lacking hints:\n" + "\n".join(unhinted)
 
 
 def test_the_readme_fast_loop_runs_and_matches_rodopt_solve():
