@@ -49,8 +49,8 @@ def parse_ladder(text: str | None) -> tuple[int, ...] | None:
 class ProgressBar:
     """A one-line bar on stderr."""
 
-    def __init__(self, stream=sys.stderr, width: int = 30):
-        self.stream, self.width = stream, width
+    def __init__(self, stream=None, width: int = 30):
+        self.stream, self.width = stream or sys.stderr, width  # sys.stderr now, not at import
         self.start = time.perf_counter()
 
     def __call__(self, done: int, total: int, label: str) -> None:

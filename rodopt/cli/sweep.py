@@ -41,8 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 class ProgressBar:
     """One line on stderr, redrawn: how far the parameter has got, and the last label."""
 
-    def __init__(self, settings, stream=sys.stderr, width: int = 28):
-        self.s, self.stream, self.width = settings, stream, width
+    def __init__(self, settings, stream=None, width: int = 28):
+        self.s, self.stream, self.width = settings, stream or sys.stderr, width  # sys.stderr now, not at import
         self.best = 0.0
         self.tty = stream.isatty()
         self.count = 0
