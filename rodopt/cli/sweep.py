@@ -44,7 +44,7 @@ class ProgressBar:
     def __init__(self, settings, stream=None, width: int = 28):
         self.s, self.stream, self.width = settings, stream or sys.stderr, width  # sys.stderr now, not at import
         self.best = 0.0
-        self.tty = stream.isatty()
+        self.tty = self.stream.isatty()
         self.count = 0
         self.bifurcations = 0
 
