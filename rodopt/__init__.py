@@ -12,6 +12,7 @@ import os
 
 __version__ = "0.1.0"
 
+from . import sections
 from .equilibrium import Equilibrium
 from .result import Result
 from .run import solve
@@ -33,5 +34,5 @@ def load_scene(source: "str | os.PathLike | dict") -> Scene:
     return _load(source)
 
 
-__all__ = ["Equilibrium", "Result", "Scene", "SceneError", "VariationalResult", "fit", "load_scene", "solve",
+__all__ = ["Equilibrium", "Result", "Scene", "SceneError", "VariationalResult", "fit", "load_scene", "sections", "solve",
            "solve_variational", "__version__"]

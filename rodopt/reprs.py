@@ -47,7 +47,7 @@ def result(res: Result) -> str:
         tail.append(f"cross-check: {verdict}")
     if tail:
         lines.append("  " + "; ".join(tail))
-    warning = ((res.sections.get("summary") or {}).get("self_intersection") or {}).get("warning")
+    warning = ((res.summary or {}).get("self_intersection") or {}).get("warning")
     if warning:
         lines.append(f"  WARNING: {warning}")
     return "\n".join(lines) + ">"

@@ -116,6 +116,7 @@ def handle(args: argparse.Namespace) -> int:
     from ..continuation.output import DIAGRAM, SweepWriter
     from ..continuation.plot import diagram
     from ..continuation.summary import summary, summary_lines
+    from ..summary.contact import contact_radius
     from ..continuation.sweep import Sweeper, SweepStartError
     from ..io.rundir import choose_output
     from . import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK
@@ -158,7 +159,7 @@ def handle(args: argparse.Namespace) -> int:
         extras["diagram"] = {"error": f"{type(e).__name__}: {e}"}
     enabled = args.render if args.render is not None else scene.render.enabled
     extras["animation"] = animation(result, out, scene) if enabled else {"note": "no animation (render disabled)"}
-    writer.summary(summary(result, radius=scene.rod.radius, extras=extras))
+    writer.summary(summary(result, radius=contact_radius(scene.rod)[0], extras=extras))
     try:
         from ..report.sweep_report import write_sweep_report
 
@@ -166,7 +167,7 @@ def handle(args: argparse.Namespace) -> int:
     except Exception as e:  # noqa: BLE001 - a report must never lose the sweep
         log.warning("no report: %s: %s", type(e).__name__, e)
     if not args.quiet:
-        print("\n".join(summary_lines(result, out, radius=scene.rod.radius)))
+        print("\n".join(summary_lines(result, out, radius=contact_radius(scene.rod)[0])))
         note = extras["animation"].get("note")
         if note:
             print(f"  {note}")

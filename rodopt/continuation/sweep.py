@@ -23,6 +23,7 @@ import numpy as np
 from ..scene.errors import SceneError
 from ..scene.schema import Scene, Sweep
 from ..stability import negative_count, stability_of
+from ..summary.contact import contact_radius
 from ..variational.solve import problem_for, result_at, solve_variational
 from .arclength import Arclength, Correction, Tangent
 from .mirror import image_of
@@ -163,7 +164,7 @@ class Sweeper:
 
     def _accept(self, point: Point) -> None:
         self.points.append(point)
-        self.rows.append(point.row(self.scene.rod.radius))
+        self.rows.append(point.row(contact_radius(self.scene.rod)[0]))
         self.listener("point", point)
 
     def _newton_result(self, value: float, x, lam, iterations: int, seconds: float):

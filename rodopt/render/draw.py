@@ -14,6 +14,7 @@ import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..geometry.self_intersection import self_intersection
+from ..summary.contact import contact_radius
 from .fields import ColourField, Limits, colour_field, limits
 from .labels import Label
 from .shape import axis_of, exaggerated, exaggeration, extent, feature_radius, lateral
@@ -249,7 +250,7 @@ def rod_picture(
     elif 1e-8 * (eq.s[-1] - eq.s[0]) < amplitude < radius:
         pic.notes.append(f"the largest displacement from the axis, {amplitude:.2g}, is thinner than the tube: "
                          "render.exaggerate: auto shows it")
-    through = self_intersection(true.s, true.r, None if scene is None else scene.rod.radius)
+    through = self_intersection(true.s, true.r, None if scene is None else contact_radius(scene.rod)[0])
     if through.intersects:
         pic.notes.append(f"the rod passes through itself (s = {through.s1:.3g} and {through.s2:.3g}): "
                          "rodopt does not model contact")
