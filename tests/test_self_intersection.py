@@ -132,7 +132,19 @@ def test_result_json_reports_the_closest_approach(tmp_path):
     result = rodopt.solve(scene)
     section = result.to_dict()["summary"]["self_intersection"]
     assert section == {"min_distance": None, "s1": None, "s2": None, "intersects": False, "radius": None,
-                       "threshold": pytest.approx(0.05 / 20), "neighbours": pytest.approx(3 / 20), "warning": None}
+                       "threshold": pytest.approx(0.05 / 20), "neighbours": pytest.approx(3 / 20), "warning": None,
+                       "radius_from": None}
+
+
+def test_a_section_gives_the_radius_half_its_smallest_dimension():
+    from rodopt.summary.contact import contact_radius
+
+    rod = {"length": 0.3, "section": {"shape": "rectangle", "width": 0.02, "thickness": 0.0005},
+           "material": {"youngs_modulus": 2.0e11, "shear_modulus": 8.0e10}}
+    scene = rodopt.load_scene({**cantilever(elements=10), "rod": rod})
+    assert contact_radius(scene.rod) == (0.00025, "rod.section (half its smallest dimension)")
+    scene = rodopt.load_scene({**cantilever(elements=10), "rod": {**rod, "radius": 0.004}})
+    assert contact_radius(scene.rod) == (0.004, "rod.radius")
 
 
 ARCH = {
