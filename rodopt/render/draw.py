@@ -18,7 +18,7 @@ from ..summary.contact import contact_radius
 from .fields import ColourField, Limits, colour_field, limits
 from .labels import Label
 from .shape import axis_of, exaggerated, exaggeration, extent, feature_radius, lateral
-from .scenery import EndMark, Load, end_loads, end_marks, mean_stiffness
+from .scenery import EndMark, Load, end_marks, loads_of, mean_stiffness
 
 if TYPE_CHECKING:
     from types import ModuleType
@@ -31,14 +31,15 @@ STRIPE = "#f4f4f4"  # the stripe along d1 and the d1 tick on a clamp: light on a
 BACK_STRIPE = "#1e1e1e"  # the stripe along -d1, so that one of the two faces every camera
 MARK = {"clamped": "#505050", "pinned": "#303030", "guided": "#303030", "free": "#f2f2f2", "unknown": "#9a9a9a"}
 RAIL = "#8c8c8c"
-ARROW = {"force": "#d62728", "moment": "#7b3fb5"}
+ARROW = {"force": "#d62728", "moment": "#7b3fb5", "distributed": "#e07b00"}
 PLAIN = "#4a7fb5"  # the tube when it is not coloured by a field
 
 # shares of the drawing's size (bounding-box diagonal of the centreline; the tube's: rodopt.render.shape)
 FORCE_ARROW = 0.22  # the largest force arrow
 MOMENT_ARROW = 0.16  # the largest moment arrow
 SHORTEST = 0.25  # a smaller load still gets this share of the largest arrow, so it shows
-ARROW_SHARE = {"force": FORCE_ARROW, "moment": MOMENT_ARROW}
+DISTRIBUTED_ARROW = 0.12  # the largest force-per-length arrow along the rod
+ARROW_SHARE = {"force": FORCE_ARROW, "moment": MOMENT_ARROW, "distributed": DISTRIBUTED_ARROW}
 
 
 def pyvista() -> ModuleType:
@@ -186,7 +187,7 @@ def load_items(load: Load, radius: float, per_unit: float, size: float) -> tuple
     else:
         start = load.point + direction * gap
         anchor = start + direction * (length + clear)
-    mesh = arrow(start, direction * length, radius, heads=1 if load.kind == "force" else 2)
+    mesh = arrow(start, direction * length, radius, heads=2 if load.kind == "moment" else 1)
     return Item(mesh, ARROW[load.kind]), anchor
 
 
@@ -256,10 +257,11 @@ def rod_picture(
                          "rodopt does not model contact")
     for mark in end_marks(eq, scene):
         pic.items += end_items(mark, marks)
-    loads = end_loads(eq, scene)
+    loads = loads_of(eq, scene)
     scales = scales or load_scales([loads], size)
     for ld in loads:
         item, anchor = load_items(ld, marks, scales[ld.kind], size)
         pic.items.append(item)
-        pic.labels.append(Label(anchor, ld.label, ARROW[ld.kind], ld.point))
+        if ld.labelled:
+            pic.labels.append(Label(anchor, ld.label, ARROW[ld.kind], ld.point))
     return pic
