@@ -23,10 +23,13 @@ class CompileError(RuntimeError):
 
 
 def cache_dir() -> Path:
+    """Where compiled libraries are kept: $RODOPT_CACHE, else ~/.cache/rodopt."""
     return Path(os.environ.get("RODOPT_CACHE") or Path.home() / ".cache" / "rodopt")
 
 
 def library_path(prefix: str, key: str, sources: list[Path]) -> Path:
+    """The cached library's path for a layout ``key``: named by a hash of the CasADi version,
+    the ``sources`` that generate it and the key, so that any change builds a new one."""
     h = hashlib.sha256(ca.__version__.encode())
     for path in sources:
         h.update(Path(path).read_bytes())
@@ -35,6 +38,9 @@ def library_path(prefix: str, key: str, sources: list[Path]) -> Path:
 
 
 def compile_library(functions: list[ca.Function], target: Path) -> None:
+    """Generate C for ``functions`` with CasADi's code generator and compile it with $CC (else
+    cc, else gcc) into the shared library ``target``; CompileError without a compiler or when
+    it fails."""
     compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if compiler is None:
         raise CompileError("no C compiler found (set CC)")
@@ -57,6 +63,7 @@ def compile_library(functions: list[ca.Function], target: Path) -> None:
 
 
 def load(names: list[str], library: Path) -> dict[str, ca.Function]:
+    """The functions ``names`` of a compiled library, as CasADi external functions."""
     return {name: ca.external(name, str(library)) for name in names}
 
 

@@ -50,6 +50,7 @@ class Material:
     poissons_ratio: float | None = None  # as given, or E/(2G) - 1
 
     def to_dict(self) -> dict:
+        """E, G and nu as result.json holds them."""
         return {"youngs_modulus": self.youngs_modulus, "shear_modulus": self.shear_modulus,
                 "poissons_ratio": self.poissons_ratio}
 
@@ -124,6 +125,7 @@ class Section:
         return np.asarray(tension, float) / self.area
 
     def to_dict(self) -> dict:
+        """The shape, its dimensions and its properties (area, I1, I2, J, c1, c2, torsion modulus)."""
         keys = ("area", "I1", "I2", "J", "c1", "c2", "torsion_modulus")
         return {"shape": self.shape, **{k: _plain(v) for k, v in self.dimensions.items()},
                 **{k: _plain(getattr(self, k)) for k in keys}}

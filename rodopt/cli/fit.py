@@ -13,6 +13,7 @@ FIT_JSON, FITTED_YAML, SOLUTION, INITIAL = "fit.json", "fitted.yaml", "solution.
 
 
 def register(sub) -> None:
+    """Add ``rodopt fit`` to the command line."""
     p = sub.add_parser("fit", help="fit numbers of a scene (stiffnesses, loads, intrinsic strains, ...) to measured "
                                    "points and end quantities")
     p.add_argument("scene", help="scene YAML file (its numbers are the start of the fit)")
@@ -36,6 +37,8 @@ def register(sub) -> None:
 
 
 def parse_bounds(items: list[str]) -> dict:
+    """{path: (low, high)} of ``--bounds PATH=LO:HI`` items (either side may be empty: None);
+    UsageError naming the item otherwise."""
     from . import UsageError
 
     out = {}
@@ -75,6 +78,8 @@ def fitted_yaml(fit, scene_source: str, data_source: str) -> str:
 
 
 def summary(fit, out) -> list[str]:
+    """The lines ``rodopt fit`` prints: the status, each fitted number with its standard error
+    and start value, the residual, and what was written."""
     lines = [f"{fit.status.upper()}: {fit.message}" if fit.status != "converged" else f"fit converged: {fit.message}"]
     for p, v in fit.parameters.items():
         se = fit.standard_errors.get(p)
@@ -88,6 +93,8 @@ def summary(fit, out) -> list[str]:
 
 
 def handle(args) -> int:
+    """Fit the scene's free numbers to the data and write the fit directory; 0 when converged,
+    3 when not, 6 when the data cannot tell the free numbers apart."""
     from ..fitting import CONVERGED, UNIDENTIFIABLE, fit
     from ..io.rundir import choose_output, staged, write_arrays, write_json
     from ..report.fit_report import write_fit_report

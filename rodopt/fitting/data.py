@@ -55,6 +55,7 @@ class FitData:
 
     @property
     def with_s(self) -> np.ndarray:
+        """Which points were measured at a given s (the others are matched to their closest point)."""
         return np.isfinite(self.s)
 
     @property
@@ -64,6 +65,8 @@ class FitData:
         return int(3 * np.count_nonzero(self.with_s) + 2 * np.count_nonzero(~self.with_s) + 3 * len(self.end))
 
     def summary(self) -> dict:
+        """The data in fit.json: its source, the points (how many at a measured s), the end
+        quantities, the weights and the number of measured numbers."""
         return {"source": self.source, "points": int(len(self.points)),
                 "points_with_s": int(np.count_nonzero(self.with_s)), "end": sorted(self.end),
                 "weights": {"points": "per point" if len(set(self.point_weights.tolist())) > 1 else
@@ -128,6 +131,8 @@ def _rows_to_points(rows: list[list], names: list[str] | None, source: str):
 
 
 def read_csv(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(s, points, weights) of a CSV file of points (columns s, x, y, z or x, y, z, an optional
+    weight; s NaN where not given); DataError naming the file and row otherwise."""
     source = str(path)
     try:
         text = path.read_text()

@@ -76,9 +76,12 @@ class FitResult:
 
     @property
     def converged(self) -> bool:
+        """True where the fit converged."""
         return self.status == CONVERGED
 
     def to_dict(self) -> dict:
+        """fit.json: status, message, the fitted numbers with their standard errors and
+        correlation, the residual, start values, bounds, data and iterations."""
         from ..result import jsonable
 
         out = {
@@ -145,6 +148,8 @@ def parse_bounds(scene: Scene, bounds, paths: list[str], *, key: str = "--bounds
 
 
 def free_paths(scene: Scene, free, *, key: str = "--free") -> list[str]:
+    """The key paths of the free numbers (a table path expands to its values at every
+    breakpoint, [*] to every index); SceneError where one is freed twice or none is given."""
     if isinstance(free, str):
         free = [free]
     paths: list[str] = []

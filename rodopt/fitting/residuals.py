@@ -107,10 +107,14 @@ class Residuals:
 
     # -- data ---------------------------------------------------------------------------
     def freeze(self, eq) -> Closest | None:
+        """The closest points of the equilibrium to the data points measured without s (None when
+        all have s): the residuals then measure the distance normal to the rod there."""
         X = self.data.points[~self.data.with_s]
         return closest(eq.s, eq.r, X) if len(X) else None
 
     def data_rows(self, eq, frozen: Closest | None) -> np.ndarray:
+        """The weighted residuals of the data: points at their s, points without s normal to the rod
+        at their frozen closest points, and the end quantities."""
         d = self.data
         parts = []
         has = d.with_s

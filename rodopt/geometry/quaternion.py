@@ -99,7 +99,7 @@ def from_axis_angle(axis: np.ndarray | Sequence[float], angle: float) -> np.ndar
 
 
 def to_rotation_vector(q: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`from_rotation_vector` with the angle in [0, 2 pi]."""
+    """Inverse of :func:`rodopt.geometry.quaternion.from_rotation_vector` with the angle in [0, 2 pi]."""
     q = np.asarray(q, dtype=float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     v, w = q[..., :3], q[..., 3]

@@ -24,6 +24,8 @@ from ..scene.supports import supports_of
 
 @dataclass(frozen=True)
 class CounterSpin:
+    """The counter-spin of an isotropic rod whose clamps point along one axis: the axis (unit)
+    and a point on it."""
     axis: np.ndarray  # unit, along d3 of the clamps
     point: np.ndarray  # a point on the axis
 

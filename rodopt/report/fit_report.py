@@ -57,6 +57,8 @@ def picture(fit: dict, fitted: dict | None, initial: dict | None) -> str:
 
 
 def build(directory: str | os.PathLike, *, figures: bool = True) -> Document:
+    """The report of a fit directory as a Document: the status, the data, the fitted numbers with
+    their standard errors and correlations, the residuals and the figures."""
     d = Path(directory)
     fit = json.loads((d / "fit.json").read_text())
     doc = Document(f"rodopt fit: {fit.get('scene', d.name)}")

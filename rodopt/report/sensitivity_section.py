@@ -9,6 +9,8 @@ END = ("force", "start_moment", "end_moment", "end_position", "end_quaternion", 
 
 
 def add(doc: Document, sensitivities: dict | None) -> None:
+    """The sensitivities section of a run's report: per swept path the derivatives of the
+    answers and the Hamiltonian route's agreement, or why they were not computed."""
     if not sensitivities:
         return
     doc.heading("Sensitivities")

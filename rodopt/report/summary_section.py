@@ -58,6 +58,8 @@ def _rows(summary: dict) -> list[list]:
 
 
 def add(doc: Document, result: dict) -> None:
+    """The engineering summary at the top of a run's report (a table), with the section and
+    stiffness used."""
     summary = result.get("summary")
     if not summary:
         return

@@ -125,6 +125,7 @@ class SectionSpec(_Frozen):
 
     @property
     def tapered(self) -> bool:
+        """True where the section's dimensions change along s."""
         return self.s is not None and any(len(set(v)) > 1 for v in self._columns().values())
 
     def _columns(self) -> dict[str, np.ndarray]:
@@ -163,6 +164,7 @@ class MaterialSpec(_Frozen):
         return self
 
     def material(self) -> sections.Material:
+        """The material as rodopt.sections.Material (E, G and nu, the missing one derived)."""
         return sections.material(self.youngs_modulus, self.shear_modulus, self.poissons_ratio)
 
 

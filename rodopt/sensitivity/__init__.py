@@ -74,6 +74,8 @@ class PathSensitivity:
         return self.derivatives[output]
 
     def to_dict(self) -> dict:
+        """result.json's sensitivities.<path>: the status, the derivatives of every output with
+        their units and stencil, the Hamiltonian route's and their comparison, and notes."""
         out: dict = {"status": self.status, "message": self.message, "value": self.value}
         if self.derivatives is not None:
             out.update({k: self.derivatives[k] for k in OUTPUTS})
@@ -113,6 +115,7 @@ class Sensitivities:
         return path in self.entries
 
     def merged(self, other: "Sensitivities") -> "Sensitivities":
+        """These sensitivities and ``other``'s together (other's entries win on a shared path)."""
         return Sensitivities({**self.entries, **other.entries}, other.singular, other.message, other.lowest_eigenvalue,
                              self.seconds + other.seconds, other.method)
 

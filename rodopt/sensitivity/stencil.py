@@ -46,6 +46,8 @@ class Stencil:
     kind: str
 
     def apply(self, values) -> np.ndarray:
+        """The derivative from the values at the stencil's points (differences from the first, so
+        that a constant gives exactly 0)."""
         # the weights sum to zero: differences from the first value keep a constant exactly 0
         values = [np.asarray(v, float) for v in values]
         return sum(w * (v - values[0]) for w, v in zip(self.weights, values))
