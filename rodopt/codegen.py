@@ -14,8 +14,12 @@ import shutil
 import subprocess
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import casadi as ca
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
 
 
 class CompileError(RuntimeError):
@@ -67,7 +71,7 @@ def load(names: list[str], library: Path) -> dict[str, ca.Function]:
     return {name: ca.external(name, str(library)) for name in names}
 
 
-def cached(prefix: str, key: str, sources: list[Path], build) -> dict[str, ca.Function]:
+def cached(prefix: str, key: str, sources: list[Path], build: Callable[[], list[ca.Function]]) -> dict[str, ca.Function]:
     """The functions ``build()`` returns (a list), from the cache or compiled into it now."""
     path = library_path(prefix, key, sources)
     names = path.with_suffix(".names")

@@ -23,8 +23,12 @@ numbers or numpy arrays (a tapered rod: one value per station) and returns the s
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
 
 SHAPES = ("rectangle", "circle", "tube", "ellipse")
 # the dimensions each shape takes (all lengths, in the scene's length unit)
@@ -105,7 +109,7 @@ class Section:
                                             mat.youngs_modulus * np.asarray(self.I2, float),
                                             mat.shear_modulus * np.asarray(self.J, float)), -1)
 
-    def bending_stress(self, m1, m2):
+    def bending_stress(self, m1: np.ndarray | float, m2: np.ndarray | float) -> np.ndarray:
         """The largest |m1 x2 / I1 - m2 x1 / I2| over the section (plane sections, linear
         elasticity): at a corner of the rectangle, on the boundary of the ellipse, on the
         outer circle of a round section."""
@@ -115,12 +119,12 @@ class Section:
             return a + b
         return np.hypot(a, b)  # ellipse: max over x = (c1 cos t, c2 sin t); round: a, b radial
 
-    def shear_stress(self, m3):
+    def shear_stress(self, m3: np.ndarray | float) -> np.ndarray:
         """The largest shear stress of torsion, |m3| / Z_t (Saint-Venant; for the rectangle
         at the middle of the long sides, for the ellipse at the ends of the minor axis)."""
         return np.abs(np.asarray(m3, float)) / self.torsion_modulus
 
-    def axial_stress(self, tension):
+    def axial_stress(self, tension: np.ndarray | float) -> np.ndarray:
         """N / A."""
         return np.asarray(tension, float) / self.area
 
@@ -143,7 +147,7 @@ def _positive(name: str, v) -> np.ndarray:
     return a
 
 
-def rectangle_torsion(long_side, short_side) -> tuple[np.ndarray, np.ndarray]:
+def rectangle_torsion(long_side: np.ndarray | float, short_side: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
     """Saint-Venant's solution for a rectangle a x b, a >= b (Timoshenko & Goodier, §109):
     ``J = (a b³/3) [1 - (192/π⁵)(b/a) Σ_odd tanh(nπa/2b)/n⁵]`` and the largest shear stress
     ``τ = T b k / J``, ``k = 1 - (8/π²) Σ_odd 1/(n² cosh(nπa/2b))``; returns (J, Z_t = J/(b k))."""
@@ -157,7 +161,7 @@ def rectangle_torsion(long_side, short_side) -> tuple[np.ndarray, np.ndarray]:
     return J, J / (b * k)
 
 
-def rectangle(width, thickness) -> Section:
+def rectangle(width: np.ndarray | float, thickness: np.ndarray | float) -> Section:
     """A solid rectangle, ``width`` along d1 and ``thickness`` along d2."""
     w, t = np.broadcast_arrays(_positive("width", width), _positive("thickness", thickness))
     J, Zt = rectangle_torsion(np.maximum(w, t), np.minimum(w, t))
@@ -165,7 +169,7 @@ def rectangle(width, thickness) -> Section:
                    J=J, c1=w / 2, c2=t / 2, torsion_modulus=Zt)
 
 
-def ellipse(width, thickness) -> Section:
+def ellipse(width: np.ndarray | float, thickness: np.ndarray | float) -> Section:
     """A solid ellipse with axes ``width`` (along d1) and ``thickness`` (along d2):
     ``J = π a³ b³ / (a² + b²)`` for semi-axes a, b, largest shear ``2 T / (π a b min(a, b))``."""
     w, t = np.broadcast_arrays(_positive("width", width), _positive("thickness", thickness))
@@ -175,7 +179,7 @@ def ellipse(width, thickness) -> Section:
                    torsion_modulus=np.pi * a * b * np.minimum(a, b) / 2)
 
 
-def tube(outer_diameter, inner_diameter) -> Section:
+def tube(outer_diameter: np.ndarray | float, inner_diameter: np.ndarray | float) -> Section:
     """A circular tube (``inner_diameter`` 0 is a solid circle): ``I = π (D⁴ - d⁴) / 64``,
     ``J = 2 I``, largest shear ``T (D/2) / J``."""
     D = _positive("outer_diameter", outer_diameter)
@@ -188,7 +192,7 @@ def tube(outer_diameter, inner_diameter) -> Section:
                    J=2 * I, c1=D / 2, c2=D / 2, torsion_modulus=4 * I / D)
 
 
-def circle(diameter) -> Section:
+def circle(diameter: np.ndarray | float) -> Section:
     """A solid circle: ``I = π D⁴ / 64``, ``J = π D⁴ / 32``."""
     D = _positive("diameter", diameter)
     s = tube(D, np.zeros_like(D))
@@ -206,12 +210,12 @@ def section(shape: str, **dimensions) -> Section:
     return _MAKERS[shape](**dimensions)
 
 
-def thin_strip_limit(width, thickness) -> float:
+def thin_strip_limit(width: float, thickness: float) -> float:
     """``J = w t³ / 3``: the thin-strip approximation rodopt does not use (for comparison)."""
     return float(max(width, thickness) * min(width, thickness) ** 3 / 3)
 
 
-def tolerance_points(f, a: float, b: float, rtol: float, max_pieces: int = 512) -> tuple[np.ndarray, float]:
+def tolerance_points(f: Callable[[np.ndarray], np.ndarray], a: float, b: float, rtol: float, max_pieces: int = 512) -> tuple[np.ndarray, float]:
     """Points a = p0 < ... < pm = b such that the straight lines between f(p_j) meet the
     vector function f within rtol (relative, at each piece's quarter points), and the largest
     relative error found (above rtol only where max_pieces stopped the refinement). A piece

@@ -5,6 +5,13 @@ from __future__ import annotations
 import logging
 import math
 import time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import argparse
+    from pathlib import Path
+
+    from ..fitting.leastsq import FitResult
 
 log = logging.getLogger("rodopt")
 
@@ -12,7 +19,7 @@ EXIT_UNIDENTIFIABLE = 6
 FIT_JSON, FITTED_YAML, SOLUTION, INITIAL = "fit.json", "fitted.yaml", "solution.npz", "initial.npz"
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     """Add ``rodopt fit`` to the command line."""
     p = sub.add_parser("fit", help="fit numbers of a scene (stiffnesses, loads, intrinsic strains, ...) to measured "
                                    "points and end quantities")
@@ -59,7 +66,7 @@ def parse_bounds(items: list[str]) -> dict:
     return out
 
 
-def fitted_yaml(fit, scene_source: str, data_source: str) -> str:
+def fitted_yaml(fit: FitResult, scene_source: str, data_source: str) -> str:
     """The fitted scene as YAML, with a header saying where its numbers came from."""
     import io
 
@@ -77,7 +84,7 @@ def fitted_yaml(fit, scene_source: str, data_source: str) -> str:
     return "\n".join(head) + "\n" + buf.getvalue()
 
 
-def summary(fit, out) -> list[str]:
+def summary(fit: FitResult, out: Path | None) -> list[str]:
     """The lines ``rodopt fit`` prints: the status, each fitted number with its standard error
     and start value, the residual, and what was written."""
     lines = [f"{fit.status.upper()}: {fit.message}" if fit.status != "converged" else f"fit converged: {fit.message}"]
@@ -92,7 +99,7 @@ def summary(fit, out) -> list[str]:
     return lines
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
     """Fit the scene's free numbers to the data and write the fit directory; 0 when converged,
     3 when not, 6 when the data cannot tell the free numbers apart."""
     from ..fitting import CONVERGED, UNIDENTIFIABLE, fit

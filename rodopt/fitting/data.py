@@ -216,7 +216,7 @@ def from_mapping(data: dict, *, source: str = "<data>", base: Path | None = None
     return FitData(points=points, s=s, point_weights=w, end=end, weights=clean, source=source)
 
 
-def load_data(source) -> FitData:
+def load_data(source: FitData | str | os.PathLike | dict | np.ndarray) -> FitData:
     """FitData from a CSV or YAML path, a mapping, an array of points ((n, 3): x, y, z;
     (n, 4): s, x, y, z), or FitData itself."""
     if isinstance(source, FitData):

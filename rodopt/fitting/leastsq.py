@@ -19,6 +19,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,6 +31,10 @@ from .data import FitData, load_data
 from .model import Model, State
 from .residuals import Residuals, tables_of
 from .statistics import statistics
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Sequence
 
 log = logging.getLogger("rodopt.fit")
 
@@ -122,7 +127,7 @@ class FitResult:
         return jsonable(out)
 
 
-def parse_bounds(scene: Scene, bounds, paths: list[str], *, key: str = "--bounds") -> dict:
+def parse_bounds(scene: Scene, bounds: dict[str, tuple[float | None, float | None]] | None, paths: list[str], *, key: str = "--bounds") -> dict:
     """{path: (lo, hi)} with None for an open side; a bound may name a table (all its values)."""
     out = {}
     for name, pair in (bounds or {}).items():
@@ -147,7 +152,7 @@ def parse_bounds(scene: Scene, bounds, paths: list[str], *, key: str = "--bounds
     return out
 
 
-def free_paths(scene: Scene, free, *, key: str = "--free") -> list[str]:
+def free_paths(scene: Scene, free: str | Sequence[str], *, key: str = "--free") -> list[str]:
     """The key paths of the free numbers (a table path expands to its values at every
     breakpoint, [*] to every index); SceneError where one is freed twice or none is given."""
     if isinstance(free, str):
@@ -256,7 +261,7 @@ class _Fit:
         return state, (lin, dirs, e, J, r, R), converged, message, it, history
 
 
-def fit(scene, data, free, *, bounds=None, smooth: float = 0.0, max_iterations: int = 50, check: bool = True,
+def fit(scene: Scene, data: FitData | str | os.PathLike | dict | np.ndarray, free: str | Sequence[str], *, bounds: dict[str, tuple[float | None, float | None]] | None = None, smooth: float = 0.0, max_iterations: int = 50, check: bool = True,
         keys: tuple[str, str, str] = ("free", "bounds", "data")) -> FitResult:
     """Fit the free numbers of a scene (key paths; a table path frees its values at every
     breakpoint, ``[*]`` ranges over an index) to measured data (rodopt.fitting.data).

@@ -13,12 +13,17 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..geometry import quaternion as quat
 from ..sensitivity.scalars import read
 from .data import FitData
+
+if TYPE_CHECKING:
+    from ..equilibrium import Equilibrium
+    from ..scene.schema import Scene
 
 _TABLE_VALUE = re.compile(r"^(.*)\.values\[(\d+)\]\[(\d+)\]$")
 
@@ -78,7 +83,7 @@ class TableComponent:
     free: tuple  # per breakpoint: the index into the free numbers, or None
 
 
-def tables_of(scene, paths: list[str]) -> list[TableComponent]:
+def tables_of(scene: Scene, paths: list[str]) -> list[TableComponent]:
     """The table components that the free paths reach at their breakpoints."""
     groups: dict = {}
     for i, p in enumerate(paths):
@@ -106,13 +111,13 @@ class Residuals:
         self._ew = {k: np.sqrt(data.weights.get(k, 1.0)) for k in data.end}
 
     # -- data ---------------------------------------------------------------------------
-    def freeze(self, eq) -> Closest | None:
+    def freeze(self, eq: Equilibrium) -> Closest | None:
         """The closest points of the equilibrium to the data points measured without s (None when
         all have s): the residuals then measure the distance normal to the rod there."""
         X = self.data.points[~self.data.with_s]
         return closest(eq.s, eq.r, X) if len(X) else None
 
-    def data_rows(self, eq, frozen: Closest | None) -> np.ndarray:
+    def data_rows(self, eq: Equilibrium, frozen: Closest | None) -> np.ndarray:
         """The weighted residuals of the data: points at their s, points without s normal to the rod
         at their frozen closest points, and the end quantities."""
         d = self.data
@@ -131,7 +136,7 @@ class Residuals:
             parts.append(self._ew[k] * e)
         return np.concatenate(parts) if parts else np.zeros(0)
 
-    def model_points(self, eq) -> tuple[np.ndarray, np.ndarray]:
+    def model_points(self, eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
         """Every point's model point (r at its s, or its closest point) and that s."""
         d = self.data
         s = np.array(d.s, float)
@@ -140,7 +145,7 @@ class Residuals:
             s[~has] = closest(eq.s, eq.r, d.points[~has]).s
         return (along(eq.s, eq.r, s) if len(s) else np.zeros((0, 3))), s
 
-    def point_distances(self, eq) -> np.ndarray:
+    def point_distances(self, eq: Equilibrium) -> np.ndarray:
         """The distance of every point from its model point (its closest point where s is not given)."""
         model, _ = self.model_points(eq)
         return np.linalg.norm(model - self.data.points, axis=1) if len(model) else np.zeros(0)

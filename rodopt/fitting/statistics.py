@@ -13,7 +13,12 @@ unbounded), and their correlation is the limit of the covariance as it grows alo
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 IDENTIFIABLE = 1e-7  # relative singular value below which a direction is not determined
 IN_NULL_SPACE = 1e-3  # a number whose component in such a direction exceeds this is not determined
@@ -39,7 +44,7 @@ def _describe(paths, theta, D, v) -> dict:
     return out
 
 
-def statistics(paths, theta, D, J, R, e, measurements: int, fixed=()) -> dict:
+def statistics(paths: Sequence[str], theta: np.ndarray, D: np.ndarray, J: np.ndarray, R: np.ndarray, e: np.ndarray, measurements: int, fixed: Sequence[int] = ()) -> dict:
     """Standard errors (None where unbounded or fixed at a bound), correlation, identifiability.
     ``J`` (rows x k) and ``R`` are unscaled Jacobians, ``e`` the weighted data residuals."""
     k = len(paths)

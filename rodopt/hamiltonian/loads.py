@@ -34,21 +34,26 @@ P by K0/L^2, so that the scaled system is the same expression.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..scene.loads import LoadModel
 from .material import Scales
 
+if TYPE_CHECKING:
+    import casadi as ca
+
 LOAD = 9  # per interval: f at its start (3), f at its end (3), the jump of n at its end (3)
 
 
-def density_sx(p, tau):
+def density_sx(p: ca.SX, tau: ca.SX) -> ca.SX:
     """f at tau in [0, 1] of an interval from its load parameters p (LOAD): f is linear inside."""
     fa, fb = p[0:3], p[3:6]
     return fa + tau * (fb - fa)
 
 
-def jump_of(p):
+def jump_of(p: ca.SX) -> ca.SX:
     """The change of n where the interval ends (-P of a point load there, else 0)."""
     return p[6:9]
 

@@ -4,8 +4,14 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..equilibrium import Equilibrium
+    from ..result import Result
+    from ..scene.schema import Scene
 
 ALONG = "along.csv"
 LAST_ITERATE_ALONG = "last_iterate_along.csv"
@@ -16,7 +22,7 @@ COLUMNS = ("s", "x", "y", "z",
 STRESS_COLUMNS = ("bending_stress", "axial_stress", "normal_stress", "shear_stress")
 
 
-def along_table(scene, eq) -> tuple[list[str], np.ndarray]:
+def along_table(scene: Scene, eq: Equilibrium) -> tuple[list[str], np.ndarray]:
     """Column names and values (one row per node) of an equilibrium; with a section, the
     stresses of rodopt.summary.stresses as well."""
     from ..summary.errors import DoesNotApply
@@ -36,7 +42,7 @@ def along_table(scene, eq) -> tuple[list[str], np.ndarray]:
     return names, np.hstack(cols)
 
 
-def write_along(stage: Path, result) -> str:
+def write_along(stage: Path, result: Result) -> str:
     """along.csv (last_iterate_along.csv for a run that did not converge); returns the name."""
     eq = result.equilibrium
     converged = result.converged

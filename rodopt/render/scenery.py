@@ -139,7 +139,7 @@ def _at(eq: Equilibrium, s: float) -> np.ndarray:
     return np.array([np.interp(s, eq.s, eq.r[:, i]) for i in range(3)])
 
 
-def along_loads(eq: Equilibrium, scene=None) -> list[Load]:
+def along_loads(eq: Equilibrium, scene: Scene | None = None) -> list[Load]:
     """Arrows of the loads along the rod (none without a scene): the point forces, and for each
     loaded range of a distributed load a row of force-per-length arrows, the largest labelled.
     An arrow along the rod points at it (its tip at the rod)."""
@@ -165,6 +165,6 @@ def along_loads(eq: Equilibrium, scene=None) -> list[Load]:
     return out
 
 
-def loads_of(eq: Equilibrium, scene=None) -> list[Load]:
+def loads_of(eq: Equilibrium, scene: Scene | None = None) -> list[Load]:
     """Everything drawn as an arrow: the ends' forces and couples, then the loads along the rod."""
     return end_loads(eq, scene) + along_loads(eq, scene)

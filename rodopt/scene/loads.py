@@ -15,11 +15,16 @@ piecewise linear, so every integral below is closed form), the point forces, and
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from pydantic import Field, field_validator
 
 from .schema import Field3, Frozen, MaterialField, Real, Vec3
+
+if TYPE_CHECKING:
+    from .schema import Scene
+    from .supports import Supports
 
 
 class DistributedLoad(Frozen):
@@ -258,7 +263,7 @@ def gauge_along(model: LoadModel, s: np.ndarray, r: np.ndarray, tangent: np.ndar
     return -2 * model.work_along(s, r, tangent) if model.active else np.zeros(len(s))
 
 
-def start_force(sup, model: LoadModel) -> np.ndarray:
+def start_force(sup: Supports, model: LoadModel) -> np.ndarray:
     """n(0) where the loads set it, NaN at the chord components (held at both ends, where it is a
     reaction): n(0) = F(L) + everything along the rod where the end is free (n = F(L) at s = L),
     -F(0) where the start is free. With no loads along the rod this is ``Supports.dead_force``."""
@@ -270,7 +275,7 @@ def start_force(sup, model: LoadModel) -> np.ndarray:
     return n
 
 
-def load_model(scene) -> LoadModel:
+def load_model(scene: Scene) -> LoadModel:
     """The loads of a (validated, frozen) scene as numbers, worked out once per scene."""
     private = scene.__pydantic_private__ or {}
     cached = private.get("_loads")

@@ -138,7 +138,7 @@ class SectionSpec(_Frozen):
         """The section at the table's stations (one station when constant)."""
         return sections.section(self.shape, **self._columns())
 
-    def at(self, s) -> sections.Section:
+    def at(self, s: float | np.ndarray) -> sections.Section:
         """The section at arc lengths s (dimensions interpolated linearly; right limits at a jump)."""
         s = np.atleast_1d(np.asarray(s, float))
         cols = self._columns()

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,12 @@ from .outputs import ALONG, END, OUTPUTS, output_units, outputs_of
 from .scalars import base_scene, expand, scalar, split_paths
 from .variational import Linearisation, Unavailable
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from ..result import Result
+    from ..scene.schema import Scene
+
 METHOD = ("implicit function theorem on the KKT system of the converged solve (one factorisation, one "
           "back-substitution per scalar; dF/dp by CasADi forward AD); chain rule from the scene's number to the "
           "NLP's parameters and from the solution to the answers by a fourth-order difference stencil through "
@@ -33,7 +40,7 @@ METHOD = ("implicit function theorem on the KKT system of the converged solve (o
 COMPUTED, SINGULAR, UNAVAILABLE = "computed", "singular", "unavailable"
 
 
-def check_paths(scene, paths, *, key: str = "sensitivities") -> list[str]:
+def check_paths(scene: Scene, paths: str | Sequence[str], *, key: str = "sensitivities") -> list[str]:
     """The scalar paths asked for, validated before any solve (SceneError naming the first bad one)."""
     if isinstance(paths, str):
         paths = split_paths(paths)
@@ -158,7 +165,7 @@ def _threshold(result) -> float:
     return float(scene.hamiltonian.agreement_factor * (wavenumber(scene, eq) * h) ** 2)
 
 
-def sensitivities(result, paths, *, hamiltonian: bool = True, key: str = "sensitivities") -> Sensitivities:
+def sensitivities(result: Result, paths: str | Sequence[str], *, hamiltonian: bool = True, key: str = "sensitivities") -> Sensitivities:
     """Derivatives of the answers of a converged ``rodopt.Result`` with respect to the scalars
     at ``paths`` (key paths; a comma-separated string is split). SceneError for a path that
     is not a number of the scene; numerical trouble (a fold, a failed shooting) is a status."""

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..equilibrium import Equilibrium
+
+if TYPE_CHECKING:
+    from ..scene.schema import Scene
 
 # End quantities (result.json's variational section) and the shape along s.
 END = ("force", "start_moment", "end_moment", "end_position", "end_quaternion", "energy")
@@ -26,7 +31,7 @@ def outputs_of(eq: Equilibrium) -> dict[str, np.ndarray]:
     }
 
 
-def output_units(scene) -> dict[str, float]:
+def output_units(scene: Scene) -> dict[str, float]:
     """The natural size of each output (lengths L, forces K0/L^2, moments and energies K0/L)."""
     from ..hamiltonian.material import scales_of
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -59,7 +60,7 @@ class Scalar:
         return 1e-3 * self.scale
 
 
-def read(scene: Scene, path: str):
+def read(scene: Scene, path: str) -> Any:
     """The value at a key path of the scene's input, read without copying it (Scene.raw
     copies the whole mapping: a derivative reads a path per stencil point)."""
     return get_path(scene._raw, path)

@@ -22,11 +22,14 @@ rod's length) falls back to a one-sided fourth-order stencil, then to smaller st
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from ..scene.errors import SceneError
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 CENTRAL = ((-2, 1 / 12), (-1, -8 / 12), (1, 8 / 12), (2, -1 / 12))
 FORWARD = ((0, -25 / 12), (1, 4.0), (2, -3.0), (3, 4 / 3), (4, -1 / 4))
@@ -45,7 +48,7 @@ class Stencil:
     weights: tuple[float, ...]
     kind: str
 
-    def apply(self, values) -> np.ndarray:
+    def apply(self, values: Sequence[np.ndarray | float]) -> np.ndarray:
         """The derivative from the values at the stencil's points (differences from the first, so
         that a constant gives exactly 0)."""
         # the weights sum to zero: differences from the first value keep a constant exactly 0
