@@ -57,6 +57,7 @@ class Gravity(Frozen):
 
     @property
     def force_per_length(self) -> np.ndarray:
+        """The self-weight f = w e / |e| per unit length, fixed frame."""
         d = np.asarray(self.direction, float)
         return self.weight_per_length * d / np.linalg.norm(d)
 
@@ -68,6 +69,7 @@ class Loads(Frozen):
 
     @property
     def given(self) -> bool:
+        """True where the scene has any load along the rod (distributed, point or gravity)."""
         return bool(self.distributed or self.point or self.gravity is not None)
 
 
