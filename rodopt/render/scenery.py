@@ -39,8 +39,9 @@ class EndMark:
 
 @dataclass(frozen=True)
 class Load:
-    """A force or couple acting on the rod at one end (fixed frame), whether a load or a support
-    provides it, and the outward tangent there."""
+    """An arrow's load: a force or couple at an end, or a point force or force per length
+    along the rod (fixed frame), whether a load or a support provides it, the outward tangent
+    at an end, and whether the arrow carries its row's label."""
     where: str
     point: np.ndarray
     vector: np.ndarray  # fixed frame
