@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import html, markdown
-from .document import Document, fmt
+from .document import Document, energy_text, fmt
 
 if TYPE_CHECKING:
     import os
@@ -87,6 +87,8 @@ def build(directory: str | os.PathLike) -> Document:
              f"{summary.get('method')} continuation: {summary.get('points')} points on {summary.get('branches')} "
              f"branch(es), {summary.get('stable_points')} stable and {summary.get('unstable_points')} unstable, "
              f"in {fmt(summary.get('seconds'), 3)} s.")
+    if energy_text(summary.get("constitutive")):
+        doc.text(energy_text(summary.get("constitutive")))
     diagram = d / ((summary.get("diagram") or {}).get("file") or "diagram.png")
     if diagram.is_file():
         doc.heading("Bifurcation diagram")

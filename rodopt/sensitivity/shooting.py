@@ -19,7 +19,7 @@ from scipy.sparse.linalg import splu
 
 from ..hamiltonian import newton as nt
 from ..hamiltonian.boundary import Boundary
-from ..hamiltonian.shooting import PER_INTERVAL, Sampler
+from ..hamiltonian.shooting import Sampler, per_interval
 from ..hamiltonian.solve import _equilibrium, _sample, set_up, shooting_grid, start_states
 from ..hamiltonian.sweep import shooting_parameters
 from ..hamiltonian.symmetry import CounterSpin
@@ -63,9 +63,9 @@ class ShootingLinearisation:
         if sh.problem.structure.integrator == "rk8":
             from ..hamiltonian.rk import Sampler as RKSampler
 
-            self.sampler = RKSampler(sh.problem.structure.steps)
+            self.sampler = RKSampler(sh.problem.structure.steps, sh.law.law)
         else:
-            self.sampler = Sampler(float(settings["rtol"]), float(settings["atol"]))
+            self.sampler = Sampler(float(settings["rtol"]), float(settings["atol"]), sh.law.law)
 
     def _parameters(self, scene) -> np.ndarray:
         sup, _ = held_supports(supports_of(scene), self.sup)
@@ -88,7 +88,7 @@ class ShootingLinearisation:
         sh = self.sh
         L0, L = sh.scales.length, scene.rod.length
         grid = shooting_grid(scene, sh.segments)
-        material = p[Boundary.param_size():].reshape(-1, PER_INTERVAL)
+        material = p[Boundary.param_size():].reshape(-1, per_interval(sh.problem.structure.law))
         s = scene_mesh(scene).nodes  # where the variational solution has its nodes
         X, energy, _ = _sample(sh.problem, w, p, grid.nodes * (L / L0), material, s / L0, self.sampler)
         eq = _equilibrium(scene, supports_of(scene), sh.scales, s, X, energy * sh.scales.moment, sh.shooting_s)

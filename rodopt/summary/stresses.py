@@ -19,6 +19,9 @@ def along(scene: Scene, eq: Equilibrium) -> dict[str, np.ndarray]:
     section = scene.rod.section
     if section is None:
         raise DoesNotApply("the scene gives stiffnesses, not a section (rod.section and rod.material)")
+    if scene.rod.energy is not None:
+        raise DoesNotApply("rod.energy is not the linear elasticity that M c / I assumes: the section's stresses "
+                           "under a general W need its material law across the section")
     tension = np.einsum("ki,ki->k", force_along(eq), quat.d3(eq.q / np.linalg.norm(eq.q, axis=1, keepdims=True)))
     eps = 1e-12 * scene.rod.length
     out = None
