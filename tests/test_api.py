@@ -91,8 +91,10 @@ def _public():
             yield f"{info.name}.{name}", obj
             if inspect.isclass(obj):
                 for attr, member in vars(obj).items():
-                    member = member.fget if isinstance(member, property) else getattr(member, "__func__", member)
-                    if not attr.startswith("_") and inspect.isfunction(member):
+                    # a property as itself (inspect.getdoc finds an overridden one's docstring in the
+                    # base class, as help() shows it); a static or class method as its function
+                    member = member if isinstance(member, property) else getattr(member, "__func__", member)
+                    if not attr.startswith("_") and (inspect.isfunction(member) or isinstance(member, property)):
                         yield f"{info.name}.{name}.{attr}", member
 
 
@@ -140,6 +142,7 @@ def test_public_functions_have_type_hints():
     unhinted = []
     variadic = (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
     for where, obj in _public():
+        obj = obj.fget if isinstance(obj, property) else obj
         if inspect.isfunction(obj):
             sig = inspect.signature(obj)
             params = [p for name, p in sig.parameters.items() if name not in ("self", "cls") and p.kind not in variadic]

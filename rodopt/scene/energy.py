@@ -130,6 +130,8 @@ def names_in(tree) -> set[str]:
 
 
 def check_parameter_name(name: str) -> None:
+    """Raise ExpressionError where ``name`` cannot name a parameter of an energy expression (not
+    an identifier, starting with _, or reserved: a strain, s, or a function)."""
     if not isinstance(name, str) or not name.isidentifier() or name.startswith("_"):
         raise ExpressionError(f"{name!r} is not a parameter name (letters, digits and _, not starting with a digit or _)")
     if name in RESERVED or name in FUNCTIONS:
@@ -175,6 +177,7 @@ class Jet:
 
     @staticmethod
     def variable(w: np.ndarray, i: int) -> "Jet":
+        """The strain w_i as a Jet: its value, gradient e_i and zero Hessian."""
         w = np.asarray(w, float)
         g = np.zeros(w.shape[:-1] + (3,))
         g[..., i] = 1.0
@@ -213,6 +216,7 @@ class Jet:
     __rmul__ = __mul__
 
     def reciprocal(self) -> "Jet":
+        """1/f as a Jet (chain rule)."""
         r = 1.0 / self.f
         return self._chain(r, -r * r, 2 * r * r * r)
 
@@ -246,6 +250,8 @@ def _unary(f, d1, d2):
             return f(np.asarray(x, float))
         return x._chain(f(x.f), d1(x.f), d2(x.f))
 
+    apply.__name__ = apply.__qualname__ = f.__name__
+    apply.__doc__ = f"{f.__name__} of a number, an array or a Jet (its gradient and Hessian by the chain rule)."
     return apply
 
 
@@ -293,6 +299,7 @@ def values(tree, w: np.ndarray, env: dict) -> np.ndarray:
 
 
 def rotated_about_d3(w: np.ndarray, angle: float) -> np.ndarray:
+    """The strains w with (w1, w2) turned by ``angle`` about d3 (w3 unchanged): the isotropy test's rotation."""
     c, s = np.cos(angle), np.sin(angle)
     return np.stack([c * w[..., 0] - s * w[..., 1], s * w[..., 0] + c * w[..., 1], w[..., 2]], -1)
 
