@@ -189,6 +189,7 @@ class ReferenceSolution:
 
     @property
     def measures(self) -> tuple[str, ...]:
+        """The measures the closed form gives (force, moment, position, frame, energy)."""
         return tuple(k for k in MEASURES if getattr(self, k) is not None)
 
 
@@ -354,6 +355,8 @@ def reference_solution(scene) -> ReferenceSolution | None:
 
 
 def check_reference(scene) -> None:
+    """Raise SceneError where the scene is not an instance of its reference (the closed form is
+    worked out, and its parameters compared with the scene's)."""
     reference_solution(scene)
 
 
@@ -404,6 +407,8 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def error_of(name: str, value, ref: ReferenceSolution) -> float:
+    """The error of ``value`` in measure ``name`` against the reference: a distance, or the angle
+    between frames (between tangents where only the tangent is prescribed)."""
     exact = getattr(ref, name)
     if name == "frame":
         return _angle(value, exact) if ref.frame_kind == "tangent" else float(quat.frame_angle(value, exact))

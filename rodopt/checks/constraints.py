@@ -17,6 +17,9 @@ from ..scene.schema import Rod
 
 
 def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
+    """The largest residuals of the constraints along an equilibrium: |q| - 1 (unit norm),
+    |r'| - 1 (r' = d3) and q.q' = 0, the last two from the flow (7.159) for a
+    Hamiltonian solution and from the element chords for a discrete one."""
     q = eq.q
     out = {"unit_norm": float(np.max(np.abs(np.linalg.norm(q, axis=-1) - 1)))}
     if eq.method == "hamiltonian":

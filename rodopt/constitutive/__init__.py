@@ -27,6 +27,8 @@ def sources() -> list[Path]:
 
 
 def law_of(rod: Rod) -> Law:
+    """The rod's constitutive form: its energy expression (rod.energy), else a coupled quadratic
+    where the stiffness is a matrix, else the diagonal quadratic (7.152)."""
     if rod.energy is not None:
         return Expression(rod.energy.expression, tuple(rod.energy.parameters))
     # a stiffness given as a matrix keeps its form when its coupling is zero, so that a sweep

@@ -39,6 +39,9 @@ EPS = np.finfo(float).eps
 
 @dataclass(frozen=True)
 class Expression(Law):
+    """A strain energy W(w, s) given as an expression (rod.energy) and its parameters' names;
+    k = (K1, K2, K3, s, parameters...) per point (with (length, stiffness) appended in the
+    dimensionless form)."""
     text: str
     parameters: tuple[str, ...] = ()
     dimensionless: bool = False  # k ends with (length, stiffness)

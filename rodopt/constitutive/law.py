@@ -72,6 +72,7 @@ class Law:
         raise NotImplementedError
 
     def moment_sx(self, w, k):
+        """v = dW/dw (7.149), symbolically."""
         raise NotImplementedError
 
     def strain_sx(self, v, k):
@@ -88,18 +89,23 @@ class Law:
 
     # -- numpy, vectorised over leading axes ------------------------------------------------
     def energy(self, w, k) -> np.ndarray:
+        """W(w) at material rows k, in numpy."""
         raise NotImplementedError
 
     def moment(self, w, k) -> np.ndarray:
+        """v = dW/dw (7.149) at material rows k, in numpy."""
         raise NotImplementedError
 
     def hessian(self, w, k) -> np.ndarray:
+        """d2W/dw2, (..., 3, 3): what the second variation (stability) reads."""
         raise NotImplementedError
 
     def strain(self, v, k) -> np.ndarray:
+        """w = phi(v) = (dW/dw)^-1(v) (7.150), in numpy."""
         raise NotImplementedError
 
     def conjugate(self, v, k) -> np.ndarray:
+        """The Legendre transform W*(v) = v.phi(v) - W(phi(v)) (7.151), in numpy."""
         w = self.strain(v, k)
         return np.sum(np.asarray(v) * w, -1) - self.energy(w, k)
 
@@ -114,4 +120,5 @@ class Law:
         raise NotImplementedError
 
     def describe(self) -> str:
+        """The form in one line (result.json's constitutive.law)."""
         raise NotImplementedError

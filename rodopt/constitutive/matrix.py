@@ -17,6 +17,7 @@ from .law import Law, solve3, solve3_sx
 
 
 def matrix_sx(k):
+    """The symmetric 3x3 stiffness matrix of a row k = (K11, K22, K33, K23, K13, K12), in SX."""
     return ca.vertcat(ca.horzcat(k[0], k[5], k[4]), ca.horzcat(k[5], k[1], k[3]), ca.horzcat(k[4], k[3], k[2]))
 
 
@@ -31,6 +32,8 @@ def matrices(k: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Coupled(Law):
+    """The quadratic energy W = 1/2 w.K w with a full symmetric positive-definite stiffness
+    matrix (bend-twist coupling); k = (K11, K22, K33, K23, K13, K12)."""
     kind = "quadratic-matrix"
 
     @property

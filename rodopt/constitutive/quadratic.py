@@ -17,6 +17,8 @@ from .law import Law
 
 @dataclass(frozen=True)
 class Diagonal(Law):
+    """The quadratic energy W = 1/2 sum K_i w_i^2 (7.152-7.153) with k = (K1, K2, K3): every
+    formula explicit."""
     kind = "quadratic"
 
     @property

@@ -117,6 +117,8 @@ class Sampler:
         self.law = law
 
     def interval(self, x0: np.ndarray, material: np.ndarray, taus: np.ndarray):
+        """The states at the relative positions ``taus`` of one interval, integrated by the rk8
+        scheme from ``x0`` with the interval's material (the grid refined to hit every tau)."""
         taus = np.asarray(taus, float)
         points = np.unique(np.r_[0.0, taus, 1.0])
         grid = [0.0]

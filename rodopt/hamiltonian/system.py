@@ -29,15 +29,18 @@ SLICES = {"r": slice(0, 3), "q": slice(3, 7), "n": slice(7, 10), "nu": slice(10,
 
 
 def split(x):
+    """(r, q, n, nu) of a 14-vector of phase variables."""
     return tuple(x[SLICES[k]] for k in ("r", "q", "n", "nu"))
 
 
 def d3_sx(q):
+    """d3(q) in CasADi symbols (7.132)."""
     q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
     return ca.vertcat(2 * (q1 * q3 + q2 * q4), 2 * (q2 * q3 - q1 * q4), -(q1**2) - q2**2 + q3**2 + q4**2)
 
 
 def d3_jacobian_sx(q):
+    """dd3/dq, (3, 4), in CasADi symbols (the term (dd3/dq)^T n of nu' in 7.159)."""
     q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
     return 2 * ca.vertcat(
         ca.horzcat(q3, q4, q1, q2),

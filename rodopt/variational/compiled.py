@@ -28,6 +28,8 @@ MAX_ELEMENTS = 20000  # beyond this the sparsity index tables make compiling slo
 
 
 def library_path(layout: Layout) -> Path:
+    """The cached library of a layout's NLP functions (named by the layout and the sources
+    that generate them)."""
     here = Path(__file__).parent
     files = [here / n for n in ("nlp.py", "elements.py", "compiled.py")] + constitutive.sources()
     return codegen.library_path("rod", repr(layout), files)

@@ -33,6 +33,8 @@ def _d3(q):
 
 
 def strains_sx(qa, qb, h):
+    """The element strains u_i = (2/h) q_{k+1}.B_i q_k at the midpoint (7.134 discretised), in
+    CasADi symbols."""
     return ca.vertcat(*[2 / h * ca.dot(qb, ca.mtimes(ca.DM(Bi), qa)) for Bi in B])
 
 

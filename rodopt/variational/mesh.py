@@ -10,18 +10,22 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Mesh:
+    """The nodes s_0 = 0 < ... < s_N = L of a mesh."""
     nodes: np.ndarray  # s_0 = 0 < ... < s_N = L
 
     @property
     def elements(self) -> int:
+        """N, the number of elements."""
         return len(self.nodes) - 1
 
     @property
     def h(self) -> np.ndarray:
+        """The element lengths, (N,)."""
         return np.diff(self.nodes)
 
     @property
     def midpoints(self) -> np.ndarray:
+        """The element midpoints, (N,)."""
         return 0.5 * (self.nodes[1:] + self.nodes[:-1])
 
     def refined(self) -> "Mesh":
@@ -33,6 +37,7 @@ class Mesh:
 
 
 def uniform_mesh(length: float, elements: int) -> Mesh:
+    """N equal elements over [0, length]."""
     return Mesh(np.linspace(0.0, length, elements + 1))
 
 

@@ -44,6 +44,7 @@ class Layout:
 
     @property
     def nodes(self) -> int:
+        """N + 1, the number of nodes."""
         return self.elements + 1
 
     @cached_property
@@ -54,17 +55,21 @@ class Layout:
 
     @property
     def tangent_rows(self) -> int:
+        """The constraint rows on the chord: one per held component, and the position gauge."""
         return len(self.chord) + (self.position_gauge is not None)
 
     @property
     def n_x(self) -> int:
+        """The number of NLP unknowns: four Euler parameters per free node."""
         return 4 * len(self.free_nodes)
 
     @property
     def n_g(self) -> int:
+        """The number of constraints: chord and gauge rows, one unit norm per free node, frame gauges."""
         return self.tangent_rows + len(self.free_nodes) + len(self.frame_gauges)
 
     def row_slices(self) -> dict[str, slice]:
+        """The constraint rows of each kind: chord, position gauge, norm, frame gauge."""
         t, f = self.tangent_rows, len(self.free_nodes)
         c = len(self.chord)
         return {
@@ -91,9 +96,11 @@ class ParameterLayout:
 
     @property
     def size(self) -> int:
+        """The length of the NLP parameter vector."""
         return sum(n for _, n in self.sizes)
 
     def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        """The NLP parameter vector from {name: values}; ValueError naming a wrong-sized entry."""
         p = np.zeros(self.size)
         for name, sl in self.offsets.items():
             v = np.ravel(np.asarray(values[name], float), order="F")
@@ -104,6 +111,8 @@ class ParameterLayout:
 
 
 def parameter_layout(layout: Layout) -> ParameterLayout:
+    """The NLP parameters of a layout: element lengths, K and û per element, the dead-load
+    weights, the chord target, the clamps' quaternions and the gauges' numbers."""
     N = layout.elements
     sizes = [("h", N), ("material", layout.law.size * N), ("uhat", 3 * N), ("w", 3 * N), ("chord_target", len(layout.chord))]
     if layout.clamp_start:
