@@ -16,6 +16,7 @@ scipy's ``ellipeinc``, which returns wrong values at isolated amplitudes
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import brentq
@@ -23,6 +24,12 @@ from scipy.special import ellipe, ellipj, ellipk
 
 from .geometry import quaternion as quat
 from .scene.errors import SceneError
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from .equilibrium import Equilibrium
+    from .scene.schema import Scene
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(80)
 
@@ -39,14 +46,14 @@ def _gauss(f, phi):
     return 0.5 * phi * np.sum(_GL_W * f(t), -1)
 
 
-def incomplete_e(phi, m):
+def incomplete_e(phi: np.ndarray | float, m: float) -> np.ndarray | float:
     """E(phi, m), any real phi (reduced by periods of pi)."""
     phi = np.asarray(phi, float)
     n = np.round(phi / np.pi)
     return 2 * n * ellipe(m) + _gauss(lambda t: np.sqrt(1 - m * np.sin(t) ** 2), phi - n * np.pi)
 
 
-def incomplete_f(phi, m):
+def incomplete_f(phi: np.ndarray | float, m: float) -> np.ndarray | float:
     """F(phi, m) for |phi| <= pi/2, by the same quadrature."""
     return _gauss(lambda t: 1 / np.sqrt(1 - m * np.sin(t) ** 2), phi)
 
@@ -136,7 +143,7 @@ def bisshopp_drucker(alpha: float) -> dict:
 # -- the natural helix -------------------------------------------------------------------
 
 
-def helix_frames(s: np.ndarray, uhat: np.ndarray, q0=(0.0, 0.0, 0.0, 1.0)) -> dict:
+def helix_frames(s: np.ndarray, uhat: np.ndarray, q0: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0, 1.0)) -> dict:
     """Unloaded rod with constant unstressed strains: the frame turns at the constant body
     rate uhat, so R(s) = R0 exp(s [uhat]x) and r(s) = R0 int_0^s exp(t [uhat]x) e3 dt."""
     from scipy.linalg import expm
@@ -345,7 +352,7 @@ def _natural_helix(scene, spec) -> ReferenceSolution:
 _KINDS = {"bisshopp-drucker": _bisshopp_drucker, "elastica": _elastica, "natural-helix": _natural_helix}
 
 
-def reference_solution(scene) -> ReferenceSolution | None:
+def reference_solution(scene: Scene) -> ReferenceSolution | None:
     """The closed form the scene names (None without a ``reference:`` section); raises
     SceneError when the scene is not the one the closed form solves."""
     spec = getattr(scene, "reference", None)
@@ -354,7 +361,7 @@ def reference_solution(scene) -> ReferenceSolution | None:
     return _KINDS[spec.kind](scene, spec)
 
 
-def check_reference(scene) -> None:
+def check_reference(scene: Scene) -> None:
     """Raise SceneError where the scene is not an instance of its reference (the closed form is
     worked out, and its parameters compared with the scene's)."""
     reference_solution(scene)
@@ -363,7 +370,7 @@ def check_reference(scene) -> None:
 # -- errors of an equilibrium ------------------------------------------------------------
 
 
-def chord_symmetry(scene) -> tuple[np.ndarray, np.ndarray] | None:
+def chord_symmetry(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
     """Axis and point of the scene's rotation-with-counter-spin family (an isotropic rod
     clamped along the axis: rodopt.scene.supports.counter_spin), or None. Its equilibria
     are turned copies of each other, so only measures in the solution's own basis about the
@@ -374,7 +381,7 @@ def chord_symmetry(scene) -> tuple[np.ndarray, np.ndarray] | None:
     return None if sup.counter_axis is None else (sup.counter_axis, sup.counter_point)
 
 
-def bending_basis(eq, chord: np.ndarray, point: np.ndarray | None = None) -> np.ndarray:
+def bending_basis(eq: Equilibrium, chord: np.ndarray, point: np.ndarray | None = None) -> np.ndarray:
     """(e_x, e_y, e_z) of a solution about an axis (through point, default r(0)): e_z the
     axis, e_x toward the node farthest from it (columns)."""
     d = eq.r - (eq.r[0] if point is None else point)
@@ -384,7 +391,7 @@ def bending_basis(eq, chord: np.ndarray, point: np.ndarray | None = None) -> np.
     return np.stack([ex, np.cross(chord, ex), chord], 1)
 
 
-def measured(eq, ref: ReferenceSolution) -> dict[str, np.ndarray | float]:
+def measured(eq: Equilibrium, ref: ReferenceSolution) -> dict[str, np.ndarray | float]:
     """The equilibrium's values of the reference's measures (in the reference's frame)."""
     basis = bending_basis(eq, ref.chord, ref.axis_point) if ref.plane_from_solution else np.eye(3)
     origin = eq.r[0] if ref.axis_point is None else ref.axis_point
@@ -406,7 +413,7 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.arctan2(np.linalg.norm(np.cross(a, b)), np.dot(a, b)))
 
 
-def error_of(name: str, value, ref: ReferenceSolution) -> float:
+def error_of(name: str, value: np.ndarray | float, ref: ReferenceSolution) -> float:
     """The error of ``value`` in measure ``name`` against the reference: a distance, or the angle
     between frames (between tangents where only the tangent is prescribed)."""
     exact = getattr(ref, name)
@@ -415,7 +422,7 @@ def error_of(name: str, value, ref: ReferenceSolution) -> float:
     return float(np.linalg.norm(np.asarray(value, float) - np.asarray(exact, float)))
 
 
-def reference_errors(eq, ref: ReferenceSolution) -> dict[str, float]:
+def reference_errors(eq: Equilibrium, ref: ReferenceSolution) -> dict[str, float]:
     """Absolute errors: |n - n*|, |m(0) - m*(0)|, |r(L) - r*(L)|, the end frame's angle
     (radians) and |E - E*|, for the measures the reference fixes."""
     return {k: error_of(k, v, ref) for k, v in measured(eq, ref).items()}

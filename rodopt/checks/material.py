@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+if TYPE_CHECKING:
+    from ..scene.loads import LoadModel
 
-def load_at(loads, s: np.ndarray) -> np.ndarray:
+
+def load_at(loads: LoadModel | None, s: np.ndarray) -> np.ndarray:
     """f at the samples (len(s), 3), zero without loads: the left limit at a jump (a sample on
     an interval node is the state where that interval ends), the right limit at s = 0."""
     s = np.asarray(s, float)

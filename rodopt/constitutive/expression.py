@@ -59,7 +59,7 @@ class Expression(Law):
     def scaled(self) -> "Expression":
         return replace(self, dimensionless=True)
 
-    def rows(self, diagonal, coupling, s, parameters, scale=(1.0, 1.0)):
+    def rows(self, diagonal: np.ndarray, coupling: np.ndarray, s: np.ndarray, parameters: dict, scale: tuple[float, float] = (1.0, 1.0)) -> np.ndarray:
         diagonal = np.asarray(diagonal, float)
         n = len(diagonal)
         cols = [diagonal, np.reshape(np.asarray(s, float), (n, 1))]
@@ -68,11 +68,11 @@ class Expression(Law):
             cols.append(np.tile(np.asarray(scale, float), (n, 1)))
         return np.hstack(cols)
 
-    def diagonal(self, k):
+    def diagonal(self, k: np.ndarray) -> np.ndarray:
         k = np.asarray(k)
         return k[..., :3] / k[..., -1:] if self.dimensionless else k[..., :3]
 
-    def env(self, k) -> dict:
+    def env(self, k: np.ndarray) -> dict:
         """The expression's names bound to the columns of k (SX or numpy rows)."""
         out = {name: k[..., i] if isinstance(k, np.ndarray) else k[i] for i, name in enumerate(expr.MATERIAL + (expr.ARC,))}
         for j, name in enumerate(self.parameters):
@@ -95,20 +95,20 @@ class Expression(Law):
         W = expr.evaluate(self.tree, env, CASADI_FUNCTIONS)
         return (length * length / stiffness) * W if self.dimensionless else W
 
-    def energy_sx(self, w, k, h=1.0):
+    def energy_sx(self, w: ca.SX, k: ca.SX, h: float | ca.SX = 1.0) -> ca.SX:
         return h * _functions(self)["W"](w, k)
 
-    def moment_sx(self, w, k):
+    def moment_sx(self, w: ca.SX, k: ca.SX) -> ca.SX:
         return _functions(self)["dW"](w, k)
 
-    def strain_sx(self, v, k):
+    def strain_sx(self, v: ca.SX, k: ca.SX) -> ca.SX:
         return _functions(self)["phi"](v, k)
 
-    def conjugate_sx(self, v, k):
+    def conjugate_sx(self, v: ca.SX, k: ca.SX) -> ca.SX:
         w = self.strain_sx(v, k)
         return ca.dot(v, w) - _functions(self)["W"](w, k)
 
-    def energy_at_moment_sx(self, v, k):
+    def energy_at_moment_sx(self, v: ca.SX, k: ca.SX) -> ca.SX:
         return _functions(self)["W"](self.strain_sx(v, k), k)
 
     # -- numpy ------------------------------------------------------------------------------
@@ -121,20 +121,20 @@ class Expression(Law):
         W, g, H = expr.jets(self.tree, w / length, self.env(k))
         return (length[..., 0] ** 2 / stiffness[..., 0]) * W, (length / stiffness) * g, H / stiffness[..., None]
 
-    def energy(self, w, k):
+    def energy(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         w, k = np.asarray(w, float), np.asarray(k, float)
         if not self.dimensionless:
             return expr.values(self.tree, w, self.env(k))
         length, stiffness = self._units(k)
         return (length**2 / stiffness) * expr.values(self.tree, w / np.asarray(length)[..., None], self.env(k))
 
-    def moment(self, w, k):
+    def moment(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         return self._jets(w, k)[1]
 
-    def hessian(self, w, k):
+    def hessian(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         return self._jets(w, k)[2]
 
-    def strain(self, v, k):
+    def strain(self, v: np.ndarray, k: np.ndarray) -> np.ndarray:
         """phi(v) by damped Newton (Armijo on W(w) - v.w), to rounding."""
         v = np.asarray(v, float)
         k = np.broadcast_to(np.asarray(k, float), v.shape[:-1] + (self.size,))
@@ -169,7 +169,7 @@ class Expression(Law):
                 W, g, H = self._jets(x, k)
         return x
 
-    def inverse_residual(self, v, k) -> float:
+    def inverse_residual(self, v: np.ndarray, k: np.ndarray) -> float:
         v = np.atleast_2d(np.asarray(v, float))
         k = np.broadcast_to(np.asarray(k, float), v.shape[:-1] + (self.size,))
         w = np.asarray(_functions(self)["phi"].map(len(v))(v.T, k.T)).T
@@ -177,7 +177,7 @@ class Expression(Law):
             res = np.max(np.abs(self.moment(w, k) - v), -1) / np.maximum(np.max(np.abs(v), -1), 1e-300)
         return float(np.max(np.where(np.isfinite(res), res, np.inf), initial=0.0))
 
-    def isotropic(self, k, radius: float = 1.0):
+    def isotropic(self, k: np.ndarray, radius: float = 1.0) -> bool:
         """At strains up to ``radius`` (in the rows' units: 1/L physical, 1 dimensionless)."""
         rows = np.unique(np.atleast_2d(np.asarray(k, float)), axis=0)[:, None, :]  # (n, 1, P)
         length = self._units(rows)[0]

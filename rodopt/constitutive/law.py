@@ -15,7 +15,7 @@ import casadi as ca
 import numpy as np
 
 
-def solve3_sx(H, r):
+def solve3_sx(H: ca.SX, r: ca.SX) -> ca.SX:
     """H^-1 r for a symmetric 3x3 SX matrix: by division where H is structurally diagonal
     (exactly v/K for a diagonal quadratic), else by the explicit inverse."""
     if H.sparsity().is_diag():
@@ -67,49 +67,49 @@ class Law:
         return np.asarray(k)[..., :3]
 
     # -- symbolic (SX) --------------------------------------------------------------------
-    def energy_sx(self, w, k, h=1.0):
+    def energy_sx(self, w: ca.SX, k: ca.SX, h: float | ca.SX = 1.0) -> ca.SX:
         """h W(w)."""
         raise NotImplementedError
 
-    def moment_sx(self, w, k):
+    def moment_sx(self, w: ca.SX, k: ca.SX) -> ca.SX:
         """v = dW/dw (7.149), symbolically."""
         raise NotImplementedError
 
-    def strain_sx(self, v, k):
+    def strain_sx(self, v: ca.SX, k: ca.SX) -> ca.SX:
         """phi(v)."""
         raise NotImplementedError
 
-    def conjugate_sx(self, v, k):
+    def conjugate_sx(self, v: ca.SX, k: ca.SX) -> ca.SX:
         """W*(v)."""
         raise NotImplementedError
 
-    def energy_at_moment_sx(self, v, k):
+    def energy_at_moment_sx(self, v: ca.SX, k: ca.SX) -> ca.SX:
         """W(phi(v)): the elastic energy density at the moment v."""
         raise NotImplementedError
 
     # -- numpy, vectorised over leading axes ------------------------------------------------
-    def energy(self, w, k) -> np.ndarray:
+    def energy(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         """W(w) at material rows k, in numpy."""
         raise NotImplementedError
 
-    def moment(self, w, k) -> np.ndarray:
+    def moment(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         """v = dW/dw (7.149) at material rows k, in numpy."""
         raise NotImplementedError
 
-    def hessian(self, w, k) -> np.ndarray:
+    def hessian(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         """d2W/dw2, (..., 3, 3): what the second variation (stability) reads."""
         raise NotImplementedError
 
-    def strain(self, v, k) -> np.ndarray:
+    def strain(self, v: np.ndarray, k: np.ndarray) -> np.ndarray:
         """w = phi(v) = (dW/dw)^-1(v) (7.150), in numpy."""
         raise NotImplementedError
 
-    def conjugate(self, v, k) -> np.ndarray:
+    def conjugate(self, v: np.ndarray, k: np.ndarray) -> np.ndarray:
         """The Legendre transform W*(v) = v.phi(v) - W(phi(v)) (7.151), in numpy."""
         w = self.strain(v, k)
         return np.sum(np.asarray(v) * w, -1) - self.energy(w, k)
 
-    def inverse_residual(self, v, k) -> float:
+    def inverse_residual(self, v: np.ndarray, k: np.ndarray) -> float:
         """max |dW/dw(phi(v)) - v| / |v| with phi as the CasADi graphs compute it: 0 where phi is
         explicit; for a law solved by Newton, how well that Newton did at these moments."""
         return 0.0

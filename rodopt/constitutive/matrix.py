@@ -16,7 +16,7 @@ import numpy as np
 from .law import Law, solve3, solve3_sx
 
 
-def matrix_sx(k):
+def matrix_sx(k: ca.SX) -> ca.SX:
     """The symmetric 3x3 stiffness matrix of a row k = (K11, K22, K33, K23, K13, K12), in SX."""
     return ca.vertcat(ca.horzcat(k[0], k[5], k[4]), ca.horzcat(k[5], k[1], k[3]), ca.horzcat(k[4], k[3], k[2]))
 
@@ -40,40 +40,40 @@ class Coupled(Law):
     def size(self) -> int:
         return 6
 
-    def rows(self, diagonal, coupling, s, parameters, scale=(1.0, 1.0)):
+    def rows(self, diagonal: np.ndarray, coupling: np.ndarray, s: np.ndarray, parameters: dict, scale: tuple[float, float] = (1.0, 1.0)) -> np.ndarray:
         return np.column_stack([np.asarray(diagonal, float), np.asarray(coupling, float)]) / scale[1]
 
-    def energy_sx(self, w, k, h=1.0):
+    def energy_sx(self, w: ca.SX, k: ca.SX, h: float | ca.SX = 1.0) -> ca.SX:
         return 0.5 * h * ca.dot(w, ca.mtimes(matrix_sx(k), w))
 
-    def moment_sx(self, w, k):
+    def moment_sx(self, w: ca.SX, k: ca.SX) -> ca.SX:
         return ca.mtimes(matrix_sx(k), w)
 
-    def strain_sx(self, v, k):
+    def strain_sx(self, v: ca.SX, k: ca.SX) -> ca.SX:
         return solve3_sx(matrix_sx(k), v)
 
-    def conjugate_sx(self, v, k):
+    def conjugate_sx(self, v: ca.SX, k: ca.SX) -> ca.SX:
         return 0.5 * ca.dot(v, self.strain_sx(v, k))
 
     energy_at_moment_sx = conjugate_sx
 
-    def energy(self, w, k):
+    def energy(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         w = np.asarray(w, float)
         return 0.5 * np.einsum("...i,...ij,...j->...", w, matrices(k), w)
 
-    def moment(self, w, k):
+    def moment(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         return np.einsum("...ij,...j->...i", matrices(k), np.asarray(w, float))
 
-    def hessian(self, w, k):
+    def hessian(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         return np.broadcast_to(matrices(k), np.shape(w) + (3,))
 
-    def strain(self, v, k):
+    def strain(self, v: np.ndarray, k: np.ndarray) -> np.ndarray:
         return solve3(matrices(k), v)
 
-    def conjugate(self, v, k):
+    def conjugate(self, v: np.ndarray, k: np.ndarray) -> np.ndarray:
         return 0.5 * np.sum(np.asarray(v) * self.strain(v, k), -1)
 
-    def isotropic(self, k, radius=1.0):
+    def isotropic(self, k: np.ndarray, radius: float = 1.0) -> bool:
         k = np.atleast_2d(k)
         return bool(np.allclose(k[:, 0], k[:, 1], rtol=1e-13, atol=0) and not np.any(k[:, 3:]))
 

@@ -25,40 +25,40 @@ class Diagonal(Law):
     def size(self) -> int:
         return 3
 
-    def rows(self, diagonal, coupling, s, parameters, scale=(1.0, 1.0)):
+    def rows(self, diagonal: np.ndarray, coupling: np.ndarray, s: np.ndarray, parameters: dict, scale: tuple[float, float] = (1.0, 1.0)) -> np.ndarray:
         return np.asarray(diagonal, float) / scale[1] if scale[1] != 1.0 else np.asarray(diagonal, float)
 
-    def energy_sx(self, w, k, h=1.0):
+    def energy_sx(self, w: ca.SX, k: ca.SX, h: float | ca.SX = 1.0) -> ca.SX:
         return 0.5 * h * ca.dot(k, w**2)
 
-    def moment_sx(self, w, k):
+    def moment_sx(self, w: ca.SX, k: ca.SX) -> ca.SX:
         return k * w
 
-    def strain_sx(self, v, k):
+    def strain_sx(self, v: ca.SX, k: ca.SX) -> ca.SX:
         return v / k
 
-    def conjugate_sx(self, v, k):
+    def conjugate_sx(self, v: ca.SX, k: ca.SX) -> ca.SX:
         return ca.sum1(v**2 / (2 * k))
 
     energy_at_moment_sx = conjugate_sx  # W(phi(v)) = W*(v) for a quadratic
 
-    def energy(self, w, k):
+    def energy(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         return 0.5 * np.sum(np.asarray(k) * np.asarray(w) ** 2, -1)
 
-    def moment(self, w, k):
+    def moment(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         return np.asarray(k) * np.asarray(w)
 
-    def hessian(self, w, k):
+    def hessian(self, w: np.ndarray, k: np.ndarray) -> np.ndarray:
         k = np.broadcast_to(np.asarray(k, float), np.shape(w))
         return k[..., :, None] * np.eye(3)
 
-    def strain(self, v, k):
+    def strain(self, v: np.ndarray, k: np.ndarray) -> np.ndarray:
         return np.asarray(v) / np.asarray(k)
 
-    def conjugate(self, v, k):
+    def conjugate(self, v: np.ndarray, k: np.ndarray) -> np.ndarray:
         return np.sum(np.asarray(v) ** 2 / (2 * np.asarray(k)), -1)
 
-    def isotropic(self, k, radius=1.0):
+    def isotropic(self, k: np.ndarray, radius: float = 1.0) -> bool:
         k = np.atleast_2d(k)
         return bool(np.allclose(k[:, 0], k[:, 1], rtol=1e-13, atol=0))
 

@@ -116,7 +116,7 @@ class Sampler:
         self.count = count
         self.law = law
 
-    def interval(self, x0: np.ndarray, material: np.ndarray, taus: np.ndarray):
+    def interval(self, x0: np.ndarray, material: np.ndarray, taus: np.ndarray) -> tuple[np.ndarray, float]:
         """The states at the relative positions ``taus`` of one interval, integrated by the rk8
         scheme from ``x0`` with the interval's material (the grid refined to hit every tau)."""
         taus = np.asarray(taus, float)

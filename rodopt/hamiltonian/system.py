@@ -28,18 +28,18 @@ STATE = 14
 SLICES = {"r": slice(0, 3), "q": slice(3, 7), "n": slice(7, 10), "nu": slice(10, 14)}
 
 
-def split(x):
+def split(x: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
     """(r, q, n, nu) of a 14-vector of phase variables."""
     return tuple(x[SLICES[k]] for k in ("r", "q", "n", "nu"))
 
 
-def d3_sx(q):
+def d3_sx(q: ca.SX) -> ca.SX:
     """d3(q) in CasADi symbols (7.132)."""
     q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
     return ca.vertcat(2 * (q1 * q3 + q2 * q4), 2 * (q2 * q3 - q1 * q4), -(q1**2) - q2**2 + q3**2 + q4**2)
 
 
-def d3_jacobian_sx(q):
+def d3_jacobian_sx(q: ca.SX) -> ca.SX:
     """dd3/dq, (3, 4), in CasADi symbols (the term (dd3/dq)^T n of nu' in 7.159)."""
     q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
     return 2 * ca.vertcat(
@@ -49,17 +49,17 @@ def d3_jacobian_sx(q):
     )
 
 
-def body_moments_sx(q, nu):
+def body_moments_sx(q: ca.SX, nu: ca.SX) -> ca.SX:
     """m_i = nu.B_i q / 2 (7.155)."""
     return ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(ca.DM(Bi), q)) for Bi in quat.B])
 
 
-def fixed_moments_sx(q, nu):
+def fixed_moments_sx(q: ca.SX, nu: ca.SX) -> ca.SX:
     """mbar_i = nu.F_i q / 2 (7.160)."""
     return ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(ca.DM(Fi), q)) for Fi in quat.F])
 
 
-def vector_field_sx(x, K, uhat, f=None, law: Law = Diagonal()):
+def vector_field_sx(x: ca.SX, K: ca.SX, uhat: ca.SX, f: ca.SX | None = None, law: Law = Diagonal()) -> ca.SX:
     """Right-hand side of (7.159) and the Hamiltonian (7.154) at one point; K holds the law's
     material numbers there, ``f`` a dead force per length (H + f.r, n' = -f), none by default."""
     r, q, n, nu = split(x)
@@ -115,7 +115,7 @@ def conjugate_from_moments(q: np.ndarray, m: np.ndarray, r: np.ndarray, n: np.nd
     return 2 * np.einsum("...i,ijl,...l->...j", m, quat.B, q) + c * q
 
 
-def state(r, q, n, nu) -> np.ndarray:
+def state(r: np.ndarray, q: np.ndarray, n: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """Phase-space points (..., 14) from their parts."""
     r, q, nu = (np.asarray(a, float) for a in (r, q, nu))
     n = np.broadcast_to(np.asarray(n, float), r.shape)

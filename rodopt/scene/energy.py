@@ -120,7 +120,7 @@ def parse(text: str, parameters: tuple[str, ...] = ()):
         raise ExpressionError("the expression is nested too deeply") from None
 
 
-def names_in(tree) -> set[str]:
+def names_in(tree: tuple) -> set[str]:
     """The names a tree reads."""
     if tree[0] == "name":
         return {tree[1]}
@@ -138,7 +138,7 @@ def check_parameter_name(name: str) -> None:
         raise ExpressionError(f"{name!r} is reserved ({', '.join(RESERVED + FUNCTIONS)}); choose another parameter name")
 
 
-def evaluate(tree, env: dict, functions: dict):
+def evaluate(tree: tuple, env: dict, functions: dict) -> object:
     """The value of a tree with the names of ``env`` and the functions of ``functions``, in
     whatever arithmetic those values carry (floats, numpy arrays, CasADi, jets)."""
     kind = tree[0]
@@ -245,7 +245,7 @@ class Jet:
 
 
 def _unary(f, d1, d2):
-    def apply(x):
+    def apply(x: np.ndarray | float | Jet) -> np.ndarray | Jet:
         if not isinstance(x, Jet):
             return f(np.asarray(x, float))
         return x._chain(f(x.f), d1(x.f), d2(x.f))
@@ -270,7 +270,7 @@ JET_FUNCTIONS = {
 NUMPY_FUNCTIONS = {name: getattr(np, name) for name in FUNCTIONS}
 
 
-def jets(tree, w: np.ndarray, env: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def jets(tree: tuple, w: np.ndarray, env: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """W, dW/dw (..., 3) and d2W/dw2 (..., 3, 3) at strains w (..., 3); ``env`` holds s, K1..K3
     and the parameters (numbers or arrays broadcasting against w[..., 0])."""
     w = np.asarray(w, float)
@@ -287,7 +287,7 @@ def jets(tree, w: np.ndarray, env: dict) -> tuple[np.ndarray, np.ndarray, np.nda
             np.broadcast_to(out.H, shape + (3, 3)))
 
 
-def values(tree, w: np.ndarray, env: dict) -> np.ndarray:
+def values(tree: tuple, w: np.ndarray, env: dict) -> np.ndarray:
     """W alone at strains w (..., 3)."""
     w = np.asarray(w, float)
     full = dict(env)
@@ -304,7 +304,7 @@ def rotated_about_d3(w: np.ndarray, angle: float) -> np.ndarray:
     return np.stack([c * w[..., 0] - s * w[..., 1], s * w[..., 0] + c * w[..., 1], w[..., 2]], -1)
 
 
-def isotropic(tree, env: dict, radius) -> bool:
+def isotropic(tree: tuple, env: dict, radius: float | np.ndarray) -> bool:
     """Whether W is unchanged by rotations of (w1, w2) (the spin about d3 is then a symmetry):
     checked at fixed sample strains up to ``radius`` and several angles, to 1e-12 relative.
     ``env`` may hold arrays (n, 1) of several material points at once."""

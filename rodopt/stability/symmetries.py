@@ -19,13 +19,18 @@ generators, which does not depend on how a gauge was chosen.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..geometry import quaternion as quat
 from .reduced import ReducedHessian
 
+if TYPE_CHECKING:
+    from ..variational.nlp import Problem
 
-def clamp_axis(problem, p: np.ndarray) -> np.ndarray | None:
+
+def clamp_axis(problem: Problem, p: np.ndarray) -> np.ndarray | None:
     """The common clamp axis a of the counter-spin symmetry, where the scene has one: an
     isotropic rod, every clamp tangent along a, the dead load along a, no other gauge."""
     off = problem.params.offsets
@@ -53,7 +58,7 @@ def counter_spin_theta(q: np.ndarray, a: np.ndarray) -> np.ndarray:
     return quat.fixed_to_body(q, np.broadcast_to(a, (len(q), 3))) - np.array([0.0, 0.0, 1.0])
 
 
-def clamp_axis_generator(problem, p: np.ndarray, reduced: ReducedHessian) -> tuple[dict, np.ndarray] | None:
+def clamp_axis_generator(problem: Problem, p: np.ndarray, reduced: ReducedHessian) -> tuple[dict, np.ndarray] | None:
     """The rotation-with-counter-spin about a common clamp axis, where the scene has it."""
     a = clamp_axis(problem, p)
     if a is None:
@@ -65,7 +70,7 @@ def clamp_axis_generator(problem, p: np.ndarray, reduced: ReducedHessian) -> tup
     return {"symmetry": "counter-spin", "about": COUNTER_SPIN, "axis": a.tolist()}, v
 
 
-def generators(gauges: list[dict], reduced: ReducedHessian, extra=None) -> list[tuple[dict, np.ndarray]]:
+def generators(gauges: list[dict], reduced: ReducedHessian, extra: list[tuple[dict, np.ndarray]] | None = None) -> list[tuple[dict, np.ndarray]]:
     """(description, theta~ vector) of every symmetry the solve gauged, and ``extra``."""
     out = []
     sqrt_w = np.sqrt(reduced.weights)[:, None]
@@ -92,7 +97,7 @@ SYMMETRY_RESIDUAL = 1e-7
 COUNTER_SPIN = "rotation about the common axis of the clamps with the frame spun back"
 
 
-def zero_modes(gauges: list[dict], reduced: ReducedHessian, problem=None, p=None) -> tuple[list[dict], np.ndarray]:
+def zero_modes(gauges: list[dict], reduced: ReducedHessian, problem: Problem | None = None, p: np.ndarray | None = None) -> tuple[list[dict], np.ndarray]:
     """Descriptions of the independent symmetry zero modes and an orthonormal basis of them
     (n x k). Generators that coincide (spin and rotation about the axis of a straight rod)
     count once, under the first name, with the other recorded."""

@@ -32,7 +32,7 @@ def _d3(q):
     return ca.vertcat(2 * (q1 * q3 + q2 * q4), 2 * (q2 * q3 - q1 * q4), -(q1**2) - q2**2 + q3**2 + q4**2)
 
 
-def strains_sx(qa, qb, h):
+def strains_sx(qa: ca.SX, qb: ca.SX, h: ca.SX | float) -> ca.SX:
     """The element strains u_i = (2/h) q_{k+1}.B_i q_k at the midpoint (7.134 discretised), in
     CasADi symbols."""
     return ca.vertcat(*[2 / h * ca.dot(qb, ca.mtimes(ca.DM(Bi), qa)) for Bi in B])
@@ -89,7 +89,7 @@ def tangents(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     return d3(qm) / np.sum(qm * qm, -1, keepdims=True)
 
 
-def legendre(qa, qb, h, m, n) -> tuple[np.ndarray, np.ndarray]:
+def legendre(qa: np.ndarray, qb: np.ndarray, h: np.ndarray, m: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Discrete Legendre transforms of L_d = W - n.T at both nodes of every element, (N, 4)
     each: numpy version of element_functions()["legendre"] (no SX to build after a solve),
     from the element moments m = dW/dw(u - u^) (7.149); n is one force (3,) or the force on

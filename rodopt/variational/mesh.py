@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..scene.schema import Scene
 
 
 
@@ -83,7 +87,7 @@ def _allocate(lengths: np.ndarray, total: int) -> np.ndarray:
     return n
 
 
-def scene_mesh(scene) -> Mesh:
+def scene_mesh(scene: Scene) -> Mesh:
     """The scene's mesh: graded as asked, with nodes at its point loads and load-range ends."""
     from ..scene.loads import load_model
 

@@ -317,7 +317,7 @@ class Problem:
         return sp, S[keep].tolist()
 
     # -- solver --------------------------------------------------------------------------
-    def solver(self, ipopt_options: dict, *, callback=None) -> ca.Function:
+    def solver(self, ipopt_options: dict, *, callback: ca.Callback | None = None) -> ca.Function:
         """An Ipopt solver for these options and iteration callback (cached: reuse the same
         callback object across solves to keep the cache hit)."""
         key = (tuple(sorted(ipopt_options.items())), id(callback) if callback is not None else None)
