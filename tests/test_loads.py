@@ -4,7 +4,7 @@ Kirchhoff equations, Greenhill's heavy column and the inextensible catenary."""
 
 import numpy as np
 import pytest
-from analytic import heavy_cantilever_bvp, greenhill_weight
+from analytic import greenhill_weight, heavy_cantilever_bvp, planar_cantilever_bvp
 from scipy.optimize import brentq
 
 import rodopt
@@ -151,6 +151,67 @@ def test_pin_roller_beam_small_deflection_converges_with_order_two(kind, exact):
     assert errors[-1] < 2 / Ns[-1] ** 2
 
 
+def test_clamped_clamped_beam_under_a_uniform_load_small_deflection():
+    """Both ends clamped (the far one free to slide along the axis, as beam theory assumes):
+    mid-span w L^4/(384 K), end moments w L^2/12 (hogging at both ends), reactions w L/2 each;
+    the mid-span deflection and the end moments converge with order 2 (w L^3/K = 1e-3: the
+    nonlinear correction is far below the mesh error)."""
+    w = 1e-3
+    Ns = np.array([8, 16, 32, 64])
+    mid, moment = [], []
+    for N in Ns:
+        e = solve_variational(scene({"distributed": [{"force_per_length": [w, 0, 0]}]},
+                                    end={"position": [0, 0, None], "rotation": "identity"}, N=int(N))).equilibrium
+        mid.append(abs(e.r[N // 2, 0] / (w / 384) - 1))
+        moment.append(max(abs(e.start_moment[1] / (w / 12) - 1), abs(e.end_moment[1] / (w / 12) - 1)))
+        assert np.allclose(e.force, [w / 2, 0, 0], rtol=0, atol=1e-12) and np.allclose(e.n_along[-1], [-w / 2, 0, 0], atol=1e-12)
+    assert slope(1 / Ns, mid) == pytest.approx(2.0, abs=0.05) and slope(1 / Ns, moment) == pytest.approx(2.0, abs=0.05)
+    assert mid[-1] < 4.4 / Ns[-1] ** 2 and moment[-1] < 1.1 / Ns[-1] ** 2  # leading terms 4 h^2 and h^2 (L = 1)
+
+
+def test_cantilever_with_a_point_load_at_mid_span_small_deflection():
+    """P at s = L/2 on a cantilever: deflection P L^3/(24 K) under the load, 5 P L^3/(48 K) at
+    the tip (the free half stays straight), clamp moment P L/2; order 2 on the deflections."""
+    P = 1e-3
+    Ns = np.array([8, 16, 32, 64])
+    tip, under = [], []
+    for N in Ns:
+        e = solve_variational(scene({"point": [{"s": 0.5, "force": [P, 0, 0]}]}, N=int(N))).equilibrium
+        tip.append(abs(e.end_position[0] / (5 * P / 48) - 1))
+        under.append(abs(e.r[N // 2, 0] / (P / 24) - 1))
+        assert e.start_moment[1] == pytest.approx(P / 2, rel=1e-7)
+        assert np.allclose(e.n_along[N // 2 + 1:], 0, atol=1e-15)  # nothing beyond the load
+    assert slope(1 / Ns, tip) == pytest.approx(2.0, abs=0.05) and slope(1 / Ns, under) == pytest.approx(2.0, abs=0.05)
+    assert tip[-1] < 1 / Ns[-1] ** 2
+
+
+def test_pin_pin_beam_under_a_triangular_load_from_a_table_both_formulations():
+    """f = w0 s/L from a table in s on a pinned-pinned beam (axis free at one pin): mid-span
+    5 w0 L^4/(768 K) (half of the uniform load's, by symmetry), reactions w0 L/6 at s = 0 and
+    w0 L/3 at s = L (which tell the table's direction); the variational deflection with order 2,
+    the Hamiltonian shooting (f linear inside each interval) to linear theory at every mesh."""
+    from rodopt.hamiltonian import solve_hamiltonian
+
+    w0 = 1e-3
+    loads = {"distributed": [{"force_per_length": {"s": [0, 1], "values": [[0, 0, 0], [w0, 0, 0]]}}]}
+    Ns = np.array([8, 16, 32, 64])
+    errors = []
+    for N in Ns:
+        sc = pin_roller(loads, int(N))
+        e = solve_variational(sc).equilibrium
+        errors.append(abs(e.r[N // 2, 0] / (5 * w0 / 768) - 1))
+        assert np.allclose(e.force, [w0 / 6, 0, 0], rtol=0, atol=1e-11)
+        assert np.allclose(e.n_along[-1], [-w0 / 3, 0, 0], rtol=0, atol=1e-11)
+    assert slope(1 / Ns, errors) == pytest.approx(2.0, abs=0.05) and errors[-1] < 2 / Ns[-1] ** 2
+    h = solve_hamiltonian(sc, e)
+    assert h.converged, h.message
+    x = h.equilibrium.s
+    exact = w0 * x * (7 - 10 * x**2 + 3 * x**4) / 360  # the deflection curve of linear theory
+    assert np.max(np.abs(h.equilibrium.r[:, 0] - exact)) < 1e-6 * np.max(exact)  # nonlinear: (w0 L^3/K)^2
+    assert np.allclose(h.equilibrium.force, [w0 / 6, 0, 0], rtol=0, atol=1e-12)
+    assert np.allclose(h.equilibrium.n_along[-1], [-w0 / 3, 0, 0], rtol=0, atol=1e-12)
+
+
 # -- large deflection: an independent solution --------------------------------------------
 
 
@@ -178,6 +239,81 @@ def test_heavy_cantilever_large_deflection_both_formulations_against_the_elastic
     assert drift["n"]["hamiltonian"] < 1e-12  # n + int f, exact for a linear load
     assert drift["H"]["hamiltonian"] < 1e-10  # uniform rod, uniform load: H + f.r conserved
     assert drift["moment"]["hamiltonian"] < 1e-7 and drift["gauge"]["hamiltonian"] < 1e-7  # Simpson in the samples
+
+
+def test_cantilever_under_a_triangular_load_large_deflection_both_formulations_against_the_elastica():
+    """f = -w (s/L) e_x from a table, w L^3/K = 6, clamped along z: n(s) = -w (L^2 - s^2)/(2L) e_x
+    in closed form, the planar Kirchhoff equations solved independently (solve_bvp); the
+    Hamiltonian shooting meets them to its tolerance (its f is linear inside each interval), the
+    variational solve to its O(h^2)."""
+    w = 6.0
+    tip, m0 = planar_cantilever_bvp(lambda s: (-w * (1 - s**2) / 2, 0 * s))
+    sc = scene({"distributed": [{"force_per_length": {"s": [0, 1], "values": [[0, 0, 0], [-w, 0, 0]]}}]}, N=40,
+               hamiltonian=True)
+    result = rodopt.solve(sc)
+    d = result.to_dict()
+    assert d["status"] == "converged" and d["cross_check"] == "agree", d["comparison"]["agreement"]
+    h, v = result.sections["hamiltonian"].equilibrium, result.variational.equilibrium
+    assert np.max(np.abs(h.end_position - tip)) < 1e-8 and np.max(np.abs(h.start_moment - m0)) < 1e-8
+    assert np.allclose(h.n_along[:, 0], -w * (1 - h.s**2) / 2, rtol=0, atol=1e-9)
+    coarse = solve_variational(sc.replace("discretisation.elements", 20)).equilibrium
+    for name, exact in (("end_position", tip), ("start_moment", m0)):
+        errors = [np.linalg.norm(getattr(e, name) - exact) for e in (coarse, v)]
+        assert np.log2(errors[0] / errors[1]) == pytest.approx(2.0, abs=0.05), name
+        assert errors[1] < (np.sqrt(w / 2) / 40) ** 2 * np.linalg.norm(exact), name  # the (lambda h)^2 model
+
+
+def test_a_heavy_rod_hanging_from_a_pin_is_straight_with_tension_w_times_the_length_below():
+    """Pinned at its top, free below, its own weight w along -z: r(s) = -s e_z and the tension
+    n.d3 = w (L - s), exactly on any mesh and in both formulations; stable."""
+    w = 2.0
+    sc = scene({"gravity": {"weight_per_length": w}}, start={"position": [0, 0, 0]}, N=16, hamiltonian=True)
+    result = rodopt.solve(sc)
+    d = result.to_dict()
+    assert d["status"] == "converged" and d["variational"]["stability"]["stable"]
+    for e in (result.variational.equilibrium, result.sections["hamiltonian"].equilibrium):
+        assert np.allclose(e.r, np.column_stack([0 * e.s, 0 * e.s, -e.s]), rtol=0, atol=1e-10)
+        tension = np.sum(e.n_along * quat.d3(e.q), axis=1)
+        assert np.allclose(tension, w * (1 - e.s), rtol=0, atol=1e-10)
+
+
+def test_point_loads_next_to_the_ends_are_solved_and_checked_without_a_step_per_gap():
+    """Point loads at s = 1e-6 L and L - 1e-6 L: the mesh puts an element of 1e-6 L at each end;
+    the conjugate-point test used to limit its step to the shortest gap between breakpoints
+    (a million steps: it never finished), it now integrates piecewise. The tip load is
+    Bisshopp-Drucker's at alpha = 1 (delta/L = 0.301720773800, THEORY.md) to O(1e-6)."""
+    eps = 1e-6
+    sc = scene({"point": [{"s": eps, "force": [1.0, 0, 0]}, {"s": 1 - eps, "force": [0, 1.0, 0]}]}, N=20,
+               hamiltonian=True)
+    h = np.diff(scene_mesh(sc).nodes)
+    assert h[0] == pytest.approx(eps) and h[-1] == pytest.approx(eps)
+    result = rodopt.solve(sc)
+    d = result.to_dict()
+    assert d["status"] == "converged" and d["cross_check"] == "agree", d["comparison"]["agreement"]
+    opinion = result.variational.stability.conjugate
+    assert opinion["applies"] and opinion["agrees"] and opinion["count"] == 0, opinion
+    assert result.sections["hamiltonian"].equilibrium.end_position[1] == pytest.approx(0.301720773800, abs=1e-5)
+    assert result.variational.equilibrium.end_position[1] == pytest.approx(0.301720773800, abs=(1.2 / 20) ** 2)
+
+
+def test_richardson_extrapolation_keeps_order_four_with_a_point_load_off_the_uniform_nodes():
+    """A point load at s = L/3 with N = 25, 50, 100: the pieces either side of it get 8 + 17,
+    16 + 34, 32 + 68 elements (N and 2N nested, every h halved), so (4 A_h/2 - A_h)/3 removes
+    the h^2 term; with the largest-remainder split of each N (17 + 33 at N = 50) it fell like
+    h^3. The reference is the Hamiltonian shooting."""
+    from rodopt.hamiltonian import solve_hamiltonian
+
+    loads = {"point": [{"s": 1 / 3, "force": [1.5, 0, 0]}], "gravity": {"weight_per_length": 1.0, "direction": [1, 0, 0]}}
+    tips = {}
+    for N in (25, 50, 100):
+        sc = scene(loads, end={"force": [0, 0, -0.5]}, N=N)
+        tips[N] = solve_variational(sc).equilibrium
+    assert np.array_equal(scene_mesh(scene(loads, N=50)).nodes[::2], scene_mesh(scene(loads, N=25)).nodes)
+    ref = solve_hamiltonian(scene(loads, end={"force": [0, 0, -0.5]}, N=25), tips[25]).equilibrium.end_position
+    plain = [np.linalg.norm(tips[N].end_position - ref) for N in (25, 50, 100)]
+    extrapolated = [np.linalg.norm((4 * tips[b].end_position - tips[a].end_position) / 3 - ref) for a, b in ((25, 50), (50, 100))]
+    assert np.log2(plain[0] / plain[1]) == pytest.approx(2.0, abs=0.05)
+    assert np.log2(extrapolated[0] / extrapolated[1]) == pytest.approx(4.0, abs=0.2)
 
 
 # -- Greenhill's heavy column --------------------------------------------------------------
@@ -443,6 +579,33 @@ def test_the_pictures_draw_the_loads_along_the_rod_and_the_ends_balance_them():
     ends = [ld for ld in end_loads(e, sc) if ld.kind == "force"]
     assert np.linalg.norm(sum(ld.vector for ld in ends) + load_model(sc).total()) < 1e-12
     assert along_loads(e) == [] and len(loads_of(e, sc)) == len(end_loads(e, sc)) + len(along)
+
+
+def test_overlapping_distributed_loads_are_drawn_each_with_its_own_force_per_length():
+    """Gravity on the whole rod and a sideways load on 0.2 <= s <= 0.6: each row of arrows shows
+    its own load (the sum where they overlap would draw the overlap twice, and label it wrong)."""
+    from rodopt.render.scenery import along_loads
+
+    sc = scene({"gravity": {"weight_per_length": 1.0}, "distributed": [{"force_per_length": [0.5, 0, 0], "from": 0.2, "to": 0.6}]},
+               N=10)
+    rows = [ld for ld in along_loads(solve_variational(sc).equilibrium, sc) if ld.kind == "distributed"]
+    sideways = [ld for ld in rows if ld.vector[0] != 0]
+    weight = [ld for ld in rows if ld.vector[2] != 0]
+    assert len(sideways) + len(weight) == len(rows) and len(weight) == 12 and len(sideways) == 5
+    assert all(np.allclose(ld.vector, [0.5, 0, 0]) for ld in sideways) and all(np.allclose(ld.vector, [0, 0, -1]) for ld in weight)
+    assert {ld.label for ld in rows if ld.labelled} == {"f = 0.5 /length", "f = 1 /length"}
+
+
+def test_two_point_loads_at_one_s_act_as_their_sum_in_both_stability_tests():
+    """The mid-height column of the test above with its load split in two at s = L/2 (several
+    loads at one s add up): above the lower half's Euler load, Morse index 2 and two conjugate
+    points counted across the single jump."""
+    P = 1.1 * np.pi**2
+    sc = scene({"point": [{"s": 0.5, "force": [0, 0, -0.3 * P]}, {"s": 0.5, "force": [0, 0, -0.7 * P]}]}, N=40)
+    r = solve_variational(sc, guess=np.tile(quat.IDENTITY, (41, 1)))
+    st = stability_of(r)
+    test = second_opinion(st, sc, r.equilibrium, r.gauges)
+    assert st.negative_eigenvalues == 2 and test["applies"] and test["agrees"] and test["count"] == 2, test
 
 
 def test_any_load_number_is_a_key_path():

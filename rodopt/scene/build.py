@@ -97,16 +97,17 @@ def plain(value: Any) -> Any:
     return copy.deepcopy(value)
 
 
-def build_scene(mapping: Any, *, name: str | None = None) -> Scene:
+def build_scene(mapping: Any, *, name: str | None = None, context: dict | None = None) -> Scene:
     """Validate a plain mapping (as read from YAML) into a frozen Scene, or raise SceneError.
-    numpy values are taken as the lists and numbers they hold."""
+    numpy values are taken as the lists and numbers they hold. ``context``: pydantic's
+    validation context (rodopt.scene.section.TAPER_LAYOUT)."""
     if not isinstance(mapping, dict):
         raise SceneError("", f"a scene must be a mapping of keys, got {type(mapping).__name__}")
     data = plain(mapping)
     if name is not None and "name" not in data:
         data["name"] = name
     try:
-        scene = Scene.model_validate(data)
+        scene = Scene.model_validate(data, context=context)
     except ValidationError as e:
         errors = e.errors()
         # An unknown key usually explains a missing one (a misspelling): report it first.

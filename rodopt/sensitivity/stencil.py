@@ -52,6 +52,7 @@ class Stencil:
         """The derivative from the values at the stencil's points (differences from the first, so
         that a constant gives exactly 0)."""
         # the weights sum to zero: differences from the first value keep a constant exactly 0
+        """sum_i w_i f(t_i) of the values at the offsets (arrays of any one shape)."""
         values = [np.asarray(v, float) for v in values]
         return sum(w * (v - values[0]) for w, v in zip(self.weights, values))
 

@@ -12,20 +12,28 @@ from ..variational.resolution import neighbour_rotations
 from .topology import twist
 
 
-def _largest(values: np.ndarray, s: np.ndarray) -> tuple[float, float, int]:
-    k = int(np.argmax(values))
-    return float(values[k]), float(s[k]), k
+# Values within this (relative) of the largest count as equal to it: a uniform moment (a
+# straight twisted rod) differs from node to node by rounding only, and its largest is then
+# reported at the first node, not wherever the rounding put it.
+TIE = 1e-9
+
+
+def largest(values: np.ndarray, s: np.ndarray) -> tuple[float, float, int]:
+    """The largest value, at the first node (smallest s) within TIE of it."""
+    top = float(np.max(values))
+    k = int(np.argmax(values >= top * (1 - TIE)))
+    return top, float(s[k]), k
 
 
 def max_bending_moment(scene: Scene, eq: Equilibrium) -> dict:
     """max over the nodes of sqrt(m1² + m2²) (body components), where, and its components."""
-    value, s, k = _largest(np.hypot(eq.m[:, 0], eq.m[:, 1]), eq.s)
+    value, s, k = largest(np.hypot(eq.m[:, 0], eq.m[:, 1]), eq.s)
     return {"value": value, "s": s, "m1": float(eq.m[k, 0]), "m2": float(eq.m[k, 1])}
 
 
 def max_twisting_moment(scene: Scene, eq: Equilibrium) -> dict:
     """max over the nodes of |m3|, where, and m3 there (signed)."""
-    value, s, k = _largest(np.abs(eq.m[:, 2]), eq.s)
+    value, s, k = largest(np.abs(eq.m[:, 2]), eq.s)
     return {"value": value, "s": s, "m3": float(eq.m[k, 2])}
 
 
