@@ -28,6 +28,8 @@ class Equilibrium:
 
     @property
     def directors(self) -> np.ndarray:
+        """The directors of every node frame from its unit quaternion, (N+1, 3, 3) whose columns
+        are d1, d2, d3 (7.132-7.133)."""
         return quat.directors(self.q)
 
     @property
@@ -37,10 +39,12 @@ class Equilibrium:
 
     @property
     def start_moment(self) -> np.ndarray:
+        """m(0) in the fixed frame: the couple the s+ side exerts on the s- side at s = 0."""
         return self.moment_fixed[0]
 
     @property
     def end_moment(self) -> np.ndarray:
+        """m(L) in the fixed frame: the couple the s+ side exerts on the s- side at s = L."""
         return self.moment_fixed[-1]
 
     @property
@@ -52,14 +56,17 @@ class Equilibrium:
 
     @property
     def start_position(self) -> np.ndarray:
+        """r(0), the position of the first node."""
         return self.r[0]
 
     @property
     def end_position(self) -> np.ndarray:
+        """r(L), the position of the last node."""
         return self.r[-1]
 
     @property
     def end_quaternion(self) -> np.ndarray:
+        """q(L), the unit quaternion of the last node frame (sign as solved)."""
         return self.q[-1]
 
     def __repr__(self) -> str:
@@ -71,6 +78,8 @@ class Equilibrium:
         printer.text(repr(self))
 
     def arrays(self) -> dict[str, np.ndarray]:
+        """The node arrays solution.npz holds: s, r, q, u, m, force, nu where there is one, and the
+        array-valued extras."""
         out = {"s": self.s, "r": self.r, "q": self.q, "u": self.u, "m": self.m, "force": self.force}
         if self.nu is not None:
             out["nu"] = self.nu

@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .scene.schema import Scene
 from .variational.solve import VariationalResult
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from .equilibrium import Equilibrium
+    from .sensitivity import Sensitivities
 
 
 def jsonable(value: Any) -> Any:
@@ -32,6 +38,10 @@ def jsonable(value: Any) -> Any:
 
 @dataclass
 class Result:
+    """What one run produced: the scene, the variational solve
+    (rodopt.variational.solve.VariationalResult) and the further sections keyed by their result.json
+    name (hamiltonian, comparison, stability, sensitivities, ...). ``repr`` shows a few lines;
+    ``to_dict()`` is result.json."""
     scene: Scene
     variational: VariationalResult
     # Further sections (hamiltonian, comparison, stability, ...) keyed by their result.json name.
@@ -46,7 +56,9 @@ class Result:
         return "converged" if self.converged else "failed"
 
     @property
-    def equilibrium(self):
+    def equilibrium(self) -> Equilibrium:
+        """The variational equilibrium (rodopt.equilibrium.Equilibrium): r(s), q(s), m(s), n, the
+        energy (7.137); the last iterate where the solve did not converge."""
         return self.variational.equilibrium
 
     @property
@@ -61,7 +73,7 @@ class Result:
             self.__dict__["_summary"] = engineering_summary(self.scene, self.equilibrium)
         return self.__dict__["_summary"]
 
-    def sensitivities(self, paths, *, hamiltonian: bool = True):
+    def sensitivities(self, paths: str | Sequence[str], *, hamiltonian: bool = True) -> Sensitivities:
         """Derivatives of the answers (force, moments, end position and frame, energy, r(s),
         q(s)) with respect to scalars of the scene by key path, e.g. ``["ends.end.force[0]",
         "rod.stiffness[1]"]``: see rodopt.sensitivity. Kept with the result, so that
@@ -74,6 +86,8 @@ class Result:
         return out
 
     def to_dict(self) -> dict:
+        """result.json as a plain mapping: status, scene, version, the engineering summary, the rod and
+        its constitutive law, the variational solve and every further section (NaN as null)."""
         from . import __version__
         from .constitutive import constitutive_of
         from .summary.rod import rod_properties

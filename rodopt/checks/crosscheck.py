@@ -7,6 +7,8 @@ that passed; the variational answer, which converged, stands on its own.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import logging
 
 import numpy as np
@@ -15,10 +17,14 @@ from ..scene.loads import load_model
 from ..scene.schema import Scene
 from . import balance, comparison, constraints, integrals
 
+if TYPE_CHECKING:
+    from ..equilibrium import Equilibrium
+    from ..variational.solve import VariationalResult
+
 log = logging.getLogger("rodopt.checks")
 
 
-def compare_solutions(scene: Scene, variational, hamiltonian) -> dict:
+def compare_solutions(scene: Scene, variational: Equilibrium, hamiltonian: Equilibrium | None) -> dict:
     """The comparison section for two equilibria of one scene (the second may be None)."""
     rod = scene.rod
     loads = load_model(scene)
@@ -61,7 +67,7 @@ def compare_solutions(scene: Scene, variational, hamiltonian) -> dict:
     return out
 
 
-def cross_check(scene: Scene, variational_result) -> tuple[object, dict]:
+def cross_check(scene: Scene, variational_result: VariationalResult) -> tuple[object, dict]:
     """(hamiltonian section: a HamiltonianResult or a dict saying why none, comparison section)."""
     from ..hamiltonian import solve_hamiltonian
 

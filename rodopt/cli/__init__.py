@@ -50,6 +50,9 @@ def _setup_logging(quiet: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the rodopt command line on argv (default sys.argv[1:]) and return its exit status: 0
+    done, 2 bad input (one line naming the key path), 3 not converged, 130 interrupted, and the
+    commands' own statuses."""
     from ..io.rundir import OutputError
     from ..scene.errors import SceneError
 
@@ -70,4 +73,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def entry() -> None:
+    """The ``rodopt`` console script: exit with main()'s status."""
     sys.exit(main())

@@ -78,7 +78,7 @@ def _loads_lines(scene) -> list[str]:
             f"(n varies along s)" + (f"; mesh nodes at the {nodes} load positions" if nodes else "")]
 
 
-def section_lines(scene) -> list[str]:
+def section_lines(scene: Scene) -> list[str]:
     """The section, the material and the stiffness they give (nothing when K is given)."""
     rod = scene.rod
     if rod.section is None:
@@ -106,7 +106,7 @@ def _range(v) -> str:
     return f"{a.min():.6g}" if np.ptp(a) == 0 else f"{a[0]:.6g} .. {a[-1]:.6g}"
 
 
-def rotation_lines(scene) -> list[str]:
+def rotation_lines(scene: Scene) -> list[str]:
     """Every clamp's rotation in radians, degrees and turns, and the notes on large angles."""
     from ..scene.angles import angle_notes, describe_rotation
 

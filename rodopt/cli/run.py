@@ -2,17 +2,27 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import argparse
 import logging
 import time
 from importlib import resources
+
+if TYPE_CHECKING:
+    from importlib.resources.abc import Traversable
+    from pathlib import Path
+
+    from ..result import Result
+    from ..scene.schema import Scene
 
 log = logging.getLogger("rodopt")
 
 DEFAULT_SCENE = "default.yaml"
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``rodopt run`` and its options to the command line."""
     p = sub.add_parser("run", help="solve a scene (the built-in default scene when none is given)")
     p.add_argument("scene", nargs="?", help="scene YAML file (default: the built-in buckled rod)")
     p.add_argument("--out", help="output directory (default: runs/<scene name>, never overwritten)")
@@ -30,11 +40,14 @@ def register(sub) -> None:
     p.set_defaults(handler=handle)
 
 
-def default_scene_path():
+def default_scene_path() -> Traversable:
+    """The built-in default scene (a buckled rod) shipped in rodopt/data."""
     return resources.files("rodopt") / "data" / DEFAULT_SCENE
 
 
-def load_for_run(args):
+def load_for_run(args: argparse.Namespace) -> Scene:
+    """The scene ``rodopt run`` solves (the default one where none is given), with --elements applied
+    and an initial_guess.from file checked before any solve; SceneError or UsageError otherwise."""
     from ..scene.loader import load_scene
     from . import UsageError
 
@@ -54,7 +67,7 @@ def load_for_run(args):
     return scene
 
 
-def write_artifacts(stage, result, args) -> list[str]:
+def write_artifacts(stage: Path, result: Result, args: argparse.Namespace) -> list[str]:
     """Files besides result.json and the arrays; each writer returns the names it wrote.
     The report goes last: it is built from the files in the stage, and embeds the PNGs the
     renderer listed under result.json's "pictures"."""
@@ -72,7 +85,10 @@ def write_artifacts(stage, result, args) -> list[str]:
     return written
 
 
-def summary(result, out) -> list[str]:
+def summary(result: Result, out: Path | None) -> list[str]:
+    """The lines ``rodopt run`` prints: the engineering summary first, then the solver's status (Ipopt
+    or Newton iterations), the force, moments, end position and energy, the cross-check, stability
+    and what was written to ``out``."""
     from ..scene.loads import load_model
 
     v = result.variational
@@ -106,7 +122,9 @@ def summary(result, out) -> list[str]:
     return lines
 
 
-def cross_check_lines(result) -> list[str]:
+def cross_check_lines(result: Result) -> list[str]:
+    """The Hamiltonian cross-check's lines of the summary: the shooting's status, segments and residual
+    and the verdict (nothing where it was not asked for)."""
     h = result.sections.get("hamiltonian")
     comp = result.sections.get("comparison") or {}
     agreement = comp.get("agreement", {})
@@ -126,7 +144,9 @@ def cross_check_lines(result) -> list[str]:
     ]
 
 
-def sensitivity_lines(result) -> list[str]:
+def sensitivity_lines(result: Result) -> list[str]:
+    """One summary line per swept path: the derivatives of the end position, force, start moment and
+    energy, or why they were not computed."""
     sens = result.sections.get("sensitivities")
     if sens is None:
         return []
@@ -149,7 +169,9 @@ def sensitivity_lines(result) -> list[str]:
     return lines
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
+    """Run ``rodopt run``: load, solve, check and write the run directory; the exit status (0
+    converged, 2 bad input, 3 not converged)."""
     from ..io.rundir import choose_output, staged, write_result
     from ..run import solve
     from . import EXIT_NOT_CONVERGED, EXIT_OK

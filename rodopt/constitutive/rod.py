@@ -38,6 +38,7 @@ class Constitutive:
 
     @property
     def parameters(self) -> dict:
+        """The named parameters of rod.energy with their values (empty for the quadratic law)."""
         return dict(self.rod.energy.parameters) if self.rod.energy is not None else {}
 
     def _rows(self, diagonal, coupling, s) -> np.ndarray:

@@ -10,7 +10,9 @@ factorisation of its KKT matrix and one back-substitution per free number.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +23,9 @@ from ..scene.supports import supports_of
 from ..sensitivity.scalars import scene_with
 from ..sensitivity.variational import Direction, Linearisation, Unavailable, held_supports
 from ..variational.solve import VariationalResult, discrete_problem, result_at
+
+if TYPE_CHECKING:
+    from ..equilibrium import Equilibrium
 
 
 @dataclass
@@ -49,7 +54,7 @@ class Model:
         lin = Linearisation(state.scene, state.result, check=False)
         return lin, [lin.direction(p, key="--free", order=2) for p in self.paths]
 
-    def jacobian(self, lin: Linearisation, directions: list[Direction], fn) -> np.ndarray:
+    def jacobian(self, lin: Linearisation, directions: list[Direction], fn: Callable[[Equilibrium], np.ndarray]) -> np.ndarray:
         """Columns d fn(equilibrium) / d theta_j."""
         cols = [lin.derivative(d, lambda r: fn(r.equilibrium)) for d in directions]
         return np.column_stack(cols) if cols else np.zeros((0, 0))

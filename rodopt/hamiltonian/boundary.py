@@ -72,11 +72,15 @@ class Boundary:
 
     @property
     def key(self) -> tuple:
+        """What the boundary holds, as a hashable key: two scenes with one key share a compiled
+        shooting structure."""
         return (self.free_start, self.chord, self.held_end, self.start_clamped, self.end_clamped,
                 self.end_moment_rows, self.slice_dim, self.dropped_row)
 
     @property
     def counter_spin(self) -> bool:
+        """True where one end condition is left out for the counter-spin gauge (an isotropic rod
+        clamped on its axis)."""
         return self.dropped_row is not None
 
     @property
@@ -86,10 +90,15 @@ class Boundary:
 
     @property
     def n_unknowns(self) -> int:
+        """The shooting unknowns at s = 0 (free start positions, the force components along the
+        chord, three moments at a clamped start or the free frame's parameters), less one for the
+        counter-spin gauge."""
         return self.n_full - self.counter_spin
 
     @property
     def n_conditions(self) -> int:
+        """The end conditions at s = L: held positions, a clamp's three frame rows or the free end's
+        moment rows, less one for the counter-spin gauge."""
         rows = {"all": 3, "spin": 2, "rotation": 2, "spin+rotation": 1, "none": 0}[self.end_moment_rows]
         return len(self.held_end) + (3 if self.end_clamped else 0) + rows - self.counter_spin
 
@@ -100,13 +109,16 @@ class Boundary:
 
     @classmethod
     def param_size(cls) -> int:
+        """The length of the packed parameter vector (every entry of PARAMS)."""
         return sum(n for _, n in cls.PARAMS)
 
     def pack(self) -> np.ndarray:
+        """The boundary's numbers as one parameter vector, in the order of PARAMS."""
         return np.concatenate([np.ravel(self.values[name], order="F") for name, _ in self.PARAMS])
 
     @classmethod
-    def unpack(cls, p):
+    def unpack(cls, p: np.ndarray | ca.MX | ca.SX) -> dict:
+        """The parameter vector p split by the names of PARAMS (numpy or CasADi slices)."""
         out, pos = {}, 0
         for name, n in cls.PARAMS:
             out[name] = p[pos:pos + n]
@@ -114,7 +126,7 @@ class Boundary:
         return out
 
     # -- symbolic pieces ---------------------------------------------------------------------
-    def initial_state(self, w0, p):
+    def initial_state(self, w0: ca.MX | ca.SX, p: ca.MX | ca.SX) -> ca.MX | ca.SX:
         """x(0) (14) from the unknowns w0 and the parameters p (CasADi expressions)."""
         P = self.unpack(p)
         if self.counter_spin:
@@ -146,7 +158,7 @@ class Boundary:
         nu0 = 2 * (m0[0] * Bq[0] + m0[1] * Bq[1] + m0[2] * Bq[2]) + c * q0
         return ca.vertcat(r0, q0, n, nu0)
 
-    def conditions(self, xL, p):
+    def conditions(self, xL: ca.MX | ca.SX, p: ca.MX | ca.SX) -> ca.MX | ca.SX:
         """The end conditions at s = L (CasADi expressions), n_conditions rows."""
         P = self.unpack(p)
         r, q, nu = xL[0:3], xL[3:7], xL[10:14]

@@ -23,6 +23,9 @@ MIN_STEP = 2.0**-10
 
 @dataclass
 class NewtonOutcome:
+    """The end of a Newton solve of the shooting equations F(w) = 0: the unknowns, the max norm of F,
+    iterations, status, the residual history, the last Jacobian's condition number and the steps
+    taken by least squares."""
     w: np.ndarray
     residual: float  # max norm of F at w
     iterations: int
@@ -34,6 +37,7 @@ class NewtonOutcome:
 
     @property
     def converged(self) -> bool:
+        """True where the status is converged (the residual met its tolerance)."""
         return self.status == CONVERGED
 
 
@@ -65,7 +69,7 @@ def _minimum_norm(J, F) -> np.ndarray | None:
         return np.linalg.lstsq(J.toarray() if sp.issparse(J) else J, F, rcond=1e-11)[0]
 
 
-def condition(J) -> float:
+def condition(J: np.ndarray | sp.spmatrix) -> float:
     """The 1-norm condition number of J (exact for small systems, estimated for large)."""
     J = sp.csc_matrix(J)
     if J.shape[0] == 0:

@@ -42,7 +42,7 @@ def per_interval(law: Law) -> int:
     return material_size(law) + LOAD
 
 
-def interval_field(x, tau, p, law: Law):
+def interval_field(x: ca.SX, tau: ca.SX, p: ca.SX, law: Law) -> tuple[ca.SX, ca.SX]:
     """h f(x) on one interval at tau in [0, 1], the material and the load linear in tau between
     its ends, p = (h, k_a, k_b, u^_a, u^_b, loads); and h W(phi(m)), the elastic energy there."""
     P = law.size
@@ -81,6 +81,8 @@ IDENTITY = np.eye(system.STATE).ravel(order="F")
 
 
 def integrator_options(rtol: float, atol: float) -> dict:
+    """The CVODES options of the shooting's integrator at these tolerances (Adams, functional
+    iteration)."""
     # Adams: the flow is not stiff, and at tight tolerances it takes fewer steps than BDF.
     return {
         "reltol": rtol,
@@ -94,6 +96,9 @@ def integrator_options(rtol: float, atol: float) -> dict:
 
 @dataclass(frozen=True)
 class Structure:
+    """What fixes a compiled shooting problem of (7.159): the boundary's key, the intervals and where
+    each segment starts, the integrator (cvodes or rk8), its tolerances or steps, and the form of
+    the constitutive law."""
     boundary: tuple
     intervals: int
     segment_starts: tuple[int, ...]  # interval index where each segment begins (0 first)
@@ -106,6 +111,7 @@ class Structure:
 
     @property
     def segments(self) -> int:
+        """The number of shooting segments (1 for single shooting)."""
         return len(self.segment_starts)
 
 
@@ -178,6 +184,8 @@ class ShootingProblem:
 
     @property
     def n_w(self) -> int:
+        """The unknowns of the shooting: the start's unknowns and the 14 states at every interior
+        segment start."""
         return self.boundary.n_unknowns + system.STATE * (self.structure.segments - 1)
 
     def _split(self, w, p):
@@ -215,7 +223,8 @@ class ShootingProblem:
         C, dC = self.end(X, pb)
         return np.array(starts), X, gaps, chains, np.asarray(C).ravel(), np.asarray(dC).reshape(-1, system.STATE), dX0
 
-    def residual(self, w, p) -> np.ndarray:
+    def residual(self, w: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """F(w): the continuity gaps at the interior segment starts, then the end conditions."""
         if self.single is not None:
             F = np.asarray(self.single[0](w, p)).ravel()
             if not np.all(np.isfinite(F)):
@@ -224,7 +233,7 @@ class ShootingProblem:
         _, _, gaps, _, C, _, _ = self._sweep(w, p, False)
         return np.concatenate(gaps + [C])
 
-    def residual_jacobian(self, w, p):
+    def residual_jacobian(self, w: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray | sp.spmatrix]:
         """(F, J) with rows: continuity gaps of the interior nodes, then end conditions; J
         sparse, or dense for the few unknowns of single shooting with rk8."""
         if self.single is not None:
@@ -251,7 +260,8 @@ class ShootingProblem:
         J = sp.bmat(blocks, format="csc")
         return np.concatenate(gaps + [C]), J
 
-    def states(self, w, p):
+    def states(self, w: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The state at the start of every interval (columns) and the state at s = L, integrated from w."""
         starts, X, *_ = self._sweep(w, p, False)
         return starts.T, X
 
@@ -294,7 +304,7 @@ class Sampler:
                                               list(grid), self.options)
         return self._cache[grid]
 
-    def interval(self, x0: np.ndarray, material: np.ndarray, taus: np.ndarray):
+    def interval(self, x0: np.ndarray, material: np.ndarray, taus: np.ndarray) -> tuple[np.ndarray, float]:
         """States at tau in (0, 1] (each column) and the energy over the whole interval."""
         grid = tuple(np.round(np.r_[taus, 1.0], 15))
         grid = tuple(sorted(set(grid)))

@@ -8,6 +8,8 @@ integrator's tolerance; the result is a solution in its own right, sampled at th
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import logging
 import math
 import time
@@ -27,7 +29,10 @@ from . import system
 from .boundary import Boundary, boundary_of
 from .material import Scales, breakpoints, interval_material, min_bending_stiffness, scales_of
 from .symmetry import counter_spin
-from .shooting import Sampler, Structure, intervals, problem_for
+from .shooting import Intervals, Sampler, Structure, intervals, problem_for
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 log = logging.getLogger("rodopt.hamiltonian")
 
@@ -52,6 +57,9 @@ def _inverse_check(sh, equilibrium: Equilibrium) -> float:
 
 @dataclass
 class HamiltonianResult:
+    """The Hamiltonian shooting of (7.159) from the variational solution: status, the equilibrium (or
+    the last iterate, None if it could not be integrated), the scaled residuals, segments,
+    intervals, iterations, timings and notes."""
     scene_name: str
     status: str  # "converged" or why not (newton.* statuses, "wrong_branch")
     converged: bool
@@ -78,9 +86,12 @@ class HamiltonianResult:
 
     @property
     def shooting(self) -> str:
+        """"single" for one segment, else "multiple"."""
         return "single" if self.segments == 1 else "multiple"
 
     def to_dict(self) -> dict:
+        """result.json's hamiltonian: status, message, shooting, segments, intervals, iterations,
+        residuals, the conserved integrals, timings and notes."""
         e = self.equilibrium
         out = {
             "status": self.status,
@@ -159,7 +170,7 @@ def _largest_force(eq: Equilibrium) -> np.ndarray:
     return n[int(np.argmax(np.linalg.norm(n, axis=1)))]
 
 
-def segment_count(option, scene: Scene, force: np.ndarray) -> tuple[int, float]:
+def segment_count(option: int | str, scene: Scene, force: np.ndarray) -> tuple[int, float]:
     """Segments (given, or 'auto' from the growth L sqrt(|n|/K)) and that growth parameter."""
     growth = scene.rod.length * math.sqrt(float(np.linalg.norm(force)) / min_bending_stiffness(scene.rod))
     if option == "auto":
@@ -248,15 +259,17 @@ class Shooting:
     scales: Scales
     law: Constitutive  # the rod's law in the shooting's units
 
-    def residual(self, w) -> np.ndarray:
+    def residual(self, w: np.ndarray) -> np.ndarray:
+        """The shooting residual F(w) at the fixed parameters, divided by its magnitude (scaled)."""
         return self.problem.residual(w, self.p) / self.magnitude
 
-    def residual_jacobian(self, w):
+    def residual_jacobian(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray | sp.spmatrix]:
+        """(F, dF/dw) at w, both divided by the residual's magnitude."""
         F, J = self.problem.residual_jacobian(w, self.p)
         return F / self.magnitude, J / self.magnitude
 
 
-def rk_steps(scene: Scene, start: Equilibrium, grid) -> int:
+def rk_steps(scene: Scene, start: Equilibrium, grid: Intervals) -> int:
     """RK8 steps per interval: the solution turns at most at the rate of its largest strain
     or, in tension, of the boundary-layer decay sqrt(|n|/K), both per unit dimensionless s."""
     from .rk import steps_for
@@ -275,7 +288,7 @@ def _settings(scene: Scene, options: dict) -> dict:
     return {k: options.get(k, getattr(scene.hamiltonian, k)) for k in OPTIONS}
 
 
-def shooting_grid(scene: Scene, segments: int):
+def shooting_grid(scene: Scene, segments: int) -> Intervals:
     """Uniform shooting nodes merged with the breakpoints of the material tables and of the loads
     (point loads, where n jumps, and the kinks of f), in units of the scene's length."""
     breaks = np.union1d(breakpoints(scene.rod), load_model(scene).breakpoints())

@@ -12,6 +12,8 @@ Points are not labelled stable or unstable (``rodopt sweep`` does that, variatio
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import time
 from dataclasses import dataclass, field
 
@@ -26,9 +28,18 @@ from .boundary import boundary_of
 from .solve import interval_parameters, set_up, shooting_grid, start_states
 from .symmetry import counter_spin
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from ..scene.supports import Supports
+    from .solve import Shooting
+    from .symmetry import CounterSpin
+
 
 @dataclass
 class ShootingPoint:
+    """One value of a shooting sweep: whether it converged, its status, iterations, residual and the
+    state (r, q, n, nu) at s = L."""
     value: float
     converged: bool
     status: str
@@ -39,6 +50,8 @@ class ShootingPoint:
 
 @dataclass
 class ShootingSweep:
+    """A scene shot along one swept scalar (rodopt.hamiltonian.sweep.follow): the points in order,
+    timings, whether the swept numbers were packed directly, notes."""
     param: str
     points: list[ShootingPoint]
     seconds: float
@@ -48,16 +61,20 @@ class ShootingSweep:
 
     @property
     def completed(self) -> bool:
+        """True where every point converged."""
         return all(p.converged for p in self.points)
 
     def end_positions(self) -> np.ndarray:
+        """r(L) at every point, (points, 3)."""
         return np.array([p.end_state[0:3] for p in self.points])
 
     def forces(self) -> np.ndarray:
+        """n at s = L at every point, (points, 3)."""
         return np.array([p.end_state[7:10] for p in self.points])
 
 
-def shooting_parameters(sh, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray, *, supports=None) -> np.ndarray:
+def shooting_parameters(sh: Shooting, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray, *,
+                        supports: tuple[Supports, CounterSpin | None] | None = None) -> np.ndarray:
     """The shooting parameters of a scene on ``sh``'s structure, gauges kept from the start.
 
     ``supports``: (Supports, CounterSpin or None) to use instead of the scene's, e.g. those of
@@ -81,7 +98,7 @@ def shooting_parameters(sh, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray
     return np.concatenate([packed, material.ravel()])
 
 
-def follow(scene: Scene, param: str, values, *, start: Equilibrium | None = None, integrator: str = "rk8",
+def follow(scene: Scene, param: str, values: Sequence[float] | np.ndarray, *, start: Equilibrium | None = None, integrator: str = "rk8",
            compiled: bool = True, **options) -> ShootingSweep:
     """Shoot the scene at each value of the scalar at key path ``param`` (e.g.
     'ends.end.force[0]'), each step from the last two converged ones. ``start`` is an

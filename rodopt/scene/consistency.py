@@ -123,6 +123,9 @@ def _check_ipopt_options(scene: Scene) -> None:
 
 
 def check_scene(scene: Scene) -> None:
+    """The checks across keys that pydantic's per-key validation cannot make (tables, rod.energy,
+    loads, ends, Ipopt options, the reference), each raising rodopt.scene.errors.SceneError naming
+    the key path."""
     _check_tables(scene)
     if scene.rod.energy is not None:
         from .energy_checks import check_energy

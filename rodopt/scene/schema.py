@@ -116,19 +116,24 @@ class Field3(Frozen):
 
     @property
     def table(self) -> Table | None:
+        """The table in s of a field given as one, None for a constant."""
         return None if self.constant is not None else Table(s=self.s, values=self.values)
 
     @property
     def is_constant(self) -> bool:
+        """True where the field has one value along the whole rod (a table of equal rows too)."""
         vals = [self.constant] if self.constant is not None else self.values
         return all(np.allclose(v, vals[0], rtol=0, atol=0) for v in vals)
 
     def sample(self, s: np.ndarray) -> np.ndarray:
+        """The field's three components at the arc lengths s, (len(s), 3): linear between the table's
+        points."""
         if self.constant is not None:
             return np.tile(np.asarray(self.constant), (len(s), 1))
         return self.table.sample(np.asarray(s, float))
 
     def breakpoints(self) -> np.ndarray:
+        """The s of the table's points (empty for a constant): where meshes put nodes."""
         return np.array([] if self.constant is not None else self.s)
 
     def limits(self, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
@@ -227,6 +232,7 @@ class Stiffness(Field3):
 
     @property
     def coupled(self) -> bool:
+        """True where off-diagonal entries are given (a matrix stiffness, K not diagonal)."""
         return self.coupling is not None or self.coupling_values is not None
 
     @property
@@ -238,6 +244,7 @@ class Stiffness(Field3):
 
     @property
     def is_constant(self) -> bool:
+        """True where the diagonal and the off-diagonal entries are both constant along s."""
         return super().is_constant and self.off_diagonal.is_constant
 
     def matrices(self) -> list[np.ndarray]:
@@ -271,13 +278,15 @@ class Energy(Frozen):
         return v
 
     @property
-    def tree(self):
+    def tree(self) -> tuple:
+        """The parsed expression of rod.energy (rodopt.scene.energy), its parameters as names."""
         from .energy import parse
 
         return parse(self.expression, tuple(self.parameters))
 
     @property
     def depends_on_s(self) -> bool:
+        """True where the expression uses the arc length s (then the law changes along the rod)."""
         from .energy import ARC, names_in
 
         return ARC in names_in(self.tree)
@@ -471,15 +480,18 @@ class End(Frozen):
 
     @property
     def held(self) -> tuple[bool, bool, bool]:
+        """Which components of the end's position are held (x, y, z)."""
         p = self.position or (None, None, None)
         return tuple(x is not None for x in p)
 
     @property
     def clamped(self) -> bool:
+        """True where the end's rotation is held (a clamp), False where it is moment-free."""
         return self.rotation is not None
 
     @property
     def dead_force(self) -> np.ndarray:
+        """The dead force applied at the end, zeros where none is given, (3,)."""
         return np.zeros(3) if self.force is None else np.asarray(self.force, float)
 
 

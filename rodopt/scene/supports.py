@@ -19,6 +19,9 @@ AXES = "xyz"
 
 @dataclass(frozen=True)
 class Supports:
+    """What the ends impose, as the solvers read it: the literal clamp quaternions and rotation vectors
+    (None at a moment-free end), which position components are held and their values, the dead end
+    forces, and the rigid rotations (spin, counter-spin) the supports leave free."""
     length: float
     start_clamp: np.ndarray | None  # literal quaternion, or None for a moment-free end
     end_clamp: np.ndarray | None
@@ -45,6 +48,7 @@ class Supports:
 
     @property
     def chord_target(self) -> np.ndarray:
+        """The held components of r(L) - r(0): what the chord constraint int d3 ds (7.137) must meet."""
         j = list(self.chord_components)
         return self.end_position[j] - self.start_position[j]
 

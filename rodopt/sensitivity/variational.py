@@ -20,7 +20,9 @@ stability module's eigenvalues say so before any number is printed.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from scipy.sparse.linalg import splu
@@ -192,7 +194,7 @@ class Linearisation:
         return result_at(direction.scenes[i], direction.setups[i], self.x + t * direction.dx,
                          self.lam + t * direction.dlam, status="linearised", converged=True, iterations=0, seconds=0.0)
 
-    def derivative(self, direction: Direction, fn):
+    def derivative(self, direction: Direction, fn: Callable[[VariationalResult], Any]) -> np.ndarray | dict[str, np.ndarray]:
         """d/dvalue of fn(VariationalResult) along the direction: an array, or a dict of them."""
         values = [fn(self.point(direction, t)) for t in direction.stencil.offsets]
         if isinstance(values[0], dict):

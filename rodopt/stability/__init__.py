@@ -9,6 +9,8 @@ generators and not counted. See ``reduced`` (the operator), ``symmetries`` (zero
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import logging
 import time
 from dataclasses import dataclass, field
@@ -19,6 +21,12 @@ from .inertia import InertiaError, orthonormal_rows, robust_count_below
 from .reduced import ReducedHessian, reduced_hessian
 from .spectrum import nearest_eigenpairs
 from .symmetries import zero_modes
+
+if TYPE_CHECKING:
+    from ..equilibrium import Equilibrium
+    from ..scene.schema import Scene
+    from ..variational.nlp import Problem
+    from ..variational.solve import VariationalResult
 
 log = logging.getLogger("rodopt.stability")
 
@@ -32,6 +40,10 @@ UNITS = "eigenvalues of the second variation per unit rotation^2 in the L2 metri
 
 @dataclass
 class Stability:
+    """The second-variation test of an equilibrium: stable where the Hessian of (7.137) reduced to the
+    constraints' tangent space, with the symmetries' zero modes taken out, has no negative
+    eigenvalue; the count, the zero modes, the smallest eigenvalues and the tolerance, notes, and
+    the conjugate-point test where it ran."""
     stable: bool
     negative_eigenvalues: int
     zero_modes: list[dict]
@@ -45,6 +57,8 @@ class Stability:
     conjugate: dict | None = None  # the Hamiltonian side's second opinion (rodopt.stability.conjugate)
 
     def to_dict(self) -> dict:
+        """result.json's stability: stable, the negative eigenvalue count, zero modes, smallest
+        eigenvalues (in the units stated), method, tolerance, notes and the conjugate points."""
         return {
             "stable": self.stable,
             "negative_eigenvalues": self.negative_eigenvalues,
@@ -92,7 +106,7 @@ def _material_scale(problem, p: np.ndarray) -> float:
     return float(K.max()) / L**2
 
 
-def stability_of(result, *, count: int = 4) -> Stability:
+def stability_of(result: VariationalResult, *, count: int = 4) -> Stability:
     """Stability of a converged variational result (its x, lam_g, p, layout and gauges)."""
     from ..variational.solve import problem_for
 
@@ -121,7 +135,7 @@ def _complete(A, C, shift, k, tol, scale):
     return vals, vecs
 
 
-def negative_count(problem, x, p, lam_g, gauges) -> int:
+def negative_count(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.ndarray, gauges: list[dict]) -> int:
     """The Morse index alone (one sparse factorisation): what bisection needs."""
     red = reduced_hessian(problem, np.asarray(x, float), np.asarray(p, float), np.asarray(lam_g, float))
     _, Xi = zero_modes(gauges, red, problem, p)
@@ -131,7 +145,8 @@ def negative_count(problem, x, p, lam_g, gauges) -> int:
     return robust_count_below(red.A, C, -tol, scale)
 
 
-def stability_at(problem, x, p, lam_g, gauges, *, count: int = 4) -> Stability:
+def stability_at(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.ndarray, gauges: list[dict], *,
+                 count: int = 4) -> Stability:
     """Stability at the point (x, lam_g) of ``problem`` with parameters p."""
     t0 = time.perf_counter()
     red = reduced_hessian(problem, np.asarray(x, float), np.asarray(p, float), np.asarray(lam_g, float))
@@ -166,7 +181,8 @@ def stability_at(problem, x, p, lam_g, gauges, *, count: int = 4) -> Stability:
     )
 
 
-def second_opinion(stability: Stability, scene, equilibrium, gauges, *, along: str = "the variational solution") -> dict:
+def second_opinion(stability: Stability, scene: Scene, equilibrium: Equilibrium, gauges: list[dict], *,
+                   along: str = "the variational solution") -> dict:
     """Attach the conjugate-point test (where it applies) and whether it agrees with the inertia."""
     from .conjugate import conjugate_points_of
 

@@ -28,6 +28,8 @@ conditions are unchanged (a free end's n(L) = F(L) is fixed, so dn(L) = 0 there)
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -38,6 +40,12 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
 from ..geometry import quaternion as quat
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from ..equilibrium import Equilibrium
+    from ..scene.schema import Scene
 
 STATE = 14
 MAX_GROWTH = 20.0  # L sqrt(|n|/K) beyond which single integration loses the Jacobi fields
@@ -61,6 +69,9 @@ def _functions(law) -> dict[str, ca.Function]:
 
 @dataclass
 class ConjugateTest:
+    """The conjugate-point test along a solution of (7.159): whether it applies (and why not), the
+    conjugate points s* with their multiplicity, their count, how well the integration closes at s =
+    L."""
     applies: bool
     reason: str = ""
     points: list[dict] = field(default_factory=list)  # {"s": s*, "multiplicity": k}
@@ -70,6 +81,8 @@ class ConjugateTest:
     method: str = METHOD
 
     def to_dict(self) -> dict:
+        """result.json's stability.conjugate_points: applies, reason, the points, count, closure,
+        seconds and method."""
         return {"applies": self.applies, "reason": self.reason, "conjugate_points": self.points,
                 "count": self.count, "closure": self.closure, "seconds": self.seconds, "method": self.method}
 
@@ -203,7 +216,7 @@ def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float):
     return results[0] if len(results) == 1 else _Pieces(results, cuts[:len(results)])
 
 
-def units(scene) -> tuple[np.ndarray, np.ndarray]:
+def units(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     """Fixed scalings that make D dimensionless: the columns are start perturbations of unit
     size (dn in K/L^2, dr in L, dm in K/L, dtheta in radians), the rows end conditions in the
     same units. A conjugate point can make whole rows vanish, so no scaling may depend on s."""
@@ -222,7 +235,8 @@ def _matrix(sol, s: float, end_held, end_clamped, k: int, scaling) -> np.ndarray
     return rows[:, None] * D * cols[None, :]
 
 
-def conjugate_points(scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, gauges=(), rtol: float = 1e-11,
+def conjugate_points(scene: Scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, gauges: Sequence[dict] = (),
+                     rtol: float = 1e-11,
                      samples: int = 1200, vanish: float = 1e-6) -> ConjugateTest:
     """Conjugate points in (0, L) of the solution of (7.159) from the state x0 at s = 0."""
     t0 = time.perf_counter()
@@ -277,12 +291,12 @@ def conjugate_points(scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, 
     return ConjugateTest(True, "", points, sum(p["multiplicity"] for p in points), closure, time.perf_counter() - t0)
 
 
-def state_of(equilibrium, index: int = 0) -> np.ndarray:
+def state_of(equilibrium: Equilibrium, index: int = 0) -> np.ndarray:
     """(r, q, n, nu) of an equilibrium at one of its nodes (nu in the gauge of 7.162)."""
     q = equilibrium.q[index] / np.linalg.norm(equilibrium.q[index])
     return np.concatenate([equilibrium.r[index], q, equilibrium.n_along[index], equilibrium.nu[index]])
 
 
-def conjugate_points_of(scene, equilibrium, gauges=(), **options) -> ConjugateTest:
+def conjugate_points_of(scene: Scene, equilibrium: Equilibrium, gauges: Sequence[dict] = (), **options) -> ConjugateTest:
     """The test along the solution from the state of ``equilibrium`` at s = 0."""
     return conjugate_points(scene, state_of(equilibrium, 0), x_end=state_of(equilibrium, -1), gauges=gauges, **options)

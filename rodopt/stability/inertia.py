@@ -54,7 +54,7 @@ def count_below(A: sp.spmatrix, C: np.ndarray, shift: float) -> int:
     return int(np.count_nonzero(d < 0)) - m
 
 
-def robust_count_below(A, C, shift: float, spacing: float) -> int:
+def robust_count_below(A: sp.spmatrix, C: np.ndarray, shift: float, spacing: float) -> int:
     """count_below, nudging the shift by a fraction of ``spacing`` if a pivot vanishes."""
     for k in range(6):
         try:

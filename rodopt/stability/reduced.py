@@ -14,6 +14,8 @@ components held at both ends) and the symmetry directions, handled by bordering.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +23,9 @@ import scipy.sparse as sp
 
 from ..geometry import quaternion as quat
 from ..variational.nlp import Layout, Problem
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 
 @dataclass(frozen=True)
@@ -36,6 +41,7 @@ class ReducedHessian:
 
     @property
     def size(self) -> int:
+        """The number of unknowns of the reduced Hessian (A's order)."""
         return self.A.shape[0]
 
     def scale(self) -> float:
@@ -43,7 +49,7 @@ class ReducedHessian:
         return float(abs(self.A).sum(axis=1).max()) if self.size else 0.0
 
 
-def triplet_pattern(M, cache: dict | None = None, key=None) -> tuple[np.ndarray, np.ndarray]:
+def triplet_pattern(M: ca.DM | ca.SX | ca.MX, cache: dict | None = None, key: object = None) -> tuple[np.ndarray, np.ndarray]:
     """(rows, cols) of a CasADi matrix's nonzeros; the patterns of a problem never change,
     so they are kept in ``cache`` under ``key``."""
     if cache is not None and key in cache:
@@ -60,7 +66,7 @@ def _to_scipy(M, cache: dict | None = None, key=None) -> sp.csc_matrix:
     return sp.csc_matrix((np.asarray(M.nonzeros(), float), (rows, cols)), shape=M.shape)
 
 
-def patterns(problem) -> dict:
+def patterns(problem: Problem) -> dict:
     """The cache of sparsity patterns kept on a problem."""
     if getattr(problem, "_triplet_patterns", None) is None:
         problem._triplet_patterns = {}

@@ -49,6 +49,9 @@ def _aligning(direction: np.ndarray) -> np.ndarray:
 
 
 def base_path(sup: Supports, s: np.ndarray, uhat_mid: np.ndarray, along: np.ndarray | None = None) -> np.ndarray:
+    """Node frames of the unbent start: the literal clamp rotation vectors interpolated where both ends
+    are clamped (so the turns are kept), the unstressed shape from the one clamped end, or a
+    straight rod along the loads where none is."""
     L = sup.length
     t = (s / L)[:, None]
     if sup.start_clamp is not None and sup.end_clamp is not None:
@@ -211,8 +214,9 @@ def _interpolate_path(s: np.ndarray, q: np.ndarray, at: np.ndarray) -> np.ndarra
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
-def default_guess(sup: Supports, mesh: Mesh, uhat_mid: np.ndarray, *, mode=1, bend_direction=None, amplitude=None,
-                  along=None):
+def default_guess(sup: Supports, mesh: Mesh, uhat_mid: np.ndarray, *, mode: int = 1,
+                  bend_direction: np.ndarray | None = None, amplitude: float | None = None,
+                  along: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
     """``along``: the total of the loads along the rod, which a rod without clamps hangs along."""
     s = mesh.nodes
     base = base_path(sup, s, uhat_mid, along)

@@ -34,10 +34,13 @@ class Resolution:
 
     @property
     def phase_slip(self) -> bool:
+        """True where two neighbouring quaternions have q_k.q_k+1 <= 0: the discrete frames rotate by
+        pi or more over one element."""
         return self.min_neighbour_dot <= 0.0
 
     @property
     def resolved(self) -> bool:
+        """True where no phase slips and no element rotates by more than MAX_ROTATION (pi/2)."""
         return not self.phase_slip and self.max_rotation <= MAX_ROTATION
 
     @property
@@ -60,6 +63,8 @@ class Resolution:
         return None
 
     def to_dict(self) -> dict:
+        """result.json's resolution: the largest rotation per element and where, the smallest neighbour
+        dot, lambda h, the limit, resolved, phase_slip and the elements needed."""
         return {
             "max_rotation_per_element": self.max_rotation,
             "worst_element": self.worst_element,

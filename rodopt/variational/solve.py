@@ -60,6 +60,8 @@ def problem_for(layout: Layout, compiled: bool = False) -> tuple[Problem, float]
 
 @dataclass
 class VariationalResult:
+    """The solve of the discrete energy (7.137): Ipopt's (or Newton's) status, the equilibrium (the
+    last iterate when not converged), the mesh, iterations, timings, the gauges fixed and notes."""
     scene_name: str
     status: str  # Ipopt's return status
     converged: bool
@@ -81,6 +83,8 @@ class VariationalResult:
     stability: object | None = None  # rodopt.stability.Stability, when computed
 
     def to_dict(self) -> dict:
+        """result.json's variational: status, message, elements, energy, the force and moments, end
+        positions and frame, iterations, timings, gauges and notes."""
         e = self.equilibrium
         return {
             "status": self.status,
@@ -236,7 +240,8 @@ class DiscreteProblem:
     constitutive: Constitutive | None = None
 
 
-def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, material=None) -> DiscreteProblem:
+def discrete_problem(scene: Scene, q0: np.ndarray, *, sup: Supports | None = None, mesh: Mesh | None = None,
+                     material: tuple | None = None) -> DiscreteProblem:
     """Layout, problem and parameters of a scene, the gauges chosen on the node frames q0 (N+1, 4).
 
     Everything a solve needs but the start; continuation calls it again with the numbers of
@@ -313,6 +318,9 @@ def default_tol(elements: int) -> float:
 
 
 def ipopt_options(scene: Scene) -> dict:
+    """The Ipopt options of a scene's solve: its print level, tolerance (default by the mesh),
+    iteration and time limits, the ordering and dual step choices below, and solver.ipopt_options on
+    top."""
     opts = {
         "print_level": scene.solver.print_level,
         "sb": "yes",
