@@ -7,9 +7,8 @@ that passed; the variational answer, which converged, stands on its own.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import logging
+from typing import TYPE_CHECKING
 
 import numpy as np
 

@@ -8,12 +8,11 @@ integrator's tolerance; the result is a solution in its own right, sampled at th
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import logging
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 

@@ -12,10 +12,9 @@ Points are not labelled stable or unstable (``rodopt sweep`` does that, variatio
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 

@@ -9,11 +9,10 @@ generators and not counted. See ``reduced`` (the operator), ``symmetries`` (zero
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import logging
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 

@@ -28,11 +28,10 @@ conditions are unchanged (a free end's n(L) = F(L) is fixed, so dn(L) = 0 there)
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np

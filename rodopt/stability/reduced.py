@@ -14,9 +14,8 @@ components held at both ends) and the symmetry directions, handled by bordering.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
