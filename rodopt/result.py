@@ -49,10 +49,12 @@ class Result:
 
     @property
     def converged(self) -> bool:
+        """The variational solve converged."""
         return self.variational.converged
 
     @property
     def status(self) -> str:
+        """``converged`` or ``failed``: the variational solve's outcome, as result.json's status."""
         return "converged" if self.converged else "failed"
 
     @property

@@ -41,6 +41,7 @@ def differences(a: Equilibrium, b: Equilibrium) -> dict[str, np.ndarray]:
 
 
 def wavenumber(scene: Scene, eq: Equilibrium) -> float:
+    """The rod's global wavenumber max(sqrt(|n|/K_min), max|u|, 1/L)."""
     from ..hamiltonian.material import min_bending_stiffness
 
     L = scene.rod.length
@@ -50,6 +51,9 @@ def wavenumber(scene: Scene, eq: Equilibrium) -> float:
 
 
 def thresholds(scene: Scene, reference: Equilibrium, factor: float) -> dict:
+    """The agreement thresholds of the cross-check: factor (lambda h)^2 times each measure's natural
+    scale (lambda the wavenumber, h the coarsest element of the reference), and the basis stated in
+    words."""
     from ..hamiltonian.material import scales_of
 
     L = scene.rod.length
@@ -66,6 +70,8 @@ def thresholds(scene: Scene, reference: Equilibrium, factor: float) -> dict:
 
 
 def verdict(values: dict, limits: dict) -> dict:
+    """The agreement section: ``agree`` when the position, rotation and force differences are within
+    their thresholds, ``disagree`` otherwise; ``exceeded`` names what failed."""
     keys = {"position": "max_position_difference", "rotation": "max_rotation_difference", "force": "force_difference"}
     exceeded = [k for k, name in keys.items() if not values[name] <= limits[k]]
     return {

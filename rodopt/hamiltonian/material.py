@@ -25,10 +25,12 @@ class Scales:
 
     @property
     def force(self) -> float:
+        """K0/L^2: the unit of forces."""
         return self.stiffness / self.length**2
 
     @property
     def moment(self) -> float:
+        """K0/L: the unit of moments."""
         return self.stiffness / self.length
 
     def state(self) -> np.ndarray:
@@ -37,6 +39,7 @@ class Scales:
 
 
 def scales_of(rod: Rod) -> Scales:
+    """The shooting's units of a rod: its length and the mean bending stiffness."""
     K = rod.stiffness
     values = np.asarray([K.constant] if K.constant is not None else K.values, float)
     return Scales(length=float(rod.length), stiffness=float(np.mean(values[:, :2])))
@@ -56,6 +59,7 @@ def interval_material(law: Constitutive, nodes: np.ndarray) -> np.ndarray:
 
 
 def min_bending_stiffness(rod: Rod) -> float:
+    """The smallest bending stiffness (K1 or K2) anywhere along the rod."""
     K = rod.stiffness
     values = np.asarray([K.constant] if K.constant is not None else K.values, float)
     return float(values[:, :2].min())

@@ -32,6 +32,8 @@ def orthonormal_rows(C: np.ndarray, tol: float = 1e-10) -> np.ndarray:
 
 
 def bordered(A: sp.spmatrix, C: np.ndarray, shift: float) -> sp.csc_matrix:
+    """[[A - shift I, C^T], [C, 0]] in CSC: its inertia counts the eigenvalues of A below the shift on
+    the null space of C."""
     n = A.shape[0]
     Cs = sp.csr_matrix(C)
     return sp.bmat([[A - shift * sp.identity(n), Cs.T], [Cs, None]], format="csc")
