@@ -61,8 +61,9 @@ def test_a_run_directory_gets_the_mode_mkdir_would_give(tmp_path):
 def test_a_newton_solve_is_reported_as_one(tmp_path, capsys):
     mapping = {**cantilever(1.0, elements=20), "solver": {"method": "newton"}, "hamiltonian": {"enabled": False}}
     assert main(["run", str(scene_file(tmp_path, mapping)), "--out", str(tmp_path / "run"), "--no-render"]) == 0
-    first = capsys.readouterr().out.splitlines()[0]
-    assert "Newton iterations" in first and "Ipopt" not in first, first
+    out = capsys.readouterr().out
+    counted = [line for line in out.splitlines() if " iterations" in line]
+    assert counted and all("Newton iterations" in line and "Ipopt" not in line for line in counted), out
 
 
 @pytest.mark.parametrize("arrays, words", [
