@@ -7,7 +7,7 @@ looks the same; arrow lengths derive from the size of the drawing, magnitudes go
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -70,12 +70,31 @@ class Picture:
     limits: Limits | None = None
     colormap: str | None = None
     notes: list[str] = field(default_factory=list)  # lines under the title
+    unit: float = 1.0  # scene length units per drawing unit (see drawing_unit)
 
     def points(self) -> np.ndarray:
         """Every point drawn, for framing; labels count with their anchor."""
         pts = [np.asarray(it.mesh.points) for it in self.items]
         pts += [np.atleast_2d(label.point) for label in self.labels]
         return np.vstack(pts)
+
+
+def drawing_unit(size: float) -> float:
+    """A power of ten that brings a drawing of this size near 1: OpenGL draws in single
+    precision, and VTK's filters have absolute tolerances, so a rod of 1e-10 or 1e20 in the
+    scene's units is drawn divided by it (the scale bar says the scene's lengths). 1 for the
+    sizes most scenes have, so their pictures are unchanged."""
+    if 1e-3 <= size <= 1e3 or not np.isfinite(size) or size <= 0:
+        return 1.0
+    return float(10.0 ** np.floor(np.log10(size)))
+
+
+def in_drawing_units(eq: Equilibrium, unit: float) -> Equilibrium:
+    """The equilibrium with its positions and arc length divided by ``unit`` (geometry only:
+    strains and moments are kept, colours come from the original)."""
+    if unit == 1.0:
+        return eq
+    return replace(eq, r=np.asarray(eq.r) / unit, s=np.asarray(eq.s) / unit)
 
 
 def polyline(points: np.ndarray) -> PolyData:
@@ -236,7 +255,14 @@ def rod_picture(
     radius = radius or tube_radius(true, scene, size)  # the rod's features, not those exaggeration makes
     marks = marks or mark_size(true, scene, size, radius)
     colours = colour_field(field_name, eq.s, eq.u, eq.m, stiffness=mean_stiffness(eq, scene))
-    pic = Picture(colours=colours)
+    amplitude = float(np.linalg.norm(lateral(eq.r, point, direction), axis=1).max())  # in the scene's units
+    unit = drawing_unit(size)
+    ends = [replace(mk, point=mk.point / unit) for mk in end_marks(eq, scene)]
+    loads = [replace(ld, point=ld.point / unit) for ld in loads_of(eq, scene)]  # judged in the scene's units
+    if scales is not None:
+        scales = {kind: v / unit for kind, v in scales.items()}
+    eq, size, radius, marks = in_drawing_units(eq, unit), size / unit, radius / unit, marks / unit
+    pic = Picture(colours=colours, unit=unit)
     if colours is not None:
         pic.limits = shared_limits or limits([colours])
         pic.colormap = pick_colormap(colours, colormap)
@@ -245,19 +271,17 @@ def rod_picture(
     pic.items += [tube_item, Item(stripe(eq, radius), STRIPE), Item(stripe(eq, radius, side=np.pi), BACK_STRIPE)]
     if colours is not None and pic.limits.constant:
         pic.notes.append(f"{colours.label} = {pic.limits.low:.4g} along the rod")
-    amplitude = float(np.linalg.norm(lateral(eq.r, point, direction), axis=1).max())
     if factor != 1:
         pic.notes.append(f"EXAGGERATED: the displacement from the axis ({axis}) is drawn {factor:g} times larger")
-    elif 1e-8 * (eq.s[-1] - eq.s[0]) < amplitude < radius:
+    elif 1e-8 * (true.s[-1] - true.s[0]) < amplitude < radius * unit:
         pic.notes.append(f"the largest displacement from the axis, {amplitude:.2g}, is thinner than the tube: "
                          "render.exaggerate: auto shows it")
     through = self_intersection(true.s, true.r, None if scene is None else contact_radius(scene.rod)[0])
     if through.intersects:
         pic.notes.append(f"the rod passes through itself (s = {through.s1:.3g} and {through.s2:.3g}): "
                          "rodopt does not model contact")
-    for mark in end_marks(eq, scene):
+    for mark in ends:
         pic.items += end_items(mark, marks)
-    loads = loads_of(eq, scene)
     scales = scales or load_scales([loads], size)
     for ld in loads:
         item, anchor = load_items(ld, marks, scales[ld.kind], size)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import SceneError
+from .memory import shortfall
+from .scales import check_magnitudes
 from .schema import Scene
 from .supports import AXES, supports_of
 
@@ -122,11 +124,19 @@ def _check_ipopt_options(scene: Scene) -> None:
             raise SceneError(f"solver.ipopt.{key}", why) from None
 
 
+def _check_memory(scene: Scene) -> None:
+    why = shortfall(scene.discretisation.elements)
+    if why is not None:
+        raise SceneError("discretisation.elements", why)
+
+
 def check_scene(scene: Scene) -> None:
     """The checks across keys that pydantic's per-key validation cannot make (tables, rod.energy,
     loads, ends, Ipopt options, the reference), each raising rodopt.scene.errors.SceneError naming
     the key path."""
     _check_tables(scene)
+    check_magnitudes(scene)
+    _check_memory(scene)
     if scene.rod.energy is not None:
         from .energy_checks import check_energy
 

@@ -16,15 +16,17 @@ import numpy as np
 from ..constitutive import Constitutive, constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
-from ..scene.loads import gauge_along, load_model
+from ..scene.loads import LoadModel, gauge_along, load_model
+from ..scene.scales import Scales, min_bending_stiffness, scales_of
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
 from . import loads
 from .compiled import compiled_problem
 from .elements import ORDER, legendre, strains, tangents
-from .guess import default_guess, interpolated_guess
+from .guess import default_guess, interpolated_guess, onto_clamps
 from .mesh import Mesh, scene_mesh
 from .nlp import Layout, Problem
+from .resolution import Resolution, resolution, wavenumber
 
 log = logging.getLogger("rodopt.variational")
 
@@ -36,6 +38,8 @@ except RuntimeError:  # pragma: no cover - reported by the first solve that need
     pass
 
 SUCCESS = "Solve_Succeeded"
+# statuses of a solve that converged to a point the mesh does not resolve (rodopt.variational.resolution)
+PHASE_SLIP, UNDER_RESOLVED = "Phase_Slip", "Under_Resolved"
 _PROBLEMS: "OrderedDict[tuple[Layout, bool], Problem]" = OrderedDict()
 _MAX_CACHED = 6
 
@@ -79,8 +83,14 @@ class VariationalResult:
     x: np.ndarray | None = None  # the NLP primal and dual solution, for warm starts
     lam_g: np.ndarray | None = None
     layout: Layout | None = None
-    p: np.ndarray | None = None  # the NLP parameters (numbers of the scene, gauges chosen on the guess)
+    p: np.ndarray | None = None  # the NLP parameters (numbers of the scene in its scales, gauges chosen on the guess)
     stability: object | None = None  # rodopt.stability.Stability, when computed
+    scales: Scales | None = None  # the units x, lam_g and p are in (rodopt.scene.scales)
+    resolution: Resolution | None = None  # the resolution guard of the solution (rodopt.variational.resolution)
+    solver_status: str | None = None  # Ipopt's (or Newton's) own status, where ``status`` is the guard's
+    warnings: list[str] = field(default_factory=list)  # notes the user must see (the CLI prints them)
+    optimality: dict | None = None  # where Ipopt stopped short of solver.tol: what it reached
+    q_guess: np.ndarray | None = None  # the start the solve was given (node frames)
 
     def to_dict(self) -> dict:
         """result.json's variational: status, message, elements, energy, the force and moments, end
@@ -88,6 +98,7 @@ class VariationalResult:
         e = self.equilibrium
         return {
             "status": self.status,
+            "solver_status": self.solver_status or self.status,
             "converged": self.converged,
             "message": self.message,
             "elements": self.elements,
@@ -109,7 +120,11 @@ class VariationalResult:
             "notes": self.notes,
             "residuals": self.residuals,
             "initial_guess": self.guess,
+            "warnings": self.warnings,
             "order": ORDER,
+            "scales": self.scales.to_dict() if self.scales is not None else None,
+            "resolution": self.resolution.to_dict() if self.resolution is not None else None,
+            **({"optimality": self.optimality} if self.optimality is not None else {}),
             **({"stability": self.stability.to_dict()} if self.stability is not None else {}),
         }
 
@@ -230,26 +245,50 @@ class DiscreteProblem:
 
     sup: Supports
     mesh: Mesh
-    material: np.ndarray  # (N, P) element rows of the constitutive law (rodopt.constitutive)
+    material: np.ndarray  # (N, P) element rows of the constitutive law (rodopt.constitutive), physical
     uhat: np.ndarray  # (N, 3) element unstressed strains
     layout: Layout
     problem: Problem
-    p: np.ndarray
+    p: np.ndarray  # in the scene's scales (rodopt.scene.scales): h/L, K/K0, u^ L, loads by K0/L^2
     gauges: list[dict]
     build_seconds: float
-    constitutive: Constitutive | None = None
+    constitutive: Constitutive | None = None  # the law in physical units
+    scales: Scales | None = None  # the units of p (default the scene's)
+    r_guess: np.ndarray | None = None  # node positions of the frames the gauges were chosen on
+
+
+def scaled_values(sup: Supports, mesh: Mesh, scaled: Constitutive, sc: Scales, model: LoadModel | None = None) -> dict:
+    """The NLP's numbers in the scene's scales: the same dimensionless problem in any units,
+    the material rows from the law's scaled copy (``Constitutive.scaled(L, K0)``). The load
+    weights w_j (rodopt.variational.loads) are divided by K0 before they are multiplied by
+    L^2 (no overflow on the way); without ``model`` they are not computed."""
+    L = sc.length
+    rows, uhat = scaled.element(mesh.nodes)
+    out = {
+        "h": mesh.h / L,
+        "material": rows.T,
+        "uhat": uhat.T,
+        "chord_target": sup.chord_target / L,
+    }
+    if model is not None:
+        out["w"] = loads.element_weights(sup, model, mesh.nodes).T / sc.stiffness * L * L
+    return out
 
 
 def discrete_problem(scene: Scene, q0: np.ndarray, *, sup: Supports | None = None, mesh: Mesh | None = None,
-                     material: tuple | None = None) -> DiscreteProblem:
+                     material: tuple | None = None, scales: Scales | None = None) -> DiscreteProblem:
     """Layout, problem and parameters of a scene, the gauges chosen on the node frames q0 (N+1, 4).
 
     Everything a solve needs but the start; continuation calls it again with the numbers of
-    another parameter value and the same gauges (chosen on the same q0)."""
+    another parameter value and the same gauges (chosen on the same q0). ``scales``: the
+    units of p (default the scene's own); a family of scenes (a sweep, a derivative's
+    stencil) keeps one, since K0 = min K is not a smooth function of a stiffness."""
     sup = supports_of(scene) if sup is None else sup
     mesh = scene_mesh(scene) if mesh is None else mesh
     law = constitutive_of(scene.rod)
     rows, uhat = law.element(mesh.nodes) if material is None else material
+    sc = scales_of(scene.rod) if scales is None else scales
+    scaled = law.scaled(sc.length, sc.stiffness)
     r_guess = _positions(sup, mesh, q0)
     position_gauge, frame_nodes, gauge_params, gauges = _gauges(sup, mesh, q0, r_guess)
     layout = Layout(
@@ -259,23 +298,19 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup: Supports | None = Non
         chord=sup.chord_components,
         position_gauge=position_gauge,
         frame_gauges=frame_nodes,
-        law=law.law,
+        law=scaled.law,
     )
     problem, build_seconds = problem_for(layout, getattr(scene.solver, "compiled", False))
-    values = {
-        "h": mesh.h,
-        "material": rows.T,
-        "uhat": uhat.T,
-        "w": loads.element_weights(sup, load_model(scene), mesh.nodes).T,
-        "chord_target": sup.chord_target,
-        **gauge_params,
-    }
+    values = {**scaled_values(sup, mesh, scaled, sc, load_model(scene)), **gauge_params}
+    if "gauge_target" in values:
+        values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
     if layout.clamp_start:
         values["q_start"] = sup.start_clamp
     if layout.clamp_end:
         values["q_end"] = sup.end_clamp
     p = problem.params.pack(values)
-    return DiscreteProblem(sup, mesh, rows, uhat, layout, problem, p, gauges, build_seconds, law)
+    return DiscreteProblem(sup, mesh, rows, uhat, layout, problem, p, gauges, build_seconds, constitutive=law,
+                           scales=sc, r_guess=r_guess)
 
 
 # Below this many elements a solve takes milliseconds: Ctrl-C simply lands when Ipopt
@@ -317,6 +352,14 @@ def default_tol(elements: int) -> float:
     return max(1e-10, 1e-14 * elements)
 
 
+def rounding_floor(elements: int, stiffness_ratio: float) -> float:
+    """The first-order residual rounding alone leaves at a solution, in the scaled units
+    (K0 = min K): the strain error eps/h of each element becomes a moment error K_i eps N,
+    largest for the stiffest K_i, so the floor of default_tol grows by K_max/K_min (5.2e-9
+    measured on the steel strip, N = 20,000 and K2/K1 = 1600, against 3.2e-7 here)."""
+    return 1e-14 * elements * max(1.0, stiffness_ratio)
+
+
 def ipopt_options(scene: Scene) -> dict:
     """The Ipopt options of a scene's solve: its print level, tolerance (default by the mesh),
     iteration and time limits, the ordering and dual step choices below, and solver.ipopt_options on
@@ -346,6 +389,7 @@ def solve_variational(
     lam_g: np.ndarray | None = None,
     progress: bool = False,
     ipopt_overrides: dict | None = None,
+    scales: Scales | None = None,
 ) -> VariationalResult:
     """Solve the discrete energy of a scene. ``guess`` is q at the nodes, (N+1, 4).
 
@@ -353,28 +397,33 @@ def solve_variational(
     a result with Ipopt's status, not converged.
     """
     with np.errstate(all="ignore"):
-        return _solve(scene, guess=guess, lam_g=lam_g, progress=progress, ipopt_overrides=ipopt_overrides)
+        return _solve(scene, guess=guess, lam_g=lam_g, progress=progress, ipopt_overrides=ipopt_overrides,
+                      scales=scales)
 
 
-def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResult:
+def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> VariationalResult:
     t_start = time.perf_counter()
     sup = supports_of(scene)
     N = scene.discretisation.elements
     mesh = scene_mesh(scene)
-    rows, uhat = constitutive_of(scene.rod).element(mesh.nodes)
+    law = constitutive_of(scene.rod)
+    rows, uhat = law.element(mesh.nodes)
     guess_info: dict = {}
     coarse_seconds = 0.0
 
+    guess_notes: list[str] = []
     if guess is not None:
         q0 = np.asarray(guess, float)
         if q0.shape != (N + 1, 4):
-            q0 = interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
+            q0, guess_notes = interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
+        else:
+            q0, guess_notes = onto_clamps(sup, mesh.nodes, q0)
         guess_info["source"] = "given"
     elif scene.initial_guess.from_ is not None:
         from ..io.solution import read_solution
 
         saved = read_solution(scene.initial_guess.from_)
-        q0 = interpolated_guess(sup, saved["s"], saved["q"], mesh)
+        q0, guess_notes = interpolated_guess(sup, saved["s"], saved["q"], mesh)
         guess_info["source"] = f"from {scene.initial_guess.from_}"
     elif scene.discretisation.coarse_to_fine is not None and scene.discretisation.coarse_to_fine < N:
         M = scene.discretisation.coarse_to_fine
@@ -382,16 +431,18 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
         coarse_seconds = coarse.total_seconds
         if not coarse.converged:
             log.warning("coarse solve on %d elements did not converge (%s); using its last iterate", M, coarse.status)
-        q0 = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh)
+        q0, guess_notes = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh)
         guess_info.update(source=f"coarse-to-fine from {M} elements", coarse_seconds=coarse_seconds,
                           coarse_iterations=coarse.iterations, coarse_status=coarse.status)
     else:
         ig = scene.initial_guess
-        q0, info = default_guess(sup, mesh, uhat, mode=ig.mode, bend_direction=ig.bend_direction, amplitude=ig.amplitude,
-                                 along=load_model(scene).total())
+        q0, info = default_guess(sup, mesh, uhat, law.law.diagonal(rows), mode=ig.mode, bend_direction=ig.bend_direction,
+                                 amplitude=ig.amplitude, along=load_model(scene).total())
         guess_info.update(source="default", **info)
+    for note in guess_notes:
+        log.warning("%s: %s", scene.name, note)
 
-    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(rows, uhat))
+    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(rows, uhat), scales=scales)
     layout, problem, p = setup.layout, setup.problem, setup.p
     build_seconds = setup.build_seconds
 
@@ -423,10 +474,16 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
 
     x = np.asarray(sol["x"]).ravel()
     converged = status == SUCCESS and bool(np.all(np.isfinite(x)))
-    return result_at(scene, setup, x, np.asarray(sol["lam_g"]).ravel(), status=status, converged=converged,
-                     iterations=iterations, seconds=solve_seconds,
-                     message="converged" if converged else _failure_message(status, scene),
-                     build_seconds=build_seconds, total_seconds=time.perf_counter() - t_start, guess=guess_info)
+    result = result_at(scene, setup, x, np.asarray(sol["lam_g"]).ravel(), status=status, converged=converged,
+                       iterations=iterations, seconds=solve_seconds,
+                       message="converged" if converged else _failure_message(status, scene),
+                       build_seconds=build_seconds, total_seconds=time.perf_counter() - t_start, guess=guess_info)
+    result.notes += guess_notes
+    result.warnings += guess_notes
+    result.q_guess = q0
+    if result.converged:
+        note_distance_from_guess(result, sup, mesh, setup.r_guess)
+    return result
 
 
 def result_at(
@@ -447,12 +504,24 @@ def result_at(
     """A VariationalResult for a point (x, lam_g) of ``setup``, found by Ipopt or by another
     solver (continuation's Newton corrector): the one post-processing."""
     law = setup.constitutive or constitutive_of(scene.rod)
-    equilibrium, residuals = _postprocess(scene, setup.sup, setup.mesh, setup.layout, law, setup.material, setup.uhat, x, lam_g)
+    equilibrium, residuals = _postprocess(scene, setup, law, x, lam_g)
+    guard = resolution(equilibrium.q, equilibrium.s,
+                       wavenumber(equilibrium.force, equilibrium.u, min_bending_stiffness(scene.rod), scene.rod.length))
+    solver_status = status
+    message = message or ("converged" if converged else f"not converged: {status}")
+    if converged and not guard.resolved:
+        # a phase slip or an aliased element is a stationary point of the discrete energy, not
+        # a solution of the continuous problem, however well the solver converged
+        converged = False
+        status = PHASE_SLIP if guard.phase_slip else UNDER_RESOLVED
+        message = f"not converged: {guard.problem()} ({solver_status} on {setup.mesh.elements} elements)"
     return VariationalResult(
         scene_name=scene.name,
         status=status,
+        solver_status=solver_status,
+        resolution=guard,
         converged=bool(converged),
-        message=message or ("converged" if converged else f"not converged: {status}"),
+        message=message,
         equilibrium=equilibrium,
         elements=setup.mesh.elements,
         iterations=iterations,
@@ -467,7 +536,49 @@ def result_at(
         lam_g=np.asarray(lam_g, float),
         layout=setup.layout,
         p=setup.p,
+        scales=setup.scales,
     )
+
+
+# How far a solve may move from its start before rodopt says the equilibrium found may not be
+# the one meant: frames turned by more than 120 deg somewhere, or a node moved by more than L.
+# A large-deflection cantilever from the straight start turns its tip by less than 90 deg and
+# moves it by less than L; a column that swings round into tension turns by 180 deg and
+# moves its end by 2 L.
+FAR_ROTATION = 2 * np.pi / 3
+FAR_DISPLACEMENT = 1.0  # in units of L
+
+
+def note_distance_from_guess(result: VariationalResult, sup: Supports, mesh: Mesh,
+                             r0: np.ndarray | None = None) -> dict | None:
+    """Record how far the solution lies from its start ``result.q_guess`` (node positions
+    ``r0``, computed where not given) in ``result.guess["distance"]``, and warn when it is far.
+    Frames are compared sign-blind (q and -q are one frame): 2 acos |q0.q|, which is coarse
+    near 0 but exact enough for a threshold of 120 deg."""
+    q0 = result.q_guess
+    if q0 is None or q0.shape != result.equilibrium.q.shape:
+        return None
+    r0 = _positions(sup, mesh, q0) if r0 is None else r0
+    e = result.equilibrium
+    L = float(e.s[-1] - e.s[0])
+    cos = np.abs(np.einsum("ij,ij->i", q0, e.q)) / np.sqrt(np.einsum("ij,ij->i", q0, q0) * np.einsum("ij,ij->i", e.q, e.q))
+    turned = 2 * np.arccos(np.clip(cos, 0.0, 1.0))
+    moved = np.linalg.norm(e.r - r0, axis=1) / L
+    k, j = int(np.argmax(turned)), int(np.argmax(moved))
+    far = bool(turned[k] > FAR_ROTATION or moved[j] > FAR_DISPLACEMENT)
+    distance = {"max_rotation": float(turned[k]), "node_of_max_rotation": k, "max_displacement": float(moved[j] * L),
+                "node_of_max_displacement": j, "far": far,
+                "limits": {"rotation": FAR_ROTATION, "displacement": FAR_DISPLACEMENT * L}}
+    result.guess["distance"] = distance
+    if far:
+        note = (f"far from the guess: the frames turned by up to {np.degrees(turned[k]):.0f} deg (node {k}) and the "
+                f"nodes moved by up to {moved[j]:.2f} L (node {j}) from the start: the equilibrium found may not be "
+                "the one meant; solver.method: newton converges to the critical point nearest the guess, and "
+                "rodopt sweep follows a branch from a state you trust")
+        result.notes.append(note)
+        result.warnings.append(note)
+        log.warning("%s: %s", result.scene_name, note)
+    return distance
 
 
 def _convexity_notes(law: Constitutive, material: np.ndarray, eq: Equilibrium) -> list[str]:
@@ -500,7 +611,13 @@ def _failure_message(status: str, scene: Scene) -> str:
     return f"not converged: {status}" + (f" ({hints[status]})" if status in hints else "")
 
 
-def _postprocess(scene, sup, mesh, layout, law: Constitutive, material, uhat, x, lam):
+def _postprocess(scene, setup: DiscreteProblem, law: Constitutive, x, lam):
+    """The Equilibrium at (x, lam): every product formed in the scaled units, multiplied out at
+    the end, so that a scene in extreme units neither overflows nor underflows on the way."""
+    sup, mesh, layout = setup.sup, setup.mesh, setup.layout
+    sc = setup.scales if setup.scales is not None else scales_of(scene.rod)
+    scaled = law.scaled(sc.length, sc.stiffness)
+    L = sc.length
     N = mesh.elements
     q = np.empty((N + 1, 4))
     q[layout.free_nodes] = x.reshape(-1, 4)
@@ -508,41 +625,43 @@ def _postprocess(scene, sup, mesh, layout, law: Constitutive, material, uhat, x,
         q[0] = sup.start_clamp
     if layout.clamp_end:
         q[-1] = sup.end_clamp
-    h = mesh.h
+    values = scaled_values(sup, mesh, scaled, sc)
+    h, material, uhat = values["h"], values["material"].T, values["uhat"].T  # dimensionless
     qa, qb = q[:-1], q[1:]
     T = h[:, None] * tangents(qa, qb)
     chord = T.sum(0)
-    r0 = sup.start_from_chord(chord)
-    r = r0 + np.vstack([np.zeros(3), np.cumsum(T, 0)])
+    r0 = sup.start_from_chord(chord * L)
+    r = r0 + L * np.vstack([np.zeros(3), np.cumsum(T, 0)])
 
     rows = layout.row_slices()
-    # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n (7.141), here n(s) with the loads
+    # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n (7.141), here n(s) with the loads;
+    # the multipliers are in K0/L^2, the loads as given
     model = load_model(scene)
     weights = loads.element_weights(sup, model, mesh.nodes)
-    chord_lam = lam[rows["chord"]]
+    chord_lam = lam[rows["chord"]] * sc.force
     n_mid = loads.element_forces(weights, layout.chord, chord_lam)
     n = np.nan_to_num(loads.start_force(sup, model, chord_lam))
     n_along = model.force_along(n, mesh.nodes)
 
     u_mid = strains(qa, qb, h)
-    m_mid = law.law.moment(u_mid - uhat, material)
-    pa, pb = legendre(qa, qb, h, m_mid, n_mid)
+    m_mid = scaled.law.moment(u_mid - uhat, material)
+    pa, pb = legendre(qa, qb, h, m_mid, n_mid / sc.force)
     # Discrete conjugate of q at the nodes: the two one-sided transforms differ only along q_k
     # (the norm multiplier), which drops out of every moment m_i = p.B_i q / 2.
     p_nodes = np.empty((N + 1, 4))
     p_nodes[0], p_nodes[-1] = pa[0], pb[-1]
     p_nodes[1:-1] = 0.5 * (pb[:-1] + pa[1:])
     qn = q / np.linalg.norm(q, axis=1, keepdims=True)
-    m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn)
+    m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn) * sc.moment
     material_nodes, uhat_nodes = law.at(mesh.nodes)
     u = uhat_nodes + law.law.strain(m, material_nodes)
     gauge = gauge_along(model, mesh.nodes, r, quat.d3(qn))  # nu.q + 2 r.n (7.162), 0 without loads
     nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) + (gauge - 2 * np.sum(r * n_along, -1))[:, None] * qn
 
-    elastic = float(np.sum(h * law.law.energy(u_mid - uhat, material)))
-    potential = loads.potential(sup, model, mesh.nodes, r, T)
+    elastic = float(np.sum(h * scaled.law.energy(u_mid - uhat, material))) * sc.energy
+    potential = loads.potential(sup, model, mesh.nodes, r, T * L)
     norm_res = float(np.max(np.abs(np.sum(q * q, 1) - 1)))
-    chord_res = float(np.max(np.abs(chord[list(layout.chord)] - sup.chord_target))) if layout.chord else 0.0
+    chord_res = float(np.max(np.abs(chord[list(layout.chord)] - values["chord_target"]))) * L if layout.chord else 0.0
     residuals = {"unit_norm": norm_res, "chord": chord_res}
     eq = Equilibrium(
         method="variational",
@@ -554,7 +673,7 @@ def _postprocess(scene, sup, mesh, layout, law: Constitutive, material, uhat, x,
         force=n,
         energy=elastic,
         nu=nu,
-        extras={"s_mid": mesh.midpoints, "u_mid": u_mid, "m_mid": m_mid, "K_mid": law.law.diagonal(material), "uhat_mid": uhat,
-                "total_energy": elastic + potential, "n_along": n_along, "n_mid": n_mid},
+        extras={"s_mid": mesh.midpoints, "u_mid": u_mid / L, "m_mid": m_mid * sc.moment, "K_mid": law.law.diagonal(setup.material),
+                "uhat_mid": setup.uhat, "total_energy": elastic + potential, "n_along": n_along, "n_mid": n_mid},
     )
     return eq, residuals
