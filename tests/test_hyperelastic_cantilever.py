@@ -115,4 +115,5 @@ def test_tip_loaded_anisotropic_cantilever_against_kirchhoff(case):
     assert np.linalg.norm(ham.equilibrium.end_position - tip) < 1e-8
     assert np.linalg.norm(ham.equilibrium.start_moment - m0) < 1e-8
     assert result.sections["cross_check"] == "agree"
-    assert result.sections["comparison"]["balance_residual"]["hamiltonian"] < 1e-9
+    # the shooting's fixed-frame balance, integrated between its samples: exact up to the integrator
+    assert result.sections["comparison"]["fixed_frame_balance_residual"]["hamiltonian"] < 1e-9

@@ -234,7 +234,10 @@ def test_heavy_cantilever_large_deflection_both_formulations_against_the_elastic
     assert np.max(np.abs(v.end_position - tip)) < lam_h2
     assert np.max(np.abs(v.start_moment - m0)) < lam_h2 * np.linalg.norm(m0)
     c = d["comparison"]
-    assert c["balance_residual"]["hamiltonian"] < 1e-9
+    # the shooting's balance measured on its 41 samples: by centred differences (h^2) in the
+    # body frame, integrated between samples (Simpson, h^4) in the fixed one
+    assert c["balance_residual"]["hamiltonian"] < lam_h2 * np.linalg.norm(v.force)
+    assert c["fixed_frame_balance_residual"]["hamiltonian"] < 1e-5 * np.linalg.norm(v.force)
     drift = c["integrals_drift_by_solution"]
     assert drift["n"]["hamiltonian"] < 1e-12  # n + int f, exact for a linear load
     assert drift["H"]["hamiltonian"] < 1e-10  # uniform rod, uniform load: H + f.r conserved

@@ -99,7 +99,8 @@ def read_run(directory: str | os.PathLike) -> Run:
         result=result,
         variational=equilibrium_from(arrays, "variational", v.get("energy") or np.nan) if arrays is not None else None,
         hamiltonian=equilibrium_from(ham, "hamiltonian", h.get("energy") or np.nan) if ham is not None else None,
-        variational_converged=v_ok and result.get("status") == "converged",
+        # an unconfirmed answer is a converged solve (exit 5), not a last iterate
+        variational_converged=v_ok and result.get("status") in ("converged", "unconfirmed"),
         hamiltonian_converged=h_ok and h.get("converged") is True,
     )
 
@@ -123,7 +124,8 @@ def along_s(run: Run) -> dict:
             b = balance.balance(eq, rod, loads)
         except (KeyError, ValueError):
             continue
-        out[f"balance_{label}"] = (b["s"], np.linalg.norm(b["body"], axis=-1), np.linalg.norm(b["fixed"], axis=-1))
+        out[f"balance_{label}"] = (b["s"], np.linalg.norm(b["body"], axis=-1),
+                                   b.get("s_fixed", b["s"]), np.linalg.norm(b["fixed"], axis=-1))
         out[f"drift_{label}"] = {k: integrals.drift_along(v) for k, v in integrals.along(eq, rod, loads).items()}
     if run.variational is not None and run.hamiltonian is not None:
         out["differences"] = comparison.differences(run.variational, run.hamiltonian)
