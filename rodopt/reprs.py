@@ -28,7 +28,8 @@ def equilibrium(eq: Equilibrium) -> str:
 
 def result(res: Result) -> str:
     """Status, scene, mesh and solver; the force, end moment and position; stability, the
-    cross-check and a self-intersection warning where there is one."""
+    cross-check, the answer's source and error bars (why, where it is unconfirmed) and a
+    self-intersection warning where there is one."""
     v = res.variational
     solver = "Newton" if str(v.status).startswith("Newton") else "Ipopt"
     head = (f"<Result {res.status}: {res.scene.name!r}, {v.elements} elements, {v.iterations} {solver} iterations, "
@@ -47,6 +48,12 @@ def result(res: Result) -> str:
         tail.append(f"cross-check: {verdict}")
     if tail:
         lines.append("  " + "; ".join(tail))
+    answer = getattr(res, "answer", None)
+    if answer is not None:
+        err = answer.error_estimate
+        bars = (f"r(L) +- {err['end_position']:.1e}, n +- {err['force']:.1e}" if err else "no error estimate")
+        why = "" if res.status == "converged" else f": {res.why}"
+        lines.append(f"  answer: {answer.source} ({bars}){why[:150]}")
     warning = ((res.summary or {}).get("self_intersection") or {}).get("warning")
     if warning:
         lines.append(f"  WARNING: {warning}")

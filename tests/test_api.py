@@ -22,7 +22,7 @@ def result():
 def test_reprs_fit_in_a_few_lines(result):
     """repr(result) was 208,353 characters: now a few lines with the status, N and the numbers."""
     for obj, must in [(result, ["converged", "'cantilever'", "30 elements", "Ipopt iterations", "force n = [2, 0, 0]",
-                                "stable", "cross-check: agree"]),
+                                "stable", "cross-check: agree", "answer: hamiltonian (r(L) +- "]),
                       (result.equilibrium, ["variational", "31 nodes", "energy", "end position"]),
                       (result.scene, ["'cantilever'", "length 1", "30 elements", "clamped", "force [2, 0, 0]"])]:
         text = repr(obj)
