@@ -2,7 +2,8 @@
 
 - ``hamiltonian``: the shooting solves (7.159) exactly up to its integrator and Newton. Its
   estimate is the largest of: the integrator's floor (1e3 max(rtol, atol) for CVODES, 1e-9
-  for rk8, what the closed-form tests show it meets), 10 x the Newton residual, 10 x the end
+  for rk8, what the closed-form tests show it meets; the planar shooting's measured by step
+  halving, rodopt.planar.shooting), 10 x the Newton residual, 10 x the end
   conditions' residual and 10 x the drift of the integrals along the trajectory, all relative
   to each measure's size, and 3 x the change of the measure the next Newton step would make
   (``HamiltonianResult.newton_change``). Capped by the cross-check: the true error is at most
@@ -70,6 +71,9 @@ def hamiltonian(scene: Scene, ham: HamiltonianResult, section: dict, variational
     est_v = comparison.estimate(scene, variational, ham.equilibrium)
     sc = scales_for(scene, variational, ham.equilibrium)
     floor = RK8_FLOOR if ham.integrator == "rk8" else CVODES_FLOOR_FACTOR * max(ham.rtol, ham.atol)
+    measured = getattr(ham, "integration_error", None)  # the planar shooting measures its own (step halving)
+    if measured is not None and np.isfinite(measured):
+        floor = measured
     checks = (section.get("agreement") or {}).get("hamiltonian_checks") or {}
     drift = max([c["value"] for name, c in checks.items() if "integral" in name or "fixed-frame" in name] + [0.0])
     # the integration's own error (its floor, the integrals' drift along the whole trajectory)

@@ -113,7 +113,9 @@ def _scene_and_settings(args):
 def handle(args: argparse.Namespace) -> int:
     """Run (or resume) a sweep into its directory, then its diagram, animation, summary and
     report; 0 when completed or closed, 3 when it lost the branch, 130 when interrupted."""
-    from ..continuation.output import DIAGRAM, SweepWriter
+    from dataclasses import asdict
+
+    from ..continuation.output import DIAGRAM, STATE, SweepWriter, atomic_json
     from ..continuation.plot import diagram
     from ..continuation.summary import summary, summary_lines
     from ..summary.contact import contact_radius
@@ -127,6 +129,9 @@ def handle(args: argparse.Namespace) -> int:
     else:
         out = choose_output(args.out, f"{scene.name}-sweep", overwrite=args.overwrite)
     writer = SweepWriter(out, scene.raw, settings, resume=saved is not None)
+    if saved is not None and asdict(settings) != saved.settings:
+        # the settings given on --resume (--to, --max-step, ...) hold for this run and the next resume
+        atomic_json(out / STATE, {"scene": saved.scene, "settings": asdict(settings)})
     bar = None if args.quiet else ProgressBar(settings)
 
     def listener(kind, payload):

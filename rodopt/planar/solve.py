@@ -1,0 +1,186 @@
+"""Scene -> planar energy -> Newton -> the 3-D VariationalResult of the same discretisation.
+
+The answer is handed to the rest of the pipeline as the spatial model's would be: the frames
+q_k = exp(theta_k e/2) q_ref, the multipliers of the held chord (the force) and of |q_k| = 1
+(from the 3-D gradient at the solution, rodopt.planar.spatial), the layout, gauges and
+parameters of the spatial problem, so that stability, sensitivities, sweeps and warm starts
+read it unchanged (and build the spatial CasADi problem only if they need it).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..constitutive import constitutive_of
+from ..scene.loads import load_model
+from ..scene.scales import Scales, scales_of
+from ..scene.schema import Scene
+from ..scene.supports import supports_of
+from ..variational import loads as element_loads
+from ..variational import solve as vs
+from ..variational.mesh import scene_mesh
+from ..variational.nlp import Layout, parameter_layout
+from . import newton, spatial
+from .energy import PlanarEnergy
+from .model import Plane, plane_of, quick_reason
+
+if TYPE_CHECKING:
+    from ..constitutive import Law
+    from ..scene.supports import Supports
+    from ..variational.mesh import Mesh
+
+
+def _table(field) -> np.ndarray:
+    return np.atleast_2d(np.asarray(field.constant if field.constant is not None else field.values, float))
+
+
+def planar_setup(scene: Scene, guess: np.ndarray | None = None) -> tuple:
+    """(plane or None, why not, supports, mesh, K, uhat, q0, guess_info): what deciding on the
+    model needs; q0 is the start the spatial model would take (the default guess, or ``guess``),
+    guess_info what the spatial solve would record of it (result.guess)."""
+    sup = supports_of(scene)
+    mesh = scene_mesh(scene)
+    law = constitutive_of(scene.rod)
+    K, uhat = law.element(mesh.nodes)  # (N, 3) each: the diagonal stiffness rows where planar
+    quick = quick_reason(scene, sup, _table(scene.rod.intrinsic_strains))
+    if quick:  # no guess to make: the spatial model will make its own
+        return None, quick, sup, mesh, K, uhat, None, {}
+    if guess is not None:  # as the spatial solve takes it: onto this mesh and the clamps
+        q0, info = np.asarray(guess, float), {"source": "given"}
+        if q0.shape != (mesh.elements + 1, 4):
+            q0, _ = vs.interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
+        else:
+            q0, _ = vs.onto_clamps(sup, mesh.nodes, q0)
+    elif scene.initial_guess.from_ is not None:
+        return None, "the start is read from initial_guess.from", sup, mesh, K, uhat, None, {}
+    else:
+        ig = scene.initial_guess
+        q0, info = vs.default_guess(sup, mesh, uhat, law.law.diagonal(K), mode=ig.mode, bend_direction=ig.bend_direction,
+                                 amplitude=ig.amplitude, along=load_model(scene).total())  # the spatial solve's start
+    weights = element_loads.element_weights(sup, load_model(scene), mesh.nodes)
+    plane, why = plane_of(scene, sup, _table(scene.rod.intrinsic_strains), q0, weights)
+    return plane, why, sup, mesh, K, uhat, q0, {"source": "default", **info} if guess is None else info
+
+
+def energy_of(plane: Plane, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, sc: Scales) -> PlanarEnergy:
+    """The planar energy in the scene's scales (rodopt.scene.scales), as the spatial NLP takes
+    its numbers: h/L, K/K0, u^ L, loads by K0/L^2, the chord by L; the energy comes out in
+    K0/L and the chord multipliers nu in K0/L^2, whatever the scene's units."""
+    a = plane.axis
+    L, F = sc.length, sc.force
+    return PlanarEnergy(h=mesh.h / L, K=K[:, a] / sc.stiffness, ubar=plane.sign * uhat[:, a] * L,
+                        load=np.asarray(plane.load) / sc.stiffness * L * L, rows=plane.rows,
+                        target=np.asarray(plane.target) / L)
+
+
+def moment_scale(scene: Scene, sup: Supports, sc: Scales) -> float:
+    """The moment the planar Newton's residual is measured against, in K0/L: the stiffest
+    bending (K_max/K0) or the end loads' F L^2/K0, whichever is larger."""
+    K = float(np.max(np.asarray(_table(scene.rod.stiffness))))
+    forces = max(np.linalg.norm(sup.end_force), np.linalg.norm(sup.start_force))
+    return max(K / sc.stiffness, forces / sc.stiffness * sc.length * sc.length)
+
+
+def solve_planar(scene: Scene, setup: tuple | None = None, *, minimise: bool | None = None) -> vs.VariationalResult | None:
+    """The planar model's solve of a planar scene (None where the scene is not planar).
+    A result that did not converge is returned as such (the caller may try the spatial model)."""
+    t0 = time.perf_counter()
+    plane, why, sup, mesh, K, uhat, q0, guess_info = setup if setup is not None else planar_setup(scene)
+    if plane is None:
+        return None
+    sc = scales_of(scene.rod)
+    energy = energy_of(plane, mesh, K, uhat, sc)
+    theta0 = np.array(plane.theta_guess, float)
+    free = np.ones(len(theta0), bool)
+    if plane.theta_start is not None:
+        theta0[0], free[0] = plane.theta_start, False
+    if plane.theta_end is not None:
+        theta0[-1], free[-1] = plane.theta_end, False
+    if minimise is None:
+        minimise = scene.solver.method != "newton"
+    t_solve = time.perf_counter()
+    out = newton.solve(energy, theta0, free, minimise=minimise, max_iter=max(scene.solver.max_iter, 1),
+                       moment_scale=moment_scale(scene, sup, sc))
+    solve_seconds = time.perf_counter() - t_solve
+    # the statuses of the spatial routes, so that what reads them need not know the model:
+    # converged to solver.tol as a minimiser (Ipopt's word) or as Newton (solver.method: newton)
+    done = "Solve_Succeeded" if minimise else "Newton_Converged"
+    result = embed(scene, plane, sup, mesh, K, uhat, q0, out.theta, out.nu, guess=guess_info, status=done if out.converged else
+                   "Planar_Newton_Failed", converged=out.converged, iterations=out.iterations, seconds=solve_seconds,
+                   message="converged" if out.converged else f"not converged: planar Newton: {out.message}",
+                   total_seconds=time.perf_counter() - t0)
+    result.plane = plane
+    if result.converged:  # the spatial solve's note where the answer lies far from its start
+        vs.note_distance_from_guess(result, sup, mesh, vs._positions(sup, mesh, q0))
+    result.planar = {"plane": plane.to_dict(), "newton_residual": out.residual, "inertia_corrections": out.corrections,
+                     "residual_history": out.history}
+    return result
+
+
+def lam_chord(plane: Plane, sup: Supports, nu: np.ndarray) -> np.ndarray:
+    """The spatial model's chord multipliers from the planar ones (both in K0/L^2): sum_j
+    lam_j e_j projected on the plane is R^T nu, and the force along e vanishes (the reflection
+    symmetry)."""
+    comps = list(sup.chord_components)
+    if not comps:
+        return np.zeros(0)
+    t, b, e = plane.t, plane.b, plane.normal
+    M = np.array([[t[j] for j in comps], [b[j] for j in comps], [e[j] for j in comps]])
+    rhs = np.r_[plane.rows.T @ nu if len(plane.rows) else np.zeros(2), 0.0]
+    return np.linalg.lstsq(M, rhs, rcond=None)[0]
+
+
+def spatial_problem(sup: Supports, mesh: Mesh, q0: np.ndarray, law: Law) -> tuple[Layout, list[dict], np.ndarray]:
+    """Layout, gauges (chosen on q0 as the spatial solve chooses them) and the parameters."""
+    r_guess = vs._positions(sup, mesh, q0)
+    position_gauge, frame_nodes, gauge_params, gauges = vs._gauges(sup, mesh, q0, r_guess)
+    layout = Layout(elements=mesh.elements, clamp_start=sup.start_clamp is not None, clamp_end=sup.end_clamp is not None,
+                    chord=sup.chord_components, position_gauge=position_gauge, frame_gauges=frame_nodes,
+                    law=law)
+    return layout, gauges, gauge_params
+
+
+def embed(scene: Scene, plane: Plane, sup: Supports, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, q0: np.ndarray,
+          theta: np.ndarray, nu: np.ndarray, guess: dict | None = None, **status) -> vs.VariationalResult:
+    """The VariationalResult of the spatial discretisation at the planar solution theta, nu
+    (nu in K0/L^2): x, lam_g and p in the scene's scales, as the spatial solve leaves them, so
+    that the post-processing, the resolution guard and the stability label are the same."""
+    law = constitutive_of(scene.rod)
+    sc = scales_of(scene.rod)
+    scaled = law.scaled(sc.length, sc.stiffness)
+    layout, gauges, gauge_params = spatial_problem(sup, mesh, q0, scaled.law)
+    q = plane.frames(theta)
+    if sup.start_clamp is not None:
+        q[0] = sup.start_clamp  # literally, not to rounding
+    if sup.end_clamp is not None:
+        q[-1] = sup.end_clamp
+    lam = lam_chord(plane, sup, nu)
+    values = {**vs.scaled_values(sup, mesh, scaled, sc, load_model(scene)), **gauge_params}
+    if "gauge_target" in values:
+        values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
+    coeff = values["w"].T.copy()
+    for j, c in zip(sup.chord_components, lam):
+        coeff[:, j] += c
+    da, db = spatial.element_gradients(q, values["h"], values["material"].T, values["uhat"].T, coeff)
+    grad = spatial.node_sum(da, db)
+    mu = -0.5 * np.sum(grad * q, 1)  # grad + 2 mu q = 0 along q_k (|q_k| = 1)
+    rows = layout.row_slices()
+    lam_g = np.zeros(layout.n_g)
+    lam_g[rows["chord"]] = lam
+    lam_g[rows["norm"]] = mu[layout.free_nodes]
+    x = q[layout.free_nodes].ravel()
+    if layout.clamp_start:
+        values["q_start"] = sup.start_clamp
+    if layout.clamp_end:
+        values["q_end"] = sup.end_clamp
+    p = parameter_layout(layout).pack(values)
+    setup = vs.DiscreteProblem(sup, mesh, K, uhat, layout, None, p, gauges, 0.0, constitutive=law, scales=sc,
+                               r_guess=vs._positions(sup, mesh, q0))
+    result = vs.result_at(scene, setup, x, lam_g, guess={**(guess or {"source": "default"}), "model": "planar"},
+                          build_seconds=0.0, **status)
+    result.q_guess = q0
+    result.model = "planar"
+    return result
