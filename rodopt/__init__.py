@@ -34,5 +34,13 @@ def load_scene(source: "str | os.PathLike | dict") -> Scene:
     return _load(source)
 
 
+def solve_many(scene, params=None, **options):
+    """Solve a scene at many points, in-process or on Dask workers; a Batch with ``.table``
+    (one row per point), ``.results`` and ``.failed``. See :func:`rodopt.batch.solve_many`."""
+    from .batch import solve_many as _solve_many
+
+    return _solve_many(scene, params, **options)
+
+
 __all__ = ["Equilibrium", "Result", "Scene", "SceneError", "VariationalResult", "fit", "load_scene", "sections", "solve",
-           "solve_variational", "__version__"]
+           "solve_many", "solve_variational", "__version__"]

@@ -77,6 +77,15 @@ class Equilibrium:
     def _repr_pretty_(self, printer, cycle) -> None:  # IPython: the same few lines
         printer.text(repr(self))
 
+    @classmethod
+    def from_arrays(cls, arrays: dict, method: str = "variational", energy: float = float("nan")) -> "Equilibrium":
+        """The inverse of :meth:`rodopt.equilibrium.Equilibrium.arrays` (a saved solution.npz read back); arrays other than
+        the node values go to ``extras``."""
+        core = ("s", "r", "q", "u", "m", "force", "nu")
+        extras = {k: np.asarray(v) for k, v in arrays.items() if k not in core}
+        return cls(method=method, s=arrays["s"], r=arrays["r"], q=arrays["q"], u=arrays["u"], m=arrays["m"],
+                   force=np.asarray(arrays["force"], float), energy=float(energy), nu=arrays.get("nu"), extras=extras)
+
     def arrays(self) -> dict[str, np.ndarray]:
         """The node arrays solution.npz holds: s, r, q, u, m, force, nu where there is one, and the
         array-valued extras."""

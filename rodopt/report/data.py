@@ -15,14 +15,11 @@ from ..io.rundir import LAST_ITERATE, SOLUTION, OutputError, read_result
 
 if TYPE_CHECKING:
     import os
-BASE = ("s", "r", "q", "u", "m", "force", "nu")
 
 
 def equilibrium_from(arrays: dict, method: str, energy: float = float("nan")) -> Equilibrium:
     """An Equilibrium from saved node arrays (as in solution.npz; other arrays become extras)."""
-    extras = {k: v for k, v in arrays.items() if k not in BASE}
-    return Equilibrium(method=method, s=arrays["s"], r=arrays["r"], q=arrays["q"], u=arrays["u"], m=arrays["m"],
-                       force=np.asarray(arrays["force"], float), energy=energy, nu=arrays.get("nu"), extras=extras)
+    return Equilibrium.from_arrays(arrays, method, energy)
 
 
 def _load(path: Path) -> dict | None:

@@ -11,13 +11,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import html, markdown
 from .document import Document, energy_text, fmt
 
 if TYPE_CHECKING:
     import os
-
-REPORT_HTML, REPORT_MD = "report.html", "report.md"
 
 # status in summary.json: (banner level, what happened)
 STATUS = {
@@ -133,10 +130,6 @@ def build(directory: str | os.PathLike) -> Document:
 
 def write_sweep_report(directory: str | os.PathLike) -> list[str]:
     """DIR/report.html and DIR/report.md of a sweep directory; returns the names."""
-    d = Path(directory)
-    doc = build(d)
-    from ..continuation.output import atomic_bytes
+    from .write import write_document
 
-    atomic_bytes(d / REPORT_HTML, html.render(doc).encode())
-    atomic_bytes(d / REPORT_MD, markdown.render(doc, html_name=REPORT_HTML).encode())
-    return [REPORT_HTML, REPORT_MD]
+    return write_document(directory, build(directory))

@@ -28,6 +28,16 @@ def write_report(directory: str | os.PathLike, *, figures: bool = True) -> list[
     return [REPORT_HTML, REPORT_MD]
 
 
+def write_document(directory: str | os.PathLike, doc: Document) -> list[str]:
+    """DIR/report.html and DIR/report.md of a document, each replaced atomically."""
+    from ..continuation.output import atomic_bytes
+
+    d = Path(directory)
+    atomic_bytes(d / REPORT_HTML, html.render(doc).encode())
+    atomic_bytes(d / REPORT_MD, markdown.render(doc, html_name=REPORT_HTML).encode())
+    return [REPORT_HTML, REPORT_MD]
+
+
 def comparison_document(dir_a: str | os.PathLike, dir_b: str | os.PathLike, *, figures: bool = True) -> Document:
     """The comparison of two run directories as a Document (rodopt compare)."""
     from .compare_report import build
