@@ -9,7 +9,7 @@ from .variational.solve import solve_variational
 
 
 def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
-    """Solve a validated scene. Options go to :func:`solve_variational` (guess, lam_g, ...).
+    """Solve a validated scene. Options go to :func:`rodopt.variational.solve_variational` (guess, lam_g, ...).
 
     A solution the mesh does not resolve (a phase slip, or frames turning more than the
     midpoint rule resolves per element) is solved again on a refined mesh

@@ -13,6 +13,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
 
 _CONTROLLER = None
 
@@ -27,7 +31,7 @@ def _controller():
 
 
 @contextlib.contextmanager
-def blas_threads():
+def blas_threads() -> Iterator[None]:
     """Limit BLAS to RODOPT_BLAS_THREADS (default 1) threads inside the block."""
     wanted = int(os.environ.get("RODOPT_BLAS_THREADS", "1") or 0)
     if wanted <= 0:

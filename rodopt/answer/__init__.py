@@ -20,6 +20,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +28,11 @@ from ..checks import comparison
 from ..scene.schema import Scene
 from . import estimate
 from .values import MEASURES, aligned, from_basis, values_of
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from ..result import Result
 
 log = logging.getLogger("rodopt.answer")
 
@@ -56,29 +62,38 @@ class Answer:
 
     @property
     def force(self) -> np.ndarray:
+        """The force n(0) in the fixed frame, (3,)."""
         return self.values["force"]
 
     @property
     def start_moment(self) -> np.ndarray:
+        """m(0) in the fixed frame, (3,)."""
         return self.values["start_moment"]
 
     @property
     def end_moment(self) -> np.ndarray:
+        """m(L) in the fixed frame, (3,)."""
         return self.values["end_moment"]
 
     @property
     def end_position(self) -> np.ndarray:
+        """r(L), (3,)."""
         return self.values["end_position"]
 
     @property
     def end_quaternion(self) -> np.ndarray:
+        """q(L), the end frame's unit quaternion (sign as solved), (4,)."""
         return self.values["end_quaternion"]
 
     @property
     def energy(self) -> float:
+        """The elastic energy int W ds."""
         return self.values["energy"]
 
     def to_dict(self) -> dict:
+        """result.json's answer: the source, every measure, the error estimates and how they were made,
+        whether confirmed and why, the meshes, the route, the accuracy asked for and met, observed
+        orders, seconds and notes."""
         out = {"source": self.source, **{m: self.values[m] for m in MEASURES},
                "error_estimate": self.error_estimate, "error_basis": self.basis, "confirmed": self.confirmed,
                "reason": self.reason, "elements": list(self.elements), "route": self.route, "seconds": self.seconds}
@@ -251,7 +266,7 @@ def _orders_text(orders: dict | None) -> str:
     return ", ".join(f"{m} {p:.2f}" for m, p in orders.items() if p is not None) or "at the noise level"
 
 
-def answer_of(result) -> Answer | None:
+def answer_of(result: Result) -> Answer | None:
     """The answer of a finished run (None where the variational solve did not converge)."""
     v = result.variational
     if not v.converged:
@@ -283,6 +298,7 @@ def answer_of(result) -> Answer | None:
 
 
 def meets(answer: Answer, targets: dict) -> bool:
+    """True where every measure's error estimate is within its target (False without an estimate)."""
     return answer.error_estimate is not None and all(answer.error_estimate[m] <= targets[m] for m in MEASURES)
 
 
@@ -292,7 +308,7 @@ def _ratio(errors: dict | None, targets: dict) -> float:
     return max(errors[m] / targets[m] for m in MEASURES)
 
 
-def plan(result, answer: Answer, targets: dict) -> tuple[int, str] | None:
+def plan(result: Result, answer: Answer, targets: dict) -> tuple[int, str] | None:
     """The mesh to solve next and why, or None where refining cannot help."""
     N = result.variational.elements
     if answer.source == "hamiltonian":
@@ -370,7 +386,7 @@ def _refined_until_estimated(result, answer: Answer, pipeline):
     return result, answer
 
 
-def settle(result, pipeline) -> object:
+def settle(result: Result, pipeline: Callable[..., Result]) -> Result:
     """Attach the answer to ``result``: refined first where it has no error bar
     (``_refined_until_estimated``) and, with discretisation.accuracy, until it meets it or
     refining cannot help (``pipeline``: scene, guess -> a finished Result)."""

@@ -43,7 +43,7 @@ def family_axis(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
     return None
 
 
-def basis_of(eq: Equilibrium, family) -> np.ndarray:
+def basis_of(eq: Equilibrium, family: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
     """The solution's own orthonormal basis (columns) about the family's axis; I without one."""
     if family is None:
         return np.eye(3)
@@ -69,6 +69,9 @@ def to_basis(v: dict, basis: np.ndarray, point: np.ndarray) -> dict:
 
 
 def from_basis(v: dict, basis: np.ndarray, point: np.ndarray) -> dict:
+    """The measures given in the solution's own basis (rodopt.answer.values.to_basis) back in the fixed
+    frame: vectors turned by the basis, the end position moved back by the point, the end frame
+    turned back."""
     qb = quat.from_matrix(basis)
     out = dict(v)
     for k in ("force", "start_moment", "end_moment"):
@@ -92,7 +95,7 @@ def aligned(scene: Scene, solutions: list[Equilibrium]) -> tuple[list[dict], np.
     return out, basis, point
 
 
-def difference(name: str, a, b) -> float:
+def difference(name: str, a: np.ndarray | float, b: np.ndarray | float) -> float:
     """|a - b| for a measure; the frame angle (radians, sign-aware: literal quaternions a turn
     apart differ by 2 pi) for end_quaternion."""
     if name == "end_quaternion":

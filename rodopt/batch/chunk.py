@@ -12,7 +12,7 @@ from __future__ import annotations
 import copy
 import time
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -20,6 +20,12 @@ from ..scene.errors import SceneError
 from ..scene.paths import get_path, set_path
 from .checks import Checks
 from .table import ERROR, INVALID, empty_row, row_of
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from ..result import Result
+    from ..scene.schema import Scene
 
 SAVE = ("none", "failed", "all")
 # Ipopt from the previous point: its multipliers as the start (warm_start_init_point) and a
@@ -42,13 +48,15 @@ class Spec:
 
 @dataclass
 class Outcome:
+    """One solved point: its index, its row of the table, and its Result (in-process) or its saved
+    payload (result.json and arrays, from a worker), where it is kept."""
     index: int
     row: dict
     result: object | None = None  # the Result, in-process, where kept
     payload: tuple[dict, dict] | None = field(default=None, repr=False)  # (result.json, arrays), from a worker
 
 
-def scene_at(base: dict, paths, values, level: str = "all"):
+def scene_at(base: dict, paths: Sequence[str], values: Sequence[float] | np.ndarray, level: str = "all") -> Scene:
     """The validated scene of a point: the base mapping with each path set (one validation)."""
     from ..scene.build import build_scene
 
@@ -65,7 +73,7 @@ def scene_at(base: dict, paths, values, level: str = "all"):
     return build_scene(raw)
 
 
-def label(result) -> None:
+def label(result: Result) -> None:
     """The stability label by inertia alone (checks: label): the Morse index of the second
     variation (a banded Cholesky where it is positive definite, else one sparse LDL^T of the
     bordered matrix), no eigenvalues, no conjugate points."""
@@ -82,10 +90,11 @@ def label(result) -> None:
 
 
 def keeps(save: str, status: str) -> bool:
+    """Whether a point of this status keeps its Result under ``save`` (all, failed or none)."""
     return save == "all" or (save == "failed" and status != "converged")
 
 
-def payload_of(result) -> tuple[dict, dict]:
+def payload_of(result: Result) -> tuple[dict, dict]:
     """What is saved of a point: result.json and the arrays (solution.npz or last_iterate.npz,
     with the NLP's x and multipliers for warm starts)."""
     arrays = dict(result.equilibrium.arrays())
@@ -163,7 +172,7 @@ def _solve(scene, values, history, warm: bool, level: str = "all"):
     return solve(scene, guess=q, lam_g=lam, ipopt_overrides=dict(WARM_OPTIONS), **units), "warm"
 
 
-def solve_point(spec: Spec, index: int, values, history: list):
+def solve_point(spec: Spec, index: int, values: Sequence[float] | np.ndarray, history: list) -> tuple[dict, Result | None]:
     """(row, Result or None) of one point; ``history``: the (values, variational result) of
     the converged points before it in its chunk, appended to when this one converges."""
     point = {p: float(v) for p, v in zip(spec.paths, values)}
@@ -195,7 +204,7 @@ def solve_point(spec: Spec, index: int, values, history: list):
     return row, result
 
 
-def solve_chunk(spec: Spec, indices, values, *, worker: str = "in-process", keep: str = "objects",
+def solve_chunk(spec: Spec, indices: Sequence[int], values: Sequence[Sequence[float]] | np.ndarray, *, worker: str = "in-process", keep: str = "objects",
                 on_point: Callable[[Outcome], None] | None = None) -> list[Outcome]:
     """Solve the points ``indices`` (values: one row each) in order; ``keep``: ``objects``
     (Result objects, in-process) or ``payload`` (result.json and arrays, to ship back)."""

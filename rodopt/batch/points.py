@@ -36,6 +36,7 @@ class Points:
         return len(self.values)
 
     def point(self, i: int) -> dict[str, float]:
+        """Point i as {key path: value}."""
         return {p: float(v) for p, v in zip(self.paths, self.values[i])}
 
     def chunks(self, size: int = DEFAULT_CHUNK) -> list[list[int]]:
@@ -115,7 +116,7 @@ def grid(params: Mapping[str, Sequence[float]], *, grid: bool = True, where: str
     return Points(paths, np.column_stack(cols), np.zeros(len(cols[0]), int))
 
 
-def samples(table, *, where: str = "samples") -> Points:
+def samples(table: Any, *, where: str = "samples") -> Points:
     """Points from the rows of a table (a pandas DataFrame, or {path: column}); one line."""
     columns = list(table.keys()) if not hasattr(table, "columns") else list(table.columns)
     if not columns:

@@ -185,6 +185,8 @@ class Estimate:
         return "; ".join(parts) + f": refine to discretisation.elements >= {self.elements_needed}"
 
     def thresholds(self) -> dict:
+        """The agreement thresholds of the cross-check: the relative estimate times each measure's
+        scale (the balance at least its floor), and the basis stated in words."""
         eps = self.relative
         out = {k: eps * v for k, v in self.scales.items()}
         out["balance"] = max(out["balance"], self.balance_floor)
@@ -193,6 +195,8 @@ class Estimate:
         return out
 
     def to_dict(self) -> dict:
+        """result.json's comparison estimate: relative error, lambda h, wavenumber, element length,
+        factor, the cap and whether it applies, the scales and the resolution."""
         return {"relative": self.relative, "lambda_h": self.lambda_h, "wavenumber": self.wavenumber,
                 "element": self.element, "factor": self.factor, "cap": ESTIMATE_CAP, "capped": self.capped,
                 "scales": self.scales, "resolution": self.resolution.to_dict()}

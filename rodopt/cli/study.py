@@ -4,9 +4,17 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import argparse
+    from pathlib import Path
+
+    from ..scene.schema import Scene
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``rodopt study`` to the command line."""
     p = sub.add_parser("study", help="speed against error: a convergence study of a scene over a ladder of meshes")
     p.add_argument("scene", help="scene YAML file (a reference: section gives the closed form to measure against)")
     p.add_argument("--elements", help="comma-separated ladder of element counts (default 25,50,...,3200)")
@@ -27,6 +35,8 @@ def register(sub) -> None:
 
 
 def parse_ladder(text: str | None) -> tuple[int, ...] | None:
+    """The element counts of ``--elements 25,50,100`` (None where not given); UsageError for
+    fewer than two or any below 2."""
     from . import UsageError
 
     if text is None:
@@ -43,8 +53,8 @@ def parse_ladder(text: str | None) -> tuple[int, ...] | None:
 class ProgressBar:
     """A one-line bar on stderr."""
 
-    def __init__(self, stream=sys.stderr, width: int = 30):
-        self.stream, self.width = stream, width
+    def __init__(self, stream=None, width: int = 30):
+        self.stream, self.width = stream or sys.stderr, width  # sys.stderr now, not at import
         self.start = time.perf_counter()
 
     def __call__(self, done: int, total: int, label: str) -> None:
@@ -56,7 +66,9 @@ class ProgressBar:
         self.stream.flush()
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
+    """Run the convergence study of a scene and write its directory; 0, 2 for bad input, 3
+    where the study cannot be made (no converged solve to measure)."""
     from ..io.rundir import choose_output, staged
     from ..scene.loader import load_scene
     from ..study import StudyError, run_study
@@ -113,7 +125,7 @@ def handle(args) -> int:
     return EXIT_OK
 
 
-def run_into(stage, scene, args) -> list[str]:
+def run_into(stage: Path, scene: Scene, args: argparse.Namespace) -> list[str]:
     """rodopt run --study: the study of the run's scene, written to STAGE/study/."""
     from ..study import StudyError, run_study
     from ..study.output import write_study

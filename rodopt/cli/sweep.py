@@ -6,11 +6,18 @@ import argparse
 import logging
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..continuation.output import SavedSweep
+    from ..continuation.sweep import SweepResult, SweepSettings
+    from ..scene.schema import Scene
 
 log = logging.getLogger("rodopt")
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``rodopt sweep`` to the command line."""
     p = sub.add_parser("sweep", help="follow an equilibrium while one scalar of the scene changes (continuation)")
     p.add_argument("scene", nargs="?", help="scene YAML file (with --resume: optional, taken from the sweep)")
     p.add_argument("--param", action="append", help="key path of the scalar, e.g. ends.end.position[2] (or "
@@ -41,10 +48,10 @@ def register(sub) -> None:
 class ProgressBar:
     """One line on stderr, redrawn: how far the parameter has got, and the last label."""
 
-    def __init__(self, settings, stream=sys.stderr, width: int = 28):
-        self.s, self.stream, self.width = settings, stream, width
+    def __init__(self, settings, stream=None, width: int = 28):
+        self.s, self.stream, self.width = settings, stream or sys.stderr, width  # sys.stderr now, not at import
         self.best = 0.0
-        self.tty = stream.isatty()
+        self.tty = self.stream.isatty()
         self.count = 0
         self.bifurcations = 0
 
@@ -72,6 +79,7 @@ class ProgressBar:
         self.stream.flush()
 
     def close(self) -> None:
+        """End the bar's line on a terminal."""
         if self.tty:
             self.stream.write("\n")
             self.stream.flush()
@@ -113,7 +121,9 @@ def _scene_and_settings(args):
     return scene, settings, saved
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
+    """Run (or resume) a sweep into its directory, then its diagram, animation, summary and
+    report; 0 when completed or closed, 3 when it lost the branch, 130 when interrupted."""
     from ..io.rundir import choose_output
     from . import UsageError
 
@@ -136,13 +146,15 @@ def handle(args) -> int:
     return code
 
 
-def run_sweep(scene, settings, out, *, saved=None, quiet: bool = False, render=None) -> tuple[int, list[str]]:
+def run_sweep(scene: Scene, settings: SweepSettings, out: Path, *, saved: SavedSweep | None = None, quiet: bool = False,
+              render: bool | None = None) -> tuple[int, list[str]]:
     """One sweep into ``out`` (written as it goes): (exit status, summary lines)."""
     from dataclasses import asdict
 
     from ..continuation.output import DIAGRAM, STATE, SweepWriter, atomic_json
     from ..continuation.plot import diagram
     from ..continuation.summary import summary, summary_lines
+    from ..summary.contact import contact_radius
     from ..continuation.sweep import Sweeper, SweepStartError
     from . import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK
 
@@ -156,6 +168,8 @@ def run_sweep(scene, settings, out, *, saved=None, quiet: bool = False, render=N
         if kind == "point":
             writer.point(payload)
             writer.tables(sweeper.rows, sweeper.bifurcations)
+        if kind == "critical":
+            writer.critical(*payload)
         if bar is not None:
             bar(kind, payload)
 
@@ -182,14 +196,14 @@ def run_sweep(scene, settings, out, *, saved=None, quiet: bool = False, render=N
         extras["diagram"] = {"error": f"{type(e).__name__}: {e}"}
     enabled = render if render is not None else scene.render.enabled
     extras["animation"] = animation(result, out, scene) if enabled else {"note": "no animation (render disabled)"}
-    writer.summary(summary(result, extras=extras))
+    writer.summary(summary(result, radius=contact_radius(scene.rod)[0], extras=extras))
     try:
         from ..report.sweep_report import write_sweep_report
 
         write_sweep_report(out)
     except Exception as e:  # noqa: BLE001 - a report must never lose the sweep
         log.warning("no report: %s: %s", type(e).__name__, e)
-    lines = summary_lines(result, out)
+    lines = summary_lines(result, out, radius=contact_radius(scene.rod)[0])
     note = extras["animation"].get("note")
     if note:
         lines.append(f"  {note}")
@@ -283,7 +297,7 @@ def _several(args) -> int:
     return max(c for c in codes if c != EXIT_OK)
 
 
-def remote_sweep(raw: dict, settings: dict, render) -> tuple[int, list[str], dict]:
+def remote_sweep(raw: dict, settings: dict, render: bool | None) -> tuple[int, list[str], dict]:
     """One sweep on a worker, into a temporary directory there: (exit status, summary lines,
     {relative name: bytes} of every file written), so that no filesystem need be shared."""
     import shutil
@@ -319,7 +333,7 @@ def _unpack(directory: Path, files: dict) -> None:
 MAX_FRAMES = 40
 
 
-def animation(result, out, scene) -> dict:
+def animation(result: SweepResult, out: Path, scene: Scene) -> dict:
     """The shapes along the branch (at most MAX_FRAMES, evenly spread), drawn by the renderer."""
     import numpy as np
 

@@ -14,12 +14,16 @@ as much as a change of the parameter over its whole sweep.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.sparse.linalg import splu
 
 from .kkt import KKTSystem, augmented, pad, tolerance
 from .parameter import ParameterPath
+
+if TYPE_CHECKING:
+    from .point import Point
 
 
 TARGET_TURN = 0.15  # radians between consecutive tangents (in the metric) the step aims at
@@ -42,16 +46,21 @@ def next_step(ds: float, iterations: int, turn: float, *, smallest: float, large
 
 @dataclass
 class Tangent:
+    """A tangent of the branch in the unknowns of the continuation: the NLP primal ``x``, the
+    multipliers ``lam`` and the parameter ``v``."""
     x: np.ndarray
     lam: np.ndarray
     v: float
 
     def flipped(self) -> "Tangent":
+        """The same tangent pointing the other way along the branch."""
         return Tangent(-self.x, -self.lam, -self.v)
 
 
 @dataclass
 class Correction:
+    """The outcome of one corrector (or of Newton at a fixed parameter): the point reached,
+    whether it converged, the Newton iterations, the final residual |F|_inf, and why not."""
     x: np.ndarray
     lam: np.ndarray
     v: float
@@ -62,6 +71,10 @@ class Correction:
 
 
 class Arclength:
+    """Pseudo-arclength continuation of the first-order conditions F(x, lam; p(v)) = 0 along one
+    parameter path: tangents from the bordered Jacobian, a predictor along the tangent and a
+    Newton corrector on the hyperplane w_x tau_x.(x - x0) + tau_v (v - v0) = ds. The weight
+    w_x = span^2 / (n_x / 4) makes the parameter and the shape count alike in the arclength."""
     def __init__(self, kkt: KKTSystem, path: ParameterPath, layout, *, span: float, tol: float,
                  max_iter: int = 12, gauges=()):
         self.kkt, self.path, self.layout = kkt, path, layout
@@ -72,16 +85,18 @@ class Arclength:
         self.gauges = gauges
 
     def norm(self, t: Tangent) -> float:
+        """The length of a tangent in the arclength metric, sqrt(w_x |x|^2 + v^2)."""
         return float(np.sqrt(self.w_x * t.x @ t.x + t.v**2))
 
     def inner(self, a: Tangent, b: Tangent) -> float:
+        """The inner product of two tangents in the arclength metric (1 for the same unit tangent)."""
         return float(self.w_x * a.x @ b.x + a.v * b.v)
 
     def turn(self, a: Tangent, b: Tangent) -> float:
         """The angle between two unit tangents in the metric (radians)."""
         return float(np.arccos(np.clip(self.inner(a, b), -1.0, 1.0)))
 
-    def distance(self, A, ds: float, c: "Correction") -> float:
+    def distance(self, A: Point, ds: float, c: Correction) -> float:
         """How far the corrector moved from the predictor A + ds tau_A (the metric's length):
         more than a fraction of the step means it converged onto another part of the curve."""
         dx = c.x - (A.x + ds * A.tangent.x)
@@ -103,7 +118,7 @@ class Arclength:
         rows.append(np.concatenate([pad(self.w_x * row.x, n), np.zeros(k), [row.v]]))
         return augmented(self.kkt.triplets(x, lam, p), n, cols, rows), k
 
-    def tangent(self, x, lam, v, previous: Tangent) -> Tangent:
+    def tangent(self, x: np.ndarray, lam: np.ndarray, v: float, previous: Tangent) -> Tangent:
         """The unit tangent at a point of the branch, oriented along ``previous``."""
         M, k = self._jacobian(x, lam, v, previous)
         n = self.kkt.n_x + self.kkt.n_g
@@ -114,7 +129,7 @@ class Arclength:
         s = self.norm(t)
         return Tangent(t.x / s, t.lam / s, t.v / s)
 
-    def correct(self, x0, lam0, v0, tangent: Tangent, ds: float) -> Correction:
+    def correct(self, x0: np.ndarray, lam0: np.ndarray, v0: float, tangent: Tangent, ds: float) -> Correction:
         """Predictor along the tangent, Newton corrector on the arclength hyperplane."""
         x = x0 + ds * tangent.x
         lam = lam0 + ds * tangent.lam

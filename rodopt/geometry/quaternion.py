@@ -7,7 +7,12 @@ Every function accepts arrays whose last axis holds the four parameters.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 # Generators of rotation about the body axes d_i (7.134): u_i = 2 q'.B_i q.
 B = np.array(
@@ -71,6 +76,7 @@ def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def conjugate(q: np.ndarray) -> np.ndarray:
+    """The conjugate quaternion (-q1, -q2, -q3, q4): the inverse rotation of a unit q."""
     q = np.array(q, dtype=float)
     q[..., :3] *= -1
     return q
@@ -85,13 +91,15 @@ def from_rotation_vector(omega: np.ndarray) -> np.ndarray:
     return np.concatenate([omega * half_sinc, np.cos(angle / 2)], -1)
 
 
-def from_axis_angle(axis, angle: float) -> np.ndarray:
+def from_axis_angle(axis: np.ndarray | Sequence[float], angle: float) -> np.ndarray:
+    """The unit quaternion of a rotation by ``angle`` about ``axis`` (normalised), taken
+    literally: ``angle`` and ``angle + 2 pi`` give q and -q (7.132)."""
     axis = np.asarray(axis, dtype=float)
     return from_rotation_vector(axis / np.linalg.norm(axis) * angle)
 
 
 def to_rotation_vector(q: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`from_rotation_vector` with the angle in [0, 2 pi]."""
+    """Inverse of :func:`rodopt.geometry.quaternion.from_rotation_vector` with the angle in [0, 2 pi]."""
     q = np.asarray(q, dtype=float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     v, w = q[..., :3], q[..., 3]
@@ -138,6 +146,7 @@ def body_to_fixed(q: np.ndarray, body: np.ndarray) -> np.ndarray:
 
 
 def fixed_to_body(q: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    """Body components fixed . d_i(q) of fixed-frame vectors: the inverse of body_to_fixed."""
     return np.einsum("...ji,...j->...i", directors(q), fixed)
 
 

@@ -12,6 +12,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -28,7 +29,10 @@ from . import system
 from .boundary import Boundary, boundary_of
 from .material import Scales, breakpoints, interval_material, min_bending_stiffness, scales_of
 from .symmetry import counter_spin
-from .shooting import Sampler, Structure, intervals, problem_for
+from .shooting import Intervals, Sampler, Structure, intervals, problem_for
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 log = logging.getLogger("rodopt.hamiltonian")
 
@@ -57,6 +61,9 @@ def _inverse_check(sh, equilibrium: Equilibrium) -> float:
 
 @dataclass
 class HamiltonianResult:
+    """The Hamiltonian shooting of (7.159) from the variational solution: status, the equilibrium (or
+    the last iterate, None if it could not be integrated), the scaled residuals, segments,
+    intervals, iterations, timings and notes."""
     scene_name: str
     status: str  # "converged" or why not (newton.* statuses, "wrong_branch")
     converged: bool
@@ -88,9 +95,12 @@ class HamiltonianResult:
 
     @property
     def shooting(self) -> str:
+        """"single" for one segment, else "multiple"."""
         return "single" if self.segments == 1 else "multiple"
 
     def to_dict(self) -> dict:
+        """result.json's hamiltonian: status, message, shooting, segments, intervals, iterations,
+        residuals, the conserved integrals, timings and notes."""
         e = self.equilibrium
         out = {
             "status": self.status,
@@ -176,7 +186,7 @@ def _largest_force(eq: Equilibrium) -> np.ndarray:
     return n[int(np.argmax(np.linalg.norm(n, axis=1)))]
 
 
-def segment_count(option, scene: Scene, force: np.ndarray) -> tuple[int, float]:
+def segment_count(option: int | str, scene: Scene, force: np.ndarray) -> tuple[int, float]:
     """Segments (given, or 'auto' from the growth L sqrt(|n|/K)) and that growth parameter."""
     growth = scene.rod.length * math.sqrt(float(np.linalg.norm(force)) / min_bending_stiffness(scene.rod))
     if option == "auto":
@@ -229,7 +239,7 @@ def _equilibrium(scene, sup, scales: Scales, s: np.ndarray, X: np.ndarray, energ
     )
 
 
-def segment_growth(sh: "Shooting", J) -> np.ndarray:
+def segment_growth(sh: Shooting, J: np.ndarray | sp.spmatrix) -> np.ndarray:
     """The measured growth of each interior segment: the 2-norm of its sensitivity matrix (a
     diagonal block of the Newton matrix J of ``sh``) in balanced units, where the boundary
     layer mode exp(lambda s) of a rod in tension (lambda = sqrt(|n|/K)) has a frame angle 1, a
@@ -321,10 +331,12 @@ class Shooting:
     law: Constitutive  # the rod's law in the shooting's units
     kinds: dict = field(default_factory=dict)  # natural size of a position, frame, force, moment (scaled)
 
-    def residual(self, w) -> np.ndarray:
+    def residual(self, w: np.ndarray) -> np.ndarray:
+        """The shooting residual F(w) at the fixed parameters, each row divided by its scale."""
         return self.problem.residual(w, self.p) / self.rows
 
-    def residual_jacobian(self, w):
+    def residual_jacobian(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray | sp.spmatrix]:
+        """(F, dF/dw) at w, each row divided by its scale (``rows``)."""
         F, J = self.problem.residual_jacobian(w, self.p)
         if sp.issparse(J):
             return F / self.rows, sp.diags(1.0 / self.rows) @ J
@@ -372,7 +384,7 @@ def residual_scales(boundary: Boundary, nodes: np.ndarray, kinds: dict[str, floa
     return rows, columns
 
 
-def rk_steps(scene: Scene, start: Equilibrium, grid) -> int:
+def rk_steps(scene: Scene, start: Equilibrium, grid: Intervals) -> int:
     """RK8 steps per interval: the solution turns at most at the rate of its largest strain
     or, in tension, of the boundary-layer decay sqrt(|n|/K), both per unit dimensionless s."""
     from .rk import steps_for
@@ -391,7 +403,7 @@ def _settings(scene: Scene, options: dict) -> dict:
     return {k: options.get(k, getattr(scene.hamiltonian, k)) for k in OPTIONS}
 
 
-def shooting_grid(scene: Scene, segments: int):
+def shooting_grid(scene: Scene, segments: int) -> Intervals:
     """Uniform shooting nodes merged with the breakpoints of the material tables and of the loads
     (point loads, where n jumps, and the kinks of f), in units of the scene's length."""
     breaks = np.union1d(breakpoints(scene.rod), load_model(scene).breakpoints())

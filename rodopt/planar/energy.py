@@ -28,9 +28,12 @@ class PlanarEnergy:
     target: np.ndarray  # rho (r)
 
     def strains(self, theta: np.ndarray) -> np.ndarray:
+        """The element strains kappa_k = (2/h) sin((theta_k+1 - theta_k)/2), (N,): the 3-D strain of
+        (7.137) in the plane."""
         return 2.0 / self.h * np.sin(0.5 * np.diff(theta))
 
     def elastic(self, theta: np.ndarray) -> float:
+        """The elastic energy sum_k (h/2) K_a (kappa_k - sigma u^_a)^2."""
         return float(np.sum(0.5 * self.h * self.K * (self.strains(theta) - self.ubar) ** 2))
 
     def chord(self, theta: np.ndarray) -> np.ndarray:
@@ -45,9 +48,10 @@ class PlanarEnergy:
         return self.elastic(theta) + float(np.sum(self.h * (w[:, 0] * np.cos(m) + w[:, 1] * np.sin(m))))
 
     def constraints(self, theta: np.ndarray) -> np.ndarray:
+        """The held chord rows R chi - rho, (r,): zero at an admissible shape."""
         return self.rows @ self.chord(theta) - self.target
 
-    def derivatives(self, theta: np.ndarray, nu: np.ndarray):
+    def derivatives(self, theta: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Gradient of the Lagrangian at every node (N+1), its tridiagonal Hessian (diagonal
         N+1, off-diagonal N) and the constraint Jacobian (r x N+1)."""
         d = np.diff(theta)

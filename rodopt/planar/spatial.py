@@ -14,9 +14,17 @@ The same expressions CasADi differentiates in rodopt.variational.elements; a tes
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..geometry import quaternion as quat
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from ..scene.schema import Scene
+    from ..variational.solve import VariationalResult
 
 A = np.zeros((3, 4, 4))
 A[0, 0, 2] = A[0, 2, 0] = A[0, 1, 3] = A[0, 3, 1] = 1.0
@@ -44,7 +52,7 @@ def _ratio(qm, c):
     return grad, hess
 
 
-def element_gradients(q, h, K, uhat, c):
+def element_gradients(q: np.ndarray, h: np.ndarray, K: np.ndarray, uhat: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """d/dqa, d/dqb (N, 4 each) of W + c.T per element (c: (N, 3) or (3,))."""
     qa, qb = q[:-1], q[1:]
     u = (2.0 / h)[:, None] * np.einsum("kj,ijl,kl->ki", qb, quat.B, qa)
@@ -56,7 +64,7 @@ def element_gradients(q, h, K, uhat, c):
     return da, db
 
 
-def element_hessians(q, h, K, uhat, c):
+def element_hessians(q: np.ndarray, h: np.ndarray, K: np.ndarray, uhat: np.ndarray, c: np.ndarray) -> np.ndarray:
     """The 8 x 8 Hessian of W + c.T per element, (N, 8, 8), nodes (qa, qb)."""
     qa, qb = q[:-1], q[1:]
     u = (2.0 / h)[:, None] * np.einsum("kj,ijl,kl->ki", qb, quat.B, qa)
@@ -75,7 +83,7 @@ def element_hessians(q, h, K, uhat, c):
     return H
 
 
-def node_sum(da, db):
+def node_sum(da: np.ndarray, db: np.ndarray) -> np.ndarray:
     """Node values (N+1, 4) from element contributions at their first and second node."""
     out = np.zeros((len(da) + 1, da.shape[1]))
     out[:-1] += da
@@ -83,7 +91,7 @@ def node_sum(da, db):
     return out
 
 
-def chord_jacobian(q, h, components) -> np.ndarray:
+def chord_jacobian(q: np.ndarray, h: np.ndarray, components: Sequence[int]) -> np.ndarray:
     """d (sum_k T_k)_j / d q at every node, (len(components), N+1, 4)."""
     qm = 0.5 * (q[:-1] + q[1:])
     rows = []
@@ -96,7 +104,7 @@ def chord_jacobian(q, h, components) -> np.ndarray:
     return np.array(rows).reshape(len(components), len(q), 4)
 
 
-def hessian_blocks(result, scene=None):
+def hessian_blocks(result: VariationalResult, scene: Scene | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The Hessian of the spatial Lagrangian at a VariationalResult, by node blocks of the free
     nodes: (D (nf, 4, 4) diagonal, U (nf-1, 4, 4) upper, chord Jacobian (r, nf, 4)), with the
     2 mu_k I of the unit-norm rows and the multipliers of the chord rows (gauge rows have zero

@@ -4,6 +4,7 @@ every parameter, the failures, and the table."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -76,7 +77,9 @@ def _label(names: list[str], key) -> str:
     return ", ".join(f"{n} = {fmt(float(v), 4)}" for n, v in zip(names, key))
 
 
-def build(directory) -> Document:
+def build(directory: str | os.PathLike) -> Document:
+    """The batch report's Document from a batch directory (summary.json, batch.json, results.csv): the
+    status, the points, the answers over the paths, the failures."""
     d = Path(directory)
     summary = json.loads((d / "summary.json").read_text())
     definition = json.loads((d / "batch.json").read_text())
@@ -144,7 +147,8 @@ def _value(v):
     return v
 
 
-def write_batch_report(directory) -> list[str]:
+def write_batch_report(directory: str | os.PathLike) -> list[str]:
+    """DIR/report.html and DIR/report.md of a batch directory; the names written."""
     from .write import write_document
 
     return write_document(directory, build(directory))

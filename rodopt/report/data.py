@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,8 +13,12 @@ from ..equilibrium import Equilibrium
 from ..io.hamiltonian import HAMILTONIAN, HAMILTONIAN_LAST
 from ..io.rundir import LAST_ITERATE, SOLUTION, OutputError, read_result
 
+if TYPE_CHECKING:
+    import os
+
 
 def equilibrium_from(arrays: dict, method: str, energy: float = float("nan")) -> Equilibrium:
+    """An Equilibrium from saved node arrays (as in solution.npz; other arrays become extras)."""
     return Equilibrium.from_arrays(arrays, method, energy)
 
 
@@ -29,6 +34,9 @@ def _load(path: Path) -> dict | None:
 
 @dataclass
 class Run:
+    """A saved run as the report reads it: result.json, the variational and Hamiltonian
+    equilibria from their .npz files, the pictures result.json lists, and notes on what was
+    missing."""
     directory: Path
     result: dict
     variational: Equilibrium | None
@@ -39,6 +47,7 @@ class Run:
 
     @property
     def name(self) -> str:
+        """The scene's name, else the directory's."""
         return str(self.result.get("scene", self.directory.name))
 
     @cached_property
@@ -64,10 +73,12 @@ class Run:
 
     @property
     def elements(self) -> int | None:
+        """The variational solution's number of elements N."""
         return self.result.get("variational", {}).get("elements")
 
 
-def read_run(directory) -> Run:
+def read_run(directory: str | os.PathLike) -> Run:
+    """A run directory as a Run (raises OutputError where result.json is unreadable)."""
     d = Path(directory)
     if not d.is_dir():
         raise OutputError(f"{d}: not a run directory")

@@ -7,12 +7,16 @@ from __future__ import annotations
 import base64
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import html, markdown
 from .document import Document, fmt
 from .plots import STYLES, _figure, _png
+
+if TYPE_CHECKING:
+    import os
 
 REPORT_HTML, REPORT_MD = "report.html", "report.md"
 PICTURE = "fit.png"
@@ -52,8 +56,9 @@ def picture(fit: dict, fitted: dict | None, initial: dict | None) -> str:
     return _png(fig)
 
 
-def build(directory, *, figures: bool = True) -> Document:
-    """The fit report's Document from a fit directory (fit.json, fit.png)."""
+def build(directory: str | os.PathLike, *, figures: bool = True) -> Document:
+    """The report of a fit directory as a Document: the status, the data, the fitted numbers with
+    their standard errors and correlations, the residuals and the figures."""
     d = Path(directory)
     fit = json.loads((d / "fit.json").read_text())
     doc = Document(f"rodopt fit: {fit.get('scene', d.name)}")
@@ -115,7 +120,7 @@ def build(directory, *, figures: bool = True) -> Document:
     return doc
 
 
-def write_fit_report(directory, *, figures: bool = True) -> list[str]:
+def write_fit_report(directory: str | os.PathLike, *, figures: bool = True) -> list[str]:
     """DIR/fit.png, DIR/report.html and DIR/report.md from the saved fit."""
     d = Path(directory)
     written = []

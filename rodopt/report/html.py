@@ -28,6 +28,7 @@ def _cell(v) -> str:
 
 
 def render(doc: Document) -> str:
+    """The document as one self-contained HTML page: inline CSS, figures as data URIs, no scripts."""
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
            f"<title>{html.escape(doc.title)}</title><style>{CSS}</style></head><body>",
            f"<h1>{html.escape(doc.title)}</h1>"]
@@ -44,7 +45,8 @@ def render(doc: Document) -> str:
             rows = "".join("<tr>" + "".join(f"<td>{_cell(c)}</td>" for c in row) + "</tr>" for row in block[2])
             out.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
         elif kind == "figure":
-            out.append(f'<figure><img alt="{html.escape(block[1])}" src="data:image/png;base64,{block[2]}">'
+            mime = block[3] if len(block) > 3 else "image/png"
+            out.append(f'<figure><img alt="{html.escape(block[1])}" src="data:{mime};base64,{block[2]}">'
                        f"<figcaption>{html.escape(block[1])}</figcaption></figure>")
         elif kind == "pre":
             out.append(f"<pre>{html.escape(block[1])}</pre>")

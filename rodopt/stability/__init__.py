@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,12 @@ from ..geometry import quaternion as quat
 from .reduced import ReducedHessian, reduced_hessian
 from .spectrum import nearest_eigenpairs
 from .symmetries import zero_modes
+
+if TYPE_CHECKING:
+    from ..equilibrium import Equilibrium
+    from ..scene.schema import Scene
+    from ..variational.nlp import Problem
+    from ..variational.solve import VariationalResult
 
 log = logging.getLogger("rodopt.stability")
 
@@ -39,6 +46,10 @@ SLIDING_OVERLAP = 0.9
 
 @dataclass
 class Stability:
+    """The second-variation test of an equilibrium: stable where the Hessian of (7.137) reduced to the
+    constraints' tangent space, with the symmetries' zero modes taken out, has no negative
+    eigenvalue; the count, the zero modes, the smallest eigenvalues and the tolerance, notes, and
+    the conjugate-point test where it ran."""
     stable: bool
     negative_eigenvalues: int
     zero_modes: list[dict]
@@ -62,6 +73,8 @@ class Stability:
         return "stable" if self.stable else "unstable"
 
     def to_dict(self) -> dict:
+        """result.json's stability: stable, the negative eigenvalue count, zero modes, smallest
+        eigenvalues (in the units stated), method, tolerance, notes and the conjugate points."""
         return {
             "label": self.label,
             "stable": self.stable,
@@ -124,7 +137,7 @@ def _material_scale(problem, p: np.ndarray) -> float:
     return float(K.max()) / L**2
 
 
-def stability_of(result, *, count: int = 4) -> Stability:
+def stability_of(result: VariationalResult, *, count: int = 4) -> Stability:
     """Stability of a converged variational result (its x, lam_g, p, layout and gauges).
     A planar model's result is labelled on the full 3-D second variation, assembled in numpy
     at its frames (rodopt.planar.spatial): out-of-plane modes count."""
@@ -140,7 +153,7 @@ def stability_of(result, *, count: int = 4) -> Stability:
     return st.in_units(scales.force) if scales is not None else st
 
 
-def planar_stability(result, *, count: int = 4) -> Stability:
+def planar_stability(result: VariationalResult, *, count: int = 4) -> Stability:
     """The label of a planar solution on the spatial second variation, without a CasADi graph."""
     red, problem = _planar_reduced(result)
     return stability_from(red, problem, result.p, result.gauges, count=count)
@@ -163,7 +176,7 @@ def _planar_reduced(result):
     return red, SimpleNamespace(layout=lay, params=params)
 
 
-def morse_index(result) -> int:
+def morse_index(result: VariationalResult) -> int:
     """The Morse index alone of a converged variational result, spatial or planar (one
     factorisation, no eigenvalues): the label of rodopt.solve_many's ``checks: label``."""
     if getattr(result, "model", "spatial") == "planar":
@@ -196,7 +209,7 @@ def _complete(A, C, shift, k, tol, scale):
     return vals, vecs
 
 
-def negative_count(problem, x, p, lam_g, gauges) -> int:
+def negative_count(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.ndarray, gauges: list[dict]) -> int:
     """The Morse index alone (one sparse factorisation): what bisection needs."""
     red = reduced_hessian(problem, np.asarray(x, float), np.asarray(p, float), np.asarray(lam_g, float))
     return _count(red, problem, p, gauges)
@@ -212,14 +225,15 @@ def _count(red: ReducedHessian, problem, p, gauges) -> int:
     return robust_count_below(red.A, C, -tol, scale)
 
 
-def stability_at(problem, x, p, lam_g, gauges, *, count: int = 4) -> Stability:
+def stability_at(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.ndarray, gauges: list[dict], *,
+                 count: int = 4) -> Stability:
     """Stability at the point (x, lam_g) of ``problem`` with parameters p."""
     t0 = time.perf_counter()
     red = reduced_hessian(problem, np.asarray(x, float), np.asarray(p, float), np.asarray(lam_g, float))
     return stability_from(red, problem, p, gauges, count=count, t0=t0)
 
 
-def stability_from(red: ReducedHessian, problem, p, gauges, *, count: int = 4, t0: float | None = None) -> Stability:
+def stability_from(red: ReducedHessian, problem: Problem, p: np.ndarray, gauges: list[dict], *, count: int = 4, t0: float | None = None) -> Stability:
     """Stability from the reduced Hessian (``problem``: its layout and parameter offsets)."""
     t0 = time.perf_counter() if t0 is None else t0
     modes, Xi = zero_modes(gauges, red, problem, p)
@@ -268,13 +282,14 @@ def sliding_generator(red: ReducedHessian, s: np.ndarray) -> np.ndarray:
     return (np.sqrt(red.weights)[:, None] * theta).ravel()
 
 
-def free_node_s(problem, p) -> np.ndarray:
+def free_node_s(problem: Problem, p: np.ndarray) -> np.ndarray:
     """s at the free nodes of a problem with parameters p."""
     h = np.asarray(p[problem.params.offsets["h"]], float).ravel()
     return np.concatenate([[0.0], np.cumsum(h)])[list(problem.layout.free_nodes)]
 
 
-def marginal_mode(red: ReducedHessian, C: np.ndarray, vals, vecs, tol: float, s: np.ndarray) -> dict | None:
+def marginal_mode(red: ReducedHessian, C: np.ndarray, vals: np.ndarray, vecs: np.ndarray, tol: float, s: np.ndarray
+                  ) -> dict | None:
     """The eigenvalue nearest zero where it lies within MARGINAL_MULTIPLE x tol, with what its
     mode is: the pattern sliding along the rod (a near-symmetry), else a fold or bifurcation."""
     vals = np.asarray(vals, float)
@@ -338,7 +353,8 @@ def second_opinion_needed(stability: Stability, mode: str = "auto") -> tuple[boo
                    "solver.second_opinion: always runs the test")
 
 
-def second_opinion(stability: Stability, scene, equilibrium, gauges, *, along: str = "the variational solution") -> dict:
+def second_opinion(stability: Stability, scene: Scene, equilibrium: Equilibrium, gauges: list[dict], *,
+                   along: str = "the variational solution") -> dict:
     """Attach the conjugate-point test (where it applies and adds information: see
     ``second_opinion_needed`` and ``solver.second_opinion``) and whether it agrees with the inertia."""
     from .conjugate import conjugate_points_of, inapplicable, state_of

@@ -34,11 +34,18 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from ..geometry import quaternion as quat
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from ..equilibrium import Equilibrium
+    from ..scene.schema import Scene
 
 STATE = 14
 MAX_GROWTH = 20.0  # L sqrt(|n|/K) beyond which single integration loses the Jacobi fields
@@ -50,6 +57,9 @@ METHOD = ("conjugate points of the Jacobi equations (linearised 7.159) along the
 
 @dataclass
 class ConjugateTest:
+    """The conjugate-point test along a solution of (7.159): whether it applies (and why not), the
+    conjugate points s* with their multiplicity, their count, how well the integration closes at s =
+    L."""
     applies: bool
     reason: str = ""
     points: list[dict] = field(default_factory=list)  # {"s": s*, "multiplicity": k}
@@ -59,6 +69,8 @@ class ConjugateTest:
     method: str = METHOD
 
     def to_dict(self) -> dict:
+        """result.json's stability.conjugate_points: applies, reason, the points, count, closure,
+        seconds and method."""
         return {"applies": self.applies, "reason": self.reason, "conjugate_points": self.points,
                 "count": self.count, "closure": self.closure, "seconds": self.seconds, "method": self.method}
 
@@ -165,6 +177,8 @@ class JacobiFields:
         self.message = "" if finite else "the Jacobi fields overflowed"
 
     def sol(self, s: float) -> np.ndarray:
+        """z(s) = (x, Y row-major): the state and the Jacobi fields at s, by a partial step from the
+        grid point before."""
         j = int(np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2))
         ds = s - self.s[j]
         if ds == 0.0:
@@ -234,7 +248,7 @@ def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float = 0.0, rate: f
     return JacobiFields(s, np.column_stack([Z[:, :STATE], Y]), taus, dts, P, interval, k, law)
 
 
-def units(scene) -> tuple[np.ndarray, np.ndarray]:
+def units(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     """Fixed scalings that make D dimensionless: the columns are start perturbations of unit
     size (dn in K/L^2, dr in L, dm in K/L, dtheta in radians), the rows end conditions in the
     same units. A conjugate point can make whole rows vanish, so no scaling may depend on s."""
@@ -246,7 +260,7 @@ def units(scene) -> tuple[np.ndarray, np.ndarray]:
     return np.array(rows), np.array(cols)
 
 
-def inapplicable(scene, x0: np.ndarray, gauges=()) -> str:
+def inapplicable(scene: Scene, x0: np.ndarray, gauges: Sequence[dict] = ()) -> str:
     """Why the test cannot apply to this scene and start state ("" where it can)."""
     # spin and rigid rotations give Jacobi fields meeting every end condition at every s*; the
     # counter-spin's meets the clamp's only where d3 lies along its axis (at s = L)
@@ -274,7 +288,8 @@ def _matrices(Z: np.ndarray, end_held, end_clamped, k: int, scaling) -> np.ndarr
     return rows[None, :, None] * D * cols[None, None, :]
 
 
-def conjugate_points(scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, gauges=(), rtol: float = 1e-11,
+def conjugate_points(scene: Scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, gauges: Sequence[dict] = (),
+                     rtol: float = 1e-11,
                      samples: int = MIN_STEPS, vanish: float = 1e-6, rate: float | None = None) -> ConjugateTest:
     """Conjugate points in (0, L) of the solution of (7.159) from the state x0 at s = 0.
     ``rate``: the solution's largest turning rate (sets the grid; from x0 when not given)."""
@@ -329,20 +344,20 @@ def conjugate_points(scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, 
     return ConjugateTest(True, "", points, sum(p["multiplicity"] for p in points), closure, time.perf_counter() - t0)
 
 
-def state_of(equilibrium, index: int = 0) -> np.ndarray:
+def state_of(equilibrium: Equilibrium, index: int = 0) -> np.ndarray:
     """(r, q, n, nu) of an equilibrium at one of its nodes (nu in the gauge of 7.162)."""
     q = equilibrium.q[index] / np.linalg.norm(equilibrium.q[index])
     return np.concatenate([equilibrium.r[index], q, equilibrium.n_along[index], equilibrium.nu[index]])
 
 
-def conjugate_points_of(scene, equilibrium, gauges=(), **options) -> ConjugateTest:
+def conjugate_points_of(scene: Scene, equilibrium: Equilibrium, gauges: Sequence[dict] = (), **options) -> ConjugateTest:
     """The test along the solution from the state of ``equilibrium`` at s = 0."""
     if "rate" not in options:
         options["rate"] = turning_rate(scene, equilibrium)
     return conjugate_points(scene, state_of(equilibrium, 0), x_end=state_of(equilibrium, -1), gauges=gauges, **options)
 
 
-def turning_rate(scene, equilibrium) -> float:
+def turning_rate(scene: Scene, equilibrium: Equilibrium) -> float:
     """max(|u|, sqrt(|n|/K_min), 1/L) along a solution: the rate its fields turn at."""
     L = scene.rod.length
     Kmin = float(np.min(scene.rod.stiffness.sample(np.linspace(0.0, L, 9))[:, :2]))

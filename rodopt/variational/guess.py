@@ -48,6 +48,9 @@ def _aligning(direction: np.ndarray) -> np.ndarray:
 
 
 def base_path(sup: Supports, s: np.ndarray, uhat_mid: np.ndarray, along: np.ndarray | None = None) -> np.ndarray:
+    """Node frames of the unbent start: the literal clamp rotation vectors interpolated where both ends
+    are clamped (so the turns are kept), the unstressed shape from the one clamped end, or a
+    straight rod along the loads where none is."""
     L = sup.length
     t = (s / L)[:, None]
     if sup.start_clamp is not None and sup.end_clamp is not None:
@@ -280,8 +283,9 @@ def _interpolate_path(s: np.ndarray, q: np.ndarray, at: np.ndarray) -> np.ndarra
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
-def default_guess(sup: Supports, mesh: Mesh, uhat_mid: np.ndarray, K_mid: np.ndarray | None = None, *, mode=1,
-                  bend_direction=None, amplitude=None, along=None):
+def default_guess(sup: Supports, mesh: Mesh, uhat_mid: np.ndarray, K_mid: np.ndarray | None = None, *,
+                  mode: int = 1, bend_direction: np.ndarray | None = None, amplitude: float | None = None,
+                  along: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
     """The default start on the mesh: the base path bent to the held chord, or, for a column
     under a dead compression above its critical load, its buckled first mode (the elastica).
     ``along``: the total of the loads along the rod, which a rod without clamps hangs along."""
@@ -341,7 +345,7 @@ _PERIODS = {"clamped-free": (1, 0), "pinned-pinned": (2, 1), "clamped-clamped": 
 
 
 def buckled_column(sup: Supports, s: np.ndarray, base: np.ndarray, uhat_mid: np.ndarray, K_mid: np.ndarray,
-                   bend_direction=None) -> tuple[np.ndarray, dict] | None:
+                   bend_direction: np.ndarray | None = None) -> tuple[np.ndarray, dict] | None:
     """The first buckled mode of a column above its critical load, or None: the tangent angle
     of the inflectional elastica, sin(theta/2) = k sn(lambda s + c, m) (THEORY.md references):
     clamped-free lambda L = K(m), c = 0, alpha = P L^2/K = K(m)^2; pinned-pinned lambda L =
@@ -394,7 +398,7 @@ def _enforce_clamps(sup: Supports, q: np.ndarray) -> np.ndarray:
 
 def interpolated_guess(sup: Supports, s_from: np.ndarray, q_from: np.ndarray, mesh: Mesh) -> tuple[np.ndarray, list[str]]:
     """A solution on another mesh carried over to this one (sign continuity kept), onto the
-    clamps (see :func:`onto_clamps`); returns (q at the nodes, notes)."""
+    clamps (see :func:`rodopt.variational.guess.onto_clamps`); returns (q at the nodes, notes)."""
     L = sup.length
     s_scaled = s_from * (L / s_from[-1])
     q = _interpolate_path(s_scaled, q_from, mesh.nodes)
