@@ -20,6 +20,7 @@ A safety factor of 3 covers meshes not quite in the asymptotic range; the observ
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +28,11 @@ from ..checks import comparison
 from ..study.extrapolate import extrapolate
 from ..variational.elements import ORDER
 from .values import MEASURES, difference
+
+if TYPE_CHECKING:
+    from ..equilibrium import Equilibrium
+    from ..hamiltonian.solve import HamiltonianResult
+    from ..scene.schema import Scene
 
 SAFETY = 3.0
 NEWTON_SAFETY = 3.0
@@ -44,13 +50,13 @@ SCALE_OF = {"force": "force", "start_moment": "start_moment", "end_moment": "end
             "end_position": "position", "end_quaternion": "rotation", "energy": "energy"}
 
 
-def scales_for(scene, *solutions) -> dict[str, float]:
+def scales_for(scene: Scene, *solutions: Equilibrium) -> dict[str, float]:
     """Natural size of each answer measure (comparison.scales)."""
     sc = comparison.scales(scene, *solutions)
     return {m: sc[SCALE_OF[m]] for m in MEASURES}
 
 
-def solver_floor(scene, elements: int) -> float:
+def solver_floor(scene: Scene, elements: int) -> float:
     """Relative error a converged Ipopt solve may leave: 10 x its tol (default max(1e-10, 1e-14 N)).
     Measured: solves at tol 1e-10 and 1e-14 differ by at most 1e-12 of each measure's size
     (cantilever, clamped elastica, strong tension, helix on 100 elements)."""
@@ -60,7 +66,7 @@ def solver_floor(scene, elements: int) -> float:
     return 10.0 * tol
 
 
-def hamiltonian(scene, ham, section: dict, variational) -> tuple[dict, str]:
+def hamiltonian(scene: Scene, ham: HamiltonianResult, section: dict, variational: Equilibrium) -> tuple[dict, str]:
     """Error estimates of a converged shooting, and how they were made."""
     est_v = comparison.estimate(scene, variational, ham.equilibrium)
     sc = scales_for(scene, variational, ham.equilibrium)

@@ -33,6 +33,9 @@ AUTO_SAMPLES = 5
 
 @dataclass(frozen=True)
 class Checks:
+    """What runs at each point of a batch: ``level`` (all, label: the answer and the stability label by
+    inertia, none: the answer only) and ``full``, the points where every check runs anyway (every
+    k-th point, chosen indices, or auto)."""
     level: str = "label"
     full: Any = ()  # every k-th point (int) or point indices
 
@@ -45,7 +48,7 @@ class Checks:
             raise SceneError("checks.cross_check", f"every k-th point: k must be >= 1, got {self.full}")
 
     @classmethod
-    def of(cls, spec) -> "Checks":
+    def of(cls, spec: str | dict | Checks) -> Checks:
         """From ``"auto" | "all" | "label" | "none"``, a Checks, or ``{"level": ..., "cross_check": ...}``."""
         if isinstance(spec, Checks):
             return spec
@@ -77,9 +80,11 @@ class Checks:
         return picked
 
     def level_at(self, i: int, full: set[int]) -> str:
+        """The level at point i: all where i is one of the full points, else the batch's level."""
         return "all" if i in full else self.level
 
     def describe(self) -> str:
+        """One line saying what runs where (summary.json's checks, the CLI's summary)."""
         f = self.full
         if self.level == "all":
             return "all checks at every point"
@@ -94,6 +99,8 @@ class Checks:
         return f"{head} at every point"
 
     def to_dict(self) -> dict:
+        """batch.json's checks: the level and the cross-check points as given (k, auto, or sorted
+        indices)."""
         f = self.full
         return {"level": self.level,
                 "cross_check": f if isinstance(f, (str, int)) else sorted(int(i) for i in f)}

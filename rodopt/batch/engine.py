@@ -42,7 +42,7 @@ def _worker_env() -> dict:
 
 
 @contextlib.contextmanager
-def cluster(*, workers: int | None = None, scheduler: str | None = None, client=None) -> Iterator[Any]:
+def cluster(*, workers: int | None = None, scheduler: str | None = None, client: Any = None) -> Iterator[Any]:
     """A Dask client for the work, or None for in-process work.
 
     ``client``: used as given (and left open); ``scheduler``: ``tcp://HOST:PORT`` of a running
@@ -90,7 +90,7 @@ def cluster(*, workers: int | None = None, scheduler: str | None = None, client=
         yield c
 
 
-def workers_of(client) -> int:
+def workers_of(client: Any) -> int:
     """How many workers the client's cluster has now (1 in-process)."""
     if client is None:
         return 1
@@ -108,7 +108,7 @@ def _on_worker(fn: Callable, args: tuple) -> Any:
     return fn(*args, worker=name)
 
 
-def map_unordered(fn: Callable, items: Iterable[tuple], *, client=None, pass_worker: bool = False,
+def map_unordered(fn: Callable, items: Iterable[tuple], *, client: Any = None, pass_worker: bool = False,
                   key: str = "rodopt") -> Iterator[tuple[int, Any]]:
     """Yield ``(i, fn(*items[i]))`` as each call finishes; an exception is yielded as the output.
 

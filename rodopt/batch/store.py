@@ -24,6 +24,7 @@ import os
 import shutil
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,6 +32,9 @@ from ..continuation.output import atomic_bytes
 from ..io.rundir import LAST_ITERATE, RESULT, SOLUTION, OutputError, staged
 from ..result import jsonable
 from .table import ERROR, frame
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 DEFINITION = "batch.json"
 JOURNAL = "rows.jsonl"
@@ -44,6 +48,8 @@ TABLE_EVERY = 2.0  # seconds between rewrites of the tables while a batch runs
 
 
 def point_name(index: int, n: int) -> str:
+    """The directory name of point ``index`` of n under points/ (zero-padded to at least 5 digits, so
+    the names sort)."""
     return f"{index:0{max(5, len(str(max(n - 1, 0))))}d}"
 
 
@@ -163,10 +169,11 @@ class Store:
         if time.monotonic() - self._last_tables > max(TABLE_EVERY, 10 * self._table_seconds):
             self.tables()
 
-    def table(self):
+    def table(self) -> pd.DataFrame:
+        """The rows so far as the batch's DataFrame (rodopt.batch.table.frame)."""
         return frame(list(self.rows.values()), self.definition["paths"])
 
-    def tables(self):
+    def tables(self) -> pd.DataFrame:
         """results.csv and results.parquet from the rows so far, each replaced atomically."""
         t0 = time.perf_counter()
         df = self.table()
@@ -181,6 +188,7 @@ class Store:
         return df
 
     def summary(self, data: dict) -> None:
+        """Write summary.json (atomically)."""
         atomic_bytes(self.dir / SUMMARY, (json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n").encode())
 
 

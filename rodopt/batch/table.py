@@ -14,10 +14,19 @@ elsewhere they are the variational solution on the point's mesh, without an erro
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..geometry import quaternion as quat
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    import pandas as pd
+
+    from ..answer import Answer
+    from ..result import Result
 
 AXES = "xyz"
 VECTORS = (("force", "force"), ("end", "end_position"), ("start_moment", "start_moment"), ("end_moment", "end_moment"))
@@ -30,11 +39,14 @@ ERROR = "error"  # an unexpected exception or a lost worker (message says which)
 
 
 def output_columns() -> list[str]:
+    """The answer's columns: energy, total_energy and each vector's x, y, z components."""
     vec = [f"{name}_{a}" for name, _ in VECTORS for a in AXES]
     return ["energy", "total_energy"] + vec
 
 
-def columns(paths) -> list[str]:
+def columns(paths: Sequence[str]) -> list[str]:
+    """Every column of results.csv, in order: index, the paths, status, the answers, stability, cross-
+    check, error estimates, and how each point was solved."""
     return (["index", *paths, "status", *output_columns(), "stable", "negative_eigenvalues", "cross_check",
              *[f"error_{k}" for k in ERRORS], "answer", "elements", "checks", "start", "iterations", "solver_status",
              "seconds", "worker", "message", "saved"])
@@ -47,7 +59,7 @@ INTEGERS = ("index", "negative_eigenvalues", "elements", "iterations")
 TEXT = ("status", "cross_check", "answer", "checks", "start", "solver_status", "worker", "message", "saved")
 
 
-def error_estimate(answer) -> dict[str, float]:
+def error_estimate(answer: Answer | None) -> dict[str, float]:
     """The answer's error_estimate as {key: float} (NaN where rodopt gives none)."""
     est = getattr(answer, "error_estimate", None)
     out = {}
@@ -68,6 +80,7 @@ def _float(v) -> float:
 
 
 def empty_row(index: int, point: dict[str, float]) -> dict:
+    """A row with the point's values and nothing solved (NaN numbers, empty texts)."""
     row = {"index": index, **point}
     row.update({c: math.nan for c in FLOATS})
     row.update(status="", stable=None, negative_eigenvalues=None, cross_check="not run", answer="", elements=None,
@@ -75,7 +88,7 @@ def empty_row(index: int, point: dict[str, float]) -> dict:
     return row
 
 
-def row_of(index: int, point: dict[str, float], result, *, checks: str, start: str) -> dict:
+def row_of(index: int, point: dict[str, float], result: Result, *, checks: str, start: str) -> dict:
     """The row of a solved point (converged or not: a failed point's numbers are its last
     iterate's, for diagnosis; its status says it failed): rodopt's answer where one was
     formed, else the variational solution."""
@@ -112,7 +125,7 @@ def row_of(index: int, point: dict[str, float], result, *, checks: str, start: s
     return row
 
 
-def frame(rows: list[dict], paths):
+def frame(rows: list[dict], paths: Sequence[str]) -> pd.DataFrame:
     """The rows as a DataFrame with the batch's columns and dtypes, sorted by index."""
     import pandas as pd
 

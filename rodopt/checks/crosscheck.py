@@ -11,12 +11,17 @@ the error estimate of ``comparison``. A failed shooting is reported as failed (v
 from __future__ import annotations
 
 import logging
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..scene.loads import load_model
 from ..scene.schema import Scene
 from . import balance, comparison, constraints, integrals
+
+if TYPE_CHECKING:
+    from ..equilibrium import Equilibrium
+    from ..variational.solve import VariationalResult
 
 log = logging.getLogger("rodopt.checks")
 
@@ -27,7 +32,7 @@ log = logging.getLogger("rodopt.checks")
 TRAJECTORY_TOLERANCE = 1e-8
 
 
-def compare_solutions(scene: Scene, variational, hamiltonian) -> dict:
+def compare_solutions(scene: Scene, variational: Equilibrium, hamiltonian: Equilibrium | None) -> dict:
     """The comparison section for two equilibria of one scene (the second may be None)."""
     rod = scene.rod
     loads = load_model(scene)
@@ -95,7 +100,7 @@ def trajectory_checks(scene: Scene, section: dict, est: comparison.Estimate) -> 
     return out
 
 
-def assess(scene: Scene, variational, hamiltonian) -> dict:
+def assess(scene: Scene, variational: Equilibrium, hamiltonian: Equilibrium) -> dict:
     """The comparison section with its verdict, for two solutions of one scene sampled at
     the same s (``hamiltonian`` a converged trajectory of 7.159)."""
     section = compare_solutions(scene, variational, hamiltonian)
@@ -110,7 +115,7 @@ def assess(scene: Scene, variational, hamiltonian) -> dict:
     return section
 
 
-def cross_check(scene: Scene, variational_result) -> tuple[object, dict]:
+def cross_check(scene: Scene, variational_result: VariationalResult) -> tuple[object, dict]:
     """(hamiltonian section: a HamiltonianResult or a dict saying why none, comparison section)."""
     from ..hamiltonian import solve_hamiltonian
 

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import logging
 import sys
 import time
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``rodopt batch`` and its options to the command line."""
     p = sub.add_parser("batch", help="solve a scene over a grid or samples of its numbers (in-process or on Dask)")
     p.add_argument("scene", help="scene YAML file")
     p.add_argument("--grid", action="append", default=[], metavar="PATH=START:STOP:NUM",
@@ -66,6 +68,7 @@ class ProgressBar:
         self.shown = True
 
     def close(self) -> None:
+        """End the progress line (where one was drawn on a terminal)."""
         if self.tty and self.shown:
             self.stream.write("\n")
             self.stream.flush()
@@ -92,7 +95,10 @@ def _samples(path: str):
         raise UsageError(f"--samples {path}: cannot read it as CSV ({str(e).splitlines()[0]})") from None
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
+    """Run ``rodopt batch``: solve the grid or samples into --out (resuming what is there) and write
+    the report; the exit status (0 every point converged, 3 some failed, 5 unconfirmed, 130
+    interrupted)."""
     from ..batch import Checks, solve_many
     from ..batch.engine import ClusterError
     from ..batch.points import DEFAULT_CHUNK, parse_axis

@@ -6,13 +6,24 @@ import argparse
 import logging
 import time
 from importlib import resources
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from importlib.resources.abc import Traversable
+    from pathlib import Path
+
+    from ..render.worker import Worker
+    from ..result import Result
+    from ..scene.schema import Scene
+    from ..variational.solve import VariationalResult
 
 log = logging.getLogger("rodopt")
 
 DEFAULT_SCENE = "default.yaml"
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``rodopt run`` and its options to the command line."""
     p = sub.add_parser("run", help="solve a scene (the built-in default scene when none is given)")
     p.add_argument("scene", nargs="?", help="scene YAML file (default: the built-in buckled rod)")
     p.add_argument("--out", help="output directory (default: runs/<scene name>, never overwritten)")
@@ -30,11 +41,14 @@ def register(sub) -> None:
     p.set_defaults(handler=handle)
 
 
-def default_scene_path():
+def default_scene_path() -> Traversable:
+    """The built-in default scene (a buckled rod) shipped in rodopt/data."""
     return resources.files("rodopt") / "data" / DEFAULT_SCENE
 
 
-def load_for_run(args):
+def load_for_run(args: argparse.Namespace) -> Scene:
+    """The scene ``rodopt run`` solves (the default one where none is given), with --elements applied
+    and an initial_guess.from file checked before any solve; SceneError or UsageError otherwise."""
     from ..scene.loader import load_scene
     from . import UsageError
 
@@ -47,10 +61,14 @@ def load_for_run(args):
         if args.elements < 2:
             raise UsageError(f"--elements: expected a whole number >= 2, got {args.elements}")
         scene = scene.with_elements(args.elements)
+    if scene.initial_guess.from_ is not None:  # a bad guess file is bad input: say so before any solve
+        from ..io.solution import read_solution
+
+        read_solution(scene.initial_guess.from_)
     return scene
 
 
-def write_artifacts(stage, result, args, *, worker=None) -> list[str]:
+def write_artifacts(stage: Path, result: Result, args: argparse.Namespace, *, worker: Worker | None = None) -> list[str]:
     """Files besides result.json and the arrays; each writer returns the names it wrote.
     The report goes last: it is built from the files in the stage, and embeds the PNGs the
     renderer listed under result.json's "pictures". ``worker`` (rodopt.render.worker): draws
@@ -77,7 +95,7 @@ def write_artifacts(stage, result, args, *, worker=None) -> list[str]:
     return written
 
 
-def render_worker(scene, args):
+def render_worker(scene: Scene, args: argparse.Namespace) -> Worker | None:
     """The picture process of a run that will draw pictures (started before the solve)."""
     if not (scene.render.enabled if getattr(args, "render", None) is None else args.render):
         return None
@@ -86,7 +104,12 @@ def render_worker(scene, args):
     return start()
 
 
-def headline(result) -> str:
+def solver_of(v: VariationalResult) -> str:
+    """Which solver's iterations a result counts: Newton (solver.method: newton) or Ipopt."""
+    return "Newton" if v.status.startswith("Newton") else "Ipopt"
+
+
+def headline(result: Result) -> str:
     """The first line: the status and, where the answer is not confirmed, why and what to do."""
     name = result.scene.name
     v = result.variational
@@ -96,12 +119,12 @@ def headline(result) -> str:
     if result.status == "unconfirmed":
         return f"{name}: UNCONFIRMED (exit 5): {result.why}"
     if a is None:
-        return f"{name}: converged in {v.iterations} Ipopt iterations"
+        return f"{name}: converged in {v.iterations} {solver_of(v)} iterations"
     met = f"; accuracy {a.accuracy:g} met" if a.accuracy is not None else ""
     return f"{name}: converged, {a.describe()}{met}"
 
 
-def answer_lines(result) -> list[str]:
+def answer_lines(result: Result) -> list[str]:
     """The answer with its error bars, one quantity a line."""
     a = result.answer
     if a is None:
@@ -117,7 +140,10 @@ def answer_lines(result) -> list[str]:
     ]
 
 
-def summary(result, out) -> list[str]:
+def summary(result: Result, out: Path | None) -> list[str]:
+    """The lines ``rodopt run`` prints: the engineering summary first, then the solver's status (Ipopt
+    or Newton iterations), the force, moments, end position and energy, the cross-check, stability
+    and what was written to ``out``."""
     from ..scene.loads import load_model
 
     v = result.variational
@@ -136,8 +162,9 @@ def summary(result, out) -> list[str]:
     if load_model(result.scene).active:
         lines.append(f"  loads along the rod: the force above is n(0); n(L) = {fmt(e.n_along[-1])}")
     refined = v.guess.get("refined_from")
-    lines.append(f"  variational: {v.status} in {v.iterations} Ipopt iterations on {v.elements} elements"
-                 + (f" (refined from {refined})" if refined else "")
+    polished = [f" ({n})" for n in v.notes if n.startswith("polished by")]
+    lines.append(f"  variational: {v.status} in {v.iterations} {solver_of(v)} iterations{''.join(polished[:1])} on "
+                 f"{v.elements} elements" + (f" (refined from {refined})" if refined else "")
                  + f"; build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s")
     if result.answer is None:
         lines += [
@@ -156,7 +183,9 @@ def summary(result, out) -> list[str]:
     return lines
 
 
-def cross_check_lines(result) -> list[str]:
+def cross_check_lines(result: Result) -> list[str]:
+    """The Hamiltonian cross-check's lines of the summary: the shooting's status, segments and residual
+    and the verdict (nothing where it was not asked for)."""
     h = result.sections.get("hamiltonian")
     comp = result.sections.get("comparison") or {}
     agreement = comp.get("agreement", {})
@@ -176,7 +205,9 @@ def cross_check_lines(result) -> list[str]:
     ]
 
 
-def sensitivity_lines(result) -> list[str]:
+def sensitivity_lines(result: Result) -> list[str]:
+    """One summary line per swept path: the derivatives of the end position, force, start moment and
+    energy, or why they were not computed."""
     sens = result.sections.get("sensitivities")
     if sens is None:
         return []
@@ -199,7 +230,9 @@ def sensitivity_lines(result) -> list[str]:
     return lines
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
+    """Run ``rodopt run``: load, solve, check and write the run directory; the exit status (0
+    converged, 2 bad input, 3 not converged)."""
     from ..io.rundir import choose_output, staged, write_result
     from ..run import solve
     from . import EXIT_NOT_CONVERGED, EXIT_OK, EXIT_UNCONFIRMED

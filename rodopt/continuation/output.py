@@ -2,6 +2,7 @@
 
     sweep.json          the scene and the settings (what --resume needs), written first
     points/0000.npz     every point: the equilibrium's arrays and the continuation state
+    critical/00.npz     the shape at each located fold or bifurcation (numbered as in bifurcations.json)
     branch.csv          one row a point (rewritten after every point)
     bifurcations.json   a list of {parameter, kind, ...} (rewritten after every point)
     summary.json        status, message, counts, iterations per step (at the end)
@@ -21,15 +22,20 @@ import os
 import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..io.rundir import OutputError
+from ..io.rundir import OutputError, current_umask
 from ..result import jsonable
 from .point import Point, columns
 
+if TYPE_CHECKING:
+    import os
+
 STATE = "sweep.json"
 POINTS = "points"
+CRITICAL = "critical"
 BRANCH = "branch.csv"
 BIFURCATIONS = "bifurcations.json"
 SUMMARY = "summary.json"
@@ -37,12 +43,14 @@ DIAGRAM = "diagram.png"
 
 
 def atomic_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` under a temporary name in the same directory and move it into
+    place in one step (the file gets the umask's mode): never half-written."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
-        os.chmod(tmp, 0o644)  # mkstemp's 0600 is for the temporary name only
+        os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp's 0600 is for the temporary name only
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -50,11 +58,13 @@ def atomic_bytes(path: Path, data: bytes) -> None:
         raise
 
 
-def atomic_json(path: Path, data) -> None:
+def atomic_json(path: Path, data: object) -> None:
+    """``data`` as JSON (arrays as lists, NaN and infinities as null), written atomically."""
     atomic_bytes(path, (json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n").encode())
 
 
 def csv_text(rows: list[dict]) -> str:
+    """branch.csv's text: the header of ``columns()`` and one line a row (floats to 15 digits)."""
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=columns(), extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
@@ -64,6 +74,8 @@ def csv_text(rows: list[dict]) -> str:
 
 
 def read_rows(path: Path) -> list[dict]:
+    """The rows of a saved branch.csv, with its integer columns as ints (empty where an older
+    version did not write the column) and the rest as floats (NaN where empty)."""
     out = []
     with open(path, newline="") as f:
         for row in csv.DictReader(f):
@@ -71,8 +83,9 @@ def read_rows(path: Path) -> list[dict]:
             for k, v in row.items():
                 if k == "solver":
                     parsed[k] = v
-                elif k in ("index", "branch", "stable", "negative_eigenvalues", "zero_modes", "iterations"):
-                    parsed[k] = int(v)
+                elif k in ("index", "branch", "stable", "negative_eigenvalues", "zero_modes", "iterations",
+                           "self_intersects"):
+                    parsed[k] = int(v) if v != "" else None  # a column the sweep's version did not write
                 else:
                     parsed[k] = float(v) if v not in ("", "nan") else float("nan")
             out.append(parsed)
@@ -80,6 +93,9 @@ def read_rows(path: Path) -> list[dict]:
 
 
 class SweepWriter:
+    """The sweep directory, written as the sweep goes: sweep.json first (unless resuming), then
+    every point, the tables after every point, the critical shapes as they are located, and
+    summary.json at the end."""
     def __init__(self, directory: Path, scene_raw: dict, settings, *, resume: bool = False):
         self.dir = Path(directory)
         self.dir.mkdir(parents=True, exist_ok=True)
@@ -88,6 +104,8 @@ class SweepWriter:
             atomic_json(self.dir / STATE, {"scene": scene_raw, "settings": asdict(settings)})
 
     def point(self, point: Point) -> None:
+        """points/NNNN.npz of a point: its equilibrium's arrays, the NLP state (x, lam_g, p), the
+        parameter, branch, arclength, step, iterations, stability and tangent."""
         arrays = dict(point.result.equilibrium.arrays())
         arrays.update(x=point.x, lam_g=point.lam, p=point.result.p, parameter=point.value, branch=point.branch,
                       index=point.index, arclength=point.arclength, step=point.step, iterations=point.iterations,
@@ -99,16 +117,29 @@ class SweepWriter:
         np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
         atomic_bytes(self.dir / POINTS / f"{point.index:04d}.npz", buf.getvalue())
 
+    def critical(self, index: int, point: Point) -> None:
+        """The shape at the index-th located fold or bifurcation."""
+        (self.dir / CRITICAL).mkdir(exist_ok=True)
+        arrays = dict(point.result.equilibrium.arrays(), parameter=point.value, arclength=point.arclength,
+                      negative_eigenvalues=point.negative)
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+        atomic_bytes(self.dir / CRITICAL / f"{index:02d}.npz", buf.getvalue())
+
     def tables(self, rows: list[dict], bifurcations: list[dict]) -> None:
+        """Rewrite branch.csv and bifurcations.json."""
         atomic_bytes(self.dir / BRANCH, csv_text(rows).encode())
         atomic_json(self.dir / BIFURCATIONS, bifurcations)
 
     def summary(self, data: dict) -> None:
+        """Write summary.json."""
         atomic_json(self.dir / SUMMARY, data)
 
 
 @dataclass
 class SavedSweep:
+    """A sweep directory read back for --resume: the scene and settings of sweep.json, the rows
+    of branch.csv, the located points and the arrays of the last point."""
     scene: dict
     settings: dict
     rows: list[dict]
@@ -116,7 +147,9 @@ class SavedSweep:
     last: dict  # arrays of the last point
 
 
-def read_sweep(directory) -> SavedSweep:
+def read_sweep(directory: str | os.PathLike) -> SavedSweep:
+    """The saved sweep in ``directory`` (raises OutputError where it is not one, or is damaged,
+    or has no point to resume from)."""
     d = Path(directory)
     try:
         state = json.loads((d / STATE).read_text())

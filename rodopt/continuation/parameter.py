@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from ..scene.paths import get_path
 from ..scene.scales import Scales, scales_of
 from ..scene.schema import Scene
 from ..variational.solve import DiscreteProblem, discrete_problem
+
+if TYPE_CHECKING:
+    from ..variational.nlp import Layout
 
 
 class LayoutChanged(RuntimeError):
@@ -55,12 +59,15 @@ def _given_as(scene: Scene, path: str) -> str:
 
 @dataclass
 class ParameterPath:
+    """One scalar of a scene as a path of NLP parameters p(v): the scene at each value, its
+    discrete problem (gauges chosen on ``reference_q``, a few cached), p and dp/dv."""
     scene: Scene
     path: str
     reference_q: np.ndarray  # (N+1, 4): the shape the gauges are chosen on
     _cache: dict = field(default_factory=dict, repr=False)
 
     def scene_at(self, value: float) -> Scene:
+        """The scene with the scalar at ``value`` (validated again)."""
         return self.scene.replace(self.path, float(value))
 
     @property
@@ -70,6 +77,7 @@ class ParameterPath:
         return scales_of(self.scene.rod)
 
     def setup(self, value: float) -> DiscreteProblem:
+        """The discrete problem at ``value`` (layout, p, gauges), cached for the last few values."""
         key = float(value)
         if key not in self._cache:
             if len(self._cache) > 8:
@@ -77,14 +85,16 @@ class ParameterPath:
             self._cache[key] = discrete_problem(self.scene_at(value), self.reference_q, scales=self.scales)
         return self._cache[key]
 
-    def p(self, value: float, layout=None) -> np.ndarray:
+    def p(self, value: float, layout: Layout | None = None) -> np.ndarray:
+        """The NLP parameters at ``value``; LayoutChanged where the supports there change what is
+        modelled (another layout than ``layout``)."""
         s = self.setup(value)
         if layout is not None and s.layout != layout:
             raise LayoutChanged(f"at {self.path} = {value:.12g} the supports change what is modelled "
                                 f"(gauges {[g['symmetry'] for g in s.gauges]})")
         return s.p
 
-    def dp(self, value: float, layout=None, scale: float = 1.0) -> np.ndarray:
+    def dp(self, value: float, layout: Layout | None = None, scale: float = 1.0) -> np.ndarray:
         """dp/dvalue by central differences (p is affine in most scalars, smooth in angles)."""
         eps = 1e-6 * max(abs(value), scale, 1e-3)
         try:
@@ -96,5 +106,6 @@ class ParameterPath:
                 return (self.p(value + eps, layout) - self.p(value, layout)) / eps
 
     def rechoose_gauges(self, q: np.ndarray) -> None:
+        """Choose the gauges again on the shape ``q`` (the cache of problems is cleared)."""
         self.reference_q = np.array(q)
         self._cache.clear()

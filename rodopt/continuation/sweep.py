@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,11 +24,18 @@ from ..scene.errors import SceneError
 from ..scene.scales import scales_of
 from ..scene.schema import Scene, Sweep
 from ..stability import negative_count, stability_of
+from ..summary.contact import contact_radius
 from ..variational.solve import problem_for, result_at, solve_variational
 from .arclength import Arclength, Correction, Tangent, next_step
+from .mirror import image_of
 from .kkt import NEWTON_CONVERGED, KKTSystem, newton, polish, solve_by_newton, solver_tol
 from .parameter import LayoutChanged, ParameterPath, parameter_value
 from .point import Point
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from .output import SavedSweep
 
 log = logging.getLogger("rodopt.continuation")
 
@@ -35,6 +43,9 @@ log = logging.getLogger("rodopt.continuation")
 
 @dataclass(frozen=True)
 class SweepSettings:
+    """What a sweep follows and how (the scene's sweep section with the command line's on top):
+    the key path, the start and end values, the steps, the step limits, the method, the
+    bifurcation options and the response of the diagram."""
     param: str
     start: float
     to: float
@@ -51,18 +62,22 @@ class SweepSettings:
 
     @property
     def span(self) -> float:
+        """|to - from|, the range of the parameter."""
         return abs(self.to - self.start)
 
     @property
     def direction(self) -> float:
+        """+1 when the parameter increases from the start to the end, -1 when it decreases."""
         return float(np.sign(self.to - self.start))
 
     @property
     def first_step(self) -> float:
+        """The first step: the range over the number of steps."""
         return self.span / self.steps
 
     @property
     def largest_step(self) -> float:
+        """sweep.max_step, else the first step."""
         return self.max_step if self.max_step is not None else self.first_step
 
     @property
@@ -76,10 +91,12 @@ class SweepSettings:
 
     @property
     def smallest_step(self) -> float:
+        """sweep.min_step, else 1e-4 of the first step: below it the branch counts as lost."""
         return self.min_step if self.min_step is not None else 1e-4 * self.first_step
 
     @property
     def point_limit(self) -> int:
+        """sweep.max_points, else 50 points a step and 100 more."""
         return self.max_points if self.max_points is not None else 50 * self.steps + 100
 
     @classmethod
@@ -105,6 +122,9 @@ class SweepSettings:
 
 @dataclass
 class SweepResult:
+    """What a sweep found: its settings, the points computed in this run, every row (resumed
+    ones included), the located folds and bifurcations, the shapes located this run, how it
+    ended (status and message) and how long it took."""
     settings: SweepSettings
     points: list[Point]
     bifurcations: list[dict]
@@ -112,9 +132,11 @@ class SweepResult:
     message: str
     seconds: float
     rows: list[dict] = field(default_factory=list)  # every row, resumed ones included
+    critical: list = field(default_factory=list)  # (index in bifurcations, Point) of the shapes located this run
 
     @property
     def completed(self) -> bool:
+        """True where the sweep reached its end value, or followed a closed branch once round."""
         return self.status in ("completed", "closed")
 
 
@@ -132,6 +154,7 @@ class Sweeper:
         self.points: list[Point] = []
         self.bifurcations: list[dict] = []
         self.rows: list[dict] = []
+        self.critical: list[tuple[int, Point]] = []
         self.switched = False
         self.first_row = 0  # rows before this run (a resumed sweep's): max_points counts the new ones
         self.path: ParameterPath | None = None
@@ -152,7 +175,7 @@ class Sweeper:
 
     def _accept(self, point: Point) -> None:
         self.points.append(point)
-        self.rows.append(point.row())
+        self.rows.append(point.row(contact_radius(self.scene.rod)[0]))
         self.listener("point", point)
 
     def _newton_result(self, value: float, x, lam, iterations: int, seconds: float):
@@ -186,6 +209,8 @@ class Sweeper:
 
     # -- start ----------------------------------------------------------------------------
     def start(self) -> Point:
+        """The first point: the scene at the start value solved (Ipopt, or Newton for
+        solver.method: newton), labelled, and carried into the continuation's gauges."""
         scene0 = self.scene.replace(self.s.param, self.s.start)
         scales = scales_of(self.scene.rod)  # the path's units (ParameterPath.scales)
         res = solve_by_newton(scene0) if scene0.solver.method == "newton" else solve_variational(scene0, scales=scales)
@@ -206,7 +231,7 @@ class Sweeper:
                          tol=solver_tol(self.scene), gauges=gauges)
 
     # -- driver ---------------------------------------------------------------------------
-    def run(self, saved=None) -> SweepResult:
+    def run(self, saved: SavedSweep | None = None) -> SweepResult:
         """Run from the start, or on from the last point of a saved sweep (rodopt.continuation.output)."""
         from ..threads import blas_threads
 
@@ -239,7 +264,7 @@ class Sweeper:
         except LayoutChanged as e:
             status, message = "lost", f"stopped: {e}; sweep each side of that value separately"
         return SweepResult(self.s, self.points, self.bifurcations, status, message, time.perf_counter() - t0,
-                           rows=self.rows)
+                           rows=self.rows, critical=self.critical)
 
     def _resumed(self, last: dict) -> Point:
         """The last saved point, converged again in the continuation's layout."""
@@ -483,8 +508,15 @@ class Sweeper:
         if not self.s.detect_bifurcations or A.negative == B.negative or A.branch != B.branch:
             return False
         record, critical = self._locate(A, B, ds)
+        tol = max(1e-5, 100 * self.s.bifurcation_tol)
+        image = image_of(record, self.bifurcations, rtol=tol, same=tol * self.s.span)
+        if image is not None:
+            record["image_of"], record["image"] = image
         self.bifurcations.append(record)
         self.listener("bifurcation", record)
+        if critical is not None:
+            self.critical.append((len(self.bifurcations) - 1, critical))
+            self.listener("critical", self.critical[-1])
         if self.s.switch_branch and not self.switched and record["kind"] == "bifurcation" and critical is not None:
             return self._switch(critical, record, ds if ds is not None else self.s.first_step)
         return False
@@ -601,7 +633,7 @@ def _nearest_zero(values) -> float | None:
     return float(values[np.argmin(np.abs(values))]) if values.size else None
 
 
-def sweep(scene: Scene, settings: SweepSettings | None = None, *, listener=None, **overrides) -> SweepResult:
+def sweep(scene: Scene, settings: SweepSettings | None = None, *, listener: Callable[[str, object], None] | None = None, **overrides) -> SweepResult:
     """Run a sweep of ``scene`` (its sweep section, or settings / keyword overrides)."""
     settings = settings or SweepSettings.resolve(scene, **overrides)
     return Sweeper(scene, settings, listener=listener).run()

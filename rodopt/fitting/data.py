@@ -55,7 +55,7 @@ class FitData:
 
     @property
     def with_s(self) -> np.ndarray:
-        """Which points were measured at a known arc length."""
+        """Which points were measured at a given s (the others are matched to their closest point)."""
         return np.isfinite(self.s)
 
     @property
@@ -65,7 +65,8 @@ class FitData:
         return int(3 * np.count_nonzero(self.with_s) + 2 * np.count_nonzero(~self.with_s) + 3 * len(self.end))
 
     def summary(self) -> dict:
-        """fit.json's ``data``: the source, how many points (with s), the end quantities and weights."""
+        """The data in fit.json: its source, the points (how many at a measured s), the end
+        quantities, the weights and the number of measured numbers."""
         return {"source": self.source, "points": int(len(self.points)),
                 "points_with_s": int(np.count_nonzero(self.with_s)), "end": sorted(self.end),
                 "weights": {"points": "per point" if len(set(self.point_weights.tolist())) > 1 else
@@ -130,7 +131,8 @@ def _rows_to_points(rows: list[list], names: list[str] | None, source: str):
 
 
 def read_csv(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Points, their s (NaN where not given) and weights from a CSV file (see the module)."""
+    """(s, points, weights) of a CSV file of points (columns s, x, y, z or x, y, z, an optional
+    weight; s NaN where not given); DataError naming the file and row otherwise."""
     source = str(path)
     try:
         text = path.read_text()
@@ -214,7 +216,7 @@ def from_mapping(data: dict, *, source: str = "<data>", base: Path | None = None
     return FitData(points=points, s=s, point_weights=w, end=end, weights=clean, source=source)
 
 
-def load_data(source) -> FitData:
+def load_data(source: FitData | str | os.PathLike | dict | np.ndarray) -> FitData:
     """FitData from a CSV or YAML path, a mapping, an array of points ((n, 3): x, y, z;
     (n, 4): s, x, y, z), or FitData itself."""
     if isinstance(source, FitData):

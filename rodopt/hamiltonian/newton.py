@@ -33,6 +33,9 @@ LM_ITERATIONS = 100  # Levenberg-Marquardt steps after Newton gave up
 
 @dataclass
 class NewtonOutcome:
+    """The end of a Newton solve of the shooting equations F(w) = 0: the unknowns, the max norm of F,
+    iterations, status, the residual history, the last Jacobian's condition number and the steps
+    taken by least squares."""
     w: np.ndarray
     residual: float  # max norm of F at w
     iterations: int
@@ -48,6 +51,7 @@ class NewtonOutcome:
 
     @property
     def converged(self) -> bool:
+        """True where the status is converged (the residual met its tolerance)."""
         return self.status == CONVERGED
 
 
@@ -82,7 +86,7 @@ def _minimum_norm(J, F, columns=None) -> np.ndarray | None:
         return c * np.linalg.lstsq(A, F, rcond=1e-11)[0]
 
 
-def condition(J, columns=None) -> float:
+def condition(J: np.ndarray | sp.spmatrix, columns: np.ndarray | None = None) -> float:
     """The 1-norm condition number of J with its columns in the unknowns' own units (exact for
     small systems, estimated for large)."""
     J = sp.csc_matrix(J)
@@ -109,7 +113,10 @@ def _met(F: np.ndarray, tol) -> bool:
     return bool(F.size == 0 or np.all(np.abs(F) <= tol))
 
 
-def levenberg_marquardt(fun, fun_jac, w, F, J, *, tol, max_iterations: int):
+def levenberg_marquardt(fun: Callable[[np.ndarray], np.ndarray],
+                        fun_jac: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], w: np.ndarray, F: np.ndarray,
+                        J: np.ndarray | sp.spmatrix, *, tol: float | np.ndarray, max_iterations: int
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray | sp.spmatrix, int, bool]:
     """(w, F, J, steps, converged) after at most ``max_iterations`` accepted-or-rejected steps
     on ||F||^2 with the gain-ratio update of mu (Nielsen); stops at max|F| <= tol or when
     mu has grown so large that no step is trusted."""
@@ -207,7 +214,7 @@ def newton(
     fun_jac: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
     w0: np.ndarray,
     *,
-    tol,
+    tol: float | np.ndarray,
     max_iterations: int,
     columns: np.ndarray | None = None,
     fallback: bool = True,

@@ -20,6 +20,9 @@ from .energy import PlanarEnergy
 
 @dataclass
 class NewtonResult:
+    """The planar Newton solve: node angles theta and chord multipliers nu, whether it converged,
+    iterations, the scaled gradient and constraint residuals, the history and the inertia
+    corrections taken."""
     theta: np.ndarray
     nu: np.ndarray
     converged: bool
@@ -47,7 +50,7 @@ def _solve(diag, off, jac, rhs, shift: float = 0.0):
     return X[:, 0], X[:, 1:], jac @ X[:, 1:]
 
 
-def negative_count(diag, off, jac, shift: float, schur: np.ndarray) -> int:
+def negative_count(diag: np.ndarray, off: np.ndarray, jac: np.ndarray, shift: float, schur: np.ndarray) -> int:
     """Negative eigenvalues of H + shift I on the null space of J (Haynsworth)."""
     from scipy.linalg import eigvalsh_tridiagonal
 
@@ -57,7 +60,7 @@ def negative_count(diag, off, jac, shift: float, schur: np.ndarray) -> int:
     return neg + pos - len(jac)
 
 
-def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0=None, minimise: bool = True,
+def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0: np.ndarray | None = None, minimise: bool = True,
           max_iter: int = 100, moment_scale: float = 1.0, tol: float = 1e-10) -> NewtonResult:
     """The critical point of the planar energy nearest theta0 (a minimum with ``minimise``).
 

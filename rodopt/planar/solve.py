@@ -10,6 +10,7 @@ read it unchanged (and build the spatial CasADi problem only if they need it).
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,11 +27,17 @@ from . import newton, spatial
 from .energy import PlanarEnergy
 from .model import Plane, plane_of, quick_reason
 
+if TYPE_CHECKING:
+    from ..constitutive import Law
+    from ..scene.supports import Supports
+    from ..variational.mesh import Mesh
+
+
 def _table(field) -> np.ndarray:
     return np.atleast_2d(np.asarray(field.constant if field.constant is not None else field.values, float))
 
 
-def planar_setup(scene: Scene, guess: np.ndarray | None = None):
+def planar_setup(scene: Scene, guess: np.ndarray | None = None) -> tuple:
     """(plane or None, why not, supports, mesh, K, uhat, q0, guess_info): what deciding on the
     model needs; q0 is the start the spatial model would take (the default guess, or ``guess``),
     guess_info what the spatial solve would record of it (result.guess)."""
@@ -58,7 +65,7 @@ def planar_setup(scene: Scene, guess: np.ndarray | None = None):
     return plane, why, sup, mesh, K, uhat, q0, {"source": "default", **info} if guess is None else info
 
 
-def energy_of(plane: Plane, mesh, K, uhat, sc: Scales) -> PlanarEnergy:
+def energy_of(plane: Plane, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, sc: Scales) -> PlanarEnergy:
     """The planar energy in the scene's scales (rodopt.scene.scales), as the spatial NLP takes
     its numbers: h/L, K/K0, u^ L, loads by K0/L^2, the chord by L; the energy comes out in
     K0/L and the chord multipliers nu in K0/L^2, whatever the scene's units."""
@@ -69,7 +76,7 @@ def energy_of(plane: Plane, mesh, K, uhat, sc: Scales) -> PlanarEnergy:
                         target=np.asarray(plane.target) / L)
 
 
-def moment_scale(scene, sup, sc: Scales) -> float:
+def moment_scale(scene: Scene, sup: Supports, sc: Scales) -> float:
     """The moment the planar Newton's residual is measured against, in K0/L: the stiffest
     bending (K_max/K0) or the end loads' F L^2/K0, whichever is larger."""
     K = float(np.max(np.asarray(_table(scene.rod.stiffness))))
@@ -77,7 +84,7 @@ def moment_scale(scene, sup, sc: Scales) -> float:
     return max(K / sc.stiffness, forces / sc.stiffness * sc.length * sc.length)
 
 
-def solve_planar(scene: Scene, setup=None, *, minimise: bool | None = None) -> vs.VariationalResult | None:
+def solve_planar(scene: Scene, setup: tuple | None = None, *, minimise: bool | None = None) -> vs.VariationalResult | None:
     """The planar model's solve of a planar scene (None where the scene is not planar).
     A result that did not converge is returned as such (the caller may try the spatial model)."""
     t0 = time.perf_counter()
@@ -113,7 +120,7 @@ def solve_planar(scene: Scene, setup=None, *, minimise: bool | None = None) -> v
     return result
 
 
-def lam_chord(plane: Plane, sup, nu: np.ndarray) -> np.ndarray:
+def lam_chord(plane: Plane, sup: Supports, nu: np.ndarray) -> np.ndarray:
     """The spatial model's chord multipliers from the planar ones (both in K0/L^2): sum_j
     lam_j e_j projected on the plane is R^T nu, and the force along e vanishes (the reflection
     symmetry)."""
@@ -126,7 +133,7 @@ def lam_chord(plane: Plane, sup, nu: np.ndarray) -> np.ndarray:
     return np.linalg.lstsq(M, rhs, rcond=None)[0]
 
 
-def spatial_problem(sup, mesh, q0, law):
+def spatial_problem(sup: Supports, mesh: Mesh, q0: np.ndarray, law: Law) -> tuple[Layout, list[dict], np.ndarray]:
     """Layout, gauges (chosen on q0 as the spatial solve chooses them) and the parameters."""
     r_guess = vs._positions(sup, mesh, q0)
     position_gauge, frame_nodes, gauge_params, gauges = vs._gauges(sup, mesh, q0, r_guess)
@@ -136,7 +143,8 @@ def spatial_problem(sup, mesh, q0, law):
     return layout, gauges, gauge_params
 
 
-def embed(scene, plane, sup, mesh, K, uhat, q0, theta, nu, guess=None, **status) -> vs.VariationalResult:
+def embed(scene: Scene, plane: Plane, sup: Supports, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, q0: np.ndarray,
+          theta: np.ndarray, nu: np.ndarray, guess: dict | None = None, **status) -> vs.VariationalResult:
     """The VariationalResult of the spatial discretisation at the planar solution theta, nu
     (nu in K0/L^2): x, lam_g and p in the scene's scales, as the spatial solve leaves them, so
     that the post-processing, the resolution guard and the stability label are the same."""

@@ -10,14 +10,23 @@ from __future__ import annotations
 import logging
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .draw import RADIUS, extent, load_scales, rod_picture
+from .draw import load_scales, mark_size, rod_picture, tube_radius
+from .shape import exaggerated, exaggeration, extent
 from .fields import colour_field, limits
 from .framing import VIEWS, frame
 from .scenery import loads_of, mean_stiffness
 from .views import REGION, Canvas, header_height, plan_notes
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Iterable
+
+    from ..equilibrium import Equilibrium
+    from ..scene.schema import Render, Scene
 
 log = logging.getLogger("rodopt.render")
 
@@ -55,11 +64,11 @@ def _write_mp4(path: Path, images: list[np.ndarray], fps: float) -> None:
 
 
 def animate(
-    equilibria,
+    equilibria: Equilibrium | str | os.PathLike | Iterable[Equilibrium | str | os.PathLike],
     path: str | Path,
     *,
-    scene=None,
-    options=None,
+    scene: Scene | None = None,
+    options: Render | None = None,
     view: str = "iso",
     fps: float = 8.0,
     titles: list[str] | None = None,
@@ -78,17 +87,21 @@ def animate(
         raise ValueError("animate: no equilibria given")
     select_backend()
     t0 = time.perf_counter()
-    size = max(extent(e.r) for e in eqs)
-    radius = options.radius or RADIUS * size
+    factor = exaggeration(eqs, options.exaggerate, scene)
+    drawn = [exaggerated(e, factor, scene) for e in eqs]
+    size = max(extent(d.r) for d in drawn)
+    radius = options.radius or min(tube_radius(e, scene, size) for e in eqs)
+    marks = min(mark_size(e, scene, size, radius) for e in eqs)
     fields = [colour_field(options.field, e.s, e.u, e.m, stiffness=mean_stiffness(e, scene)) for e in eqs]
     shared = limits(fields) if fields[0] is not None else None
     scales = load_scales([loads_of(e, scene) for e in eqs], size)
     pictures = [
-        rod_picture(e, scene=scene, field_name=options.field, colormap=options.colormap, radius=radius, size=size, shared_limits=shared, scales=scales)
+        rod_picture(e, scene=scene, field_name=options.field, colormap=options.colormap, radius=radius, size=size,
+                    shared_limits=shared, scales=scales, exaggerate=factor, marks=marks)
         for e in eqs
     ]  # fmt: skip
     titles = titles or [f"{k + 1} / {len(eqs)}" for k in range(len(eqs))]
-    header = max(header_height(options.size, "", plan_notes(p, options.size)[0]) for p in pictures)
+    header = max(header_height(options.size, "", plan_notes(p, options.size)[0], t) for p, t in zip(pictures, titles))
     top = 1 - header / options.size[1]
     camera = frame(np.vstack([p.points() for p in pictures]), [view], options.size, region=(*REGION[:3], top))[view]
     canvas = Canvas(options.size, options.background)

@@ -8,12 +8,24 @@ looks the same; arrow lengths derive from the size of the drawing, magnitudes go
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..equilibrium import Equilibrium
+from ..geometry.self_intersection import self_intersection
+from ..summary.contact import contact_radius
 from .fields import ColourField, Limits, colour_field, limits
+from .labels import Label
+from .shape import axis_of, exaggerated, exaggeration, extent, feature_radius, lateral
 from .scenery import EndMark, Load, end_marks, loads_of, mean_stiffness
+
+if TYPE_CHECKING:
+    from types import ModuleType
+
+    from pyvista import PolyData
+
+    from ..scene.schema import Scene
 
 STRIPE = "#f4f4f4"  # the stripe along d1 and the d1 tick on a clamp: light on any colour map
 BACK_STRIPE = "#1e1e1e"  # the stripe along -d1, so that one of the two faces every camera
@@ -22,8 +34,7 @@ RAIL = "#8c8c8c"
 ARROW = {"force": "#d62728", "moment": "#7b3fb5", "distributed": "#e07b00"}
 PLAIN = "#4a7fb5"  # the tube when it is not coloured by a field
 
-# shares of the drawing's size (bounding-box diagonal of the centreline)
-RADIUS = 0.016
+# shares of the drawing's size (bounding-box diagonal of the centreline; the tube's: rodopt.render.shape)
 FORCE_ARROW = 0.22  # the largest force arrow
 MOMENT_ARROW = 0.16  # the largest moment arrow
 SHORTEST = 0.25  # a smaller load still gets this share of the largest arrow, so it shows
@@ -31,7 +42,8 @@ DISTRIBUTED_ARROW = 0.12  # the largest force-per-length arrow along the rod
 ARROW_SHARE = {"force": FORCE_ARROW, "moment": MOMENT_ARROW, "distributed": DISTRIBUTED_ARROW}
 
 
-def pyvista():
+def pyvista() -> ModuleType:
+    """The pyvista module, imported on first use and set to draw off screen."""
     import pyvista as pv
 
     pv.OFF_SCREEN = True
@@ -40,6 +52,8 @@ def pyvista():
 
 @dataclass
 class Item:
+    """One mesh of a picture: a fixed colour, or the name of the point-data array that colours
+    it, and its opacity."""
     mesh: object
     colour: str | None = None
     scalars: str | None = None
@@ -51,7 +65,7 @@ class Picture:
     """What one image holds before a camera looks at it."""
 
     items: list[Item] = field(default_factory=list)
-    labels: list[tuple[np.ndarray, str, str]] = field(default_factory=list)  # point, text, colour
+    labels: list[Label] = field(default_factory=list)  # placed per view (rodopt.render.labels)
     colours: ColourField | None = None
     limits: Limits | None = None
     colormap: str | None = None
@@ -61,15 +75,8 @@ class Picture:
     def points(self) -> np.ndarray:
         """Every point drawn, for framing; labels count with their anchor."""
         pts = [np.asarray(it.mesh.points) for it in self.items]
-        pts += [np.atleast_2d(p) for p, _, _ in self.labels]
+        pts += [np.atleast_2d(label.point) for label in self.labels]
         return np.vstack(pts)
-
-
-def extent(r: np.ndarray) -> float:
-    """The size of a drawing: the centreline's bounding-box diagonal (never below a tenth of its length)."""
-    length = float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1)))
-    size = max(float(np.linalg.norm(np.ptp(r, axis=0))), 0.1 * length)
-    return size if size > 0 else 1.0  # relative to the rod: the same drawing in any units
 
 
 def drawing_unit(size: float) -> float:
@@ -90,24 +97,37 @@ def in_drawing_units(eq: Equilibrium, unit: float) -> Equilibrium:
     return replace(eq, r=np.asarray(eq.r) / unit, s=np.asarray(eq.s) / unit)
 
 
-def polyline(points: np.ndarray):
+def polyline(points: np.ndarray) -> PolyData:
+    """The points joined in order as one pyvista polyline (the centre line, before it is a tube)."""
     pv = pyvista()
     n = len(points)
     return pv.PolyData(np.asarray(points, float), lines=np.r_[n, np.arange(n)])
 
 
-def tube(eq: Equilibrium, radius: float, colours: ColourField | None):
+def tube(eq: Equilibrium, radius: float, colours: ColourField | None) -> PolyData:
+    """The centre line as a tube of ``radius``, carrying the colour field's values at the nodes."""
     line = polyline(eq.r)
     if colours is not None:
         line.point_data[colours.name] = colours.values
     return line.tube(radius=radius, n_sides=24, capping=True)
 
 
-def stripe(eq: Equilibrium, radius: float, *, side: float = 0.0, half_width: float = 0.4):
+def _across(eq: Equilibrium) -> np.ndarray:
+    """d1 and d2 made perpendicular to the drawn centre line (they are to O(h) on a solution;
+    an exaggerated shape's tangent is not d3): (N+1, 3, 2)."""
+    D = eq.directors
+    t = np.gradient(np.asarray(eq.r, float), axis=0)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    d1 = D[:, :, 0] - np.einsum("ij,ij->i", D[:, :, 0], t)[:, None] * t
+    d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
+    return np.stack([d1, np.cross(t, d1)], axis=2)
+
+
+def stripe(eq: Equilibrium, radius: float, *, side: float = 0.0, half_width: float = 0.4) -> PolyData:
     """A band painted on the tube at the angle ``side`` from d1 towards d2 (half_width in
     radians): it winds round the rod as the material frame twists."""
     pv = pyvista()
-    D = eq.directors
+    D = _across(eq)
     angles = side + np.linspace(-half_width, half_width, 5)
     k = len(angles)
     ring = np.cos(angles)[None, :, None] * D[:, None, :, 0] + np.sin(angles)[None, :, None] * D[:, None, :, 1]
@@ -128,6 +148,9 @@ def _oriented_box(centre, frame, lengths):
 
 
 def end_items(mark: EndMark, radius: float) -> list[Item]:
+    """The mark of one end, sized by ``radius``: a plate across a clamped frame with a tick along
+    its d1, a ball at a pinned, guided or free end, rails along the directions a guided end
+    may slide."""
     pv = pyvista()
     p, out = mark.point, mark.outward
     items = []
@@ -147,7 +170,7 @@ def end_items(mark: EndMark, radius: float) -> list[Item]:
     return items
 
 
-def arrow(start: np.ndarray, vector: np.ndarray, radius: float, heads: int = 1):
+def arrow(start: np.ndarray, vector: np.ndarray, radius: float, heads: int = 1) -> PolyData:
     """A straight arrow from start along vector, its thickness set by the rod's radius."""
     pv = pyvista()
     length = float(np.linalg.norm(vector))
@@ -187,30 +210,58 @@ def load_items(load: Load, radius: float, per_unit: float, size: float) -> tuple
     return Item(mesh, ARROW[load.kind]), anchor
 
 
+def tube_radius(eq: Equilibrium, scene: Scene | None, size: float) -> float:
+    """The tube radius of an equilibrium drawn in a drawing of ``size``: the scene's
+    rod.radius, else from its features."""
+    if scene is not None and scene.rod.radius is not None:
+        return float(scene.rod.radius)
+    return mark_size(eq, scene, size)
+
+
+def mark_size(eq: Equilibrium, scene: Scene | None, size: float, radius: float | None = None) -> float:
+    """The length end marks and arrows are sized by: the default tube radius (from the
+    drawing's size and the rod's features), or a third of a thicker tube's, so that a clamp
+    still shows round a rod drawn at its own radius."""
+    point, direction, _ = axis_of(eq, scene)
+    default = feature_radius(eq.r, size, point, direction)
+    return max(default, radius / 3) if radius else default
+
+
 def rod_picture(
     eq: Equilibrium,
     *,
-    scene=None,
+    scene: Scene | None = None,
     field_name: str = "bending_moment",
     colormap: str | None = None,
     radius: float | None = None,
     size: float | None = None,
     shared_limits: Limits | None = None,
     scales: dict[str, float] | None = None,
+    exaggerate: float | str = 1.0,
+    marks: float | None = None,
 ) -> Picture:
     """Tube, stripe, end marks and loads of one equilibrium. ``size``, ``shared_limits`` and
-    ``scales`` fix the look across the frames of a sequence; by default they are its own."""
+    ``scales`` fix the look across the frames of a sequence; by default they are its own.
+    ``radius``: the tube's (default: the scene's rod.radius, else from the drawing's size and
+    the rod's smallest feature, rodopt.render.shape); ``marks``: the size of the end marks
+    and arrows (default: rodopt.render.draw.mark_size); ``exaggerate``: a factor on the
+    displacement from the axis, or 'auto'."""
     from .fields import colormap as pick_colormap
 
+    factor = exaggeration([eq], exaggerate, scene)
+    true, eq = eq, exaggerated(eq, factor, scene)
+    point, direction, axis = axis_of(eq, scene)
     size = size or extent(eq.r)
-    radius = radius or RADIUS * size
+    radius = radius or tube_radius(true, scene, size)  # the rod's features, not those exaggeration makes
+    marks = marks or mark_size(true, scene, size, radius)
     colours = colour_field(field_name, eq.s, eq.u, eq.m, stiffness=mean_stiffness(eq, scene))
+    amplitude = float(np.linalg.norm(lateral(eq.r, point, direction), axis=1).max())  # in the scene's units
     unit = drawing_unit(size)
-    marks = [replace(mk, point=mk.point / unit) for mk in end_marks(eq, scene)]
+    ends = [replace(mk, point=mk.point / unit) for mk in end_marks(eq, scene)]
     loads = [replace(ld, point=ld.point / unit) for ld in loads_of(eq, scene)]  # judged in the scene's units
     if scales is not None:
         scales = {kind: v / unit for kind, v in scales.items()}
-    eq, size, radius = in_drawing_units(eq, unit), size / unit, radius / unit
+    eq, size, radius, marks = in_drawing_units(eq, unit), size / unit, radius / unit, marks / unit
     pic = Picture(colours=colours, unit=unit)
     if colours is not None:
         pic.limits = shared_limits or limits([colours])
@@ -220,12 +271,21 @@ def rod_picture(
     pic.items += [tube_item, Item(stripe(eq, radius), STRIPE), Item(stripe(eq, radius, side=np.pi), BACK_STRIPE)]
     if colours is not None and pic.limits.constant:
         pic.notes.append(f"{colours.label} = {pic.limits.low:.4g} along the rod")
-    for mark in marks:
-        pic.items += end_items(mark, radius)
+    if factor != 1:
+        pic.notes.append(f"EXAGGERATED: the displacement from the axis ({axis}) is drawn {factor:g} times larger")
+    elif 1e-8 * (true.s[-1] - true.s[0]) < amplitude < radius * unit:
+        pic.notes.append(f"the largest displacement from the axis, {amplitude:.2g}, is thinner than the tube: "
+                         "render.exaggerate: auto shows it")
+    through = self_intersection(true.s, true.r, None if scene is None else contact_radius(scene.rod)[0])
+    if through.intersects:
+        pic.notes.append(f"the rod passes through itself (s = {through.s1:.3g} and {through.s2:.3g}): "
+                         "rodopt does not model contact")
+    for mark in ends:
+        pic.items += end_items(mark, marks)
     scales = scales or load_scales([loads], size)
     for ld in loads:
-        item, anchor = load_items(ld, radius, scales[ld.kind], size)
+        item, anchor = load_items(ld, marks, scales[ld.kind], size)
         pic.items.append(item)
         if ld.labelled:
-            pic.labels.append((anchor, ld.label, ARROW[ld.kind]))
+            pic.labels.append(Label(anchor, ld.label, ARROW[ld.kind], ld.point))
     return pic

@@ -12,12 +12,17 @@ import logging
 import os
 import time
 from dataclasses import dataclass, field
-from typing import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Callable
 
 from ..equilibrium import Equilibrium
 from ..io.rundir import RESULT, write_json
 from .vtp import NAME as VTP, write_vtp
+
+if TYPE_CHECKING:
+    from ..result import Result
+    from ..scene.schema import Render, Scene
+    from .worker import Worker
 
 log = logging.getLogger("rodopt.render")
 
@@ -26,6 +31,9 @@ NOT_CONVERGED = "NOT CONVERGED: the last iterate, not a solution"
 
 @dataclass
 class RenderReport:
+    """What a render wrote: the pictures (for result.json's ``pictures``), every file (rod.vtp
+    too), the backend, seconds per file, why nothing was drawn where no backend works, and the
+    overlay's figures."""
     pictures: list[str] = field(default_factory=list)
     files: list[str] = field(default_factory=list)  # pictures and rod.vtp
     backend: str | None = None
@@ -34,6 +42,7 @@ class RenderReport:
     overlay: dict | None = None
 
     def to_dict(self) -> dict:
+        """The ``render`` section of result.json."""
         out = {"status": "unavailable" if self.unavailable else "rendered", "backend": self.backend, "files": self.files}
         if self.unavailable:
             out["message"] = self.unavailable
@@ -43,7 +52,7 @@ class RenderReport:
         return out
 
 
-def other_shape(result) -> Equilibrium | None:
+def other_shape(result: Result) -> Equilibrium | None:
     """The Hamiltonian solution of a result, when one was computed (issue 3)."""
     section = getattr(result, "sections", {}).get("hamiltonian")
     if getattr(section, "converged", True) is False:  # a failed shooting's last iterate is no solution
@@ -55,7 +64,7 @@ def other_shape(result) -> Equilibrium | None:
 
 
 def render_solution(
-    eq: Equilibrium, directory: str | Path, *, scene=None, options=None, other: Equilibrium | None = None, title: str = "", banner: str = ""
+    eq: Equilibrium, directory: str | Path, *, scene: Scene | None = None, options: Render | None = None, other: Equilibrium | None = None, title: str = "", banner: str = ""
 ) -> RenderReport:
     """rod.vtp, rod_<view>.png and rod_panel.png of ``eq`` in ``directory`` (and overlay_iso.png
     with ``other`` drawn over it). Raises nothing when no backend works: the report says why."""
@@ -81,7 +90,8 @@ def render_solution(
     report.backend = backend.label
     report.seconds["probe"] = backend.probe_seconds
     common = dict(size=options.size, background=options.background, title=title, banner=banner)
-    picture = rod_picture(eq, scene=scene, field_name=options.field, colormap=options.colormap, radius=options.radius)
+    picture = rod_picture(eq, scene=scene, field_name=options.field, colormap=options.colormap, radius=options.radius,
+                          exaggerate=options.exaggerate)
     canvas = Canvas(options.size, options.background)  # one window and OpenGL context for every view
     try:
         done = render_views(picture, directory, views=options.views, panel_too=options.panel, prefix="rod", canvas=canvas,
@@ -113,13 +123,13 @@ def record(result_json: Path, report: RenderReport) -> None:
     os.replace(tmp, result_json)
 
 
-def render_run(stage: Path, result, *, enabled: bool | None = None) -> list[str]:
+def render_run(stage: Path, result: Result, *, enabled: bool | None = None) -> list[str]:
     """The hook of ``rodopt run``: render into the staging directory and rewrite result.json
     with the pictures. Whatever goes wrong here, the run's own files stay and are kept."""
     return submit_render(stage, result, enabled=enabled)()
 
 
-def submit_render(stage: Path, result, *, enabled: bool | None = None, worker=None) -> Callable[[], list[str]]:
+def submit_render(stage: Path, result: Result, *, enabled: bool | None = None, worker: Worker | None = None) -> Callable[[], list[str]]:
     """``render_run`` in two steps: hand the pictures to ``worker`` (rodopt.render.worker;
     None: draw them here, in the returned step) and return the step that waits for them, lists
     them in result.json and returns the names written."""

@@ -11,10 +11,14 @@ range of a distributed load (force per length, on their own scale), labelled onc
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..equilibrium import Equilibrium
+
+if TYPE_CHECKING:
+    from ..scene.schema import Scene
 
 # A load below this share of its natural unit (K/L^2 for forces, K/L for couples) is the
 # round-off of a zero (a free end's n, a moment-free end's m) and is not drawn.
@@ -23,6 +27,8 @@ NEGLIGIBLE = 1e-7
 
 @dataclass(frozen=True)
 class EndMark:
+    """How one end is held, for its mark: where it is, its kind (clamped, pinned, guided, free,
+    unknown), the rod's frame there, the outward tangent and the axes a guided end slides along."""
     where: str  # "start" (s = 0) or "end" (s = L)
     point: np.ndarray
     kind: str  # clamped, pinned (position held), guided (some components held), free, unknown
@@ -33,6 +39,9 @@ class EndMark:
 
 @dataclass(frozen=True)
 class Load:
+    """An arrow's load: a force or couple at an end, or a point force or force per length
+    along the rod (fixed frame), whether a load or a support provides it, the outward tangent
+    at an end, and whether the arrow carries its row's label."""
     where: str
     point: np.ndarray
     vector: np.ndarray  # fixed frame
@@ -43,6 +52,7 @@ class Load:
 
     @property
     def magnitude(self) -> float:
+        """The load's magnitude |vector|."""
         return float(np.linalg.norm(self.vector))
 
     @property
@@ -57,7 +67,9 @@ class Load:
         return f"{symbol} = {self.magnitude:.3g}"
 
 
-def mean_stiffness(eq: Equilibrium, scene=None) -> float:
+def mean_stiffness(eq: Equilibrium, scene: Scene | None = None) -> float:
+    """The rod's mean stiffness (over s and the three K_i): the scale that tells a load from the
+    round-off of a zero. From the scene, else from the saved element stiffnesses, else 1."""
     if scene is not None:
         return float(np.mean(scene.rod.stiffness.sample(np.asarray(eq.s))))
     K = eq.extras.get("K_mid")
@@ -68,7 +80,9 @@ def _length(eq: Equilibrium) -> float:
     return float(eq.s[-1] - eq.s[0]) or 1.0
 
 
-def end_marks(eq: Equilibrium, scene=None) -> list[EndMark]:
+def end_marks(eq: Equilibrium, scene: Scene | None = None) -> list[EndMark]:
+    """The marks of both ends (start first): their kinds from the scene's supports, 'unknown'
+    without a scene."""
     D = eq.directors
     marks = []
     for where, k, sign in (("start", 0, -1.0), ("end", -1, 1.0)):
@@ -104,7 +118,7 @@ def _source(end, kind: str, vector: np.ndarray, negligible: float) -> str:
     return "load+reaction" if reaction and load else "reaction" if reaction else "load"
 
 
-def end_loads(eq: Equilibrium, scene=None) -> list[Load]:
+def end_loads(eq: Equilibrium, scene: Scene | None = None) -> list[Load]:
     """The force and couple the supports and loads apply at each end, where they are not zero."""
     K, L = mean_stiffness(eq, scene), _length(eq)
     D = eq.directors
@@ -126,7 +140,7 @@ def _at(eq: Equilibrium, s: float) -> np.ndarray:
     return np.array([np.interp(s, eq.s, eq.r[:, i]) for i in range(3)])
 
 
-def along_loads(eq: Equilibrium, scene=None) -> list[Load]:
+def along_loads(eq: Equilibrium, scene: Scene | None = None) -> list[Load]:
     """Arrows of the loads along the rod (none without a scene): the point forces, and for each
     loaded range of a distributed load a row of force-per-length arrows, the largest labelled.
     An arrow along the rod points at it (its tip at the rod)."""
@@ -152,6 +166,6 @@ def along_loads(eq: Equilibrium, scene=None) -> list[Load]:
     return out
 
 
-def loads_of(eq: Equilibrium, scene=None) -> list[Load]:
+def loads_of(eq: Equilibrium, scene: Scene | None = None) -> list[Load]:
     """Everything drawn as an arrow: the ends' forces and couples, then the loads along the rod."""
     return end_loads(eq, scene) + along_loads(eq, scene)

@@ -3,16 +3,22 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 from . import html, markdown
 from .data import read_run
+
+if TYPE_CHECKING:
+    import os
+
+    from .document import Document
 
 REPORT_HTML, REPORT_MD = "report.html", "report.md"
 COMPARE_HTML, COMPARE_MD = "compare.html", "compare.md"
 
 
-def write_report(directory, *, figures: bool = True, pictures: Callable[[], object] | None = None) -> list[str]:
+def write_report(directory: str | os.PathLike, *, figures: bool = True,
+                 pictures: Callable[[], object] | None = None) -> list[str]:
     """DIR/report.html and DIR/report.md from the files saved in DIR; returns the names.
     ``pictures``: called once the report's own figures are drawn, to wait for pictures that
     another process draws into DIR meanwhile (rodopt.render.worker); DIR is read again after."""
@@ -31,7 +37,7 @@ def write_report(directory, *, figures: bool = True, pictures: Callable[[], obje
     return [REPORT_HTML, REPORT_MD]
 
 
-def write_document(directory, doc) -> list[str]:
+def write_document(directory: str | os.PathLike, doc: Document) -> list[str]:
     """DIR/report.html and DIR/report.md of a document, each replaced atomically."""
     from ..continuation.output import atomic_bytes
 
@@ -41,13 +47,14 @@ def write_document(directory, doc) -> list[str]:
     return [REPORT_HTML, REPORT_MD]
 
 
-def comparison_document(dir_a, dir_b, *, figures: bool = True):
+def comparison_document(dir_a: str | os.PathLike, dir_b: str | os.PathLike, *, figures: bool = True) -> Document:
+    """The comparison of two run directories as a Document (rodopt compare)."""
     from .compare_report import build
 
     return build(read_run(dir_a), read_run(dir_b), figures=figures)
 
 
-def write_comparison(dir_a, dir_b, out, *, figures: bool = True) -> tuple[str, list[Path]]:
+def write_comparison(dir_a: str | os.PathLike, dir_b: str | os.PathLike, out: str | os.PathLike | None, *, figures: bool = True) -> tuple[str, list[Path]]:
     """The comparison of two runs as Markdown (returned) and, in out, compare.html/.md."""
     doc = comparison_document(dir_a, dir_b, figures=figures)
     md = markdown.render(doc, html_name=COMPARE_HTML)

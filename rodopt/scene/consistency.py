@@ -22,6 +22,9 @@ def _check_tables(scene: Scene) -> None:
                 raise SceneError(
                     f"rod.{key}.s", f"the table must run from s = 0 to s = length = {L:g}, got {s[0]:g} to {s[-1]:g}"
                 )
+    if scene.rod.radius is not None and scene.rod.radius >= L / 2:
+        raise SceneError("rod.radius", f"{scene.rod.radius:g} is not small beside the length {L:g}: "
+                         "a rod is slender (radius well below length / 2)")
     K = scene.rod.stiffness
     values = [K.constant] if K.constant is not None else K.values
     for i, row in enumerate(values):
@@ -128,6 +131,9 @@ def _check_memory(scene: Scene) -> None:
 
 
 def check_scene(scene: Scene) -> None:
+    """The checks across keys that pydantic's per-key validation cannot make (tables, rod.energy,
+    loads, ends, Ipopt options, the reference), each raising rodopt.scene.errors.SceneError naming
+    the key path."""
     _check_tables(scene)
     check_magnitudes(scene)
     _check_memory(scene)

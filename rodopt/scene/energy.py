@@ -120,7 +120,7 @@ def parse(text: str, parameters: tuple[str, ...] = ()):
         raise ExpressionError("the expression is nested too deeply") from None
 
 
-def names_in(tree) -> set[str]:
+def names_in(tree: tuple) -> set[str]:
     """The names a tree reads."""
     if tree[0] == "name":
         return {tree[1]}
@@ -130,13 +130,15 @@ def names_in(tree) -> set[str]:
 
 
 def check_parameter_name(name: str) -> None:
+    """Raise ExpressionError where ``name`` cannot name a parameter of an energy expression (not
+    an identifier, starting with _, or reserved: a strain, s, or a function)."""
     if not isinstance(name, str) or not name.isidentifier() or name.startswith("_"):
         raise ExpressionError(f"{name!r} is not a parameter name (letters, digits and _, not starting with a digit or _)")
     if name in RESERVED or name in FUNCTIONS:
         raise ExpressionError(f"{name!r} is reserved ({', '.join(RESERVED + FUNCTIONS)}); choose another parameter name")
 
 
-def evaluate(tree, env: dict, functions: dict):
+def evaluate(tree: tuple, env: dict, functions: dict) -> object:
     """The value of a tree with the names of ``env`` and the functions of ``functions``, in
     whatever arithmetic those values carry (floats, numpy arrays, CasADi, jets)."""
     kind = tree[0]
@@ -175,6 +177,7 @@ class Jet:
 
     @staticmethod
     def variable(w: np.ndarray, i: int) -> "Jet":
+        """The strain w_i as a Jet: its value, gradient e_i and zero Hessian."""
         w = np.asarray(w, float)
         g = np.zeros(w.shape[:-1] + (3,))
         g[..., i] = 1.0
@@ -213,6 +216,7 @@ class Jet:
     __rmul__ = __mul__
 
     def reciprocal(self) -> "Jet":
+        """1/f as a Jet (chain rule)."""
         r = 1.0 / self.f
         return self._chain(r, -r * r, 2 * r * r * r)
 
@@ -241,11 +245,13 @@ class Jet:
 
 
 def _unary(f, d1, d2):
-    def apply(x):
+    def apply(x: np.ndarray | float | Jet) -> np.ndarray | Jet:
         if not isinstance(x, Jet):
             return f(np.asarray(x, float))
         return x._chain(f(x.f), d1(x.f), d2(x.f))
 
+    apply.__name__ = apply.__qualname__ = f.__name__
+    apply.__doc__ = f"{f.__name__} of a number, an array or a Jet (its gradient and Hessian by the chain rule)."
     return apply
 
 
@@ -264,7 +270,7 @@ JET_FUNCTIONS = {
 NUMPY_FUNCTIONS = {name: getattr(np, name) for name in FUNCTIONS}
 
 
-def jets(tree, w: np.ndarray, env: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def jets(tree: tuple, w: np.ndarray, env: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """W, dW/dw (..., 3) and d2W/dw2 (..., 3, 3) at strains w (..., 3); ``env`` holds s, K1..K3
     and the parameters (numbers or arrays broadcasting against w[..., 0])."""
     w = np.asarray(w, float)
@@ -281,7 +287,7 @@ def jets(tree, w: np.ndarray, env: dict) -> tuple[np.ndarray, np.ndarray, np.nda
             np.broadcast_to(out.H, shape + (3, 3)))
 
 
-def values(tree, w: np.ndarray, env: dict) -> np.ndarray:
+def values(tree: tuple, w: np.ndarray, env: dict) -> np.ndarray:
     """W alone at strains w (..., 3)."""
     w = np.asarray(w, float)
     full = dict(env)
@@ -293,11 +299,12 @@ def values(tree, w: np.ndarray, env: dict) -> np.ndarray:
 
 
 def rotated_about_d3(w: np.ndarray, angle: float) -> np.ndarray:
+    """The strains w with (w1, w2) turned by ``angle`` about d3 (w3 unchanged): the isotropy test's rotation."""
     c, s = np.cos(angle), np.sin(angle)
     return np.stack([c * w[..., 0] - s * w[..., 1], s * w[..., 0] + c * w[..., 1], w[..., 2]], -1)
 
 
-def isotropic(tree, env: dict, radius) -> bool:
+def isotropic(tree: tuple, env: dict, radius: float | np.ndarray) -> bool:
     """Whether W is unchanged by rotations of (w1, w2) (the spin about d3 is then a symmetry):
     checked at fixed sample strains up to ``radius`` and several angles, to 1e-12 relative.
     ``env`` may hold arrays (n, 1) of several material points at once."""

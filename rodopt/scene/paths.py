@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 import re
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .errors import SceneError
+
+if TYPE_CHECKING:
+    from .schema import Scene
 
 _PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
 
 
 def parse_path(path: str) -> list[str | int]:
+    """The parts of a key path: 'ends.end.force[0]' -> ['ends', 'end', 'force', 0]; SceneError
+    for anything else."""
     parts: list[str | int] = []
     pos = 0
     for chunk in path.split("."):
@@ -24,6 +29,7 @@ def parse_path(path: str) -> list[str | int]:
 
 
 def get_path(mapping: dict, path: str) -> Any:
+    """The value at a key path of a mapping; SceneError where there is no such key."""
     node: Any = mapping
     for part in parse_path(path):
         try:
@@ -85,7 +91,8 @@ def _set(mapping: dict, parts: list, path: str, value: Any) -> dict:
     return mapping
 
 
-def replace_path(scene, path: str, value: Any):
+def replace_path(scene: Scene, path: str, value: Any) -> Scene:
+    """A new scene, validated again, from ``scene``'s input with the value at ``path`` replaced."""
     from .build import build_scene
 
     return build_scene(set_path(scene.raw, path, value))

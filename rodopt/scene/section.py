@@ -125,7 +125,7 @@ class SectionSpec(_Frozen):
 
     @property
     def tapered(self) -> bool:
-        """True when some dimension changes along s (then the stiffness is a table)."""
+        """True where the section's dimensions change along s."""
         return self.s is not None and any(len(set(v)) > 1 for v in self._columns().values())
 
     def _columns(self) -> dict[str, np.ndarray]:
@@ -138,7 +138,7 @@ class SectionSpec(_Frozen):
         """The section at the table's stations (one station when constant)."""
         return sections.section(self.shape, **self._columns())
 
-    def at(self, s) -> sections.Section:
+    def at(self, s: float | np.ndarray) -> sections.Section:
         """The section at arc lengths s (dimensions interpolated linearly; right limits at a jump)."""
         s = np.atleast_1d(np.asarray(s, float))
         cols = self._columns()
@@ -164,7 +164,7 @@ class MaterialSpec(_Frozen):
         return self
 
     def material(self) -> sections.Material:
-        """The rodopt.sections.Material of these moduli."""
+        """The material as rodopt.sections.Material (E, G and nu, the missing one derived)."""
         return sections.material(self.youngs_modulus, self.shear_modulus, self.poissons_ratio)
 
 

@@ -3,25 +3,33 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..scene.schema import Scene
 
 
 
 @dataclass(frozen=True)
 class Mesh:
+    """The nodes s_0 = 0 < ... < s_N = L of a mesh."""
     nodes: np.ndarray  # s_0 = 0 < ... < s_N = L
 
     @property
     def elements(self) -> int:
+        """N, the number of elements."""
         return len(self.nodes) - 1
 
     @property
     def h(self) -> np.ndarray:
+        """The element lengths, (N,)."""
         return np.diff(self.nodes)
 
     @property
     def midpoints(self) -> np.ndarray:
+        """The element midpoints, (N,)."""
         return 0.5 * (self.nodes[1:] + self.nodes[:-1])
 
     def refined(self) -> "Mesh":
@@ -33,6 +41,7 @@ class Mesh:
 
 
 def uniform_mesh(length: float, elements: int) -> Mesh:
+    """N equal elements over [0, length]."""
     return Mesh(np.linspace(0.0, length, elements + 1))
 
 
@@ -87,7 +96,7 @@ def _allocate(lengths: np.ndarray, total: int) -> np.ndarray:
     return n
 
 
-def scene_mesh(scene) -> Mesh:
+def scene_mesh(scene: Scene) -> Mesh:
     """The scene's mesh: graded as asked, with nodes at its point loads and load-range ends."""
     from ..scene.loads import load_model
 

@@ -16,7 +16,7 @@ import numpy as np
 from ..constitutive import Constitutive, constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
-from ..scene.loads import gauge_along, load_model
+from ..scene.loads import LoadModel, gauge_along, load_model
 from ..scene.scales import Scales, min_bending_stiffness, scales_of
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
@@ -64,6 +64,8 @@ def problem_for(layout: Layout, compiled: bool = False) -> tuple[Problem, float]
 
 @dataclass
 class VariationalResult:
+    """The solve of the discrete energy (7.137): Ipopt's (or Newton's) status, the equilibrium (the
+    last iterate when not converged), the mesh, iterations, timings, the gauges fixed and notes."""
     scene_name: str
     status: str  # Ipopt's return status
     converged: bool
@@ -93,6 +95,8 @@ class VariationalResult:
     q_guess: np.ndarray | None = None  # the start the solve was given (node frames)
 
     def to_dict(self) -> dict:
+        """result.json's variational: status, message, elements, energy, the force and moments, end
+        positions and frame, iterations, timings, gauges and notes."""
         e = self.equilibrium
         return {
             "status": self.status,
@@ -257,7 +261,7 @@ class DiscreteProblem:
     r_guess: np.ndarray | None = None  # node positions of the frames the gauges were chosen on
 
 
-def scaled_values(sup: Supports, mesh: Mesh, scaled: Constitutive, sc: Scales, model=None) -> dict:
+def scaled_values(sup: Supports, mesh: Mesh, scaled: Constitutive, sc: Scales, model: LoadModel | None = None) -> dict:
     """The NLP's numbers in the scene's scales: the same dimensionless problem in any units,
     the material rows from the law's scaled copy (``Constitutive.scaled(L, K0)``). The load
     weights w_j (rodopt.variational.loads) are divided by K0 before they are multiplied by
@@ -275,8 +279,8 @@ def scaled_values(sup: Supports, mesh: Mesh, scaled: Constitutive, sc: Scales, m
     return out
 
 
-def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, material=None,
-                     scales: Scales | None = None) -> DiscreteProblem:
+def discrete_problem(scene: Scene, q0: np.ndarray, *, sup: Supports | None = None, mesh: Mesh | None = None,
+                     material: tuple | None = None, scales: Scales | None = None) -> DiscreteProblem:
     """Layout, problem and parameters of a scene, the gauges chosen on the node frames q0 (N+1, 4).
 
     Everything a solve needs but the start; continuation calls it again with the numbers of
@@ -361,6 +365,9 @@ def rounding_floor(elements: int, stiffness_ratio: float) -> float:
 
 
 def ipopt_options(scene: Scene) -> dict:
+    """The Ipopt options of a scene's solve: its print level, tolerance (default by the mesh),
+    iteration and time limits, the ordering and dual step choices below, and solver.ipopt_options on
+    top."""
     opts = {
         "print_level": scene.solver.print_level,
         "sb": "yes",
