@@ -79,7 +79,8 @@ def test_config_anisotropic_tapered():
 
 def test_config_cantilever_alpha3():
     """The study scene of issue 5: its reference: section names the closed form it pins."""
-    from rodopt.references import reference_errors, reference_solution
+    from rodopt.scene.reference import reference_solution
+    from rodopt.study.reference_errors import reference_errors
 
     scene, e = run("cantilever-alpha3")
     exact = bisshopp_drucker(3.0)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from rodopt.geometry import quaternion as quat
+from rodopt.geometry import symbolic
 from rodopt.hamiltonian import system
 
 rng = np.random.default_rng(11)
@@ -56,7 +57,7 @@ def test_moments_do_not_see_the_gauge(q):
 
 def test_symbolic_pieces_match_numpy():
     q = ca.SX.sym("q", 4)
-    J = ca.Function("J", [q], [system.d3_jacobian_sx(q), system.d3_sx(q)])
+    J = ca.Function("J", [q], [symbolic.d3_jacobian_sx(q), symbolic.d3_sx(q)])
     for qv in QS:
         Jv, dv = J(qv)
         assert np.allclose(np.asarray(Jv), quat.d3_jacobian(qv), atol=1e-15)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from conftest import cantilever, clamped_clamped, pinned_pinned
 
-from rodopt.references import MEASURES, reference_errors, reference_solution
+from rodopt.scene.reference import MEASURES, reference_solution
+from rodopt.study.reference_errors import reference_errors
 from rodopt.scene import SceneError, build_scene
 from rodopt.variational.elements import ORDER
 from rodopt.variational.solve import solve_variational

@@ -98,8 +98,11 @@ def rotation_lines(scene) -> list[str]:
 
 def handle(args) -> int:
     from ..scene.loader import load_scene
+    from ..variational.options import check_ipopt_options
 
     scene = load_scene(args.scene)
+    # not validation (which never builds a solver): the model layer's probe, asked for here
+    check_ipopt_options(scene.solver.ipopt)
     if not args.quiet:
         print("\n".join(describe(scene)))
     return 0

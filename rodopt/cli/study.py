@@ -68,7 +68,7 @@ def handle(args) -> int:
     if args.repeats < 1:
         raise UsageError(f"--repeats: expected a whole number >= 1, got {args.repeats}")
     if args.measure is not None:
-        from ..references import MEASURES, reference_solution
+        from ..scene.reference import MEASURES, reference_solution
 
         ref = reference_solution(scene)
         allowed = ref.measures if ref is not None else MEASURES

@@ -28,9 +28,6 @@ class Tangent:
     lam: np.ndarray
     v: float
 
-    def flipped(self) -> "Tangent":
-        return Tangent(-self.x, -self.lam, -self.v)
-
 
 @dataclass
 class Correction:

@@ -36,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 from ..geometry import quaternion as quat
+from ..geometry.symbolic import d3_sx
 from ..scene.loads import LoadModel, start_force
 from ..scene.supports import Supports
 from . import system
@@ -154,20 +155,18 @@ class Boundary:
         if self.end_clamped:
             rows += [ca.dot(ca.mtimes(ca.DM(Bi), P["q_end"]), q) for Bi in quat.B]
         else:
-            mbar = ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(ca.DM(Fi), q)) for Fi in quat.F])
+            mbar = system.fixed_moments_sx(q, nu)
             kind = self.end_moment_rows
             if kind == "all":
                 rows += [mbar[i] for i in range(3)]
             elif kind == "spin":
-                mb = ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(ca.DM(Bi), q)) for Bi in quat.B])
+                mb = system.body_moments_sx(q, nu)
                 rows += [mb[0], mb[1]]
             elif kind == "rotation":
                 perp = ca.reshape(P["perp"], 3, 2)
                 rows += [ca.dot(perp[:, 0], mbar), ca.dot(perp[:, 1], mbar)]
             elif kind == "spin+rotation":
-                d3 = ca.vertcat(2 * (q[0] * q[2] + q[1] * q[3]), 2 * (q[1] * q[2] - q[0] * q[3]),
-                                -q[0] ** 2 - q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
-                rows += [ca.dot(ca.cross(P["axis"], d3), mbar)]
+                rows += [ca.dot(ca.cross(P["axis"], d3_sx(q)), mbar)]
         if self.counter_spin:
             del rows[self.dropped_row]
         return ca.vertcat(*rows) if rows else ca.MX(0, 1)

@@ -176,10 +176,6 @@ class ShootingProblem:
         except (OSError, codegen.CompileError):
             return residual, jacobian
 
-    @property
-    def n_w(self) -> int:
-        return self.boundary.n_unknowns + system.STATE * (self.structure.segments - 1)
-
     def _split(self, w, p):
         d0 = self.boundary.n_unknowns
         pb = p[: Boundary.param_size()]

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..constitutive import Diagonal, Law
 from ..geometry import quaternion as quat
+from ..geometry.symbolic import d3_jacobian_sx, d3_sx
 
 STATE = 14
 SLICES = {"r": slice(0, 3), "q": slice(3, 7), "n": slice(7, 10), "nu": slice(10, 14)}
@@ -30,20 +31,6 @@ SLICES = {"r": slice(0, 3), "q": slice(3, 7), "n": slice(7, 10), "nu": slice(10,
 
 def split(x):
     return tuple(x[SLICES[k]] for k in ("r", "q", "n", "nu"))
-
-
-def d3_sx(q):
-    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
-    return ca.vertcat(2 * (q1 * q3 + q2 * q4), 2 * (q2 * q3 - q1 * q4), -(q1**2) - q2**2 + q3**2 + q4**2)
-
-
-def d3_jacobian_sx(q):
-    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
-    return 2 * ca.vertcat(
-        ca.horzcat(q3, q4, q1, q2),
-        ca.horzcat(-q4, q3, q2, -q1),
-        ca.horzcat(-q1, -q2, q3, q4),
-    )
 
 
 def body_moments_sx(q, nu):

@@ -143,9 +143,3 @@ def select_backend(*, timeout: float = TIMEOUT) -> Backend:
     else:
         _failure = f"no OpenGL backend renders off-screen here ({'; '.join(tried)}); install {PACKAGES}"
     raise RenderUnavailable(_failure)
-
-
-def forget() -> None:
-    """Probe again on the next picture (after the environment changed)."""
-    global _selected, _failure
-    _selected = _failure = None

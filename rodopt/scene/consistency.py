@@ -96,29 +96,6 @@ def _check_loads(scene: Scene) -> None:
                          "remove loads or reference")
 
 
-def _check_ipopt_options(scene: Scene) -> None:
-    """Ipopt refuses unknown options and wrong types only when a solver is made: probe each
-    option on a one-variable problem now, so that the scene is refused before any solve."""
-    if not scene.solver.ipopt:
-        return
-    import casadi as ca
-
-    x = ca.MX.sym("x")
-    for key, value in scene.solver.ipopt.items():
-        try:
-            ca.nlpsol("probe", "ipopt", {"x": x, "f": x**2}, {"ipopt": {key: value, "print_level": 0, "sb": "yes"},
-                                                             "print_time": False})
-        except RuntimeError as e:
-            text = str(e)
-            if "No such IPOPT option" in text:
-                why = "not an Ipopt option"
-            elif "type mismatch" in text or "is_" in text:
-                why = f"Ipopt does not accept the value {value!r} (wrong type)"
-            else:
-                why = f"Ipopt refused it: {text.strip().splitlines()[-1]}"
-            raise SceneError(f"solver.ipopt.{key}", why) from None
-
-
 def check_scene(scene: Scene) -> None:
     _check_tables(scene)
     if scene.rod.energy is not None:
@@ -127,8 +104,7 @@ def check_scene(scene: Scene) -> None:
         check_energy(scene)
     _check_loads(scene)
     _check_ends(scene)
-    _check_ipopt_options(scene)
     if scene.reference is not None:
-        from ..references import check_reference
+        from .reference import check_reference
 
         check_reference(scene)

@@ -595,7 +595,7 @@ def _pixels(v: Any):
 
 
 def _colour(v: Any):
-    from matplotlib.colors import to_hex  # lazily, and only when a colour is given
+    from .colours import to_hex
 
     try:
         return to_hex(v if isinstance(v, str) else tuple(v))
@@ -608,10 +608,10 @@ def _colormap(v: Any):
         return None
     import difflib
 
-    import matplotlib  # lazily, and only when a colormap is given
+    from .colours import colormaps
 
-    if not isinstance(v, str) or v not in matplotlib.colormaps:
-        close = difflib.get_close_matches(str(v), list(matplotlib.colormaps), n=1)
+    if not isinstance(v, str) or v not in colormaps():
+        close = difflib.get_close_matches(str(v), colormaps(), n=1)
         raise ValueError(f"unknown colormap {_describe(v)}" + (f" (did you mean {close[0]!r}?)" if close else ""))
     return v
 

@@ -24,9 +24,8 @@ from typing import Callable
 
 import numpy as np
 
-from .. import references
 from ..equilibrium import Equilibrium
-from ..references import ReferenceSolution, error_of, measured
+from ..scene.reference import ReferenceSolution, chord_symmetry, reference_solution
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from ..variational.elements import ORDER
@@ -34,6 +33,7 @@ from ..variational.compiled import compiled_problem
 from ..variational.nlp import Problem
 from ..variational.solve import ipopt_options, solve_variational
 from .extrapolate import ROUTES, asymptotic_points, extrapolate, fitted_order, pareto_front
+from .reference_errors import error_of, measured
 
 log = logging.getLogger("rodopt.study")
 
@@ -171,10 +171,10 @@ def _hamiltonian_module():
 def computed_reference(scene: Scene, eq: Equilibrium, description: str) -> ReferenceSolution:
     """A reference from a (much more accurate) solution: every measure the scene leaves free,
     in the solution's own basis about the chord where the scene's equilibria come in a
-    family turned about it (references.chord_symmetry)."""
+    family turned about it (rodopt.scene.reference.chord_symmetry)."""
     sup = supports_of(scene)
     s, e = scene.ends.start, scene.ends.end
-    family = references.chord_symmetry(scene)
+    family = chord_symmetry(scene)
     axis, point = (None, None) if family is None else family
     tangent = sup.spin or axis is not None
     free = ReferenceSolution(
@@ -242,7 +242,7 @@ def run_study(
             log.warning("N=%d did not converge: %s", N, runs[N]["result"].message)
         done += 1
 
-    ref = references.reference_solution(scene)
+    ref = reference_solution(scene)
     source = "closed form"
     ham_info: dict = {"available": ham is not None, "attempts": []}
     ham_point = None

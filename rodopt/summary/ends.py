@@ -33,7 +33,7 @@ def unstressed_tip(scene: Scene, r0: np.ndarray, q0: np.ndarray, *, backwards: b
                       [-uh.constant[1], uh.constant[0], 0]])
         R_clamp = quat.directors(np.asarray(q0, float))
         R_start = R_clamp @ expm(-L * W) if backwards else R_clamp
-        tip = helix_frames(np.array([L]), np.asarray(uh.constant, float), quat.from_matrix(R_start))
+        tip = helix_frames(np.array([L]), np.asarray(uh.constant, float), R_start)
         if backwards:
             return r0 - tip["r"][0], quat.from_matrix(R_start)
         return r0 + tip["r"][0], quat.from_matrix(tip["R"][0])

@@ -19,17 +19,13 @@ import casadi as ca
 import numpy as np
 
 from ..constitutive import Diagonal, Law
-from ..geometry.quaternion import B
+from ..geometry.quaternion import B, d3, d3_jacobian
+from ..geometry.symbolic import d3_sx
 
 ORDER = 2  # declared order of the discretisation; tests fit it.
 
 # Upper-triangular entries of a 4x4 block in compressed-column order.
 TRIU4 = [(r, c) for c in range(4) for r in range(c + 1)]
-
-
-def _d3(q):
-    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
-    return ca.vertcat(2 * (q1 * q3 + q2 * q4), 2 * (q2 * q3 - q1 * q4), -(q1**2) - q2**2 + q3**2 + q4**2)
 
 
 def strains_sx(qa, qb, h):
@@ -49,7 +45,7 @@ def element_functions(law: Law = Diagonal()) -> dict[str, ca.Function]:
     u = strains_sx(qa, qb, h)
     W = law.energy_sx(u - uh, K, h)
     qm = 0.5 * (qa + qb)
-    T = h * _d3(qm) / ca.dot(qm, qm)
+    T = h * d3_sx(qm) / ca.dot(qm, qm)
 
     objective = W + ca.dot(w, T)
     grad = ca.gradient(objective, z)
@@ -81,8 +77,6 @@ def strains(qa: np.ndarray, qb: np.ndarray, h: np.ndarray) -> np.ndarray:
 
 def tangents(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     """Element unit tangents d3(qm)/|qm|^2 (N, 3)."""
-    from ..geometry.quaternion import d3
-
     qm = 0.5 * (qa + qb)
     return d3(qm) / np.sum(qm * qm, -1, keepdims=True)
 
@@ -94,8 +88,6 @@ def legendre(qa, qb, h, m, n) -> tuple[np.ndarray, np.ndarray]:
     each element (N, 3), loads along the rod.
     dW/dqa = 2 sum m_i B_i^T qb, dW/dqb = 2 sum m_i B_i qa, and
     dT/dqa = dT/dqb = (h/2) (J(qm)/|qm|^2 - 2 d3(qm) qm^T/|qm|^4)."""
-    from ..geometry.quaternion import d3, d3_jacobian
-
     h = np.asarray(h, float)
     dWa = 2 * np.einsum("ki,ilj,kl->kj", m, B, qb)
     dWb = 2 * np.einsum("ki,ijl,kl->kj", m, B, qa)

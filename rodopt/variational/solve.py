@@ -25,6 +25,7 @@ from .elements import ORDER, legendre, strains, tangents
 from .guess import default_guess, interpolated_guess
 from .mesh import Mesh, scene_mesh
 from .nlp import Layout, Problem
+from .options import check_ipopt_options
 
 log = logging.getLogger("rodopt.variational")
 
@@ -327,6 +328,7 @@ def ipopt_options(scene: Scene) -> dict:
     }
     if scene.solver.max_seconds is not None:
         opts["max_wall_time"] = scene.solver.max_seconds
+    check_ipopt_options(scene.solver.ipopt)
     opts.update(scene.solver.ipopt)
     return opts
 
