@@ -77,9 +77,9 @@ def hamiltonian_sweep(alphas, N) -> tuple[np.ndarray, dict]:
 
 
 def shooting_sweep(alphas, N, *, compiled: bool) -> tuple[np.ndarray, dict]:
-    """rodopt.hamiltonian.sweep.follow: one variational solve at the first load (N elements),
+    """rodopt.continuation.shooting.follow: one variational solve at the first load (N elements),
     then Hamiltonian shooting (rk8) warm-started step by step with a secant predictor."""
-    from rodopt.hamiltonian.sweep import follow
+    from rodopt.continuation.shooting import follow
 
     r = follow(bc.cantilever(alphas[0], N), "ends.end.force[0]", alphas, compiled=compiled)
     if not r.completed:

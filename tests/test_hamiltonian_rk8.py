@@ -7,7 +7,7 @@ from conftest import cantilever, clamped_clamped
 
 from rodopt.hamiltonian import rk, solve_hamiltonian
 from rodopt.hamiltonian.loads import LOAD
-from rodopt.hamiltonian.sweep import follow
+from rodopt.continuation.shooting import follow
 from rodopt.scene import build_scene
 from rodopt.variational.solve import solve_variational
 

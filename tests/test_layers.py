@@ -43,18 +43,7 @@ ROOT_CONSTANTS = {"__version__"}
 # Violations known and not fixed yet, as (importing module, imported module). Emptied as
 # they are fixed; an entry that no longer occurs fails the test, so the list cannot go stale.
 KNOWN: set[tuple[str, str]] = {
-    ("rodopt.continuation.output", "rodopt.io.rundir"),
-    ("rodopt.continuation.output", "rodopt.result"),
-    ("rodopt.continuation.plot", "matplotlib"),
-    ("rodopt.hamiltonian.sweep", "rodopt.variational.solve"),
     ("rodopt.sensitivity.variational", "rodopt.continuation.kkt"),
-    ("rodopt.study.output", "matplotlib"),
-    ("rodopt.study.output", "rodopt.io.rundir"),
-    ("rodopt.study.output", "rodopt.result"),
-    ("rodopt.study.output", "rodopt.report.document"),
-    ("rodopt.study.report", "rodopt.report.document"),
-    ("rodopt.study.report", "rodopt.report"),
-    ("rodopt.variational.solve", "rodopt.io.solution"),
 }
 
 
@@ -186,6 +175,25 @@ def edge_library_imports(package: Path = PACKAGE, rank: dict[str, int] = RANK) -
     return out
 
 
+def broad_excepts(package: Path = PACKAGE, rank: dict[str, int] = RANK) -> list[tuple[str, int]]:
+    """(module, line) of every ``except:``, ``except Exception`` or ``except BaseException``
+    below the edges that does not raise again (cleaning up and re-raising is fine): there it
+    would turn a programming error into a result."""
+    out = []
+    for path in sorted(package.rglob("*.py")):
+        module = module_name(path, package)
+        if rank.get(unit_of(module), len(LAYERS)) >= rank["report"]:
+            continue
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ExceptHandler):
+                names = node.type.elts if isinstance(node.type, ast.Tuple) else [node.type]
+                reraised = isinstance(node.body[-1], ast.Raise) and node.body[-1].exc is None
+                if not reraised and any(n is None or (isinstance(n, ast.Name) and n.id in ("Exception", "BaseException"))
+                                        for n in names):
+                    out.append((module, node.lineno))
+    return out
+
+
 def _describe(found: list[tuple[Import, str]]) -> str:
     return "\n".join(f"  {i.module}:{i.line} imports {i.target}{' (in a function)' if i.lazy else ''}: {why}"
                      for i, why in found)
@@ -210,6 +218,11 @@ def test_no_layer_imports_a_higher_one():
 def test_no_drawing_or_yaml_below_the_edges():
     found = [(i, why) for i, why in edge_library_imports() if (i.module, i.target.split(".")[0]) not in KNOWN]
     assert not found, "imports against ARCHITECTURE.md:\n" + _describe(found)
+
+
+def test_only_the_edges_catch_everything():
+    """Below report, render and cli a handler names the exceptions it expects."""
+    assert not broad_excepts()
 
 
 def test_known_violations_still_occur():
@@ -261,6 +274,18 @@ def test_drawing_below_the_edges_is_caught(tmp_path):
     })
     found = sorted((i.module, i.target) for i, _ in edge_library_imports(pkg))
     assert found == [("rodopt.continuation.fake", "matplotlib.pyplot"), ("rodopt.scene.colour", "matplotlib.colors")]
+
+
+def test_a_broad_except_is_caught(tmp_path):
+    pkg = _fake_package(tmp_path, {
+        "study/fake.py": "try:\n    pass\nexcept Exception:\n    pass\n",
+        "checks/fake.py": "def f():\n    try:\n        pass\n    except (ValueError, BaseException):\n        pass\n",
+        "scene/fake.py": "try:\n    pass\nexcept:\n    pass\n",
+        "variational/fine.py": "try:\n    pass\nexcept (RuntimeError, ValueError):\n    pass\n",
+        "cli/fine.py": "try:\n    pass\nexcept Exception:\n    pass\n",
+        "io/fine.py": "try:\n    pass\nexcept BaseException:\n    print('clean up')\n    raise\n",
+    })
+    assert sorted(broad_excepts(pkg)) == [("rodopt.checks.fake", 4), ("rodopt.scene.fake", 3), ("rodopt.study.fake", 3)]
 
 
 def test_peers_and_unplaced_units_are_caught(tmp_path):

@@ -226,7 +226,7 @@ def test_twisted_rod_between_joints_that_hold_only_the_twist_semi_tangential_gre
     from rodopt.continuation.kkt import KKTSystem, newton
     from rodopt.geometry import quaternion as quat
     from rodopt.stability.inertia import count_below, orthonormal_rows
-    from rodopt.stability.reduced import _to_scipy
+    from rodopt.variational.sparsity import to_scipy
     from rodopt.variational.mesh import uniform_mesh
     from rodopt.variational.nlp import Layout, Problem
 
@@ -243,7 +243,7 @@ def test_twisted_rod_between_joints_that_hold_only_the_twist_semi_tangential_gre
             assert sol.converged
             red = reduced_hessian(problem, sol.x, p, sol.lam)
             _, J = problem.derivatives["jac_g"](sol.x, p)
-            joints = np.asarray((_to_scipy(J).tocsr()[layout.row_slices()["frame_gauge"]] @ red.basis).todense())
+            joints = np.asarray((to_scipy(J).tocsr()[layout.row_slices()["frame_gauge"]] @ red.basis).todense())
             return count_below(red.A, orthonormal_rows(np.vstack([red.C, joints])), -1e-9) > 0
 
         lo, hi = 3.0, 8.0

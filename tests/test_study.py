@@ -11,7 +11,7 @@ from conftest import ROOT, cantilever
 
 from rodopt.scene import build_scene
 from rodopt.study import RICHARDSON, ROMBERG, extrapolate, fitted_order, pareto_front, run_study
-from rodopt.study.output import write_study
+from rodopt.report.study_output import write_study
 from rodopt.variational.elements import ORDER
 
 

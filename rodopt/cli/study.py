@@ -56,8 +56,8 @@ def handle(args) -> int:
     from ..io.rundir import choose_output, staged
     from ..scene.loader import load_scene
     from ..study import StudyError, run_study
-    from ..study.output import write_study
-    from ..study.report import write_study_report
+    from ..report.study_output import write_study
+    from ..report.study_report import write_study_report
     from ..study.run import MeasureError
     from . import EXIT_NOT_CONVERGED, EXIT_OK, UsageError
 
@@ -104,8 +104,8 @@ def handle(args) -> int:
 def run_into(stage, scene, args) -> list[str]:
     """rodopt run --study: the study of the run's scene, written to STAGE/study/."""
     from ..study import StudyError, run_study
-    from ..study.output import write_study
-    from ..study.report import STUDY_DIR
+    from ..report.study_output import write_study
+    from ..report.study_report import STUDY_DIR
 
     ladder = parse_ladder(args.study) if args.study else None
     try:

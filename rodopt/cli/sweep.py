@@ -72,7 +72,7 @@ class ProgressBar:
 
 
 def _scene_and_settings(args):
-    from ..continuation.output import read_sweep
+    from ..io.sweep import read_sweep
     from ..continuation.sweep import SweepSettings
     from ..scene.build import build_scene
     from . import UsageError
@@ -104,8 +104,8 @@ def _scene_and_settings(args):
 
 
 def handle(args) -> int:
-    from ..continuation.output import DIAGRAM, SweepWriter
-    from ..continuation.plot import diagram
+    from ..io.sweep import DIAGRAM, SweepWriter
+    from ..report.sweep_diagram import diagram
     from ..continuation.summary import summary, summary_lines
     from ..continuation.sweep import Sweeper, SweepStartError
     from ..io.rundir import choose_output

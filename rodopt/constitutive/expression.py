@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 from ..scene import energy as expr
+from ..scene.supports import ISOTROPY_RTOL
 from .law import Law, solve3, solve3_sx
 
 CASADI_FUNCTIONS = {name: getattr(ca, name) for name in expr.FUNCTIONS}
@@ -178,7 +179,7 @@ class Expression(Law):
         """At strains up to ``radius`` (in the rows' units: 1/L physical, 1 dimensionless)."""
         rows = np.unique(np.atleast_2d(np.asarray(k, float)), axis=0)[:, None, :]  # (n, 1, P)
         length = self._units(rows)[0]
-        return expr.isotropic(self.tree, self.env(rows), radius / length)
+        return expr.isotropic(self.tree, self.env(rows), radius / length, ISOTROPY_RTOL)
 
     def describe(self) -> str:
         return f"expression: W = {self.text}"

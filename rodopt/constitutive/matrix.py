@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..scene.supports import isotropic_bending
 from .law import Law, solve3, solve3_sx
 
 
@@ -72,7 +73,7 @@ class Coupled(Law):
 
     def isotropic(self, k, radius=1.0):
         k = np.atleast_2d(k)
-        return bool(np.allclose(k[:, 0], k[:, 1], rtol=1e-13, atol=0) and not np.any(k[:, 3:]))
+        return isotropic_bending(k[:, :3], k[:, 3:])
 
     def describe(self) -> str:
         return "quadratic with a coupled stiffness matrix: W = 1/2 w.K w (bend-twist coupling)"

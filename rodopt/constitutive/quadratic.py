@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..scene.supports import isotropic_bending
 from .law import Law
 
 
@@ -57,8 +58,7 @@ class Diagonal(Law):
         return np.sum(np.asarray(v) ** 2 / (2 * np.asarray(k)), -1)
 
     def isotropic(self, k, radius=1.0):
-        k = np.atleast_2d(k)
-        return bool(np.allclose(k[:, 0], k[:, 1], rtol=1e-13, atol=0))
+        return isotropic_bending(np.atleast_2d(k))
 
     def describe(self) -> str:
         return "quadratic (7.152): W = 1/2 sum K_i w_i^2, diagonal stiffness"

@@ -6,8 +6,9 @@
 
 ``kkt`` (the first-order conditions and Newton), ``parameter`` (a scene scalar as p(value)),
 ``arclength`` (pseudo-arclength predictor and corrector), ``sweep`` (the driver: steps,
-labels, bisection of Morse-index changes, branch switching), ``output`` and ``plot`` (the
-sweep directory and its diagram), ``summary`` (counts and plain words).
+labels, bisection of Morse-index changes, branch switching), ``summary`` (counts and plain
+words). The sweep directory is written by rodopt.io.sweep, its diagram drawn by
+rodopt.report.sweep_diagram.
 """
 
 from .sweep import SweepResult, SweepSettings, sweep

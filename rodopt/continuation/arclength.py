@@ -18,8 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.linalg import splu
 
+from ..scene.errors import SceneError
 from .kkt import KKTSystem, augmented, pad, tolerance
-from .parameter import ParameterPath
+from .parameter import LayoutChanged, ParameterPath
 
 
 @dataclass
@@ -100,7 +101,7 @@ class Arclength:
         for it in range(self.max_iter + 1):
             try:
                 p = self.path.p(v, self.layout)
-            except Exception as e:  # a value the scene refuses (SceneError) or a layout change
+            except (SceneError, LayoutChanged) as e:  # a value the scene refuses, or other supports
                 return Correction(x, lam, v, False, it, res, f"{type(e).__name__}: {e}")
             F, gscale = self.kkt.residual(x, lam, p)
             a = self.w_x * tangent.x @ (x - x0) + tangent.v * (v - v0) - ds

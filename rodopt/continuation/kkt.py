@@ -6,7 +6,7 @@ safeguards (inertia correction, THEORY.md pitfalls) get in the way. The equation
 (CasADi's sign, L = f + lam.g) with the exact Jacobian [[Hess L, J^T], [J, 0]] already built
 for Ipopt (rodopt.variational.nlp) and dF/dp along a direction by forward AD. Symmetries
 that the NLP does not gauge (the counter-spin about a common clamp axis of an isotropic rod,
-rodopt.stability.symmetries) would make that Jacobian singular: each adds a border
+rodopt.variational.symmetry) would make that Jacobian singular: each adds a border
 column xi and the row xi.dx = 0.
 """
 
@@ -21,8 +21,9 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from ..geometry import quaternion as quat
-from ..stability.reduced import patterns, tangent_basis, triplet_pattern
-from ..stability.symmetries import clamp_axis, counter_spin_theta
+from ..geometry.tangent import tangent_basis
+from ..variational.sparsity import patterns, triplet_pattern
+from ..variational.symmetry import clamp_axis, counter_spin_theta
 
 _SYSTEMS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 

@@ -195,7 +195,7 @@ class Sweeper:
 
     # -- driver ---------------------------------------------------------------------------
     def run(self, saved=None) -> SweepResult:
-        """Run from the start, or on from the last point of a saved sweep (rodopt.continuation.output)."""
+        """Run from the start, or on from the last point of a saved sweep (rodopt.io.sweep)."""
         t0 = time.perf_counter()
         status, message = "completed", ""
         try:

@@ -117,7 +117,7 @@ def _pictures(doc: Document, run: Run) -> None:
 
 def _study(doc: Document, run: Run) -> None:
     """The convergence study saved with the run (rodopt run --study), if any."""
-    from ..study.report import STUDY_DIR, add_study_section
+    from .study_report import STUDY_DIR, add_study_section
 
     add_study_section(doc, run.directory / STUDY_DIR)
 

@@ -62,7 +62,7 @@ def build(directory) -> Document:
 def write_sweep_report(directory) -> list[str]:
     d = Path(directory)
     doc = build(d)
-    from ..continuation.output import atomic_bytes
+    from ..io.sweep import atomic_bytes
 
     atomic_bytes(d / REPORT_HTML, html.render(doc).encode())
     atomic_bytes(d / REPORT_MD, markdown.render(doc, html_name=REPORT_HTML).encode())

@@ -297,15 +297,16 @@ def rotated_about_d3(w: np.ndarray, angle: float) -> np.ndarray:
     return np.stack([c * w[..., 0] - s * w[..., 1], s * w[..., 0] + c * w[..., 1], w[..., 2]], -1)
 
 
-def isotropic(tree, env: dict, radius) -> bool:
+def isotropic(tree, env: dict, radius, rtol: float) -> bool:
     """Whether W is unchanged by rotations of (w1, w2) (the spin about d3 is then a symmetry):
-    checked at fixed sample strains up to ``radius`` and several angles, to 1e-12 relative.
+    checked at fixed sample strains up to ``radius`` and several angles, to ``rtol`` relative
+    (rodopt.scene.supports.ISOTROPY_RTOL).
     ``env`` may hold arrays (n, 1) of several material points at once."""
     w = np.random.default_rng(7).uniform(-1, 1, size=(24, 3)) * np.asarray(radius)[..., None]
     base = values(tree, w, env)
     scale = np.max(np.abs(base), -1, keepdims=True)
     for angle in (0.3, 1.1, 2.5, np.pi / 2):
         turned = values(tree, rotated_about_d3(w, angle), env)
-        if not np.all(np.abs(turned - base) <= 1e-12 * (np.abs(base) + scale)):
+        if not np.all(np.abs(turned - base) <= rtol * (np.abs(base) + scale)):
             return False
     return True

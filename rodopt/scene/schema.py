@@ -330,10 +330,13 @@ class Rod(Frozen):
     @property
     def isotropic(self) -> bool:
         """W unchanged by turning (w1, w2), and u^1 == u^2 == 0 everywhere (K1 == K2 and no
-        coupling for a quadratic): the spin about d3 is a symmetry, m3 an integral (7.162 ff.)."""
+        coupling for a quadratic): the spin about d3 is a symmetry, m3 an integral (7.162 ff.).
+        Equalities to the tolerance of rodopt.scene.supports.ISOTROPY_RTOL (u^1, u^2 exactly)."""
         uv = [self.intrinsic_strains.constant] if self.intrinsic_strains.constant is not None else self.intrinsic_strains.values
         if not all(v[0] == 0 and v[1] == 0 for v in uv):
             return False
+        from .supports import ISOTROPY_RTOL, rod_anisotropy
+
         k = self.stiffness
         if self.energy is not None:
             from .energy import isotropic
@@ -342,11 +345,10 @@ class Rod(Frozen):
             env = {"K1": None, "K2": None, "K3": None, "s": None, **self.energy.parameters}
             for s, d in zip(pts, k.sample(pts)):
                 env.update(K1=d[0], K2=d[1], K3=d[2], s=s)
-                if not isotropic(self.energy.tree, env, 1.0 / self.length):
+                if not isotropic(self.energy.tree, env, 1.0 / self.length, ISOTROPY_RTOL):
                     return False
             return True
-        kv = [k.constant] if k.constant is not None else k.values
-        return not k.coupled and all(v[0] == v[1] for v in kv)
+        return rod_anisotropy(self) <= ISOTROPY_RTOL
 
     @property
     def uniform(self) -> bool:

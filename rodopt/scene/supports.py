@@ -132,7 +132,66 @@ def rigid_rotations(scene: Scene) -> np.ndarray:
     return vt[rank:]
 
 
-ALIGNED = 1e-9
+# -- the tolerance policy of the symmetries ---------------------------------------------------
+#
+# One policy for every place that asks (the supports below, the laws' isotropy that the
+# stability and the KKT system read from the NLP's parameters, the Hamiltonian gauges):
+# bending is isotropic when K1 and K2 agree, and the couplings K23, K13, K12 vanish, to
+# ISOTROPY_RTOL relative (an energy expression: W unchanged by turning (w1, w2), to the same
+# relative tolerance); u^1 = u^2 = 0 exactly. A rod within the tolerance of isotropic is
+# treated as isotropic everywhere, with a note: its spin is a symmetry, gauged, never a
+# counted mode. Below it the spin's eigenvalue (about the anisotropy times K/L^2) sits at
+# the zero tolerance of the inertia count (1e-9 of the material scale), where its sign is
+# not data; a stiffness given to eight digits is not told from its neighbour either.
+ISOTROPY_RTOL = 1e-8
+ALIGNED = 1e-9  # radians: clamp tangents on one axis, loads along it
+
+
+def anisotropy(diagonal, coupling=None) -> float:
+    """max over material rows of max(|K1 - K2|, |K23|, |K13|, |K12|) / max(|K1|, |K2|): how far
+    the bending stiffness is from isotropic (0 exactly isotropic); rows (..., 3) each."""
+    d = np.atleast_2d(np.asarray(diagonal, float))
+    dev = np.abs(d[:, 0] - d[:, 1])
+    if coupling is not None:
+        dev = np.maximum(dev, np.max(np.abs(np.atleast_2d(np.asarray(coupling, float))), axis=1))
+    scale = np.maximum(np.abs(d[:, 0]), np.abs(d[:, 1]))
+    return float(np.max(np.where(dev == 0, 0.0, dev / np.where(scale > 0, scale, 1.0)), initial=0.0))
+
+
+def isotropic_bending(diagonal, coupling=None) -> bool:
+    """K1 == K2 and no coupling, to ISOTROPY_RTOL relative (the policy above)."""
+    return anisotropy(diagonal, coupling) <= ISOTROPY_RTOL
+
+
+def aligned(t: np.ndarray, a: np.ndarray) -> bool:
+    """Whether two vectors point the same way to within ALIGNED radians."""
+    t = np.asarray(t, float) / np.linalg.norm(t)
+    a = np.asarray(a, float) / np.linalg.norm(a)
+    return bool(np.dot(t, a) > 0 and np.linalg.norm(np.cross(t, a)) <= ALIGNED)
+
+
+def rod_anisotropy(rod) -> float:
+    """``anisotropy`` of a rod's quadratic stiffness over its table (0 for an energy expression,
+    whose isotropy is decided by turning W)."""
+    if rod.energy is not None:
+        return 0.0
+    k = rod.stiffness
+    diagonal = [k.constant] if k.constant is not None else k.values
+    coupling = None
+    if k.coupled:
+        o = k.off_diagonal
+        coupling = [o.constant] if o.constant is not None else o.values
+    return anisotropy(diagonal, coupling)
+
+
+def isotropy_note(rod) -> str | None:
+    """The note for a rod treated as isotropic that is not exactly so."""
+    a = rod_anisotropy(rod)
+    if a == 0 or not rod.isotropic:
+        return None
+    return (f"rod.stiffness: K1 and K2 (and the couplings) differ by {a:.1e} relative, within the isotropy "
+            f"tolerance {ISOTROPY_RTOL:g}: treated as isotropic (the spin about d3 is a symmetry, not a mode); "
+            "the answers are the isotropic rod's to that relative order")
 
 
 def counter_spin(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
@@ -151,7 +210,7 @@ def counter_spin(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
         return None
     axis = quat.d3(clamps[0])
     axis = axis / np.linalg.norm(axis)
-    if any(np.linalg.norm(quat.d3(Q) / np.linalg.norm(quat.d3(Q)) - axis) > ALIGNED for Q in clamps[1:]):
+    if not all(aligned(quat.d3(Q), axis) for Q in clamps[1:]):
         return None
     rows = _invariance_rows(ends.start, False) + _invariance_rows(ends.end, False) + _load_rows(scene)
     if not rows:
@@ -198,6 +257,9 @@ def _supports(scene: Scene) -> Supports:
             f"rigid rotation about the axis {np.round(axis, 12).tolist()} through {np.round(point, 12).tolist()} "
             "is free: removed by a gauge"
         )
+    near = isotropy_note(scene.rod)
+    if near is not None:
+        notes.append(near)
     spin = scene.rod.isotropic and not s.clamped and not e.clamped
     if spin:
         notes.append("isotropic rod between moment-free ends: spin about its own axis removed by a gauge")

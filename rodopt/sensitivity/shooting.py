@@ -5,7 +5,7 @@ continuity gaps and end conditions); the implicit function theorem gives
     dw/dvalue = -(dR/dw)^-1 dR/dp dp/dvalue
 with dR/dw the shooting Newton matrix (from the flow's exact sensitivities) and dR/dp dp the
 derivative of the residual along the scene's shooting parameters (boundary numbers and the
-material of every interval, rodopt.hamiltonian.sweep.shooting_parameters), by the stencil of
+material of every interval, rodopt.hamiltonian.parameters.shooting_parameters), by the stencil of
 rodopt.sensitivity.stencil at fixed w. The answers are the trajectory integrated from
 w + t dw, by the same stencil. Nothing here is shared with the variational route but the
 scene: agreement of the two is a check of both.
@@ -21,7 +21,7 @@ from ..hamiltonian import newton as nt
 from ..hamiltonian.boundary import Boundary
 from ..hamiltonian.shooting import Sampler, per_interval
 from ..hamiltonian.solve import _equilibrium, _sample, set_up, shooting_grid, start_states
-from ..hamiltonian.sweep import shooting_parameters
+from ..hamiltonian.parameters import shooting_parameters
 from ..hamiltonian.symmetry import CounterSpin
 from ..scene.loads import load_model
 from ..scene.supports import supports_of

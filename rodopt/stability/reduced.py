@@ -19,8 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from ..geometry import quaternion as quat
+from ..geometry.tangent import tangent_basis
 from ..variational.nlp import Layout, Problem
+from ..variational.sparsity import patterns, to_scipy
 
 
 @dataclass(frozen=True)
@@ -43,30 +44,6 @@ class ReducedHessian:
         return float(abs(self.A).sum(axis=1).max()) if self.size else 0.0
 
 
-def triplet_pattern(M, cache: dict | None = None, key=None) -> tuple[np.ndarray, np.ndarray]:
-    """(rows, cols) of a CasADi matrix's nonzeros; the patterns of a problem never change,
-    so they are kept in ``cache`` under ``key``."""
-    if cache is not None and key in cache:
-        return cache[key]
-    rows, cols = M.sparsity().get_triplet()
-    out = (np.asarray(rows), np.asarray(cols))
-    if cache is not None:
-        cache[key] = out
-    return out
-
-
-def _to_scipy(M, cache: dict | None = None, key=None) -> sp.csc_matrix:
-    rows, cols = triplet_pattern(M, cache, key)
-    return sp.csc_matrix((np.asarray(M.nonzeros(), float), (rows, cols)), shape=M.shape)
-
-
-def patterns(problem) -> dict:
-    """The cache of sparsity patterns kept on a problem."""
-    if getattr(problem, "_triplet_patterns", None) is None:
-        problem._triplet_patterns = {}
-    return problem._triplet_patterns
-
-
 def node_weights(h: np.ndarray) -> np.ndarray:
     """Trapezoid weights of the mesh nodes: int f ds ~ sum_k w_k f_k."""
     w = np.zeros(len(h) + 1)
@@ -75,23 +52,14 @@ def node_weights(h: np.ndarray) -> np.ndarray:
     return w
 
 
-def tangent_basis(q: np.ndarray) -> sp.csr_matrix:
-    """Block diagonal (4 nf x 3 nf): column 3k+i is B_i q_k at free node k."""
-    nf = len(q)
-    blocks = np.einsum("ijl,kl->kji", quat.B, q)  # (nf, 4, 3): [B1 q, B2 q, B3 q]
-    rows = np.repeat(4 * np.arange(nf)[:, None] + np.arange(4)[None, :], 3, axis=1).reshape(nf, 4, 3)
-    cols = np.broadcast_to(3 * np.arange(nf)[:, None, None] + np.arange(3)[None, None, :], (nf, 4, 3))
-    return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(4 * nf, 3 * nf))
-
-
 def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.ndarray) -> ReducedHessian:
     """The second variation at a converged point (x, lam_g) of ``problem`` with parameters p."""
     lay: Layout = problem.layout
     cache = patterns(problem)
-    H_upper = _to_scipy(problem.derivatives["hess_lag"](x, p, 1.0, lam_g), cache, "hess")
+    H_upper = to_scipy(problem.derivatives["hess_lag"](x, p, 1.0, lam_g), cache, "hess")
     H = (H_upper + H_upper.T - sp.diags(H_upper.diagonal())).tocsc()
     _, J = problem.derivatives["jac_g"](x, p)
-    J = _to_scipy(J, cache, "jac").tocsr()
+    J = to_scipy(J, cache, "jac").tocsr()
 
     q = x.reshape(-1, 4)
     q = q / np.linalg.norm(q, axis=1, keepdims=True)

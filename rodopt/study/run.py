@@ -333,7 +333,7 @@ def _hamiltonian_refinement(ham, scene, ladder, runs, repeats):
         s = scene.with_elements(N)
         try:
             first = ham.solve_hamiltonian(s, run["result"].equilibrium)
-        except Exception as e:  # a failure is data here: try the next mesh
+        except (RuntimeError, ValueError) as e:  # a failed shooting (or one it cannot set up) is data: try the next mesh
             info["attempts"].append({"elements": N, "status": f"error: {e}"})
             continue
         info["attempts"].append({"elements": N, "status": str(first.status), "converged": bool(first.converged)})

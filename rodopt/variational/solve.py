@@ -365,7 +365,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides) -> VariationalResu
             q0 = interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
         guess_info["source"] = "given"
     elif scene.initial_guess.from_ is not None:
-        from ..io.solution import read_solution
+        from ..scene.guess_file import read_solution
 
         saved = read_solution(scene.initial_guess.from_)
         q0 = interpolated_guess(sup, saved["s"], saved["q"], mesh)

@@ -11,7 +11,7 @@ import json
 import math
 from pathlib import Path
 
-from .output import JSON, ORDER_CHART, SPEED_CHART
+from .study_output import JSON, ORDER_CHART, SPEED_CHART
 
 STUDY_DIR = "study"
 
@@ -36,7 +36,7 @@ def add_study_section(doc, directory) -> bool:
     doc.heading("Speed against error")
     doc.text(f"Reference: {ref['description']} ({ref['source']}). Errors in {m}; times in ms are medians of up to "
              f"{data['repeats']} runs in one process (the machine may have been shared).")
-    from ..report.document import energy_text
+    from .document import energy_text
 
     if energy_text(data.get("constitutive")):
         doc.text(energy_text(data.get("constitutive")))
@@ -68,8 +68,8 @@ def add_study_section(doc, directory) -> bool:
 
 def write_study_report(directory, title: str) -> list[str]:
     """report.html and report.md of a study directory, in the run report's style."""
-    from ..report import html, markdown
-    from ..report.document import Document
+    from . import html, markdown
+    from .document import Document
 
     d = Path(directory)
     doc = Document(title)

@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.rundir import OutputError
+from ..continuation.point import Point, columns
 from ..result import jsonable
-from .point import Point, columns
+from .rundir import OutputError
 
 STATE = "sweep.json"
 POINTS = "points"

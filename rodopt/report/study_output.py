@@ -15,7 +15,7 @@ import numpy as np
 
 from ..io.rundir import write_json
 from ..result import jsonable
-from .run import Study
+from ..study.run import Study
 
 JSON, CSV, MARKDOWN = "study.json", "study.csv", "study.md"
 SPEED_CHART, ORDER_CHART = "speed_error.png", "error_vs_elements.png"
@@ -75,7 +75,7 @@ def markdown(study: Study, *, images: bool = True) -> str:
                  f"({UNITS[m]}). Times are medians of up to {study.repeats} runs in one process"
                  " (the machine may have been shared).")
     from ..constitutive import constitutive_of
-    from ..report.document import energy_text
+    from .document import energy_text
 
     lines += ["", energy_text(constitutive_of(study.scene.rod).describe())]
     lines += ["", "**Recommendation**", ""]

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..continuation.point import AXES, VECTORS
 from ..scene.paths import unit_of
-from .point import AXES, VECTORS
 
 _SPEC = re.compile(r"^(?P<name>[a-z_]+)(\[(?P<i>[0-2])\])?$")
 

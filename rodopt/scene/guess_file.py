@@ -1,4 +1,5 @@
-"""solution.npz: node arrays of an equilibrium."""
+"""A scene's ``initial_guess.from``: the node arrays of a saved solution (a run directory's
+solution.npz, or a .npz file), read as part of the scene's input."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..scene.errors import SceneError
+from .errors import SceneError
 
 
 def read_solution(path: str | Path) -> dict[str, np.ndarray]:
