@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
 from scipy.special import ellipe, ellipk
 
 from .elliptic import incomplete_e, incomplete_f
@@ -23,6 +22,8 @@ def bisshopp_drucker(alpha: float) -> dict:
         return np.arcsin(min(1.0, 1 / np.sqrt(2 * m)))
 
     f = lambda m: ellipk(m) - incomplete_f(phi1(m), m) - np.sqrt(alpha)  # noqa: E731
+    from scipy.optimize import brentq
+
     m = brentq(f, 0.5 + 1e-15, 1 - 1e-15, xtol=1e-16)
     delta = 1 - 2 / np.sqrt(alpha) * (ellipe(m) - incomplete_e(phi1(m), m))
     sin_tip = 2 * m - 1

@@ -7,7 +7,6 @@ the first integral K theta'^2/2 + n.d3 = const (the Hamiltonian H of 7.158 in a 
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
 from scipy.special import ellipe, ellipj, ellipk
 
 from .elliptic import incomplete_e
@@ -15,6 +14,8 @@ from .elliptic import incomplete_e
 
 def elastica_parameter(D_over_L: float) -> float:
     """m with D/L = 2E(m)/K(m) - 1 (inflectional elastica, first mode)."""
+    from scipy.optimize import brentq  # here: importing scipy.optimize costs every run 0.1-0.5 s
+
     return brentq(lambda m: 2 * ellipe(m) / ellipk(m) - 1 - D_over_L, 1e-14, 1 - 1e-14, xtol=1e-15)
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
 
 
 def helix_frames(s: np.ndarray, uhat: np.ndarray, R0: np.ndarray | None = None) -> dict:
@@ -11,6 +10,8 @@ def helix_frames(s: np.ndarray, uhat: np.ndarray, R0: np.ndarray | None = None) 
     at the constant body rate uhat, so R(s) = R0 exp(s [uhat]x) and
     r(s) = R0 int_0^s exp(t [uhat]x) e3 dt; R0 the directors (d1 d2 d3) at s = 0, the
     identity by default."""
+    from scipy.linalg import expm
+
     uhat = np.asarray(uhat, float)
     R0 = np.eye(3) if R0 is None else np.asarray(R0, float)
     W = np.array([[0, -uhat[2], uhat[1]], [uhat[2], 0, -uhat[0]], [-uhat[1], uhat[0], 0]])
