@@ -16,7 +16,6 @@ point loads are interval nodes and, where multiple shooting cuts there, segment 
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -24,6 +23,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
+from ..cache import Built
 from ..constitutive import Diagonal, Law, sources as law_sources
 from . import system
 from .boundary import Boundary
@@ -259,21 +259,13 @@ class ShootingProblem:
         return np.concatenate([w0, np.ravel(start_states[1:])])
 
 
-_PROBLEMS: "OrderedDict[tuple, ShootingProblem]" = OrderedDict()
-_MAX_CACHED = 8
+_PROBLEMS: "Built[ShootingProblem]" = Built(8)
 
 
 def problem_for(structure: Structure, boundary: Boundary) -> tuple[ShootingProblem, float]:
     """The cached problem of a structure and the seconds spent building it now."""
-    key = (structure, boundary.key)
-    if key in _PROBLEMS:
-        _PROBLEMS.move_to_end(key)
-        return _PROBLEMS[key], 0.0
-    problem = ShootingProblem(structure, boundary)
-    _PROBLEMS[key] = problem
-    while len(_PROBLEMS) > _MAX_CACHED:
-        _PROBLEMS.popitem(last=False)
-    return problem, problem.build_seconds
+    problem, built = _PROBLEMS.get((structure, boundary.key), lambda: ShootingProblem(structure, boundary))
+    return problem, problem.build_seconds if built else 0.0
 
 
 class Sampler:

@@ -7,12 +7,12 @@ import logging
 import signal
 import threading
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from ..cache import Built
 from ..constitutive import Constitutive, constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
@@ -37,26 +37,13 @@ except RuntimeError:  # pragma: no cover - reported by the first solve that need
     pass
 
 SUCCESS = "Solve_Succeeded"
-_PROBLEMS: "OrderedDict[tuple[Layout, bool], Problem]" = OrderedDict()
-_MAX_CACHED = 6
+_PROBLEMS: "Built[Problem]" = Built(6)
 
 
 def problem_for(layout: Layout, compiled: bool = False) -> tuple[Problem, float]:
     """The (cached) problem of a layout and the seconds spent building it now (0 if cached);
     ``compiled``: its functions as generated C, from the disk cache (rodopt.variational.compiled)."""
-    key = (layout, compiled)
-    if key in _PROBLEMS:
-        _PROBLEMS.move_to_end(key)
-        return _PROBLEMS[key], 0.0
-    t0 = time.perf_counter()
-    if compiled:
-        problem = compiled_problem(layout)
-    else:
-        problem = Problem(layout)
-    _PROBLEMS[key] = problem
-    while len(_PROBLEMS) > _MAX_CACHED:
-        _PROBLEMS.popitem(last=False)
-    return problem, time.perf_counter() - t0
+    return _PROBLEMS.get((layout, compiled), lambda: compiled_problem(layout) if compiled else Problem(layout))
 
 
 @dataclass
