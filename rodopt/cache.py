@@ -38,4 +38,5 @@ class Built(Generic[T]):
         return key in self._items
 
     def clear(self) -> None:
+        """Forget every object (as in a new process)."""
         self._items.clear()

@@ -22,6 +22,7 @@ TABLE = Path(__file__).resolve().parents[1] / "data" / "colours.json"
 
 @lru_cache(maxsize=1)
 def table() -> dict:
+    """The colour table: ``names`` (name -> '#rrggbb'), ``cycle`` (C0, C1, ...), ``colormaps``."""
     return json.loads(TABLE.read_text())
 
 
