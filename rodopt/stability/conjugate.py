@@ -155,6 +155,7 @@ class _Pieces:
 def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float):
     from ..constitutive import constitutive_of
     from ..scene.loads import load_model
+    from ..scene.scales import scales_of
 
     law = constitutive_of(scene.rod)
     fns = _functions(law.law)
@@ -182,6 +183,10 @@ def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float):
         return np.concatenate([f, (J @ Y).ravel()])
 
     z0 = np.concatenate([x0, Y0.ravel()])
+    # absolute tolerances in the scene's units, component by component (rodopt.scene.scales):
+    # one number for all would be lost on a rod of 1e50 or 1e-50 (hours, or no accuracy)
+    state = scales_of(scene.rod).state()
+    atol = rtol * 1e-2 * np.concatenate([state, (state[:, None] / units(scene)[1][None, :k]).ravel()])
     # One piece between consecutive breakpoints (the field is smooth on each, so no step size
     # limit is needed: a limit of the shortest piece made a point load at s = 1e-6 L cost 1e6
     # steps); at a point load n (not the Jacobi fields) jumps by -P.
@@ -193,7 +198,7 @@ def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float):
     results = []
     for a, b in zip(cuts[:-1], cuts[1:]):
         side = lambda s, b=b: "left" if s >= b else "right"  # noqa: E731  f of this piece at its end
-        res = solve_ivp(rhs, (a, b), z0, method="DOP853", rtol=rtol, atol=rtol * 1e-2, dense_output=True,
+        res = solve_ivp(rhs, (a, b), z0, method="DOP853", rtol=rtol, atol=atol, dense_output=True,
                         t_eval=None, first_step=None, args=(side,))
         results.append(res)
         if res.status != 0:
