@@ -27,7 +27,7 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
 
     def route(sc: Scene, guess=None):
         """One solve of the scene's route; ``guess`` where refinement starts from a solution."""
-        from .continuation.kkt import NEAR_SOLUTION, polish, solve_by_newton
+        from .variational.kkt import NEAR_SOLUTION, polish, solve_by_newton
 
         opts = options if guess is None else {**{k: v for k, v in options.items() if k != "lam_g"}, "guess": guess}
         if sc.solver.method == "newton" and set(opts) <= {"guess"}:

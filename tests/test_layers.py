@@ -42,9 +42,7 @@ ROOT_CONSTANTS = {"__version__"}
 
 # Violations known and not fixed yet, as (importing module, imported module). Emptied as
 # they are fixed; an entry that no longer occurs fails the test, so the list cannot go stale.
-KNOWN: set[tuple[str, str]] = {
-    ("rodopt.sensitivity.variational", "rodopt.continuation.kkt"),
-}
+KNOWN: set[tuple[str, str]] = set()
 
 
 @dataclass(frozen=True)

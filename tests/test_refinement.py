@@ -126,7 +126,7 @@ def test_the_overwritten_last_node_of_the_old_warm_start_is_caught_by_the_guard(
     element starts with a whole turn in it. From there the first-order conditions have a
     solution with that turn (Newton finds it, as Ipopt did): the guard calls it a phase slip.
     The solve itself now unwinds such a guess and finds the a + 2 pi equilibrium."""
-    from rodopt.continuation.kkt import KKTSystem, newton
+    from rodopt.variational.kkt import KKTSystem, newton
     from rodopt.variational.solve import discrete_problem, result_at
 
     a = solve_variational(hard("04-same-frame-a.yaml")).equilibrium

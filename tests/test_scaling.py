@@ -219,7 +219,7 @@ def test_the_default_tolerance_yields_to_the_rounding_floor_of_stiff_ratios():
     the point is the answer; a solver.tol the user asked for is kept (Newton goes on)."""
     from dataclasses import replace as dc_replace
 
-    from rodopt.continuation.kkt import polish
+    from rodopt.variational.kkt import polish
 
     base = {"name": "ribbon", "rod": {"length": 1.0, "stiffness": [1e-3, 1e3, 1.0]},
             "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {"force": [5e-4, 5e-4, 0]}},

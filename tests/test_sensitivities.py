@@ -10,7 +10,7 @@ from analytic import bisshopp_drucker, elastica_clamped_clamped
 
 import rodopt
 from rodopt.cli import main
-from rodopt.continuation.kkt import KKTSystem, newton
+from rodopt.variational.kkt import KKTSystem, newton
 from rodopt.scene.errors import SceneError
 from rodopt.scene.paths import get_path
 from rodopt.sensitivity import OUTPUTS, outputs_of

@@ -223,7 +223,7 @@ def test_twisted_rod_between_joints_that_hold_only_the_twist_semi_tangential_gre
     reaction couple turns by half the end's tilt, a semi-tangential couple. Scenes have no
     such end, so the NLP is built by hand here, and the inertia of the same reduced Hessian
     against the linearised theory, h^2."""
-    from rodopt.continuation.kkt import KKTSystem, newton
+    from rodopt.variational.kkt import KKTSystem, newton
     from rodopt.geometry import quaternion as quat
     from rodopt.stability.inertia import count_below, orthonormal_rows
     from rodopt.variational.sparsity import to_scipy

@@ -4,11 +4,12 @@
     result = sweep(scene, param="ends.end.rotation.angle", to=9.0, steps=20)
     result.rows, result.bifurcations, result.status, result.message
 
-``kkt`` (the first-order conditions and Newton), ``parameter`` (a scene scalar as p(value)),
-``arclength`` (pseudo-arclength predictor and corrector), ``sweep`` (the driver: steps,
-labels, bisection of Morse-index changes, branch switching), ``summary`` (counts and plain
-words). The sweep directory is written by rodopt.io.sweep, its diagram drawn by
-rodopt.report.sweep_diagram.
+``parameter`` (a scene scalar as p(value)), ``arclength`` (pseudo-arclength predictor and
+corrector), ``sweep`` (the driver: steps, labels, bisection of Morse-index changes, branch
+switching), ``summary`` (counts and plain words), ``shooting`` (a sweep by Hamiltonian
+shooting). The first-order conditions and Newton on them are the model layer's
+(rodopt.variational.kkt); the sweep directory is written by rodopt.io.sweep, its diagram
+drawn by rodopt.report.sweep_diagram.
 """
 
 from .sweep import SweepResult, SweepSettings, sweep

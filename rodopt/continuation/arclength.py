@@ -1,6 +1,6 @@
 """Pseudo-arclength continuation: the parameter becomes an unknown, so folds are passed.
 
-On the branch {F(x, lam; p(v)) = 0} (rodopt.continuation.kkt) a point y = (x, lam, v) is
+On the branch {F(x, lam; p(v)) = 0} (rodopt.variational.kkt) a point y = (x, lam, v) is
 followed with the unit tangent tau of the branch (in the metric ds^2 = w_x |dx|^2 + dv^2,
 multipliers left out) and the step ds: predictor y0 + ds tau, corrector Newton on
     F(x, lam; p(v)) = 0,   w_x tau_x.(x - x0) + tau_v (v - v0) = ds        (Keller 1977)
@@ -19,7 +19,7 @@ import numpy as np
 from scipy.sparse.linalg import splu
 
 from ..scene.errors import SceneError
-from .kkt import KKTSystem, augmented, pad, tolerance
+from ..variational.kkt import KKTSystem, augmented, pad, tolerance
 from .parameter import LayoutChanged, ParameterPath
 
 

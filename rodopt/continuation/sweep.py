@@ -25,7 +25,7 @@ from ..scene.schema import Scene, Sweep
 from ..stability import negative_count, stability_of
 from ..variational.solve import problem_for, result_at, solve_variational
 from .arclength import Arclength, Correction, Tangent
-from .kkt import NEWTON_CONVERGED, KKTSystem, newton, polish, solve_by_newton, solver_tol
+from ..variational.kkt import NEWTON_CONVERGED, KKTSystem, newton, polish, solve_by_newton, solver_tol
 from .parameter import LayoutChanged, ParameterPath, parameter_value
 from .point import Point
 

@@ -162,7 +162,7 @@ def free_paths(scene: Scene, free, *, key: str = "--free") -> list[str]:
 
 
 def _start(scene: Scene):
-    from ..continuation.kkt import polish, solve_by_newton
+    from ..variational.kkt import polish, solve_by_newton
     from ..variational.solve import solve_variational
 
     res = solve_by_newton(scene) if scene.solver.method == "newton" else solve_variational(scene)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..continuation.kkt import NEWTON_CONVERGED, newton, solver_tol
+from ..variational.kkt import NEWTON_CONVERGED, newton, solver_tol
 from ..scene.errors import SceneError
 from ..scene.schema import Scene
 from ..scene.supports import supports_of

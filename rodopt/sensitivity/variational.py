@@ -1,6 +1,6 @@
 """Derivatives of a converged variational solve by the implicit function theorem.
 
-At a regular KKT point F(x, lam; p) = 0 of the discrete problem (rodopt.continuation.kkt:
+At a regular KKT point F(x, lam; p) = 0 of the discrete problem (rodopt.variational.kkt:
 F = [grad f + J^T lam ; g], CasADi's sign), a change dp of the parameters moves the point by
     [[Hess L, J^T], [J, 0]] (dx, dlam) = -dF/dp dp,
 one back-substitution with the factorised KKT matrix per scalar (THEORY.md, Sensitivities).
@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.sparse.linalg import splu
 
-from ..continuation.kkt import KKTSystem, augmented, newton, pad, solver_tol, tolerance
+from ..variational.kkt import KKTSystem, augmented, newton, pad, solver_tol, tolerance
 from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
 from ..variational.solve import DiscreteProblem, VariationalResult, discrete_problem, problem_for, result_at

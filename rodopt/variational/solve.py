@@ -302,6 +302,18 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup=None, mesh=None, mater
 MONITOR_FROM = 2000
 
 
+def setup_of(scene, result):
+    """The DiscreteProblem a VariationalResult was solved with (its layout, p and gauges): what
+    Newton on its KKT system (rodopt.variational.kkt) starts from."""
+    mesh = scene_mesh(scene)
+    law = constitutive_of(scene.rod)
+    rows, uhat = law.element(mesh.nodes)
+    problem, _ = problem_for(result.layout)
+    scales = result.scales if result.scales is not None else scales_of(scene.rod)  # the units result.p is in
+    return DiscreteProblem(supports_of(scene), mesh, rows, uhat, result.layout, problem, result.p, result.gauges, 0.0,
+                           constitutive=law, scales=scales)
+
+
 def _monitor_of(problem: Problem) -> _Monitor:
     """One monitor per problem, so that its Ipopt solvers stay cached."""
     if getattr(problem, "monitor", None) is None:

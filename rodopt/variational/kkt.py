@@ -1,4 +1,6 @@
-"""The first-order conditions of the discrete energy as equations, and Newton on them.
+"""The first-order conditions of the discrete energy as equations, and Newton on them: the
+polish of every default solve, ``solver.method: newton``, the continuation corrector and the
+sensitivities' implicit function theorem all use this one system.
 
 Ipopt minimises; continuation has to follow saddles and pass folds, where a minimiser's
 safeguards (inertia correction, THEORY.md pitfalls) get in the way. The equations are
@@ -12,7 +14,6 @@ column xi and the row xi.dx = 0.
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import casadi as ca
@@ -22,11 +23,8 @@ from scipy.sparse.linalg import splu
 
 from ..geometry import quaternion as quat
 from ..geometry.tangent import tangent_basis
-from ..variational.sparsity import patterns, triplet_pattern
-from ..variational.symmetry import clamp_axis, counter_spin_theta
-
-_SYSTEMS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-
+from .sparsity import patterns, triplet_pattern
+from .symmetry import clamp_axis, counter_spin_theta
 
 class KKTSystem:
     """F and its derivatives for one Problem (built once, cached with the problem)."""
@@ -46,9 +44,12 @@ class KKTSystem:
 
     @classmethod
     def of(cls, problem) -> "KKTSystem":
-        if problem not in _SYSTEMS:
-            _SYSTEMS[problem] = cls(problem)
-        return _SYSTEMS[problem]
+        """The KKT system of a problem, built once and kept on it: it lives and goes with the
+        problem in the one cache of built problems (rodopt.variational.solve.problem_for)."""
+        kkt = getattr(problem, "_kkt_system", None)
+        if kkt is None:
+            kkt = problem._kkt_system = cls(problem)
+        return kkt
 
     def residual(self, x, lam, p) -> tuple[np.ndarray, float]:
         """F and the size of grad f (the scale that the tolerance is relative to)."""
@@ -147,7 +148,7 @@ class NewtonResult:
 
 def solver_tol(scene) -> float:
     """The scene's solver.tol, or the default the Ipopt solve uses for its mesh."""
-    from ..variational.solve import default_tol
+    from .solve import default_tol
 
     return scene.solver.tol if scene.solver.tol is not None else default_tol(scene.discretisation.elements)
 
@@ -187,30 +188,13 @@ def newton(kkt: KKTSystem, x, lam, p, *, tol: float, max_iter: int = 25, gauges=
     return NewtonResult(x, lam, False, max_iter, res, f"no convergence in {max_iter} Newton iterations")
 
 
-def setup_of(scene, result):
-    """The DiscreteProblem a VariationalResult was solved with (its layout, p and gauges)."""
-    from ..constitutive import constitutive_of
-    from ..scene.scales import scales_of
-    from ..scene.supports import supports_of
-    from ..variational.mesh import scene_mesh
-    from ..variational.solve import DiscreteProblem, problem_for
-
-    mesh = scene_mesh(scene)
-    law = constitutive_of(scene.rod)
-    rows, uhat = law.element(mesh.nodes)
-    problem, _ = problem_for(result.layout)
-    scales = result.scales if result.scales is not None else scales_of(scene.rod)  # the units result.p is in
-    return DiscreteProblem(supports_of(scene), mesh, rows, uhat, result.layout, problem, result.p, result.gauges, 0.0,
-                           constitutive=law, scales=scales)
-
-
 def solve_by_newton(scene, *, progress: bool = False, max_iter: int = 50, guess=None):
     """Newton on the first-order conditions from the scene's initial guess (solver.method:
     newton), or from ``guess`` (node frames): it converges to the critical point nearest the
     guess, saddles included (an S-shaped start gives the S-shaped, unstable, equilibrium),
     with no globalisation. The guess, layout and gauges are those of an Ipopt solve stopped
     before its first step."""
-    from ..variational.solve import note_distance_from_guess, result_at, solve_variational
+    from .solve import note_distance_from_guess, result_at, setup_of, solve_variational
 
     start = solve_variational(scene, progress=progress, guess=guess, ipopt_overrides={"max_iter": 0})
     if start.x is None or start.p is None or not np.all(np.isfinite(start.x)):
@@ -258,12 +242,12 @@ def polish(scene, result):
     regularises every step and its convergence stalls, THEORY.md pitfalls, while Newton
     converges quadratically). Returns a converged result (Ipopt's status kept), or the input
     with its message saying what was reached against what was asked."""
-    from ..variational.solve import note_distance_from_guess, result_at
+    from .solve import note_distance_from_guess, result_at, setup_of
 
     if result.x is None or result.p is None or not np.all(np.isfinite(result.x)):
         return result
     from ..scene.scales import stiffness_values
-    from ..variational.solve import rounding_floor
+    from .solve import rounding_floor
 
     setup = setup_of(scene, result)
     kkt = KKTSystem.of(setup.problem)
