@@ -27,6 +27,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("model", ("variational", "hamiltonian")),
     ("checks", ("checks", "stability", "summary")),
     ("procedures", ("continuation", "sensitivity", "study")),
+    ("answer", ("answer",)),
     ("result", ("result",)),
     ("files", ("io",)),
     ("api", ("run", "fitting")),
