@@ -15,7 +15,8 @@ from conftest import cantilever, clamped_clamped, natural_helix, pinned_pinned, 
 
 import rodopt
 from rodopt.geometry import quaternion as quat
-from rodopt.references import bending_basis, reference_solution
+from rodopt.scene.reference import reference_solution
+from rodopt.study.reference_errors import bending_basis
 
 ROUNDING = 1e-12  # relative to each measure's scale: below it an error is rounding
 PESSIMISM = 1e3

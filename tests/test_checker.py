@@ -117,7 +117,7 @@ def test_hamiltonian_trajectory_from_the_wrong_branch(base):
     """Shooting started from the S-shaped second mode converges to that equilibrium, a true
     solution of (7.159) but not the one the variational solve found."""
     scene, v, _ = base
-    from rodopt.continuation.kkt import solve_by_newton
+    from rodopt.variational.kkt import solve_by_newton
 
     second = solve_by_newton(scene.replace("initial_guess.mode", 2).with_elements(100))
     assert second.converged

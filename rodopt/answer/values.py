@@ -4,7 +4,7 @@ Where the scene's equilibria come in a family turned about an axis (an isotropic
 along it: the counter-spin, or a rigid rotation about a pinned chord), each solve's gauge
 picks its own member, at an angle that differs between meshes by O(h^2). Vectors across
 the axis are then compared and extrapolated in each solution's own basis about the axis
-(``references.bending_basis``) and carried back into the basis of the finest one.
+(``rodopt.study.reference_errors.bending_basis``) and carried back into the basis of the finest one.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def basis_of(eq: Equilibrium, family) -> np.ndarray:
     """The solution's own orthonormal basis (columns) about the family's axis; I without one."""
     if family is None:
         return np.eye(3)
-    from ..references import bending_basis
+    from ..study.reference_errors import bending_basis
 
     axis, point = family
     d = eq.r - point
