@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from .result import Result
 from .scene.schema import Scene
+from .threads import blas_threads
 from .variational.solve import solve_variational
 
 
@@ -25,11 +26,12 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
         from .scene.loader import load_scene
 
         scene = load_scene(scene)
-    result = _pipeline(scene, progress=progress, **options)
-    if result.converged:
-        from .answer import settle
+    with blas_threads():
+        result = _pipeline(scene, progress=progress, **options)
+        if result.converged:
+            from .answer import settle
 
-        result = settle(result, lambda finer, guess: _pipeline(finer, progress=progress, guess=guess))
+            result = settle(result, lambda finer, guess: _pipeline(finer, progress=progress, guess=guess))
     return result
 
 
@@ -39,13 +41,16 @@ def _pipeline(scene: Scene, *, progress: bool = False, **options) -> Result:
     from .variational.refine import refine_until_resolved
 
     def route(sc: Scene, guess=None):
-        """One solve of the scene's route; ``guess`` where refinement starts from a solution."""
+        """One solve of the scene's route; ``guess`` where refinement starts from a solution.
+        The planar model where the scene lies in a plane (it takes the same scales, guard and
+        refinement as the spatial one: its result is the spatial discretisation's)."""
         from .variational.kkt import NEAR_SOLUTION, polish, solve_by_newton
 
         opts = options if guess is None else {**{k: v for k, v in options.items() if k != "lam_g"}, "guess": guess}
-        if sc.solver.method == "newton" and set(opts) <= {"guess"}:
+        v = _planar(sc, opts)
+        if v is None and sc.solver.method == "newton" and set(opts) <= {"guess"}:
             v = solve_by_newton(sc, progress=progress, guess=opts.get("guess"))
-        else:
+        elif v is None:
             v = solve_variational(sc, progress=progress, **opts)
         return polish(sc, v) if v.status in NEAR_SOLUTION else v
 
@@ -62,6 +67,29 @@ def _pipeline(scene: Scene, *, progress: bool = False, **options) -> Result:
     if labelled:
         _second_opinion(result)
     return result
+
+
+def _planar(scene: Scene, options: dict):
+    """The planar model's result where the scene qualifies (solver.model auto or planar), else
+    None. A planar Newton that does not converge hands over to the spatial model (noted)."""
+    if scene.solver.model == "spatial" or set(options) - {"guess"}:
+        return None
+    from .planar import planar_setup, solve_planar
+
+    setup = planar_setup(scene, options.get("guess"))
+    if setup[0] is None:
+        if scene.solver.model == "planar":
+            from .scene import SceneError
+
+            raise SceneError("solver.model", f"planar, but the scene is not planar: {setup[1]}")
+        return None
+    result = solve_planar(scene, setup)
+    if result.converged or result.solver_status != "Planar_Newton_Failed":
+        return result  # converged, or converged on a mesh the resolution guard refuses (it refines)
+    import logging
+
+    logging.getLogger("rodopt.variational").info("planar model: %s; solving the spatial model", result.message)
+    return None
 
 
 def _cross_check(result: Result) -> None:

@@ -196,11 +196,15 @@ def test_accuracy_refines_to_the_cheaper_route():
 
 
 def test_accuracy_that_cannot_be_met_is_unconfirmed():
-    """1e-13 is below the shooting's own floor: said so, status unconfirmed."""
-    scene = _scene(dict(cantilever(1.0, 50), discretisation={"elements": 50, "accuracy": 1e-13}))
-    r = rodopt.solve(scene)
-    assert r.answer.meets_accuracy is False and r.status == "unconfirmed"
-    assert "requested accuracy 1e-13 is not met" in r.why
+    """Below the shooting's own floor: said so, status unconfirmed. The spatial shooting's
+    floor is 1e-9 (rk8) or 1e3 rtol (CVODES); the planar one measures its own (step halving,
+    ~1e-15 here), so 1e-13 is met there and only rounding (1e-16) is out of reach."""
+    for model, accuracy in (("spatial", 1e-13), ("auto", 1e-16)):
+        scene = _scene(dict(cantilever(1.0, 50), discretisation={"elements": 50, "accuracy": accuracy}),
+                       solver={"stability": False, "model": model})
+        r = rodopt.solve(scene)
+        assert r.answer.meets_accuracy is False and r.status == "unconfirmed", model
+        assert f"requested accuracy {accuracy:g} is not met" in r.why
 
 
 def test_a_disagreement_that_converges_to_the_shooting_at_order_2_is_agreement():

@@ -20,11 +20,12 @@ PACKAGE = ROOT / "rodopt"
 # Bottom to top. A unit (a subpackage, or a top-level module of rodopt) may import units of
 # lower rank only; units of the same rank are peers and do not import each other.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundations", ("geometry", "references", "sections", "codegen", "cache")),
+    ("foundations", ("geometry", "references", "sections", "codegen", "cache", "threads")),
     ("records", ("equilibrium",)),
     ("scene", ("scene",)),
     ("constitutive", ("constitutive",)),
     ("model", ("variational", "hamiltonian")),
+    ("planar", ("planar",)),
     ("checks", ("checks", "stability", "summary")),
     ("procedures", ("continuation", "sensitivity", "study")),
     ("answer", ("answer",)),

@@ -123,7 +123,12 @@ def cross_check(scene: Scene, variational_result) -> tuple[object, dict]:
         reason = "the variational solve did not converge: nothing to cross-check"
         return {"status": "not run", "message": reason}, {"agreement": {"verdict": comparison.NOT_RUN, "reason": reason}}
     try:
-        ham = solve_hamiltonian(scene, v)
+        from ..planar import shooting as planar_shooting
+
+        if planar_shooting.applies(scene, variational_result):
+            ham = planar_shooting.solve_planar_hamiltonian(scene, variational_result)
+        else:
+            ham = solve_hamiltonian(scene, v)
     except RuntimeError as e:  # CasADi could not even set the problem up
         msg = f"shooting failed: {str(e).splitlines()[0]}"
         log.warning(msg)

@@ -23,9 +23,9 @@ from ..scene.errors import SceneError
 from ..scene.scales import scales_of
 from ..scene.schema import Scene, Sweep
 from ..stability import negative_count, stability_of
-from ..variational.solve import problem_for, result_at, solve_variational
-from .arclength import Arclength, Correction, Tangent
 from ..variational.kkt import NEWTON_CONVERGED, KKTSystem, newton, polish, solve_by_newton, solver_tol
+from ..variational.solve import problem_for, result_at, solve_variational
+from .arclength import Arclength, Correction, Tangent, next_step
 from .parameter import LayoutChanged, ParameterPath, parameter_value
 from .point import Point
 
@@ -64,6 +64,15 @@ class SweepSettings:
     @property
     def largest_step(self) -> float:
         return self.max_step if self.max_step is not None else self.first_step
+
+    @property
+    def largest_arclength_step(self) -> float:
+        """The cap on an arclength step: sweep.max_step where given, else the whole range. The
+        metric counts a change of shape of size one over the rod as the whole range of the
+        parameter, so where the shape changes with the parameter (a rod twisted through turns)
+        a cap of range/steps would hold the parameter's step to about 1/steps of a radian
+        whatever the range: the step controller (arclength.next_step) sets the length instead."""
+        return self.max_step if self.max_step is not None else self.span
 
     @property
     def smallest_step(self) -> float:
@@ -128,6 +137,7 @@ class Sweeper:
         self.path: ParameterPath | None = None
         self.arc: Arclength | None = None
         self.layout = None
+        self.resume_step: float | None = None  # the first step of a resumed sweep given a new max_step
 
     # -- points ---------------------------------------------------------------------------
     def _label(self, result) -> None:
@@ -198,6 +208,12 @@ class Sweeper:
     # -- driver ---------------------------------------------------------------------------
     def run(self, saved=None) -> SweepResult:
         """Run from the start, or on from the last point of a saved sweep (rodopt.io.sweep)."""
+        from ..threads import blas_threads
+
+        with blas_threads():
+            return self._run(saved)
+
+    def _run(self, saved=None) -> SweepResult:
         t0 = time.perf_counter()
         status, message = "completed", ""
         try:
@@ -207,6 +223,8 @@ class Sweeper:
                 self.bifurcations = list(saved.bifurcations)
                 self.switched = any(b.get("switched") for b in self.bifurcations)
                 self.points = [self._resumed(saved.last)]
+                if self.s.max_step is not None and saved.settings.get("max_step") != self.s.max_step:
+                    self.resume_step = self.s.max_step  # asked for on --resume: honoured from the first step
                 self.listener("resumed", self.points[0])
             else:
                 self._accept(self.start())
@@ -365,7 +383,9 @@ class Sweeper:
             start = Tangent(np.zeros_like(x), np.zeros_like(lam), float(np.sign(self.s.to - A.value)) or self.s.direction)
             A.tangent = self.arc.tangent(x, lam, A.value, start)
         ds = A.step if A.step > 0 else self.s.first_step
-        ds = float(np.clip(ds, self.s.smallest_step, self.s.largest_step))
+        if self.resume_step is not None:  # resumed with another sweep.max_step: start from it
+            ds, self.resume_step = self.resume_step, None
+        ds = float(np.clip(ds, self.s.smallest_step, self.s.largest_arclength_step))
         while True:
             A = self.points[-1]
             if len(self.rows) - self.first_row >= self.s.point_limit:
@@ -401,7 +421,8 @@ class Sweeper:
             closed = self._closed(B, ds)
             if closed:
                 return "closed", closed
-            ds = self._adapt(ds, c.iterations, easy=2, hard=5)
+            ds = next_step(ds, c.iterations, self.arc.turn(A.tangent, tB), smallest=self.s.smallest_step,
+                           largest=self.s.largest_arclength_step)
 
     def _closed(self, B: Point, ds: float) -> str:
         """A message when B has come back to the first point of its branch: the branch is a
