@@ -177,18 +177,23 @@ def edge_library_imports(package: Path = PACKAGE, rank: dict[str, int] = RANK) -
 
 def broad_excepts(package: Path = PACKAGE, rank: dict[str, int] = RANK) -> list[tuple[str, int]]:
     """(module, line) of every ``except:``, ``except Exception`` or ``except BaseException``
-    below the edges that does not raise again (cleaning up and re-raising is fine): there it
-    would turn a programming error into a result."""
+    below the edges that does not raise again (cleaning up and re-raising is fine) and does
+    not say why it must catch everything (``# noqa: BLE001 - <reason>`` on its line, as where
+    one item's failure is that item's output): elsewhere it would turn a programming error
+    into a result."""
     out = []
     for path in sorted(package.rglob("*.py")):
         module = module_name(path, package)
         if rank.get(unit_of(module), len(LAYERS)) >= rank["report"]:
             continue
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        text = path.read_text()
+        lines = text.splitlines()
+        for node in ast.walk(ast.parse(text, str(path))):
             if isinstance(node, ast.ExceptHandler):
                 names = node.type.elts if isinstance(node.type, ast.Tuple) else [node.type]
                 reraised = isinstance(node.body[-1], ast.Raise) and node.body[-1].exc is None
-                if not reraised and any(n is None or (isinstance(n, ast.Name) and n.id in ("Exception", "BaseException"))
+                justified = re.search(r"#\s*noqa: BLE001\s*-\s*\w", lines[node.lineno - 1]) is not None
+                if not reraised and not justified and any(n is None or (isinstance(n, ast.Name) and n.id in ("Exception", "BaseException"))
                                         for n in names):
                     out.append((module, node.lineno))
     return out
@@ -284,8 +289,11 @@ def test_a_broad_except_is_caught(tmp_path):
         "variational/fine.py": "try:\n    pass\nexcept (RuntimeError, ValueError):\n    pass\n",
         "cli/fine.py": "try:\n    pass\nexcept Exception:\n    pass\n",
         "io/fine.py": "try:\n    pass\nexcept BaseException:\n    print('clean up')\n    raise\n",
+        "study/said.py": "try:\n    pass\nexcept Exception:  # noqa: BLE001 - one item's failure is its output\n    pass\n",
+        "study/unsaid.py": "try:\n    pass\nexcept Exception:  # noqa: BLE001\n    pass\n",
     })
-    assert sorted(broad_excepts(pkg)) == [("rodopt.checks.fake", 4), ("rodopt.scene.fake", 3), ("rodopt.study.fake", 3)]
+    assert sorted(broad_excepts(pkg)) == [("rodopt.checks.fake", 4), ("rodopt.scene.fake", 3), ("rodopt.study.fake", 3),
+                                          ("rodopt.study.unsaid", 3)]
 
 
 def test_peers_and_unplaced_units_are_caught(tmp_path):
