@@ -7,12 +7,13 @@ component held at one end only carries the dead force of the other end as a pote
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..geometry import quaternion as quat
-from .schema import End, Scene
+from .schema import End, Rod, Scene
 
 AXES = "xyz"
 
@@ -150,7 +151,7 @@ ISOTROPY_RTOL = 1e-8
 ALIGNED = 1e-9  # radians: clamp tangents on one axis, loads along it
 
 
-def anisotropy(diagonal, coupling=None) -> float:
+def anisotropy(diagonal: np.ndarray | Sequence, coupling: np.ndarray | Sequence | None = None) -> float:
     """max over material rows of max(|K1 - K2|, |K23|, |K13|, |K12|) / max(|K1|, |K2|): how far
     the bending stiffness is from isotropic (0 exactly isotropic); rows (..., 3) each."""
     d = np.atleast_2d(np.asarray(diagonal, float))
@@ -161,7 +162,7 @@ def anisotropy(diagonal, coupling=None) -> float:
     return float(np.max(np.where(dev == 0, 0.0, dev / np.where(scale > 0, scale, 1.0)), initial=0.0))
 
 
-def isotropic_bending(diagonal, coupling=None) -> bool:
+def isotropic_bending(diagonal: np.ndarray | Sequence, coupling: np.ndarray | Sequence | None = None) -> bool:
     """K1 == K2 and no coupling, to ISOTROPY_RTOL relative (the policy above)."""
     return anisotropy(diagonal, coupling) <= ISOTROPY_RTOL
 
@@ -173,7 +174,7 @@ def aligned(t: np.ndarray, a: np.ndarray) -> bool:
     return bool(np.dot(t, a) > 0 and np.linalg.norm(np.cross(t, a)) <= ALIGNED)
 
 
-def rod_anisotropy(rod) -> float:
+def rod_anisotropy(rod: Rod) -> float:
     """``anisotropy`` of a rod's quadratic stiffness over its table (0 for an energy expression,
     whose isotropy is decided by turning W)."""
     if rod.energy is not None:
@@ -187,7 +188,7 @@ def rod_anisotropy(rod) -> float:
     return anisotropy(diagonal, coupling)
 
 
-def isotropy_note(rod) -> str | None:
+def isotropy_note(rod: Rod) -> str | None:
     """The note for a rod treated as isotropic that is not exactly so."""
     a = rod_anisotropy(rod)
     if a == 0 or not rod.isotropic:

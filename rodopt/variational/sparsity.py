@@ -20,7 +20,7 @@ def triplet_pattern(M, cache: dict | None = None, key=None) -> tuple[np.ndarray,
     return out
 
 
-def to_scipy(M, cache: dict | None = None, key=None) -> sp.csc_matrix:
+def to_scipy(M: ca.DM | ca.SX | ca.MX, cache: dict | None = None, key: object = None) -> sp.csc_matrix:
     """A CasADi sparse matrix as a scipy one (its pattern cached as in triplet_pattern)."""
     rows, cols = triplet_pattern(M, cache, key)
     return sp.csc_matrix((np.asarray(M.nonzeros(), float), (rows, cols)), shape=M.shape)
