@@ -20,7 +20,7 @@ PACKAGE = ROOT / "rodopt"
 # Bottom to top. A unit (a subpackage, or a top-level module of rodopt) may import units of
 # lower rank only; units of the same rank are peers and do not import each other.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundations", ("geometry", "references", "sections", "codegen", "cache", "threads")),
+    ("foundations", ("geometry", "references", "sections", "codegen", "cache", "threads", "cluster")),
     ("records", ("equilibrium",)),
     ("scene", ("scene",)),
     ("constitutive", ("constitutive",)),
@@ -32,6 +32,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("result", ("result",)),
     ("files", ("io",)),
     ("api", ("run", "fitting")),
+    ("many", ("batch",)),
     ("edges", ("report", "render")),
     ("cli", ("cli",)),
     ("package", ("rodopt", "__main__")),

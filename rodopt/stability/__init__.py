@@ -142,6 +142,13 @@ def stability_of(result, *, count: int = 4) -> Stability:
 
 def planar_stability(result, *, count: int = 4) -> Stability:
     """The label of a planar solution on the spatial second variation, without a CasADi graph."""
+    red, problem = _planar_reduced(result)
+    return stability_from(red, problem, result.p, result.gauges, count=count)
+
+
+def _planar_reduced(result):
+    """(reduced Hessian, what stands for the problem: its layout and parameter offsets) of a
+    planar result, from the Hessian's node blocks assembled in numpy (rodopt.planar.spatial)."""
     from types import SimpleNamespace
 
     from ..planar.spatial import hessian_blocks
@@ -153,7 +160,19 @@ def planar_stability(result, *, count: int = 4) -> Stability:
     h = np.asarray(result.p[params.offsets["h"]])
     D, U, Jc = hessian_blocks(result)
     red = reduced_from_blocks(D, U, Jc, np.asarray(result.equilibrium.q)[lay.free_nodes], node_weights(h)[lay.free_nodes])
-    return stability_from(red, SimpleNamespace(layout=lay, params=params), result.p, result.gauges, count=count)
+    return red, SimpleNamespace(layout=lay, params=params)
+
+
+def morse_index(result) -> int:
+    """The Morse index alone of a converged variational result, spatial or planar (one
+    factorisation, no eigenvalues): the label of rodopt.solve_many's ``checks: label``."""
+    if getattr(result, "model", "spatial") == "planar":
+        red, problem = _planar_reduced(result)
+        return _count(red, problem, result.p, result.gauges)
+    from ..variational.solve import problem_for
+
+    problem, _ = problem_for(result.layout)
+    return negative_count(problem, result.x, result.p, result.lam_g, result.gauges)
 
 
 def _complete(A, C, shift, k, tol, scale):
@@ -180,6 +199,12 @@ def _complete(A, C, shift, k, tol, scale):
 def negative_count(problem, x, p, lam_g, gauges) -> int:
     """The Morse index alone (one sparse factorisation): what bisection needs."""
     red = reduced_hessian(problem, np.asarray(x, float), np.asarray(p, float), np.asarray(lam_g, float))
+    return _count(red, problem, p, gauges)
+
+
+def _count(red: ReducedHessian, problem, p, gauges) -> int:
+    """Eigenvalues below zero (beyond the zero tolerance) of the second variation ``red``,
+    the symmetries' zero modes excluded."""
     _, Xi = zero_modes(gauges, red, problem, p)
     C = orthonormal_rows(np.vstack([red.C, Xi.T]) if Xi.shape[1] else red.C)
     scale = _material_scale(problem, p)
