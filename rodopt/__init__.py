@@ -8,12 +8,16 @@
 
 from __future__ import annotations
 
+import os
+
 __version__ = "0.1.0"
 
 from . import sections
 from .equilibrium import Equilibrium
+from .result import Result
 from .run import solve
 from .scene import Scene, SceneError
+from .variational import VariationalResult, solve_variational
 
 
 def fit(scene, data, free, **options):
@@ -23,7 +27,7 @@ def fit(scene, data, free, **options):
     return _fit(scene, data, free, **options)
 
 
-def load_scene(source):
+def load_scene(source: "str | os.PathLike | dict") -> Scene:
     """A validated scene from a YAML path or a mapping (raises SceneError on bad input)."""
     from .scene.loader import load_scene as _load
 
@@ -38,5 +42,5 @@ def solve_many(scene, params=None, **options):
     return _solve_many(scene, params, **options)
 
 
-__all__ = ["Equilibrium", "Scene", "SceneError", "fit", "load_scene", "sections", "solve", "solve_many",
-           "__version__"]
+__all__ = ["Equilibrium", "Result", "Scene", "SceneError", "VariationalResult", "fit", "load_scene", "sections", "solve",
+           "solve_many", "solve_variational", "__version__"]

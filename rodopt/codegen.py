@@ -16,8 +16,12 @@ import subprocess
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import casadi as ca
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
 
 
 log = logging.getLogger("rodopt.codegen")
@@ -30,10 +34,13 @@ class CompileError(RuntimeError):
 
 
 def cache_dir() -> Path:
+    """Where compiled libraries are kept: $RODOPT_CACHE, else ~/.cache/rodopt."""
     return Path(os.environ.get("RODOPT_CACHE") or Path.home() / ".cache" / "rodopt")
 
 
 def library_path(prefix: str, key: str, sources: list[Path]) -> Path:
+    """The cached library's path for a layout ``key``: named by a hash of the CasADi version,
+    the ``sources`` that generate it and the key, so that any change builds a new one."""
     h = hashlib.sha256(ca.__version__.encode())
     for path in sources:
         h.update(Path(path).read_bytes())
@@ -92,10 +99,12 @@ def compile_library(functions: list[ca.Function], target: Path, *, what: str | N
 
 
 def load(names: list[str], library: Path) -> dict[str, ca.Function]:
+    """The functions ``names`` of a compiled library, as CasADi external functions."""
     return {name: ca.external(name, str(library)) for name in names}
 
 
-def cached(prefix: str, key: str, sources: list[Path], build, *, what: str | None = None) -> dict[str, ca.Function]:
+def cached(prefix: str, key: str, sources: list[Path], build: Callable[[], list[ca.Function]], *,
+           what: str | None = None) -> dict[str, ca.Function]:
     """The functions ``build()`` returns (a list), from the cache or compiled into it now
     (``what`` names them in the messages of a long compile)."""
     path = library_path(prefix, key, sources)

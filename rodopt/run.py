@@ -9,7 +9,7 @@ from .variational.solve import solve_variational
 
 
 def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
-    """Solve a validated scene. Options go to :func:`solve_variational` (guess, lam_g, ...).
+    """Solve a validated scene. Options go to :func:`rodopt.variational.solve_variational` (guess, lam_g, ...).
 
     A solution the mesh does not resolve (a phase slip, or frames turning more than the
     midpoint rule resolves per element) is solved again on a refined mesh
@@ -38,7 +38,11 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
 def _pipeline(scene: Scene, *, progress: bool = False, **options) -> Result:
     """Variational solve (refined until its mesh resolves it), stability, cross-check, second
     opinion."""
+    from .variational.options import check_ipopt_options
     from .variational.refine import refine_until_resolved
+
+    # refused before any solve, whichever route solves (the planar Newton uses no Ipopt)
+    check_ipopt_options(scene.solver.ipopt)
 
     def route(sc: Scene, guess=None):
         """One solve of the scene's route; ``guess`` where refinement starts from a solution.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,17 +58,22 @@ class Batch:
     notes: list[str] = field(default_factory=list)
 
     @property
-    def failed(self):
+    def failed(self) -> Any:
+        """The rows of the table whose status is not ``converged``."""
         return self.table[self.table["status"] != "converged"]
 
     def counts(self) -> dict[str, int]:
+        """How many rows have each status."""
         return {str(k): int(v) for k, v in self.table["status"].value_counts(sort=False).items()}
 
     def cross_checks(self) -> dict[str, int]:
+        """How many rows have each cross-check verdict (the points where it ran)."""
         col = self.table["cross_check"]
         return {str(k): int(v) for k, v in col[col != "not run"].value_counts(sort=False).items()}
 
     def summary(self) -> dict:
+        """summary.json: the status and headline, the counts of statuses and verdicts, what ran where,
+        the paths, timings, workers, whether it completed, and notes."""
         return {
             "status": self.status,
             "message": self.headline(),
@@ -85,6 +91,8 @@ class Batch:
 
     @property
     def status(self) -> str:
+        """converged where every point converged, interrupted where the batch stopped early,
+        unconfirmed where the only other status is unconfirmed, else failed."""
         if not self.completed:
             return "interrupted"
         counts = self.counts()
@@ -95,6 +103,8 @@ class Batch:
         return "unconfirmed"
 
     def headline(self) -> str:
+        """The first line of the summary: how many points converged, the other statuses and the cross-
+        check verdicts."""
         n = len(self.points)
         counts = self.counts()
         ok = counts.get("converged", 0)
@@ -143,6 +153,8 @@ def validate_corners(scene: Scene, points: Points) -> None:
 
 
 def definition(scene: Scene, points: Points, checks: Checks, chunk: int, warm: bool) -> dict:
+    """batch.json: the scene, the paths and every point's values, the checks, the chunk size and warm
+    starts (what a resumed batch must match)."""
     return {"scene": scene.raw, "paths": list(points.paths), "values": points.values.tolist(),
             "checks": checks.to_dict(), "chunk": int(chunk), "warm": bool(warm)}
 
@@ -175,16 +187,16 @@ def _error_rows(points: Points, indices, exc: BaseException, worker: str = "") -
 
 
 def solve_many(
-    scene,
+    scene: Scene | str | os.PathLike,
     params: Mapping[str, Any] | None = None,
     *,
-    samples=None,
+    samples: Any = None,
     grid: bool = True,
-    checks="auto",
-    client=None,
+    checks: str | dict | Checks = "auto",
+    client: Any = None,
     workers: int | None = None,
     scheduler: str | None = None,
-    out=None,
+    out: str | os.PathLike | None = None,
     save: str = "all",
     chunk: int = DEFAULT_CHUNK,
     warm: bool = True,

@@ -4,14 +4,19 @@ loaded sequence of a batch's results."""
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..io.rundir import LAST_ITERATE, RESULT, SOLUTION, OutputError
 from ..result import Result
+
+if TYPE_CHECKING:
+    from ..answer import Answer
 
 _TOP = ("status", "scene", "rodopt_version", "variational", "scene_input", "answer", "message")
 
@@ -57,7 +62,7 @@ def result_from(data: dict, arrays: dict) -> Result:
     return result
 
 
-def answer_from(d: dict):
+def answer_from(d: dict) -> Answer:
     """rodopt.answer.Answer from result.json's ``answer`` (its vectors as arrays), so that a
     loaded point has the status, error bars and reason it was saved with."""
     from ..answer import Answer
@@ -75,7 +80,7 @@ def _num(v) -> float:
     return float("nan") if v is None else float(v)
 
 
-def load_point(directory) -> Result:
+def load_point(directory: str | os.PathLike) -> Result:
     """The Result saved in a point's directory (or any run directory)."""
     d = Path(directory)
     try:

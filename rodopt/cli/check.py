@@ -2,15 +2,25 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 
-def register(sub) -> None:
+if TYPE_CHECKING:
+    import argparse
+
+    from ..scene.schema import Scene
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``rodopt check`` to the command line."""
     p = sub.add_parser("check", help="validate a scene without solving it")
     p.add_argument("scene", help="scene YAML file")
     p.add_argument("--quiet", action="store_true", help="print nothing when the scene is valid")
     p.set_defaults(handler=handle)
 
 
-def describe(scene) -> list[str]:
+def describe(scene: Scene) -> list[str]:
+    """The lines ``rodopt check`` prints: the rod, the mesh and its unknowns, the constraints
+    and loads the supports give, the symmetries gauged, the radius and a guess file."""
     from ..constitutive import constitutive_of
     from ..scene.memory import estimate, gib
     from ..scene.scales import scales_of
@@ -43,6 +53,15 @@ def describe(scene) -> list[str]:
     lines.append(f"  memory: about {gib(estimate(N))} for {N} elements"
                  + (f"; automatic refinement up to {scene.discretisation.refine_cap} elements"
                     if scene.discretisation.refine else "; automatic refinement off"))
+    if scene.rod.radius is not None:
+        a = scene.rod.radius
+        lines.append(f"  radius {a:g}: the pictures' tube; parts of the rod closer than {2 * a:g} pass through each other "
+                     "(reported, not prevented: no contact is modelled)")
+    if scene.initial_guess.from_ is not None:
+        from ..scene.guess_file import read_solution
+
+        saved = read_solution(scene.initial_guess.from_)
+        lines.append(f"  initial guess: from {scene.initial_guess.from_} ({len(saved['s']) - 1} elements, interpolated)")
     return lines
 
 
@@ -67,7 +86,7 @@ def _loads_lines(scene) -> list[str]:
             f"(n varies along s)" + (f"; mesh nodes at the {nodes} load positions" if nodes else "")]
 
 
-def section_lines(scene) -> list[str]:
+def section_lines(scene: Scene) -> list[str]:
     """The section, the material and the stiffness they give (nothing when K is given)."""
     rod = scene.rod
     if rod.section is None:
@@ -95,7 +114,7 @@ def _range(v) -> str:
     return f"{a.min():.6g}" if np.ptp(a) == 0 else f"{a[0]:.6g} .. {a[-1]:.6g}"
 
 
-def rotation_lines(scene) -> list[str]:
+def rotation_lines(scene: Scene) -> list[str]:
     """Every clamp's rotation in radians, degrees and turns, and the notes on large angles."""
     from ..scene.angles import angle_notes, describe_rotation
 
@@ -104,7 +123,8 @@ def rotation_lines(scene) -> list[str]:
     return lines + [f"  note: {n}" for n in angle_notes(scene)]
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
+    """Validate the scene (SceneError: exit 2) and print what would be modelled; 0."""
     from ..scene.loader import load_scene
     from ..variational.options import check_ipopt_options
 

@@ -61,8 +61,14 @@ def engineering_lines(summary: dict | None) -> list[str]:
         lines.append(f"  Lk = Tw + Wr = {_g(k['twist'])} + {_g(k['writhe'])} = {_g(k['link'])}; expected "
                      f"{_g(k['link_expected'])} ({k['link_expected_from']}), defect {_g(k['defect'], 3)}")
         lines.append(f"    closure: {k['closure']}")
+    contact = summary.get("self_intersection") or {}
+    if contact.get("warning"):
+        lines.insert(0, f"  WARNING: {contact['warning']}")
+    elif contact.get("min_distance") is not None:
+        lines.append(f"  closest approach of two parts of the rod: {_g(contact['min_distance'])} between s = "
+                     f"{_g(contact['s1'])} and {_g(contact['s2'])}")
     known |= {"tip_displacement", "tip_rotation", "twist_angle", "max_bending_moment", "max_twisting_moment",
-              "reactions", "stresses", "link_twist_writhe"}
+              "reactions", "stresses", "link_twist_writhe", "self_intersection"}
     for key, value in summary.items():
         if key not in known:
             lines.append(f"  {key.replace('_', ' ')}: {_g(value)}")

@@ -5,6 +5,13 @@ from __future__ import annotations
 import logging
 import math
 import time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import argparse
+    from pathlib import Path
+
+    from ..fitting.leastsq import FitResult
 
 log = logging.getLogger("rodopt")
 
@@ -12,8 +19,8 @@ EXIT_UNIDENTIFIABLE = 6
 FIT_JSON, FITTED_YAML, SOLUTION, INITIAL = "fit.json", "fitted.yaml", "solution.npz", "initial.npz"
 
 
-def register(sub) -> None:
-    """Add ``rodopt fit`` and its options to the command line."""
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``rodopt fit`` to the command line."""
     p = sub.add_parser("fit", help="fit numbers of a scene (stiffnesses, loads, intrinsic strains, ...) to measured "
                                    "points and end quantities")
     p.add_argument("scene", help="scene YAML file (its numbers are the start of the fit)")
@@ -37,7 +44,8 @@ def register(sub) -> None:
 
 
 def parse_bounds(items: list[str]) -> dict:
-    """{path: (low, high)} from ``--bounds PATH=LO:HI`` options (an empty side is None)."""
+    """{path: (low, high)} of ``--bounds PATH=LO:HI`` items (either side may be empty: None);
+    UsageError naming the item otherwise."""
     from . import UsageError
 
     out = {}
@@ -58,7 +66,7 @@ def parse_bounds(items: list[str]) -> dict:
     return out
 
 
-def fitted_yaml(fit, scene_source: str, data_source: str) -> str:
+def fitted_yaml(fit: FitResult, scene_source: str, data_source: str) -> str:
     """The fitted scene as YAML, with a header saying where its numbers came from."""
     import io
 
@@ -76,8 +84,9 @@ def fitted_yaml(fit, scene_source: str, data_source: str) -> str:
     return "\n".join(head) + "\n" + buf.getvalue()
 
 
-def summary(fit, out) -> list[str]:
-    """The lines ``rodopt fit`` prints: status, every number with its standard error, the residual."""
+def summary(fit: FitResult, out: Path | None) -> list[str]:
+    """The lines ``rodopt fit`` prints: the status, each fitted number with its standard error
+    and start value, the residual, and what was written."""
     lines = [f"{fit.status.upper()}: {fit.message}" if fit.status != "converged" else f"fit converged: {fit.message}"]
     for p, v in fit.parameters.items():
         se = fit.standard_errors.get(p)
@@ -90,8 +99,9 @@ def summary(fit, out) -> list[str]:
     return lines
 
 
-def handle(args) -> int:
-    """Run ``rodopt fit``: validate, fit, write the fit directory; the exit status (0, 2, 3 or 6)."""
+def handle(args: argparse.Namespace) -> int:
+    """Fit the scene's free numbers to the data and write the fit directory; 0 when converged,
+    3 when not, 6 when the data cannot tell the free numbers apart."""
     from ..fitting import CONVERGED, UNIDENTIFIABLE, fit
     from ..io.rundir import choose_output, staged, write_arrays, write_json
     from ..report.fit_report import write_fit_report

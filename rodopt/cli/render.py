@@ -10,13 +10,21 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import argparse
+
+    from ..equilibrium import Equilibrium
+    from ..scene.schema import Render, Scene
 
 EXIT_NO_BACKEND = 4
 
-FLAGS = ("field", "size", "views", "background", "colormap", "amplify", "radius")
+FLAGS = ("field", "size", "views", "background", "colormap", "amplify", "exaggerate", "radius")
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``rodopt render`` to the command line."""
     p = sub.add_parser("render", help="draw saved solutions (PNG views, rod.vtp) or animate a sequence of them")
     p.add_argument("sources", nargs="+", metavar="SOURCE", help="run directory, solution .npz, or a directory of them (a sequence)")
     p.add_argument("--out", help="directory to write to (default: the source's directory)")
@@ -29,13 +37,14 @@ def register(sub) -> None:
     p.add_argument("--radius", type=float, help="tube radius in length units")
     p.add_argument("--overlay", metavar="OTHER", help="another solution of the same rod to draw over this one")
     p.add_argument("--amplify", help="factor on the overlay's difference, or 'auto'")
+    p.add_argument("--exaggerate", help="factor on the displacement from the axis, or 'auto' (the picture says so)")
     p.add_argument("--animation", metavar="FILE", help="animation file name (.gif, or .mp4 with imageio-ffmpeg); default animation.gif")
     p.add_argument("--fps", type=float, default=8.0, help="animation frames per second (default 8)")
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.set_defaults(handler=handle)
 
 
-def options_from(args, scene):
+def options_from(args: argparse.Namespace, scene: Scene | None) -> Render:
     """The scene's render options (or the defaults) with the command line's on top."""
     from pydantic import ValidationError
 
@@ -55,11 +64,11 @@ def options_from(args, scene):
                 raise UsageError(f"--size: expected WIDTHxHEIGHT in pixels, got {args.size!r}") from None
         elif flag == "views":
             value = [v.strip() for v in value.split(",") if v.strip()]
-        elif flag == "amplify" and value != "auto":
+        elif flag in ("amplify", "exaggerate") and value != "auto":
             try:
                 value = float(value)
             except ValueError:
-                raise UsageError(f"--amplify: expected a positive number or 'auto', got {value!r}") from None
+                raise UsageError(f"--{flag}: expected a positive number or 'auto', got {value!r}") from None
         given[flag] = value
     if args.no_panel:
         given["panel"] = False
@@ -82,7 +91,9 @@ def _out_dir(args, default: Path) -> Path:
     return out
 
 
-def handle(args) -> int:
+def handle(args: argparse.Namespace) -> int:
+    """Draw one saved solution (its pictures and rod.vtp) or animate several; 0, or 4 where no
+    backend renders."""
     from ..render.sources import solutions
     from . import EXIT_OK, UsageError
 
@@ -131,7 +142,7 @@ def _pictures(args, src) -> int:
     return 0
 
 
-def saved_hamiltonian(directory: Path):
+def saved_hamiltonian(directory: Path) -> Equilibrium | None:
     """The Hamiltonian solution saved in a run directory, if any (``*hamiltonian*.npz``; a
     failed shooting's ``hamiltonian_last_iterate.npz`` is no solution)."""
     from ..render.sources import read_source

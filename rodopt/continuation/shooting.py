@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,9 +27,14 @@ from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from ..variational.solve import solve_variational
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
 
 @dataclass
 class ShootingPoint:
+    """One value of a shooting sweep: whether it converged, its status, iterations, residual and the
+    state (r, q, n, nu) at s = L."""
     value: float
     converged: bool
     status: str
@@ -39,6 +45,8 @@ class ShootingPoint:
 
 @dataclass
 class ShootingSweep:
+    """A scene shot along one swept scalar (rodopt.continuation.shooting.follow): the points in order,
+    timings, whether the swept numbers were packed directly, notes."""
     param: str
     points: list[ShootingPoint]
     seconds: float
@@ -48,16 +56,19 @@ class ShootingSweep:
 
     @property
     def completed(self) -> bool:
+        """True where every point converged."""
         return all(p.converged for p in self.points)
 
     def end_positions(self) -> np.ndarray:
+        """r(L) at every point, (points, 3)."""
         return np.array([p.end_state[0:3] for p in self.points])
 
     def forces(self) -> np.ndarray:
+        """n at s = L at every point, (points, 3)."""
         return np.array([p.end_state[7:10] for p in self.points])
 
 
-def follow(scene: Scene, param: str, values, *, start: Equilibrium | None = None, integrator: str = "rk8",
+def follow(scene: Scene, param: str, values: Sequence[float] | np.ndarray, *, start: Equilibrium | None = None, integrator: str = "rk8",
            compiled: bool = True, **options) -> ShootingSweep:
     """Shoot the scene at each value of the scalar at key path ``param`` (e.g.
     'ends.end.force[0]'), each step from the last two converged ones. ``start`` is an

@@ -29,21 +29,22 @@ STATE = 14
 SLICES = {"r": slice(0, 3), "q": slice(3, 7), "n": slice(7, 10), "nu": slice(10, 14)}
 
 
-def split(x):
+def split(x: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """(r, q, n, nu) of a 14-vector of phase variables."""
     return tuple(x[SLICES[k]] for k in ("r", "q", "n", "nu"))
 
 
-def body_moments_sx(q, nu):
+def body_moments_sx(q: ca.SX, nu: ca.SX) -> ca.SX:
     """m_i = nu.B_i q / 2 (7.155)."""
     return ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(ca.DM(Bi), q)) for Bi in quat.B])
 
 
-def fixed_moments_sx(q, nu):
+def fixed_moments_sx(q: ca.SX, nu: ca.SX) -> ca.SX:
     """mbar_i = nu.F_i q / 2 (7.160)."""
     return ca.vertcat(*[0.5 * ca.dot(nu, ca.mtimes(ca.DM(Fi), q)) for Fi in quat.F])
 
 
-def vector_field_sx(x, K, uhat, f=None, law: Law = Diagonal()):
+def vector_field_sx(x: ca.SX, K: ca.SX, uhat: ca.SX, f: ca.SX | None = None, law: Law = Diagonal()) -> ca.SX:
     """Right-hand side of (7.159) and the Hamiltonian (7.154) at one point; K holds the law's
     material numbers there, ``f`` a dead force per length (H + f.r, n' = -f), none by default."""
     r, q, n, nu = split(x)
@@ -99,7 +100,7 @@ def conjugate_from_moments(q: np.ndarray, m: np.ndarray, r: np.ndarray, n: np.nd
     return 2 * np.einsum("...i,ijl,...l->...j", m, quat.B, q) + c * q
 
 
-def state(r, q, n, nu) -> np.ndarray:
+def state(r: np.ndarray, q: np.ndarray, n: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """Phase-space points (..., 14) from their parts."""
     r, q, nu = (np.asarray(a, float) for a in (r, q, nu))
     n = np.broadcast_to(np.asarray(n, float), r.shape)

@@ -9,8 +9,14 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+    from ..result import Result
 
 RESULT = "result.json"
 SOLUTION = "solution.npz"
@@ -22,6 +28,7 @@ class OutputError(ValueError):
 
 
 def holds_run(path: Path) -> bool:
+    """Whether ``path`` is a directory with something in it (an earlier run)."""
     return path.is_dir() and any(path.iterdir())
 
 
@@ -51,12 +58,20 @@ def _safe(name: str) -> str:
     return keep or "scene"
 
 
+def current_umask() -> int:
+    """The process umask (the mode bits new files and directories do not get)."""
+    mask = os.umask(0o022)  # reading the umask means setting it: put it straight back
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
-def staged(path: Path):
+def staged(path: Path) -> Iterator[Path]:
     """Yield a temporary sibling directory; on success it replaces ``path`` atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{path.name}.tmp-", dir=path.parent))
+    os.chmod(stage, 0o777 & ~current_umask())  # mkdtemp's 0700 is for the temporary name: the run gets mkdir's mode
     try:
         yield stage
     except BaseException:
@@ -72,15 +87,17 @@ def staged(path: Path):
 
 
 def write_json(path: Path, data: dict) -> None:
+    """``data`` as indented JSON (no NaN: result.to_dict has turned them into null)."""
     path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
 def write_arrays(path: Path, arrays: dict) -> None:
+    """The arrays as one compressed .npz file."""
     with open(path, "wb") as f:
         np.savez_compressed(f, **{k: np.asarray(v) for k, v in arrays.items()})
 
 
-def write_result(stage: Path, result) -> None:
+def write_result(stage: Path, result: Result) -> None:
     """result.json and the node arrays (solution.npz and along.csv, or last_iterate.npz and
     last_iterate_along.csv when it failed)."""
     from .along import write_along
@@ -92,6 +109,7 @@ def write_result(stage: Path, result) -> None:
 
 
 def read_result(directory: str | os.PathLike) -> dict:
+    """result.json of a run directory; OutputError where it cannot be read or is not JSON."""
     path = Path(directory) / RESULT
     try:
         return json.loads(path.read_text())

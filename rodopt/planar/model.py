@@ -24,10 +24,15 @@ quadratic). rodopt.planar.energy writes the energy with exactly these expression
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..geometry import quaternion as quat
+
+if TYPE_CHECKING:
+    from ..scene.schema import Scene
+    from ..scene.supports import Supports
 
 TOL = 1e-11  # relative: what counts as "in the plane" and "zero"
 
@@ -50,10 +55,12 @@ class Plane:
 
     @property
     def t(self) -> np.ndarray:
+        """t = d3(q_ref): the first plane axis, the tangent at theta = 0."""
         return quat.d3(self.q_ref)
 
     @property
     def b(self) -> np.ndarray:
+        """b = e x t: the second plane axis."""
         return np.cross(self.normal, self.t)
 
     def frames(self, theta: np.ndarray) -> np.ndarray:
@@ -66,6 +73,7 @@ class Plane:
         return c[..., :1] * self.t + c[..., 1:2] * self.b
 
     def to_dict(self) -> dict:
+        """result.json's plane: the normal e, the bending axis (d1 or d2) and q_ref."""
         return {"normal": self.normal.tolist(), "bending_axis": f"d{self.axis + 1}", "q_ref": self.q_ref.tolist()}
 
 
@@ -97,7 +105,7 @@ def _candidates(q: np.ndarray) -> list[np.ndarray]:
     return [D[:, 1], D[:, 0]]
 
 
-def quick_reason(scene, sup, uhat_table: np.ndarray) -> str:
+def quick_reason(scene: Scene, sup: Supports, uhat_table: np.ndarray) -> str:
     """Why the scene is not planar, from its data alone (before any guess is made), or ""
     where it may be: the clamps turned about an axis that is no bending axis, strains of
     more than one bending axis or of twist, loads, chord and clamp tangents not in one plane."""
@@ -125,7 +133,7 @@ def quick_reason(scene, sup, uhat_table: np.ndarray) -> str:
     return ""
 
 
-def plane_of(scene, sup, uhat_table: np.ndarray, q_guess: np.ndarray, weights: np.ndarray | None = None
+def plane_of(scene: Scene, sup: Supports, uhat_table: np.ndarray, q_guess: np.ndarray, weights: np.ndarray | None = None
              ) -> tuple[Plane | None, str]:
     """The plane of a planar scene, or None and why the scene is not planar (one sentence).
 

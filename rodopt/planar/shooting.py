@@ -17,6 +17,7 @@ continuous equations, not the discrete energy), so it checks the variational ans
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,6 +29,10 @@ from ..equilibrium import Equilibrium
 from ..scene.supports import supports_of
 from ..constitutive import constitutive_of
 from .model import Plane, angles
+
+if TYPE_CHECKING:
+    from ..scene.schema import Scene
+    from ..variational.solve import VariationalResult
 
 RESOLUTION = 0.15
 MIN_INTERVALS = 16
@@ -41,10 +46,13 @@ class PlanarFlow:
         self.R = plane.rows
         self.r = len(plane.rows)
 
-    def force(self, eta):
+    def force(self, eta: np.ndarray) -> np.ndarray:
+        """n = n0 - R^T eta at every row of eta (M, r): (M, 2) in plane coordinates."""
         return self.n0[None, :] - eta @ self.R  # (M, 2)
 
-    def field(self, z, K, ubar, jacobian: bool):
+    def field(self, z: np.ndarray, K: np.ndarray, ubar: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """The planar field (theta', M', chi', eta') at the states z (M, n), and with ``jacobian`` its
+        Jacobian (M, n, n), else None."""
         th, M = z[:, 0], z[:, 1]
         n = self.force(z[:, 4:4 + self.r])
         c, s = np.cos(th), np.sin(th)
@@ -61,7 +69,8 @@ class PlanarFlow:
         J[:, 2, 0], J[:, 3, 0] = -s, c
         return f, J
 
-    def step(self, z, h, Ka, Kb, ua, ub, jacobian: bool = True, energy: bool = False):
+    def step(self, z: np.ndarray, h: np.ndarray, Ka: np.ndarray, Kb: np.ndarray, ua: np.ndarray, ub: np.ndarray,
+             jacobian: bool = True, energy: bool = False) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         """One RK8 step of size h (per row) from z (M, n): z after it, d z_after / d z (M, n, n),
         and with ``energy`` the integral of M^2/(2K) over the step."""
         A, B, C = dop853_tableau()
@@ -104,7 +113,7 @@ def _grid(scene, plane: Plane, rate: float):
     return s, mat[:, 1 + a], mat[:, 4 + a], plane.sign * mat[:, 7 + a], plane.sign * mat[:, 10 + a]
 
 
-def solve_planar_hamiltonian(scene, variational, *, tol: float | None = None,
+def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, tol: float | None = None,
                              max_iterations: int | None = None) -> HamiltonianResult:
     """Shoot the planar Hamiltonian system from a planar variational result (model "planar")
     of a scene loaded at its ends only (n constant; see ``applies``).
@@ -236,7 +245,7 @@ def _integration_error(flow, Z, h, Ka, Kb, ua, ub, units, J) -> float:
     return float(INTEGRATION_SAFETY * np.max(np.abs(dZ) / units) + rounding)
 
 
-def applies(scene, variational) -> bool:
+def applies(scene: Scene, variational: VariationalResult) -> bool:
     """The planar shooting takes a planar result whose loads act at the ends only (n constant);
     loads along the rod are cross-checked by the spatial shooting, which takes them."""
     from ..scene.loads import load_model
@@ -246,6 +255,8 @@ def applies(scene, variational) -> bool:
 
 class PlanarHamiltonianResult(HamiltonianResult):
     def to_dict(self) -> dict:
+        """result.json's hamiltonian for the planar shooting: the spatial one's keys, the model, the
+        integrator and the residual scaling."""
         out = super().to_dict()
         out["model"] = "planar"
         out["shooting"] = "multiple"

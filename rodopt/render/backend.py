@@ -18,6 +18,10 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
 
 log = logging.getLogger("rodopt.render")
 
@@ -63,16 +67,19 @@ class RenderUnavailable(RuntimeError):
 
 @dataclass(frozen=True)
 class Backend:
+    """The OpenGL backend that drew the probe picture: its short name (egl, osmesa, x), vtk's
+    render window class, and the seconds the probe took."""
     name: str  # egl, osmesa, x
     window: str  # the vtk render window class
     probe_seconds: float
 
     @property
     def label(self) -> str:
+        """The backend's name for people (EGL, OSMesa, X)."""
         return LABELS.get(self.name, self.name)
 
 
-def candidates(environ=os.environ) -> list[str]:
+def candidates(environ: Mapping[str, str] = os.environ) -> list[str]:
     """Window classes to try, best first."""
     chosen = environ.get("RODOPT_RENDER_BACKEND", "").strip().lower()
     if chosen == "none":

@@ -148,6 +148,9 @@ def _study(doc: Document, run: Run) -> None:
 
 
 def build(run: Run, *, figures: bool = True) -> Document:
+    """The report of one run as a Document: the verdict at the top, both solutions side by side,
+    stability, solvers, checks (7.127-7.128, 7.145-7.147, 7.160-7.162), figures, pictures, a
+    study when saved, and the scene."""
     res = run.result
     v = res.get("variational", {})
     h = res.get("hamiltonian", {}) if isinstance(res.get("hamiltonian"), dict) else {}
@@ -155,6 +158,9 @@ def build(run: Run, *, figures: bool = True) -> Document:
     doc = Document(f"rodopt report: {run.name}")
     doc.banner(*verdict(run))
     _answer(doc, run)
+    contact = (res.get("summary") or {}).get("self_intersection") or {}
+    if contact.get("warning"):
+        doc.banner("warn", contact["warning"][0].upper() + contact["warning"][1:] + ".")
     if energy_text(res.get("constitutive")):
         doc.text(energy_text(res.get("constitutive")))
     if run.scene is not None:

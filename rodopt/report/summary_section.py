@@ -42,6 +42,15 @@ def _rows(summary: dict) -> list[list]:
             rows.append([_LABELS[key], f"{fmt(item['link'])} = {fmt(item['twist'])} + {fmt(item['writhe'])}; expected "
                                        f"{fmt(item['link_expected'])} ({item['link_expected_from']}), defect "
                                        f"{fmt(item['defect'], 3)}; {item['closure']}"])
+        elif key == "self_intersection":
+            if item.get("min_distance") is None:
+                text = "the rod never turns back towards itself"
+            else:
+                text = (f"{fmt(item['min_distance'])} between s = {fmt(item['s1'])} and s = {fmt(item['s2'])}"
+                        + (f" (radius {fmt(item['radius'])} from {item['radius_from']})" if item.get("radius") else ""))
+            if item.get("intersects"):
+                text += ": THE ROD PASSES THROUGH ITSELF (rodopt does not model contact)"
+            rows.append(["closest approach of two parts", text])
         else:  # an item without its own wording
             rows.append([key.replace("_", " "), fmt(item)])
     for key, why in (summary.get("not_applicable") or {}).items():
@@ -50,7 +59,8 @@ def _rows(summary: dict) -> list[list]:
 
 
 def add(doc: Document, result: dict) -> None:
-    """The engineering summary's table and notes, at the top of a run's report."""
+    """The engineering summary at the top of a run's report (a table), with the section and
+    stiffness used."""
     summary = result.get("summary")
     if not summary:
         return

@@ -31,6 +31,8 @@ def estimate(elements: int) -> int:
 
 @dataclass(frozen=True)
 class Available:
+    """The memory a run may use: bytes (None where no limit could be read) and where that figure came
+    from."""
     bytes: int | None  # None: no limit could be read
     source: str
 
@@ -108,6 +110,7 @@ def available() -> Available:
 
 
 def gib(n: float) -> str:
+    """n bytes as text in GiB (MiB below one GiB), three digits."""
     return f"{n / 1024**3:.3g} GiB" if n >= 1024**3 else f"{n / 1024**2:.3g} MiB"
 
 

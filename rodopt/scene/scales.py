@@ -60,6 +60,7 @@ class Scales:
         return np.r_[np.full(3, self.length), np.ones(4), np.full(3, self.force), np.full(4, self.moment)]
 
     def to_dict(self) -> dict:
+        """result.json's scales: the length, stiffness, moment and force units of the scaled problem."""
         return {"length": self.length, "stiffness": self.stiffness, "moment": self.moment, "force": self.force}
 
 
@@ -75,6 +76,7 @@ def scales_of(rod: Rod) -> Scales:
 
 
 def min_bending_stiffness(rod: Rod) -> float:
+    """The smallest bending stiffness (K1 or K2) anywhere along the rod."""
     return float(stiffness_values(rod)[:, :2].min())
 
 

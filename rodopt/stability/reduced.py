@@ -37,6 +37,7 @@ class ReducedHessian:
 
     @property
     def size(self) -> int:
+        """The number of unknowns of the reduced Hessian (A's order)."""
         return self.A.shape[0]
 
     def scale(self) -> float:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from ..equilibrium import Equilibrium
 from ..scene.schema import Scene
+from .contact import self_intersection_of
 from .ends import reactions, tip_displacement, tip_rotation
 from .errors import DoesNotApply
 from .link import link_twist_writhe
@@ -33,6 +34,7 @@ def engineering_summary(scene: Scene, eq: Equilibrium) -> dict:
         ("reactions", reactions),
         ("stresses", stresses),
         ("link_twist_writhe", link_twist_writhe),
+        ("self_intersection", self_intersection_of),
     ]
     for key, item in items:
         try:

@@ -15,6 +15,7 @@ column xi and the row xi.dx = 0.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -25,6 +26,14 @@ from ..geometry import quaternion as quat
 from ..geometry.tangent import tangent_basis
 from .sparsity import patterns, triplet_pattern
 from .symmetry import clamp_axis, counter_spin_theta
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from ..scene.schema import Scene
+    from .nlp import Problem
+    from .solve import VariationalResult
+
 
 class KKTSystem:
     """F and its derivatives for one Problem (built once, cached with the problem)."""
@@ -43,7 +52,7 @@ class KKTSystem:
         self.n_x, self.n_g = lay.n_x, lay.n_g
 
     @classmethod
-    def of(cls, problem) -> "KKTSystem":
+    def of(cls, problem: Problem) -> "KKTSystem":
         """The KKT system of a problem, built once and kept on it: it lives and goes with the
         problem in the one cache of built problems (rodopt.variational.solve.problem_for)."""
         kkt = getattr(problem, "_kkt_system", None)
@@ -51,15 +60,16 @@ class KKTSystem:
             kkt = problem._kkt_system = cls(problem)
         return kkt
 
-    def residual(self, x, lam, p) -> tuple[np.ndarray, float]:
+    def residual(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float]:
         """F and the size of grad f (the scale that the tolerance is relative to)."""
         F, grad = self._F(x, lam, p)
         return np.asarray(F).ravel(), float(np.max(np.abs(np.asarray(grad)))) if self.n_x else 0.0
 
-    def residual_dp(self, x, lam, p, dp) -> np.ndarray:
+    def residual_dp(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray, dp: np.ndarray) -> np.ndarray:
+        """dF/dp along the direction ``dp`` of the NLP parameters (a forward derivative)."""
         return np.asarray(self._Fp(x, lam, p, dp)).ravel()
 
-    def triplets(self, x, lam, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def triplets(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rows, cols, values) of the symmetric matrix [[Hess L, J^T], [J, 0]]."""
         cache = patterns(self.problem)
         H = self.problem.derivatives["hess_lag"](x, p, 1.0, lam)
@@ -74,12 +84,13 @@ class KKTSystem:
         cols = np.concatenate([hc, hr[off], jc, jr])
         return rows, cols, np.concatenate([hv, hv[off], jv, jv])
 
-    def matrix(self, x, lam, p) -> sp.csc_matrix:
+    def matrix(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> sp.csc_matrix:
+        """The symmetric matrix [[Hess L, J^T], [J, 0]] as a sparse CSC matrix."""
         n = self.n_x + self.n_g
         r, c, v = self.triplets(x, lam, p)
         return sp.csc_matrix((v, (r, c)), shape=(n, n))
 
-    def generators(self, x, p, gauges=()) -> np.ndarray:
+    def generators(self, x: np.ndarray, p: np.ndarray, gauges: Sequence[dict] = ()) -> np.ndarray:
         """Columns (n_x x k): directions of the symmetries the NLP leaves ungauged at x: the
         counter-spin about a common clamp axis, and a rigid rotation that the solve took for
         the spin because its start was straight (it is not once the rod bends)."""
@@ -105,7 +116,7 @@ class KKTSystem:
         return np.column_stack(cols) if cols else np.zeros((self.n_x, 0))
 
 
-def augmented(triplets, n: int, columns=(), rows=(), corner=None) -> sp.csc_matrix:
+def augmented(triplets: tuple[np.ndarray, np.ndarray, np.ndarray], n: int, columns: Sequence[np.ndarray] = (), rows: Sequence[np.ndarray] = (), corner: np.ndarray | None = None) -> sp.csc_matrix:
     """[[K, columns], [rows, corner]] from K's triplets (n x n) and dense border vectors of
     length n (or longer: the entries past n fall into the corner block), in one assembly."""
     r, c, v = (list(a) for a in ([t] for t in triplets))
@@ -131,6 +142,7 @@ def augmented(triplets, n: int, columns=(), rows=(), corner=None) -> sp.csc_matr
 
 
 def pad(v: np.ndarray, n: int) -> np.ndarray:
+    """``v`` followed by zeros up to length ``n``."""
     out = np.zeros(n)
     out[: len(v)] = v
     return out
@@ -138,6 +150,8 @@ def pad(v: np.ndarray, n: int) -> np.ndarray:
 
 @dataclass
 class NewtonResult:
+    """Newton's outcome on the first-order conditions: the primal and dual point reached,
+    whether |F|_inf met the tolerance, the iterations, the final residual and a message."""
     x: np.ndarray
     lam: np.ndarray
     converged: bool
@@ -146,7 +160,7 @@ class NewtonResult:
     message: str
 
 
-def solver_tol(scene) -> float:
+def solver_tol(scene: Scene) -> float:
     """The scene's solver.tol, or the default the Ipopt solve uses for its mesh."""
     from .solve import default_tol
 
@@ -158,7 +172,7 @@ def tolerance(tol: float, grad_scale: float) -> float:
     return tol * max(1.0, grad_scale)
 
 
-def newton(kkt: KKTSystem, x, lam, p, *, tol: float, max_iter: int = 25, gauges=()) -> NewtonResult:
+def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol: float, max_iter: int = 25, gauges: Sequence[dict] = ()) -> NewtonResult:
     """Newton on F(x, lam; p) = 0 at fixed p (converges to saddles as to minima)."""
     x, lam = np.array(x, float), np.array(lam, float)
     n = kkt.n_x + kkt.n_g
@@ -188,7 +202,8 @@ def newton(kkt: KKTSystem, x, lam, p, *, tol: float, max_iter: int = 25, gauges=
     return NewtonResult(x, lam, False, max_iter, res, f"no convergence in {max_iter} Newton iterations")
 
 
-def solve_by_newton(scene, *, progress: bool = False, max_iter: int = 50, guess=None):
+def solve_by_newton(scene: Scene, *, progress: bool = False, max_iter: int = 50,
+                    guess: np.ndarray | None = None) -> VariationalResult:
     """Newton on the first-order conditions from the scene's initial guess (solver.method:
     newton), or from ``guess`` (node frames): it converges to the critical point nearest the
     guess, saddles included (an S-shaped start gives the S-shaped, unstable, equilibrium),
@@ -227,14 +242,14 @@ def _carry(before, after) -> None:
     after.q_guess = before.q_guess
 
 
-def optimality(kkt: KKTSystem, x, lam, p) -> float:
+def optimality(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> float:
     """The first-order residual |F|_inf relative to max(1, |grad f|_inf), in the scaled
-    units of the NLP: the measure ``solver.tol`` is compared with (see :func:`tolerance`)."""
+    units of the NLP: the measure ``solver.tol`` is compared with (see :func:`rodopt.variational.kkt.tolerance`)."""
     F, gscale = kkt.residual(x, lam, p)
     return float(np.max(np.abs(F)) / max(1.0, gscale)) if F.size else 0.0
 
 
-def polish(scene, result):
+def polish(scene: Scene, result: VariationalResult) -> VariationalResult:
     """Finish a solve Ipopt ended at one of NEAR_SOLUTION. The first-order residual reached is
     measured against the solver.tol asked for (``result.optimality``): where it meets it, the
     point is the answer (converged, with a note saying what Ipopt reported); otherwise Newton

@@ -44,6 +44,8 @@ def halved(q: np.ndarray, times: int = 1) -> np.ndarray:
 
 
 def unresolved(result: VariationalResult) -> bool:
+    """True where the solve's status says the discrete rod does not resolve the solution (a phase slip,
+    or under-resolved)."""
     return result.status in (PHASE_SLIP, UNDER_RESOLVED)
 
 
