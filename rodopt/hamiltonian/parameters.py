@@ -3,6 +3,8 @@ sweep or a sensitivity changes between solves of one ShootingProblem."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..scene.loads import load_model
@@ -12,8 +14,14 @@ from .boundary import boundary_of
 from .solve import interval_parameters, shooting_grid
 from .symmetry import counter_spin
 
+if TYPE_CHECKING:
+    from ..scene.supports import Supports
+    from .solve import Shooting
+    from .symmetry import CounterSpin
 
-def shooting_parameters(sh, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray, *, supports=None) -> np.ndarray:
+
+def shooting_parameters(sh: Shooting, scene: Scene, x0_ref: np.ndarray, xL_ref: np.ndarray, *,
+                        supports: tuple[Supports, CounterSpin | None] | None = None) -> np.ndarray:
     """The shooting parameters of a scene on ``sh``'s structure, gauges kept from the start.
 
     ``supports``: (Supports, CounterSpin or None) to use instead of the scene's, e.g. those of

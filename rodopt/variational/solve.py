@@ -310,7 +310,7 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup: Supports | None = Non
 MONITOR_FROM = 2000
 
 
-def setup_of(scene, result):
+def setup_of(scene: Scene, result: VariationalResult) -> DiscreteProblem:
     """The DiscreteProblem a VariationalResult was solved with (its layout, p and gauges): what
     Newton on its KKT system (rodopt.variational.kkt) starts from."""
     mesh = scene_mesh(scene)

@@ -4,11 +4,18 @@ what the KKT system and the second variation assemble from."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import scipy.sparse as sp
 
+if TYPE_CHECKING:
+    import casadi as ca
 
-def triplet_pattern(M, cache: dict | None = None, key=None) -> tuple[np.ndarray, np.ndarray]:
+    from .nlp import Problem
+
+
+def triplet_pattern(M: ca.DM | ca.SX | ca.MX, cache: dict | None = None, key: object = None) -> tuple[np.ndarray, np.ndarray]:
     """(rows, cols) of a CasADi matrix's nonzeros; the patterns of a problem never change,
     so they are kept in ``cache`` under ``key``."""
     if cache is not None and key in cache:
@@ -26,7 +33,7 @@ def to_scipy(M: ca.DM | ca.SX | ca.MX, cache: dict | None = None, key: object = 
     return sp.csc_matrix((np.asarray(M.nonzeros(), float), (rows, cols)), shape=M.shape)
 
 
-def patterns(problem) -> dict:
+def patterns(problem: Problem) -> dict:
     """The cache of sparsity patterns kept on a problem."""
     if getattr(problem, "_triplet_patterns", None) is None:
         problem._triplet_patterns = {}
