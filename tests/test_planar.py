@@ -23,7 +23,8 @@ def cantilever(P=3.0, K=(1.0, 1.0, 1.0), elements=60, uhat=(0.0, 0.0, 0.0), **ex
 def spatial(scene):
     """The spatial model's answer, finished by Newton on its first-order conditions so that it
     is exact to rounding (Ipopt's tol leaves ~1e-10)."""
-    from rodopt.continuation.kkt import KKTSystem, newton, setup_of
+    from rodopt.variational.kkt import KKTSystem, newton
+    from rodopt.variational.solve import setup_of
     from rodopt.variational.solve import result_at
 
     result = solve_variational(scene)
@@ -68,7 +69,7 @@ def test_planar_and_spatial_models_give_the_same_answer_to_1e_12(name):
     if scene.ends.start.clamped:  # frames are gauge-free: the same to rounding
         assert np.max(np.abs(a.q - b.q)) < 1e-12
     # the embedding is a critical point of the spatial discretisation: its KKT residual vanishes
-    from rodopt.continuation.kkt import KKTSystem
+    from rodopt.variational.kkt import KKTSystem
 
     problem, _ = problem_for(planar.layout)
     F, _ = KKTSystem.of(problem).residual(planar.x, planar.lam_g, planar.p)

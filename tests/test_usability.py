@@ -155,7 +155,7 @@ def test_long_titles_wrap_instead_of_running_off_the_picture():
 def test_the_diagram_title_stays_inside_the_figure(tmp_path):
     from PIL import Image
 
-    from rodopt.continuation.plot import diagram
+    from rodopt.report.sweep_diagram import diagram
 
     rows = [{"branch": 0, "parameter": v, "stable": 1, "lowest_eigenvalue": 1.0 - v, "force_x": v * v, "arclength": v,
              "energy": v, **{f"{n}_{a}": 0.0 for n in ("force", "end_moment", "start_moment") for a in "xyz" if (n, a) != ("force", "x")}}

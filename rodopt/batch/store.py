@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..continuation.output import atomic_bytes
+from ..io.sweep import atomic_bytes
 from ..io.rundir import LAST_ITERATE, RESULT, SOLUTION, OutputError, staged
 from ..result import jsonable
 from .table import ERROR, frame

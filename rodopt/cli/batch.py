@@ -100,7 +100,7 @@ def handle(args: argparse.Namespace) -> int:
     the report; the exit status (0 every point converged, 3 some failed, 5 unconfirmed, 130
     interrupted)."""
     from ..batch import Checks, solve_many
-    from ..batch.engine import ClusterError
+    from ..cluster import ClusterError
     from ..batch.points import DEFAULT_CHUNK, parse_axis
     from . import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK, UsageError
     from .run import load_for_run

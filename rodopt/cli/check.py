@@ -58,7 +58,7 @@ def describe(scene: Scene) -> list[str]:
         lines.append(f"  radius {a:g}: the pictures' tube; parts of the rod closer than {2 * a:g} pass through each other "
                      "(reported, not prevented: no contact is modelled)")
     if scene.initial_guess.from_ is not None:
-        from ..io.solution import read_solution
+        from ..scene.guess_file import read_solution
 
         saved = read_solution(scene.initial_guess.from_)
         lines.append(f"  initial guess: from {scene.initial_guess.from_} ({len(saved['s']) - 1} elements, interpolated)")
@@ -126,8 +126,11 @@ def rotation_lines(scene: Scene) -> list[str]:
 def handle(args: argparse.Namespace) -> int:
     """Validate the scene (SceneError: exit 2) and print what would be modelled; 0."""
     from ..scene.loader import load_scene
+    from ..variational.options import check_ipopt_options
 
     scene = load_scene(args.scene)
+    # not validation (which never builds a solver): the model layer's probe, asked for here
+    check_ipopt_options(scene.solver.ipopt)
     if not args.quiet:
         print("\n".join(describe(scene)))
     return 0

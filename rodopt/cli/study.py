@@ -72,8 +72,8 @@ def handle(args: argparse.Namespace) -> int:
     from ..io.rundir import choose_output, staged
     from ..scene.loader import load_scene
     from ..study import StudyError, run_study
-    from ..study.output import write_study
-    from ..study.report import write_study_report
+    from ..report.study_output import write_study
+    from ..report.study_report import write_study_report
     from ..study.run import MeasureError
     from . import EXIT_NOT_CONVERGED, EXIT_OK, UsageError
 
@@ -84,7 +84,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.repeats < 1:
         raise UsageError(f"--repeats: expected a whole number >= 1, got {args.repeats}")
     if args.measure is not None:
-        from ..references import MEASURES, reference_solution
+        from ..scene.reference import MEASURES, reference_solution
 
         ref = reference_solution(scene)
         allowed = ref.measures if ref is not None else MEASURES
@@ -94,7 +94,7 @@ def handle(args: argparse.Namespace) -> int:
     kwargs = {} if not args.target else {"targets": tuple(args.target)}
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers: expected a whole number >= 1, got {args.workers}")
-    from ..batch.engine import ClusterError, cluster
+    from ..cluster import ClusterError, cluster
 
     try:
         with cluster(workers=args.workers, scheduler=args.scheduler) as client:
@@ -128,8 +128,8 @@ def handle(args: argparse.Namespace) -> int:
 def run_into(stage: Path, scene: Scene, args: argparse.Namespace) -> list[str]:
     """rodopt run --study: the study of the run's scene, written to STAGE/study/."""
     from ..study import StudyError, run_study
-    from ..study.output import write_study
-    from ..study.report import STUDY_DIR
+    from ..report.study_output import write_study
+    from ..report.study_report import STUDY_DIR
 
     ladder = parse_ladder(args.study) if args.study else None
     try:

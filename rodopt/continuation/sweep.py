@@ -25,17 +25,17 @@ from ..scene.scales import scales_of
 from ..scene.schema import Scene, Sweep
 from ..stability import negative_count, stability_of
 from ..summary.contact import contact_radius
+from ..variational.kkt import NEWTON_CONVERGED, KKTSystem, newton, polish, solve_by_newton, solver_tol
 from ..variational.solve import problem_for, result_at, solve_variational
 from .arclength import Arclength, Correction, Tangent, next_step
 from .mirror import image_of
-from .kkt import NEWTON_CONVERGED, KKTSystem, newton, polish, solve_by_newton, solver_tol
 from .parameter import LayoutChanged, ParameterPath, parameter_value
 from .point import Point
 
 if TYPE_CHECKING:
     from collections.abc import Callable
 
-    from .output import SavedSweep
+    from ..io.sweep import SavedSweep
 
 log = logging.getLogger("rodopt.continuation")
 
@@ -232,7 +232,7 @@ class Sweeper:
 
     # -- driver ---------------------------------------------------------------------------
     def run(self, saved: SavedSweep | None = None) -> SweepResult:
-        """Run from the start, or on from the last point of a saved sweep (rodopt.continuation.output)."""
+        """Run from the start, or on from the last point of a saved sweep (rodopt.io.sweep)."""
         from ..threads import blas_threads
 
         with blas_threads():

@@ -70,7 +70,7 @@ def _read_result(directory: Path) -> tuple[dict | None, object | None]:
     return result, scene
 
 
-SWEEP_STATE = "sweep.json"  # rodopt.continuation.output.STATE (not imported: the core of a sweep is not needed here)
+SWEEP_STATE = "sweep.json"  # rodopt.io.sweep.STATE (not imported: the core of a sweep is not needed here)
 
 
 def _sweep_scene(npz: Path, arrays: dict):

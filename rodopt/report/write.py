@@ -30,7 +30,7 @@ def write_report(directory: str | os.PathLike, *, figures: bool = True) -> list[
 
 def write_document(directory: str | os.PathLike, doc: Document) -> list[str]:
     """DIR/report.html and DIR/report.md of a document, each replaced atomically."""
-    from ..continuation.output import atomic_bytes
+    from ..io.sweep import atomic_bytes
 
     d = Path(directory)
     atomic_bytes(d / REPORT_HTML, html.render(doc).encode())

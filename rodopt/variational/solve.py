@@ -7,12 +7,12 @@ import logging
 import signal
 import threading
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from ..cache import Built
 from ..constitutive import Constitutive, constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
@@ -26,6 +26,7 @@ from .elements import ORDER, legendre, strains, tangents
 from .guess import default_guess, interpolated_guess, onto_clamps
 from .mesh import Mesh, scene_mesh
 from .nlp import Layout, Problem
+from .options import check_ipopt_options
 from .resolution import Resolution, resolution, wavenumber
 
 log = logging.getLogger("rodopt.variational")
@@ -40,26 +41,13 @@ except RuntimeError:  # pragma: no cover - reported by the first solve that need
 SUCCESS = "Solve_Succeeded"
 # statuses of a solve that converged to a point the mesh does not resolve (rodopt.variational.resolution)
 PHASE_SLIP, UNDER_RESOLVED = "Phase_Slip", "Under_Resolved"
-_PROBLEMS: "OrderedDict[tuple[Layout, bool], Problem]" = OrderedDict()
-_MAX_CACHED = 6
+_PROBLEMS: "Built[Problem]" = Built(6)
 
 
 def problem_for(layout: Layout, compiled: bool = False) -> tuple[Problem, float]:
     """The (cached) problem of a layout and the seconds spent building it now (0 if cached);
     ``compiled``: its functions as generated C, from the disk cache (rodopt.variational.compiled)."""
-    key = (layout, compiled)
-    if key in _PROBLEMS:
-        _PROBLEMS.move_to_end(key)
-        return _PROBLEMS[key], 0.0
-    t0 = time.perf_counter()
-    if compiled:
-        problem = compiled_problem(layout)
-    else:
-        problem = Problem(layout)
-    _PROBLEMS[key] = problem
-    while len(_PROBLEMS) > _MAX_CACHED:
-        _PROBLEMS.popitem(last=False)
-    return problem, time.perf_counter() - t0
+    return _PROBLEMS.get((layout, compiled), lambda: compiled_problem(layout) if compiled else Problem(layout))
 
 
 @dataclass
@@ -322,6 +310,18 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup: Supports | None = Non
 MONITOR_FROM = 2000
 
 
+def setup_of(scene: Scene, result: VariationalResult) -> DiscreteProblem:
+    """The DiscreteProblem a VariationalResult was solved with (its layout, p and gauges): what
+    Newton on its KKT system (rodopt.variational.kkt) starts from."""
+    mesh = scene_mesh(scene)
+    law = constitutive_of(scene.rod)
+    rows, uhat = law.element(mesh.nodes)
+    problem, _ = problem_for(result.layout)
+    scales = result.scales if result.scales is not None else scales_of(scene.rod)  # the units result.p is in
+    return DiscreteProblem(supports_of(scene), mesh, rows, uhat, result.layout, problem, result.p, result.gauges, 0.0,
+                           constitutive=law, scales=scales)
+
+
 def _monitor_of(problem: Problem) -> _Monitor:
     """One monitor per problem, so that its Ipopt solvers stay cached."""
     if getattr(problem, "monitor", None) is None:
@@ -382,6 +382,7 @@ def ipopt_options(scene: Scene) -> dict:
     }
     if scene.solver.max_seconds is not None:
         opts["max_wall_time"] = scene.solver.max_seconds
+    check_ipopt_options(scene.solver.ipopt)
     opts.update(scene.solver.ipopt)
     return opts
 
@@ -424,7 +425,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> Va
             q0, guess_notes = onto_clamps(sup, mesh.nodes, q0)
         guess_info["source"] = "given"
     elif scene.initial_guess.from_ is not None:
-        from ..io.solution import read_solution
+        from ..scene.guess_file import read_solution
 
         saved = read_solution(scene.initial_guess.from_)
         q0, guess_notes = interpolated_guess(sup, saved["s"], saved["q"], mesh)

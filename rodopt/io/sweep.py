@@ -26,9 +26,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..io.rundir import OutputError, current_umask
+from ..continuation.point import Point, columns
 from ..result import jsonable
-from .point import Point, columns
+from .rundir import OutputError, current_umask
 
 if TYPE_CHECKING:
     import os
