@@ -19,7 +19,6 @@ A safety factor of 3 covers meshes not quite in the asymptotic range; the observ
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
