@@ -38,13 +38,17 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
 def _pipeline(scene: Scene, *, progress: bool = False, **options) -> Result:
     """Variational solve (refined until its mesh resolves it), stability, cross-check, second
     opinion."""
+    from .variational.options import check_ipopt_options
     from .variational.refine import refine_until_resolved
+
+    # refused before any solve, whichever route solves (the planar Newton uses no Ipopt)
+    check_ipopt_options(scene.solver.ipopt)
 
     def route(sc: Scene, guess=None):
         """One solve of the scene's route; ``guess`` where refinement starts from a solution.
         The planar model where the scene lies in a plane (it takes the same scales, guard and
         refinement as the spatial one: its result is the spatial discretisation's)."""
-        from .continuation.kkt import NEAR_SOLUTION, polish, solve_by_newton
+        from .variational.kkt import NEAR_SOLUTION, polish, solve_by_newton
 
         opts = options if guess is None else {**{k: v for k, v in options.items() if k != "lam_g"}, "guess": guess}
         v = _planar(sc, opts)

@@ -7,7 +7,7 @@ as a notebook user would write it, from the default call to the fastest public r
     rodopt.solve_variational(scene_i)                      the variational solve alone, default guess
     rodopt.solve_variational(scene_i, guess=, lam_g=)      warm-started from the previous load
     ... + ipopt_overrides={"warm_start_init_point": "yes"} Ipopt told the start is warm
-    rodopt.hamiltonian.sweep.follow(scene, path, values)   shooting, end values only (no Equilibrium per load)
+    rodopt.continuation.shooting.follow(scene, path, values)   shooting, end values only (no Equilibrium per load)
 
 Every route's tip deflections are checked against the first's (the same equilibria).
 Whole-loop wall time, median of --repeats loops, in-process after a first warm-up loop (the
@@ -69,7 +69,7 @@ def warm(loads, ipopt=None):
 
 
 def shooting(loads):
-    from rodopt.hamiltonian.sweep import follow
+    from rodopt.continuation.shooting import follow
 
     r = follow(scene(), PATH, loads)
     assert r.completed
@@ -82,7 +82,7 @@ ROUTES = [
     ("solve_variational, default guess", variational),
     ("solve_variational, warm start (guess, lam_g)", warm),
     ("solve_variational, warm start + warm_start_init_point", lambda loads: warm(loads, {"warm_start_init_point": "yes"})),
-    ("hamiltonian.sweep.follow (end values only)", shooting),
+    ("continuation.shooting.follow (end values only)", shooting),
 ]
 
 

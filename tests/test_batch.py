@@ -381,7 +381,7 @@ def test_batch_command(tmp_path):
 
 @pytest.fixture(scope="module")
 def two_workers():
-    from rodopt.batch.engine import cluster
+    from rodopt.cluster import cluster
 
     with cluster(workers=2) as client:
         yield client

@@ -14,7 +14,7 @@ from ..scene.errors import SceneError
 from ..scene.schema import Scene
 from .checks import Checks
 from .chunk import SAVE, Outcome, Spec, payload_of, scene_at, solve_chunk
-from .engine import IN_PROCESS, cluster, map_unordered
+from ..cluster import IN_PROCESS, cluster, map_unordered
 from .points import DEFAULT_CHUNK, Points, combine, grid as grid_points, samples as sample_points
 from .saved import Results
 from .table import ERROR, INVALID, empty_row, frame

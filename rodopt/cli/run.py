@@ -62,7 +62,7 @@ def load_for_run(args: argparse.Namespace) -> Scene:
             raise UsageError(f"--elements: expected a whole number >= 2, got {args.elements}")
         scene = scene.with_elements(args.elements)
     if scene.initial_guess.from_ is not None:  # a bad guess file is bad input: say so before any solve
-        from ..io.solution import read_solution
+        from ..scene.guess_file import read_solution
 
         read_solution(scene.initial_guess.from_)
     return scene

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from ..continuation.output import SavedSweep
+    from ..io.sweep import SavedSweep
     from ..continuation.sweep import SweepResult, SweepSettings
     from ..scene.schema import Scene
 
@@ -90,7 +90,7 @@ def _one(values, i: int = 0):
 
 
 def _scene_and_settings(args):
-    from ..continuation.output import read_sweep
+    from ..io.sweep import read_sweep
     from ..continuation.sweep import SweepSettings
     from ..scene.build import build_scene
     from . import UsageError
@@ -151,8 +151,8 @@ def run_sweep(scene: Scene, settings: SweepSettings, out: Path, *, saved: SavedS
     """One sweep into ``out`` (written as it goes): (exit status, summary lines)."""
     from dataclasses import asdict
 
-    from ..continuation.output import DIAGRAM, STATE, SweepWriter, atomic_json
-    from ..continuation.plot import diagram
+    from ..io.sweep import DIAGRAM, STATE, SweepWriter, atomic_json
+    from ..report.sweep_diagram import diagram
     from ..continuation.summary import summary, summary_lines
     from ..summary.contact import contact_radius
     from ..continuation.sweep import Sweeper, SweepStartError
@@ -223,8 +223,8 @@ def _several(args) -> int:
     there, whose files come back here); without, one after another. OUT/<path>/ each."""
     import json
 
-    from ..batch.engine import ClusterError, cluster, map_unordered
-    from ..continuation.output import atomic_bytes
+    from ..cluster import ClusterError, cluster, map_unordered
+    from ..io.sweep import atomic_bytes
     from ..continuation.sweep import SweepSettings
     from ..io.rundir import _safe, choose_output
     from . import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK, UsageError

@@ -1,6 +1,6 @@
 """Pseudo-arclength continuation: the parameter becomes an unknown, so folds are passed.
 
-On the branch {F(x, lam; p(v)) = 0} (rodopt.continuation.kkt) a point y = (x, lam, v) is
+On the branch {F(x, lam; p(v)) = 0} (rodopt.variational.kkt) a point y = (x, lam, v) is
 followed with the unit tangent tau of the branch (in the metric ds^2 = w_x |dx|^2 + dv^2,
 multipliers left out) and the step ds: predictor y0 + ds tau, corrector Newton on
     F(x, lam; p(v)) = 0,   w_x tau_x.(x - x0) + tau_v (v - v0) = ds        (Keller 1977)
@@ -19,8 +19,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.sparse.linalg import splu
 
-from .kkt import KKTSystem, augmented, pad, tolerance
-from .parameter import ParameterPath
+from ..scene.errors import SceneError
+from ..variational.kkt import KKTSystem, augmented, pad, tolerance
+from .parameter import LayoutChanged, ParameterPath
 
 if TYPE_CHECKING:
     from .point import Point
@@ -51,10 +52,6 @@ class Tangent:
     x: np.ndarray
     lam: np.ndarray
     v: float
-
-    def flipped(self) -> "Tangent":
-        """The same tangent pointing the other way along the branch."""
-        return Tangent(-self.x, -self.lam, -self.v)
 
 
 @dataclass
@@ -140,7 +137,7 @@ class Arclength:
         for it in range(self.max_iter + 1):
             try:
                 p = self.path.p(v, self.layout)
-            except Exception as e:  # a value the scene refuses (SceneError) or a layout change
+            except (SceneError, LayoutChanged) as e:  # a value the scene refuses, or other supports
                 return Correction(x, lam, v, False, it, res, f"{type(e).__name__}: {e}")
             F, gscale = self.kkt.residual(x, lam, p)
             a = self.w_x * tangent.x @ (x - x0) + tangent.v * (v - v0) - ds

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..continuation.kkt import NEWTON_CONVERGED, newton, solver_tol
+from ..variational.kkt import NEWTON_CONVERGED, newton, solver_tol
 from ..scene.errors import SceneError
 from ..scene.schema import Scene
 from ..scene.supports import supports_of

@@ -24,10 +24,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .. import references
-from ..batch.engine import map_unordered
+from ..cluster import map_unordered
 from ..equilibrium import Equilibrium
-from ..references import ReferenceSolution, error_of, measured
+from ..scene.reference import ReferenceSolution, chord_symmetry, reference_solution
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from ..variational.elements import ORDER
@@ -35,6 +34,7 @@ from ..variational.compiled import compiled_problem
 from ..variational.nlp import Problem
 from ..variational.solve import ipopt_options, solve_variational
 from .extrapolate import ROUTES, asymptotic_points, extrapolate, fitted_order, pareto_front
+from .reference_errors import error_of, measured
 
 log = logging.getLogger("rodopt.study")
 
@@ -182,10 +182,10 @@ def _hamiltonian_module():
 def computed_reference(scene: Scene, eq: Equilibrium, description: str) -> ReferenceSolution:
     """A reference from a (much more accurate) solution: every measure the scene leaves free,
     in the solution's own basis about the chord where the scene's equilibria come in a
-    family turned about it (references.chord_symmetry)."""
+    family turned about it (rodopt.scene.reference.chord_symmetry)."""
     sup = supports_of(scene)
     s, e = scene.ends.start, scene.ends.end
-    family = references.chord_symmetry(scene)
+    family = chord_symmetry(scene)
     axis, point = (None, None) if family is None else family
     tangent = sup.spin or axis is not None
     free = ReferenceSolution(
@@ -240,7 +240,7 @@ def run_study(
 ) -> Study:
     """Solve the scene on every mesh of the ladder and evaluate every route against the reference.
 
-    ``client``: a Dask client (rodopt.batch.engine.cluster): the meshes of the ladder are
+    ``client``: a Dask client (rodopt.cluster.cluster): the meshes of the ladder are
     independent and are solved and timed on its workers, each on one; the Hamiltonian
     refinement and the fits follow here."""
     t_start = time.perf_counter()
@@ -265,7 +265,7 @@ def run_study(
         following = [n for n in order if n not in runs]
         progress(done, total, f"variational N={following[0]}" if following and client is None else f"N={N} done")
 
-    ref = references.reference_solution(scene)
+    ref = reference_solution(scene)
     source = "closed form"
     ham_info: dict = {"available": ham is not None, "attempts": []}
     ham_point = None
@@ -312,7 +312,7 @@ def run_study(
                          [p.errors.get(measure, np.nan) for p in points])
     study = Study(scene, ref, source, measure, ladder, points, orders, ham_info, front.tolist(), [], repeats, 0.0)
     if client is not None:
-        from ..batch.engine import workers_of
+        from ..cluster import workers_of
 
         study.ran_on = f"{workers_of(client)} Dask workers"
     study.recommendations = [recommend(study, t) for t in targets]
@@ -360,7 +360,7 @@ def _hamiltonian_refinement(ham, scene, ladder, runs, repeats):
         s = scene.with_elements(N)
         try:
             first = ham.solve_hamiltonian(s, run["result"].equilibrium)
-        except Exception as e:  # a failure is data here: try the next mesh
+        except (RuntimeError, ValueError) as e:  # a failed shooting (or one it cannot set up) is data: try the next mesh
             info["attempts"].append({"elements": N, "status": f"error: {e}"})
             continue
         info["attempts"].append({"elements": N, "status": str(first.status), "converged": bool(first.converged)})
