@@ -12,7 +12,6 @@ if TYPE_CHECKING:
     from importlib.resources.abc import Traversable
     from pathlib import Path
 
-    from ..render.worker import Worker
     from ..result import Result
     from ..scene.schema import Scene
     from ..variational.solve import VariationalResult
@@ -68,40 +67,24 @@ def load_for_run(args: argparse.Namespace) -> Scene:
     return scene
 
 
-def write_artifacts(stage: Path, result: Result, args: argparse.Namespace, *, worker: Worker | None = None) -> list[str]:
+def write_artifacts(stage: Path, result: Result, args: argparse.Namespace) -> list[str]:
     """Files besides result.json and the arrays; each writer returns the names it wrote.
     The report goes last: it is built from the files in the stage, and embeds the PNGs the
-    renderer listed under result.json's "pictures". ``worker`` (rodopt.render.worker): draws
-    the pictures while this process writes the other files and the report's figures."""
+    renderer listed under result.json's "pictures"."""
     from ..io.hamiltonian import write_hamiltonian
-    from ..render.outputs import submit_render
+    from ..render.outputs import render_run
     from ..report import write_report
 
-    finish = submit_render(stage, result, enabled=getattr(args, "render", None), worker=worker)
-    if worker is None:
-        written = finish()
-        finish = None
-    else:
-        written = []
+    written = render_run(stage, result, enabled=getattr(args, "render", None))
     written += write_hamiltonian(stage, result)
     if getattr(args, "study", None) is not None:
         from .study import run_into
 
         written += run_into(stage, result.scene, args)
-    pictures = (lambda: written.extend(finish())) if finish is not None else None
     # --no-render draws nothing: the report's plots cost a run 1-3 s of matplotlib, as much as
     # the pictures; `rodopt report DIR` draws them later
-    written += write_report(stage, figures=getattr(args, "render", None) is not False, pictures=pictures)
+    written += write_report(stage, figures=getattr(args, "render", None) is not False)
     return written
-
-
-def render_worker(scene: Scene, args: argparse.Namespace) -> Worker | None:
-    """The picture process of a run that will draw pictures (started before the solve)."""
-    if not (scene.render.enabled if getattr(args, "render", None) is None else args.render):
-        return None
-    from ..render.worker import start
-
-    return start()
 
 
 def solver_of(v: VariationalResult) -> str:
@@ -246,17 +229,12 @@ def handle(args: argparse.Namespace) -> int:
     out = choose_output(args.out, scene.name, overwrite=args.overwrite)
     log.info("solving %s on %d elements", scene.name, scene.discretisation.elements)
     t0 = time.perf_counter()
-    worker = render_worker(scene, args)  # imports pyvista and probes OpenGL while this process solves
-    try:
-        result = solve(scene, progress=not args.quiet)
-        if paths and result.converged:
-            result.sensitivities(paths)
-        with staged(out) as stage:
-            write_result(stage, result)
-            write_artifacts(stage, result, args, worker=worker)
-    finally:
-        if worker is not None:
-            worker.cancel()  # reaps a worker that is done; stops one the run no longer needs
+    result = solve(scene, progress=not args.quiet)
+    if paths and result.converged:
+        result.sensitivities(paths)
+    with staged(out) as stage:
+        write_result(stage, result)
+        write_artifacts(stage, result, args)
     log.info("done in %.2f s", time.perf_counter() - t0)
     if not args.quiet:
         print("\n".join(summary(result, out)))

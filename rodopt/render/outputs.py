@@ -13,7 +13,7 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 from ..equilibrium import Equilibrium
 from ..io.rundir import RESULT, write_json
@@ -22,7 +22,6 @@ from .vtp import NAME as VTP, write_vtp
 if TYPE_CHECKING:
     from ..result import Result
     from ..scene.schema import Render, Scene
-    from .worker import Worker
 
 log = logging.getLogger("rodopt.render")
 
@@ -126,38 +125,22 @@ def record(result_json: Path, report: RenderReport) -> None:
 def render_run(stage: Path, result: Result, *, enabled: bool | None = None) -> list[str]:
     """The hook of ``rodopt run``: render into the staging directory and rewrite result.json
     with the pictures. Whatever goes wrong here, the run's own files stay and are kept."""
-    return submit_render(stage, result, enabled=enabled)()
-
-
-def submit_render(stage: Path, result: Result, *, enabled: bool | None = None, worker: Worker | None = None) -> Callable[[], list[str]]:
-    """``render_run`` in two steps: hand the pictures to ``worker`` (rodopt.render.worker;
-    None: draw them here, in the returned step) and return the step that waits for them, lists
-    them in result.json and returns the names written."""
     scene = result.scene
     if not (scene.render.enabled if enabled is None else enabled):
-        if worker is not None:
-            worker.cancel()
-        return lambda: []
+        return []
     banner = "" if result.converged else NOT_CONVERGED
-    kwargs = dict(eq=result.equilibrium, directory=stage, scene=scene, other=other_shape(result), title=scene.name,
-                  banner=banner)
-    draw = (lambda: worker.result()) if worker is not None and worker.submit(**kwargs) else (lambda: render_solution(**kwargs))
-
-    def finish() -> list[str]:
-        try:
-            report = draw()
-        except Exception as e:  # noqa: BLE001  (pictures are an extra: never lose a solve to them)
-            log.warning("rendering failed, no pictures: %s: %s", type(e).__name__, e)
-            return []
-        if report.unavailable:
-            log.warning("no pictures: %s", report.unavailable)
-        else:
-            total = sum(v for k, v in report.seconds.items() if k.endswith(".png"))
-            n = len(report.pictures)
-            log.info("rendered %d picture%s with %s in %.2f s", n, "" if n == 1 else "s", report.backend, total)
-        result.sections["pictures"] = report.pictures
-        result.sections["render"] = report.to_dict()
-        write_json(stage / RESULT, result.to_dict())
-        return report.files
-
-    return finish
+    try:
+        report = render_solution(result.equilibrium, stage, scene=scene, other=other_shape(result), title=scene.name, banner=banner)
+    except Exception as e:  # noqa: BLE001  (pictures are an extra: never lose a solve to them)
+        log.warning("rendering failed, no pictures: %s: %s", type(e).__name__, e)
+        return []
+    if report.unavailable:
+        log.warning("no pictures: %s", report.unavailable)
+    else:
+        total = sum(v for k, v in report.seconds.items() if k.endswith(".png"))
+        n = len(report.pictures)
+        log.info("rendered %d picture%s with %s in %.2f s", n, "" if n == 1 else "s", report.backend, total)
+    result.sections["pictures"] = report.pictures
+    result.sections["render"] = report.to_dict()
+    write_json(stage / RESULT, result.to_dict())
+    return report.files

@@ -147,18 +147,10 @@ def _study(doc: Document, run: Run) -> None:
     add_study_section(doc, run.directory / STUDY_DIR)
 
 
-def figures_section(run: Run) -> Document:
-    """The report's matplotlib figures of a run (most of the time a report takes), as blocks of
-    their own, for ``build(..., drawn=...)``."""
-    part = Document("")
-    _figures(part, run)
-    return part
-
-
-def build(run: Run, *, figures: bool = True, drawn: Document | None = None) -> Document:
+def build(run: Run, *, figures: bool = True) -> Document:
     """The report of one run as a Document: the verdict at the top, both solutions side by side,
     stability, solvers, checks (7.127-7.128, 7.145-7.147, 7.160-7.162), figures, pictures, a
-    study when saved, and the scene. ``drawn``: its ``figures_section``, drawn already."""
+    study when saved, and the scene."""
     res = run.result
     v = res.get("variational", {})
     h = res.get("hamiltonian", {}) if isinstance(res.get("hamiltonian"), dict) else {}
@@ -208,7 +200,7 @@ def build(run: Run, *, figures: bool = True, drawn: Document | None = None) -> D
         doc.text(f"Gauge of the conjugate ν: {h['gauge']}.")
     _checks(doc, c)
     if figures:
-        doc.blocks += (drawn if drawn is not None else figures_section(run)).blocks
+        _figures(doc, run)
     else:
         doc.text("Figures not drawn (rodopt run --no-render draws nothing); `rodopt report DIR` rebuilds this "
                  "report with them.")

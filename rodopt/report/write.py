@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 from . import html, markdown
 from .data import read_run
@@ -17,21 +17,12 @@ REPORT_HTML, REPORT_MD = "report.html", "report.md"
 COMPARE_HTML, COMPARE_MD = "compare.html", "compare.md"
 
 
-def write_report(directory: str | os.PathLike, *, figures: bool = True,
-                 pictures: Callable[[], object] | None = None) -> list[str]:
-    """DIR/report.html and DIR/report.md from the files saved in DIR; returns the names.
-    ``pictures``: called once the report's own figures are drawn, to wait for pictures that
-    another process draws into DIR meanwhile (rodopt.render.worker); DIR is read again after."""
-    from .run_report import build, figures_section
+def write_report(directory: str | os.PathLike, *, figures: bool = True) -> list[str]:
+    """DIR/report.html and DIR/report.md from the files saved in DIR; returns the names."""
+    from .run_report import build
 
     d = Path(directory)
-    run = read_run(d)
-    drawn = None
-    if pictures is not None:
-        drawn = figures_section(run) if figures else None  # they need only the solutions
-        pictures()
-        run = read_run(d)  # result.json lists the pictures now
-    doc = build(run, figures=figures, drawn=drawn)
+    doc = build(read_run(d), figures=figures)
     (d / REPORT_HTML).write_text(html.render(doc))
     (d / REPORT_MD).write_text(markdown.render(doc, html_name=REPORT_HTML))
     return [REPORT_HTML, REPORT_MD]
