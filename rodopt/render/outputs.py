@@ -71,7 +71,7 @@ def render_solution(
     from .backend import RenderUnavailable, select_backend
     from .draw import rod_picture
     from .overlay import overlay_picture
-    from .views import render_views
+    from .views import Canvas, render_views
 
     options = options or (scene.render if scene is not None else Render())
     directory = Path(directory)
@@ -91,14 +91,19 @@ def render_solution(
     common = dict(size=options.size, background=options.background, title=title, banner=banner)
     picture = rod_picture(eq, scene=scene, field_name=options.field, colormap=options.colormap, radius=options.radius,
                           exaggerate=options.exaggerate)
-    done = render_views(picture, directory, views=options.views, panel_too=options.panel, prefix="rod", **common)
-    if other is not None:
-        labels = (eq.method, other.method)
-        pic, diff = overlay_picture(eq, other, amplify=options.amplify, labels=labels, scene=scene, radius=options.radius)
-        more = render_views(pic, directory, views=("iso",), panel_too=False, prefix="overlay", **common)
-        done.files += more.files
-        done.seconds.update(more.seconds)
-        report.overlay = {"of": list(labels), "max_distance": diff.max_distance, "amplify": diff.amplify}
+    canvas = Canvas(options.size, options.background)  # one window and OpenGL context for every view
+    try:
+        done = render_views(picture, directory, views=options.views, panel_too=options.panel, prefix="rod", canvas=canvas,
+                            **common)
+        if other is not None:
+            labels = (eq.method, other.method)
+            pic, diff = overlay_picture(eq, other, amplify=options.amplify, labels=labels, scene=scene, radius=options.radius)
+            more = render_views(pic, directory, views=("iso",), panel_too=False, prefix="overlay", canvas=canvas, **common)
+            done.files += more.files
+            done.seconds.update(more.seconds)
+            report.overlay = {"of": list(labels), "max_distance": diff.max_distance, "amplify": diff.amplify}
+    finally:
+        canvas.close()
     report.pictures = list(done.files)
     report.files += done.files
     report.seconds.update(done.seconds)
