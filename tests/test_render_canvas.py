@@ -4,18 +4,9 @@ view drawn on a canvas of its own, pixel for pixel."""
 import numpy as np
 import pytest
 from conftest import cantilever
-from test_render import image
+from test_render import backend, image  # noqa: F401 (backend: the fixture, shared)
 
 import rodopt
-from rodopt.render import backend as backends
-
-
-@pytest.fixture(scope="module")
-def backend():
-    try:
-        return backends.select_backend()
-    except backends.RenderUnavailable as e:
-        pytest.skip(f"no rendering here: {e}")
 
 
 @pytest.fixture(scope="module")

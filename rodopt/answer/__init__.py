@@ -26,6 +26,7 @@ import numpy as np
 
 from ..checks import comparison
 from ..scene.schema import Scene
+from ..variational.refine import refusal
 from . import estimate
 from .values import MEASURES, aligned, from_basis, values_of
 
@@ -348,8 +349,6 @@ def _refined_until_estimated(result, answer: Answer, pipeline):
     ``discretisation.max_elements`` and memory limits, with a note. A mesh the user chose and
     that does not alias is kept: its answer is unconfirmed (exit 5), with the elements needed.
     Returns the last result and its answer (still under-resolved where it stops)."""
-    from ..scene.memory import shortfall
-
     d = result.scene.discretisation
     first = result.variational.guess.get("refined_from", result.variational.elements)
     # the resolution guard's own refinements (rodopt.variational.refine) come first in the history
@@ -358,18 +357,11 @@ def _refined_until_estimated(result, answer: Answer, pipeline):
     for _ in range(MAX_REFINEMENTS):
         if answer is None or answer.error_estimate is not None:
             break
-        if not d.refine:
-            answer.reason += "; not refined (discretisation.refine: false)"
-            break
         N = result.variational.elements
         target, _ = plan(result, answer, {})
-        if target > d.refine_cap:
-            answer.reason += (f"; automatic refinement stops at discretisation.max_elements = {d.refine_cap}: "
-                              f"set discretisation.elements: {target} (or more) to go on")
-            break
-        why = shortfall(target)
-        if why is not None:
-            answer.reason += f"; refinement stopped: {why}"
+        refused = refusal(d, target)
+        if refused is not None:
+            answer.reason += refused
             break
         note = f"refined from {N} to {target} elements (the error estimate bounded nothing): {answer.reason}"
         log.info("%s: %s", result.scene.name, note)

@@ -23,7 +23,7 @@ from typing import Callable
 import numpy as np
 
 from ..scene.memory import shortfall
-from ..scene.schema import Scene
+from ..scene.schema import Discretisation, Scene
 from .solve import PHASE_SLIP, UNDER_RESOLVED, VariationalResult
 
 log = logging.getLogger("rodopt.variational")
@@ -41,6 +41,22 @@ def halved(q: np.ndarray, times: int = 1) -> np.ndarray:
         out[::2], out[1::2] = q, mid
         q = out
     return q
+
+
+def refusal(d: Discretisation, target: int) -> str | None:
+    """Why a solve is not refined to ``target`` elements, as the suffix its message gains
+    (``discretisation.refine: false``, ``discretisation.max_elements``, or a mesh that would
+    not fit in memory), or None where it may be. Both refinements (this guard's and the
+    answer's, rodopt.answer) stop by these rules."""
+    if not d.refine:
+        return "; not refined (discretisation.refine: false)"
+    if target > d.refine_cap:
+        return (f"; automatic refinement stops at discretisation.max_elements = {d.refine_cap}: "
+                f"set discretisation.elements: {target} (or more) to go on")
+    why = shortfall(target)
+    if why is not None:
+        return f"; refinement stopped: {why}"
+    return None
 
 
 def unresolved(result: VariationalResult) -> bool:
@@ -61,17 +77,10 @@ def refine_until_resolved(scene: Scene, result: VariationalResult,
     while unresolved(result):
         res = result.resolution
         N = result.elements
-        if not d.refine:
-            result.message += "; not refined (discretisation.refine: false)"
-            break
         target = 2 * N if res.phase_slip else max(2 * N, res.elements_needed)
-        if target > d.refine_cap:
-            result.message += (f"; automatic refinement stops at discretisation.max_elements = {d.refine_cap}: "
-                               f"set discretisation.elements: {target} (or more) to go on")
-            break
-        why = shortfall(target)
-        if why is not None:
-            result.message += f"; refinement stopped: {why}"
+        refused = refusal(d, target)
+        if refused is not None:
+            result.message += refused
             break
         how = "from the scene's start" if res.phase_slip else "from the solution, every element halved"
         note = f"refined from {N} to {target} elements ({how}): {res.problem()}"
