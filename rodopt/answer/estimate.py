@@ -26,7 +26,7 @@ import numpy as np
 from ..checks import comparison
 from ..study.extrapolate import extrapolate
 from ..variational.elements import ORDER
-from .values import MEASURES, difference
+from .values import MEASURES, aligned, difference
 
 if TYPE_CHECKING:
     from ..equilibrium import Equilibrium
@@ -67,13 +67,16 @@ def solver_floor(scene: Scene, elements: int) -> float:
 
 def hamiltonian(scene: Scene, ham: HamiltonianResult, section: dict, variational: Equilibrium) -> tuple[dict, str]:
     """Error estimates of a converged shooting, and how they were made."""
-    est_v = comparison.estimate(scene, variational, ham.equilibrium)
-    sc = scales_for(scene, variational, ham.equilibrium)
+    # the cross-check's own estimate of the variational solution (rodopt.checks.crosscheck.assess:
+    # comparison.estimate of the same two solutions), not computed again
+    agreement = section["agreement"]
+    thresholds = agreement["thresholds"]
+    sc = {m: agreement["estimate"]["scales"][SCALE_OF[m]] for m in MEASURES}
     floor = RK8_FLOOR if ham.integrator == "rk8" else CVODES_FLOOR_FACTOR * max(ham.rtol, ham.atol)
     measured = getattr(ham, "integration_error", None)  # the planar shooting measures its own (step halving)
     if measured is not None and np.isfinite(measured):
         floor = measured
-    checks = (section.get("agreement") or {}).get("hamiltonian_checks") or {}
+    checks = agreement.get("hamiltonian_checks") or {}
     drift = max([c["value"] for name, c in checks.items() if "integral" in name or "fixed-frame" in name] + [0.0])
     # the integration's own error (its floor, the integrals' drift along the whole trajectory)
     # and the end conditions' residual hold everywhere; what the converged unknowns still miss is
@@ -85,7 +88,6 @@ def hamiltonian(scene: Scene, ham: HamiltonianResult, section: dict, variational
     relative = max(common.values())
     change = getattr(ham, "newton_change", {}) or {}
     step = ham.newton_step if np.isfinite(ham.newton_step) else 10 * ham.residual
-    thresholds = est_v.thresholds()
     diff = _differences_of(variational, ham.equilibrium, scene)
     out = {}
     for m in MEASURES:
@@ -101,8 +103,6 @@ def hamiltonian(scene: Scene, ham: HamiltonianResult, section: dict, variational
 
 
 def _differences_of(a, b, scene) -> dict[str, float]:
-    from .values import aligned
-
     (va, vb), _, _ = aligned(scene, [a, b])
     return {m: difference(m, va[m], vb[m]) for m in MEASURES}
 
