@@ -224,8 +224,8 @@ class Boundary:
             return 0.0
         a, p = self.values["counter_axis"], self.values["counter_point"]
         r, q, n, nu = X[:, 0:3], X[:, 3:7], X[:, 7:10], X[:, 10:14]
-        mbar = 0.5 * np.einsum("kj,ijl,kl->ki", nu, quat.F, q)
-        m3 = 0.5 * np.einsum("kj,jl,kl->k", nu, quat.B[2], q)
+        mbar = system.fixed_moments(q, nu)
+        m3 = system.body_moments(q, nu)[:, 2]
         J = (mbar + np.cross(r - p, n)) @ a - m3
         return float(np.max(np.abs(J - J[0]))) / max(self.values["dropped_weight"], 1e-300)
 
@@ -240,7 +240,7 @@ class Boundary:
         if self.end_clamped:
             out["end_quaternion"] = float(np.max(np.abs(q - v["q_end"])))
         else:
-            mbar = 0.5 * np.einsum("j,ijl,l->i", nu, quat.F, q)
+            mbar = system.fixed_moments(q, nu)
             out["end_moment"] = float(np.max(np.abs(mbar)))
         known = [j for j in range(3) if j not in self.chord]
         if known:
@@ -265,7 +265,7 @@ def _counter_spin_gauge(b: Boundary, cs: CounterSpin, scales: Scales, x0: np.nda
     # linearised J(L) = J(0) = 0: (n x a).dr + (a x mbar).theta = 0 at a clamped end,
     # (a - d3).mbar = 0 at a moment-free one
     qL, nL, nuL = xL[3:7], xL[7:10], xL[10:14]
-    mbar = 0.5 * np.einsum("j,ijl,l->i", nuL, quat.F, qL)
+    mbar = system.fixed_moments(qL, nuL)
     y = [np.cross(nL, a)[list(b.held_end)]]
     if b.end_clamped:
         y.append(-2 * quat.directors(b.values["q_end"]).T @ np.cross(a, mbar))

@@ -456,7 +456,7 @@ def _answers(X0: np.ndarray, XL: np.ndarray, energy: float, scales: Scales) -> d
     """force, start and end moments (fixed frame), end position and frame, energy of the scaled
     states at s = 0 and L."""
     def mbar(x):
-        return 0.5 * np.einsum("j,ijl,l->i", x[10:14], quat.F, x[3:7]) * scales.moment
+        return system.fixed_moments(x[3:7], x[10:14]) * scales.moment
 
     q = XL[3:7] / np.linalg.norm(XL[3:7])
     return {"force": X0[7:10] * scales.force, "start_moment": mbar(X0), "end_moment": mbar(XL),

@@ -92,6 +92,12 @@ def body_moments(q: np.ndarray, nu: np.ndarray) -> np.ndarray:
     return 0.5 * np.einsum("...j,ijl,...l->...i", nu, quat.B, q)
 
 
+def fixed_moments(q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """mbar_i = nu.F_i q / 2, the moment in the fixed frame, along a sampled solution, (..., 3)
+    (7.160; the numpy companion of ``fixed_moments_sx``)."""
+    return 0.5 * np.einsum("...j,ijl,...l->...i", nu, quat.F, q)
+
+
 def conjugate_from_moments(q: np.ndarray, m: np.ndarray, r: np.ndarray, n: np.ndarray, gauge: float = 0.0) -> np.ndarray:
     """nu = 2 sum_i m_i B_i q + c q, with c fixed by nu.q + 2 r.n = gauge (7.162)."""
     q = np.asarray(q, float)
