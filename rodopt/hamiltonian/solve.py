@@ -12,7 +12,6 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -30,9 +29,6 @@ from .boundary import Boundary, boundary_of
 from .material import Scales, breakpoints, interval_material, min_bending_stiffness, scales_of
 from .symmetry import counter_spin
 from .shooting import Intervals, Sampler, Structure, intervals, problem_for
-
-if TYPE_CHECKING:
-    import scipy.sparse as sp
 
 log = logging.getLogger("rodopt.hamiltonian")
 
