@@ -82,9 +82,9 @@ def hamiltonian_balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = Non
     across = np.any((kinks[None, :] > s[:-2, None] - 1e-14) & (kinks[None, :] < s[2:, None] + 1e-14), axis=1) \
         if len(kinks) else np.zeros(len(body), bool)
     h = np.diff(s)[:, None]
-    moment = integrals.along(eq, rod, loads)["moment"]
-    fixed = np.diff(moment, axis=0) / h
-    force = np.diff(integrals.along(eq, rod, loads)["n"], axis=0) / h
+    kept = integrals.along(eq, rod, loads)
+    fixed = np.diff(kept["moment"], axis=0) / h
+    force = np.diff(kept["n"], axis=0) / h
     return {"s": s[1:-1][~across], "body": body[~across], "fixed": fixed, "force": force,
             "s_fixed": 0.5 * (s[1:] + s[:-1])}
 
