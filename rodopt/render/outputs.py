@@ -142,5 +142,5 @@ def render_run(stage: Path, result: Result, *, enabled: bool | None = None) -> l
         log.info("rendered %d picture%s with %s in %.2f s", n, "" if n == 1 else "s", report.backend, total)
     result.sections["pictures"] = report.pictures
     result.sections["render"] = report.to_dict()
-    write_json(stage / RESULT, result.to_dict())
+    record(stage / RESULT, report)  # the two keys into the result.json just written, not the whole result again
     return report.files
