@@ -18,8 +18,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..geometry import quaternion as quat
-
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
@@ -95,7 +93,7 @@ def row_of(index: int, point: dict[str, float], result: Result, *, checks: str, 
     row = empty_row(index, point)
     v = result.variational
     e = v.equilibrium
-    answer = getattr(result, "answer", None)
+    answer = result.answer
     row["status"] = str(result.status)
     # the load potential is the variational solution's alone (an answer gives the elastic energy)
     row["total_energy"] = float(e.extras.get("total_energy", math.nan))
@@ -104,8 +102,7 @@ def row_of(index: int, point: dict[str, float], result: Result, *, checks: str, 
         row["energy"] = float(answer.values["energy"])
         row["answer"] = str(answer.source)
     else:
-        ends = quat.body_to_fixed(e.q[[0, -1]], e.m[[0, -1]])  # m(0), m(L) in the fixed frame, as Equilibrium's
-        vectors = {"force": e.force, "end_position": e.end_position, "start_moment": ends[0], "end_moment": ends[1]}
+        vectors = {k: getattr(e, k) for k in ("force", "end_position", "start_moment", "end_moment")}
         row["energy"] = float(e.energy)
         row["answer"] = "variational" if result.converged else ""
     for name, attr in VECTORS:
@@ -121,7 +118,7 @@ def row_of(index: int, point: dict[str, float], result: Result, *, checks: str, 
         row[f"error_{k}"] = val
     row.update(checks=checks, start=start, elements=int(v.elements), iterations=int(v.iterations),
                solver_status=str(getattr(v, "solver_status", None) or v.status),
-               message=str(getattr(result, "why", v.message)))
+               message=str(result.why))
     return row
 
 
