@@ -146,12 +146,12 @@ def _predicted(values, history):
 
 
 def _solver(level: str):
-    """``rodopt.solve`` for every check; below that, the one-mesh pipeline where run.py has
-    one apart from it: an answer settled over further meshes is what ``all`` buys, not
-    what the label of every point should cost."""
+    """``rodopt.solve`` for every check; below that, the one-mesh pipeline (rodopt.run._pipeline):
+    an answer settled over further meshes is what ``all`` buys, not what the label of every
+    point should cost."""
     from .. import run
 
-    return run.solve if level == "all" else getattr(run, "_pipeline", run.solve)
+    return run.solve if level == "all" else run._pipeline
 
 
 def _solve(scene, values, history, warm: bool, level: str = "all"):
