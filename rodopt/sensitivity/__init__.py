@@ -233,7 +233,7 @@ def sensitivities(result: Result, paths: str | Sequence[str], *, hamiltonian: bo
             except RuntimeError as e:
                 entry.hamiltonian_status, entry.hamiltonian_message = UNAVAILABLE, str(e).splitlines()[0]
         else:
-            entry.hamiltonian_status = SINGULAR if lin.singular else ("not run" if not hamiltonian else UNAVAILABLE)
+            entry.hamiltonian_status = "not run" if not hamiltonian else UNAVAILABLE  # singular paths were settled above
             entry.hamiltonian_message = why
         entries[p] = entry
     return Sensitivities(entries, lin.singular, lin.message, lin.lowest_eigenvalue, time.perf_counter() - t0)
