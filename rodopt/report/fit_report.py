@@ -56,11 +56,10 @@ def picture(fit: dict, fitted: dict | None, initial: dict | None) -> str:
     return _png(fig)
 
 
-def build(directory: str | os.PathLike, *, figures: bool = True) -> Document:
-    """The report of a fit directory as a Document: the status, the data, the fitted numbers with
-    their standard errors and correlations, the residuals and the figures."""
+def build(directory: str | os.PathLike, fit: dict, *, figures: bool = True) -> Document:
+    """The report of a fit directory (``fit``: its fit.json) as a Document: the status, the data,
+    the fitted numbers with their standard errors and correlations, the residuals and the figures."""
     d = Path(directory)
-    fit = json.loads((d / "fit.json").read_text())
     doc = Document(f"rodopt fit: {fit.get('scene', d.name)}")
     status = fit.get("status")
     message = str(fit.get("message", ""))
@@ -124,12 +123,12 @@ def write_fit_report(directory: str | os.PathLike, *, figures: bool = True) -> l
     """DIR/fit.png, DIR/report.html and DIR/report.md from the saved fit."""
     d = Path(directory)
     written = []
+    fit = json.loads((d / "fit.json").read_text())
     if figures:
-        fit = json.loads((d / "fit.json").read_text())
         png = picture(fit, _arrays(d / "solution.npz"), _arrays(d / "initial.npz"))
         (d / PICTURE).write_bytes(base64.b64decode(png))
         written.append(PICTURE)
-    doc = build(d, figures=figures)
+    doc = build(d, fit, figures=figures)
     (d / REPORT_HTML).write_text(html.render(doc))
     (d / REPORT_MD).write_text(markdown.render(doc, html_name=REPORT_HTML))
     return written + [REPORT_HTML, REPORT_MD]
