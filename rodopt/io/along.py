@@ -26,11 +26,10 @@ def along_table(scene: Scene, eq: Equilibrium) -> tuple[list[str], np.ndarray]:
     """Column names and values (one row per node) of an equilibrium; with a section, the
     stresses of rodopt.summary.stresses as well."""
     from ..summary.errors import DoesNotApply
-    from ..summary.ends import force_along
     from ..summary.stresses import along as stresses_along
 
     D = eq.directors  # (N+1, 3, 3), columns d1, d2, d3
-    cols = [eq.s[:, None], eq.r, D[:, :, 0], D[:, :, 1], D[:, :, 2], eq.u, eq.m, eq.moment_fixed, force_along(eq)]
+    cols = [eq.s[:, None], eq.r, D[:, :, 0], D[:, :, 1], D[:, :, 2], eq.u, eq.m, eq.moment_fixed, eq.n_along]
     names = list(COLUMNS)
     try:
         st = stresses_along(scene, eq)

@@ -102,15 +102,9 @@ def tip_rotation(scene: Scene, eq: Equilibrium) -> dict:
     return {"angle": angle, "angle_deg": math.degrees(angle), "axis": axis, "tip": tip, "reference": wording}
 
 
-def force_along(eq: Equilibrium) -> np.ndarray:
-    """n(s) at the nodes, (len(s), 3): ``Equilibrium.n_along`` (loads along the rod, a shooting
-    trajectory), the constant force where nothing acts along the rod."""
-    return eq.n_along
-
-
 def end_forces(eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
     """n(0) and n(L)."""
-    n = force_along(eq)
+    n = eq.n_along
     return n[0], n[-1]
 
 

@@ -9,7 +9,6 @@ import numpy as np
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Scene
-from .ends import force_along
 from .errors import DoesNotApply
 from .moments import largest
 
@@ -23,7 +22,7 @@ def along(scene: Scene, eq: Equilibrium) -> dict[str, np.ndarray]:
     if scene.rod.energy is not None:
         raise DoesNotApply("rod.energy is not the linear elasticity that M c / I assumes: the section's stresses "
                            "under a general W need its material law across the section")
-    tension = np.einsum("ki,ki->k", force_along(eq), quat.d3(eq.q / np.linalg.norm(eq.q, axis=1, keepdims=True)))
+    tension = np.einsum("ki,ki->k", eq.n_along, quat.d3(eq.q / np.linalg.norm(eq.q, axis=1, keepdims=True)))
     eps = 1e-12 * scene.rod.length
     out = None
     for s in (eq.s, np.maximum(eq.s - eps, 0.0)):  # right and left limits
