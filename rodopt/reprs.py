@@ -31,8 +31,7 @@ def result(res: Result) -> str:
     cross-check, the answer's source and error bars (why, where it is unconfirmed) and a
     self-intersection warning where there is one."""
     v = res.variational
-    solver = "Newton" if str(v.status).startswith("Newton") else "Ipopt"
-    head = (f"<Result {res.status}: {res.scene.name!r}, {v.elements} elements, {v.iterations} {solver} iterations, "
+    head = (f"<Result {res.status}: {res.scene.name!r}, {v.elements} elements, {v.iterations} {v.solver} iterations, "
             f"{v.total_seconds:.3g} s")
     if not res.converged:
         return f"{head}\n  {v.message}>"

@@ -14,7 +14,6 @@ if TYPE_CHECKING:
 
     from ..result import Result
     from ..scene.schema import Scene
-    from ..variational.solve import VariationalResult
 
 log = logging.getLogger("rodopt")
 
@@ -87,11 +86,6 @@ def write_artifacts(stage: Path, result: Result, args: argparse.Namespace) -> li
     return written
 
 
-def solver_of(v: VariationalResult) -> str:
-    """Which solver's iterations a result counts: Newton (solver.method: newton) or Ipopt."""
-    return "Newton" if v.status.startswith("Newton") else "Ipopt"
-
-
 def headline(result: Result) -> str:
     """The first line: the status and, where the answer is not confirmed, why and what to do."""
     name = result.scene.name
@@ -102,7 +96,7 @@ def headline(result: Result) -> str:
     if result.status == "unconfirmed":
         return f"{name}: UNCONFIRMED (exit 5): {result.why}"
     if a is None:
-        return f"{name}: converged in {v.iterations} {solver_of(v)} iterations"
+        return f"{name}: converged in {v.iterations} {v.solver} iterations"
     met = f"; accuracy {a.accuracy:g} met" if a.accuracy is not None else ""
     return f"{name}: converged, {a.describe()}{met}"
 
@@ -146,7 +140,7 @@ def summary(result: Result, out: Path | None) -> list[str]:
         lines.append(f"  loads along the rod: the force above is n(0); n(L) = {fmt(e.n_along[-1])}")
     refined = v.guess.get("refined_from")
     polished = [f" ({n})" for n in v.notes if n.startswith("polished by")]
-    lines.append(f"  variational: {v.status} in {v.iterations} {solver_of(v)} iterations{''.join(polished[:1])} on "
+    lines.append(f"  variational: {v.status} in {v.iterations} {v.solver} iterations{''.join(polished[:1])} on "
                  f"{v.elements} elements" + (f" (refined from {refined})" if refined else "")
                  + f"; build {v.build_seconds:.3f} s, solve {v.solve_seconds:.3f} s")
     if result.answer is None:

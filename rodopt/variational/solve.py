@@ -82,6 +82,11 @@ class VariationalResult:
     optimality: dict | None = None  # where Ipopt stopped short of solver.tol: what it reached
     q_guess: np.ndarray | None = None  # the start the solve was given (node frames)
 
+    @property
+    def solver(self) -> str:
+        """Which solver's iterations ``iterations`` counts: Newton (solver.method: newton) or Ipopt."""
+        return "Newton" if str(self.status).startswith("Newton") else "Ipopt"
+
     def to_dict(self) -> dict:
         """result.json's variational: status, message, elements, energy, the force and moments, end
         positions and frame, iterations, timings, gauges and notes."""
