@@ -22,13 +22,12 @@ from ..scene.supports import supports_of
 from ..variational import loads as element_loads
 from ..variational import solve as vs
 from ..variational.mesh import scene_mesh
-from ..variational.nlp import Layout, parameter_layout
+from ..variational.nlp import parameter_layout
 from . import newton, spatial
 from .energy import PlanarEnergy
 from .model import Plane, plane_of, quick_reason
 
 if TYPE_CHECKING:
-    from ..constitutive import Law
     from ..scene.supports import Supports
     from ..variational.mesh import Mesh
 
@@ -133,16 +132,6 @@ def lam_chord(plane: Plane, sup: Supports, nu: np.ndarray) -> np.ndarray:
     return np.linalg.lstsq(M, rhs, rcond=None)[0]
 
 
-def spatial_problem(sup: Supports, mesh: Mesh, q0: np.ndarray, law: Law) -> tuple[Layout, list[dict], np.ndarray]:
-    """Layout, gauges (chosen on q0 as the spatial solve chooses them) and the parameters."""
-    r_guess = vs._positions(sup, mesh, q0)
-    position_gauge, frame_nodes, gauge_params, gauges = vs._gauges(sup, mesh, q0, r_guess)
-    layout = Layout(elements=mesh.elements, clamp_start=sup.start_clamp is not None, clamp_end=sup.end_clamp is not None,
-                    chord=sup.chord_components, position_gauge=position_gauge, frame_gauges=frame_nodes,
-                    law=law)
-    return layout, gauges, gauge_params
-
-
 def embed(scene: Scene, plane: Plane, sup: Supports, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, q0: np.ndarray,
           theta: np.ndarray, nu: np.ndarray, guess: dict | None = None, **status) -> vs.VariationalResult:
     """The VariationalResult of the spatial discretisation at the planar solution theta, nu
@@ -151,16 +140,13 @@ def embed(scene: Scene, plane: Plane, sup: Supports, mesh: Mesh, K: np.ndarray, 
     law = constitutive_of(scene.rod)
     sc = scales_of(scene.rod)
     scaled = law.scaled(sc.length, sc.stiffness)
-    layout, gauges, gauge_params = spatial_problem(sup, mesh, q0, scaled.law)
+    layout, gauges, values, r_guess = vs.spatial_layout(sup, mesh, q0, scaled, sc, load_model(scene))
     q = plane.frames(theta)
     if sup.start_clamp is not None:
         q[0] = sup.start_clamp  # literally, not to rounding
     if sup.end_clamp is not None:
         q[-1] = sup.end_clamp
     lam = lam_chord(plane, sup, nu)
-    values = {**vs.scaled_values(sup, mesh, scaled, sc, load_model(scene)), **gauge_params}
-    if "gauge_target" in values:
-        values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
     coeff = values["w"].T.copy()
     for j, c in zip(sup.chord_components, lam):
         coeff[:, j] += c
@@ -172,13 +158,9 @@ def embed(scene: Scene, plane: Plane, sup: Supports, mesh: Mesh, K: np.ndarray, 
     lam_g[rows["chord"]] = lam
     lam_g[rows["norm"]] = mu[layout.free_nodes]
     x = q[layout.free_nodes].ravel()
-    if layout.clamp_start:
-        values["q_start"] = sup.start_clamp
-    if layout.clamp_end:
-        values["q_end"] = sup.end_clamp
     p = parameter_layout(layout).pack(values)
     setup = vs.DiscreteProblem(sup, mesh, K, uhat, layout, None, p, gauges, 0.0, constitutive=law, scales=sc,
-                               r_guess=vs._positions(sup, mesh, q0))
+                               r_guess=r_guess)
     result = vs.result_at(scene, setup, x, lam_g, guess={**(guess or {"source": "default"}), "model": "planar"},
                           build_seconds=0.0, **status)
     result.q_guess = q0

@@ -267,6 +267,33 @@ def scaled_values(sup: Supports, mesh: Mesh, scaled: Constitutive, sc: Scales, m
     return out
 
 
+def spatial_layout(sup: Supports, mesh: Mesh, q0: np.ndarray, scaled: Constitutive, sc: Scales,
+                   model: LoadModel) -> tuple[Layout, list[dict], dict, np.ndarray]:
+    """The spatial NLP of a scene without its CasADi problem: the layout, the gauges chosen on the
+    node frames q0, the parameter values in the scales ``sc`` (``scaled``: the law in them) and
+    the node positions r_guess of q0. The spatial solve and the planar model's embedding
+    (rodopt.planar) both take it from here."""
+    r_guess = _positions(sup, mesh, q0)
+    position_gauge, frame_nodes, gauge_params, gauges = _gauges(sup, mesh, q0, r_guess)
+    layout = Layout(
+        elements=mesh.elements,
+        clamp_start=sup.start_clamp is not None,
+        clamp_end=sup.end_clamp is not None,
+        chord=sup.chord_components,
+        position_gauge=position_gauge,
+        frame_gauges=frame_nodes,
+        law=scaled.law,
+    )
+    values = {**scaled_values(sup, mesh, scaled, sc, model), **gauge_params}
+    if "gauge_target" in values:
+        values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
+    if layout.clamp_start:
+        values["q_start"] = sup.start_clamp
+    if layout.clamp_end:
+        values["q_end"] = sup.end_clamp
+    return layout, gauges, values, r_guess
+
+
 def discrete_problem(scene: Scene, q0: np.ndarray, *, sup: Supports | None = None, mesh: Mesh | None = None,
                      material: tuple | None = None, scales: Scales | None = None) -> DiscreteProblem:
     """Layout, problem and parameters of a scene, the gauges chosen on the node frames q0 (N+1, 4).
@@ -281,25 +308,8 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup: Supports | None = Non
     rows, uhat = law.element(mesh.nodes) if material is None else material
     sc = scales_of(scene.rod) if scales is None else scales
     scaled = law.scaled(sc.length, sc.stiffness)
-    r_guess = _positions(sup, mesh, q0)
-    position_gauge, frame_nodes, gauge_params, gauges = _gauges(sup, mesh, q0, r_guess)
-    layout = Layout(
-        elements=mesh.elements,
-        clamp_start=sup.start_clamp is not None,
-        clamp_end=sup.end_clamp is not None,
-        chord=sup.chord_components,
-        position_gauge=position_gauge,
-        frame_gauges=frame_nodes,
-        law=scaled.law,
-    )
+    layout, gauges, values, r_guess = spatial_layout(sup, mesh, q0, scaled, sc, load_model(scene))
     problem, build_seconds = problem_for(layout, getattr(scene.solver, "compiled", False))
-    values = {**scaled_values(sup, mesh, scaled, sc, load_model(scene)), **gauge_params}
-    if "gauge_target" in values:
-        values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
-    if layout.clamp_start:
-        values["q_start"] = sup.start_clamp
-    if layout.clamp_end:
-        values["q_end"] = sup.end_clamp
     p = problem.params.pack(values)
     return DiscreteProblem(sup, mesh, rows, uhat, layout, problem, p, gauges, build_seconds, constitutive=law,
                            scales=sc, r_guess=r_guess)
