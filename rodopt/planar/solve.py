@@ -16,7 +16,7 @@ import numpy as np
 
 from ..constitutive import constitutive_of
 from ..scene.loads import load_model
-from ..scene.scales import Scales, scales_of
+from ..scene.scales import Scales, scales_of, stiffness_values
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from ..variational import loads as element_loads
@@ -44,7 +44,8 @@ def planar_setup(scene: Scene, guess: np.ndarray | None = None) -> tuple:
     mesh = scene_mesh(scene)
     law = constitutive_of(scene.rod)
     K, uhat = law.element(mesh.nodes)  # (N, 3) each: the diagonal stiffness rows where planar
-    quick = quick_reason(scene, sup, _table(scene.rod.intrinsic_strains))
+    uhat_table = _table(scene.rod.intrinsic_strains)
+    quick = quick_reason(scene, sup, uhat_table)
     if quick:  # no guess to make: the spatial model will make its own
         return None, quick, sup, mesh, K, uhat, None, {}
     if guess is not None:  # as the spatial solve takes it: onto this mesh and the clamps
@@ -60,7 +61,7 @@ def planar_setup(scene: Scene, guess: np.ndarray | None = None) -> tuple:
         q0, info = vs.default_guess(sup, mesh, uhat, law.law.diagonal(K), mode=ig.mode, bend_direction=ig.bend_direction,
                                  amplitude=ig.amplitude, along=load_model(scene).total())  # the spatial solve's start
     weights = element_loads.element_weights(sup, load_model(scene), mesh.nodes)
-    plane, why = plane_of(scene, sup, _table(scene.rod.intrinsic_strains), q0, weights)
+    plane, why = plane_of(scene, sup, uhat_table, q0, weights)
     return plane, why, sup, mesh, K, uhat, q0, {"source": "default", **info} if guess is None else info
 
 
@@ -78,7 +79,7 @@ def energy_of(plane: Plane, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, sc: Sca
 def moment_scale(scene: Scene, sup: Supports, sc: Scales) -> float:
     """The moment the planar Newton's residual is measured against, in K0/L: the stiffest
     bending (K_max/K0) or the end loads' F L^2/K0, whichever is larger."""
-    K = float(np.max(np.asarray(_table(scene.rod.stiffness))))
+    K = float(np.max(stiffness_values(scene.rod)))
     forces = max(np.linalg.norm(sup.end_force), np.linalg.norm(sup.start_force))
     return max(K / sc.stiffness, forces / sc.stiffness * sc.length * sc.length)
 
