@@ -49,17 +49,11 @@ def planar_setup(scene: Scene, guess: np.ndarray | None = None) -> tuple:
     if quick:  # no guess to make: the spatial model will make its own
         return None, quick, sup, mesh, K, uhat, None, {}
     if guess is not None:  # as the spatial solve takes it: onto this mesh and the clamps
-        q0, info = np.asarray(guess, float), {"source": "given"}
-        if q0.shape != (mesh.elements + 1, 4):
-            q0, _ = vs.interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
-        else:
-            q0, _ = vs.onto_clamps(sup, mesh.nodes, q0)
+        (q0, _), info = vs.given_start(sup, mesh, scene.rod.length, guess), {"source": "given"}
     elif scene.initial_guess.from_ is not None:
         return None, "the start is read from initial_guess.from", sup, mesh, K, uhat, None, {}
     else:
-        ig = scene.initial_guess
-        q0, info = vs.default_guess(sup, mesh, uhat, law.law.diagonal(K), mode=ig.mode, bend_direction=ig.bend_direction,
-                                 amplitude=ig.amplitude, along=load_model(scene).total())  # the spatial solve's start
+        q0, info = vs.default_start(scene, sup, mesh, law, K, uhat)  # the spatial solve's start
     weights = element_loads.element_weights(sup, load_model(scene), mesh.nodes)
     plane, why = plane_of(scene, sup, uhat_table, q0, weights)
     return plane, why, sup, mesh, K, uhat, q0, {"source": "default", **info} if guess is None else info

@@ -416,6 +416,24 @@ def solve_variational(
                       scales=scales)
 
 
+def given_start(sup: Supports, mesh: Mesh, length: float, guess: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """A start given as node frames (k, 4), equally spaced along the rod of ``length``, on this
+    mesh and onto the clamps: (q0 (N+1, 4), notes on what was changed)."""
+    q0 = np.asarray(guess, float)
+    if q0.shape != (mesh.elements + 1, 4):
+        return interpolated_guess(sup, np.linspace(0, length, len(q0)), q0, mesh)
+    return onto_clamps(sup, mesh.nodes, q0)
+
+
+def default_start(scene: Scene, sup: Supports, mesh: Mesh, law: Constitutive, rows: np.ndarray,
+                  uhat: np.ndarray) -> tuple[np.ndarray, dict]:
+    """The scene's default start (initial_guess.mode etc., rodopt.variational.guess) on the mesh,
+    with the law's element rows: (q0 (N+1, 4), what result.guess records of it)."""
+    ig = scene.initial_guess
+    return default_guess(sup, mesh, uhat, law.law.diagonal(rows), mode=ig.mode, bend_direction=ig.bend_direction,
+                         amplitude=ig.amplitude, along=load_model(scene).total())
+
+
 def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> VariationalResult:
     t_start = time.perf_counter()
     sup = supports_of(scene)
@@ -428,11 +446,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> Va
 
     guess_notes: list[str] = []
     if guess is not None:
-        q0 = np.asarray(guess, float)
-        if q0.shape != (N + 1, 4):
-            q0, guess_notes = interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
-        else:
-            q0, guess_notes = onto_clamps(sup, mesh.nodes, q0)
+        q0, guess_notes = given_start(sup, mesh, scene.rod.length, guess)
         guess_info["source"] = "given"
     elif scene.initial_guess.from_ is not None:
         from ..scene.guess_file import read_solution
@@ -450,9 +464,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> Va
         guess_info.update(source=f"coarse-to-fine from {M} elements", coarse_seconds=coarse_seconds,
                           coarse_iterations=coarse.iterations, coarse_status=coarse.status)
     else:
-        ig = scene.initial_guess
-        q0, info = default_guess(sup, mesh, uhat, law.law.diagonal(rows), mode=ig.mode, bend_direction=ig.bend_direction,
-                                 amplitude=ig.amplitude, along=load_model(scene).total())
+        q0, info = default_start(scene, sup, mesh, law, rows, uhat)
         guess_info.update(source="default", **info)
     for note in guess_notes:
         log.warning("%s: %s", scene.name, note)
