@@ -580,16 +580,14 @@ def note_distance_from_guess(result: VariationalResult, sup: Supports, mesh: Mes
                              r0: np.ndarray | None = None) -> dict | None:
     """Record how far the solution lies from its start ``result.q_guess`` (node positions
     ``r0``, computed where not given) in ``result.guess["distance"]``, and warn when it is far.
-    Frames are compared sign-blind (q and -q are one frame): 2 acos |q0.q|, which is coarse
-    near 0 but exact enough for a threshold of 120 deg."""
+    Frames are compared sign-blind (q and -q are one frame), by geometry.quaternion.frame_angle."""
     q0 = result.q_guess
     if q0 is None or q0.shape != result.equilibrium.q.shape:
         return None
     r0 = _positions(sup, mesh, q0) if r0 is None else r0
     e = result.equilibrium
     L = float(e.s[-1] - e.s[0])
-    cos = np.abs(np.einsum("ij,ij->i", q0, e.q)) / np.sqrt(np.einsum("ij,ij->i", q0, q0) * np.einsum("ij,ij->i", e.q, e.q))
-    turned = 2 * np.arccos(np.clip(cos, 0.0, 1.0))
+    turned = quat.frame_angle(q0, e.q)
     moved = np.linalg.norm(e.r - r0, axis=1) / L
     k, j = int(np.argmax(turned)), int(np.argmax(moved))
     far = bool(turned[k] > FAR_ROTATION or moved[j] > FAR_DISPLACEMENT)
