@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..geometry import quaternion as quat
+from ..variational.elements import strains
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -55,8 +56,7 @@ def _ratio(qm, c):
 def element_gradients(q: np.ndarray, h: np.ndarray, K: np.ndarray, uhat: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """d/dqa, d/dqb (N, 4 each) of W + c.T per element (c: (N, 3) or (3,))."""
     qa, qb = q[:-1], q[1:]
-    u = (2.0 / h)[:, None] * np.einsum("kj,ijl,kl->ki", qb, quat.B, qa)
-    m = K * (u - uhat)
+    m = K * (strains(qa, qb, h) - uhat)
     ga, gb = _strain_gradients(qa, qb, h)
     gphi, _ = _ratio(0.5 * (qa + qb), np.broadcast_to(c, (len(h), 3)))
     da = h[:, None] * np.einsum("ki,kij->kj", m, ga) + 0.5 * h[:, None] * gphi
@@ -67,8 +67,7 @@ def element_gradients(q: np.ndarray, h: np.ndarray, K: np.ndarray, uhat: np.ndar
 def element_hessians(q: np.ndarray, h: np.ndarray, K: np.ndarray, uhat: np.ndarray, c: np.ndarray) -> np.ndarray:
     """The 8 x 8 Hessian of W + c.T per element, (N, 8, 8), nodes (qa, qb)."""
     qa, qb = q[:-1], q[1:]
-    u = (2.0 / h)[:, None] * np.einsum("kj,ijl,kl->ki", qb, quat.B, qa)
-    m = K * (u - uhat)
+    m = K * (strains(qa, qb, h) - uhat)
     ga, gb = _strain_gradients(qa, qb, h)
     G = np.concatenate([ga, gb], 2)  # (N, 3, 8)
     H = h[:, None, None] * np.einsum("ki,kia,kib->kab", K, G, G)
