@@ -16,19 +16,18 @@ import numpy as np
 
 from ..constitutive import constitutive_of
 from ..scene.loads import load_model
-from ..scene.scales import Scales, scales_of
+from ..scene.scales import Scales, scales_of, stiffness_values
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from ..variational import loads as element_loads
 from ..variational import solve as vs
 from ..variational.mesh import scene_mesh
-from ..variational.nlp import Layout, parameter_layout
+from ..variational.nlp import parameter_layout
 from . import newton, spatial
 from .energy import PlanarEnergy
 from .model import Plane, plane_of, quick_reason
 
 if TYPE_CHECKING:
-    from ..constitutive import Law
     from ..scene.supports import Supports
     from ..variational.mesh import Mesh
 
@@ -45,23 +44,18 @@ def planar_setup(scene: Scene, guess: np.ndarray | None = None) -> tuple:
     mesh = scene_mesh(scene)
     law = constitutive_of(scene.rod)
     K, uhat = law.element(mesh.nodes)  # (N, 3) each: the diagonal stiffness rows where planar
-    quick = quick_reason(scene, sup, _table(scene.rod.intrinsic_strains))
+    uhat_table = _table(scene.rod.intrinsic_strains)
+    quick = quick_reason(scene, sup, uhat_table)
     if quick:  # no guess to make: the spatial model will make its own
         return None, quick, sup, mesh, K, uhat, None, {}
     if guess is not None:  # as the spatial solve takes it: onto this mesh and the clamps
-        q0, info = np.asarray(guess, float), {"source": "given"}
-        if q0.shape != (mesh.elements + 1, 4):
-            q0, _ = vs.interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
-        else:
-            q0, _ = vs.onto_clamps(sup, mesh.nodes, q0)
+        (q0, _), info = vs.given_start(sup, mesh, scene.rod.length, guess), {"source": "given"}
     elif scene.initial_guess.from_ is not None:
         return None, "the start is read from initial_guess.from", sup, mesh, K, uhat, None, {}
     else:
-        ig = scene.initial_guess
-        q0, info = vs.default_guess(sup, mesh, uhat, law.law.diagonal(K), mode=ig.mode, bend_direction=ig.bend_direction,
-                                 amplitude=ig.amplitude, along=load_model(scene).total())  # the spatial solve's start
+        q0, info = vs.default_start(scene, sup, mesh, law, K, uhat)  # the spatial solve's start
     weights = element_loads.element_weights(sup, load_model(scene), mesh.nodes)
-    plane, why = plane_of(scene, sup, _table(scene.rod.intrinsic_strains), q0, weights)
+    plane, why = plane_of(scene, sup, uhat_table, q0, weights)
     return plane, why, sup, mesh, K, uhat, q0, {"source": "default", **info} if guess is None else info
 
 
@@ -79,7 +73,7 @@ def energy_of(plane: Plane, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, sc: Sca
 def moment_scale(scene: Scene, sup: Supports, sc: Scales) -> float:
     """The moment the planar Newton's residual is measured against, in K0/L: the stiffest
     bending (K_max/K0) or the end loads' F L^2/K0, whichever is larger."""
-    K = float(np.max(np.asarray(_table(scene.rod.stiffness))))
+    K = float(np.max(stiffness_values(scene.rod)))
     forces = max(np.linalg.norm(sup.end_force), np.linalg.norm(sup.start_force))
     return max(K / sc.stiffness, forces / sc.stiffness * sc.length * sc.length)
 
@@ -133,16 +127,6 @@ def lam_chord(plane: Plane, sup: Supports, nu: np.ndarray) -> np.ndarray:
     return np.linalg.lstsq(M, rhs, rcond=None)[0]
 
 
-def spatial_problem(sup: Supports, mesh: Mesh, q0: np.ndarray, law: Law) -> tuple[Layout, list[dict], np.ndarray]:
-    """Layout, gauges (chosen on q0 as the spatial solve chooses them) and the parameters."""
-    r_guess = vs._positions(sup, mesh, q0)
-    position_gauge, frame_nodes, gauge_params, gauges = vs._gauges(sup, mesh, q0, r_guess)
-    layout = Layout(elements=mesh.elements, clamp_start=sup.start_clamp is not None, clamp_end=sup.end_clamp is not None,
-                    chord=sup.chord_components, position_gauge=position_gauge, frame_gauges=frame_nodes,
-                    law=law)
-    return layout, gauges, gauge_params
-
-
 def embed(scene: Scene, plane: Plane, sup: Supports, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, q0: np.ndarray,
           theta: np.ndarray, nu: np.ndarray, guess: dict | None = None, **status) -> vs.VariationalResult:
     """The VariationalResult of the spatial discretisation at the planar solution theta, nu
@@ -151,16 +135,13 @@ def embed(scene: Scene, plane: Plane, sup: Supports, mesh: Mesh, K: np.ndarray, 
     law = constitutive_of(scene.rod)
     sc = scales_of(scene.rod)
     scaled = law.scaled(sc.length, sc.stiffness)
-    layout, gauges, gauge_params = spatial_problem(sup, mesh, q0, scaled.law)
+    layout, gauges, values, r_guess = vs.spatial_layout(sup, mesh, q0, scaled, sc, load_model(scene))
     q = plane.frames(theta)
     if sup.start_clamp is not None:
         q[0] = sup.start_clamp  # literally, not to rounding
     if sup.end_clamp is not None:
         q[-1] = sup.end_clamp
     lam = lam_chord(plane, sup, nu)
-    values = {**vs.scaled_values(sup, mesh, scaled, sc, load_model(scene)), **gauge_params}
-    if "gauge_target" in values:
-        values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
     coeff = values["w"].T.copy()
     for j, c in zip(sup.chord_components, lam):
         coeff[:, j] += c
@@ -172,13 +153,9 @@ def embed(scene: Scene, plane: Plane, sup: Supports, mesh: Mesh, K: np.ndarray, 
     lam_g[rows["chord"]] = lam
     lam_g[rows["norm"]] = mu[layout.free_nodes]
     x = q[layout.free_nodes].ravel()
-    if layout.clamp_start:
-        values["q_start"] = sup.start_clamp
-    if layout.clamp_end:
-        values["q_end"] = sup.end_clamp
     p = parameter_layout(layout).pack(values)
     setup = vs.DiscreteProblem(sup, mesh, K, uhat, layout, None, p, gauges, 0.0, constitutive=law, scales=sc,
-                               r_guess=vs._positions(sup, mesh, q0))
+                               r_guess=r_guess)
     result = vs.result_at(scene, setup, x, lam_g, guess={**(guess or {"source": "default"}), "model": "planar"},
                           build_seconds=0.0, **status)
     result.q_guess = q0

@@ -272,6 +272,33 @@ def scaled_values(sup: Supports, mesh: Mesh, scaled: Constitutive, sc: Scales, m
     return out
 
 
+def spatial_layout(sup: Supports, mesh: Mesh, q0: np.ndarray, scaled: Constitutive, sc: Scales,
+                   model: LoadModel) -> tuple[Layout, list[dict], dict, np.ndarray]:
+    """The spatial NLP of a scene without its CasADi problem: the layout, the gauges chosen on the
+    node frames q0, the parameter values in the scales ``sc`` (``scaled``: the law in them) and
+    the node positions r_guess of q0. The spatial solve and the planar model's embedding
+    (rodopt.planar) both take it from here."""
+    r_guess = _positions(sup, mesh, q0)
+    position_gauge, frame_nodes, gauge_params, gauges = _gauges(sup, mesh, q0, r_guess)
+    layout = Layout(
+        elements=mesh.elements,
+        clamp_start=sup.start_clamp is not None,
+        clamp_end=sup.end_clamp is not None,
+        chord=sup.chord_components,
+        position_gauge=position_gauge,
+        frame_gauges=frame_nodes,
+        law=scaled.law,
+    )
+    values = {**scaled_values(sup, mesh, scaled, sc, model), **gauge_params}
+    if "gauge_target" in values:
+        values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
+    if layout.clamp_start:
+        values["q_start"] = sup.start_clamp
+    if layout.clamp_end:
+        values["q_end"] = sup.end_clamp
+    return layout, gauges, values, r_guess
+
+
 def discrete_problem(scene: Scene, q0: np.ndarray, *, sup: Supports | None = None, mesh: Mesh | None = None,
                      material: tuple | None = None, scales: Scales | None = None) -> DiscreteProblem:
     """Layout, problem and parameters of a scene, the gauges chosen on the node frames q0 (N+1, 4).
@@ -286,25 +313,8 @@ def discrete_problem(scene: Scene, q0: np.ndarray, *, sup: Supports | None = Non
     rows, uhat = law.element(mesh.nodes) if material is None else material
     sc = scales_of(scene.rod) if scales is None else scales
     scaled = law.scaled(sc.length, sc.stiffness)
-    r_guess = _positions(sup, mesh, q0)
-    position_gauge, frame_nodes, gauge_params, gauges = _gauges(sup, mesh, q0, r_guess)
-    layout = Layout(
-        elements=mesh.elements,
-        clamp_start=sup.start_clamp is not None,
-        clamp_end=sup.end_clamp is not None,
-        chord=sup.chord_components,
-        position_gauge=position_gauge,
-        frame_gauges=frame_nodes,
-        law=scaled.law,
-    )
+    layout, gauges, values, r_guess = spatial_layout(sup, mesh, q0, scaled, sc, load_model(scene))
     problem, build_seconds = problem_for(layout, getattr(scene.solver, "compiled", False))
-    values = {**scaled_values(sup, mesh, scaled, sc, load_model(scene)), **gauge_params}
-    if "gauge_target" in values:
-        values["gauge_target"] = np.asarray(values["gauge_target"]) / sc.length
-    if layout.clamp_start:
-        values["q_start"] = sup.start_clamp
-    if layout.clamp_end:
-        values["q_end"] = sup.end_clamp
     p = problem.params.pack(values)
     return DiscreteProblem(sup, mesh, rows, uhat, layout, problem, p, gauges, build_seconds, constitutive=law,
                            scales=sc, r_guess=r_guess)
@@ -411,6 +421,24 @@ def solve_variational(
                       scales=scales)
 
 
+def given_start(sup: Supports, mesh: Mesh, length: float, guess: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """A start given as node frames (k, 4), equally spaced along the rod of ``length``, on this
+    mesh and onto the clamps: (q0 (N+1, 4), notes on what was changed)."""
+    q0 = np.asarray(guess, float)
+    if q0.shape != (mesh.elements + 1, 4):
+        return interpolated_guess(sup, np.linspace(0, length, len(q0)), q0, mesh)
+    return onto_clamps(sup, mesh.nodes, q0)
+
+
+def default_start(scene: Scene, sup: Supports, mesh: Mesh, law: Constitutive, rows: np.ndarray,
+                  uhat: np.ndarray) -> tuple[np.ndarray, dict]:
+    """The scene's default start (initial_guess.mode etc., rodopt.variational.guess) on the mesh,
+    with the law's element rows: (q0 (N+1, 4), what result.guess records of it)."""
+    ig = scene.initial_guess
+    return default_guess(sup, mesh, uhat, law.law.diagonal(rows), mode=ig.mode, bend_direction=ig.bend_direction,
+                         amplitude=ig.amplitude, along=load_model(scene).total())
+
+
 def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> VariationalResult:
     t_start = time.perf_counter()
     sup = supports_of(scene)
@@ -423,11 +451,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> Va
 
     guess_notes: list[str] = []
     if guess is not None:
-        q0 = np.asarray(guess, float)
-        if q0.shape != (N + 1, 4):
-            q0, guess_notes = interpolated_guess(sup, np.linspace(0, scene.rod.length, len(q0)), q0, mesh)
-        else:
-            q0, guess_notes = onto_clamps(sup, mesh.nodes, q0)
+        q0, guess_notes = given_start(sup, mesh, scene.rod.length, guess)
         guess_info["source"] = "given"
     elif scene.initial_guess.from_ is not None:
         from ..scene.guess_file import read_solution
@@ -445,9 +469,7 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> Va
         guess_info.update(source=f"coarse-to-fine from {M} elements", coarse_seconds=coarse_seconds,
                           coarse_iterations=coarse.iterations, coarse_status=coarse.status)
     else:
-        ig = scene.initial_guess
-        q0, info = default_guess(sup, mesh, uhat, law.law.diagonal(rows), mode=ig.mode, bend_direction=ig.bend_direction,
-                                 amplitude=ig.amplitude, along=load_model(scene).total())
+        q0, info = default_start(scene, sup, mesh, law, rows, uhat)
         guess_info.update(source="default", **info)
     for note in guess_notes:
         log.warning("%s: %s", scene.name, note)
@@ -563,16 +585,14 @@ def note_distance_from_guess(result: VariationalResult, sup: Supports, mesh: Mes
                              r0: np.ndarray | None = None) -> dict | None:
     """Record how far the solution lies from its start ``result.q_guess`` (node positions
     ``r0``, computed where not given) in ``result.guess["distance"]``, and warn when it is far.
-    Frames are compared sign-blind (q and -q are one frame): 2 acos |q0.q|, which is coarse
-    near 0 but exact enough for a threshold of 120 deg."""
+    Frames are compared sign-blind (q and -q are one frame), by geometry.quaternion.frame_angle."""
     q0 = result.q_guess
     if q0 is None or q0.shape != result.equilibrium.q.shape:
         return None
     r0 = _positions(sup, mesh, q0) if r0 is None else r0
     e = result.equilibrium
     L = float(e.s[-1] - e.s[0])
-    cos = np.abs(np.einsum("ij,ij->i", q0, e.q)) / np.sqrt(np.einsum("ij,ij->i", q0, q0) * np.einsum("ij,ij->i", e.q, e.q))
-    turned = 2 * np.arccos(np.clip(cos, 0.0, 1.0))
+    turned = quat.frame_angle(q0, e.q)
     moved = np.linalg.norm(e.r - r0, axis=1) / L
     k, j = int(np.argmax(turned)), int(np.argmax(moved))
     far = bool(turned[k] > FAR_ROTATION or moved[j] > FAR_DISPLACEMENT)
