@@ -31,6 +31,9 @@ import numpy as np
 NEIGHBOUR_ELEMENTS = 3  # points closer than this many elements along the rod are neighbours
 CROSSING = 0.05  # without a radius, centre lines closer than this share of an element cross
 TURNED_BACK = 2 / math.pi  # chord / arc below which a pair has bent back towards itself
+# An arc whose tangent stays within this angle of its middle tangent has every chord longer
+# than cos(STRAIGHT) > TURNED_BACK of its arc: no pair on it has turned back.
+STRAIGHT = 0.85
 
 
 @dataclass(frozen=True)
@@ -98,6 +101,27 @@ class _Curve:
 
     def __init__(self, s: np.ndarray, r: np.ndarray):
         self.s, self.r = np.asarray(s, float), np.asarray(r, float)
+        self._turning: np.ndarray | None = None
+
+    def turning(self) -> np.ndarray:
+        """Total turning of the tangent from the first element to each element (radians)."""
+        if self._turning is None:
+            t = np.diff(self.r, axis=0)
+            t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
+            angle = np.arctan2(np.linalg.norm(np.cross(t[:-1], t[1:]), axis=1), np.einsum("ij,ij->i", t[:-1], t[1:]))
+            self._turning = np.concatenate([[0.0], np.cumsum(angle)])
+        return self._turning
+
+    def straight(self, lo: np.ndarray, hi: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """Whether the tangent on each arc [lo[i], hi[j]] ((i, j) a row of ``pairs``) stays
+        within STRAIGHT of the tangent of its middle element (then no pair of points on the
+        arc has turned back: every chord c has c.t_mid >= cos(STRAIGHT) |arc| > TURNED_BACK |arc|)."""
+        cum = self.turning()
+        last = len(self.s) - 2
+        k0 = np.clip(np.searchsorted(self.s, lo, side="right") - 1, 0, last)[pairs[:, 0]]
+        k1 = np.clip(np.searchsorted(self.s, hi, side="left") - 1, 0, last)[pairs[:, 1]]
+        mid = (k0 + k1) // 2
+        return np.maximum(cum[mid] - cum[k0], cum[k1] - cum[mid]) < STRAIGHT
 
     def at(self, arcs: np.ndarray) -> np.ndarray:
         return np.column_stack([np.interp(arcs, self.s, self.r[:, j]) for j in range(3)])
@@ -161,12 +185,19 @@ def self_intersection(s: np.ndarray, r: np.ndarray, radius: float | None = None)
     # pair of samples within reach + 3 delta. Each candidate is moved downhill to the pair of
     # points it stands for; pairs that are stopped only by the two tests (the distance would
     # go on falling towards neighbouring points) are no approach of two parts.
-    reach = max(threshold, h)
+    # (a first reach below 4 h samples at h as the second does, and finds nothing the second
+    # would not: both are taken at once)
+    reach = max(threshold, 4 * h)
     while True:
         delta = max(h, reach / 4)
         arcs = curve.samples(delta)
         ij, d, _ = _candidates(arcs, curve.at(arcs), reach + 3 * delta, neighbours, 2 * delta)
         if len(d):
+            # a candidate stands for the pairs within delta/2 of its two samples; where the
+            # rod between them (and delta/2 beyond) is straight to within STRAIGHT, none of
+            # them has turned back: no approach of two parts there
+            ij = ij[~curve.straight(arcs - delta / 2, arcs + delta / 2, ij)]  # arcs ascending, i < j
+        if len(ij):
             found = _exact(curve, _descend(curve, arcs[ij], delta, h, neighbours), neighbours)
             if found is not None and found[0] <= reach + 2 * delta:
                 dist, a, b = found

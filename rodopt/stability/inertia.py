@@ -51,35 +51,116 @@ def bordered(A: sp.spmatrix, C: np.ndarray, shift: float) -> sp.csc_matrix:
 
 
 BANDED = 16  # the widest band for which a banded Cholesky is tried first
+BLOCK = 3  # unknowns per node: a block tridiagonal A has its nonzeros within 2 BLOCK - 1 of the diagonal
+
+
+def upper_band(A: sp.spmatrix) -> np.ndarray | None:
+    """A's upper triangle in LAPACK's symmetric band storage (ab[w + i - j, j] = A[i, j]),
+    None where A is not narrowly banded (then the general sparse route is taken)."""
+    kept = getattr(A, "_upper_band", False)  # one label asks for it three times
+    if kept is not False:
+        return kept
+    C = A.tocsc()
+    n = C.shape[0]
+    cols = np.repeat(np.arange(n), np.diff(C.indptr))
+    rows = C.indices
+    width = int(np.max(cols - rows)) if len(rows) else 0
+    ab = None
+    if width <= BANDED and not np.any(rows - cols > BANDED):
+        upper = rows <= cols
+        ab = np.zeros((width + 1, n))
+        ab[width + rows[upper] - cols[upper], cols[upper]] = C.data[upper]
+    A._upper_band = ab
+    return ab
+
+
+def _cholesky(ab: np.ndarray, shift: float) -> np.ndarray | None:
+    """The banded Cholesky factor of A - shift I (ab: A's upper band), None where it is not
+    positive definite."""
+    ab = ab.copy()
+    ab[-1] -= shift
+    try:
+        return cholesky_banded(ab, lower=False, overwrite_ab=True, check_finite=False)
+    except LinAlgError:
+        return None
 
 
 def _positive_definite_banded(A: sp.spmatrix, shift: float) -> bool:
     """Whether A - shift I is positive definite, by LAPACK's banded Cholesky (dpbtrf) where A
     is narrowly banded (block tridiagonal in the nodes): no eigenvalue below ``shift``, which
     is what most labelled points are, at a fraction of the cost of the LDL^T count."""
-    A = A.tocsc()
-    n = A.shape[0]
-    if n == 0:
+    if A.shape[0] == 0:
         return True
-    cols = np.repeat(np.arange(n), np.diff(A.indptr))
-    rows = A.indices
-    width = int(np.max(cols - rows)) if len(rows) else 0
-    if width > BANDED or np.any(rows - cols > BANDED):
-        return False
-    upper = rows <= cols
-    ab = np.zeros((width + 1, n))
-    ab[width + rows[upper] - cols[upper], cols[upper]] = A.data[upper]
-    ab[width] -= shift
+    ab = upper_band(A)
+    return ab is not None and _cholesky(ab, shift) is not None
+
+
+def node_blocks(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(D, U) 3 x 3 node blocks of a symmetric block tridiagonal matrix from its upper band
+    ab, None where the band holds entries outside the block tridiagonal pattern."""
+    w, n = ab.shape[0] - 1, ab.shape[1]
+    if n % BLOCK or w >= 2 * BLOCK:
+        return None
+    nb = n // BLOCK
+    i, j = np.meshgrid(np.arange(BLOCK), np.arange(BLOCK), indexing="ij")
+    inside = np.zeros_like(ab, bool)
+    D = np.zeros((nb, BLOCK, BLOCK))
+    U = np.zeros((max(nb - 1, 0), BLOCK, BLOCK))
+    k = np.arange(nb)[:, None, None]
+    for a in range(BLOCK):
+        for b in range(a, BLOCK):
+            if b - a <= w:
+                D[:, a, b] = D[:, b, a] = ab[w + a - b, BLOCK * k[:, 0, 0] + b]
+                inside[w + a - b, BLOCK * k[:, 0, 0] + b] = True
+    for a in range(BLOCK):
+        for b in range(BLOCK):
+            d = BLOCK + b - a
+            if d <= w and nb > 1:
+                U[:, a, b] = ab[w - d, BLOCK * k[:-1, 0, 0] + BLOCK + b]
+                inside[w - d, BLOCK * k[:-1, 0, 0] + BLOCK + b] = True
+    if np.any(ab[~inside] != 0):
+        return None
+    return D, U
+
+
+def _banded_count(ab: np.ndarray, C: np.ndarray, shift: float) -> int | None:
+    """count_below for a block tridiagonal A (ab its upper band) by Haynsworth's inertia
+    formula, no sparse factorisation: with M = A - shift I and S = C M^-1 C^T,
+    inertia([[M, C^T], [C, 0]]) = inertia(M) + inertia(-S), so the count on null(C) is
+    neg(M) + pos(S) - m. M positive definite (banded Cholesky) gives 0 at once; otherwise
+    neg(M) and the m solves by cyclic reduction of the node blocks (rodopt.stability.blocks).
+    None where A is not block tridiagonal."""
+    if _cholesky(ab, shift) is not None:
+        return 0  # M > 0 on the whole space, so on null(C)
+    blocks = node_blocks(ab)
+    if blocks is None:
+        return None
+    from .blocks import BlockTridiagonal, PivotError
+
     try:
-        cholesky_banded(ab, lower=False, overwrite_ab=True, check_finite=False)
-    except LinAlgError:
-        return False
-    return True
+        M = BlockTridiagonal(*blocks, shift)
+        m = C.shape[0]
+        if not m:
+            return M.negative
+        S = C @ M.solve(np.ascontiguousarray(C.T))
+        ev = np.linalg.eigvalsh(0.5 * (S + S.T))
+    except PivotError as e:
+        raise InertiaError(str(e)) from None
+    if not np.all(np.isfinite(ev)) or np.any(ev == 0):
+        raise InertiaError("zero pivot")
+    return M.negative + int(np.count_nonzero(ev > 0)) - m
 
 
 def count_below(A: sp.spmatrix, C: np.ndarray, shift: float) -> int:
     """Number of eigenvalues below ``shift`` of A restricted to null(C) (rows orthonormal)."""
     m = C.shape[0]
+    if A.shape[0] == 0:
+        return 0
+    ab = upper_band(A)
+    if ab is not None:
+        count = _banded_count(ab, C, shift)
+        if count is not None:
+            return count
     if m == 0 and _positive_definite_banded(A, shift):
         return 0
     K = bordered(A, C, shift)

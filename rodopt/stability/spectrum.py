@@ -25,7 +25,7 @@ def nearest_eigenpairs(A: sp.spmatrix, C: np.ndarray, shift: float, k: int) -> t
         return np.zeros(0), np.zeros((n, 0))
     if n <= DENSE_BELOW or k >= n - m - 1:
         return _dense(A, C, shift, k)
-    lu = splu((A - shift * sp.identity(n)).tocsc())
+    lu = _factor(A, shift)
     Y = lu.solve(np.ascontiguousarray(C.T)) if m else np.zeros((n, 0))
     S = C @ Y
 
@@ -42,6 +42,42 @@ def nearest_eigenpairs(A: sp.spmatrix, C: np.ndarray, shift: float, k: int) -> t
     vals, vecs = eigsh(Aop, k=k, sigma=shift, which="LM", OPinv=OPinv, v0=v0, tol=1e-12)
     order = np.argsort(vals)
     return vals[order], vecs[:, order]
+
+
+class _BandedLU:
+    """LAPACK's banded LU with partial pivoting (dgbtrf) of a narrowly banded symmetric
+    A - shift I, given A's upper band: a solve costs O(n w) and needs no sparse ordering."""
+
+    def __init__(self, ab: np.ndarray, shift: float):
+        from scipy.linalg.lapack import dgbtrf
+
+        w, n = ab.shape[0] - 1, ab.shape[1]
+        g = np.zeros((3 * w + 1, n))
+        g[w:2 * w + 1] = ab
+        g[2 * w] -= shift
+        for d in range(1, w + 1):  # the lower triangle, mirrored: M[j + d, j] = M[j, j + d]
+            g[2 * w + d, :n - d] = ab[w - d, d:]
+        self.w = w
+        self.lu, self.piv, info = dgbtrf(g, w, w, overwrite_ab=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"banded LU: zero pivot at {info}")
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        from scipy.linalg.lapack import dgbtrs
+
+        x, info = dgbtrs(self.lu, self.w, self.w, b, self.piv)
+        return x
+
+
+def _factor(A: sp.spmatrix, shift: float):
+    """A factorisation of A - shift I with a ``solve``: banded LU where A is narrowly banded
+    (block tridiagonal in the nodes), else SuperLU."""
+    from .inertia import upper_band
+
+    ab = upper_band(A)
+    if ab is not None:
+        return _BandedLU(ab, shift)
+    return splu((A - shift * sp.identity(A.shape[0])).tocsc())
 
 
 def _dense(A, C, shift, k):

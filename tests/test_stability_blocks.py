@@ -1,0 +1,115 @@
+"""The banded inertia count (Cholesky, cyclic reduction of the node blocks and Haynsworth's
+formula for the constraint rows) and the banded shift-invert solves, against dense
+eigendecompositions written here: on solved rods (stable, unstable, near a critical load) and
+on random block tridiagonal matrices, with a mutation that the count must see."""
+
+import numpy as np
+import pytest
+from conftest import clamped_clamped
+from scipy.linalg import null_space
+
+import rodopt
+from rodopt.scene import build_scene
+from rodopt.stability.blocks import BlockTridiagonal
+from rodopt.stability.inertia import count_below, node_blocks, orthonormal_rows, upper_band
+from rodopt.stability.reduced import reduced_hessian
+from rodopt.stability.spectrum import nearest_eigenpairs
+from rodopt.stability.symmetries import zero_modes
+from rodopt.variational.solve import problem_for
+
+
+def dense_count(A, C, shift):
+    """Eigenvalues below ``shift`` of A on null(C), from numpy's eigh of Z^T A Z."""
+    Z = null_space(C) if C.shape[0] else np.eye(A.shape[0])
+    return int(np.count_nonzero(np.linalg.eigvalsh(Z.T @ A @ Z) < shift))
+
+
+def operator(mode):
+    """(A, C with the symmetry rows) of a solved clamped-clamped rod."""
+    mapping = clamped_clamped(0.5, elements=24, initial_guess={"mode": mode}, solver={"method": "newton"},
+                              hamiltonian={"enabled": False})
+    r = rodopt.solve(build_scene(mapping)).variational
+    assert r.converged
+    problem, _ = problem_for(r.layout)
+    red = reduced_hessian(problem, r.x, r.p, r.lam_g)
+    _, Xi = zero_modes(r.gauges, red, problem, r.p)
+    C = orthonormal_rows(np.vstack([red.C, Xi.T]) if Xi.shape[1] else red.C)
+    return red.A, C
+
+
+@pytest.mark.parametrize("mode", [1, 2])
+def test_banded_count_equals_a_dense_eigh_on_buckled_rods(mode):
+    """The first buckled mode of a clamped-clamped rod is stable, the second is not:
+    at shifts below, between and above their lowest eigenvalues the count by the banded route
+    is the dense one (and the route taken is the banded one)."""
+    A, C = operator(mode)
+    assert upper_band(A) is not None and node_blocks(upper_band(A)) is not None
+    Z = null_space(C)
+    vals = np.linalg.eigvalsh(Z.T @ A.toarray() @ Z)
+    shifts = [-1e-6, *(0.5 * (vals[k] + vals[k + 1]) for k in range(4)), vals[0] - 1.0]
+    counts = [count_below(A, C, s) for s in shifts]
+    assert counts == [dense_count(A.toarray(), C, s) for s in shifts]
+    assert (counts[0] == 0) if mode == 1 else (counts[0] >= 1)
+    assert counts[1:5] == [1, 2, 3, 4]
+
+
+def test_banded_shift_invert_eigenpairs_are_the_dense_ones():
+    A, C = operator(2)
+    Z = null_space(C)
+    vals, vecs = np.linalg.eigh(Z.T @ A.toarray() @ Z)
+    near = np.sort(vals[np.argsort(np.abs(vals - 3.0))[:4]])
+    found, v = nearest_eigenpairs(A, C, 3.0, 4)
+    assert np.allclose(found, near, rtol=1e-9, atol=1e-9)
+    assert np.allclose(C @ v, 0, atol=1e-10)
+    assert np.allclose(A @ v - (C.T @ (C @ (A @ v))), v * found, atol=1e-7 * np.abs(found).max())
+
+
+def random_blocks(n, rng, indefinite=True):
+    D = rng.normal(size=(n, 3, 3))
+    D = D + D.transpose(0, 2, 1) + (0.0 if indefinite else 8.0) * np.eye(3)
+    U = 0.7 * rng.normal(size=(n - 1, 3, 3))
+    return D, U
+
+
+def assemble(D, U):
+    n = len(D)
+    M = np.zeros((3 * n, 3 * n))
+    for k in range(n):
+        M[3 * k:3 * k + 3, 3 * k:3 * k + 3] = D[k]
+    for k in range(n - 1):
+        M[3 * k:3 * k + 3, 3 * k + 3:3 * k + 6] = U[k]
+        M[3 * k + 3:3 * k + 6, 3 * k:3 * k + 3] = U[k].T
+    return M
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 8, 13, 31])
+def test_cyclic_reduction_inertia_and_solves_against_dense(n):
+    """Every parity of the levels (n odd and even at each one): the negative count of
+    tridiag(U^T, D, U) - s I is numpy's, and its solves are numpy's."""
+    rng = np.random.default_rng(n)
+    D, U = random_blocks(n, rng)
+    M = assemble(D, U)
+    for s in (-0.3, 0.4):
+        F = BlockTridiagonal(D, U, s)
+        assert F.negative == np.count_nonzero(np.linalg.eigvalsh(M - s * np.eye(3 * n)) < 0)
+        b = rng.normal(size=(3 * n, 3))
+        assert np.allclose(F.solve(b), np.linalg.solve(M - s * np.eye(3 * n), b), rtol=1e-8, atol=1e-10)
+        assert np.allclose(F.solve(b[:, 0]), np.linalg.solve(M - s * np.eye(3 * n), b[:, 0]), rtol=1e-8, atol=1e-10)
+
+
+def test_the_count_sees_one_flipped_block():
+    """Mutation: with constraint rows, the count on null(C) equals the dense one, and turning one
+    positive definite node block into a negative definite one raises both together."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(5)
+    n = 20
+    D, U = random_blocks(n, rng, indefinite=False)
+    C = orthonormal_rows(rng.normal(size=(3, 3 * n)))
+    base = count_below(sp.csc_matrix(assemble(D, U)), C, 0.0)
+    assert base == dense_count(assemble(D, U), C, 0.0) == 0
+    D[7] = -D[7] - 30.0 * np.eye(3)
+    M = assemble(D, U)
+    flipped = count_below(sp.csc_matrix(M), C, 0.0)
+    assert flipped == dense_count(M, C, 0.0)
+    assert flipped > base
