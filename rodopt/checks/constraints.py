@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..constitutive import constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Rod
@@ -23,16 +22,12 @@ def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
     q = eq.q
     out = {"unit_norm": float(np.max(np.abs(np.linalg.norm(q, axis=-1) - 1)))}
     if eq.method == "hamiltonian":
-        from ..hamiltonian import system
-
-        law = constitutive_of(rod)
-        rows, uhat = law.at(eq.s)
-        # r' and q' do not depend on n or on the loads
-        X = system.state(eq.r, q, eq.n_along, eq.nu)
-        field = system.functions(law.law)["vector_field"].map(len(eq.s))
-        dX = np.asarray(field(X.T, rows.T, uhat.T, np.zeros((3, len(eq.s))))).T
-        out["tangent"] = float(np.max(np.abs(np.linalg.norm(dX[:, 0:3], axis=-1) - 1)))
-        out["q_dot_q_prime"] = float(np.max(np.abs(np.sum(q * dX[:, 3:7], -1))))
+        # the flow's r' = d3(q) and q' = 1/2 sum_i u_i B_i q (7.159) at the samples, in numpy (the
+        # trajectory's u = u^ + dW*/dm at its moments); neither depends on n or on the loads
+        dr = quat.d3(q)
+        dq = 0.5 * np.einsum("ki,ijl,kl->kj", eq.u, quat.B, q)
+        out["tangent"] = float(np.max(np.abs(np.linalg.norm(dr, axis=-1) - 1)))
+        out["q_dot_q_prime"] = float(np.max(np.abs(np.sum(q * dq, -1))))
     else:
         h = np.diff(eq.s)
         out["tangent"] = float(np.max(np.abs(np.linalg.norm(np.diff(eq.r, axis=0), axis=-1) / h - 1)))
