@@ -4,7 +4,8 @@
 the number of negative eigenvalues of the reduced Hessian (the Morse index), its lowest
 eigenvalues, and the zero modes of the scene's symmetries, which are identified by their
 generators and not counted. See ``reduced`` (the operator), ``symmetries`` (zero modes),
-``inertia`` (sparse LDL^T count) and ``spectrum`` (shift-invert Lanczos).
+``inertia`` (the count: Haynsworth's formula on the banded part, ``blocks``) and ``spectrum``
+(shift-invert Lanczos).
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ log = logging.getLogger("rodopt.stability")
 
 METHOD = (
     "inertia of the Hessian of the Lagrangian on the tangent space of the constraints "
-    "(bordered sparse LDL^T, natural order); lowest eigenvalues by shift-invert Lanczos; "
+    "(Haynsworth: banded Cholesky or cyclic reduction of the node blocks, plus the Schur complement "
+    "of the constraint rows); lowest eigenvalues by shift-invert Lanczos on a banded LU; "
     "symmetry zero modes projected out"
 )
 UNITS = "eigenvalues of the second variation per unit rotation^2 in the L2 metric of the frame rotation (stiffness/length^2)"
