@@ -113,3 +113,18 @@ def test_the_count_sees_one_flipped_block():
     flipped = count_below(sp.csc_matrix(M), C, 0.0)
     assert flipped == dense_count(M, C, 0.0)
     assert flipped > base
+
+
+def test_chord_rows_in_numpy_are_casadis_derivative():
+    """The held chord rows of the reduced operator, differentiated in numpy, against CasADi's
+    derivative of the NLP's constraints (clamped-clamped: all three components held)."""
+    from rodopt.variational.solve import solve_variational
+    from rodopt.variational.sparsity import patterns, to_scipy
+
+    r = solve_variational(build_scene(clamped_clamped(0.6, elements=30, K=(1.0, 1.3, 0.8))))
+    problem, _ = problem_for(r.layout)
+    red = reduced_hessian(problem, r.x, r.p, r.lam_g)
+    _, J = problem.derivatives["jac_g"](r.x, r.p)
+    J = to_scipy(J, patterns(problem), "jac").tocsr()[r.layout.row_slices()["chord"]]
+    assert red.C.shape == (3, red.size)
+    assert np.allclose(red.C, (J @ red.basis).toarray(), rtol=0, atol=1e-14)

@@ -21,7 +21,7 @@ import scipy.sparse as sp
 
 from ..geometry import quaternion as quat
 from ..variational.nlp import Layout, Problem
-from ..variational.sparsity import patterns, to_scipy, triplet_pattern
+from ..variational.sparsity import patterns, triplet_pattern
 
 
 @dataclass(frozen=True)
@@ -118,14 +118,28 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
         U = np.zeros((max(nf - 1, 0), 4, 4))
         U[ok, oa, ob] = v[oi]
         A, basis, Sb = _from_blocks(D, U, q, w, cache)
-    chord_rows = lay.row_slices()["chord"]
-    if chord_rows.stop > chord_rows.start:
-        _, J = problem.derivatives["jac_g"](x, p)
-        J = to_scipy(J, cache, "jac").tocsr()
-        C = np.asarray((J[chord_rows] @ basis).todense())
+    if lay.chord:
+        C = chord_rows(problem, x, p, Sb)
     else:
         C = np.zeros((0, A.shape[0]))
     return ReducedHessian(A=A, C=C, basis=basis, weights=w, q=q)
+
+
+def chord_rows(problem: Problem, x: np.ndarray, p: np.ndarray, Sb: np.ndarray) -> np.ndarray:
+    """The held chord rows (sum_k T_k)_j, T_k = h d3(qm)/|qm|^2 (7.137), differentiated at the
+    free nodes in numpy (rodopt.planar.spatial.chord_jacobian; the constraint Jacobian of the
+    NLP holds them among 10^5 unit-norm rows), in the theta~ coordinates: (r, 3 nf)."""
+    from ..planar.spatial import chord_jacobian
+
+    lay: Layout = problem.layout
+    off = problem.params.offsets
+    parts = [np.asarray(p[off["q_start"]], float).reshape(1, 4)] if lay.clamp_start else []
+    parts.append(np.asarray(x, float).reshape(-1, 4))
+    if lay.clamp_end:
+        parts.append(np.asarray(p[off["q_end"]], float).reshape(1, 4))
+    nodes = np.vstack(parts)
+    Jc = chord_jacobian(nodes, np.asarray(p[off["h"]], float).ravel(), lay.chord)[:, list(lay.free_nodes)]
+    return np.einsum("rka,kai->rki", Jc, Sb).reshape(len(Jc), -1)
 
 
 def reduced_from_blocks(D: np.ndarray, U: np.ndarray, Jc: np.ndarray, q: np.ndarray, w: np.ndarray) -> ReducedHessian:
