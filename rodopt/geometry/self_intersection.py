@@ -151,20 +151,23 @@ def _merged(windows: np.ndarray) -> list[tuple[float, float]]:
     return [(a, b) for a, b in out]
 
 
-def _candidates(arcs, points, radius, neighbours, slack):
-    """Pairs of samples within ``radius`` of each other that may be different parts (the two
-    tests of the module docstring, loosened by ``slack`` for the sampling), their distances,
-    and whether each passes the tests as it is (then it is a pair of different parts)."""
+def _candidates(curve, arcs, radius, neighbours, delta):
+    """Pairs (i < j) of the samples at ``arcs`` (ascending, spacing ``delta``) within
+    ``radius`` of each other that may stand for different parts: the two tests of the module
+    docstring loosened by 2 delta for the sampling, after dropping the pairs whose arc, with
+    delta/2 beyond each end, is straight to within STRAIGHT (every pair of points there fails
+    the second test: no approach of two parts)."""
     from scipy.spatial import cKDTree
 
+    points = curve.at(arcs)
     ij = cKDTree(points).query_pairs(radius, output_type="ndarray")
     if not len(ij):
-        return ij, np.empty(0), np.empty(0, bool)
-    apart = np.abs(arcs[ij[:, 1]] - arcs[ij[:, 0]])
+        return ij
+    ij = ij[~curve.straight(arcs - delta / 2, arcs + delta / 2, ij)]
+    apart = arcs[ij[:, 1]] - arcs[ij[:, 0]]
     d = np.linalg.norm(points[ij[:, 1]] - points[ij[:, 0]], axis=1)
-    keep = (apart > neighbours - slack) & (d < TURNED_BACK * apart + slack)
-    strict = (apart > neighbours) & (d < TURNED_BACK * apart)
-    return ij[keep], d[keep], strict[keep]
+    slack = 2 * delta
+    return ij[(apart > neighbours - slack) & (d < TURNED_BACK * apart + slack)]
 
 
 def self_intersection(s: np.ndarray, r: np.ndarray, radius: float | None = None) -> SelfIntersection:
@@ -191,12 +194,8 @@ def self_intersection(s: np.ndarray, r: np.ndarray, radius: float | None = None)
     while True:
         delta = max(h, reach / 4)
         arcs = curve.samples(delta)
-        ij, d, _ = _candidates(arcs, curve.at(arcs), reach + 3 * delta, neighbours, 2 * delta)
-        if len(d):
-            # a candidate stands for the pairs within delta/2 of its two samples; where the
-            # rod between them (and delta/2 beyond) is straight to within STRAIGHT, none of
-            # them has turned back: no approach of two parts there
-            ij = ij[~curve.straight(arcs - delta / 2, arcs + delta / 2, ij)]  # arcs ascending, i < j
+        # a candidate stands for the pairs within delta/2 of its two samples
+        ij = _candidates(curve, arcs, reach + 3 * delta, neighbours, delta)
         if len(ij):
             found = _exact(curve, _descend(curve, arcs[ij], delta, h, neighbours), neighbours)
             if found is not None and found[0] <= reach + 2 * delta:
