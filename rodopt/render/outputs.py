@@ -39,12 +39,15 @@ class RenderReport:
     seconds: dict[str, float] = field(default_factory=dict)
     unavailable: str | None = None  # why nothing was drawn
     overlay: dict | None = None
+    probe: str | None = None  # "probed" in this process, or "remembered" from an earlier probe here
 
     def to_dict(self) -> dict:
         """The ``render`` section of result.json."""
         out = {"status": "unavailable" if self.unavailable else "rendered", "backend": self.backend, "files": self.files}
         if self.unavailable:
             out["message"] = self.unavailable
+        if self.probe:
+            out["probe"] = self.probe
         out["seconds"] = {k: round(v, 4) for k, v in self.seconds.items()}
         if self.overlay:
             out["overlay"] = self.overlay
@@ -68,7 +71,7 @@ def render_solution(
     """rod.vtp, rod_<view>.png and rod_panel.png of ``eq`` in ``directory`` (and overlay_iso.png
     with ``other`` drawn over it). Raises nothing when no backend works: the report says why."""
     from ..scene.schema import Render
-    from .backend import RenderUnavailable, select_backend
+    from .backend import RenderUnavailable, forget, select_backend
     from .draw import rod_picture
     from .overlay import overlay_picture
     from .views import Canvas, render_views
@@ -87,12 +90,14 @@ def render_solution(
         report.unavailable = str(e)
         return report
     report.backend = backend.label
+    report.probe = "remembered" if backend.remembered else "probed"
     report.seconds["probe"] = backend.probe_seconds
     common = dict(size=options.size, background=options.background, title=title, banner=banner)
     picture = rod_picture(eq, scene=scene, field_name=options.field, colormap=options.colormap, radius=options.radius,
                           exaggerate=options.exaggerate)
-    canvas = Canvas(options.size, options.background)  # one window and OpenGL context for every view
+    canvas = None
     try:
+        canvas = Canvas(options.size, options.background)  # one window and OpenGL context for every view
         done = render_views(picture, directory, views=options.views, panel_too=options.panel, prefix="rod", canvas=canvas,
                             **common)
         if other is not None:
@@ -102,8 +107,13 @@ def render_solution(
             done.files += more.files
             done.seconds.update(more.seconds)
             report.overlay = {"of": list(labels), "max_distance": diff.max_distance, "amplify": diff.amplify}
+    except Exception:
+        if backend.remembered:  # the machine changed under a remembered verdict: probe again next time
+            forget()
+        raise
     finally:
-        canvas.close()
+        if canvas is not None:
+            canvas.close()
     report.pictures = list(done.files)
     report.files += done.files
     report.seconds.update(done.seconds)

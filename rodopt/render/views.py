@@ -206,7 +206,8 @@ def save_png(image: np.ndarray, path: Path) -> None:
     """Write an (h, w, 3) uint8 image as a PNG file."""
     from PIL import Image
 
-    Image.fromarray(image).save(path)
+    # zlib level 1: a third of the encoding time of the default level, files ~25 % larger
+    Image.fromarray(image).save(path, compress_level=1)
 
 
 @dataclass
