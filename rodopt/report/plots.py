@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import io
+import threading
 
 import numpy as np
 
@@ -13,14 +14,46 @@ STYLES = [{"color": "#1f5fa8", "lw": 2.2}, {"color": "#d2552b", "lw": 1.2, "ls":
           {"color": "#b8860b", "lw": 1.2, "ls": (0, (5, 1, 1, 1))}, {"color": "#555555", "lw": 1.0, "ls": (0, (1, 2))}]
 
 
-def _figure(width=9.5, height=3.0, ncols=1):
+# One figure per layout and thread, cleared and drawn again for the next plot of that layout:
+# a report draws several plots of each layout, and creating an axes' ticks is a third of drawing
+# it (their transforms and texts are made once, then only moved and relabelled).
+_reused = threading.local()
+
+
+def _figure(width=9.5, height=3.0, ncols=1, kind=""):
+    """A figure of this size and columns, with empty axes; one of the plots here (``kind``, which
+    draw nothing but lines) gets the one of its layout again (see ``_reused``)."""
+    key = (width, height, ncols, kind)
+    figures = _reused.__dict__.setdefault("figures", {})
+    if kind and key in figures:
+        fig, axes = figures[key]
+        for ax in axes:
+            _empty(ax)
+        return fig, axes
     from matplotlib.figure import Figure
 
     # fixed margins: constrained layout measures every tick label and costs seconds
     fig = Figure(figsize=(width, height), dpi=90)
     axes = fig.subplots(1, ncols, squeeze=False)[0]
     fig.subplots_adjust(left=0.08 if ncols > 1 else 0.09, right=0.98, bottom=0.16, top=0.9, wspace=0.3)
+    if kind:
+        figures[key] = fig, axes
     return fig, axes
+
+
+def _empty(ax) -> None:
+    """The axes as a new one would be for the plots here: no lines, legend, labels or limits."""
+    for line in list(ax.lines):
+        line.remove()
+    if ax.get_legend() is not None:
+        ax.get_legend().remove()
+    ax.set_title("")
+    ax.set_xlabel("")
+    ax.set_ylabel("")
+    ax.set_prop_cycle(None)
+    ax.ignore_existing_data_limits = True
+    ax.relim()
+    ax.autoscale(True)
 
 
 def _png(fig) -> str:
@@ -35,7 +68,7 @@ def _png(fig) -> str:
 
 def shape(curves: list[tuple[str, np.ndarray]]) -> str:
     """The centre line in three projections (x-z, y-z, x-y), equal axes."""
-    fig, axes = _figure(ncols=3, height=3.3)
+    fig, axes = _figure(ncols=3, height=3.3, kind="shape")
     for ax, (i, j), title in zip(axes, [(0, 2), (1, 2), (0, 1)], ["x-z", "y-z", "x-y"]):
         for k, (label, r) in enumerate(curves):
             ax.plot(r[:, i], r[:, j], label=label, **STYLES[k % len(STYLES)])
@@ -51,7 +84,7 @@ def shape(curves: list[tuple[str, np.ndarray]]) -> str:
 
 def components(curves: list[tuple[str, np.ndarray, np.ndarray]], symbol: str, unit: str = "") -> str:
     """Three components of a vector field along s, one panel each, all curves overlaid."""
-    fig, axes = _figure(ncols=3)
+    fig, axes = _figure(ncols=3, kind="components")
     for i, ax in enumerate(axes):
         for k, (label, s, v) in enumerate(curves):
             ax.plot(s, v[:, i], label=label, **STYLES[k % len(STYLES)])
@@ -64,7 +97,7 @@ def components(curves: list[tuple[str, np.ndarray, np.ndarray]], symbol: str, un
 
 def log_lines(series: list[tuple[str, np.ndarray, np.ndarray]], title: str, ylabel: str = "") -> str:
     """Non-negative quantities along s on a log scale (zeros drawn at the floor)."""
-    fig, axes = _figure(height=3.0)
+    fig, axes = _figure(height=3.0, kind="log")
     ax = axes[0]
     from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
