@@ -51,7 +51,6 @@ def _empty(ax) -> None:
     ax.set_xlabel("")
     ax.set_ylabel("")
     ax.set_prop_cycle(None)
-    ax.ignore_existing_data_limits = True
     ax.relim()
     ax.autoscale(True)
 
