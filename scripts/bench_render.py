@@ -5,6 +5,15 @@ Each repeat runs in a fresh process, as `rodopt run` does (so the first image pa
 OpenGL context); medians over the repeats are printed.
 
     python scripts/bench_render.py [--repeats 5] [--size 800x600]
+
+With ``--peer DIR`` (another checkout of rodopt, e.g. ``git worktree add /tmp/main-pictures
+main``): the wall time of ``rodopt run`` of the default scene (the README's quick start) with
+pictures and with ``--no-render``, this tree and the peer interleaved run for run in fresh
+processes, medians and ratios; then the split of a run's picture part in one fresh process per
+repeat (importing pyvista, the backend probe, the drawing and its PNGs, the report with its
+plots), each tree's own code:
+
+    python scripts/bench_render.py --peer /tmp/main-pictures [--repeats 5]
 """
 
 from __future__ import annotations
@@ -12,8 +21,11 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import os
 import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,16 +56,97 @@ print(json.dumps(out))
 """
 
 
+# One `rodopt run` split into its stages, timed in one fresh process (the run's own functions
+# in the run's order; select_backend timed alone, so render_run finds it chosen).
+SPLIT = r"""
+import json, sys, tempfile, time
+from pathlib import Path
+c = time.perf_counter
+t = c()
+import rodopt
+from rodopt.io.hamiltonian import write_hamiltonian
+from rodopt.io.rundir import write_result
+from rodopt.run import solve
+scene = rodopt.load_scene(sys.argv[1])
+out = {"import rodopt": c() - t}
+t = c(); result = solve(scene, progress=False); out["solve"] = c() - t
+stage = Path(tempfile.mkdtemp())
+t = c(); write_result(stage, result); out["result.json, arrays"] = c() - t
+t = c(); import pyvista; pyvista.Plotter; out["import pyvista"] = c() - t
+from rodopt.render.backend import select_backend
+t = c(); select_backend(); out["probe"] = c() - t
+from rodopt.render.outputs import render_run
+t = c(); render_run(stage, result); out["draw + PNGs"] = c() - t
+t = c(); write_hamiltonian(stage, result); out["hamiltonian.npz"] = c() - t
+from rodopt.report import write_report
+t = c(); write_report(stage); out["report + plots"] = c() - t
+print(json.dumps(out))
+"""
+
+
+def timed_run(tree: Path, flags: list[str]) -> float:
+    """Wall seconds of one `rodopt run` of the default scene with ``tree``'s code."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg"}
+        t = time.perf_counter()
+        done = subprocess.run([sys.executable, "-m", "rodopt", "run", "--out", str(Path(tmp) / "r"), "--quiet", *flags],
+                              cwd=tree, env=env, capture_output=True, text=True)  # fmt: skip
+        seconds = time.perf_counter() - t
+    if done.returncode != 0:
+        sys.exit(f"rodopt run {' '.join(flags)} in {tree} failed ({done.returncode}): {done.stderr.strip()[-300:]}")
+    return seconds
+
+
+def split(tree: Path, scene: str) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg"}
+    done = subprocess.run([sys.executable, "-c", SPLIT, scene], cwd=tree, env=env, capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"split in {tree} failed: {done.stderr.strip()[-300:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def against(peer: Path, repeats: int, scene: str) -> None:
+    """`rodopt run` wall times, this tree against ``peer``, interleaved; then the split."""
+    trees = {"this tree": ROOT, "peer": peer}
+    for flags, target in (([], 2.5), (["--no-render"], 1.5)):
+        times = {name: [] for name in trees}
+        for _ in range(repeats):
+            for name, tree in trees.items():
+                times[name].append(timed_run(tree, flags))
+        med = {name: statistics.median(v) for name, v in times.items()}
+        label = " ".join(flags) or "with pictures"
+        print(f"rodopt run {label}, median of {repeats} fresh runs (target <= {target:g} s): this tree {med['this tree']:.2f} s, "
+              f"peer {med['peer']:.2f} s, ratio {med['this tree'] / med['peer']:.2f}")
+        for name in trees:
+            print(f"  {name:<9} " + " ".join(f"{x:.2f}" for x in times[name]))
+    splits = {name: [] for name in trees}
+    for _ in range(repeats):
+        for name, tree in trees.items():
+            splits[name].append(split(tree, scene))
+    print(f"split of one run in a fresh process, medians of {repeats} (s):")
+    print(f"  {'stage':<22} {'this tree':>9} {'peer':>9}")
+    for key in splits["this tree"][0]:
+        a, b = (statistics.median(r[key] for r in splits[name]) for name in trees)
+        print(f"  {key:<22} {a:9.3f} {b:9.3f}")
+    pictures = ("import pyvista", "probe", "draw + PNGs", "report + plots")
+    a, b = (statistics.median(sum(r[k] for k in pictures) for r in splits[name]) for name in trees)
+    print(f"  {'pictures (the 4 above)':<22} {a:9.3f} {b:9.3f}  ratio {a / b:.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--size", default="800x600")
     ap.add_argument("--scene", default=str(ROOT / "rodopt" / "data" / "default.yaml"))
+    ap.add_argument("--peer", type=Path, help="another rodopt checkout: time `rodopt run` against it (see above)")
     args = ap.parse_args()
+    if args.peer is not None:
+        against(args.peer.resolve(), args.repeats, args.scene)
+        return
     runs = []
     for _ in range(args.repeats):
         done = subprocess.run([sys.executable, "-c", CHILD, args.size, args.scene], capture_output=True, text=True, cwd=ROOT,
-                              env={"PYTHONPATH": str(ROOT), **__import__("os").environ})  # fmt: skip
+                              env={**os.environ, "PYTHONPATH": str(ROOT)})  # fmt: skip
         if done.returncode != 0:
             sys.exit(done.stderr.strip().splitlines()[-1] if done.stderr.strip() else f"child failed ({done.returncode})")
         runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
