@@ -80,14 +80,17 @@ t = c(); render_run(stage, result); out["draw + PNGs"] = c() - t
 t = c(); write_hamiltonian(stage, result); out["hamiltonian.npz"] = c() - t
 from rodopt.report import write_report
 t = c(); write_report(stage); out["report + plots"] = c() - t
+import resource
+cpu = [resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
+out["CPU, whole process"] = sum(r.ru_utime + r.ru_stime for r in cpu)  # the probe's child included
 print(json.dumps(out))
 """
 
 
-def timed_run(tree: Path, flags: list[str]) -> float:
+def timed_run(tree: Path, flags: list[str], extra: dict | None = None) -> float:
     """Wall seconds of one `rodopt run` of the default scene with ``tree``'s code."""
     with tempfile.TemporaryDirectory() as tmp:
-        env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg"}
+        env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg", **(extra or {})}
         t = time.perf_counter()
         done = subprocess.run([sys.executable, "-m", "rodopt", "run", "--out", str(Path(tmp) / "r"), "--quiet", *flags],
                               cwd=tree, env=env, capture_output=True, text=True)  # fmt: skip
@@ -98,7 +101,7 @@ def timed_run(tree: Path, flags: list[str]) -> float:
 
 
 def split(tree: Path, scene: str) -> dict:
-    env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg"}
+    env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg", "RODOPT_PLOTS_PROCESS": "0"}
     done = subprocess.run([sys.executable, "-c", SPLIT, scene], cwd=tree, env=env, capture_output=True, text=True)
     if done.returncode != 0:
         sys.exit(f"split in {tree} failed: {done.stderr.strip()[-300:]}")
@@ -108,21 +111,27 @@ def split(tree: Path, scene: str) -> dict:
 def against(peer: Path, repeats: int, scene: str) -> None:
     """`rodopt run` wall times, this tree against ``peer``, interleaved; then the split."""
     trees = {"this tree": ROOT, "peer": peer}
+    # the report's plots in a second process or in this one, whatever the load says
+    # (rodopt.report.ahead); a peer without the switch ignores it
+    variants = {"this tree, plots in a 2nd process": (ROOT, {"RODOPT_PLOTS_PROCESS": "1"}),
+                "this tree, plots in-process": (ROOT, {"RODOPT_PLOTS_PROCESS": "0"}), "peer": (peer, {})}
+    print(f"load average at the start: {' '.join(f'{x:.1f}' for x in os.getloadavg())} ({os.cpu_count()} cores)")
     for flags, target in (([], 2.5), (["--no-render"], 1.5)):
-        times = {name: [] for name in trees}
+        runs = variants if not flags else {k: v for k, v in variants.items() if "2nd" not in k}
+        times = {name: [] for name in runs}
         for _ in range(repeats):
-            for name, tree in trees.items():
-                times[name].append(timed_run(tree, flags))
+            for name, (tree, extra) in runs.items():
+                times[name].append(timed_run(tree, flags, extra))
         med = {name: statistics.median(v) for name, v in times.items()}
         label = " ".join(flags) or "with pictures"
-        print(f"rodopt run {label}, median of {repeats} fresh runs (target <= {target:g} s): this tree {med['this tree']:.2f} s, "
-              f"peer {med['peer']:.2f} s, ratio {med['this tree'] / med['peer']:.2f}")
-        for name in trees:
-            print(f"  {name:<9} " + " ".join(f"{x:.2f}" for x in times[name]))
+        print(f"rodopt run {label}, median of {repeats} fresh runs (target <= {target:g} s), interleaved:")
+        for name in runs:
+            print(f"  {name:<34} {med[name]:6.2f} s  ratio to peer {med[name] / med['peer']:.2f}   runs: "
+                  + " ".join(f"{x:.2f}" for x in times[name]))
     splits = {name: [] for name in trees}
     for _ in range(repeats):
         for name, tree in trees.items():
-            splits[name].append(split(tree, scene))
+            splits[name].append(split(tree, scene))  # the report's plots in-process: the stages one after the other
     print(f"split of one run in a fresh process, medians of {repeats} (s):")
     print(f"  {'stage':<22} {'this tree':>9} {'peer':>9}")
     for key in splits["this tree"][0]:

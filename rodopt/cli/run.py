@@ -74,15 +74,21 @@ def write_artifacts(stage: Path, result: Result, args: argparse.Namespace) -> li
     from ..render.outputs import render_run
     from ..report import write_report
 
-    written = render_run(stage, result, enabled=getattr(args, "render", None))
-    written += write_hamiltonian(stage, result)
+    # --no-render draws nothing: the report's plots cost a run as much as the pictures;
+    # `rodopt report DIR` draws them later
+    figures = getattr(args, "render", None) is not False
+    written = write_hamiltonian(stage, result)  # first: the report's plots read it
+    ahead = None
+    if figures:
+        from ..report.ahead import plots_ahead
+
+        ahead = plots_ahead(stage)  # drawn by a second process while this one draws the pictures
+    written = render_run(stage, result, enabled=getattr(args, "render", None)) + written
     if getattr(args, "study", None) is not None:
         from .study import run_into
 
         written += run_into(stage, result.scene, args)
-    # --no-render draws nothing: the report's plots cost a run 1-3 s of matplotlib, as much as
-    # the pictures; `rodopt report DIR` draws them later
-    written += write_report(stage, figures=getattr(args, "render", None) is not False)
+    written += write_report(stage, figures=figures, ahead=ahead)
     return written
 
 

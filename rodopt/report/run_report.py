@@ -90,41 +90,58 @@ def _scene_text(run: Run) -> str:
     return buf.getvalue()
 
 
-def _figures(doc: Document, run: Run) -> None:
+def figure_calls(run: Run) -> list[tuple]:
+    """The plots of the report's figures, in order, not yet drawn: ("heading", text) and
+    ("figure", caption, name of the function in ``plots``, its arguments)."""
     curves = [(lbl, eq) for lbl, eq in (("variational", run.variational), ("hamiltonian", run.hamiltonian)) if eq is not None]
     if not curves:
-        return
-    doc.heading("Both solutions")
-    doc.figure("Centre line r(s) in three projections; dots mark the ends.", plots.shape([(l, e.r) for l, e in curves]))
-    doc.figure("Strains u_i(s) (body components).", plots.components([(l, e.s, e.u) for l, e in curves], "u"))
-    doc.figure("Body moments m_i(s) = m.d_i.", plots.components([(l, e.s, e.m) for l, e in curves], "m"))
+        return []
+    out: list[tuple] = [("heading", "Both solutions")]
+    out.append(("figure", "Centre line r(s) in three projections; dots mark the ends.", "shape", ([(l, e.r) for l, e in curves],)))
+    out.append(("figure", "Strains u_i(s) (body components).", "components", ([(l, e.s, e.u) for l, e in curves], "u")))
+    out.append(("figure", "Body moments m_i(s) = m.d_i.", "components", ([(l, e.s, e.m) for l, e in curves], "m")))
     if any(np.ptp(e.n_along, axis=0).max() > 0 for _, e in curves):
-        doc.figure("Force n(s), fixed-frame components 1-3 = x, y, z: n' = -f and a jump -P at each point load "
-                   "(loads along the rod).", plots.components([(l, e.s, e.n_along) for l, e in curves], "n"))
+        out.append(("figure", "Force n(s), fixed-frame components 1-3 = x, y, z: n' = -f and a jump -P at each point load "
+                    "(loads along the rod).", "components", ([(l, e.s, e.n_along) for l, e in curves], "n")))
     extra = along_s(run)
     if "differences" in extra:
         d = extra["differences"]
-        doc.heading("Differences along s")
-        doc.figure("|r_var - r_ham| and the angle between the two frames (log scale).",
-                   plots.log_lines([("position |Δr|", d["s"], d["position"]), ("frame angle [rad]", d["s"], d["rotation"]),
-                                    ("moment |Δm|", d["s"], d["moment"]), ("strain |Δu|", d["s"], d["strain"])],
-                                   "variational − Hamiltonian"))
+        out.append(("heading", "Differences along s"))
+        out.append(("figure", "|r_var - r_ham| and the angle between the two frames (log scale).", "log_lines",
+                    ([("position |Δr|", d["s"], d["position"]), ("frame angle [rad]", d["s"], d["rotation"]),
+                      ("moment |Δm|", d["s"], d["moment"]), ("strain |Δu|", d["s"], d["strain"])], "variational − Hamiltonian")))
     series = []
     for label in ("variational", "hamiltonian"):
         if f"balance_{label}" in extra:
             s, body, s_fixed, fixed = extra[f"balance_{label}"]
             series += [(f"{label}: body (7.145-7.147)", s, body), (f"{label}: fixed (7.127-7.128)", s_fixed, fixed)]
     if series:
-        doc.heading("Balance residuals and integrals")
-        doc.figure("Moment balance residuals along s, measured on each solution's samples (variational: centred "
-                   "differences, O(h²); Hamiltonian: body form by centred differences, O(h²), fixed form integrated "
-                   "between samples, exact up to the integrator).", plots.log_lines(series, "moment balance residual"))
+        out.append(("heading", "Balance residuals and integrals"))
+        out.append(("figure", "Moment balance residuals along s, measured on each solution's samples (variational: centred "
+                    "differences, O(h²); Hamiltonian: body form by centred differences, O(h²), fixed form integrated "
+                    "between samples, exact up to the integrator).", "log_lines", (series, "moment balance residual")))
     for label in ("variational", "hamiltonian"):
         drift = extra.get(f"drift_{label}")
         if drift:
             s = (run.variational if label == "variational" else run.hamiltonian).s
-            doc.figure(f"Drift |I(s) − I(0)| of the integrals (7.160-7.162) along the {label} solution.",
-                       plots.log_lines([(k, s, v) for k, v in drift.items() if v is not None], f"integral drift ({label})"))
+            out.append(("figure", f"Drift |I(s) − I(0)| of the integrals (7.160-7.162) along the {label} solution.", "log_lines",
+                        ([(k, s, v) for k, v in drift.items() if v is not None], f"integral drift ({label})")))
+    return out
+
+
+def draw(calls: list[tuple]) -> list[tuple]:
+    """The figure calls drawn here: each ("figure", caption, name, args) becomes ("figure",
+    caption, base64 PNG)."""
+    return [(c[0], c[1], getattr(plots, c[2])(*c[3])) if c[0] == "figure" else c for c in calls]
+
+
+def _figures(doc: Document, run: Run, drawn: list[tuple] | None = None) -> None:
+    """The figures section; ``drawn``: its entries already drawn (rodopt.report.ahead), else drawn now."""
+    for entry in drawn if drawn is not None else draw(figure_calls(run)):
+        if entry[0] == "heading":
+            doc.heading(entry[1])
+        else:
+            doc.figure(entry[1], entry[2])
 
 
 def _pictures(doc: Document, run: Run) -> None:
@@ -147,10 +164,10 @@ def _study(doc: Document, run: Run) -> None:
     add_study_section(doc, run.directory / STUDY_DIR)
 
 
-def build(run: Run, *, figures: bool = True) -> Document:
+def build(run: Run, *, figures: bool = True, drawn: list[tuple] | None = None) -> Document:
     """The report of one run as a Document: the verdict at the top, both solutions side by side,
     stability, solvers, checks (7.127-7.128, 7.145-7.147, 7.160-7.162), figures, pictures, a
-    study when saved, and the scene."""
+    study when saved, and the scene. ``drawn``: the figures already drawn (see ``_figures``)."""
     res = run.result
     v = res.get("variational", {})
     h = res.get("hamiltonian", {}) if isinstance(res.get("hamiltonian"), dict) else {}
@@ -200,7 +217,7 @@ def build(run: Run, *, figures: bool = True) -> Document:
         doc.text(f"Gauge of the conjugate ν: {h['gauge']}.")
     _checks(doc, c)
     if figures:
-        _figures(doc, run)
+        _figures(doc, run, drawn)
     else:
         doc.text("Figures not drawn (rodopt run --no-render draws nothing); `rodopt report DIR` rebuilds this "
                  "report with them.")

@@ -11,18 +11,20 @@ from .data import read_run
 if TYPE_CHECKING:
     import os
 
+    from .ahead import PlotsAhead
     from .document import Document
 
 REPORT_HTML, REPORT_MD = "report.html", "report.md"
 COMPARE_HTML, COMPARE_MD = "compare.html", "compare.md"
 
 
-def write_report(directory: str | os.PathLike, *, figures: bool = True) -> list[str]:
-    """DIR/report.html and DIR/report.md from the files saved in DIR; returns the names."""
+def write_report(directory: str | os.PathLike, *, figures: bool = True, ahead: PlotsAhead | None = None) -> list[str]:
+    """DIR/report.html and DIR/report.md from the files saved in DIR; returns the names.
+    ``ahead``: its plots, started earlier (rodopt.report.ahead.plots_ahead)."""
     from .run_report import build
 
     d = Path(directory)
-    doc = build(read_run(d), figures=figures)
+    doc = build(read_run(d), figures=figures, drawn=ahead.drawn() if ahead is not None and figures else None)
     (d / REPORT_HTML).write_text(html.render(doc))
     (d / REPORT_MD).write_text(markdown.render(doc, html_name=REPORT_HTML))
     return [REPORT_HTML, REPORT_MD]

@@ -1,0 +1,130 @@
+"""The run report's plots drawn by a second process while the run draws its pictures.
+
+``rodopt run`` spends about as long on the report's matplotlib plots as on the pictures, one
+after the other on one core. The plots need nothing but numpy arrays and ``plots.py`` (which
+imports only numpy and matplotlib), so a plain interpreter draws them from a pickle of their
+arguments without importing rodopt (nor CasADi or pyvista), on the second core, while this
+process imports pyvista and renders. Whatever goes wrong there (no interpreter, a crash, a
+timeout, a wrong answer) the plots are drawn here instead: the report is the same either way.
+
+A second process only helps where a core is idle: on a busy machine it competes for the
+cores and repeats its imports (measured on the shared 2-core machine at load 4-9: 1.05x the
+wall time of drawing them here). So it is used when the load average leaves a core free
+(``os.getloadavg()[0] <= cores - 1``); ``RODOPT_PLOTS_PROCESS=1`` uses it always, ``0`` never.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import pickle
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from . import plots
+from .run_report import draw
+
+log = logging.getLogger("rodopt.report")
+
+TIMEOUT = 120.0
+
+# Loads plots.py by its path, so that the child imports numpy and matplotlib only.
+CHILD = r"""
+import importlib.util, json, pickle, sys
+with open(sys.argv[2], "rb") as f:
+    calls = pickle.load(f)
+spec = importlib.util.spec_from_file_location("rodopt_report_plots", sys.argv[1])
+plots = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(plots)
+json.dump([getattr(plots, name)(*args) for name, args in calls], sys.stdout)
+"""
+
+
+def second_process(environ=os.environ) -> bool:
+    """Whether to draw the plots in a second process (see the module's docstring)."""
+    chosen = environ.get("RODOPT_PLOTS_PROCESS", "").strip()
+    if chosen in ("0", "1"):
+        return chosen == "1"
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        return False
+    return cores >= 2 and load <= cores - 1
+
+
+class PlotsAhead:
+    """The figure calls of a report (``run_report.figure_calls``), drawn by a child process
+    started at once; ``drawn()`` waits for it and returns the entries for ``run_report.build``."""
+
+    def __init__(self, calls: list[tuple]):
+        self.calls = calls
+        self.figures = [(c[2], c[3]) for c in calls if c[0] == "figure"]
+        self.process: subprocess.Popen | None = None
+        self.path: Path | None = None
+        if not self.figures or not second_process():
+            return
+        try:
+            fd, name = tempfile.mkstemp(prefix="rodopt-plots-", suffix=".pickle")
+            self.path = Path(name)
+            with os.fdopen(fd, "wb") as f:
+                pickle.dump(self.figures, f, protocol=pickle.HIGHEST_PROTOCOL)
+            env = dict(os.environ, MPLBACKEND="Agg")
+            self.process = subprocess.Popen([sys.executable, "-c", CHILD, plots.__file__, name], env=env,
+                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL)  # fmt: skip
+        except (OSError, pickle.PicklingError) as e:
+            log.debug("report plots drawn in this process: %s", e)
+            self._clean()
+
+    def _clean(self) -> None:
+        if self.path is not None:
+            self.path.unlink(missing_ok=True)
+            self.path = None
+
+    def _from_child(self) -> list[str] | None:
+        if self.process is None:
+            return None
+        try:
+            out, err = self.process.communicate(timeout=TIMEOUT)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.communicate()
+            log.debug("report plots: the child timed out after %g s", TIMEOUT)
+            return None
+        finally:
+            self._clean()
+        if self.process.returncode != 0:
+            last = err.decode(errors="replace").strip().splitlines()[-1:] or [f"exit status {self.process.returncode}"]
+            log.debug("report plots: the child failed (%s)", last[0])
+            return None
+        try:
+            pngs = json.loads(out)
+        except ValueError:
+            pngs = None
+        if not isinstance(pngs, list) or len(pngs) != len(self.figures) or not all(isinstance(p, str) for p in pngs):
+            log.debug("report plots: the child printed no list of %d PNGs", len(self.figures))
+            return None
+        return pngs
+
+    def drawn(self) -> list[tuple]:
+        """The report's figure entries, from the child, or drawn here where it failed."""
+        pngs = self._from_child()
+        if pngs is None:
+            return draw(self.calls)
+        it = iter(pngs)
+        return [(c[0], c[1], next(it)) if c[0] == "figure" else c for c in self.calls]
+
+
+def plots_ahead(directory: str | os.PathLike) -> PlotsAhead:
+    """Start drawing the report plots of the run in ``directory`` (its solution.npz and
+    hamiltonian.npz written) in a second process; pass ``.drawn()`` to write_report."""
+    from .data import read_run
+    from .run_report import figure_calls
+
+    return PlotsAhead(figure_calls(read_run(Path(directory))))

@@ -1,0 +1,76 @@
+"""The run report's plots drawn by a second process (rodopt.report.ahead): the same figures as
+drawn in this process, this process's drawing where the child fails, and the choice by load."""
+
+import base64
+import io
+
+import numpy as np
+import pytest
+
+from rodopt.cli import main
+from rodopt.report import ahead
+from rodopt.report.data import read_run
+from rodopt.report.run_report import draw, figure_calls
+
+SCENE = """rod: {length: 1.0, stiffness: [1.0, 1.0, 1.0]}
+ends:
+  start: {position: [0, 0, 0], rotation: identity}
+  end: {force: [2.0, 0, 0]}
+discretisation: {elements: 30}
+render: {enabled: false}
+"""
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    base = tmp_path_factory.mktemp("ahead")
+    (base / "tip.yaml").write_text(SCENE)
+    assert main(["run", str(base / "tip.yaml"), "--out", str(base / "run"), "--quiet"]) == 0
+    return base / "run"
+
+
+def pixels(png: str) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(png))))
+
+
+def same(a: list[tuple], b: list[tuple]) -> bool:
+    if [e[:2] for e in a] != [e[:2] for e in b]:
+        return False
+    return all(x[0] == "heading" or np.array_equal(pixels(x[2]), pixels(y[2])) for x, y in zip(a, b))
+
+
+def test_the_second_process_draws_the_figures_this_process_would(run_dir, monkeypatch):
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "1")
+    calls = figure_calls(read_run(run_dir))
+    assert sum(c[0] == "figure" for c in calls) >= 5  # shape, strains, moments, differences, balance, drifts
+    pending = ahead.PlotsAhead(calls)
+    assert pending.process is not None
+    got = pending.drawn()
+    assert pending.process.returncode == 0 and pending.path is None  # the child drew them; its input is gone
+    here = draw(calls)
+    assert same(got, here)
+    assert not same(got, here[:1] + here[2:3] + here[1:2] + here[3:])  # the comparison sees two plots swapped
+
+
+@pytest.mark.parametrize("child", ["import sys; sys.exit(3)", "print('[]')", "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)"])
+def test_a_child_that_fails_leaves_the_drawing_to_this_process(run_dir, monkeypatch, child):
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "1")
+    monkeypatch.setattr(ahead, "CHILD", child)
+    calls = figure_calls(read_run(run_dir))
+    pending = ahead.PlotsAhead(calls)
+    assert pending._from_child() is None  # noticed: exit status, a wrong count, a crash
+    assert same(ahead.PlotsAhead(calls).drawn(), draw(calls))
+
+
+def test_the_second_process_is_used_where_a_core_is_free(monkeypatch):
+    monkeypatch.setattr(ahead.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    for load, expected in ((0.4, True), (1.0, True), (1.6, False), (9.0, False)):
+        monkeypatch.setattr(ahead.os, "getloadavg", lambda load=load: (load, load, load))
+        assert ahead.second_process({}) is expected, load
+    assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "1"}) is True
+    monkeypatch.setattr(ahead.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "0"}) is False
+    monkeypatch.setattr(ahead.os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    assert ahead.second_process({}) is False  # one core: nothing to overlap
