@@ -111,7 +111,7 @@ def split(tree: Path, scene: str) -> dict:
 def against(peer: Path, repeats: int, scene: str) -> None:
     """`rodopt run` wall times, this tree against ``peer``, interleaved; then the split."""
     trees = {"this tree": ROOT, "peer": peer}
-    # the report's plots in a second process or in this one, whatever the load says
+    # the report's plots in a second process (RODOPT_PLOTS_PROCESS=1, off by default) or in this one
     # (rodopt.report.ahead); a peer without the switch ignores it
     variants = {"this tree, plots in a 2nd process": (ROOT, {"RODOPT_PLOTS_PROCESS": "1"}),
                 "this tree, plots in-process": (ROOT, {"RODOPT_PLOTS_PROCESS": "0"}), "peer": (peer, {})}

@@ -1,5 +1,5 @@
 """The run report's plots drawn by a second process (rodopt.report.ahead): the same figures as
-drawn in this process, this process's drawing where the child fails, and the choice by load."""
+drawn in this process, this process's drawing where the child fails, and when it is used."""
 
 import base64
 import io
@@ -64,13 +64,14 @@ def test_a_child_that_fails_leaves_the_drawing_to_this_process(run_dir, monkeypa
     assert same(ahead.PlotsAhead(calls).drawn(), draw(calls))
 
 
-def test_the_second_process_is_used_where_a_core_is_free(monkeypatch):
+def test_the_second_process_is_used_when_asked_or_by_load(monkeypatch):
     monkeypatch.setattr(ahead.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
     for load, expected in ((0.4, True), (1.0, True), (1.6, False), (9.0, False)):
         monkeypatch.setattr(ahead.os, "getloadavg", lambda load=load: (load, load, load))
-        assert ahead.second_process({}) is expected, load
+        assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "auto"}) is expected, load
     assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "1"}) is True
     monkeypatch.setattr(ahead.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "0"}) is False
+    assert ahead.second_process({}) is False  # off unless asked for: it did not pay on the shared machine
     monkeypatch.setattr(ahead.os, "sched_getaffinity", lambda pid: {0}, raising=False)
-    assert ahead.second_process({}) is False  # one core: nothing to overlap
+    assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "auto"}) is False  # one core: nothing to overlap

@@ -82,7 +82,7 @@ def write_artifacts(stage: Path, result: Result, args: argparse.Namespace) -> li
     if figures:
         from ..report.ahead import plots_ahead
 
-        ahead = plots_ahead(stage)  # drawn by a second process while this one draws the pictures
+        ahead = plots_ahead(stage)  # with RODOPT_PLOTS_PROCESS, drawn by a second process during the pictures
     written = render_run(stage, result, enabled=getattr(args, "render", None)) + written
     if getattr(args, "study", None) is not None:
         from .study import run_into

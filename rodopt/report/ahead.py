@@ -8,9 +8,11 @@ process imports pyvista and renders. Whatever goes wrong there (no interpreter, 
 timeout, a wrong answer) the plots are drawn here instead: the report is the same either way.
 
 A second process only helps where a core is idle: on a busy machine it competes for the
-cores and repeats its imports (measured on the shared 2-core machine at load 4-9: 1.05x the
-wall time of drawing them here). So it is used when the load average leaves a core free
-(``os.getloadavg()[0] <= cores - 1``); ``RODOPT_PLOTS_PROCESS=1`` uses it always, ``0`` never.
+cores and repeats its imports. Measured on the shared 2-core machine (load 4-9, interleaved,
+medians of 5): 1.05x and 1.10x the wall time of drawing the plots here, in two runs. So it is
+off unless asked for: ``RODOPT_PLOTS_PROCESS=1`` always, ``auto`` where the load average
+leaves a core free (``os.getloadavg()[0] <= cores - 1``), ``0`` or unset never;
+``scripts/bench_render.py --peer`` measures both, for an idle machine to decide.
 """
 
 from __future__ import annotations
@@ -45,8 +47,8 @@ json.dump([getattr(plots, name)(*args) for name, args in calls], sys.stdout)
 
 def second_process(environ=os.environ) -> bool:
     """Whether to draw the plots in a second process (see the module's docstring)."""
-    chosen = environ.get("RODOPT_PLOTS_PROCESS", "").strip()
-    if chosen in ("0", "1"):
+    chosen = environ.get("RODOPT_PLOTS_PROCESS", "").strip().lower()
+    if chosen != "auto":
         return chosen == "1"
     try:
         cores = len(os.sched_getaffinity(0))
