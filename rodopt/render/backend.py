@@ -8,13 +8,13 @@ the one that drew a picture is then selected for this process through
 
 ``RODOPT_RENDER_BACKEND=egl|osmesa|x`` tries only that backend, ``none`` renders nothing.
 
-The probe costs a process and an OpenGL context (0.3-1 s, a third of a run's pictures), and
-its answer only changes with the machine's libraries, so a backend that drew is remembered
-in ``$RODOPT_CACHE/render-backend.json`` under a key of what could change it: the vtk wheel
-(its files' size and time), the system's library cache (``/etc/ld.so.cache``, rewritten when
-a library is installed or removed), the interpreter, the candidates tried and the variables
-the OpenGL loaders read. A failure is never remembered; ``RODOPT_RENDER_PROBE=always`` probes
-every time.
+The probe costs a process and an OpenGL context (0.5 s on an idle machine, a fifth of a run's
+pictures), and its answer only changes with the machine's libraries, so a backend that drew
+is remembered in ``$RODOPT_CACHE/render-backend.json`` under a key of what could change it:
+the vtk wheel (its files' size and time), the system's library cache (``/etc/ld.so.cache``,
+rewritten when a library is installed or removed), the interpreter, the candidates tried and
+the variables the OpenGL loaders read. A failure is never remembered;
+``RODOPT_RENDER_PROBE=always`` probes every time.
 """
 
 from __future__ import annotations

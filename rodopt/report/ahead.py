@@ -25,9 +25,13 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from . import plots
 from .run_report import draw
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
 
 log = logging.getLogger("rodopt.report")
 
@@ -45,7 +49,7 @@ json.dump([getattr(plots, name)(*args) for name, args in calls], sys.stdout)
 """
 
 
-def second_process(environ=os.environ) -> bool:
+def second_process(environ: Mapping[str, str] = os.environ) -> bool:
     """Whether to draw the plots in a second process (see the module's docstring)."""
     chosen = environ.get("RODOPT_PLOTS_PROCESS", "").strip().lower()
     if chosen != "auto":
