@@ -108,3 +108,38 @@ def unit_of(path: str) -> str | None:
     except SceneError:
         return None
     return _UNITS.get(last) if isinstance(last, str) else None
+
+
+def twist_quaternion(scene: Scene, path: str):
+    """A shortcut for a sweep of a clamp's twist: for ``ends.<start|end>.rotation.<angle|angle_deg|turns>``
+    of an axis-angle clamp about e3 (the rod's tangent at an unturned clamp), the function
+    value -> (the end, the clamp's literal quaternion at that value), by the schema's own
+    rotation validator on that rotation alone (bit for bit the quaternion a revalidated scene
+    holds; SceneError where the schema refuses the angle). Turning a clamp about its own d3
+    leaves d3, hence every symmetry of the supports (``supports.counter_spin``,
+    ``rigid_rotations``), the held positions and the loads as they are: only the clamp's
+    quaternion changes. None for any other path (those are revalidated)."""
+    import numpy as np
+
+    from .schema import ANGLE_KEYS, _rotation
+
+    parts = parse_path(path)
+    if len(parts) != 4 or parts[0] != "ends" or parts[1] not in ("start", "end") or parts[2] != "rotation" \
+            or parts[3] not in ANGLE_KEYS:
+        return None
+    end, key = parts[1], parts[3]
+    rotation = getattr(scene.ends, end).rotation
+    raw = get_path(scene.raw, ".".join(parts[:3]))
+    if rotation is None or rotation.kind != "axis-angle" or rotation.unit != key or not isinstance(raw, dict):
+        return None
+    if rotation.axis[0] != 0 or rotation.axis[1] != 0 or rotation.axis[2] <= 0:
+        return None
+
+    def quaternion(value: float):
+        try:
+            q = _rotation({**raw, key: float(value)})["quaternion"]
+        except ValueError as e:  # the schema's BelowKey too
+            raise SceneError(path, str(e)) from None
+        return end, np.asarray(q, float)
+
+    return quaternion
