@@ -33,17 +33,19 @@ def main() -> None:
     ap.add_argument("--elements", type=int, default=400)
     ap.add_argument("--turns", type=float, default=27.0)
     ap.add_argument("--fixed", type=float, default=None, help="hold the step at this many radians")
+    ap.add_argument("--location", choices=("secant", "bisection"), default=None,
+                    help="how the bifurcations are located (default: the sweep's, regula falsi)")
     ap.add_argument("--switch", action="store_true", help="switch to the looped branch at the bifurcation")
     args = ap.parse_args()
     scene = rodopt.load_scene(HERE / "configs/hard/03-twisted-loops.yaml").with_elements(args.elements)
     to = 2 * np.pi * args.turns
     opts = dict(param="ends.end.rotation.angle", to=to, method="arclength", switch_branch=args.switch,
-                max_points=5000)
+                max_points=5000, location=args.location)
     if args.fixed:
         opts.update(max_step=args.fixed, min_step=args.fixed * 0.999, steps=int(np.ceil(to / args.fixed)))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result = sweep(scene, **opts)
-    seconds = time.perf_counter() - t0
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     rows = result.rows
     steps = np.array([r["step"] for r in rows[1:]])
     its = np.array([r["iterations"] for r in rows[1:]])
@@ -51,10 +53,14 @@ def main() -> None:
     print(f"{args.elements} elements, 0 -> {args.turns:g} turns ({to:.4g} rad), arclength{' fixed step' if args.fixed else ''}")
     print(f"  status {result.status}: {result.message}")
     print(f"  points {points}, bifurcations {len(result.bifurcations)}, wall {seconds:.1f} s "
-          f"({1e3 * seconds / max(points, 1):.0f} ms per point)")
+          f"({1e3 * seconds / max(points, 1):.0f} ms per point), CPU {cpu:.1f} s")
     if len(steps):
         print(f"  step min {steps.min():.3g}, median {np.median(steps):.3g}, max {steps.max():.3g} (arclength metric); "
               f"corrector iterations median {np.median(its):.0f}, max {its.max()}")
+    for b in result.bifurcations:
+        print(f"  {b['kind']} at {b['parameter']:.9f} rad ({b['negative_eigenvalues_before']} -> "
+              f"{b['negative_eigenvalues_after']} negative), bracket {b['bracket'][1] - b['bracket'][0]:.2g}, "
+              f"{b.get('probes', b.get('bisections'))} probes ({b.get('location', 'bisection')})")
     ok_points = points <= 400
     ok_time = seconds <= 60
     print(f"  target: at most a few hundred points (<= 400): {points} -> {'MET' if ok_points else 'NOT MET'}")

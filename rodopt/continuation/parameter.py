@@ -75,6 +75,7 @@ class ParameterPath:
     reference_q: np.ndarray  # (N+1, 4): the shape the gauges are chosen on
     interval: tuple[float, float] | None = None
     _cache: dict = field(default_factory=dict, repr=False)
+    _scenes: dict = field(default_factory=dict, repr=False)
     _base: object = field(default=None, repr=False)  # the revalidated problem the shortcut starts from
     _shortcut: object = field(default=None, repr=False)  # value -> (end, quaternion), None: revalidate
     _checked: bool = field(default=False, repr=False)
@@ -84,8 +85,14 @@ class ParameterPath:
             self._shortcut = twist_quaternion(self.scene, self.path)
 
     def scene_at(self, value: float) -> Scene:
-        """The scene with the scalar at ``value`` (validated again)."""
-        return self.scene.replace(self.path, float(value))
+        """The scene with the scalar at ``value`` (validated again; the last few kept: a point's
+        result, its gauges chosen again and its label all ask for the same value)."""
+        key = float(value)
+        if key not in self._scenes:
+            if len(self._scenes) > 8:
+                self._scenes.clear()
+            self._scenes[key] = self.scene.replace(self.path, key)
+        return self._scenes[key]
 
     @property
     def scales(self) -> Scales:
@@ -114,8 +121,8 @@ class ParameterPath:
     def _fast_p(self, value: float) -> np.ndarray | None:
         if self._shortcut is None or not self._inside(value):
             return None
-        if self._base is None:
-            self._base = self.setup(value)
+        if self._base is None:  # any problem of the current gauge choice will do: they differ in q_end alone
+            self._base = next(iter(self._cache.values())) if self._cache else self.setup(value)
             if not self._checked:
                 self._checked = True
                 if not self._matches_ends():

@@ -23,11 +23,12 @@ import numpy as np
 from ..scene.errors import SceneError
 from ..scene.scales import scales_of
 from ..scene.schema import Scene, Sweep
-from ..stability import negative_count, stability_of
+from ..stability import stability_at, stability_of
 from ..summary.contact import contact_radius
 from ..variational.kkt import NEWTON_CONVERGED, KKTSystem, newton, polish, solve_by_newton, solver_tol
 from ..variational.solve import problem_for, result_at, solve_variational
-from .arclength import Arclength, Correction, Tangent, next_step
+from .arclength import Arclength, Correction, Tangent, bend_of, next_step
+from .locate import Probe, locate
 from .mirror import image_of
 from .parameter import LayoutChanged, ParameterPath, parameter_value
 from .point import Point
@@ -55,6 +56,7 @@ class SweepSettings:
     method: str = "arclength"
     detect_bifurcations: bool = True
     bifurcation_tol: float = 1e-7
+    location: str = "secant"  # how a change of the Morse index is located: "secant" or "bisection"
     switch_branch: bool = False
     switch_direction: int = 1
     max_points: int | None = None
@@ -117,6 +119,8 @@ class SweepSettings:
             raise SceneError("sweep.to", f"equals the start value {values['start']:g}: nothing to follow")
         if values["steps"] < 1:
             raise SceneError("sweep.steps", f"expected a whole number >= 1, got {values['steps']}")
+        if values.get("location", "secant") not in ("secant", "bisection"):
+            raise SceneError("sweep.location", f"expected 'secant' or 'bisection', got {values['location']!r}")
         return cls(**values)
 
 
@@ -185,7 +189,7 @@ class Sweeper:
 
     def _newton_at(self, value: float, x0, lam0) -> Correction:
         """Newton at a fixed parameter value, in the current path layout."""
-        setup = self.path.setup(value)
+        setup = self.path.nlp(value)
         if len(lam0) != setup.layout.n_g:
             lam0 = np.zeros(setup.layout.n_g)
         if len(x0) != setup.layout.n_x:
@@ -219,7 +223,7 @@ class Sweeper:
         if not res.converged:
             raise SweepStartError(f"the start at {self.s.param} = {self.s.start:.10g} did not converge: {res.message}")
         self._label(res)
-        self.path = ParameterPath(self.scene, self.s.param, res.equilibrium.q)
+        self.path = ParameterPath(self.scene, self.s.param, res.equilibrium.q, interval=(self.s.start, self.s.to))
         point = self._point(res, value=self.s.start, iterations=res.iterations, solver="ipopt", step=0.0, branch=0,
                             arclength=0.0)
         return self._rebase(point)
@@ -269,7 +273,7 @@ class Sweeper:
     def _resumed(self, last: dict) -> Point:
         """The last saved point, converged again in the continuation's layout."""
         value = float(last["parameter"])
-        self.path = ParameterPath(self.scene, self.s.param, last["q"])
+        self.path = ParameterPath(self.scene, self.s.param, last["q"], interval=(self.s.start, self.s.to))
         self.layout = self.path.setup(value).layout
         c = self._newton_at(value, last["x"], last["lam_g"])
         if not c.converged:
@@ -379,7 +383,7 @@ class Sweeper:
     def _newton_from(self, A: Point, v: float, q_guess):
         """Newton at the value v from the predictor q_guess, in the gauges chosen on A."""
         self.path.rechoose_gauges(A.result.equilibrium.q)
-        setup = self.path.setup(v)
+        setup = self.path.nlp(v)
         lam0 = A.lam if len(A.lam) == setup.layout.n_g else np.zeros(setup.layout.n_g)
         c = self._newton_at(v, q_guess[setup.layout.free_nodes].ravel(), lam0)
         if not c.converged:
@@ -416,7 +420,8 @@ class Sweeper:
             if len(self.rows) - self.first_row >= self.s.point_limit:
                 return "max_points", (f"stopped after {len(self.rows) - self.first_row} points at {self.s.param} = {A.value:.10g} "
                                       f"(sweep.max_points); raise it, or the step (sweep.max_step)")
-            c = self.arc.correct(A.x, A.lam, A.value, A.tangent, ds)
+            bend = self._bend(A)
+            c = self.arc.correct(A.x, A.lam, A.value, A.tangent, ds, bend)
             why = c.message
             tB = None
             if c.converged and self.arc.distance(A, ds, c) > 0.5 * ds:
@@ -447,7 +452,19 @@ class Sweeper:
             if closed:
                 return "closed", closed
             ds = next_step(ds, c.iterations, self.arc.turn(A.tangent, tB), smallest=self.s.smallest_step,
-                           largest=self.s.largest_arclength_step)
+                           largest=self.s.largest_arclength_step, bent=bend is not None)
+
+    def _bend(self, A: Point) -> Tangent | None:
+        """The branch's second derivative at A from the tangents at A and at the point before
+        it (a second-order predictor: fewer corrector iterations, longer steps), where both
+        are on one branch in one layout and the branch turned little between them."""
+        if len(self.points) < 2 or A is not self.points[-1] or A.step <= 0:
+            return None
+        P = self.points[-2]
+        if P.branch != A.branch or P.tangent is None or A.tangent is None or len(P.tangent.x) != len(A.tangent.x) \
+                or len(P.tangent.lam) != len(A.tangent.lam) or self.arc.inner(P.tangent, A.tangent) < 0.8:
+            return None
+        return bend_of(P.tangent, A.tangent, A.step)
 
     def _closed(self, B: Point, ds: float) -> str:
         """A message when B has come back to the first point of its branch: the branch is a
@@ -523,39 +540,35 @@ class Sweeper:
 
     def _between(self, A: Point, B: Point, f: float, ds: float | None) -> Correction:
         if ds is not None:
-            return self.arc.correct(A.x, A.lam, A.value, A.tangent, f * ds)
+            return self.arc.correct(A.x, A.lam, A.value, A.tangent, f * ds, self._bend(A))
         v = A.value + f * (B.value - A.value)
-        setup_a = self.path.setup(A.value)
+        setup_a = self.path.nlp(A.value)
         if len(A.x) != setup_a.layout.n_x or len(B.x) != len(A.x):
             return Correction(A.x, A.lam, v, False, 0, np.inf, "the layout changed")
         lam_b = B.lam if len(B.lam) == len(A.lam) else A.lam
         return self._newton_at(v, A.x + f * (B.x - A.x), A.lam + f * (lam_b - A.lam))
 
-    def _count(self, c: Correction) -> int:
-        setup = self.path.setup(c.v)
-        return negative_count(setup.problem, c.x, setup.p, c.lam, setup.gauges)
+    def _probe(self, A: Point, B: Point, f: float, ds: float | None) -> Probe | str:
+        """The point at the fraction f of the step from A to B, corrected and labelled (the
+        label a result there gets: its eigenvalues in the scene's units); why not, if not."""
+        c = self._between(A, B, f, ds)
+        if not c.converged:
+            return c.message
+        nlp = self.path.nlp(c.v)
+        st = stability_at(nlp.problem, c.x, nlp.p, c.lam, nlp.gauges).in_units(self.path.scales.force)
+        return Probe(f, c, st)
 
     def _locate(self, A: Point, B: Point, ds: float | None) -> tuple[dict, Point | None]:
-        """Bisection on the step from A to B for the change of the Morse index."""
-        if ds is None:  # natural steps: bisect in the parameter, in the layout chosen on A
+        """The change of the Morse index on the step from A to B, located to bifurcation_tol
+        (rodopt.continuation.locate: a secant on the crossing eigenvalue, bracketed by the count)."""
+        if ds is None:  # natural steps: locate in the parameter, in the layout chosen on A
             self.path.rechoose_gauges(A.result.equilibrium.q)
-        lo, hi = 0.0, 1.0
-        lo_c = hi_c = None
         length = abs(ds) if ds is not None else abs(B.value - A.value)
-        tol = self.s.bifurcation_tol * self.s.span
-        note = ""
-        bisections = 0
-        while (hi - lo) * length > tol:
-            mid = 0.5 * (lo + hi)
-            c = self._between(A, B, mid, ds)
-            if not c.converged:
-                note = f"bisection stopped: {c.message}"
-                break
-            bisections += 1
-            if self._count(c) == A.negative:
-                lo, lo_c = mid, c
-            else:
-                hi, hi_c = mid, c
+        found = locate(lambda f: self._probe(A, B, f, ds), A.result.stability, B.result.stability, A.negative,
+                       B.negative, length=length, tol=self.s.bifurcation_tol * self.s.span, method=self.s.location)
+        lo, hi, note = found.lo, found.hi, found.note
+        lo_c = found.lo_probe.point if found.lo_probe is not None else None
+        hi_c = found.hi_probe.point if found.hi_probe is not None else None
         v_lo = lo_c.v if lo_c is not None else A.value
         v_hi = hi_c.v if hi_c is not None else B.value
         fold = ds is not None and A.tangent is not None and B.tangent is not None and A.tangent.v * B.tangent.v < 0
@@ -569,15 +582,17 @@ class Sweeper:
             "arclength": A.arclength + 0.5 * (lo + hi) * length,
             "branch": A.branch,
             "after_point": A.index,
-            "bisections": bisections,
+            "location": found.method,
+            "probes": found.probes,
         }
         if note:
             record["note"] = note
         critical = None
-        near = lo_c if lo_c is not None else hi_c
-        if near is not None:
+        nearest = found.lo_probe if found.lo_probe is not None else found.hi_probe
+        if nearest is not None:
+            near = nearest.point
             res = self._newton_result(near.v, near.x, near.lam, near.iterations, 0.0)
-            self._label(res)
+            res.stability = nearest.stability  # labelled at the probe: the same numbers
             e = res.equilibrium
             record.update(force=e.force.tolist(), end_moment=e.end_moment.tolist(), energy=e.energy,
                           eigenvalue_nearest_zero=_nearest_zero(res.stability.smallest_eigenvalues))
