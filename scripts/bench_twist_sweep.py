@@ -35,6 +35,7 @@ def main() -> None:
     ap.add_argument("--fixed", type=float, default=None, help="hold the step at this many radians")
     ap.add_argument("--location", choices=("secant", "bisection"), default=None,
                     help="how the bifurcations are located (default: the sweep's, regula falsi)")
+    ap.add_argument("--json", default=None, help="write the rows' (parameter, negative eigenvalues) and the bifurcations here")
     ap.add_argument("--switch", action="store_true", help="switch to the looped branch at the bifurcation")
     args = ap.parse_args()
     scene = rodopt.load_scene(HERE / "configs/hard/03-twisted-loops.yaml").with_elements(args.elements)
@@ -61,6 +62,13 @@ def main() -> None:
         print(f"  {b['kind']} at {b['parameter']:.9f} rad ({b['negative_eigenvalues_before']} -> "
               f"{b['negative_eigenvalues_after']} negative), bracket {b['bracket'][1] - b['bracket'][0]:.2g}, "
               f"{b.get('probes', b.get('bisections'))} probes ({b.get('location', 'bisection')})")
+    if args.json:
+        import json
+
+        Path(args.json).write_text(json.dumps({
+            "rows": [[r["parameter"], r["negative_eigenvalues"], r["stable"]] for r in rows],
+            "bifurcations": [[b["parameter"], b["negative_eigenvalues_before"], b["negative_eigenvalues_after"], b["kind"]]
+                             for b in result.bifurcations], "points": points, "seconds": seconds, "cpu": cpu}))
     ok_points = points <= 400
     ok_time = seconds <= 60
     print(f"  target: at most a few hundred points (<= 400): {points} -> {'MET' if ok_points else 'NOT MET'}")

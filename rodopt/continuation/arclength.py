@@ -145,15 +145,20 @@ class Arclength:
         return Tangent(t.x / s, t.lam / s, t.v / s)
 
     def correct(self, x0: np.ndarray, lam0: np.ndarray, v0: float, tangent: Tangent, ds: float,
-                bend: Tangent | None = None) -> Correction:
+                bend: Tangent | None = None, start: tuple | None = None) -> Correction:
         """Predictor along the tangent, Newton corrector on the arclength hyperplane. ``bend``:
         the branch's second derivative d^2y/ds^2 where known (``bend_of``), which makes the
-        predictor y0 + ds tau + ds^2/2 bend; the hyperplane, hence the point reached, is the same."""
-        x = x0 + ds * tangent.x
-        lam = lam0 + ds * tangent.lam
-        v = v0 + ds * tangent.v
-        if bend is not None:
-            x, lam, v = x + 0.5 * ds**2 * bend.x, lam + 0.5 * ds**2 * bend.lam, v + 0.5 * ds**2 * bend.v
+        predictor y0 + ds tau + ds^2/2 bend; ``start``: (x, lam, v) to start Newton from
+        instead (a point between two known ones). The hyperplane, hence the point reached, is
+        the same either way."""
+        if start is not None:
+            x, lam, v = start
+        else:
+            x = x0 + ds * tangent.x
+            lam = lam0 + ds * tangent.lam
+            v = v0 + ds * tangent.v
+            if bend is not None:
+                x, lam, v = x + 0.5 * ds**2 * bend.x, lam + 0.5 * ds**2 * bend.lam, v + 0.5 * ds**2 * bend.v
         n = self.kkt.n_x + self.kkt.n_g
         res = np.inf
         dp = None

@@ -538,22 +538,37 @@ class Sweeper:
             return self._switch(critical, record, ds if ds is not None else self.s.first_step)
         return False
 
-    def _between(self, A: Point, B: Point, f: float, ds: float | None) -> Correction:
+    def _between(self, A: Point, B: Point, f: float, ds: float | None, known=None) -> Correction:
+        """The point at the fraction f of the step from A to B (on the arclength hyperplane at
+        f ds, or Newton at the interpolated value in natural steps), Newton started by linear
+        interpolation between the nearest known points on either side (``known``: (f, x, lam, v),
+        A's and B's at least): as a location closes in, one or two iterations."""
+        if known is None:
+            known = [(0.0, A.x, A.lam, A.value), (1.0, B.x, B.lam, B.value)]
+        known = [k for k in known if len(k[1]) == len(A.x) and len(k[2]) == len(A.lam)]
+        below = max((k for k in known if k[0] <= f), key=lambda k: k[0])
+        above = min((k for k in known if k[0] >= f), key=lambda k: k[0], default=None)
+        start = None
+        if above is not None:
+            w = (f - below[0]) / (above[0] - below[0]) if above[0] > below[0] else 0.0
+            start = tuple((1 - w) * below[j] + w * above[j] for j in (1, 2, 3))
         if ds is not None:
-            return self.arc.correct(A.x, A.lam, A.value, A.tangent, f * ds, self._bend(A))
+            return self.arc.correct(A.x, A.lam, A.value, A.tangent, f * ds, self._bend(A), start=start)
         v = A.value + f * (B.value - A.value)
-        setup_a = self.path.nlp(A.value)
-        if len(A.x) != setup_a.layout.n_x or len(B.x) != len(A.x):
+        if start is None and len(B.x) == len(A.x):  # B's multipliers in another layout: A's
+            start = (A.x + f * (B.x - A.x), A.lam, v)
+        if len(A.x) != self.path.nlp(A.value).layout.n_x or start is None:
             return Correction(A.x, A.lam, v, False, 0, np.inf, "the layout changed")
-        lam_b = B.lam if len(B.lam) == len(A.lam) else A.lam
-        return self._newton_at(v, A.x + f * (B.x - A.x), A.lam + f * (lam_b - A.lam))
+        return self._newton_at(v, start[0], start[1])
 
-    def _probe(self, A: Point, B: Point, f: float, ds: float | None) -> Probe | str:
+    def _probe(self, A: Point, B: Point, f: float, ds: float | None, known: list) -> Probe | str:
         """The point at the fraction f of the step from A to B, corrected and labelled (the
-        label a result there gets: its eigenvalues in the scene's units); why not, if not."""
-        c = self._between(A, B, f, ds)
+        label a result there gets: its eigenvalues in the scene's units); why not, if not.
+        A converged probe joins ``known``."""
+        c = self._between(A, B, f, ds, known)
         if not c.converged:
             return c.message
+        known.append((f, c.x, c.lam, c.v))
         nlp = self.path.nlp(c.v)
         st = stability_at(nlp.problem, c.x, nlp.p, c.lam, nlp.gauges).in_units(self.path.scales.force)
         return Probe(f, c, st)
@@ -564,7 +579,8 @@ class Sweeper:
         if ds is None:  # natural steps: locate in the parameter, in the layout chosen on A
             self.path.rechoose_gauges(A.result.equilibrium.q)
         length = abs(ds) if ds is not None else abs(B.value - A.value)
-        found = locate(lambda f: self._probe(A, B, f, ds), A.result.stability, B.result.stability, A.negative,
+        known = [(0.0, A.x, A.lam, A.value), (1.0, B.x, B.lam, B.value)]
+        found = locate(lambda f: self._probe(A, B, f, ds, known), A.result.stability, B.result.stability, A.negative,
                        B.negative, length=length, tol=self.s.bifurcation_tol * self.s.span, method=self.s.location)
         lo, hi, note = found.lo, found.hi, found.note
         lo_c = found.lo_probe.point if found.lo_probe is not None else None
