@@ -34,6 +34,7 @@ TARGET_TURN = 0.15  # radians between consecutive tangents (in the metric) the s
 TARGET_TURN_BENT = 0.3
 TARGET_ITERATIONS = 4  # corrector iterations the step aims at (3 is Newton from a good predictor)
 MAX_GROWTH, MAX_SHRINK = 2.0, 0.5
+CHORD_FROM = 1e4  # a residual this many tolerances or fewer: the corrector's last factorisation is reused
 
 
 def factor(M):
@@ -161,7 +162,8 @@ class Arclength:
                 x, lam, v = x + 0.5 * ds**2 * bend.x, lam + 0.5 * ds**2 * bend.lam, v + 0.5 * ds**2 * bend.v
         n = self.kkt.n_x + self.kkt.n_g
         res = np.inf
-        dp = None
+        dp = lu = None
+        k = 0
         for it in range(self.max_iter + 1):
             try:
                 p = self.path.p(v, self.layout)
@@ -178,12 +180,15 @@ class Arclength:
                 break
             if dp is None:  # dp/dv once per corrector: p is affine in most parameters, smooth in the rest
                 dp = self.path.dp(v, self.layout, self.span)
-            M, k = self._jacobian(x, lam, v, tangent, dp)
-            rhs = np.concatenate([-F, np.zeros(k), [-a]])
-            try:
-                d = factor(M).solve(rhs)
-            except RuntimeError:
-                return Correction(x, lam, v, False, it, res, "singular bordered Jacobian")
+            # within CHORD_FROM of the tolerance the last factorisation will do: the step it
+            # gives differs from Newton's by |dx_last| |d|, far below the tolerance there
+            if lu is None or res > CHORD_FROM * tolerance(self.tol, gscale):
+                M, k = self._jacobian(x, lam, v, tangent, dp)
+                try:
+                    lu = factor(M)
+                except RuntimeError:
+                    return Correction(x, lam, v, False, it, res, "singular bordered Jacobian")
+            d = lu.solve(np.concatenate([-F, np.zeros(k), [-a]]))
             x = x + d[: self.kkt.n_x]
             lam = lam + d[self.kkt.n_x:n]
             v = v + float(d[-1])
