@@ -6,10 +6,14 @@ The scene is hard case 3 (configs/hard/03-twisted-loops.yaml: clamped, the far e
 along the axis under a small tension) on 400 elements, its end turned from 0 to 27 turns
 without switching branch (the straight twisted branch, unstable past 9.135 rad). Prints the
 points, the corrector iterations, the largest and smallest step, the wall time and the
-verdicts. ``--fixed STEP`` runs the same sweep with the step held at STEP (the old behaviour:
-0.087 rad per point took 1,961 points and about ten minutes).
+verdicts, the CPU time of the process (steadier than the wall time on a shared machine) and
+each located bifurcation (value, bracket, probes and method). ``--fixed STEP`` runs the same
+sweep with the step held at STEP (the old behaviour: 0.087 rad per point took 1,961 points and
+about ten minutes); ``--location bisection`` locates by bisection alone; ``--json FILE`` writes
+the rows' (parameter, negative eigenvalues, stable) and the bifurcations, to compare two runs
+(main's and a branch's) label for label.
 
-    python scripts/bench_twist_sweep.py [--elements 400] [--turns 27] [--fixed 0.087]
+    python scripts/bench_twist_sweep.py [--elements 400] [--turns 27] [--fixed 0.087] [--location bisection] [--json F]
 """
 
 from __future__ import annotations
