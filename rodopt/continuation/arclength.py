@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.sparse.linalg import splu
+import scipy.sparse as sp
+from scipy.sparse.linalg import SuperLU, splu
 
 from ..scene.errors import SceneError
 from ..variational.kkt import KKTSystem, augmented, pad, tolerance
@@ -37,7 +38,7 @@ MAX_GROWTH, MAX_SHRINK = 2.0, 0.5
 CHORD_FROM = 1e4  # a residual this many tolerances or fewer: the corrector's last factorisation is reused
 
 
-def factor(M):
+def factor(M: sp.spmatrix) -> SuperLU:
     """SuperLU of a bordered Jacobian. Its pattern is the symmetric KKT matrix's with a few
     dense border rows and columns: a minimum-degree ordering of A^T + A keeps the fill of the
     banded part (2.6x faster than the default COLAMD at 400 elements, the same accuracy)."""

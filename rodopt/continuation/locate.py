@@ -56,20 +56,20 @@ def crossing_index(before: int, after: int) -> int:
     return before if after > before else before - 1
 
 
-def crossing_value(stability, k: int) -> float | None:
+def crossing_value(stability: Any, k: int) -> float | None:
     """t = lambda_k + zero tolerance: negative exactly where the count counts lambda_k negative."""
     values = stability.smallest_eigenvalues
     return float(values[k]) + stability.zero_tolerance if len(values) > k else None
 
 
-def _agrees(t: float | None, stability, negative: bool) -> bool:
+def _agrees(t: float | None, stability: Any, negative: bool) -> bool:
     """Whether t's sign says what the count says (to the zero tolerance either way)."""
     if t is None:
         return False
     return t < stability.zero_tolerance if negative else t > -stability.zero_tolerance
 
 
-def locate(probe: Callable[[float], Probe | str], start, end, before: int, after: int, *, length: float, tol: float,
+def locate(probe: Callable[[float], Probe | str], start: Any, end: Any, before: int, after: int, *, length: float, tol: float,
            method: str = "secant", value: Callable | None = None) -> Located:
     """The bracket of the change of the Morse index from ``before`` (at f = 0, labelled
     ``start``) to ``after`` (f = 1, ``end``) to ``tol`` in the step's own units (``length``

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from .errors import SceneError
 
@@ -110,17 +113,15 @@ def unit_of(path: str) -> str | None:
     return _UNITS.get(last) if isinstance(last, str) else None
 
 
-def twist_quaternion(scene: Scene, path: str):
+def twist_quaternion(scene: Scene, path: str) -> Callable[[float], tuple[str, np.ndarray]] | None:
     """A shortcut for a sweep of a clamp's twist: for ``ends.<start|end>.rotation.<angle|angle_deg|turns>``
-    of an axis-angle clamp about e3 (the rod's tangent at an unturned clamp), the function
+    of an axis-angle clamp about +-e3 (the rod's tangent at an unturned clamp), the function
     value -> (the end, the clamp's literal quaternion at that value), by the schema's own
     rotation validator on that rotation alone (bit for bit the quaternion a revalidated scene
     holds; SceneError where the schema refuses the angle). Turning a clamp about its own d3
     leaves d3, hence every symmetry of the supports (``supports.counter_spin``,
     ``rigid_rotations``), the held positions and the loads as they are: only the clamp's
     quaternion changes. None for any other path (those are revalidated)."""
-    import numpy as np
-
     from .schema import ANGLE_KEYS, _rotation
 
     parts = parse_path(path)
@@ -129,13 +130,13 @@ def twist_quaternion(scene: Scene, path: str):
         return None
     end, key = parts[1], parts[3]
     rotation = getattr(scene.ends, end).rotation
-    raw = get_path(scene.raw, ".".join(parts[:3]))
-    if rotation is None or rotation.kind != "axis-angle" or rotation.unit != key or not isinstance(raw, dict):
+    if rotation is None or rotation.kind != "axis-angle" or rotation.unit != key:
         return None
-    if rotation.axis[0] != 0 or rotation.axis[1] != 0 or rotation.axis[2] <= 0:
+    if rotation.axis[0] != 0 or rotation.axis[1] != 0:  # about +-e3 alone: d3 stays e3
         return None
+    raw = get_path(scene.raw, ".".join(parts[:3]))  # an axis-angle rotation was given as a mapping
 
-    def quaternion(value: float):
+    def quaternion(value: float) -> tuple[str, np.ndarray]:
         try:
             q = _rotation({**raw, key: float(value)})["quaternion"]
         except ValueError as e:  # the schema's BelowKey too
