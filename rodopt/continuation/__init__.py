@@ -5,8 +5,9 @@
     result.rows, result.bifurcations, result.status, result.message
 
 ``parameter`` (a scene scalar as p(value)), ``arclength`` (pseudo-arclength predictor and
-corrector), ``sweep`` (the driver: steps, labels, bisection of Morse-index changes, branch
-switching), ``summary`` (counts and plain words), ``shooting`` (a sweep by Hamiltonian
+corrector), ``locate`` (where along a step the Morse index changes: a secant on the crossing
+eigenvalue bracketed by the count), ``sweep`` (the driver: steps, labels, locating Morse-index
+changes, branch switching), ``summary`` (counts and plain words), ``shooting`` (a sweep by Hamiltonian
 shooting). The first-order conditions and Newton on them are the model layer's
 (rodopt.variational.kkt); the sweep directory is written by rodopt.io.sweep, its diagram
 drawn by rodopt.report.sweep_diagram.

@@ -5,8 +5,9 @@ Ipopt solve warm-started from the secant predictor (cheap, robust far from folds
 cannot turn round a fold). ``arclength``: pseudo-arclength continuation with a Newton
 corrector (rodopt.continuation.arclength), which follows saddles and passes folds. After
 every point the Morse index is computed (rodopt.stability); where it changes between two
-points the change is located by bisection (a fold where the parameter turns back along the
-branch, a bifurcation where it does not) and, if asked, the sweep switches to the
+points the change is located (rodopt.continuation.locate: a secant on the crossing eigenvalue,
+bracketed by the count; a fold where the parameter turns back along the branch, a
+bifurcation where it does not) and, if asked, the sweep switches to the
 bifurcating branch along the critical eigenvector. A sweep that loses the branch stops with
 the last solver status and keeps every point computed so far.
 """
