@@ -7,12 +7,20 @@ at 1,200 unknowns took 0.24 s with two threads on a busy 2-core machine, 0.033 s
 The solve entry points run inside ``blas_threads()``, which limits the BLAS libraries that are
 loaded (threadpoolctl) and restores them after. RODOPT_BLAS_THREADS=N sets another limit,
 ``0`` leaves the libraries alone.
+
+threadpoolctl's own discovery resolves the path of every loaded shared object (casadi and
+scipy load about a hundred): 10 ms of a 35 ms first solve. Only BLAS is limited here, so the
+libraries are listed with dl_iterate_phdr and only those whose file name can be a BLAS
+(``lib*blas*``, ``lib*mkl*``, ``lib*blis*``: symlinks such as libblas.so.3 included, resolved
+by threadpoolctl) are handed to it (1 ms); where threadpoolctl's internals differ, its full
+discovery is used.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import sys
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -21,12 +29,28 @@ if TYPE_CHECKING:
 _CONTROLLER = None
 
 
+BLAS_NAMES = ("blas", "mkl", "blis")
+
+
 def _controller():
     global _CONTROLLER
     if _CONTROLLER is None:
         from threadpoolctl import ThreadpoolController
 
-        _CONTROLLER = ThreadpoolController()
+        class BlasController(ThreadpoolController):
+            """threadpoolctl's controller over the loaded libraries that can be a BLAS."""
+
+            def _load_libraries(self):
+                self._find_libraries_with_dl_iterate_phdr()
+
+            def _make_controller_from_path(self, filepath):
+                name = os.path.basename(filepath).lower()
+                if name.startswith("lib") and any(k in name for k in BLAS_NAMES):
+                    super()._make_controller_from_path(filepath)
+
+        private = ("_find_libraries_with_dl_iterate_phdr", "_make_controller_from_path", "_load_libraries")
+        usable = sys.platform.startswith("linux") and all(hasattr(ThreadpoolController, a) for a in private)
+        _CONTROLLER = BlasController() if usable else ThreadpoolController()
     return _CONTROLLER
 
 

@@ -249,3 +249,97 @@ def test_the_planar_shootings_measured_integration_error_bounds_its_error(resolu
     assert ham.integration_error <= 1e3 * max(error, 1e-14)
     if resolution > 1:
         assert error > 1e-8  # two intervals: the error is real, and measured
+
+
+def _rk8_reference(f, z, h):
+    """One step of the DOP853 stages of z' = f(s, z) from s = 0, written out generally (every
+    stage the full field), as a check on the planar flow's structured step."""
+    from rodopt.hamiltonian.rk import dop853_tableau
+
+    A, B, C = dop853_tableau()
+    ks = []
+    for i in range(len(B)):
+        zi = z + h * sum(A[i, j] * ks[j] for j in range(i))
+        ks.append(f(C[i] * h, zi))
+    return z + h * sum(B[i] * ks[i] for i in range(len(B)))
+
+
+@pytest.mark.parametrize("r", [0, 1, 2])
+def test_the_planar_rk8_step_is_the_general_dop853_step_with_its_exact_jacobian(r):
+    """The planar shooting's step integrates only (theta, M) as a pair, takes chi as the
+    stages' quadrature and carries its Jacobian as forward sensitivities: it must be the
+    general DOP853 step of the four-state field (plus eta' = 0) to rounding, and its Jacobian
+    the exact derivative of that step (complex step, exact to rounding: the step is analytic)."""
+    from types import SimpleNamespace
+
+    from rodopt.planar.shooting import PlanarFlow
+
+    rng = np.random.default_rng(17 + r)
+    R = np.linalg.qr(rng.normal(size=(2, 2)))[0][:r]
+    n0 = rng.normal(size=2)
+    flow = PlanarFlow(SimpleNamespace(dead_force=n0, rows=R))
+    rows = 7
+    z = rng.normal(size=(rows, 4 + r))
+    h, Ka, Kb = rng.uniform(0.05, 0.3, rows), rng.uniform(0.5, 2, rows), rng.uniform(0.5, 2, rows)
+    ua, ub = rng.normal(size=rows), rng.normal(size=rows)
+    zn, dz, e = flow.step(z, h, Ka, Kb, ua, ub, jacobian=True, energy=True)
+    for k in range(rows):
+        def field(s, y, k=k):
+            K = Ka[k] + (Kb[k] - Ka[k]) * s / h[k]
+            u = ua[k] + (ub[k] - ua[k]) * s / h[k]
+            n = n0 - y[4:4 + r] @ R
+            th, M = y[0], y[1]
+            return np.r_[M / K + u, np.sin(th) * n[0] - np.cos(th) * n[1], np.cos(th), np.sin(th), np.zeros(r),
+                         M * M / (2 * K)]
+
+        y0 = np.r_[z[k], 0.0]
+        ref = _rk8_reference(field, y0, h[k])
+        assert np.allclose(zn[k], ref[:-1], rtol=0, atol=1e-14) and abs(e[k] - ref[-1]) < 1e-14
+        eps = 1e-30
+        J = np.array([_rk8_reference(field, y0 + 1j * eps * np.eye(len(y0))[c], h[k]).imag / eps
+                      for c in range(4 + r)]).T[:-1]
+        assert np.allclose(dz[k], J, rtol=0, atol=1e-13), np.max(np.abs(dz[k] - J))
+
+
+@pytest.mark.parametrize("name", ["tapered anisotropic cantilever", "clamped elastica"])
+def test_the_planar_shooting_is_a_solution_of_the_planar_equations_within_its_error_estimate(name, monkeypatch):
+    """The planar shooting's samples against an independent integration of the same equations
+    (scipy's adaptive DOP853 at rtol 1e-13 from the shooting's state at s = 0, written here):
+    on the default grid to 1e-11; on a grid 4x coarser, where the step error is real (1e-9
+    and more), within the shooting's own integration_error estimate, which is not loose by
+    more than 1e3."""
+    from scipy.integrate import solve_ivp
+
+    from rodopt.constitutive import constitutive_of
+    from rodopt.planar import shooting
+    from rodopt.planar.model import angles
+
+    scene = build_scene(PLANAR_SCENES[name])
+    v = solve_planar(scene)
+    law = constitutive_of(scene.rod)
+    for resolution, limit in ((shooting.RESOLUTION, 1e-11), (4 * shooting.RESOLUTION, None)):
+        monkeypatch.setattr(shooting, "RESOLUTION", resolution)
+        monkeypatch.setattr(shooting, "MIN_INTERVALS", 2)
+        ham = shooting.solve_planar_hamiltonian(scene, v)
+        assert ham.converged
+        plane, eq = v.plane, ham.equilibrium
+        a, t, b = plane.axis, plane.t, plane.b
+        n = np.array([eq.force @ t, eq.force @ b])
+
+        def field(s, y):
+            K, uhat = law.at(np.array([s]))
+            return [y[1] / K[0, a] + plane.sign * uhat[0, a], np.sin(y[0]) * n[0] - np.cos(y[0]) * n[1],
+                    np.cos(y[0]), np.sin(y[0])]
+
+        theta, _ = angles(eq.q, plane.q_ref, plane.normal)
+        M = plane.sign * eq.m[:, a]
+        y0 = [theta[0], M[0], 0.0, 0.0]
+        ivp = solve_ivp(field, (0.0, scene.rod.length), y0, method="DOP853", rtol=1e-13, atol=1e-14, t_eval=eq.s)
+        rel = eq.r - eq.r[0]
+        moment_unit = max(float(np.max(np.abs(M))), float(np.min(law.at(eq.s)[0][:, a])) / scene.rod.length)
+        err = max(np.max(np.abs(ivp.y[0] - theta)), np.max(np.abs(ivp.y[1] - M)) / moment_unit,
+                  np.max(np.abs(ivp.y[2] - rel @ t)) / scene.rod.length, np.max(np.abs(ivp.y[3] - rel @ b)) / scene.rod.length)
+        if limit is not None:
+            assert err < limit, err
+        else:
+            assert 1e-9 < err <= ham.integration_error <= 1e3 * err, (err, ham.integration_error)

@@ -38,8 +38,26 @@ RESOLUTION = 0.15
 MIN_INTERVALS = 16
 
 
+_TABLEAU: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+
+def tableau() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, b, c) of the DOP853 stages (rodopt.hamiltonian.rk), read once per process."""
+    global _TABLEAU
+    if _TABLEAU is None:
+        _TABLEAU = dop853_tableau()
+    return _TABLEAU
+
+
 class PlanarFlow:
-    """The planar field and one RK8 step of it over many intervals at once."""
+    """The planar field and one RK8 step of it over many intervals at once.
+
+    The step is written for the structure of the field rather than for a general one: only
+    (theta, M) are integrated as a coupled pair; chi' = (cos theta, sin theta) is the step's
+    quadrature of the stage angles, and eta (hence n) is constant across a step. Its exact
+    discrete Jacobian is carried as the forward sensitivities of the stage values to
+    p = (theta_0, M_0, eta) (d/d chi_0 is the identity): a few numpy operations on arrays of
+    the intervals per stage, whatever their number."""
 
     def __init__(self, plane: Plane):
         self.n0 = plane.dead_force
@@ -50,48 +68,66 @@ class PlanarFlow:
         """n = n0 - R^T eta at every row of eta (M, r): (M, 2) in plane coordinates."""
         return self.n0[None, :] - eta @ self.R  # (M, 2)
 
-    def field(self, z: np.ndarray, K: np.ndarray, ubar: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """The planar field (theta', M', chi', eta') at the states z (M, n), and with ``jacobian`` its
-        Jacobian (M, n, n), else None."""
-        th, M = z[:, 0], z[:, 1]
-        n = self.force(z[:, 4:4 + self.r])
-        c, s = np.cos(th), np.sin(th)
-        f = np.zeros_like(z)
-        f[:, 0] = M / K + ubar
-        f[:, 1] = s * n[:, 0] - c * n[:, 1]
-        f[:, 2], f[:, 3] = c, s
-        if not jacobian:
-            return f, None
-        J = np.zeros(z.shape + (z.shape[1],))
-        J[:, 0, 1] = 1.0 / K
-        J[:, 1, 0] = c * n[:, 0] + s * n[:, 1]
-        J[:, 1, 4:4 + self.r] = -s[:, None] * self.R[:, 0] + c[:, None] * self.R[:, 1]
-        J[:, 2, 0], J[:, 3, 0] = -s, c
-        return f, J
-
     def step(self, z: np.ndarray, h: np.ndarray, Ka: np.ndarray, Kb: np.ndarray, ua: np.ndarray, ub: np.ndarray,
              jacobian: bool = True, energy: bool = False) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-        """One RK8 step of size h (per row) from z (M, n): z after it, d z_after / d z (M, n, n),
-        and with ``energy`` the integral of M^2/(2K) over the step."""
-        A, B, C = dop853_tableau()
-        S, (M, n) = len(B), z.shape
-        ks = np.zeros((S, M, n))
-        dks = np.zeros((S, M, n, n)) if jacobian else None
-        es = np.zeros((S, M)) if energy else None
-        eye = np.eye(n)
-        hz, hj = h[:, None], h[:, None, None]
+        """One RK8 step of size h (per row) from z (M, n) of (theta', M', chi', eta') =
+        (M/K + sigma u^, sin(theta) n_t - cos(theta) n_b, cos theta, sin theta, 0), K and u^
+        linear in s across the step: z after it, d z_after / d z (M, n, n), and with ``energy``
+        the integral of M^2/(2K) over the step."""
+        A, B, C = tableau()
+        S, (rows, ns) = len(B), z.shape
+        th0, M0 = z[:, 0], z[:, 1]
+        n = self.force(z[:, 4:4 + self.r])
+        nt, nb = n[:, 0], n[:, 1]
+        dK, du = Kb - Ka, ub - ua
+        kth, kM, cs, sn = (np.empty((S, rows)) for _ in range(4))
+        es = np.empty((S, rows)) if energy else None
+        P = 2 + self.r  # sensitivities to theta_0, M_0, eta
+        if jacobian:
+            dth, dkth, dkM = (np.empty((S, rows, P)) for _ in range(3))
+            e_th, e_M = np.zeros(P), np.zeros(P)
+            e_th[0] = e_M[1] = 1.0
+            hj = h[:, None]
         for i in range(S):
-            zi = z + hz * np.tensordot(A[i, :i], ks[:i], 1) if i else z
-            K = Ka + C[i] * (Kb - Ka)
-            f, J = self.field(zi, K, ua + C[i] * (ub - ua), jacobian)
-            ks[i] = f
+            if i:
+                a = A[i, :i]
+                th = th0 + h * (a @ kth[:i])
+                M = M0 + h * (a @ kM[:i])
+            else:
+                th, M = th0, M0
+            K = Ka + C[i] * dK
+            c, s = np.cos(th), np.sin(th)
+            kth[i] = M / K + (ua + C[i] * du)
+            kM[i] = s * nt - c * nb
+            cs[i], sn[i] = c, s
             if energy:
-                es[i] = zi[:, 1] ** 2 / (2 * K)
+                es[i] = M * M / (2 * K)
             if jacobian:
-                dzi = eye + hj * np.tensordot(A[i, :i], dks[:i], 1) if i else eye
-                dks[i] = J @ dzi
-        zn = z + hz * np.tensordot(B, ks, 1)
-        dz = eye + hj * np.tensordot(B, dks, 1) if jacobian else None
+                if i:
+                    dthi = e_th + hj * (a @ dkth[:i].reshape(i, -1)).reshape(rows, P)
+                    dMi = e_M + hj * (a @ dkM[:i].reshape(i, -1)).reshape(rows, P)
+                else:
+                    dthi, dMi = np.broadcast_to(e_th, (rows, P)), np.broadcast_to(e_M, (rows, P))
+                dth[i] = dthi
+                dkth[i] = dMi / K[:, None]
+                dkM[i] = (c * nt + s * nb)[:, None] * dthi
+                if self.r:  # d n / d eta = -R^T
+                    dkM[i, :, 2:] += -s[:, None] * self.R[:, 0] + c[:, None] * self.R[:, 1]
+        zn = z.copy()
+        zn[:, 0] += h * (B @ kth)
+        zn[:, 1] += h * (B @ kM)
+        zn[:, 2] += h * (B @ cs)
+        zn[:, 3] += h * (B @ sn)
+        dz = None
+        if jacobian:
+            cols = [0, 1, *range(4, 4 + self.r)]
+            dz = np.zeros((rows, ns, ns))
+            dz[:, 0, cols] = e_th + hj * (B @ dkth.reshape(S, -1)).reshape(rows, P)
+            dz[:, 1, cols] = e_M + hj * (B @ dkM.reshape(S, -1)).reshape(rows, P)
+            dz[:, 2, cols] = -hj * (B @ (sn[:, :, None] * dth).reshape(S, -1)).reshape(rows, P)
+            dz[:, 3, cols] = hj * (B @ (cs[:, :, None] * dth).reshape(S, -1)).reshape(rows, P)
+            idx = np.arange(2, ns)
+            dz[:, idx, idx] = 1.0
         e = h * (B @ es) if energy else None
         return zn, dz, e
 
@@ -149,40 +185,45 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     moment_unit = max(float(np.max(np.abs(M_v))), K_min / L)
     units = np.r_[1.0, moment_unit, L, L, np.full(r, moment_unit / L)]
 
-    def residual(Z, jacobian=True):
-        zn, dz, _ = flow.step(Z[:-1], h, Ka, Kb, ua, ub, jacobian)
-        rows = []
+    n_all, M = Z.size, len(h)
+    nF = 3 + M * ns + 1 + r
+    last, end_row = (len(s) - 1) * ns, 3 + M * ns
+    blocks = np.arange(M)
+
+    def residual(Z, stepped):
+        """The scaled shooting residual at Z, and its Jacobian where ``stepped`` carries the
+        steps' Jacobians; ``stepped`` = flow.step(Z[:-1], h, ...)."""
+        zn, dz, _ = stepped
         start = [Z[0, 0] - plane.theta_start if plane.theta_start is not None else Z[0, 1] / moment_unit,
                  Z[0, 2] / L, Z[0, 3] / L]
         defects = (Z[1:] - zn) / units
         end = [Z[-1, 0] - plane.theta_end if plane.theta_end is not None else Z[-1, 1] / moment_unit]
         end += list((plane.rows @ Z[-1, 2:4] - plane.target) / L) if r else []
         F = np.r_[start, defects.ravel(), end]
-        if not jacobian:
+        if dz is None:
             return F, None
-        n_all = Z.size
-        Jm = np.zeros((len(F), n_all))
+        Jm = np.zeros((nF, n_all))
         Jm[0, 0 if plane.theta_start is not None else 1] = 1.0 if plane.theta_start is not None else 1 / moment_unit
         Jm[1, 2] = Jm[2, 3] = 1 / L
-        M = len(h)
-        for j in range(M):  # block rows of the defects (M small: lambda L / 0.15 intervals)
-            rows_j = slice(3 + j * ns, 3 + (j + 1) * ns)
-            Jm[rows_j, (j + 1) * ns:(j + 2) * ns] = np.diag(1 / units)
-            Jm[rows_j, j * ns:(j + 1) * ns] = -dz[j] / units[:, None]
-        last = (len(s) - 1) * ns
-        row = 3 + M * ns
+        # the defect rows, block j: (Z_j+1 - step(Z_j)) / units, as (block, row, node, column)
+        defect = Jm[3:end_row].reshape(M, ns, M + 1, ns)
+        defect[blocks, :, blocks + 1, :] = np.diag(1 / units)
+        defect[blocks, :, blocks, :] = -dz / units[:, None]
         if plane.theta_end is not None:
-            Jm[row, last] = 1.0
+            Jm[end_row, last] = 1.0
         else:
-            Jm[row, last + 1] = 1 / moment_unit
+            Jm[end_row, last + 1] = 1 / moment_unit
         for i in range(r):
-            Jm[row + 1 + i, last + 2:last + 4] = plane.rows[i] / L
+            Jm[end_row + 1 + i, last + 2:last + 4] = plane.rows[i] / L
         return F, Jm
 
+    def stepped(Z, jacobian=True, energy=False):
+        return flow.step(Z[:-1], h, Ka, Kb, ua, ub, jacobian, energy)
+
     history, converged, cond = [], False, float("nan")
-    it = 0
+    it, Jm = 0, None
     for it in range(max_iterations + 1):
-        F, Jm = residual(Z)
+        F, Jm = residual(Z, stepped(Z))
         res = float(np.max(np.abs(F)))
         history.append(res)
         if not np.isfinite(res) or it == max_iterations:
@@ -198,14 +239,28 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
             converged = True
             cond = float(np.linalg.cond(Jm))
             break
-    F, _ = residual(Z, jacobian=False)
+    final = stepped(Z, jacobian=False, energy=True)  # the residual at the answer, and its energy per interval
+    F, _ = residual(Z, final)
     res = float(np.max(np.abs(F)))
     converged = converged and res <= tol
-    equilibrium = _sampled(scene, plane, sup, flow, Z, s, h, Ka, Kb, ua, ub, eq.s) if np.all(np.isfinite(Z)) else None
+    finite = bool(np.all(np.isfinite(Z)))
+    # the samples' partial steps and the error estimate's half steps in one pass
+    j = np.clip(np.searchsorted(s, eq.s, side="right") - 1, 0, len(h) - 1)
+    ds = eq.s - s[j]
+    frac = ds / h[j]
+    Km, um = 0.5 * (Ka + Kb), 0.5 * (ua + ub)
+    halves = converged and Jm is not None
+    starts = np.concatenate([Z[j], Z[:-1]]) if halves else Z[j]
+    both, _, _ = flow.step(starts, np.r_[ds, 0.5 * h] if halves else ds, np.r_[Ka[j], Ka] if halves else Ka[j],
+                           np.r_[Ka[j] + frac * (Kb[j] - Ka[j]), Km] if halves else Ka[j] + frac * (Kb[j] - Ka[j]),
+                           np.r_[ua[j], ua] if halves else ua[j],
+                           np.r_[ua[j] + frac * (ub[j] - ua[j]), um] if halves else ua[j] + frac * (ub[j] - ua[j]),
+                           jacobian=False)
+    equilibrium = _sampled(scene, plane, sup, flow, Z, both[:len(j)], final[2], eq.s) if finite else None
     integration_error = np.inf
-    if converged:
-        _, Jm = residual(Z)
-        integration_error = _integration_error(flow, Z, h, Ka, Kb, ua, ub, units, Jm)
+    if halves:
+        two, _, _ = flow.step(both[len(j):], 0.5 * h, Km, Kb, um, ub, jacobian=False)
+        integration_error = _integration_error(final[0], two, Z, units, Jm)
     status = "converged" if converged else "max_iterations"
     message = ("converged" if converged else
                f"planar shooting did not converge in {it} Newton iterations (residual {res:.3g})")
@@ -224,17 +279,15 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
 INTEGRATION_SAFETY = 3.0
 
 
-def _integration_error(flow, Z, h, Ka, Kb, ua, ub, units, J) -> float:
+def _integration_error(full: np.ndarray, two: np.ndarray, Z: np.ndarray, units: np.ndarray, J: np.ndarray) -> float:
     """The integration's own error in the converged states, relative to each state's unit,
     measured: the defects the converged shooting leaves against two half steps per interval
-    (order 8: the one-step defects' error to 1/256) carried through the shooting's Newton
-    matrix J, as the states would move to meet them; so the conditioning of the boundary value
-    problem (large near a bifurcation) is in it, not only the growth along s. INTEGRATION_SAFETY
-    times that, with the rounding of the states (1e-15 of their size) as the floor."""
-    full, _, _ = flow.step(Z[:-1], h, Ka, Kb, ua, ub, jacobian=False)
-    Km, um = 0.5 * (Ka + Kb), 0.5 * (ua + ub)
-    half, _, _ = flow.step(Z[:-1], 0.5 * h, Ka, Km, ua, um, jacobian=False)
-    two, _, _ = flow.step(half, 0.5 * h, Km, Kb, um, ub, jacobian=False)
+    (``full``: one step from each interval start, ``two``: two half steps; order 8: the
+    one-step defects' error to 1/256) carried through the shooting's Newton matrix J (of the
+    last Newton iteration, a rounding away from the answer), as the states would move to meet
+    them; so the conditioning of the boundary value problem (large near a bifurcation) is in
+    it, not only the growth along s. INTEGRATION_SAFETY times that, with the rounding of the
+    states (1e-15 of their size) as the floor."""
     F = np.zeros(J.shape[0])
     F[3:3 + (two.size)] = ((full - two) / units).ravel()  # the defect rows: (Z_j+1 - step(Z_j)) / units
     try:
@@ -268,16 +321,10 @@ class PlanarHamiltonianResult(HamiltonianResult):
         return out
 
 
-def _sampled(scene, plane, sup, flow, Z, s, h, Ka, Kb, ua, ub, samples) -> Equilibrium:
-    """The solution at the samples (one partial RK8 step from the interval start before each)
-    as a 3-D Equilibrium, with the elastic energy int M^2/(2K) ds."""
-    j = np.clip(np.searchsorted(s, samples, side="right") - 1, 0, len(h) - 1)
-    ds = samples - s[j]
-    frac = ds / h[j]
-    Kend = Ka[j] + frac * (Kb[j] - Ka[j])
-    uend = ua[j] + frac * (ub[j] - ua[j])
-    z, _, _ = flow.step(Z[j], ds, Ka[j], Kend, ua[j], uend, jacobian=False)
-    _, _, e = flow.step(Z[:-1], h, Ka, Kb, ua, ub, jacobian=False, energy=True)
+def _sampled(scene, plane, sup, flow, Z, z, e, samples) -> Equilibrium:
+    """The solution at the samples as a 3-D Equilibrium: z (len(samples), n) the states there
+    (one partial RK8 step from the interval start before each), e the elastic energy
+    int M^2/(2K) ds of each interval."""
     t, b = plane.t, plane.b
     n_plane = flow.force(Z[:1, 4:])[0]
     n = n_plane[0] * t + n_plane[1] * b
