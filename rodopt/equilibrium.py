@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -26,16 +27,18 @@ class Equilibrium:
     nu: np.ndarray | None = None  # (N+1, 4) conjugate of q, gauge nu.q + 2 r.n = 0
     extras: dict = field(default_factory=dict)
 
-    @property
+    # An equilibrium's arrays are not changed once it is made, so the directors and the
+    # fixed-frame moments every check reads are computed once (read-only, kept on the instance).
+    @cached_property
     def directors(self) -> np.ndarray:
         """The directors of every node frame from its unit quaternion, (N+1, 3, 3) whose columns
         are d1, d2, d3 (7.132-7.133)."""
-        return quat.directors(self.q)
+        return _frozen(quat.directors(self.q))
 
-    @property
+    @cached_property
     def moment_fixed(self) -> np.ndarray:
         """Fixed-frame moment sum_i m_i d_i along s, (N+1, 3)."""
-        return quat.body_to_fixed(self.q, self.m)
+        return _frozen(np.einsum("kij,kj->ki", self.directors, self.m))
 
     @property
     def start_moment(self) -> np.ndarray:
@@ -96,3 +99,8 @@ class Equilibrium:
             if isinstance(v, np.ndarray):
                 out[k] = v
         return out
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a

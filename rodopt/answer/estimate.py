@@ -24,7 +24,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..checks import comparison
-from ..study.extrapolate import extrapolate
 from ..variational.elements import ORDER
 from .values import MEASURES, aligned, difference
 
@@ -110,6 +109,10 @@ def _differences_of(a, b, scene) -> dict[str, float]:
 def extrapolated(values: list[dict], hs: list[float]) -> dict:
     """A(h -> 0) from the values on meshes h (``study.extrapolate``: eliminating h^2, h^4, ...
     with as many meshes as given, in any ratio)."""
+    # imported here: the study package (its runner, Dask, the compiled problems) is no part of
+    # an answer that needs no meshes, and importing it costs a first solve several ms
+    from ..study.extrapolate import extrapolate
+
     out = {}
     for m in MEASURES:
         x = extrapolate(hs, [np.atleast_1d(v[m]) for v in values], base_order=ORDER)

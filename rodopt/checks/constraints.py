@@ -23,16 +23,16 @@ def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
     q = eq.q
     out = {"unit_norm": float(np.max(np.abs(np.linalg.norm(q, axis=-1) - 1)))}
     if eq.method == "hamiltonian":
-        from ..hamiltonian import system
+        from ..hamiltonian.system import body_moments
 
+        # the flow's r' = d3(q) and q' = 1/2 sum u_i B_i q (7.159) at the samples, in numpy (the
+        # CasADi vector field gives the same numbers; building it costs a first solve 9 ms)
         law = constitutive_of(rod)
         rows, uhat = law.at(eq.s)
-        # r' and q' do not depend on n or on the loads
-        X = system.state(eq.r, q, eq.n_along, eq.nu)
-        field = system.functions(law.law)["vector_field"].map(len(eq.s))
-        dX = np.asarray(field(X.T, rows.T, uhat.T, np.zeros((3, len(eq.s))))).T
-        out["tangent"] = float(np.max(np.abs(np.linalg.norm(dX[:, 0:3], axis=-1) - 1)))
-        out["q_dot_q_prime"] = float(np.max(np.abs(np.sum(q * dX[:, 3:7], -1))))
+        u = uhat + law.law.strain(body_moments(q, eq.nu), rows)
+        dq = 0.5 * np.einsum("ki,ijl,kl->kj", u, quat.B, q)
+        out["tangent"] = float(np.max(np.abs(np.linalg.norm(quat.d3(q), axis=-1) - 1)))
+        out["q_dot_q_prime"] = float(np.max(np.abs(np.sum(q * dq, -1))))
     else:
         h = np.diff(eq.s)
         out["tangent"] = float(np.max(np.abs(np.linalg.norm(np.diff(eq.r, axis=0), axis=-1) / h - 1)))
