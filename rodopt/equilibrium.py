@@ -50,12 +50,12 @@ class Equilibrium:
         """m(L) in the fixed frame: the couple the s+ side exerts on the s- side at s = L."""
         return self.moment_fixed[-1]
 
-    @property
+    @cached_property
     def n_along(self) -> np.ndarray:
         """n at every s, (N+1, 3): n' = -f and n(s_p+) = n(s_p-) - P_p (loads along the rod);
         n(0) at s = 0 and the left limit at a point load. Constant where nothing acts along the rod."""
         n = self.extras.get("n_along")
-        return np.asarray(n, float) if n is not None else np.tile(np.asarray(self.force, float), (len(self.s), 1))
+        return _frozen(np.array(n, float) if n is not None else np.tile(np.asarray(self.force, float), (len(self.s), 1)))
 
     @property
     def start_position(self) -> np.ndarray:

@@ -343,3 +343,61 @@ def test_the_planar_shooting_is_a_solution_of_the_planar_equations_within_its_er
             assert err < limit, err
         else:
             assert 1e-9 < err <= ham.integration_error <= 1e3 * err, (err, ham.integration_error)
+
+
+def _compressed_cantilever(P):
+    """A cantilever under an axial tip load, stiff out of its plane (K1 = K3 = 20, K2 = 1), held
+    by Newton on its second mode: unstable in the plane only (1 negative eigenvalue at P = 6,
+    2 at P = 25, beyond 9 pi^2/4)."""
+    return {"rod": {"length": 1.0, "stiffness": [20.0, 1.0, 20.0]},
+            "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {"force": [0, 0, -P]}},
+            "discretisation": {"elements": 40}, "solver": {"method": "newton"}, "initial_guess": {"mode": 2}}
+
+
+SPLIT_SCENES = {**{k: PLANAR_SCENES[k] for k in ("cantilever alpha = 3", "tapered anisotropic cantilever",
+                                                 "intrinsically curved cantilever",
+                                                 "heavy cantilever (gravity and a tip force)")},
+                "compressed cantilever, second mode, P = 6": _compressed_cantilever(6.0),
+                "compressed cantilever, second mode, P = 25": _compressed_cantilever(25.0)}
+
+
+@pytest.mark.parametrize("name", list(SPLIT_SCENES))
+def test_the_planar_label_by_its_in_and_out_of_plane_parts_is_the_general_one(name):
+    """Where no constraint row or zero mode couples the nodes, the planar label is computed on
+    the two parts of the second variation (tridiagonal in-plane, banded out-of-plane, LAPACK):
+    the same Morse index as the general path (inertia by LDL^T, Lanczos) on the same reduced
+    Hessian, the same lowest eigenvalues (to Lanczos' 1e-12) with their multiplicities, and
+    eigenvectors of A for them (residual |A v - lambda v| at rounding, the same as Lanczos'
+    up to sign)."""
+    from rodopt.stability import PLANAR_METHOD, _planar_reduced, planar_stability, stability_from
+
+    v = solve_planar(build_scene(SPLIT_SCENES[name]))
+    assert v is not None and v.converged
+    split = planar_stability(v)
+    red, problem = _planar_reduced(v)
+    general = stability_from(red, problem, v.p, v.gauges)
+    assert split.method == PLANAR_METHOD and general.method != PLANAR_METHOD
+    assert split.negative_eigenvalues == general.negative_eigenvalues and split.stable == general.stable
+    a, b = np.array(general.smallest_eigenvalues), np.array(split.smallest_eigenvalues)
+    assert len(a) == len(b) and np.allclose(a, b, rtol=1e-10, atol=1e-10 * general.scale)
+    A = red.A
+    for j, lam in enumerate(b):
+        x = split.vectors[:, j]
+        assert abs(np.linalg.norm(x) - 1) < 1e-12
+        assert np.linalg.norm(A @ x - lam * x) < 1e-8 * max(1.0, abs(lam))
+    overlap = np.abs(general.vectors.T @ split.vectors)
+    assert np.allclose(overlap, np.eye(len(b)), atol=1e-6)
+    if "P = 25" in name:
+        assert split.negative_eigenvalues == 2
+
+
+def test_the_planar_label_takes_the_general_path_where_the_parts_do_not_separate():
+    """A held chord couples every node (and the lateral-torsional strip's out-of-plane part is
+    not positive definite): the general path labels them, as before."""
+    from rodopt.stability import PLANAR_METHOD, planar_stability
+
+    clamped = solve_planar(build_scene(PLANAR_SCENES["clamped elastica"]))
+    assert planar_stability(clamped).method != PLANAR_METHOD
+    strip = solve_planar(build_scene(cantilever(1.1 * 4.0126, K=(1.0, 1e4, 1.0), elements=30)))
+    label = planar_stability(strip)
+    assert label.method != PLANAR_METHOD and label.negative_eigenvalues == 1

@@ -70,9 +70,15 @@ def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     p, q = np.broadcast_arrays(np.asarray(p, float), np.asarray(q, float))
     pv, pw = p[..., :3], p[..., 3:]
     qv, qw = q[..., :3], q[..., 3:]
-    v = pw * qv + qw * pv + np.cross(pv, qv)
-    w = pw * qw - np.sum(pv * qv, -1, keepdims=True)
-    return np.concatenate([v, w], -1)
+    # the cross product written out: np.cross costs more than the rest of the product
+    out = np.empty(p.shape)
+    p1, p2, p3, p4 = (p[..., i] for i in range(4))
+    q1, q2, q3, q4 = (q[..., i] for i in range(4))
+    out[..., 0] = p4 * q1 + q4 * p1 + (p2 * q3 - p3 * q2)
+    out[..., 1] = p4 * q2 + q4 * p2 + (p3 * q1 - p1 * q3)
+    out[..., 2] = p4 * q3 + q4 * p3 + (p1 * q2 - p2 * q1)
+    out[..., 3] = p4 * q4 - (p1 * q1 + p2 * q2 + p3 * q3)
+    return out
 
 
 def conjugate(q: np.ndarray) -> np.ndarray:

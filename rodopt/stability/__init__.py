@@ -154,9 +154,147 @@ def stability_of(result: VariationalResult, *, count: int = 4) -> Stability:
 
 
 def planar_stability(result: VariationalResult, *, count: int = 4) -> Stability:
-    """The label of a planar solution on the spatial second variation, without a CasADi graph."""
+    """The label of a planar solution on the spatial second variation, without a CasADi graph:
+    by its in-plane and out-of-plane parts (``_split_stability``) where no constraint row or
+    symmetry zero mode couples the nodes, else as any spatial second variation."""
+    t0 = time.perf_counter()
     red, problem = _planar_reduced(result)
-    return stability_from(red, problem, result.p, result.gauges, count=count)
+    plane = getattr(result, "plane", None)
+    split = _split_stability(red, problem, result.p, result.gauges, plane.axis, count, t0) if plane is not None else None
+    return split if split is not None else stability_from(red, problem, result.p, result.gauges, count=count, t0=t0)
+
+
+PLANAR_METHOD = (
+    "inertia of the Hessian of the Lagrangian on the tangent space of the constraints, at a planar solution by "
+    "its uncoupled parts (the reflection through the plane): in-plane rotations a tridiagonal matrix (Sturm "
+    "count, LAPACK's tridiagonal eigensolver), out-of-plane rotations and twist a banded one (LAPACK's banded "
+    "Cholesky and eigenvalues, eigenvectors by inverse iteration)"
+)
+# Largest coupling of in-plane and out-of-plane rotations (relative to the operator's scale) for
+# which the planar second variation is taken as split: the reflection symmetry makes it zero
+# to rounding.
+SPLIT_COUPLING = 1e-12
+
+
+def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) -> Stability | None:
+    """The label of a planar solution from the two parts of its second variation, or None where
+    they are not separate (constraint rows or zero modes, which couple the nodes; a coupling
+    beyond rounding), the out-of-plane part is not positive definite (lateral buckling: the
+    general path counts it), an inverse iteration does not converge, or the mesh is tiny.
+
+    At a planar critical point the reflection through the plane maps the in-plane rotations
+    (about the normal, component ``axis`` of theta~) to themselves and the other two to minus
+    themselves, so A = T (+) O: T tridiagonal (one angle per node), O of bandwidth 3 (two per
+    node). Every eigenvalue of A is one of T or of O, with its multiplicity (bisection and the
+    banded reduction find all of them, where Lanczos sees a repeated one only through
+    round-off), so the lowest ones need no completion."""
+    from scipy.linalg import LinAlgError, cholesky_banded, eig_banded, eigh_tridiagonal, solve_banded
+
+    nf = len(red.q)
+    if red.C.shape[0] or nf < 3:
+        return None
+    modes, Xi = zero_modes(gauges, red, problem, p)
+    if Xi.shape[1]:
+        return None
+    scale = _material_scale(problem, p)
+    A = red.A.tocoo()
+    size = float(np.max(np.bincount(A.row, weights=np.abs(A.data), minlength=red.size)))  # red.scale()
+    tol = max(1e-9 * scale, 1e3 * np.finfo(float).eps * size)
+    ra, ca = A.row % 3, A.col % 3
+    inside, outside = (ra == axis) & (ca == axis), (ra != axis) & (ca != axis)
+    mixed = ~(inside | outside)
+    if np.any(mixed) and float(np.max(np.abs(A.data[mixed]))) > SPLIT_COUPLING * size:
+        return None
+    d = np.zeros(nf)
+    e = np.zeros(nf - 1)
+    ti, tj, tv = A.row[inside] // 3, A.col[inside] // 3, A.data[inside]
+    d[ti[ti == tj]] = tv[ti == tj]
+    e[ti[tj == ti + 1]] = tv[tj == ti + 1]
+    others = [c for c in range(3) if c != axis]
+    o_of = np.zeros(3, int)
+    o_of[others[1]] = 1
+    oi, oj, ov = 2 * (A.row[outside] // 3) + o_of[ra[outside]], 2 * (A.col[outside] // 3) + o_of[ca[outside]], A.data[outside]
+    kd, no = 3, 2 * nf
+    upper = oj >= oi
+    band = np.zeros((kd + 1, no))  # upper form: band[kd + i - j, j] = O[i, j]
+    band[kd + oi[upper] - oj[upper], oj[upper]] = ov[upper]
+    shifted = band.copy()
+    shifted[kd] += tol
+    try:
+        cholesky_banded(shifted, lower=False, overwrite_ab=True, check_finite=False)  # O > -tol: nothing below
+    except LinAlgError:
+        return None
+    negative = len(eigh_tridiagonal(d, e, eigvals_only=True, select="v", select_range=(-np.inf, -tol),
+                                    check_finite=False))
+    k = negative + count
+    wt, vt = eigh_tridiagonal(d, e, select="i", select_range=(0, min(k, nf) - 1), check_finite=False)
+    wo = eig_banded(band, eigvals_only=True, select="i", select_range=(0, min(k, no) - 1), check_finite=False)
+    picks = sorted([(w, "T", j) for j, w in enumerate(wt)] + [(w, "O", j) for j, w in enumerate(wo)])[:k]
+    full = np.zeros((kd * 2 + 1, no))  # O in LAPACK's general band form for the inverse iterations
+    for off in range(-kd, kd + 1):
+        diag = band[kd - abs(off), abs(off):]
+        full[kd - off, max(off, 0):no + min(off, 0)] = diag
+    vals, vecs, found = [], np.zeros((3 * nf, len(picks))), []
+    inplane = 3 * np.arange(nf) + axis
+    outplane = (3 * np.arange(nf)[:, None] + np.array(others)[None, :]).ravel()
+    for col, (w, part, j) in enumerate(picks):
+        vals.append(float(w))
+        if part == "T":
+            vecs[inplane, col] = vt[:, j]
+            continue
+        x = _inverse_iteration(solve_banded, full, kd, band, float(w), scale, found)
+        if x is None:
+            return None
+        found.append((float(w), x))
+        vecs[outplane, col] = x
+    vals = np.asarray(vals)
+    notes = []
+    if len(vals) > negative and np.count_nonzero(vals < -tol) != negative:
+        notes.append(f"the eigensolvers found {np.count_nonzero(vals < -tol)} negative eigenvalues, the inertia {negative}")
+    C = np.zeros((0, red.size))
+    marginal = marginal_mode(red, C, vals, vecs, tol, free_node_s(problem, p))
+    return Stability(stable=negative == 0, negative_eigenvalues=int(negative), zero_modes=modes,
+                     smallest_eigenvalues=[float(v) for v in vals], zero_tolerance=float(tol),
+                     seconds=time.perf_counter() - t0, method=PLANAR_METHOD, notes=notes, vectors=vecs, reduced=red,
+                     scale=scale, marginal=marginal)
+
+
+def _inverse_iteration(solve_banded, full, kd, band, w, scale, found, iterations=4):
+    """The unit eigenvector of the banded O (``band``: upper symmetric form; ``full``: general
+    band form) for its eigenvalue w, by inverse iteration at w (the LU of O - w I with
+    pivoting: the near-singular solve is what points along the vector), orthogonal to the
+    vectors already found for eigenvalues within 1e-8 of it (a repeated eigenvalue); None
+    where the residual |O x - w x| does not fall to 1e-9 of the scale."""
+    no = full.shape[1]
+    shifted = full.copy()
+    shifted[kd] -= w
+    x = np.ones(no) + np.linspace(0.0, 1.0, no)
+    close = [v for lam, v in found if abs(lam - w) <= 1e-8 * max(abs(w), scale)]
+    for _ in range(iterations):
+        for v in close:
+            x = x - (v @ x) * v
+        x = x / np.linalg.norm(x)
+        try:
+            y = solve_banded((kd, kd), shifted, x, check_finite=False)
+        except (np.linalg.LinAlgError, ValueError):
+            return None
+        for v in close:
+            y = y - (v @ y) * v
+        x = y / np.linalg.norm(y)
+        r = _band_times(band, kd, x) - w * x
+        if np.linalg.norm(r) <= 1e-9 * max(scale, abs(w)):
+            return x
+    return None
+
+
+def _band_times(band: np.ndarray, kd: int, x: np.ndarray) -> np.ndarray:
+    """O x for the symmetric O in LAPACK's upper band form."""
+    y = band[kd] * x
+    for off in range(1, kd + 1):
+        a = band[kd - off, off:]
+        y[:-off] += a * x[off:]
+        y[off:] += a * x[:-off]
+    return y
 
 
 def _planar_reduced(result):

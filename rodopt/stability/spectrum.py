@@ -25,7 +25,7 @@ def nearest_eigenpairs(A: sp.spmatrix, C: np.ndarray, shift: float, k: int) -> t
         return np.zeros(0), np.zeros((n, 0))
     if n <= DENSE_BELOW or k >= n - m - 1:
         return _dense(A, C, shift, k)
-    lu = splu((A - shift * sp.identity(n)).tocsc())
+    lu = splu(_shifted(A, shift))
     Y = lu.solve(np.ascontiguousarray(C.T)) if m else np.zeros((n, 0))
     S = C @ Y
 
@@ -42,6 +42,20 @@ def nearest_eigenpairs(A: sp.spmatrix, C: np.ndarray, shift: float, k: int) -> t
     vals, vecs = eigsh(Aop, k=k, sigma=shift, which="LM", OPinv=OPinv, v0=v0, tol=1e-12)
     order = np.argsort(vals)
     return vals[order], vecs[:, order]
+
+
+def _shifted(A: sp.spmatrix, shift: float) -> sp.csc_matrix:
+    """A - shift I in CSC: the shift subtracted on the stored diagonal where every diagonal entry
+    is stored (the reduced Hessian's block pattern), else by a sparse sum."""
+    A = A.tocsc()
+    n = A.shape[0]
+    cols = np.repeat(np.arange(n), np.diff(A.indptr))
+    on = A.indices == cols
+    if np.count_nonzero(on) != n:
+        return (A - shift * sp.identity(n)).tocsc()
+    B = A.copy()
+    B.data[on] -= shift
+    return B
 
 
 def _dense(A, C, shift, k):

@@ -68,6 +68,8 @@ def graded_mesh(length: float, elements: int, grading: float = 0.0, through: np.
 
 def _inverse(s_of, s: np.ndarray) -> np.ndarray:
     """x with s_of(x) = s for the increasing grading map (bisection: a few points, exact to rounding)."""
+    if not len(s):
+        return np.zeros(0)
     lo, hi = np.zeros(len(s)), np.ones(len(s))
     for _ in range(60):
         mid = 0.5 * (lo + hi)
