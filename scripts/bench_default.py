@@ -16,7 +16,11 @@ The sweep target has its own script (scripts/bench_twist_sweep.py). Every figure
 on whatever machine runs this; on a shared machine the ratios (peer measured in the same run)
 are what to read.
 
-    python scripts/bench_default.py [--repeats 5] [--fresh 5] [--skip-large] [--skip-run]
+    python scripts/bench_default.py [--repeats 5] [--fresh 5] [--skip-large] [--skip-run] [--small-only]
+
+--small-only is the cantilever alone (--skip-large --skip-run). rodopt's modules are
+byte-compiled first (compileall, as an installed package is), so that a first call imports
+compiled modules like the peers' scipy does, whatever PYTHONDONTWRITEBYTECODE says.
 """
 
 from __future__ import annotations
@@ -150,7 +154,13 @@ def main() -> None:
     ap.add_argument("--fresh", type=int, default=5, help="fresh processes per route")
     ap.add_argument("--skip-large", action="store_true")
     ap.add_argument("--skip-run", action="store_true")
+    ap.add_argument("--small-only", action="store_true", help="the alpha = 3 cantilever alone")
     args = ap.parse_args()
+    if args.small_only:
+        args.skip_large = args.skip_run = True
+    import compileall
+
+    compileall.compile_dir(str(ROOT / "rodopt"), quiet=1)
     sys.path.insert(0, str(ROOT))
     lines = cantilever(args)
     if not args.skip_large:

@@ -63,11 +63,13 @@ def _kinks(rod: Rod, loads: LoadModel | None) -> np.ndarray:
     return pts[(pts > 1e-12 * rod.length) & (pts < rod.length * (1 - 1e-12))]
 
 
-def hamiltonian_balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None) -> dict[str, np.ndarray]:
+def hamiltonian_balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None, *, kept: dict | None = None
+                        ) -> dict[str, np.ndarray]:
     """Residuals along a sampled trajectory, from its samples: body form at the interior
     samples (centred differences; stencils across a kink left out), fixed form per interval
     between neighbouring samples (the change of the moment balance of ``integrals.along``:
-    exact without loads along the rod, O(h^4) with them)."""
+    exact without loads along the rod, O(h^4) with them); ``kept``: ``integrals.along(eq, rod, loads)``
+    where the caller has it already."""
     from . import integrals
 
     s = np.asarray(eq.s, float)
@@ -82,7 +84,7 @@ def hamiltonian_balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = Non
     across = np.any((kinks[None, :] > s[:-2, None] - 1e-14) & (kinks[None, :] < s[2:, None] + 1e-14), axis=1) \
         if len(kinks) else np.zeros(len(body), bool)
     h = np.diff(s)[:, None]
-    kept = integrals.along(eq, rod, loads)
+    kept = integrals.along(eq, rod, loads) if kept is None else kept
     fixed = np.diff(kept["moment"], axis=0) / h
     force = np.diff(kept["n"], axis=0) / h
     return {"s": s[1:-1][~across], "body": body[~across], "fixed": fixed, "force": force,
@@ -138,10 +140,12 @@ def loaded_balance(eq: Equilibrium, loads: LoadModel) -> dict[str, np.ndarray]:
     return {"s": inner[smooth], "body": body[smooth], "fixed": fixed[smooth], "force": np.zeros((int(smooth.sum()), 3))}
 
 
-def balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None) -> dict[str, np.ndarray]:
-    """The residuals appropriate to how the equilibrium was computed (``loads`` along the rod, if any)."""
+def balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None, *, kept: dict | None = None
+            ) -> dict[str, np.ndarray]:
+    """The residuals appropriate to how the equilibrium was computed (``loads`` along the rod, if
+    any; ``kept``: the integrals along a sampled trajectory, where the caller has them)."""
     if eq.method == "hamiltonian" or "m_mid" not in eq.extras:
-        return hamiltonian_balance(eq, rod, loads)
+        return hamiltonian_balance(eq, rod, loads, kept=kept)
     if loads is not None and loads.active and "n_mid" in eq.extras:
         return loaded_balance(eq, loads)
     return discrete_balance(eq)

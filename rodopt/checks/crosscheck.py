@@ -44,7 +44,9 @@ def compare_solutions(scene: Scene, variational: Equilibrium, hamiltonian: Equil
         "constraints": {"variational": constraints.residuals(v, rod), "hamiltonian": None},
     }
     dv = integrals.drifts(v, rod, loads)
-    dh = integrals.drifts(hamiltonian, rod, loads) if hamiltonian is not None else {k: None for k in dv}
+    # the trajectory's integrals once: its drifts and its fixed-frame balance both read them
+    kept = integrals.along(hamiltonian, rod, loads) if hamiltonian is not None else None
+    dh = integrals.drifts(hamiltonian, rod, loads, values=kept) if hamiltonian is not None else {k: None for k in dv}
     by_solution = {
         name: None if dv[name] is None else {"variational": dv[name], "hamiltonian": dh[name]} for name in integrals.NAMES
     }
@@ -58,7 +60,7 @@ def compare_solutions(scene: Scene, variational: Equilibrium, hamiltonian: Equil
     if hamiltonian is None:
         return out
     h = hamiltonian
-    hb = balance.largest(balance.balance(h, rod, loads))
+    hb = balance.largest(balance.balance(h, rod, loads, kept=kept))
     out["balance_residual"]["hamiltonian"] = hb["body"]
     out["fixed_frame_balance_residual"]["hamiltonian"] = hb["fixed"]
     out["constraints"]["hamiltonian"] = constraints.residuals(h, rod)

@@ -75,10 +75,12 @@ def drift_along(values: np.ndarray | None) -> np.ndarray | None:
     return np.linalg.norm(values - values[0], axis=-1)
 
 
-def drifts(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None) -> dict[str, float | None]:
-    """max over s of |I(s) - I(0)| for each integral (None where it does not apply)."""
+def drifts(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None, *, values: dict | None = None
+           ) -> dict[str, float | None]:
+    """max over s of |I(s) - I(0)| for each integral (None where it does not apply); ``values``:
+    ``along(eq, rod, loads)`` where the caller has it already."""
     out = {}
-    for name, values in along(eq, rod, loads).items():
+    for name, values in (along(eq, rod, loads) if values is None else values).items():
         d = drift_along(values)
         out[name] = None if d is None else float(np.max(d))
     return out

@@ -60,6 +60,21 @@ def negative_count(diag: np.ndarray, off: np.ndarray, jac: np.ndarray, shift: fl
     return neg + pos - len(jac)
 
 
+def _definite(diag: np.ndarray, off: np.ndarray, shift: float) -> bool:
+    """Whether the tridiagonal H + shift I is positive definite (LAPACK's banded Cholesky): no
+    negative eigenvalue, the inertia count of an unconstrained minimiser at a tenth of the cost."""
+    from scipy.linalg import LinAlgError, cholesky_banded
+
+    ab = np.zeros((2, len(diag)))
+    ab[0, 1:] = off
+    ab[1] = diag + shift
+    try:
+        cholesky_banded(ab, lower=False, overwrite_ab=True, check_finite=False)
+    except LinAlgError:
+        return False
+    return True
+
+
 def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0: np.ndarray | None = None, minimise: bool = True,
           max_iter: int = 100, moment_scale: float = 1.0, tol: float = 1e-10) -> NewtonResult:
     """The critical point of the planar energy nearest theta0 (a minimum with ``minimise``).
@@ -92,7 +107,7 @@ def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0: np
             while True:
                 try:
                     Hg, HJ, S = _solve(d, o, J, g, step_shift)
-                    bad = negative_count(d, o, J, step_shift, S) > 0
+                    bad = not _definite(d, o, step_shift) if r == 0 else negative_count(d, o, J, step_shift, S) > 0
                 except (np.linalg.LinAlgError, ValueError):
                     bad = True
                 if not bad:

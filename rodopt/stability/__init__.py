@@ -297,6 +297,9 @@ def _band_times(band: np.ndarray, kd: int, x: np.ndarray) -> np.ndarray:
     return y
 
 
+_PATTERNS: dict = {}  # the block tridiagonal patterns of planar reduced Hessians, by size
+
+
 def _planar_reduced(result):
     """(reduced Hessian, what stands for the problem: its layout and parameter offsets) of a
     planar result, from the Hessian's node blocks assembled in numpy (rodopt.planar.spatial)."""
@@ -310,7 +313,10 @@ def _planar_reduced(result):
     params = parameter_layout(lay)
     h = np.asarray(result.p[params.offsets["h"]])
     D, U, Jc = hessian_blocks(result)
-    red = reduced_from_blocks(D, U, Jc, np.asarray(result.equilibrium.q)[lay.free_nodes], node_weights(h)[lay.free_nodes])
+    if len(_PATTERNS) > 32:  # a few mesh sizes at a time (a refinement, a sweep)
+        _PATTERNS.clear()
+    red = reduced_from_blocks(D, U, Jc, np.asarray(result.equilibrium.q)[lay.free_nodes], node_weights(h)[lay.free_nodes],
+                              cache=_PATTERNS)
     return red, SimpleNamespace(layout=lay, params=params)
 
 

@@ -128,13 +128,15 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
     return ReducedHessian(A=A, C=C, basis=basis, weights=w, q=q)
 
 
-def reduced_from_blocks(D: np.ndarray, U: np.ndarray, Jc: np.ndarray, q: np.ndarray, w: np.ndarray) -> ReducedHessian:
+def reduced_from_blocks(D: np.ndarray, U: np.ndarray, Jc: np.ndarray, q: np.ndarray, w: np.ndarray,
+                        cache: dict | None = None) -> ReducedHessian:
     """The second variation from the Hessian's node blocks (free nodes: D diagonal (nf, 4, 4),
     U coupling node k to k+1 (nf-1, 4, 4)) and the chord rows' node gradients Jc (r, nf, 4):
-    A = S^T H S block by block, 3 x 3 per node pair, S_k = [B_i q_k] / (2 sqrt(w_k))."""
+    A = S^T H S block by block, 3 x 3 per node pair, S_k = [B_i q_k] / (2 sqrt(w_k)); ``cache``
+    keeps the sparsity patterns by size between calls."""
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
     nf = len(q)
-    A, basis, Sb = _from_blocks(np.asarray(D, float), np.asarray(U, float), q, w, {})
+    A, basis, Sb = _from_blocks(np.asarray(D, float), np.asarray(U, float), q, w, {} if cache is None else cache)
     C = np.einsum("rka,kai->rki", Jc, Sb).reshape(len(Jc), 3 * nf) if len(Jc) else np.zeros((0, 3 * nf))
     return ReducedHessian(A=A, C=C, basis=basis, weights=w, q=q)
 
