@@ -28,6 +28,11 @@ if TYPE_CHECKING:
 
 _CONTROLLER = None
 
+try:  # imported with the package (2 ms), not inside the first solve
+    import threadpoolctl
+except ImportError:  # threadpoolctl is a dependency; without it BLAS keeps its threads
+    threadpoolctl = None
+
 
 BLAS_NAMES = ("blas", "mkl", "blis")
 
@@ -35,7 +40,9 @@ BLAS_NAMES = ("blas", "mkl", "blis")
 def _controller():
     global _CONTROLLER
     if _CONTROLLER is None:
-        from threadpoolctl import ThreadpoolController
+        if threadpoolctl is None:
+            raise ImportError("threadpoolctl")
+        ThreadpoolController = threadpoolctl.ThreadpoolController
 
         class BlasController(ThreadpoolController):
             """threadpoolctl's controller over the loaded libraries that can be a BLAS."""
