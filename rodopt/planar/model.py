@@ -87,10 +87,15 @@ def frames(theta: np.ndarray, e: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
 def angles(q: np.ndarray, q_ref: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, float]:
     """theta_k with q_k = exp(theta_k e/2) q_ref (continuous along s, literal: q and -q apart)
     and the largest residual of that representation."""
+    theta = angles_of(q, q_ref, e)
+    return theta, float(np.max(np.abs(frames(theta, e, q_ref) - q)))
+
+
+def angles_of(q: np.ndarray, q_ref: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """The angles of ``angles`` alone, for frames known to be planar."""
     p = quat.multiply(q, np.broadcast_to(quat.conjugate(q_ref), q.shape))
     theta = 2 * np.arctan2(p[:, :3] @ e, p[:, 3])
-    theta = np.unwrap(theta, period=4 * np.pi)
-    return theta, float(np.max(np.abs(frames(theta, e, q_ref) - q)))
+    return np.unwrap(theta, period=4 * np.pi)
 
 
 def _candidates(q: np.ndarray) -> list[np.ndarray]:

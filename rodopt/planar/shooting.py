@@ -28,7 +28,7 @@ from ..hamiltonian.solve import HamiltonianResult
 from ..equilibrium import Equilibrium
 from ..scene.supports import supports_of
 from ..constitutive import constitutive_of
-from .model import Plane, angles
+from .model import Plane, angles_of
 
 if TYPE_CHECKING:
     from ..scene.schema import Scene
@@ -144,8 +144,13 @@ def _grid(scene, plane: Plane, rate: float):
         k = max(1, int(np.ceil(total * (b - a) / L)))
         nodes.append(a + (b - a) * np.arange(1, k + 1) / k)
     s = np.concatenate(nodes)
-    mat = interval_parameters(scene, s / L, Scales(length=1.0, stiffness=1.0))  # h, K_a, K_b, u^_a, u^_b, loads
     a = plane.axis
+    rod = scene.rod
+    if rod.stiffness.constant is not None and rod.intrinsic_strains.constant is not None:
+        K, uhat = constitutive_of(rod).at(s[:1])  # a uniform rod: the same numbers on every interval
+        ones = np.ones(len(s) - 1)
+        return s, K[0, a] * ones, K[0, a] * ones, plane.sign * uhat[0, a] * ones, plane.sign * uhat[0, a] * ones
+    mat = interval_parameters(scene, s / L, Scales(length=1.0, stiffness=1.0))  # h, K_a, K_b, u^_a, u^_b, loads
     return s, mat[:, 1 + a], mat[:, 4 + a], plane.sign * mat[:, 7 + a], plane.sign * mat[:, 10 + a]
 
 
@@ -165,7 +170,7 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     flow = PlanarFlow(plane)
     r = flow.r
     t, b, e = plane.t, plane.b, plane.normal
-    theta_v, _ = angles(eq.q / np.linalg.norm(eq.q, axis=1, keepdims=True), plane.q_ref, e)
+    theta_v = angles_of(eq.q / np.linalg.norm(eq.q, axis=1, keepdims=True), plane.q_ref, e)
     M_v = eq.moment_fixed @ e
     n_plane = np.array([eq.force @ t, eq.force @ b])
     eta0 = plane.rows @ (plane.dead_force - n_plane) if r else np.zeros(0)
