@@ -225,24 +225,31 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     def stepped(Z, jacobian=True, energy=False):
         return flow.step(Z[:-1], h, Ka, Kb, ua, ub, jacobian, energy)
 
+    from scipy.linalg import lu_factor, lu_solve
+    from scipy.linalg.lapack import dgecon
+
     history, converged, cond = [], False, float("nan")
-    it, Jm = 0, None
+    it, lu = 0, None
     for it in range(max_iterations + 1):
         F, Jm = residual(Z, stepped(Z))
         res = float(np.max(np.abs(F)))
         history.append(res)
         if not np.isfinite(res) or it == max_iterations:
             break
-        try:
-            dZ = np.linalg.solve(Jm, -F)
-        except np.linalg.LinAlgError:
+        lu = lu_factor(Jm, check_finite=False)
+        if not np.all(np.diag(lu[0])):  # exactly singular
+            lu = None
             break
+        dZ = lu_solve(lu, -F, check_finite=False)
         Z = Z + dZ.reshape(Z.shape)
         # converged once within tol and the step has reached rounding (or within 1e-3 tol: done)
         small = float(np.max(np.abs(dZ))) <= 1e-12 * max(1.0, float(np.max(np.abs(Z))))
         if res <= tol and (small or res <= 1e-3 * tol):
             converged = True
-            cond = float(np.linalg.cond(Jm))
+            # the 1-norm condition number of the Newton matrix (LAPACK's estimate from its LU), as
+            # the spatial shooting reports it
+            rcond, _ = dgecon(lu[0], float(np.max(np.sum(np.abs(Jm), axis=0))), norm="1")
+            cond = 1.0 / rcond if rcond > 0 else float("inf")
             break
     final = stepped(Z, jacobian=False, energy=True)  # the residual at the answer, and its energy per interval
     F, _ = residual(Z, final)
@@ -254,7 +261,7 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     ds = eq.s - s[j]
     frac = ds / h[j]
     Km, um = 0.5 * (Ka + Kb), 0.5 * (ua + ub)
-    halves = converged and Jm is not None
+    halves = converged and lu is not None
     starts = np.concatenate([Z[j], Z[:-1]]) if halves else Z[j]
     both, _, _ = flow.step(starts, np.r_[ds, 0.5 * h] if halves else ds, np.r_[Ka[j], Ka] if halves else Ka[j],
                            np.r_[Ka[j] + frac * (Kb[j] - Ka[j]), Km] if halves else Ka[j] + frac * (Kb[j] - Ka[j]),
@@ -265,7 +272,7 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     integration_error = np.inf
     if halves:
         two, _, _ = flow.step(both[len(j):], 0.5 * h, Km, Kb, um, ub, jacobian=False)
-        integration_error = _integration_error(final[0], two, Z, units, Jm)
+        integration_error = _integration_error(final[0], two, Z, units, lu)
     status = "converged" if converged else "max_iterations"
     message = ("converged" if converged else
                f"planar shooting did not converge in {it} Newton iterations (residual {res:.3g})")
@@ -284,21 +291,20 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
 INTEGRATION_SAFETY = 3.0
 
 
-def _integration_error(full: np.ndarray, two: np.ndarray, Z: np.ndarray, units: np.ndarray, J: np.ndarray) -> float:
+def _integration_error(full: np.ndarray, two: np.ndarray, Z: np.ndarray, units: np.ndarray, lu) -> float:
     """The integration's own error in the converged states, relative to each state's unit,
     measured: the defects the converged shooting leaves against two half steps per interval
     (``full``: one step from each interval start, ``two``: two half steps; order 8: the
-    one-step defects' error to 1/256) carried through the shooting's Newton matrix J (of the
-    last Newton iteration, a rounding away from the answer), as the states would move to meet
-    them; so the conditioning of the boundary value problem (large near a bifurcation) is in
-    it, not only the growth along s. INTEGRATION_SAFETY times that, with the rounding of the
-    states (1e-15 of their size) as the floor."""
-    F = np.zeros(J.shape[0])
+    one-step defects' error to 1/256) carried through the shooting's Newton matrix (``lu``: the
+    LU of the last Newton iteration's, a rounding away from the answer), as the states would
+    move to meet them; so the conditioning of the boundary value problem (large near a
+    bifurcation) is in it, not only the growth along s. INTEGRATION_SAFETY times that, with the
+    rounding of the states (1e-15 of their size) as the floor."""
+    from scipy.linalg import lu_solve
+
+    F = np.zeros(lu[0].shape[0])
     F[3:3 + (two.size)] = ((full - two) / units).ravel()  # the defect rows: (Z_j+1 - step(Z_j)) / units
-    try:
-        dZ = np.linalg.solve(J, -F).reshape(Z.shape)
-    except np.linalg.LinAlgError:
-        return float("inf")
+    dZ = lu_solve(lu, -F, check_finite=False).reshape(Z.shape)
     rounding = 1e-15 * float(np.max(np.abs(Z) / units))
     return float(INTEGRATION_SAFETY * np.max(np.abs(dZ) / units) + rounding)
 
