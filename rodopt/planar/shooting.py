@@ -229,17 +229,22 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     from scipy.linalg.lapack import dgecon
 
     history, converged, cond = [], False, float("nan")
-    it, lu = 0, None
+    it, lu, Jm, chord = 0, None, None, False
     for it in range(max_iterations + 1):
-        F, Jm = residual(Z, stepped(Z))
+        # within tol the Jacobian of the last iteration is the Jacobian here to O(tol): one step
+        # with it (a chord step, no sensitivities) reaches rounding as a Newton step would
+        chord = lu is not None and not chord and history[-1] <= tol
+        F, J_here = residual(Z, stepped(Z, jacobian=not chord))
         res = float(np.max(np.abs(F)))
         history.append(res)
         if not np.isfinite(res) or it == max_iterations:
             break
-        lu = lu_factor(Jm, check_finite=False)
-        if not np.all(np.diag(lu[0])):  # exactly singular
-            lu = None
-            break
+        if not chord:
+            Jm = J_here
+            lu = lu_factor(Jm, check_finite=False)
+            if not np.all(np.diag(lu[0])):  # exactly singular
+                lu = None
+                break
         dZ = lu_solve(lu, -F, check_finite=False)
         Z = Z + dZ.reshape(Z.shape)
         # converged once within tol and the step has reached rounding (or within 1e-3 tol: done)
