@@ -37,20 +37,32 @@ F = np.array(
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 
+# directors and d3 fill their output in place (no moveaxis and stack): they are called a few
+# dozen times a solve on a few hundred nodes, where numpy's call overheads are the cost.
 def directors(q: np.ndarray) -> np.ndarray:
     """Matrix whose columns are d1, d2, d3 (7.132-7.133); shape (..., 3, 3)."""
     q = np.asarray(q, dtype=float)
-    q1, q2, q3, q4 = np.moveaxis(q, -1, 0)
-    d1 = np.stack([q1**2 - q2**2 - q3**2 + q4**2, 2 * (q1 * q2 + q3 * q4), 2 * (q1 * q3 - q2 * q4)], -1)
-    d2 = np.stack([2 * (q1 * q2 - q3 * q4), -(q1**2) + q2**2 - q3**2 + q4**2, 2 * (q2 * q3 + q1 * q4)], -1)
-    return np.stack([d1, d2, d3(q)], -1)
+    q1, q2, q3, q4 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    D = np.empty(q.shape[:-1] + (3, 3))
+    D[..., 0, 0] = q1**2 - q2**2 - q3**2 + q4**2
+    D[..., 1, 0] = 2 * (q1 * q2 + q3 * q4)
+    D[..., 2, 0] = 2 * (q1 * q3 - q2 * q4)
+    D[..., 0, 1] = 2 * (q1 * q2 - q3 * q4)
+    D[..., 1, 1] = -(q1**2) + q2**2 - q3**2 + q4**2
+    D[..., 2, 1] = 2 * (q2 * q3 + q1 * q4)
+    D[..., :, 2] = d3(q)
+    return D
 
 
 def d3(q: np.ndarray) -> np.ndarray:
     """The tangent director d3(q) (7.133); quadratic, so it scales with |q|^2."""
     q = np.asarray(q, dtype=float)
-    q1, q2, q3, q4 = np.moveaxis(q, -1, 0)
-    return np.stack([2 * (q1 * q3 + q2 * q4), 2 * (q2 * q3 - q1 * q4), -(q1**2) - q2**2 + q3**2 + q4**2], -1)
+    q1, q2, q3, q4 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(q.shape[:-1] + (3,))
+    out[..., 0] = 2 * (q1 * q3 + q2 * q4)
+    out[..., 1] = 2 * (q2 * q3 - q1 * q4)
+    out[..., 2] = -(q1**2) - q2**2 + q3**2 + q4**2
+    return out
 
 
 def d3_jacobian(q: np.ndarray) -> np.ndarray:
