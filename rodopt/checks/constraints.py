@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..constitutive import constitutive_of
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
 from ..scene.schema import Rod
@@ -22,11 +23,15 @@ def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
     q = eq.q
     out = {"unit_norm": float(np.max(np.abs(np.linalg.norm(q, axis=-1) - 1)))}
     if eq.method == "hamiltonian":
-        # the flow's r' = d3(q) and q' = 1/2 sum_i u_i B_i q (7.159) at the samples, in numpy (the
-        # trajectory's u = u^ + dW*/dm at its moments); neither depends on n or on the loads
-        dr = quat.d3(q)
-        dq = 0.5 * np.einsum("ki,ijl,kl->kj", eq.u, quat.B, q)
-        out["tangent"] = float(np.max(np.abs(np.linalg.norm(dr, axis=-1) - 1)))
+        from ..hamiltonian.system import body_moments
+
+        # the flow's r' = d3(q) and q' = 1/2 sum u_i B_i q (7.159) at the samples, in numpy (the
+        # CasADi vector field gives the same numbers; building it costs a first solve 9 ms)
+        law = constitutive_of(rod)
+        rows, uhat = law.at(eq.s)
+        u = uhat + law.law.strain(body_moments(q, eq.nu), rows)
+        dq = 0.5 * np.einsum("ki,ijl,kl->kj", u, quat.B, q)
+        out["tangent"] = float(np.max(np.abs(np.linalg.norm(quat.d3(q), axis=-1) - 1)))
         out["q_dot_q_prime"] = float(np.max(np.abs(np.sum(q * dq, -1))))
     else:
         h = np.diff(eq.s)

@@ -77,7 +77,21 @@ def _factor(A: sp.spmatrix, shift: float):
     ab = upper_band(A)
     if ab is not None:
         return _BandedLU(ab, shift)
-    return splu((A - shift * sp.identity(A.shape[0])).tocsc())
+    return splu(_shifted(A, shift))
+
+
+def _shifted(A: sp.spmatrix, shift: float) -> sp.csc_matrix:
+    """A - shift I in CSC: the shift subtracted on the stored diagonal where every diagonal entry
+    is stored (the reduced Hessian's block pattern), else by a sparse sum."""
+    A = A.tocsc()
+    n = A.shape[0]
+    cols = np.repeat(np.arange(n), np.diff(A.indptr))
+    on = A.indices == cols
+    if np.count_nonzero(on) != n:
+        return (A - shift * sp.identity(n)).tocsc()
+    B = A.copy()
+    B.data[on] -= shift
+    return B
 
 
 def _dense(A, C, shift, k):
