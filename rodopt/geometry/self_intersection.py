@@ -31,6 +31,9 @@ import numpy as np
 NEIGHBOUR_ELEMENTS = 3  # points closer than this many elements along the rod are neighbours
 CROSSING = 0.05  # without a radius, centre lines closer than this share of an element cross
 TURNED_BACK = 2 / math.pi  # chord / arc below which a pair has bent back towards itself
+# An arc whose tangent stays within this angle of its middle tangent has every chord longer
+# than cos(STRAIGHT) > TURNED_BACK of its arc: no pair on it has turned back.
+STRAIGHT = 0.85
 
 
 @dataclass(frozen=True)
@@ -98,6 +101,27 @@ class _Curve:
 
     def __init__(self, s: np.ndarray, r: np.ndarray):
         self.s, self.r = np.asarray(s, float), np.asarray(r, float)
+        self._turning: np.ndarray | None = None
+
+    def turning(self) -> np.ndarray:
+        """Total turning of the tangent from the first element to each element (radians)."""
+        if self._turning is None:
+            t = np.diff(self.r, axis=0)
+            t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
+            angle = np.arctan2(np.linalg.norm(np.cross(t[:-1], t[1:]), axis=1), np.einsum("ij,ij->i", t[:-1], t[1:]))
+            self._turning = np.concatenate([[0.0], np.cumsum(angle)])
+        return self._turning
+
+    def straight(self, lo: np.ndarray, hi: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """Whether the tangent on each arc [lo[i], hi[j]] ((i, j) a row of ``pairs``) stays
+        within STRAIGHT of the tangent of its middle element (then no pair of points on the
+        arc has turned back: every chord c has c.t_mid >= cos(STRAIGHT) |arc| > TURNED_BACK |arc|)."""
+        cum = self.turning()
+        last = len(self.s) - 2
+        k0 = np.clip(np.searchsorted(self.s, lo, side="right") - 1, 0, last)[pairs[:, 0]]
+        k1 = np.clip(np.searchsorted(self.s, hi, side="left") - 1, 0, last)[pairs[:, 1]]
+        mid = (k0 + k1) // 2
+        return np.maximum(cum[mid] - cum[k0], cum[k1] - cum[mid]) < STRAIGHT
 
     def at(self, arcs: np.ndarray) -> np.ndarray:
         return np.column_stack([np.interp(arcs, self.s, self.r[:, j]) for j in range(3)])
@@ -127,20 +151,23 @@ def _merged(windows: np.ndarray) -> list[tuple[float, float]]:
     return [(a, b) for a, b in out]
 
 
-def _candidates(arcs, points, radius, neighbours, slack):
-    """Pairs of samples within ``radius`` of each other that may be different parts (the two
-    tests of the module docstring, loosened by ``slack`` for the sampling), their distances,
-    and whether each passes the tests as it is (then it is a pair of different parts)."""
+def _candidates(curve, arcs, radius, neighbours, delta):
+    """Pairs (i < j) of the samples at ``arcs`` (ascending, spacing ``delta``) within
+    ``radius`` of each other that may stand for different parts: the two tests of the module
+    docstring loosened by 2 delta for the sampling, after dropping the pairs whose arc, with
+    delta/2 beyond each end, is straight to within STRAIGHT (every pair of points there fails
+    the second test: no approach of two parts)."""
     from scipy.spatial import cKDTree
 
+    points = curve.at(arcs)
     ij = cKDTree(points).query_pairs(radius, output_type="ndarray")
     if not len(ij):
-        return ij, np.empty(0), np.empty(0, bool)
-    apart = np.abs(arcs[ij[:, 1]] - arcs[ij[:, 0]])
+        return ij
+    ij = ij[~curve.straight(arcs - delta / 2, arcs + delta / 2, ij)]
+    apart = arcs[ij[:, 1]] - arcs[ij[:, 0]]
     d = np.linalg.norm(points[ij[:, 1]] - points[ij[:, 0]], axis=1)
-    keep = (apart > neighbours - slack) & (d < TURNED_BACK * apart + slack)
-    strict = (apart > neighbours) & (d < TURNED_BACK * apart)
-    return ij[keep], d[keep], strict[keep]
+    slack = 2 * delta
+    return ij[(apart > neighbours - slack) & (d < TURNED_BACK * apart + slack)]
 
 
 def self_intersection(s: np.ndarray, r: np.ndarray, radius: float | None = None) -> SelfIntersection:
@@ -161,12 +188,15 @@ def self_intersection(s: np.ndarray, r: np.ndarray, radius: float | None = None)
     # pair of samples within reach + 3 delta. Each candidate is moved downhill to the pair of
     # points it stands for; pairs that are stopped only by the two tests (the distance would
     # go on falling towards neighbouring points) are no approach of two parts.
-    reach = max(threshold, h)
+    # (a first reach below 4 h samples at h as the second does, and finds nothing the second
+    # would not: both are taken at once)
+    reach = max(threshold, 4 * h)
     while True:
         delta = max(h, reach / 4)
         arcs = curve.samples(delta)
-        ij, d, _ = _candidates(arcs, curve.at(arcs), reach + 3 * delta, neighbours, 2 * delta)
-        if len(d):
+        # a candidate stands for the pairs within delta/2 of its two samples
+        ij = _candidates(curve, arcs, reach + 3 * delta, neighbours, delta)
+        if len(ij):
             found = _exact(curve, _descend(curve, arcs[ij], delta, h, neighbours), neighbours)
             if found is not None and found[0] <= reach + 2 * delta:
                 dist, a, b = found
