@@ -1,4 +1,4 @@
-"""A rod as pyvista meshes: the tube, the stripe along d1, the end marks and the end loads.
+"""A rod as vtk meshes (rodopt.render.meshes): the tube, the stripe along d1, the end marks and the end loads.
 
 Geometry is built here without a camera or window; ``views`` puts it in a plotter. Sizes of
 everything drawn derive from one length, the tube radius, so that a rod of any size or shape
@@ -16,15 +16,13 @@ from ..equilibrium import Equilibrium
 from ..geometry.self_intersection import self_intersection
 from ..summary.contact import contact_radius
 from .fields import ColourField, Limits, colour_field, limits
+from . import meshes
 from .labels import Label
+from .meshes import Mesh
 from .shape import axis_of, exaggerated, exaggeration, extent, feature_radius, lateral
 from .scenery import EndMark, Load, end_marks, loads_of, mean_stiffness
 
 if TYPE_CHECKING:
-    from types import ModuleType
-
-    from pyvista import PolyData
-
     from ..scene.schema import Scene
 
 STRIPE = "#f4f4f4"  # the stripe along d1 and the d1 tick on a clamp: light on any colour map
@@ -40,14 +38,6 @@ MOMENT_ARROW = 0.16  # the largest moment arrow
 SHORTEST = 0.25  # a smaller load still gets this share of the largest arrow, so it shows
 DISTRIBUTED_ARROW = 0.12  # the largest force-per-length arrow along the rod
 ARROW_SHARE = {"force": FORCE_ARROW, "moment": MOMENT_ARROW, "distributed": DISTRIBUTED_ARROW}
-
-
-def pyvista() -> ModuleType:
-    """The pyvista module, imported on first use and set to draw off screen."""
-    import pyvista as pv
-
-    pv.OFF_SCREEN = True
-    return pv
 
 
 @dataclass
@@ -97,19 +87,17 @@ def in_drawing_units(eq: Equilibrium, unit: float) -> Equilibrium:
     return replace(eq, r=np.asarray(eq.r) / unit, s=np.asarray(eq.s) / unit)
 
 
-def polyline(points: np.ndarray) -> PolyData:
-    """The points joined in order as one pyvista polyline (the centre line, before it is a tube)."""
-    pv = pyvista()
-    n = len(points)
-    return pv.PolyData(np.asarray(points, float), lines=np.r_[n, np.arange(n)])
+def polyline(points: np.ndarray) -> Mesh:
+    """The points joined in order as one polyline (the centre line, before it is a tube)."""
+    return meshes.polyline(np.asarray(points, float))
 
 
-def tube(eq: Equilibrium, radius: float, colours: ColourField | None) -> PolyData:
+def tube(eq: Equilibrium, radius: float, colours: ColourField | None) -> Mesh:
     """The centre line as a tube of ``radius``, carrying the colour field's values at the nodes."""
     line = polyline(eq.r)
     if colours is not None:
-        line.point_data[colours.name] = colours.values
-    return line.tube(radius=radius, n_sides=24, capping=True)
+        line.add_point_array(colours.name, colours.values)
+    return meshes.tube(line, radius, sides=24)
 
 
 def _across(eq: Equilibrium) -> np.ndarray:
@@ -123,10 +111,9 @@ def _across(eq: Equilibrium) -> np.ndarray:
     return np.stack([d1, np.cross(t, d1)], axis=2)
 
 
-def stripe(eq: Equilibrium, radius: float, *, side: float = 0.0, half_width: float = 0.4) -> PolyData:
+def stripe(eq: Equilibrium, radius: float, *, side: float = 0.0, half_width: float = 0.4) -> Mesh:
     """A band painted on the tube at the angle ``side`` from d1 towards d2 (half_width in
     radians): it winds round the rod as the material frame twists."""
-    pv = pyvista()
     D = _across(eq)
     angles = side + np.linspace(-half_width, half_width, 5)
     k = len(angles)
@@ -134,24 +121,17 @@ def stripe(eq: Equilibrium, radius: float, *, side: float = 0.0, half_width: flo
     points = (eq.r[:, None, :] + 1.04 * radius * ring).reshape(-1, 3)  # just outside the tube's facets
     i, j = np.meshgrid(np.arange(len(eq.r) - 1), np.arange(k - 1), indexing="ij")
     a = (i * k + j).ravel()
-    quads = np.column_stack([np.full(a.size, 4), a, a + 1, a + k + 1, a + k]).ravel()
-    return pv.PolyData(points, faces=quads)
+    return meshes.quads(points, np.column_stack([a, a + 1, a + k + 1, a + k]))
 
 
-def _oriented_box(centre, frame, lengths):
-    pv = pyvista()
-    box = pv.Box(bounds=(-lengths[0] / 2, lengths[0] / 2, -lengths[1] / 2, lengths[1] / 2, -lengths[2] / 2, lengths[2] / 2))
-    T = np.eye(4)
-    T[:3, :3] = frame
-    T[:3, 3] = centre
-    return box.transform(T, inplace=False)
+def _oriented_box(centre, frame, lengths) -> Mesh:
+    return meshes.box(lengths, centre, frame)
 
 
 def end_items(mark: EndMark, radius: float) -> list[Item]:
     """The mark of one end, sized by ``radius``: a plate across a clamped frame with a tick along
     its d1, a ball at a pinned, guided or free end, rails along the directions a guided end
     may slide."""
-    pv = pyvista()
     p, out = mark.point, mark.outward
     items = []
     if mark.kind == "clamped":
@@ -163,25 +143,24 @@ def end_items(mark: EndMark, radius: float) -> list[Item]:
         items.append(Item(tick, STRIPE))
     else:
         size = {"pinned": 2.2, "guided": 2.0, "free": 1.6, "unknown": 1.6}[mark.kind]
-        items.append(Item(pv.Sphere(radius=size * radius, center=p, theta_resolution=24, phi_resolution=16), MARK[mark.kind]))
+        items.append(Item(meshes.sphere(p, size * radius, theta=24, phi=16), MARK[mark.kind]))
     for j in mark.free_axes:
         axis = np.eye(3)[j]
-        items.append(Item(pv.Cylinder(center=p, direction=axis, radius=0.35 * radius, height=16 * radius, resolution=12), RAIL))
+        items.append(Item(meshes.cylinder(p, axis, 0.35 * radius, 16 * radius, resolution=12), RAIL))
     return items
 
 
-def arrow(start: np.ndarray, vector: np.ndarray, radius: float, heads: int = 1) -> PolyData:
+def arrow(start: np.ndarray, vector: np.ndarray, radius: float, heads: int = 1) -> Mesh:
     """A straight arrow from start along vector, its thickness set by the rod's radius."""
-    pv = pyvista()
     length = float(np.linalg.norm(vector))
     direction = vector / length
     head = min(6.0 * radius, 0.45 * length / heads)
     shaft = length - heads * head
-    parts = [pv.Cylinder(center=start + direction * shaft / 2, direction=direction, radius=0.55 * radius, height=shaft, resolution=16)]
+    parts = [meshes.cylinder(start + direction * shaft / 2, direction, 0.55 * radius, shaft, resolution=16)]
     for k in range(heads):
         base = start + direction * (shaft + k * head)
-        parts.append(pv.Cone(center=base + direction * head / 2, direction=direction, height=head, radius=1.7 * radius, resolution=20))
-    return pv.merge(parts)
+        parts.append(meshes.cone(base + direction * head / 2, direction, head, 1.7 * radius, resolution=20))
+    return meshes.merge(parts)
 
 
 def load_scales(loads_per_picture: list[list[Load]], size: float) -> dict[str, float]:

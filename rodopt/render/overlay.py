@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..equilibrium import Equilibrium
+from . import meshes
 from .draw import Item, Picture, drawing_unit, end_items, polyline
 from .shape import RADIUS, extent
 from .framing import nice_length
@@ -88,8 +89,8 @@ def overlay_picture(a: Equilibrium | np.ndarray, b: Equilibrium | np.ndarray, *,
     unit = drawing_unit(extent(ra))  # drawn near unit size, the scale bar in the scene's lengths
     ra, rb, radius = ra / unit, rb / unit, radius / unit
     pic = Picture(unit=unit)
-    pic.items.append(Item(polyline(ra).tube(radius=radius, n_sides=24), REFERENCE, opacity=ENVELOPE_OPACITY))
-    pic.items.append(Item(polyline(rb).tube(radius=0.45 * radius, n_sides=16), COMPARED))
+    pic.items.append(Item(meshes.tube(polyline(ra), radius, sides=24), REFERENCE, opacity=ENVELOPE_OPACITY))
+    pic.items.append(Item(meshes.tube(polyline(rb), 0.45 * radius, sides=16), COMPARED))
     if isinstance(a, Equilibrium):
         for mark in end_marks(a, scene):
             pic.items += end_items(replace(mark, point=mark.point / unit), radius)

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .draw import Picture, pyvista
+from .draw import Picture
 from .framing import REGION, VIEWS, Camera, frame, nice_length
 from .labels import place, wrap
 
@@ -81,46 +81,164 @@ def header_height(size: tuple[int, int], banner: str, notes: list[str], title: s
     return 0.04 * H + sum(LINE * s for _, s, _ in header_lines(size, title or "x", LONGEST_VIEW_TITLE, banner, notes))
 
 
+def _rgb(colour: str) -> tuple[float, float, float]:
+    from matplotlib.colors import to_rgb
+
+    return to_rgb(colour)
+
+
+def _lookup_table(name: str, low: float, high: float):
+    """The matplotlib colormap ``name`` in 256 colours over [low, high], as vtk's lookup table."""
+    from matplotlib import colormaps
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import VTK_UNSIGNED_CHAR, vtkLookupTable
+
+    table = (colormaps[name](np.linspace(0, 1, 256)) * 255).round().astype(np.uint8)
+    lut = vtkLookupTable()
+    lut.SetNumberOfTableValues(256)
+    lut.SetTable(numpy_to_vtk(table, deep=True, array_type=VTK_UNSIGNED_CHAR))
+    lut.SetRange(low, high)
+    return lut
+
+
 class Canvas:
-    """One off-screen plotter that draws a picture from several cameras."""
+    """One off-screen vtk render window that draws a picture from several cameras (vtk alone,
+    without pyvista: rodopt.render.meshes says why)."""
 
     def __init__(self, size: tuple[int, int], background: str = "#ffffff"):
-        pv = pyvista()
+        import vtkmodules.vtkInteractionStyle  # noqa: F401  (vtk's object factories, as pyvista loads them)
+        import vtkmodules.vtkRenderingFreeType  # noqa: F401  (text)
+        import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (the OpenGL windows; the backend is chosen by rodopt.render.backend)
+        from vtkmodules.vtkRenderingAnnotation import vtkAxesActor
+        from vtkmodules.vtkRenderingCore import vtkLightKit, vtkRenderer, vtkRenderWindow
+
         self.size = tuple(int(x) for x in size)
         self.background = background
         self.ink = text_colour(background)
-        self.plotter = pv.Plotter(off_screen=True, window_size=list(self.size))
-        self.plotter.set_background(background)
-        self.plotter.enable_parallel_projection()
-        self.plotter.enable_anti_aliasing("msaa", multi_samples=4)
-        self._header_actors = self._label_actors = 0
+        self.window = vtkRenderWindow()
+        self.window.SetOffScreenRendering(1)
+        self.window.SetSize(*self.size)
+        self.window.SetMultiSamples(4)  # anti-aliased edges (4x MSAA)
+        self.window.SetNumberOfLayers(2)
+        self.renderer = vtkRenderer()
+        self.renderer.SetBackground(*_rgb(background))
+        vtkLightKit().AddLightsToRenderer(self.renderer)
+        self.renderer.GetActiveCamera().ParallelProjectionOn()
+        self.window.AddRenderer(self.renderer)
+        # the axes marker: a second layer in the corner under the colour bar, looking the same way
+        self.corner = vtkRenderer()
+        self.corner.SetLayer(1)
+        self.corner.SetViewport(0.84, 0.0, 0.98, 0.14)
+        self.corner.InteractiveOff()
+        axes = vtkAxesActor()
+        for shaft, tip, colour in ((axes.GetXAxisShaftProperty(), axes.GetXAxisTipProperty(), "tomato"),
+                                   (axes.GetYAxisShaftProperty(), axes.GetYAxisTipProperty(), "seagreen"),
+                                   (axes.GetZAxisShaftProperty(), axes.GetZAxisTipProperty(), "mediumblue")):  # fmt: skip
+            shaft.SetColor(*_rgb(colour))
+            tip.SetColor(*_rgb(colour))
+            shaft.SetLineWidth(2)
+        for caption in (axes.GetXAxisCaptionActor2D(), axes.GetYAxisCaptionActor2D(), axes.GetZAxisCaptionActor2D()):
+            prop = caption.GetCaptionTextProperty()
+            prop.SetColor(*_rgb(self.ink))
+            prop.ShadowOff()
+            prop.ItalicOff()
+        self.corner.AddActor(axes)
+        self.window.AddRenderer(self.corner)
+        self._texts: dict[str, object] = {}
+        self._bar = None
         self.labels, self.drawn = [], []
 
     def show(self, picture: Picture, *, title: str = "", banner: str = "") -> None:
         """Replace what is drawn by ``picture`` (the camera is set by ``shoot``)."""
-        p, fs = self.plotter, font_size(self.size[1])
-        p.clear_actors()  # meshes, labels, texts and the colour bar of the last picture
-        p.scalar_bars.clear()
+        from vtkmodules.vtkFiltersCore import vtkPolyDataNormals
+        from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
+        from vtkmodules.vtkRenderingCore import vtkActor, vtkPolyDataMapper
+
+        r, fs = self.renderer, font_size(self.size[1])
+        r.RemoveAllViewProps()  # meshes, labels, texts and the colour bar of the last picture
+        self._texts, self._bar = {}, None
         self.notes, bar_title, bar_fs = plan_notes(picture, self.size)
         self.unit = picture.unit
         for item in picture.items:
-            kw = dict(smooth_shading=True, opacity=item.opacity, specular=0.2, render=False)
+            # smooth shading: point normals without splitting the edges, Phong interpolation
+            normals = vtkPolyDataNormals()
+            normals.SetInputData(item.mesh.polydata)
+            normals.ComputeCellNormalsOff()
+            normals.SplittingOff()
+            normals.Update()
+            mapper = vtkPolyDataMapper()
+            mapper.SetInputData(normals.GetOutput())
+            actor = vtkActor()
+            actor.SetMapper(mapper)
+            prop = actor.GetProperty()
+            prop.SetInterpolationToPhong()
+            prop.SetOpacity(item.opacity)
+            prop.SetSpecular(0.2)
+            prop.SetSpecularPower(100.0)
             if item.scalars is not None:
                 lim = picture.limits
-                bar = dict(
-                    title=bar_title, vertical=True, position_x=0.84, position_y=0.14, width=0.05, height=0.64,
-                    fmt="%.3g", n_labels=5, title_font_size=bar_fs, label_font_size=round(0.85 * fs), color=self.ink, bold=False,
-                )  # fmt: skip
-                p.add_mesh(item.mesh, scalars=item.scalars, cmap=picture.colormap, clim=(lim.low, lim.high), scalar_bar_args=bar, **kw)
+                lut = _lookup_table(picture.colormap, lim.low, lim.high)
+                mapper.SetLookupTable(lut)
+                mapper.SetScalarModeToUsePointFieldData()
+                mapper.SelectColorArray(item.scalars)
+                mapper.SetScalarRange(lim.low, lim.high)
+                mapper.SetUseLookupTableScalarRange(True)
+                mapper.InterpolateScalarsBeforeMappingOn()
+                mapper.ScalarVisibilityOn()
+                self._colour_bar(vtkScalarBarActor(), lut, bar_title, bar_fs, round(0.85 * fs))
             else:
-                p.add_mesh(item.mesh, color=item.colour, **kw)
+                mapper.ScalarVisibilityOff()
+                prop.SetColor(*_rgb(item.colour))
+            r.AddActor(actor)
         self.labels = picture.labels
         # every mesh's points, thinned to enough to see what a label would cover
         self.drawn = [np.asarray(it.mesh.points)[:: max(1, it.mesh.n_points // 5000)] for it in picture.items]
         self.title, self.banner = title, banner
-        if not getattr(self, "_axes", False):
-            p.add_axes(interactive=False, color=self.ink, line_width=2, viewport=(0.84, 0.0, 0.98, 0.14))  # under the colour bar
-            self._axes = True
+
+    def _colour_bar(self, bar, lut, title: str, title_fs: int, label_fs: int) -> None:
+        bar.SetLookupTable(lut)
+        bar.SetMaximumNumberOfColors(256)
+        bar.SetNumberOfLabels(5)
+        bar.SetOrientationToVertical()
+        bar.SetPosition(0.84, 0.14)
+        bar.SetWidth(0.05)
+        bar.SetHeight(0.64)
+        bar.SetLabelFormat("%.3g")
+        bar.SetTitle(title)
+        bar.SetUnconstrainedFontSize(True)
+        bar.SetAnnotationTextScaling(False)
+        for prop, size in ((bar.GetLabelTextProperty(), label_fs), (bar.GetAnnotationTextProperty(), label_fs), (bar.GetTitleTextProperty(), title_fs)):
+            prop.SetColor(*_rgb(self.ink))
+            prop.ShadowOff()
+            prop.ItalicOff()
+            prop.BoldOff()
+            prop.SetFontFamilyToArial()
+            prop.SetFontSize(size)
+        bar.GetTitleTextProperty().SetJustificationToCentered()
+        self.renderer.AddViewProp(bar)
+
+    def _text(self, key: str, text: str, position: tuple[int, int], size: int, colour: str) -> None:
+        """The 2-D text ``key`` (made once, then changed), ``size`` in points as pyvista's
+        add_text took it (vtk's font size is twice that)."""
+        from vtkmodules.vtkRenderingCore import vtkTextActor
+
+        actor = self._texts.get(key)
+        if actor is None:
+            actor = self._texts[key] = vtkTextActor()
+            self.renderer.AddViewProp(actor)
+        actor.SetInput(text)
+        actor.SetPosition(*position)
+        prop = actor.GetTextProperty()
+        prop.SetFontSize(int(2 * size))
+        prop.SetColor(*_rgb(colour))
+        prop.SetFontFamilyToArial()
+        prop.ShadowOff()
+        actor.VisibilityOn()
+
+    def _hide_from(self, prefix: str, count: int) -> None:
+        for key, actor in self._texts.items():
+            if key.startswith(prefix) and int(key[len(prefix):]) >= count:
+                actor.VisibilityOff()
 
     def header(self, view_title: str = "") -> list[tuple[str, int, str]]:
         """The header's lines above the drawing for ``view_title``, with the canvas's ink filled in."""
@@ -128,36 +246,56 @@ class Canvas:
 
     def shoot(self, camera: Camera, title: str) -> np.ndarray:
         """The image seen by ``camera``, with ``title`` and a scale bar, as (height, width, 3) uint8."""
-        p, (W, H) = self.plotter, self.size
+        from vtkmodules.util.numpy_support import vtk_to_numpy
+        from vtkmodules.vtkRenderingCore import vtkWindowToImageFilter
+
+        (W, H) = self.size
         fs = font_size(H)
-        p.camera_position = camera.as_pyvista()
-        p.camera.parallel_scale = camera.parallel_scale
-        p.renderer.ResetCameraClippingRange()
+        cam = self.renderer.GetActiveCamera()
+        position, focal, up = camera.as_pyvista()
+        cam.SetPosition(*position)
+        cam.SetFocalPoint(*focal)
+        cam.SetViewUp(*up)
+        cam.SetParallelScale(camera.parallel_scale)
+        self.renderer.ResetCameraClippingRange()
+        # the axes marker looks along the same direction, from a fixed distance
+        corner = self.corner.GetActiveCamera()
+        direction = np.asarray(focal, float) - np.asarray(position, float)
+        corner.SetFocalPoint(0, 0, 0)
+        corner.SetPosition(*(-4.5 * direction / np.linalg.norm(direction)))
+        corner.SetViewUp(*up)
+        self.corner.ResetCamera()
         y = H - 0.02 * H
-        for k, (text, size, colour) in enumerate(self.header(title)):
+        lines = self.header(title)
+        for k, (text, size, colour) in enumerate(lines):
             y -= LINE * size
-            p.add_text(text, position=(int(0.02 * W), int(y)), font_size=size, color=colour, name=f"header-{k}", render=False)
-        for k in range(len(self.header(title)), self._header_actors):
-            p.remove_actor(f"header-{k}", render=False)
-        self._header_actors = max(self._header_actors, len(self.header(title)))
+            self._text(f"header-{k}", text, (int(0.02 * W), int(y)), size, colour)
+        self._hide_from("header-", len(lines))
         region = (0.01 * W, 0.1 * H, REGION[2] * W + 0.02 * W, y - 0.01 * H)  # below the header, left of the colour bar
         lfs = label_font_size(H)
         corners = place(self.labels, camera, self.size, lfs, obstacles=self.drawn, region=region)
-        for k, (label, corner) in enumerate(zip(self.labels, corners)):
-            p.add_text(label.text, position=(int(corner[0]), int(corner[1])), font_size=lfs, color=label.colour, name=f"label-{k}", render=False)
-        for k in range(len(self.labels), self._label_actors):
-            p.remove_actor(f"label-{k}", render=False)
-        self._label_actors = max(self._label_actors, len(self.labels))
+        for k, (label, corner_at) in enumerate(zip(self.labels, corners)):
+            self._text(f"label-{k}", label.text, (int(corner_at[0]), int(corner_at[1])), lfs, label.colour)
+        self._hide_from("label-", len(self.labels))
         self._scale_bar(2 * camera.parallel_scale / H, fs)
-        p.render()  # nothing above renders by itself (each would cost a frame)
-        return p.screenshot(return_img=True)
+        self.window.Render()
+        grab = vtkWindowToImageFilter()
+        grab.SetInput(self.window)
+        grab.SetInputBufferTypeToRGB()
+        grab.ReadFrontBufferOff()
+        grab.ShouldRerenderOff()
+        grab.Update()
+        image = grab.GetOutput()
+        w, h, _ = image.GetDimensions()
+        pixels = vtk_to_numpy(image.GetPointData().GetScalars()).reshape(h, w, -1)
+        return np.ascontiguousarray(pixels[::-1, :, :3])
 
     def _scale_bar(self, per_pixel: float, fs: int) -> None:
         from vtkmodules.vtkCommonCore import vtkPoints
         from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
         from vtkmodules.vtkRenderingCore import vtkActor2D, vtkPolyDataMapper2D
 
-        p, (W, H) = self.plotter, self.size
+        (W, H) = self.size
         length = nice_length(0.2 * W * per_pixel)
         px = length / per_pixel
         x0, y0, tick = 0.03 * W, 0.05 * H, 0.012 * H
@@ -173,18 +311,18 @@ class Canvas:
         poly.SetLines(cells)
         mapper = vtkPolyDataMapper2D()
         mapper.SetInputData(poly)
-        if getattr(self, "_bar", None) is not None:
-            p.renderer.RemoveActor(self._bar)
+        if self._bar is not None:
+            self.renderer.RemoveActor(self._bar)
         self._bar = vtkActor2D()
         self._bar.SetMapper(mapper)
-        self._bar.GetProperty().SetColor(*pyvista().Color(self.ink).float_rgb)
+        self._bar.GetProperty().SetColor(*_rgb(self.ink))
         self._bar.GetProperty().SetLineWidth(max(1, round(H / 300)))
-        p.renderer.AddActor(self._bar)
-        p.add_text(f"{length * getattr(self, 'unit', 1.0):g}", position=(int(x0 + px + 0.01 * W), int(y0 - 0.3 * fs)), font_size=fs, color=self.ink, name="scale", render=False)
+        self.renderer.AddActor(self._bar)
+        self._text("scale", f"{length * getattr(self, 'unit', 1.0):g}", (int(x0 + px + 0.01 * W), int(y0 - 0.3 * fs)), fs, self.ink)
 
     def close(self) -> None:
-        """Release the off-screen plotter (and its OpenGL context)."""
-        self.plotter.close()
+        """Release the off-screen window (and its OpenGL context)."""
+        self.window.Finalize()
 
 
 def panel(images: list[np.ndarray], background: str) -> np.ndarray:

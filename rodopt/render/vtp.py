@@ -10,19 +10,16 @@ In ParaView: Tube (radius ~L/60) coloured by any array; Glyph with d1 shows the 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..equilibrium import Equilibrium
-
-if TYPE_CHECKING:
-    from pyvista import PolyData
+from .meshes import Mesh
 
 NAME = "rod.vtp"
 
 
-def polydata(eq: Equilibrium) -> PolyData:
+def polydata(eq: Equilibrium) -> Mesh:
     """The equilibrium as a VTK polyline: point data s, u, m, q, the directors, the fixed-frame
     moment and each component; field data force, energy, method."""
     from .draw import polyline
@@ -35,10 +32,10 @@ def polydata(eq: Equilibrium) -> PolyData:
         arrays[f"m{i + 1}"] = eq.m[:, i]
         arrays[f"d{i + 1}"] = D[:, :, i]
     for name, values in arrays.items():
-        mesh.point_data[name] = np.ascontiguousarray(values, dtype=float)
-    mesh.field_data["force"] = np.asarray(eq.force, float)
-    mesh.field_data["energy"] = np.array([eq.energy], float)
-    mesh.field_data["method"] = np.array([eq.method])
+        mesh.add_point_array(name, values)
+    mesh.add_field_array("force", np.asarray(eq.force, float))
+    mesh.add_field_array("energy", np.array([eq.energy], float))
+    mesh.add_field_array("method", np.array([eq.method]))
     return mesh
 
 
@@ -48,5 +45,12 @@ def write_vtp(eq: Equilibrium, path: str | Path) -> Path:
     path = Path(path)
     if path.is_dir():
         path = path / NAME
-    polydata(eq).save(path, binary=True)
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
+
+    writer = vtkXMLPolyDataWriter()
+    writer.SetFileName(str(path))
+    writer.SetInputData(polydata(eq).polydata)
+    writer.SetDataModeToBinary()
+    if not writer.Write():
+        raise OSError(f"could not write {path}")
     return path
