@@ -10,7 +10,7 @@ With ``--peer DIR`` (another checkout of rodopt, e.g. ``git worktree add /tmp/ma
 main``): the wall time of ``rodopt run`` of the default scene (the README's quick start) with
 pictures and with ``--no-render``, this tree and the peer interleaved run for run in fresh
 processes, medians and ratios; then the split of a run's picture part in one fresh process per
-repeat (importing pyvista, the backend probe, the drawing and its PNGs, the report with its
+repeat (importing pyvista, or vtk's rendering where the tree draws with vtk alone, the backend probe, the drawing and its PNGs, the report with its
 plots), each tree's own code:
 
     python scripts/bench_render.py --peer /tmp/main-pictures [--repeats 5]
@@ -72,7 +72,13 @@ out = {"import rodopt": c() - t}
 t = c(); result = solve(scene, progress=False); out["solve"] = c() - t
 stage = Path(tempfile.mkdtemp())
 t = c(); write_result(stage, result); out["result.json, arrays"] = c() - t
-t = c(); import pyvista; pyvista.Plotter; out["import pyvista"] = c() - t
+t = c()
+try:  # a tree that draws with vtk alone (rodopt.render.meshes) imports vtk's rendering, not pyvista
+    import rodopt.render.meshes
+    import vtkmodules.vtkRenderingOpenGL2, vtkmodules.vtkRenderingFreeType, vtkmodules.vtkRenderingAnnotation, vtkmodules.vtkFiltersSources, vtkmodules.vtkInteractionStyle
+except ImportError:
+    import pyvista; pyvista.Plotter
+out["import pyvista / vtk"] = c() - t
 from rodopt.render.backend import select_backend
 t = c(); select_backend(); out["probe"] = c() - t
 from rodopt.render.outputs import render_run
@@ -137,7 +143,7 @@ def against(peer: Path, repeats: int, scene: str) -> None:
     for key in splits["this tree"][0]:
         a, b = (statistics.median(r[key] for r in splits[name]) for name in trees)
         print(f"  {key:<22} {a:9.3f} {b:9.3f}")
-    pictures = ("import pyvista", "probe", "draw + PNGs", "report + plots")
+    pictures = ("import pyvista / vtk", "probe", "draw + PNGs", "report + plots")
     a, b = (statistics.median(sum(r[k] for k in pictures) for r in splits[name]) for name in trees)
     print(f"  {'pictures (the 4 above)':<22} {a:9.3f} {b:9.3f}  ratio {a / b:.2f}")
 

@@ -160,7 +160,7 @@ def violations(package: Path = PACKAGE, rank: dict[str, int] = RANK) -> list[tup
 
 # Drawing, rendering and YAML belong to the edges: below ``io`` no module imports them, even
 # lazily, except the scene loader reading YAML.
-EDGE_LIBRARIES = ("matplotlib", "pyvista", "vtk", "ruamel", "yaml")
+EDGE_LIBRARIES = ("matplotlib", "pyvista", "vtk", "vtkmodules", "ruamel", "yaml")
 EDGE_EXCEPTIONS = {("rodopt.scene.loader", "ruamel")}
 
 

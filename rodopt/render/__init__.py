@@ -1,4 +1,4 @@
-"""Pictures of rods, drawn off-screen with pyvista; rod.vtp for ParaView.
+"""Pictures of rods, drawn off-screen with vtk (no pyvista: ``meshes``); rod.vtp for ParaView.
 
     from rodopt import render
     render.render(result.equilibrium, "runs/x", scene=scene)     # rod.vtp, rod_<view>.png, rod_panel.png
@@ -6,7 +6,7 @@
     render.animate([eq1, eq2, eq3], "sweep.gif", scene=scene)   # fixed camera over the sequence
     render.write_vtp(eq, "rod.vtp")
 
-Nothing here imports pyvista or vtk until a picture is drawn; the core never imports this
+Nothing here imports vtk until a picture is drawn; the core never imports this
 package. The OpenGL backend (EGL, OSMesa, X) is probed in a subprocess first (``backend``),
 so a machine where none works gets RenderUnavailable with a one-line reason, never a crash.
 """
