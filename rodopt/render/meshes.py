@@ -193,10 +193,16 @@ def cone(centre, direction, height: float, radius: float, resolution: int) -> Me
 
 
 def merge(meshes: list[Mesh]) -> Mesh:
-    """The meshes as one."""
-    from vtkmodules.vtkFiltersCore import vtkAppendPolyData
+    """The meshes as one, coincident points merged (a cylinder's rims and its caps' share
+    points: shaded smooth across, and an arrow stays a small outline for placing labels,
+    rodopt.render.labels.SOLID)."""
+    from vtkmodules.vtkFiltersCore import vtkAppendPolyData, vtkCleanPolyData
 
     f = vtkAppendPolyData()
     for m in meshes:
         f.AddInputData(m.polydata)
-    return _run(f)
+    clean = vtkCleanPolyData()
+    clean.SetInputConnection(f.GetOutputPort())
+    clean.PointMergingOn()
+    clean.SetTolerance(0.0)
+    return _run(clean)
