@@ -13,17 +13,19 @@ import numpy as np
 class Mesh:
     """A vtkPolyData, with its points as an (n, 3) array and named point arrays."""
 
-    def __init__(self, polydata):
+    def __init__(self, polydata: object):
         self.polydata = polydata
 
     @property
     def points(self) -> np.ndarray:
+        """The points, (n, 3), a view of vtk's array."""
         from vtkmodules.util.numpy_support import vtk_to_numpy
 
         return vtk_to_numpy(self.polydata.GetPoints().GetData())
 
     @property
     def n_points(self) -> int:
+        """How many points."""
         return int(self.polydata.GetNumberOfPoints())
 
     def add_point_array(self, name: str, values: np.ndarray) -> None:
@@ -125,7 +127,7 @@ def _placed(mesh: Mesh, matrix: np.ndarray) -> Mesh:
     return _run(f)
 
 
-def box(lengths, centre, frame) -> Mesh:
+def box(lengths: np.ndarray, centre: np.ndarray, frame: np.ndarray) -> Mesh:
     """A box of edge ``lengths`` along the columns of ``frame``, centred at ``centre`` (8 corners, quad faces)."""
     from vtkmodules.vtkFiltersSources import vtkTessellatedBoxSource
 
@@ -139,7 +141,7 @@ def box(lengths, centre, frame) -> Mesh:
     return _placed(_run(src), T)
 
 
-def sphere(centre, radius: float, theta: int, phi: int) -> Mesh:
+def sphere(centre: np.ndarray, radius: float, theta: int, phi: int) -> Mesh:
     """A ball of ``radius`` with ``theta`` x ``phi`` facets."""
     from vtkmodules.vtkFiltersSources import vtkSphereSource
 
@@ -163,7 +165,7 @@ def _onto(axis: np.ndarray, direction: np.ndarray) -> np.ndarray:
     return np.eye(3) + K + K @ K / (1 + c)
 
 
-def cylinder(centre, direction, radius: float, height: float, resolution: int) -> Mesh:
+def cylinder(centre: np.ndarray, direction: np.ndarray, radius: float, height: float, resolution: int) -> Mesh:
     """A capped cylinder along ``direction`` centred at ``centre``."""
     from vtkmodules.vtkFiltersSources import vtkCylinderSource
 
@@ -178,7 +180,7 @@ def cylinder(centre, direction, radius: float, height: float, resolution: int) -
     return _placed(_run(src), T)
 
 
-def cone(centre, direction, height: float, radius: float, resolution: int) -> Mesh:
+def cone(centre: np.ndarray, direction: np.ndarray, height: float, radius: float, resolution: int) -> Mesh:
     """A capped cone pointing along ``direction``, centred at ``centre`` (half its height from the tip)."""
     from vtkmodules.vtkFiltersSources import vtkConeSource
 
