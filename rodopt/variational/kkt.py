@@ -14,6 +14,7 @@ column xi and the row xi.dx = 0.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -24,6 +25,8 @@ from scipy.sparse.linalg import splu
 
 from ..geometry import quaternion as quat
 from ..geometry.tangent import tangent_basis
+from .banded import BandedSingular, bordered_solve
+from .numeric import NumericProblem
 from .sparsity import patterns, triplet_pattern
 from .symmetry import clamp_axis, counter_spin_theta
 
@@ -35,11 +38,23 @@ if TYPE_CHECKING:
     from .solve import VariationalResult
 
 
+log = logging.getLogger("rodopt.variational")
+
+
 class KKTSystem:
     """F and its derivatives for one Problem (built once, cached with the problem)."""
 
     def __init__(self, problem):
         self.problem = problem
+        lay = problem.layout
+        self.n_x, self.n_g = lay.n_x, lay.n_g
+        # a NumericProblem's derivatives come in numpy (no graph); dF/dp from its CasADi problem on first use
+        self.numeric = problem if isinstance(problem, NumericProblem) else None
+        self._Fp = None
+        if self.numeric is None:
+            self._build(problem)
+
+    def _build(self, problem) -> None:
         lay = problem.layout
         x, p = problem.x, problem.p
         lam = ca.MX.sym("lam", lay.n_g)
@@ -49,7 +64,6 @@ class KKTSystem:
         F = ca.vertcat(grad + ca.mtimes(J.T, lam), g)
         self._F = ca.Function("kkt_residual", [x, lam, p], [F, grad])
         self._Fp = ca.Function("kkt_residual_dp", [x, lam, p, dp], [ca.jtimes(F, p, dp)])
-        self.n_x, self.n_g = lay.n_x, lay.n_g
 
     @classmethod
     def of(cls, problem: Problem) -> "KKTSystem":
@@ -62,15 +76,24 @@ class KKTSystem:
 
     def residual(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float]:
         """F and the size of grad f (the scale that the tolerance is relative to)."""
+        if self.numeric is not None:
+            return self.numeric.residual(x, lam, p)
         F, grad = self._F(x, lam, p)
         return np.asarray(F).ravel(), float(np.max(np.abs(np.asarray(grad)))) if self.n_x else 0.0
 
     def residual_dp(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray, dp: np.ndarray) -> np.ndarray:
         """dF/dp along the direction ``dp`` of the NLP parameters (a forward derivative)."""
+        if self._Fp is None:
+            self._Fp = KKTSystem.of(self.numeric.full)._Fp
         return np.asarray(self._Fp(x, lam, p, dp)).ravel()
 
     def triplets(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rows, cols, values) of the symmetric matrix [[Hess L, J^T], [J, 0]]."""
+        if self.numeric is not None:
+            pt = self.numeric.point(x, p)
+            hr, hc, hv = self.numeric.hessian_triplets(*self.numeric.hessian_blocks(pt, lam))
+            jr, jc, jv = self.numeric.jacobian_triplets(pt)
+            return _symmetric(hr, hc, hv, jr + self.n_x, jc, jv)
         cache = patterns(self.problem)
         H = self.problem.derivatives["hess_lag"](x, p, 1.0, lam)
         hr, hc = triplet_pattern(H, cache, "hess")
@@ -79,16 +102,96 @@ class KKTSystem:
         _, J = self.problem.derivatives["jac_g"](x, p)
         jr, jc = triplet_pattern(J, cache, "jac")
         jv = np.asarray(J.nonzeros(), float)
-        jr = jr + self.n_x
-        rows = np.concatenate([hr, hc[off], jr, jc])
-        cols = np.concatenate([hc, hr[off], jc, jr])
-        return rows, cols, np.concatenate([hv, hv[off], jv, jv])
+        return _symmetric(hr, hc, hv, jr + self.n_x, jc, jv)
+
+    def step(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray, F: np.ndarray, G: np.ndarray,
+             gauges: Sequence[dict] = ()) -> np.ndarray:
+        """The Newton step d (n_x + n_g) of [[Hess L, J^T], [J, 0]] d = -F, each column xi of G
+        (n_x x k, the free symmetries) adding the row xi.dx = 0. A NumericProblem's system is
+        solved banded and bordered (rodopt.variational.banded), its symmetry rows taken at the
+        node where xi is largest; where that fails the whole matrix is factorised.
+        RuntimeError where the matrix is singular."""
+        if self.numeric is not None:
+            try:
+                return self._banded_step(x, lam, p, F, G, gauges)
+            except BandedSingular as e:
+                log.info("banded Newton step: %s; factorising the whole KKT matrix", e)
+        n = self.n_x + self.n_g
+        cols = [pad(G[:, j], n) for j in range(G.shape[1])]
+        M = augmented(self.triplets(x, lam, p), n, cols, cols)
+        rhs = np.concatenate([-F, np.zeros(len(cols))])
+        return splu(M).solve(rhs)[:n]
+
+    def _banded_step(self, x, lam, p, F, G, gauges) -> np.ndarray:
+        lay = self.problem.layout
+        pt = self.numeric.point(x, p)
+        D, U = self.numeric.hessian_blocks(pt, lam)
+        rows = lay.row_slices()
+        nf, nt = len(lay.free_nodes), lay.tangent_rows
+        q = pt["q"][lay.free_nodes]
+        cols, local, s = [], [], []
+        for r in range(nt):  # the chord and position gauge rows: dense
+            cols.append(pt["Jt"][r])
+            s.append(-F[self.n_x + r])
+        for i, k in enumerate(lay.frame_gauges):  # the frame gauges: one node's
+            c = np.zeros((nf, 4))
+            node = int(k) - (1 if lay.clamp_start else 0)
+            c[node] = pt["frame_gauge"][:, i]
+            local.append((len(cols), node))
+            cols.append(c)
+            s.append(-F[self.n_x + rows["frame_gauge"].start + i])
+        for j in range(G.shape[1]):  # a symmetry's gauge of the step, at the node it moves most
+            xi = G[:, j].reshape(nf, 4)
+            node = int(np.argmax(np.sum(xi * xi, 1)))
+            c = np.zeros((nf, 4))
+            c[node] = xi[node] / np.linalg.norm(xi[node])
+            local.append((len(cols), node))
+            cols.append(c)
+            s.append(0.0)
+        deflate = []
+        for xi in self._position_gauged(q, p, gauges):  # B is singular along it: deflated at one node
+            node = int(np.argmax(np.sum(xi * xi, 1)))
+            c = np.zeros((nf, 4))
+            c[node] = xi[node] / np.linalg.norm(xi[node])
+            deflate.append((len(cols), node))
+            cols.append(c)
+            s.append(0.0)
+        E = np.zeros((nf, 5, len(cols)))
+        for j, c in enumerate(cols):
+            E[:, :4, j] = c
+        r = np.empty((nf, 5))
+        r[:, :4] = -F[:self.n_x].reshape(nf, 4)
+        r[:, 4] = -F[self.n_x + rows["norm"].start:self.n_x + rows["norm"].stop]
+        z, t = bordered_solve(D, U, 2 * q, E.reshape(5 * nf, len(cols)), r.ravel(), np.array(s),
+                              local=local, deflate=deflate)
+        Z = z.reshape(nf, 5)
+        d = np.empty(self.n_x + self.n_g)
+        d[:self.n_x] = Z[:, :4].ravel()
+        d[self.n_x:self.n_x + nt] = t[:nt]
+        d[self.n_x + rows["norm"].start:self.n_x + rows["norm"].stop] = Z[:, 4]
+        d[self.n_x + rows["frame_gauge"].start:self.n_x + rows["frame_gauge"].stop] = t[nt:nt + len(lay.frame_gauges)]
+        return d
 
     def matrix(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> sp.csc_matrix:
         """The symmetric matrix [[Hess L, J^T], [J, 0]] as a sparse CSC matrix."""
         n = self.n_x + self.n_g
         r, c, v = self.triplets(x, lam, p)
         return sp.csc_matrix((v, (r, c)), shape=(n, n))
+
+    @staticmethod
+    def _position_gauged(q: np.ndarray, p: np.ndarray, gauges: Sequence[dict]) -> list[np.ndarray]:
+        """The directions (nf, 4) of the symmetries a position gauge row removes: a rigid
+        rotation or the counter-spin about the gauge's axis."""
+        out = []
+        qn = q / np.linalg.norm(q, axis=1, keepdims=True)
+        for g in gauges:
+            if g.get("kind") != "position":
+                continue
+            a = np.asarray(g["axis"], float)
+            theta = (counter_spin_theta(qn, a) if g.get("symmetry") == "counter-spin"
+                     else quat.fixed_to_body(qn, np.broadcast_to(a, (len(qn), 3))))
+            out.append((tangent_basis(qn) @ theta.ravel()).reshape(-1, 4))
+        return out
 
     def generators(self, x: np.ndarray, p: np.ndarray, gauges: Sequence[dict] = ()) -> np.ndarray:
         """Columns (n_x x k): directions of the symmetries the NLP leaves ungauged at x: the
@@ -114,6 +217,13 @@ class KKTSystem:
             xi = tangent_basis(q) @ theta.ravel()
             cols.append(xi / np.linalg.norm(xi))
         return np.column_stack(cols) if cols else np.zeros((self.n_x, 0))
+
+
+def _symmetric(hr, hc, hv, jr, jc, jv):
+    """The triplets of [[H, J^T], [J, 0]] from H's upper triangle and J's (rows already offset)."""
+    off = hr != hc
+    return (np.concatenate([hr, hc[off], jr, jc]), np.concatenate([hc, hr[off], jc, jr]),
+            np.concatenate([hv, hv[off], jv, jv]))
 
 
 def augmented(triplets: tuple[np.ndarray, np.ndarray, np.ndarray], n: int, columns: Sequence[np.ndarray] = (), rows: Sequence[np.ndarray] = (), corner: np.ndarray | None = None) -> sp.csc_matrix:
@@ -190,11 +300,8 @@ def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol
             break
         if res > 1e6 * max(first, 1e-300):
             return NewtonResult(x, lam, False, it, res, "Newton diverged")
-        cols = [pad(G[:, j], n) for j in range(G.shape[1])]
-        M = augmented(kkt.triplets(x, lam, p), n, cols, cols)
-        rhs = np.concatenate([-F, np.zeros(len(cols))])
         try:
-            d = splu(M).solve(rhs)
+            d = kkt.step(x, lam, p, F, G, gauges)
         except RuntimeError:
             return NewtonResult(x, lam, False, it, res, "singular Jacobian of the first-order conditions")
         x += d[: kkt.n_x]

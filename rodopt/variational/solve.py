@@ -26,8 +26,10 @@ from .elements import ORDER, legendre, strains, tangents
 from .guess import default_guess, interpolated_guess, onto_clamps
 from .mesh import Mesh, scene_mesh
 from .nlp import Layout, Problem
+from .numeric import NumericProblem
 from .options import check_ipopt_options
 from .resolution import Resolution, resolution, wavenumber
+from .sequenced import SEQUENCE_FROM, applies as sequencing_applies
 
 log = logging.getLogger("rodopt.variational")
 
@@ -46,7 +48,12 @@ _PROBLEMS: "Built[Problem]" = Built(6)
 
 def problem_for(layout: Layout, compiled: bool = False) -> tuple[Problem, float]:
     """The (cached) problem of a layout and the seconds spent building it now (0 if cached);
-    ``compiled``: its functions as generated C, from the disk cache (rodopt.variational.compiled)."""
+    ``compiled``: its functions as generated C, from the disk cache (rodopt.variational.compiled).
+    On a fine mesh (from SEQUENCE_FROM elements) the problem's derivatives at a point are
+    computed in numpy (rodopt.variational.numeric: no CasADi graph for Newton and the stability
+    label; Ipopt, where it is still asked for, builds the graph on first use)."""
+    if not compiled and layout.elements >= SEQUENCE_FROM:
+        return _PROBLEMS.get((layout, "numeric"), lambda: NumericProblem(layout))
     return _PROBLEMS.get((layout, compiled), lambda: compiled_problem(layout) if compiled else Problem(layout))
 
 
@@ -440,6 +447,14 @@ def default_start(scene: Scene, sup: Supports, mesh: Mesh, law: Constitutive, ro
 
 
 def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> VariationalResult:
+    fallback = None
+    if sequencing_applies(scene, guess=guess, lam_g=lam_g, ipopt_overrides=ipopt_overrides, scales=scales):
+        from .sequenced import solve_sequenced
+
+        result, fallback = solve_sequenced(scene, progress=progress)
+        if result is not None:
+            return result
+        log.info("%s: mesh sequencing: %s; Ipopt on %d elements", scene.name, fallback, scene.discretisation.elements)
     t_start = time.perf_counter()
     sup = supports_of(scene)
     N = scene.discretisation.elements
@@ -512,6 +527,8 @@ def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> Va
                        build_seconds=build_seconds, total_seconds=time.perf_counter() - t_start, guess=guess_info)
     result.notes += guess_notes
     result.warnings += guess_notes
+    if fallback is not None:
+        result.notes.append(f"mesh sequencing did not give the answer ({fallback}): solved by Ipopt on the mesh itself")
     result.q_guess = q0
     if result.converged:
         note_distance_from_guess(result, sup, mesh, setup.r_guess)

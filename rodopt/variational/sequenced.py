@@ -1,0 +1,129 @@
+"""Mesh sequencing, the default route on fine meshes: Ipopt on a coarse mesh (its line search
+and inertia correction are the globalisation), the solution carried to the fine mesh, and
+Newton there on the first-order conditions, each step one banded LU with a few dense
+borders (rodopt.variational.banded) of derivatives in numpy (rodopt.variational.numeric):
+O(N) per iteration and no CasADi graph of the fine mesh.
+
+The fine start: the coarse node frames interpolated along the rod and normalised
+(rodopt.variational.guess.interpolated_guess, onto the clamps); the chord multipliers (the
+force, in K0/L^2 on any mesh) carried over; each node's unit-norm multiplier the least-squares
+one of its own residual, mu_k = -(grad_k . q_k) / (2 |q_k|^2). Newton stops on the measure and
+tolerance of every solve (rodopt.variational.kkt.optimality against solver.tol, the default one
+yielding to the rounding floor of the mesh, as in the polish). Where the coarse solve fails,
+or Newton does not converge, the caller solves the fine mesh with Ipopt as before: this route
+never gives a worse answer, only a faster one.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from ..scene.scales import stiffness_values
+from ..scene.schema import Scene
+
+log = logging.getLogger("rodopt.variational")
+
+SEQUENCE_FROM = 4000  # elements: below, Ipopt on the mesh itself costs less than a coarse solve and Newton
+COARSE_PER_FINE = 50  # the coarse mesh: N / 50 elements, between these two
+COARSE_MIN, COARSE_MAX = 200, 2000
+MAX_NEWTON = 12
+
+
+def coarse_elements(N: int) -> int:
+    """The elements of the coarse solve that starts a fine one of N elements."""
+    return int(min(COARSE_MAX, max(COARSE_MIN, N // COARSE_PER_FINE)))
+
+
+def applies(scene: Scene, *, guess, lam_g, ipopt_overrides, scales) -> bool:
+    """Whether a solve takes this route: a fine mesh, the default start and the default
+    (Ipopt) method, no options of the Ipopt solve itself."""
+    d, s = scene.discretisation, scene.solver
+    return (d.elements >= SEQUENCE_FROM and guess is None and lam_g is None and not ipopt_overrides and scales is None
+            and scene.initial_guess.from_ is None and d.coarse_to_fine is None and s.method == "ipopt"
+            and not s.compiled and not s.ipopt and s.max_seconds is None)
+
+
+def solve_sequenced(scene: Scene, *, progress: bool = False):
+    """The VariationalResult of the route above, or (None, why) where it cannot give the answer
+    (the caller then solves with Ipopt on the fine mesh)."""
+    from .guess import interpolated_guess
+    from .kkt import KKTSystem, newton, optimality, polish, solver_tol, NEAR_SOLUTION
+    from .mesh import scene_mesh
+    from .solve import discrete_problem, note_distance_from_guess, result_at, rounding_floor, solve_variational
+    from ..constitutive import constitutive_of
+    from ..scene.supports import supports_of
+
+    t0 = time.perf_counter()
+    N = scene.discretisation.elements
+    M = coarse_elements(N)
+    coarse_scene = scene.with_elements(M)
+    coarse = solve_variational(coarse_scene, progress=progress)
+    if coarse.status in NEAR_SOLUTION:
+        coarse = polish(coarse_scene, coarse)
+    if not coarse.converged:
+        return None, f"the coarse solve on {M} elements: {coarse.message}"
+    t_coarse = time.perf_counter() - t0
+
+    sup, mesh = supports_of(scene), scene_mesh(scene)
+    law = constitutive_of(scene.rod)
+    rows, uhat = law.element(mesh.nodes)
+    q0, notes = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh)
+    setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(rows, uhat))
+    lay, problem, p = setup.layout, setup.problem, setup.p
+    kkt = KKTSystem.of(problem)
+    x0 = q0[lay.free_nodes].ravel()
+    lam0 = start_multipliers(kkt, coarse, x0, p)
+
+    tol = solver_tol(scene)
+    K = stiffness_values(scene.rod)
+    floor = rounding_floor(N, float(K.max() / K.min()))
+    limit = tol if scene.solver.tol is not None else max(tol, floor)
+    t_solve = time.perf_counter()
+    nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges)
+    solve_seconds = time.perf_counter() - t_solve
+    if not nr.converged:
+        return None, f"Newton on {N} elements from the solution on {M}: {nr.message}"
+    reached = optimality(kkt, nr.x, nr.lam, p)
+    met = (f"met to {reached:.2e} (solver.tol = {tol:g})" if reached <= tol else
+           f"met to {reached:.2e}, at the rounding floor of {N} elements with K_max/K_min = {K.max() / K.min():.3g} "
+           f"(1e-14 N K_max/K_min = {floor:.2e}), above the default solver.tol {tol:g}")
+    message = (f"converged: Ipopt on {M} elements ({coarse.iterations} iterations), then {nr.iterations} Newton "
+               f"iterations on the first-order conditions on {N} elements: {met}")
+    guess_info = {"source": f"mesh sequencing from {M} elements", "coarse_elements": M,
+                  "coarse_iterations": coarse.iterations, "coarse_status": coarse.status, "coarse_seconds": t_coarse}
+    result = result_at(scene, setup, nr.x, nr.lam, status=SEQUENCED, converged=True, iterations=nr.iterations,
+                       seconds=solve_seconds, message=message, build_seconds=setup.build_seconds,
+                       total_seconds=time.perf_counter() - t0, guess=guess_info)
+    result.optimality = {"solver_status": SEQUENCED, "reached": reached, "requested": tol, "rounding_floor": floor,
+                         "measure": "max |grad L, g| / max(1, max |grad f|), in the scene's scales",
+                         "newton_iterations": nr.iterations, "final": reached}
+    result.notes += notes
+    result.q_guess = q0
+    if result.converged:
+        note_distance_from_guess(result, sup, mesh, setup.r_guess)
+    return result, None
+
+
+# The status of a converged solve by this route: Newton's iterations counted (VariationalResult.solver)
+SEQUENCED = "Newton_Converged_From_Coarse_Mesh"
+
+
+def start_multipliers(kkt, coarse, x0: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The multipliers at the fine start: the tangent rows' (the force) from the coarse solve,
+    the gauges' zero, each unit norm's the least-squares one of its node's residual."""
+    lay = kkt.problem.layout
+    rows = lay.row_slices()
+    lam = np.zeros(lay.n_g)
+    crow = coarse.layout.row_slices()
+    for name in ("chord", "position_gauge"):
+        a, b = rows[name], crow[name]
+        if a.stop - a.start == b.stop - b.start:
+            lam[a] = coarse.lam_g[b]
+    F, _ = kkt.residual(x0, lam, p)  # with mu = 0: grad f + J_t^T lam_t
+    g = F[:lay.n_x].reshape(-1, 4)
+    q = x0.reshape(-1, 4)
+    lam[rows["norm"]] = -np.sum(g * q, 1) / (2 * np.sum(q * q, 1))
+    return lam
