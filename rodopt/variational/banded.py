@@ -32,22 +32,20 @@ class BandedSingular(RuntimeError):
 
 def band_storage(D: np.ndarray, U: np.ndarray, n2q: np.ndarray) -> np.ndarray:
     """LAPACK's gbsv storage (2 KL + KU + 1, 5 nf) of the band: diagonal node blocks
-    [[D_k, 2 q_k], [2 q_k^T, 0]] and the coupling blocks U_k (node k to k + 1) and U_k^T."""
+    [[D_k, 2 q_k], [2 q_k^T, 0]] and the coupling blocks U_k (node k to k + 1) and U_k^T.
+    Entry (i, j) sits at row KL + KU + i - j of column j; each entry of a block fills one
+    strided slice (every fifth column)."""
     nf = len(D)
-    n = 5 * nf
-    ab = np.zeros((2 * KL + KU + 1, n), order="F")
-    blk = np.zeros((nf, 5, 5))
-    blk[:, :4, :4] = D
-    blk[:, :4, 4] = n2q
-    blk[:, 4, :4] = n2q
-    a, b = np.meshgrid(np.arange(5), np.arange(5), indexing="ij")
-    k = np.arange(nf)[:, None, None]
-    ab[KL + KU + a - b, 5 * k + b] = blk
-    if nf > 1:
-        a4, b4 = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
-        k1 = np.arange(nf - 1)[:, None, None]
-        ab[KL + KU + a4 - (5 + b4), 5 * (k1 + 1) + b4] = U  # row 5k + a, column 5(k+1) + b
-        ab[KL + KU + 5 + a4 - b4, 5 * k1 + b4] = U.transpose(0, 2, 1)  # row 5(k+1) + a, column 5k + b
+    ab = np.zeros((2 * KL + KU + 1, 5 * nf), order="F")
+    d = KL + KU
+    for a in range(4):
+        for b in range(4):
+            ab[d + a - b, b::5] = D[:, a, b]
+            if nf > 1:
+                ab[d + a - 5 - b, 5 + b::5] = U[:, a, b]  # row 5k + a, column 5(k+1) + b
+                ab[d + 5 + a - b, b:5 * (nf - 1):5] = U[:, b, a]  # row 5(k+1) + a, column 5k + b
+        ab[d + a - 4, 4::5] = n2q[:, a]  # row 5k + a, column 5k + 4
+        ab[d + 4 - a, a::5] = n2q[:, a]  # row 5k + 4, column 5k + a
     return ab
 
 

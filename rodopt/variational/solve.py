@@ -29,7 +29,7 @@ from .nlp import Layout, Problem
 from .numeric import NumericProblem
 from .options import check_ipopt_options
 from .resolution import Resolution, resolution, wavenumber
-from .sequenced import SEQUENCE_FROM, applies as sequencing_applies
+from . import sequenced
 
 log = logging.getLogger("rodopt.variational")
 
@@ -52,7 +52,7 @@ def problem_for(layout: Layout, compiled: bool = False) -> tuple[Problem, float]
     On a fine mesh (from SEQUENCE_FROM elements) the problem's derivatives at a point are
     computed in numpy (rodopt.variational.numeric: no CasADi graph for Newton and the stability
     label; Ipopt, where it is still asked for, builds the graph on first use)."""
-    if not compiled and layout.elements >= SEQUENCE_FROM:
+    if not compiled and layout.elements >= sequenced.SEQUENCE_FROM:
         return _PROBLEMS.get((layout, "numeric"), lambda: NumericProblem(layout))
     return _PROBLEMS.get((layout, compiled), lambda: compiled_problem(layout) if compiled else Problem(layout))
 
@@ -448,10 +448,8 @@ def default_start(scene: Scene, sup: Supports, mesh: Mesh, law: Constitutive, ro
 
 def _solve(scene, *, guess, lam_g, progress, ipopt_overrides, scales=None) -> VariationalResult:
     fallback = None
-    if sequencing_applies(scene, guess=guess, lam_g=lam_g, ipopt_overrides=ipopt_overrides, scales=scales):
-        from .sequenced import solve_sequenced
-
-        result, fallback = solve_sequenced(scene, progress=progress)
+    if sequenced.applies(scene, guess=guess, lam_g=lam_g, ipopt_overrides=ipopt_overrides, scales=scales):
+        result, fallback = sequenced.solve_sequenced(scene, progress=progress)
         if result is not None:
             return result
         log.info("%s: mesh sequencing: %s; Ipopt on %d elements", scene.name, fallback, scene.discretisation.elements)

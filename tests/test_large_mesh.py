@@ -1,0 +1,354 @@
+"""The fine-mesh route (issue 17): numpy closed-form derivatives, the bordered banded KKT
+solve and mesh sequencing (Ipopt on a coarse mesh, Newton on the fine one).
+
+The route starts at SEQUENCE_FROM elements; the tests lower that threshold (monkeypatch) so
+that small meshes take it, and compare with the Ipopt route on the same mesh."""
+
+import logging
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+import rodopt
+from analytic import bisshopp_drucker
+from rodopt.constitutive import Diagonal, constitutive_of
+from rodopt.constitutive.matrix import Coupled
+from rodopt.variational import numeric, sequenced
+from rodopt.variational import solve as vs
+from rodopt.variational.banded import BandedSingular, bordered_solve, matvec
+from rodopt.variational.elements import element_functions
+from rodopt.variational.kkt import KKTSystem, NEAR_SOLUTION, augmented, newton, pad, polish
+from rodopt.variational.nlp import Layout, Problem
+from rodopt.variational.numeric import NumericProblem, element_functions_numeric
+from rodopt.variational.sparsity import to_scipy
+
+CONFIGS = "configs/"
+
+
+def _scene(name, N):
+    return rodopt.load_scene(CONFIGS + name).with_elements(N)
+
+
+@pytest.fixture
+def sequencing(monkeypatch):
+    """Mesh sequencing from 300 elements, its coarse mesh 100 elements or more."""
+    monkeypatch.setattr(sequenced, "SEQUENCE_FROM", 300)
+    monkeypatch.setattr(sequenced, "COARSE_MIN", 100)
+    vs._PROBLEMS.clear()
+    yield
+    vs._PROBLEMS.clear()
+
+
+def _ipopt_route(scene, monkeypatch):
+    """The solve as it was before mesh sequencing: Ipopt on the mesh itself, then the polish."""
+    with monkeypatch.context() as m:
+        m.setattr(sequenced, "SEQUENCE_FROM", 10**9)
+        vs._PROBLEMS.clear()
+        r = vs.solve_variational(scene)
+        r = polish(scene, r) if r.status in NEAR_SOLUTION else r
+    vs._PROBLEMS.clear()
+    return r
+
+
+# -- the derivatives --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("law, rows", [(Diagonal(), lambda rng, N: rng.uniform(0.5, 2, (N, 3))),
+                                       (Coupled(), lambda rng, N: np.c_[rng.uniform(2, 3, (N, 3)), rng.uniform(-0.3, 0.3, (N, 3))])])
+def test_element_derivatives_in_numpy_match_casadi_to_1e13(law, rows):
+    rng = np.random.default_rng(3)
+    N = 11
+    qa = rng.normal(size=(N, 4))
+    qb = qa + 0.2 * rng.normal(size=(N, 4))
+    h = rng.uniform(0.05, 0.2, N)
+    k, uh, w, c = rows(rng, N), rng.normal(size=(N, 3)), rng.normal(size=(N, 3)), rng.normal(size=(N, 3))
+    sigma = 0.7
+    fns = {name: f.map(N) for name, f in element_functions(law).items()}
+    ours = element_functions_numeric(law, qa, qb, h, k, uh, w, sigma, c)
+    W, T = fns["value"](qa.T, qb.T, h[None], k.T, uh.T)
+    ga, gb = fns["gradient"](qa.T, qb.T, h[None], k.T, uh.T, w.T)
+    Ja, Jb = fns["tangent_jacobian"](qa.T, qb.T, h[None])
+    Haa, Hab, Hbb = fns["hessian"](qa.T, qb.T, h[None], k.T, uh.T, sigma, c.T)
+    triu = [(r, col) for col in range(4) for r in range(col + 1)]
+
+    def close(a, b):
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        assert np.max(np.abs(a - b)) <= 1e-13 * max(1.0, np.max(np.abs(b)))
+
+    close(ours["W"], np.ravel(W))
+    close(ours["T"], np.asarray(T).T)
+    close(ours["grad_a"], np.asarray(ga).T)
+    close(ours["grad_b"], np.asarray(gb).T)
+    # CasADi's vec of the 3 x 4 Jacobian is column-major: entry (i, a) at 3 a + i
+    close(ours["tangent_jacobian"].transpose(0, 2, 1).reshape(N, 12), np.asarray(Ja).T)
+    close(ours["tangent_jacobian"].transpose(0, 2, 1).reshape(N, 12), np.asarray(Jb).T)
+    close(np.stack([ours["Haa"][:, r, col] for r, col in triu], 1), np.asarray(Haa).T)
+    close(np.stack([ours["Hbb"][:, r, col] for r, col in triu], 1), np.asarray(Hbb).T)
+    close(ours["Hab"].transpose(0, 2, 1).reshape(N, 16), np.asarray(Hab).T)
+
+
+@pytest.mark.parametrize("layout", [Layout(12, True, True, (0, 1, 2)), Layout(9, True, False, ()),
+                                    Layout(8, False, False, (0, 2), position_gauge=3, frame_gauges=(0,)),
+                                    Layout(7, True, True, (0, 1), law=Coupled())])
+def test_numeric_problem_matches_the_casadi_problem(layout):
+    rng = np.random.default_rng(5)
+    P, Nm = Problem(layout), NumericProblem(layout)
+    p = rng.uniform(0.5, 1.5, P.params.size)
+    x, lam = rng.normal(size=layout.n_x), rng.normal(size=layout.n_g)
+    tol = lambda a: 1e-13 * max(1.0, np.max(np.abs(a)))  # noqa: E731
+    f, g = P.derivatives["grad_f"](x, p)
+    f2, g2 = Nm.derivatives["grad_f"](x, p)
+    assert abs(float(f) - f2) <= tol(float(f)) and np.max(np.abs(np.ravel(g) - g2)) <= tol(g)
+    c, J = P.derivatives["jac_g"](x, p)
+    c2, J2 = Nm.derivatives["jac_g"](x, p)
+    assert np.max(np.abs(np.ravel(c) - c2)) <= tol(c)
+    assert np.max(np.abs(to_scipy(J).toarray() - to_scipy(J2).toarray())) <= tol(to_scipy(J).toarray())
+    H = to_scipy(P.derivatives["hess_lag"](x, p, 1.0, lam)).toarray()
+    H2 = to_scipy(Nm.derivatives["hess_lag"](x, p, 1.0, lam)).toarray()
+    assert np.max(np.abs(H - H2)) <= tol(H)
+    F1, s1 = KKTSystem(P).residual(x, lam, p)
+    F2, s2 = KKTSystem(Nm).residual(x, lam, p)
+    assert np.max(np.abs(F1 - F2)) <= tol(F1) and abs(s1 - s2) <= tol(s1)
+
+
+# -- the bordered banded solve -----------------------------------------------------------
+
+
+def _random_band(rng, nf):
+    """Node blocks of an SPD band (D, U) and the norm columns 2 q."""
+    U = 0.3 * rng.normal(size=(nf - 1, 4, 4))
+    D = np.empty((nf, 4, 4))
+    for k in range(nf):
+        a = rng.normal(size=(4, 4))
+        D[k] = a @ a.T + 6 * np.eye(4)
+    q = rng.normal(size=(nf, 4))
+    return D, U, 2 * q
+
+
+def _dense(D, U, n2q, E, C=None):
+    """The whole matrix [[B, E], [E^T, C]] in the node ordering, as scipy CSC."""
+    nf, k = len(D), E.shape[1]
+    n = 5 * nf
+    B = np.zeros((n, n))
+    for i in range(nf):
+        B[5 * i:5 * i + 4, 5 * i:5 * i + 4] = D[i]
+        B[5 * i:5 * i + 4, 5 * i + 4] = n2q[i]
+        B[5 * i + 4, 5 * i:5 * i + 4] = n2q[i]
+        if i < nf - 1:
+            B[5 * i:5 * i + 4, 5 * i + 5:5 * i + 9] = U[i]
+            B[5 * i + 5:5 * i + 9, 5 * i:5 * i + 4] = U[i].T
+    M = np.block([[B, E], [E.T, np.zeros((k, k)) if C is None else C]])
+    return sp.csc_matrix(M), B
+
+
+def test_bordered_banded_solve_agrees_with_splu_on_random_systems():
+    rng = np.random.default_rng(7)
+    for nf, k in ((6, 0), (30, 3), (50, 5)):
+        D, U, n2q = _random_band(rng, nf)
+        E = rng.normal(size=(5 * nf, k))
+        E[4::5] = 0.0  # the border couples to dq, as the chord rows do
+        r, s = rng.normal(size=5 * nf), rng.normal(size=k)
+        M, B = _dense(D, U, n2q, E)
+        ref = splu(M).solve(np.r_[r, s])
+        z, t = bordered_solve(D, U, n2q, E, r, s)
+        assert np.max(np.abs(np.r_[z, t] - ref)) <= 1e-10 * np.max(np.abs(ref))
+        assert np.allclose(matvec(D, U, n2q, r), B @ r, rtol=0, atol=1e-12 * np.max(np.abs(B @ r)))
+
+
+def test_a_singular_band_is_cured_by_a_local_gauge_or_deflation_and_refused_otherwise():
+    """B with a null vector xi (a free symmetry): a local gauge row e.z = s or a deflation
+    column along xi at one node gives the solution of the whole system; nothing local leaves
+    a refusal (the caller then factorises the whole matrix), never a wrong answer."""
+    rng = np.random.default_rng(11)
+    nf = 20
+    D, U, n2q = _random_band(rng, nf)
+    node = 7
+    v = rng.normal(size=4)
+    v -= n2q[node] * (v @ n2q[node]) / (n2q[node] @ n2q[node])  # tangent to the norm row
+    # node 7 uncoupled and its block singular along (v, 0): B z = r needs r.w = 0 and fixes no w.z
+    D[node] = D[node] - (D[node] @ np.outer(v, v) @ D[node]) / (v @ D[node] @ v)
+    U[node - 1] = 0.0
+    U[node] = 0.0
+    e = np.zeros(5 * nf)
+    w = np.zeros(5 * nf)
+    w[5 * node:5 * node + 4] = v
+    e[5 * node:5 * node + 4] = v / np.linalg.norm(v)
+    Ec = rng.normal(size=(5 * nf, 2))
+    Ec[4::5] = 0.0
+    E = np.column_stack([Ec, e])
+    r, s = rng.normal(size=5 * nf), np.r_[rng.normal(size=2), 0.3]
+    r -= w * (w @ r) / (w @ w)  # consistent with the null vector
+    M = _dense(D, U, n2q, E)[0]
+    ref = splu(M).solve(np.r_[r, s])
+    z, t = bordered_solve(D, U, n2q, E, r, s, local=[(2, node)])
+    assert np.max(np.abs(np.r_[z, t] - ref)) <= 1e-9 * np.max(np.abs(ref))
+    with pytest.raises(BandedSingular):
+        bordered_solve(D, U, n2q, E, r, s)  # the singular band itself
+
+
+def _perturbed(scene):
+    r = vs.solve_variational(scene)
+    rng = np.random.default_rng(2)
+    return r, r.x + 1e-3 * rng.normal(size=r.x.size), r.lam_g + 1e-3 * rng.normal(size=r.lam_g.size)
+
+
+@pytest.mark.parametrize("name", ["hard/09-100k-elements.yaml", "cantilever.yaml", "euler-pinned-pinned.yaml",
+                                  "coupled-helix.yaml"])
+def test_the_banded_newton_step_solves_the_real_kkt_system(name):
+    """On a real KKT matrix (its border: chord rows, the position gauge, frame gauges), the
+    banded step is the splu one of the same system."""
+    scene = _scene(name, 40)
+    r, x, lam = _perturbed(scene)
+    P = Problem(r.layout)
+    k1, k2 = KKTSystem(P), KKTSystem(NumericProblem(r.layout))
+    F, _ = k1.residual(x, lam, r.p)
+    G = k1.generators(x, r.p, r.gauges)
+    assert G.shape[1] == 0
+    n = k1.n_x + k1.n_g
+    ref = splu(augmented(k1.triplets(x, lam, r.p), n)).solve(-F)
+    d = k2._banded_step(x, lam, r.p, F, G, r.gauges)
+    assert np.max(np.abs(d - ref)) <= 1e-9 * np.max(np.abs(ref))
+
+
+def test_the_banded_step_with_a_symmetry_gauge_solves_the_kkt_equations():
+    """With an ungauged symmetry (the counter-spin of the twisted clamped rod) the step's gauge
+    row is the generator xi at the node where it is largest: the banded step is splu's of the
+    KKT system bordered by that row."""
+    scene = _scene("twisted-clamped.yaml", 40)
+    r, x, lam = _perturbed(scene)
+    k1, k2 = KKTSystem(Problem(r.layout)), KKTSystem(NumericProblem(r.layout))
+    F, _ = k1.residual(x, lam, r.p)
+    G = k1.generators(x, r.p, r.gauges)
+    assert G.shape[1] == 1
+    d = k2._banded_step(x, lam, r.p, F, G, r.gauges)
+    xi = G[:, 0].reshape(-1, 4)
+    node = int(np.argmax(np.sum(xi * xi, 1)))
+    e = np.zeros_like(xi)
+    e[node] = xi[node] / np.linalg.norm(xi[node])
+    n = k1.n_x + k1.n_g
+    col = pad(e.ravel(), n)
+    ref = splu(augmented(k1.triplets(x, lam, r.p), n, [col], [col])).solve(np.r_[-F, 0.0])[:n]
+    assert np.max(np.abs(d - ref)) <= 1e-9 * np.max(np.abs(ref))
+
+
+# -- mesh sequencing ---------------------------------------------------------------------
+
+
+def _close(a, b, rtol):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return np.max(np.abs(a - b)) <= rtol * max(1.0, np.max(np.abs(b)))
+
+
+@pytest.mark.parametrize("name", ["cantilever.yaml", "anisotropic-tapered.yaml", "coupled-helix.yaml",
+                                  "heavy-cantilever.yaml"])
+def test_mesh_sequencing_gives_the_ipopt_route_answer(name, sequencing, monkeypatch):
+    scene = _scene(name, 400)
+    new = vs.solve_variational(scene)
+    assert new.converged and new.status == sequenced.SEQUENCED and new.solver == "Newton", new.message
+    assert new.guess["coarse_elements"] == 100 and "then" in new.message
+    old = _ipopt_route(scene, monkeypatch)
+    assert old.converged and old.status != sequenced.SEQUENCED
+    a, b = new.equilibrium, old.equilibrium
+    for u, v in ((a.r, b.r), (a.q, b.q), (a.force, b.force), (a.start_moment, b.start_moment), (a.n_along, b.n_along)):
+        assert _close(u, v, 1e-9)
+    assert abs(a.energy - b.energy) <= 1e-9 * abs(b.energy)
+
+
+def test_mesh_sequencing_on_the_twisted_clamped_clamped_rod(sequencing, monkeypatch):
+    """Hard case 9's scene (clamped-clamped, a half turn): the counter-spin about the clamp
+    axis is gauged on each route's own start, so the answers agree up to that rotation: the
+    force, the energy, each node's height and distance from the axis, the moments along it."""
+    scene = _scene("hard/09-100k-elements.yaml", 400)
+    new = vs.solve_variational(scene)
+    assert new.converged and new.solver == "Newton", new.message
+    old = _ipopt_route(scene, monkeypatch)
+    a, b = new.equilibrium, old.equilibrium
+    assert _close([np.linalg.norm(a.force), a.force[2]], [np.linalg.norm(b.force), b.force[2]], 1e-9)
+    assert abs(a.energy - b.energy) <= 1e-9 * abs(b.energy)
+    assert _close(a.r[:, 2], b.r[:, 2], 1e-9)
+    assert _close(np.hypot(a.r[:, 0], a.r[:, 1]), np.hypot(b.r[:, 0], b.r[:, 1]), 1e-8)
+    assert _close(a.m[:, 2], b.m[:, 2], 1e-8)
+
+
+def test_mesh_sequencing_keeps_the_order_of_the_discretisation(sequencing):
+    """The alpha = 3 cantilever's tip against Bisshopp-Drucker on meshes the route solves:
+    the error falls as h^2 (rodopt.variational.elements.ORDER)."""
+    exact = bisshopp_drucker(3.0)["delta_over_L"]
+    Ns = [300, 600, 1200]
+    errs = []
+    for N in Ns:
+        r = vs.solve_variational(_scene("cantilever-alpha3.yaml", N))
+        assert r.converged and r.solver == "Newton"
+        errs.append(abs(r.equilibrium.end_position[0] - exact))
+    slope = np.polyfit(np.log(1.0 / np.array(Ns)), np.log(errs), 1)[0]
+    assert abs(slope - 2) < 0.1, (slope, errs)
+
+
+def test_a_wrong_hessian_is_caught_and_ipopt_takes_over(sequencing, monkeypatch, caplog):
+    """Mutation: the closed-form Hessian at half its size (each Newton step twice too long, the
+    error flipping sign instead of shrinking). Newton on the fine mesh then does not converge;
+    that is reported (the note, the log) and the answer is Ipopt's on the fine mesh, not a
+    point Newton left. (A smaller error in the Hessian only slows Newton down: convergence is
+    judged on the residual, whose derivatives the tests above compare with CasADi's.)"""
+    scene = _scene("cantilever.yaml", 400)
+    good = numeric.element_hessian
+    monkeypatch.setattr(numeric, "element_hessian", lambda e, c, sigma=1.0: tuple(0.5 * H for H in good(e, c, sigma)))
+    with caplog.at_level(logging.INFO, logger="rodopt.variational"):
+        r = vs.solve_variational(scene)
+    assert r.status != sequenced.SEQUENCED and r.solver == "Ipopt"
+    assert any("mesh sequencing did not give the answer" in n and "Newton" in n for n in r.notes)
+    assert "mesh sequencing" in caplog.text
+    monkeypatch.setattr(numeric, "element_hessian", good)
+    vs._PROBLEMS.clear()
+    ref = vs.solve_variational(scene)
+    assert ref.status == sequenced.SEQUENCED
+    assert r.converged and _close(r.equilibrium.r, ref.equilibrium.r, 1e-8)
+
+
+def test_newton_with_a_wrong_jacobian_reports_no_convergence(monkeypatch):
+    scene = _scene("cantilever.yaml", 40)
+    r = vs.solve_variational(scene)
+    kkt = KKTSystem(NumericProblem(r.layout))
+    x0 = r.x + 1e-2 * np.random.default_rng(0).normal(size=r.x.size)
+    assert newton(kkt, x0, r.lam_g, r.p, tol=1e-10).converged
+    good = numeric.element_hessian
+    monkeypatch.setattr(numeric, "element_hessian", lambda e, c, sigma=1.0: tuple(0.5 * H for H in good(e, c, sigma)))
+    kkt = KKTSystem(NumericProblem(r.layout))
+    nr = newton(kkt, x0, r.lam_g, r.p, tol=1e-10, max_iter=8)
+    assert not nr.converged and "no convergence" in nr.message
+
+
+def test_the_route_is_not_taken_with_a_guess_options_or_a_coarse_start(sequencing):
+    scene = _scene("cantilever.yaml", 400)
+    r = vs.solve_variational(scene, guess=vs.solve_variational(scene.with_elements(100)).equilibrium.q)
+    assert r.solver == "Ipopt"
+    assert vs.solve_variational(scene, ipopt_overrides={"max_iter": 50}).solver == "Ipopt"
+    assert vs.solve_variational(scene.replace("discretisation.coarse_to_fine", 50)).solver == "Ipopt"
+    assert vs.solve_variational(scene.replace("solver.method", "newton")).solver == "Ipopt"
+
+
+def test_the_stability_label_reads_the_numeric_problem(sequencing):
+    """On a fine mesh the label takes the Hessian from numpy: the same label as from CasADi's."""
+    from rodopt.stability import stability_of
+
+    scene = _scene("hard/09-100k-elements.yaml", 400)
+    r = vs.solve_variational(scene)
+    assert isinstance(vs.problem_for(r.layout)[0], NumericProblem)
+    st = stability_of(r)
+    vs._PROBLEMS.clear()
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(sequenced, "SEQUENCE_FROM", 10**9)
+        ref = stability_of(r)
+    assert st.stable == ref.stable
+    assert st.negative_eigenvalues == ref.negative_eigenvalues
+    assert np.allclose(st.smallest_eigenvalues, ref.smallest_eigenvalues, rtol=1e-7, atol=1e-9)
+
+
+def test_a_failed_coarse_solve_falls_back_to_ipopt_on_the_fine_mesh(sequencing):
+    scene = _scene("cantilever.yaml", 400).replace("solver.max_iter", 1)
+    r = vs.solve_variational(scene)
+    assert not r.converged and r.status == "Maximum_Iterations_Exceeded"
+    assert any("coarse solve on 100 elements" in n for n in r.notes)
+    assert r.elements == 400
