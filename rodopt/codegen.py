@@ -76,9 +76,10 @@ def _run_compiler(command: list[str], *, what: str, size: int, target: Path) -> 
         log.log(_level(), "compiled %s in %.1f s", what, seconds)
 
 
-def compile_library(functions: list[ca.Function], target: Path, *, what: str | None = None) -> None:
+def compile_library(functions: list[ca.Function], target: Path, *, what: str | None = None, extra: str = "") -> None:
     """Generate C for ``functions``, compile it and move the library to ``target``;
-    ``what`` names it in the messages of a compile that takes more than a second."""
+    ``what`` names it in the messages of a compile that takes more than a second; ``extra``:
+    further C appended to the generated file (loops over the functions, called by ctypes)."""
     compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if compiler is None:
         raise CompileError("no C compiler found (set CC)")
@@ -90,12 +91,25 @@ def compile_library(functions: list[ca.Function], target: Path, *, what: str | N
         gen.generate(tmp + os.sep)
         so = Path(tmp) / "lib.so"
         source = Path(tmp) / "lib.c"
+        if extra:
+            source.write_text(source.read_text() + "\n" + extra)
         _run_compiler([compiler, "-O2", "-fPIC", "-shared", str(source), "-o", str(so), "-lm"],
                       what=what or ", ".join(fn.name() for fn in functions), size=source.stat().st_size, target=target)
         names = Path(tmp) / "lib.names"
         names.write_text(" ".join(fn.name() for fn in functions))
         os.replace(names, target.with_suffix(".names"))
         os.replace(so, target)
+
+
+def cached_source(prefix: str, key: str, sources: list[Path], build: Callable[[], tuple[list[ca.Function], str]], *,
+                  what: str | None = None) -> Path:
+    """The path of a library of the functions and extra C that ``build()`` returns, from the
+    cache or compiled into it now (for ctypes: rodopt.variational.numeric)."""
+    path = library_path(prefix, key, sources)
+    if not path.exists():
+        functions, extra = build()
+        compile_library(functions, path, what=what or f"the {prefix} functions", extra=extra)
+    return path
 
 
 def load(names: list[str], library: Path) -> dict[str, ca.Function]:

@@ -89,12 +89,17 @@ def test_element_derivatives_in_numpy_match_casadi_to_1e13(law, rows):
     close(ours["Hab"].transpose(0, 2, 1).reshape(N, 16), np.asarray(Hab).T)
 
 
+@pytest.mark.parametrize("compiled", [False, True])
 @pytest.mark.parametrize("layout", [Layout(12, True, True, (0, 1, 2)), Layout(9, True, False, ()),
                                     Layout(8, False, False, (0, 2), position_gauge=3, frame_gauges=(0,)),
                                     Layout(7, True, True, (0, 1), law=Coupled())])
-def test_numeric_problem_matches_the_casadi_problem(layout):
+def test_numeric_problem_matches_the_casadi_problem(layout, compiled):
+    """The closed forms in numpy and the generated C of the element functions (compiled=True,
+    where a compiler exists) give the CasADi problem's derivatives."""
     rng = np.random.default_rng(5)
-    P, Nm = Problem(layout), NumericProblem(layout)
+    P, Nm = Problem(layout), NumericProblem(layout, compiled=compiled)
+    if compiled and Nm.compiled is None:
+        pytest.skip("no C compiler")
     p = rng.uniform(0.5, 1.5, P.params.size)
     x, lam = rng.normal(size=layout.n_x), rng.normal(size=layout.n_g)
     tol = lambda a: 1e-13 * max(1.0, np.max(np.abs(a)))  # noqa: E731
@@ -293,14 +298,16 @@ def test_a_wrong_hessian_is_caught_and_ipopt_takes_over(sequencing, monkeypatch,
     point Newton left. (A smaller error in the Hessian only slows Newton down: convergence is
     judged on the residual, whose derivatives the tests above compare with CasADi's.)"""
     scene = _scene("cantilever.yaml", 400)
-    good = numeric.element_hessian
+    good, good_c = numeric.element_hessian, numeric.element_hessian_compiled
     monkeypatch.setattr(numeric, "element_hessian", lambda e, c, sigma=1.0: tuple(0.5 * H for H in good(e, c, sigma)))
+    monkeypatch.setattr(numeric, "element_hessian_compiled", lambda e, c: tuple(0.5 * H for H in good_c(e, c)))
     with caplog.at_level(logging.INFO, logger="rodopt.variational"):
         r = vs.solve_variational(scene)
     assert r.status != sequenced.SEQUENCED and r.solver == "Ipopt"
     assert any("mesh sequencing did not give the answer" in n and "Newton" in n for n in r.notes)
     assert "mesh sequencing" in caplog.text
     monkeypatch.setattr(numeric, "element_hessian", good)
+    monkeypatch.setattr(numeric, "element_hessian_compiled", good_c)
     vs._PROBLEMS.clear()
     ref = vs.solve_variational(scene)
     assert ref.status == sequenced.SEQUENCED
@@ -310,12 +317,12 @@ def test_a_wrong_hessian_is_caught_and_ipopt_takes_over(sequencing, monkeypatch,
 def test_newton_with_a_wrong_jacobian_reports_no_convergence(monkeypatch):
     scene = _scene("cantilever.yaml", 40)
     r = vs.solve_variational(scene)
-    kkt = KKTSystem(NumericProblem(r.layout))
+    kkt = KKTSystem(NumericProblem(r.layout, compiled=False))
     x0 = r.x + 1e-2 * np.random.default_rng(0).normal(size=r.x.size)
     assert newton(kkt, x0, r.lam_g, r.p, tol=1e-10).converged
     good = numeric.element_hessian
     monkeypatch.setattr(numeric, "element_hessian", lambda e, c, sigma=1.0: tuple(0.5 * H for H in good(e, c, sigma)))
-    kkt = KKTSystem(NumericProblem(r.layout))
+    kkt = KKTSystem(NumericProblem(r.layout, compiled=False))
     nr = newton(kkt, x0, r.lam_g, r.p, tol=1e-10, max_iter=8)
     assert not nr.converged and "no convergence" in nr.message
 

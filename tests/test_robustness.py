@@ -21,6 +21,7 @@ ends:
   start: {position: [0, 0, 0], rotation: identity}
   end: {position: [0, 0, 0.5], rotation: {axis: [0, 0, 1], angle: 3}}
 discretisation: {elements: 40000}
+solver: {ipopt: {print_frequency_iter: 1}}  # an Ipopt option of its own: Ipopt on the mesh, not mesh sequencing
 """
 
 

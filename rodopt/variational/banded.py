@@ -30,23 +30,42 @@ class BandedSingular(RuntimeError):
     """The banded part is singular (or too ill-conditioned for the bordered solve)."""
 
 
-def band_storage(D: np.ndarray, U: np.ndarray, n2q: np.ndarray) -> np.ndarray:
-    """LAPACK's gbsv storage (2 KL + KU + 1, 5 nf) of the band: diagonal node blocks
-    [[D_k, 2 q_k], [2 q_k^T, 0]] and the coupling blocks U_k (node k to k + 1) and U_k^T.
-    Entry (i, j) sits at row KL + KU + i - j of column j; each entry of a block fills one
-    strided slice (every fifth column)."""
-    nf = len(D)
-    ab = np.zeros((2 * KL + KU + 1, 5 * nf), order="F")
+def _band_index() -> np.ndarray:
+    """For column b of a node's five (b = 0..4) and band row t (0..2 KL + KU): where the entry
+    comes from in the node's source row [D_k (16), 2 q_k (4), U_k-1 (16), U_k (16), 0]."""
     d = KL + KU
-    for a in range(4):
-        for b in range(4):
-            ab[d + a - b, b::5] = D[:, a, b]
-            if nf > 1:
-                ab[d + a - 5 - b, 5 + b::5] = U[:, a, b]  # row 5k + a, column 5(k+1) + b
-                ab[d + 5 + a - b, b:5 * (nf - 1):5] = U[:, b, a]  # row 5(k+1) + a, column 5k + b
-        ab[d + a - 4, 4::5] = n2q[:, a]  # row 5k + a, column 5k + 4
-        ab[d + 4 - a, a::5] = n2q[:, a]  # row 5k + 4, column 5k + a
-    return ab
+    idx = np.full((5, 2 * KL + KU + 1), 52)
+    for b in range(5):
+        for a in range(5):
+            if a < 4 and b < 4:
+                idx[b, d + a - b] = 4 * a + b  # D_k[a, b]
+            elif a < 4:
+                idx[b, d + a - b] = 16 + a  # row 5k + a, column 5k + 4: 2 q_k[a]
+            elif b < 4:
+                idx[b, d + a - b] = 16 + b  # row 5k + 4, column 5k + b
+        if b < 4:
+            for a in range(4):
+                idx[b, d + a - 5 - b] = 20 + 4 * a + b  # row 5(k-1) + a: U_k-1[a, b]
+                idx[b, d + 5 + a - b] = 36 + 4 * b + a  # row 5(k+1) + a: U_k[b, a]
+    return idx
+
+
+_BAND_INDEX = _band_index()
+
+
+def band_storage(D: np.ndarray, U: np.ndarray, n2q: np.ndarray) -> np.ndarray:
+    """LAPACK's gbsv storage (2 KL + KU + 1, 5 nf), Fortran order, of the band: diagonal node
+    blocks [[D_k, 2 q_k], [2 q_k^T, 0]] and the coupling blocks U_k (node k to k + 1) and U_k^T.
+    Entry (i, j) sits at row KL + KU + i - j of column j; the five columns of a node are one
+    gather from its source row (``_band_index``), written contiguously."""
+    nf = len(D)
+    src = np.zeros((nf, 53))
+    src[:, :16] = D.reshape(nf, 16)
+    src[:, 16:20] = n2q
+    if nf > 1:
+        src[1:, 20:36] = U.reshape(nf - 1, 16)
+        src[:-1, 36:52] = U.reshape(nf - 1, 16)
+    return np.take(src, _BAND_INDEX.ravel(), axis=1).reshape(5 * nf, 2 * KL + KU + 1).T
 
 
 def matvec(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -65,7 +84,7 @@ def matvec(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.n
 
 def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray, r: np.ndarray, s: np.ndarray, *,
                    local: list[tuple[int, int]] = (), deflate: list[tuple[int, int]] = (), refine: int = 3,
-                   rtol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+                   rtol: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
     """Solve [[B, E], [E^T, 0]] [z; t] = [r; s] (module doc). B: the band of (D, U, n2q) (node
     ordering, 5 nf); E (5 nf, k): dense border columns in the node ordering. ``local`` lists
     (column, node) of the border rows nonzero at one node only (gauge rows: rho e e^T goes into

@@ -282,8 +282,13 @@ def tolerance(tol: float, grad_scale: float) -> float:
     return tol * max(1.0, grad_scale)
 
 
-def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol: float, max_iter: int = 25, gauges: Sequence[dict] = ()) -> NewtonResult:
-    """Newton on F(x, lam; p) = 0 at fixed p (converges to saddles as to minima)."""
+def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol: float, max_iter: int = 25,
+           gauges: Sequence[dict] = (), progress: bool = False) -> NewtonResult:
+    """Newton on F(x, lam; p) = 0 at fixed p (converges to saddles as to minima); ``progress``:
+    log each iteration once the solve has run for a second."""
+    import time
+
+    t0 = time.perf_counter()
     x, lam = np.array(x, float), np.array(lam, float)
     n = kkt.n_x + kkt.n_g
     G = kkt.generators(x, p, gauges)
@@ -294,6 +299,8 @@ def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol
         if not np.isfinite(res):
             return NewtonResult(x, lam, False, it, res, "the residual is not finite")
         first = res if first is None else first
+        if progress and time.perf_counter() - t0 > 1.0:
+            log.info("  Newton iteration %d: first-order residual %.2e (%.1f s)", it, res, time.perf_counter() - t0)
         if res <= tolerance(tol, gscale):
             return NewtonResult(x, lam, True, it, res, "converged")
         if it == max_iter:

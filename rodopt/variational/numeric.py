@@ -111,16 +111,150 @@ def element_functions_numeric(law: Law, qa, qb, h, k, uhat, w, sigma: float, c) 
             "Haa": Haa, "Hab": Hab, "Hbb": Hbb}
 
 
+# -- the same element terms as generated C (the law's SX, once per law, cached on disk) ------
+
+
+def _sx_functions(law: Law) -> list:
+    """The SX functions of ``element_terms`` and ``element_hessian`` (sigma = 1) for one element:
+    terms(qa, qb, h, k, uh) = [W, T, dW/dqa, dW/dqb, vec dT/dqa] and
+    blocks(qa, qb, h, k, uh, c) = [vec Haa, vec Hab, vec Hbb] (column-major 4 x 4 each)."""
+    import casadi as ca
+
+    from ..geometry.symbolic import d3_sx
+    from .elements import strains_sx
+
+    qa, qb = ca.SX.sym("qa", 4), ca.SX.sym("qb", 4)
+    h = ca.SX.sym("h")
+    k, uh, c = ca.SX.sym("k", law.size), ca.SX.sym("uh", 3), ca.SX.sym("c", 3)
+    W = law.energy_sx(strains_sx(qa, qb, h) - uh, k, h)
+    qm = 0.5 * (qa + qb)
+    T = h * d3_sx(qm) / ca.dot(qm, qm)
+    JT = ca.jacobian(T, qa)
+    z = ca.vertcat(qa, qb)
+    H = ca.hessian(W + ca.dot(c, T), z)[0]
+    terms = ca.Function("rodopt_element_terms", [qa, qb, h, k, uh],
+                        [ca.vertcat(W, T, ca.gradient(W, qa), ca.gradient(W, qb), ca.vec(JT))])
+    blocks = ca.Function("rodopt_element_blocks", [qa, qb, h, k, uh, c],
+                         [ca.vertcat(ca.vec(H[:4, :4]), ca.vec(H[:4, 4:]), ca.vec(H[4:, 4:]))])
+    return [terms, blocks]
+
+
+# a loop over the elements around each generated function, called by ctypes on numpy's memory
+_LOOPS = """
+#include <stdlib.h>
+static int rodopt_loop(int (*f)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int),
+                       int (*work)(casadi_int*, casadi_int*, casadi_int*, casadi_int*),
+                       long long n, int nin, const double** in, const long long* stride, double* out, long long nout) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w, i;
+  long long e;
+  work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > nin ? sz_arg : nin));
+  casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 1 ? sz_res : 1));
+  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
+  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
+  if (!arg || !res || !iw || !w) return 1;
+  for (e = 0; e < n; ++e) {
+    for (i = 0; i < nin; ++i) arg[i] = in[i] + stride[i] * e;
+    res[0] = out + nout * e;
+    if (f(arg, res, iw, w, 0)) return 2;
+  }
+  free(arg); free(res); free(iw); free(w);
+  return 0;
+}
+int rodopt_terms_loop(long long n, const double** in, const long long* stride, double* out) {
+  return rodopt_loop(rodopt_element_terms, rodopt_element_terms_work, n, 5, in, stride, out, 24);
+}
+int rodopt_blocks_loop(long long n, const double** in, const long long* stride, double* out) {
+  return rodopt_loop(rodopt_element_blocks, rodopt_element_blocks_work, n, 6, in, stride, out, 48);
+}
+"""
+
+_COMPILED: dict = {}
+
+
+class CompiledElements:
+    """The generated C of ``_sx_functions(law)`` with its loops over the elements (ctypes)."""
+
+    def __init__(self, path):
+        import ctypes
+
+        self._lib = lib = ctypes.CDLL(str(path))
+        for name in ("rodopt_terms_loop", "rodopt_blocks_loop"):
+            fn = getattr(lib, name)
+            fn.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+            fn.restype = ctypes.c_int
+        self._ctypes = ctypes
+
+    def _call(self, name: str, n: int, arrays: list[np.ndarray], width: int) -> np.ndarray:
+        ct = self._ctypes
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in arrays]
+        ptrs = (ct.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
+        strides = (ct.c_longlong * len(arrays))(*[a.size // n if n else 0 for a in arrays])
+        out = np.empty((n, width))
+        if getattr(self._lib, name)(n, ptrs, strides, out.ctypes.data) != 0:
+            raise RuntimeError(f"the compiled element functions failed ({name})")
+        return out
+
+    def terms(self, qa, qb, h, k, uhat) -> np.ndarray:
+        """(N, 24): W, T, dW/dqa, dW/dqb, vec dT/dqa per element."""
+        return self._call("rodopt_terms_loop", len(h), [qa, qb, h, k, uhat], 24)
+
+    def blocks(self, qa, qb, h, k, uhat, c) -> np.ndarray:
+        """(N, 48): vec Haa, vec Hab, vec Hbb per element."""
+        return self._call("rodopt_blocks_loop", len(h), [qa, qb, h, k, uhat, c], 48)
+
+
+def compiled_functions(law: Law) -> CompiledElements | None:
+    """The generated C of ``_sx_functions(law)`` from the disk cache (rodopt.codegen; compiled
+    there the first time), or None where nothing can be compiled (numpy computes the same)."""
+    key = repr(law)
+    if key not in _COMPILED:
+        from pathlib import Path
+
+        from .. import codegen, constitutive
+
+        here = Path(__file__).parent
+        try:
+            path = codegen.cached_source("elements", key, [here / "numeric.py", here / "elements.py"] + constitutive.sources(),
+                                         lambda: (_sx_functions(law), _LOOPS), what="the element functions of the law")
+            _COMPILED[key] = CompiledElements(path)
+        except (OSError, codegen.CompileError, RuntimeError) as e:
+            import logging
+
+            logging.getLogger("rodopt.variational").info("element functions in numpy: %s", str(e).splitlines()[0])
+            _COMPILED[key] = None
+    return _COMPILED[key]
+
+
+def element_terms_compiled(fns: CompiledElements, law: Law, qa, qb, h, k, uhat) -> dict:
+    """``element_terms`` by the compiled element functions (the same numbers to rounding)."""
+    N = len(h)
+    out = fns.terms(qa, qb, h, k, uhat)
+    qm = 0.5 * (qa + qb)
+    return {"law": law, "k": k, "h": h, "qm": qm, "qa": qa, "qb": qb, "uhat": uhat, "compiled": fns,
+            "W": out[:, 0], "T": out[:, 1:4], "dWa": out[:, 4:8], "dWb": out[:, 8:12],
+            "JT": out[:, 12:24].reshape(N, 4, 3).transpose(0, 2, 1)}
+
+
+def element_hessian_compiled(e: dict, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``element_hessian`` (sigma = 1) by the compiled element functions."""
+    N = len(e["h"])
+    out = e["compiled"].blocks(e["qa"], e["qb"], e["h"], e["k"], e["uhat"], c)
+    blk = out.reshape(N, 3, 4, 4).transpose(0, 1, 3, 2)  # column-major vec: entry (r, c) at 4 c + r
+    return blk[:, 0], blk[:, 1], blk[:, 2]
+
+
 class NumericProblem:
     """A layout's problem whose derivatives at a point are computed in numpy (module doc)."""
 
     monitor = None  # the Ipopt monitor of rodopt.variational.solve, set where Ipopt is used
 
-    def __init__(self, layout: Layout):
+    def __init__(self, layout: Layout, *, compiled: bool = True):
         self.layout = layout
         self.params = parameter_layout(layout)
         self._full: Problem | None = None
         self._last = None
+        self.compiled = compiled_functions(layout.law) if compiled else None
 
     # -- what is not computed here: the CasADi problem, built on first use ------------------
     @property
@@ -177,7 +311,8 @@ class NumericProblem:
         return 1 if self.layout.clamp_start else 0
 
     def _free(self, node_values: np.ndarray) -> np.ndarray:
-        return node_values[self.layout.free_nodes]
+        free = self.layout.free_nodes  # contiguous: a view
+        return node_values[free[0]:free[-1] + 1]
 
     @staticmethod
     def node_sum(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -200,7 +335,10 @@ class NumericProblem:
         lay = self.layout
         P = self.unpack(p)
         q = self.nodes(x, P)
-        e = element_terms(lay.law, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
+        if self.compiled is not None:
+            e = element_terms_compiled(self.compiled, lay.law, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
+        else:
+            e = element_terms(lay.law, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
         weights = self.row_weights(P)
         rows = lay.row_slices()
         W, T, JT = e["W"], e["T"], e["JT"]
@@ -232,10 +370,12 @@ class NumericProblem:
         c = pt["P"]["w"].copy()
         for r, Wr in enumerate(pt["weights"]):
             c += lam[r] * Wr
-        Haa, Hab, Hbb = element_hessian(pt["elements"], c)
+        e = pt["elements"]
+        Haa, Hab, Hbb = element_hessian_compiled(e, c) if "compiled" in e else element_hessian(e, c)
         D = self._free(self.node_sum(Haa, Hbb))
         D[:, range(4), range(4)] += 2 * lam[lay.row_slices()["norm"]][:, None]
-        return D, Hab[lay.free_nodes[:-1]]
+        free = lay.free_nodes
+        return D, Hab[free[0]:free[-1]]
 
     def residual(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float]:
         """F = [grad f + J^T lam; g] and max |grad f| (kkt.KKTSystem.residual)."""

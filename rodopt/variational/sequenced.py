@@ -82,7 +82,7 @@ def solve_sequenced(scene: Scene, *, progress: bool = False):
     floor = rounding_floor(N, float(K.max() / K.min()))
     limit = tol if scene.solver.tol is not None else max(tol, floor)
     t_solve = time.perf_counter()
-    nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges)
+    nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges, progress=progress)
     solve_seconds = time.perf_counter() - t_solve
     if not nr.converged:
         return None, f"Newton on {N} elements from the solution on {M}: {nr.message}"
