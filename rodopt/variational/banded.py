@@ -59,13 +59,33 @@ def band_storage(D: np.ndarray, U: np.ndarray, n2q: np.ndarray) -> np.ndarray:
     Entry (i, j) sits at row KL + KU + i - j of column j; the five columns of a node are one
     gather from its source row (``_band_index``), written contiguously."""
     nf = len(D)
-    src = np.zeros((nf, 53))
+    src = _work("source", (nf, 53))
+    src[:, 52] = 0.0
     src[:, :16] = D.reshape(nf, 16)
     src[:, 16:20] = n2q
     if nf > 1:
         src[1:, 20:36] = U.reshape(nf - 1, 16)
         src[:-1, 36:52] = U.reshape(nf - 1, 16)
-    return np.take(src, _BAND_INDEX.ravel(), axis=1).reshape(5 * nf, 2 * KL + KU + 1).T
+    if nf == 1:
+        src[:, 20:52] = 0.0
+    else:
+        src[0, 20:36] = 0.0
+        src[-1, 36:52] = 0.0
+    out = _work("band", (nf, 5 * (2 * KL + KU + 1)))
+    np.take(src, _BAND_INDEX.ravel(), axis=1, out=out, mode="clip")  # "raise" buffers the output
+    return out.reshape(5 * nf, 2 * KL + KU + 1).T
+
+
+_WORK: dict = {}
+
+
+def _work(name: str, shape: tuple[int, int]) -> np.ndarray:
+    """A kept array of this shape (its previous contents): a fresh 100 MB array each Newton
+    step costs its page faults, more than the factorisation at 10^5 elements."""
+    a = _WORK.get(name)
+    if a is None or a.shape != shape:
+        a = _WORK[name] = np.empty(shape)
+    return a
 
 
 def matvec(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -152,3 +172,8 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     for j, _ in deflate:
         t[j] = 0.0
     return z, t
+
+
+def release() -> None:
+    """Drop the kept work arrays (after a solve: they are the size of the finest mesh)."""
+    _WORK.clear()

@@ -149,10 +149,9 @@ class KKTSystem:
             cols.append(c)
             s.append(0.0)
         deflate = []
-        for xi in self._position_gauged(q, p, gauges):  # B is singular along it: deflated at one node
-            node = int(np.argmax(np.sum(xi * xi, 1)))
+        for node, v in self._position_gauged(q, p, gauges):  # B is singular along it: deflated at one node
             c = np.zeros((nf, 4))
-            c[node] = xi[node] / np.linalg.norm(xi[node])
+            c[node] = v
             deflate.append((len(cols), node))
             cols.append(c)
             s.append(0.0)
@@ -179,9 +178,10 @@ class KKTSystem:
         return sp.csc_matrix((v, (r, c)), shape=(n, n))
 
     @staticmethod
-    def _position_gauged(q: np.ndarray, p: np.ndarray, gauges: Sequence[dict]) -> list[np.ndarray]:
-        """The directions (nf, 4) of the symmetries a position gauge row removes: a rigid
-        rotation or the counter-spin about the gauge's axis."""
+    def _position_gauged(q: np.ndarray, p: np.ndarray, gauges: Sequence[dict]) -> list[tuple[int, np.ndarray]]:
+        """(node, direction) of each symmetry a position gauge row removes (a rigid rotation or
+        the counter-spin about the gauge's axis), at the node its orbit moves most:
+        dq_k = 1/2 sum_i theta_ki B_i q_k, |dq_k| = |theta_k| / 2."""
         out = []
         qn = q / np.linalg.norm(q, axis=1, keepdims=True)
         for g in gauges:
@@ -190,7 +190,9 @@ class KKTSystem:
             a = np.asarray(g["axis"], float)
             theta = (counter_spin_theta(qn, a) if g.get("symmetry") == "counter-spin"
                      else quat.fixed_to_body(qn, np.broadcast_to(a, (len(qn), 3))))
-            out.append((tangent_basis(qn) @ theta.ravel()).reshape(-1, 4))
+            node = int(np.argmax(np.sum(theta * theta, 1)))
+            v = np.einsum("ijl,l,i->j", quat.B, qn[node], theta[node])
+            out.append((node, v / np.linalg.norm(v)))
         return out
 
     def generators(self, x: np.ndarray, p: np.ndarray, gauges: Sequence[dict] = ()) -> np.ndarray:

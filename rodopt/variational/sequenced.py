@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 from ..scene.scales import stiffness_values
+from . import banded
 from ..scene.schema import Scene
 
 log = logging.getLogger("rodopt.variational")
@@ -82,7 +83,10 @@ def solve_sequenced(scene: Scene, *, progress: bool = False):
     floor = rounding_floor(N, float(K.max() / K.min()))
     limit = tol if scene.solver.tol is not None else max(tol, floor)
     t_solve = time.perf_counter()
-    nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges, progress=progress)
+    try:
+        nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges, progress=progress)
+    finally:
+        banded.release()
     solve_seconds = time.perf_counter() - t_solve
     if not nr.converged:
         return None, f"Newton on {N} elements from the solution on {M}: {nr.message}"
