@@ -103,7 +103,7 @@ def main() -> None:
             row = {"build_us": 1e6 * med(v, "build") / N, "iter_us": 1e6 * med(v, "solve") / it / N,
                    "lu_us": 1e6 * med(v, "banded_lu") / N, "variational": med(v, "seconds"),
                    "pipeline": med(p, "seconds") if p else float("nan"),
-                   "rss": max(r.get("rss_mib", 0) for r in (p or v)), "force": v[0]["force"]}
+                   "rss": max(r.get("rss_mib", 0) for r in (p or v)), "force": v[0]["force"], "energy": v[0]["energy"]}
             summary[(N, t)] = row
             print(f"{N:>8} {t:>5} {v[0]['status']:>34} {v[0]['iterations']:>5} {row['build_us']:>11.2f} "
                   f"{row['iter_us']:>10.2f} {row['lu_us']:>8.3f} {row['variational']:>13.3f} {row['pipeline']:>10.3f} "
@@ -112,10 +112,13 @@ def main() -> None:
             a, b = summary[(N, "this")], summary[(N, "main")]
             import numpy as np
 
-            df = np.max(np.abs(np.subtract(a["force"], b["force"]))) / max(1.0, np.max(np.abs(b["force"])))
+            # the counter-spin about the clamp axis (z) is free: compare what it leaves unchanged
+            fa, fb = np.asarray(a["force"]), np.asarray(b["force"])
+            df = max(abs(np.linalg.norm(fa) - np.linalg.norm(fb)), abs(fa[2] - fb[2])) / np.linalg.norm(fb)
+            de = abs(a["energy"] - b["energy"]) / abs(b["energy"])
             print(f"{'':>8} ratio this/main: variational {a['variational'] / b['variational']:.2f}x, pipeline "
-                  f"{a['pipeline'] / b['pipeline']:.2f}x, peak memory {a['rss'] / b['rss']:.2f}x; "
-                  f"force agrees to {df:.1e} (relative)")
+                  f"{a['pipeline'] / b['pipeline']:.2f}x, peak memory {a['rss'] / b['rss']:.2f}x; |n| and n_z agree "
+                  f"to {df:.1e}, the energy to {de:.1e} (relative)")
     big = summary.get((100000, "this"))
     if big:
         print(f"\nissue 17 at 100,000: construction {big['build_us']:.2f} us/el (<= 2), iteration {big['iter_us']:.2f} "
