@@ -129,40 +129,36 @@ class KKTSystem:
         rows = lay.row_slices()
         nf, nt = len(lay.free_nodes), lay.tangent_rows
         q = pt["q"][lay.free_nodes]
-        cols, local, s = [], [], []
-        for r in range(nt):  # the chord and position gauge rows: dense
-            cols.append(pt["Jt"][r])
-            s.append(-F[self.n_x + r])
-        for i, k in enumerate(lay.frame_gauges):  # the frame gauges: one node's
-            c = np.zeros((nf, 4))
-            node = int(k) - (1 if lay.clamp_start else 0)
-            c[node] = pt["frame_gauge"][:, i]
-            local.append((len(cols), node))
-            cols.append(c)
-            s.append(-F[self.n_x + rows["frame_gauge"].start + i])
-        for j in range(G.shape[1]):  # a symmetry's gauge of the step, at the node it moves most
+        # border columns: the chord and position gauge rows (dense); the frame gauges and the step's
+        # gauges of free symmetries (one node's: regularised into the band); the orbit a position
+        # gauge removes (B is singular along it: deflated at one node)
+        local_cols = []  # (node, 4-vector, rhs)
+        for i, k in enumerate(lay.frame_gauges):
+            local_cols.append((int(k) - (1 if lay.clamp_start else 0), pt["frame_gauge"][:, i],
+                               -F[self.n_x + rows["frame_gauge"].start + i]))
+        for j in range(G.shape[1]):  # at the node the symmetry moves most
             xi = G[:, j].reshape(nf, 4)
             node = int(np.argmax(np.sum(xi * xi, 1)))
-            c = np.zeros((nf, 4))
-            c[node] = xi[node] / np.linalg.norm(xi[node])
-            local.append((len(cols), node))
-            cols.append(c)
-            s.append(0.0)
-        deflate = []
-        for node, v in self._position_gauged(q, p, gauges):  # B is singular along it: deflated at one node
-            c = np.zeros((nf, 4))
-            c[node] = v
-            deflate.append((len(cols), node))
-            cols.append(c)
-            s.append(0.0)
-        E = np.zeros((nf, 5, len(cols)))
-        for j, c in enumerate(cols):
-            E[:, :4, j] = c
+            local_cols.append((node, xi[node] / np.linalg.norm(xi[node]), 0.0))
+        deflating = self._position_gauged(q, p, gauges)
+        k = nt + len(local_cols) + len(deflating)
+        E = np.zeros((5 * nf, k), order="F")
+        s = np.zeros(k)
+        for j in range(nt):
+            E[:, j].reshape(nf, 5)[:, :4] = pt["Jt"][j]
+            s[j] = -F[self.n_x + j]
+        local, deflate = [], []
+        for j, (node, v, rhs) in enumerate(local_cols, start=nt):
+            E[5 * node:5 * node + 4, j] = v
+            s[j] = rhs
+            local.append((j, node))
+        for j, (node, v) in enumerate(deflating, start=nt + len(local_cols)):
+            E[5 * node:5 * node + 4, j] = v
+            deflate.append((j, node))
         r = np.empty((nf, 5))
         r[:, :4] = -F[:self.n_x].reshape(nf, 4)
         r[:, 4] = -F[self.n_x + rows["norm"].start:self.n_x + rows["norm"].stop]
-        z, t = bordered_solve(D, U, 2 * q, E.reshape(5 * nf, len(cols)), r.ravel(), np.array(s),
-                              local=local, deflate=deflate)
+        z, t = bordered_solve(D, U, 2 * q, E, r.ravel(), s, local=local, deflate=deflate)
         Z = z.reshape(nf, 5)
         d = np.empty(self.n_x + self.n_g)
         d[:self.n_x] = Z[:, :4].ravel()
