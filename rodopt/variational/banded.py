@@ -141,14 +141,17 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
             raise BandedSingular(f"banded solve: dgbtrs info {inf}")
         return y
 
-    E = np.asfortranarray(E)
-    YE = band_solve(E) if k else np.zeros((len(r), 0))
+    rhs = np.empty((len(r), k + 1), order="F")  # r and the border: one pass over the factors
+    rhs[:, 0] = r
+    rhs[:, 1:] = E
+    Y = band_solve(rhs)
+    del rhs
+    YE = Y[:, 1:]
     S = E.T @ YE - np.diag(C)
     if not np.all(np.isfinite(S)):
         raise BandedSingular("banded LU: the border's Schur complement is not finite")
 
-    def solve(r_, s_):
-        yr = band_solve(r_)
+    def finish(yr, s_):
         if not k:
             return yr, np.zeros(0)
         t_ = np.linalg.solve(S, E.T @ yr - s_)
@@ -156,14 +159,14 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
 
     size = max(float(np.max(np.abs(r))) if r.size else 0.0, float(np.max(np.abs(s))) if s.size else 0.0, 1e-300)
     try:
-        z, t = solve(r, s)
-        for _ in range(refine):
+        z, t = finish(Y[:, 0], s)
+        for i in range(refine + 1):
             rr = r - matvec(D, U, n2q, z) - E @ t
             rs = s - E.T @ z - C * t
             err = max(float(np.max(np.abs(rr))) if rr.size else 0.0, float(np.max(np.abs(rs))) if rs.size else 0.0)
-            if not err > rtol * size:  # met (or NaN: refused below)
+            if not err > rtol * size or i == refine:  # met (or NaN: refused below), or no refinement left
                 break
-            dz, dt = solve(rr, rs)
+            dz, dt = finish(band_solve(rr), rs)
             z, t = z + dz, t + dt
     except np.linalg.LinAlgError as e:
         raise BandedSingular(f"the border's Schur complement is singular ({e})") from None
