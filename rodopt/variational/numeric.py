@@ -254,7 +254,12 @@ class NumericProblem:
         self.params = parameter_layout(layout)
         self._full: Problem | None = None
         self._last = None
-        self.compiled = compiled_functions(layout.law) if compiled else None
+        self._use_compiled = compiled
+
+    @cached_property
+    def compiled(self) -> CompiledElements | None:
+        """The law's element functions as generated C (compiled on first use), or None: numpy."""
+        return compiled_functions(self.layout.law) if self._use_compiled else None
 
     # -- what is not computed here: the CasADi problem, built on first use ------------------
     @property
