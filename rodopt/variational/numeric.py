@@ -185,12 +185,13 @@ class CompiledElements:
             fn.restype = ctypes.c_int
         self._ctypes = ctypes
 
-    def _call(self, name: str, n: int, arrays: list[np.ndarray], width: int) -> np.ndarray:
+    def _call(self, name: str, n: int, arrays: list[np.ndarray], width: int, out: np.ndarray | None = None) -> np.ndarray:
         ct = self._ctypes
         arrays = [np.ascontiguousarray(a, dtype=float) for a in arrays]
         ptrs = (ct.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
         strides = (ct.c_longlong * len(arrays))(*[a.size // n if n else 0 for a in arrays])
-        out = np.empty((n, width))
+        if out is None or out.shape != (n, width):
+            out = np.empty((n, width))
         if getattr(self._lib, name)(n, ptrs, strides, out.ctypes.data) != 0:
             raise RuntimeError(f"the compiled element functions failed ({name})")
         return out
@@ -200,8 +201,14 @@ class CompiledElements:
         return self._call("rodopt_terms_loop", len(h), [qa, qb, h, k, uhat], 24)
 
     def blocks(self, qa, qb, h, k, uhat, c) -> np.ndarray:
-        """(N, 48): vec Haa, vec Hab, vec Hbb per element."""
-        return self._call("rodopt_blocks_loop", len(h), [qa, qb, h, k, uhat, c], 48)
+        """(N, 48): vec Haa, vec Hab, vec Hbb per element, in an array kept for the next call
+        (above 32 MB every fresh array is new memory to fault in: 10^5 elements take 38 MB)."""
+        self._blocks = self._call("rodopt_blocks_loop", len(h), [qa, qb, h, k, uhat, c], 48, getattr(self, "_blocks", None))
+        return self._blocks
+
+    def release(self) -> None:
+        """Drop the kept output array."""
+        self._blocks = None
 
 
 def compiled_functions(law: Law) -> CompiledElements | None:
@@ -226,6 +233,13 @@ def compiled_functions(law: Law) -> CompiledElements | None:
     return _COMPILED[key]
 
 
+def release() -> None:
+    """Drop the compiled element functions' kept output arrays (after a solve)."""
+    for fns in _COMPILED.values():
+        if fns is not None:
+            fns.release()
+
+
 def element_terms_compiled(fns: CompiledElements, law: Law, qa, qb, h, k, uhat) -> dict:
     """``element_terms`` by the compiled element functions (the same numbers to rounding)."""
     N = len(h)
@@ -237,7 +251,8 @@ def element_terms_compiled(fns: CompiledElements, law: Law, qa, qb, h, k, uhat) 
 
 
 def element_hessian_compiled(e: dict, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``element_hessian`` (sigma = 1) by the compiled element functions."""
+    """``element_hessian`` (sigma = 1) by the compiled element functions (views of an array the
+    next call overwrites: copy what is kept)."""
     N = len(e["h"])
     out = e["compiled"].blocks(e["qa"], e["qb"], e["h"], e["k"], e["uhat"], c)
     blk = out.reshape(N, 3, 4, 4).transpose(0, 1, 3, 2)  # column-major vec: entry (r, c) at 4 c + r
@@ -380,7 +395,7 @@ class NumericProblem:
         D = self._free(self.node_sum(Haa, Hbb))
         D[:, range(4), range(4)] += 2 * lam[lay.row_slices()["norm"]][:, None]
         free = lay.free_nodes
-        return D, Hab[free[0]:free[-1]]
+        return D, Hab[free[0]:free[-1]].copy()
 
     def residual(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float]:
         """F = [grad f + J^T lam; g] and max |grad f| (kkt.KKTSystem.residual)."""

@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from ..scene.scales import stiffness_values
-from . import banded
+from . import banded, numeric
 from ..scene.schema import Scene
 
 log = logging.getLogger("rodopt.variational")
@@ -87,6 +87,7 @@ def solve_sequenced(scene: Scene, *, progress: bool = False):
         nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges, progress=progress)
     finally:
         banded.release()
+        numeric.release()
     solve_seconds = time.perf_counter() - t_solve
     if not nr.converged:
         return None, f"Newton on {N} elements from the solution on {M}: {nr.message}"
