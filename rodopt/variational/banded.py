@@ -104,7 +104,7 @@ def matvec(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.n
 
 def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray, r: np.ndarray, s: np.ndarray, *,
                    local: list[tuple[int, int]] = (), deflate: list[tuple[int, int]] = (), refine: int = 3,
-                   rtol: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
+                   rtol: float = 1e-10, gbtrs=None) -> tuple[np.ndarray, np.ndarray]:
     """Solve [[B, E], [E^T, 0]] [z; t] = [r; s] (module doc). B: the band of (D, U, n2q) (node
     ordering, 5 nf); E (5 nf, k): dense border columns in the node ordering. ``local`` lists
     (column, node) of the border rows nonzero at one node only (gauge rows: rho e e^T goes into
@@ -114,7 +114,8 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     e.z); their t is 0 on return. Where a symmetry that a dense row gauges leaves B singular,
     e is that symmetry's direction at one node. Raises BandedSingular where the banded LU fails
     or the residual after ``refine`` steps of iterative refinement stays above 1e-8 of the
-    right-hand side."""
+    right-hand side. ``gbtrs``: a replacement of LAPACK's dgbtrs (the same arguments; the
+    generated library's loops, rodopt.variational.numeric)."""
     D = np.array(D, float) if (local or deflate) else np.asarray(D, float)
     r = np.array(r, float)
     s = np.array(s, float)
@@ -135,13 +136,15 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     if info != 0:
         raise BandedSingular(f"banded LU: a zero pivot (dgbtrf info {info})")
 
+    trs = gbtrs or lapack.dgbtrs
+
     def band_solve(b):
-        y, inf = lapack.dgbtrs(lu, KL, KU, b, piv)
+        y, inf = trs(lu, KL, KU, b, piv)
         if inf != 0:  # pragma: no cover - only for malformed arguments
             raise BandedSingular(f"banded solve: dgbtrs info {inf}")
         return y
 
-    rhs = np.empty((len(r), k + 1), order="F")  # r and the border: one pass over the factors
+    rhs = np.empty((len(r), k + 1), order="C" if gbtrs else "F")  # r and the border: one pass over the factors
     rhs[:, 0] = r
     rhs[:, 1:] = E
     Y = band_solve(rhs)

@@ -161,6 +161,37 @@ static int rodopt_loop(int (*f)(const casadi_real**, casadi_real**, casadi_int*,
   free(arg); free(res); free(iw); free(w);
   return 0;
 }
+/* Solve with dgbtrf's factors (column-major, ldab = 2 kl + ku + 1; pivots 0-based, as scipy returns them) for nrhs
+   right-hand sides stored row by row, b[i nrhs + r]: LAPACK's dgbtrs, with each row's
+   right-hand sides side by side (dgbtrs calls dger and dswap once per row). */
+int rodopt_gbtrs(long long n, long long kl, long long ku, const double* ab, const int* ipiv, long long nrhs, double* b) {
+  long long kv = ku + kl, ld = 2 * kl + ku + 1, j, i, r;
+  for (j = 0; j < n - 1; ++j) {
+    long long lm = kl < n - 1 - j ? kl : n - 1 - j, l = ipiv[j];
+    double* bj = b + j * nrhs;
+    if (l != j) {
+      double* bl = b + l * nrhs;
+      for (r = 0; r < nrhs; ++r) { double t = bl[r]; bl[r] = bj[r]; bj[r] = t; }
+    }
+    const double* m = ab + j * ld + kv + 1;
+    for (i = 0; i < lm; ++i) {
+      double* bi = b + (j + 1 + i) * nrhs;
+      for (r = 0; r < nrhs; ++r) bi[r] -= m[i] * bj[r];
+    }
+  }
+  for (j = n - 1; j >= 0; --j) {
+    double* bj = b + j * nrhs;
+    const double* col = ab + j * ld + kv - j;  /* U(i, j) = col[i] */
+    double d = col[j];
+    if (d == 0.0) return 1;
+    for (r = 0; r < nrhs; ++r) bj[r] /= d;
+    for (i = (j - kv > 0 ? j - kv : 0); i < j; ++i) {
+      double* bi = b + i * nrhs;
+      for (r = 0; r < nrhs; ++r) bi[r] -= col[i] * bj[r];
+    }
+  }
+  return 0;
+}
 int rodopt_terms_loop(long long n, const double** in, const long long* stride, double* out) {
   return rodopt_loop(rodopt_element_terms, rodopt_element_terms_work, n, 5, in, stride, out, 24);
 }
@@ -183,6 +214,9 @@ class CompiledElements:
             fn = getattr(lib, name)
             fn.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
             fn.restype = ctypes.c_int
+        lib.rodopt_gbtrs.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong,
+                                                               ctypes.c_void_p]
+        lib.rodopt_gbtrs.restype = ctypes.c_int
         self._ctypes = ctypes
 
     def _call(self, name: str, n: int, arrays: list[np.ndarray], width: int, out: np.ndarray | None = None) -> np.ndarray:
@@ -205,6 +239,16 @@ class CompiledElements:
         (above 32 MB every fresh array is new memory to fault in: 10^5 elements take 38 MB)."""
         self._blocks = self._call("rodopt_blocks_loop", len(h), [qa, qb, h, k, uhat, c], 48, getattr(self, "_blocks", None))
         return self._blocks
+
+    def gbtrs(self, lu: np.ndarray, kl: int, ku: int, b: np.ndarray, piv: np.ndarray) -> tuple[np.ndarray, int]:
+        """LAPACK's dgbtrs (same arguments and outputs as scipy.linalg.lapack.dgbtrs), on a copy of b."""
+        n = lu.shape[1]
+        lu = np.asfortranarray(lu)
+        piv = np.ascontiguousarray(piv, dtype=np.int32)
+        x = np.array(b, dtype=float, order="C")
+        nrhs = 1 if x.ndim == 1 else x.shape[1]
+        info = self._lib.rodopt_gbtrs(n, kl, ku, lu.ctypes.data, piv.ctypes.data, nrhs, x.ctypes.data)
+        return x, info
 
     def release(self) -> None:
         """Drop the kept output array."""
