@@ -20,6 +20,8 @@ the caller then factorises the whole matrix (``BandedSingular``).
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 from scipy.linalg import lapack
 
@@ -104,7 +106,7 @@ def matvec(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.n
 
 def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray, r: np.ndarray, s: np.ndarray, *,
                    local: list[tuple[int, int]] = (), deflate: list[tuple[int, int]] = (), refine: int = 3,
-                   rtol: float = 1e-10, gbtrs=None) -> tuple[np.ndarray, np.ndarray]:
+                   rtol: float = 1e-10, gbtrs: Callable | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Solve [[B, E], [E^T, 0]] [z; t] = [r; s] (module doc). B: the band of (D, U, n2q) (node
     ordering, 5 nf); E (5 nf, k): dense border columns in the node ordering. ``local`` lists
     (column, node) of the border rows nonzero at one node only (gauge rows: rho e e^T goes into

@@ -100,7 +100,8 @@ def element_hessian(e: dict, c: np.ndarray, sigma: float = 1.0) -> tuple[np.ndar
     return Haa, Hab, Hbb
 
 
-def element_functions_numeric(law: Law, qa, qb, h, k, uhat, w, sigma: float, c) -> dict:
+def element_functions_numeric(law: Law, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray, uhat: np.ndarray,
+                              w: np.ndarray, sigma: float, c: np.ndarray) -> dict:
     """The outputs of rodopt.variational.elements.element_functions(law) for all elements at
     once, in numpy: value (W, T), gradient of W + w.T, tangent Jacobian, Hessian blocks of
     sigma W + c.T (what a test compares with CasADi's)."""
@@ -230,11 +231,12 @@ class CompiledElements:
             raise RuntimeError(f"the compiled element functions failed ({name})")
         return out
 
-    def terms(self, qa, qb, h, k, uhat) -> np.ndarray:
+    def terms(self, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray, uhat: np.ndarray) -> np.ndarray:
         """(N, 24): W, T, dW/dqa, dW/dqb, vec dT/dqa per element."""
         return self._call("rodopt_terms_loop", len(h), [qa, qb, h, k, uhat], 24)
 
-    def blocks(self, qa, qb, h, k, uhat, c) -> np.ndarray:
+    def blocks(self, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray, uhat: np.ndarray,
+               c: np.ndarray) -> np.ndarray:
         """(N, 48): vec Haa, vec Hab, vec Hbb per element, in an array kept for the next call
         (above 32 MB every fresh array is new memory to fault in: 10^5 elements take 38 MB)."""
         self._blocks = self._call("rodopt_blocks_loop", len(h), [qa, qb, h, k, uhat, c], 48, getattr(self, "_blocks", None))
@@ -284,7 +286,8 @@ def release() -> None:
             fns.release()
 
 
-def element_terms_compiled(fns: CompiledElements, law: Law, qa, qb, h, k, uhat) -> dict:
+def element_terms_compiled(fns: CompiledElements, law: Law, qa: np.ndarray, qb: np.ndarray, h: np.ndarray,
+                           k: np.ndarray, uhat: np.ndarray) -> dict:
     """``element_terms`` by the compiled element functions (the same numbers to rounding)."""
     N = len(h)
     out = fns.terms(qa, qb, h, k, uhat)

@@ -19,11 +19,17 @@ from __future__ import annotations
 import logging
 import time
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..scene.scales import stiffness_values
-from . import banded, numeric
 from ..scene.schema import Scene
+from . import banded, numeric
+
+if TYPE_CHECKING:
+    from .kkt import KKTSystem
+    from .solve import VariationalResult
 
 log = logging.getLogger("rodopt.variational")
 
@@ -38,7 +44,8 @@ def coarse_elements(N: int) -> int:
     return int(min(COARSE_MAX, max(COARSE_MIN, N // COARSE_PER_FINE)))
 
 
-def applies(scene: Scene, *, guess, lam_g, ipopt_overrides, scales) -> bool:
+def applies(scene: Scene, *, guess: np.ndarray | None, lam_g: np.ndarray | None, ipopt_overrides: dict | None,
+            scales: object | None) -> bool:
     """Whether a solve takes this route: a fine mesh, the default start and the default
     (Ipopt) method, no options of the Ipopt solve itself."""
     d, s = scene.discretisation, scene.solver
@@ -47,7 +54,7 @@ def applies(scene: Scene, *, guess, lam_g, ipopt_overrides, scales) -> bool:
             and not s.compiled and not s.ipopt and s.max_seconds is None)
 
 
-def solve_sequenced(scene: Scene, *, progress: bool = False):
+def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[VariationalResult | None, str | None]:
     """The VariationalResult of the route above, or (None, why) where it cannot give the answer
     (the caller then solves with Ipopt on the fine mesh)."""
     from .guess import interpolated_guess
@@ -116,7 +123,7 @@ def solve_sequenced(scene: Scene, *, progress: bool = False):
 SEQUENCED = "Newton_Converged_From_Coarse_Mesh"
 
 
-def start_multipliers(kkt, coarse, x0: np.ndarray, p: np.ndarray) -> np.ndarray:
+def start_multipliers(kkt: KKTSystem, coarse: VariationalResult, x0: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The multipliers at the fine start: the tangent rows' (the force) from the coarse solve,
     the gauges' zero, each unit norm's the least-squares one of its node's residual."""
     lay = kkt.problem.layout
