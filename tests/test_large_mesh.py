@@ -13,9 +13,9 @@ from scipy.sparse.linalg import splu
 
 import rodopt
 from analytic import bisshopp_drucker
-from rodopt.constitutive import Diagonal, constitutive_of
+from rodopt.constitutive import Diagonal
 from rodopt.constitutive.matrix import Coupled
-from rodopt.variational import numeric, sequenced
+from rodopt.variational import compiled_elements, numeric, sequenced
 from rodopt.variational import solve as vs
 from rodopt.variational.banded import BandedSingular, bordered_solve, matvec
 from rodopt.variational.elements import element_functions
@@ -149,7 +149,7 @@ def _dense(D, U, n2q, E, C=None):
 
 
 def _gbtrs_variants():
-    fns = numeric.compiled_functions(Diagonal())
+    fns = compiled_elements.compiled_functions(Diagonal())
     return [None] + ([fns.gbtrs] if fns is not None else [])
 
 
@@ -305,16 +305,16 @@ def test_a_wrong_hessian_is_caught_and_ipopt_takes_over(sequencing, monkeypatch,
     point Newton left. (A smaller error in the Hessian only slows Newton down: convergence is
     judged on the residual, whose derivatives the tests above compare with CasADi's.)"""
     scene = _scene("cantilever.yaml", 400)
-    good, good_c = numeric.element_hessian, numeric.element_hessian_compiled
+    good, good_c = numeric.element_hessian, compiled_elements.element_hessian_compiled
     monkeypatch.setattr(numeric, "element_hessian", lambda e, c, sigma=1.0: tuple(0.5 * H for H in good(e, c, sigma)))
-    monkeypatch.setattr(numeric, "element_hessian_compiled", lambda e, c: tuple(0.5 * H for H in good_c(e, c)))
+    monkeypatch.setattr(compiled_elements, "element_hessian_compiled", lambda e, c: tuple(0.5 * H for H in good_c(e, c)))
     with caplog.at_level(logging.INFO, logger="rodopt.variational"):
         r = vs.solve_variational(scene)
     assert r.status != sequenced.SEQUENCED and r.solver == "Ipopt"
     assert any("mesh sequencing did not give the answer" in n and "Newton" in n for n in r.notes)
     assert "mesh sequencing" in caplog.text
     monkeypatch.setattr(numeric, "element_hessian", good)
-    monkeypatch.setattr(numeric, "element_hessian_compiled", good_c)
+    monkeypatch.setattr(compiled_elements, "element_hessian_compiled", good_c)
     vs._PROBLEMS.clear()
     ref = vs.solve_variational(scene)
     assert ref.status == sequenced.SEQUENCED

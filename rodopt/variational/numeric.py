@@ -26,6 +26,8 @@ import numpy as np
 
 from ..constitutive import Law
 from ..geometry import quaternion as quat
+from . import compiled_elements
+from .compiled_elements import CompiledElements, compiled_functions, element_terms_compiled
 from .nlp import Layout, Problem, parameter_layout
 
 # d3_j(q) = q^T A_j q (7.133)
@@ -110,200 +112,6 @@ def element_functions_numeric(law: Law, qa: np.ndarray, qb: np.ndarray, h: np.nd
     Haa, Hab, Hbb = element_hessian(e, c, sigma)
     return {"W": e["W"], "T": e["T"], "grad_a": e["dWa"] + dT, "grad_b": e["dWb"] + dT, "tangent_jacobian": e["JT"],
             "Haa": Haa, "Hab": Hab, "Hbb": Hbb}
-
-
-# -- the same element terms as generated C (the law's SX, once per law, cached on disk) ------
-
-
-def _sx_functions(law: Law) -> list:
-    """The SX functions of ``element_terms`` and ``element_hessian`` (sigma = 1) for one element:
-    terms(qa, qb, h, k, uh) = [W, T, dW/dqa, dW/dqb, vec dT/dqa] and
-    blocks(qa, qb, h, k, uh, c) = [vec Haa, vec Hab, vec Hbb] (column-major 4 x 4 each)."""
-    import casadi as ca
-
-    from ..geometry.symbolic import d3_sx
-    from .elements import strains_sx
-
-    qa, qb = ca.SX.sym("qa", 4), ca.SX.sym("qb", 4)
-    h = ca.SX.sym("h")
-    k, uh, c = ca.SX.sym("k", law.size), ca.SX.sym("uh", 3), ca.SX.sym("c", 3)
-    W = law.energy_sx(strains_sx(qa, qb, h) - uh, k, h)
-    qm = 0.5 * (qa + qb)
-    T = h * d3_sx(qm) / ca.dot(qm, qm)
-    JT = ca.jacobian(T, qa)
-    z = ca.vertcat(qa, qb)
-    H = ca.hessian(W + ca.dot(c, T), z)[0]
-    terms = ca.Function("rodopt_element_terms", [qa, qb, h, k, uh],
-                        [ca.vertcat(W, T, ca.gradient(W, qa), ca.gradient(W, qb), ca.vec(JT))])
-    blocks = ca.Function("rodopt_element_blocks", [qa, qb, h, k, uh, c],
-                         [ca.vertcat(ca.vec(H[:4, :4]), ca.vec(H[:4, 4:]), ca.vec(H[4:, 4:]))])
-    return [terms, blocks]
-
-
-# a loop over the elements around each generated function, called by ctypes on numpy's memory
-_LOOPS = """
-#include <stdlib.h>
-static int rodopt_loop(int (*f)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int),
-                       int (*work)(casadi_int*, casadi_int*, casadi_int*, casadi_int*),
-                       long long n, int nin, const double** in, const long long* stride, double* out, long long nout) {
-  casadi_int sz_arg, sz_res, sz_iw, sz_w, i;
-  long long e;
-  work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > nin ? sz_arg : nin));
-  casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 1 ? sz_res : 1));
-  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
-  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
-  if (!arg || !res || !iw || !w) return 1;
-  for (e = 0; e < n; ++e) {
-    for (i = 0; i < nin; ++i) arg[i] = in[i] + stride[i] * e;
-    res[0] = out + nout * e;
-    if (f(arg, res, iw, w, 0)) return 2;
-  }
-  free(arg); free(res); free(iw); free(w);
-  return 0;
-}
-/* Solve with dgbtrf's factors (column-major, ldab = 2 kl + ku + 1; pivots 0-based, as scipy returns them) for nrhs
-   right-hand sides stored row by row, b[i nrhs + r]: LAPACK's dgbtrs, with each row's
-   right-hand sides side by side (dgbtrs calls dger and dswap once per row). */
-int rodopt_gbtrs(long long n, long long kl, long long ku, const double* ab, const int* ipiv, long long nrhs, double* b) {
-  long long kv = ku + kl, ld = 2 * kl + ku + 1, j, i, r;
-  for (j = 0; j < n - 1; ++j) {
-    long long lm = kl < n - 1 - j ? kl : n - 1 - j, l = ipiv[j];
-    double* bj = b + j * nrhs;
-    if (l != j) {
-      double* bl = b + l * nrhs;
-      for (r = 0; r < nrhs; ++r) { double t = bl[r]; bl[r] = bj[r]; bj[r] = t; }
-    }
-    const double* m = ab + j * ld + kv + 1;
-    for (i = 0; i < lm; ++i) {
-      double* bi = b + (j + 1 + i) * nrhs;
-      for (r = 0; r < nrhs; ++r) bi[r] -= m[i] * bj[r];
-    }
-  }
-  for (j = n - 1; j >= 0; --j) {
-    double* bj = b + j * nrhs;
-    const double* col = ab + j * ld + kv - j;  /* U(i, j) = col[i] */
-    double d = col[j];
-    if (d == 0.0) return 1;
-    for (r = 0; r < nrhs; ++r) bj[r] /= d;
-    for (i = (j - kv > 0 ? j - kv : 0); i < j; ++i) {
-      double* bi = b + i * nrhs;
-      for (r = 0; r < nrhs; ++r) bi[r] -= col[i] * bj[r];
-    }
-  }
-  return 0;
-}
-int rodopt_terms_loop(long long n, const double** in, const long long* stride, double* out) {
-  return rodopt_loop(rodopt_element_terms, rodopt_element_terms_work, n, 5, in, stride, out, 24);
-}
-int rodopt_blocks_loop(long long n, const double** in, const long long* stride, double* out) {
-  return rodopt_loop(rodopt_element_blocks, rodopt_element_blocks_work, n, 6, in, stride, out, 48);
-}
-"""
-
-_COMPILED: dict = {}
-
-
-class CompiledElements:
-    """The generated C of ``_sx_functions(law)`` with its loops over the elements (ctypes)."""
-
-    def __init__(self, path):
-        import ctypes
-
-        self._lib = lib = ctypes.CDLL(str(path))
-        for name in ("rodopt_terms_loop", "rodopt_blocks_loop"):
-            fn = getattr(lib, name)
-            fn.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
-            fn.restype = ctypes.c_int
-        lib.rodopt_gbtrs.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong,
-                                                               ctypes.c_void_p]
-        lib.rodopt_gbtrs.restype = ctypes.c_int
-        self._ctypes = ctypes
-
-    def _call(self, name: str, n: int, arrays: list[np.ndarray], width: int, out: np.ndarray | None = None) -> np.ndarray:
-        ct = self._ctypes
-        arrays = [np.ascontiguousarray(a, dtype=float) for a in arrays]
-        ptrs = (ct.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
-        strides = (ct.c_longlong * len(arrays))(*[a.size // n if n else 0 for a in arrays])
-        if out is None or out.shape != (n, width):
-            out = np.empty((n, width))
-        if getattr(self._lib, name)(n, ptrs, strides, out.ctypes.data) != 0:
-            raise RuntimeError(f"the compiled element functions failed ({name})")
-        return out
-
-    def terms(self, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray, uhat: np.ndarray) -> np.ndarray:
-        """(N, 24): W, T, dW/dqa, dW/dqb, vec dT/dqa per element."""
-        return self._call("rodopt_terms_loop", len(h), [qa, qb, h, k, uhat], 24)
-
-    def blocks(self, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray, uhat: np.ndarray,
-               c: np.ndarray) -> np.ndarray:
-        """(N, 48): vec Haa, vec Hab, vec Hbb per element, in an array kept for the next call
-        (above 32 MB every fresh array is new memory to fault in: 10^5 elements take 38 MB)."""
-        self._blocks = self._call("rodopt_blocks_loop", len(h), [qa, qb, h, k, uhat, c], 48, getattr(self, "_blocks", None))
-        return self._blocks
-
-    def gbtrs(self, lu: np.ndarray, kl: int, ku: int, b: np.ndarray, piv: np.ndarray) -> tuple[np.ndarray, int]:
-        """LAPACK's dgbtrs (same arguments and outputs as scipy.linalg.lapack.dgbtrs), on a copy of b."""
-        n = lu.shape[1]
-        lu = np.asfortranarray(lu)
-        piv = np.ascontiguousarray(piv, dtype=np.int32)
-        x = np.array(b, dtype=float, order="C")
-        nrhs = 1 if x.ndim == 1 else x.shape[1]
-        info = self._lib.rodopt_gbtrs(n, kl, ku, lu.ctypes.data, piv.ctypes.data, nrhs, x.ctypes.data)
-        return x, info
-
-    def release(self) -> None:
-        """Drop the kept output array."""
-        self._blocks = None
-
-
-def compiled_functions(law: Law) -> CompiledElements | None:
-    """The generated C of ``_sx_functions(law)`` from the disk cache (rodopt.codegen; compiled
-    there the first time), or None where nothing can be compiled (numpy computes the same)."""
-    key = repr(law)
-    if key not in _COMPILED:
-        from pathlib import Path
-
-        from .. import codegen, constitutive
-
-        here = Path(__file__).parent
-        try:
-            path = codegen.cached_source("elements", key, [here / "numeric.py", here / "elements.py"] + constitutive.sources(),
-                                         lambda: (_sx_functions(law), _LOOPS), what="the element functions of the law")
-            _COMPILED[key] = CompiledElements(path)
-        except (OSError, codegen.CompileError, RuntimeError) as e:
-            import logging
-
-            logging.getLogger("rodopt.variational").info("element functions in numpy: %s", str(e).splitlines()[0])
-            _COMPILED[key] = None
-    return _COMPILED[key]
-
-
-def release() -> None:
-    """Drop the compiled element functions' kept output arrays (after a solve)."""
-    for fns in _COMPILED.values():
-        if fns is not None:
-            fns.release()
-
-
-def element_terms_compiled(fns: CompiledElements, law: Law, qa: np.ndarray, qb: np.ndarray, h: np.ndarray,
-                           k: np.ndarray, uhat: np.ndarray) -> dict:
-    """``element_terms`` by the compiled element functions (the same numbers to rounding)."""
-    N = len(h)
-    out = fns.terms(qa, qb, h, k, uhat)
-    qm = 0.5 * (qa + qb)
-    return {"law": law, "k": k, "h": h, "qm": qm, "qa": qa, "qb": qb, "uhat": uhat, "compiled": fns,
-            "W": out[:, 0], "T": out[:, 1:4], "dWa": out[:, 4:8], "dWb": out[:, 8:12],
-            "JT": out[:, 12:24].reshape(N, 4, 3).transpose(0, 2, 1)}
-
-
-def element_hessian_compiled(e: dict, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``element_hessian`` (sigma = 1) by the compiled element functions (views of an array the
-    next call overwrites: copy what is kept)."""
-    N = len(e["h"])
-    out = e["compiled"].blocks(e["qa"], e["qb"], e["h"], e["k"], e["uhat"], c)
-    blk = out.reshape(N, 3, 4, 4).transpose(0, 1, 3, 2)  # column-major vec: entry (r, c) at 4 c + r
-    return blk[:, 0], blk[:, 1], blk[:, 2]
 
 
 class NumericProblem:
@@ -438,7 +246,7 @@ class NumericProblem:
         for r, Wr in enumerate(pt["weights"]):
             c += lam[r] * Wr
         e = pt["elements"]
-        Haa, Hab, Hbb = element_hessian_compiled(e, c) if "compiled" in e else element_hessian(e, c)
+        Haa, Hab, Hbb = compiled_elements.element_hessian_compiled(e, c) if "compiled" in e else element_hessian(e, c)
         D = self._free(self.node_sum(Haa, Hbb))
         D[:, range(4), range(4)] += 2 * lam[lay.row_slices()["norm"]][:, None]
         free = lay.free_nodes

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..scene.scales import stiffness_values
 from ..scene.schema import Scene
-from . import banded, numeric
+from . import banded, compiled_elements
 
 if TYPE_CHECKING:
     from .kkt import KKTSystem
@@ -57,12 +57,12 @@ def applies(scene: Scene, *, guess: np.ndarray | None, lam_g: np.ndarray | None,
 def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[VariationalResult | None, str | None]:
     """The VariationalResult of the route above, or (None, why) where it cannot give the answer
     (the caller then solves with Ipopt on the fine mesh)."""
-    from .guess import interpolated_guess
-    from .kkt import KKTSystem, newton, optimality, polish, solver_tol, NEAR_SOLUTION
-    from .mesh import scene_mesh
-    from .solve import discrete_problem, note_distance_from_guess, result_at, rounding_floor, solve_variational
     from ..constitutive import constitutive_of
     from ..scene.supports import supports_of
+    from .guess import interpolated_guess
+    from .kkt import NEAR_SOLUTION, KKTSystem, newton, optimality, polish, solver_tol
+    from .mesh import scene_mesh
+    from .solve import discrete_problem, note_distance_from_guess, result_at, rounding_floor, solve_variational
 
     t0 = time.perf_counter()
     N = scene.discretisation.elements
@@ -94,7 +94,7 @@ def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[Variationa
         nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges, progress=progress)
     finally:
         banded.release()
-        numeric.release()
+        compiled_elements.release()
     solve_seconds = time.perf_counter() - t_solve
     if not nr.converged:
         return None, f"Newton on {N} elements from the solution on {M}: {nr.message}"
