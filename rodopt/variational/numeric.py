@@ -231,7 +231,8 @@ class NumericProblem:
         g[rows["frame_gauge"]] = [fg[:, i] @ q[k] for i, k in enumerate(lay.frame_gauges)]
         Jt = np.empty((lay.tangent_rows, len(lay.free_nodes), 4))
         for r, Wr in enumerate(weights):
-            half = np.einsum("ki,kia->ka", Wr, JT)
+            # a chord row's weight is one component everywhere: its row of dT/dq
+            half = JT[:, lay.chord[r], :] if r < len(lay.chord) else np.einsum("ki,kia->ka", Wr, JT)
             Jt[r] = self._free(self.node_sum(half, half))
         pt = {"f": float(np.sum(W) + np.sum(P["w"] * T)), "grad": grad, "g": g, "Jt": Jt, "q": q, "P": P,
               "weights": weights, "elements": e, "elastic": float(np.sum(W)), "chord": Tsum, "frame_gauge": fg}
@@ -244,7 +245,10 @@ class NumericProblem:
         lay = self.layout
         c = pt["P"]["w"].copy()
         for r, Wr in enumerate(pt["weights"]):
-            c += lam[r] * Wr
+            if r < len(lay.chord):
+                c[:, lay.chord[r]] += lam[r]
+            else:
+                c += lam[r] * Wr
         e = pt["elements"]
         Haa, Hab, Hbb = compiled_elements.element_hessian_compiled(e, c) if "compiled" in e else element_hessian(e, c)
         D = self._free(self.node_sum(Haa, Hbb))
