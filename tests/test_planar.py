@@ -249,3 +249,155 @@ def test_the_planar_shootings_measured_integration_error_bounds_its_error(resolu
     assert ham.integration_error <= 1e3 * max(error, 1e-14)
     if resolution > 1:
         assert error > 1e-8  # two intervals: the error is real, and measured
+
+
+def _rk8_reference(f, z, h):
+    """One step of the DOP853 stages of z' = f(s, z) from s = 0, written out generally (every
+    stage the full field), as a check on the planar flow's structured step."""
+    from rodopt.hamiltonian.rk import dop853_tableau
+
+    A, B, C = dop853_tableau()
+    ks = []
+    for i in range(len(B)):
+        zi = z + h * sum(A[i, j] * ks[j] for j in range(i))
+        ks.append(f(C[i] * h, zi))
+    return z + h * sum(B[i] * ks[i] for i in range(len(B)))
+
+
+@pytest.mark.parametrize("r", [0, 1, 2])
+def test_the_planar_rk8_step_is_the_general_dop853_step_with_its_exact_jacobian(r):
+    """The planar shooting's step integrates only (theta, M) as a pair, takes chi as the
+    stages' quadrature and carries its Jacobian as forward sensitivities: it must be the
+    general DOP853 step of the four-state field (plus eta' = 0) to rounding, and its Jacobian
+    the exact derivative of that step (complex step, exact to rounding: the step is analytic)."""
+    from types import SimpleNamespace
+
+    from rodopt.planar.shooting import PlanarFlow
+
+    rng = np.random.default_rng(17 + r)
+    R = np.linalg.qr(rng.normal(size=(2, 2)))[0][:r]
+    n0 = rng.normal(size=2)
+    flow = PlanarFlow(SimpleNamespace(dead_force=n0, rows=R))
+    rows = 7
+    z = rng.normal(size=(rows, 4 + r))
+    h, Ka, Kb = rng.uniform(0.05, 0.3, rows), rng.uniform(0.5, 2, rows), rng.uniform(0.5, 2, rows)
+    ua, ub = rng.normal(size=rows), rng.normal(size=rows)
+    zn, dz, e = flow.step(z, h, Ka, Kb, ua, ub, jacobian=True, energy=True)
+    for k in range(rows):
+        def field(s, y, k=k):
+            K = Ka[k] + (Kb[k] - Ka[k]) * s / h[k]
+            u = ua[k] + (ub[k] - ua[k]) * s / h[k]
+            n = n0 - y[4:4 + r] @ R
+            th, M = y[0], y[1]
+            return np.r_[M / K + u, np.sin(th) * n[0] - np.cos(th) * n[1], np.cos(th), np.sin(th), np.zeros(r),
+                         M * M / (2 * K)]
+
+        y0 = np.r_[z[k], 0.0]
+        ref = _rk8_reference(field, y0, h[k])
+        assert np.allclose(zn[k], ref[:-1], rtol=0, atol=1e-14) and abs(e[k] - ref[-1]) < 1e-14
+        eps = 1e-30
+        J = np.array([_rk8_reference(field, y0 + 1j * eps * np.eye(len(y0))[c], h[k]).imag / eps
+                      for c in range(4 + r)]).T[:-1]
+        assert np.allclose(dz[k], J, rtol=0, atol=1e-13), np.max(np.abs(dz[k] - J))
+
+
+@pytest.mark.parametrize("name", ["tapered anisotropic cantilever", "clamped elastica"])
+def test_the_planar_shooting_is_a_solution_of_the_planar_equations_within_its_error_estimate(name, monkeypatch):
+    """The planar shooting's samples against an independent integration of the same equations
+    (scipy's adaptive DOP853 at rtol 1e-13 from the shooting's state at s = 0, written here):
+    on the default grid to 1e-11; on a grid 4x coarser, where the step error is real (1e-9
+    and more), within the shooting's own integration_error estimate, which is not loose by
+    more than 1e3."""
+    from scipy.integrate import solve_ivp
+
+    from rodopt.constitutive import constitutive_of
+    from rodopt.planar import shooting
+    from rodopt.planar.model import angles
+
+    scene = build_scene(PLANAR_SCENES[name])
+    v = solve_planar(scene)
+    law = constitutive_of(scene.rod)
+    for resolution, limit in ((shooting.RESOLUTION, 1e-11), (4 * shooting.RESOLUTION, None)):
+        monkeypatch.setattr(shooting, "RESOLUTION", resolution)
+        monkeypatch.setattr(shooting, "MIN_INTERVALS", 2)
+        ham = shooting.solve_planar_hamiltonian(scene, v)
+        assert ham.converged
+        plane, eq = v.plane, ham.equilibrium
+        a, t, b = plane.axis, plane.t, plane.b
+        n = np.array([eq.force @ t, eq.force @ b])
+
+        def field(s, y):
+            K, uhat = law.at(np.array([s]))
+            return [y[1] / K[0, a] + plane.sign * uhat[0, a], np.sin(y[0]) * n[0] - np.cos(y[0]) * n[1],
+                    np.cos(y[0]), np.sin(y[0])]
+
+        theta, _ = angles(eq.q, plane.q_ref, plane.normal)
+        M = plane.sign * eq.m[:, a]
+        y0 = [theta[0], M[0], 0.0, 0.0]
+        ivp = solve_ivp(field, (0.0, scene.rod.length), y0, method="DOP853", rtol=1e-13, atol=1e-14, t_eval=eq.s)
+        rel = eq.r - eq.r[0]
+        moment_unit = max(float(np.max(np.abs(M))), float(np.min(law.at(eq.s)[0][:, a])) / scene.rod.length)
+        err = max(np.max(np.abs(ivp.y[0] - theta)), np.max(np.abs(ivp.y[1] - M)) / moment_unit,
+                  np.max(np.abs(ivp.y[2] - rel @ t)) / scene.rod.length, np.max(np.abs(ivp.y[3] - rel @ b)) / scene.rod.length)
+        if limit is not None:
+            assert err < limit, err
+        else:
+            assert 1e-9 < err <= ham.integration_error <= 1e3 * err, (err, ham.integration_error)
+
+
+def _compressed_cantilever(P):
+    """A cantilever under an axial tip load, stiff out of its plane (K1 = K3 = 20, K2 = 1), held
+    by Newton on its second mode: unstable in the plane only (1 negative eigenvalue at P = 6,
+    2 at P = 25, beyond 9 pi^2/4)."""
+    return {"rod": {"length": 1.0, "stiffness": [20.0, 1.0, 20.0]},
+            "ends": {"start": {"position": [0, 0, 0], "rotation": "identity"}, "end": {"force": [0, 0, -P]}},
+            "discretisation": {"elements": 40}, "solver": {"method": "newton"}, "initial_guess": {"mode": 2}}
+
+
+SPLIT_SCENES = {**{k: PLANAR_SCENES[k] for k in ("cantilever alpha = 3", "tapered anisotropic cantilever",
+                                                 "intrinsically curved cantilever",
+                                                 "heavy cantilever (gravity and a tip force)")},
+                "compressed cantilever, second mode, P = 6": _compressed_cantilever(6.0),
+                "compressed cantilever, second mode, P = 25": _compressed_cantilever(25.0)}
+
+
+@pytest.mark.parametrize("name", list(SPLIT_SCENES))
+def test_the_planar_label_by_its_in_and_out_of_plane_parts_is_the_general_one(name):
+    """Where no constraint row or zero mode couples the nodes, the planar label is computed on
+    the two parts of the second variation (tridiagonal in-plane, banded out-of-plane, LAPACK):
+    the same Morse index as the general path (inertia by LDL^T, Lanczos) on the same reduced
+    Hessian, the same lowest eigenvalues (to Lanczos' 1e-12) with their multiplicities, and
+    eigenvectors of A for them (residual |A v - lambda v| at rounding, the same as Lanczos'
+    up to sign)."""
+    from rodopt.stability import PLANAR_METHOD, _planar_reduced, planar_stability, stability_from
+
+    v = solve_planar(build_scene(SPLIT_SCENES[name]))
+    assert v is not None and v.converged
+    split = planar_stability(v)
+    red, problem = _planar_reduced(v)
+    general = stability_from(red, problem, v.p, v.gauges)
+    assert split.method == PLANAR_METHOD and general.method != PLANAR_METHOD
+    assert split.negative_eigenvalues == general.negative_eigenvalues and split.stable == general.stable
+    a, b = np.array(general.smallest_eigenvalues), np.array(split.smallest_eigenvalues)
+    assert len(a) == len(b) and np.allclose(a, b, rtol=1e-10, atol=1e-10 * general.scale)
+    A = red.A
+    for j, lam in enumerate(b):
+        x = split.vectors[:, j]
+        assert abs(np.linalg.norm(x) - 1) < 1e-12
+        assert np.linalg.norm(A @ x - lam * x) < 1e-8 * max(1.0, abs(lam))
+    overlap = np.abs(general.vectors.T @ split.vectors)
+    assert np.allclose(overlap, np.eye(len(b)), atol=1e-6)
+    if "P = 25" in name:
+        assert split.negative_eigenvalues == 2
+
+
+def test_the_planar_label_takes_the_general_path_where_the_parts_do_not_separate():
+    """A held chord couples every node (and the lateral-torsional strip's out-of-plane part is
+    not positive definite): the general path labels them, as before."""
+    from rodopt.stability import PLANAR_METHOD, planar_stability
+
+    clamped = solve_planar(build_scene(PLANAR_SCENES["clamped elastica"]))
+    assert planar_stability(clamped).method != PLANAR_METHOD
+    strip = solve_planar(build_scene(cantilever(1.1 * 4.0126, K=(1.0, 1e4, 1.0), elements=30)))
+    label = planar_stability(strip)
+    assert label.method != PLANAR_METHOD and label.negative_eigenvalues == 1
