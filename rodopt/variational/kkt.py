@@ -14,6 +14,7 @@ column xi and the row xi.dx = 0.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -24,6 +25,8 @@ from scipy.sparse.linalg import splu
 
 from ..geometry import quaternion as quat
 from ..geometry.tangent import tangent_basis
+from .banded import BandedSingular, bordered_solve
+from .numeric import NumericProblem
 from .sparsity import patterns, triplet_pattern
 from .symmetry import clamp_axis, counter_spin_theta
 
@@ -35,11 +38,23 @@ if TYPE_CHECKING:
     from .solve import VariationalResult
 
 
+log = logging.getLogger("rodopt.variational")
+
+
 class KKTSystem:
     """F and its derivatives for one Problem (built once, cached with the problem)."""
 
     def __init__(self, problem):
         self.problem = problem
+        lay = problem.layout
+        self.n_x, self.n_g = lay.n_x, lay.n_g
+        # a NumericProblem's derivatives come in numpy (no graph); dF/dp from its CasADi problem on first use
+        self.numeric = problem if isinstance(problem, NumericProblem) else None
+        self._Fp = None
+        if self.numeric is None:
+            self._build(problem)
+
+    def _build(self, problem) -> None:
         lay = problem.layout
         x, p = problem.x, problem.p
         lam = ca.MX.sym("lam", lay.n_g)
@@ -49,7 +64,6 @@ class KKTSystem:
         F = ca.vertcat(grad + ca.mtimes(J.T, lam), g)
         self._F = ca.Function("kkt_residual", [x, lam, p], [F, grad])
         self._Fp = ca.Function("kkt_residual_dp", [x, lam, p, dp], [ca.jtimes(F, p, dp)])
-        self.n_x, self.n_g = lay.n_x, lay.n_g
 
     @classmethod
     def of(cls, problem: Problem) -> "KKTSystem":
@@ -62,15 +76,24 @@ class KKTSystem:
 
     def residual(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float]:
         """F and the size of grad f (the scale that the tolerance is relative to)."""
+        if self.numeric is not None:
+            return self.numeric.residual(x, lam, p)
         F, grad = self._F(x, lam, p)
         return np.asarray(F).ravel(), float(np.max(np.abs(np.asarray(grad)))) if self.n_x else 0.0
 
     def residual_dp(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray, dp: np.ndarray) -> np.ndarray:
         """dF/dp along the direction ``dp`` of the NLP parameters (a forward derivative)."""
+        if self._Fp is None:
+            self._Fp = KKTSystem.of(self.numeric.full)._Fp
         return np.asarray(self._Fp(x, lam, p, dp)).ravel()
 
     def triplets(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rows, cols, values) of the symmetric matrix [[Hess L, J^T], [J, 0]]."""
+        if self.numeric is not None:
+            pt = self.numeric.point(x, p)
+            hr, hc, hv = self.numeric.hessian_triplets(*self.numeric.hessian_blocks(pt, lam))
+            jr, jc, jv = self.numeric.jacobian_triplets(pt)
+            return _symmetric(hr, hc, hv, jr + self.n_x, jc, jv)
         cache = patterns(self.problem)
         H = self.problem.derivatives["hess_lag"](x, p, 1.0, lam)
         hr, hc = triplet_pattern(H, cache, "hess")
@@ -79,16 +102,96 @@ class KKTSystem:
         _, J = self.problem.derivatives["jac_g"](x, p)
         jr, jc = triplet_pattern(J, cache, "jac")
         jv = np.asarray(J.nonzeros(), float)
-        jr = jr + self.n_x
-        rows = np.concatenate([hr, hc[off], jr, jc])
-        cols = np.concatenate([hc, hr[off], jc, jr])
-        return rows, cols, np.concatenate([hv, hv[off], jv, jv])
+        return _symmetric(hr, hc, hv, jr + self.n_x, jc, jv)
+
+    def step(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray, F: np.ndarray, G: np.ndarray,
+             gauges: Sequence[dict] = ()) -> np.ndarray:
+        """The Newton step d (n_x + n_g) of [[Hess L, J^T], [J, 0]] d = -F, each column xi of G
+        (n_x x k, the free symmetries) adding the row xi.dx = 0. A NumericProblem's system is
+        solved banded and bordered (rodopt.variational.banded), its symmetry rows taken at the
+        node where xi is largest; where that fails the whole matrix is factorised.
+        RuntimeError where the matrix is singular."""
+        if self.numeric is not None:
+            try:
+                return self._banded_step(x, lam, p, F, G, gauges)
+            except BandedSingular as e:
+                log.info("banded Newton step: %s; factorising the whole KKT matrix", e)
+        n = self.n_x + self.n_g
+        cols = [pad(G[:, j], n) for j in range(G.shape[1])]
+        M = augmented(self.triplets(x, lam, p), n, cols, cols)
+        rhs = np.concatenate([-F, np.zeros(len(cols))])
+        return splu(M).solve(rhs)[:n]
+
+    def _banded_step(self, x, lam, p, F, G, gauges) -> np.ndarray:
+        lay = self.problem.layout
+        pt = self.numeric.point(x, p)
+        D, U = self.numeric.hessian_blocks(pt, lam)
+        rows = lay.row_slices()
+        nf, nt = len(lay.free_nodes), lay.tangent_rows
+        q = pt["q"][lay.free_nodes]
+        # border columns: the chord and position gauge rows (dense); the frame gauges and the step's
+        # gauges of free symmetries (one node's: regularised into the band); the orbit a position
+        # gauge removes (B is singular along it: deflated at one node)
+        local_cols = []  # (node, 4-vector, rhs)
+        for i, k in enumerate(lay.frame_gauges):
+            local_cols.append((int(k) - (1 if lay.clamp_start else 0), pt["frame_gauge"][:, i],
+                               -F[self.n_x + rows["frame_gauge"].start + i]))
+        for j in range(G.shape[1]):  # at the node the symmetry moves most
+            xi = G[:, j].reshape(nf, 4)
+            node = int(np.argmax(np.sum(xi * xi, 1)))
+            local_cols.append((node, xi[node] / np.linalg.norm(xi[node]), 0.0))
+        deflating = self._position_gauged(q, p, gauges)
+        k = nt + len(local_cols) + len(deflating)
+        E = np.zeros((5 * nf, k), order="F")
+        s = np.zeros(k)
+        for j in range(nt):
+            E[:, j].reshape(nf, 5)[:, :4] = pt["Jt"][j]
+            s[j] = -F[self.n_x + j]
+        local, deflate = [], []
+        for j, (node, v, rhs) in enumerate(local_cols, start=nt):
+            E[5 * node:5 * node + 4, j] = v
+            s[j] = rhs
+            local.append((j, node))
+        for j, (node, v) in enumerate(deflating, start=nt + len(local_cols)):
+            E[5 * node:5 * node + 4, j] = v
+            deflate.append((j, node))
+        r = np.empty((nf, 5))
+        r[:, :4] = -F[:self.n_x].reshape(nf, 4)
+        r[:, 4] = -F[self.n_x + rows["norm"].start:self.n_x + rows["norm"].stop]
+        compiled = self.numeric.compiled
+        z, t = bordered_solve(D, U, 2 * q, E, r.ravel(), s, local=local, deflate=deflate,
+                              gbtrs=compiled.gbtrs if compiled is not None else None)
+        Z = z.reshape(nf, 5)
+        d = np.empty(self.n_x + self.n_g)
+        d[:self.n_x] = Z[:, :4].ravel()
+        d[self.n_x:self.n_x + nt] = t[:nt]
+        d[self.n_x + rows["norm"].start:self.n_x + rows["norm"].stop] = Z[:, 4]
+        d[self.n_x + rows["frame_gauge"].start:self.n_x + rows["frame_gauge"].stop] = t[nt:nt + len(lay.frame_gauges)]
+        return d
 
     def matrix(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> sp.csc_matrix:
         """The symmetric matrix [[Hess L, J^T], [J, 0]] as a sparse CSC matrix."""
         n = self.n_x + self.n_g
         r, c, v = self.triplets(x, lam, p)
         return sp.csc_matrix((v, (r, c)), shape=(n, n))
+
+    @staticmethod
+    def _position_gauged(q: np.ndarray, p: np.ndarray, gauges: Sequence[dict]) -> list[tuple[int, np.ndarray]]:
+        """(node, direction) of each symmetry a position gauge row removes (a rigid rotation or
+        the counter-spin about the gauge's axis), at the node its orbit moves most:
+        dq_k = 1/2 sum_i theta_ki B_i q_k, |dq_k| = |theta_k| / 2."""
+        out = []
+        qn = q / np.linalg.norm(q, axis=1, keepdims=True)
+        for g in gauges:
+            if g.get("kind") != "position":
+                continue
+            a = np.asarray(g["axis"], float)
+            theta = (counter_spin_theta(qn, a) if g.get("symmetry") == "counter-spin"
+                     else quat.fixed_to_body(qn, np.broadcast_to(a, (len(qn), 3))))
+            node = int(np.argmax(np.sum(theta * theta, 1)))
+            v = np.einsum("ijl,l,i->j", quat.B, qn[node], theta[node])
+            out.append((node, v / np.linalg.norm(v)))
+        return out
 
     def generators(self, x: np.ndarray, p: np.ndarray, gauges: Sequence[dict] = ()) -> np.ndarray:
         """Columns (n_x x k): directions of the symmetries the NLP leaves ungauged at x: the
@@ -114,6 +217,13 @@ class KKTSystem:
             xi = tangent_basis(q) @ theta.ravel()
             cols.append(xi / np.linalg.norm(xi))
         return np.column_stack(cols) if cols else np.zeros((self.n_x, 0))
+
+
+def _symmetric(hr, hc, hv, jr, jc, jv):
+    """The triplets of [[H, J^T], [J, 0]] from H's upper triangle and J's (rows already offset)."""
+    off = hr != hc
+    return (np.concatenate([hr, hc[off], jr, jc]), np.concatenate([hc, hr[off], jc, jr]),
+            np.concatenate([hv, hv[off], jv, jv]))
 
 
 def augmented(triplets: tuple[np.ndarray, np.ndarray, np.ndarray], n: int, columns: Sequence[np.ndarray] = (), rows: Sequence[np.ndarray] = (), corner: np.ndarray | None = None) -> sp.csc_matrix:
@@ -172,8 +282,13 @@ def tolerance(tol: float, grad_scale: float) -> float:
     return tol * max(1.0, grad_scale)
 
 
-def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol: float, max_iter: int = 25, gauges: Sequence[dict] = ()) -> NewtonResult:
-    """Newton on F(x, lam; p) = 0 at fixed p (converges to saddles as to minima)."""
+def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol: float, max_iter: int = 25,
+           gauges: Sequence[dict] = (), progress: bool = False) -> NewtonResult:
+    """Newton on F(x, lam; p) = 0 at fixed p (converges to saddles as to minima); ``progress``:
+    log each iteration once the solve has run for a second."""
+    import time
+
+    t0 = time.perf_counter()
     x, lam = np.array(x, float), np.array(lam, float)
     n = kkt.n_x + kkt.n_g
     G = kkt.generators(x, p, gauges)
@@ -184,17 +299,16 @@ def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol
         if not np.isfinite(res):
             return NewtonResult(x, lam, False, it, res, "the residual is not finite")
         first = res if first is None else first
+        if progress and time.perf_counter() - t0 > 1.0:
+            log.info("  Newton iteration %d: first-order residual %.2e (%.1f s)", it, res, time.perf_counter() - t0)
         if res <= tolerance(tol, gscale):
             return NewtonResult(x, lam, True, it, res, "converged")
         if it == max_iter:
             break
         if res > 1e6 * max(first, 1e-300):
             return NewtonResult(x, lam, False, it, res, "Newton diverged")
-        cols = [pad(G[:, j], n) for j in range(G.shape[1])]
-        M = augmented(kkt.triplets(x, lam, p), n, cols, cols)
-        rhs = np.concatenate([-F, np.zeros(len(cols))])
         try:
-            d = splu(M).solve(rhs)
+            d = kkt.step(x, lam, p, F, G, gauges)
         except RuntimeError:
             return NewtonResult(x, lam, False, it, res, "singular Jacobian of the first-order conditions")
         x += d[: kkt.n_x]
