@@ -188,7 +188,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     node). Every eigenvalue of A is one of T or of O, with its multiplicity (bisection and the
     banded reduction find all of them, where Lanczos sees a repeated one only through
     round-off), so the lowest ones need no completion."""
-    from scipy.linalg import LinAlgError, cholesky_banded, eig_banded, eigh_tridiagonal, solve_banded
+    from scipy.linalg import LinAlgError, cholesky_banded, eig_banded, eigh_tridiagonal
 
     nf = len(red.q)
     if red.C.shape[0] or nf < 3:
@@ -242,7 +242,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
         if part == "T":
             vecs[inplane, col] = vt[:, j]
             continue
-        x = _inverse_iteration(solve_banded, full, kd, band, float(w), scale, found)
+        x = _inverse_iteration(full, kd, band, float(w), scale, found)
         if x is None:
             return None
         found.append((float(w), x))
@@ -259,24 +259,32 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
                      scale=scale, marginal=marginal)
 
 
-def _inverse_iteration(solve_banded, full, kd, band, w, scale, found, iterations=4):
+def _inverse_iteration(full, kd, band, w, scale, found, iterations=4):
     """The unit eigenvector of the banded O (``band``: upper symmetric form; ``full``: general
     band form) for its eigenvalue w, by inverse iteration at w (the LU of O - w I with
     pivoting: the near-singular solve is what points along the vector), orthogonal to the
     vectors already found for eigenvalues within 1e-8 of it (a repeated eigenvalue); None
     where the residual |O x - w x| does not fall to 1e-9 of the scale."""
+    from scipy.linalg.lapack import dgbtrf, dgbtrs
+
     no = full.shape[1]
-    shifted = full.copy()
-    shifted[kd] -= w
+    # O - w I factored once (LAPACK's banded LU with partial pivoting, kd extra rows for the
+    # fill), each step a solve with it: dgbsv's own two calls, so the same numbers as
+    # solve_banded, without a factorisation per step
+    shifted = np.zeros((3 * kd + 1, no))
+    shifted[kd:] = full
+    shifted[2 * kd] -= w
+    lu, piv, info = dgbtrf(shifted, kd, kd, overwrite_ab=True)
+    if info != 0:  # an exactly singular pivot (info > 0): w is not resolved by this shift
+        return None
     x = np.ones(no) + np.linspace(0.0, 1.0, no)
     close = [v for lam, v in found if abs(lam - w) <= 1e-8 * max(abs(w), scale)]
     for _ in range(iterations):
         for v in close:
             x = x - (v @ x) * v
         x = x / np.linalg.norm(x)
-        try:
-            y = solve_banded((kd, kd), shifted, x, check_finite=False)
-        except (np.linalg.LinAlgError, ValueError):
+        y, info = dgbtrs(lu, kd, kd, x, piv)
+        if info != 0:
             return None
         for v in close:
             y = y - (v @ y) * v
