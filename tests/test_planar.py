@@ -401,3 +401,65 @@ def test_the_planar_label_takes_the_general_path_where_the_parts_do_not_separate
     strip = solve_planar(build_scene(cantilever(1.1 * 4.0126, K=(1.0, 1e4, 1.0), elements=30)))
     label = planar_stability(strip)
     assert label.method != PLANAR_METHOD and label.negative_eigenvalues == 1
+
+
+MARGINAL_STRIP = cantilever(0.98 * 4.0126, K=(1.0, 1e4, 1.0), elements=30)  # just below its lateral load
+
+
+@pytest.mark.parametrize("name", ["cantilever alpha = 3", "heavy cantilever (gravity and a tip force)", "marginal strip"])
+def test_the_out_of_plane_eigenpairs_of_the_planar_label_are_dense_eighs(name):
+    """The split label's out-of-plane eigenpairs (banded eigenvalues, vectors by inverse
+    iteration with one banded LU of O - w I) against numpy's dense eigh of the whole reduced
+    Hessian A, independently of LAPACK's banded routines: the lowest eigenvalues to 1e-10 of
+    |A|, each vector the dense one up to sign. The strip just below its
+    lateral-torsional load is the near-marginal case (its lowest eigenvalue a few per cent of
+    the in-plane ones, an out-of-plane mode)."""
+    from rodopt.stability import PLANAR_METHOD, _planar_reduced, planar_stability
+
+    scene = MARGINAL_STRIP if name == "marginal strip" else SPLIT_SCENES[name]
+    v = solve_planar(build_scene(scene))
+    assert v is not None and v.converged
+    split = planar_stability(v)
+    assert split.method == PLANAR_METHOD and split.negative_eigenvalues == 0
+    red, _ = _planar_reduced(v)
+    A = red.A.toarray()
+    w, V = np.linalg.eigh(A)
+    k = len(split.smallest_eigenvalues)
+    size = np.max(np.abs(A).sum(axis=1))
+    assert np.allclose(split.smallest_eigenvalues, w[:k], rtol=0, atol=1e-12 * size)  # both to rounding of |A|
+    gaps = np.diff(w[:k + 1])
+    assert np.all(gaps > 1e-6 * abs(w[k]))  # simple eigenvalues: the vectors are defined up to sign
+    overlap = np.abs(V[:, :k].T @ split.vectors)
+    assert np.allclose(overlap, np.eye(k), atol=1e-7), overlap
+    if name == "marginal strip":
+        lowest = split.vectors[:, 0].reshape(-1, 3)
+        axis = v.plane.axis
+        assert np.linalg.norm(lowest[:, axis]) < 1e-8  # the lowest mode lies out of the plane
+        assert w[0] < 0.1 * w[1]
+
+
+def test_the_out_of_plane_inverse_iteration_refuses_a_shift_off_the_spectrum():
+    """Mutation: the inverse iteration at a shift that is not an eigenvalue of O (the lowest one
+    moved by 1e-6 of itself) converges to a vector but not to the 1e-9 residual, so it returns
+    None (the label would then take the general path), and at the true eigenvalue it accepts."""
+    from scipy.linalg import eig_banded
+
+    from rodopt.stability import _inverse_iteration
+
+    n, kd = 40, 3
+    rng = np.random.default_rng(3)
+    O = np.diag(np.linspace(1.0, 9.0, n))
+    for off in range(1, kd + 1):
+        a = 0.1 * rng.standard_normal(n - off)
+        O += np.diag(a, off) + np.diag(a, -off)
+    band = np.zeros((kd + 1, n))
+    full = np.zeros((2 * kd + 1, n))
+    for off in range(kd + 1):
+        band[kd - off, off:] = np.diag(O, off)
+    for off in range(-kd, kd + 1):
+        full[kd - off, max(off, 0):n + min(off, 0)] = np.diag(O, off)
+    w = eig_banded(band, eigvals_only=True, select="i", select_range=(0, 0))[0]
+    x = _inverse_iteration(full, kd, band, float(w), 1.0, [])
+    assert x is not None and np.linalg.norm(O @ x - w * x) < 1e-9
+    assert abs(abs(x @ np.linalg.eigh(O)[1][:, 0]) - 1) < 1e-10
+    assert _inverse_iteration(full, kd, band, float(w) * (1 + 1e-6), 1.0, []) is None
