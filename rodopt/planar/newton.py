@@ -90,6 +90,7 @@ def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0: np
     scale = moment_scale * h_max  # dE/dtheta_k is h times a moment balance
     K_scale = float(np.max(energy.K)) / h_max  # the size of H's entries
     rho, shift, history, corrections = 0.0, 0.0, [], 0
+    here = None  # the energy at theta where the last line search computed it
     message = ""
     for it in range(max_iter + 1):
         grad, diag, off, jac = energy.derivatives(theta, nu)
@@ -129,16 +130,20 @@ def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0: np
         step[free] = dtheta
         size = float(np.max(np.abs(dtheta))) if dtheta.size else 0.0
         alpha = 1.0
+        accepted = None  # E at the accepted trial, which is the next iterate (the same sum)
         if minimise and size > 1e-8:
             rho = max(rho, 2 * float(np.max(np.abs(nu + dnu))) if r else 0.0)
-            phi0 = energy.value(theta) + rho * float(np.sum(np.abs(c)))
+            phi0 = (energy.value(theta) if here is None else here) + rho * float(np.sum(np.abs(c)))
             slope = float(g @ dtheta) - rho * float(np.sum(np.abs(c)))
             for _ in range(40):
                 trial = theta + alpha * step
-                phi = energy.value(trial) + rho * float(np.sum(np.abs(energy.constraints(trial))))
+                e = energy.value(trial)
+                phi = e + rho * float(np.sum(np.abs(energy.constraints(trial))))
                 if phi <= phi0 + 1e-4 * alpha * slope or abs(phi - phi0) <= 1e-15 * max(1.0, abs(phi0)):
+                    accepted = e
                     break
                 alpha *= 0.5
+        here = accepted
         theta = theta + alpha * step
         nu = nu + alpha * dnu
         if size <= 1e-13 * max(1.0, float(np.max(np.abs(theta)))) and shift == 0.0:
