@@ -72,6 +72,18 @@ def test_the_second_process_is_used_when_asked_or_by_load(monkeypatch):
     assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "1"}) is True
     monkeypatch.setattr(ahead.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "0"}) is False
-    assert ahead.second_process({}) is False  # off unless asked for: it did not pay on the shared machine
+    assert ahead.second_process({}) is True  # unset is auto: a free core here
+    monkeypatch.setattr(ahead.os, "getloadavg", lambda: (1.6, 1.6, 1.6))
+    assert ahead.second_process({}) is False  # and none on a busy machine
     monkeypatch.setattr(ahead.os, "sched_getaffinity", lambda pid: {0}, raising=False)
     assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "auto"}) is False  # one core: nothing to overlap
+
+
+def test_a_run_that_stops_before_its_report_leaves_no_child(run_dir, monkeypatch):
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "1")
+    monkeypatch.setattr(ahead, "CHILD", "import time; time.sleep(60)")
+    pending = ahead.PlotsAhead(figure_calls(read_run(run_dir)))
+    path = pending.path
+    assert pending.process is not None and path is not None and path.exists()
+    pending.close()
+    assert pending.process.returncode is not None and not path.exists()

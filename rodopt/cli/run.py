@@ -82,12 +82,17 @@ def write_artifacts(stage: Path, result: Result, args: argparse.Namespace) -> li
     if figures:
         from ..report.ahead import plots_ahead
 
-        ahead = plots_ahead(stage)  # with RODOPT_PLOTS_PROCESS, drawn by a second process during the pictures
-    written = render_run(stage, result, enabled=getattr(args, "render", None)) + written
-    if getattr(args, "study", None) is not None:
-        from .study import run_into
+        ahead = plots_ahead(stage)  # where a core is free, drawn by a second process during the pictures
+    try:
+        written = render_run(stage, result, enabled=getattr(args, "render", None)) + written
+        if getattr(args, "study", None) is not None:
+            from .study import run_into
 
-        written += run_into(stage, result.scene, args)
+            written += run_into(stage, result.scene, args)
+    except BaseException:
+        if ahead is not None:
+            ahead.close()  # no child left drawing for a run that stops here
+        raise
     written += write_report(stage, figures=figures, ahead=ahead)
     return written
 

@@ -8,11 +8,12 @@ process imports vtk and renders. Whatever goes wrong there (no interpreter, a cr
 timeout, a wrong answer) the plots are drawn here instead: the report is the same either way.
 
 A second process only helps where a core is idle: on a busy machine it competes for the
-cores and repeats its imports. Measured on the shared 2-core machine (load 4-9, interleaved,
-medians of 5): 1.05x and 1.10x the wall time of drawing the plots here, in two runs. So it is
-off unless asked for: ``RODOPT_PLOTS_PROCESS=1`` always, ``auto`` where the load average
-leaves a core free (``os.getloadavg()[0] <= cores - 1``), ``0`` or unset never;
-``scripts/bench_render.py --peer`` measures both, for an idle machine to decide.
+cores and repeats its imports. Measured on the 2-core machine (interleaved, medians of 5):
+busy (load 4-9), 1.05x and 1.10x the wall time of drawing the plots here; idle (load 1.4 and
+falling), 0.80x (2.20 s against 2.74 s for the whole `rodopt run`). So the default, ``auto``
+(also when unset), uses it where the load average leaves a core free
+(``os.getloadavg()[0] <= cores - 1``); ``RODOPT_PLOTS_PROCESS=1`` always, ``0`` never;
+``scripts/bench_render.py --peer`` measures both.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ json.dump([getattr(plots, name)(*args) for name, args in calls], sys.stdout)
 
 def second_process(environ: Mapping[str, str] = os.environ) -> bool:
     """Whether to draw the plots in a second process (see the module's docstring)."""
-    chosen = environ.get("RODOPT_PLOTS_PROCESS", "").strip().lower()
+    chosen = environ.get("RODOPT_PLOTS_PROCESS", "").strip().lower() or "auto"
     if chosen != "auto":
         return chosen == "1"
     try:
@@ -117,6 +118,13 @@ class PlotsAhead:
             log.debug("report plots: the child printed no list of %d PNGs", len(self.figures))
             return None
         return pngs
+
+    def close(self) -> None:
+        """Stop the child and remove its input, where the run ends without its report."""
+        if self.process is not None and self.process.poll() is None:
+            self.process.kill()
+            self.process.communicate()
+        self._clean()
 
     def drawn(self) -> list[tuple]:
         """The report's figure entries, from the child, or drawn here where it failed."""
