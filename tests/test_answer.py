@@ -16,7 +16,7 @@ from conftest import cantilever, clamped_clamped, natural_helix, pinned_pinned, 
 import rodopt
 from rodopt.geometry import quaternion as quat
 from rodopt.scene.reference import reference_solution
-from rodopt.study.reference_errors import bending_basis
+from rodopt.geometry.bending_plane import bending_basis
 
 ROUNDING = 1e-12  # relative to each measure's scale: below it an error is rounding
 PESSIMISM = 1e3
@@ -38,7 +38,7 @@ def true_errors(result, ref) -> dict[str, float]:
     solution's own basis about the chord where the scene's equilibria come turned about it."""
     a = result.answer
     eq = result.variational.equilibrium
-    basis = bending_basis(eq, ref.chord, ref.axis_point) if ref.plane_from_solution else np.eye(3)
+    basis = bending_basis(eq.r, ref.chord, ref.axis_point) if ref.plane_from_solution else np.eye(3)
     origin = eq.r[0] if ref.axis_point is None else ref.axis_point
     out = {}
     for m, k in MEASURE.items():

@@ -4,7 +4,7 @@ Where the scene's equilibria come in a family turned about an axis (an isotropic
 along it: the counter-spin, or a rigid rotation about a pinned chord), each solve's gauge
 picks its own member, at an angle that differs between meshes by O(h^2). Vectors across
 the axis are then compared and extrapolated in each solution's own basis about the axis
-(``rodopt.study.reference_errors.bending_basis``) and carried back into the basis of the finest one.
+(``rodopt.geometry.bending_plane.bending_basis``) and carried back into the basis of the finest one.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import numpy as np
 
 from ..equilibrium import Equilibrium
 from ..geometry import quaternion as quat
+from ..geometry.bending_plane import bending_basis
 from ..scene.schema import Scene
 from ..scene.supports import supports_of
 
@@ -47,14 +48,12 @@ def basis_of(eq: Equilibrium, family: tuple[np.ndarray, np.ndarray] | None) -> n
     """The solution's own orthonormal basis (columns) about the family's axis; I without one."""
     if family is None:
         return np.eye(3)
-    from ..study.reference_errors import bending_basis
-
     axis, point = family
     d = eq.r - point
     perp = d - np.outer(d @ axis, axis)
     if float(np.max(np.linalg.norm(perp, axis=1))) < 1e-12 * max(1.0, float(np.max(np.abs(eq.r)))):
         return np.eye(3)  # on the axis: every member is the same
-    return bending_basis(eq, axis, point)
+    return bending_basis(eq.r, axis, point)
 
 
 def to_basis(v: dict, basis: np.ndarray, point: np.ndarray) -> dict:

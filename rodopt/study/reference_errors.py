@@ -7,25 +7,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..geometry import quaternion as quat
+from ..geometry.bending_plane import bending_basis
 from ..scene.reference import ReferenceSolution
 
 if TYPE_CHECKING:
     from ..equilibrium import Equilibrium
 
 
-def bending_basis(eq: Equilibrium, chord: np.ndarray, point: np.ndarray | None = None) -> np.ndarray:
-    """(e_x, e_y, e_z) of a solution about an axis (through point, default r(0)): e_z the
-    axis, e_x toward the node farthest from it (columns)."""
-    d = eq.r - (eq.r[0] if point is None else point)
-    perp = d - np.outer(d @ chord, chord)
-    ex = perp[np.argmax(np.linalg.norm(perp, axis=1))]
-    ex = ex / np.linalg.norm(ex)
-    return np.stack([ex, np.cross(chord, ex), chord], 1)
-
-
 def measured(eq: Equilibrium, ref: ReferenceSolution) -> dict[str, np.ndarray | float]:
     """The equilibrium's values of the reference's measures (in the reference's frame)."""
-    basis = bending_basis(eq, ref.chord, ref.axis_point) if ref.plane_from_solution else np.eye(3)
+    basis = bending_basis(eq.r, ref.chord, ref.axis_point) if ref.plane_from_solution else np.eye(3)
     origin = eq.r[0] if ref.axis_point is None else ref.axis_point
     out: dict = {}
     if ref.force is not None:
