@@ -11,8 +11,9 @@ A second process only helps where a core is idle: on a busy machine it competes 
 cores and repeats its imports. Measured on the 2-core machine (interleaved, medians of 5):
 busy (load 4-9), 1.05x and 1.10x the wall time of drawing the plots here; idle (load 1.4 and
 falling), 0.80x (2.20 s against 2.74 s for the whole `rodopt run`). So the default, ``auto``
-(also when unset), uses it where the load average leaves a core free
-(``os.getloadavg()[0] <= cores - 1``); ``RODOPT_PLOTS_PROCESS=1`` always, ``0`` never;
+(also when unset), uses it where a core is free: nothing else runnable now (/proc/loadavg)
+and the minute's load average at most the number of cores (``os.getloadavg()[0] <= cores - 1``
+where the runnable count is unknown); ``RODOPT_PLOTS_PROCESS=1`` always, ``0`` never;
 ``scripts/bench_render.py --peer`` measures both.
 """
 
@@ -63,7 +64,22 @@ def second_process(environ: Mapping[str, str] = os.environ) -> bool:
         load = os.getloadavg()[0]
     except OSError:
         return False
-    return cores >= 2 and load <= cores - 1
+    others = runnable_others()
+    if others is None:
+        return cores >= 2 and load <= cores - 1
+    # the minute's average lags: runs one after another keep it near 1 while the other core
+    # idles, so a core counts as free when nothing else runs now and the load is not sustained
+    return cores >= 2 and others <= cores - 2 and load <= cores
+
+
+def runnable_others() -> int | None:
+    """The runnable tasks besides this process now (/proc/loadavg), None where unknown."""
+    try:
+        with open("/proc/loadavg") as f:
+            running = int(f.read().split()[3].split("/")[0])
+    except (OSError, ValueError, IndexError):
+        return None
+    return max(0, running - 1)
 
 
 class PlotsAhead:
