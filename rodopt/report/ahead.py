@@ -73,13 +73,17 @@ def second_process(environ: Mapping[str, str] = os.environ) -> bool:
 
 
 def runnable_others() -> int | None:
-    """The runnable tasks besides this process now (/proc/loadavg), None where unknown."""
+    """The runnable tasks besides this process's own threads now (/proc), None where unknown."""
     try:
         with open("/proc/loadavg") as f:
             running = int(f.read().split()[3].split("/")[0])
+        own = 0
+        for task in os.listdir("/proc/self/task"):
+            with open(f"/proc/self/task/{task}/stat") as f:
+                own += f.read().rsplit(")", 1)[1].split()[0] == "R"
     except (OSError, ValueError, IndexError):
         return None
-    return max(0, running - 1)
+    return max(0, running - max(own, 1))
 
 
 class PlotsAhead:
