@@ -33,7 +33,7 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("rodopt.variational")
 
-SEQUENCE_FROM = 4000  # elements: below, Ipopt on the mesh itself costs less than a coarse solve and Newton
+SEQUENCE_FROM = 1000  # elements: below, Ipopt on the mesh itself costs less than a coarse solve and Newton (hard case 9 at 1,000: 0.15 s against 0.22 s first call)
 COARSE_PER_FINE = 50  # the coarse mesh: N / 50 elements, between these two
 COARSE_MIN, COARSE_MAX = 200, 2000
 MAX_NEWTON = 12
