@@ -19,9 +19,13 @@ def test_the_blas_libraries_found_are_threadpoolctls_and_are_limited_inside_the_
     monkeypatch.delenv("RODOPT_BLAS_THREADS", raising=False)
     full = threadpoolctl.ThreadpoolController()
     assert _blas(threads._controller()) == _blas(full) and _blas(full)
-    before = {i["filepath"]: i["num_threads"] for i in full.info() if i["user_api"] == "blas"}
-    with threads.blas_threads():
-        inside = threadpoolctl.ThreadpoolController().info()
-        assert all(i["num_threads"] == 1 for i in inside if i["user_api"] == "blas")
-    after = {i["filepath"]: i["num_threads"] for i in threadpoolctl.ThreadpoolController().info() if i["user_api"] == "blas"}
-    assert after == before
+    # two threads first, so that "one inside, restored after" can fail even where BLAS runs
+    # one thread by default (one core, OPENBLAS_NUM_THREADS=1)
+    with threadpoolctl.threadpool_limits(2, user_api="blas"):
+        before = {i["filepath"]: i["num_threads"] for i in threadpoolctl.ThreadpoolController().info() if i["user_api"] == "blas"}
+        assert all(n == 2 for n in before.values()), before
+        with threads.blas_threads():
+            inside = threadpoolctl.ThreadpoolController().info()
+            assert all(i["num_threads"] == 1 for i in inside if i["user_api"] == "blas")
+        after = {i["filepath"]: i["num_threads"] for i in threadpoolctl.ThreadpoolController().info() if i["user_api"] == "blas"}
+        assert after == before
