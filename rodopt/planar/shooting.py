@@ -17,6 +17,7 @@ continuous equations, not the discrete energy), so it checks the variational ans
 from __future__ import annotations
 
 import time
+from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -38,15 +39,10 @@ RESOLUTION = 0.15
 MIN_INTERVALS = 16
 
 
-_TABLEAU: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-
-
+@lru_cache(maxsize=1)
 def tableau() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, b, c) of the DOP853 stages (rodopt.hamiltonian.rk), read once per process."""
-    global _TABLEAU
-    if _TABLEAU is None:
-        _TABLEAU = dop853_tableau()
-    return _TABLEAU
+    return dop853_tableau()
 
 
 class PlanarFlow:
