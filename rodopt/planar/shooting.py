@@ -170,7 +170,8 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     M_v = eq.moment_fixed @ e
     n_plane = np.array([eq.force @ t, eq.force @ b])
     eta0 = plane.rows @ (plane.dead_force - n_plane) if r else np.zeros(0)
-    K_min = float(np.min(constitutive_of(scene.rod).at(eq.s)[0][:, plane.axis]))
+    K_nodes, uhat_nodes = constitutive_of(scene.rod).at(eq.s)  # the material at the samples
+    K_min = float(np.min(K_nodes[:, plane.axis]))
     kappa = np.max(np.abs(np.gradient(theta_v, eq.s))) if len(eq.s) > 2 else 0.0
     rate = max(kappa, np.sqrt(np.linalg.norm(n_plane) / K_min), 1.0 / L)
     s, Ka, Kb, ua, ub = _grid(scene, plane, rate)
@@ -269,7 +270,8 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
                            np.r_[ua[j], ua] if halves else ua[j],
                            np.r_[ua[j] + frac * (ub[j] - ua[j]), um] if halves else ua[j] + frac * (ub[j] - ua[j]),
                            jacobian=False)
-    equilibrium = _sampled(scene, plane, sup, flow, Z, both[:len(j)], final[2], eq.s) if finite else None
+    equilibrium = (_sampled(plane, sup, flow, Z, both[:len(j)], final[2], eq.s, K_nodes, uhat_nodes)
+                   if finite else None)
     integration_error = np.inf
     if halves:
         two, _, _ = flow.step(both[len(j):], 0.5 * h, Km, Kb, um, ub, jacobian=False)
@@ -333,10 +335,10 @@ class PlanarHamiltonianResult(HamiltonianResult):
         return out
 
 
-def _sampled(scene, plane, sup, flow, Z, z, e, samples) -> Equilibrium:
+def _sampled(plane, sup, flow, Z, z, e, samples, K_nodes, uhat_nodes) -> Equilibrium:
     """The solution at the samples as a 3-D Equilibrium: z (len(samples), n) the states there
     (one partial RK8 step from the interval start before each), e the elastic energy
-    int M^2/(2K) ds of each interval."""
+    int M^2/(2K) ds of each interval, K_nodes and uhat_nodes the material at the samples."""
     t, b = plane.t, plane.b
     n_plane = flow.force(Z[:1, 4:])[0]
     n = n_plane[0] * t + n_plane[1] * b
@@ -346,7 +348,6 @@ def _sampled(scene, plane, sup, flow, Z, z, e, samples) -> Equilibrium:
     q = plane.frames(z[:, 0])
     m = np.zeros((len(samples), 3))
     m[:, plane.axis] = plane.sign * z[:, 1]
-    K_nodes, uhat_nodes = constitutive_of(scene.rod).at(samples)
     u = uhat_nodes + m / K_nodes
     nu = system.conjugate_from_moments(q, m, r, n)
     energy = float(np.sum(e))
