@@ -51,6 +51,10 @@ MEASURES = {
 }
 
 
+def _unit(q: np.ndarray) -> np.ndarray:
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
 def _on_common_s(a: Equilibrium, b: Equilibrium):
     """b's r, q (literal signs kept), m, u at a's s."""
     if len(a.s) == len(b.s) and np.allclose(a.s, b.s, rtol=0, atol=1e-12 * max(1.0, a.s[-1])):
@@ -58,11 +62,7 @@ def _on_common_s(a: Equilibrium, b: Equilibrium):
     at = a.s
     lerp = lambda v: np.stack([np.interp(at, b.s, v[:, i]) for i in range(v.shape[1])], -1)  # noqa: E731
     q = lerp(b.q)  # literal: a continuous trajectory needs no sign fixing, and a slip must show
-    return lerp(b.r), q / np.linalg.norm(q, axis=-1, keepdims=True), lerp(b.m), lerp(b.u)
-
-
-def _unit(q: np.ndarray) -> np.ndarray:
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return lerp(b.r), _unit(q), lerp(b.m), lerp(b.u)
 
 
 def differences(a: Equilibrium, b: Equilibrium) -> dict[str, np.ndarray]:
