@@ -363,6 +363,28 @@ def optimality(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray) ->
     return float(np.max(np.abs(F)) / max(1.0, gscale)) if F.size else 0.0
 
 
+def acceptance(scene: Scene, elements: int):
+    """(tol, floor, limit, met) of a first-order residual on a mesh of ``elements``: the
+    solver.tol asked for (or the default), the rounding floor of the mesh, the level a residual
+    is accepted at (a tol the user asked for is kept; the default one yields to the floor) and
+    ``met(r)``, the phrase saying what a residual r met (polish, rodopt.variational.sequenced)."""
+    from ..scene.scales import stiffness_values
+    from .solve import rounding_floor
+
+    tol = solver_tol(scene)
+    K = stiffness_values(scene.rod)
+    floor = rounding_floor(elements, float(K.max() / K.min()))
+    limit = tol if scene.solver.tol is not None else max(tol, floor)
+
+    def met(r: float) -> str:
+        if r <= tol:
+            return f"met to {r:.2e} (solver.tol = {tol:g})"
+        return (f"met to {r:.2e}, at the rounding floor of {elements} elements with K_max/K_min = "
+                f"{K.max() / K.min():.3g} (1e-14 N K_max/K_min = {floor:.2e}), above the default solver.tol {tol:g}")
+
+    return tol, floor, limit, met
+
+
 def polish(scene: Scene, result: VariationalResult) -> VariationalResult:
     """Finish a solve Ipopt ended at one of NEAR_SOLUTION. The first-order residual reached is
     measured against the solver.tol asked for (``result.optimality``): where it meets it, the
@@ -375,25 +397,12 @@ def polish(scene: Scene, result: VariationalResult) -> VariationalResult:
 
     if result.x is None or result.p is None or not np.all(np.isfinite(result.x)):
         return result
-    from ..scene.scales import stiffness_values
-    from .solve import rounding_floor
-
     setup = setup_of(scene, result)
     kkt = KKTSystem.of(setup.problem)
-    tol = solver_tol(scene)
-    K = stiffness_values(scene.rod)
-    floor = rounding_floor(result.elements, float(K.max() / K.min()))
-    # a tol the user asked for is kept; the default one yields to the rounding floor of the mesh
-    limit = tol if scene.solver.tol is not None else max(tol, floor)
+    tol, floor, limit, accepted = acceptance(scene, result.elements)
     reached = optimality(kkt, result.x, result.lam_g, result.p)
     info = {"solver_status": result.status, "reached": reached, "requested": tol, "rounding_floor": floor,
             "measure": "max |grad L, g| / max(1, max |grad f|), in the scene's scales"}
-
-    def accepted(r: float) -> str:
-        if r <= tol:
-            return f"met to {r:.2e} (solver.tol = {tol:g})"
-        return (f"met to {r:.2e}, at the rounding floor of {result.elements} elements with K_max/K_min = "
-                f"{K.max() / K.min():.3g} (1e-14 N K_max/K_min = {floor:.2e}), above the default solver.tol {tol:g}")
 
     if reached <= limit:
         x, lam, how = result.x, result.lam_g, "met"

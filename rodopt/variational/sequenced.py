@@ -23,7 +23,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..scene.scales import stiffness_values
 from ..scene.schema import Scene
 from . import banded, compiled_elements
 
@@ -60,9 +59,9 @@ def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[Variationa
     from ..constitutive import constitutive_of
     from ..scene.supports import supports_of
     from .guess import interpolated_guess
-    from .kkt import NEAR_SOLUTION, KKTSystem, newton, optimality, polish, solver_tol
+    from .kkt import NEAR_SOLUTION, KKTSystem, acceptance, newton, optimality, polish
     from .mesh import scene_mesh
-    from .solve import discrete_problem, note_distance_from_guess, result_at, rounding_floor, solve_variational
+    from .solve import discrete_problem, note_distance_from_guess, result_at, solve_variational
 
     t0 = time.perf_counter()
     N = scene.discretisation.elements
@@ -85,10 +84,7 @@ def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[Variationa
     x0 = q0[lay.free_nodes].ravel()
     lam0 = start_multipliers(kkt, coarse, x0, p)
 
-    tol = solver_tol(scene)
-    K = stiffness_values(scene.rod)
-    floor = rounding_floor(N, float(K.max() / K.min()))
-    limit = tol if scene.solver.tol is not None else max(tol, floor)
+    tol, floor, limit, met = acceptance(scene, N)
     t_solve = time.perf_counter()
     try:
         nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges, progress=progress)
@@ -99,11 +95,8 @@ def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[Variationa
     if not nr.converged:
         return None, f"Newton on {N} elements from the solution on {M}: {nr.message}"
     reached = optimality(kkt, nr.x, nr.lam, p)
-    met = (f"met to {reached:.2e} (solver.tol = {tol:g})" if reached <= tol else
-           f"met to {reached:.2e}, at the rounding floor of {N} elements with K_max/K_min = {K.max() / K.min():.3g} "
-           f"(1e-14 N K_max/K_min = {floor:.2e}), above the default solver.tol {tol:g}")
     message = (f"converged: Ipopt on {M} elements ({coarse.iterations} iterations), then {nr.iterations} Newton "
-               f"iterations on the first-order conditions on {N} elements: {met}")
+               f"iterations on the first-order conditions on {N} elements: {met(reached)}")
     guess_info = {"source": f"mesh sequencing from {M} elements", "coarse_elements": M,
                   "coarse_iterations": coarse.iterations, "coarse_status": coarse.status, "coarse_seconds": t_coarse}
     result = result_at(scene, setup, nr.x, nr.lam, status=SEQUENCED, converged=True, iterations=nr.iterations,
