@@ -117,7 +117,7 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     e is that symmetry's direction at one node. Raises BandedSingular where the banded LU fails
     or the residual after ``refine`` steps of iterative refinement stays above 1e-8 of the
     right-hand side. ``gbtrs``: a replacement of LAPACK's dgbtrs (the same arguments; the
-    generated library's loops, rodopt.variational.numeric)."""
+    generated library's loops, rodopt.variational.compiled_elements)."""
     D = np.array(D, float) if (local or deflate) else np.asarray(D, float)
     r = np.array(r, float)
     s = np.array(s, float)

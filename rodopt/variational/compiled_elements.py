@@ -184,13 +184,13 @@ def release() -> None:
             fns.release()
 
 
-def element_terms_compiled(fns: CompiledElements, law: Law, qa: np.ndarray, qb: np.ndarray, h: np.ndarray,
-                           k: np.ndarray, uhat: np.ndarray) -> dict:
-    """``element_terms`` by the compiled element functions (the same numbers to rounding)."""
+def element_terms_compiled(fns: CompiledElements, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray,
+                           uhat: np.ndarray) -> dict:
+    """``element_terms`` by the compiled element functions (the same numbers to rounding), with
+    the inputs ``element_hessian_compiled`` reads in place of the law's terms."""
     N = len(h)
     out = fns.terms(qa, qb, h, k, uhat)
-    qm = 0.5 * (qa + qb)
-    return {"law": law, "k": k, "h": h, "qm": qm, "qa": qa, "qb": qb, "uhat": uhat, "compiled": fns,
+    return {"k": k, "h": h, "qa": qa, "qb": qb, "uhat": uhat, "compiled": fns,
             "W": out[:, 0], "T": out[:, 1:4], "dWa": out[:, 4:8], "dWb": out[:, 8:12],
             "JT": out[:, 12:24].reshape(N, 4, 3).transpose(0, 2, 1)}
 

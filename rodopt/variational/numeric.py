@@ -211,7 +211,7 @@ class NumericProblem:
         P = self.unpack(p)
         q = self.nodes(x, P)
         if self.compiled is not None:
-            e = element_terms_compiled(self.compiled, lay.law, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
+            e = element_terms_compiled(self.compiled, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
         else:
             e = element_terms(lay.law, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
         weights = self.row_weights(P)
