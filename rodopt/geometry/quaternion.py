@@ -24,6 +24,13 @@ B = np.array(
     dtype=float,
 )
 
+# The tangent director as quadratic forms (7.133): d3_j(q) = q^T A_j q.
+A = np.zeros((3, 4, 4))
+A[0, 0, 2] = A[0, 2, 0] = A[0, 1, 3] = A[0, 3, 1] = 1.0
+A[1, 1, 2] = A[1, 2, 1] = 1.0
+A[1, 0, 3] = A[1, 3, 0] = -1.0
+A[2] = np.diag([-1.0, -1.0, 1.0, 1.0])
+
 # Generators of rotation about the fixed axes e_i (7.160): mbar_i = nu.F_i q / 2.
 F = np.array(
     [

@@ -30,19 +30,11 @@ from . import compiled_elements
 from .compiled_elements import CompiledElements, compiled_functions, element_terms_compiled
 from .nlp import Layout, Problem, parameter_layout
 
-# d3_j(q) = q^T A_j q (7.133)
-A = np.zeros((3, 4, 4))
-A[0, 0, 2] = A[0, 2, 0] = A[0, 1, 3] = A[0, 3, 1] = 1.0
-A[1, 1, 2] = A[1, 2, 1] = 1.0
-A[1, 0, 3] = A[1, 3, 0] = -1.0
-A[2] = np.diag([-1.0, -1.0, 1.0, 1.0])
-
-
 # B_i (7.134) and A_j laid out for one matrix product over all elements
 _B_LJ = quat.B.transpose(1, 0, 2).reshape(4, 12)  # [l, (i, j)] = B_i[l, j]
 _B_JL = quat.B.transpose(2, 0, 1).reshape(4, 12)  # [l, (i, j)] = B_i[j, l]
 _B_FLAT = quat.B.reshape(3, 16)
-_A_FLAT = A.reshape(3, 16)
+_A_FLAT = quat.A.reshape(3, 16)  # d3_j(q) = q^T A_j q
 
 
 def strain_gradients(qa: np.ndarray, qb: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
