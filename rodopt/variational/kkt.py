@@ -98,7 +98,6 @@ class KKTSystem:
         H = self.problem.derivatives["hess_lag"](x, p, 1.0, lam)
         hr, hc = triplet_pattern(H, cache, "hess")
         hv = np.asarray(H.nonzeros(), float)
-        off = hr != hc
         _, J = self.problem.derivatives["jac_g"](x, p)
         jr, jc = triplet_pattern(J, cache, "jac")
         jv = np.asarray(J.nonzeros(), float)
@@ -134,13 +133,13 @@ class KKTSystem:
         # gauge removes (B is singular along it: deflated at one node)
         local_cols = []  # (node, 4-vector, rhs)
         for i, k in enumerate(lay.frame_gauges):
-            local_cols.append((int(k) - (1 if lay.clamp_start else 0), pt["frame_gauge"][:, i],
+            local_cols.append((self.numeric.free_index(k), pt["frame_gauge"][:, i],
                                -F[self.n_x + rows["frame_gauge"].start + i]))
         for j in range(G.shape[1]):  # at the node the symmetry moves most
             xi = G[:, j].reshape(nf, 4)
             node = int(np.argmax(np.sum(xi * xi, 1)))
             local_cols.append((node, xi[node] / np.linalg.norm(xi[node]), 0.0))
-        deflating = self._position_gauged(q, p, gauges)
+        deflating = self._position_gauged(q, gauges)
         k = nt + len(local_cols) + len(deflating)
         E = np.zeros((5 * nf, k), order="F")
         s = np.zeros(k)
@@ -176,7 +175,7 @@ class KKTSystem:
         return sp.csc_matrix((v, (r, c)), shape=(n, n))
 
     @staticmethod
-    def _position_gauged(q: np.ndarray, p: np.ndarray, gauges: Sequence[dict]) -> list[tuple[int, np.ndarray]]:
+    def _position_gauged(q: np.ndarray, gauges: Sequence[dict]) -> list[tuple[int, np.ndarray]]:
         """(node, direction) of each symmetry a position gauge row removes (a rigid rotation or
         the counter-spin about the gauge's axis), at the node its orbit moves most:
         dq_k = 1/2 sum_i theta_ki B_i q_k, |dq_k| = |theta_k| / 2."""

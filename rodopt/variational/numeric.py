@@ -264,11 +264,12 @@ class NumericProblem:
         xq = pt["q"][lay.free_nodes]
         r += (2 * lam[rows["norm"]][:, None] * xq).ravel()
         for i, k in enumerate(lay.frame_gauges):
-            idx = self._free_index(k)
+            idx = self.free_index(k)
             r[4 * idx:4 * idx + 4] += lam[rows["frame_gauge"]][i] * pt["frame_gauge"][:, i]
         return np.concatenate([r, pt["g"]])
 
-    def _free_index(self, k: int) -> int:
+    def free_index(self, k: int) -> int:
+        """The index among the free nodes of node k."""
         return int(k) - self._lo
 
     # -- CasADi-shaped outputs for what reads a Problem's derivatives (stability) -----------
@@ -321,7 +322,7 @@ class NumericProblem:
         v = [pt["Jt"].reshape(nt, n_x).ravel(), 2 * pt["q"][lay.free_nodes].ravel()]
         fg = pt["frame_gauge"]
         for i, k in enumerate(lay.frame_gauges):
-            idx = self._free_index(k)
+            idx = self.free_index(k)
             r.append(np.full(4, rows["frame_gauge"].start + i))
             c.append(4 * idx + np.arange(4))
             v.append(fg[:, i])
