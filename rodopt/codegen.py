@@ -104,7 +104,7 @@ def compile_library(functions: list[ca.Function], target: Path, *, what: str | N
 def cached_source(prefix: str, key: str, sources: list[Path], build: Callable[[], tuple[list[ca.Function], str]], *,
                   what: str | None = None) -> Path:
     """The path of a library of the functions and extra C that ``build()`` returns, from the
-    cache or compiled into it now (for ctypes: rodopt.variational.numeric)."""
+    cache or compiled into it now (for ctypes: rodopt.variational.compiled_elements)."""
     path = library_path(prefix, key, sources)
     if not path.exists():
         functions, extra = build()
