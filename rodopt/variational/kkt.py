@@ -98,7 +98,6 @@ class KKTSystem:
         H = self.problem.derivatives["hess_lag"](x, p, 1.0, lam)
         hr, hc = triplet_pattern(H, cache, "hess")
         hv = np.asarray(H.nonzeros(), float)
-        off = hr != hc
         _, J = self.problem.derivatives["jac_g"](x, p)
         jr, jc = triplet_pattern(J, cache, "jac")
         jv = np.asarray(J.nonzeros(), float)
@@ -134,13 +133,13 @@ class KKTSystem:
         # gauge removes (B is singular along it: deflated at one node)
         local_cols = []  # (node, 4-vector, rhs)
         for i, k in enumerate(lay.frame_gauges):
-            local_cols.append((int(k) - (1 if lay.clamp_start else 0), pt["frame_gauge"][:, i],
+            local_cols.append((self.numeric.free_index(k), pt["frame_gauge"][:, i],
                                -F[self.n_x + rows["frame_gauge"].start + i]))
         for j in range(G.shape[1]):  # at the node the symmetry moves most
             xi = G[:, j].reshape(nf, 4)
             node = int(np.argmax(np.sum(xi * xi, 1)))
             local_cols.append((node, xi[node] / np.linalg.norm(xi[node]), 0.0))
-        deflating = self._position_gauged(q, p, gauges)
+        deflating = self._position_gauged(q, gauges)
         k = nt + len(local_cols) + len(deflating)
         E = np.zeros((5 * nf, k), order="F")
         s = np.zeros(k)
@@ -176,7 +175,7 @@ class KKTSystem:
         return sp.csc_matrix((v, (r, c)), shape=(n, n))
 
     @staticmethod
-    def _position_gauged(q: np.ndarray, p: np.ndarray, gauges: Sequence[dict]) -> list[tuple[int, np.ndarray]]:
+    def _position_gauged(q: np.ndarray, gauges: Sequence[dict]) -> list[tuple[int, np.ndarray]]:
         """(node, direction) of each symmetry a position gauge row removes (a rigid rotation or
         the counter-spin about the gauge's axis), at the node its orbit moves most:
         dq_k = 1/2 sum_i theta_ki B_i q_k, |dq_k| = |theta_k| / 2."""
@@ -363,6 +362,28 @@ def optimality(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray) ->
     return float(np.max(np.abs(F)) / max(1.0, gscale)) if F.size else 0.0
 
 
+def acceptance(scene: Scene, elements: int):
+    """(tol, floor, limit, met) of a first-order residual on a mesh of ``elements``: the
+    solver.tol asked for (or the default), the rounding floor of the mesh, the level a residual
+    is accepted at (a tol the user asked for is kept; the default one yields to the floor) and
+    ``met(r)``, the phrase saying what a residual r met (polish, rodopt.variational.sequenced)."""
+    from ..scene.scales import stiffness_values
+    from .solve import rounding_floor
+
+    tol = solver_tol(scene)
+    K = stiffness_values(scene.rod)
+    floor = rounding_floor(elements, float(K.max() / K.min()))
+    limit = tol if scene.solver.tol is not None else max(tol, floor)
+
+    def met(r: float) -> str:
+        if r <= tol:
+            return f"met to {r:.2e} (solver.tol = {tol:g})"
+        return (f"met to {r:.2e}, at the rounding floor of {elements} elements with K_max/K_min = "
+                f"{K.max() / K.min():.3g} (1e-14 N K_max/K_min = {floor:.2e}), above the default solver.tol {tol:g}")
+
+    return tol, floor, limit, met
+
+
 def polish(scene: Scene, result: VariationalResult) -> VariationalResult:
     """Finish a solve Ipopt ended at one of NEAR_SOLUTION. The first-order residual reached is
     measured against the solver.tol asked for (``result.optimality``): where it meets it, the
@@ -375,25 +396,12 @@ def polish(scene: Scene, result: VariationalResult) -> VariationalResult:
 
     if result.x is None or result.p is None or not np.all(np.isfinite(result.x)):
         return result
-    from ..scene.scales import stiffness_values
-    from .solve import rounding_floor
-
     setup = setup_of(scene, result)
     kkt = KKTSystem.of(setup.problem)
-    tol = solver_tol(scene)
-    K = stiffness_values(scene.rod)
-    floor = rounding_floor(result.elements, float(K.max() / K.min()))
-    # a tol the user asked for is kept; the default one yields to the rounding floor of the mesh
-    limit = tol if scene.solver.tol is not None else max(tol, floor)
+    tol, floor, limit, accepted = acceptance(scene, result.elements)
     reached = optimality(kkt, result.x, result.lam_g, result.p)
     info = {"solver_status": result.status, "reached": reached, "requested": tol, "rounding_floor": floor,
             "measure": "max |grad L, g| / max(1, max |grad f|), in the scene's scales"}
-
-    def accepted(r: float) -> str:
-        if r <= tol:
-            return f"met to {r:.2e} (solver.tol = {tol:g})"
-        return (f"met to {r:.2e}, at the rounding floor of {result.elements} elements with K_max/K_min = "
-                f"{K.max() / K.min():.3g} (1e-14 N K_max/K_min = {floor:.2e}), above the default solver.tol {tol:g}")
 
     if reached <= limit:
         x, lam, how = result.x, result.lam_g, "met"

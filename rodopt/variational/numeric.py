@@ -30,19 +30,11 @@ from . import compiled_elements
 from .compiled_elements import CompiledElements, compiled_functions, element_terms_compiled
 from .nlp import Layout, Problem, parameter_layout
 
-# d3_j(q) = q^T A_j q (7.133)
-A = np.zeros((3, 4, 4))
-A[0, 0, 2] = A[0, 2, 0] = A[0, 1, 3] = A[0, 3, 1] = 1.0
-A[1, 1, 2] = A[1, 2, 1] = 1.0
-A[1, 0, 3] = A[1, 3, 0] = -1.0
-A[2] = np.diag([-1.0, -1.0, 1.0, 1.0])
-
-
 # B_i (7.134) and A_j laid out for one matrix product over all elements
 _B_LJ = quat.B.transpose(1, 0, 2).reshape(4, 12)  # [l, (i, j)] = B_i[l, j]
 _B_JL = quat.B.transpose(2, 0, 1).reshape(4, 12)  # [l, (i, j)] = B_i[j, l]
 _B_FLAT = quat.B.reshape(3, 16)
-_A_FLAT = A.reshape(3, 16)
+_A_FLAT = quat.A.reshape(3, 16)  # d3_j(q) = q^T A_j q
 
 
 def strain_gradients(qa: np.ndarray, qb: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -211,7 +203,7 @@ class NumericProblem:
         P = self.unpack(p)
         q = self.nodes(x, P)
         if self.compiled is not None:
-            e = element_terms_compiled(self.compiled, lay.law, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
+            e = element_terms_compiled(self.compiled, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
         else:
             e = element_terms(lay.law, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
         weights = self.row_weights(P)
@@ -272,11 +264,12 @@ class NumericProblem:
         xq = pt["q"][lay.free_nodes]
         r += (2 * lam[rows["norm"]][:, None] * xq).ravel()
         for i, k in enumerate(lay.frame_gauges):
-            idx = self._free_index(k)
+            idx = self.free_index(k)
             r[4 * idx:4 * idx + 4] += lam[rows["frame_gauge"]][i] * pt["frame_gauge"][:, i]
         return np.concatenate([r, pt["g"]])
 
-    def _free_index(self, k: int) -> int:
+    def free_index(self, k: int) -> int:
+        """The index among the free nodes of node k."""
         return int(k) - self._lo
 
     # -- CasADi-shaped outputs for what reads a Problem's derivatives (stability) -----------
@@ -329,7 +322,7 @@ class NumericProblem:
         v = [pt["Jt"].reshape(nt, n_x).ravel(), 2 * pt["q"][lay.free_nodes].ravel()]
         fg = pt["frame_gauge"]
         for i, k in enumerate(lay.frame_gauges):
-            idx = self._free_index(k)
+            idx = self.free_index(k)
             r.append(np.full(4, rows["frame_gauge"].start + i))
             c.append(4 * idx + np.arange(4))
             v.append(fg[:, i])
