@@ -85,16 +85,6 @@ def _cholesky(ab: np.ndarray, shift: float) -> np.ndarray | None:
         return None
 
 
-def _positive_definite_banded(A: sp.spmatrix, shift: float) -> bool:
-    """Whether A - shift I is positive definite, by LAPACK's banded Cholesky (dpbtrf) where A
-    is narrowly banded (block tridiagonal in the nodes): no eigenvalue below ``shift``, which
-    is what most labelled points are, at a fraction of the cost of the LDL^T count."""
-    if A.shape[0] == 0:
-        return True
-    ab = upper_band(A)
-    return ab is not None and _cholesky(ab, shift) is not None
-
-
 def node_blocks(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """(D, U) 3 x 3 node blocks of a symmetric block tridiagonal matrix from its upper band
     ab, None where the band holds entries outside the block tridiagonal pattern."""
@@ -161,8 +151,6 @@ def count_below(A: sp.spmatrix, C: np.ndarray, shift: float) -> int:
         count = _banded_count(ab, C, shift)
         if count is not None:
             return count
-    if m == 0 and _positive_definite_banded(A, shift):
-        return 0
     K = bordered(A, C, shift)
     try:
         lu = splu(K, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
