@@ -372,11 +372,18 @@ def negative_count(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nda
 def _count(red: ReducedHessian, problem, p, gauges) -> int:
     """Eigenvalues below zero (beyond the zero tolerance) of the second variation ``red``,
     the symmetries' zero modes excluded."""
-    _, Xi = zero_modes(gauges, red, problem, p)
+    _, C, scale, tol = _constrained(red, problem, p, gauges)
+    return robust_count_below(red.A, C, -tol, scale)
+
+
+def _constrained(red: ReducedHessian, problem, p, gauges):
+    """(zero modes, orthonormal rows of the constraints and the zero modes, material scale,
+    zero tolerance): what the count and the eigenvalues of ``red`` are taken against."""
+    modes, Xi = zero_modes(gauges, red, problem, p)
     C = orthonormal_rows(np.vstack([red.C, Xi.T]) if Xi.shape[1] else red.C)
     scale = _material_scale(problem, p)
     tol = max(1e-9 * scale, 1e3 * np.finfo(float).eps * red.scale())
-    return robust_count_below(red.A, C, -tol, scale)
+    return modes, C, scale, tol
 
 
 def stability_at(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.ndarray, gauges: list[dict], *,
@@ -390,10 +397,7 @@ def stability_at(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.ndarr
 def stability_from(red: ReducedHessian, problem: Problem, p: np.ndarray, gauges: list[dict], *, count: int = 4, t0: float | None = None) -> Stability:
     """Stability from the reduced Hessian (``problem``: its layout and parameter offsets)."""
     t0 = time.perf_counter() if t0 is None else t0
-    modes, Xi = zero_modes(gauges, red, problem, p)
-    C = orthonormal_rows(np.vstack([red.C, Xi.T]) if Xi.shape[1] else red.C)
-    scale = _material_scale(problem, p)
-    tol = max(1e-9 * scale, 1e3 * np.finfo(float).eps * red.scale())
+    modes, C, scale, tol = _constrained(red, problem, p, gauges)
     notes: list[str] = []
     negative = robust_count_below(red.A, C, -tol, scale)
 
