@@ -359,7 +359,7 @@ def test_greenhill_two_pi_from_adjacent_equilibria_of_the_jacobi_equations():
         v[NU] = d_th[:, i] + d_m @ (-np.cross(np.eye(3)[i], m0))
         cols.append(v)
     Y0 = np.column_stack(cols)
-    sol = _integrate(scene, x0, Y0, 1e-11)
+    sol = _integrate(scene, x0, Y0)
     assert sol.status == 0
 
     def smallest_singular_value(s):

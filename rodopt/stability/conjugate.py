@@ -195,13 +195,13 @@ class JacobiFields:
         return np.r_[z[:STATE], z[STATE:].reshape(self.k, STATE).T.ravel()]
 
 
-def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rtol: float = 0.0, rate: float | None = None,
+def _integrate(scene, x0: np.ndarray, Y0: np.ndarray, rate: float | None = None,
                min_steps: int = MIN_STEPS) -> JacobiFields:
     """The Jacobi fields Y' = (df/dx) Y, Y(0) = Y0, with the solution from x0, by the fixed-step
     RK8 on a grid fine enough to read conjugate points off it: lambda ds <= RESOLUTION with
     lambda = ``rate`` (the solution's turning rate, max(|u|, sqrt(|n|/K), 1/L)), steps
     uniform inside each interval between the breakpoints of the material and the loads, n
-    jumping by -P at a point load. ``rtol`` is unused (the order-8 fixed step at this
+    jumping by -P at a point load (no tolerance to set: the order-8 fixed step at this
     resolution is exact to ~1e-12 relative)."""
     from ..constitutive import constitutive_of
     from ..hamiltonian.loads import jump_of
@@ -289,7 +289,6 @@ def _matrices(Z: np.ndarray, end_held, end_clamped, k: int, scaling) -> np.ndarr
 
 
 def conjugate_points(scene: Scene, x0: np.ndarray, *, x_end: np.ndarray | None = None, gauges: Sequence[dict] = (),
-                     rtol: float = 1e-11,
                      samples: int = MIN_STEPS, vanish: float = 1e-6, rate: float | None = None) -> ConjugateTest:
     """Conjugate points in (0, L) of the solution of (7.159) from the state x0 at s = 0.
     ``rate``: the solution's largest turning rate (sets the grid; from x0 when not given)."""
@@ -301,7 +300,7 @@ def conjugate_points(scene: Scene, x0: np.ndarray, *, x_end: np.ndarray | None =
     ends = scene.ends
     start_held, end_held = ends.start.held, ends.end.held
     Y0 = start_family(np.asarray(x0, float), start_held, ends.start.clamped)
-    sol = _integrate(scene, np.asarray(x0, float), Y0, rtol, rate=rate, min_steps=samples)
+    sol = _integrate(scene, np.asarray(x0, float), Y0, rate=rate, min_steps=samples)
     if sol.status != 0:
         return ConjugateTest(False, f"the integration failed: {sol.message}", seconds=time.perf_counter() - t0)
     k = Y0.shape[1]
