@@ -53,7 +53,7 @@ def node_weights(h: np.ndarray) -> np.ndarray:
     return w
 
 
-def _block_slots(rows: np.ndarray, cols: np.ndarray, nf: int):
+def _block_slots(rows: np.ndarray, cols: np.ndarray):
     """Where each nonzero of the upper Hessian goes among the 4x4 node blocks: (diagonal
     entries' node, row, column), (off-diagonal entries' node, row, column); None where the
     pattern is not block tridiagonal in the nodes (then the general sparse path is taken)."""
@@ -100,7 +100,7 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
     Hc = problem.derivatives["hess_lag"](x, p, 1.0, lam_g)
     rows, cols = triplet_pattern(Hc, cache, "hess")
     if "hess_slots" not in cache:
-        cache["hess_slots"] = _block_slots(rows, cols, nf)
+        cache["hess_slots"] = _block_slots(rows, cols)
     slots = cache["hess_slots"]
     if slots is None:
         Sb = _scaled_basis(q, w)
