@@ -453,13 +453,10 @@ def test_the_out_of_plane_inverse_iteration_refuses_a_shift_off_the_spectrum():
         a = 0.1 * rng.standard_normal(n - off)
         O += np.diag(a, off) + np.diag(a, -off)
     band = np.zeros((kd + 1, n))
-    full = np.zeros((2 * kd + 1, n))
     for off in range(kd + 1):
         band[kd - off, off:] = np.diag(O, off)
-    for off in range(-kd, kd + 1):
-        full[kd - off, max(off, 0):n + min(off, 0)] = np.diag(O, off)
     w = eig_banded(band, eigvals_only=True, select="i", select_range=(0, 0))[0]
-    x = _inverse_iteration(full, kd, band, float(w), 1.0, [])
+    x = _inverse_iteration(band, float(w), 1.0, [])
     assert x is not None and np.linalg.norm(O @ x - w * x) < 1e-9
     assert abs(abs(x @ np.linalg.eigh(O)[1][:, 0]) - 1) < 1e-10
-    assert _inverse_iteration(full, kd, band, float(w) * (1 + 1e-6), 1.0, []) is None
+    assert _inverse_iteration(band, float(w) * (1 + 1e-6), 1.0, []) is None

@@ -232,10 +232,6 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     wt, vt = eigh_tridiagonal(d, e, select="i", select_range=(0, min(k, nf) - 1), check_finite=False)
     wo = eig_banded(band, eigvals_only=True, select="i", select_range=(0, min(k, no) - 1), check_finite=False)
     picks = sorted([(w, "T", j) for j, w in enumerate(wt)] + [(w, "O", j) for j, w in enumerate(wo)])[:k]
-    full = np.zeros((kd * 2 + 1, no))  # O in LAPACK's general band form for the inverse iterations
-    for off in range(-kd, kd + 1):
-        diag = band[kd - abs(off), abs(off):]
-        full[kd - off, max(off, 0):no + min(off, 0)] = diag
     vals, vecs, found = [], np.zeros((3 * nf, len(picks))), []
     inplane = 3 * np.arange(nf) + axis
     outplane = (3 * np.arange(nf)[:, None] + np.array(others)[None, :]).ravel()
@@ -244,7 +240,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
         if part == "T":
             vecs[inplane, col] = vt[:, j]
             continue
-        x = _inverse_iteration(full, kd, band, float(w), scale, found)
+        x = _inverse_iteration(band, float(w), scale, found)
         if x is None:
             return None
         found.append((float(w), x))
@@ -261,23 +257,19 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
                      scale=scale, marginal=marginal)
 
 
-def _inverse_iteration(full, kd, band, w, scale, found, iterations=4):
-    """The unit eigenvector of the banded O (``band``: upper symmetric form; ``full``: general
-    band form) for its eigenvalue w, by inverse iteration at w (the LU of O - w I with
-    pivoting: the near-singular solve is what points along the vector), orthogonal to the
-    vectors already found for eigenvalues within 1e-8 of it (a repeated eigenvalue); None
-    where the residual |O x - w x| does not fall to 1e-9 of the scale."""
-    from scipy.linalg.lapack import dgbtrf, dgbtrs
+def _inverse_iteration(band, w, scale, found, iterations=4):
+    """The unit eigenvector of the banded O (``band``: LAPACK's upper symmetric form) for its
+    eigenvalue w, by inverse iteration at w (the banded LU of O - w I with pivoting,
+    rodopt.stability.spectrum's, factored once: the near-singular solve is what points along
+    the vector), orthogonal to the vectors already found for eigenvalues within 1e-8 of it (a
+    repeated eigenvalue); None where the residual |O x - w x| does not fall to 1e-9 of the
+    scale."""
+    from .spectrum import _BandedLU
 
-    no = full.shape[1]
-    # O - w I factored once (LAPACK's banded LU with partial pivoting, kd extra rows for the
-    # fill), each step a solve with it: dgbsv's own two calls, so the same numbers as
-    # solve_banded, without a factorisation per step
-    shifted = np.zeros((3 * kd + 1, no))
-    shifted[kd:] = full
-    shifted[2 * kd] -= w
-    lu, piv, info = dgbtrf(shifted, kd, kd, overwrite_ab=True)
-    if info != 0:  # an exactly singular pivot (info > 0): w is not resolved by this shift
+    kd, no = band.shape[0] - 1, band.shape[1]
+    try:
+        lu = _BandedLU(band, w)
+    except np.linalg.LinAlgError:  # an exactly singular pivot: w is not resolved by this shift
         return None
     x = np.ones(no) + np.linspace(0.0, 1.0, no)
     close = [v for lam, v in found if abs(lam - w) <= 1e-8 * max(abs(w), scale)]
@@ -285,9 +277,7 @@ def _inverse_iteration(full, kd, band, w, scale, found, iterations=4):
         for v in close:
             x = x - (v @ x) * v
         x = x / np.linalg.norm(x)
-        y, info = dgbtrs(lu, kd, kd, x, piv)
-        if info != 0:
-            return None
+        y = lu.solve(x)
         for v in close:
             y = y - (v @ y) * v
         x = y / np.linalg.norm(y)
