@@ -66,3 +66,20 @@ def test_the_sliding_helix_is_marginal_not_stable(localized):
     a, b = st.marginal["mode_extent"]
     assert 0.3 < a < 0.5 < b < 0.7  # the mode lives where the helix is
     assert "sliding along the rod" in st.describe()
+
+
+def test_a_marginal_mode_goes_into_the_units_of_the_eigenvalues_next_to_it(localized):
+    """in_units converts the marginal block with the eigenvalues (and its extent with the
+    lengths): the marginal eigenvalue stays one of the smallest eigenvalues, its tolerance the
+    label's, and the explanation quotes the converted numbers."""
+    import copy
+
+    st = copy.deepcopy(localized.variational.stability)
+    before = dict(st.marginal)
+    st.in_units(7.0, 3.0)
+    m = st.marginal
+    assert m["eigenvalue"] == pytest.approx(7.0 * before["eigenvalue"], rel=1e-15)
+    assert min(abs(v - m["eigenvalue"]) for v in st.smallest_eigenvalues) <= 1e-12 * abs(m["eigenvalue"])
+    assert m["zero_tolerance"] == pytest.approx(st.zero_tolerance, rel=1e-15)
+    assert m["mode_extent"] == pytest.approx([3.0 * a for a in before["mode_extent"]], rel=1e-15)
+    assert f"{m['eigenvalue']:.3g}" in m["explanation"] and f"{m['mode_extent'][1]:.3g}" in m["explanation"]

@@ -571,7 +571,7 @@ class Sweeper:
             return c.message
         known.append((f, c.x, c.lam, c.v))
         nlp = self.path.nlp(c.v)
-        st = stability_at(nlp.problem, c.x, nlp.p, c.lam, nlp.gauges).in_units(self.path.scales.force)
+        st = stability_at(nlp.problem, c.x, nlp.p, c.lam, nlp.gauges).in_units(self.path.scales.force, self.path.scales.length)
         return Probe(f, c, st)
 
     def _locate(self, A: Point, B: Point, ds: float | None) -> tuple[dict, Point | None]:

@@ -140,7 +140,7 @@ class Linearisation:
 
         # the NLP is in the scene's scales (rodopt.scene.scales): eigenvalues back in K/L^2
         st = stability_at(self.setup.problem, self.x, self.setup.p, self.lam, self.setup.gauges)
-        return st.in_units(self.setup.scales.force)
+        return st.in_units(self.setup.scales.force, self.setup.scales.length)
 
     def _conditioning(self) -> tuple[float | None, bool, str]:
         st = self.stability

@@ -93,14 +93,21 @@ class Stability:
             **({"conjugate_points": self.conjugate} if self.conjugate is not None else {}),
         }
 
-    def in_units(self, unit: float) -> "Stability":
-        """The same labels with the eigenvalues of a scaled problem multiplied by ``unit``."""
+    def in_units(self, unit: float, length: float = 1.0) -> "Stability":
+        """The same labels with the eigenvalues of a scaled problem multiplied by ``unit`` and
+        its arclengths (a marginal mode's extent) by ``length``."""
         self.smallest_eigenvalues = [v * unit for v in self.smallest_eigenvalues]
         self.zero_tolerance *= unit
         self.scale *= unit  # the material scale the eigenvalues are measured against, in their units
         for m in self.zero_modes:
             if "eigenvalue" in m:
                 m["eigenvalue"] *= unit
+        if self.marginal is not None:
+            m = self.marginal
+            m["eigenvalue"] *= unit
+            m["zero_tolerance"] *= unit
+            m["mode_extent"] = [a * length for a in m["mode_extent"]]
+            m["explanation"] = marginal_explanation(m)
         return self
 
     def mode(self, j: int = 0) -> np.ndarray:
@@ -152,7 +159,7 @@ def stability_of(result: VariationalResult, *, count: int = 4) -> Stability:
         st = stability_at(problem, result.x, result.p, result.lam_g, result.gauges, count=count)
     # the NLP is solved in the scene's scales: its eigenvalues are in units of K0/L^2
     scales = getattr(result, "scales", None)
-    return st.in_units(scales.force) if scales is not None else st
+    return st.in_units(scales.force, scales.length) if scales is not None else st
 
 
 def planar_stability(result: VariationalResult, *, count: int = 4) -> Stability:
@@ -456,20 +463,24 @@ def marginal_mode(red: ReducedHessian, C: np.ndarray, vals: np.ndarray, vecs: np
     cum = np.cumsum(energy) / max(float(np.sum(energy)), 1e-300)
     span = [float(s[min(np.searchsorted(cum, 0.05), len(s) - 1)]), float(s[min(np.searchsorted(cum, 0.95), len(s) - 1)])]
     out = {"eigenvalue": value, "zero_tolerance": float(tol), "multiple": MARGINAL_MULTIPLE,
-           "sliding_overlap": overlap, "mode_extent": span}
-    head = (f"the eigenvalue {value:.3g} of the second variation is within {MARGINAL_MULTIPLE:g} x its zero tolerance "
-            f"{tol:.2g}, so its sign, and the label, cannot be trusted")
-    if overlap >= SLIDING_OVERLAP:
-        out["mode"] = "sliding"
-        out["explanation"] = (f"{head}; its mode is the pattern sliding along the rod (overlap {overlap:.2f} with the "
-                              f"derivative of the solution along s, 90% of it between s = {span[0]:.3g} and {span[1]:.3g}): a near-symmetry of a long rod, whose energy changes only by the exponentially "
-                              "small interaction of the pattern's tails with the ends, so where the pattern sits is barely "
-                              "determined (and the shooting's Newton matrix is nearly singular)")
-    else:
-        out["mode"] = "near-zero"
-        out["explanation"] = (f"{head}; its mode is not a sliding pattern (overlap {overlap:.2f}): a fold or "
-                              "bifurcation is near, or a near-symmetry the scene does not name")
+           "sliding_overlap": overlap, "mode_extent": span,
+           "mode": "sliding" if overlap >= SLIDING_OVERLAP else "near-zero"}
+    out["explanation"] = marginal_explanation(out)
     return out
+
+
+def marginal_explanation(m: dict) -> str:
+    """The plain words of a marginal mode (``marginal_mode``'s dict), in its numbers' units."""
+    value, tol, overlap, span = m["eigenvalue"], m["zero_tolerance"], m["sliding_overlap"], m["mode_extent"]
+    head = (f"the eigenvalue {value:.3g} of the second variation is within {m['multiple']:g} x its zero tolerance "
+            f"{tol:.2g}, so its sign, and the label, cannot be trusted")
+    if m["mode"] == "sliding":
+        return (f"{head}; its mode is the pattern sliding along the rod (overlap {overlap:.2f} with the "
+                f"derivative of the solution along s, 90% of it between s = {span[0]:.3g} and {span[1]:.3g}): a near-symmetry of a long rod, whose energy changes only by the exponentially "
+                "small interaction of the pattern's tails with the ends, so where the pattern sits is barely "
+                "determined (and the shooting's Newton matrix is nearly singular)")
+    return (f"{head}; its mode is not a sliding pattern (overlap {overlap:.2f}): a fold or "
+            "bifurcation is near, or a near-symmetry the scene does not name")
 
 
 # The inertia count can only be wrong where an eigenvalue of the second variation is within the
