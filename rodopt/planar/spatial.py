@@ -20,6 +20,7 @@ import numpy as np
 
 from ..geometry import quaternion as quat
 from ..variational.elements import strains
+from ..variational.numeric import strain_gradients
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -27,22 +28,9 @@ if TYPE_CHECKING:
     from ..scene.schema import Scene
     from ..variational.solve import VariationalResult
 
-A = np.zeros((3, 4, 4))
-A[0, 0, 2] = A[0, 2, 0] = A[0, 1, 3] = A[0, 3, 1] = 1.0
-A[1, 1, 2] = A[1, 2, 1] = 1.0
-A[1, 0, 3] = A[1, 3, 0] = -1.0
-A[2] = np.diag([-1.0, -1.0, 1.0, 1.0])
-
-
-def _strain_gradients(qa, qb, h):
-    ga = (2.0 / h)[:, None, None] * np.einsum("ilj,kl->kij", quat.B, qb)  # d u_i / d qa
-    gb = (2.0 / h)[:, None, None] * np.einsum("ijl,kl->kij", quat.B, qa)  # d u_i / d qb
-    return ga, gb
-
-
 def _ratio(qm, c):
     """phi = qm^T M qm / qm^T qm (M = sum c_j A_j per element): gradient and Hessian in qm."""
-    M = np.einsum("kj,jab->kab", c, A)
+    M = np.einsum("kj,jab->kab", c, quat.A)
     Mq = np.einsum("kab,kb->ka", M, qm)
     g = np.sum(qm * qm, 1)[:, None]
     f = np.sum(qm * Mq, 1)[:, None]
@@ -57,7 +45,7 @@ def element_gradients(q: np.ndarray, h: np.ndarray, K: np.ndarray, uhat: np.ndar
     """d/dqa, d/dqb (N, 4 each) of W + c.T per element (c: (N, 3) or (3,))."""
     qa, qb = q[:-1], q[1:]
     m = K * (strains(qa, qb, h) - uhat)
-    ga, gb = _strain_gradients(qa, qb, h)
+    ga, gb = strain_gradients(qa, qb, h)
     gphi, _ = _ratio(0.5 * (qa + qb), np.broadcast_to(c, (len(h), 3)))
     da = h[:, None] * np.einsum("ki,kij->kj", m, ga) + 0.5 * h[:, None] * gphi
     db = h[:, None] * np.einsum("ki,kij->kj", m, gb) + 0.5 * h[:, None] * gphi
@@ -68,7 +56,7 @@ def element_hessians(q: np.ndarray, h: np.ndarray, K: np.ndarray, uhat: np.ndarr
     """The 8 x 8 Hessian of W + c.T per element, (N, 8, 8), nodes (qa, qb)."""
     qa, qb = q[:-1], q[1:]
     m = K * (strains(qa, qb, h) - uhat)
-    ga, gb = _strain_gradients(qa, qb, h)
+    ga, gb = strain_gradients(qa, qb, h)
     G = np.concatenate([ga, gb], 2)  # (N, 3, 8)
     H = h[:, None, None] * np.einsum("ki,kia,kib->kab", K, G, G)
     cross = 2 * np.einsum("ki,ilj->klj", m, quat.B)  # h sum m_i (2/h) B_i, rows qb, columns qa
