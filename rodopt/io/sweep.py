@@ -22,16 +22,12 @@ import os
 import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..continuation.point import Point, columns
 from ..result import jsonable
 from .rundir import OutputError, current_umask
-
-if TYPE_CHECKING:
-    import os
 
 STATE = "sweep.json"
 POINTS = "points"
