@@ -183,6 +183,8 @@ def remember(key: str, window: str, seconds: float) -> None:
     """Keep a backend that drew under ``key`` (best effort: an unwritable cache only costs the
     next run its probe). Written to a temporary file and renamed, so that runs in parallel
     never read half a file."""
+    from ..io.sweep import atomic_bytes
+
     path = _verdicts_path()
     try:
         try:
@@ -194,9 +196,7 @@ def remember(key: str, window: str, seconds: float) -> None:
         data = dict(list(data.items())[-15:])  # a few machines or environments, not a growing file
         data[key] = {"window": window, "probe_seconds": round(seconds, 4)}
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-        tmp.write_text(json.dumps(data, indent=1))
-        os.replace(tmp, path)
+        atomic_bytes(path, json.dumps(data, indent=1).encode())
     except OSError as e:
         log.debug("could not remember the render backend in %s: %s", path, e)
 
