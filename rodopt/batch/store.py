@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..io.sweep import atomic_bytes
+from ..io.sweep import atomic_bytes, atomic_json
 from ..io.rundir import LAST_ITERATE, RESULT, SOLUTION, OutputError, staged
 from ..result import jsonable
 from .table import ERROR, frame
@@ -189,7 +189,7 @@ class Store:
 
     def summary(self, data: dict) -> None:
         """Write summary.json (atomically)."""
-        atomic_bytes(self.dir / SUMMARY, (json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n").encode())
+        atomic_json(self.dir / SUMMARY, data)
 
 
 def _plain(row: dict) -> dict:
