@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..equilibrium import Equilibrium
-from ..io.rundir import RESULT, write_json
+from ..io.rundir import RESULT
+from ..io.sweep import atomic_json
 from .vtp import NAME as VTP, write_vtp
 
 if TYPE_CHECKING:
@@ -127,9 +127,7 @@ def record(result_json: Path, report: RenderReport) -> None:
         (result_json.parent / stale).unlink(missing_ok=True)  # drawn by an earlier render, now replaced
     data["pictures"] = report.pictures
     data["render"] = report.to_dict()
-    tmp = result_json.with_name(f".{result_json.name}.tmp-{os.getpid()}")
-    write_json(tmp, data)
-    os.replace(tmp, result_json)
+    atomic_json(result_json, data)
 
 
 def render_run(stage: Path, result: Result, *, enabled: bool | None = None) -> list[str]:
