@@ -3,7 +3,6 @@ loaded sequence of a batch's results."""
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -12,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..equilibrium import Equilibrium
-from ..io.rundir import LAST_ITERATE, RESULT, SOLUTION, OutputError
+from ..io.rundir import LAST_ITERATE, SOLUTION, OutputError, read_result
 from ..result import Result
 
 if TYPE_CHECKING:
@@ -83,12 +82,7 @@ def _num(v) -> float:
 def load_point(directory: str | os.PathLike) -> Result:
     """The Result saved in a point's directory (or any run directory)."""
     d = Path(directory)
-    try:
-        data = json.loads((d / RESULT).read_text())
-    except OSError as e:
-        raise OutputError(f"{d / RESULT}: cannot read ({e.strerror or e})") from None
-    except json.JSONDecodeError as e:
-        raise OutputError(f"{d / RESULT}: not valid JSON ({e.msg}, line {e.lineno})") from None
+    data = read_result(d)
     for name in (SOLUTION, LAST_ITERATE):
         if (d / name).is_file():
             with np.load(d / name) as f:
