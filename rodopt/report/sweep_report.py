@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..io.sweep import BIFURCATIONS, CRITICAL, DIAGRAM, SUMMARY
 from .document import Document, energy_text, fmt
 
 if TYPE_CHECKING:
@@ -47,7 +48,7 @@ def _critical_shapes(doc: Document, d: Path, bifurcations: list[dict], param: st
 
     curves = []
     for k, b in enumerate(bifurcations):
-        path = d / "critical" / f"{k:02d}.npz"
+        path = d / CRITICAL / f"{k:02d}.npz"
         if "image_of" in b or not path.is_file():
             continue
         with np.load(path) as data:
@@ -67,8 +68,8 @@ def _critical_shapes(doc: Document, d: Path, bifurcations: list[dict], param: st
 def build(directory: str | os.PathLike) -> Document:
     """The sweep report as a Document, from the files of a sweep directory."""
     d = Path(directory)
-    summary = json.loads((d / "summary.json").read_text())
-    bifurcations = json.loads((d / "bifurcations.json").read_text()) if (d / "bifurcations.json").exists() else []
+    summary = json.loads((d / SUMMARY).read_text())
+    bifurcations = json.loads((d / BIFURCATIONS).read_text()) if (d / BIFURCATIONS).exists() else []
     param = summary.get("parameter")
     doc = Document(f"rodopt sweep: {param}")
     level, what = STATUS.get(summary.get("status"), ("bad", str(summary.get("status"))))
@@ -86,7 +87,7 @@ def build(directory: str | os.PathLike) -> Document:
              f"in {fmt(summary.get('seconds'), 3)} s.")
     if energy_text(summary.get("constitutive")):
         doc.text(energy_text(summary.get("constitutive")))
-    diagram = d / ((summary.get("diagram") or {}).get("file") or "diagram.png")
+    diagram = d / ((summary.get("diagram") or {}).get("file") or DIAGRAM)
     if diagram.is_file():
         doc.heading("Bifurcation diagram")
         doc.figure(f"{(summary.get('diagram') or {}).get('response', '')} against {param}: stable solid, unstable dashed"
