@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..cache import Built
 from ..scene.errors import SceneError
 from ..scene.paths import get_path, twist_quaternion
 from ..scene.scales import Scales, scales_of
@@ -75,7 +76,7 @@ class ParameterPath:
     reference_q: np.ndarray  # (N+1, 4): the shape the gauges are chosen on
     interval: tuple[float, float] | None = None
     _cache: dict = field(default_factory=dict, repr=False)
-    _scenes: dict = field(default_factory=dict, repr=False)
+    _scenes: Built = field(default_factory=lambda: Built(9), repr=False)
     _base: object = field(default=None, repr=False)  # the revalidated problem the shortcut starts from
     _shortcut: object = field(default=None, repr=False)  # value -> (end, quaternion), None: revalidate
     _checked: bool = field(default=False, repr=False)
@@ -88,11 +89,7 @@ class ParameterPath:
         """The scene with the scalar at ``value`` (validated again; the last few kept: a point's
         result, its gauges chosen again and its label all ask for the same value)."""
         key = float(value)
-        if key not in self._scenes:
-            if len(self._scenes) > 8:
-                self._scenes.clear()
-            self._scenes[key] = self.scene.replace(self.path, key)
-        return self._scenes[key]
+        return self._scenes.get(key, lambda: self.scene.replace(self.path, key))[0]
 
     @property
     def scales(self) -> Scales:
