@@ -39,10 +39,6 @@ class Camera:
     parallel_scale: float  # half the image height, in world units
     right: np.ndarray
 
-    def as_pyvista(self) -> list[tuple[float, float, float]]:
-        """The camera as pyvista's [position, focal point, view up]."""
-        return [tuple(self.position), tuple(self.focal_point), tuple(self.up)]
-
 
 def view_axes(view: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(towards the camera, right, up), orthonormal."""

@@ -252,7 +252,7 @@ class Canvas:
         (W, H) = self.size
         fs = font_size(H)
         cam = self.renderer.GetActiveCamera()
-        position, focal, up = camera.as_pyvista()
+        position, focal, up = camera.position, camera.focal_point, camera.up
         cam.SetPosition(*position)
         cam.SetFocalPoint(*focal)
         cam.SetViewUp(*up)
