@@ -31,7 +31,7 @@ from .sparsity import patterns, triplet_pattern
 from .symmetry import clamp_axis, counter_spin_theta
 
 if TYPE_CHECKING:
-    from collections.abc import Sequence
+    from collections.abc import Callable, Sequence
 
     from ..scene.schema import Scene
     from .nlp import Problem
@@ -362,7 +362,7 @@ def optimality(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray) ->
     return float(np.max(np.abs(F)) / max(1.0, gscale)) if F.size else 0.0
 
 
-def acceptance(scene: Scene, elements: int):
+def acceptance(scene: Scene, elements: int) -> tuple[float, float, float, Callable[[float], str]]:
     """(tol, floor, limit, met) of a first-order residual on a mesh of ``elements``: the
     solver.tol asked for (or the default), the rounding floor of the mesh, the level a residual
     is accepted at (a tol the user asked for is kept; the default one yields to the floor) and
