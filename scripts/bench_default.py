@@ -116,17 +116,20 @@ def cantilever(args) -> list[str]:
 
 
 def large(args) -> list[str]:
-    lines = ["", "## The default pipeline on fine meshes (fresh process each, first call)", ""]
+    lines = ["", f"## The default pipeline on fine meshes (first call, median of {args.fresh} fresh processes)", ""]
     for N, limit in ((1000, 0.2), (100000, 3.0)):
         path = ROOT / "configs" / "hard" / "09-100k-elements.yaml"
         code = FRESH_RODOPT.format(path=str(path), repeats=0).replace(
             "scene = rodopt.load_scene(", "scene = rodopt.load_scene(").replace(
             "t0 = time.perf_counter()\nresult", f"scene = scene.with_elements({N})\nt0 = time.perf_counter()\nresult", 1)
-        r = fresh(code)
+        runs = [fresh(code) for _ in range(args.fresh)]
+        r = runs[-1]
+        first, rss = median([x["first"] for x in runs]), median([x["rss_mb"] for x in runs])
+        spread = f" (runs {min(x['first'] for x in runs):.2f}-{max(x['first'] for x in runs):.2f} s)"
         lines.append(f"- {N:,} elements ({r['model']}, {r['status']}, cross-check {r['cross_check']}): "
-                     f"{r['first']:.2f} s (target <= {limit:g} s) -> {verdict(r['first'] <= limit)}; "
-                     f"peak memory {r['rss_mb']:.0f} MiB" + (f" (target <= 1024) -> {verdict(r['rss_mb'] <= 1024)}"
-                                                              if N == 100000 else ""))
+                     f"{first:.2f} s{spread} (target <= {limit:g} s) -> {verdict(first <= limit)}; "
+                     f"peak memory {rss:.0f} MiB" + (f" (target <= 1024) -> {verdict(rss <= 1024)}"
+                                                     if N == 100000 else ""))
     return lines
 
 
