@@ -128,3 +128,48 @@ def test_chord_rows_in_numpy_are_casadis_derivative():
     J = to_scipy(J, patterns(problem), "jac").tocsr()[r.layout.row_slices()["chord"]]
     assert red.C.shape == (3, red.size)
     assert np.allclose(red.C, (J @ red.basis).toarray(), rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7])
+def test_block_tridiagonal_assembly_is_the_dense_matrix(n):
+    """The reduced Hessian's CSC built from its node blocks by index arithmetic is the dense
+    block tridiagonal matrix assembled here, and the band and blocks it carries for the count and
+    the shift-invert factorisation are those read back from the sparse matrix alone."""
+    import scipy.sparse as sp
+
+    from rodopt.stability.reduced import block_tridiagonal
+
+    rng = np.random.default_rng(10 + n)
+    D, U = random_blocks(n, rng)
+    A = block_tridiagonal(D, U, {})
+    assert A.format == "csc" and A.nnz == 9 * n + 18 * (n - 1)
+    assert np.array_equal(A.toarray(), assemble(D, U))
+    plain = sp.csc_matrix((A.data.copy(), A.indices.copy(), A.indptr.copy()), shape=A.shape)
+    plain.has_sorted_indices = False  # nothing carried over: the general reading of the band
+    plain.sort_indices()
+    assert np.array_equal(plain.indices, A.indices)  # the arithmetic pattern is sorted
+    assert np.array_equal(upper_band(A), upper_band(plain))
+    if n > 1:
+        Db, Ub = node_blocks(upper_band(plain))
+        Dc, Uc = A._node_blocks
+        assert np.array_equal(Db, Dc) and np.array_equal(Ub, Uc)
+
+
+def test_reduced_hessian_from_a_numeric_problem_is_the_casadi_one():
+    """The second variation read from the numpy problem's node blocks and tangent-row gradients
+    (the fine-mesh route, rodopt.variational.numeric) against the one from CasADi's Hessian
+    triplets and the chord rows differentiated separately, at the same solution."""
+    from rodopt.variational.numeric import NumericProblem
+    from rodopt.variational.solve import solve_variational
+
+    r = solve_variational(build_scene(clamped_clamped(0.6, elements=30, K=(1.0, 1.3, 0.8))))
+    problem, _ = problem_for(r.layout)
+    assert not hasattr(problem, "hessian_blocks")
+    numeric = NumericProblem(r.layout, compiled=False)
+    a = reduced_hessian(problem, r.x, r.p, r.lam_g)
+    b = reduced_hessian(numeric, r.x, r.p, r.lam_g)
+    scale = abs(a.A).max()
+    assert abs(a.A - b.A).max() <= 1e-12 * scale
+    assert a.C.shape == b.C.shape == (3, a.size)
+    assert np.allclose(a.C, b.C, rtol=0, atol=1e-14)
+    assert np.array_equal(upper_band(b.A), b.A._upper_band)

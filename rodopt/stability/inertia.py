@@ -113,16 +113,18 @@ def node_blocks(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     return D, U
 
 
-def _banded_count(ab: np.ndarray, C: np.ndarray, shift: float) -> int | None:
+def _banded_count(ab: np.ndarray, C: np.ndarray, shift: float, blocks: tuple | None = None) -> int | None:
     """count_below for a block tridiagonal A (ab its upper band) by Haynsworth's inertia
     formula, no sparse factorisation: with M = A - shift I and S = C M^-1 C^T,
     inertia([[M, C^T], [C, 0]]) = inertia(M) + inertia(-S), so the count on null(C) is
     neg(M) + pos(S) - m. M positive definite (banded Cholesky) gives 0 at once; otherwise
     neg(M) and the m solves by cyclic reduction of the node blocks (rodopt.stability.blocks).
-    None where A is not block tridiagonal."""
+    None where A is not block tridiagonal. ``blocks``: A's node blocks where they are known
+    (rodopt.stability.reduced.block_tridiagonal), else read from the band."""
     if _cholesky(ab, shift) is not None:
         return 0  # M > 0 on the whole space, so on null(C)
-    blocks = node_blocks(ab)
+    if blocks is None:
+        blocks = node_blocks(ab)
     if blocks is None:
         return None
     from .blocks import BlockTridiagonal, PivotError
@@ -148,7 +150,7 @@ def count_below(A: sp.spmatrix, C: np.ndarray, shift: float) -> int:
         return 0
     ab = upper_band(A)
     if ab is not None:
-        count = _banded_count(ab, C, shift)
+        count = _banded_count(ab, C, shift, getattr(A, "_node_blocks", None))
         if count is not None:
             return count
     K = bordered(A, C, shift)

@@ -42,7 +42,11 @@ class ReducedHessian:
 
     def scale(self) -> float:
         """max |A_ij| row sum: bounds the spectrum, sets the roundoff level of eigenvalues."""
-        return float(abs(self.A).sum(axis=1).max()) if self.size else 0.0
+        kept = self.__dict__.get("_scale")  # a label asks for it several times; A does not change
+        if kept is None:
+            kept = float(abs(self.A).sum(axis=1).max()) if self.size else 0.0
+            object.__setattr__(self, "_scale", kept)
+        return kept
 
 
 def node_weights(h: np.ndarray) -> np.ndarray:
@@ -65,17 +69,61 @@ def _block_slots(rows: np.ndarray, cols: np.ndarray):
             np.flatnonzero(off), br[off], rows[off] % 4, cols[off] % 4)
 
 
-def _tridiagonal_pattern(nf: int):
-    """CSC indices/indptr of a block tridiagonal matrix of 3x3 blocks (every block entry
-    stored) and the order that takes [diagonal blocks, upper blocks, lower blocks] there."""
-    k = np.arange(nf)
-    i, j = np.meshgrid(np.arange(3), np.arange(3), indexing="ij")
-    r = [(3 * k[:, None, None] + i).ravel(), (3 * k[:-1, None, None] + i).ravel(), (3 * k[1:, None, None] + i).ravel()]
-    c = [(3 * k[:, None, None] + j).ravel(), (3 * k[1:, None, None] + j).ravel(), (3 * k[:-1, None, None] + j).ravel()]
-    rows, cols = np.concatenate(r), np.concatenate(c)
-    order = np.lexsort((rows, cols))
-    indptr = np.searchsorted(cols[order], np.arange(3 * nf + 1))
-    return rows[order].astype(np.int32), indptr.astype(np.int32), order
+def _tridiagonal_pattern(nf: int) -> tuple[np.ndarray, np.ndarray]:
+    """CSC indices and indptr of a block tridiagonal matrix of 3x3 blocks, every block entry
+    stored, by arithmetic: column 3k+j holds rows 3(k-1) ... 3(k+1)+2, in order (the rows of
+    the node blocks k-1, k and k+1 that exist)."""
+    rows = (3 * np.arange(-1, nf - 1, dtype=np.int32)[:, None, None] + np.arange(9, dtype=np.int32)[None, None, :])
+    rows = np.broadcast_to(rows, (nf, 3, 9))
+    lengths = np.full((nf, 3), 9, dtype=np.int32)
+    lengths[0] -= 3
+    lengths[-1] -= 3
+    indptr = np.zeros(3 * nf + 1, dtype=np.int32)
+    np.cumsum(lengths.ravel(), out=indptr[1:])
+    return _column_entries(rows, nf), indptr
+
+
+def _column_entries(full: np.ndarray, nf: int) -> np.ndarray:
+    """The stored entries of ``full`` (nf, 3, 9): block column k, its column j, the 9 rows
+    3(k-1) ... 3(k+1)+2, without the rows outside the matrix (before node 0, after node nf-1)."""
+    if nf == 1:
+        return np.ascontiguousarray(full[0, :, 3:6]).ravel()
+    return np.concatenate([full[0, :, 3:].ravel(), full[1:-1].ravel(), full[-1, :, :6].ravel()])
+
+
+def block_tridiagonal(Ad: np.ndarray, Au: np.ndarray, cache: dict) -> sp.csc_matrix:
+    """The symmetric block tridiagonal matrix with diagonal blocks Ad (nf, 3, 3) and upper
+    blocks Au (nf-1, 3, 3), Au[k] coupling node k to k+1, in CSC (every block entry stored,
+    ``cache`` keeps the pattern by size). Its upper band (LAPACK's symmetric band storage,
+    rodopt.stability.inertia.upper_band) and node blocks are attached, so the inertia count and
+    the shift-invert factorisation read them without unpacking the sparse matrix."""
+    nf = len(Ad)
+    key = ("tridiagonal", nf)
+    if key not in cache:
+        cache[key] = _tridiagonal_pattern(nf)
+    indices, indptr = cache[key]
+    # [k, j, 2 + t]: column 3k+j's rows 3(k-1) + t, t < 9 (node k-1, k, k+1), after two zeros
+    padded = np.zeros((nf, 3, 11))
+    padded[1:, :, 2:5] = Au.transpose(0, 2, 1)  # A[3(k-1)+i, 3k+j] = Au[k-1][i, j]
+    padded[:, :, 5:8] = Ad.transpose(0, 2, 1)
+    padded[:-1, :, 8:11] = Au  # A[3(k+1)+i, 3k+j] = Au[k][j, i]
+    A = sp.csc_matrix((_column_entries(padded[:, :, 2:], nf), indices, indptr), shape=(3 * nf, 3 * nf))
+    A.has_sorted_indices = True
+    if nf > 1:  # one node: its 3x3 block's own band, from the matrix (inertia.upper_band)
+        A._upper_band = _band_of(padded)
+        A._node_blocks = (Ad, Au)
+    return A
+
+
+def _band_of(padded: np.ndarray) -> np.ndarray:
+    """The upper band of width 5 (ab[5 + r - c, c] = A[r, c], LAPACK's symmetric band storage)
+    from the padded block columns of ``block_tridiagonal``: row r = c - 5 + d of column c = 3k+j
+    is row t = d + j - 2 of its block column, padded[k, j, d + j]."""
+    nf = len(padded)
+    band = np.empty((nf, 3, 6))
+    for j in range(3):
+        band[:, j, :] = padded[:, j, j:j + 6]
+    return np.ascontiguousarray(band.reshape(3 * nf, 6).T)
 
 
 def _scaled_basis(q: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -97,6 +145,15 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
     nf = len(q)
     h = np.asarray(p[problem.params.offsets["h"]])
     w = node_weights(h)[lay.free_nodes]
+    if hasattr(problem, "hessian_blocks"):
+        # a numpy problem (rodopt.variational.numeric) has the node blocks and the chord rows'
+        # node gradients at the point already: no triplets to scatter back, no second chord Jacobian
+        pt = problem.point(x, p)
+        D, U = problem.hessian_blocks(pt, np.asarray(lam_g, float).ravel())
+        A, basis, Sb = _from_blocks(D, U, q, w, cache)
+        Jc = pt["Jt"][:len(lay.chord)]
+        C = np.einsum("rka,kai->rki", Jc, Sb).reshape(len(Jc), -1) if len(Jc) else np.zeros((0, A.shape[0]))
+        return ReducedHessian(A=A, C=C, basis=basis, weights=w, q=q)
     Hc = problem.derivatives["hess_lag"](x, p, 1.0, lam_g)
     rows, cols = triplet_pattern(Hc, cache, "hess")
     if "hess_slots" not in cache:
@@ -164,11 +221,7 @@ def _from_blocks(D: np.ndarray, U: np.ndarray, q: np.ndarray, w: np.ndarray, cac
     Ad = St @ D @ Sb
     Ad = 0.5 * (Ad + Ad.transpose(0, 2, 1))  # symmetric to rounding: exactly, for the factorisations
     Au = St[:-1] @ U @ Sb[1:]
-    if ("tridiagonal", nf) not in cache:
-        cache[("tridiagonal", nf)] = _tridiagonal_pattern(nf)
-    indices, indptr, order = cache[("tridiagonal", nf)]
-    data = np.concatenate([Ad.ravel(), Au.ravel(), Au.transpose(0, 2, 1).ravel()])[order]
-    return sp.csc_matrix((data, indices, indptr), shape=(3 * nf, 3 * nf)), _basis_matrix(Sb, cache), Sb
+    return block_tridiagonal(Ad, Au, cache), _basis_matrix(Sb, cache), Sb
 
 
 def _basis_matrix(Sb: np.ndarray, cache: dict) -> sp.csr_matrix:

@@ -27,16 +27,15 @@ def nearest_eigenpairs(A: sp.spmatrix, C: np.ndarray, shift: float, k: int) -> t
         return _dense(A, C, shift, k)
     lu = _factor(A, shift)
     Y = lu.solve(np.ascontiguousarray(C.T)) if m else np.zeros((n, 0))
-    S = C @ Y
+    YS = Y @ np.linalg.inv(C @ Y) if m else Y  # X C^T (C X C^T)^-1, once: m x m
 
     def op(b):
-        b = np.asarray(b).ravel()
         y = lu.solve(b)
         if m:
-            y = y - Y @ np.linalg.solve(S, Y.T @ b)
+            y -= YS @ (Y.T @ b)
         return y
 
-    OPinv = LinearOperator((n, n), matvec=op, dtype=float)
+    OPinv = LinearOperator((n, n), matvec=lambda b: op(np.asarray(b).ravel()), dtype=float)
     Aop = LinearOperator((n, n), matvec=lambda v: A @ np.asarray(v).ravel(), dtype=float)
     v0 = op(np.ones(n) + np.linspace(0, 1, n))
     vals, vecs = eigsh(Aop, k=k, sigma=shift, which="LM", OPinv=OPinv, v0=v0, tol=1e-12)
