@@ -331,10 +331,23 @@ class Sampler:
         # one rounding of the whole array (not one np.round per sample: 0.4 s at 10^5 elements)
         rounded = np.round(np.r_[np.asarray(taus, float), 1.0], 15)
         unique, cols = np.unique(rounded, return_inverse=True)
-        out = self._integrator(tuple(unique.tolist()))(x0=x0, p=material)
-        xf = np.asarray(out["xf"])
-        qf = np.asarray(out["qf"]).ravel()
-        return xf[:, cols.ravel()[:-1]], float(qf[-1])
+        F = self._integrator(tuple(unique.tolist()))
+        # evaluated into numpy arrays (CasADi's buffer interface): converting the DM of 14 x 10^5
+        # samples to numpy cost more than the integration (~50 ns a number through SWIG)
+        x0 = np.ascontiguousarray(np.asarray(x0, float).ravel())
+        material = np.ascontiguousarray(np.asarray(material, float).ravel())
+        xf = np.empty((len(unique), F.size1_out("xf")))  # column-major (14, samples): row-major (samples, 14)
+        qf = np.empty((len(unique), F.size1_out("qf")))
+        if x0.size != F.numel_in("x0") or material.size != F.numel_in("p"):
+            raise ValueError(f"interval: {x0.size} states and {material.size} parameters for an integrator of "
+                             f"{F.numel_in('x0')} and {F.numel_in('p')}")
+        buffer, evaluate = F.buffer()
+        buffer.set_arg(F.index_in("x0"), memoryview(x0))
+        buffer.set_arg(F.index_in("p"), memoryview(material))
+        buffer.set_res(F.index_out("xf"), memoryview(xf))
+        buffer.set_res(F.index_out("qf"), memoryview(qf))
+        evaluate()  # raises RuntimeError where CVODES fails, as a call does
+        return xf[cols.ravel()[:-1]].T, float(qf[-1, -1])
 
 
 @dataclass(frozen=True)
