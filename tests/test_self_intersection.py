@@ -225,3 +225,19 @@ def test_mirror_image_folds_are_listed_as_such(arch_sweep):
     assert "image_of" not in folds[0] and (folds[1]["image_of"], folds[1]["image"]) == (0, "mirror")
     assert folds[0]["parameter"] + folds[1]["parameter"] == pytest.approx(4 * np.pi, abs=1e-6)
     assert "1 fold with 1 mirror image" in (out / "report.md").read_text()
+
+
+def test_curve_interpolation_is_numpys_interp_bit_for_bit():
+    """The centre line between nodes (one search for the three components) against numpy.interp
+    per component: arcs inside, on the nodes, beyond both ends, in the (pairs, moves) shape the
+    pattern search asks for."""
+    from rodopt.geometry.self_intersection import _Curve
+
+    rng = np.random.default_rng(3)
+    for n in (2, 5, 1000):
+        s = np.r_[0.0, np.cumsum(rng.uniform(0.2, 2.0, n - 1))]
+        r = rng.standard_normal((n, 3)).cumsum(0)
+        curve = _Curve(s, r)
+        for arcs in (rng.uniform(-0.5, s[-1] + 0.5, 2000), s, np.linspace(0, s[-1], 777), rng.uniform(0, s[-1], (40, 9))):
+            ref = np.stack([np.interp(arcs, s, r[:, j]) for j in range(3)], axis=-1)
+            assert np.array_equal(curve.at(arcs), ref)

@@ -321,3 +321,21 @@ def test_a_closed_twisted_ring_links_once():
     assert any("note: 1 phase slip" in line for line in engineering_lines(slipped))
     assert any("1 phase slip" in str(row[1]) for row in _rows(slipped))
     assert abs(slipped["link_twist_writhe"]["defect"]) == pytest.approx(2**-0.5, abs=1e-2)
+
+
+def test_writhe_sums_are_those_of_whole_slices():
+    """The solid angles computed a few thousand pairs at a time (in cache) and summed per slice
+    of 2^18 pairs give the writhe of one _solid_angles call per slice, bit for bit."""
+    from rodopt.summary import topology
+
+    rng = np.random.default_rng(7)
+    p = rng.standard_normal((801, 3)).cumsum(0)
+    a0, a1 = p[:-1].T, p[1:].T
+    i, j = np.triu_indices(a0.shape[1], 2)
+    step = 1 << 18
+    expected = 0.0
+    for k in range(0, len(i), step):
+        ii, jj = i[k:k + step], j[k:k + step]
+        expected += float(np.sum(topology._solid_angles(a0[:, ii], a1[:, ii], a0[:, jj], a1[:, jj])))
+    assert len(i) > step  # more than one slice
+    assert topology._pairs(a0, a1, a0, a1, i, j) == expected

@@ -124,7 +124,21 @@ class _Curve:
         return np.maximum(cum[mid] - cum[k0], cum[k1] - cum[mid]) < STRAIGHT
 
     def at(self, arcs: np.ndarray) -> np.ndarray:
-        return np.column_stack([np.interp(arcs, self.s, self.r[:, j]) for j in range(3)])
+        """The centre line at ``arcs`` (any shape, last axis added: 3), linear between the nodes:
+        numpy.interp's arithmetic (slope (r_j+1 - r_j) / (s_j+1 - s_j) times arcs - s_j, plus r_j;
+        the node values on and beyond the nodes), with one search for the three components."""
+        arcs = np.asarray(arcs, float)
+        s, r = self.s, self.r
+        j = np.clip(np.searchsorted(s, arcs, side="right") - 1, 0, len(s) - 2)
+        out = (r[j + 1] - r[j]) / (s[j + 1] - s[j])[..., None] * (arcs - s[j])[..., None] + r[j]
+        on = arcs == s[j]
+        out[on] = r[j[on]]
+        out[arcs >= s[-1]] = r[-1]
+        out[arcs <= s[0]] = r[0]
+        bad = ~np.all(np.isfinite(out), axis=-1)
+        if np.any(bad):  # an element of zero length: numpy.interp's other side
+            out[bad] = np.stack([np.interp(arcs[bad], s, r[:, c]) for c in range(3)], axis=-1)
+        return out
 
     def samples(self, delta: float, windows: np.ndarray | None = None) -> np.ndarray:
         """Arc lengths at spacing at most ``delta``, over the rod or over the union of

@@ -349,7 +349,8 @@ def _complete(A, C, shift, k, tol, scale):
         if not len(vals):
             break
         top = vals[-1] + max(tol, 1e-9 * abs(vals[-1]))
-        missing = robust_count_below(A, C, top, scale) - len(vals)
+        # the values found lie below top on null(C), so A - top I is not positive definite: no Cholesky test
+        missing = robust_count_below(A, C, top, scale, cholesky=False) - len(vals)
         if missing <= 0:
             break
         more, more_vecs = nearest_eigenpairs(A, orthonormal_rows(np.vstack([C, vecs.T])), shift, missing)

@@ -113,15 +113,17 @@ def node_blocks(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     return D, U
 
 
-def _banded_count(ab: np.ndarray, C: np.ndarray, shift: float, blocks: tuple | None = None) -> int | None:
+def _banded_count(ab: np.ndarray, C: np.ndarray, shift: float, blocks: tuple | None = None, cholesky: bool = True
+                  ) -> int | None:
     """count_below for a block tridiagonal A (ab its upper band) by Haynsworth's inertia
     formula, no sparse factorisation: with M = A - shift I and S = C M^-1 C^T,
     inertia([[M, C^T], [C, 0]]) = inertia(M) + inertia(-S), so the count on null(C) is
     neg(M) + pos(S) - m. M positive definite (banded Cholesky) gives 0 at once; otherwise
     neg(M) and the m solves by cyclic reduction of the node blocks (rodopt.stability.blocks).
     None where A is not block tridiagonal. ``blocks``: A's node blocks where they are known
-    (rodopt.stability.reduced.block_tridiagonal), else read from the band."""
-    if _cholesky(ab, shift) is not None:
+    (rodopt.stability.reduced.block_tridiagonal), else read from the band; ``cholesky`` false
+    skips the positive definite test where the caller knows an eigenvalue lies below the shift."""
+    if cholesky and _cholesky(ab, shift) is not None:
         return 0  # M > 0 on the whole space, so on null(C)
     if blocks is None:
         blocks = node_blocks(ab)
@@ -143,14 +145,15 @@ def _banded_count(ab: np.ndarray, C: np.ndarray, shift: float, blocks: tuple | N
     return M.negative + int(np.count_nonzero(ev > 0)) - m
 
 
-def count_below(A: sp.spmatrix, C: np.ndarray, shift: float) -> int:
-    """Number of eigenvalues below ``shift`` of A restricted to null(C) (rows orthonormal)."""
+def count_below(A: sp.spmatrix, C: np.ndarray, shift: float, *, cholesky: bool = True) -> int:
+    """Number of eigenvalues below ``shift`` of A restricted to null(C) (rows orthonormal);
+    ``cholesky`` false where one is known to lie below it (no positive definite test first)."""
     m = C.shape[0]
     if A.shape[0] == 0:
         return 0
     ab = upper_band(A)
     if ab is not None:
-        count = _banded_count(ab, C, shift, getattr(A, "_node_blocks", None))
+        count = _banded_count(ab, C, shift, getattr(A, "_node_blocks", None), cholesky)
         if count is not None:
             return count
     K = bordered(A, C, shift)
@@ -167,11 +170,11 @@ def count_below(A: sp.spmatrix, C: np.ndarray, shift: float) -> int:
     return int(np.count_nonzero(d < 0)) - m
 
 
-def robust_count_below(A: sp.spmatrix, C: np.ndarray, shift: float, spacing: float) -> int:
+def robust_count_below(A: sp.spmatrix, C: np.ndarray, shift: float, spacing: float, *, cholesky: bool = True) -> int:
     """count_below, nudging the shift by a fraction of ``spacing`` if a pivot vanishes."""
     for k in range(6):
         try:
-            return count_below(A, C, shift - k * 1e-3 * spacing)
+            return count_below(A, C, shift - k * 1e-3 * spacing, cholesky=cholesky)
         except InertiaError:
             continue
     raise InertiaError("the inertia could not be computed: pivots vanish at every nearby shift")

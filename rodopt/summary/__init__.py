@@ -33,7 +33,8 @@ def engineering_summary(scene: Scene, eq: Equilibrium) -> dict:
         ("max_twisting_moment", max_twisting_moment),
         ("reactions", reactions),
         ("stresses", stresses),
-        ("link_twist_writhe", link_twist_writhe),
+        # the twist once: link reads twist_angle's turns
+        ("link_twist_writhe", lambda sc, e: link_twist_writhe(sc, e, out.get("twist_angle", {}).get("turns"))),
         ("self_intersection", self_intersection_of),
     ]
     for key, item in items:

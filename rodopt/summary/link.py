@@ -20,17 +20,18 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def link_twist_writhe(scene: Scene, eq: Equilibrium) -> dict:
+def link_twist_writhe(scene: Scene, eq: Equilibrium, turns: float | None = None) -> dict:
     """Tw = ∫ u3 ds / 2π, Wr of the closed curve, Lk = Tw + Wr, and the independent value
     Lk must take (``link_expected``) with their difference ``defect`` (discretisation error;
-    a jump of ±2 where the rod passes through itself or through the closing rays)."""
+    a jump of ±2 where the rod passes through itself or through the closing rays). ``turns``:
+    Tw where twist_angle has computed it already (its ``turns``)."""
     start, end = scene.ends.start, scene.ends.end
     if not (start.clamped and end.clamped):
         raise DoesNotApply("defined for closed rods and for rods clamped at both ends on one axis; "
                            "this rod has an unclamped end")
     L = scene.rod.length
     q0, qL = np.asarray(start.rotation.quaternion), np.asarray(end.rotation.quaternion)
-    tw = 2 * math.pi * topology.twist(eq.q) / (2 * math.pi)  # twist_angle's "turns", without its other parts
+    tw = turns if turns is not None else 2 * math.pi * topology.twist(eq.q) / (2 * math.pi)  # twist_angle's "turns"
     points, every = topology.polygon(eq.r)
     chord = eq.r[-1] - eq.r[0]
     if np.linalg.norm(chord) <= ON_AXIS * L:
