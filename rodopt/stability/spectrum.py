@@ -27,15 +27,16 @@ def nearest_eigenpairs(A: sp.spmatrix, C: np.ndarray, shift: float, k: int) -> t
         return _dense(A, C, shift, k)
     lu = _factor(A, shift)
     Y = lu.solve(np.ascontiguousarray(C.T)) if m else np.zeros((n, 0))
-    YS = Y @ np.linalg.inv(C @ Y) if m else Y  # X C^T (C X C^T)^-1, once: m x m
+    S = C @ Y
 
     def op(b):
+        b = np.asarray(b).ravel()
         y = lu.solve(b)
         if m:
-            y -= YS @ (Y.T @ b)
+            y = y - Y @ np.linalg.solve(S, Y.T @ b)
         return y
 
-    OPinv = LinearOperator((n, n), matvec=lambda b: op(np.asarray(b).ravel()), dtype=float)
+    OPinv = LinearOperator((n, n), matvec=op, dtype=float)
     Aop = LinearOperator((n, n), matvec=lambda v: A @ np.asarray(v).ravel(), dtype=float)
     v0 = op(np.ones(n) + np.linspace(0, 1, n))
     vals, vecs = eigsh(Aop, k=k, sigma=shift, which="LM", OPinv=OPinv, v0=v0, tol=1e-12)

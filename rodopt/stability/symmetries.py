@@ -74,6 +74,7 @@ def zero_modes(gauges: list[dict], reduced: ReducedHessian, problem: Problem | N
     (n x k). Generators that coincide (spin and rotation about the axis of a straight rod)
     count once, under the first name, with the other recorded."""
     extra = clamp_axis_generator(problem, p, reduced) if problem is not None else None
+    check = None
     if extra is not None:
         check = _verify(reduced, extra[1] / np.linalg.norm(extra[1]))
         if check["residual"] > SYMMETRY_RESIDUAL or check["tangent_residual"] > SYMMETRY_RESIDUAL:
@@ -82,6 +83,12 @@ def zero_modes(gauges: list[dict], reduced: ReducedHessian, problem: Problem | N
     modes: list[dict] = []
     basis = np.zeros((reduced.size, 0))
     for info, v in found:
+        if (basis.shape[1] == 0 and extra is not None and v is extra[1]
+                and np.linalg.norm(v) >= 1e-8 * np.sqrt(reduced.size)):
+            # the first mode, the extra generator alone: the vector just verified, the same numbers
+            modes.append({**info, **check})
+            basis = np.column_stack([basis, v / np.linalg.norm(v)])
+            continue
         v = v - basis @ (basis.T @ v)
         if np.linalg.norm(v) < 1e-8 * np.sqrt(reduced.size):
             if modes:
