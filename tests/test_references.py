@@ -107,3 +107,21 @@ def test_every_measure_converges_to_its_closed_form_at_the_declared_order(mappin
         e = np.array([x[k] for x in errs])
         slope = -np.polyfit(np.log(Ns), np.log(e), 1)[0]
         assert slope == pytest.approx(ORDER, abs=0.05), (k, e)
+
+
+def test_a_closed_form_imports_only_its_own_module():
+    """rodopt.references loads each closed form on first use: the summary's helix frames do
+    not import the elliptic functions' scipy.special; every name of __all__ still resolves,
+    and an unknown one is an AttributeError."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "from rodopt.references import helix_frames\n"
+            "assert 'scipy.special' not in sys.modules, 'scipy.special imported'\n"
+            "import rodopt.references as R\n"
+            "assert all(callable(getattr(R, name)) for name in R.__all__)\n"
+            "assert 'scipy.special' in sys.modules\n"
+            "try:\n    R.nothing\nexcept AttributeError:\n    pass\nelse:\n    raise SystemExit('no AttributeError')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
