@@ -159,3 +159,27 @@ def test_gauge_free_node_coordinates_and_their_jacobians():
         eps = 1e-6
         fd = np.column_stack([(f(z + eps * e) - f(z - eps * e)) / (2 * eps) for e in np.eye(14)])
         assert np.allclose(J, fd, rtol=1e-7, atol=1e-6)
+
+
+def test_dense_output_into_numpy_is_the_integrators_call():
+    """The samples written into numpy arrays by CasADi's buffer interface are the integrator's
+    own output (its DM, converted), state by state and the energy, on a bent clamped rod."""
+    from rodopt.hamiltonian.shooting import Sampler
+    from rodopt.hamiltonian.solve import set_up
+
+    scene = build_scene(clamped_clamped(0.7, elements=40, K=(1.0, 1.3, 0.8)))
+    v = solve_variational(scene)
+    sh = set_up(scene, v.equilibrium)
+    starts, _ = sh.problem.states(sh.w0, sh.p)
+    sampler = Sampler(1e-10, 1e-12, sh.law.law)
+    taus = np.r_[np.linspace(0.0, 1.0, 17)[1:], 0.5, 1e-14]  # repeated and tiny taus too
+    x0, material = np.asarray(starts)[:, 0], sh.material[0]
+    xs, energy = sampler.interval(x0, material, taus)
+    rounded = np.round(np.r_[taus, 1.0], 15)
+    unique, cols = np.unique(rounded, return_inverse=True)
+    out = sampler._integrator(tuple(unique.tolist()))(x0=x0, p=material)
+    assert xs.shape == (14, len(taus))
+    assert np.array_equal(xs, np.asarray(out["xf"])[:, cols.ravel()[:-1]])
+    assert energy == float(np.asarray(out["qf"]).ravel()[-1])
+    with pytest.raises(RuntimeError):
+        sampler.interval(x0[:-1], material, taus)

@@ -338,9 +338,9 @@ class Sampler:
         material = np.ascontiguousarray(np.asarray(material, float).ravel())
         xf = np.empty((len(unique), F.size1_out("xf")))  # column-major (14, samples): row-major (samples, 14)
         qf = np.empty((len(unique), F.size1_out("qf")))
-        if x0.size != F.numel_in("x0") or material.size != F.numel_in("p"):
-            raise ValueError(f"interval: {x0.size} states and {material.size} parameters for an integrator of "
-                             f"{F.numel_in('x0')} and {F.numel_in('p')}")
+        if x0.size != F.numel_in("x0") or material.size != F.numel_in("p"):  # as a call's dimension check
+            raise RuntimeError(f"interval: {x0.size} states and {material.size} parameters for an integrator of "
+                               f"{F.numel_in('x0')} and {F.numel_in('p')}")
         buffer, evaluate = F.buffer()
         buffer.set_arg(F.index_in("x0"), memoryview(x0))
         buffer.set_arg(F.index_in("p"), memoryview(material))
