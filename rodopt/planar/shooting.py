@@ -69,57 +69,61 @@ class PlanarFlow:
         """One RK8 step of size h (per row) from z (M, n) of (theta', M', chi', eta') =
         (M/K + sigma u^, sin(theta) n_t - cos(theta) n_b, cos theta, sin theta, 0), K and u^
         linear in s across the step: z after it, d z_after / d z (M, n, n), and with ``energy``
-        the integral of M^2/(2K) over the step."""
+        the integral of M^2/(2K) over the step.
+
+        The pair (theta, M) and, with ``jacobian``, its sensitivities (d theta, d M)/dp are one
+        array of 2 + 2P columns per row, so that a stage is a handful of numpy operations on it
+        whatever the number of intervals (a stage's combination of the earlier ones is one
+        matrix product)."""
         A, B, C = tableau()
         S, (rows, ns) = len(B), z.shape
-        th0, M0 = z[:, 0], z[:, 1]
         n = self.force(z[:, 4:4 + self.r])
         nt, nb = n[:, 0], n[:, 1]
-        dK, du = Kb - Ka, ub - ua
-        kth, kM, cs, sn = (np.empty((S, rows)) for _ in range(4))
-        es = np.empty((S, rows)) if energy else None
-        P = 2 + self.r  # sensitivities to theta_0, M_0, eta
+        P = 2 + self.r if jacobian else 0  # sensitivities to theta_0, M_0, eta
+        width = 2 + 2 * P
+        y0 = np.zeros((rows, width))
+        y0[:, :2] = z[:, :2]
         if jacobian:
-            dth, dkth, dkM = (np.empty((S, rows, P)) for _ in range(3))
-            e_th, e_M = np.zeros(P), np.zeros(P)
-            e_th[0] = e_M[1] = 1.0
-            hj = h[:, None]
+            y0[:, 2] = 1.0  # d theta / d theta_0
+            y0[:, 2 + P + 1] = 1.0  # d M / d M_0
+            Rt, Rb = self.R[:, 0], self.R[:, 1]
+        inv_K = 1.0 / (Ka + C[:, None] * (Kb - Ka))  # (S, rows): K at the stages
+        u_st = ua + C[:, None] * (ub - ua)
+        k = np.empty((S, rows, width))
+        kflat = k.reshape(S, -1)
+        cs, sn = np.empty((S, rows)), np.empty((S, rows))
+        dth = np.empty((S, rows, P)) if jacobian else None
+        es = np.empty((S, rows)) if energy else None
+        hj = h[:, None]
         for i in range(S):
-            if i:
-                a = A[i, :i]
-                th = th0 + h * (a @ kth[:i])
-                M = M0 + h * (a @ kM[:i])
-            else:
-                th, M = th0, M0
-            K = Ka + C[i] * dK
+            y = y0 + hj * (A[i, :i] @ kflat[:i]).reshape(rows, width) if i else y0
+            th, M = y[:, 0], y[:, 1]
             c, s = np.cos(th), np.sin(th)
-            kth[i] = M / K + (ua + C[i] * du)
-            kM[i] = s * nt - c * nb
+            ki = k[i]
+            ki[:, 0] = M * inv_K[i] + u_st[i]
+            ki[:, 1] = s * nt - c * nb
             cs[i], sn[i] = c, s
             if energy:
-                es[i] = M * M / (2 * K)
+                es[i] = 0.5 * M * M * inv_K[i]
             if jacobian:
-                if i:
-                    dthi = e_th + hj * (a @ dkth[:i].reshape(i, -1)).reshape(rows, P)
-                    dMi = e_M + hj * (a @ dkM[:i].reshape(i, -1)).reshape(rows, P)
-                else:
-                    dthi, dMi = np.broadcast_to(e_th, (rows, P)), np.broadcast_to(e_M, (rows, P))
+                dthi = y[:, 2:2 + P]
                 dth[i] = dthi
-                dkth[i] = dMi / K[:, None]
-                dkM[i] = (c * nt + s * nb)[:, None] * dthi
+                ki[:, 2:2 + P] = y[:, 2 + P:] * inv_K[i][:, None]
+                dkM = ki[:, 2 + P:]
+                np.multiply((c * nt + s * nb)[:, None], dthi, out=dkM)
                 if self.r:  # d n / d eta = -R^T
-                    dkM[i, :, 2:] += -s[:, None] * self.R[:, 0] + c[:, None] * self.R[:, 1]
+                    dkM[:, 2:] -= s[:, None] * Rt - c[:, None] * Rb
+        y1 = y0 + hj * (B @ kflat).reshape(rows, width)
         zn = z.copy()
-        zn[:, 0] += h * (B @ kth)
-        zn[:, 1] += h * (B @ kM)
+        zn[:, :2] = y1[:, :2]
         zn[:, 2] += h * (B @ cs)
         zn[:, 3] += h * (B @ sn)
         dz = None
         if jacobian:
             cols = [0, 1, *range(4, 4 + self.r)]
             dz = np.zeros((rows, ns, ns))
-            dz[:, 0, cols] = e_th + hj * (B @ dkth.reshape(S, -1)).reshape(rows, P)
-            dz[:, 1, cols] = e_M + hj * (B @ dkM.reshape(S, -1)).reshape(rows, P)
+            dz[:, 0, cols] = y1[:, 2:2 + P]
+            dz[:, 1, cols] = y1[:, 2 + P:]
             dz[:, 2, cols] = -hj * (B @ (sn[:, :, None] * dth).reshape(S, -1)).reshape(rows, P)
             dz[:, 3, cols] = hj * (B @ (cs[:, :, None] * dth).reshape(S, -1)).reshape(rows, P)
             idx = np.arange(2, ns)
@@ -253,28 +257,28 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
             rcond, _ = dgecon(lu[0], float(np.max(np.sum(np.abs(Jm), axis=0))), norm="1")
             cond = 1.0 / rcond if rcond > 0 else float("inf")
             break
-    final = stepped(Z, jacobian=False, energy=True)  # the residual at the answer, and its energy per interval
-    F, _ = residual(Z, final)
-    res = float(np.max(np.abs(F)))
-    converged = converged and res <= tol
-    finite = bool(np.all(np.isfinite(Z)))
-    # the samples' partial steps and the error estimate's half steps in one pass
+    # in one pass: the full steps at the answer (its residual and energy per interval), the
+    # samples' partial steps and the error estimate's first half steps (steps are row by row)
     j = np.clip(np.searchsorted(s, eq.s, side="right") - 1, 0, len(h) - 1)
     ds = eq.s - s[j]
     frac = ds / h[j]
     Km, um = 0.5 * (Ka + Kb), 0.5 * (ua + ub)
+    n_s = len(j)
+    out, _, energies = flow.step(np.concatenate([Z[:-1], Z[j], Z[:-1]]), np.r_[h, ds, 0.5 * h], np.r_[Ka, Ka[j], Ka],
+                                 np.r_[Kb, Ka[j] + frac * (Kb[j] - Ka[j]), Km], np.r_[ua, ua[j], ua],
+                                 np.r_[ub, ua[j] + frac * (ub[j] - ua[j]), um], jacobian=False, energy=True)
+    final = (out[:M], None, energies[:M])
+    both = out[M:]
+    F, _ = residual(Z, final)
+    res = float(np.max(np.abs(F)))
+    converged = converged and res <= tol
+    finite = bool(np.all(np.isfinite(Z)))
     halves = converged and lu is not None
-    starts = np.concatenate([Z[j], Z[:-1]]) if halves else Z[j]
-    both, _, _ = flow.step(starts, np.r_[ds, 0.5 * h] if halves else ds, np.r_[Ka[j], Ka] if halves else Ka[j],
-                           np.r_[Ka[j] + frac * (Kb[j] - Ka[j]), Km] if halves else Ka[j] + frac * (Kb[j] - Ka[j]),
-                           np.r_[ua[j], ua] if halves else ua[j],
-                           np.r_[ua[j] + frac * (ub[j] - ua[j]), um] if halves else ua[j] + frac * (ub[j] - ua[j]),
-                           jacobian=False)
-    equilibrium = (_sampled(plane, sup, flow, Z, both[:len(j)], final[2], eq.s, K_nodes, uhat_nodes)
+    equilibrium = (_sampled(plane, sup, flow, Z, both[:n_s], final[2], eq.s, K_nodes, uhat_nodes)
                    if finite else None)
     integration_error = np.inf
     if halves:
-        two, _, _ = flow.step(both[len(j):], 0.5 * h, Km, Kb, um, ub, jacobian=False)
+        two, _, _ = flow.step(both[n_s:], 0.5 * h, Km, Kb, um, ub, jacobian=False)
         integration_error = _integration_error(final[0], two, Z, units, lu)
     status = "converged" if converged else "max_iterations"
     message = ("converged" if converged else
