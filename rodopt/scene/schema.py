@@ -99,6 +99,13 @@ def _constant_or_table(v: Any):
     raise ValueError(f"expected a list of 3 numbers or a table {{s: [...], values: [...]}}, got {_describe(v)}")
 
 
+def _rows_equal(rows) -> bool:
+    """Whether every row of a table equals the first, exactly (a plain comparison: the
+    properties that ask are read several times a solve)."""
+    v = np.asarray(rows, float)
+    return bool(np.all(v == v[:1]))
+
+
 class Field3(Frozen):
     """A material field in s: constant, or a piecewise-linear table."""
 
@@ -122,8 +129,7 @@ class Field3(Frozen):
     @property
     def is_constant(self) -> bool:
         """True where the field has one value along the whole rod (a table of equal rows too)."""
-        vals = [self.constant] if self.constant is not None else self.values
-        return all(np.allclose(v, vals[0], rtol=0, atol=0) for v in vals)
+        return self.constant is not None or _rows_equal(self.values)
 
     def sample(self, s: np.ndarray) -> np.ndarray:
         """The field's three components at the arc lengths s, (len(s), 3): linear between the table's
@@ -245,7 +251,9 @@ class Stiffness(Field3):
     @property
     def is_constant(self) -> bool:
         """True where the diagonal and the off-diagonal entries are both constant along s."""
-        return super().is_constant and self.off_diagonal.is_constant
+        # a constant coupling goes with a constant stiffness only (_check_coupling)
+        return self.constant is not None or (_rows_equal(self.values) and (self.coupling_values is None or
+                                                                           _rows_equal(self.coupling_values)))
 
     def matrices(self) -> list[np.ndarray]:
         """Every matrix the scene gives (one, or one per table row)."""

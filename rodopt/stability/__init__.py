@@ -197,7 +197,9 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     node). Every eigenvalue of A is one of T or of O, with its multiplicity (bisection and the
     banded reduction find all of them, where Lanczos sees a repeated one only through
     round-off), so the lowest ones need no completion."""
-    from scipy.linalg import LinAlgError, cholesky_banded, eig_banded, eigh_tridiagonal
+    from scipy.linalg import LinAlgError, cholesky_banded
+
+    from .spectrum import band_lowest, tridiagonal_count_below, tridiagonal_lowest
 
     nf = len(red.q)
     if red.C.shape[0] or nf < 3:
@@ -233,11 +235,10 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
         cholesky_banded(shifted, lower=False, overwrite_ab=True, check_finite=False)  # O > -tol: nothing below
     except LinAlgError:
         return None
-    negative = len(eigh_tridiagonal(d, e, eigvals_only=True, select="v", select_range=(-np.inf, -tol),
-                                    check_finite=False))
+    negative = tridiagonal_count_below(d, e, -tol)
     k = negative + count
-    wt, vt = eigh_tridiagonal(d, e, select="i", select_range=(0, min(k, nf) - 1), check_finite=False)
-    wo = eig_banded(band, eigvals_only=True, select="i", select_range=(0, min(k, no) - 1), check_finite=False)
+    wt, vt = tridiagonal_lowest(d, e, min(k, nf))
+    wo = band_lowest(band, min(k, no))
     picks = sorted([(w, "T", j) for j, w in enumerate(wt)] + [(w, "O", j) for j, w in enumerate(wo)])[:k]
     vals, vecs, found = [], np.zeros((3 * nf, len(picks))), []
     inplane = 3 * np.arange(nf) + axis

@@ -69,6 +69,49 @@ class _BandedLU:
         return x
 
 
+def tridiagonal_count_below(d: np.ndarray, e: np.ndarray, x: float) -> int:
+    """Eigenvalues below x of the symmetric tridiagonal (d, e): LAPACK's bisection count (dstebz,
+    as scipy's eigh_tridiagonal calls it, without its argument checks: a label calls it twice)."""
+    from scipy.linalg.lapack import dstebz
+
+    m, _, _, _, info = dstebz(d, e, 1, -np.inf, x, 1, 1, 0.0, "E")
+    _check(info, "dstebz")
+    return int(m)
+
+
+def tridiagonal_lowest(d: np.ndarray, e: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The k lowest eigenpairs (ascending) of the symmetric tridiagonal (d, e): bisection and
+    inverse iteration (dstebz, dstein), the numbers scipy's eigh_tridiagonal(select="i") gives."""
+    from scipy.linalg.lapack import dstebz, dstein
+
+    m, w, iblock, isplit, info = dstebz(d, e, 2, 0.0, 1.0, 1, k, 0.0, "B")
+    _check(info, "dstebz")
+    w = w[:m]
+    v, info = dstein(d, e, w, iblock, isplit)
+    _check(info, "dstein")
+    order = np.argsort(w)
+    return w[order], v[:, order]
+
+
+def band_lowest(band: np.ndarray, k: int) -> np.ndarray:
+    """The k lowest eigenvalues (ascending) of the symmetric band matrix in LAPACK's upper form
+    (dsbevx, called as scipy's eig_banded(select="i", eigvals_only=True) calls it; ``band`` is
+    not overwritten)."""
+    from scipy.linalg.lapack import dlamch, dsbevx
+
+    w, _, m, _, info = dsbevx(band, 0.0, 1.0, 1, k, compute_v=0, mmax=1, range=2, lower=0, overwrite_ab=0,
+                              abstol=2 * dlamch("s"))
+    _check(info, "dsbevx")
+    return w[:m]
+
+
+def _check(info: int, driver: str) -> None:
+    if info < 0:
+        raise ValueError(f"illegal value in argument {-info} of {driver}")
+    if info > 0:
+        raise np.linalg.LinAlgError(f"{driver} did not converge (LAPACK info={info})")
+
+
 def _factor(A: sp.spmatrix, shift: float):
     """A factorisation of A - shift I with a ``solve``: banded LU where A is narrowly banded
     (block tridiagonal in the nodes), else SuperLU."""
