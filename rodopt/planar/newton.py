@@ -34,19 +34,18 @@ class NewtonResult:
     corrections: int = 0  # iterations that needed an inertia correction
 
 
-def _banded(diag: np.ndarray, off: np.ndarray, shift: float) -> np.ndarray:
-    ab = np.zeros((3, len(diag)))
-    ab[0, 1:] = off
-    ab[1] = diag + shift
-    ab[2, :-1] = off
-    return ab
-
-
 def _solve(diag, off, jac, rhs, shift: float = 0.0):
-    """H^-1 rhs (H = tridiagonal + shift I) and the Schur complement J H^-1 J^T."""
-    from scipy.linalg import solve_banded
+    """H^-1 rhs (H = tridiagonal + shift I) and the Schur complement J H^-1 J^T: LAPACK's
+    tridiagonal solve with partial pivoting (dgtsv, as scipy's solve_banded calls it for one
+    band either side, without its argument checks: a Newton iteration calls it once or more)."""
+    from scipy.linalg.lapack import dgtsv
 
-    X = solve_banded((1, 1), _banded(diag, off, shift), np.column_stack([rhs, jac.T]), check_finite=False)
+    if len(diag) == 1:
+        X = np.column_stack([rhs, jac.T]) / (diag[0] + shift)
+    else:
+        *_, X, info = dgtsv(off, diag + shift, off, np.column_stack([rhs, jac.T]), overwrite_d=1)
+        if info > 0:
+            raise np.linalg.LinAlgError("singular matrix")
     return X[:, 0], X[:, 1:], jac @ X[:, 1:]
 
 
@@ -63,16 +62,13 @@ def negative_count(diag: np.ndarray, off: np.ndarray, jac: np.ndarray, shift: fl
 def _definite(diag: np.ndarray, off: np.ndarray, shift: float) -> bool:
     """Whether the tridiagonal H + shift I is positive definite (LAPACK's banded Cholesky): no
     negative eigenvalue, the inertia count of an unconstrained minimiser at a tenth of the cost."""
-    from scipy.linalg import LinAlgError, cholesky_banded
+    from scipy.linalg.lapack import dpbtrf
 
     ab = np.zeros((2, len(diag)))
     ab[0, 1:] = off
     ab[1] = diag + shift
-    try:
-        cholesky_banded(ab, lower=False, overwrite_ab=True, check_finite=False)
-    except LinAlgError:
-        return False
-    return True
+    _, info = dpbtrf(ab, lower=0, overwrite_ab=1)  # as scipy's cholesky_banded calls it
+    return info == 0
 
 
 def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0: np.ndarray | None = None, minimise: bool = True,

@@ -197,7 +197,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     node). Every eigenvalue of A is one of T or of O, with its multiplicity (bisection and the
     banded reduction find all of them, where Lanczos sees a repeated one only through
     round-off), so the lowest ones need no completion."""
-    from scipy.linalg import LinAlgError, cholesky_banded
+    from scipy.linalg.lapack import dpbtrf
 
     from .spectrum import band_lowest, tridiagonal_count_below, tridiagonal_lowest
 
@@ -208,32 +208,39 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     if Xi.shape[1]:
         return None
     scale = _material_scale(problem, p)
-    A = red.A.tocoo()
-    size = float(np.max(np.bincount(A.row, weights=np.abs(A.data), minlength=red.size)))  # red.scale()
-    tol = max(1e-9 * scale, 1e3 * np.finfo(float).eps * size)
-    ra, ca = A.row % 3, A.col % 3
-    inside, outside = (ra == axis) & (ca == axis), (ra != axis) & (ca != axis)
-    mixed = ~(inside | outside)
-    if np.any(mixed) and float(np.max(np.abs(A.data[mixed]))) > SPLIT_COUPLING * size:
+    blocks = _node_blocks(red)
+    if blocks is None:
         return None
-    d = np.zeros(nf)
-    e = np.zeros(nf - 1)
-    ti, tj, tv = A.row[inside] // 3, A.col[inside] // 3, A.data[inside]
-    d[ti[ti == tj]] = tv[ti == tj]
-    e[ti[tj == ti + 1]] = tv[tj == ti + 1]
+    Ad, Au = blocks
     others = [c for c in range(3) if c != axis]
-    o_of = np.zeros(3, int)
-    o_of[others[1]] = 1
-    oi, oj, ov = 2 * (A.row[outside] // 3) + o_of[ra[outside]], 2 * (A.col[outside] // 3) + o_of[ca[outside]], A.data[outside]
+    # red.scale(): the largest row sum of |A|, summed in the order of the columns as a sparse
+    # row sum would (the blocks below, on and above the diagonal), so that the zero tolerance is
+    # the general path's to the last bit
+    rows = np.zeros((nf, 3, 9))
+    rows[1:, :, 0:3] = np.abs(Au).transpose(0, 2, 1)
+    rows[:, :, 3:6] = np.abs(Ad)
+    rows[:-1, :, 6:9] = np.abs(Au)
+    total = rows[..., 0].copy()
+    for c in range(1, 9):
+        total += rows[..., c]
+    size = float(np.max(total))
+    tol = max(1e-9 * scale, 1e3 * np.finfo(float).eps * size)
+    mixed = max(float(np.max(np.abs(Ad[:, axis, others]))), float(np.max(np.abs(Au[:, axis, others]), initial=0.0)),
+                float(np.max(np.abs(Au[:, others, axis]), initial=0.0)))
+    if mixed > SPLIT_COUPLING * size:
+        return None
+    d = Ad[:, axis, axis].copy()
+    e = Au[:, axis, axis].copy()
     kd, no = 3, 2 * nf
-    upper = oj >= oi
     band = np.zeros((kd + 1, no))  # upper form: band[kd + i - j, j] = O[i, j]
-    band[kd + oi[upper] - oj[upper], oj[upper]] = ov[upper]
+    a, b = others
+    band[kd, 0::2], band[kd, 1::2], band[kd - 1, 1::2] = Ad[:, a, a], Ad[:, b, b], Ad[:, a, b]
+    # node k to k + 1: O[2k + i, 2k + 2 + j] = Au[k, others[i], others[j]]
+    band[kd - 2, 2::2], band[kd - 3, 3::2] = Au[:, a, a], Au[:, a, b]
+    band[kd - 1, 2::2], band[kd - 2, 3::2] = Au[:, b, a], Au[:, b, b]
     shifted = band.copy()
     shifted[kd] += tol
-    try:
-        cholesky_banded(shifted, lower=False, overwrite_ab=True, check_finite=False)  # O > -tol: nothing below
-    except LinAlgError:
+    if dpbtrf(shifted, lower=0, overwrite_ab=1)[1] != 0:  # O > -tol: nothing below (LAPACK's banded Cholesky)
         return None
     negative = tridiagonal_count_below(d, e, -tol)
     k = negative + count
@@ -263,6 +270,26 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
                      smallest_eigenvalues=[float(v) for v in vals], zero_tolerance=float(tol),
                      seconds=time.perf_counter() - t0, method=PLANAR_METHOD, notes=notes, vectors=vecs, reduced=red,
                      scale=scale, marginal=marginal)
+
+
+def _node_blocks(red) -> tuple[np.ndarray, np.ndarray] | None:
+    """The 3 x 3 node blocks of a planar result's reduced Hessian A (``_planar_reduced``):
+    diagonal (nf, 3, 3) and node k to k + 1 (nf - 1, 3, 3), read back from A's data through
+    the block tridiagonal pattern it was assembled in (rodopt.stability.reduced); None where A
+    is not in that pattern."""
+    from .reduced import _tridiagonal_pattern
+
+    nf = len(red.q)
+    key = ("tridiagonal", nf)
+    if key not in _PATTERNS:
+        _PATTERNS[key] = _tridiagonal_pattern(nf)
+    indices, indptr, order = _PATTERNS[key]
+    A = red.A
+    if A.data.shape != order.shape or not (np.array_equal(A.indices, indices) and np.array_equal(A.indptr, indptr)):
+        return None  # not assembled in that pattern
+    raw = np.empty_like(A.data)
+    raw[order] = A.data  # [diagonal blocks, upper blocks, lower blocks], as _from_blocks concatenated them
+    return raw[:9 * nf].reshape(nf, 3, 3), raw[9 * nf:9 * nf + 9 * (nf - 1)].reshape(nf - 1, 3, 3)
 
 
 def _inverse_iteration(band, w, scale, found, iterations=4):
