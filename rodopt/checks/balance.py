@@ -43,7 +43,7 @@ def _rhs(m: np.ndarray, u: np.ndarray, D: np.ndarray, n: np.ndarray) -> np.ndarr
     """m x u + (d2.n, -d1.n, 0) for body moments m, strains u, directors D (columns d_i)."""
     d1n = np.sum(D[..., :, 0] * n, -1)
     d2n = np.sum(D[..., :, 1] * n, -1)
-    return np.cross(m, u) + np.stack([d2n, -d1n, np.zeros_like(d1n)], -1)
+    return quat.cross(m, u) + np.stack([d2n, -d1n, np.zeros_like(d1n)], -1)
 
 
 def _centred_derivative(s: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -106,7 +106,7 @@ def discrete_balance(eq: Equilibrium) -> dict[str, np.ndarray]:
     qm = quat.make_continuous(eq.q)
     q_mid = 0.5 * (qm[1:] + qm[:-1])
     mbar_mid = quat.body_to_fixed(q_mid / np.linalg.norm(q_mid, axis=-1, keepdims=True), m_mid)
-    fixed = (mbar_mid[1:] - mbar_mid[:-1]) / h[:, None] + np.cross(quat.d3(inner), eq.force)
+    fixed = (mbar_mid[1:] - mbar_mid[:-1]) / h[:, None] + quat.cross(quat.d3(inner), eq.force)
     return {"s": eq.s[1:-1], "body": body, "fixed": fixed, "force": np.zeros((len(inner), 3))}
 
 
@@ -131,10 +131,10 @@ def loaded_balance(eq: Equilibrium, loads: LoadModel) -> dict[str, np.ndarray]:
     body = (m_mid[1:] - m_mid[:-1] - a * (rate_mid[:-1] + _rhs(m, u, D, n_left))
             - b * (_rhs(m, u, D, n_right) + rate_mid[1:])) / span
     mbar_mid = quat.body_to_fixed(q_mid / np.linalg.norm(q_mid, axis=-1, keepdims=True), m_mid)
-    torque_mid = np.cross(D_mid[:, :, 2], n_mid)
+    torque_mid = quat.cross(D_mid[:, :, 2], n_mid)
     d3 = D[:, :, 2]
-    fixed = (mbar_mid[1:] - mbar_mid[:-1] + a * (torque_mid[:-1] + np.cross(d3, n_left))
-             + b * (np.cross(d3, n_right) + torque_mid[1:])) / span
+    fixed = (mbar_mid[1:] - mbar_mid[:-1] + a * (torque_mid[:-1] + quat.cross(d3, n_left))
+             + b * (quat.cross(d3, n_right) + torque_mid[1:])) / span
     smooth = np.all(loads.density(inner, side="left") == loads.density(inner, side="right"), axis=1)
     smooth &= ~np.isin(inner, loads.point_s)
     return {"s": inner[smooth], "body": body[smooth], "fixed": fixed[smooth], "force": np.zeros((int(smooth.sum()), 3))}

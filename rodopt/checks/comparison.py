@@ -57,7 +57,7 @@ def _unit(q: np.ndarray) -> np.ndarray:
 
 def _on_common_s(a: Equilibrium, b: Equilibrium):
     """b's r, q (literal signs kept), m, u at a's s."""
-    if len(a.s) == len(b.s) and np.allclose(a.s, b.s, rtol=0, atol=1e-12 * max(1.0, a.s[-1])):
+    if len(a.s) == len(b.s) and float(np.max(np.abs(a.s - b.s))) <= 1e-12 * max(1.0, a.s[-1]):
         return b.r, b.q, b.m, b.u
     at = a.s
     lerp = lambda v: np.stack([np.interp(at, b.s, v[:, i]) for i in range(v.shape[1])], -1)  # noqa: E731

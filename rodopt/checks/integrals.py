@@ -53,7 +53,7 @@ def along(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None) -> dict[str
         carried, torque, work = 0.0, 0.0, 0.0
     out: dict[str, np.ndarray | None] = {
         "n": n + carried,
-        "moment": mbar + np.cross(eq.r, n) + torque,
+        "moment": mbar + quat.cross(eq.r, n) + torque,
         "q_norm": qq[:, None],
         "gauge": (np.sum(eq.nu * q, -1) + 2 * np.sum(eq.r * n, -1) + 2 * work)[:, None] if eq.nu is not None else None,
         "m3": eq.m[:, 2:3] if rod.isotropic else None,

@@ -100,6 +100,20 @@ def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return out
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of 3-vectors (..., 3), broadcast: np.cross's numbers (the same products and
+    differences) without its axis handling, which costs more than the product on a few
+    hundred nodes."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
+    b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a2 * b3 - a3 * b2
+    out[..., 1] = a3 * b1 - a1 * b3
+    out[..., 2] = a1 * b2 - a2 * b1
+    return out
+
+
 def conjugate(q: np.ndarray) -> np.ndarray:
     """The conjugate quaternion (-q1, -q2, -q3, q4): the inverse rotation of a unit q."""
     q = np.array(q, dtype=float)

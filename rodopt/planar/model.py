@@ -61,7 +61,7 @@ class Plane:
     @property
     def b(self) -> np.ndarray:
         """b = e x t: the second plane axis."""
-        return np.cross(self.normal, self.t)
+        return quat.cross(self.normal, self.t)
 
     def frames(self, theta: np.ndarray) -> np.ndarray:
         """q = exp(theta e/2) * q_ref at the angles theta, (len, 4)."""
@@ -197,7 +197,7 @@ def _try(scene, sup, uhat_table, q, q_ref, e, weights=None):
     if sup.rotation_axis is not None and np.linalg.norm(np.cross(sup.rotation_axis, e)) < 1e-9:
         return None, "a rigid rotation in the plane is left free"
     t = quat.d3(q_ref)
-    b = np.cross(e, t)
+    b = quat.cross(e, t)
     comps = list(sup.chord_components)
     rows, target = np.zeros((0, 2)), np.zeros(0)
     if comps:
