@@ -73,7 +73,7 @@ def hamiltonian_balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = Non
     from . import integrals
 
     s = np.asarray(eq.s, float)
-    q = eq.q / np.linalg.norm(eq.q, axis=-1, keepdims=True)
+    q = eq.q / quat.norms(eq.q, keepdims=True)
     n = eq.n_along
     law = constitutive_of(rod)
     rows, uhat = law.at(s)
@@ -96,7 +96,7 @@ def discrete_balance(eq: Equilibrium) -> dict[str, np.ndarray]:
     ex = eq.extras
     s_mid, m_mid, u_mid = ex["s_mid"], ex["m_mid"], ex["u_mid"]
     h = np.diff(s_mid)
-    qn = eq.q / np.linalg.norm(eq.q, axis=-1, keepdims=True)
+    qn = eq.q / quat.norms(eq.q, keepdims=True)
     inner = qn[1:-1]
     D = quat.directors(inner)
     dm = (m_mid[1:] - m_mid[:-1]) / h[:, None]
@@ -105,7 +105,7 @@ def discrete_balance(eq: Equilibrium) -> dict[str, np.ndarray]:
     body = dm - _rhs(m_node, u_node, D, eq.force)
     qm = quat.make_continuous(eq.q)
     q_mid = 0.5 * (qm[1:] + qm[:-1])
-    mbar_mid = quat.body_to_fixed(q_mid / np.linalg.norm(q_mid, axis=-1, keepdims=True), m_mid)
+    mbar_mid = quat.body_to_fixed(q_mid / quat.norms(q_mid, keepdims=True), m_mid)
     fixed = (mbar_mid[1:] - mbar_mid[:-1]) / h[:, None] + quat.cross(quat.d3(inner), eq.force)
     return {"s": eq.s[1:-1], "body": body, "fixed": fixed, "force": np.zeros((len(inner), 3))}
 
@@ -122,15 +122,15 @@ def loaded_balance(eq: Equilibrium, loads: LoadModel) -> dict[str, np.ndarray]:
     a, b, span = h[:-1, None] / 4, h[1:, None] / 4, 0.5 * (h[:-1] + h[1:])[:, None]
     qm = quat.make_continuous(eq.q)
     q_mid = 0.5 * (qm[1:] + qm[:-1])
-    D_mid = quat.directors(q_mid / np.linalg.norm(q_mid, axis=-1, keepdims=True))
-    D = quat.directors((eq.q / np.linalg.norm(eq.q, axis=-1, keepdims=True))[1:-1])
+    D_mid = quat.directors(q_mid / quat.norms(q_mid, keepdims=True))
+    D = quat.directors((eq.q / quat.norms(eq.q, keepdims=True))[1:-1])
     inner = eq.s[1:-1]
     n_left, n_right = (loads.force_along(eq.force, inner, side=side) for side in ("left", "right"))
     m, u = eq.m[1:-1], eq.u[1:-1]
     rate_mid = _rhs(m_mid, u_mid, D_mid, n_mid)
     body = (m_mid[1:] - m_mid[:-1] - a * (rate_mid[:-1] + _rhs(m, u, D, n_left))
             - b * (_rhs(m, u, D, n_right) + rate_mid[1:])) / span
-    mbar_mid = quat.body_to_fixed(q_mid / np.linalg.norm(q_mid, axis=-1, keepdims=True), m_mid)
+    mbar_mid = quat.body_to_fixed(q_mid / quat.norms(q_mid, keepdims=True), m_mid)
     torque_mid = quat.cross(D_mid[:, :, 2], n_mid)
     d3 = D[:, :, 2]
     fixed = (mbar_mid[1:] - mbar_mid[:-1] + a * (torque_mid[:-1] + quat.cross(d3, n_left))
@@ -153,5 +153,5 @@ def balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None, *, kept: 
 
 def largest(residuals: dict[str, np.ndarray]) -> dict[str, float]:
     """Max over s of the Euclidean norm of each form."""
-    return {k: float(np.max(np.linalg.norm(v, axis=-1))) if len(v) else 0.0
+    return {k: float(np.max(quat.norms(v))) if len(v) else 0.0
             for k, v in residuals.items() if not k.startswith("s")}

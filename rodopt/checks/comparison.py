@@ -52,7 +52,7 @@ MEASURES = {
 
 
 def _unit(q: np.ndarray) -> np.ndarray:
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return q / quat.norms(q, keepdims=True)
 
 
 def _on_common_s(a: Equilibrium, b: Equilibrium):
@@ -72,11 +72,11 @@ def differences(a: Equilibrium, b: Equilibrium) -> dict[str, np.ndarray]:
     r, q, m, u = _on_common_s(a, b)
     return {
         "s": a.s,
-        "position": np.linalg.norm(a.r - r, axis=-1),
+        "position": quat.norms(a.r - r),
         "rotation": quat.frame_angle(a.q, q),
-        "quaternion": np.linalg.norm(_unit(a.q) - _unit(q), axis=-1),
-        "moment": np.linalg.norm(a.m - m, axis=-1),
-        "strain": np.linalg.norm(a.u - u, axis=-1),
+        "quaternion": quat.norms(_unit(a.q) - _unit(q)),
+        "moment": quat.norms(a.m - m),
+        "strain": quat.norms(a.u - u),
     }
 
 
@@ -102,7 +102,7 @@ def summary_differences(a: Equilibrium, b: Equilibrium) -> dict[str, float]:
 def wavenumber(scene: Scene, eq: Equilibrium) -> float:
     """The rod's global wavenumber max(sqrt(|n|/K_min), max|u|, 1/L) (rodopt.variational.resolution),
     with the largest |n(s)| (n varies under loads along the rod)."""
-    largest = eq.n_along[int(np.argmax(np.linalg.norm(eq.n_along, axis=-1)))]
+    largest = eq.n_along[int(np.argmax(quat.norms(eq.n_along)))]
     return resolution_wavenumber(largest, eq.u, min_bending_stiffness(scene.rod), scene.rod.length)
 
 
@@ -124,11 +124,11 @@ def local_wavenumbers(scene: Scene, *solutions: Equilibrium) -> np.ndarray:
         if len(eq.s) != len(first.s):
             continue
         u = np.asarray(eq.u, float)
-        bend = np.linalg.norm(u[:, :2], axis=-1)
+        bend = quat.norms(u[:, :2])
         top = float(np.max(bend)) if bend.size else 0.0
         weight = bend / top if top > 0 else np.zeros_like(bend)
-        tension = np.sqrt(np.linalg.norm(eq.n_along, axis=-1) / Kmin)  # n(s) varies under loads along the rod
-        nodes.append(np.maximum(np.linalg.norm(u, axis=-1), tension * weight))
+        tension = np.sqrt(quat.norms(eq.n_along) / Kmin)  # n(s) varies under loads along the rod
+        nodes.append(np.maximum(quat.norms(u), tension * weight))
     lam = np.max(nodes, axis=0)
     return np.maximum(np.maximum(lam[:-1], lam[1:]), 1.0 / L)
 
@@ -207,8 +207,8 @@ def scales(scene: Scene, *solutions: Equilibrium) -> dict:
     for m' and n')."""
     sc = scales_of(scene.rod)
     L = scene.rod.length
-    F0 = max([sc.force] + [float(np.max(np.linalg.norm(e.n_along, axis=-1))) for e in solutions])
-    M0 = max([sc.moment] + [float(np.max(np.linalg.norm(e.m, axis=-1))) for e in solutions])
+    F0 = max([sc.force] + [float(np.max(quat.norms(e.n_along))) for e in solutions])
+    M0 = max([sc.moment] + [float(np.max(quat.norms(e.m))) for e in solutions])
     E0 = max([sc.moment] + [abs(float(e.energy)) for e in solutions if np.isfinite(e.energy)])
     lam = max(wavenumber(scene, e) for e in solutions)
     return {"position": L, "rotation": 1.0, "quaternion": 0.5, "force": F0, "start_moment": M0, "end_moment": M0,

@@ -72,7 +72,7 @@ def drift_along(values: np.ndarray | None) -> np.ndarray | None:
     """|I(s) - I(0)| at each sample."""
     if values is None:
         return None
-    return np.linalg.norm(values - values[0], axis=-1)
+    return quat.norms(values - values[0])
 
 
 def drifts(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None, *, values: dict | None = None

@@ -114,6 +114,13 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def norms(v: np.ndarray, keepdims: bool = False) -> np.ndarray:
+    """|v| along the last axis: np.linalg.norm(v, axis=-1)'s numbers (the same squares, sum and
+    root) without its dispatch, which costs more than the norm of a few hundred 3-vectors."""
+    v = np.asarray(v, float)
+    return np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=keepdims))
+
+
 def conjugate(q: np.ndarray) -> np.ndarray:
     """The conjugate quaternion (-q1, -q2, -q3, q4): the inverse rotation of a unit q."""
     q = np.array(q, dtype=float)

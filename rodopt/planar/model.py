@@ -103,7 +103,7 @@ def _candidates(q: np.ndarray) -> list[np.ndarray]:
     for a straight path, the first frame's d2 then d1 (the default guess bends towards d1)."""
     p = quat.multiply(q, np.broadcast_to(quat.conjugate(q[0]), q.shape))
     v = quat.to_rotation_vector(p)
-    size = np.linalg.norm(v, axis=1)
+    size = quat.norms(v)
     if size.max() > 1e-9:
         return [v[int(np.argmax(size))] / size.max()]
     D = quat.directors(q[0])
@@ -147,7 +147,7 @@ def plane_of(scene: Scene, sup: Supports, uhat_table: np.ndarray, q_guess: np.nd
     if not _uncoupled(scene):
         return None, "the stiffness couples bending and twist"
     q = np.asarray(q_guess, float)
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    q = q / quat.norms(q, keepdims=True)
     q_ref = sup.start_clamp if sup.start_clamp is not None else q[0]
     q_ref = np.asarray(q_ref, float) / np.linalg.norm(q_ref)
     reasons = []

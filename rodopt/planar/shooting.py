@@ -29,6 +29,7 @@ from ..hamiltonian.solve import HamiltonianResult
 from ..equilibrium import Equilibrium
 from ..scene.supports import supports_of
 from ..constitutive import constitutive_of
+from ..geometry import quaternion as quat
 from .model import Plane, angles_of
 
 if TYPE_CHECKING:
@@ -170,7 +171,7 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     flow = PlanarFlow(plane)
     r = flow.r
     t, b, e = plane.t, plane.b, plane.normal
-    theta_v = angles_of(eq.q / np.linalg.norm(eq.q, axis=1, keepdims=True), plane.q_ref, e)
+    theta_v = angles_of(eq.q / quat.norms(eq.q, keepdims=True), plane.q_ref, e)
     M_v = eq.moment_fixed @ e
     n_plane = np.array([eq.force @ t, eq.force @ b])
     eta0 = plane.rows @ (plane.dead_force - n_plane) if r else np.zeros(0)
