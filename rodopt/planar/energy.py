@@ -49,6 +49,8 @@ class PlanarEnergy:
 
     def constraints(self, theta: np.ndarray) -> np.ndarray:
         """The held chord rows R chi - rho, (r,): zero at an admissible shape."""
+        if not len(self.rows):
+            return np.zeros(0)
         return self.rows @ self.chord(theta) - self.target
 
     def derivatives(self, theta: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -24,6 +24,7 @@ quadratic). rodopt.planar.energy writes the energy with exactly these expression
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -53,12 +54,12 @@ class Plane:
     dead_force: np.ndarray  # n where the loads set it (2; zero on the held rows)
     theta_guess: np.ndarray  # the guess's angles at the nodes
 
-    @property
+    @cached_property
     def t(self) -> np.ndarray:
         """t = d3(q_ref): the first plane axis, the tangent at theta = 0."""
         return quat.d3(self.q_ref)
 
-    @property
+    @cached_property
     def b(self) -> np.ndarray:
         """b = e x t: the second plane axis."""
         return quat.cross(self.normal, self.t)

@@ -107,8 +107,6 @@ def solve_planar(scene: Scene, setup: tuple | None = None, *, minimise: bool | N
                    message="converged" if out.converged else f"not converged: planar Newton: {out.message}",
                    total_seconds=time.perf_counter() - t0)
     result.plane = plane
-    if result.converged:  # the spatial solve's note where the answer lies far from its start
-        vs.note_distance_from_guess(result, sup, mesh, vs._positions(sup, mesh, q0))
     result.planar = {"plane": plane.to_dict(), "newton_residual": out.residual, "inertia_corrections": out.corrections,
                      "residual_history": out.history}
     return result
@@ -160,4 +158,6 @@ def embed(scene: Scene, plane: Plane, sup: Supports, mesh: Mesh, K: np.ndarray, 
                           build_seconds=0.0, **status)
     result.q_guess = q0
     result.model = "planar"
+    if result.converged:  # the spatial solve's note where the answer lies far from its start
+        vs.note_distance_from_guess(result, sup, mesh, r_guess)
     return result
