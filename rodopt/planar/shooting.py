@@ -88,7 +88,7 @@ class PlanarFlow:
             y0[:, 2] = 1.0  # d theta / d theta_0
             y0[:, 2 + P + 1] = 1.0  # d M / d M_0
             Rt, Rb = self.R[:, 0], self.R[:, 1]
-        inv_K = 1.0 / (Ka + C[:, None] * (Kb - Ka))  # (S, rows): K at the stages
+        K_st = Ka + C[:, None] * (Kb - Ka)  # (S, rows): K and u^ at the stages
         u_st = ua + C[:, None] * (ub - ua)
         k = np.empty((S, rows, width))
         kflat = k.reshape(S, -1)
@@ -101,15 +101,15 @@ class PlanarFlow:
             th, M = y[:, 0], y[:, 1]
             c, s = np.cos(th), np.sin(th)
             ki = k[i]
-            ki[:, 0] = M * inv_K[i] + u_st[i]
+            ki[:, 0] = M / K_st[i] + u_st[i]
             ki[:, 1] = s * nt - c * nb
             cs[i], sn[i] = c, s
             if energy:
-                es[i] = 0.5 * M * M * inv_K[i]
+                es[i] = M * M / (2 * K_st[i])
             if jacobian:
                 dthi = y[:, 2:2 + P]
                 dth[i] = dthi
-                ki[:, 2:2 + P] = y[:, 2 + P:] * inv_K[i][:, None]
+                ki[:, 2:2 + P] = y[:, 2 + P:] / K_st[i][:, None]
                 dkM = ki[:, 2 + P:]
                 np.multiply((c * nt + s * nb)[:, None], dthi, out=dkM)
                 if self.r:  # d n / d eta = -R^T
