@@ -460,3 +460,71 @@ def test_the_out_of_plane_inverse_iteration_refuses_a_shift_off_the_spectrum():
     assert x is not None and np.linalg.norm(O @ x - w * x) < 1e-9
     assert abs(abs(x @ np.linalg.eigh(O)[1][:, 0]) - 1) < 1e-10
     assert _inverse_iteration(band, float(w) * (1 + 1e-6), 1.0, []) is None
+
+
+def test_the_label_s_lapack_calls_are_scipy_s_and_the_dense_spectrum():
+    """The planar label calls LAPACK directly (dstebz, dstein, dsbevx: stability.spectrum):
+    the numbers scipy's eigh_tridiagonal and eig_banded give bit for bit, and the lowest
+    eigenvalues of the dense matrices (numpy's eigh) to rounding; the count below x is the
+    dense count."""
+    from scipy.linalg import eig_banded, eigh_tridiagonal
+
+    from rodopt.stability.spectrum import band_lowest, tridiagonal_count_below, tridiagonal_lowest
+
+    rng = np.random.default_rng(5)
+    n, kd = 60, 3
+    d, e = rng.uniform(-1, 3, n), rng.normal(size=n - 1)
+    T = np.diag(d) + np.diag(e, 1) + np.diag(e, -1)
+    wT = np.linalg.eigvalsh(T)
+    for k in (1, 4, 7):
+        w, V = tridiagonal_lowest(d, e, k)
+        w0, V0 = eigh_tridiagonal(d, e, select="i", select_range=(0, k - 1), check_finite=False)
+        assert np.array_equal(w, w0) and np.array_equal(V, V0)
+        assert np.allclose(w, wT[:k], rtol=0, atol=1e-13 * np.max(np.abs(wT)))
+        assert np.allclose(T @ V, V * w, rtol=0, atol=1e-12)
+    for x in (-0.5, 0.0, 1.3):
+        assert tridiagonal_count_below(d, e, x) == int(np.count_nonzero(wT < x))
+        assert tridiagonal_count_below(d, e, x) == len(eigh_tridiagonal(d, e, eigvals_only=True, select="v",
+                                                                       select_range=(-np.inf, x), check_finite=False))
+    O = np.diag(rng.uniform(1, 9, n))
+    for off in range(1, kd + 1):
+        a = 0.3 * rng.standard_normal(n - off)
+        O += np.diag(a, off) + np.diag(a, -off)
+    band = np.zeros((kd + 1, n))
+    for off in range(kd + 1):
+        band[kd - off, off:] = np.diag(O, off)
+    kept = band.copy()
+    w = band_lowest(band, 4)
+    assert np.array_equal(band, kept)  # not overwritten: the inverse iterations read it after
+    assert np.array_equal(w, eig_banded(band, eigvals_only=True, select="i", select_range=(0, 3), check_finite=False))
+    assert np.allclose(w, np.linalg.eigvalsh(O)[:4], rtol=0, atol=1e-13 * np.max(np.abs(O).sum(axis=1)))
+
+
+@pytest.mark.parametrize("name", ["cantilever alpha = 3", "heavy cantilever (gravity and a tip force)"])
+def test_the_split_label_reads_the_node_blocks_of_the_reduced_hessian(name):
+    """The split label reads T and O from the reduced Hessian's 3 x 3 node blocks (through the
+    pattern A was assembled in): those blocks are A's own entries exactly, and its zero
+    tolerance is the general path's (from red.scale(), the largest row sum of |A|) to the
+    last bit. Mutation: the same matrix stored in another pattern (its exact zeros dropped) is
+    not read by the blocks, and the split returns None (the general path labels it)."""
+    import scipy.sparse as sp
+
+    from rodopt.stability import PLANAR_METHOD, _node_blocks, _planar_reduced, _split_stability, planar_stability
+
+    v = solve_planar(build_scene(SPLIT_SCENES[name]))
+    red, problem = _planar_reduced(v)
+    Ad, Au = _node_blocks(red)
+    A = red.A.toarray()
+    nf = len(red.q)
+    for k in range(nf):
+        assert np.array_equal(Ad[k], A[3 * k:3 * k + 3, 3 * k:3 * k + 3])
+        if k < nf - 1:
+            assert np.array_equal(Au[k], A[3 * k:3 * k + 3, 3 * k + 3:3 * k + 6])
+            assert not np.any(A[3 * k:3 * k + 3, 3 * k + 6:])  # block tridiagonal
+    split = planar_stability(v)
+    assert split.method == PLANAR_METHOD
+    assert split.zero_tolerance == max(1e-9 * split.scale, 1e3 * np.finfo(float).eps * red.scale())
+    other = type(red)(A=sp.csc_matrix(A), C=red.C, basis=red.basis, weights=red.weights, q=red.q)
+    assert np.array_equal(other.A.toarray(), A)
+    assert _node_blocks(other) is None  # its exact zeros dropped: not the pattern A was assembled in
+    assert _split_stability(other, problem, v.p, v.gauges, v.plane.axis, 4, 0.0) is None

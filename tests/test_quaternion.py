@@ -72,3 +72,19 @@ def test_rotation_vector_round_trip_keeps_sign(q):
 def test_from_matrix(q):
     p = quat.from_matrix(quat.directors(q))
     assert np.allclose(quat.directors(p), quat.directors(q), atol=1e-13)
+
+
+def test_cross_and_norms_are_numpys_numbers():
+    """geometry.quaternion.cross and .norms (written out for the per-call cost) give np.cross's
+    and np.linalg.norm(axis=-1)'s numbers bit for bit, broadcast as they do, over magnitudes
+    from 1e-150 to 1e150."""
+    from rodopt.geometry.quaternion import cross, norms
+
+    rng = np.random.default_rng(11)
+    for shape_a, shape_b in [((201, 3), (201, 3)), ((3,), (3,)), ((5, 3), (3,)), ((3,), (7, 3)), ((2, 4, 3), (4, 3))]:
+        a = rng.normal(size=shape_a) * 10.0 ** rng.uniform(-150, 150, size=shape_a)
+        b = rng.normal(size=shape_b) * 10.0 ** rng.uniform(-150, 150, size=shape_b)
+        assert np.array_equal(cross(a, b), np.cross(a, b))
+        assert np.array_equal(norms(a), np.linalg.norm(a, axis=-1))
+        assert np.array_equal(norms(a, keepdims=True), np.linalg.norm(a, axis=-1, keepdims=True))
+    assert np.array_equal(cross([1, 0, 0], [0, 1, 0]), [0.0, 0.0, 1.0])  # integers in, floats out
