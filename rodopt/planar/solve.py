@@ -21,7 +21,7 @@ from ..scene.schema import Scene
 from ..scene.supports import supports_of
 from ..variational import loads as element_loads
 from ..variational import solve as vs
-from ..variational.mesh import scene_mesh
+from ..variational.mesh import Mesh, scene_mesh
 from ..variational.nlp import parameter_layout
 from . import newton, spatial
 from .energy import PlanarEnergy
@@ -29,7 +29,6 @@ from .model import Plane, plane_of, quick_reason
 
 if TYPE_CHECKING:
     from ..scene.supports import Supports
-    from ..variational.mesh import Mesh
 
 
 def _table(field) -> np.ndarray:
@@ -39,7 +38,50 @@ def _table(field) -> np.ndarray:
 def planar_setup(scene: Scene, guess: np.ndarray | None = None) -> tuple:
     """(plane or None, why not, supports, mesh, K, uhat, q0, guess_info): what deciding on the
     model needs; q0 is the start the spatial model would take (the default guess, or ``guess``),
-    guess_info what the spatial solve would record of it (result.guess)."""
+    guess_info what the spatial solve would record of it (result.guess).
+
+    From the default start it is a function of the (frozen) scene alone, so it is worked out
+    once per scene, as its supports and loads are (rodopt.scene.supports.supports_of), its
+    arrays read-only: a repeated solve of one scene does not build its mesh, start and plane
+    again."""
+    if guess is None:
+        cached = _cached(scene)
+        if "setup" in cached:
+            return cached["setup"]
+    out = _setup(scene, guess)
+    if guess is None:
+        _read_only(out)
+        cached["setup"] = out
+    return out
+
+
+def _cached(scene: Scene) -> dict:
+    """The scene's own store of the planar model's set-up (created empty)."""
+    private = scene.__pydantic_private__ or {}
+    store = private.get("_planar")
+    if store is None:
+        store = {}
+        scene._planar = store
+    return store
+
+
+def _read_only(*items) -> None:
+    """Mark the arrays among ``items`` (in tuples, dicts, the fields of a Plane or Mesh) read-only:
+    what is kept on a scene is shared by every solve of it, and none may change it."""
+    from dataclasses import fields, is_dataclass
+
+    for x in items:
+        if isinstance(x, np.ndarray):
+            x.setflags(write=False)
+        elif isinstance(x, (tuple, list)):
+            _read_only(*x)
+        elif isinstance(x, dict):
+            _read_only(*x.values())
+        elif is_dataclass(x) and isinstance(x, (Plane, Mesh)):
+            _read_only(*(getattr(x, f.name) for f in fields(x)))
+
+
+def _setup(scene: Scene, guess: np.ndarray | None) -> tuple:
     sup = supports_of(scene)
     mesh = scene_mesh(scene)
     law = constitutive_of(scene.rod)
@@ -132,8 +174,19 @@ def embed(scene: Scene, plane: Plane, sup: Supports, mesh: Mesh, K: np.ndarray, 
     that the post-processing, the resolution guard and the stability label are the same."""
     law = constitutive_of(scene.rod)
     sc = scales_of(scene.rod)
-    scaled = law.scaled(sc.length, sc.stiffness)
-    layout, gauges, values, r_guess = vs.spatial_layout(sup, mesh, q0, scaled, sc, load_model(scene))
+    store = _cached(scene)
+    default = "setup" in store and store["setup"][6] is q0  # the scene's default start: its layout is kept too
+    if default and "layout" in store:
+        layout, gauges, values, r_guess, p = store["layout"]
+    else:
+        scaled = law.scaled(sc.length, sc.stiffness)
+        layout, gauges, values, r_guess = vs.spatial_layout(sup, mesh, q0, scaled, sc, load_model(scene))
+        p = parameter_layout(layout).pack(values)
+        if default:
+            _read_only(values, r_guess, p)
+            store["layout"] = (layout, gauges, values, r_guess, p)
+    gauges = [dict(g) for g in gauges]
+    p = p.copy()
     q = plane.frames(theta)
     if sup.start_clamp is not None:
         q[0] = sup.start_clamp  # literally, not to rounding
@@ -151,7 +204,6 @@ def embed(scene: Scene, plane: Plane, sup: Supports, mesh: Mesh, K: np.ndarray, 
     lam_g[rows["chord"]] = lam
     lam_g[rows["norm"]] = mu[layout.free_nodes]
     x = q[layout.free_nodes].ravel()
-    p = parameter_layout(layout).pack(values)
     setup = vs.DiscreteProblem(sup, mesh, K, uhat, layout, None, p, gauges, 0.0, constitutive=law, scales=sc,
                                r_guess=r_guess)
     result = vs.result_at(scene, setup, x, lam_g, guess={**(guess or {"source": "default"}), "model": "planar"},

@@ -723,6 +723,7 @@ class Scene(Frozen):
     _raw: dict = PrivateAttr(default_factory=dict)
     _supports: Any = PrivateAttr(default=None)  # rodopt.scene.supports.supports_of's answer
     _loads: Any = PrivateAttr(default=None)  # rodopt.scene.loads.load_model's answer
+    _planar: Any = PrivateAttr(default=None)  # rodopt.planar.solve's set-up from the default start
 
     @property
     def raw(self) -> dict:
