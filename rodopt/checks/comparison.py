@@ -19,7 +19,7 @@ had grown to 71).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -215,14 +215,20 @@ def scales(scene: Scene, *solutions: Equilibrium) -> dict:
             "energy": E0, "balance": max(F0, lam * M0)}
 
 
-def estimate(scene: Scene, variational: Equilibrium, *others: Equilibrium, factor: float | None = None) -> Estimate:
+def estimate(scene: Scene, variational: Equilibrium, *others: Equilibrium, factor: float | None = None,
+             guard: Resolution | None = None) -> Estimate:
     """The expected discretisation error of ``variational`` (others: solutions of the same
-    scene sampled at its s, whose strains count in the wavenumber)."""
+    scene sampled at its s, whose strains count in the wavenumber); ``guard``: the resolution
+    of ``variational``'s frames where the caller has it (the variational result's guard), whose
+    neighbour rotations are then not measured again."""
     factor = scene.hamiltonian.agreement_factor if factor is None else float(factor)
     h = np.diff(variational.s)
     lam = local_wavenumbers(scene, variational, *others)
     k = int(np.argmax(lam * h))
-    res = resolution(variational.q, variational.s, float(np.max(lam)))
+    if guard is not None and guard.elements == len(h):
+        res = replace(guard, lambda_h=float(np.max(lam)) * float(np.max(h)))  # as resolution() forms it
+    else:
+        res = resolution(variational.q, variational.s, float(np.max(lam)))
     return Estimate(factor=factor, lambda_h=float(lam[k] * h[k]), wavenumber=float(np.max(lam)), element=float(h[k]),
                     resolution=res, scales=scales(scene, variational, *others),
                     balance_floor=balance_floor(scene, float(np.min(h))))

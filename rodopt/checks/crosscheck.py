@@ -21,6 +21,7 @@ from . import balance, comparison, constraints, integrals
 
 if TYPE_CHECKING:
     from ..equilibrium import Equilibrium
+    from ..variational.resolution import Resolution
     from ..variational.solve import VariationalResult
 
 log = logging.getLogger("rodopt.checks")
@@ -102,11 +103,12 @@ def trajectory_checks(scene: Scene, section: dict, est: comparison.Estimate) -> 
     return out
 
 
-def assess(scene: Scene, variational: Equilibrium, hamiltonian: Equilibrium) -> dict:
+def assess(scene: Scene, variational: Equilibrium, hamiltonian: Equilibrium, *, guard: Resolution | None = None) -> dict:
     """The comparison section with its verdict, for two solutions of one scene sampled at
-    the same s (``hamiltonian`` a converged trajectory of 7.159)."""
+    the same s (``hamiltonian`` a converged trajectory of 7.159); ``guard``: the variational
+    result's resolution guard, where the caller has it."""
     section = compare_solutions(scene, variational, hamiltonian)
-    est = comparison.estimate(scene, variational, hamiltonian)
+    est = comparison.estimate(scene, variational, hamiltonian, guard=guard)
     section["_s"] = variational.s
     checks = trajectory_checks(scene, section, est)
     del section["_s"]
@@ -144,7 +146,7 @@ def cross_check(scene: Scene, variational_result: VariationalResult) -> tuple[ob
     if ham.converged:
         log.info("Hamiltonian shooting: converged in %d Newton iterations (%d segments), residual %.2e, %.3f s",
                  ham.iterations, ham.segments, ham.residual, ham.seconds)
-        return ham, assess(scene, v, ham.equilibrium)
+        return ham, assess(scene, v, ham.equilibrium, guard=getattr(variational_result, "resolution", None))
     log.warning("Hamiltonian shooting did not converge: %s", ham.message)
     section = compare_solutions(scene, v, None)
     section["agreement"] = {"verdict": comparison.FAILED,

@@ -28,13 +28,16 @@ if TYPE_CHECKING:
     from ..scene.schema import Scene
     from ..variational.solve import VariationalResult
 
-def _ratio(qm, c):
-    """phi = qm^T M qm / qm^T qm (M = sum c_j A_j per element): gradient and Hessian in qm."""
+def _ratio(qm, c, hessian: bool = True):
+    """phi = qm^T M qm / qm^T qm (M = sum c_j A_j per element): gradient and Hessian in qm
+    (the gradient alone, Hessian None, without ``hessian``)."""
     M = np.einsum("kj,jab->kab", c, quat.A)
     Mq = np.einsum("kab,kb->ka", M, qm)
     g = np.sum(qm * qm, 1)[:, None]
     f = np.sum(qm * Mq, 1)[:, None]
     grad = 2 * Mq / g - 2 * f * qm / g**2
+    if not hessian:
+        return grad, None
     outer = np.einsum("ka,kb->kab", Mq, qm)
     hess = (2 * M / g[:, :, None] - 4 * (outer + outer.transpose(0, 2, 1)) / g[:, :, None] ** 2
             - 2 * (f / g**2)[:, :, None] * np.eye(4) + 8 * (f / g**3)[:, :, None] * np.einsum("ka,kb->kab", qm, qm))
@@ -46,7 +49,7 @@ def element_gradients(q: np.ndarray, h: np.ndarray, K: np.ndarray, uhat: np.ndar
     qa, qb = q[:-1], q[1:]
     m = K * (strains(qa, qb, h) - uhat)
     ga, gb = strain_gradients(qa, qb, h)
-    gphi, _ = _ratio(0.5 * (qa + qb), np.broadcast_to(c, (len(h), 3)))
+    gphi, _ = _ratio(0.5 * (qa + qb), np.broadcast_to(c, (len(h), 3)), hessian=False)
     da = h[:, None] * np.einsum("ki,kij->kj", m, ga) + 0.5 * h[:, None] * gphi
     db = h[:, None] * np.einsum("ki,kij->kj", m, gb) + 0.5 * h[:, None] * gphi
     return da, db
@@ -85,7 +88,7 @@ def chord_jacobian(q: np.ndarray, h: np.ndarray, components: Sequence[int]) -> n
     for j in components:
         e = np.zeros(3)
         e[j] = 1.0
-        gphi, _ = _ratio(qm, np.broadcast_to(e, (len(h), 3)))
+        gphi, _ = _ratio(qm, np.broadcast_to(e, (len(h), 3)), hessian=False)
         half = 0.5 * h[:, None] * gphi
         rows.append(node_sum(half, half))
     return np.array(rows).reshape(len(components), len(q), 4)
