@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -306,7 +307,7 @@ def _inverse_iteration(band, w, scale, found, iterations=4):
         lu = _BandedLU(band, w)
     except np.linalg.LinAlgError:  # an exactly singular pivot: w is not resolved by this shift
         return None
-    x = np.ones(no) + np.linspace(0.0, 1.0, no)
+    x = _start_vector(no)
     close = [v for lam, v in found if abs(lam - w) <= 1e-8 * max(abs(w), scale)]
     for _ in range(iterations):
         for v in close:
@@ -320,6 +321,15 @@ def _inverse_iteration(band, w, scale, found, iterations=4):
         if np.linalg.norm(r) <= 1e-9 * max(scale, abs(w)):
             return x
     return None
+
+
+@lru_cache(maxsize=8)
+def _start_vector(n: int) -> np.ndarray:
+    """The inverse iteration's start, 1 + s/L on the unknowns (not orthogonal to any smooth
+    mode), made once per size (read-only)."""
+    x = np.ones(n) + np.linspace(0.0, 1.0, n)
+    x.setflags(write=False)
+    return x
 
 
 def _band_times(band: np.ndarray, kd: int, x: np.ndarray) -> np.ndarray:
