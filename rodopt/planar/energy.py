@@ -44,8 +44,8 @@ class PlanarEnergy:
     def value(self, theta: np.ndarray) -> float:
         """The energy with the load potential (no constraints)."""
         m = 0.5 * (theta[1:] + theta[:-1])
-        w = np.broadcast_to(self.load, (len(self.h), 2))
-        return self.elastic(theta) + float(np.sum(self.h * (w[:, 0] * np.cos(m) + w[:, 1] * np.sin(m))))
+        w = np.asarray(self.load)  # (2,) or per element (N, 2): the same products either way
+        return self.elastic(theta) + float(np.sum(self.h * (w[..., 0] * np.cos(m) + w[..., 1] * np.sin(m))))
 
     def constraints(self, theta: np.ndarray) -> np.ndarray:
         """The held chord rows R chi - rho, (r,): zero at an admissible shape."""
@@ -62,10 +62,10 @@ class PlanarEnergy:
         moment = self.K * (2.0 / self.h * s - self.ubar)  # K (kappa - u^)
         dW = moment * c  # dW/dd, dkappa/dd = cos(d/2)/h
         d2W = self.K * c * c / self.h - 0.5 * moment * s  # d2W/dd2
-        coeff = np.broadcast_to(self.load, (len(self.h), 2)) + self.rows.T @ nu  # T's coefficients in L
+        coeff = np.asarray(self.load) + self.rows.T @ nu  # T's coefficients in L: (2,) or per element (N, 2)
         cm, sm = np.cos(m), np.sin(m)
-        dphi = self.h * (-coeff[:, 0] * sm + coeff[:, 1] * cm)  # d(coeff . T)/dthetam
-        d2phi = -self.h * (coeff[:, 0] * cm + coeff[:, 1] * sm)
+        dphi = self.h * (-coeff[..., 0] * sm + coeff[..., 1] * cm)  # d(coeff . T)/dthetam
+        d2phi = -self.h * (coeff[..., 0] * cm + coeff[..., 1] * sm)
         grad = np.zeros(len(theta))
         grad[:-1] += -dW + 0.5 * dphi
         grad[1:] += dW + 0.5 * dphi
