@@ -438,6 +438,20 @@ def test_the_out_of_plane_eigenpairs_of_the_planar_label_are_dense_eighs(name):
         assert w[0] < 0.1 * w[1]
 
 
+def _symmetric_band(diagonal, kd, size, rng):
+    """(O, its upper band in LAPACK's form): a symmetric matrix with the given diagonal and
+    random entries of the given size on its kd off-diagonals."""
+    n = len(diagonal)
+    O = np.diag(diagonal)
+    for off in range(1, kd + 1):
+        a = size * rng.standard_normal(n - off)
+        O += np.diag(a, off) + np.diag(a, -off)
+    band = np.zeros((kd + 1, n))
+    for off in range(kd + 1):
+        band[kd - off, off:] = np.diag(O, off)
+    return O, band
+
+
 def test_the_out_of_plane_inverse_iteration_refuses_a_shift_off_the_spectrum():
     """Mutation: the inverse iteration at a shift that is not an eigenvalue of O (the lowest one
     moved by 1e-6 of itself) converges to a vector but not to the 1e-9 residual, so it returns
@@ -447,14 +461,7 @@ def test_the_out_of_plane_inverse_iteration_refuses_a_shift_off_the_spectrum():
     from rodopt.stability import _inverse_iteration
 
     n, kd = 40, 3
-    rng = np.random.default_rng(3)
-    O = np.diag(np.linspace(1.0, 9.0, n))
-    for off in range(1, kd + 1):
-        a = 0.1 * rng.standard_normal(n - off)
-        O += np.diag(a, off) + np.diag(a, -off)
-    band = np.zeros((kd + 1, n))
-    for off in range(kd + 1):
-        band[kd - off, off:] = np.diag(O, off)
+    O, band = _symmetric_band(np.linspace(1.0, 9.0, n), kd, 0.1, np.random.default_rng(3))
     w = eig_banded(band, eigvals_only=True, select="i", select_range=(0, 0))[0]
     x = _inverse_iteration(band, float(w), 1.0, [])
     assert x is not None and np.linalg.norm(O @ x - w * x) < 1e-9
@@ -486,13 +493,7 @@ def test_the_label_s_lapack_calls_are_scipy_s_and_the_dense_spectrum():
         assert tridiagonal_count_below(d, e, x) == int(np.count_nonzero(wT < x))
         assert tridiagonal_count_below(d, e, x) == len(eigh_tridiagonal(d, e, eigvals_only=True, select="v",
                                                                        select_range=(-np.inf, x), check_finite=False))
-    O = np.diag(rng.uniform(1, 9, n))
-    for off in range(1, kd + 1):
-        a = 0.3 * rng.standard_normal(n - off)
-        O += np.diag(a, off) + np.diag(a, -off)
-    band = np.zeros((kd + 1, n))
-    for off in range(kd + 1):
-        band[kd - off, off:] = np.diag(O, off)
+    O, band = _symmetric_band(rng.uniform(1, 9, n), kd, 0.3, rng)
     kept = band.copy()
     w = band_lowest(band, 4)
     assert np.array_equal(band, kept)  # not overwritten: the inverse iterations read it after
