@@ -227,8 +227,9 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     def stepped(Z, jacobian=True, energy=False):
         return flow.step(Z[:-1], h, Ka, Kb, ua, ub, jacobian, energy)
 
-    from scipy.linalg import lu_factor, lu_solve
-    from scipy.linalg.lapack import dgecon
+    # LAPACK's LU and solve direct, as scipy's lu_factor and lu_solve call them (without their
+    # argument checks: a Newton iteration is a few hundred unknowns)
+    from scipy.linalg.lapack import dgecon, dgetrf, dgetrs
 
     history, converged, cond = [], False, float("nan")
     it, lu, Jm, chord = 0, None, None, False
@@ -243,11 +244,11 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
             break
         if not chord:
             Jm = J_here
-            lu = lu_factor(Jm, check_finite=False)
+            lu = dgetrf(Jm)[:2]
             if not np.all(np.diag(lu[0])):  # exactly singular
                 lu = None
                 break
-        dZ = lu_solve(lu, -F, check_finite=False)
+        dZ = dgetrs(*lu, -F)[0]
         Z = Z + dZ.reshape(Z.shape)
         # converged once within tol and the step has reached rounding (or within 1e-3 tol: done)
         small = float(np.max(np.abs(dZ))) <= 1e-12 * max(1.0, float(np.max(np.abs(Z))))
@@ -308,11 +309,11 @@ def _integration_error(full: np.ndarray, two: np.ndarray, Z: np.ndarray, units: 
     move to meet them; so the conditioning of the boundary value problem (large near a
     bifurcation) is in it, not only the growth along s. INTEGRATION_SAFETY times that, with the
     rounding of the states (1e-15 of their size) as the floor."""
-    from scipy.linalg import lu_solve
+    from scipy.linalg.lapack import dgetrs
 
     F = np.zeros(lu[0].shape[0])
     F[3:3 + (two.size)] = ((full - two) / units).ravel()  # the defect rows: (Z_j+1 - step(Z_j)) / units
-    dZ = lu_solve(lu, -F, check_finite=False).reshape(Z.shape)
+    dZ = dgetrs(*lu, -F)[0].reshape(Z.shape)
     rounding = 1e-15 * float(np.max(np.abs(Z) / units))
     return float(INTEGRATION_SAFETY * np.max(np.abs(dZ) / units) + rounding)
 
