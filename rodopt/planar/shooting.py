@@ -197,31 +197,34 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     last, end_row = (len(s) - 1) * ns, 3 + M * ns
     blocks = np.arange(M)
 
+    # the Newton matrix's rows that do not depend on Z: the boundary rows and the identity
+    # blocks of the defects (Z_j+1 - step(Z_j)) / units, as (block, row, node, column)
+    fixed = np.zeros((nF, n_all))
+    fixed[0, 0 if plane.theta_start is not None else 1] = 1.0 if plane.theta_start is not None else 1 / moment_unit
+    fixed[1, 2] = fixed[2, 3] = 1 / L
+    fixed[3:end_row].reshape(M, ns, M + 1, ns)[blocks, :, blocks + 1, :] = np.diag(1 / units)
+    if plane.theta_end is not None:
+        fixed[end_row, last] = 1.0
+    else:
+        fixed[end_row, last + 1] = 1 / moment_unit
+    for i in range(r):
+        fixed[end_row + 1 + i, last + 2:last + 4] = plane.rows[i] / L
+
     def residual(Z, stepped):
         """The scaled shooting residual at Z, and its Jacobian where ``stepped`` carries the
         steps' Jacobians; ``stepped`` = flow.step(Z[:-1], h, ...)."""
         zn, dz, _ = stepped
-        start = [Z[0, 0] - plane.theta_start if plane.theta_start is not None else Z[0, 1] / moment_unit,
-                 Z[0, 2] / L, Z[0, 3] / L]
-        defects = (Z[1:] - zn) / units
-        end = [Z[-1, 0] - plane.theta_end if plane.theta_end is not None else Z[-1, 1] / moment_unit]
-        end += list((plane.rows @ Z[-1, 2:4] - plane.target) / L) if r else []
-        F = np.r_[start, defects.ravel(), end]
+        F = np.empty(nF)
+        F[0] = Z[0, 0] - plane.theta_start if plane.theta_start is not None else Z[0, 1] / moment_unit
+        F[1], F[2] = Z[0, 2] / L, Z[0, 3] / L
+        F[3:end_row] = ((Z[1:] - zn) / units).ravel()
+        F[end_row] = Z[-1, 0] - plane.theta_end if plane.theta_end is not None else Z[-1, 1] / moment_unit
+        if r:
+            F[end_row + 1:] = (plane.rows @ Z[-1, 2:4] - plane.target) / L
         if dz is None:
             return F, None
-        Jm = np.zeros((nF, n_all))
-        Jm[0, 0 if plane.theta_start is not None else 1] = 1.0 if plane.theta_start is not None else 1 / moment_unit
-        Jm[1, 2] = Jm[2, 3] = 1 / L
-        # the defect rows, block j: (Z_j+1 - step(Z_j)) / units, as (block, row, node, column)
-        defect = Jm[3:end_row].reshape(M, ns, M + 1, ns)
-        defect[blocks, :, blocks + 1, :] = np.diag(1 / units)
-        defect[blocks, :, blocks, :] = -dz / units[:, None]
-        if plane.theta_end is not None:
-            Jm[end_row, last] = 1.0
-        else:
-            Jm[end_row, last + 1] = 1 / moment_unit
-        for i in range(r):
-            Jm[end_row + 1 + i, last + 2:last + 4] = plane.rows[i] / L
+        Jm = fixed.copy()
+        Jm[3:end_row].reshape(M, ns, M + 1, ns)[blocks, :, blocks, :] = -dz / units[:, None]
         return F, Jm
 
     def stepped(Z, jacobian=True, energy=False):
