@@ -138,7 +138,9 @@ def _grid(scene, plane: Plane, rate: float):
     from ..hamiltonian.solve import interval_parameters
 
     L = scene.rod.length
-    pieces = np.r_[0.0, breakpoints(scene.rod), L]
+    rod = scene.rod
+    uniform = rod.stiffness.constant is not None and rod.intrinsic_strains.constant is not None
+    pieces = np.array([0.0, L]) if uniform else np.r_[0.0, breakpoints(rod), L]  # a constant table has none
     total = max(MIN_INTERVALS, int(np.ceil(rate * L / RESOLUTION)))
     nodes = [pieces[:1]]
     for a, b in zip(pieces[:-1], pieces[1:]):
@@ -146,8 +148,7 @@ def _grid(scene, plane: Plane, rate: float):
         nodes.append(a + (b - a) * np.arange(1, k + 1) / k)
     s = np.concatenate(nodes)
     a = plane.axis
-    rod = scene.rod
-    if rod.stiffness.constant is not None and rod.intrinsic_strains.constant is not None:
+    if uniform:
         K, uhat = constitutive_of(rod).at(s[:1])  # a uniform rod: the same numbers on every interval
         ones = np.ones(len(s) - 1)
         return s, K[0, a] * ones, K[0, a] * ones, plane.sign * uhat[0, a] * ones, plane.sign * uhat[0, a] * ones
