@@ -24,6 +24,7 @@ quadratic). rodopt.planar.energy writes the energy with exactly these expression
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -53,15 +54,15 @@ class Plane:
     dead_force: np.ndarray  # n where the loads set it (2; zero on the held rows)
     theta_guess: np.ndarray  # the guess's angles at the nodes
 
-    @property
+    @cached_property
     def t(self) -> np.ndarray:
         """t = d3(q_ref): the first plane axis, the tangent at theta = 0."""
         return quat.d3(self.q_ref)
 
-    @property
+    @cached_property
     def b(self) -> np.ndarray:
         """b = e x t: the second plane axis."""
-        return np.cross(self.normal, self.t)
+        return quat.cross(self.normal, self.t)
 
     def frames(self, theta: np.ndarray) -> np.ndarray:
         """q = exp(theta e/2) * q_ref at the angles theta, (len, 4)."""
@@ -103,7 +104,7 @@ def _candidates(q: np.ndarray) -> list[np.ndarray]:
     for a straight path, the first frame's d2 then d1 (the default guess bends towards d1)."""
     p = quat.multiply(q, np.broadcast_to(quat.conjugate(q[0]), q.shape))
     v = quat.to_rotation_vector(p)
-    size = np.linalg.norm(v, axis=1)
+    size = quat.norms(v)
     if size.max() > 1e-9:
         return [v[int(np.argmax(size))] / size.max()]
     D = quat.directors(q[0])
@@ -147,7 +148,7 @@ def plane_of(scene: Scene, sup: Supports, uhat_table: np.ndarray, q_guess: np.nd
     if not _uncoupled(scene):
         return None, "the stiffness couples bending and twist"
     q = np.asarray(q_guess, float)
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    q = q / quat.norms(q, keepdims=True)
     q_ref = sup.start_clamp if sup.start_clamp is not None else q[0]
     q_ref = np.asarray(q_ref, float) / np.linalg.norm(q_ref)
     reasons = []
@@ -197,7 +198,7 @@ def _try(scene, sup, uhat_table, q, q_ref, e, weights=None):
     if sup.rotation_axis is not None and np.linalg.norm(np.cross(sup.rotation_axis, e)) < 1e-9:
         return None, "a rigid rotation in the plane is left free"
     t = quat.d3(q_ref)
-    b = np.cross(e, t)
+    b = quat.cross(e, t)
     comps = list(sup.chord_components)
     rows, target = np.zeros((0, 2)), np.zeros(0)
     if comps:
