@@ -155,3 +155,16 @@ def test_yaml_reads_exponent_numbers_as_numbers(tmp_path):
     path.write_text(GOOD + "solver:\n  tol: 1e-8\n  max_seconds: 2E+1\n")
     scene = rodopt.load_scene(path)
     assert scene.solver.tol == 1e-8 and scene.solver.max_seconds == 20.0
+
+
+def test_scenes_compare_by_their_fields_whatever_their_caches_hold():
+    """Two loads of one scene are equal after each has been solved (its private caches then
+    hold numpy arrays, which pydantic's own == compared and raised on); another scene is not."""
+    path = ROOT / "configs" / "cantilever-alpha3.yaml"
+    a, b = rodopt.load_scene(path), rodopt.load_scene(path)
+    rodopt.solve(a)
+    rodopt.solve(b)
+    assert a == b and not (a != b)
+    assert a.rod == b.rod and hash(a.rod) == hash(b.rod)
+    assert a != a.with_elements(a.discretisation.elements + 1)
+    assert a != rodopt.load_scene(ROOT / "configs" / "cantilever.yaml")

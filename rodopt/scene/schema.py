@@ -66,6 +66,14 @@ NullableVec3 = Annotated[tuple[float | None, float | None, float | None], Before
 class Frozen(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
+    def __eq__(self, other: object) -> bool:
+        """Equal when of one type with equal fields. Pydantic's own test also compares the
+        private attributes, which here are caches derived from the fields (numpy arrays among
+        them, whose == has no truth value)."""
+        if not isinstance(other, BaseModel):
+            return NotImplemented
+        return type(self) is type(other) and self.__dict__ == other.__dict__
+
 
 class Table(Frozen):
     """Piecewise-linear values in s; a repeated s marks a jump."""
