@@ -43,7 +43,7 @@ def _rhs(m: np.ndarray, u: np.ndarray, D: np.ndarray, n: np.ndarray) -> np.ndarr
     """m x u + (d2.n, -d1.n, 0) for body moments m, strains u, directors D (columns d_i)."""
     d1n = np.sum(D[..., :, 0] * n, -1)
     d2n = np.sum(D[..., :, 1] * n, -1)
-    return np.cross(m, u) + np.stack([d2n, -d1n, np.zeros_like(d1n)], -1)
+    return quat.cross(m, u) + np.stack([d2n, -d1n, np.zeros_like(d1n)], -1)
 
 
 def _centred_derivative(s: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -56,7 +56,8 @@ def _kinks(rod: Rod, loads: LoadModel | None) -> np.ndarray:
     """Where u or n' jump: the breakpoints of the material tables and of the loads, the point loads."""
     from ..hamiltonian.material import breakpoints
 
-    pts = [breakpoints(rod)]
+    constant = rod.stiffness.constant is not None and rod.intrinsic_strains.constant is not None
+    pts = [np.zeros(0) if constant else breakpoints(rod)]  # constant fields have none
     if loads is not None and loads.active:
         pts += [np.asarray(loads.breakpoints(), float), np.asarray(loads.point_s, float)]
     pts = np.unique(np.concatenate(pts))
@@ -73,7 +74,7 @@ def hamiltonian_balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = Non
     from . import integrals
 
     s = np.asarray(eq.s, float)
-    q = eq.q / np.linalg.norm(eq.q, axis=-1, keepdims=True)
+    q = eq.q / quat.norms(eq.q, keepdims=True)
     n = eq.n_along
     law = constitutive_of(rod)
     rows, uhat = law.at(s)
@@ -96,7 +97,7 @@ def discrete_balance(eq: Equilibrium) -> dict[str, np.ndarray]:
     ex = eq.extras
     s_mid, m_mid, u_mid = ex["s_mid"], ex["m_mid"], ex["u_mid"]
     h = np.diff(s_mid)
-    qn = eq.q / np.linalg.norm(eq.q, axis=-1, keepdims=True)
+    qn = eq.q / quat.norms(eq.q, keepdims=True)
     inner = qn[1:-1]
     D = quat.directors(inner)
     dm = (m_mid[1:] - m_mid[:-1]) / h[:, None]
@@ -105,8 +106,8 @@ def discrete_balance(eq: Equilibrium) -> dict[str, np.ndarray]:
     body = dm - _rhs(m_node, u_node, D, eq.force)
     qm = quat.make_continuous(eq.q)
     q_mid = 0.5 * (qm[1:] + qm[:-1])
-    mbar_mid = quat.body_to_fixed(q_mid / np.linalg.norm(q_mid, axis=-1, keepdims=True), m_mid)
-    fixed = (mbar_mid[1:] - mbar_mid[:-1]) / h[:, None] + np.cross(quat.d3(inner), eq.force)
+    mbar_mid = quat.body_to_fixed(q_mid / quat.norms(q_mid, keepdims=True), m_mid)
+    fixed = (mbar_mid[1:] - mbar_mid[:-1]) / h[:, None] + quat.cross(quat.d3(inner), eq.force)
     return {"s": eq.s[1:-1], "body": body, "fixed": fixed, "force": np.zeros((len(inner), 3))}
 
 
@@ -122,19 +123,19 @@ def loaded_balance(eq: Equilibrium, loads: LoadModel) -> dict[str, np.ndarray]:
     a, b, span = h[:-1, None] / 4, h[1:, None] / 4, 0.5 * (h[:-1] + h[1:])[:, None]
     qm = quat.make_continuous(eq.q)
     q_mid = 0.5 * (qm[1:] + qm[:-1])
-    D_mid = quat.directors(q_mid / np.linalg.norm(q_mid, axis=-1, keepdims=True))
-    D = quat.directors((eq.q / np.linalg.norm(eq.q, axis=-1, keepdims=True))[1:-1])
+    D_mid = quat.directors(q_mid / quat.norms(q_mid, keepdims=True))
+    D = quat.directors((eq.q / quat.norms(eq.q, keepdims=True))[1:-1])
     inner = eq.s[1:-1]
     n_left, n_right = (loads.force_along(eq.force, inner, side=side) for side in ("left", "right"))
     m, u = eq.m[1:-1], eq.u[1:-1]
     rate_mid = _rhs(m_mid, u_mid, D_mid, n_mid)
     body = (m_mid[1:] - m_mid[:-1] - a * (rate_mid[:-1] + _rhs(m, u, D, n_left))
             - b * (_rhs(m, u, D, n_right) + rate_mid[1:])) / span
-    mbar_mid = quat.body_to_fixed(q_mid / np.linalg.norm(q_mid, axis=-1, keepdims=True), m_mid)
-    torque_mid = np.cross(D_mid[:, :, 2], n_mid)
+    mbar_mid = quat.body_to_fixed(q_mid / quat.norms(q_mid, keepdims=True), m_mid)
+    torque_mid = quat.cross(D_mid[:, :, 2], n_mid)
     d3 = D[:, :, 2]
-    fixed = (mbar_mid[1:] - mbar_mid[:-1] + a * (torque_mid[:-1] + np.cross(d3, n_left))
-             + b * (np.cross(d3, n_right) + torque_mid[1:])) / span
+    fixed = (mbar_mid[1:] - mbar_mid[:-1] + a * (torque_mid[:-1] + quat.cross(d3, n_left))
+             + b * (quat.cross(d3, n_right) + torque_mid[1:])) / span
     smooth = np.all(loads.density(inner, side="left") == loads.density(inner, side="right"), axis=1)
     smooth &= ~np.isin(inner, loads.point_s)
     return {"s": inner[smooth], "body": body[smooth], "fixed": fixed[smooth], "force": np.zeros((int(smooth.sum()), 3))}
@@ -153,5 +154,5 @@ def balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None, *, kept: 
 
 def largest(residuals: dict[str, np.ndarray]) -> dict[str, float]:
     """Max over s of the Euclidean norm of each form."""
-    return {k: float(np.max(np.linalg.norm(v, axis=-1))) if len(v) else 0.0
+    return {k: float(np.max(quat.norms(v))) if len(v) else 0.0
             for k, v in residuals.items() if not k.startswith("s")}

@@ -66,6 +66,14 @@ NullableVec3 = Annotated[tuple[float | None, float | None, float | None], Before
 class Frozen(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
+    def __eq__(self, other: object) -> bool:
+        """Equal when of one type with equal fields. Pydantic's own test also compares the
+        private attributes, which here are caches derived from the fields (numpy arrays among
+        them, whose == has no truth value)."""
+        if not isinstance(other, BaseModel):
+            return NotImplemented
+        return type(self) is type(other) and self.__dict__ == other.__dict__
+
 
 class Table(Frozen):
     """Piecewise-linear values in s; a repeated s marks a jump."""
@@ -99,6 +107,13 @@ def _constant_or_table(v: Any):
     raise ValueError(f"expected a list of 3 numbers or a table {{s: [...], values: [...]}}, got {_describe(v)}")
 
 
+def _rows_equal(rows) -> bool:
+    """Whether every row of a table equals the first, exactly (a plain comparison: the
+    properties that ask are read several times a solve)."""
+    v = np.asarray(rows, float)
+    return bool(np.all(v == v[:1]))
+
+
 class Field3(Frozen):
     """A material field in s: constant, or a piecewise-linear table."""
 
@@ -122,8 +137,7 @@ class Field3(Frozen):
     @property
     def is_constant(self) -> bool:
         """True where the field has one value along the whole rod (a table of equal rows too)."""
-        vals = [self.constant] if self.constant is not None else self.values
-        return all(np.allclose(v, vals[0], rtol=0, atol=0) for v in vals)
+        return self.constant is not None or _rows_equal(self.values)
 
     def sample(self, s: np.ndarray) -> np.ndarray:
         """The field's three components at the arc lengths s, (len(s), 3): linear between the table's
@@ -245,7 +259,9 @@ class Stiffness(Field3):
     @property
     def is_constant(self) -> bool:
         """True where the diagonal and the off-diagonal entries are both constant along s."""
-        return super().is_constant and self.off_diagonal.is_constant
+        # a constant coupling goes with a constant stiffness only (_check_coupling)
+        return self.constant is not None or (_rows_equal(self.values) and (self.coupling_values is None or
+                                                                           _rows_equal(self.coupling_values)))
 
     def matrices(self) -> list[np.ndarray]:
         """Every matrix the scene gives (one, or one per table row)."""
@@ -715,6 +731,7 @@ class Scene(Frozen):
     _raw: dict = PrivateAttr(default_factory=dict)
     _supports: Any = PrivateAttr(default=None)  # rodopt.scene.supports.supports_of's answer
     _loads: Any = PrivateAttr(default=None)  # rodopt.scene.loads.load_model's answer
+    _planar: Any = PrivateAttr(default=None)  # rodopt.planar.solve's set-up from the default start
 
     @property
     def raw(self) -> dict:
