@@ -275,22 +275,9 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
 
 def _node_blocks(red) -> tuple[np.ndarray, np.ndarray] | None:
     """The 3 x 3 node blocks of a planar result's reduced Hessian A (``_planar_reduced``):
-    diagonal (nf, 3, 3) and node k to k + 1 (nf - 1, 3, 3), read back from A's data through
-    the block tridiagonal pattern it was assembled in (rodopt.stability.reduced); None where A
-    is not in that pattern."""
-    from .reduced import _tridiagonal_pattern
-
-    nf = len(red.q)
-    key = ("tridiagonal", nf)
-    if key not in _PATTERNS:
-        _PATTERNS[key] = _tridiagonal_pattern(nf)
-    indices, indptr, order = _PATTERNS[key]
-    A = red.A
-    if A.data.shape != order.shape or not (np.array_equal(A.indices, indices) and np.array_equal(A.indptr, indptr)):
-        return None  # not assembled in that pattern
-    raw = np.empty_like(A.data)
-    raw[order] = A.data  # [diagonal blocks, upper blocks, lower blocks], as _from_blocks concatenated them
-    return raw[:9 * nf].reshape(nf, 3, 3), raw[9 * nf:9 * nf + 9 * (nf - 1)].reshape(nf - 1, 3, 3)
+    diagonal (nf, 3, 3) and node k to k + 1 (nf - 1, 3, 3), the blocks A was assembled from
+    (rodopt.stability.reduced.block_tridiagonal keeps them on A); None where A carries none."""
+    return getattr(red.A, "_node_blocks", None)
 
 
 def _inverse_iteration(band, w, scale, found, iterations=4):
