@@ -24,9 +24,9 @@ def dense_count(A, C, shift):
     return int(np.count_nonzero(np.linalg.eigvalsh(Z.T @ A @ Z) < shift))
 
 
-def operator(mode):
+def operator(mode, elements=24):
     """(A, C with the symmetry rows) of a solved clamped-clamped rod."""
-    mapping = clamped_clamped(0.5, elements=24, initial_guess={"mode": mode}, solver={"method": "newton"},
+    mapping = clamped_clamped(0.5, elements=elements, initial_guess={"mode": mode}, solver={"method": "newton"},
                               hamiltonian={"enabled": False})
     r = rodopt.solve(build_scene(mapping)).variational
     assert r.converged

@@ -119,20 +119,27 @@ def _banded_count(ab: np.ndarray, C: np.ndarray, shift: float, blocks: tuple | N
     formula, no sparse factorisation: with M = A - shift I and S = C M^-1 C^T,
     inertia([[M, C^T], [C, 0]]) = inertia(M) + inertia(-S), so the count on null(C) is
     neg(M) + pos(S) - m. M positive definite (banded Cholesky) gives 0 at once; otherwise
-    neg(M) and the m solves by cyclic reduction of the node blocks (rodopt.stability.blocks).
+    neg(M) and the m solves by the block LDL^T of the node blocks in generated C
+    (rodopt.stability.ldlt), or by their cyclic reduction in numpy (rodopt.stability.blocks)
+    where nothing compiles or the LDL^T's pivots grow.
     None where A is not block tridiagonal. ``blocks``: A's node blocks where they are known
     (rodopt.stability.reduced.block_tridiagonal), else read from the band; ``cholesky`` false
     skips the positive definite test where the caller knows an eigenvalue lies below the shift."""
-    if cholesky and _cholesky(ab, shift) is not None:
-        return 0  # M > 0 on the whole space, so on null(C)
+    from .blocks import BlockTridiagonal, PivotError
+    from .ldlt import factored
+
     if blocks is None:
         blocks = node_blocks(ab)
+    # the natural-order block LDL^T in C costs less than the banded Cholesky test alone; where its
+    # pivots grow (ldlt.Factored.growth), the cyclic reduction's order keeps the count right
+    M = factored(blocks, shift)
+    if M is None and cholesky and _cholesky(ab, shift) is not None:
+        return 0  # M > 0 on the whole space, so on null(C)
     if blocks is None:
         return None
-    from .blocks import BlockTridiagonal, PivotError
-
     try:
-        M = BlockTridiagonal(*blocks, shift)
+        if M is None:
+            M = BlockTridiagonal(*blocks, shift)
         m = C.shape[0]
         if not m:
             return M.negative

@@ -1,6 +1,6 @@
 """The lowest eigenvalues of the second variation on null(C), by shift-invert Lanczos.
 
-With X = (A - s I)^-1 (one sparse LU), the constrained inverse
+With X = (A - s I)^-1 (one factorisation: rodopt.stability.ldlt, a banded or a sparse LU), the constrained inverse
 T = X - X C^T (C X C^T)^-1 C X maps into null(C) and has the eigenvalues 1/(mu - s) of A
 restricted to null(C) (and 0 on range(C^T)), so ARPACK's largest |1/(mu - s)| are the mu
 nearest s. A shift below the spectrum (located with the inertia count) gives the lowest.
@@ -113,14 +113,20 @@ def _check(info: int, driver: str) -> None:
 
 
 def _factor(A: sp.spmatrix, shift: float):
-    """A factorisation of A - shift I with a ``solve``: banded LU where A is narrowly banded
-    (block tridiagonal in the nodes), else SuperLU."""
-    from .inertia import upper_band
+    """A factorisation of A - shift I with a ``solve``: the block LDL^T of its node blocks in
+    generated C (rodopt.stability.ldlt: a third of the banded LU's memory traffic a solve) where A
+    is block tridiagonal and its pivots do not grow (it is unpivoted: ldlt.Factored.growth), else
+    banded LU where A is narrowly banded, else SuperLU."""
+    from .inertia import node_blocks, upper_band
+    from .ldlt import factored
 
     ab = upper_band(A)
-    if ab is not None:
-        return _BandedLU(ab, shift)
-    return splu(_shifted(A, shift))
+    if ab is None:
+        return splu(_shifted(A, shift))
+    F = factored(getattr(A, "_node_blocks", None) or node_blocks(ab), shift)
+    if F is not None:
+        return F
+    return _BandedLU(ab, shift)
 
 
 def _shifted(A: sp.spmatrix, shift: float) -> sp.csc_matrix:
