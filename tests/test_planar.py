@@ -529,3 +529,19 @@ def test_the_split_label_reads_the_node_blocks_of_the_reduced_hessian(name):
     assert np.array_equal(other.A.toarray(), A)
     assert _node_blocks(other) is None  # its exact zeros dropped: not the pattern A was assembled in
     assert _split_stability(other, problem, v.p, v.gauges, v.plane.axis, 4, 0.0) is None
+
+
+def test_a_write_into_a_results_plane_cannot_reach_the_next_solve_of_its_scene():
+    """The set-up from the default start (its Plane among it) is kept on the scene and shared by
+    every solve of it, and so is each result's ``plane``: its arrays, the axes t and b worked
+    out from it included, are read-only, so that no caller's in-place write changes what a
+    later solve of the scene computes. Mutation: t and b were writeable once cached, and a
+    write of t into one result turned the next cross-check of the alpha = 3 cantilever into
+    "disagree"."""
+    scene = build_scene(cantilever(3.0, elements=40))
+    v = solve_planar(scene)
+    for name in ("t", "b", "normal", "q_ref", "rows", "target", "dead_force", "theta_guess"):
+        with pytest.raises(ValueError, match="read-only"):
+            np.asarray(getattr(v.plane, name))[...] = 0.0
+    assert solve_planar(scene).plane is v.plane  # shared: the write above would have reached it
+

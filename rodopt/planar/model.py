@@ -54,15 +54,18 @@ class Plane:
     dead_force: np.ndarray  # n where the loads set it (2; zero on the held rows)
     theta_guess: np.ndarray  # the guess's angles at the nodes
 
+    # t and b are read-only like the fields: a scene's plane is kept with its set-up and shared
+    # by every solve of it (rodopt.planar.solve.planar_setup), so a write into one result's
+    # would change the next solve's chord multipliers and cross-check
     @cached_property
     def t(self) -> np.ndarray:
-        """t = d3(q_ref): the first plane axis, the tangent at theta = 0."""
-        return quat.d3(self.q_ref)
+        """t = d3(q_ref): the first plane axis, the tangent at theta = 0 (read-only)."""
+        return _read_only(quat.d3(self.q_ref))
 
     @cached_property
     def b(self) -> np.ndarray:
-        """b = e x t: the second plane axis."""
-        return quat.cross(self.normal, self.t)
+        """b = e x t: the second plane axis (read-only)."""
+        return _read_only(quat.cross(self.normal, self.t))
 
     def frames(self, theta: np.ndarray) -> np.ndarray:
         """q = exp(theta e/2) * q_ref at the angles theta, (len, 4)."""
@@ -97,6 +100,11 @@ def angles_of(q: np.ndarray, q_ref: np.ndarray, e: np.ndarray) -> np.ndarray:
     p = quat.multiply(q, np.broadcast_to(quat.conjugate(q_ref), q.shape))
     theta = 2 * np.arctan2(p[:, :3] @ e, p[:, 3])
     return np.unwrap(theta, period=4 * np.pi)
+
+
+def _read_only(v: np.ndarray) -> np.ndarray:
+    v.setflags(write=False)
+    return v
 
 
 def _candidates(q: np.ndarray) -> list[np.ndarray]:
