@@ -545,3 +545,30 @@ def test_a_write_into_a_results_plane_cannot_reach_the_next_solve_of_its_scene()
             np.asarray(getattr(v.plane, name))[...] = 0.0
     assert solve_planar(scene).plane is v.plane  # shared: the write above would have reached it
 
+
+def test_a_repeated_solve_is_a_fresh_scene_s_and_a_guess_does_not_touch_the_kept_set_up():
+    """A repeated solve of one scene takes its set-up from the scene (not built again) and gives
+    a fresh scene's numbers bit for bit, before and after a solve of the scene from a given
+    start (whose set-up is its own: not kept, not taken from the kept one); a scene on another
+    mesh (refinement builds one) has its own."""
+    from rodopt.geometry import quaternion as quat
+
+    doc = PLANAR_SCENES["clamped elastica"]
+    scene = build_scene(doc)
+    first = solve_planar(scene)
+    kept = planar_setup(scene)
+    assert planar_setup(scene) is kept  # not built again
+    e, a = first.plane.normal, 0.05  # a start off the solution in its plane: the inner frames turned about e
+    turn = np.r_[np.sin(a / 2) * e, np.cos(a / 2)]
+    start = first.equilibrium.q.copy()
+    start[1:-1] = quat.multiply(np.broadcast_to(turn, start[1:-1].shape), start[1:-1])
+    given = solve_planar(scene, planar_setup(scene, start))
+    assert given.converged and given.guess["source"] == "given" and given.q_guess is not kept[6]
+    assert planar_setup(scene) is kept
+    again = solve_planar(scene)
+    fresh = solve_planar(build_scene(doc))
+    for r in (first, again):
+        assert np.array_equal(r.x, fresh.x) and np.array_equal(r.lam_g, fresh.lam_g) and np.array_equal(r.p, fresh.p)
+        assert r.guess == fresh.guess and r.gauges == fresh.gauges
+    finer = scene.with_elements(2 * scene.discretisation.elements)
+    assert planar_setup(finer)[3].elements == 2 * kept[3].elements
