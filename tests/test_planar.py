@@ -572,3 +572,21 @@ def test_a_repeated_solve_is_a_fresh_scene_s_and_a_guess_does_not_touch_the_kept
         assert r.guess == fresh.guess and r.gauges == fresh.gauges
     finer = scene.with_elements(2 * scene.discretisation.elements)
     assert planar_setup(finer)[3].elements == 2 * kept[3].elements
+
+
+def test_a_copy_of_a_solved_scene_with_other_fields_does_not_take_its_set_up():
+    """pydantic's model_copy(update=...) copies a scene (its private attributes with it) and then
+    changes fields: the copy must not take the set-up kept on the scene it was copied from (its
+    mesh, start and plane; its supports and loads). Mutation: with the caches carried over, the
+    copy on 60 elements was solved on the original's 30 (and kept its old end force)."""
+    from rodopt.scene.supports import supports_of
+
+    scene = build_scene(cantilever(3.0, elements=30))
+    assert solve_planar(scene).elements == 30
+    finer = scene.model_copy(update={"discretisation": scene.discretisation.model_copy(update={"elements": 60})})
+    assert solve_planar(finer).elements == 60
+    end = scene.ends.end.model_copy(update={"force": (2.0, 0.0, 0.0)})
+    softer = scene.model_copy(update={"ends": scene.ends.model_copy(update={"end": end})})
+    assert np.array_equal(supports_of(softer).end_force, [2.0, 0.0, 0.0])
+    assert np.array_equal(supports_of(scene).end_force, [3.0, 0.0, 0.0])
+    assert solve_planar(scene).elements == 30  # the original keeps its own

@@ -715,6 +715,9 @@ class Render(Frozen):
 from .loads import Loads  # noqa: E402
 
 
+_DERIVED = ("_supports", "_loads", "_planar")  # Scene's caches of what its fields give
+
+
 class Scene(Frozen):
     name: str = "scene"
     rod: Rod
@@ -732,6 +735,21 @@ class Scene(Frozen):
     _supports: Any = PrivateAttr(default=None)  # rodopt.scene.supports.supports_of's answer
     _loads: Any = PrivateAttr(default=None)  # rodopt.scene.loads.load_model's answer
     _planar: Any = PrivateAttr(default=None)  # rodopt.planar.solve's set-up from the default start
+
+    # What is worked out from the fields and kept (the three caches above) is not carried by a
+    # copy: pydantic's model_copy(update=...) copies, then changes fields, and the copy would
+    # take the supports, loads, mesh and start of the scene it was copied from.
+    def __copy__(self) -> "Scene":
+        out = super().__copy__()
+        for name in _DERIVED:
+            setattr(out, name, None)
+        return out
+
+    def __deepcopy__(self, memo: dict | None = None) -> "Scene":
+        out = super().__deepcopy__(memo)
+        for name in _DERIVED:
+            setattr(out, name, None)
+        return out
 
     @property
     def raw(self) -> dict:
