@@ -529,3 +529,64 @@ def test_the_split_label_reads_the_node_blocks_of_the_reduced_hessian(name):
     assert np.array_equal(other.A.toarray(), A)
     assert _node_blocks(other) is None  # its exact zeros dropped: not the pattern A was assembled in
     assert _split_stability(other, problem, v.p, v.gauges, v.plane.axis, 4, 0.0) is None
+
+
+def test_a_write_into_a_results_plane_cannot_reach_the_next_solve_of_its_scene():
+    """The set-up from the default start (its Plane among it) is kept on the scene and shared by
+    every solve of it, and so is each result's ``plane``: its arrays, the axes t and b worked
+    out from it included, are read-only, so that no caller's in-place write changes what a
+    later solve of the scene computes. Mutation: t and b were writeable once cached, and a
+    write of t into one result turned the next cross-check of the alpha = 3 cantilever into
+    "disagree"."""
+    scene = build_scene(cantilever(3.0, elements=40))
+    v = solve_planar(scene)
+    for name in ("t", "b", "normal", "q_ref", "rows", "target", "dead_force", "theta_guess"):
+        with pytest.raises(ValueError, match="read-only"):
+            np.asarray(getattr(v.plane, name))[...] = 0.0
+    assert solve_planar(scene).plane is v.plane  # shared: the write above would have reached it
+
+
+def test_a_repeated_solve_is_a_fresh_scene_s_and_a_guess_does_not_touch_the_kept_set_up():
+    """A repeated solve of one scene takes its set-up from the scene (not built again) and gives
+    a fresh scene's numbers bit for bit, before and after a solve of the scene from a given
+    start (whose set-up is its own: not kept, not taken from the kept one); a scene on another
+    mesh (refinement builds one) has its own."""
+    from rodopt.geometry import quaternion as quat
+
+    doc = PLANAR_SCENES["clamped elastica"]
+    scene = build_scene(doc)
+    first = solve_planar(scene)
+    kept = planar_setup(scene)
+    assert planar_setup(scene) is kept  # not built again
+    e, a = first.plane.normal, 0.05  # a start off the solution in its plane: the inner frames turned about e
+    turn = np.r_[np.sin(a / 2) * e, np.cos(a / 2)]
+    start = first.equilibrium.q.copy()
+    start[1:-1] = quat.multiply(np.broadcast_to(turn, start[1:-1].shape), start[1:-1])
+    given = solve_planar(scene, planar_setup(scene, start))
+    assert given.converged and given.guess["source"] == "given" and given.q_guess is not kept[6]
+    assert planar_setup(scene) is kept
+    again = solve_planar(scene)
+    fresh = solve_planar(build_scene(doc))
+    for r in (first, again):
+        assert np.array_equal(r.x, fresh.x) and np.array_equal(r.lam_g, fresh.lam_g) and np.array_equal(r.p, fresh.p)
+        assert r.guess == fresh.guess and r.gauges == fresh.gauges
+    finer = scene.with_elements(2 * scene.discretisation.elements)
+    assert planar_setup(finer)[3].elements == 2 * kept[3].elements
+
+
+def test_a_copy_of_a_solved_scene_with_other_fields_does_not_take_its_set_up():
+    """pydantic's model_copy(update=...) copies a scene (its private attributes with it) and then
+    changes fields: the copy must not take the set-up kept on the scene it was copied from (its
+    mesh, start and plane; its supports and loads). Mutation: with the caches carried over, the
+    copy on 60 elements was solved on the original's 30 (and kept its old end force)."""
+    from rodopt.scene.supports import supports_of
+
+    scene = build_scene(cantilever(3.0, elements=30))
+    assert solve_planar(scene).elements == 30
+    finer = scene.model_copy(update={"discretisation": scene.discretisation.model_copy(update={"elements": 60})})
+    assert solve_planar(finer).elements == 60
+    end = scene.ends.end.model_copy(update={"force": (2.0, 0.0, 0.0)})
+    softer = scene.model_copy(update={"ends": scene.ends.model_copy(update={"end": end})})
+    assert np.array_equal(supports_of(softer).end_force, [2.0, 0.0, 0.0])
+    assert np.array_equal(supports_of(scene).end_force, [3.0, 0.0, 0.0])
+    assert solve_planar(scene).elements == 30  # the original keeps its own
