@@ -34,8 +34,8 @@ log = logging.getLogger("rodopt.stability")
 
 METHOD = (
     "inertia of the Hessian of the Lagrangian on the tangent space of the constraints "
-    "(Haynsworth: banded Cholesky or cyclic reduction of the node blocks, plus the Schur complement "
-    "of the constraint rows); lowest eigenvalues by shift-invert Lanczos on a banded LU; "
+    "(Haynsworth: block LDL^T of the node blocks, or banded Cholesky or their cyclic reduction, plus the Schur "
+    "complement of the constraint rows); lowest eigenvalues by shift-invert Lanczos on the block LDL^T or a banded LU; "
     "symmetry zero modes projected out"
 )
 UNITS = "eigenvalues of the second variation per unit rotation^2 in the L2 metric of the frame rotation (stiffness/length^2)"
