@@ -98,3 +98,18 @@ def test_solved_rods_counts_and_eigenvalues_by_the_compiled_route(mode, monkeypa
     assert np.abs(ours - vals[:4]).max() <= 10 * floor
     assert np.abs(ours - lu).max() <= 10 * floor
     assert np.all(np.abs(np.sum(vecs * lu_vecs, axis=0)) > 1 - 1e-8)
+
+
+def test_without_a_compiler_the_numpy_routes_give_the_same_label(monkeypatch):
+    """Where nothing compiles (``_library`` None) the counts take the cyclic reduction and the
+    shift-invert the banded LU: the same counts, the eigenvalues to the rounding floor."""
+    A, C = operator(2, elements=60)
+    shifts = [-1e-6, 1.0, 5.0]
+    compiled = [count_below(A, C, s) for s in shifts]
+    vals, _ = spectrum.nearest_eigenpairs(A, C, -10.0, 4)
+    monkeypatch.setattr(ldlt, "_LIB", [None])
+    assert not ldlt.available() and ldlt.factored(A._node_blocks, 0.0) is None
+    assert [count_below(A, C, s) for s in shifts] == compiled
+    again, _ = spectrum.nearest_eigenpairs(A, C, -10.0, 4)
+    floor = np.finfo(float).eps * np.abs(A).sum(axis=1).max()
+    assert np.abs(vals - again).max() <= 10 * floor
