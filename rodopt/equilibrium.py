@@ -40,15 +40,25 @@ class Equilibrium:
         """Fixed-frame moment sum_i m_i d_i along s, (N+1, 3)."""
         return _frozen(np.einsum("kij,kj->ki", self.directors, self.m))
 
+    def _moment_at(self, k: int) -> np.ndarray:
+        """moment_fixed[k], without the moments of every node where they are not kept yet (the
+        cross-check compares the end moments of a 10^5-sample trajectory: 25 ms for two rows); the
+        same einsum on the one row, so the same numbers."""
+        kept = self.__dict__.get("moment_fixed")
+        if kept is not None:
+            return kept[k]
+        row = slice(k, k + 1) if k >= 0 else slice(k, None)
+        return _frozen(np.einsum("kij,kj->ki", quat.directors(self.q[row]), self.m[row])[0])
+
     @property
     def start_moment(self) -> np.ndarray:
         """m(0) in the fixed frame: the couple the s+ side exerts on the s- side at s = 0."""
-        return self.moment_fixed[0]
+        return self._moment_at(0)
 
     @property
     def end_moment(self) -> np.ndarray:
         """m(L) in the fixed frame: the couple the s+ side exerts on the s- side at s = L."""
-        return self.moment_fixed[-1]
+        return self._moment_at(-1)
 
     @cached_property
     def n_along(self) -> np.ndarray:
