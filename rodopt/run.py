@@ -14,7 +14,7 @@ from .planar import planar_setup, shooting, solve_planar  # noqa: F401 - the cro
 from .result import Result
 from .scene.schema import Scene
 from .stability import conjugate, second_opinion, stability_of  # noqa: F401 - the second opinion's test
-from .threads import blas_threads
+from .threads import blas_threads, spare_core
 from .variational.kkt import NEAR_SOLUTION, polish, solve_by_newton
 from .variational.options import check_ipopt_options
 from .variational.refine import refine_until_resolved
@@ -68,12 +68,63 @@ def _pipeline(scene: Scene, *, progress: bool = False, **options) -> Result:
     # or failed; the scene of the result is the one solved (its elements where refined)
     scene, variational = refine_until_resolved(scene, route(scene), route)
     labelled = variational.converged and scene.solver.stability
-    if labelled:
-        variational.stability = stability_of(variational)
-    result = Result(scene=scene, variational=variational)
-    _cross_check(result)
+    if labelled and scene.hamiltonian.enabled and side_by_side(scene):
+        result = _label_beside_cross_check(scene, variational)
+    else:
+        if labelled:
+            variational.stability = stability_of(variational)
+        result = Result(scene=scene, variational=variational)
+        _cross_check(result)
     if labelled:
         _second_opinion(result)
+    return result
+
+
+# Elements from which the label runs beside the cross-check where a core is free: at 10^5
+# elements each takes ~0.5 s; below a few thousand they take milliseconds and a thread's start
+# and the GIL's hand-overs cost more than the overlap hides.
+SIDE_BY_SIDE_FROM = 20_000
+
+
+def side_by_side(scene: Scene, environ=None) -> bool:
+    """Whether the stability label runs in a second thread while this one cross-checks:
+    RODOPT_SIDE_BY_SIDE ``1`` always, ``0`` never, ``auto`` (or unset) from SIDE_BY_SIDE_FROM
+    elements where a core is free now (rodopt.threads.spare_core: on a busy machine the two
+    threads only contend for the GIL and a core)."""
+    import os
+
+    chosen = (os.environ if environ is None else environ).get("RODOPT_SIDE_BY_SIDE", "").strip().lower() or "auto"
+    if chosen != "auto":
+        return chosen == "1"
+    return scene.discretisation.elements >= SIDE_BY_SIDE_FROM and spare_core()
+
+
+def _label_beside_cross_check(scene: Scene, variational) -> Result:
+    """The label (numpy, ARPACK and the compiled block LDL^T, which release the GIL for most of
+    its time) in a thread beside the cross-check: they read the same converged result and write
+    nothing the other reads. A thread, not a process: nothing is forked, nothing pickled. The
+    label's exception, if any, is raised here after both finished, as the sequential order would
+    (the cross-check's own exception first, if it has one)."""
+    import threading
+
+    box: dict = {}
+
+    def label():
+        try:
+            box["stability"] = stability_of(variational)
+        except Exception as e:  # noqa: BLE001 - handed to the calling thread and raised there
+            box["error"] = e
+
+    worker = threading.Thread(target=label, name="rodopt-label", daemon=True)
+    worker.start()
+    result = Result(scene=scene, variational=variational)
+    try:
+        _cross_check(result)
+    finally:
+        worker.join()
+    if "error" in box:
+        raise box["error"]
+    variational.stability = box["stability"]
     return result
 
 

@@ -75,3 +75,38 @@ def blas_threads() -> Iterator[None]:
         return
     with controller.limit(limits=wanted, user_api="blas"):
         yield
+
+
+def spare_core() -> bool:
+    """Whether a core is free for a second thread or process now: at least two cores, nothing
+    else runnable now (/proc) and the minute's load average at most the number of cores, or,
+    where the runnable count is unknown, ``os.getloadavg()[0] <= cores - 1``. The minute's
+    average lags: runs one after another keep it near 1 while the other core idles, so a core
+    counts as free when nothing else runs now and the load is not sustained. Used by the run
+    report's plots (rodopt.report.ahead) and the label beside the cross-check (rodopt.run)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        return False
+    others = runnable_others()
+    if others is None:
+        return cores >= 2 and load <= cores - 1
+    return cores >= 2 and others <= cores - 2 and load <= cores
+
+
+def runnable_others() -> int | None:
+    """The runnable tasks besides this process's own threads now (/proc), None where unknown."""
+    try:
+        with open("/proc/loadavg") as f:
+            running = int(f.read().split()[3].split("/")[0])
+        own = 0
+        for task in os.listdir("/proc/self/task"):
+            with open(f"/proc/self/task/{task}/stat") as f:
+                own += f.read().rsplit(")", 1)[1].split()[0] == "R"
+    except (OSError, ValueError, IndexError):
+        return None
+    return max(0, running - max(own, 1))

@@ -7,6 +7,7 @@ import io
 import numpy as np
 import pytest
 
+from rodopt import threads
 from rodopt.cli import main
 from rodopt.report import ahead
 from rodopt.report.data import read_run
@@ -66,24 +67,24 @@ def test_a_child_that_fails_leaves_the_drawing_to_this_process(run_dir, monkeypa
 
 def test_the_second_process_is_used_when_asked_or_by_load(monkeypatch):
     monkeypatch.setattr(ahead.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
-    monkeypatch.setattr(ahead, "runnable_others", lambda: None)  # the load average alone
+    monkeypatch.setattr(threads, "runnable_others", lambda: None)  # the load average alone
     for load, expected in ((0.4, True), (1.0, True), (1.6, False), (9.0, False)):
         monkeypatch.setattr(ahead.os, "getloadavg", lambda load=load: (load, load, load))
         assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "auto"}) is expected, load
     # with the runnable count: a free core now, unless the load is sustained above the cores
     for others, load, expected in ((0, 1.6, True), (0, 2.0, True), (1, 0.4, False), (0, 2.5, False), (3, 9.0, False)):
-        monkeypatch.setattr(ahead, "runnable_others", lambda others=others: others)
+        monkeypatch.setattr(threads, "runnable_others", lambda others=others: others)
         monkeypatch.setattr(ahead.os, "getloadavg", lambda load=load: (load, load, load))
         assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "auto"}) is expected, (others, load)
     assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "1"}) is True
-    monkeypatch.setattr(ahead, "runnable_others", lambda: 0)
+    monkeypatch.setattr(threads, "runnable_others", lambda: 0)
     monkeypatch.setattr(ahead.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "0"}) is False
     assert ahead.second_process({}) is True  # unset is auto: a free core here
-    monkeypatch.setattr(ahead, "runnable_others", lambda: 1)
+    monkeypatch.setattr(threads, "runnable_others", lambda: 1)
     assert ahead.second_process({}) is False  # and none where the other core is busy
     monkeypatch.setattr(ahead.os, "sched_getaffinity", lambda pid: {0}, raising=False)
-    monkeypatch.setattr(ahead, "runnable_others", lambda: 0)
+    monkeypatch.setattr(threads, "runnable_others", lambda: 0)
     assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "auto"}) is False  # one core: nothing to overlap
 
 

@@ -13,7 +13,7 @@ busy (load 4-9), 1.05x and 1.10x the wall time of drawing the plots here; idle (
 falling), 0.80x (2.20 s against 2.74 s for the whole `rodopt run`). So the default, ``auto``
 (also when unset), uses it where a core is free: nothing else runnable now (/proc/loadavg)
 and the minute's load average at most the number of cores (``os.getloadavg()[0] <= cores - 1``
-where the runnable count is unknown); ``RODOPT_PLOTS_PROCESS=1`` always, ``0`` never;
+where the runnable count is unknown: ``rodopt.threads.spare_core``); ``RODOPT_PLOTS_PROCESS=1`` always, ``0`` never;
 ``scripts/bench_render.py --peer`` measures both.
 """
 
@@ -29,6 +29,7 @@ import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..threads import spare_core
 from . import plots
 from .run_report import draw
 
@@ -56,34 +57,7 @@ def second_process(environ: Mapping[str, str] = os.environ) -> bool:
     chosen = environ.get("RODOPT_PLOTS_PROCESS", "").strip().lower() or "auto"
     if chosen != "auto":
         return chosen == "1"
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        cores = os.cpu_count() or 1
-    try:
-        load = os.getloadavg()[0]
-    except OSError:
-        return False
-    others = runnable_others()
-    if others is None:
-        return cores >= 2 and load <= cores - 1
-    # the minute's average lags: runs one after another keep it near 1 while the other core
-    # idles, so a core counts as free when nothing else runs now and the load is not sustained
-    return cores >= 2 and others <= cores - 2 and load <= cores
-
-
-def runnable_others() -> int | None:
-    """The runnable tasks besides this process's own threads now (/proc), None where unknown."""
-    try:
-        with open("/proc/loadavg") as f:
-            running = int(f.read().split()[3].split("/")[0])
-        own = 0
-        for task in os.listdir("/proc/self/task"):
-            with open(f"/proc/self/task/{task}/stat") as f:
-                own += f.read().rsplit(")", 1)[1].split()[0] == "R"
-    except (OSError, ValueError, IndexError):
-        return None
-    return max(0, running - max(own, 1))
+    return spare_core()
 
 
 class PlotsAhead:

@@ -1,0 +1,68 @@
+"""The stability label beside the Hamiltonian cross-check (rodopt.run.side_by_side): the same
+result as one after the other, a failure of the label still raised, and the choice by
+RODOPT_SIDE_BY_SIDE, the mesh and a free core."""
+
+import json
+
+import pytest
+from conftest import clamped_clamped
+
+import rodopt
+import rodopt.run as run
+from rodopt.scene import build_scene
+
+
+def scene(elements=40):
+    # the spatial model, so that the label and the cross-check are the general ones
+    return build_scene(clamped_clamped(0.7, elements=elements, solver={"model": "spatial"}))
+
+
+def numbers(result):
+    return json.loads(json.dumps(result.to_dict(), default=str))
+
+
+def without_seconds(d):
+    if isinstance(d, dict):
+        return {k: without_seconds(v) for k, v in d.items() if "seconds" not in k and k != "timing"}
+    if isinstance(d, list):
+        return [without_seconds(v) for v in d]
+    return d
+
+
+def test_the_label_beside_the_cross_check_gives_the_sequential_result(monkeypatch):
+    sc = scene()
+    monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", "0")
+    alone = rodopt.solve(sc)
+    monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", "1")
+    threads = []
+    original = run._label_beside_cross_check
+    monkeypatch.setattr(run, "_label_beside_cross_check", lambda *a: threads.append(1) or original(*a))
+    beside = rodopt.solve(sc)
+    assert threads  # the side-by-side route ran
+    assert alone.variational.stability.label == beside.variational.stability.label
+    assert without_seconds(numbers(alone)) == without_seconds(numbers(beside))
+
+
+def test_a_failing_label_is_raised_after_the_cross_check(monkeypatch):
+    monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", "1")
+    checked = []
+    original = run._cross_check
+    monkeypatch.setattr(run, "_cross_check", lambda result: checked.append(1) or original(result))
+
+    def broken(variational):
+        raise RuntimeError("the label broke")
+
+    monkeypatch.setattr(run, "stability_of", broken)
+    with pytest.raises(RuntimeError, match="the label broke"):
+        rodopt.solve(scene())
+    assert checked == [1]
+
+
+def test_side_by_side_only_where_asked_or_on_a_large_mesh_with_a_free_core(monkeypatch):
+    small, large = scene(), scene(run.SIDE_BY_SIDE_FROM)
+    monkeypatch.setattr(run, "spare_core", lambda: True)
+    assert not run.side_by_side(small, {}) and run.side_by_side(large, {})
+    assert run.side_by_side(large, {"RODOPT_SIDE_BY_SIDE": "auto"})
+    assert not run.side_by_side(large, {"RODOPT_SIDE_BY_SIDE": "0"}) and run.side_by_side(small, {"RODOPT_SIDE_BY_SIDE": "1"})
+    monkeypatch.setattr(run, "spare_core", lambda: False)  # a busy machine: one after the other
+    assert not run.side_by_side(large, {})
