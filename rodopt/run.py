@@ -8,6 +8,8 @@ solve: it is the package's entry point, and a first call then costs what a repea
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from .answer import settle
 from .checks.crosscheck import cross_check
 from .planar import planar_setup, shooting, solve_planar  # noqa: F401 - the cross-check's planar shooting
@@ -19,6 +21,9 @@ from .variational.kkt import NEAR_SOLUTION, polish, solve_by_newton
 from .variational.options import check_ipopt_options
 from .variational.refine import refine_until_resolved
 from .variational.solve import solve_variational
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
 
 
 def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
@@ -86,7 +91,7 @@ def _pipeline(scene: Scene, *, progress: bool = False, **options) -> Result:
 SIDE_BY_SIDE_FROM = 20_000
 
 
-def side_by_side(scene: Scene, environ=None) -> bool:
+def side_by_side(scene: Scene, environ: Mapping[str, str] | None = None) -> bool:
     """Whether the stability label runs in a second thread while this one cross-checks:
     RODOPT_SIDE_BY_SIDE ``1`` always, ``0`` never, ``auto`` (or unset) from SIDE_BY_SIDE_FROM
     elements where a core is free now (rodopt.threads.spare_core: on a busy machine the two
