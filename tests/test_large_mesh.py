@@ -148,14 +148,14 @@ def _dense(D, U, n2q, E, C=None):
     return sp.csc_matrix(M), B
 
 
-def _gbtrs_variants():
+def _compiled_variants():
     fns = compiled_elements.compiled_functions(Diagonal())
-    return [None] + ([fns.gbtrs] if fns is not None else [])
+    return [None] + ([fns] if fns is not None else [])
 
 
-@pytest.mark.parametrize("gbtrs", _gbtrs_variants(), ids=lambda g: "lapack" if g is None else "generated")
-def test_bordered_banded_solve_agrees_with_splu_on_random_systems(gbtrs):
-    """LAPACK's dgbtrs and the generated library's loop (right-hand sides side by side) alike."""
+@pytest.mark.parametrize("compiled", _compiled_variants(), ids=lambda g: "numpy" if g is None else "generated")
+def test_bordered_banded_solve_agrees_with_splu_on_random_systems(compiled):
+    """The tangent reduction in numpy and in the generated library's loops alike."""
     rng = np.random.default_rng(7)
     for nf, k in ((6, 0), (30, 3), (50, 5)):
         D, U, n2q = _random_band(rng, nf)
@@ -164,7 +164,7 @@ def test_bordered_banded_solve_agrees_with_splu_on_random_systems(gbtrs):
         r, s = rng.normal(size=5 * nf), rng.normal(size=k)
         M, B = _dense(D, U, n2q, E)
         ref = splu(M).solve(np.r_[r, s])
-        z, t = bordered_solve(D, U, n2q, E, r, s, gbtrs=gbtrs)
+        z, t = bordered_solve(D, U, n2q, E, r, s, compiled=compiled)
         assert np.max(np.abs(np.r_[z, t] - ref)) <= 1e-10 * np.max(np.abs(ref))
         assert np.allclose(matvec(D, U, n2q, r), B @ r, rtol=0, atol=1e-12 * np.max(np.abs(B @ r)))
 

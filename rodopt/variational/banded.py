@@ -20,62 +20,104 @@ the caller then factorises the whole matrix (``BandedSingular``).
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.linalg import lapack
 
-KL = KU = 8  # half-bandwidths of the node ordering [dq_k (4), dmu_k]
+from ..geometry import quaternion as quat
+
+if TYPE_CHECKING:
+    from .compiled_elements import CompiledElements
+
+KL = KU = 5  # half-bandwidths of the tangent ordering [theta_k (3)]: node blocks 3 x 3, neighbours only
 
 
 class BandedSingular(RuntimeError):
     """The banded part is singular (or too ill-conditioned for the bordered solve)."""
 
 
-def _band_index() -> np.ndarray:
-    """For column b of a node's five (b = 0..4) and band row t (0..2 KL + KU): where the entry
-    comes from in the node's source row [D_k (16), 2 q_k (4), U_k-1 (16), U_k (16), 0]."""
+class TangentBand:
+    """B (the band of (D, U, n2q), node ordering [dq_k (4), dmu_k]) factorised through each
+    node's tangent space. With T_k = [B_1 q_k, B_2 q_k, B_3 q_k] / |q_k| (7.134: orthonormal, and
+    orthogonal to q_k), a node's rows of B z = b are its four q-rows (H dq)_k + n2q_k dmu_k = bq_k
+    and its norm row n2q_k.dq_k = bmu_k. Put dq_k = T_k theta_k + w_k with w_k = n2q_k bmu_k /
+    |n2q_k|^2 (the norm row then holds whatever theta is); the q-rows along T_k are
+        (T^T H T) theta = T^T (bq - H w)          (3 unknowns a node: half-bandwidth 5),
+    and along n2q_k they give dmu_k = n2q_k.(bq - H dq)_k / |n2q_k|^2. The same solution as B's
+    LU (B is regular exactly where T^T H T is), with the band of 3 nf columns and 16 rows in
+    place of 5 nf and 25: a quarter of the factorisation's work and 0.4 of its memory."""
+
+    def __init__(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, compiled: CompiledElements | None = None):
+        nf = len(D)
+        self.D, self.U = np.ascontiguousarray(D, float), np.ascontiguousarray(U, float)
+        self.n2q, self.nf, self.compiled = np.ascontiguousarray(n2q, float), nf, compiled
+        self.norm2 = np.einsum("ka,ka->k", n2q, n2q)
+        if not np.all(self.norm2 > 0):
+            raise BandedSingular("a zero row of the unit norms (q_k = 0)")
+        T = (self.n2q @ _QB_T).reshape(nf, 4, 3)  # [B_1 q, B_2 q, B_3 q] / |q| by one matrix product
+        T /= np.sqrt(self.norm2)[:, None, None]
+        self.T, self.Tt = T, T.transpose(0, 2, 1)
+        if compiled is not None:
+            ab = _work("band", (nf, 3, 2 * KL + KU + 1))
+            compiled.tangent_band(self.D, self.U, T, ab)
+            ab = ab.reshape(3 * nf, 2 * KL + KU + 1).T
+        else:
+            ab = tangent_band_storage(self.Tt @ self.D @ T, self.Tt[:-1] @ self.U @ T[1:])
+        self.lu, self.piv, info = lapack.dgbtrf(ab, KL, KU, overwrite_ab=1)
+        if info != 0:
+            raise BandedSingular(f"banded LU: a zero pivot (dgbtrf info {info})")
+
+    def hq(self, W: np.ndarray) -> np.ndarray:
+        """The q-rows of the band's Hessian part times W (nf, 4, m)."""
+        out = self.D @ W
+        if self.nf > 1:
+            out[:-1] += self.U @ W[1:]
+            out[1:] += self.U.transpose(0, 2, 1) @ W[:-1]
+        return out
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """B^-1 b for b (5 nf,) or (5 nf, m)."""
+        if self.compiled is not None:
+            try:
+                return self.compiled.tangent_solve(self.D, self.U, self.n2q, self.T, self.lu, self.piv, b)
+            except RuntimeError as e:  # pragma: no cover - a zero pivot dgbtrf let through
+                raise BandedSingular(str(e)) from None
+        nf = self.nf
+        m = 1 if b.ndim == 1 else b.shape[1]
+        bn = b.reshape(nf, 5, m)
+        bq = bn[:, :4]
+        W = self.n2q[:, :, None] * (bn[:, 4] / self.norm2[:, None])[:, None, :]
+        y = self.Tt @ (bq - self.hq(W))
+        theta, info = lapack.dgbtrs(self.lu, KL, KU, y.reshape(3 * nf, m), self.piv)
+        if info != 0:  # pragma: no cover - only for malformed arguments
+            raise BandedSingular(f"banded solve: dgbtrs info {info}")
+        out = np.empty((nf, 5, m))
+        dq = out[:, :4]
+        np.matmul(self.T, np.reshape(theta, (nf, 3, m)), out=dq)
+        dq += W
+        out[:, 4] = np.einsum("ka,kam->km", self.n2q, bq - self.hq(dq)) / self.norm2[:, None]
+        return out.reshape(b.shape)
+
+
+_QB_T = quat.B.transpose(2, 1, 0).reshape(4, 12)  # [l, (a, i)] = B_i[a, l]: (n2q @ _QB_T)[k, (a, i)] = (B_i n2q_k)[a]
+
+
+def tangent_band_storage(Dr: np.ndarray, Ur: np.ndarray) -> np.ndarray:
+    """LAPACK's gbtrf storage (2 KL + KU + 1, 3 nf), Fortran order, of the block-tridiagonal
+    matrix with diagonal blocks Dr_k (3 x 3) and Ur_k (node k to k + 1) above, Ur_k^T below.
+    Entry (i, j) sits at row KL + KU + i - j of column j: for column b of node k, a node's three
+    rows are contiguous there (nine slice assignments). Rows 0..KL-1 are dgbtrf's workspace."""
+    nf = len(Dr)
     d = KL + KU
-    idx = np.full((5, 2 * KL + KU + 1), 52)
-    for b in range(5):
-        for a in range(5):
-            if a < 4 and b < 4:
-                idx[b, d + a - b] = 4 * a + b  # D_k[a, b]
-            elif a < 4:
-                idx[b, d + a - b] = 16 + a  # row 5k + a, column 5k + 4: 2 q_k[a]
-            elif b < 4:
-                idx[b, d + a - b] = 16 + b  # row 5k + 4, column 5k + b
-        if b < 4:
-            for a in range(4):
-                idx[b, d + a - 5 - b] = 20 + 4 * a + b  # row 5(k-1) + a: U_k-1[a, b]
-                idx[b, d + 5 + a - b] = 36 + 4 * b + a  # row 5(k+1) + a: U_k[b, a]
-    return idx
-
-
-_BAND_INDEX = _band_index()
-
-
-def band_storage(D: np.ndarray, U: np.ndarray, n2q: np.ndarray) -> np.ndarray:
-    """LAPACK's gbsv storage (2 KL + KU + 1, 5 nf), Fortran order, of the band: diagonal node
-    blocks [[D_k, 2 q_k], [2 q_k^T, 0]] and the coupling blocks U_k (node k to k + 1) and U_k^T.
-    Entry (i, j) sits at row KL + KU + i - j of column j; the five columns of a node are one
-    gather from its source row (``_band_index``), written contiguously."""
-    nf = len(D)
-    src = _work("source", (nf, 53))
-    src[:, 52] = 0.0
-    src[:, :16] = D.reshape(nf, 16)
-    src[:, 16:20] = n2q
-    if nf > 1:
-        src[1:, 20:36] = U.reshape(nf - 1, 16)
-        src[:-1, 36:52] = U.reshape(nf - 1, 16)
-    if nf == 1:
-        src[:, 20:52] = 0.0
-    else:
-        src[0, 20:36] = 0.0
-        src[-1, 36:52] = 0.0
-    out = _work("band", (nf, 5 * (2 * KL + KU + 1)))
-    np.take(src, _BAND_INDEX.ravel(), axis=1, out=out, mode="clip")  # "raise" buffers the output
-    return out.reshape(5 * nf, 2 * KL + KU + 1).T
+    out = _work("band", (nf, 3, 2 * KL + KU + 1))  # = ab^T: column 3k + b is out[k, b]
+    out[:, :, KL:] = 0.0
+    for b in range(3):
+        out[:, b, d - b:d - b + 3] = Dr[:, :, b]  # rows 3k + a
+        if nf > 1:
+            out[1:, b, d - 3 - b:d - b] = Ur[:, :, b]  # rows 3(k-1) + a: Ur_k-1[a, b]
+            out[:-1, b, d + 3 - b:d + 6 - b] = Ur[:, b, :]  # rows 3(k+1) + a: Ur_k[b, a]
+    return out.reshape(3 * nf, 2 * KL + KU + 1).T
 
 
 _WORK: dict = {}
@@ -106,7 +148,7 @@ def matvec(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.n
 
 def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray, r: np.ndarray, s: np.ndarray, *,
                    local: list[tuple[int, int]] = (), deflate: list[tuple[int, int]] = (), refine: int = 3,
-                   rtol: float = 1e-10, gbtrs: Callable | None = None) -> tuple[np.ndarray, np.ndarray]:
+                   rtol: float = 1e-10, compiled: CompiledElements | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Solve [[B, E], [E^T, 0]] [z; t] = [r; s] (module doc). B: the band of (D, U, n2q) (node
     ordering, 5 nf); E (5 nf, k): dense border columns in the node ordering. ``local`` lists
     (column, node) of the border rows nonzero at one node only (gauge rows: rho e e^T goes into
@@ -116,8 +158,9 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     e.z); their t is 0 on return. Where a symmetry that a dense row gauges leaves B singular,
     e is that symmetry's direction at one node. Raises BandedSingular where the banded LU fails
     or the residual after ``refine`` steps of iterative refinement stays above 1e-8 of the
-    right-hand side. ``gbtrs``: a replacement of LAPACK's dgbtrs (the same arguments; the
-    generated library's loops, rodopt.variational.compiled_elements)."""
+    right-hand side. ``compiled``: the generated library (rodopt.variational.compiled_elements),
+    whose loops reduce to the tangent band and solve with its factors; numpy does the same
+    without it."""
     D = np.array(D, float) if (local or deflate) else np.asarray(D, float)
     r = np.array(r, float)
     s = np.array(s, float)
@@ -132,24 +175,11 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
             r[5 * node:5 * node + 4] += rho * e * s[j]
         else:
             C[j], s[j] = 1.0 / rho, 0.0
-    ab = band_storage(D, U, n2q)
-    lu, piv, info = lapack.dgbtrf(ab, KL, KU, overwrite_ab=1)
-    del ab
-    if info != 0:
-        raise BandedSingular(f"banded LU: a zero pivot (dgbtrf info {info})")
-
-    trs = gbtrs or lapack.dgbtrs
-
-    def band_solve(b):
-        y, inf = trs(lu, KL, KU, b, piv)
-        if inf != 0:  # pragma: no cover - only for malformed arguments
-            raise BandedSingular(f"banded solve: dgbtrs info {inf}")
-        return y
-
-    rhs = np.empty((len(r), k + 1), order="C" if gbtrs else "F")  # r and the border: one pass over the factors
+    band = TangentBand(D, U, n2q, compiled)
+    rhs = np.empty((len(r), k + 1))  # r and the border: one pass over the factors
     rhs[:, 0] = r
     rhs[:, 1:] = E
-    Y = band_solve(rhs)
+    Y = band.solve(rhs)
     del rhs
     YE = Y[:, 1:]
     S = E.T @ YE - np.diag(C)
@@ -171,7 +201,7 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
             err = max(float(np.max(np.abs(rr))) if rr.size else 0.0, float(np.max(np.abs(rs))) if rs.size else 0.0)
             if not err > rtol * size or i == refine:  # met (or NaN: refused below), or no refinement left
                 break
-            dz, dt = finish(band_solve(rr), rs)
+            dz, dt = finish(band.solve(rr), rs)
             z, t = z + dz, t + dt
     except np.linalg.LinAlgError as e:
         raise BandedSingular(f"the border's Schur complement is singular ({e})") from None

@@ -4,7 +4,8 @@ CasADi, compiled with loops over the elements into one library and kept in the d
 (rodopt.codegen), called by ctypes on numpy's own memory. 10^5 elements' terms take a few
 milliseconds and their Hessian blocks a few tens, where the numpy closed forms take tenths of
 a second; without a C compiler numpy computes the same (a test compares them). The library
-also holds the triangular solves of a banded LU (rodopt.variational.banded)."""
+also holds the triangular solves of a banded LU and the tangent reduction around it
+(rodopt.variational.banded)."""
 
 from __future__ import annotations
 
@@ -91,6 +92,98 @@ int rodopt_gbtrs(long long n, long long kl, long long ku, const double* ab, cons
   }
   return 0;
 }
+/* The tangent reduction of rodopt.variational.banded.TangentBand. Node blocks row-major: D (nf, 4, 4), U (nf - 1, 4, 4)
+   (node k to k + 1), n2q (nf, 4), T (nf, 4, 3) the tangent bases. The band: ab^T (nf, 3, 16), column 3k + b at
+   ab[(3k + b) 16], entry (i, j) at row kl + ku + i - j = 10 + i - j; rows 5..15 written, 0..4 dgbtrf's workspace. */
+int rodopt_tangent_band(long long nf, const double* D, const double* U, const double* T, double* ab) {
+  long long k;
+  int a, b, i, j;
+  for (j = 0; j < 48 && nf > 0; ++j) ab[j] = 0.0;
+  for (k = 0; k < nf; ++k) {
+    const double* t = T + 12 * k;
+    double dr[9], ur[9], dt[12];
+    double* col = ab + 48 * k;  /* zeroed before: node k - 1 wrote its coupling into it */
+    const double* d = D + 16 * k;
+    for (a = 0; a < 4; ++a)
+      for (j = 0; j < 3; ++j) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * a + b] * t[3 * b + j]; dt[3 * a + j] = v; }
+    for (i = 0; i < 3; ++i)
+      for (j = 0; j < 3; ++j) { double v = 0.0; for (a = 0; a < 4; ++a) v += t[3 * a + i] * dt[3 * a + j]; dr[3 * i + j] = v; }
+    for (b = 0; b < 3; ++b)
+      for (a = 0; a < 3; ++a) col[16 * b + 10 + a - b] = dr[3 * a + b];
+    if (k + 1 < nf) {  /* Ur_k = T_k^T U_k T_k+1: above (rows of node k in the columns of k + 1), its transpose below */
+      const double* u = U + 16 * k;
+      const double* tn = T + 12 * (k + 1);
+      double* next = ab + 48 * (k + 1);
+      for (j = 0; j < 48; ++j) next[j] = 0.0;
+      for (a = 0; a < 4; ++a)
+        for (j = 0; j < 3; ++j) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * a + b] * tn[3 * b + j]; dt[3 * a + j] = v; }
+      for (i = 0; i < 3; ++i)
+        for (j = 0; j < 3; ++j) { double v = 0.0; for (a = 0; a < 4; ++a) v += t[3 * a + i] * dt[3 * a + j]; ur[3 * i + j] = v; }
+      for (b = 0; b < 3; ++b)
+        for (a = 0; a < 3; ++a) {
+          col[16 * b + 13 + a - b] = ur[3 * b + a];  /* row 3(k+1) + a, column 3k + b: Ur_k[b, a] */
+          next[16 * b + 7 + a - b] = ur[3 * a + b];  /* row 3k + a, column 3(k+1) + b: Ur_k[a, b] */
+        }
+    }
+  }
+  return 0;
+}
+/* (H x)_k for one right-hand side column r of x (nf, 4, m): the q-rows of the band's Hessian part. */
+static void rodopt_hq(long long nf, long long m, const double* D, const double* U, const double* x, long long k, long long r,
+                      double* out) {
+  int a, b;
+  const double* d = D + 16 * k;
+  for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * a + b] * x[(4 * k + b) * m + r]; out[a] = v; }
+  if (k + 1 < nf) {
+    const double* u = U + 16 * k;
+    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * a + b] * x[(4 * (k + 1) + b) * m + r]; out[a] += v; }
+  }
+  if (k > 0) {
+    const double* u = U + 16 * (k - 1);
+    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * b + a] * x[(4 * (k - 1) + b) * m + r]; out[a] += v; }
+  }
+}
+/* B^-1 b through the tangent spaces (TangentBand.solve): b and out (nf, 5, m); work (nf, 7, m). */
+int rodopt_tangent_solve(long long nf, long long m, const double* D, const double* U, const double* n2q, const double* T,
+                         const double* lu, const int* piv, const double* bb, double* out, double* work) {
+  long long k, r;
+  int a, i;
+  double* W = work;               /* (nf, 4, m): n2q_k bmu_k / |n2q_k|^2 */
+  double* y = work + 4 * nf * m;  /* (3 nf, m): T^T (bq - H W), then theta */
+  double* dq = W;                 /* W, once read, becomes dq = T theta + W (nf, 4, m) */
+  double hx[4];
+  for (k = 0; k < nf; ++k) {
+    const double* n = n2q + 4 * k;
+    double s = 1.0 / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]);
+    for (r = 0; r < m; ++r) { double c = bb[(5 * k + 4) * m + r] * s; for (a = 0; a < 4; ++a) W[(4 * k + a) * m + r] = n[a] * c; }
+  }
+  for (k = 0; k < nf; ++k) {
+    const double* t = T + 12 * k;
+    for (r = 0; r < m; ++r) {
+      rodopt_hq(nf, m, D, U, W, k, r, hx);
+      for (a = 0; a < 4; ++a) hx[a] = bb[(5 * k + a) * m + r] - hx[a];
+      for (i = 0; i < 3; ++i) y[(3 * k + i) * m + r] = t[i] * hx[0] + t[3 + i] * hx[1] + t[6 + i] * hx[2] + t[9 + i] * hx[3];
+    }
+  }
+  if (rodopt_gbtrs(3 * nf, 5, 5, lu, piv, m, y)) return 1;
+  for (k = 0; k < nf; ++k) {
+    const double* t = T + 12 * k;
+    for (r = 0; r < m; ++r)
+      for (a = 0; a < 4; ++a)
+        dq[(4 * k + a) * m + r] += t[3 * a] * y[(3 * k) * m + r] + t[3 * a + 1] * y[(3 * k + 1) * m + r] + t[3 * a + 2] * y[(3 * k + 2) * m + r];
+  }
+  for (k = 0; k < nf; ++k) {
+    const double* n = n2q + 4 * k;
+    double s = 1.0 / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]);
+    for (r = 0; r < m; ++r) {
+      double v = 0.0;
+      rodopt_hq(nf, m, D, U, dq, k, r, hx);
+      for (a = 0; a < 4; ++a) { double bq = bb[(5 * k + a) * m + r]; out[(5 * k + a) * m + r] = dq[(4 * k + a) * m + r]; v += n[a] * (bq - hx[a]); }
+      out[(5 * k + 4) * m + r] = v * s;
+    }
+  }
+  return 0;
+}
 int rodopt_terms_loop(long long n, const double** in, const long long* stride, double* out) {
   return rodopt_loop(rodopt_element_terms, rodopt_element_terms_work, n, 5, in, stride, out, 24);
 }
@@ -116,6 +209,10 @@ class CompiledElements:
         lib.rodopt_gbtrs.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong,
                                                                ctypes.c_void_p]
         lib.rodopt_gbtrs.restype = ctypes.c_int
+        lib.rodopt_tangent_band.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 4
+        lib.rodopt_tangent_band.restype = ctypes.c_int
+        lib.rodopt_tangent_solve.argtypes = [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 9
+        lib.rodopt_tangent_solve.restype = ctypes.c_int
         self._ctypes = ctypes
 
     def _call(self, name: str, n: int, arrays: list[np.ndarray], width: int, out: np.ndarray | None = None) -> np.ndarray:
@@ -149,6 +246,30 @@ class CompiledElements:
         nrhs = 1 if x.ndim == 1 else x.shape[1]
         info = self._lib.rodopt_gbtrs(n, kl, ku, lu.ctypes.data, piv.ctypes.data, nrhs, x.ctypes.data)
         return x, info
+
+    def tangent_band(self, D: np.ndarray, U: np.ndarray, T: np.ndarray, ab: np.ndarray) -> None:
+        """rodopt.variational.banded.tangent_band_storage of T^T D T and T^T U T (its numpy
+        twin), written into ``ab`` (nf, 3, 2 KL + KU + 1), C order: the transposed band."""
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in (D, U, T)]
+        if not (ab.flags.c_contiguous and ab.shape == (len(D), 3, 16)):
+            raise ValueError("tangent_band: ab must be C-contiguous (nf, 3, 16)")
+        self._lib.rodopt_tangent_band(len(D), *[a.ctypes.data for a in arrays], ab.ctypes.data)
+
+    def tangent_solve(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, T: np.ndarray, lu: np.ndarray,
+                      piv: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """rodopt.variational.banded.TangentBand.solve (its numpy twin) of b (5 nf, m) or (5 nf,)."""
+        nf = len(D)
+        m = 1 if b.ndim == 1 else b.shape[1]
+        D, U, n2q, T, bb = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q, T, b))
+        lu = np.asfortranarray(lu)
+        piv = np.ascontiguousarray(piv, dtype=np.int32)
+        out = np.empty(b.shape)
+        work = np.empty(7 * nf * m)
+        if self._lib.rodopt_tangent_solve(nf, m, D.ctypes.data, U.ctypes.data, n2q.ctypes.data, T.ctypes.data,
+                                          lu.ctypes.data, piv.ctypes.data, bb.ctypes.data, out.ctypes.data,
+                                          work.ctypes.data) != 0:
+            raise RuntimeError("the compiled tangent solve: a zero pivot")
+        return out
 
     def release(self) -> None:
         """Drop the kept output array."""

@@ -277,10 +277,48 @@ def _root_between(f, a: float, b: float, fa: float, fb: float, xtol: float = 2e-
     return float(c)
 
 
-def _interpolate_path(s: np.ndarray, q: np.ndarray, at: np.ndarray) -> np.ndarray:
+def _interpolate_path(s: np.ndarray, q: np.ndarray, at: np.ndarray, *, cubic: bool = False) -> np.ndarray:
     q = quat.make_continuous(q)
-    out = np.stack([np.interp(at, s, q[:, i]) for i in range(4)], -1)
+    out = cubic_spline(s, q, at) if cubic else np.stack([np.interp(at, s, q[:, i]) for i in range(4)], -1)
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def cubic_spline(s: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """The C^2 cubic spline through (s_i, y_i) (y (n, m)) with not-a-knot ends (scipy's
+    CubicSpline default; one tridiagonal solve for the slopes), at the points ``at``; piecewise
+    linear below four points. Where a fine mesh starts from a coarse solution, a kink of the
+    piecewise linear interpolant at every coarse node is a jump H q'' of the slope that the fine
+    equilibrium equations see whole (a residual of O(K H q'') at every coarse node); the
+    spline's error is O(H^4) and smooth, with no jump up to q''."""
+    from scipy.linalg import solve_banded
+
+    s = np.asarray(s, float)
+    y = np.asarray(y, float)
+    at = np.asarray(at, float)
+    n = len(s)
+    if n < 4:
+        return np.stack([np.interp(at, s, y[:, i]) for i in range(y.shape[1])], -1)
+    dx = np.diff(s)
+    slope = np.diff(y, axis=0) / dx[:, None]
+    A = np.zeros((3, n))  # rows of the slopes' equations in solve_banded's storage (1, 1)
+    rhs = np.empty_like(y)
+    A[1, 1:-1] = 2 * (dx[:-1] + dx[1:])
+    A[0, 2:] = dx[:-1]
+    A[2, :-2] = dx[1:]
+    rhs[1:-1] = 3 * (dx[1:, None] * slope[:-1] + dx[:-1, None] * slope[1:])
+    d = s[2] - s[0]
+    A[1, 0], A[0, 1] = dx[1], d
+    rhs[0] = ((dx[0] + 2 * d) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d
+    d = s[-1] - s[-3]
+    A[1, -1], A[2, -2] = dx[-2], d
+    rhs[-1] = (dx[-1] ** 2 * slope[-2] + (2 * d + dx[-1]) * dx[-2] * slope[-1]) / d
+    m = solve_banded((1, 1), A, rhs, check_finite=False)
+    i = np.clip(np.searchsorted(s, at, side="right") - 1, 0, n - 2)
+    h = dx[i, None]
+    t = (at[:, None] - s[i, None]) / h
+    t2, t3 = t * t, t * t * t
+    return ((2 * t3 - 3 * t2 + 1) * y[i] + (t3 - 2 * t2 + t) * h * m[i] + (-2 * t3 + 3 * t2) * y[i + 1]
+            + (t3 - t2) * h * m[i + 1])
 
 
 def default_guess(sup: Supports, mesh: Mesh, uhat_mid: np.ndarray, K_mid: np.ndarray | None = None, *,
@@ -396,12 +434,15 @@ def _enforce_clamps(sup: Supports, q: np.ndarray) -> np.ndarray:
     return q
 
 
-def interpolated_guess(sup: Supports, s_from: np.ndarray, q_from: np.ndarray, mesh: Mesh) -> tuple[np.ndarray, list[str]]:
+def interpolated_guess(sup: Supports, s_from: np.ndarray, q_from: np.ndarray, mesh: Mesh, *,
+                       cubic: bool = False) -> tuple[np.ndarray, list[str]]:
     """A solution on another mesh carried over to this one (sign continuity kept), onto the
-    clamps (see :func:`rodopt.variational.guess.onto_clamps`); returns (q at the nodes, notes)."""
+    clamps (see :func:`rodopt.variational.guess.onto_clamps`); returns (q at the nodes, notes).
+    ``cubic``: interpolated by the cubic spline (``cubic_spline``) in place of piecewise linearly
+    (mesh sequencing's prolongation from a converged coarse solution)."""
     L = sup.length
     s_scaled = s_from * (L / s_from[-1])
-    q = _interpolate_path(s_scaled, q_from, mesh.nodes)
+    q = _interpolate_path(s_scaled, q_from, mesh.nodes, cubic=cubic)
     return onto_clamps(sup, mesh.nodes, q)
 
 

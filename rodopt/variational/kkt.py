@@ -157,9 +157,7 @@ class KKTSystem:
         r = np.empty((nf, 5))
         r[:, :4] = -F[:self.n_x].reshape(nf, 4)
         r[:, 4] = -F[self.n_x + rows["norm"].start:self.n_x + rows["norm"].stop]
-        compiled = self.numeric.compiled
-        z, t = bordered_solve(D, U, 2 * q, E, r.ravel(), s, local=local, deflate=deflate,
-                              gbtrs=compiled.gbtrs if compiled is not None else None)
+        z, t = bordered_solve(D, U, 2 * q, E, r.ravel(), s, local=local, deflate=deflate, compiled=self.numeric.compiled)
         Z = z.reshape(nf, 5)
         d = np.empty(self.n_x + self.n_g)
         d[:self.n_x] = Z[:, :4].ravel()

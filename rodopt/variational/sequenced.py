@@ -17,7 +17,9 @@ never gives a worse answer, only a faster one.
 from __future__ import annotations
 
 import logging
+import os
 import time
+from contextlib import contextmanager
 
 from typing import TYPE_CHECKING
 
@@ -53,9 +55,39 @@ def applies(scene: Scene, *, guess: np.ndarray | None, lam_g: np.ndarray | None,
             and not s.compiled and not s.ipopt and s.max_seconds is None)
 
 
+@contextmanager
+def small_pages():
+    """numpy's huge-page hint (madvise MADV_HUGEPAGE on every array of 4 MB or more) off while
+    the fine mesh is solved, as before afterwards. The arrays of a Newton step on 10^5 elements
+    (tens of MB each, written once or twice and dropped) are new memory in a fresh process;
+    where the kernel has to find and zero 2 MB pages for them (a virtual machine whose memory
+    the host backs lazily, as the shared benchmark machine), their first touch took 0.3-0.5 s
+    of a 1 s solve, and 4 kB pages a few ms. A user's NUMPY_MADVISE_HUGEPAGE is left alone."""
+    setter = None
+    if "NUMPY_MADVISE_HUGEPAGE" not in os.environ:
+        try:
+            from numpy._core.multiarray import _set_madvise_hugepage as setter
+        except ImportError:  # numpy < 2
+            try:
+                from numpy.core.multiarray import _set_madvise_hugepage as setter
+            except ImportError:
+                setter = None
+    before = setter(False) if setter is not None else None
+    try:
+        yield
+    finally:
+        if setter is not None:
+            setter(before)
+
+
 def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[VariationalResult | None, str | None]:
     """The VariationalResult of the route above, or (None, why) where it cannot give the answer
     (the caller then solves with Ipopt on the fine mesh)."""
+    with small_pages():
+        return _solve_sequenced(scene, progress=progress)
+
+
+def _solve_sequenced(scene: Scene, *, progress: bool) -> tuple[VariationalResult | None, str | None]:
     from ..constitutive import constitutive_of
     from ..scene.supports import supports_of
     from .guess import interpolated_guess
@@ -77,7 +109,7 @@ def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[Variationa
     sup, mesh = supports_of(scene), scene_mesh(scene)
     law = constitutive_of(scene.rod)
     rows, uhat = law.element(mesh.nodes)
-    q0, notes = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh)
+    q0, notes = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh, cubic=True)
     setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(rows, uhat))
     lay, problem, p = setup.layout, setup.problem, setup.p
     kkt = KKTSystem.of(problem)
