@@ -305,16 +305,16 @@ def test_a_wrong_hessian_is_caught_and_ipopt_takes_over(sequencing, monkeypatch,
     point Newton left. (A smaller error in the Hessian only slows Newton down: convergence is
     judged on the residual, whose derivatives the tests above compare with CasADi's.)"""
     scene = _scene("cantilever.yaml", 400)
-    good, good_c = numeric.element_hessian, compiled_elements.element_hessian_compiled
+    good, good_c = numeric.element_hessian, compiled_elements.CompiledElements.node_blocks
     monkeypatch.setattr(numeric, "element_hessian", lambda e, c, sigma=1.0: tuple(0.5 * H for H in good(e, c, sigma)))
-    monkeypatch.setattr(compiled_elements, "element_hessian_compiled", lambda e, c: tuple(0.5 * H for H in good_c(e, c)))
+    monkeypatch.setattr(compiled_elements.CompiledElements, "node_blocks", lambda self, *a: tuple(0.5 * H for H in good_c(self, *a)))
     with caplog.at_level(logging.INFO, logger="rodopt.variational"):
         r = vs.solve_variational(scene)
     assert r.status != sequenced.SEQUENCED and r.solver == "Ipopt"
     assert any("mesh sequencing did not give the answer" in n and "Newton" in n for n in r.notes)
     assert "mesh sequencing" in caplog.text
     monkeypatch.setattr(numeric, "element_hessian", good)
-    monkeypatch.setattr(compiled_elements, "element_hessian_compiled", good_c)
+    monkeypatch.setattr(compiled_elements.CompiledElements, "node_blocks", good_c)
     vs._PROBLEMS.clear()
     ref = vs.solve_variational(scene)
     assert ref.status == sequenced.SEQUENCED

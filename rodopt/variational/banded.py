@@ -52,17 +52,20 @@ class TangentBand:
         nf = len(D)
         self.D, self.U = np.ascontiguousarray(D, float), np.ascontiguousarray(U, float)
         self.n2q, self.nf, self.compiled = np.ascontiguousarray(n2q, float), nf, compiled
-        self.norm2 = np.einsum("ka,ka->k", n2q, n2q)
-        if not np.all(self.norm2 > 0):
-            raise BandedSingular("a zero row of the unit norms (q_k = 0)")
-        T = (self.n2q @ _QB_T).reshape(nf, 4, 3)  # [B_1 q, B_2 q, B_3 q] / |q| by one matrix product
-        T /= np.sqrt(self.norm2)[:, None, None]
-        self.T, self.Tt = T, T.transpose(0, 2, 1)
         if compiled is not None:
             ab = _work("band", (nf, 3, 2 * KL + KU + 1))
-            compiled.tangent_band(self.D, self.U, T, ab)
+            got = compiled.tangent_band(self.D, self.U, self.n2q, ab)
+            if got is None:
+                raise BandedSingular("a zero row of the unit norms (q_k = 0)")
+            self.T, self.aux = got
             ab = ab.reshape(3 * nf, 2 * KL + KU + 1).T
         else:
+            self.norm2 = np.einsum("ka,ka->k", n2q, n2q)
+            if not np.all(self.norm2 > 0):
+                raise BandedSingular("a zero row of the unit norms (q_k = 0)")
+            T = self.T = (self.n2q @ _QB_T).reshape(nf, 4, 3)  # [B_1 q, B_2 q, B_3 q] / |q| by one matrix product
+            T /= np.sqrt(self.norm2)[:, None, None]
+            self.Tt = T.transpose(0, 2, 1)
             ab = tangent_band_storage(self.Tt @ self.D @ T, self.Tt[:-1] @ self.U @ T[1:])
         self.lu, self.piv, info = lapack.dgbtrf(ab, KL, KU, overwrite_ab=1)
         if info != 0:
@@ -76,11 +79,11 @@ class TangentBand:
             out[1:] += self.U.transpose(0, 2, 1) @ W[:-1]
         return out
 
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        """B^-1 b for b (5 nf,) or (5 nf, m)."""
+    def solve(self, b: np.ndarray, *, overwrite_b: bool = False) -> np.ndarray:
+        """B^-1 b for b (5 nf,) or (5 nf, m) (in b itself, where it can, with ``overwrite_b``)."""
         if self.compiled is not None:
             try:
-                return self.compiled.tangent_solve(self.D, self.U, self.n2q, self.T, self.lu, self.piv, b)
+                return self.compiled.tangent_solve(self.n2q, self.T, self.aux, self.lu, self.piv, b, overwrite_b=overwrite_b)
             except RuntimeError as e:  # pragma: no cover - a zero pivot dgbtrf let through
                 raise BandedSingular(str(e)) from None
         nf = self.nf
@@ -148,7 +151,8 @@ def matvec(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.n
 
 def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray, r: np.ndarray, s: np.ndarray, *,
                    local: list[tuple[int, int]] = (), deflate: list[tuple[int, int]] = (), refine: int = 3,
-                   rtol: float = 1e-10, compiled: CompiledElements | None = None) -> tuple[np.ndarray, np.ndarray]:
+                   rtol: float = 1e-10, compiled: CompiledElements | None = None,
+                   overwrite_D: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Solve [[B, E], [E^T, 0]] [z; t] = [r; s] (module doc). B: the band of (D, U, n2q) (node
     ordering, 5 nf); E (5 nf, k): dense border columns in the node ordering. ``local`` lists
     (column, node) of the border rows nonzero at one node only (gauge rows: rho e e^T goes into
@@ -160,13 +164,13 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     or the residual after ``refine`` steps of iterative refinement stays above 1e-8 of the
     right-hand side. ``compiled``: the generated library (rodopt.variational.compiled_elements),
     whose loops reduce to the tangent band and solve with its factors; numpy does the same
-    without it."""
-    D = np.array(D, float) if (local or deflate) else np.asarray(D, float)
+    without it. ``overwrite_D``: D may be changed (the regularisations go into it in place of a copy)."""
+    D = np.array(D, float) if (local or deflate) and not overwrite_D else np.asarray(D, float)
     r = np.array(r, float)
     s = np.array(s, float)
     k = E.shape[1]
     C = np.zeros(k)
-    scale = max(float(np.max(np.abs(D))) if D.size else 1.0, 1e-300)
+    scale = max(float(max(D.max(), -D.min())) if D.size else 1.0, 1e-300)  # max |D| without a copy of D
     for j, node in list(local) + list(deflate):
         e = E[5 * node:5 * node + 4, j]
         rho = scale / float(e @ e)
@@ -179,8 +183,7 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     rhs = np.empty((len(r), k + 1))  # r and the border: one pass over the factors
     rhs[:, 0] = r
     rhs[:, 1:] = E
-    Y = band.solve(rhs)
-    del rhs
+    Y = band.solve(rhs, overwrite_b=True)
     YE = Y[:, 1:]
     S = E.T @ YE - np.diag(C)
     if not np.all(np.isfinite(S)):
@@ -195,13 +198,19 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     size = max(float(np.max(np.abs(r))) if r.size else 0.0, float(np.max(np.abs(s))) if s.size else 0.0, 1e-300)
     try:
         z, t = finish(Y[:, 0], s)
+        best = None
         for i in range(refine + 1):
-            rr = r - matvec(D, U, n2q, z) - E @ t
+            rr = r - (compiled.band_matvec(D, U, n2q, z) if compiled is not None else matvec(D, U, n2q, z)) - E @ t
             rs = s - E.T @ z - C * t
             err = max(float(np.max(np.abs(rr))) if rr.size else 0.0, float(np.max(np.abs(rs))) if rs.size else 0.0)
+            if best is not None and not err < 0.5 * best[0]:
+                # no longer halving: at the rounding floor of the system (LAPACK's dgerfs stops there too)
+                err, z, t = min((err, z, t), best, key=lambda c: c[0])
+                break
             if not err > rtol * size or i == refine:  # met (or NaN: refused below), or no refinement left
                 break
-            dz, dt = finish(band.solve(rr), rs)
+            best = (err, z, t)
+            dz, dt = finish(band.solve(rr, overwrite_b=True), rs)
             z, t = z + dz, t + dt
     except np.linalg.LinAlgError as e:
         raise BandedSingular(f"the border's Schur complement is singular ({e})") from None

@@ -42,6 +42,7 @@ def _sx_functions(law: Law) -> list:
 # a loop over the elements around each generated function, called by ctypes on numpy's memory
 _LOOPS = """
 #include <stdlib.h>
+#include <math.h>
 static int rodopt_loop(int (*f)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int),
                        int (*work)(casadi_int*, casadi_int*, casadi_int*, casadi_int*),
                        long long n, int nin, const double** in, const long long* stride, double* out, long long nout) {
@@ -95,14 +96,26 @@ int rodopt_gbtrs(long long n, long long kl, long long ku, const double* ab, cons
 /* The tangent reduction of rodopt.variational.banded.TangentBand. Node blocks row-major: D (nf, 4, 4), U (nf - 1, 4, 4)
    (node k to k + 1), n2q (nf, 4), T (nf, 4, 3) the tangent bases. The band: ab^T (nf, 3, 16), column 3k + b at
    ab[(3k + b) 16], entry (i, j) at row kl + ku + i - j = 10 + i - j; rows 5..15 written, 0..4 dgbtrf's workspace. */
-int rodopt_tangent_band(long long nf, const double* D, const double* U, const double* T, double* ab) {
+int rodopt_tangent_band(long long nf, const double* D, const double* U, const double* n2q, const double* B, double* T,
+                        double* ab, double* aux) {
   long long k;
-  int a, b, i, j;
+  int a, b, i, j, l;
+  for (k = 0; k < nf; ++k) {  /* T_k[a, i] = (B_i n2q_k)[a] / |n2q_k| (B: quaternion.B, (3, 4, 4)) */
+    const double* n = n2q + 4 * k;
+    double s = n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3];
+    if (!(s > 0.0)) return 1;
+    aux[22 * k + 21] = 1.0 / s;
+    s = 1.0 / sqrt(s);
+    for (a = 0; a < 4; ++a)
+      for (i = 0; i < 3; ++i) { double v = 0.0; for (l = 0; l < 4; ++l) v += B[16 * i + 4 * a + l] * n[l]; T[12 * k + 3 * a + i] = v * s; }
+  }
   for (j = 0; j < 48 && nf > 0; ++j) ab[j] = 0.0;
   for (k = 0; k < nf; ++k) {
     const double* t = T + 12 * k;
-    double dr[9], ur[9], dt[12];
+    const double* n = n2q + 4 * k;
+    double dr[9], ur[9], dt[12], v4[4];
     double* col = ab + 48 * k;  /* zeroed before: node k - 1 wrote its coupling into it */
+    double* x = aux + 22 * k;   /* what a solve needs of D and U (rodopt_tangent_solve) */
     const double* d = D + 16 * k;
     for (a = 0; a < 4; ++a)
       for (j = 0; j < 3; ++j) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * a + b] * t[3 * b + j]; dt[3 * a + j] = v; }
@@ -110,9 +123,15 @@ int rodopt_tangent_band(long long nf, const double* D, const double* U, const do
       for (j = 0; j < 3; ++j) { double v = 0.0; for (a = 0; a < 4; ++a) v += t[3 * a + i] * dt[3 * a + j]; dr[3 * i + j] = v; }
     for (b = 0; b < 3; ++b)
       for (a = 0; a < 3; ++a) col[16 * b + 10 + a - b] = dr[3 * a + b];
+    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * a + b] * n[b]; v4[a] = v; }
+    for (i = 0; i < 3; ++i) x[i] = t[i] * v4[0] + t[3 + i] * v4[1] + t[6 + i] * v4[2] + t[9 + i] * v4[3];  /* p0 = T^T D n2q */
+    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * b + a] * n[b]; x[9 + a] = v; }  /* D^T n2q */
+    for (i = 3; i < 9; ++i) x[i] = 0.0;
+    for (i = 13; i < 21; ++i) x[i] = 0.0;
     if (k + 1 < nf) {  /* Ur_k = T_k^T U_k T_k+1: above (rows of node k in the columns of k + 1), its transpose below */
       const double* u = U + 16 * k;
       const double* tn = T + 12 * (k + 1);
+      const double* nn = n2q + 4 * (k + 1);
       double* next = ab + 48 * (k + 1);
       for (j = 0; j < 48; ++j) next[j] = 0.0;
       for (a = 0; a < 4; ++a)
@@ -124,62 +143,89 @@ int rodopt_tangent_band(long long nf, const double* D, const double* U, const do
           col[16 * b + 13 + a - b] = ur[3 * b + a];  /* row 3(k+1) + a, column 3k + b: Ur_k[b, a] */
           next[16 * b + 7 + a - b] = ur[3 * a + b];  /* row 3k + a, column 3(k+1) + b: Ur_k[a, b] */
         }
+      for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * a + b] * nn[b]; v4[a] = v; }
+      for (i = 0; i < 3; ++i) x[3 + i] = t[i] * v4[0] + t[3 + i] * v4[1] + t[6 + i] * v4[2] + t[9 + i] * v4[3];  /* p1 = T_k^T U_k n2q_k+1 */
+      for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * b + a] * n[b]; x[13 + a] = v; }  /* U_k^T n2q_k */
+    }
+    if (k > 0) {
+      const double* u = U + 16 * (k - 1);
+      const double* np_ = n2q + 4 * (k - 1);
+      for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * b + a] * np_[b]; v4[a] = v; }
+      for (i = 0; i < 3; ++i) x[6 + i] = t[i] * v4[0] + t[3 + i] * v4[1] + t[6 + i] * v4[2] + t[9 + i] * v4[3];  /* p2 = T_k^T U_k-1^T n2q_k-1 */
+      for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * a + b] * n[b]; x[17 + a] = v; }  /* U_k-1 n2q_k */
     }
   }
   return 0;
 }
-/* (H x)_k for one right-hand side column r of x (nf, 4, m): the q-rows of the band's Hessian part. */
-static void rodopt_hq(long long nf, long long m, const double* D, const double* U, const double* x, long long k, long long r,
-                      double* out) {
+/* The band times z (5 nf), node ordering [dq_k, dmu_k] (banded.matvec). */
+int rodopt_band_matvec(long long nf, const double* D, const double* U, const double* n2q, const double* z, double* out) {
+  long long k;
   int a, b;
-  const double* d = D + 16 * k;
-  for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * a + b] * x[(4 * k + b) * m + r]; out[a] = v; }
-  if (k + 1 < nf) {
-    const double* u = U + 16 * k;
-    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * a + b] * x[(4 * (k + 1) + b) * m + r]; out[a] += v; }
+  for (k = 0; k < nf; ++k) {
+    const double* d = D + 16 * k;
+    const double* n = n2q + 4 * k;
+    const double* zk = z + 5 * k;
+    double* o = out + 5 * k;
+    for (a = 0; a < 4; ++a) {
+      double v = n[a] * zk[4];
+      for (b = 0; b < 4; ++b) v += d[4 * a + b] * zk[b];
+      if (k + 1 < nf) { const double* u = U + 16 * k; for (b = 0; b < 4; ++b) v += u[4 * a + b] * zk[5 + b]; }
+      if (k > 0) { const double* u = U + 16 * (k - 1); for (b = 0; b < 4; ++b) v += u[4 * b + a] * zk[b - 5]; }
+      o[a] = v;
+    }
+    o[4] = n[0] * zk[0] + n[1] * zk[1] + n[2] * zk[2] + n[3] * zk[3];
   }
-  if (k > 0) {
-    const double* u = U + 16 * (k - 1);
-    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * b + a] * x[(4 * (k - 1) + b) * m + r]; out[a] += v; }
-  }
+  return 0;
 }
-/* B^-1 b through the tangent spaces (TangentBand.solve): b and out (nf, 5, m); work (nf, 7, m). */
-int rodopt_tangent_solve(long long nf, long long m, const double* D, const double* U, const double* n2q, const double* T,
-                         const double* lu, const int* piv, const double* bb, double* out, double* work) {
+/* B^-1 b through the tangent spaces (TangentBand.solve) with rodopt_tangent_band's T and aux (per node: p0, p1, p2 = T_k^T
+   of D_k n2q_k, U_k n2q_k+1, U_k-1^T n2q_k-1; D_k^T n2q_k, U_k^T n2q_k, U_k-1 n2q_k; 1 / |n2q_k|^2). With c_k = bmu_k / |n2q_k|^2,
+   w_k = c_k n2q_k: y_k = T_k^T bq_k - p0 c_k - p1 c_k+1 - p2 c_k-1, theta = (T^T H T)^-1 y, dq_k = T_k theta_k + w_k and
+   dmu_k = (n2q_k.bq_k - (D_k^T n2q_k).dq_k - (U_k^T n2q_k).dq_k+1 - (U_k-1 n2q_k).dq_k-1) / |n2q_k|^2.
+   b (nf, 5, m), overwritten by the solution; y (3 nf, m). */
+int rodopt_tangent_solve(long long nf, long long m, const double* n2q, const double* T, const double* aux, const double* lu,
+                         const int* piv, double* bb, double* y, double* nq) {
+  /* in place: b becomes B^-1 b; nq (nf, m) keeps n2q_k.bq_k for the last pass */
   long long k, r;
   int a, i;
-  double* W = work;               /* (nf, 4, m): n2q_k bmu_k / |n2q_k|^2 */
-  double* y = work + 4 * nf * m;  /* (3 nf, m): T^T (bq - H W), then theta */
-  double* dq = W;                 /* W, once read, becomes dq = T theta + W (nf, 4, m) */
-  double hx[4];
-  for (k = 0; k < nf; ++k) {
-    const double* n = n2q + 4 * k;
-    double s = 1.0 / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]);
-    for (r = 0; r < m; ++r) { double c = bb[(5 * k + 4) * m + r] * s; for (a = 0; a < 4; ++a) W[(4 * k + a) * m + r] = n[a] * c; }
-  }
   for (k = 0; k < nf; ++k) {
     const double* t = T + 12 * k;
+    const double* n = n2q + 4 * k;
+    const double* x = aux + 22 * k;
+    const double* bk = bb + 5 * k * m;
+    double* yk = y + 3 * k * m;
     for (r = 0; r < m; ++r) {
-      rodopt_hq(nf, m, D, U, W, k, r, hx);
-      for (a = 0; a < 4; ++a) hx[a] = bb[(5 * k + a) * m + r] - hx[a];
-      for (i = 0; i < 3; ++i) y[(3 * k + i) * m + r] = t[i] * hx[0] + t[3 + i] * hx[1] + t[6 + i] * hx[2] + t[9 + i] * hx[3];
+      double c0 = bk[4 * m + r] * x[21];
+      double c1 = k + 1 < nf ? bb[(5 * k + 9) * m + r] * aux[22 * (k + 1) + 21] : 0.0;
+      double c2 = k > 0 ? bb[(5 * k - 1) * m + r] * aux[22 * (k - 1) + 21] : 0.0;
+      for (i = 0; i < 3; ++i)
+        yk[i * m + r] = t[i] * bk[r] + t[3 + i] * bk[m + r] + t[6 + i] * bk[2 * m + r] + t[9 + i] * bk[3 * m + r]
+                        - x[i] * c0 - x[3 + i] * c1 - x[6 + i] * c2;
+      nq[k * m + r] = n[0] * bk[r] + n[1] * bk[m + r] + n[2] * bk[2 * m + r] + n[3] * bk[3 * m + r];
     }
   }
   if (rodopt_gbtrs(3 * nf, 5, 5, lu, piv, m, y)) return 1;
-  for (k = 0; k < nf; ++k) {
+  for (k = 0; k < nf; ++k) {  /* dq over bq; bmu kept */
     const double* t = T + 12 * k;
-    for (r = 0; r < m; ++r)
-      for (a = 0; a < 4; ++a)
-        dq[(4 * k + a) * m + r] += t[3 * a] * y[(3 * k) * m + r] + t[3 * a + 1] * y[(3 * k + 1) * m + r] + t[3 * a + 2] * y[(3 * k + 2) * m + r];
-  }
-  for (k = 0; k < nf; ++k) {
     const double* n = n2q + 4 * k;
-    double s = 1.0 / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]);
+    const double* yk = y + 3 * k * m;
+    double* ok = bb + 5 * k * m;
+    double inv = aux[22 * k + 21];
     for (r = 0; r < m; ++r) {
-      double v = 0.0;
-      rodopt_hq(nf, m, D, U, dq, k, r, hx);
-      for (a = 0; a < 4; ++a) { double bq = bb[(5 * k + a) * m + r]; out[(5 * k + a) * m + r] = dq[(4 * k + a) * m + r]; v += n[a] * (bq - hx[a]); }
-      out[(5 * k + 4) * m + r] = v * s;
+      double c0 = ok[4 * m + r] * inv;
+      for (a = 0; a < 4; ++a) ok[a * m + r] = t[3 * a] * yk[r] + t[3 * a + 1] * yk[m + r] + t[3 * a + 2] * yk[2 * m + r] + n[a] * c0;
+    }
+  }
+  for (k = 0; k < nf; ++k) {  /* dmu over bmu */
+    const double* x = aux + 22 * k;
+    double* ok = bb + 5 * k * m;
+    for (r = 0; r < m; ++r) {
+      double v = nq[k * m + r];
+      for (a = 0; a < 4; ++a) {
+        v -= x[9 + a] * ok[a * m + r];
+        if (k + 1 < nf) v -= x[13 + a] * ok[(5 + a) * m + r];
+        if (k > 0) v -= x[17 + a] * ok[(a - 5) * m + r];
+      }
+      ok[4 * m + r] = v * x[21];
     }
   }
   return 0;
@@ -187,8 +233,33 @@ int rodopt_tangent_solve(long long nf, long long m, const double* D, const doubl
 int rodopt_terms_loop(long long n, const double** in, const long long* stride, double* out) {
   return rodopt_loop(rodopt_element_terms, rodopt_element_terms_work, n, 5, in, stride, out, 24);
 }
-int rodopt_blocks_loop(long long n, const double** in, const long long* stride, double* out) {
-  return rodopt_loop(rodopt_element_blocks, rodopt_element_blocks_work, n, 6, in, stride, out, 48);
+/* The element blocks summed into the free nodes' D (nf, 4, 4), 2 mu_k I added, and U (nf - 1, 4, 4) as they are made,
+   the free nodes lo .. lo + nf - 1 (numeric.NumericProblem.hessian_blocks; no (N, 48) array in between). */
+int rodopt_node_blocks(long long n, const double** in, const long long* stride, long long lo, long long nf, const double* mu,
+                       double* D, double* U) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w, i;
+  long long e, k;
+  int r, c;
+  double hb[48];
+  rodopt_element_blocks_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > 6 ? sz_arg : 6));
+  casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 1 ? sz_res : 1));
+  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
+  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
+  if (!arg || !res || !iw || !w) return 1;
+  for (k = 0; k < 16 * nf; ++k) D[k] = 0.0;
+  res[0] = hb;
+  for (e = 0; e < n; ++e) {
+    long long a = e - lo, b = e + 1 - lo;  /* the element's nodes among the free ones */
+    for (i = 0; i < 6; ++i) arg[i] = in[i] + stride[i] * e;
+    if (rodopt_element_blocks(arg, res, iw, w, 0)) return 2;
+    if (a >= 0 && a < nf) { double* d = D + 16 * a; for (r = 0; r < 4; ++r) for (c = 0; c < 4; ++c) d[4 * r + c] += hb[4 * c + r]; }
+    if (b >= 0 && b < nf) { double* d = D + 16 * b; for (r = 0; r < 4; ++r) for (c = 0; c < 4; ++c) d[4 * r + c] += hb[32 + 4 * c + r]; }
+    if (a >= 0 && b < nf) { double* u = U + 16 * a; for (r = 0; r < 4; ++r) for (c = 0; c < 4; ++c) u[4 * r + c] = hb[16 + 4 * c + r]; }
+  }
+  for (k = 0; k < nf; ++k) for (r = 0; r < 4; ++r) D[16 * k + 5 * r] += 2.0 * mu[k];
+  free(arg); free(res); free(iw); free(w);
+  return 0;
 }
 """
 
@@ -202,17 +273,19 @@ class CompiledElements:
         import ctypes
 
         self._lib = lib = ctypes.CDLL(str(path))
-        for name in ("rodopt_terms_loop", "rodopt_blocks_loop"):
-            fn = getattr(lib, name)
-            fn.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
-            fn.restype = ctypes.c_int
+        lib.rodopt_terms_loop.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        lib.rodopt_terms_loop.restype = ctypes.c_int
+        lib.rodopt_node_blocks.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 2 + [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 3
+        lib.rodopt_node_blocks.restype = ctypes.c_int
         lib.rodopt_gbtrs.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong,
                                                                ctypes.c_void_p]
         lib.rodopt_gbtrs.restype = ctypes.c_int
-        lib.rodopt_tangent_band.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 4
+        lib.rodopt_tangent_band.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 7
         lib.rodopt_tangent_band.restype = ctypes.c_int
-        lib.rodopt_tangent_solve.argtypes = [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 9
+        lib.rodopt_tangent_solve.argtypes = [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 8
         lib.rodopt_tangent_solve.restype = ctypes.c_int
+        lib.rodopt_band_matvec.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 5
+        lib.rodopt_band_matvec.restype = ctypes.c_int
         self._ctypes = ctypes
 
     def _call(self, name: str, n: int, arrays: list[np.ndarray], width: int, out: np.ndarray | None = None) -> np.ndarray:
@@ -230,12 +303,22 @@ class CompiledElements:
         """(N, 24): W, T, dW/dqa, dW/dqb, vec dT/dqa per element."""
         return self._call("rodopt_terms_loop", len(h), [qa, qb, h, k, uhat], 24)
 
-    def blocks(self, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray, uhat: np.ndarray,
-               c: np.ndarray) -> np.ndarray:
-        """(N, 48): vec Haa, vec Hab, vec Hbb per element, in an array kept for the next call
-        (above 32 MB every fresh array is new memory to fault in: 10^5 elements take 38 MB)."""
-        self._blocks = self._call("rodopt_blocks_loop", len(h), [qa, qb, h, k, uhat, c], 48, getattr(self, "_blocks", None))
-        return self._blocks
+    def node_blocks(self, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray, uhat: np.ndarray, c: np.ndarray,
+                    lo: int, nf: int, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The Hessian of the Lagrangian by free-node blocks (the free nodes lo .. lo + nf - 1):
+        D (nf, 4, 4) with 2 mu_k I and U (nf - 1, 4, 4), the element blocks of sigma W + c.T
+        summed into them as they are made (rodopt.variational.numeric.NumericProblem.hessian_blocks
+        sums the numpy ``element_hessian`` the same way)."""
+        ct = self._ctypes
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in (qa, qb, h, k, uhat, c)]
+        n = len(h)
+        ptrs = (ct.c_void_p * 6)(*[a.ctypes.data for a in arrays])
+        strides = (ct.c_longlong * 6)(*[a.size // n if n else 0 for a in arrays])
+        mu = np.ascontiguousarray(mu, dtype=float)
+        D, U = np.empty((nf, 4, 4)), np.empty((max(nf - 1, 0), 4, 4))
+        if self._lib.rodopt_node_blocks(n, ptrs, strides, lo, nf, mu.ctypes.data, D.ctypes.data, U.ctypes.data) != 0:
+            raise RuntimeError("the compiled element functions failed (rodopt_node_blocks)")
+        return D, U
 
     def gbtrs(self, lu: np.ndarray, kl: int, ku: int, b: np.ndarray, piv: np.ndarray) -> tuple[np.ndarray, int]:
         """LAPACK's dgbtrs (same arguments and outputs as scipy.linalg.lapack.dgbtrs), on a copy of b."""
@@ -247,33 +330,47 @@ class CompiledElements:
         info = self._lib.rodopt_gbtrs(n, kl, ku, lu.ctypes.data, piv.ctypes.data, nrhs, x.ctypes.data)
         return x, info
 
-    def tangent_band(self, D: np.ndarray, U: np.ndarray, T: np.ndarray, ab: np.ndarray) -> None:
-        """rodopt.variational.banded.tangent_band_storage of T^T D T and T^T U T (its numpy
-        twin), written into ``ab`` (nf, 3, 2 KL + KU + 1), C order: the transposed band."""
-        arrays = [np.ascontiguousarray(a, dtype=float) for a in (D, U, T)]
-        if not (ab.flags.c_contiguous and ab.shape == (len(D), 3, 16)):
-            raise ValueError("tangent_band: ab must be C-contiguous (nf, 3, 16)")
-        self._lib.rodopt_tangent_band(len(D), *[a.ctypes.data for a in arrays], ab.ctypes.data)
+    def tangent_band(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, ab: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The tangent bases T (nf, 4, 3) of rodopt.variational.banded.TangentBand and what its
+        solves need of D and U (nf, 22: rodopt_tangent_solve), the band of T^T D T and T^T U T
+        written into ``ab`` (nf, 3, 2 KL + KU + 1), C order (the transposed band;
+        banded.tangent_band_storage is the numpy twin); None where some q_k is 0."""
+        from ..geometry.quaternion import B
 
-    def tangent_solve(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, T: np.ndarray, lu: np.ndarray,
-                      piv: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """rodopt.variational.banded.TangentBand.solve (its numpy twin) of b (5 nf, m) or (5 nf,)."""
         nf = len(D)
+        D, U, n2q = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q))
+        if not (ab.flags.c_contiguous and ab.shape == (nf, 3, 16)):
+            raise ValueError("tangent_band: ab must be C-contiguous (nf, 3, 16)")
+        T, aux = np.empty((nf, 4, 3)), np.empty((nf, 22))
+        Bc = np.ascontiguousarray(B, dtype=float)
+        if self._lib.rodopt_tangent_band(nf, D.ctypes.data, U.ctypes.data, n2q.ctypes.data, Bc.ctypes.data,
+                                         T.ctypes.data, ab.ctypes.data, aux.ctypes.data) != 0:
+            return None
+        return T, aux
+
+    def tangent_solve(self, n2q: np.ndarray, T: np.ndarray, aux: np.ndarray, lu: np.ndarray, piv: np.ndarray,
+                      b: np.ndarray, *, overwrite_b: bool = False) -> np.ndarray:
+        """rodopt.variational.banded.TangentBand.solve (its numpy twin) of b (5 nf, m) or (5 nf,),
+        with what ``tangent_band`` returned and dgbtrf's factors of its band; in b itself with
+        ``overwrite_b`` where b is a C-contiguous float array."""
+        nf = len(n2q)
         m = 1 if b.ndim == 1 else b.shape[1]
-        D, U, n2q, T, bb = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q, T, b))
+        n2q, T, aux = (np.ascontiguousarray(a, dtype=float) for a in (n2q, T, aux))
+        out = b if overwrite_b and b.flags.c_contiguous and b.dtype == float else np.array(b, dtype=float, order="C")
         lu = np.asfortranarray(lu)
         piv = np.ascontiguousarray(piv, dtype=np.int32)
-        out = np.empty(b.shape)
-        work = np.empty(7 * nf * m)
-        if self._lib.rodopt_tangent_solve(nf, m, D.ctypes.data, U.ctypes.data, n2q.ctypes.data, T.ctypes.data,
-                                          lu.ctypes.data, piv.ctypes.data, bb.ctypes.data, out.ctypes.data,
-                                          work.ctypes.data) != 0:
+        y, nq = np.empty(3 * nf * m), np.empty(nf * m)
+        if self._lib.rodopt_tangent_solve(nf, m, n2q.ctypes.data, T.ctypes.data, aux.ctypes.data, lu.ctypes.data,
+                                          piv.ctypes.data, out.ctypes.data, y.ctypes.data, nq.ctypes.data) != 0:
             raise RuntimeError("the compiled tangent solve: a zero pivot")
         return out
 
-    def release(self) -> None:
-        """Drop the kept output array."""
-        self._blocks = None
+    def band_matvec(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """rodopt.variational.banded.matvec (its numpy twin)."""
+        D, U, n2q, z = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q, z))
+        out = np.empty(z.shape)
+        self._lib.rodopt_band_matvec(len(D), D.ctypes.data, U.ctypes.data, n2q.ctypes.data, z.ctypes.data, out.ctypes.data)
+        return out
 
 
 def compiled_functions(law: Law) -> CompiledElements | None:
@@ -298,17 +395,10 @@ def compiled_functions(law: Law) -> CompiledElements | None:
     return _COMPILED[key]
 
 
-def release() -> None:
-    """Drop the compiled element functions' kept output arrays (after a solve)."""
-    for fns in _COMPILED.values():
-        if fns is not None:
-            fns.release()
-
-
 def element_terms_compiled(fns: CompiledElements, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray,
                            uhat: np.ndarray) -> dict:
     """``element_terms`` by the compiled element functions (the same numbers to rounding), with
-    the inputs ``element_hessian_compiled`` reads in place of the law's terms."""
+    the inputs ``node_blocks_compiled`` reads in place of the law's terms."""
     N = len(h)
     out = fns.terms(qa, qb, h, k, uhat)
     return {"k": k, "h": h, "qa": qa, "qb": qb, "uhat": uhat, "compiled": fns,
@@ -316,10 +406,8 @@ def element_terms_compiled(fns: CompiledElements, qa: np.ndarray, qb: np.ndarray
             "JT": out[:, 12:24].reshape(N, 4, 3).transpose(0, 2, 1)}
 
 
-def element_hessian_compiled(e: dict, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``element_hessian`` (sigma = 1) by the compiled element functions (views of an array the
-    next call overwrites: copy what is kept)."""
-    N = len(e["h"])
-    out = e["compiled"].blocks(e["qa"], e["qb"], e["h"], e["k"], e["uhat"], c)
-    blk = out.reshape(N, 3, 4, 4).transpose(0, 1, 3, 2)  # column-major vec: entry (r, c) at 4 c + r
-    return blk[:, 0], blk[:, 1], blk[:, 2]
+def node_blocks_compiled(e: dict, c: np.ndarray, lo: int, nf: int, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The Hessian of the Lagrangian by free-node blocks (D with 2 mu_k I, U; the free nodes lo ..
+    lo + nf - 1) by the compiled loops, as rodopt.variational.numeric.NumericProblem.hessian_blocks
+    sums the numpy ``element_hessian``."""
+    return e["compiled"].node_blocks(e["qa"], e["qb"], e["h"], e["k"], e["uhat"], c, lo, nf, mu)

@@ -157,7 +157,8 @@ class KKTSystem:
         r = np.empty((nf, 5))
         r[:, :4] = -F[:self.n_x].reshape(nf, 4)
         r[:, 4] = -F[self.n_x + rows["norm"].start:self.n_x + rows["norm"].stop]
-        z, t = bordered_solve(D, U, 2 * q, E, r.ravel(), s, local=local, deflate=deflate, compiled=self.numeric.compiled)
+        z, t = bordered_solve(D, U, 2 * q, E, r.ravel(), s, local=local, deflate=deflate, compiled=self.numeric.compiled,
+                              overwrite_D=True)  # D is this step's
         Z = z.reshape(nf, 5)
         d = np.empty(self.n_x + self.n_g)
         d[:self.n_x] = Z[:, :4].ravel()

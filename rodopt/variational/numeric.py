@@ -242,10 +242,12 @@ class NumericProblem:
             else:
                 c += lam[r] * Wr
         e = pt["elements"]
-        Haa, Hab, Hbb = compiled_elements.element_hessian_compiled(e, c) if "compiled" in e else element_hessian(e, c)
+        free = lay.free_nodes
+        if "compiled" in e:
+            return compiled_elements.node_blocks_compiled(e, c, int(free[0]), len(free), lam[lay.row_slices()["norm"]])
+        Haa, Hab, Hbb = element_hessian(e, c)
         D = self._free(self.node_sum(Haa, Hbb))
         D[:, range(4), range(4)] += 2 * lam[lay.row_slices()["norm"]][:, None]
-        free = lay.free_nodes
         return D, Hab[free[0]:free[-1]].copy()
 
     def residual(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float]:

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..scene.schema import Scene
-from . import banded, compiled_elements
+from . import banded
 
 if TYPE_CHECKING:
     from .kkt import KKTSystem
@@ -122,7 +122,6 @@ def _solve_sequenced(scene: Scene, *, progress: bool) -> tuple[VariationalResult
         nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges, progress=progress)
     finally:
         banded.release()
-        compiled_elements.release()
     solve_seconds = time.perf_counter() - t_solve
     if not nr.converged:
         return None, f"Newton on {N} elements from the solution on {M}: {nr.message}"
