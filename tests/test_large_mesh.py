@@ -169,6 +169,71 @@ def test_bordered_banded_solve_agrees_with_splu_on_random_systems(compiled):
         assert np.allclose(matvec(D, U, n2q, r), B @ r, rtol=0, atol=1e-12 * np.max(np.abs(B @ r)))
 
 
+def _node_band(B, kl):
+    """LAPACK's band storage (2 kl + 1 rows) of B, the old route's (the node ordering, 5 a node)."""
+    n = len(B)
+    ab = np.zeros((2 * kl + 1, n))
+    for d in range(-kl, kl + 1):
+        i = np.arange(max(0, -d), min(n, n - d))
+        ab[kl - d, i + d] = B[i, i + d]
+    return ab
+
+
+@pytest.mark.parametrize("compiled", _compiled_variants(), ids=lambda g: "numpy" if g is None else "generated")
+def test_the_tangent_band_solves_the_node_band_system(compiled):
+    """B^-1 b through the tangent spaces (3 unknowns a node, half-bandwidth 5) is the solution of
+    the whole node-ordered band (5 a node: the LU of the half-bandwidth-8 band that the solve
+    used before, LAPACK gbsv) and of a dense solve, several right-hand sides at once; q_k are
+    not unit (Newton's iterates are not), and B is indefinite (the norm rows)."""
+    from scipy.linalg import solve_banded
+
+    from rodopt.variational.banded import TangentBand
+
+    rng = np.random.default_rng(5)
+    for nf, m in ((1, 1), (2, 3), (9, 1), (40, 4)):
+        D, U, n2q = _random_band(rng, nf)
+        D -= 7 * np.eye(4)  # indefinite node blocks as well
+        B = _dense(D, U, n2q, np.zeros((5 * nf, 0)))[1]
+        b = rng.normal(size=(5 * nf, m))
+        dense = np.linalg.solve(B, b)
+        old = solve_banded((8, 8), _node_band(B, 8), b)
+        got = TangentBand(D, U, n2q, compiled).solve(b.copy())
+        got1 = TangentBand(D, U, n2q, compiled).solve(b[:, 0].copy())
+        scale = np.max(np.abs(dense))
+        assert np.max(np.abs(got - dense)) <= 1e-11 * scale
+        assert np.max(np.abs(got - old)) <= 1e-11 * scale
+        assert np.max(np.abs(got1 - dense[:, 0])) <= 1e-11 * scale
+
+
+def test_the_generated_tangent_band_is_the_numpy_one():
+    """The generated library's band (T^T D T, T^T U T in LAPACK's storage), tangent bases, band
+    product and node blocks against their numpy twins, on a system of real size in rows."""
+    fns = compiled_elements.compiled_functions(Diagonal())
+    if fns is None:
+        pytest.skip("no C compiler: numpy computes everything")
+    from rodopt.geometry.quaternion import B as QB
+    from rodopt.variational.banded import KL, KU, TangentBand, tangent_band_storage
+
+    rng = np.random.default_rng(3)
+    nf = 25
+    D, U, n2q = _random_band(rng, nf)
+    ab = np.empty((nf, 3, 2 * KL + KU + 1))
+    T, _ = fns.tangent_band(D, U, n2q, ab)
+    Tn = np.einsum("ijl,kl->kji", QB, n2q) / np.linalg.norm(n2q, axis=1)[:, None, None]
+    assert np.max(np.abs(T - Tn)) <= 1e-15
+    Tt = Tn.transpose(0, 2, 1)
+    ref = tangent_band_storage(Tt @ D @ Tn, Tt[:-1] @ U @ Tn[1:]).T.reshape(nf, 3, -1)
+    assert np.max(np.abs(ab[:, :, KL:] - ref[:, :, KL:])) <= 1e-13 * np.max(np.abs(ref))
+    z = rng.normal(size=5 * nf)
+    assert np.max(np.abs(fns.band_matvec(D, U, n2q, z) - matvec(D, U, n2q, z))) <= 1e-13 * np.max(np.abs(matvec(D, U, n2q, z)))
+    b = rng.normal(size=(5 * nf, 3))
+    assert np.allclose(TangentBand(D, U, n2q, fns).solve(b), TangentBand(D, U, n2q, None).solve(b), rtol=0, atol=1e-12)
+    n2q[4] = 0.0
+    for c in (fns, None):
+        with pytest.raises(BandedSingular):
+            TangentBand(D, U, n2q, c)
+
+
 def test_a_singular_band_is_cured_by_a_local_gauge_or_deflation_and_refused_otherwise():
     """B with a null vector xi (a free symmetry): a local gauge row e.z = s or a deflation
     column along xi at one node gives the solution of the whole system; nothing local leaves
@@ -282,6 +347,80 @@ def test_mesh_sequencing_on_the_twisted_clamped_clamped_rod(sequencing, monkeypa
     assert _close(a.r[:, 2], b.r[:, 2], 1e-9)
     assert _close(np.hypot(a.r[:, 0], a.r[:, 1]), np.hypot(b.r[:, 0], b.r[:, 1]), 1e-8)
     assert _close(a.m[:, 2], b.m[:, 2], 1e-8)
+
+
+def test_the_cubic_spline_is_scipys_and_fourth_order():
+    """The not-a-knot spline of the fine start against scipy's CubicSpline (an independent
+    implementation) on an uneven mesh, and its error on a smooth function falling as H^4."""
+    from scipy.interpolate import CubicSpline
+
+    from rodopt.variational.guess import cubic_spline
+
+    rng = np.random.default_rng(1)
+    s = np.sort(np.r_[0.0, rng.uniform(0, 2, 28), 2.0])
+    y = rng.normal(size=(30, 4))
+    at = np.linspace(0, 2, 501)
+    assert np.max(np.abs(cubic_spline(s, y, at) - CubicSpline(s, y)(at))) <= 1e-12
+    f = lambda x: np.c_[np.sin(3 * x), np.exp(-x), np.cos(x) ** 2]  # noqa: E731
+    Hs, errs = [], []
+    for n in (41, 81, 161, 321):
+        nodes = np.linspace(0, 2, n)
+        mid = 0.5 * (nodes[1:] + nodes[:-1])  # where a cell's error is largest
+        errs.append(np.max(np.abs(cubic_spline(nodes, f(nodes), mid) - f(mid))))
+        Hs.append(2 / (n - 1))
+    slope = np.polyfit(np.log(Hs), np.log(errs), 1)[0]
+    assert abs(slope - 4) < 0.3, (slope, errs)
+
+
+@pytest.mark.parametrize("name", ["cantilever.yaml", "hard/09-100k-elements.yaml", "heavy-cantilever.yaml"])
+def test_the_fine_start_by_the_spline_has_no_kinks(name, sequencing, monkeypatch):
+    """The fine start from the coarse solution: piecewise linear, each coarse node is a kink
+    (a slope jump H q'') that the fine equilibrium equations see whole; by the spline the
+    first-order residual at the start is 100 times smaller or more, and Newton needs no more
+    iterations. (Measured: 3e-2 -> 4e-6 on the cantilever, 5e-1 -> 5e-4 on hard case 9.)"""
+    from rodopt.variational import guess
+
+    starts = {}
+    orig = sequenced.start_multipliers
+
+    def record(kkt, coarse, x0, p):
+        lam = orig(kkt, coarse, x0, p)
+        F, gscale = kkt.residual(x0, lam, p)
+        starts[cubic] = np.max(np.abs(F)) / max(1.0, gscale)
+        return lam
+
+    monkeypatch.setattr(sequenced, "start_multipliers", record)
+    good = guess.interpolated_guess
+    iterations = {}
+    for cubic in (False, True):
+        monkeypatch.setattr(guess, "interpolated_guess", lambda *a, cubic=None, _c=cubic, **k: good(*a, cubic=_c, **k))
+        vs._PROBLEMS.clear()
+        r = vs.solve_variational(_scene(name, 400))
+        assert r.status == sequenced.SEQUENCED, r.message
+        iterations[cubic] = r.iterations
+    assert starts[True] <= 1e-2 * starts[False], starts
+    assert iterations[True] <= iterations[False]
+
+
+def test_numpys_huge_page_hint_is_off_during_the_solve_and_restored(monkeypatch):
+    """small_pages: numpy's madvise hint off inside, as it was afterwards (also after an
+    exception); a NUMPY_MADVISE_HUGEPAGE the user set is left alone."""
+    from numpy._core.multiarray import _set_madvise_hugepage as setter
+
+    monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
+    before = setter(True)
+    try:
+        with sequenced.small_pages():
+            assert setter(False) is False
+        assert setter(True) is True
+        with pytest.raises(ZeroDivisionError), sequenced.small_pages():
+            1 / 0
+        assert setter(True) is True
+        monkeypatch.setenv("NUMPY_MADVISE_HUGEPAGE", "1")
+        with sequenced.small_pages():
+            assert setter(True) is True
+    finally:
+        setter(before)
 
 
 def test_mesh_sequencing_keeps_the_order_of_the_discretisation(sequencing):
