@@ -184,20 +184,23 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     rhs[:, 0] = r
     rhs[:, 1:] = E
     Y = band.solve(rhs, overwrite_b=True)
-    YE = Y[:, 1:]
-    S = E.T @ YE - np.diag(C)
+    G = E.T @ Y  # [E^T Y_r, E^T Y_E] in one product with Y whole (its columns are strided)
+    S = G[:, 1:] - np.diag(C)
     if not np.all(np.isfinite(S)):
         raise BandedSingular("banded LU: the border's Schur complement is not finite")
 
-    def finish(yr, s_):
+    def finish(yr, s_, first=False):
         if not k:
             return yr, np.zeros(0)
-        t_ = np.linalg.solve(S, E.T @ yr - s_)
-        return yr - YE @ t_, t_
+        t_ = np.linalg.solve(S, (G[:, 0] if first else E.T @ yr) - s_)
+        if first:  # z = Y_r - Y_E t: one product with Y
+            return Y @ np.r_[1.0, -t_], t_
+        yr -= Y @ np.r_[0.0, t_]
+        return yr, t_
 
     size = max(float(np.max(np.abs(r))) if r.size else 0.0, float(np.max(np.abs(s))) if s.size else 0.0, 1e-300)
     try:
-        z, t = finish(Y[:, 0], s)
+        z, t = finish(Y[:, 0], s, first=True)
         best = None
         for i in range(refine + 1):
             rr = r - (compiled.band_matvec(D, U, n2q, z) if compiled is not None else matvec(D, U, n2q, z)) - E @ t
