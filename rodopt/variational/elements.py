@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from ..constitutive import Diagonal, Law
-from ..geometry.quaternion import B, d3, d3_jacobian
+from ..geometry.quaternion import A, B, d3
 from ..geometry.symbolic import d3_sx
 
 ORDER = 2  # declared order of the discretisation; tests fit it.
@@ -72,9 +72,18 @@ def element_functions(law: Law = Diagonal()) -> dict[str, ca.Function]:
     }
 
 
+# B_i (7.134) and A_j laid out for one matrix product over all elements (numpy's three-operand
+# einsums over them loop per element: 5x slower at 10^5 elements)
+B_LJ = B.transpose(1, 0, 2).reshape(4, 12)  # [l, (i, j)] = B_i[l, j]
+B_JL = B.transpose(2, 0, 1).reshape(4, 12)  # [l, (i, j)] = B_i[j, l]
+B_FLAT = B.reshape(3, 16)
+A_FLAT = A.reshape(3, 16)  # d3_j(q) = q^T A_j q
+
+
 def strains(qa: np.ndarray, qb: np.ndarray, h: np.ndarray) -> np.ndarray:
     """Element strains (N, 3) from node parameters (N, 4), numpy version of strains_sx."""
-    return (2.0 / np.asarray(h))[:, None] * np.einsum("kj,ijl,kl->ki", qb, B, qa)
+    Bqa = (np.asarray(qa, float) @ B_JL).reshape(len(qa), 3, 4)  # B_i qa
+    return (2.0 / np.asarray(h))[:, None] * np.einsum("kij,kj->ki", Bqa, qb)
 
 
 def tangents(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
@@ -91,11 +100,13 @@ def legendre(qa: np.ndarray, qb: np.ndarray, h: np.ndarray, m: np.ndarray, n: np
     dW/dqa = 2 sum m_i B_i^T qb, dW/dqb = 2 sum m_i B_i qa, and
     dT/dqa = dT/dqb = (h/2) (J(qm)/|qm|^2 - 2 d3(qm) qm^T/|qm|^4)."""
     h = np.asarray(h, float)
-    dWa = 2 * np.einsum("ki,ilj,kl->kj", m, B, qb)
-    dWb = 2 * np.einsum("ki,ijl,kl->kj", m, B, qa)
+    N = len(h)
+    M = (np.asarray(m, float) @ B_FLAT).reshape(N, 4, 4)  # sum_i m_i B_i
+    dWa = 2 * np.einsum("kl,klj->kj", qb, M)
+    dWb = 2 * np.einsum("kjl,kl->kj", M, qa)
     qm = 0.5 * (qa + qb)
     s = np.sum(qm * qm, -1, keepdims=True)
     n = np.broadcast_to(np.asarray(n, float), qm.shape[:1] + (3,))
-    nJ = np.einsum("ki,kij->kj", n, d3_jacobian(qm))
+    nJ = 2 * np.einsum("kab,kb->ka", (n @ A_FLAT).reshape(N, 4, 4), qm)  # n^T dd3/dq = 2 (sum_j n_j A_j) qm
     dnT = 0.5 * h[:, None] * (nJ / s - 2 * np.sum(d3(qm) * n, -1)[:, None] * qm / s**2)
     return -(dWa - dnT), dWb - dnT

@@ -28,13 +28,8 @@ from ..constitutive import Law
 from ..geometry import quaternion as quat
 from . import compiled_elements
 from .compiled_elements import CompiledElements, compiled_functions, element_terms_compiled
+from .elements import A_FLAT as _A_FLAT, B_FLAT as _B_FLAT, B_JL as _B_JL, B_LJ as _B_LJ
 from .nlp import Layout, Problem, parameter_layout
-
-# B_i (7.134) and A_j laid out for one matrix product over all elements
-_B_LJ = quat.B.transpose(1, 0, 2).reshape(4, 12)  # [l, (i, j)] = B_i[l, j]
-_B_JL = quat.B.transpose(2, 0, 1).reshape(4, 12)  # [l, (i, j)] = B_i[j, l]
-_B_FLAT = quat.B.reshape(3, 16)
-_A_FLAT = quat.A.reshape(3, 16)  # d3_j(q) = q^T A_j q
 
 
 def strain_gradients(qa: np.ndarray, qb: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
