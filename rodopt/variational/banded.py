@@ -2,13 +2,15 @@
 
 Ordered node by node, the unknowns of every free node (dq_k, 4, and the multiplier of its
 unit norm, 1) couple only to the neighbouring nodes' (every term of (7.137) lives on one
-element): the matrix is banded with half-bandwidth 8. What does not fit the band is a few
-dense border rows and columns: the chord rows (7.140-7.141, every node's tangent), the
-position gauge, and the Newton step's gauges of the free symmetries. With B the banded part
-and E the border,
+element): the matrix B is banded (half-bandwidth 8 in that order). It is factorised through
+each node's tangent space (``TangentBand``: 3 unknowns a node, half-bandwidth 5, the unit
+norm's multiplier back by projection). What does not fit the band is a few dense border rows
+and columns: the chord rows (7.140-7.141, every node's tangent), the position gauge, and the
+Newton step's gauges of the free symmetries. With E the border,
     [[B, E], [E^T, 0]] [z; t] = [r; s]:   B [Y_r, Y_E] = [r, E]  (one LU, k + 1 right-hand sides),
     t = (E^T Y_E)^-1 (E^T Y_r - s),       z = Y_r - Y_E t,
-which costs one banded LU (LAPACK dgbsv) and a k x k solve.
+which costs one banded LU (LAPACK dgbtrf) and a k x k solve, then iterative refinement on
+the whole system while it halves the residual.
 
 A free symmetry (a spin, a rigid rotation, the counter-spin about a common clamp axis)
 leaves B singular along its orbit. Its gauge row e.dz = s is then taken local (e nonzero at

@@ -4,8 +4,9 @@ Newton there on the first-order conditions, each step one banded LU with a few d
 borders (rodopt.variational.banded) of derivatives in numpy (rodopt.variational.numeric):
 O(N) per iteration and no CasADi graph of the fine mesh.
 
-The fine start: the coarse node frames interpolated along the rod and normalised
-(rodopt.variational.guess.interpolated_guess, onto the clamps); the chord multipliers (the
+The fine start: the coarse node frames interpolated along the rod by a not-a-knot cubic spline
+and normalised (rodopt.variational.guess.interpolated_guess, onto the clamps: piecewise linear,
+every coarse node would be a kink whose slope jump the fine equations see whole); the chord multipliers (the
 force, in K0/L^2 on any mesh) carried over; each node's unit-norm multiplier the least-squares
 one of its own residual, mu_k = -(grad_k . q_k) / (2 |q_k|^2). Newton stops on the measure and
 tolerance of every solve (rodopt.variational.kkt.optimality against solver.tol, the default one
