@@ -154,14 +154,12 @@ class NumericProblem:
             q[-1] = P["q_end"]
         return q
 
-    def row_weights(self, P: dict) -> list[np.ndarray]:
-        """The per-element 3-vector weights (N, 3) of every tangent-sum row (nlp.Problem._row_weights)."""
+    def row_weights(self, P: dict) -> list[np.ndarray | None]:
+        """The per-element 3-vector weights (N, 3) of every tangent-sum row (nlp.Problem._row_weights);
+        None for a chord row, whose weight is one component everywhere (the row of dT/dq, and
+        lam added to that component of c, are read directly)."""
         N = self.layout.elements
-        rows = []
-        for j in self.layout.chord:
-            e = np.zeros((N, 3))
-            e[:, j] = 1.0
-            rows.append(e)
+        rows: list[np.ndarray | None] = [None] * len(self.layout.chord)
         c = self.layout.position_gauge
         if c is not None:
             before = (np.arange(N) < c).astype(float)[:, None]
@@ -204,8 +202,11 @@ class NumericProblem:
         weights = self.row_weights(P)
         rows = lay.row_slices()
         W, T, JT = e["W"], e["T"], e["JT"]
-        dT = np.einsum("ki,kia->ka", P["w"], JT)
-        grad = self._free(self.node_sum(e["dWa"] + dT, e["dWb"] + dT)).ravel()
+        if np.any(P["w"]):  # loads along the rod: their potential w.T
+            dT = np.einsum("ki,kia->ka", P["w"], JT)
+            grad = self._free(self.node_sum(e["dWa"] + dT, e["dWb"] + dT)).ravel()
+        else:
+            grad = self._free(self.node_sum(e["dWa"], e["dWb"])).ravel()
         Tsum = T.sum(0)
         g = np.empty(lay.n_g)
         tr = [Tsum[j] - P["chord_target"][i] for i, j in enumerate(lay.chord)]

@@ -20,8 +20,8 @@ from __future__ import annotations
 import logging
 import os
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
-
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -57,7 +57,7 @@ def applies(scene: Scene, *, guess: np.ndarray | None, lam_g: np.ndarray | None,
 
 
 @contextmanager
-def small_pages():
+def small_pages() -> Iterator[None]:
     """numpy's huge-page hint (madvise MADV_HUGEPAGE on every array of 4 MB or more) off while
     the fine mesh is solved, as before afterwards. The arrays of a Newton step on 10^5 elements
     (tens of MB each, written once or twice and dropped) are new memory in a fresh process;
