@@ -205,6 +205,26 @@ def test_the_tangent_band_solves_the_node_band_system(compiled):
         assert np.max(np.abs(got1 - dense[:, 0])) <= 1e-11 * scale
 
 
+def test_refinement_stops_at_the_rounding_floor(monkeypatch):
+    """Asked for a residual below rounding (rtol = 0), iterative refinement stops once a step no
+    longer halves the residual, with the answer splu gives, instead of running all its steps."""
+    from rodopt.variational import banded
+
+    rng = np.random.default_rng(9)
+    nf, k = 30, 3
+    D, U, n2q = _random_band(rng, nf)
+    E = rng.normal(size=(5 * nf, k))
+    E[4::5] = 0.0
+    r, s = rng.normal(size=5 * nf), rng.normal(size=k)
+    ref = splu(_dense(D, U, n2q, E)[0]).solve(np.r_[r, s])
+    solves = []
+    good = banded.TangentBand.solve
+    monkeypatch.setattr(banded.TangentBand, "solve", lambda self, b, **kw: solves.append(1) or good(self, b, **kw))
+    z, t = bordered_solve(D, U, n2q, E, r, s, rtol=0.0, refine=20)
+    assert np.max(np.abs(np.r_[z, t] - ref)) <= 1e-12 * np.max(np.abs(ref))
+    assert len(solves) <= 5, len(solves)
+
+
 def test_the_generated_tangent_band_is_the_numpy_one():
     """The generated library's band (T^T D T, T^T U T in LAPACK's storage), tangent bases, band
     product and node blocks against their numpy twins, on a system of real size in rows."""
