@@ -127,7 +127,7 @@ class KKTSystem:
         D, U = self.numeric.hessian_blocks(pt, lam)
         rows = lay.row_slices()
         nf, nt = len(lay.free_nodes), lay.tangent_rows
-        q = pt["q"][lay.free_nodes]
+        q = self.numeric._free(pt["q"])  # the free nodes are contiguous: a view
         # border columns: the chord and position gauge rows (dense); the frame gauges and the step's
         # gauges of free symmetries (one node's: regularised into the band); the orbit a position
         # gauge removes (B is singular along it: deflated at one node)
@@ -184,10 +184,15 @@ class KKTSystem:
             if g.get("kind") != "position":
                 continue
             a = np.asarray(g["axis"], float)
-            theta = (counter_spin_theta(qn, a) if g.get("symmetry") == "counter-spin"
-                     else quat.fixed_to_body(qn, np.broadcast_to(a, (len(qn), 3))))
-            node = int(np.argmax(np.sum(theta * theta, 1)))
-            v = np.einsum("ijl,l,i->j", quat.B, qn[node], theta[node])
+            if g.get("symmetry") == "counter-spin":
+                # |theta_k|^2 = |a|^2 - 2 a.d3_k + 1: largest where d3 is farthest from a (no theta at every node)
+                node = int(np.argmin(quat.d3(qn) @ a))
+                theta = counter_spin_theta(qn[node:node + 1], a)[0]
+            else:
+                thetas = quat.fixed_to_body(qn, np.broadcast_to(a, (len(qn), 3)))
+                node = int(np.argmax(np.sum(thetas * thetas, 1)))
+                theta = thetas[node]
+            v = np.einsum("ijl,l,i->j", quat.B, qn[node], theta)
             out.append((node, v / np.linalg.norm(v)))
         return out
 

@@ -214,7 +214,8 @@ class NumericProblem:
             cg = lay.position_gauge
             tr.append(P["gauge_before"] @ T[:cg].sum(0) + P["gauge_all"] @ Tsum - P["gauge_target"][0])
         g[rows["chord"].start:rows["position_gauge"].stop] = tr
-        g[rows["norm"]] = np.sum(q[lay.free_nodes] ** 2, 1) - 1
+        qf = self._free(q)
+        g[rows["norm"]] = np.einsum("ka,ka->k", qf, qf) - 1
         fg = P["frame_gauge"]
         g[rows["frame_gauge"]] = [fg[:, i] @ q[k] for i, k in enumerate(lay.frame_gauges)]
         Jt = np.empty((lay.tangent_rows, len(lay.free_nodes), 4))
@@ -259,7 +260,7 @@ class NumericProblem:
         r = pt["grad"].copy()
         if nt:
             r += np.tensordot(lam[:nt], pt["Jt"], 1).ravel()
-        xq = pt["q"][lay.free_nodes]
+        xq = self._free(pt["q"])
         r += (2 * lam[rows["norm"]][:, None] * xq).ravel()
         for i, k in enumerate(lay.frame_gauges):
             idx = self.free_index(k)
