@@ -39,29 +39,10 @@ def _sx_functions(law: Law) -> list:
     return [terms, blocks]
 
 
-# a loop over the elements around each generated function, called by ctypes on numpy's memory
+# loops over the elements around the generated functions and the banded solves, called by ctypes on numpy's memory
 _LOOPS = """
 #include <stdlib.h>
 #include <math.h>
-static int rodopt_loop(int (*f)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int),
-                       int (*work)(casadi_int*, casadi_int*, casadi_int*, casadi_int*),
-                       long long n, int nin, const double** in, const long long* stride, double* out, long long nout) {
-  casadi_int sz_arg, sz_res, sz_iw, sz_w, i;
-  long long e;
-  work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > nin ? sz_arg : nin));
-  casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 1 ? sz_res : 1));
-  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
-  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
-  if (!arg || !res || !iw || !w) return 1;
-  for (e = 0; e < n; ++e) {
-    for (i = 0; i < nin; ++i) arg[i] = in[i] + stride[i] * e;
-    res[0] = out + nout * e;
-    if (f(arg, res, iw, w, 0)) return 2;
-  }
-  free(arg); free(res); free(iw); free(w);
-  return 0;
-}
 /* Solve with dgbtrf's factors (column-major, ldab = 2 kl + ku + 1; pivots 0-based, as scipy returns them) for nrhs
    right-hand sides stored row by row, b[i nrhs + r]: LAPACK's dgbtrs, with each row's
    right-hand sides side by side (dgbtrs calls dger and dswap once per row). */
@@ -230,8 +211,61 @@ int rodopt_tangent_solve(long long nf, long long m, const double* n2q, const dou
   }
   return 0;
 }
-int rodopt_terms_loop(long long n, const double** in, const long long* stride, double* out) {
-  return rodopt_loop(rodopt_element_terms, rodopt_element_terms_work, n, 5, in, stride, out, 24);
+/* What numeric.NumericProblem.point needs of the element terms, summed as they are made (no (N, 24) array): the free
+   nodes' (lo .. lo + nf - 1) gradient grad (nf, 4) of W (+ w.T where w, (N, 3), is given), each tangent row's node
+   gradients Jt (nrows, nf, 4) and its value sum_e w_r(e).T_e, the row's weight w_r(e) = b_r + (e < cut_r) a_r, and
+   sums = [sum W, sum w.T, sum T (3), the rows' values (nrows)]: compensated (Kahan) sums, as exact as numpy's pairwise. */
+static void rodopt_kahan(double* s, double* c, double x) { double y = x - *c; double t = *s + y; *c = (t - *s) - y; *s = t; }
+int rodopt_point(long long n, const double** in, const long long* stride, long long lo, long long nf, const double* wl,
+                 long long nrows, const double* row_a, const double* row_b, const long long* row_cut, double* grad,
+                 double* Jt, double* sums) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w, i;
+  long long e, k, nsum = 5 + nrows;
+  int a, j;
+  double o[24], *comp;
+  rodopt_element_terms_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > 5 ? sz_arg : 5));
+  casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 1 ? sz_res : 1));
+  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
+  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
+  comp = malloc(sizeof(double) * nsum);
+  if (!arg || !res || !iw || !w || !comp) return 1;
+  for (k = 0; k < 4 * nf; ++k) grad[k] = 0.0;
+  for (k = 0; k < 4 * nf * nrows; ++k) Jt[k] = 0.0;
+  for (k = 0; k < nsum; ++k) sums[k] = comp[k] = 0.0;
+  res[0] = o;
+  for (e = 0; e < n; ++e) {
+    long long na = e - lo, nb = e + 1 - lo;  /* the element's nodes among the free ones */
+    int ina = na >= 0 && na < nf, inb = nb >= 0 && nb < nf;
+    double dT[4] = {0.0, 0.0, 0.0, 0.0};
+    const double* JT = o + 12;  /* JT[i, a] = JT[3 a + i]: column-major 3 x 4 */
+    for (i = 0; i < 5; ++i) arg[i] = in[i] + stride[i] * e;
+    if (rodopt_element_terms(arg, res, iw, w, 0)) return 2;
+    rodopt_kahan(sums, comp, o[0]);
+    for (j = 0; j < 3; ++j) rodopt_kahan(sums + 2 + j, comp + 2 + j, o[1 + j]);
+    if (wl) {
+      const double* we = wl + 3 * e;
+      rodopt_kahan(sums + 1, comp + 1, we[0] * o[1] + we[1] * o[2] + we[2] * o[3]);
+      for (a = 0; a < 4; ++a) dT[a] = we[0] * JT[3 * a] + we[1] * JT[3 * a + 1] + we[2] * JT[3 * a + 2];
+    }
+    if (ina) for (a = 0; a < 4; ++a) grad[4 * na + a] += o[4 + a] + dT[a];
+    if (inb) for (a = 0; a < 4; ++a) grad[4 * nb + a] += o[8 + a] + dT[a];
+    for (k = 0; k < nrows; ++k) {
+      double wr[3];
+      const double* ra = row_a + 3 * k;
+      const double* rb = row_b + 3 * k;
+      double* J = Jt + 4 * nf * k;
+      for (j = 0; j < 3; ++j) wr[j] = rb[j] + (e < row_cut[k] ? ra[j] : 0.0);
+      rodopt_kahan(sums + 5 + k, comp + 5 + k, wr[0] * o[1] + wr[1] * o[2] + wr[2] * o[3]);
+      for (a = 0; a < 4; ++a) {
+        double half = wr[0] * JT[3 * a] + wr[1] * JT[3 * a + 1] + wr[2] * JT[3 * a + 2];
+        if (ina) J[4 * na + a] += half;
+        if (inb) J[4 * nb + a] += half;
+      }
+    }
+  }
+  free(arg); free(res); free(iw); free(w); free(comp);
+  return 0;
 }
 /* The element blocks summed into the free nodes' D (nf, 4, 4), 2 mu_k I added, and U (nf - 1, 4, 4) as they are made,
    the free nodes lo .. lo + nf - 1 (numeric.NumericProblem.hessian_blocks; no (N, 48) array in between). */
@@ -273,8 +307,9 @@ class CompiledElements:
         import ctypes
 
         self._lib = lib = ctypes.CDLL(str(path))
-        lib.rodopt_terms_loop.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
-        lib.rodopt_terms_loop.restype = ctypes.c_int
+        lib.rodopt_point.argtypes = ([ctypes.c_longlong] + [ctypes.c_void_p] * 2 + [ctypes.c_longlong] * 2 + [ctypes.c_void_p]
+                                     + [ctypes.c_longlong] + [ctypes.c_void_p] * 6)
+        lib.rodopt_point.restype = ctypes.c_int
         lib.rodopt_node_blocks.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 2 + [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 3
         lib.rodopt_node_blocks.restype = ctypes.c_int
         lib.rodopt_gbtrs.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong,
@@ -288,20 +323,30 @@ class CompiledElements:
         lib.rodopt_band_matvec.restype = ctypes.c_int
         self._ctypes = ctypes
 
-    def _call(self, name: str, n: int, arrays: list[np.ndarray], width: int, out: np.ndarray | None = None) -> np.ndarray:
+    def point_terms(self, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray, uhat: np.ndarray,
+                    w: np.ndarray | None, lo: int, nf: int, rows: list[tuple[np.ndarray, np.ndarray, int]]) -> dict:
+        """The sums rodopt.variational.numeric.NumericProblem.point makes of the element terms,
+        made as the terms are (no (N, 24) array): ``grad`` (nf, 4) of W (+ w.T where the loads
+        along w (N, 3) are given) at the free nodes lo .. lo + nf - 1, each tangent row's node
+        gradients ``Jt`` (len(rows), nf, 4) and value ``rows`` (sum_e w_r(e).T_e, the weight
+        w_r(e) = b + (e < cut) a of each row (a, b, cut)), ``W`` = sum W, ``wT`` = sum w.T and
+        ``T`` = sum T (3); compensated sums."""
         ct = self._ctypes
-        arrays = [np.ascontiguousarray(a, dtype=float) for a in arrays]
-        ptrs = (ct.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
-        strides = (ct.c_longlong * len(arrays))(*[a.size // n if n else 0 for a in arrays])
-        if out is None or out.shape != (n, width):
-            out = np.empty((n, width))
-        if getattr(self._lib, name)(n, ptrs, strides, out.ctypes.data) != 0:
-            raise RuntimeError(f"the compiled element functions failed ({name})")
-        return out
-
-    def terms(self, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray, uhat: np.ndarray) -> np.ndarray:
-        """(N, 24): W, T, dW/dqa, dW/dqb, vec dT/dqa per element."""
-        return self._call("rodopt_terms_loop", len(h), [qa, qb, h, k, uhat], 24)
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in (qa, qb, h, k, uhat)]
+        n = len(h)
+        ptrs = (ct.c_void_p * 5)(*[a.ctypes.data for a in arrays])
+        strides = (ct.c_longlong * 5)(*[a.size // n if n else 0 for a in arrays])
+        wl = None if w is None else np.ascontiguousarray(w, dtype=float)
+        nr = len(rows)
+        ra = np.ascontiguousarray([r[0] for r in rows], dtype=float).reshape(nr, 3)
+        rb = np.ascontiguousarray([r[1] for r in rows], dtype=float).reshape(nr, 3)
+        cut = np.ascontiguousarray([r[2] for r in rows], dtype=np.int64).reshape(nr)
+        grad, Jt, sums = np.empty((nf, 4)), np.empty((nr, nf, 4)), np.empty(5 + nr)
+        if self._lib.rodopt_point(n, ptrs, strides, lo, nf, None if wl is None else wl.ctypes.data, nr, ra.ctypes.data,
+                                  rb.ctypes.data, cut.ctypes.data, grad.ctypes.data, Jt.ctypes.data, sums.ctypes.data) != 0:
+            raise RuntimeError("the compiled element functions failed (rodopt_point)")
+        return {"grad": grad, "Jt": Jt, "W": float(sums[0]), "wT": float(sums[1]), "T": sums[2:5].copy(),
+                "rows": sums[5:].copy()}
 
     def node_blocks(self, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray, uhat: np.ndarray, c: np.ndarray,
                     lo: int, nf: int, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -393,17 +438,6 @@ def compiled_functions(law: Law) -> CompiledElements | None:
             logging.getLogger("rodopt.variational").info("element functions in numpy: %s", str(e).splitlines()[0])
             _COMPILED[key] = None
     return _COMPILED[key]
-
-
-def element_terms_compiled(fns: CompiledElements, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray,
-                           uhat: np.ndarray) -> dict:
-    """``element_terms`` by the compiled element functions (the same numbers to rounding), with
-    the inputs ``node_blocks_compiled`` reads in place of the law's terms."""
-    N = len(h)
-    out = fns.terms(qa, qb, h, k, uhat)
-    return {"k": k, "h": h, "qa": qa, "qb": qb, "uhat": uhat, "compiled": fns,
-            "W": out[:, 0], "T": out[:, 1:4], "dWa": out[:, 4:8], "dWb": out[:, 8:12],
-            "JT": out[:, 12:24].reshape(N, 4, 3).transpose(0, 2, 1)}
 
 
 def node_blocks_compiled(e: dict, c: np.ndarray, lo: int, nf: int, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

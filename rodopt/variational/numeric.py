@@ -27,7 +27,7 @@ import numpy as np
 from ..constitutive import Law
 from ..geometry import quaternion as quat
 from . import compiled_elements
-from .compiled_elements import CompiledElements, compiled_functions, element_terms_compiled
+from .compiled_elements import CompiledElements, compiled_functions
 from .elements import A_FLAT as _A_FLAT, B_FLAT as _B_FLAT, B_JL as _B_JL, B_LJ as _B_LJ
 from .nlp import Layout, Problem, parameter_layout
 
@@ -196,11 +196,55 @@ class NumericProblem:
         P = self.unpack(p)
         q = self.nodes(x, P)
         if self.compiled is not None:
-            e = element_terms_compiled(self.compiled, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
+            pt = self._point_compiled(q, P)
         else:
-            e = element_terms(lay.law, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
-        weights = self.row_weights(P)
+            pt = self._point_numpy(q, P)
+        self._last = (x.copy(), p.copy(), pt)
+        return pt
+
+    def _row_specs(self, P: dict) -> list[tuple[np.ndarray, np.ndarray, int]]:
+        """Each tangent row's weight w_r(e) = b + (e < cut) a as (a, b, cut) (the rows of row_weights)."""
+        rows = []
+        for j in self.layout.chord:
+            b = np.zeros(3)
+            b[j] = 1.0
+            rows.append((np.zeros(3), b, 0))
+        if self.layout.position_gauge is not None:
+            rows.append((P["gauge_before"], P["gauge_all"], int(self.layout.position_gauge)))
+        return rows
+
+    def _constraints(self, q: np.ndarray, P: dict, Tsum: np.ndarray, gauge_value: float | None) -> np.ndarray:
+        """g (n_g): the tangent rows from the sums of T, the unit norms, the frame gauges."""
+        lay = self.layout
         rows = lay.row_slices()
+        g = np.empty(lay.n_g)
+        tr = [Tsum[j] - P["chord_target"][i] for i, j in enumerate(lay.chord)]
+        if lay.position_gauge is not None:
+            tr.append(gauge_value - P["gauge_target"][0])
+        g[rows["chord"].start:rows["position_gauge"].stop] = tr
+        qf = self._free(q)
+        g[rows["norm"]] = np.einsum("ka,ka->k", qf, qf) - 1
+        fg = P["frame_gauge"]
+        g[rows["frame_gauge"]] = [fg[:, i] @ q[k] for i, k in enumerate(lay.frame_gauges)]
+        return g
+
+    def _point_compiled(self, q: np.ndarray, P: dict) -> dict:
+        lay = self.layout
+        free = lay.free_nodes
+        loads = P["w"] if np.any(P["w"]) else None  # loads along the rod: their potential w.T
+        qa, qb = q[:-1], q[1:]
+        s = self.compiled.point_terms(qa, qb, P["h"], P["material"], P["uhat"], loads, int(free[0]), len(free),
+                                      self._row_specs(P))
+        gauge = s["rows"][len(lay.chord)] if lay.position_gauge is not None else None
+        e = {"k": P["material"], "h": P["h"], "qa": qa, "qb": qb, "uhat": P["uhat"], "compiled": self.compiled}
+        return {"f": s["W"] + s["wT"], "grad": s["grad"].ravel(), "g": self._constraints(q, P, s["T"], gauge),
+                "Jt": s["Jt"], "q": q, "P": P, "weights": self.row_weights(P), "elements": e, "elastic": s["W"],
+                "chord": s["T"], "frame_gauge": P["frame_gauge"]}
+
+    def _point_numpy(self, q: np.ndarray, P: dict) -> dict:
+        lay = self.layout
+        e = element_terms(lay.law, q[:-1], q[1:], P["h"], P["material"], P["uhat"])
+        weights = self.row_weights(P)
         W, T, JT = e["W"], e["T"], e["JT"]
         if np.any(P["w"]):  # loads along the rod: their potential w.T
             dT = np.einsum("ki,kia->ka", P["w"], JT)
@@ -208,25 +252,17 @@ class NumericProblem:
         else:
             grad = self._free(self.node_sum(e["dWa"], e["dWb"])).ravel()
         Tsum = T.sum(0)
-        g = np.empty(lay.n_g)
-        tr = [Tsum[j] - P["chord_target"][i] for i, j in enumerate(lay.chord)]
+        gauge = None
         if lay.position_gauge is not None:
-            cg = lay.position_gauge
-            tr.append(P["gauge_before"] @ T[:cg].sum(0) + P["gauge_all"] @ Tsum - P["gauge_target"][0])
-        g[rows["chord"].start:rows["position_gauge"].stop] = tr
-        qf = self._free(q)
-        g[rows["norm"]] = np.einsum("ka,ka->k", qf, qf) - 1
-        fg = P["frame_gauge"]
-        g[rows["frame_gauge"]] = [fg[:, i] @ q[k] for i, k in enumerate(lay.frame_gauges)]
+            gauge = P["gauge_before"] @ T[:lay.position_gauge].sum(0) + P["gauge_all"] @ Tsum
         Jt = np.empty((lay.tangent_rows, len(lay.free_nodes), 4))
         for r, Wr in enumerate(weights):
             # a chord row's weight is one component everywhere: its row of dT/dq
             half = JT[:, lay.chord[r], :] if r < len(lay.chord) else np.einsum("ki,kia->ka", Wr, JT)
             Jt[r] = self._free(self.node_sum(half, half))
-        pt = {"f": float(np.sum(W) + np.sum(P["w"] * T)), "grad": grad, "g": g, "Jt": Jt, "q": q, "P": P,
-              "weights": weights, "elements": e, "elastic": float(np.sum(W)), "chord": Tsum, "frame_gauge": fg}
-        self._last = (x.copy(), p.copy(), pt)
-        return pt
+        return {"f": float(np.sum(W) + np.sum(P["w"] * T)), "grad": grad, "g": self._constraints(q, P, Tsum, gauge),
+                "Jt": Jt, "q": q, "P": P, "weights": weights, "elements": e, "elastic": float(np.sum(W)), "chord": Tsum,
+                "frame_gauge": P["frame_gauge"]}
 
     def hessian_blocks(self, pt: dict, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The Hessian of the Lagrangian at a point by free-node blocks: D (nf, 4, 4), the 2 mu_k I
