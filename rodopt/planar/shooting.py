@@ -29,6 +29,7 @@ from ..hamiltonian.solve import HamiltonianResult
 from ..equilibrium import Equilibrium
 from ..scene.supports import supports_of
 from ..constitutive import constitutive_of
+from ..geometry import quaternion as quat
 from .model import Plane, angles_of
 
 if TYPE_CHECKING:
@@ -69,57 +70,61 @@ class PlanarFlow:
         """One RK8 step of size h (per row) from z (M, n) of (theta', M', chi', eta') =
         (M/K + sigma u^, sin(theta) n_t - cos(theta) n_b, cos theta, sin theta, 0), K and u^
         linear in s across the step: z after it, d z_after / d z (M, n, n), and with ``energy``
-        the integral of M^2/(2K) over the step."""
+        the integral of M^2/(2K) over the step.
+
+        The pair (theta, M) and, with ``jacobian``, its sensitivities (d theta, d M)/dp are one
+        array of 2 + 2P columns per row, so that a stage is a handful of numpy operations on it
+        whatever the number of intervals (a stage's combination of the earlier ones is one
+        matrix product)."""
         A, B, C = tableau()
         S, (rows, ns) = len(B), z.shape
-        th0, M0 = z[:, 0], z[:, 1]
         n = self.force(z[:, 4:4 + self.r])
         nt, nb = n[:, 0], n[:, 1]
-        dK, du = Kb - Ka, ub - ua
-        kth, kM, cs, sn = (np.empty((S, rows)) for _ in range(4))
-        es = np.empty((S, rows)) if energy else None
-        P = 2 + self.r  # sensitivities to theta_0, M_0, eta
+        P = 2 + self.r if jacobian else 0  # sensitivities to theta_0, M_0, eta
+        width = 2 + 2 * P
+        y0 = np.zeros((rows, width))
+        y0[:, :2] = z[:, :2]
         if jacobian:
-            dth, dkth, dkM = (np.empty((S, rows, P)) for _ in range(3))
-            e_th, e_M = np.zeros(P), np.zeros(P)
-            e_th[0] = e_M[1] = 1.0
-            hj = h[:, None]
+            y0[:, 2] = 1.0  # d theta / d theta_0
+            y0[:, 2 + P + 1] = 1.0  # d M / d M_0
+            Rt, Rb = self.R[:, 0], self.R[:, 1]
+        K_st = Ka + C[:, None] * (Kb - Ka)  # (S, rows): K and u^ at the stages
+        u_st = ua + C[:, None] * (ub - ua)
+        k = np.empty((S, rows, width))
+        kflat = k.reshape(S, -1)
+        cs, sn = np.empty((S, rows)), np.empty((S, rows))
+        dth = np.empty((S, rows, P)) if jacobian else None
+        es = np.empty((S, rows)) if energy else None
+        hj = h[:, None]
         for i in range(S):
-            if i:
-                a = A[i, :i]
-                th = th0 + h * (a @ kth[:i])
-                M = M0 + h * (a @ kM[:i])
-            else:
-                th, M = th0, M0
-            K = Ka + C[i] * dK
+            y = y0 + hj * (A[i, :i] @ kflat[:i]).reshape(rows, width) if i else y0
+            th, M = y[:, 0], y[:, 1]
             c, s = np.cos(th), np.sin(th)
-            kth[i] = M / K + (ua + C[i] * du)
-            kM[i] = s * nt - c * nb
+            ki = k[i]
+            ki[:, 0] = M / K_st[i] + u_st[i]
+            ki[:, 1] = s * nt - c * nb
             cs[i], sn[i] = c, s
             if energy:
-                es[i] = M * M / (2 * K)
+                es[i] = M * M / (2 * K_st[i])
             if jacobian:
-                if i:
-                    dthi = e_th + hj * (a @ dkth[:i].reshape(i, -1)).reshape(rows, P)
-                    dMi = e_M + hj * (a @ dkM[:i].reshape(i, -1)).reshape(rows, P)
-                else:
-                    dthi, dMi = np.broadcast_to(e_th, (rows, P)), np.broadcast_to(e_M, (rows, P))
+                dthi = y[:, 2:2 + P]
                 dth[i] = dthi
-                dkth[i] = dMi / K[:, None]
-                dkM[i] = (c * nt + s * nb)[:, None] * dthi
+                ki[:, 2:2 + P] = y[:, 2 + P:] / K_st[i][:, None]
+                dkM = ki[:, 2 + P:]
+                np.multiply((c * nt + s * nb)[:, None], dthi, out=dkM)
                 if self.r:  # d n / d eta = -R^T
-                    dkM[i, :, 2:] += -s[:, None] * self.R[:, 0] + c[:, None] * self.R[:, 1]
+                    dkM[:, 2:] -= s[:, None] * Rt - c[:, None] * Rb
+        y1 = y0 + hj * (B @ kflat).reshape(rows, width)
         zn = z.copy()
-        zn[:, 0] += h * (B @ kth)
-        zn[:, 1] += h * (B @ kM)
+        zn[:, :2] = y1[:, :2]
         zn[:, 2] += h * (B @ cs)
         zn[:, 3] += h * (B @ sn)
         dz = None
         if jacobian:
             cols = [0, 1, *range(4, 4 + self.r)]
             dz = np.zeros((rows, ns, ns))
-            dz[:, 0, cols] = e_th + hj * (B @ dkth.reshape(S, -1)).reshape(rows, P)
-            dz[:, 1, cols] = e_M + hj * (B @ dkM.reshape(S, -1)).reshape(rows, P)
+            dz[:, 0, cols] = y1[:, 2:2 + P]
+            dz[:, 1, cols] = y1[:, 2 + P:]
             dz[:, 2, cols] = -hj * (B @ (sn[:, :, None] * dth).reshape(S, -1)).reshape(rows, P)
             dz[:, 3, cols] = hj * (B @ (cs[:, :, None] * dth).reshape(S, -1)).reshape(rows, P)
             idx = np.arange(2, ns)
@@ -133,7 +138,9 @@ def _grid(scene, plane: Plane, rate: float):
     from ..hamiltonian.solve import interval_parameters
 
     L = scene.rod.length
-    pieces = np.r_[0.0, breakpoints(scene.rod), L]
+    rod = scene.rod
+    uniform = rod.stiffness.constant is not None and rod.intrinsic_strains.constant is not None
+    pieces = np.array([0.0, L]) if uniform else np.r_[0.0, breakpoints(rod), L]  # a constant table has none
     total = max(MIN_INTERVALS, int(np.ceil(rate * L / RESOLUTION)))
     nodes = [pieces[:1]]
     for a, b in zip(pieces[:-1], pieces[1:]):
@@ -141,8 +148,7 @@ def _grid(scene, plane: Plane, rate: float):
         nodes.append(a + (b - a) * np.arange(1, k + 1) / k)
     s = np.concatenate(nodes)
     a = plane.axis
-    rod = scene.rod
-    if rod.stiffness.constant is not None and rod.intrinsic_strains.constant is not None:
+    if uniform:
         K, uhat = constitutive_of(rod).at(s[:1])  # a uniform rod: the same numbers on every interval
         ones = np.ones(len(s) - 1)
         return s, K[0, a] * ones, K[0, a] * ones, plane.sign * uhat[0, a] * ones, plane.sign * uhat[0, a] * ones
@@ -166,7 +172,7 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     flow = PlanarFlow(plane)
     r = flow.r
     t, b, e = plane.t, plane.b, plane.normal
-    theta_v = angles_of(eq.q / np.linalg.norm(eq.q, axis=1, keepdims=True), plane.q_ref, e)
+    theta_v = angles_of(eq.q / quat.norms(eq.q, keepdims=True), plane.q_ref, e)
     M_v = eq.moment_fixed @ e
     n_plane = np.array([eq.force @ t, eq.force @ b])
     eta0 = plane.rows @ (plane.dead_force - n_plane) if r else np.zeros(0)
@@ -192,38 +198,42 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     last, end_row = (len(s) - 1) * ns, 3 + M * ns
     blocks = np.arange(M)
 
+    # the Newton matrix's rows that do not depend on Z: the boundary rows and the identity
+    # blocks of the defects (Z_j+1 - step(Z_j)) / units, as (block, row, node, column)
+    fixed = np.zeros((nF, n_all))
+    fixed[0, 0 if plane.theta_start is not None else 1] = 1.0 if plane.theta_start is not None else 1 / moment_unit
+    fixed[1, 2] = fixed[2, 3] = 1 / L
+    fixed[3:end_row].reshape(M, ns, M + 1, ns)[blocks, :, blocks + 1, :] = np.diag(1 / units)
+    if plane.theta_end is not None:
+        fixed[end_row, last] = 1.0
+    else:
+        fixed[end_row, last + 1] = 1 / moment_unit
+    for i in range(r):
+        fixed[end_row + 1 + i, last + 2:last + 4] = plane.rows[i] / L
+
     def residual(Z, stepped):
         """The scaled shooting residual at Z, and its Jacobian where ``stepped`` carries the
         steps' Jacobians; ``stepped`` = flow.step(Z[:-1], h, ...)."""
         zn, dz, _ = stepped
-        start = [Z[0, 0] - plane.theta_start if plane.theta_start is not None else Z[0, 1] / moment_unit,
-                 Z[0, 2] / L, Z[0, 3] / L]
-        defects = (Z[1:] - zn) / units
-        end = [Z[-1, 0] - plane.theta_end if plane.theta_end is not None else Z[-1, 1] / moment_unit]
-        end += list((plane.rows @ Z[-1, 2:4] - plane.target) / L) if r else []
-        F = np.r_[start, defects.ravel(), end]
+        F = np.empty(nF)
+        F[0] = Z[0, 0] - plane.theta_start if plane.theta_start is not None else Z[0, 1] / moment_unit
+        F[1], F[2] = Z[0, 2] / L, Z[0, 3] / L
+        F[3:end_row] = ((Z[1:] - zn) / units).ravel()
+        F[end_row] = Z[-1, 0] - plane.theta_end if plane.theta_end is not None else Z[-1, 1] / moment_unit
+        if r:
+            F[end_row + 1:] = (plane.rows @ Z[-1, 2:4] - plane.target) / L
         if dz is None:
             return F, None
-        Jm = np.zeros((nF, n_all))
-        Jm[0, 0 if plane.theta_start is not None else 1] = 1.0 if plane.theta_start is not None else 1 / moment_unit
-        Jm[1, 2] = Jm[2, 3] = 1 / L
-        # the defect rows, block j: (Z_j+1 - step(Z_j)) / units, as (block, row, node, column)
-        defect = Jm[3:end_row].reshape(M, ns, M + 1, ns)
-        defect[blocks, :, blocks + 1, :] = np.diag(1 / units)
-        defect[blocks, :, blocks, :] = -dz / units[:, None]
-        if plane.theta_end is not None:
-            Jm[end_row, last] = 1.0
-        else:
-            Jm[end_row, last + 1] = 1 / moment_unit
-        for i in range(r):
-            Jm[end_row + 1 + i, last + 2:last + 4] = plane.rows[i] / L
+        Jm = fixed.copy()
+        Jm[3:end_row].reshape(M, ns, M + 1, ns)[blocks, :, blocks, :] = -dz / units[:, None]
         return F, Jm
 
     def stepped(Z, jacobian=True, energy=False):
         return flow.step(Z[:-1], h, Ka, Kb, ua, ub, jacobian, energy)
 
-    from scipy.linalg import lu_factor, lu_solve
-    from scipy.linalg.lapack import dgecon
+    # LAPACK's LU and solve direct, as scipy's lu_factor and lu_solve call them (without their
+    # argument checks: a Newton iteration is a few hundred unknowns)
+    from scipy.linalg.lapack import dgecon, dgetrf, dgetrs
 
     history, converged, cond = [], False, float("nan")
     it, lu, Jm, chord = 0, None, None, False
@@ -238,11 +248,11 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
             break
         if not chord:
             Jm = J_here
-            lu = lu_factor(Jm, check_finite=False)
+            lu = dgetrf(Jm)[:2]
             if not np.all(np.diag(lu[0])):  # exactly singular
                 lu = None
                 break
-        dZ = lu_solve(lu, -F, check_finite=False)
+        dZ = dgetrs(*lu, -F)[0]
         Z = Z + dZ.reshape(Z.shape)
         # converged once within tol and the step has reached rounding (or within 1e-3 tol: done)
         small = float(np.max(np.abs(dZ))) <= 1e-12 * max(1.0, float(np.max(np.abs(Z))))
@@ -253,28 +263,28 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
             rcond, _ = dgecon(lu[0], float(np.max(np.sum(np.abs(Jm), axis=0))), norm="1")
             cond = 1.0 / rcond if rcond > 0 else float("inf")
             break
-    final = stepped(Z, jacobian=False, energy=True)  # the residual at the answer, and its energy per interval
-    F, _ = residual(Z, final)
-    res = float(np.max(np.abs(F)))
-    converged = converged and res <= tol
-    finite = bool(np.all(np.isfinite(Z)))
-    # the samples' partial steps and the error estimate's half steps in one pass
+    # in one pass: the full steps at the answer (its residual and energy per interval), the
+    # samples' partial steps and the error estimate's first half steps (steps are row by row)
     j = np.clip(np.searchsorted(s, eq.s, side="right") - 1, 0, len(h) - 1)
     ds = eq.s - s[j]
     frac = ds / h[j]
     Km, um = 0.5 * (Ka + Kb), 0.5 * (ua + ub)
+    n_s = len(j)
+    out, _, energies = flow.step(np.concatenate([Z[:-1], Z[j], Z[:-1]]), np.r_[h, ds, 0.5 * h], np.r_[Ka, Ka[j], Ka],
+                                 np.r_[Kb, Ka[j] + frac * (Kb[j] - Ka[j]), Km], np.r_[ua, ua[j], ua],
+                                 np.r_[ub, ua[j] + frac * (ub[j] - ua[j]), um], jacobian=False, energy=True)
+    final = (out[:M], None, energies[:M])
+    both = out[M:]
+    F, _ = residual(Z, final)
+    res = float(np.max(np.abs(F)))
+    converged = converged and res <= tol
+    finite = bool(np.all(np.isfinite(Z)))
     halves = converged and lu is not None
-    starts = np.concatenate([Z[j], Z[:-1]]) if halves else Z[j]
-    both, _, _ = flow.step(starts, np.r_[ds, 0.5 * h] if halves else ds, np.r_[Ka[j], Ka] if halves else Ka[j],
-                           np.r_[Ka[j] + frac * (Kb[j] - Ka[j]), Km] if halves else Ka[j] + frac * (Kb[j] - Ka[j]),
-                           np.r_[ua[j], ua] if halves else ua[j],
-                           np.r_[ua[j] + frac * (ub[j] - ua[j]), um] if halves else ua[j] + frac * (ub[j] - ua[j]),
-                           jacobian=False)
-    equilibrium = (_sampled(plane, sup, flow, Z, both[:len(j)], final[2], eq.s, K_nodes, uhat_nodes)
+    equilibrium = (_sampled(plane, sup, flow, Z, both[:n_s], final[2], eq.s, K_nodes, uhat_nodes)
                    if finite else None)
     integration_error = np.inf
     if halves:
-        two, _, _ = flow.step(both[len(j):], 0.5 * h, Km, Kb, um, ub, jacobian=False)
+        two, _, _ = flow.step(both[n_s:], 0.5 * h, Km, Kb, um, ub, jacobian=False)
         integration_error = _integration_error(final[0], two, Z, units, lu)
     status = "converged" if converged else "max_iterations"
     message = ("converged" if converged else
@@ -303,11 +313,11 @@ def _integration_error(full: np.ndarray, two: np.ndarray, Z: np.ndarray, units: 
     move to meet them; so the conditioning of the boundary value problem (large near a
     bifurcation) is in it, not only the growth along s. INTEGRATION_SAFETY times that, with the
     rounding of the states (1e-15 of their size) as the floor."""
-    from scipy.linalg import lu_solve
+    from scipy.linalg.lapack import dgetrs
 
     F = np.zeros(lu[0].shape[0])
     F[3:3 + (two.size)] = ((full - two) / units).ravel()  # the defect rows: (Z_j+1 - step(Z_j)) / units
-    dZ = lu_solve(lu, -F, check_finite=False).reshape(Z.shape)
+    dZ = dgetrs(*lu, -F)[0].reshape(Z.shape)
     rounding = 1e-15 * float(np.max(np.abs(Z) / units))
     return float(INTEGRATION_SAFETY * np.max(np.abs(dZ) / units) + rounding)
 
