@@ -22,7 +22,7 @@ from ..scene.schema import Scene
 from ..scene.supports import Supports, supports_of
 from . import loads
 from .compiled import compiled_problem
-from .elements import ORDER, legendre, strains, tangents
+from .elements import B_JL, ORDER, legendre, strains, tangents
 from .guess import default_guess, interpolated_guess, onto_clamps
 from .mesh import Mesh, scene_mesh
 from .nlp import Layout, Problem
@@ -697,11 +697,12 @@ def _postprocess(scene, setup: DiscreteProblem, law: Constitutive, x, lam):
     p_nodes[0], p_nodes[-1] = pa[0], pb[-1]
     p_nodes[1:-1] = 0.5 * (pb[:-1] + pa[1:])
     qn = q / np.linalg.norm(q, axis=1, keepdims=True)
-    m = 0.5 * np.einsum("kj,ijl,kl->ki", p_nodes, quat.B, qn) * sc.moment
+    Bq = (qn @ B_JL).reshape(N + 1, 3, 4)  # B_i q_k, by one matrix product (not a per-node einsum)
+    m = 0.5 * np.einsum("kij,kj->ki", Bq, p_nodes) * sc.moment
     material_nodes, uhat_nodes = law.at(mesh.nodes)
     u = uhat_nodes + law.law.strain(m, material_nodes)
     gauge = gauge_along(model, mesh.nodes, r, quat.d3(qn))  # nu.q + 2 r.n (7.162), 0 without loads
-    nu = 2 * np.einsum("ki,ijl,kl->kj", m, quat.B, qn) + (gauge - 2 * np.sum(r * n_along, -1))[:, None] * qn
+    nu = 2 * np.einsum("ki,kij->kj", m, Bq) + (gauge - 2 * np.sum(r * n_along, -1))[:, None] * qn
 
     elastic = float(np.sum(h * scaled.law.energy(u_mid - uhat, material))) * sc.energy
     potential = loads.potential(sup, model, mesh.nodes, r, T * L)
