@@ -48,7 +48,9 @@ class TangentBand:
         (T^T H T) theta = T^T (bq - H w)          (3 unknowns a node: half-bandwidth 5),
     and along n2q_k they give dmu_k = n2q_k.(bq - H dq)_k / |n2q_k|^2. The same solution as B's
     LU (B is regular exactly where T^T H T is), with the band of 3 nf columns and 16 rows in
-    place of 5 nf and 25: a quarter of the factorisation's work and 0.4 of its memory."""
+    place of 5 nf and 25: a quarter of the factorisation's work and 0.4 of its memory. The
+    factors live in the kept work array of their size (``_work``): one factorisation of a size
+    at a time (a newer one overwrites them)."""
 
     def __init__(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, compiled: CompiledElements | None = None):
         nf = len(D)
