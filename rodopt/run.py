@@ -14,7 +14,7 @@ from .planar import planar_setup, shooting, solve_planar  # noqa: F401 - the cro
 from .result import Result
 from .scene.schema import Scene
 from .stability import conjugate, second_opinion, stability_of  # noqa: F401 - the second opinion's test
-from .threads import blas_threads
+from .threads import blas_threads, small_pages
 from .variational.kkt import NEAR_SOLUTION, polish, solve_by_newton
 from .variational.options import check_ipopt_options
 from .variational.refine import refine_until_resolved
@@ -39,7 +39,7 @@ def solve(scene: Scene, *, progress: bool = False, **options) -> Result:
         from .scene.loader import load_scene
 
         scene = load_scene(scene)
-    with blas_threads():
+    with blas_threads(), small_pages():
         result = _pipeline(scene, progress=progress, **options)
         if result.converged:
             result = settle(result, lambda finer, guess: _pipeline(finer, progress=progress, guess=guess))

@@ -1,4 +1,4 @@
-"""One BLAS thread while rodopt computes.
+"""One BLAS thread while rodopt computes, and numpy's small pages.
 
 rodopt's dense algebra is many small operations (3x3 and 4x4 blocks, banded factorisations,
 Lanczos on a few thousand unknowns), where OpenBLAS's worker threads cost more than they
@@ -14,6 +14,12 @@ libraries are listed with dl_iterate_phdr and only those whose file name can be 
 (``lib*blas*``, ``lib*mkl*``, ``lib*blis*``: symlinks such as libblas.so.3 included, resolved
 by threadpoolctl) are handed to it (1 ms); where threadpoolctl's internals differ, its full
 discovery is used.
+
+``small_pages()`` turns numpy's huge-page hint off inside the block (the fine-mesh solve,
+``rodopt.solve``): the arrays of a solve on 10^5 elements are tens of MB each, written a few
+times and dropped, so their first touch is most of what a huge page costs; in a virtual
+machine whose memory the host backs lazily (the shared benchmark machine) a 2 MB page's first
+touch costs far more than 512 small ones (hard case 9's node blocks: 0.37 s against 0.03 s).
 """
 
 from __future__ import annotations
@@ -75,3 +81,25 @@ def blas_threads() -> Iterator[None]:
         return
     with controller.limit(limits=wanted, user_api="blas"):
         yield
+
+
+@contextlib.contextmanager
+def small_pages() -> Iterator[None]:
+    """numpy's huge-page hint (madvise MADV_HUGEPAGE on every array of 4 MB or more) off inside
+    the block, as before afterwards (module doc). A NUMPY_MADVISE_HUGEPAGE the user set is left
+    alone; arrays under 4 MB never had the hint."""
+    setter = None
+    if "NUMPY_MADVISE_HUGEPAGE" not in os.environ:
+        try:
+            from numpy._core.multiarray import _set_madvise_hugepage as setter
+        except ImportError:  # numpy < 2
+            try:
+                from numpy.core.multiarray import _set_madvise_hugepage as setter
+            except ImportError:
+                setter = None
+    before = setter(False) if setter is not None else None
+    try:
+        yield
+    finally:
+        if setter is not None:
+            setter(before)

@@ -427,17 +427,19 @@ def test_numpys_huge_page_hint_is_off_during_the_solve_and_restored(monkeypatch)
     exception); a NUMPY_MADVISE_HUGEPAGE the user set is left alone."""
     from numpy._core.multiarray import _set_madvise_hugepage as setter
 
+    from rodopt.threads import small_pages
+
     monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
     before = setter(True)
     try:
-        with sequenced.small_pages():
+        with small_pages():
             assert setter(False) is False
         assert setter(True) is True
-        with pytest.raises(ZeroDivisionError), sequenced.small_pages():
+        with pytest.raises(ZeroDivisionError), small_pages():
             1 / 0
         assert setter(True) is True
         monkeypatch.setenv("NUMPY_MADVISE_HUGEPAGE", "1")
-        with sequenced.small_pages():
+        with small_pages():
             assert setter(True) is True
     finally:
         setter(before)

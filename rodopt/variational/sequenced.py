@@ -18,15 +18,13 @@ never gives a worse answer, only a faster one.
 from __future__ import annotations
 
 import logging
-import os
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..scene.schema import Scene
+from ..threads import small_pages
 from . import banded
 
 if TYPE_CHECKING:
@@ -54,31 +52,6 @@ def applies(scene: Scene, *, guess: np.ndarray | None, lam_g: np.ndarray | None,
     return (d.elements >= SEQUENCE_FROM and guess is None and lam_g is None and not ipopt_overrides and scales is None
             and scene.initial_guess.from_ is None and d.coarse_to_fine is None and s.method == "ipopt"
             and not s.compiled and not s.ipopt and s.max_seconds is None)
-
-
-@contextmanager
-def small_pages() -> Iterator[None]:
-    """numpy's huge-page hint (madvise MADV_HUGEPAGE on every array of 4 MB or more) off while
-    the fine mesh is solved, as before afterwards. The arrays of a Newton step on 10^5 elements
-    (tens of MB each, written once or twice and dropped) are new memory in a fresh process;
-    where the kernel has to find and zero 2 MB pages for them (a virtual machine whose memory
-    the host backs lazily, as the shared benchmark machine), their first touch took 0.3-0.5 s
-    of a 1 s solve, and 4 kB pages a few ms. A user's NUMPY_MADVISE_HUGEPAGE is left alone."""
-    setter = None
-    if "NUMPY_MADVISE_HUGEPAGE" not in os.environ:
-        try:
-            from numpy._core.multiarray import _set_madvise_hugepage as setter
-        except ImportError:  # numpy < 2
-            try:
-                from numpy.core.multiarray import _set_madvise_hugepage as setter
-            except ImportError:
-                setter = None
-    before = setter(False) if setter is not None else None
-    try:
-        yield
-    finally:
-        if setter is not None:
-            setter(before)
 
 
 def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[VariationalResult | None, str | None]:
