@@ -211,6 +211,20 @@ int rodopt_tangent_solve(long long nf, long long m, const double* n2q, const dou
   }
   return 0;
 }
+/* The work arrays of one generated function by CasADi's calling convention (at least nin inputs). */
+typedef struct { const casadi_real** arg; casadi_real** res; casadi_int* iw; casadi_real* w; } rodopt_work_t;
+static void rodopt_work_free(rodopt_work_t* k) { free(k->arg); free(k->res); free(k->iw); free(k->w); }
+static int rodopt_work_alloc(rodopt_work_t* k, int (*work)(casadi_int*, casadi_int*, casadi_int*, casadi_int*), int nin) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  k->arg = malloc(sizeof(casadi_real*) * (sz_arg > nin ? sz_arg : nin));
+  k->res = malloc(sizeof(casadi_real*) * (sz_res > 1 ? sz_res : 1));
+  k->iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
+  k->w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
+  if (k->arg && k->res && k->iw && k->w) return 0;
+  rodopt_work_free(k);
+  return 1;
+}
 /* What numeric.NumericProblem.point needs of the element terms, summed as they are made (no (N, 24) array): the free
    nodes' (lo .. lo + nf - 1) gradient grad (nf, 4) of W (+ w.T where w, (N, 3), is given), each tangent row's node
    gradients Jt (nrows, nf, 4) and its value sum_e w_r(e).T_e, the row's weight w_r(e) = b_r + (e < cut_r) a_r, and
@@ -219,28 +233,24 @@ static void rodopt_kahan(double* s, double* c, double x) { double y = x - *c; do
 int rodopt_point(long long n, const double** in, const long long* stride, long long lo, long long nf, const double* wl,
                  long long nrows, const double* row_a, const double* row_b, const long long* row_cut, double* grad,
                  double* Jt, double* sums) {
-  casadi_int sz_arg, sz_res, sz_iw, sz_w, i;
   long long e, k, nsum = 5 + nrows;
-  int a, j;
+  int a, i, j;
   double o[24], *comp;
-  rodopt_element_terms_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > 5 ? sz_arg : 5));
-  casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 1 ? sz_res : 1));
-  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
-  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
+  rodopt_work_t f;
+  if (rodopt_work_alloc(&f, rodopt_element_terms_work, 5)) return 1;
   comp = malloc(sizeof(double) * nsum);
-  if (!arg || !res || !iw || !w || !comp) return 1;
+  if (!comp) { rodopt_work_free(&f); return 1; }
   for (k = 0; k < 4 * nf; ++k) grad[k] = 0.0;
   for (k = 0; k < 4 * nf * nrows; ++k) Jt[k] = 0.0;
   for (k = 0; k < nsum; ++k) sums[k] = comp[k] = 0.0;
-  res[0] = o;
+  f.res[0] = o;
   for (e = 0; e < n; ++e) {
     long long na = e - lo, nb = e + 1 - lo;  /* the element's nodes among the free ones */
     int ina = na >= 0 && na < nf, inb = nb >= 0 && nb < nf;
     double dT[4] = {0.0, 0.0, 0.0, 0.0};
     const double* JT = o + 12;  /* JT[i, a] = JT[3 a + i]: column-major 3 x 4 */
-    for (i = 0; i < 5; ++i) arg[i] = in[i] + stride[i] * e;
-    if (rodopt_element_terms(arg, res, iw, w, 0)) return 2;
+    for (i = 0; i < 5; ++i) f.arg[i] = in[i] + stride[i] * e;
+    if (rodopt_element_terms(f.arg, f.res, f.iw, f.w, 0)) { rodopt_work_free(&f); free(comp); return 2; }
     rodopt_kahan(sums, comp, o[0]);
     for (j = 0; j < 3; ++j) rodopt_kahan(sums + 2 + j, comp + 2 + j, o[1 + j]);
     if (wl) {
@@ -264,35 +274,31 @@ int rodopt_point(long long n, const double** in, const long long* stride, long l
       }
     }
   }
-  free(arg); free(res); free(iw); free(w); free(comp);
+  rodopt_work_free(&f);
+  free(comp);
   return 0;
 }
 /* The element blocks summed into the free nodes' D (nf, 4, 4), 2 mu_k I added, and U (nf - 1, 4, 4) as they are made,
    the free nodes lo .. lo + nf - 1 (numeric.NumericProblem.hessian_blocks; no (N, 48) array in between). */
 int rodopt_node_blocks(long long n, const double** in, const long long* stride, long long lo, long long nf, const double* mu,
                        double* D, double* U) {
-  casadi_int sz_arg, sz_res, sz_iw, sz_w, i;
   long long e, k;
-  int r, c;
+  int i, r, c;
   double hb[48];
-  rodopt_element_blocks_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > 6 ? sz_arg : 6));
-  casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 1 ? sz_res : 1));
-  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
-  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
-  if (!arg || !res || !iw || !w) return 1;
+  rodopt_work_t f;
+  if (rodopt_work_alloc(&f, rodopt_element_blocks_work, 6)) return 1;
   for (k = 0; k < 16 * nf; ++k) D[k] = 0.0;
-  res[0] = hb;
+  f.res[0] = hb;
   for (e = 0; e < n; ++e) {
     long long a = e - lo, b = e + 1 - lo;  /* the element's nodes among the free ones */
-    for (i = 0; i < 6; ++i) arg[i] = in[i] + stride[i] * e;
-    if (rodopt_element_blocks(arg, res, iw, w, 0)) return 2;
+    for (i = 0; i < 6; ++i) f.arg[i] = in[i] + stride[i] * e;
+    if (rodopt_element_blocks(f.arg, f.res, f.iw, f.w, 0)) { rodopt_work_free(&f); return 2; }
     if (a >= 0 && a < nf) { double* d = D + 16 * a; for (r = 0; r < 4; ++r) for (c = 0; c < 4; ++c) d[4 * r + c] += hb[4 * c + r]; }
     if (b >= 0 && b < nf) { double* d = D + 16 * b; for (r = 0; r < 4; ++r) for (c = 0; c < 4; ++c) d[4 * r + c] += hb[32 + 4 * c + r]; }
     if (a >= 0 && b < nf) { double* u = U + 16 * a; for (r = 0; r < 4; ++r) for (c = 0; c < 4; ++c) u[4 * r + c] = hb[16 + 4 * c + r]; }
   }
   for (k = 0; k < nf; ++k) for (r = 0; r < 4; ++r) D[16 * k + 5 * r] += 2.0 * mu[k];
-  free(arg); free(res); free(iw); free(w);
+  rodopt_work_free(&f);
   return 0;
 }
 """
