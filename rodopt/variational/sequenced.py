@@ -4,8 +4,9 @@ Newton there on the first-order conditions, each step one banded LU with a few d
 borders (rodopt.variational.banded) of derivatives in numpy (rodopt.variational.numeric):
 O(N) per iteration and no CasADi graph of the fine mesh.
 
-The fine start: the coarse node frames interpolated along the rod and normalised
-(rodopt.variational.guess.interpolated_guess, onto the clamps); the chord multipliers (the
+The fine start: the coarse node frames interpolated along the rod by a not-a-knot cubic spline
+and normalised (rodopt.variational.guess.interpolated_guess, onto the clamps: piecewise linear,
+every coarse node would be a kink whose slope jump the fine equations see whole); the chord multipliers (the
 force, in K0/L^2 on any mesh) carried over; each node's unit-norm multiplier the least-squares
 one of its own residual, mu_k = -(grad_k . q_k) / (2 |q_k|^2). Newton stops on the measure and
 tolerance of every solve (rodopt.variational.kkt.optimality against solver.tol, the default one
@@ -18,13 +19,13 @@ from __future__ import annotations
 
 import logging
 import time
-
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..scene.schema import Scene
-from . import banded, compiled_elements
+from ..threads import small_pages
+from . import banded
 
 if TYPE_CHECKING:
     from .kkt import KKTSystem
@@ -56,6 +57,11 @@ def applies(scene: Scene, *, guess: np.ndarray | None, lam_g: np.ndarray | None,
 def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[VariationalResult | None, str | None]:
     """The VariationalResult of the route above, or (None, why) where it cannot give the answer
     (the caller then solves with Ipopt on the fine mesh)."""
+    with small_pages():
+        return _solve_sequenced(scene, progress=progress)
+
+
+def _solve_sequenced(scene: Scene, *, progress: bool) -> tuple[VariationalResult | None, str | None]:
     from ..constitutive import constitutive_of
     from ..scene.supports import supports_of
     from .guess import interpolated_guess
@@ -77,7 +83,7 @@ def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[Variationa
     sup, mesh = supports_of(scene), scene_mesh(scene)
     law = constitutive_of(scene.rod)
     rows, uhat = law.element(mesh.nodes)
-    q0, notes = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh)
+    q0, notes = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh, cubic=True)
     setup = discrete_problem(scene, q0, sup=sup, mesh=mesh, material=(rows, uhat))
     lay, problem, p = setup.layout, setup.problem, setup.p
     kkt = KKTSystem.of(problem)
@@ -90,7 +96,6 @@ def solve_sequenced(scene: Scene, *, progress: bool = False) -> tuple[Variationa
         nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges, progress=progress)
     finally:
         banded.release()
-        compiled_elements.release()
     solve_seconds = time.perf_counter() - t_solve
     if not nr.converged:
         return None, f"Newton on {N} elements from the solution on {M}: {nr.message}"
