@@ -1,7 +1,7 @@
 """A symmetric block tridiagonal matrix (3 x 3 blocks, one per free node) minus a shift, factored
 as L Delta L^T in its natural order by generated C: its inertia and its solves in one O(n) pass
-each, where a C compiler exists (rodopt.codegen's cache), else None (the numpy cyclic reduction
-of rodopt.stability.blocks and LAPACK's banded LU do the same work).
+each, where a C compiler exists (rodopt.codegen's cache); where none does, the numpy cyclic
+reduction of rodopt.stability.blocks and LAPACK's banded LU do the same work.
 
 With M = tridiag(U^T, D, U) - shift I, the block pivots are S_0 = D_0 - shift I and
 S_{k+1} = D_{k+1} - shift I - U_k^T S_k^-1 U_k (the discrete Riccati matrices of the inertia
@@ -15,8 +15,9 @@ memory traffic.
 No pivoting: an exactly zero or non-finite pivot raises PivotError (the inertia count nudges its
 shift), and nothing bounds the growth of the pivots, which the backward error of the
 factorisation and of every solve is proportional to (Higham, Accuracy and Stability of
-Numerical Algorithms, 2nd ed., thm 9.3 and 13.x: |M - L Delta L^T| <= gamma |L| |Delta| |L^T|).
-``Factored.growth`` is max |L| |Delta| |L^T| / max |M|, computed during the factorisation; where
+Numerical Algorithms, 2nd ed., ch. 9 and 11: |M - L Delta L^T| <= gamma |L| |Delta| |L^T|).
+``Factored.growth`` is the largest entry of the diagonal blocks of |L| |Delta| |L^T|
+(|S_k| + |W_k-1|^T |S_k-1| |W_k-1|) over max |M|, computed during the factorisation; where
 it exceeds MAX_GROWTH (near-singular leading blocks: a rod near a conjugate point of its
 natural order, a free end's zero mode) the callers use the cyclic reduction or the banded LU,
 whose orders keep the error at rounding. On the rods of the test suite a growth below MAX_GROWTH
