@@ -87,7 +87,9 @@ def _pipeline(scene: Scene, *, progress: bool = False, **options) -> Result:
 
 # Elements from which the label runs beside the cross-check where a core is free: at 10^5
 # elements each takes ~0.5 s; below a few thousand they take milliseconds and a thread's start
-# and the GIL's hand-overs cost more than the overlap hides.
+# and the GIL's hand-overs cost more than the overlap hides. From here (>= the variational
+# SEQUENCE_FROM) the label's problem is the numpy one (variational.numeric, its element
+# functions by ctypes): the label thread calls no CasADi function while the cross-check's do.
 SIDE_BY_SIDE_FROM = 20_000
 
 

@@ -66,3 +66,11 @@ def test_side_by_side_only_where_asked_or_on_a_large_mesh_with_a_free_core(monke
     assert not run.side_by_side(large, {"RODOPT_SIDE_BY_SIDE": "0"}) and run.side_by_side(small, {"RODOPT_SIDE_BY_SIDE": "1"})
     monkeypatch.setattr(run, "spare_core", lambda: False)  # a busy machine: one after the other
     assert not run.side_by_side(large, {})
+
+
+def test_from_side_by_side_the_label_evaluates_no_casadi_function():
+    """The threads share no CasADi object: from SIDE_BY_SIDE_FROM elements the label's problem is
+    the numpy one (rodopt.variational.numeric)."""
+    from rodopt.variational import sequenced
+
+    assert run.SIDE_BY_SIDE_FROM >= sequenced.SEQUENCE_FROM  # problem_for's numpy problem from there
