@@ -30,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+import threading
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -90,7 +91,11 @@ def blas_threads() -> Iterator[None]:
 def small_pages() -> Iterator[None]:
     """numpy's huge-page hint (madvise MADV_HUGEPAGE on every array of 4 MB or more) off inside
     the block, as before afterwards (module doc). A NUMPY_MADVISE_HUGEPAGE the user set is left
-    alone; arrays under 4 MB never had the hint."""
+    alone; arrays under 4 MB never had the hint. The hint is process-wide, so the blocks are
+    counted: the first to enter turns it off and the last to leave restores it (two solves in
+    two threads whose blocks overlap would otherwise leave it off, the second restoring the
+    "off" it found)."""
+    global _PAGES_DEPTH, _PAGES_BEFORE
     setter = None
     if "NUMPY_MADVISE_HUGEPAGE" not in os.environ:
         try:
@@ -100,12 +105,25 @@ def small_pages() -> Iterator[None]:
                 from numpy.core.multiarray import _set_madvise_hugepage as setter
             except ImportError:
                 setter = None
-    before = setter(False) if setter is not None else None
+    if setter is None:
+        yield
+        return
+    with _PAGES_LOCK:
+        if _PAGES_DEPTH == 0:
+            _PAGES_BEFORE = setter(False)
+        _PAGES_DEPTH += 1
     try:
         yield
     finally:
-        if setter is not None:
-            setter(before)
+        with _PAGES_LOCK:
+            _PAGES_DEPTH -= 1
+            if _PAGES_DEPTH == 0:
+                setter(_PAGES_BEFORE)
+
+
+_PAGES_LOCK = threading.Lock()
+_PAGES_DEPTH = 0  # small_pages blocks open now, in any thread
+_PAGES_BEFORE = None  # the hint the first of them found
 
 
 def spare_core() -> bool:

@@ -445,6 +445,47 @@ def test_numpys_huge_page_hint_is_off_during_the_solve_and_restored(monkeypatch)
         setter(before)
 
 
+def test_the_huge_page_hint_is_restored_after_overlapping_solves_in_two_threads(monkeypatch):
+    """Two threads' small_pages blocks overlapping (A enters, B enters, A leaves, B leaves, as
+    two rodopt.solve calls in a thread pool do): the hint stays off until the last block has
+    left and is the user's again afterwards (each block restoring what it found left it off
+    for good: B found it off, and restored that after A had put it back)."""
+    import threading
+
+    from numpy._core.multiarray import _set_madvise_hugepage as setter
+
+    from rodopt.threads import small_pages
+
+    monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
+    a_in, b_in, a_out = threading.Event(), threading.Event(), threading.Event()
+    seen = {}
+
+    def first():
+        with small_pages():
+            a_in.set()
+            b_in.wait(10)
+        a_out.set()
+
+    def second():
+        a_in.wait(10)
+        with small_pages():
+            b_in.set()
+            a_out.wait(10)
+            seen["inside, after the other left"] = setter(False)
+
+    before = setter(True)
+    try:
+        threads = [threading.Thread(target=first), threading.Thread(target=second)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(20)
+        assert seen == {"inside, after the other left": False}
+        assert setter(True) is True  # the user's hint, as before both blocks
+    finally:
+        setter(before)
+
+
 def test_mesh_sequencing_keeps_the_order_of_the_discretisation(sequencing):
     """The alpha = 3 cantilever's tip against Bisshopp-Drucker on meshes the route solves:
     the error falls as h^2 (rodopt.variational.elements.ORDER)."""
