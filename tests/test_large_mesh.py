@@ -486,6 +486,47 @@ def test_the_huge_page_hint_is_restored_after_overlapping_solves_in_two_threads(
         setter(before)
 
 
+def test_mesh_sequencing_without_a_c_compiler_gives_the_compiled_answer(sequencing, monkeypatch, caplog):
+    """Where nothing compiles (compiled_functions None) the whole route runs on numpy's closed
+    forms and numpy's tangent reduction: hard case 9's scene (clamped-clamped, the counter-spin
+    deflated at one node) gives the generated library's answer, every step by the band (none
+    falling back to the whole matrix's LU), and each banded step runs with numpy's huge-page
+    hint off (small_pages around the solve)."""
+    from numpy._core.multiarray import _set_madvise_hugepage as setter
+
+    from rodopt.variational import banded
+
+    monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
+    scene = _scene("hard/09-100k-elements.yaml", 400)
+    seen = []
+    init = banded.TangentBand.__init__
+
+    def spy(self, D, U, n2q, compiled=None):
+        hint = setter(False)
+        setter(hint)
+        seen.append((compiled is None, hint))
+        init(self, D, U, n2q, compiled)
+
+    monkeypatch.setattr(banded.TangentBand, "__init__", spy)
+    if compiled_elements.compiled_functions(Diagonal()) is None:
+        pytest.skip("no C compiler: the route below is the only one")
+    ref = vs.solve_variational(scene)
+    assert seen and all(not numpy_band and hint is False for numpy_band, hint in seen), seen
+    seen.clear()
+    monkeypatch.setattr(numeric, "compiled_functions", lambda law: None)
+    vs._PROBLEMS.clear()
+    with caplog.at_level(logging.INFO, logger="rodopt.variational"):
+        r = vs.solve_variational(scene)
+    assert "factorising the whole KKT matrix" not in caplog.text
+    assert r.status == ref.status == sequenced.SEQUENCED, r.message
+    assert seen and all(numpy_band and hint is False for numpy_band, hint in seen), seen
+    assert r.iterations == ref.iterations
+    a, b = r.equilibrium, ref.equilibrium
+    assert abs(a.energy - b.energy) <= 1e-10 * abs(b.energy)
+    for u, v in ((a.r, b.r), (a.q, b.q), (a.force, b.force), (a.m, b.m)):
+        assert _close(u, v, 1e-10)
+
+
 def test_mesh_sequencing_keeps_the_order_of_the_discretisation(sequencing):
     """The alpha = 3 cantilever's tip against Bisshopp-Drucker on meshes the route solves:
     the error falls as h^2 (rodopt.variational.elements.ORDER)."""
