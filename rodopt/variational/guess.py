@@ -289,7 +289,10 @@ def cubic_spline(s: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndarray:
     linear below four points. Where a fine mesh starts from a coarse solution, a kink of the
     piecewise linear interpolant at every coarse node is a jump H q'' of the slope that the fine
     equilibrium equations see whole (a residual of O(K H q'') at every coarse node); the
-    spline's error is O(H^4) and smooth, with no jump up to q''."""
+    spline's error is O(H^4) and smooth, with no jump up to q''. Not scipy.interpolate's
+    CubicSpline (the same numbers, tested): importing scipy.interpolate takes 0.14 s in a fresh
+    process and nothing else in a solve imports it; this is one banded solve of scipy.linalg,
+    loaded already."""
     from scipy.linalg import solve_banded
 
     s = np.asarray(s, float)
