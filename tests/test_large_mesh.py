@@ -392,6 +392,26 @@ def test_the_cubic_spline_is_scipys_and_fourth_order():
     assert abs(slope - 4) < 0.3, (slope, errs)
 
 
+@pytest.mark.parametrize("name", ["hard/09-100k-elements.yaml", "hard/04-same-frame-a-plus-2pi.yaml"])
+def test_the_spline_start_is_unit_and_literal_at_the_clamps(name):
+    """The cubic fine start from a coarse solution: unit quaternions at every node (the spline
+    overshoots |q| = 1 between the coarse nodes; normalised), the clamps' quaternions literally
+    at both ends (the sheet of a + 2 pi included), and the coarse nodes' frames where the fine
+    mesh has them."""
+    from rodopt.scene.supports import supports_of
+    from rodopt.variational.guess import interpolated_guess
+    from rodopt.variational.mesh import scene_mesh
+
+    coarse = vs.solve_variational(_scene(name, 40))
+    assert coarse.converged, coarse.message
+    fine = _scene(name, 400)
+    sup, mesh = supports_of(fine), scene_mesh(fine)
+    q, _ = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh, cubic=True)
+    assert np.max(np.abs(np.linalg.norm(q, axis=1) - 1)) <= 1e-15
+    assert np.array_equal(q[0], sup.start_clamp) and np.array_equal(q[-1], sup.end_clamp)
+    assert _close(q[::10], coarse.equilibrium.q, 1e-12)
+
+
 @pytest.mark.parametrize("name", ["cantilever.yaml", "hard/09-100k-elements.yaml", "heavy-cantilever.yaml"])
 def test_the_fine_start_by_the_spline_has_no_kinks(name, sequencing, monkeypatch):
     """The fine start from the coarse solution: piecewise linear, each coarse node is a kink
