@@ -225,6 +225,68 @@ def test_refinement_stops_at_the_rounding_floor(monkeypatch):
     assert len(solves) <= 5, len(solves)
 
 
+@pytest.mark.parametrize("compiled", [True, False])
+def test_refinement_stops_where_the_residual_is_rounding_noise(compiled, monkeypatch):
+    """Iterative refinement stops where every row's residual is within the rounding error of
+    computing it (gamma (|r| + |A| |x|), checked here on the dense matrix): on a well-conditioned
+    system after the first solve, with the answer the halving rule alone reaches in more solves;
+    on a nearly dependent border (the first solve's residual above that floor) it takes every
+    refinement the halving rule takes (a floor declared too early would skip them)."""
+    from rodopt.variational import banded
+
+    fns = compiled_elements.compiled_functions(Diagonal()) if compiled else None
+    if compiled and fns is None:
+        pytest.skip("no C compiler")
+    solves = []
+    good = banded.TangentBand.solve
+    monkeypatch.setattr(banded.TangentBand, "solve", lambda self, b, **kw: solves.append(1) or good(self, b, **kw))
+    below = banded._below
+    for dependent in (False, True):
+        rng = np.random.default_rng(4)
+        nf, k = 120, 3
+        D, U, n2q = _random_band(rng, nf)
+        E = rng.normal(size=(5 * nf, k))
+        E[4::5] = 0.0
+        if dependent:
+            E[:, 2] = E[:, 0] + 1e-3 * E[:, 2]
+            D[::7] *= 1e3
+        r, s = rng.normal(size=5 * nf), rng.normal(size=k)
+        M = _dense(D, U, n2q, E)[0]
+        b = np.r_[r, s]
+        ref = splu(M).solve(b)
+        got = {}
+        for rule in (True, False):
+            monkeypatch.setattr(banded, "_below", below if rule else (lambda *a: False))
+            solves.clear()
+            x = np.concatenate(bordered_solve(D, U, n2q, E, r, s, rtol=0.0, refine=20, compiled=fns))
+            got[rule] = (len(solves), x)
+        gamma = (14 + k) * np.finfo(float).eps / 2
+        berr = np.max(np.abs(b - M @ got[True][1]) / (np.abs(b) + abs(M) @ np.abs(got[True][1])))
+        assert berr <= gamma, (dependent, berr)
+        assert np.max(np.abs(got[True][1] - got[False][1])) <= 1e-12 * np.max(np.abs(ref))
+        assert np.max(np.abs(got[True][1] - ref)) <= (1e-9 if dependent else 1e-13) * np.max(np.abs(ref))
+        if dependent:
+            assert got[True][0] == got[False][0] >= 3, (got[True][0], got[False][0])
+        else:
+            assert got[True][0] == 1 < got[False][0], (got[True][0], got[False][0])
+
+
+def test_the_band_residual_and_its_rounding_scale():
+    """r - B z and |r| + |B| |z| (the generated pass and its numpy twin) against the dense B."""
+    from rodopt.variational.banded import residual
+
+    rng = np.random.default_rng(5)
+    nf = 25
+    D, U, n2q = _random_band(rng, nf)
+    B = _dense(D, U, n2q, np.zeros((5 * nf, 0)))[0].toarray()
+    z, r = rng.normal(size=5 * nf), rng.normal(size=5 * nf)
+    fns = compiled_elements.compiled_functions(Diagonal())
+    for c in ([fns] if fns is not None else []) + [None]:
+        res, mag = c.band_residual(D, U, n2q, z, r) if c is not None else residual(D, U, n2q, z, r)
+        assert np.max(np.abs(res - (r - B @ z))) <= 1e-13 * np.max(np.abs(B @ z))
+        assert np.max(np.abs(mag - (np.abs(r) + np.abs(B) @ np.abs(z)))) <= 1e-13 * np.max(mag)
+
+
 def test_the_generated_tangent_band_is_the_numpy_one():
     """The generated library's band (T^T D T, T^T U T in LAPACK's storage), tangent bases, band
     product and node blocks against their numpy twins, on a system of real size in rows."""

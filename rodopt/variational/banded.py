@@ -153,6 +153,13 @@ def matvec(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.n
     return out.ravel()
 
 
+def residual(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """r - B z (5 nf,) and |r| + |B| |z|, the scale of the rounding error of computing it
+    (the denominator of its componentwise backward error), in the node ordering."""
+    res = r - matvec(D, U, n2q, z)
+    return res, np.abs(r) + matvec(np.abs(D), np.abs(U), np.abs(n2q), np.abs(z))
+
+
 def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray, r: np.ndarray, s: np.ndarray, *,
                    local: list[tuple[int, int]] = (), deflate: list[tuple[int, int]] = (), refine: int = 3,
                    rtol: float = 1e-10, compiled: CompiledElements | None = None,
@@ -203,12 +210,19 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
         return yr, t_
 
     size = max(float(np.max(np.abs(r))) if r.size else 0.0, float(np.max(np.abs(s))) if s.size else 0.0, 1e-300)
+    # the computed residual of a row with n products is within gamma_(n+1) (|r| + |A| |z|) of the true one
+    # (Higham, Accuracy and Stability of Numerical Algorithms, 2nd ed., (3.11), section 12.1): below that
+    # it is rounding noise. A band row has 13 + k products (the border rows' scale is taken smaller still).
+    unit = np.finfo(float).eps / 2
+    gamma = (14 + k) * unit / (1 - (14 + k) * unit)
     try:
         z, t = finish(Y[:, 0], s, first=True)
         best = None
         for i in range(refine + 1):
-            rr = r - (compiled.band_matvec(D, U, n2q, z) if compiled is not None else matvec(D, U, n2q, z)) - E @ t
-            rs = s - E.T @ z - C * t
+            rr, mag = compiled.band_residual(D, U, n2q, z, r) if compiled is not None else residual(D, U, n2q, z, r)
+            Et, Ez = E @ t, E.T @ z
+            rr -= Et
+            rs = s - Ez - C * t
             err = max(float(np.max(np.abs(rr))) if rr.size else 0.0, float(np.max(np.abs(rs))) if rs.size else 0.0)
             if best is not None and not err < 0.5 * best[0]:
                 # no longer halving: at the rounding floor of the system (LAPACK's dgerfs stops there too)
@@ -216,6 +230,9 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
                 break
             if not err > rtol * size or i == refine:  # met (or NaN: refused below), or no refinement left
                 break
+            mag += np.abs(Et)  # |E t| <= |E| |t|: the band rows' scale taken no larger than the bound's
+            if _below(rr, mag, gamma) and _border_below(E, z, s, rs, C * t, gamma):
+                break  # every row's residual within its own rounding error: a refinement step cannot tell more
             best = (err, z, t)
             dz, dt = finish(band.solve(rr, overwrite_b=True), rs)
             z, t = z + dz, t + dt
@@ -226,6 +243,24 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     for j, _ in deflate:
         t[j] = 0.0
     return z, t
+
+
+def _below(res: np.ndarray, mag: np.ndarray, gamma: float) -> bool:
+    """Whether |res_i| <= gamma mag_i in every row (a zero scale allowing only a zero residual)."""
+    return bool(np.all(np.abs(res) <= gamma * mag))
+
+
+def _border_below(E: np.ndarray, z: np.ndarray, s: np.ndarray, rs: np.ndarray, Ct: np.ndarray, gamma: float) -> bool:
+    """``_below`` for the border rows, |rs_j| <= gamma (|s_j| + |E_j|^T |z| + |C_j t_j|), the column
+    products only for the rows the cheaper scale |s_j| + |C_j t_j| leaves undecided."""
+    for j in range(len(rs)):
+        base = abs(s[j]) + abs(Ct[j])
+        if abs(rs[j]) <= gamma * base:
+            continue
+        col = E[:, j]
+        if not abs(rs[j]) <= gamma * (base + float(np.abs(col) @ np.abs(z))):
+            return False
+    return True
 
 
 def release() -> None:

@@ -158,6 +158,36 @@ int rodopt_band_matvec(long long nf, const double* D, const double* U, const dou
   }
   return 0;
 }
+/* The band's residual r - B z (banded.residual) and, in the same pass, |r| + |B| |z|: the scale of the rounding
+   error of computing it (its componentwise backward error's denominator). */
+int rodopt_band_residual(long long nf, const double* D, const double* U, const double* n2q, const double* z, const double* rhs,
+                         double* res, double* mag) {
+  long long k;
+  int a, b;
+  for (k = 0; k < nf; ++k) {
+    const double* d = D + 16 * k;
+    const double* n = n2q + 4 * k;
+    const double* zk = z + 5 * k;
+    const double* rk = rhs + 5 * k;
+    double* o = res + 5 * k;
+    double* g = mag + 5 * k;
+    for (a = 0; a < 4; ++a) {
+      double v = n[a] * zk[4], w = fabs(n[a] * zk[4]);
+      for (b = 0; b < 4; ++b) { double t = d[4 * a + b] * zk[b]; v += t; w += fabs(t); }
+      if (k + 1 < nf) { const double* u = U + 16 * k; for (b = 0; b < 4; ++b) { double t = u[4 * a + b] * zk[5 + b]; v += t; w += fabs(t); } }
+      if (k > 0) { const double* u = U + 16 * (k - 1); for (b = 0; b < 4; ++b) { double t = u[4 * b + a] * zk[b - 5]; v += t; w += fabs(t); } }
+      o[a] = rk[a] - v;
+      g[a] = fabs(rk[a]) + w;
+    }
+    {
+      double v = 0.0, w = 0.0;
+      for (a = 0; a < 4; ++a) { double t = n[a] * zk[a]; v += t; w += fabs(t); }
+      o[4] = rk[4] - v;
+      g[4] = fabs(rk[4]) + w;
+    }
+  }
+  return 0;
+}
 /* B^-1 b through the tangent spaces (TangentBand.solve) with rodopt_tangent_band's T and aux (per node: p0, p1, p2 = T_k^T
    of D_k n2q_k, U_k n2q_k+1, U_k-1^T n2q_k-1; D_k^T n2q_k, U_k^T n2q_k, U_k-1 n2q_k; 1 / |n2q_k|^2). With c_k = bmu_k / |n2q_k|^2,
    w_k = c_k n2q_k: y_k = T_k^T bq_k - p0 c_k - p1 c_k+1 - p2 c_k-1, theta = (T^T H T)^-1 y, dq_k = T_k theta_k + w_k and
@@ -327,6 +357,8 @@ class CompiledElements:
         lib.rodopt_tangent_solve.restype = ctypes.c_int
         lib.rodopt_band_matvec.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 5
         lib.rodopt_band_matvec.restype = ctypes.c_int
+        lib.rodopt_band_residual.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 7
+        lib.rodopt_band_residual.restype = ctypes.c_int
         self._ctypes = ctypes
 
     def point_terms(self, qa: np.ndarray, qb: np.ndarray, h: np.ndarray, k: np.ndarray, uhat: np.ndarray,
@@ -422,6 +454,16 @@ class CompiledElements:
         out = np.empty(z.shape)
         self._lib.rodopt_band_matvec(len(D), D.ctypes.data, U.ctypes.data, n2q.ctypes.data, z.ctypes.data, out.ctypes.data)
         return out
+
+
+    def band_residual(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray,
+                      r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """rodopt.variational.banded.residual (its numpy twin): r - B z and |r| + |B| |z| in one pass."""
+        D, U, n2q, z, r = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q, z, r))
+        res, mag = np.empty(z.shape), np.empty(z.shape)
+        self._lib.rodopt_band_residual(len(D), D.ctypes.data, U.ctypes.data, n2q.ctypes.data, z.ctypes.data, r.ctypes.data,
+                                       res.ctypes.data, mag.ctypes.data)
+        return res, mag
 
 
 def compiled_functions(law: Law) -> CompiledElements | None:
