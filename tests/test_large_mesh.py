@@ -240,7 +240,7 @@ def test_refinement_stops_where_the_residual_is_rounding_noise(compiled, monkeyp
     solves = []
     good = banded.TangentBand.solve
     monkeypatch.setattr(banded.TangentBand, "solve", lambda self, b, **kw: solves.append(1) or good(self, b, **kw))
-    below = banded._below
+    gamma_of = banded.rounding_gamma
     for dependent in (False, True):
         rng = np.random.default_rng(4)
         nf, k = 120, 3
@@ -256,11 +256,11 @@ def test_refinement_stops_where_the_residual_is_rounding_noise(compiled, monkeyp
         ref = splu(M).solve(b)
         got = {}
         for rule in (True, False):
-            monkeypatch.setattr(banded, "_below", below if rule else (lambda *a: False))
+            monkeypatch.setattr(banded, "rounding_gamma", gamma_of if rule else (lambda n: -1.0))  # off: the halving rule alone
             solves.clear()
             x = np.concatenate(bordered_solve(D, U, n2q, E, r, s, rtol=0.0, refine=20, compiled=fns))
             got[rule] = (len(solves), x)
-        gamma = (14 + k) * np.finfo(float).eps / 2
+        gamma = (14 + k) * np.finfo(float).eps / 2 / (1 - (14 + k) * np.finfo(float).eps / 2)
         berr = np.max(np.abs(b - M @ got[True][1]) / (np.abs(b) + abs(M) @ np.abs(got[True][1])))
         assert berr <= gamma, (dependent, berr)
         assert np.max(np.abs(got[True][1] - got[False][1])) <= 1e-12 * np.max(np.abs(ref))
@@ -272,19 +272,26 @@ def test_refinement_stops_where_the_residual_is_rounding_noise(compiled, monkeyp
 
 
 def test_the_band_residual_and_its_rounding_scale():
-    """r - B z and |r| + |B| |z| (the generated pass and its numpy twin) against the dense B."""
+    """r - B z - E t, its max and its max against |r| + |B| |z| + |E t|, and E^T z (the generated
+    pass and its numpy twin) against the dense matrices; a zero scale with a zero residual is 0."""
     from rodopt.variational.banded import residual
 
     rng = np.random.default_rng(5)
-    nf = 25
+    nf, k = 25, 3
     D, U, n2q = _random_band(rng, nf)
     B = _dense(D, U, n2q, np.zeros((5 * nf, 0)))[0].toarray()
     z, r = rng.normal(size=5 * nf), rng.normal(size=5 * nf)
+    E, t = rng.normal(size=(5 * nf, k)), rng.normal(size=k)
+    ref = r - B @ z - E @ t
+    ratio = np.max(np.abs(ref) / (np.abs(r) + np.abs(B) @ np.abs(z) + np.abs(E @ t)))
     fns = compiled_elements.compiled_functions(Diagonal())
-    for c in ([fns] if fns is not None else []) + [None]:
-        res, mag = c.band_residual(D, U, n2q, z, r) if c is not None else residual(D, U, n2q, z, r)
-        assert np.max(np.abs(res - (r - B @ z))) <= 1e-13 * np.max(np.abs(B @ z))
-        assert np.max(np.abs(mag - (np.abs(r) + np.abs(B) @ np.abs(z)))) <= 1e-13 * np.max(mag)
+    for c in ([fns.band_residual] if fns is not None else []) + [residual]:
+        res, err, q, Ez = c(D, U, n2q, z, r, E, t)
+        assert np.max(np.abs(res - ref)) <= 1e-13 * np.max(np.abs(B @ z))
+        assert abs(err - np.max(np.abs(ref))) <= 1e-13 * err and abs(q - ratio) <= 1e-12 * ratio
+        assert np.max(np.abs(Ez - E.T @ z)) <= 1e-13 * np.max(np.abs(E.T @ z))
+        zero = np.zeros_like(z)
+        assert c(D, U, n2q, zero, zero, E, np.zeros(k))[1:3] == (0.0, 0.0)
 
 
 def test_the_generated_tangent_band_is_the_numpy_one():

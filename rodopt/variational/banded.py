@@ -153,11 +153,18 @@ def matvec(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.n
     return out.ravel()
 
 
-def residual(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """r - B z (5 nf,) and |r| + |B| |z|, the scale of the rounding error of computing it
-    (the denominator of its componentwise backward error), in the node ordering."""
-    res = r - matvec(D, U, n2q, z)
-    return res, np.abs(r) + matvec(np.abs(D), np.abs(U), np.abs(n2q), np.abs(z))
+def residual(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray, r: np.ndarray, E: np.ndarray,
+             t: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray]:
+    """The band rows' residual res = r - B z - E t of the bordered system (node ordering), max |res_i|,
+    max |res_i| / (|r_i| + (|B| |z|)_i + |(E t)_i|) (its size against the scale of the rounding error of
+    computing it; a zero scale with a nonzero residual: infinity) and E^T z (the border rows' products)."""
+    Et = E @ t
+    res = r - matvec(D, U, n2q, z) - Et
+    scale = np.abs(r) + matvec(np.abs(D), np.abs(U), np.abs(n2q), np.abs(z)) + np.abs(Et)
+    a = np.abs(res)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(a > 0, a / scale, 0.0)
+    return res, float(np.max(a)) if a.size else 0.0, float(np.max(ratio)) if a.size else 0.0, E.T @ z
 
 
 def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray, r: np.ndarray, s: np.ndarray, *,
@@ -213,25 +220,22 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     # the computed residual of a row with n products is within gamma_(n+1) (|r| + |A| |z|) of the true one
     # (Higham, Accuracy and Stability of Numerical Algorithms, 2nd ed., (3.11), section 12.1): below that
     # it is rounding noise. A band row has 13 + k products (the border rows' scale is taken smaller still).
-    unit = np.finfo(float).eps / 2
-    gamma = (14 + k) * unit / (1 - (14 + k) * unit)
+    gamma = rounding_gamma(14 + k)
     try:
         z, t = finish(Y[:, 0], s, first=True)
         best = None
         for i in range(refine + 1):
-            rr, mag = compiled.band_residual(D, U, n2q, z, r) if compiled is not None else residual(D, U, n2q, z, r)
-            Et, Ez = E @ t, E.T @ z
-            rr -= Et
+            rr, err, ratio, Ez = (compiled.band_residual if compiled is not None else residual)(D, U, n2q, z, r, E, t)
             rs = s - Ez - C * t
-            err = max(float(np.max(np.abs(rr))) if rr.size else 0.0, float(np.max(np.abs(rs))) if rs.size else 0.0)
+            err = max(err, float(np.max(np.abs(rs))) if rs.size else 0.0)
             if best is not None and not err < 0.5 * best[0]:
                 # no longer halving: at the rounding floor of the system (LAPACK's dgerfs stops there too)
                 err, z, t = min((err, z, t), best, key=lambda c: c[0])
                 break
             if not err > rtol * size or i == refine:  # met (or NaN: refused below), or no refinement left
                 break
-            mag += np.abs(Et)  # |E t| <= |E| |t|: the band rows' scale taken no larger than the bound's
-            if _below(rr, mag, gamma) and _border_below(E, z, s, rs, C * t, gamma):
+            # |E t| <= |E| |t| (and |E^T z| <= |E|^T |z|): the scale taken no larger than the bound's
+            if ratio <= gamma and _border_below(E, z, s, rs, C * t, gamma):
                 break  # every row's residual within its own rounding error: a refinement step cannot tell more
             best = (err, z, t)
             dz, dt = finish(band.solve(rr, overwrite_b=True), rs)
@@ -245,13 +249,14 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     return z, t
 
 
-def _below(res: np.ndarray, mag: np.ndarray, gamma: float) -> bool:
-    """Whether |res_i| <= gamma mag_i in every row (a zero scale allowing only a zero residual)."""
-    return bool(np.all(np.abs(res) <= gamma * mag))
+def rounding_gamma(n: int) -> float:
+    """gamma_n = n u / (1 - n u), u the unit roundoff: the relative rounding error bound of a sum of n products."""
+    unit = np.finfo(float).eps / 2
+    return n * unit / (1 - n * unit)
 
 
 def _border_below(E: np.ndarray, z: np.ndarray, s: np.ndarray, rs: np.ndarray, Ct: np.ndarray, gamma: float) -> bool:
-    """``_below`` for the border rows, |rs_j| <= gamma (|s_j| + |E_j|^T |z| + |C_j t_j|), the column
+    """Whether every border row's residual is rounding noise, |rs_j| <= gamma (|s_j| + |E_j|^T |z| + |C_j t_j|), the column
     products only for the rows the cheaper scale |s_j| + |C_j t_j| leaves undecided."""
     for j in range(len(rs)):
         base = abs(s[j]) + abs(Ct[j])

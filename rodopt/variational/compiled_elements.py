@@ -158,34 +158,45 @@ int rodopt_band_matvec(long long nf, const double* D, const double* U, const dou
   }
   return 0;
 }
-/* The band's residual r - B z (banded.residual) and, in the same pass, |r| + |B| |z|: the scale of the rounding
-   error of computing it (its componentwise backward error's denominator). */
+/* The bordered system's band rows' residual res = r - B z - E t (banded.residual; E (5 nf, k) column-major) and, in the
+   same pass, Ez = E^T z (k), out[0] = max |res_i| and out[1] = max |res_i| / (|r_i| + (|B| |z|)_i + |(E t)_i|), against
+   the scale of the rounding error of computing it (a zero scale with a nonzero residual: infinity). */
 int rodopt_band_residual(long long nf, const double* D, const double* U, const double* n2q, const double* z, const double* rhs,
-                         double* res, double* mag) {
-  long long k;
+                         long long nb, const double* E, const double* t, double* res, double* Ez, double* out) {
+  long long k, n = 5 * nf, j;
   int a, b;
+  double err = 0.0, ratio = 0.0;
+  for (j = 0; j < nb; ++j) Ez[j] = 0.0;
   for (k = 0; k < nf; ++k) {
     const double* d = D + 16 * k;
-    const double* n = n2q + 4 * k;
+    const double* nq = n2q + 4 * k;
     const double* zk = z + 5 * k;
     const double* rk = rhs + 5 * k;
     double* o = res + 5 * k;
-    double* g = mag + 5 * k;
+    double v[5], w[5];
     for (a = 0; a < 4; ++a) {
-      double v = n[a] * zk[4], w = fabs(n[a] * zk[4]);
-      for (b = 0; b < 4; ++b) { double t = d[4 * a + b] * zk[b]; v += t; w += fabs(t); }
-      if (k + 1 < nf) { const double* u = U + 16 * k; for (b = 0; b < 4; ++b) { double t = u[4 * a + b] * zk[5 + b]; v += t; w += fabs(t); } }
-      if (k > 0) { const double* u = U + 16 * (k - 1); for (b = 0; b < 4; ++b) { double t = u[4 * b + a] * zk[b - 5]; v += t; w += fabs(t); } }
-      o[a] = rk[a] - v;
-      g[a] = fabs(rk[a]) + w;
+      double s = nq[a] * zk[4], m = fabs(nq[a] * zk[4]);
+      for (b = 0; b < 4; ++b) { double p = d[4 * a + b] * zk[b]; s += p; m += fabs(p); }
+      if (k + 1 < nf) { const double* u = U + 16 * k; for (b = 0; b < 4; ++b) { double p = u[4 * a + b] * zk[5 + b]; s += p; m += fabs(p); } }
+      if (k > 0) { const double* u = U + 16 * (k - 1); for (b = 0; b < 4; ++b) { double p = u[4 * b + a] * zk[b - 5]; s += p; m += fabs(p); } }
+      v[a] = s;
+      w[a] = m;
     }
-    {
-      double v = 0.0, w = 0.0;
-      for (a = 0; a < 4; ++a) { double t = n[a] * zk[a]; v += t; w += fabs(t); }
-      o[4] = rk[4] - v;
-      g[4] = fabs(rk[4]) + w;
+    v[4] = 0.0;
+    w[4] = 0.0;
+    for (a = 0; a < 4; ++a) { double p = nq[a] * zk[a]; v[4] += p; w[4] += fabs(p); }
+    for (a = 0; a < 5; ++a) {
+      long long i = 5 * k + a;
+      double et = 0.0;
+      for (j = 0; j < nb; ++j) { double e = E[i + j * n]; et += e * t[j]; Ez[j] += e * zk[a]; }
+      double x = rk[a] - v[a] - et, ax = fabs(x), sc = fabs(rk[a]) + w[a] + fabs(et);
+      o[a] = x;
+      if (!(ax <= err)) err = ax;  /* a NaN propagates */
+      if (ax > 0.0) { double q = sc > 0.0 ? ax / sc : INFINITY; if (!(q <= ratio)) ratio = q; }
     }
   }
+  out[0] = err;
+  out[1] = ratio;
   return 0;
 }
 /* B^-1 b through the tangent spaces (TangentBand.solve) with rodopt_tangent_band's T and aux (per node: p0, p1, p2 = T_k^T
@@ -357,7 +368,8 @@ class CompiledElements:
         lib.rodopt_tangent_solve.restype = ctypes.c_int
         lib.rodopt_band_matvec.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 5
         lib.rodopt_band_matvec.restype = ctypes.c_int
-        lib.rodopt_band_residual.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 7
+        lib.rodopt_band_residual.argtypes = ([ctypes.c_longlong] + [ctypes.c_void_p] * 5 + [ctypes.c_longlong]
+                                             + [ctypes.c_void_p] * 5)
         lib.rodopt_band_residual.restype = ctypes.c_int
         self._ctypes = ctypes
 
@@ -456,14 +468,16 @@ class CompiledElements:
         return out
 
 
-    def band_residual(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray,
-                      r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """rodopt.variational.banded.residual (its numpy twin): r - B z and |r| + |B| |z| in one pass."""
-        D, U, n2q, z, r = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q, z, r))
-        res, mag = np.empty(z.shape), np.empty(z.shape)
+    def band_residual(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray, r: np.ndarray, E: np.ndarray,
+                      t: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray]:
+        """rodopt.variational.banded.residual (its numpy twin), in one pass over the band and E."""
+        D, U, n2q, z, r, t = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q, z, r, t))
+        E = np.asfortranarray(E, dtype=float)
+        res, Ez, out = np.empty(z.shape), np.empty(E.shape[1]), np.empty(2)
         self._lib.rodopt_band_residual(len(D), D.ctypes.data, U.ctypes.data, n2q.ctypes.data, z.ctypes.data, r.ctypes.data,
-                                       res.ctypes.data, mag.ctypes.data)
-        return res, mag
+                                       E.shape[1], E.ctypes.data, t.ctypes.data, res.ctypes.data, Ez.ctypes.data,
+                                       out.ctypes.data)
+        return res, float(out[0]), float(out[1]), Ez
 
 
 def compiled_functions(law: Law) -> CompiledElements | None:
