@@ -166,6 +166,8 @@ int rodopt_band_residual(long long nf, const double* D, const double* U, const d
   long long k, n = 5 * nf, j;
   int a, b;
   double err = 0.0, ratio = 0.0;
+  double* cz = (double*)calloc(nb > 0 ? nb : 1, sizeof(double));
+  if (!cz) return 1;
   for (j = 0; j < nb; ++j) Ez[j] = 0.0;
   for (k = 0; k < nf; ++k) {
     const double* d = D + 16 * k;
@@ -188,13 +190,20 @@ int rodopt_band_residual(long long nf, const double* D, const double* U, const d
     for (a = 0; a < 5; ++a) {
       long long i = 5 * k + a;
       double et = 0.0;
-      for (j = 0; j < nb; ++j) { double e = E[i + j * n]; et += e * t[j]; Ez[j] += e * zk[a]; }
+      for (j = 0; j < nb; ++j) {  /* E^T z compensated (Neumaier): a sum over every node, kept to its rounding */
+        double e = E[i + j * n], p = e * zk[a], s = Ez[j] + p;
+        et += e * t[j];
+        cz[j] += fabs(Ez[j]) >= fabs(p) ? (Ez[j] - s) + p : (p - s) + Ez[j];
+        Ez[j] = s;
+      }
       double x = rk[a] - v[a] - et, ax = fabs(x), sc = fabs(rk[a]) + w[a] + fabs(et);
       o[a] = x;
       if (!(ax <= err)) err = ax;  /* a NaN propagates */
       if (ax > 0.0) { double q = sc > 0.0 ? ax / sc : INFINITY; if (!(q <= ratio)) ratio = q; }
     }
   }
+  for (j = 0; j < nb; ++j) Ez[j] += cz[j];
+  free(cz);
   out[0] = err;
   out[1] = ratio;
   return 0;
@@ -474,9 +483,10 @@ class CompiledElements:
         D, U, n2q, z, r, t = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q, z, r, t))
         E = np.asfortranarray(E, dtype=float)
         res, Ez, out = np.empty(z.shape), np.empty(E.shape[1]), np.empty(2)
-        self._lib.rodopt_band_residual(len(D), D.ctypes.data, U.ctypes.data, n2q.ctypes.data, z.ctypes.data, r.ctypes.data,
-                                       E.shape[1], E.ctypes.data, t.ctypes.data, res.ctypes.data, Ez.ctypes.data,
-                                       out.ctypes.data)
+        if self._lib.rodopt_band_residual(len(D), D.ctypes.data, U.ctypes.data, n2q.ctypes.data, z.ctypes.data,
+                                          r.ctypes.data, E.shape[1], E.ctypes.data, t.ctypes.data, res.ctypes.data,
+                                          Ez.ctypes.data, out.ctypes.data) != 0:
+            raise MemoryError("the compiled band residual: no memory for its sums")
         return res, float(out[0]), float(out[1]), Ez
 
 
