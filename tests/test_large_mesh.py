@@ -473,10 +473,12 @@ def test_the_fine_start_by_the_spline_has_no_kinks(name, sequencing, monkeypatch
     orig = sequenced.start_multipliers
 
     def record(kkt, coarse, x0, p):
-        lam = orig(kkt, coarse, x0, p)
+        lam, (F0, g0) = orig(kkt, coarse, x0, p)
         F, gscale = kkt.residual(x0, lam, p)
+        # the residual it hands to Newton is the one at (x0, lam), to rounding
+        assert g0 == gscale and np.max(np.abs(F0 - F)) <= 1e-15 * max(1.0, gscale)
         starts[cubic] = np.max(np.abs(F)) / max(1.0, gscale)
-        return lam
+        return lam, (F0, g0)
 
     monkeypatch.setattr(sequenced, "start_multipliers", record)
     good = guess.interpolated_guess

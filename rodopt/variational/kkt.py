@@ -271,6 +271,7 @@ class NewtonResult:
     iterations: int
     residual: float
     message: str
+    optimality: float | None = None  # residual / max(1, max |grad f|) at x, lam (``optimality``), where Newton evaluated it
 
 
 def solver_tol(scene: Scene) -> float:
@@ -286,9 +287,11 @@ def tolerance(tol: float, grad_scale: float) -> float:
 
 
 def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol: float, max_iter: int = 25,
-           gauges: Sequence[dict] = (), progress: bool = False) -> NewtonResult:
+           gauges: Sequence[dict] = (), progress: bool = False,
+           start: tuple[np.ndarray, float] | None = None) -> NewtonResult:
     """Newton on F(x, lam; p) = 0 at fixed p (converges to saddles as to minima); ``progress``:
-    log each iteration once the solve has run for a second."""
+    log each iteration once the solve has run for a second; ``start``: ``kkt.residual`` at the
+    given (x, lam), where the caller has it already."""
     import time
 
     t0 = time.perf_counter()
@@ -297,7 +300,7 @@ def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol
     G = kkt.generators(x, p, gauges)
     first = None
     for it in range(max_iter + 1):
-        F, gscale = kkt.residual(x, lam, p)
+        F, gscale = start if it == 0 and start is not None else kkt.residual(x, lam, p)
         res = float(np.max(np.abs(F))) if F.size else 0.0
         if not np.isfinite(res):
             return NewtonResult(x, lam, False, it, res, "the residual is not finite")
@@ -305,7 +308,7 @@ def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol
         if progress and time.perf_counter() - t0 > 1.0:
             log.info("  Newton iteration %d: first-order residual %.2e (%.1f s)", it, res, time.perf_counter() - t0)
         if res <= tolerance(tol, gscale):
-            return NewtonResult(x, lam, True, it, res, "converged")
+            return NewtonResult(x, lam, True, it, res, "converged", res / max(1.0, gscale) if F.size else 0.0)
         if it == max_iter:
             break
         if res > 1e6 * max(first, 1e-300):

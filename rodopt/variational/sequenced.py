@@ -88,18 +88,18 @@ def _solve_sequenced(scene: Scene, *, progress: bool) -> tuple[VariationalResult
     lay, problem, p = setup.layout, setup.problem, setup.p
     kkt = KKTSystem.of(problem)
     x0 = q0[lay.free_nodes].ravel()
-    lam0 = start_multipliers(kkt, coarse, x0, p)
+    lam0, F0 = start_multipliers(kkt, coarse, x0, p)
 
     tol, floor, limit, met = acceptance(scene, N)
     t_solve = time.perf_counter()
     try:
-        nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges, progress=progress)
+        nr = newton(kkt, x0, lam0, p, tol=limit, max_iter=MAX_NEWTON, gauges=setup.gauges, progress=progress, start=F0)
     finally:
         banded.release()
     solve_seconds = time.perf_counter() - t_solve
     if not nr.converged:
         return None, f"Newton on {N} elements from the solution on {M}: {nr.message}"
-    reached = optimality(kkt, nr.x, nr.lam, p)
+    reached = nr.optimality if nr.optimality is not None else optimality(kkt, nr.x, nr.lam, p)
     message = (f"converged: Ipopt on {M} elements ({coarse.iterations} iterations), then {nr.iterations} Newton "
                f"iterations on the first-order conditions on {N} elements: {met(reached)}")
     guess_info = {"source": f"mesh sequencing from {M} elements", "coarse_elements": M,
@@ -121,9 +121,11 @@ def _solve_sequenced(scene: Scene, *, progress: bool) -> tuple[VariationalResult
 SEQUENCED = "Newton_Converged_From_Coarse_Mesh"
 
 
-def start_multipliers(kkt: KKTSystem, coarse: VariationalResult, x0: np.ndarray, p: np.ndarray) -> np.ndarray:
+def start_multipliers(kkt: KKTSystem, coarse: VariationalResult, x0: np.ndarray,
+                      p: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, float]]:
     """The multipliers at the fine start: the tangent rows' (the force) from the coarse solve,
-    the gauges' zero, each unit norm's the least-squares one of its node's residual."""
+    the gauges' zero, each unit norm's the least-squares one of its node's residual; and
+    ``kkt.residual`` there (the unit norms' multipliers enter F only as 2 q_k mu_k in the q-rows)."""
     lay = kkt.problem.layout
     rows = lay.row_slices()
     lam = np.zeros(lay.n_g)
@@ -132,8 +134,9 @@ def start_multipliers(kkt: KKTSystem, coarse: VariationalResult, x0: np.ndarray,
         a, b = rows[name], crow[name]
         if a.stop - a.start == b.stop - b.start:
             lam[a] = coarse.lam_g[b]
-    F, _ = kkt.residual(x0, lam, p)  # with mu = 0: grad f + J_t^T lam_t
+    F, gscale = kkt.residual(x0, lam, p)  # with mu = 0: grad f + J_t^T lam_t
     g = F[:lay.n_x].reshape(-1, 4)
     q = x0.reshape(-1, 4)
-    lam[rows["norm"]] = -np.sum(g * q, 1) / (2 * np.sum(q * q, 1))
-    return lam
+    mu = lam[rows["norm"]] = -np.sum(g * q, 1) / (2 * np.sum(q * q, 1))
+    g += 2 * q * mu[:, None]  # F at lam: the norms' columns of J^T lam added (their rows of F are g, unchanged)
+    return lam, (F, gscale)
