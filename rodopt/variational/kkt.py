@@ -200,19 +200,21 @@ class KKTSystem:
         """Columns (n_x x k): directions of the symmetries the NLP leaves ungauged at x: the
         counter-spin about a common clamp axis, and a rigid rotation that the solve took for
         the spin because its start was straight (it is not once the rod bends)."""
-        q = x.reshape(-1, 4)
-        q = q / np.linalg.norm(q, axis=1, keepdims=True)
         thetas = []
         a = clamp_axis(self.problem, p)
+        spun = [g for g in gauges if g.get("symmetry") == "rigid rotation" and str(g.get("kind", "")).startswith("same as spin")]
+        if a is None and not spun:
+            return np.zeros((self.n_x, 0))  # nothing ungauged (no frames to normalise at 10^5 nodes)
+        q = x.reshape(-1, 4)
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
         if a is not None:
             thetas.append(counter_spin_theta(q, a))
-        for g in gauges:
-            if g.get("symmetry") == "rigid rotation" and str(g.get("kind", "")).startswith("same as spin"):
-                axis = np.asarray(g["axis"], float)
-                # the part of the rotation that is not the gauged spin (theta = R^T a - (a.d3) e3)
-                body = quat.fixed_to_body(q, np.broadcast_to(axis, (len(q), 3)))
-                body[:, 2] -= np.mean(body[:, 2])
-                thetas.append(body)
+        for g in spun:
+            axis = np.asarray(g["axis"], float)
+            # the part of the rotation that is not the gauged spin (theta = R^T a - (a.d3) e3)
+            body = quat.fixed_to_body(q, np.broadcast_to(axis, (len(q), 3)))
+            body[:, 2] -= np.mean(body[:, 2])
+            thetas.append(body)
         cols = []
         for theta in thetas:
             if np.max(np.linalg.norm(theta, axis=1)) < 1e-6:
