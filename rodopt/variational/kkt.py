@@ -200,19 +200,21 @@ class KKTSystem:
         """Columns (n_x x k): directions of the symmetries the NLP leaves ungauged at x: the
         counter-spin about a common clamp axis, and a rigid rotation that the solve took for
         the spin because its start was straight (it is not once the rod bends)."""
-        q = x.reshape(-1, 4)
-        q = q / np.linalg.norm(q, axis=1, keepdims=True)
         thetas = []
         a = clamp_axis(self.problem, p)
+        spun = [g for g in gauges if g.get("symmetry") == "rigid rotation" and str(g.get("kind", "")).startswith("same as spin")]
+        if a is None and not spun:
+            return np.zeros((self.n_x, 0))  # nothing ungauged (no frames to normalise at 10^5 nodes)
+        q = x.reshape(-1, 4)
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
         if a is not None:
             thetas.append(counter_spin_theta(q, a))
-        for g in gauges:
-            if g.get("symmetry") == "rigid rotation" and str(g.get("kind", "")).startswith("same as spin"):
-                axis = np.asarray(g["axis"], float)
-                # the part of the rotation that is not the gauged spin (theta = R^T a - (a.d3) e3)
-                body = quat.fixed_to_body(q, np.broadcast_to(axis, (len(q), 3)))
-                body[:, 2] -= np.mean(body[:, 2])
-                thetas.append(body)
+        for g in spun:
+            axis = np.asarray(g["axis"], float)
+            # the part of the rotation that is not the gauged spin (theta = R^T a - (a.d3) e3)
+            body = quat.fixed_to_body(q, np.broadcast_to(axis, (len(q), 3)))
+            body[:, 2] -= np.mean(body[:, 2])
+            thetas.append(body)
         cols = []
         for theta in thetas:
             if np.max(np.linalg.norm(theta, axis=1)) < 1e-6:
@@ -271,6 +273,7 @@ class NewtonResult:
     iterations: int
     residual: float
     message: str
+    optimality: float | None = None  # residual / max(1, max |grad f|) at x, lam (``optimality``), where Newton evaluated it
 
 
 def solver_tol(scene: Scene) -> float:
@@ -286,9 +289,11 @@ def tolerance(tol: float, grad_scale: float) -> float:
 
 
 def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol: float, max_iter: int = 25,
-           gauges: Sequence[dict] = (), progress: bool = False) -> NewtonResult:
+           gauges: Sequence[dict] = (), progress: bool = False,
+           start: tuple[np.ndarray, float] | None = None) -> NewtonResult:
     """Newton on F(x, lam; p) = 0 at fixed p (converges to saddles as to minima); ``progress``:
-    log each iteration once the solve has run for a second."""
+    log each iteration once the solve has run for a second; ``start``: ``kkt.residual`` at the
+    given (x, lam), where the caller has it already."""
     import time
 
     t0 = time.perf_counter()
@@ -297,7 +302,7 @@ def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol
     G = kkt.generators(x, p, gauges)
     first = None
     for it in range(max_iter + 1):
-        F, gscale = kkt.residual(x, lam, p)
+        F, gscale = start if it == 0 and start is not None else kkt.residual(x, lam, p)
         res = float(np.max(np.abs(F))) if F.size else 0.0
         if not np.isfinite(res):
             return NewtonResult(x, lam, False, it, res, "the residual is not finite")
@@ -305,7 +310,7 @@ def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol
         if progress and time.perf_counter() - t0 > 1.0:
             log.info("  Newton iteration %d: first-order residual %.2e (%.1f s)", it, res, time.perf_counter() - t0)
         if res <= tolerance(tol, gscale):
-            return NewtonResult(x, lam, True, it, res, "converged")
+            return NewtonResult(x, lam, True, it, res, "converged", res / max(1.0, gscale) if F.size else 0.0)
         if it == max_iter:
             break
         if res > 1e6 * max(first, 1e-300):
