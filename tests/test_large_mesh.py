@@ -225,6 +225,75 @@ def test_refinement_stops_at_the_rounding_floor(monkeypatch):
     assert len(solves) <= 5, len(solves)
 
 
+@pytest.mark.parametrize("compiled", [True, False])
+def test_refinement_stops_where_the_residual_is_rounding_noise(compiled, monkeypatch):
+    """Iterative refinement stops where every row's residual is within the rounding error of
+    computing it (gamma (|r| + |A| |x|), checked here on the dense matrix): on a well-conditioned
+    system after the first solve, with the answer the halving rule alone reaches in more solves;
+    on a nearly dependent border (the first solve's residual above that floor) it takes every
+    refinement the halving rule takes (a floor declared too early would skip them)."""
+    from rodopt.variational import banded
+
+    fns = compiled_elements.compiled_functions(Diagonal()) if compiled else None
+    if compiled and fns is None:
+        pytest.skip("no C compiler")
+    solves = []
+    good = banded.TangentBand.solve
+    monkeypatch.setattr(banded.TangentBand, "solve", lambda self, b, **kw: solves.append(1) or good(self, b, **kw))
+    gamma_of = banded.rounding_gamma
+    for dependent in (False, True):
+        rng = np.random.default_rng(4)
+        nf, k = 120, 3
+        D, U, n2q = _random_band(rng, nf)
+        E = rng.normal(size=(5 * nf, k))
+        E[4::5] = 0.0
+        if dependent:
+            E[:, 2] = E[:, 0] + 1e-3 * E[:, 2]
+            D[::7] *= 1e3
+        r, s = rng.normal(size=5 * nf), rng.normal(size=k)
+        M = _dense(D, U, n2q, E)[0]
+        b = np.r_[r, s]
+        ref = splu(M).solve(b)
+        got = {}
+        for rule in (True, False):
+            monkeypatch.setattr(banded, "rounding_gamma", gamma_of if rule else (lambda n: -1.0))  # off: the halving rule alone
+            solves.clear()
+            x = np.concatenate(bordered_solve(D, U, n2q, E, r, s, rtol=0.0, refine=20, compiled=fns))
+            got[rule] = (len(solves), x)
+        gamma = (14 + k) * np.finfo(float).eps / 2 / (1 - (14 + k) * np.finfo(float).eps / 2)
+        berr = np.max(np.abs(b - M @ got[True][1]) / (np.abs(b) + abs(M) @ np.abs(got[True][1])))
+        assert berr <= gamma, (dependent, berr)
+        assert np.max(np.abs(got[True][1] - got[False][1])) <= 1e-12 * np.max(np.abs(ref))
+        assert np.max(np.abs(got[True][1] - ref)) <= (1e-9 if dependent else 1e-13) * np.max(np.abs(ref))
+        if dependent:
+            assert got[True][0] == got[False][0] >= 3, (got[True][0], got[False][0])
+        else:
+            assert got[True][0] == 1 < got[False][0], (got[True][0], got[False][0])
+
+
+def test_the_band_residual_and_its_rounding_scale():
+    """r - B z - E t, its max and its max against |r| + |B| |z| + |E t|, and E^T z (the generated
+    pass and its numpy twin) against the dense matrices; a zero scale with a zero residual is 0."""
+    from rodopt.variational.banded import residual
+
+    rng = np.random.default_rng(5)
+    nf, k = 25, 3
+    D, U, n2q = _random_band(rng, nf)
+    B = _dense(D, U, n2q, np.zeros((5 * nf, 0)))[0].toarray()
+    z, r = rng.normal(size=5 * nf), rng.normal(size=5 * nf)
+    E, t = rng.normal(size=(5 * nf, k)), rng.normal(size=k)
+    ref = r - B @ z - E @ t
+    ratio = np.max(np.abs(ref) / (np.abs(r) + np.abs(B) @ np.abs(z) + np.abs(E @ t)))
+    fns = compiled_elements.compiled_functions(Diagonal())
+    for c in ([fns.band_residual] if fns is not None else []) + [residual]:
+        res, err, q, Ez = c(D, U, n2q, z, r, E, t)
+        assert np.max(np.abs(res - ref)) <= 1e-13 * np.max(np.abs(B @ z))
+        assert abs(err - np.max(np.abs(ref))) <= 1e-13 * err and abs(q - ratio) <= 1e-12 * ratio
+        assert np.max(np.abs(Ez - E.T @ z)) <= 1e-13 * np.max(np.abs(E.T @ z))
+        zero = np.zeros_like(z)
+        assert c(D, U, n2q, zero, zero, E, np.zeros(k))[1:3] == (0.0, 0.0)
+
+
 def test_the_generated_tangent_band_is_the_numpy_one():
     """The generated library's band (T^T D T, T^T U T in LAPACK's storage), tangent bases, band
     product and node blocks against their numpy twins, on a system of real size in rows."""
@@ -424,10 +493,12 @@ def test_the_fine_start_by_the_spline_has_no_kinks(name, sequencing, monkeypatch
     orig = sequenced.start_multipliers
 
     def record(kkt, coarse, x0, p):
-        lam = orig(kkt, coarse, x0, p)
+        lam, (F0, g0) = orig(kkt, coarse, x0, p)
         F, gscale = kkt.residual(x0, lam, p)
+        # the residual it hands to Newton is the one at (x0, lam), to rounding
+        assert g0 == gscale and np.max(np.abs(F0 - F)) <= 1e-15 * max(1.0, gscale)
         starts[cubic] = np.max(np.abs(F)) / max(1.0, gscale)
-        return lam
+        return lam, (F0, g0)
 
     monkeypatch.setattr(sequenced, "start_multipliers", record)
     good = guess.interpolated_guess
