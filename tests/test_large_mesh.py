@@ -205,6 +205,31 @@ def test_the_tangent_band_solves_the_node_band_system(compiled):
         assert np.max(np.abs(got1 - dense[:, 0])) <= 1e-11 * scale
 
 
+@pytest.mark.parametrize("compiled", _compiled_variants(), ids=lambda g: "numpy" if g is None else "generated")
+def test_tangent_bands_of_one_size_in_two_threads_keep_their_own_factors(compiled):
+    """The factors live in a kept work array of their size; two solves in two threads on
+    meshes of one size (a thread pool over a sweep) each keep theirs: a band made in one
+    thread, then another of the same size in a second thread, and the first still solves its
+    own system (the dense solve's answer)."""
+    import threading
+
+    from rodopt.variational import banded
+    from rodopt.variational.banded import TangentBand
+
+    rng = np.random.default_rng(11)
+    nf = 12
+    systems = [_random_band(rng, nf) for _ in range(2)]
+    b = rng.normal(size=5 * nf)
+    first = TangentBand(*systems[0], compiled)
+    other = threading.Thread(target=lambda: (TangentBand(*systems[1], compiled), banded.release()))
+    other.start()
+    other.join(20)
+    got = first.solve(b.copy())
+    dense = np.linalg.solve(_dense(*systems[0], np.zeros((5 * nf, 0)))[1], b)
+    assert np.max(np.abs(got - dense)) <= 1e-11 * np.max(np.abs(dense))
+    banded.release()
+
+
 def test_refinement_stops_at_the_rounding_floor(monkeypatch):
     """Asked for a residual below rounding (rtol = 0), iterative refinement stops once a step no
     longer halves the residual, with the answer splu gives, instead of running all its steps."""

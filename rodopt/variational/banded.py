@@ -22,6 +22,7 @@ the caller then factorises the whole matrix (``BandedSingular``).
 
 from __future__ import annotations
 
+import threading
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -50,7 +51,7 @@ class TangentBand:
     LU (B is regular exactly where T^T H T is), with the band of 3 nf columns and 16 rows in
     place of 5 nf and 25: a quarter of the factorisation's work and 0.4 of its memory. The
     factors live in the kept work array of their size (``_work``): one factorisation of a size
-    at a time (a newer one overwrites them)."""
+    at a time in a thread (a newer one overwrites them)."""
 
     def __init__(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, compiled: CompiledElements | None = None):
         nf = len(D)
@@ -127,15 +128,16 @@ def tangent_band_storage(Dr: np.ndarray, Ur: np.ndarray) -> np.ndarray:
     return out.reshape(3 * nf, 2 * KL + KU + 1).T
 
 
-_WORK: dict = {}
+_WORK = threading.local()  # per thread: two solves of one size in two threads would factorise into one array
 
 
 def _work(name: str, shape: tuple[int, int]) -> np.ndarray:
     """A kept array of this shape (its previous contents): a fresh 100 MB array each Newton
-    step costs its page faults, more than the factorisation at 10^5 elements."""
-    a = _WORK.get(name)
+    step costs its page faults, more than the factorisation at 10^5 elements. Kept per thread."""
+    kept = _WORK.__dict__
+    a = kept.get(name)
     if a is None or a.shape != shape:
-        a = _WORK[name] = np.empty(shape)
+        a = kept[name] = np.empty(shape)
     return a
 
 
@@ -269,5 +271,5 @@ def _border_below(E: np.ndarray, z: np.ndarray, s: np.ndarray, rs: np.ndarray, C
 
 
 def release() -> None:
-    """Drop the kept work arrays (after a solve: they are the size of the finest mesh)."""
-    _WORK.clear()
+    """Drop this thread's kept work arrays (after a solve: they are the size of the finest mesh)."""
+    _WORK.__dict__.clear()
