@@ -205,6 +205,31 @@ def test_the_tangent_band_solves_the_node_band_system(compiled):
         assert np.max(np.abs(got1 - dense[:, 0])) <= 1e-11 * scale
 
 
+@pytest.mark.parametrize("compiled", _compiled_variants(), ids=lambda g: "numpy" if g is None else "generated")
+def test_tangent_bands_of_one_size_in_two_threads_keep_their_own_factors(compiled):
+    """The factors live in a kept work array of their size; two solves in two threads on
+    meshes of one size (a thread pool over a sweep) each keep theirs: a band made in one
+    thread, then another of the same size in a second thread, and the first still solves its
+    own system (the dense solve's answer)."""
+    import threading
+
+    from rodopt.variational import banded
+    from rodopt.variational.banded import TangentBand
+
+    rng = np.random.default_rng(11)
+    nf = 12
+    systems = [_random_band(rng, nf) for _ in range(2)]
+    b = rng.normal(size=5 * nf)
+    first = TangentBand(*systems[0], compiled)
+    other = threading.Thread(target=lambda: (TangentBand(*systems[1], compiled), banded.release()))
+    other.start()
+    other.join(20)
+    got = first.solve(b.copy())
+    dense = np.linalg.solve(_dense(*systems[0], np.zeros((5 * nf, 0)))[1], b)
+    assert np.max(np.abs(got - dense)) <= 1e-11 * np.max(np.abs(dense))
+    banded.release()
+
+
 def test_refinement_stops_at_the_rounding_floor(monkeypatch):
     """Asked for a residual below rounding (rtol = 0), iterative refinement stops once a step no
     longer halves the residual, with the answer splu gives, instead of running all its steps."""
@@ -461,6 +486,26 @@ def test_the_cubic_spline_is_scipys_and_fourth_order():
     assert abs(slope - 4) < 0.3, (slope, errs)
 
 
+@pytest.mark.parametrize("name", ["hard/09-100k-elements.yaml", "hard/04-same-frame-a-plus-2pi.yaml"])
+def test_the_spline_start_is_unit_and_literal_at_the_clamps(name):
+    """The cubic fine start from a coarse solution: unit quaternions at every node (the spline
+    overshoots |q| = 1 between the coarse nodes; normalised), the clamps' quaternions literally
+    at both ends (the sheet of a + 2 pi included), and the coarse nodes' frames where the fine
+    mesh has them."""
+    from rodopt.scene.supports import supports_of
+    from rodopt.variational.guess import interpolated_guess
+    from rodopt.variational.mesh import scene_mesh
+
+    coarse = vs.solve_variational(_scene(name, 40))
+    assert coarse.converged, coarse.message
+    fine = _scene(name, 400)
+    sup, mesh = supports_of(fine), scene_mesh(fine)
+    q, _ = interpolated_guess(sup, coarse.equilibrium.s, coarse.equilibrium.q, mesh, cubic=True)
+    assert np.max(np.abs(np.linalg.norm(q, axis=1) - 1)) <= 1e-15
+    assert np.array_equal(q[0], sup.start_clamp) and np.array_equal(q[-1], sup.end_clamp)
+    assert _close(q[::10], coarse.equilibrium.q, 1e-12)
+
+
 @pytest.mark.parametrize("name", ["cantilever.yaml", "hard/09-100k-elements.yaml", "heavy-cantilever.yaml"])
 def test_the_fine_start_by_the_spline_has_no_kinks(name, sequencing, monkeypatch):
     """The fine start from the coarse solution: piecewise linear, each coarse node is a kink
@@ -514,6 +559,88 @@ def test_numpys_huge_page_hint_is_off_during_the_solve_and_restored(monkeypatch)
             assert setter(True) is True
     finally:
         setter(before)
+
+
+def test_the_huge_page_hint_is_restored_after_overlapping_solves_in_two_threads(monkeypatch):
+    """Two threads' small_pages blocks overlapping (A enters, B enters, A leaves, B leaves, as
+    two rodopt.solve calls in a thread pool do): the hint stays off until the last block has
+    left and is the user's again afterwards (each block restoring what it found left it off
+    for good: B found it off, and restored that after A had put it back)."""
+    import threading
+
+    from numpy._core.multiarray import _set_madvise_hugepage as setter
+
+    from rodopt.threads import small_pages
+
+    monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
+    a_in, b_in, a_out = threading.Event(), threading.Event(), threading.Event()
+    seen = {}
+
+    def first():
+        with small_pages():
+            a_in.set()
+            b_in.wait(10)
+        a_out.set()
+
+    def second():
+        a_in.wait(10)
+        with small_pages():
+            b_in.set()
+            a_out.wait(10)
+            seen["inside, after the other left"] = setter(False)
+
+    before = setter(True)
+    try:
+        threads = [threading.Thread(target=first), threading.Thread(target=second)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(20)
+        assert seen == {"inside, after the other left": False}
+        assert setter(True) is True  # the user's hint, as before both blocks
+    finally:
+        setter(before)
+
+
+def test_mesh_sequencing_without_a_c_compiler_gives_the_compiled_answer(sequencing, monkeypatch, caplog):
+    """Where nothing compiles (compiled_functions None) the whole route runs on numpy's closed
+    forms and numpy's tangent reduction: hard case 9's scene (clamped-clamped, the counter-spin
+    deflated at one node) gives the generated library's answer, every step by the band (none
+    falling back to the whole matrix's LU), and each banded step runs with numpy's huge-page
+    hint off (small_pages around the solve)."""
+    from numpy._core.multiarray import _set_madvise_hugepage as setter
+
+    from rodopt.variational import banded
+
+    monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
+    scene = _scene("hard/09-100k-elements.yaml", 400)
+    seen = []
+    init = banded.TangentBand.__init__
+
+    def spy(self, D, U, n2q, compiled=None):
+        hint = setter(False)
+        setter(hint)
+        seen.append((compiled is None, hint))
+        init(self, D, U, n2q, compiled)
+
+    monkeypatch.setattr(banded.TangentBand, "__init__", spy)
+    if compiled_elements.compiled_functions(Diagonal()) is None:
+        pytest.skip("no C compiler: the route below is the only one")
+    ref = vs.solve_variational(scene)
+    assert seen and all(not numpy_band and hint is False for numpy_band, hint in seen), seen
+    seen.clear()
+    monkeypatch.setattr(numeric, "compiled_functions", lambda law: None)
+    vs._PROBLEMS.clear()
+    with caplog.at_level(logging.INFO, logger="rodopt.variational"):
+        r = vs.solve_variational(scene)
+    assert "factorising the whole KKT matrix" not in caplog.text
+    assert r.status == ref.status == sequenced.SEQUENCED, r.message
+    assert seen and all(numpy_band and hint is False for numpy_band, hint in seen), seen
+    assert r.iterations == ref.iterations
+    a, b = r.equilibrium, ref.equilibrium
+    assert abs(a.energy - b.energy) <= 1e-10 * abs(b.energy)
+    for u, v in ((a.r, b.r), (a.q, b.q), (a.force, b.force), (a.m, b.m)):
+        assert _close(u, v, 1e-10)
 
 
 def test_mesh_sequencing_keeps_the_order_of_the_discretisation(sequencing):
