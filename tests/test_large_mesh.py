@@ -725,3 +725,31 @@ def test_a_failed_coarse_solve_falls_back_to_ipopt_on_the_fine_mesh(sequencing):
     assert not r.converged and r.status == "Maximum_Iterations_Exceeded"
     assert any("coarse solve on 100 elements" in n for n in r.notes)
     assert r.elements == 400
+
+
+def test_a_refinement_step_gone_nan_keeps_the_solution_before_it(monkeypatch):
+    """A refinement solve that returns NaN (an overflow in the correction) must not throw away
+    the accurate solution it was refining: the earlier one is kept, not the NaN (which was then
+    refused as singular and sent the Newton step to the whole matrix's LU)."""
+    from rodopt.variational import banded
+
+    rng = np.random.default_rng(11)
+    nf, k = 30, 3
+    D, U, n2q = _random_band(rng, nf)
+    E = rng.normal(size=(5 * nf, k))
+    E[4::5] = 0.0
+    r, s = rng.normal(size=5 * nf), rng.normal(size=k)
+    ref = splu(_dense(D, U, n2q, E)[0]).solve(np.r_[r, s])
+    calls = []
+    good = banded.TangentBand.solve
+
+    def solve(self, b, **kw):
+        calls.append(1)
+        x = good(self, b, **kw)
+        return x if len(calls) == 1 else np.full_like(x, np.nan)  # the first (with the border's columns) good
+
+    monkeypatch.setattr(banded.TangentBand, "solve", solve)
+    monkeypatch.setattr(banded, "_border_below", lambda *a: False)  # refine past the rounding floor
+    z, t = bordered_solve(D, U, n2q, E, r, s, rtol=0.0, refine=20)
+    assert len(calls) >= 2  # a refinement solve was taken (and went NaN)
+    assert np.all(np.isfinite(z)) and np.max(np.abs(np.r_[z, t] - ref)) <= 1e-10 * np.max(np.abs(ref))

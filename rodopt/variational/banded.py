@@ -231,8 +231,10 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
             rs = s - Ez - C * t
             err = max(err, float(np.max(np.abs(rs))) if rs.size else 0.0)
             if best is not None and not err < 0.5 * best[0]:
-                # no longer halving: at the rounding floor of the system (LAPACK's dgerfs stops there too)
-                err, z, t = min((err, z, t), best, key=lambda c: c[0])
+                # no longer halving: at the rounding floor of the system (LAPACK's dgerfs stops there too);
+                # the better of the two kept, the earlier one where this step's residual is NaN
+                if not err < best[0]:
+                    err, z, t = best
                 break
             if not err > rtol * size or i == refine:  # met (or NaN: refused below), or no refinement left
                 break
