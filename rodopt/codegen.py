@@ -85,12 +85,15 @@ def compile_library(functions: list[ca.Function], target: Path, *, what: str | N
         raise CompileError("no C compiler found (set CC)")
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
-        gen = ca.CodeGenerator("lib.c", {"with_header": False})
-        for fn in functions:
-            gen.add(fn)
-        gen.generate(tmp + os.sep)
         so = Path(tmp) / "lib.so"
         source = Path(tmp) / "lib.c"
+        if functions:
+            gen = ca.CodeGenerator("lib.c", {"with_header": False})
+            for fn in functions:
+                gen.add(fn)
+            gen.generate(tmp + os.sep)
+        else:  # C alone (the label's block LDL^T): no CasADi call, so that a label thread makes none
+            source.write_text("")
         if extra:
             source.write_text(source.read_text() + "\n" + extra)
         _run_compiler([compiler, "-O2", "-fPIC", "-shared", str(source), "-o", str(so), "-lm"],

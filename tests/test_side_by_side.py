@@ -3,6 +3,7 @@ result as one after the other, a failure of the label still raised, and the choi
 RODOPT_SIDE_BY_SIDE, the mesh and a free core."""
 
 import json
+import threading
 
 import pytest
 from conftest import clamped_clamped
@@ -68,9 +69,39 @@ def test_side_by_side_only_where_asked_or_on_a_large_mesh_with_a_free_core(monke
     assert not run.side_by_side(large, {})
 
 
-def test_from_side_by_side_the_label_evaluates_no_casadi_function():
+def test_from_side_by_side_the_label_evaluates_no_casadi_function(monkeypatch, tmp_path):
     """The threads share no CasADi object: from SIDE_BY_SIDE_FROM elements the label's problem is
-    the numpy one (rodopt.variational.numeric)."""
+    the numpy one (rodopt.variational.numeric). Run here where that problem starts (SEQUENCE_FROM,
+    below SIDE_BY_SIDE_FROM), the label thread traced: no Python frame or C call of casadi's,
+    also where the block LDL^T is compiled in the thread (a cold cache: before, codegen made it
+    through CasADi's CodeGenerator)."""
+    import sys
+
+    from rodopt.stability import ldlt
     from rodopt.variational import sequenced
 
     assert run.SIDE_BY_SIDE_FROM >= sequenced.SEQUENCE_FROM  # problem_for's numpy problem from there
+    calls, threads = [], []
+
+    def profile(frame, event, arg):
+        if "casadi" in frame.f_code.co_filename or (event == "c_call" and "casadi" in str(getattr(arg, "__module__", ""))):
+            calls.append(frame.f_code.co_name)
+
+    original = run.stability_of
+
+    def traced(variational):
+        threads.append(threading.current_thread().name)
+        monkeypatch.setenv("RODOPT_CACHE", str(tmp_path))  # the solve's libraries are loaded by now
+        monkeypatch.setattr(ldlt, "_LIB", [])
+        sys.setprofile(profile)  # this thread's alone
+        try:
+            return original(variational)
+        finally:
+            sys.setprofile(None)
+
+    monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", "1")
+    monkeypatch.setattr(run, "stability_of", traced)
+    result = rodopt.solve(scene(sequenced.SEQUENCE_FROM))
+    assert threads == ["rodopt-label"] and result.variational.stability.label == "stable"
+    assert ldlt.available() and list(tmp_path.glob("blockldl*"))  # compiled inside the thread
+    assert calls == []
