@@ -56,6 +56,7 @@ def _pipeline(scene: Scene, *, progress: bool = False, **options) -> Result:
     opinion."""
     # refused before any solve, whichever route solves (the planar Newton uses no Ipopt)
     check_ipopt_options(scene.solver.ipopt)
+    _side_by_side_setting()
 
     def route(sc: Scene, guess=None):
         """One solve of the scene's route; ``guess`` where refinement starts from a solution.
@@ -98,12 +99,24 @@ def side_by_side(scene: Scene, environ: Mapping[str, str] | None = None) -> bool
     RODOPT_SIDE_BY_SIDE ``1`` always, ``0`` never, ``auto`` (or unset) from SIDE_BY_SIDE_FROM
     elements where a core is free now (rodopt.threads.spare_core: on a busy machine the two
     threads only contend for the GIL and a core)."""
-    import os
-
-    chosen = (os.environ if environ is None else environ).get("RODOPT_SIDE_BY_SIDE", "").strip().lower() or "auto"
+    chosen = _side_by_side_setting(environ)
     if chosen != "auto":
         return chosen == "1"
     return scene.discretisation.elements >= SIDE_BY_SIDE_FROM and spare_core()
+
+
+def _side_by_side_setting(environ: Mapping[str, str] | None = None) -> str:
+    """RODOPT_SIDE_BY_SIDE as ``1``, ``0`` or ``auto`` (unset or empty); any other value is
+    refused as bad input (a SceneError naming the variable, exit status 2), before any solve
+    (``_pipeline``), rather than read as ``0``: ``yes`` or ``true`` would silently mean never."""
+    import os
+
+    chosen = (os.environ if environ is None else environ).get("RODOPT_SIDE_BY_SIDE", "").strip().lower() or "auto"
+    if chosen not in ("1", "0", "auto"):
+        from .scene.errors import SceneError
+
+        raise SceneError("RODOPT_SIDE_BY_SIDE", f"{chosen!r} is not one of 1, 0, auto (unset: auto)")
+    return chosen
 
 
 def _label_beside_cross_check(scene: Scene, variational) -> Result:

@@ -69,6 +69,20 @@ def test_side_by_side_only_where_asked_or_on_a_large_mesh_with_a_free_core(monke
     assert not run.side_by_side(large, {})
 
 
+@pytest.mark.parametrize("value", ["yes", "true", "2", "on"])
+def test_a_bad_side_by_side_value_is_refused_before_any_solve(monkeypatch, value):
+    """Before, any value but 1 and auto meant never (``yes`` too), silently."""
+    from rodopt.scene.errors import SceneError
+
+    monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", value)
+    monkeypatch.setattr(run, "_planar", lambda *a: pytest.fail("solved"))  # the first step of every route
+    with pytest.raises(SceneError, match=f"RODOPT_SIDE_BY_SIDE: '{value}' is not one of 1, 0, auto"):
+        rodopt.solve(scene())
+    with pytest.raises(SceneError):
+        run.side_by_side(scene(), {"RODOPT_SIDE_BY_SIDE": value})
+    assert run.side_by_side(scene(), {"RODOPT_SIDE_BY_SIDE": " 1 "}) and not run.side_by_side(scene(), {"RODOPT_SIDE_BY_SIDE": ""})
+
+
 def test_from_side_by_side_the_label_evaluates_no_casadi_function(monkeypatch, tmp_path):
     """The threads share no CasADi object: from SIDE_BY_SIDE_FROM elements the label's problem is
     the numpy one (rodopt.variational.numeric). Run here where that problem starts (SEQUENCE_FROM,
