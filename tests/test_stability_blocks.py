@@ -159,6 +159,8 @@ def test_reduced_hessian_from_a_numeric_problem_is_the_casadi_one():
     """The second variation read from the numpy problem's node blocks and tangent-row gradients
     (the fine-mesh route, rodopt.variational.numeric) against the one from CasADi's Hessian
     triplets and the chord rows differentiated separately, at the same solution."""
+    import scipy.sparse as sp
+
     from rodopt.variational.numeric import NumericProblem
     from rodopt.variational.solve import solve_variational
 
@@ -172,4 +174,9 @@ def test_reduced_hessian_from_a_numeric_problem_is_the_casadi_one():
     assert abs(a.A - b.A).max() <= 1e-12 * scale
     assert a.C.shape == b.C.shape == (3, a.size)
     assert np.allclose(a.C, b.C, rtol=0, atol=1e-14)
-    assert np.array_equal(upper_band(b.A), b.A._upper_band)
+    # the band and blocks attached to b.A (upper_band returns the attached one) are those of its
+    # entries: read again from a copy that carries nothing
+    plain = sp.csc_matrix((b.A.data.copy(), b.A.indices.copy(), b.A.indptr.copy()), shape=b.A.shape)
+    assert np.array_equal(upper_band(b.A), upper_band(plain))
+    Db, Ub = node_blocks(upper_band(plain))
+    assert np.array_equal(Db, b.A._node_blocks[0]) and np.array_equal(Ub, b.A._node_blocks[1])
