@@ -6,6 +6,7 @@ eigenvalues of solved rods by the compiled route against the numpy routes and a 
 import numpy as np
 import pytest
 from scipy.linalg import null_space
+from test_stability_blocks import assemble as dense
 from test_stability_blocks import operator
 
 from rodopt.stability import ldlt, spectrum
@@ -13,17 +14,6 @@ from rodopt.stability.blocks import BlockTridiagonal
 from rodopt.stability.inertia import count_below
 
 pytestmark = pytest.mark.skipif(not ldlt.available(), reason="no C compiler")
-
-
-def dense(D, U):
-    n = len(D)
-    M = np.zeros((3 * n, 3 * n))
-    for k in range(n):
-        M[3 * k:3 * k + 3, 3 * k:3 * k + 3] = D[k]
-        if k < n - 1:
-            M[3 * k:3 * k + 3, 3 * k + 3:3 * k + 6] = U[k]
-            M[3 * k + 3:3 * k + 6, 3 * k:3 * k + 3] = U[k].T
-    return M
 
 
 def random_blocks(n, seed, diagonal=4.0):
