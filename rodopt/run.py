@@ -124,7 +124,7 @@ def _label_beside_cross_check(scene: Scene, variational) -> Result:
     its time) in a thread beside the cross-check: they read the same converged result and write
     nothing the other reads. A thread, not a process: nothing is forked, nothing pickled. The
     label's exception, if any, is raised here after both finished, as the sequential order would
-    (the cross-check's own exception first, if it has one)."""
+    (there the label fails before the cross-check runs: its exception also where both fail)."""
     import threading
 
     box: dict = {}
@@ -140,6 +140,11 @@ def _label_beside_cross_check(scene: Scene, variational) -> Result:
     result = Result(scene=scene, variational=variational)
     try:
         _cross_check(result)
+    except Exception:
+        worker.join()
+        if "error" in box:  # one after the other the cross-check would not have run
+            raise box["error"] from None
+        raise
     finally:
         worker.join()
     if "error" in box:

@@ -59,6 +59,24 @@ def test_a_failing_label_is_raised_after_the_cross_check(monkeypatch):
     assert checked == [1]
 
 
+def test_where_both_fail_the_labels_exception_is_raised_as_one_after_the_other(monkeypatch):
+    """One after the other the label fails first and the cross-check never runs; beside it, the
+    cross-check's exception (raised in this thread first) was the one raised before."""
+
+    def broken(variational):
+        raise RuntimeError("the label broke")
+
+    def crossing(result):
+        raise ValueError("the cross-check broke")
+
+    monkeypatch.setattr(run, "stability_of", broken)
+    monkeypatch.setattr(run, "_cross_check", crossing)
+    for value in ("0", "1"):
+        monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", value)
+        with pytest.raises(RuntimeError, match="the label broke"):
+            rodopt.solve(scene())
+
+
 def test_side_by_side_only_where_asked_or_on_a_large_mesh_with_a_free_core(monkeypatch):
     small, large = scene(), scene(run.SIDE_BY_SIDE_FROM)
     monkeypatch.setattr(run, "spare_core", lambda: True)
