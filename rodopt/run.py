@@ -96,13 +96,18 @@ SIDE_BY_SIDE_FROM = 20_000
 
 def side_by_side(scene: Scene, environ: Mapping[str, str] | None = None) -> bool:
     """Whether the stability label runs in a second thread while this one cross-checks:
-    RODOPT_SIDE_BY_SIDE ``1`` always, ``0`` never, ``auto`` (or unset) from SIDE_BY_SIDE_FROM
-    elements where a core is free now (rodopt.threads.spare_core: on a busy machine the two
-    threads only contend for the GIL and a core)."""
+    RODOPT_SIDE_BY_SIDE ``1`` wherever the label's problem is the numpy one (from the variational
+    SEQUENCE_FROM elements), ``0`` never, ``auto`` (or unset) from SIDE_BY_SIDE_FROM elements
+    where a core is free now (rodopt.threads.spare_core: on a busy machine the two threads only
+    contend for the GIL and a core). Below SEQUENCE_FROM the label evaluates CasADi functions,
+    which release the GIL and make DM results and sparsity patterns, whose reference counts are
+    not thread-safe (casadi issue 3518), while the cross-check's integrators do the same."""
+    from .variational.sequenced import SEQUENCE_FROM
+
     chosen = _side_by_side_setting(environ)
-    if chosen != "auto":
-        return chosen == "1"
-    return scene.discretisation.elements >= SIDE_BY_SIDE_FROM and spare_core()
+    if chosen == "0" or scene.discretisation.elements < SEQUENCE_FROM:
+        return False
+    return chosen == "1" or (scene.discretisation.elements >= SIDE_BY_SIDE_FROM and spare_core())
 
 
 def _side_by_side_setting(environ: Mapping[str, str] | None = None) -> str:

@@ -11,6 +11,10 @@ from conftest import clamped_clamped
 import rodopt
 import rodopt.run as run
 from rodopt.scene import build_scene
+from rodopt.variational.sequenced import SEQUENCE_FROM
+
+# the fewest elements side by side (its label's problem is the numpy one: no CasADi in its thread)
+FEWEST = SEQUENCE_FROM
 
 
 def scene(elements=40):
@@ -31,7 +35,7 @@ def without_seconds(d):
 
 
 def test_the_label_beside_the_cross_check_gives_the_sequential_result(monkeypatch):
-    sc = scene()
+    sc = scene(FEWEST)
     monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", "0")
     alone = rodopt.solve(sc)
     monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", "1")
@@ -55,7 +59,7 @@ def test_a_failing_label_is_raised_after_the_cross_check(monkeypatch):
 
     monkeypatch.setattr(run, "stability_of", broken)
     with pytest.raises(RuntimeError, match="the label broke"):
-        rodopt.solve(scene())
+        rodopt.solve(scene(FEWEST))
     assert checked == [1]
 
 
@@ -74,15 +78,18 @@ def test_where_both_fail_the_labels_exception_is_raised_as_one_after_the_other(m
     for value in ("0", "1"):
         monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", value)
         with pytest.raises(RuntimeError, match="the label broke"):
-            rodopt.solve(scene())
+            rodopt.solve(scene(FEWEST))
 
 
 def test_side_by_side_only_where_asked_or_on_a_large_mesh_with_a_free_core(monkeypatch):
-    small, large = scene(), scene(run.SIDE_BY_SIDE_FROM)
+    small, fewest, large = scene(), scene(FEWEST), scene(run.SIDE_BY_SIDE_FROM)
     monkeypatch.setattr(run, "spare_core", lambda: True)
-    assert not run.side_by_side(small, {}) and run.side_by_side(large, {})
+    assert not run.side_by_side(small, {}) and not run.side_by_side(fewest, {}) and run.side_by_side(large, {})
     assert run.side_by_side(large, {"RODOPT_SIDE_BY_SIDE": "auto"})
-    assert not run.side_by_side(large, {"RODOPT_SIDE_BY_SIDE": "0"}) and run.side_by_side(small, {"RODOPT_SIDE_BY_SIDE": "1"})
+    assert not run.side_by_side(large, {"RODOPT_SIDE_BY_SIDE": "0"}) and run.side_by_side(fewest, {"RODOPT_SIDE_BY_SIDE": "1"})
+    # below SEQUENCE_FROM the label's problem is CasADi's: never in a second thread, even when asked
+    assert not run.side_by_side(small, {"RODOPT_SIDE_BY_SIDE": "1"})
+    assert not run.side_by_side(scene(FEWEST - 1), {"RODOPT_SIDE_BY_SIDE": "1"})
     monkeypatch.setattr(run, "spare_core", lambda: False)  # a busy machine: one after the other
     assert not run.side_by_side(large, {})
 
@@ -98,7 +105,7 @@ def test_a_bad_side_by_side_value_is_refused_before_any_solve(monkeypatch, value
         rodopt.solve(scene())
     with pytest.raises(SceneError):
         run.side_by_side(scene(), {"RODOPT_SIDE_BY_SIDE": value})
-    assert run.side_by_side(scene(), {"RODOPT_SIDE_BY_SIDE": " 1 "}) and not run.side_by_side(scene(), {"RODOPT_SIDE_BY_SIDE": ""})
+    assert run.side_by_side(scene(FEWEST), {"RODOPT_SIDE_BY_SIDE": " 1 "})
 
 
 def test_from_side_by_side_the_label_evaluates_no_casadi_function(monkeypatch, tmp_path):
@@ -133,7 +140,7 @@ def test_from_side_by_side_the_label_evaluates_no_casadi_function(monkeypatch, t
 
     monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", "1")
     monkeypatch.setattr(run, "stability_of", traced)
-    result = rodopt.solve(scene(sequenced.SEQUENCE_FROM))
+    result = rodopt.solve(scene(FEWEST))
     assert threads == ["rodopt-label"] and result.variational.stability.label == "stable"
     assert ldlt.available() and list(tmp_path.glob("blockldl*"))  # compiled inside the thread
     assert calls == []
