@@ -20,7 +20,7 @@ from .threads import blas_threads, small_pages, spare_core
 from .variational.kkt import NEAR_SOLUTION, polish, solve_by_newton
 from .variational.options import check_ipopt_options
 from .variational.refine import refine_until_resolved
-from .variational.solve import solve_variational
+from .variational.solve import problem_for, solve_variational
 
 if TYPE_CHECKING:
     from collections.abc import Mapping
@@ -140,6 +140,11 @@ def _label_beside_cross_check(scene: Scene, variational) -> Result:
         except Exception as e:  # noqa: BLE001 - handed to the calling thread and raised there
             box["error"] = e
 
+    # what the label builds on first use, here before the threads split: its numpy problem and
+    # the element library, generated from CasADi's SX where the disk cache has none (the solve
+    # has built both unless its route was another: the planar Newton, Ipopt's compiled problem)
+    problem, _ = problem_for(variational.layout)
+    getattr(problem, "compiled", None)
     worker = threading.Thread(target=label, name="rodopt-label", daemon=True)
     worker.start()
     result = Result(scene=scene, variational=variational)

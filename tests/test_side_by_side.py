@@ -144,3 +144,31 @@ def test_from_side_by_side_the_label_evaluates_no_casadi_function(monkeypatch, t
     assert threads == ["rodopt-label"] and result.variational.stability.label == "stable"
     assert ldlt.available() and list(tmp_path.glob("blockldl*"))  # compiled inside the thread
     assert calls == []
+
+
+def test_what_the_label_builds_is_built_before_the_threads_split(monkeypatch):
+    """Where the label's numpy problem or its element library is not built yet (a route that did
+    not build them, an evicted cache), they are built in the calling thread before the label's
+    starts: the library is generated from CasADi's SX on a cold disk cache. Before, the label
+    thread built them."""
+    from rodopt.variational import numeric, solve
+
+    built = []
+    original_functions = numeric.compiled_functions
+
+    def recorded(law):
+        built.append(threading.current_thread().name)
+        return original_functions(law)
+
+    original = run._label_beside_cross_check
+
+    def emptied(*a):
+        monkeypatch.setattr(solve, "_PROBLEMS", type(solve._PROBLEMS)(6))
+        return original(*a)
+
+    monkeypatch.setattr(numeric, "compiled_functions", recorded)
+    monkeypatch.setattr(run, "_label_beside_cross_check", emptied)
+    monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", "1")
+    result = rodopt.solve(scene(FEWEST))
+    assert result.variational.stability.label == "stable"
+    assert built and set(built) == {threading.main_thread().name}
