@@ -1,4 +1,5 @@
-"""A symmetric block tridiagonal matrix (3 x 3 blocks, one per free node) minus a shift, factored
+"""A symmetric block tridiagonal matrix (3 x 3 blocks, one per free node: the reduced second
+variation of the discrete energy (7.137), rodopt.stability.reduced) minus a shift, factored
 as L Delta L^T in its natural order by generated C: its inertia and its solves in one O(n) pass
 each, where a C compiler exists (rodopt.codegen's cache); where none does, the numpy cyclic
 reduction of rodopt.stability.blocks and LAPACK's banded LU do the same work.
