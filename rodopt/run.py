@@ -20,7 +20,7 @@ from .threads import blas_threads, small_pages, spare_core
 from .variational.kkt import NEAR_SOLUTION, polish, solve_by_newton
 from .variational.options import check_ipopt_options
 from .variational.refine import refine_until_resolved
-from .variational.solve import solve_variational
+from .variational.solve import problem_for, solve_variational
 
 if TYPE_CHECKING:
     from collections.abc import Mapping
@@ -56,6 +56,7 @@ def _pipeline(scene: Scene, *, progress: bool = False, **options) -> Result:
     opinion."""
     # refused before any solve, whichever route solves (the planar Newton uses no Ipopt)
     check_ipopt_options(scene.solver.ipopt)
+    _side_by_side_setting()
 
     def route(sc: Scene, guess=None):
         """One solve of the scene's route; ``guess`` where refinement starts from a solution.
@@ -95,15 +96,32 @@ SIDE_BY_SIDE_FROM = 20_000
 
 def side_by_side(scene: Scene, environ: Mapping[str, str] | None = None) -> bool:
     """Whether the stability label runs in a second thread while this one cross-checks:
-    RODOPT_SIDE_BY_SIDE ``1`` always, ``0`` never, ``auto`` (or unset) from SIDE_BY_SIDE_FROM
-    elements where a core is free now (rodopt.threads.spare_core: on a busy machine the two
-    threads only contend for the GIL and a core)."""
+    RODOPT_SIDE_BY_SIDE ``1`` wherever the label's problem is the numpy one (from the variational
+    SEQUENCE_FROM elements), ``0`` never, ``auto`` (or unset) from SIDE_BY_SIDE_FROM elements
+    where a core is free now (rodopt.threads.spare_core: on a busy machine the two threads only
+    contend for the GIL and a core). Below SEQUENCE_FROM the label evaluates CasADi functions,
+    which release the GIL and make DM results and sparsity patterns, whose reference counts are
+    not thread-safe (casadi issue 3518), while the cross-check's integrators do the same."""
+    from .variational.sequenced import SEQUENCE_FROM
+
+    chosen = _side_by_side_setting(environ)
+    if chosen == "0" or scene.discretisation.elements < SEQUENCE_FROM:
+        return False
+    return chosen == "1" or (scene.discretisation.elements >= SIDE_BY_SIDE_FROM and spare_core())
+
+
+def _side_by_side_setting(environ: Mapping[str, str] | None = None) -> str:
+    """RODOPT_SIDE_BY_SIDE as ``1``, ``0`` or ``auto`` (unset or empty); any other value is
+    refused as bad input (a SceneError naming the variable, exit status 2), before any solve
+    (``_pipeline``), rather than read as ``0``: ``yes`` or ``true`` would silently mean never."""
     import os
 
     chosen = (os.environ if environ is None else environ).get("RODOPT_SIDE_BY_SIDE", "").strip().lower() or "auto"
-    if chosen != "auto":
-        return chosen == "1"
-    return scene.discretisation.elements >= SIDE_BY_SIDE_FROM and spare_core()
+    if chosen not in ("1", "0", "auto"):
+        from .scene.errors import SceneError
+
+        raise SceneError("RODOPT_SIDE_BY_SIDE", f"{chosen!r} is not one of 1, 0, auto (unset: auto)")
+    return chosen
 
 
 def _label_beside_cross_check(scene: Scene, variational) -> Result:
@@ -111,7 +129,7 @@ def _label_beside_cross_check(scene: Scene, variational) -> Result:
     its time) in a thread beside the cross-check: they read the same converged result and write
     nothing the other reads. A thread, not a process: nothing is forked, nothing pickled. The
     label's exception, if any, is raised here after both finished, as the sequential order would
-    (the cross-check's own exception first, if it has one)."""
+    (there the label fails before the cross-check runs: its exception also where both fail)."""
     import threading
 
     box: dict = {}
@@ -122,11 +140,21 @@ def _label_beside_cross_check(scene: Scene, variational) -> Result:
         except Exception as e:  # noqa: BLE001 - handed to the calling thread and raised there
             box["error"] = e
 
+    # what the label builds on first use, here before the threads split: its numpy problem and
+    # the element library, generated from CasADi's SX where the disk cache has none (the solve
+    # has built both unless its route was another: the planar Newton, Ipopt's compiled problem)
+    problem, _ = problem_for(variational.layout)
+    getattr(problem, "compiled", None)
     worker = threading.Thread(target=label, name="rodopt-label", daemon=True)
     worker.start()
     result = Result(scene=scene, variational=variational)
     try:
         _cross_check(result)
+    except Exception:
+        worker.join()
+        if "error" in box:  # one after the other the cross-check would not have run
+            raise box["error"] from None
+        raise
     finally:
         worker.join()
     if "error" in box:
