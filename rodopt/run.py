@@ -137,8 +137,8 @@ def _label_beside_cross_check(scene: Scene, variational) -> Result:
     def label():
         try:
             box["stability"] = stability_of(variational)
-        except Exception as e:  # noqa: BLE001 - handed to the calling thread and raised there
-            box["error"] = e
+        except BaseException as e:  # noqa: BLE001 - handed to the calling thread and raised there (a
+            box["error"] = e            # KeyboardInterrupt or SystemExit too, not a missing "stability")
 
     # what the label builds on first use, here before the threads split: its numpy problem and
     # the element library, generated from CasADi's SX where the disk cache has none (the solve

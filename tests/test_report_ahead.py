@@ -96,3 +96,20 @@ def test_a_run_that_stops_before_its_report_leaves_no_child(run_dir, monkeypatch
     assert pending.process is not None and path is not None and path.exists()
     pending.close()
     assert pending.process.returncode is not None and not path.exists()
+
+
+@pytest.mark.parametrize("value", ["yes", "true", "2"])
+def test_a_bad_plots_process_value_is_refused_before_any_solve(monkeypatch, tmp_path, capsys, value):
+    """Before, any value but 1 and auto meant never, silently: now one line naming the variable,
+    exit status 2, no solve and nothing written."""
+    import rodopt.run
+
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", value)
+    monkeypatch.setattr(rodopt.run, "_planar", lambda *a: pytest.fail("solved"))
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--no-render"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].count("RODOPT_PLOTS_PROCESS") == 1 and "not one of 1, 0, auto" in err[0], err
+    assert not (tmp_path / "runs").exists()
+    with pytest.raises(Exception, match="RODOPT_PLOTS_PROCESS"):
+        ahead.second_process({"RODOPT_PLOTS_PROCESS": value})

@@ -172,3 +172,16 @@ def test_what_the_label_builds_is_built_before_the_threads_split(monkeypatch):
     result = rodopt.solve(scene(FEWEST))
     assert result.variational.stability.label == "stable"
     assert built and set(built) == {threading.main_thread().name}
+
+
+def test_a_keyboard_interrupt_in_the_label_thread_reaches_the_caller(monkeypatch):
+    """A BaseException in the label thread (KeyboardInterrupt, SystemExit) is raised in the
+    caller as itself; before, only Exception was handed over and the caller then failed with
+    KeyError: 'stability'."""
+    def interrupted(variational):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(run, "stability_of", interrupted)
+    monkeypatch.setenv("RODOPT_SIDE_BY_SIDE", "1")
+    with pytest.raises(KeyboardInterrupt):
+        rodopt.solve(scene(FEWEST))

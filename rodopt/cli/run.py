@@ -47,9 +47,11 @@ def default_scene_path() -> Traversable:
 def load_for_run(args: argparse.Namespace) -> Scene:
     """The scene ``rodopt run`` solves (the default one where none is given), with --elements applied
     and an initial_guess.from file checked before any solve; SceneError or UsageError otherwise."""
+    from ..report.ahead import plots_process_setting
     from ..scene.loader import load_scene
     from . import UsageError
 
+    plots_process_setting()  # a bad RODOPT_PLOTS_PROCESS is bad input: refused before any solve
     if args.scene is None:
         with resources.as_file(default_scene_path()) as path:
             scene = load_scene(path)

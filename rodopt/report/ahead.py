@@ -52,9 +52,21 @@ json.dump([getattr(plots, name)(*args) for name, args in calls], sys.stdout)
 """
 
 
+def plots_process_setting(environ: Mapping[str, str] = os.environ) -> str:
+    """RODOPT_PLOTS_PROCESS as ``1``, ``0`` or ``auto`` (unset or empty); any other value is
+    refused as bad input (a SceneError naming the variable: exit status 2), not read as ``0``
+    (``yes`` or ``true`` would silently mean never). ``rodopt run`` asks before any solve."""
+    chosen = environ.get("RODOPT_PLOTS_PROCESS", "").strip().lower() or "auto"
+    if chosen not in ("1", "0", "auto"):
+        from ..scene.errors import SceneError
+
+        raise SceneError("RODOPT_PLOTS_PROCESS", f"{chosen!r} is not one of 1, 0, auto (unset: auto)")
+    return chosen
+
+
 def second_process(environ: Mapping[str, str] = os.environ) -> bool:
     """Whether to draw the plots in a second process (see the module's docstring)."""
-    chosen = environ.get("RODOPT_PLOTS_PROCESS", "").strip().lower() or "auto"
+    chosen = plots_process_setting(environ)
     if chosen != "auto":
         return chosen == "1"
     return spare_core()
