@@ -75,3 +75,34 @@ def test_validation_does_not_import_matplotlib():
             "assert 'matplotlib' not in sys.modules, 'matplotlib imported'\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+@pytest.mark.parametrize("c", SAMPLES, ids=repr)
+def test_rgb_agrees_with_matplotlib_to_the_bit(c):
+    """The pictures take their colours from colours.to_rgb (no matplotlib in a run's process)."""
+    from matplotlib.colors import to_rgb as mpl_to_rgb
+
+    try:
+        expected = mpl_to_rgb(c)
+    except (ValueError, TypeError):
+        expected = None
+    try:
+        ours = colours.to_rgb(c)
+    except ValueError:
+        ours = None
+    assert ours == expected
+
+
+def test_the_kept_lookup_tables_are_matplotlibs_colormaps():
+    """The pictures' default colormaps are drawn from the table: it must be matplotlib's, byte for
+    byte, as rodopt.render.views built it from matplotlib before."""
+    import numpy as np
+
+    from rodopt.render.fields import SIGNED_COLORMAP, UNSIGNED_COLORMAP
+
+    for name in (UNSIGNED_COLORMAP, SIGNED_COLORMAP):
+        kept = colours.lookup_table(name)
+        assert kept is not None, name
+        expected = (matplotlib.colormaps[name](np.linspace(0, 1, 256)) * 255).round().astype(np.uint8)
+        assert np.array_equal(np.array(kept, np.uint8), expected), name
+    assert colours.lookup_table("magma") is None  # the others from matplotlib itself

@@ -17,8 +17,9 @@ of the rod when
 
 The rod passes through itself where two parts are closer than ``2 a``; without a radius,
 where the centre lines cross (closer than ``CROSSING`` of an element). The search is a
-KD-tree on samples of the centre line (scipy.spatial.cKDTree), from coarse to fine, with
-exact segment-segment distances between the elements of the last candidates: O(N log N).
+grid of cubes on samples of the centre line (rodopt.geometry.near_pairs: cKDTree's pairs
+without importing scipy.spatial), from coarse to fine, with exact segment-segment distances
+between the elements of the last candidates: O(N log N).
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from .near_pairs import pairs_within
 
 NEIGHBOUR_ELEMENTS = 3  # points closer than this many elements along the rod are neighbours
 CROSSING = 0.05  # without a radius, centre lines closer than this share of an element cross
@@ -171,10 +174,8 @@ def _candidates(curve, arcs, radius, neighbours, delta):
     docstring loosened by 2 delta for the sampling, after dropping the pairs whose arc, with
     delta/2 beyond each end, is straight to within STRAIGHT (every pair of points there fails
     the second test: no approach of two parts)."""
-    from scipy.spatial import cKDTree
-
     points = curve.at(arcs)
-    ij = cKDTree(points).query_pairs(radius, output_type="ndarray")
+    ij = pairs_within(points, radius)
     if not len(ij):
         return ij
     ij = ij[~curve.straight(arcs - delta / 2, arcs + delta / 2, ij)]

@@ -68,8 +68,11 @@ def limits(fields: list[ColourField]) -> Limits:
     return Limits(lo, hi, False)
 
 
+UNSIGNED_COLORMAP, SIGNED_COLORMAP = "viridis", "coolwarm"  # kept in the colour table (scripts/make_colour_table.py)
+
+
 def colormap(field: ColourField, chosen: str | None) -> str:
     """The colormap asked for, else coolwarm for a signed field and viridis otherwise."""
     if chosen:
         return chosen
-    return "coolwarm" if field.signed else "viridis"
+    return SIGNED_COLORMAP if field.signed else UNSIGNED_COLORMAP

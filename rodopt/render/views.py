@@ -26,9 +26,7 @@ BANNER = "#c0392b"
 
 def text_colour(background: str) -> str:
     """Black on a light background, white on a dark one (by its luminance)."""
-    from matplotlib.colors import to_rgb
-
-    r, g, b = to_rgb(background)
+    r, g, b = _rgb(background)
     return "#000000" if 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5 else "#ffffff"
 
 
@@ -82,18 +80,28 @@ def header_height(size: tuple[int, int], banner: str, notes: list[str], title: s
 
 
 def _rgb(colour: str) -> tuple[float, float, float]:
-    from matplotlib.colors import to_rgb
+    # the scene's own colour table (matplotlib's rules and names, held to it by
+    # tests/test_colours.py): importing matplotlib for this cost a run 0.13 s
+    from ..scene.colours import to_rgb
 
     return to_rgb(colour)
 
 
 def _lookup_table(name: str, low: float, high: float):
-    """The matplotlib colormap ``name`` in 256 colours over [low, high], as vtk's lookup table."""
-    from matplotlib import colormaps
+    """The matplotlib colormap ``name`` in 256 colours over [low, high], as vtk's lookup table
+    (the default colormaps from the scene's colour table: matplotlib's import cost a run 0.08 s)."""
     from vtkmodules.util.numpy_support import numpy_to_vtk
     from vtkmodules.vtkCommonCore import VTK_UNSIGNED_CHAR, vtkLookupTable
 
-    table = (colormaps[name](np.linspace(0, 1, 256)) * 255).round().astype(np.uint8)
+    from ..scene.colours import lookup_table
+
+    kept = lookup_table(name)
+    if kept is not None:
+        table = np.array(kept, np.uint8)
+    else:
+        from matplotlib import colormaps
+
+        table = (colormaps[name](np.linspace(0, 1, 256)) * 255).round().astype(np.uint8)
     lut = vtkLookupTable()
     lut.SetNumberOfTableValues(256)
     lut.SetTable(numpy_to_vtk(table, deep=True, array_type=VTK_UNSIGNED_CHAR))
@@ -327,13 +335,11 @@ class Canvas:
 
 def panel(images: list[np.ndarray], background: str) -> np.ndarray:
     """The images side by side: one row for two, two rows of two for three or four."""
-    from matplotlib.colors import to_rgb
-
     h, w, _ = images[0].shape
     cols = 1 if len(images) == 1 else 2
     rows = -(-len(images) // cols)
     out = np.empty((rows * h, cols * w, 3), np.uint8)
-    out[:] = (np.array(to_rgb(background)) * 255).round().astype(np.uint8)
+    out[:] = (np.array(_rgb(background)) * 255).round().astype(np.uint8)
     for k, img in enumerate(images):
         i, j = divmod(k, cols)
         out[i * h : (i + 1) * h, j * w : (j + 1) * w] = img

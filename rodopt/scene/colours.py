@@ -62,10 +62,21 @@ def _rgba(c: Any) -> tuple[float, ...]:
     return rgba
 
 
+def to_rgb(c: Any) -> tuple[float, float, float]:
+    """(r, g, b) in 0..1 of a colour (its alpha dropped), as matplotlib.colors.to_rgb."""
+    return _rgba(c)[:3]
+
+
 def to_hex(c: Any) -> str:
     """'#rrggbb' of a colour (its alpha dropped), as matplotlib.colors.to_hex; ValueError if
     it is none."""
     return "#" + "".join(format(round(v * 255), "02x") for v in _rgba(c)[:3])
+
+
+def lookup_table(name: str) -> list[list[int]] | None:
+    """The colormap ``name`` in 256 RGBA bytes where the table keeps it (the pictures' default
+    colormaps, as matplotlib gives them: tests/test_colours.py), else None."""
+    return table().get("tables", {}).get(name)
 
 
 def colormaps() -> list[str]:
