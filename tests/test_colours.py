@@ -18,13 +18,14 @@ SAMPLES = [
 ]
 
 
-def _both(c):
+def _both(c, ours_of=colours.to_hex, theirs_of=mpl_to_hex):
+    """(ours, matplotlib's) conversion of ``c``, None where either refuses it."""
     try:
-        expected = mpl_to_hex(c)
+        expected = theirs_of(c)
     except (ValueError, TypeError):
         expected = None
     try:
-        ours = colours.to_hex(c)
+        ours = ours_of(c)
     except ValueError:
         ours = None
     return ours, expected
@@ -82,14 +83,7 @@ def test_rgb_agrees_with_matplotlib_to_the_bit(c):
     """The pictures take their colours from colours.to_rgb (no matplotlib in a run's process)."""
     from matplotlib.colors import to_rgb as mpl_to_rgb
 
-    try:
-        expected = mpl_to_rgb(c)
-    except (ValueError, TypeError):
-        expected = None
-    try:
-        ours = colours.to_rgb(c)
-    except ValueError:
-        ours = None
+    ours, expected = _both(c, colours.to_rgb, mpl_to_rgb)
     assert ours == expected
 
 
