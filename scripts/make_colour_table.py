@@ -10,6 +10,7 @@ table rodopt.render draws with, so that a default run's process does not import 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import matplotlib
@@ -30,7 +31,10 @@ def main() -> None:
     cycle = [to_hex(c) for c in matplotlib.rcParamsDefault["axes.prop_cycle"].by_key()["color"]]
     table = {"matplotlib": matplotlib.__version__, "names": names, "cycle": cycle,
              "colormaps": sorted(matplotlib.colormaps), "tables": {n: lookup_table(n) for n in DEFAULT_MAPS}}
-    OUT.write_text(json.dumps(table, indent=0, sort_keys=True) + "\n")
+    # one name, colormap or RGBA row a line (indent=0 alone put each of the 2 x 256 x 4 bytes on its own)
+    text = re.sub(r"\[\n([0-9,\n]+)\n\]", lambda m: "[" + m[1].replace("\n", "") + "]",
+                  json.dumps(table, indent=0, sort_keys=True))
+    OUT.write_text(text + "\n")
     print(f"{OUT}: {len(names)} names, {len(table['colormaps'])} colormaps (matplotlib {matplotlib.__version__})")
 
 
