@@ -87,6 +87,14 @@ def _rgb(colour: str) -> tuple[float, float, float]:
     return to_rgb(colour)
 
 
+def colormap_bytes(name: str) -> np.ndarray:
+    """The matplotlib colormap ``name`` as 256 RGBA bytes ((256, 4) uint8): vtk's lookup table,
+    and what scripts/make_colour_table.py keeps of the default colormaps."""
+    from matplotlib import colormaps
+
+    return (colormaps[name](np.linspace(0, 1, 256)) * 255).round().astype(np.uint8)
+
+
 def _lookup_table(name: str, low: float, high: float):
     """The matplotlib colormap ``name`` in 256 colours over [low, high], as vtk's lookup table
     (the default colormaps from the scene's colour table: matplotlib's import cost a run 0.08 s)."""
@@ -96,12 +104,7 @@ def _lookup_table(name: str, low: float, high: float):
     from ..scene.colours import lookup_table
 
     kept = lookup_table(name)
-    if kept is not None:
-        table = np.array(kept, np.uint8)
-    else:
-        from matplotlib import colormaps
-
-        table = (colormaps[name](np.linspace(0, 1, 256)) * 255).round().astype(np.uint8)
+    table = np.array(kept, np.uint8) if kept is not None else colormap_bytes(name)
     lut = vtkLookupTable()
     lut.SetNumberOfTableValues(256)
     lut.SetTable(numpy_to_vtk(table, deep=True, array_type=VTK_UNSIGNED_CHAR))
