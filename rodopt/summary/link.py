@@ -12,6 +12,7 @@ from ..scene.angles import relative_turn, relative_turn_mod
 from ..scene.schema import Scene
 from . import topology
 from .errors import DoesNotApply
+from .moments import twist_angle
 
 ON_AXIS = 1e-9  # relative to the length: how close to the clamps' axis the ends must be
 
@@ -31,7 +32,7 @@ def link_twist_writhe(scene: Scene, eq: Equilibrium, turns: float | None = None)
                            "this rod has an unclamped end")
     L = scene.rod.length
     q0, qL = np.asarray(start.rotation.quaternion), np.asarray(end.rotation.quaternion)
-    tw = turns if turns is not None else 2 * math.pi * topology.twist(eq.q) / (2 * math.pi)  # twist_angle's "turns"
+    tw = turns if turns is not None else twist_angle(scene, eq)["turns"]
     points, every = topology.polygon(eq.r)
     chord = eq.r[-1] - eq.r[0]
     if np.linalg.norm(chord) <= ON_AXIS * L:
