@@ -10,6 +10,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+# colours by the scene's own table (matplotlib's rules and names, held to it by
+# tests/test_colours.py): importing matplotlib for them cost a run 0.13 s
+from ..scene.colours import lookup_table, to_rgb
 from .draw import Picture
 from .framing import REGION, VIEWS, Camera, frame, nice_length
 from .labels import place, wrap
@@ -26,7 +29,7 @@ BANNER = "#c0392b"
 
 def text_colour(background: str) -> str:
     """Black on a light background, white on a dark one (by its luminance)."""
-    r, g, b = _rgb(background)
+    r, g, b = to_rgb(background)
     return "#000000" if 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.5 else "#ffffff"
 
 
@@ -79,14 +82,6 @@ def header_height(size: tuple[int, int], banner: str, notes: list[str], title: s
     return 0.04 * H + sum(LINE * s for _, s, _ in header_lines(size, title or "x", LONGEST_VIEW_TITLE, banner, notes))
 
 
-def _rgb(colour: str) -> tuple[float, float, float]:
-    # the scene's own colour table (matplotlib's rules and names, held to it by
-    # tests/test_colours.py): importing matplotlib for this cost a run 0.13 s
-    from ..scene.colours import to_rgb
-
-    return to_rgb(colour)
-
-
 def colormap_bytes(name: str) -> np.ndarray:
     """The matplotlib colormap ``name`` as 256 RGBA bytes ((256, 4) uint8): vtk's lookup table,
     and what scripts/make_colour_table.py keeps of the default colormaps."""
@@ -100,8 +95,6 @@ def _lookup_table(name: str, low: float, high: float):
     (the default colormaps from the scene's colour table: matplotlib's import cost a run 0.08 s)."""
     from vtkmodules.util.numpy_support import numpy_to_vtk
     from vtkmodules.vtkCommonCore import VTK_UNSIGNED_CHAR, vtkLookupTable
-
-    from ..scene.colours import lookup_table
 
     kept = lookup_table(name)
     table = np.array(kept, np.uint8) if kept is not None else colormap_bytes(name)
@@ -132,7 +125,7 @@ class Canvas:
         self.window.SetMultiSamples(4)  # anti-aliased edges (4x MSAA)
         self.window.SetNumberOfLayers(2)
         self.renderer = vtkRenderer()
-        self.renderer.SetBackground(*_rgb(background))
+        self.renderer.SetBackground(*to_rgb(background))
         vtkLightKit().AddLightsToRenderer(self.renderer)
         self.renderer.GetActiveCamera().ParallelProjectionOn()
         self.window.AddRenderer(self.renderer)
@@ -145,12 +138,12 @@ class Canvas:
         for shaft, tip, colour in ((axes.GetXAxisShaftProperty(), axes.GetXAxisTipProperty(), "tomato"),
                                    (axes.GetYAxisShaftProperty(), axes.GetYAxisTipProperty(), "seagreen"),
                                    (axes.GetZAxisShaftProperty(), axes.GetZAxisTipProperty(), "mediumblue")):  # fmt: skip
-            shaft.SetColor(*_rgb(colour))
-            tip.SetColor(*_rgb(colour))
+            shaft.SetColor(*to_rgb(colour))
+            tip.SetColor(*to_rgb(colour))
             shaft.SetLineWidth(2)
         for caption in (axes.GetXAxisCaptionActor2D(), axes.GetYAxisCaptionActor2D(), axes.GetZAxisCaptionActor2D()):
             prop = caption.GetCaptionTextProperty()
-            prop.SetColor(*_rgb(self.ink))
+            prop.SetColor(*to_rgb(self.ink))
             prop.ShadowOff()
             prop.ItalicOff()
         self.corner.AddActor(axes)
@@ -199,7 +192,7 @@ class Canvas:
                 self._colour_bar(vtkScalarBarActor(), lut, bar_title, bar_fs, round(0.85 * fs))
             else:
                 mapper.ScalarVisibilityOff()
-                prop.SetColor(*_rgb(item.colour))
+                prop.SetColor(*to_rgb(item.colour))
             r.AddActor(actor)
         self.labels = picture.labels
         # every mesh's points, thinned to enough to see what a label would cover
@@ -219,7 +212,7 @@ class Canvas:
         bar.SetUnconstrainedFontSize(True)
         bar.SetAnnotationTextScaling(False)
         for prop, size in ((bar.GetLabelTextProperty(), label_fs), (bar.GetAnnotationTextProperty(), label_fs), (bar.GetTitleTextProperty(), title_fs)):
-            prop.SetColor(*_rgb(self.ink))
+            prop.SetColor(*to_rgb(self.ink))
             prop.ShadowOff()
             prop.ItalicOff()
             prop.BoldOff()
@@ -241,7 +234,7 @@ class Canvas:
         actor.SetPosition(*position)
         prop = actor.GetTextProperty()
         prop.SetFontSize(int(2 * size))
-        prop.SetColor(*_rgb(colour))
+        prop.SetColor(*to_rgb(colour))
         prop.SetFontFamilyToArial()
         prop.ShadowOff()
         actor.VisibilityOn()
@@ -326,7 +319,7 @@ class Canvas:
             self.renderer.RemoveActor(self._bar)
         self._bar = vtkActor2D()
         self._bar.SetMapper(mapper)
-        self._bar.GetProperty().SetColor(*_rgb(self.ink))
+        self._bar.GetProperty().SetColor(*to_rgb(self.ink))
         self._bar.GetProperty().SetLineWidth(max(1, round(H / 300)))
         self.renderer.AddActor(self._bar)
         self._text("scale", f"{length * getattr(self, 'unit', 1.0):g}", (int(x0 + px + 0.01 * W), int(y0 - 0.3 * fs)), fs, self.ink)
@@ -342,7 +335,7 @@ def panel(images: list[np.ndarray], background: str) -> np.ndarray:
     cols = 1 if len(images) == 1 else 2
     rows = -(-len(images) // cols)
     out = np.empty((rows * h, cols * w, 3), np.uint8)
-    out[:] = (np.array(_rgb(background)) * 255).round().astype(np.uint8)
+    out[:] = (np.array(to_rgb(background)) * 255).round().astype(np.uint8)
     for k, img in enumerate(images):
         i, j = divmod(k, cols)
         out[i * h : (i + 1) * h, j * w : (j + 1) * w] = img
