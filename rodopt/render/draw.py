@@ -124,10 +124,6 @@ def stripe(eq: Equilibrium, radius: float, *, side: float = 0.0, half_width: flo
     return meshes.quads(points, np.column_stack([a, a + 1, a + k + 1, a + k]))
 
 
-def _oriented_box(centre, frame, lengths) -> Mesh:
-    return meshes.box(lengths, centre, frame)
-
-
 def end_items(mark: EndMark, radius: float) -> list[Item]:
     """The mark of one end, sized by ``radius``: a plate across a clamped frame with a tick along
     its d1, a ball at a pinned, guided or free end, rails along the directions a guided end
@@ -137,9 +133,9 @@ def end_items(mark: EndMark, radius: float) -> list[Item]:
     if mark.kind == "clamped":
         # a plate across the clamped frame; its edges and the tick show where d1 points
         t = 1.5 * radius
-        items.append(Item(_oriented_box(p + out * t / 2, mark.frame, (8 * radius, 8 * radius, t)), MARK["clamped"]))
+        items.append(Item(meshes.box((8 * radius, 8 * radius, t), p + out * t / 2, mark.frame), MARK["clamped"]))
         d1 = mark.frame[:, 0]
-        tick = _oriented_box(p + out * t / 2 + d1 * 3.5 * radius, mark.frame, (3.2 * radius, 0.8 * radius, 1.2 * t))
+        tick = meshes.box((3.2 * radius, 0.8 * radius, 1.2 * t), p + out * t / 2 + d1 * 3.5 * radius, mark.frame)
         items.append(Item(tick, STRIPE))
     else:
         size = {"pinned": 2.2, "guided": 2.0, "free": 1.6, "unknown": 1.6}[mark.kind]
