@@ -51,7 +51,7 @@ def pairs_within(points: np.ndarray, r: float) -> np.ndarray:
         hit = np.flatnonzero(cubes[at] == target)
         if len(hit):
             found.append(_pairs_between(p, order, start, count, hit, at[hit], r, same=False))
-    out = np.concatenate(found) if found else empty
+    out = np.concatenate(found)  # the cubes' own pairs at least: never an empty list
     return np.sort(out, axis=1) if len(out) else empty
 
 
