@@ -539,13 +539,11 @@ class Sweeper:
             return self._switch(critical, record, ds if ds is not None else self.s.first_step)
         return False
 
-    def _between(self, A: Point, B: Point, f: float, ds: float | None, known=None) -> Correction:
+    def _between(self, A: Point, B: Point, f: float, ds: float | None, known: list) -> Correction:
         """The point at the fraction f of the step from A to B (on the arclength hyperplane at
         f ds, or Newton at the interpolated value in natural steps), Newton started by linear
         interpolation between the nearest known points on either side (``known``: (f, x, lam, v),
         A's and B's at least): as a location closes in, one or two iterations."""
-        if known is None:
-            known = [(0.0, A.x, A.lam, A.value), (1.0, B.x, B.lam, B.value)]
         known = [k for k in known if len(k[1]) == len(A.x) and len(k[2]) == len(A.lam)]
         below = max((k for k in known if k[0] <= f), key=lambda k: k[0])
         above = min((k for k in known if k[0] >= f), key=lambda k: k[0], default=None)
