@@ -740,16 +740,15 @@ class Scene(Frozen):
     # copy: pydantic's model_copy(update=...) copies, then changes fields, and the copy would
     # take the supports, loads, mesh and start of the scene it was copied from.
     def __copy__(self) -> "Scene":
-        out = super().__copy__()
-        for name in _DERIVED:
-            setattr(out, name, None)
-        return out
+        return super().__copy__()._underived()
 
     def __deepcopy__(self, memo: dict | None = None) -> "Scene":
-        out = super().__deepcopy__(memo)
+        return super().__deepcopy__(memo)._underived()
+
+    def _underived(self) -> "Scene":
         for name in _DERIVED:
-            setattr(out, name, None)
-        return out
+            setattr(self, name, None)
+        return self
 
     @property
     def raw(self) -> dict:
