@@ -148,6 +148,17 @@ def _dense(D, U, n2q, E, C=None):
     return sp.csc_matrix(M), B
 
 
+def _random_bordered(rng, nf, k):
+    """A random bordered system: the band (D, U, 2 q), a border E coupling to dq only (as the
+    chord rows do), right-hand sides r, s, and splu's solution of the whole matrix."""
+    D, U, n2q = _random_band(rng, nf)
+    E = rng.normal(size=(5 * nf, k))
+    E[4::5] = 0.0
+    r, s = rng.normal(size=5 * nf), rng.normal(size=k)
+    ref = splu(_dense(D, U, n2q, E)[0]).solve(np.r_[r, s])
+    return D, U, n2q, E, r, s, ref
+
+
 def _compiled_variants():
     fns = compiled_elements.compiled_functions(Diagonal())
     return [None] + ([fns] if fns is not None else [])
@@ -158,12 +169,8 @@ def test_bordered_banded_solve_agrees_with_splu_on_random_systems(compiled):
     """The tangent reduction in numpy and in the generated library's loops alike."""
     rng = np.random.default_rng(7)
     for nf, k in ((6, 0), (30, 3), (50, 5)):
-        D, U, n2q = _random_band(rng, nf)
-        E = rng.normal(size=(5 * nf, k))
-        E[4::5] = 0.0  # the border couples to dq, as the chord rows do
-        r, s = rng.normal(size=5 * nf), rng.normal(size=k)
-        M, B = _dense(D, U, n2q, E)
-        ref = splu(M).solve(np.r_[r, s])
+        D, U, n2q, E, r, s, ref = _random_bordered(rng, nf, k)
+        B = _dense(D, U, n2q, E)[1]
         z, t = bordered_solve(D, U, n2q, E, r, s, compiled=compiled)
         assert np.max(np.abs(np.r_[z, t] - ref)) <= 1e-10 * np.max(np.abs(ref))
         assert np.allclose(matvec(D, U, n2q, r), B @ r, rtol=0, atol=1e-12 * np.max(np.abs(B @ r)))
@@ -237,11 +244,7 @@ def test_refinement_stops_at_the_rounding_floor(monkeypatch):
 
     rng = np.random.default_rng(9)
     nf, k = 30, 3
-    D, U, n2q = _random_band(rng, nf)
-    E = rng.normal(size=(5 * nf, k))
-    E[4::5] = 0.0
-    r, s = rng.normal(size=5 * nf), rng.normal(size=k)
-    ref = splu(_dense(D, U, n2q, E)[0]).solve(np.r_[r, s])
+    D, U, n2q, E, r, s, ref = _random_bordered(rng, nf, k)
     solves = []
     good = banded.TangentBand.solve
     monkeypatch.setattr(banded.TangentBand, "solve", lambda self, b, **kw: solves.append(1) or good(self, b, **kw))
@@ -735,11 +738,7 @@ def test_a_refinement_step_gone_nan_keeps_the_solution_before_it(monkeypatch):
 
     rng = np.random.default_rng(11)
     nf, k = 30, 3
-    D, U, n2q = _random_band(rng, nf)
-    E = rng.normal(size=(5 * nf, k))
-    E[4::5] = 0.0
-    r, s = rng.normal(size=5 * nf), rng.normal(size=k)
-    ref = splu(_dense(D, U, n2q, E)[0]).solve(np.r_[r, s])
+    D, U, n2q, E, r, s, ref = _random_bordered(rng, nf, k)
     calls = []
     good = banded.TangentBand.solve
 
