@@ -368,9 +368,6 @@ class CompiledElements:
         lib.rodopt_point.restype = ctypes.c_int
         lib.rodopt_node_blocks.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 2 + [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 3
         lib.rodopt_node_blocks.restype = ctypes.c_int
-        lib.rodopt_gbtrs.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong,
-                                                               ctypes.c_void_p]
-        lib.rodopt_gbtrs.restype = ctypes.c_int
         lib.rodopt_tangent_band.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 7
         lib.rodopt_tangent_band.restype = ctypes.c_int
         lib.rodopt_tangent_solve.argtypes = [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 8
@@ -424,16 +421,6 @@ class CompiledElements:
             raise RuntimeError("the compiled element functions failed (rodopt_node_blocks)")
         return D, U
 
-    def gbtrs(self, lu: np.ndarray, kl: int, ku: int, b: np.ndarray, piv: np.ndarray) -> tuple[np.ndarray, int]:
-        """LAPACK's dgbtrs (same arguments and outputs as scipy.linalg.lapack.dgbtrs), on a copy of b."""
-        n = lu.shape[1]
-        lu = np.asfortranarray(lu)
-        piv = np.ascontiguousarray(piv, dtype=np.int32)
-        x = np.array(b, dtype=float, order="C")
-        nrhs = 1 if x.ndim == 1 else x.shape[1]
-        info = self._lib.rodopt_gbtrs(n, kl, ku, lu.ctypes.data, piv.ctypes.data, nrhs, x.ctypes.data)
-        return x, info
-
     def tangent_band(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, ab: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """The tangent bases T (nf, 4, 3) of rodopt.variational.banded.TangentBand and what its
         solves need of D and U (nf, 22: rodopt_tangent_solve), the band of T^T D T and T^T U T
@@ -475,7 +462,6 @@ class CompiledElements:
         out = np.empty(z.shape)
         self._lib.rodopt_band_matvec(len(D), D.ctypes.data, U.ctypes.data, n2q.ctypes.data, z.ctypes.data, out.ctypes.data)
         return out
-
 
     def band_residual(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray, r: np.ndarray, E: np.ndarray,
                       t: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray]:
