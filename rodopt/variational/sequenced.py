@@ -65,7 +65,7 @@ def _solve_sequenced(scene: Scene, *, progress: bool) -> tuple[VariationalResult
     from ..constitutive import constitutive_of
     from ..scene.supports import supports_of
     from .guess import interpolated_guess
-    from .kkt import NEAR_SOLUTION, KKTSystem, acceptance, newton, optimality, polish
+    from .kkt import NEAR_SOLUTION, KKTSystem, acceptance, newton, polish
     from .mesh import scene_mesh
     from .solve import discrete_problem, note_distance_from_guess, result_at, solve_variational
 
@@ -99,7 +99,7 @@ def _solve_sequenced(scene: Scene, *, progress: bool) -> tuple[VariationalResult
     solve_seconds = time.perf_counter() - t_solve
     if not nr.converged:
         return None, f"Newton on {N} elements from the solution on {M}: {nr.message}"
-    reached = nr.optimality if nr.optimality is not None else optimality(kkt, nr.x, nr.lam, p)
+    reached = nr.optimality  # a converged NewtonResult carries it (kkt.newton)
     message = (f"converged: Ipopt on {M} elements ({coarse.iterations} iterations), then {nr.iterations} Newton "
                f"iterations on the first-order conditions on {N} elements: {met(reached)}")
     guess_info = {"source": f"mesh sequencing from {M} elements", "coarse_elements": M,
