@@ -413,7 +413,7 @@ def polish(scene: Scene, result: VariationalResult) -> VariationalResult:
             "measure": "max |grad L, g| / max(1, max |grad f|), in the scene's scales"}
 
     if reached <= limit:
-        x, lam, how = result.x, result.lam_g, "met"
+        x, lam, how, final = result.x, result.lam_g, "met", reached
         message = f"converged: Ipopt ended at {result.status}, with the first-order conditions {accepted(reached)}"
     else:
         nr = newton(kkt, result.x, result.lam_g, result.p, tol=tol, gauges=result.gauges)
@@ -424,7 +424,7 @@ def polish(scene: Scene, result: VariationalResult) -> VariationalResult:
                                + (f" (the rounding floor is {floor:.2e})" if floor > tol else "")
                                + f", and Newton from there: {nr.message}")
             return result
-        x, lam, how = nr.x, nr.lam, f"reached by {nr.iterations} Newton iterations"
+        x, lam, how, final = nr.x, nr.lam, f"reached by {nr.iterations} Newton iterations", after
         info["newton_iterations"] = nr.iterations
         message = (f"converged: Ipopt stopped at {result.status} ({reached:.2e} against solver.tol = {tol:g}), then "
                    f"{nr.iterations} Newton iterations on the first-order conditions: {accepted(after)}"
@@ -434,7 +434,7 @@ def polish(scene: Scene, result: VariationalResult) -> VariationalResult:
     _carry(result, polished)
     polished.build_seconds = result.build_seconds
     polished.total_seconds = result.total_seconds
-    polished.optimality = {**info, "final": optimality(kkt, x, lam, result.p)}
+    polished.optimality = {**info, "final": final}  # measured at (x, lam) above
     polished.notes.append(f"Ipopt ended at {result.status}; first-order residual {polished.optimality['final']:.2e} ({how})")
     if polished.converged:
         note_distance_from_guess(polished, setup.sup, setup.mesh)
