@@ -158,12 +158,10 @@ class NumericProblem:
         """The per-element 3-vector weights (N, 3) of every tangent-sum row (nlp.Problem._row_weights);
         None for a chord row, whose weight is one component everywhere (the row of dT/dq, and
         lam added to that component of c, are read directly)."""
-        N = self.layout.elements
-        rows: list[np.ndarray | None] = [None] * len(self.layout.chord)
-        c = self.layout.position_gauge
-        if c is not None:
-            before = (np.arange(N) < c).astype(float)[:, None]
-            rows.append(before * P["gauge_before"][None, :] + P["gauge_all"][None, :])
+        N, nc = self.layout.elements, len(self.layout.chord)
+        rows: list[np.ndarray | None] = [None] * nc
+        for a, b, cut in self._row_specs(P)[nc:]:  # w_r(e) = b + (e < cut) a
+            rows.append((np.arange(N) < cut).astype(float)[:, None] * a[None, :] + b[None, :])
         return rows
 
     @cached_property
