@@ -20,15 +20,12 @@ def _sx_functions(law: Law) -> list:
     blocks(qa, qb, h, k, uh, c) = [vec Haa, vec Hab, vec Hbb] (column-major 4 x 4 each)."""
     import casadi as ca
 
-    from ..geometry.symbolic import d3_sx
-    from .elements import strains_sx
+    from .elements import element_sx
 
     qa, qb = ca.SX.sym("qa", 4), ca.SX.sym("qb", 4)
     h = ca.SX.sym("h")
     k, uh, c = ca.SX.sym("k", law.size), ca.SX.sym("uh", 3), ca.SX.sym("c", 3)
-    W = law.energy_sx(strains_sx(qa, qb, h) - uh, k, h)
-    qm = 0.5 * (qa + qb)
-    T = h * d3_sx(qm) / ca.dot(qm, qm)
+    W, T = element_sx(law, qa, qb, h, k, uh)
     JT = ca.jacobian(T, qa)
     z = ca.vertcat(qa, qb)
     H = ca.hessian(W + ca.dot(c, T), z)[0]

@@ -34,6 +34,14 @@ def strains_sx(qa: ca.SX, qb: ca.SX, h: ca.SX | float) -> ca.SX:
     return ca.vertcat(*[2 / h * ca.dot(qb, ca.mtimes(ca.DM(Bi), qa)) for Bi in B])
 
 
+def element_sx(law: Law, qa: ca.SX, qb: ca.SX, h: ca.SX, K: ca.SX, uh: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """One element's energy W_e = h W(u - u^; K) and tangent integral T_e = h d3(qm)/|qm|^2
+    (qm the midpoint quaternion) of (7.137), in CasADi symbols."""
+    W = law.energy_sx(strains_sx(qa, qb, h) - uh, K, h)
+    qm = 0.5 * (qa + qb)
+    return W, h * d3_sx(qm) / ca.dot(qm, qm)
+
+
 @lru_cache(maxsize=None)
 def element_functions(law: Law = Diagonal()) -> dict[str, ca.Function]:
     qa, qb = ca.SX.sym("qa", 4), ca.SX.sym("qb", 4)
@@ -45,9 +53,7 @@ def element_functions(law: Law = Diagonal()) -> dict[str, ca.Function]:
     z = ca.vertcat(qa, qb)
 
     u = strains_sx(qa, qb, h)
-    W = law.energy_sx(u - uh, K, h)
-    qm = 0.5 * (qa + qb)
-    T = h * d3_sx(qm) / ca.dot(qm, qm)
+    W, T = element_sx(law, qa, qb, h, K, uh)
 
     objective = W + ca.dot(w, T)
     grad = ca.gradient(objective, z)
