@@ -324,7 +324,8 @@ def test_the_band_residual_and_its_rounding_scale():
 
 def test_the_generated_tangent_band_is_the_numpy_one():
     """The generated library's band (T^T D T, T^T U T in LAPACK's storage), tangent bases, band
-    product and node blocks against their numpy twins, on a system of real size in rows."""
+    product and tangent solve against their numpy twins, and both refusing a zero q_k (the node
+    blocks are held to CasADi's Hessian by the derivatives test above)."""
     fns = compiled_elements.compiled_functions(Diagonal())
     if fns is None:
         pytest.skip("no C compiler: numpy computes everything")
