@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .inertia import InertiaError, orthonormal_rows, robust_count_below
+from .inertia import InertiaError, definite, orthonormal_rows, robust_count_below
 from ..geometry import quaternion as quat
 from .reduced import ReducedHessian, reduced_hessian
 from .spectrum import nearest_eigenpairs
@@ -198,8 +198,6 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     node). Every eigenvalue of A is one of T or of O, with its multiplicity (bisection and the
     banded reduction find all of them, where Lanczos sees a repeated one only through
     round-off), so the lowest ones need no completion."""
-    from scipy.linalg.lapack import dpbtrf
-
     from .spectrum import band_lowest, tridiagonal_count_below, tridiagonal_lowest
 
     nf = len(red.q)
@@ -239,9 +237,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     # node k to k + 1: O[2k + i, 2k + 2 + j] = Au[k, others[i], others[j]]
     band[kd - 2, 2::2], band[kd - 3, 3::2] = Au[:, a, a], Au[:, a, b]
     band[kd - 1, 2::2], band[kd - 2, 3::2] = Au[:, b, a], Au[:, b, b]
-    shifted = band.copy()
-    shifted[kd] += tol
-    if dpbtrf(shifted, lower=0, overwrite_ab=1)[1] != 0:  # O > -tol: nothing below (LAPACK's banded Cholesky)
+    if not definite(band, -tol):  # O > -tol: nothing below
         return None
     negative = tridiagonal_count_below(d, e, -tol)
     k = negative + count

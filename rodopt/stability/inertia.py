@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import LinAlgError, cholesky_banded
 from scipy.sparse.linalg import splu
 
 
@@ -74,15 +73,18 @@ def upper_band(A: sp.spmatrix) -> np.ndarray | None:
     return ab
 
 
-def _cholesky(ab: np.ndarray, shift: float) -> np.ndarray | None:
-    """The banded Cholesky factor of A - shift I (ab: A's upper band), None where it is not
-    positive definite."""
+def definite(ab: np.ndarray, shift: float) -> bool:
+    """Whether A - shift I is positive definite (ab: A's upper band in LAPACK's form, not
+    overwritten), by LAPACK's banded Cholesky (dpbtrf, as scipy's cholesky_banded calls it,
+    without its argument checks: a label asks once or twice)."""
+    from scipy.linalg.lapack import dpbtrf
+
     ab = ab.copy()
     ab[-1] -= shift
-    try:
-        return cholesky_banded(ab, lower=False, overwrite_ab=True, check_finite=False)
-    except LinAlgError:
-        return None
+    info = dpbtrf(ab, lower=0, overwrite_ab=1)[1]
+    if info < 0:
+        raise ValueError(f"illegal value in argument {-info} of dpbtrf")
+    return info == 0
 
 
 def node_blocks(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -133,7 +135,7 @@ def _banded_count(ab: np.ndarray, C: np.ndarray, shift: float, blocks: tuple | N
     # the natural-order block LDL^T in C costs less than the banded Cholesky test alone; where its
     # pivots grow (ldlt.Factored.growth), the cyclic reduction's order keeps the count right
     M = factored(blocks, shift)
-    if M is None and cholesky and _cholesky(ab, shift) is not None:
+    if M is None and cholesky and definite(ab, shift):
         return 0  # M > 0 on the whole space, so on null(C)
     if blocks is None:
         return None
