@@ -177,7 +177,7 @@ class Factored:
         if U.shape != (max(n - 1, 0), 3, 3) or D.shape != (n, 3, 3):
             raise ValueError(f"blocks of shapes {D.shape} and {U.shape}: not (n, 3, 3) and (n - 1, 3, 3)")
         self.size = 3 * n
-        self._D, self._U, self.shift = D, U, float(shift)
+        self.shift = float(shift)
         self.Sinv = np.empty((n, 3, 3))
         self.W = np.empty((max(n - 1, 1), 3, 3))
         neg, growth = ctypes.c_longlong(0), ctypes.c_double(0.0)
