@@ -180,3 +180,18 @@ def test_reduced_hessian_from_a_numeric_problem_is_the_casadi_one():
     assert np.array_equal(upper_band(b.A), upper_band(plain))
     Db, Ub = node_blocks(upper_band(plain))
     assert np.array_equal(Db, b.A._node_blocks[0]) and np.array_equal(Ub, b.A._node_blocks[1])
+
+
+def test_scale_from_node_blocks_is_the_sparse_row_sum_to_the_bit():
+    """ReducedHessian.scale reads the node blocks block_tridiagonal attaches; the split planar
+    label's zero tolerance must be the general path's, so the two sums must agree exactly."""
+    from rodopt.stability.reduced import ReducedHessian, block_tridiagonal
+
+    rng = np.random.default_rng(1)
+    for nf in (2, 3, 17, 40):
+        Ad = rng.standard_normal((nf, 3, 3)) * 10.0 ** rng.uniform(-5, 5, (nf, 1, 1))
+        Ad = Ad + Ad.transpose(0, 2, 1)
+        Au = rng.standard_normal((nf - 1, 3, 3)) * 10.0 ** rng.uniform(-5, 5, (nf - 1, 1, 1))
+        A = block_tridiagonal(Ad, Au, {})
+        red = ReducedHessian(A=A, C=np.zeros((0, 3 * nf)), basis=None, weights=np.ones(nf), q=np.zeros((nf, 4)))
+        assert red.scale() == float(abs(A).sum(axis=1).max())

@@ -212,17 +212,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
         return None
     Ad, Au = blocks
     others = [c for c in range(3) if c != axis]
-    # red.scale(): the largest row sum of |A|, summed in the order of the columns as a sparse
-    # row sum would (the blocks below, on and above the diagonal), so that the zero tolerance is
-    # the general path's to the last bit
-    rows = np.zeros((nf, 3, 9))
-    rows[1:, :, 0:3] = np.abs(Au).transpose(0, 2, 1)
-    rows[:, :, 3:6] = np.abs(Ad)
-    rows[:-1, :, 6:9] = np.abs(Au)
-    total = rows[..., 0].copy()
-    for c in range(1, 9):
-        total += rows[..., c]
-    size = float(np.max(total))
+    size = red.scale()  # from the node blocks: the general path's zero tolerance to the last bit
     tol = max(1e-9 * scale, 1e3 * np.finfo(float).eps * size)
     mixed = max(float(np.max(np.abs(Ad[:, axis, others]))), float(np.max(np.abs(Au[:, axis, others]), initial=0.0)),
                 float(np.max(np.abs(Au[:, others, axis]), initial=0.0)))

@@ -44,9 +44,28 @@ class ReducedHessian:
         """max |A_ij| row sum: bounds the spectrum, sets the roundoff level of eigenvalues."""
         kept = self.__dict__.get("_scale")  # a label asks for it several times; A does not change
         if kept is None:
-            kept = float(abs(self.A).sum(axis=1).max()) if self.size else 0.0
+            blocks = getattr(self.A, "_node_blocks", None)  # block_tridiagonal's
+            if blocks is not None:
+                kept = _block_row_sum(*blocks)
+            else:
+                kept = float(abs(self.A).sum(axis=1).max()) if self.size else 0.0
             object.__setattr__(self, "_scale", kept)
         return kept
+
+
+def _block_row_sum(Ad: np.ndarray, Au: np.ndarray) -> float:
+    """max |A_ij| row sum of the block tridiagonal A from its node blocks, each row summed in
+    the order of its columns (the blocks below, on and above the diagonal) as the sparse row
+    sum is: the same number to the last bit, without the sparse |A| and its row sums."""
+    nf = len(Ad)
+    rows = np.zeros((nf, 3, 9))
+    rows[1:, :, 0:3] = np.abs(Au).transpose(0, 2, 1)
+    rows[:, :, 3:6] = np.abs(Ad)
+    rows[:-1, :, 6:9] = np.abs(Au)
+    total = rows[..., 0].copy()
+    for c in range(1, 9):
+        total += rows[..., c]
+    return float(np.max(total))
 
 
 def node_weights(h: np.ndarray) -> np.ndarray:
