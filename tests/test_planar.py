@@ -524,7 +524,9 @@ def test_the_split_label_reads_the_node_blocks_of_the_reduced_hessian(name):
             assert not np.any(A[3 * k:3 * k + 3, 3 * k + 6:])  # block tridiagonal
     split = planar_stability(v)
     assert split.method == PLANAR_METHOD
-    assert split.zero_tolerance == max(1e-9 * split.scale, 1e3 * np.finfo(float).eps * red.scale())
+    # the general path's tolerance to the bit: its scale the sparse row sum, not the blocks' (ReducedHessian.scale's)
+    sparse_scale = float(abs(red.A).sum(axis=1).max())
+    assert split.zero_tolerance == max(1e-9 * split.scale, 1e3 * np.finfo(float).eps * sparse_scale)
     other = type(red)(A=sp.csc_matrix(A), C=red.C, basis=red.basis, weights=red.weights, q=red.q)
     assert np.array_equal(other.A.toarray(), A)
     assert _node_blocks(other) is None  # its exact zeros dropped: not the pattern A was assembled in
