@@ -43,12 +43,12 @@ class Equilibrium:
     def _moment_at(self, k: int) -> np.ndarray:
         """moment_fixed[k], without the moments of every node where they are not kept yet (the
         cross-check compares the end moments of a 10^5-sample trajectory: 25 ms for two rows); the
-        same einsum on the one row, so the same numbers."""
+        same einsum (quat.body_to_fixed) on the one row, so the same numbers."""
         kept = self.__dict__.get("moment_fixed")
         if kept is not None:
             return kept[k]
         row = slice(k, k + 1) if k >= 0 else slice(k, None)
-        return _frozen(np.einsum("kij,kj->ki", quat.directors(self.q[row]), self.m[row])[0])
+        return _frozen(quat.body_to_fixed(self.q[row], self.m[row])[0])
 
     @property
     def start_moment(self) -> np.ndarray:
