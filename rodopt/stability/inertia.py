@@ -94,22 +94,21 @@ def node_blocks(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     if n % BLOCK or w >= 2 * BLOCK:
         return None
     nb = n // BLOCK
-    i, j = np.meshgrid(np.arange(BLOCK), np.arange(BLOCK), indexing="ij")
     inside = np.zeros_like(ab, bool)
     D = np.zeros((nb, BLOCK, BLOCK))
     U = np.zeros((max(nb - 1, 0), BLOCK, BLOCK))
-    k = np.arange(nb)[:, None, None]
+    first = BLOCK * np.arange(nb)  # each node's first column
     for a in range(BLOCK):
         for b in range(a, BLOCK):
             if b - a <= w:
-                D[:, a, b] = D[:, b, a] = ab[w + a - b, BLOCK * k[:, 0, 0] + b]
-                inside[w + a - b, BLOCK * k[:, 0, 0] + b] = True
+                D[:, a, b] = D[:, b, a] = ab[w + a - b, first + b]
+                inside[w + a - b, first + b] = True
     for a in range(BLOCK):
         for b in range(BLOCK):
             d = BLOCK + b - a
             if d <= w and nb > 1:
-                U[:, a, b] = ab[w - d, BLOCK * k[:-1, 0, 0] + BLOCK + b]
-                inside[w - d, BLOCK * k[:-1, 0, 0] + BLOCK + b] = True
+                U[:, a, b] = ab[w - d, first[:-1] + BLOCK + b]
+                inside[w - d, first[:-1] + BLOCK + b] = True
     if np.any(ab[~inside] != 0):
         return None
     return D, U
