@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .inertia import InertiaError, orthonormal_rows, robust_count_below
+from .inertia import InertiaError, definite, orthonormal_rows, robust_count_below
 from ..geometry import quaternion as quat
 from .reduced import ReducedHessian, reduced_hessian
 from .spectrum import nearest_eigenpairs
@@ -198,8 +198,6 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     node). Every eigenvalue of A is one of T or of O, with its multiplicity (bisection and the
     banded reduction find all of them, where Lanczos sees a repeated one only through
     round-off), so the lowest ones need no completion."""
-    from scipy.linalg.lapack import dpbtrf
-
     from .spectrum import band_lowest, tridiagonal_count_below, tridiagonal_lowest
 
     nf = len(red.q)
@@ -214,17 +212,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
         return None
     Ad, Au = blocks
     others = [c for c in range(3) if c != axis]
-    # red.scale(): the largest row sum of |A|, summed in the order of the columns as a sparse
-    # row sum would (the blocks below, on and above the diagonal), so that the zero tolerance is
-    # the general path's to the last bit
-    rows = np.zeros((nf, 3, 9))
-    rows[1:, :, 0:3] = np.abs(Au).transpose(0, 2, 1)
-    rows[:, :, 3:6] = np.abs(Ad)
-    rows[:-1, :, 6:9] = np.abs(Au)
-    total = rows[..., 0].copy()
-    for c in range(1, 9):
-        total += rows[..., c]
-    size = float(np.max(total))
+    size = red.scale()  # from the node blocks: the general path's zero tolerance to the last bit
     tol = max(1e-9 * scale, 1e3 * np.finfo(float).eps * size)
     mixed = max(float(np.max(np.abs(Ad[:, axis, others]))), float(np.max(np.abs(Au[:, axis, others]), initial=0.0)),
                 float(np.max(np.abs(Au[:, others, axis]), initial=0.0)))
@@ -239,9 +227,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     # node k to k + 1: O[2k + i, 2k + 2 + j] = Au[k, others[i], others[j]]
     band[kd - 2, 2::2], band[kd - 3, 3::2] = Au[:, a, a], Au[:, a, b]
     band[kd - 1, 2::2], band[kd - 2, 3::2] = Au[:, b, a], Au[:, b, b]
-    shifted = band.copy()
-    shifted[kd] += tol
-    if dpbtrf(shifted, lower=0, overwrite_ab=1)[1] != 0:  # O > -tol: nothing below (LAPACK's banded Cholesky)
+    if not definite(band, -tol):  # O > -tol: nothing below
         return None
     negative = tridiagonal_count_below(d, e, -tol)
     k = negative + count

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import LinAlgError, cholesky_banded
 from scipy.sparse.linalg import splu
 
 
@@ -74,15 +73,18 @@ def upper_band(A: sp.spmatrix) -> np.ndarray | None:
     return ab
 
 
-def _cholesky(ab: np.ndarray, shift: float) -> np.ndarray | None:
-    """The banded Cholesky factor of A - shift I (ab: A's upper band), None where it is not
-    positive definite."""
+def definite(ab: np.ndarray, shift: float) -> bool:
+    """Whether A - shift I is positive definite (ab: A's upper band in LAPACK's form, not
+    overwritten), by LAPACK's banded Cholesky (dpbtrf, as scipy's cholesky_banded calls it,
+    without its argument checks: a label asks once or twice)."""
+    from scipy.linalg.lapack import dpbtrf
+
     ab = ab.copy()
     ab[-1] -= shift
-    try:
-        return cholesky_banded(ab, lower=False, overwrite_ab=True, check_finite=False)
-    except LinAlgError:
-        return None
+    info = dpbtrf(ab, lower=0, overwrite_ab=1)[1]
+    if info < 0:
+        raise ValueError(f"illegal value in argument {-info} of dpbtrf")
+    return info == 0
 
 
 def node_blocks(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -92,22 +94,21 @@ def node_blocks(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     if n % BLOCK or w >= 2 * BLOCK:
         return None
     nb = n // BLOCK
-    i, j = np.meshgrid(np.arange(BLOCK), np.arange(BLOCK), indexing="ij")
     inside = np.zeros_like(ab, bool)
     D = np.zeros((nb, BLOCK, BLOCK))
     U = np.zeros((max(nb - 1, 0), BLOCK, BLOCK))
-    k = np.arange(nb)[:, None, None]
+    first = BLOCK * np.arange(nb)  # each node's first column
     for a in range(BLOCK):
         for b in range(a, BLOCK):
             if b - a <= w:
-                D[:, a, b] = D[:, b, a] = ab[w + a - b, BLOCK * k[:, 0, 0] + b]
-                inside[w + a - b, BLOCK * k[:, 0, 0] + b] = True
+                D[:, a, b] = D[:, b, a] = ab[w + a - b, first + b]
+                inside[w + a - b, first + b] = True
     for a in range(BLOCK):
         for b in range(BLOCK):
             d = BLOCK + b - a
             if d <= w and nb > 1:
-                U[:, a, b] = ab[w - d, BLOCK * k[:-1, 0, 0] + BLOCK + b]
-                inside[w - d, BLOCK * k[:-1, 0, 0] + BLOCK + b] = True
+                U[:, a, b] = ab[w - d, first[:-1] + BLOCK + b]
+                inside[w - d, first[:-1] + BLOCK + b] = True
     if np.any(ab[~inside] != 0):
         return None
     return D, U
@@ -133,7 +134,7 @@ def _banded_count(ab: np.ndarray, C: np.ndarray, shift: float, blocks: tuple | N
     # the natural-order block LDL^T in C costs less than the banded Cholesky test alone; where its
     # pivots grow (ldlt.Factored.growth), the cyclic reduction's order keeps the count right
     M = factored(blocks, shift)
-    if M is None and cholesky and _cholesky(ab, shift) is not None:
+    if M is None and cholesky and definite(ab, shift):
         return 0  # M > 0 on the whole space, so on null(C)
     if blocks is None:
         return None
