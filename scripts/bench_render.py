@@ -117,6 +117,10 @@ def split(tree: Path, scene: str) -> dict:
 def against(peer: Path, repeats: int, scene: str) -> None:
     """`rodopt run` wall times, this tree against ``peer``, interleaved; then the split."""
     trees = {"this tree": ROOT, "peer": peer}
+    import compileall
+
+    for tree in trees.values():  # as an installed package is (and bench_default.py does), whatever PYTHONDONTWRITEBYTECODE says
+        compileall.compile_dir(str(tree / "rodopt"), quiet=1)
     # the report's plots in a second process (RODOPT_PLOTS_PROCESS=1, off by default) or in this one
     # (rodopt.report.ahead); a peer without the switch ignores it
     variants = {"this tree, plots in a 2nd process": (ROOT, {"RODOPT_PLOTS_PROCESS": "1"}),

@@ -113,3 +113,58 @@ def test_a_bad_plots_process_value_is_refused_before_any_solve(monkeypatch, tmp_
     assert not (tmp_path / "runs").exists()
     with pytest.raises(Exception, match="RODOPT_PLOTS_PROCESS"):
         ahead.second_process({"RODOPT_PLOTS_PROCESS": value})
+
+
+def embedded_pngs(html: str) -> list[np.ndarray]:
+    import re
+
+    return [pixels(b) for b in re.findall(r"data:image/png;base64,([A-Za-z0-9+/=]+)", html)]
+
+
+@pytest.fixture
+def started(monkeypatch):
+    """Every PlotsAhead made in the test, with whether its child was alive when the solve began."""
+    import rodopt.run
+
+    made, at_solve = [], []
+
+    class Recorded(ahead.PlotsAhead):
+        def __init__(self, *a, **k):
+            made.append(self)
+            super().__init__(*a, **k)
+
+    real = rodopt.run.solve
+
+    def solve(*a, **k):
+        at_solve.append([p.process is not None and p.process.poll() is None for p in made])
+        return real(*a, **k)
+
+    monkeypatch.setattr(ahead, "PlotsAhead", Recorded)
+    monkeypatch.setattr(rodopt.run, "solve", solve)
+    return made, at_solve
+
+
+def test_rodopt_run_starts_the_plots_child_before_the_solve_and_reports_the_same(run_dir, tmp_path, monkeypatch, started):
+    made, at_solve = started
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "1")
+    assert main(["run", str(run_dir.parent / "tip.yaml"), "--out", str(tmp_path / "child"), "--quiet"]) == 0
+    assert len(made) == 1 and at_solve == [[True]]  # importing matplotlib while this process solved
+    assert made[0].process.returncode == 0 and made[0].path is None  # it drew the plots; its input is gone
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "0")
+    assert main(["run", str(run_dir.parent / "tip.yaml"), "--out", str(tmp_path / "here"), "--quiet"]) == 0
+    assert len(made) == 1  # none started for 0
+    here = embedded_pngs((tmp_path / "here" / "report.html").read_text())
+    got = embedded_pngs((tmp_path / "child" / "report.html").read_text())
+    assert len(got) == len(here) >= 5 and all(np.array_equal(a, b) for a, b in zip(got, here))
+
+
+def test_bad_input_or_no_render_leaves_no_plots_child(tmp_path, monkeypatch, capsys, started):
+    made, _ = started
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "1")
+    assert main(["run", str(tmp_path / "missing.yaml"), "--out", str(tmp_path / "r")]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert len(made) == 1 and made[0].process.returncode is not None  # started, then stopped
+    assert not (tmp_path / "r").exists()
+    (tmp_path / "tip.yaml").write_text(SCENE)
+    assert main(["run", str(tmp_path / "tip.yaml"), "--out", str(tmp_path / "r"), "--quiet", "--no-render"]) == 0
+    assert len(made) == 1  # --no-render draws no plots: no child

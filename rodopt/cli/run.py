@@ -12,6 +12,7 @@ if TYPE_CHECKING:
     from importlib.resources.abc import Traversable
     from pathlib import Path
 
+    from ..report.ahead import PlotsAhead
     from ..result import Result
     from ..scene.schema import Scene
 
@@ -68,10 +69,11 @@ def load_for_run(args: argparse.Namespace) -> Scene:
     return scene
 
 
-def write_artifacts(stage: Path, result: Result, args: argparse.Namespace) -> list[str]:
+def write_artifacts(stage: Path, result: Result, args: argparse.Namespace, *, ahead: PlotsAhead | None = None) -> list[str]:
     """Files besides result.json and the arrays; each writer returns the names it wrote.
     The report goes last: it is built from the files in the stage, and embeds the PNGs the
-    renderer listed under result.json's "pictures"."""
+    renderer listed under result.json's "pictures". ``ahead``: the report plots' child process,
+    started earlier (``plots_child``); it is sent the plots here, or one is started here."""
     from ..io.hamiltonian import write_hamiltonian
     from ..render.outputs import render_run
     from ..report import write_report
@@ -80,11 +82,17 @@ def write_artifacts(stage: Path, result: Result, args: argparse.Namespace) -> li
     # `rodopt report DIR` draws them later
     figures = getattr(args, "render", None) is not False
     written = write_hamiltonian(stage, result)  # first: the report's plots read it
-    ahead = None
-    if figures:
+    if not figures:
+        ahead = None
+    elif ahead is None:
         from ..report.ahead import plots_ahead
 
         ahead = plots_ahead(stage)  # where a core is free, drawn by a second process during the pictures
+    else:
+        from ..report.data import read_run
+        from ..report.run_report import figure_calls
+
+        ahead.send(figure_calls(read_run(stage)))
     try:
         written = render_run(stage, result, enabled=getattr(args, "render", None)) + written
         if getattr(args, "study", None) is not None:
@@ -220,9 +228,31 @@ def sensitivity_lines(result: Result) -> list[str]:
     return lines
 
 
+def plots_child(args: argparse.Namespace) -> PlotsAhead | None:
+    """The report plots' child process, started before the scene is read (where the report
+    draws its plots and a second process is used: rodopt.report.ahead), so that its imports
+    run beside this process's solve; None where there is none to start."""
+    from ..report.ahead import PlotsAhead, plots_process_setting
+
+    plots_process_setting()  # a bad RODOPT_PLOTS_PROCESS is bad input: refused before anything starts
+    if getattr(args, "render", None) is False:
+        return None
+    ahead = PlotsAhead()
+    return ahead if ahead.process is not None else None
+
+
 def handle(args: argparse.Namespace) -> int:
     """Run ``rodopt run``: load, solve, check and write the run directory; the exit status (0
     converged, 2 bad input, 3 not converged)."""
+    ahead = plots_child(args)
+    try:
+        return _handle(args, ahead)
+    finally:
+        if ahead is not None:
+            ahead.close()  # a run that stopped before its report leaves no child (after it: nothing to do)
+
+
+def _handle(args: argparse.Namespace, ahead: PlotsAhead | None) -> int:
     from ..io.rundir import choose_output, staged, write_result
     from ..run import solve
     from . import EXIT_NOT_CONVERGED, EXIT_OK, EXIT_UNCONFIRMED
@@ -241,7 +271,7 @@ def handle(args: argparse.Namespace) -> int:
         result.sensitivities(paths)
     with staged(out) as stage:
         write_result(stage, result)
-        write_artifacts(stage, result, args)
+        write_artifacts(stage, result, args, ahead=ahead)
     log.info("done in %.2f s", time.perf_counter() - t0)
     if not args.quiet:
         print("\n".join(summary(result, out)))

@@ -40,15 +40,19 @@ log = logging.getLogger("rodopt.report")
 
 TIMEOUT = 120.0
 
-# Loads plots.py by its path, so that the child imports numpy and matplotlib only.
+# Loads plots.py by its path, so that the child imports numpy and matplotlib only; it imports
+# them as soon as it starts (most of its time), then waits for the path of its input on stdin.
 CHILD = r"""
 import importlib.util, json, pickle, sys
-with open(sys.argv[2], "rb") as f:
-    calls = pickle.load(f)
 spec = importlib.util.spec_from_file_location("rodopt_report_plots", sys.argv[1])
 plots = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(plots)
-json.dump([getattr(plots, name)(*args) for name, args in calls], sys.stdout)
+import matplotlib.backends.backend_agg, matplotlib.figure, matplotlib.ticker
+name = sys.stdin.readline().strip()
+if name:
+    with open(name, "rb") as f:
+        calls = pickle.load(f)
+    json.dump([getattr(plots, name)(*args) for name, args in calls], sys.stdout)
 """
 
 
@@ -73,27 +77,48 @@ def second_process(environ: Mapping[str, str] = os.environ) -> bool:
 
 
 class PlotsAhead:
-    """The figure calls of a report (``run_report.figure_calls``), drawn by a child process
-    started at once; ``drawn()`` waits for it and returns the entries for ``run_report.build``."""
+    """The figure calls of a report (``run_report.figure_calls``), drawn by a child process;
+    ``drawn()`` waits for it and returns the entries for ``run_report.build``.
 
-    def __init__(self, calls: list[tuple]):
-        self.calls = calls
-        self.figures = [(c[2], c[3]) for c in calls if c[0] == "figure"]
+    ``PlotsAhead()`` starts the child at once (where a second process is used, see
+    ``second_process``): it imports numpy and matplotlib while this process solves, and draws
+    when ``send(calls)`` hands it the calls. ``PlotsAhead(calls)`` starts and sends in one go."""
+
+    def __init__(self, calls: list[tuple] | None = None):
+        self.calls: list[tuple] | None = None
+        self.figures: list[tuple] = []
         self.process: subprocess.Popen | None = None
         self.path: Path | None = None
-        if not self.figures or not second_process():
+        if second_process():
+            try:
+                env = dict(os.environ, MPLBACKEND="Agg")
+                self.process = subprocess.Popen([sys.executable, "-c", CHILD, plots.__file__], env=env, stdin=subprocess.PIPE,
+                                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+            except OSError as e:
+                log.debug("report plots drawn in this process: %s", e)
+        if calls is not None:
+            self.send(calls)
+
+    def send(self, calls: list[tuple]) -> None:
+        """Hand the child its figure calls (a pickle in a temporary file, its path on the child's
+        stdin: a path never fills the pipe while the child is still importing)."""
+        self.calls = calls
+        self.figures = [(c[2], c[3]) for c in calls if c[0] == "figure"]
+        if self.process is None:
+            return
+        if not self.figures:
+            self.close()
             return
         try:
             fd, name = tempfile.mkstemp(prefix="rodopt-plots-", suffix=".pickle")
             self.path = Path(name)
             with os.fdopen(fd, "wb") as f:
                 pickle.dump(self.figures, f, protocol=pickle.HIGHEST_PROTOCOL)
-            env = dict(os.environ, MPLBACKEND="Agg")
-            self.process = subprocess.Popen([sys.executable, "-c", CHILD, plots.__file__, name], env=env,
-                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL)  # fmt: skip
-        except (OSError, pickle.PicklingError) as e:
+            self.process.stdin.write(name.encode() + b"\n")
+            self.process.stdin.flush()
+        except (OSError, pickle.PicklingError) as e:  # a child already dead: a broken pipe
             log.debug("report plots drawn in this process: %s", e)
-            self._clean()
+            self.close()
 
     def _clean(self) -> None:
         if self.path is not None:
@@ -101,8 +126,8 @@ class PlotsAhead:
             self.path = None
 
     def _from_child(self) -> list[str] | None:
-        if self.process is None:
-            return None
+        if self.process is None or self.process.returncode is not None or self.path is None:
+            return None  # none started, closed, or never sent its calls
         try:
             out, err = self.process.communicate(timeout=TIMEOUT)
         except subprocess.TimeoutExpired:
@@ -127,9 +152,10 @@ class PlotsAhead:
 
     def close(self) -> None:
         """Stop the child and remove its input, where the run ends without its report."""
-        if self.process is not None and self.process.poll() is None:
-            self.process.kill()
-            self.process.communicate()
+        if self.process is not None and self.process.returncode is None:
+            if self.process.poll() is None:
+                self.process.kill()
+            self.process.communicate()  # its pipes closed, its exit status collected
         self._clean()
 
     def drawn(self) -> list[tuple]:

@@ -10,12 +10,15 @@ import csv
 import html
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..io.rundir import write_json
 from ..result import jsonable
-from ..study.run import Study
+
+if TYPE_CHECKING:  # a run's report reads the names here: the study's solvers (and scipy.special) stay unloaded
+    from ..study.run import Study
 
 JSON, CSV, MARKDOWN = "study.json", "study.csv", "study.md"
 SPEED_CHART, ORDER_CHART = "speed_error.png", "error_vs_elements.png"
