@@ -152,7 +152,7 @@ def test_rodopt_run_starts_the_plots_child_before_the_solve_and_reports_the_same
     assert made[0].process.returncode == 0 and made[0].path is None  # it drew the plots; its input is gone
     monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "0")
     assert main(["run", str(run_dir.parent / "tip.yaml"), "--out", str(tmp_path / "here"), "--quiet"]) == 0
-    assert len(made) == 1  # none started for 0
+    assert [p.process is not None for p in made] == [True, False, False]  # none started for 0 (early or late)
     here = embedded_pngs((tmp_path / "here" / "report.html").read_text())
     got = embedded_pngs((tmp_path / "child" / "report.html").read_text())
     assert len(got) == len(here) >= 5 and all(np.array_equal(a, b) for a, b in zip(got, here))
@@ -167,4 +167,4 @@ def test_bad_input_or_no_render_leaves_no_plots_child(tmp_path, monkeypatch, cap
     assert not (tmp_path / "r").exists()
     (tmp_path / "tip.yaml").write_text(SCENE)
     assert main(["run", str(tmp_path / "tip.yaml"), "--out", str(tmp_path / "r"), "--quiet", "--no-render"]) == 0
-    assert len(made) == 1  # --no-render draws no plots: no child
+    assert sum(p.process is not None for p in made) == 1  # --no-render draws no plots: no child
