@@ -8,8 +8,10 @@ OpenGL context); medians over the repeats are printed.
 
 With ``--peer DIR`` (another checkout of rodopt, e.g. ``git worktree add /tmp/main-pictures
 main``): the wall time of ``rodopt run`` of the default scene (the README's quick start) with
-pictures and with ``--no-render``, this tree and the peer interleaved run for run in fresh
-processes, medians and ratios; then the split of a run's picture part in one fresh process per
+pictures (as a user runs it, RODOPT_PLOTS_PROCESS unset, then with the report's plots forced
+into a second process and into the run's own) and with ``--no-render``, this tree and the peer
+interleaved run for run in fresh processes, medians and ratios; both trees byte-compiled first
+(compileall, as an installed package is, whatever PYTHONDONTWRITEBYTECODE says); then the split of a run's picture part in one fresh process per
 repeat (importing pyvista, or vtk's rendering where the tree draws with vtk alone, the backend probe, the drawing and its PNGs, the report with its
 plots), each tree's own code:
 
@@ -75,7 +77,7 @@ t = c(); write_result(stage, result); out["result.json, arrays"] = c() - t
 t = c()
 try:  # a tree that draws with vtk alone (rodopt.render.meshes) imports vtk's rendering, not pyvista
     import rodopt.render.meshes
-    import vtkmodules.vtkRenderingOpenGL2, vtkmodules.vtkRenderingFreeType, vtkmodules.vtkRenderingAnnotation, vtkmodules.vtkFiltersSources, vtkmodules.vtkInteractionStyle
+    import vtkmodules.vtkRenderingOpenGL2, vtkmodules.vtkRenderingFreeType, vtkmodules.vtkRenderingAnnotation, vtkmodules.vtkFiltersSources
 except ImportError:
     import pyvista; pyvista.Plotter
 out["import pyvista / vtk"] = c() - t
@@ -93,10 +95,11 @@ print(json.dumps(out))
 """
 
 
-def timed_run(tree: Path, flags: list[str], extra: dict | None = None) -> float:
-    """Wall seconds of one `rodopt run` of the default scene with ``tree``'s code."""
+def timed_run(tree: Path, flags: list[str], extra: dict | None = None, base: dict | None = None) -> float:
+    """Wall seconds of one `rodopt run` of the default scene with ``tree``'s code (environment ``base``,
+    default this one's, and ``extra``)."""
     with tempfile.TemporaryDirectory() as tmp:
-        env = {**os.environ, "PYTHONPATH": str(tree), "MPLBACKEND": "Agg", **(extra or {})}
+        env = {**(os.environ if base is None else base), "PYTHONPATH": str(tree), "MPLBACKEND": "Agg", **(extra or {})}
         t = time.perf_counter()
         done = subprocess.run([sys.executable, "-m", "rodopt", "run", "--out", str(Path(tmp) / "r"), "--quiet", *flags],
                               cwd=tree, env=env, capture_output=True, text=True)  # fmt: skip
@@ -121,17 +124,18 @@ def against(peer: Path, repeats: int, scene: str) -> None:
 
     for tree in trees.values():  # as an installed package is (and bench_default.py does), whatever PYTHONDONTWRITEBYTECODE says
         compileall.compile_dir(str(tree / "rodopt"), quiet=1)
-    # the report's plots in a second process (RODOPT_PLOTS_PROCESS=1, off by default) or in this one
-    # (rodopt.report.ahead); a peer without the switch ignores it
-    variants = {"this tree, plots in a 2nd process": (ROOT, {"RODOPT_PLOTS_PROCESS": "1"}),
+    # as a user runs it (RODOPT_PLOTS_PROCESS unset: auto, a second process for the report's plots where a
+    # core is free), then forced either way (rodopt.report.ahead); the peer as a user runs it
+    unset = {k: v for k, v in os.environ.items() if k != "RODOPT_PLOTS_PROCESS"}
+    variants = {"this tree (auto)": (ROOT, {}), "this tree, plots in a 2nd process": (ROOT, {"RODOPT_PLOTS_PROCESS": "1"}),
                 "this tree, plots in-process": (ROOT, {"RODOPT_PLOTS_PROCESS": "0"}), "peer": (peer, {})}
     print(f"load average at the start: {' '.join(f'{x:.1f}' for x in os.getloadavg())} ({os.cpu_count()} cores)")
     for flags, target in (([], 2.5), (["--no-render"], 1.5)):
-        runs = variants if not flags else {k: v for k, v in variants.items() if "2nd" not in k}
+        runs = variants if not flags else {k: v for k, v in variants.items() if "plots" not in k}
         times = {name: [] for name in runs}
         for _ in range(repeats):
             for name, (tree, extra) in runs.items():
-                times[name].append(timed_run(tree, flags, extra))
+                times[name].append(timed_run(tree, flags, extra, base=unset))
         med = {name: statistics.median(v) for name, v in times.items()}
         label = " ".join(flags) or "with pictures"
         print(f"rodopt run {label}, median of {repeats} fresh runs (target <= {target:g} s), interleaved:")
@@ -150,6 +154,7 @@ def against(peer: Path, repeats: int, scene: str) -> None:
     pictures = ("import pyvista / vtk", "probe", "draw + PNGs", "report + plots")
     a, b = (statistics.median(sum(r[k] for k in pictures) for r in splits[name]) for name in trees)
     print(f"  {'pictures (the 4 above)':<22} {a:9.3f} {b:9.3f}  ratio {a / b:.2f}")
+    print(f"load average at the end: {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
 
 
 def main() -> None:

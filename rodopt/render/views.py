@@ -110,7 +110,6 @@ class Canvas:
     without pyvista: rodopt.render.meshes says why)."""
 
     def __init__(self, size: tuple[int, int], background: str = "#ffffff"):
-        import vtkmodules.vtkInteractionStyle  # noqa: F401  (vtk's object factories, as pyvista loads them)
         import vtkmodules.vtkRenderingFreeType  # noqa: F401  (text)
         import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (the OpenGL windows; the backend is chosen by rodopt.render.backend)
         from vtkmodules.vtkRenderingAnnotation import vtkAxesActor
