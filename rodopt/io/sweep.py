@@ -22,12 +22,15 @@ import os
 import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..continuation.point import Point, columns
 from ..result import jsonable
 from .rundir import OutputError, current_umask
+
+if TYPE_CHECKING:  # the atomic writers here serve every run: the sweep machinery loads with the sweep
+    from ..continuation.point import Point
 
 STATE = "sweep.json"
 POINTS = "points"
@@ -61,6 +64,8 @@ def atomic_json(path: Path, data: object) -> None:
 
 def csv_text(rows: list[dict]) -> str:
     """branch.csv's text: the header of ``columns()`` and one line a row (floats to 15 digits)."""
+    from ..continuation.point import columns
+
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=columns(), extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
