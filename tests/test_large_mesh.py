@@ -15,7 +15,7 @@ import rodopt
 from analytic import bisshopp_drucker
 from rodopt.constitutive import Diagonal
 from rodopt.constitutive.matrix import Coupled
-from rodopt.variational import compiled_elements, numeric, sequenced
+from rodopt.variational import banded, compiled_elements, numeric, sequenced
 from rodopt.variational import solve as vs
 from rodopt.variational.banded import BandedSingular, bordered_solve, matvec
 from rodopt.variational.elements import element_functions
@@ -220,7 +220,6 @@ def test_tangent_bands_of_one_size_in_two_threads_keep_their_own_factors(compile
     own system (the dense solve's answer)."""
     import threading
 
-    from rodopt.variational import banded
     from rodopt.variational.banded import TangentBand
 
     rng = np.random.default_rng(11)
@@ -240,7 +239,6 @@ def test_tangent_bands_of_one_size_in_two_threads_keep_their_own_factors(compile
 def test_refinement_stops_at_the_rounding_floor(monkeypatch):
     """Asked for a residual below rounding (rtol = 0), iterative refinement stops once a step no
     longer halves the residual, with the answer splu gives, instead of running all its steps."""
-    from rodopt.variational import banded
 
     rng = np.random.default_rng(9)
     nf, k = 30, 3
@@ -260,7 +258,6 @@ def test_refinement_stops_where_the_residual_is_rounding_noise(compiled, monkeyp
     system after the first solve, with the answer the halving rule alone reaches in more solves;
     on a nearly dependent border (the first solve's residual above that floor) it takes every
     refinement the halving rule takes (a floor declared too early would skip them)."""
-    from rodopt.variational import banded
 
     fns = compiled_elements.compiled_functions(Diagonal()) if compiled else None
     if compiled and fns is None:
@@ -299,6 +296,41 @@ def test_refinement_stops_where_the_residual_is_rounding_noise(compiled, monkeyp
             assert got[True][0] == 1 < got[False][0], (got[True][0], got[False][0])
 
 
+@pytest.mark.parametrize("compiled", [True, False])
+def test_refinement_stops_at_what_the_caller_needs(compiled, monkeypatch):
+    """With an absolute target ``atol`` (a Newton step's: a fraction of its tolerance on F),
+    refinement stops at the first solution whose residual is below it, and that solution's
+    residual, measured on the dense matrix, is below atol; with none it refines on (the
+    system's first solve leaves a residual well above rounding)."""
+    fns = compiled_elements.compiled_functions(Diagonal()) if compiled else None
+    if compiled and fns is None:
+        pytest.skip("no C compiler")
+    rng = np.random.default_rng(4)
+    nf, k = 120, 3
+    D, U, n2q = _random_band(rng, nf)
+    E = rng.normal(size=(5 * nf, k))
+    E[4::5] = 0.0
+    E[:, 2] = E[:, 0] + 1e-3 * E[:, 2]  # a nearly dependent border: the first solve is not at rounding
+    D[::7] *= 1e3
+    r, s = rng.normal(size=5 * nf), rng.normal(size=k)
+    M = _dense(D, U, n2q, E)[0]
+    b = np.r_[r, s]
+    solves = []
+    good = banded.TangentBand.solve
+    monkeypatch.setattr(banded.TangentBand, "solve", lambda self, b, **kw: solves.append(1) or good(self, b, **kw))
+    first = np.concatenate(bordered_solve(D, U, n2q, E, r, s, rtol=0.0, refine=0, compiled=fns))
+    err0 = np.max(np.abs(b - M @ first))
+    assert err0 > 1e-13  # above rounding: refinement has work to do
+    for atol, most in ((2 * err0, 1), (0.0, None)):
+        solves.clear()
+        x = np.concatenate(bordered_solve(D, U, n2q, E, r, s, rtol=0.0, refine=20, atol=atol, compiled=fns))
+        err = np.max(np.abs(b - M @ x))
+        if most is None:
+            assert len(solves) >= 3 and err < 0.1 * err0, (len(solves), err, err0)
+        else:
+            assert len(solves) == most and err <= atol, (len(solves), err, atol)
+
+
 def test_the_band_residual_and_its_rounding_scale():
     """r - B z - E t, its max and its max against |r| + |B| |z| + |E t|, and E^T z (the generated
     pass and its numpy twin) against the dense matrices; a zero scale with a zero residual is 0."""
@@ -314,10 +346,11 @@ def test_the_band_residual_and_its_rounding_scale():
     ratio = np.max(np.abs(ref) / (np.abs(r) + np.abs(B) @ np.abs(z) + np.abs(E @ t)))
     fns = compiled_elements.compiled_functions(Diagonal())
     for c in ([fns.band_residual] if fns is not None else []) + [residual]:
-        res, err, q, Ez = c(D, U, n2q, z, r, E, t)
+        res, err, q, Ez, Eaz = c(D, U, n2q, z, r, E, t)
         assert np.max(np.abs(res - ref)) <= 1e-13 * np.max(np.abs(B @ z))
         assert abs(err - np.max(np.abs(ref))) <= 1e-13 * err and abs(q - ratio) <= 1e-12 * ratio
         assert np.max(np.abs(Ez - E.T @ z)) <= 1e-13 * np.max(np.abs(E.T @ z))
+        assert np.max(np.abs(Eaz - np.abs(E).T @ np.abs(z))) <= 1e-13 * np.max(np.abs(E).T @ np.abs(z))
         zero = np.zeros_like(z)
         assert c(D, U, n2q, zero, zero, E, np.zeros(k))[1:3] == (0.0, 0.0)
 
@@ -345,11 +378,43 @@ def test_the_generated_tangent_band_is_the_numpy_one():
     z = rng.normal(size=5 * nf)
     assert np.max(np.abs(fns.band_matvec(D, U, n2q, z) - matvec(D, U, n2q, z))) <= 1e-13 * np.max(np.abs(matvec(D, U, n2q, z)))
     b = rng.normal(size=(5 * nf, 3))
-    assert np.allclose(TangentBand(D, U, n2q, fns).solve(b), TangentBand(D, U, n2q, None).solve(b), rtol=0, atol=1e-12)
+    band = TangentBand(D, U, n2q, fns)
+    assert band.lu is None and band.growth <= banded.MAX_GROWTH  # the block LDL^T: no band, no dgbtrf
+    assert np.allclose(band.solve(b), TangentBand(D, U, n2q, None).solve(b), rtol=0, atol=1e-12)
     n2q[4] = 0.0
     for c in (fns, None):
         with pytest.raises(BandedSingular):
             TangentBand(D, U, n2q, c)
+
+
+def test_a_band_whose_natural_pivots_grow_is_factorised_with_row_interchanges(monkeypatch):
+    """A regular band whose first tangent block is near-singular (eigenvalue 1e-8 along a
+    direction its neighbour couples to): the block LDL^T's pivots grow by 1e13, so the banded LU
+    (dgbtrf, row interchanges) is taken, and it solves to rounding; the block LDL^T forced on it
+    (the growth guard removed: the mutation) leaves an error above 1e-4."""
+    fns = compiled_elements.compiled_functions(Diagonal())
+    if fns is None:
+        pytest.skip("no C compiler: numpy computes everything")
+    from rodopt.geometry.quaternion import B as QB
+    from rodopt.variational.banded import TangentBand
+
+    rng = np.random.default_rng(7)
+    nf = 30
+    D, U, n2q = _random_band(rng, nf)
+    tau = (np.einsum("ijl,l->ji", QB, n2q[0]) / np.linalg.norm(n2q[0])) @ np.array([1.0, 2.0, -1.0]) / np.sqrt(6)
+    P = np.eye(4) - np.outer(tau, tau)  # tau: a unit tangent of node 0
+    D[0] = P @ D[0] @ P + 1e-8 * np.outer(tau, tau)
+    M = _dense(D, U, n2q, np.zeros((5 * nf, 0)))[1]
+    assert np.linalg.cond(M) < 1e5  # the matrix itself is well conditioned: rounding errors of 1e-11 at most
+    b = rng.normal(size=(5 * nf, 2))
+    ref = np.linalg.solve(M, b)
+    band = TangentBand(D, U, n2q, fns)
+    assert band.lu is not None  # the pivoting route
+    assert np.max(np.abs(band.solve(b.copy()) - ref)) <= 1e-11 * np.max(np.abs(ref))
+    monkeypatch.setattr(banded, "MAX_GROWTH", np.inf)
+    forced = TangentBand(D, U, n2q, fns)
+    assert forced.lu is None and forced.growth > 1e12
+    assert np.max(np.abs(forced.solve(b.copy()) - ref)) > 1e-4 * np.max(np.abs(ref))
 
 
 def test_a_singular_band_is_cured_by_a_local_gauge_or_deflation_and_refused_otherwise():
@@ -614,7 +679,6 @@ def test_mesh_sequencing_without_a_c_compiler_gives_the_compiled_answer(sequenci
     hint off (small_pages around the solve)."""
     from numpy._core.multiarray import _set_madvise_hugepage as setter
 
-    from rodopt.variational import banded
 
     monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
     scene = _scene("hard/09-100k-elements.yaml", 400)
@@ -735,7 +799,6 @@ def test_a_refinement_step_gone_nan_keeps_the_solution_before_it(monkeypatch):
     """A refinement solve that returns NaN (an overflow in the correction) must not throw away
     the accurate solution it was refining: the earlier one is kept, not the NaN (which was then
     refused as singular and sent the Newton step to the whole matrix's LU)."""
-    from rodopt.variational import banded
 
     rng = np.random.default_rng(11)
     nf, k = 30, 3

@@ -4,14 +4,11 @@ as L Delta L^T in its natural order by generated C: its inertia and its solves i
 each, where a C compiler exists (rodopt.codegen's cache); where none does, the numpy cyclic
 reduction of rodopt.stability.blocks and LAPACK's banded LU do the same work.
 
-With M = tridiag(U^T, D, U) - shift I, the block pivots are S_0 = D_0 - shift I and
-S_{k+1} = D_{k+1} - shift I - U_k^T S_k^-1 U_k (the discrete Riccati matrices of the inertia
-count, rodopt.stability.inertia), and L_{k+1,k} = U_k^T S_k^-1 = W_k^T with W_k = S_k^-1 U_k.
-Sylvester's law gives inertia(M) = sum_k inertia(S_k), each S_k's from the signs of its leading
-principal minors (the pivots of its own unpivoted LDL^T), as ``blocks._negatives``. A solve
-reads S_k^-1 and W_k (18 numbers a node, 14 MB at 10^5 nodes) where LAPACK's banded LU of the
-same matrix reads its 16-row band twice (38 MB): the shift-invert Lanczos is bound by that
-memory traffic.
+The factorisation and its solve are rodopt.block_ldlt's C (the pivots S_k are the discrete
+Riccati matrices of the inertia count, rodopt.stability.inertia; the inertia of each from the
+signs of its leading principal minors, as ``blocks._negatives``). A solve reads S_k^-1 and W_k
+(18 numbers a node, 14 MB at 10^5 nodes) where LAPACK's banded LU of the same matrix reads its
+16-row band twice (38 MB): the shift-invert Lanczos is bound by that memory traffic.
 
 No pivoting: an exactly zero or non-finite pivot raises PivotError (the inertia count nudges its
 shift), and nothing bounds the growth of the pivots, which the backward error of the
@@ -29,101 +26,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..block_ldlt import MAX_GROWTH, SOURCE
 from .blocks import PivotError
 
-_SOURCE = r"""
-#include <math.h>
-#include <stdlib.h>
-/* M = tridiag(U^T, D, U) - shift I (D: n 3x3 blocks row-major, U: n-1), factored as L Delta L^T:
-   Sinv[k] = S_k^-1, W[k] = S_k^-1 U_k. Returns 0, or k + 1 where the pivot S_k has a zero or
-   non-finite leading minor; *negative: the negative eigenvalues of M; *growth: max |L||Delta||L^T| / max |M|. */
-long long rodopt_bldl_factor(long long n, const double* D, const double* U, double shift, double* Sinv, double* W,
-                             long long* negative, double* growth) {
-  double S[9], P[9], Sp[9], big = 0.0, norm = 0.0;
-  long long neg = 0, k;
-  int i, j, a, b;
-  for (k = 0; k < n; ++k) {
-    for (i = 0; i < 9; ++i) S[i] = D[9 * k + i];
-    S[0] -= shift; S[4] -= shift; S[8] -= shift;
-    for (i = 0; i < 9; ++i) norm = fmax(norm, fabs(S[i]));
-    if (k > 0) { /* S -= U_{k-1}^T W_{k-1}; |L||Delta||L^T| there: |W|^T |S_{k-1}| |W| */
-      const double* u = U + 9 * (k - 1);
-      const double* w = W + 9 * (k - 1);
-      for (i = 0; i < 9; ++i) norm = fmax(norm, fabs(u[i]));
-      for (i = 0; i < 3; ++i)
-        for (j = 0; j < 3; ++j) {
-          double t = 0.0, g = 0.0;
-          for (a = 0; a < 3; ++a) {
-            t += u[3 * a + i] * w[3 * a + j];
-            for (b = 0; b < 3; ++b) g += fabs(w[3 * a + i]) * fabs(Sp[3 * a + b]) * fabs(w[3 * b + j]);
-          }
-          S[3 * i + j] -= t;
-          big = fmax(big, g);
-        }
-      S[3] = S[1] = 0.5 * (S[1] + S[3]); /* symmetric to rounding: keep it exactly so */
-      S[6] = S[2] = 0.5 * (S[2] + S[6]);
-      S[7] = S[5] = 0.5 * (S[5] + S[7]);
-    }
-    double m1 = S[0], m2 = S[0] * S[4] - S[1] * S[1];
-    P[0] = S[4] * S[8] - S[5] * S[5];
-    P[1] = S[2] * S[5] - S[1] * S[8];
-    P[2] = S[1] * S[5] - S[2] * S[4];
-    double m3 = S[0] * P[0] + S[1] * P[1] + S[2] * P[2];
-    if (!(isfinite(m1) && isfinite(m2) && isfinite(m3)) || m1 == 0.0 || m2 == 0.0 || m3 == 0.0) return k + 1;
-    for (i = 0; i < 9; ++i) { Sp[i] = S[i]; big = fmax(big, fabs(S[i])); }
-    neg += (m1 < 0) + ((m2 < 0) != (m1 < 0)) + ((m3 < 0) != (m2 < 0));
-    P[3] = P[1];
-    P[4] = S[0] * S[8] - S[2] * S[2];
-    P[5] = S[1] * S[2] - S[0] * S[5];
-    P[6] = P[2];
-    P[7] = P[5];
-    P[8] = m2;
-    double* s = Sinv + 9 * k;
-    for (i = 0; i < 9; ++i) s[i] = P[i] / m3;
-    if (k < n - 1) {
-      const double* u = U + 9 * k;
-      double* w = W + 9 * k;
-      for (i = 0; i < 3; ++i)
-        for (j = 0; j < 3; ++j) w[3 * i + j] = s[3 * i] * u[j] + s[3 * i + 1] * u[3 + j] + s[3 * i + 2] * u[6 + j];
-    }
-  }
-  *negative = neg;
-  *growth = norm > 0.0 ? big / norm : INFINITY;
-  return 0;
-}
-/* M^-1 b in place for nrhs right-hand sides stored row by row (b[i nrhs + r], i < 3n). */
-int rodopt_bldl_solve(long long n, const double* Sinv, const double* W, long long nrhs, double* b) {
-  long long k, r;
-  int i, a;
-  double* t = malloc(3 * nrhs * sizeof(double));
-  if (!t) return 1;
-  for (k = 0; k + 1 < n; ++k) { /* y_{k+1} = b_{k+1} - W_k^T y_k */
-    const double* w = W + 9 * k;
-    const double* y = b + 3 * k * nrhs;
-    double* z = b + 3 * (k + 1) * nrhs;
-    for (i = 0; i < 3; ++i)
-      for (r = 0; r < nrhs; ++r) z[i * nrhs + r] -= w[i] * y[r] + w[3 + i] * y[nrhs + r] + w[6 + i] * y[2 * nrhs + r];
-  }
-  for (k = n - 1; k >= 0; --k) { /* x_k = S_k^-1 y_k - W_k x_{k+1} */
-    const double* s = Sinv + 9 * k;
-    double* y = b + 3 * k * nrhs;
-    for (i = 0; i < 3; ++i)
-      for (r = 0; r < nrhs; ++r) t[i * nrhs + r] = s[3 * i] * y[r] + s[3 * i + 1] * y[nrhs + r] + s[3 * i + 2] * y[2 * nrhs + r];
-    if (k + 1 < n) {
-      const double* w = W + 9 * k;
-      const double* x = b + 3 * (k + 1) * nrhs;
-      for (i = 0; i < 3; ++i)
-        for (r = 0; r < nrhs; ++r)
-          t[i * nrhs + r] -= w[3 * i] * x[r] + w[3 * i + 1] * x[nrhs + r] + w[3 * i + 2] * x[2 * nrhs + r];
-    }
-    for (a = 0; a < 3 * nrhs; ++a) y[a] = t[a];
-  }
-  free(t);
-  return 0;
-}
-"""
-
-MAX_GROWTH = 1e3  # the largest growth |L||Delta||L^T| / |M| for which the factorisation is used
 _LIB: list = []  # [the ctypes library or None], loaded on first use
 
 
@@ -137,8 +42,8 @@ def _library():
         from .. import codegen
 
         try:
-            path = codegen.cached_source("blockldl", "3x3", [Path(__file__)], lambda: ([], _SOURCE),
-                                         what="the block LDL^T of the label")
+            sources = [Path(__file__), Path(__file__).parents[1] / "block_ldlt.py"]
+            path = codegen.cached_source("blockldl", "3x3", sources, lambda: ([], SOURCE), what="the block LDL^T of the label")
             lib = ctypes.CDLL(str(path))
         except (OSError, codegen.CompileError) as e:
             logging.getLogger("rodopt.stability").info("block LDL^T in numpy: %s", str(e).splitlines()[0])
@@ -147,7 +52,7 @@ def _library():
             p, ll = ctypes.c_void_p, ctypes.c_longlong
             lib.rodopt_bldl_factor.argtypes = [ll, p, p, ctypes.c_double, p, p, p, p]
             lib.rodopt_bldl_factor.restype = ll
-            lib.rodopt_bldl_solve.argtypes = [ll, p, p, ll, p]
+            lib.rodopt_bldl_solve.argtypes = [ll, p, p, ll, ll, p]
             lib.rodopt_bldl_solve.restype = ctypes.c_int
         _LIB.append(lib)
     return _LIB[0]
@@ -194,7 +99,7 @@ class Factored:
         if x.shape[0] != self.size:
             raise ValueError(f"a right-hand side of {x.shape[0]} rows for a matrix of {self.size}")
         nrhs = 1 if x.ndim == 1 else x.shape[1]
-        if self._lib.rodopt_bldl_solve(self.n, self.Sinv.ctypes.data, self.W.ctypes.data, nrhs, x.ctypes.data):
+        if self._lib.rodopt_bldl_solve(self.n, self.Sinv.ctypes.data, self.W.ctypes.data, nrhs, 3, x.ctypes.data):
             raise MemoryError("block LDL^T solve: no work space")
         return x
 

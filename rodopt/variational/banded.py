@@ -9,8 +9,9 @@ and columns: the chord rows (7.140-7.141, every node's tangent), the position ga
 Newton step's gauges of the free symmetries. With E the border,
     [[B, E], [E^T, 0]] [z; t] = [r; s]:   B [Y_r, Y_E] = [r, E]  (one LU, k + 1 right-hand sides),
     t = (E^T Y_E)^-1 (E^T Y_r - s),       z = Y_r - Y_E t,
-which costs one banded LU (LAPACK dgbtrf) and a k x k solve, then iterative refinement on
-the whole system while it halves the residual.
+which costs one factorisation of B (a block LDL^T of its tangent blocks, or LAPACK's banded
+LU where the LDL^T's pivots grow) and a k x k solve, then iterative refinement on the whole
+system while it halves the residual and the residual is above what the caller needs.
 
 A free symmetry (a spin, a rigid rotation, the counter-spin about a common clamp axis)
 leaves B singular along its orbit. Its gauge row e.dz = s is then taken local (e nonzero at
@@ -28,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.linalg import lapack
 
+from ..block_ldlt import MAX_GROWTH
 from ..geometry import quaternion as quat
 
 if TYPE_CHECKING:
@@ -49,15 +51,30 @@ class TangentBand:
         (T^T H T) theta = T^T (bq - H w)          (3 unknowns a node: half-bandwidth 5),
     and along n2q_k they give dmu_k = n2q_k.(bq - H dq)_k / |n2q_k|^2. The same solution as B's
     LU (B is regular exactly where T^T H T is), with the band of 3 nf columns and 16 rows in
-    place of 5 nf and 25: a quarter of the factorisation's work and 0.4 of its memory. The
-    factors live in the kept work array of their size (``_work``): one factorisation of a size
-    at a time in a thread (a newer one overwrites them)."""
+    place of 5 nf and 25: a quarter of the factorisation's work and 0.4 of its memory. With the
+    generated library, T^T H T is first factored as L Delta L^T in the node order, as its blocks
+    are made (rodopt.block_ldlt: no band stored, 18 numbers a node); where its pivots grow beyond
+    block_ldlt.MAX_GROWTH (a near-singular leading block) or one vanishes, the band's LU
+    (dgbtrf, with row interchanges) is taken. The factors live in the kept work arrays of their
+    size (``_work``): one factorisation of a size at a time in a thread (a newer one overwrites
+    them)."""
 
     def __init__(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, compiled: CompiledElements | None = None):
         nf = len(D)
         self.D, self.U = np.ascontiguousarray(D, float), np.ascontiguousarray(U, float)
         self.n2q, self.nf, self.compiled = np.ascontiguousarray(n2q, float), nf, compiled
+        self.lu, self.growth = None, None  # growth: the block LDL^T's, where it is the factorisation
         if compiled is not None:
+            # first the block L Delta L^T in the natural order (rodopt.block_ldlt: 18 numbers a node and one
+            # pass, no band stored); where its pivots grow, the band's LU, whose row interchanges bound them
+            Sinv, W = _work("sinv", (nf, 3, 3)), _work("w", (max(nf - 1, 1), 3, 3))
+            got = compiled.tangent_ldl(self.D, self.U, self.n2q, Sinv, W)
+            if isinstance(got, str) and got.startswith("a zero row"):
+                raise BandedSingular(got)
+            if not isinstance(got, str) and got[2] <= MAX_GROWTH:
+                self.T, self.aux, self.growth = got
+                self.Sinv, self.W = Sinv, W
+                return
             ab = _work("band", (nf, 3, 2 * KL + KU + 1))
             got = compiled.tangent_band(self.D, self.U, self.n2q, ab)
             if got is None:
@@ -86,6 +103,8 @@ class TangentBand:
 
     def solve(self, b: np.ndarray, *, overwrite_b: bool = False) -> np.ndarray:
         """B^-1 b for b (5 nf,) or (5 nf, m) (in b itself, where it can, with ``overwrite_b``)."""
+        if self.lu is None:
+            return self.compiled.tangent_solve_ldl(self.n2q, self.T, self.aux, self.Sinv, self.W, b, overwrite_b=overwrite_b)
         if self.compiled is not None:
             try:
                 return self.compiled.tangent_solve(self.n2q, self.T, self.aux, self.lu, self.piv, b, overwrite_b=overwrite_b)
@@ -131,7 +150,7 @@ def tangent_band_storage(Dr: np.ndarray, Ur: np.ndarray) -> np.ndarray:
 _WORK = threading.local()  # per thread: two solves of one size in two threads would factorise into one array
 
 
-def _work(name: str, shape: tuple[int, int]) -> np.ndarray:
+def _work(name: str, shape: tuple[int, ...]) -> np.ndarray:
     """A kept array of this shape (its previous contents): a fresh 100 MB array each Newton
     step costs its page faults, more than the factorisation at 10^5 elements. Kept per thread."""
     kept = _WORK.__dict__
@@ -156,22 +175,23 @@ def matvec(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.n
 
 
 def residual(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray, r: np.ndarray, E: np.ndarray,
-             t: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray]:
+             t: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray, np.ndarray]:
     """The band rows' residual res = r - B z - E t of the bordered system (node ordering), max |res_i|,
     max |res_i| / (|r_i| + (|B| |z|)_i + |(E t)_i|) (its size against the scale of the rounding error of
-    computing it; a zero scale with a nonzero residual: infinity) and E^T z (the border rows' products)."""
+    computing it; a zero scale with a nonzero residual: infinity), E^T z (the border rows' products) and
+    |E|^T |z| (the scale of their rounding errors)."""
     Et = E @ t
     res = r - matvec(D, U, n2q, z) - Et
     scale = np.abs(r) + matvec(np.abs(D), np.abs(U), np.abs(n2q), np.abs(z)) + np.abs(Et)
     a = np.abs(res)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(a > 0, a / scale, 0.0)
-    return res, float(np.max(a)) if a.size else 0.0, float(np.max(ratio)) if a.size else 0.0, E.T @ z
+    return res, float(np.max(a)) if a.size else 0.0, float(np.max(ratio)) if a.size else 0.0, E.T @ z, np.abs(E).T @ np.abs(z)
 
 
 def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray, r: np.ndarray, s: np.ndarray, *,
                    local: list[tuple[int, int]] = (), deflate: list[tuple[int, int]] = (), refine: int = 3,
-                   rtol: float = 1e-10, compiled: CompiledElements | None = None,
+                   rtol: float = 1e-10, atol: float = 0.0, compiled: CompiledElements | None = None,
                    overwrite_D: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Solve [[B, E], [E^T, 0]] [z; t] = [r; s] (module doc). B: the band of (D, U, n2q) (node
     ordering, 5 nf); E (5 nf, k): dense border columns in the node ordering. ``local`` lists
@@ -180,9 +200,11 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     one node, that are no rows of the system: the band gets rho e e^T and the column the corner
     1/rho, [[B + rho e e^T, e], [e^T, 1/rho]] [z; tau] = [r; 0] being B z = r again (tau = -rho
     e.z); their t is 0 on return. Where a symmetry that a dense row gauges leaves B singular,
-    e is that symmetry's direction at one node. Raises BandedSingular where the banded LU fails
-    or the residual after ``refine`` steps of iterative refinement stays above 1e-8 of the
-    right-hand side. ``compiled``: the generated library (rodopt.variational.compiled_elements),
+    e is that symmetry's direction at one node. Iterative refinement stops once the residual is
+    below ``rtol`` of the right-hand side or below ``atol`` (absolute: the caller's own need, a
+    Newton step's a fraction of its tolerance), or is rounding noise in every row. Raises
+    BandedSingular where the banded LU fails or the residual after ``refine`` steps stays above
+    1e-8 of the right-hand side and above ``atol``. ``compiled``: the generated library (rodopt.variational.compiled_elements),
     whose loops reduce to the tangent band and solve with its factors; numpy does the same
     without it. ``overwrite_D``: D may be changed (the regularisations go into it in place of a copy)."""
     D = np.array(D, float) if (local or deflate) and not overwrite_D else np.asarray(D, float)
@@ -227,7 +249,7 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
         z, t = finish(Y[:, 0], s, first=True)
         best = None
         for i in range(refine + 1):
-            rr, err, ratio, Ez = (compiled.band_residual if compiled is not None else residual)(D, U, n2q, z, r, E, t)
+            rr, err, ratio, Ez, Eaz = (compiled.band_residual if compiled is not None else residual)(D, U, n2q, z, r, E, t)
             rs = s - Ez - C * t
             err = max(err, float(np.max(np.abs(rs))) if rs.size else 0.0)
             if best is not None and not err < 0.5 * best[0]:
@@ -236,17 +258,17 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
                 if not err < best[0]:
                     err, z, t = best
                 break
-            if not err > rtol * size or i == refine:  # met (or NaN: refused below), or no refinement left
+            if not err > max(rtol * size, atol) or i == refine:  # met (or NaN: refused below), or no refinement left
                 break
             # |E t| <= |E| |t| (and |E^T z| <= |E|^T |z|): the scale taken no larger than the bound's
-            if ratio <= gamma and _border_below(E, z, s, rs, C * t, gamma):
+            if ratio <= gamma and _border_below(Eaz, s, rs, C * t, gamma):
                 break  # every row's residual within its own rounding error: a refinement step cannot tell more
             best = (err, z, t)
             dz, dt = finish(band.solve(rr, overwrite_b=True), rs)
             z, t = z + dz, t + dt
     except np.linalg.LinAlgError as e:
         raise BandedSingular(f"the border's Schur complement is singular ({e})") from None
-    if not np.isfinite(err) or err > 1e-8 * size:
+    if not np.isfinite(err) or err > max(1e-8 * size, atol):
         raise BandedSingular(f"the bordered banded solve leaves a residual {err:.2e} of {size:.2e}")
     for j, _ in deflate:
         t[j] = 0.0
@@ -259,17 +281,10 @@ def rounding_gamma(n: int) -> float:
     return n * unit / (1 - n * unit)
 
 
-def _border_below(E: np.ndarray, z: np.ndarray, s: np.ndarray, rs: np.ndarray, Ct: np.ndarray, gamma: float) -> bool:
-    """Whether every border row's residual is rounding noise, |rs_j| <= gamma (|s_j| + |E_j|^T |z| + |C_j t_j|), the column
-    products only for the rows the cheaper scale |s_j| + |C_j t_j| leaves undecided."""
-    for j in range(len(rs)):
-        base = abs(s[j]) + abs(Ct[j])
-        if abs(rs[j]) <= gamma * base:
-            continue
-        col = E[:, j]
-        if not abs(rs[j]) <= gamma * (base + float(np.abs(col) @ np.abs(z))):
-            return False
-    return True
+def _border_below(Eaz: np.ndarray, s: np.ndarray, rs: np.ndarray, Ct: np.ndarray, gamma: float) -> bool:
+    """Whether every border row's residual is rounding noise, |rs_j| <= gamma (|s_j| + |E_j|^T |z| + |C_j t_j|)
+    (Eaz: |E|^T |z|)."""
+    return bool(np.all(np.abs(rs) <= gamma * (np.abs(s) + Eaz + np.abs(Ct))))
 
 
 def release() -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import block_ldlt
 from ..constitutive import Law
 
 
@@ -37,7 +38,7 @@ def _sx_functions(law: Law) -> list:
 
 
 # loops over the elements around the generated functions and the banded solves, called by ctypes on numpy's memory
-_LOOPS = """
+_LOOPS = block_ldlt.SOURCE + """
 #include <stdlib.h>
 #include <math.h>
 /* Solve with dgbtrf's factors (column-major, ldab = 2 kl + ku + 1; pivots 0-based, as scipy returns them) for nrhs
@@ -72,13 +73,12 @@ int rodopt_gbtrs(long long n, long long kl, long long ku, const double* ab, cons
   return 0;
 }
 /* The tangent reduction of rodopt.variational.banded.TangentBand. Node blocks row-major: D (nf, 4, 4), U (nf - 1, 4, 4)
-   (node k to k + 1), n2q (nf, 4), T (nf, 4, 3) the tangent bases. The band: ab^T (nf, 3, 16), column 3k + b at
-   ab[(3k + b) 16], entry (i, j) at row kl + ku + i - j = 10 + i - j; rows 5..15 written, 0..4 dgbtrf's workspace. */
-int rodopt_tangent_band(long long nf, const double* D, const double* U, const double* n2q, const double* B, double* T,
-                        double* ab, double* aux) {
+   (node k to k + 1), n2q (nf, 4), T (nf, 4, 3) the tangent bases: T_k[a, i] = (B_i n2q_k)[a] / |n2q_k| (B: quaternion.B,
+   (3, 4, 4)), aux[22 k + 21] = 1 / |n2q_k|^2. Returns 1 where some n2q_k is 0. */
+static int rodopt_tangent_bases(long long nf, const double* n2q, const double* B, double* T, double* aux) {
   long long k;
-  int a, b, i, j, l;
-  for (k = 0; k < nf; ++k) {  /* T_k[a, i] = (B_i n2q_k)[a] / |n2q_k| (B: quaternion.B, (3, 4, 4)) */
+  int a, i, l;
+  for (k = 0; k < nf; ++k) {
     const double* n = n2q + 4 * k;
     double s = n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3];
     if (!(s > 0.0)) return 1;
@@ -87,52 +87,90 @@ int rodopt_tangent_band(long long nf, const double* D, const double* U, const do
     for (a = 0; a < 4; ++a)
       for (i = 0; i < 3; ++i) { double v = 0.0; for (l = 0; l < 4; ++l) v += B[16 * i + 4 * a + l] * n[l]; T[12 * k + 3 * a + i] = v * s; }
   }
+  return 0;
+}
+/* Node k's tangent blocks: dr = T_k^T D_k T_k, ur = T_k^T U_k T_k+1 (where k + 1 < nf: the block of row k, column k + 1)
+   and x = aux + 22 k, what a solve needs of D and U (rodopt_tangent_solve). */
+static void rodopt_tangent_node(long long k, long long nf, const double* D, const double* U, const double* n2q, const double* T,
+                                double* dr, double* ur, double* x) {
+  const double* t = T + 12 * k;
+  const double* n = n2q + 4 * k;
+  const double* d = D + 16 * k;
+  double dt[12], v4[4];
+  int a, b, i, j;
+  for (a = 0; a < 4; ++a)
+    for (j = 0; j < 3; ++j) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * a + b] * t[3 * b + j]; dt[3 * a + j] = v; }
+  for (i = 0; i < 3; ++i)
+    for (j = 0; j < 3; ++j) { double v = 0.0; for (a = 0; a < 4; ++a) v += t[3 * a + i] * dt[3 * a + j]; dr[3 * i + j] = v; }
+  for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * a + b] * n[b]; v4[a] = v; }
+  for (i = 0; i < 3; ++i) x[i] = t[i] * v4[0] + t[3 + i] * v4[1] + t[6 + i] * v4[2] + t[9 + i] * v4[3];  /* p0 = T^T D n2q */
+  for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * b + a] * n[b]; x[9 + a] = v; }  /* D^T n2q */
+  for (i = 3; i < 9; ++i) x[i] = 0.0;
+  for (i = 13; i < 21; ++i) x[i] = 0.0;
+  if (k + 1 < nf) {
+    const double* u = U + 16 * k;
+    const double* tn = T + 12 * (k + 1);
+    const double* nn = n2q + 4 * (k + 1);
+    for (a = 0; a < 4; ++a)
+      for (j = 0; j < 3; ++j) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * a + b] * tn[3 * b + j]; dt[3 * a + j] = v; }
+    for (i = 0; i < 3; ++i)
+      for (j = 0; j < 3; ++j) { double v = 0.0; for (a = 0; a < 4; ++a) v += t[3 * a + i] * dt[3 * a + j]; ur[3 * i + j] = v; }
+    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * a + b] * nn[b]; v4[a] = v; }
+    for (i = 0; i < 3; ++i) x[3 + i] = t[i] * v4[0] + t[3 + i] * v4[1] + t[6 + i] * v4[2] + t[9 + i] * v4[3];  /* p1 = T_k^T U_k n2q_k+1 */
+    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * b + a] * n[b]; x[13 + a] = v; }  /* U_k^T n2q_k */
+  }
+  if (k > 0) {
+    const double* u = U + 16 * (k - 1);
+    const double* np_ = n2q + 4 * (k - 1);
+    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * b + a] * np_[b]; v4[a] = v; }
+    for (i = 0; i < 3; ++i) x[6 + i] = t[i] * v4[0] + t[3 + i] * v4[1] + t[6 + i] * v4[2] + t[9 + i] * v4[3];  /* p2 = T_k^T U_k-1^T n2q_k-1 */
+    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * a + b] * n[b]; x[17 + a] = v; }  /* U_k-1 n2q_k */
+  }
+}
+/* The band of the tangent blocks for dgbtrf: ab^T (nf, 3, 16), column 3k + b at ab[(3k + b) 16], entry (i, j) at row
+   kl + ku + i - j = 10 + i - j; rows 5..15 written, 0..4 dgbtrf's workspace. Returns 1 where some n2q_k is 0. */
+int rodopt_tangent_band(long long nf, const double* D, const double* U, const double* n2q, const double* B, double* T,
+                        double* ab, double* aux) {
+  long long k;
+  int a, b, j;
+  if (rodopt_tangent_bases(nf, n2q, B, T, aux)) return 1;
   for (j = 0; j < 48 && nf > 0; ++j) ab[j] = 0.0;
   for (k = 0; k < nf; ++k) {
-    const double* t = T + 12 * k;
-    const double* n = n2q + 4 * k;
-    double dr[9], ur[9], dt[12], v4[4];
+    double dr[9], ur[9];
     double* col = ab + 48 * k;  /* zeroed before: node k - 1 wrote its coupling into it */
-    double* x = aux + 22 * k;   /* what a solve needs of D and U (rodopt_tangent_solve) */
-    const double* d = D + 16 * k;
-    for (a = 0; a < 4; ++a)
-      for (j = 0; j < 3; ++j) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * a + b] * t[3 * b + j]; dt[3 * a + j] = v; }
-    for (i = 0; i < 3; ++i)
-      for (j = 0; j < 3; ++j) { double v = 0.0; for (a = 0; a < 4; ++a) v += t[3 * a + i] * dt[3 * a + j]; dr[3 * i + j] = v; }
+    rodopt_tangent_node(k, nf, D, U, n2q, T, dr, ur, aux + 22 * k);
     for (b = 0; b < 3; ++b)
       for (a = 0; a < 3; ++a) col[16 * b + 10 + a - b] = dr[3 * a + b];
-    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * a + b] * n[b]; v4[a] = v; }
-    for (i = 0; i < 3; ++i) x[i] = t[i] * v4[0] + t[3 + i] * v4[1] + t[6 + i] * v4[2] + t[9 + i] * v4[3];  /* p0 = T^T D n2q */
-    for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += d[4 * b + a] * n[b]; x[9 + a] = v; }  /* D^T n2q */
-    for (i = 3; i < 9; ++i) x[i] = 0.0;
-    for (i = 13; i < 21; ++i) x[i] = 0.0;
-    if (k + 1 < nf) {  /* Ur_k = T_k^T U_k T_k+1: above (rows of node k in the columns of k + 1), its transpose below */
-      const double* u = U + 16 * k;
-      const double* tn = T + 12 * (k + 1);
-      const double* nn = n2q + 4 * (k + 1);
+    if (k + 1 < nf) {  /* Ur_k above (rows of node k in the columns of k + 1), its transpose below */
       double* next = ab + 48 * (k + 1);
       for (j = 0; j < 48; ++j) next[j] = 0.0;
-      for (a = 0; a < 4; ++a)
-        for (j = 0; j < 3; ++j) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * a + b] * tn[3 * b + j]; dt[3 * a + j] = v; }
-      for (i = 0; i < 3; ++i)
-        for (j = 0; j < 3; ++j) { double v = 0.0; for (a = 0; a < 4; ++a) v += t[3 * a + i] * dt[3 * a + j]; ur[3 * i + j] = v; }
       for (b = 0; b < 3; ++b)
         for (a = 0; a < 3; ++a) {
           col[16 * b + 13 + a - b] = ur[3 * b + a];  /* row 3(k+1) + a, column 3k + b: Ur_k[b, a] */
           next[16 * b + 7 + a - b] = ur[3 * a + b];  /* row 3k + a, column 3(k+1) + b: Ur_k[a, b] */
         }
-      for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * a + b] * nn[b]; v4[a] = v; }
-      for (i = 0; i < 3; ++i) x[3 + i] = t[i] * v4[0] + t[3 + i] * v4[1] + t[6 + i] * v4[2] + t[9 + i] * v4[3];  /* p1 = T_k^T U_k n2q_k+1 */
-      for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * b + a] * n[b]; x[13 + a] = v; }  /* U_k^T n2q_k */
-    }
-    if (k > 0) {
-      const double* u = U + 16 * (k - 1);
-      const double* np_ = n2q + 4 * (k - 1);
-      for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * b + a] * np_[b]; v4[a] = v; }
-      for (i = 0; i < 3; ++i) x[6 + i] = t[i] * v4[0] + t[3 + i] * v4[1] + t[6 + i] * v4[2] + t[9 + i] * v4[3];  /* p2 = T_k^T U_k-1^T n2q_k-1 */
-      for (a = 0; a < 4; ++a) { double v = 0.0; for (b = 0; b < 4; ++b) v += u[4 * a + b] * n[b]; x[17 + a] = v; }  /* U_k-1 n2q_k */
     }
   }
+  return 0;
+}
+/* The tangent blocks factored as they are made, by rodopt.block_ldlt's L Delta L^T (no band stored): Sinv (nf, 3, 3),
+   W (nf - 1, 3, 3), out[0] the pivots' growth. Returns 0, 1 where some n2q_k is 0, k + 2 where pivot k vanishes. */
+long long rodopt_tangent_ldl(long long nf, const double* D, const double* U, const double* n2q, const double* B, double* T,
+                             double* aux, double* Sinv, double* W, double* out) {
+  long long k, neg = 0;
+  double dr[9], ur[9], up[9], sp[9], big = 0.0, norm = 0.0;
+  int i;
+  if (rodopt_tangent_bases(nf, n2q, B, T, aux)) return 1;
+  for (k = 0; k < nf; ++k) {
+    rodopt_tangent_node(k, nf, D, U, n2q, T, dr, ur, aux + 22 * k);
+    if (rodopt_bldl_node(dr, k > 0 ? up : 0, k > 0 ? W + 9 * (k - 1) : 0, 0.0, sp, Sinv + 9 * k, &neg, &big, &norm))
+      return k + 2;
+    if (k + 1 < nf) {
+      rodopt_bldl_w(Sinv + 9 * k, ur, W + 9 * k);
+      for (i = 0; i < 9; ++i) up[i] = ur[i];
+    }
+  }
+  out[0] = norm > 0.0 ? big / norm : INFINITY;
   return 0;
 }
 /* The band times z (5 nf), node ordering [dq_k, dmu_k] (banded.matvec). */
@@ -156,16 +194,16 @@ int rodopt_band_matvec(long long nf, const double* D, const double* U, const dou
   return 0;
 }
 /* The bordered system's band rows' residual res = r - B z - E t (banded.residual; E (5 nf, k) column-major) and, in the
-   same pass, Ez = E^T z (k), out[0] = max |res_i| and out[1] = max |res_i| / (|r_i| + (|B| |z|)_i + |(E t)_i|), against
-   the scale of the rounding error of computing it (a zero scale with a nonzero residual: infinity). */
+   same pass, Ez = E^T z (k), Eaz = |E|^T |z| (k), out[0] = max |res_i| and out[1] = max |res_i| / (|r_i| + (|B| |z|)_i +
+   |(E t)_i|), against the scale of the rounding error of computing it (a zero scale with a nonzero residual: infinity). */
 int rodopt_band_residual(long long nf, const double* D, const double* U, const double* n2q, const double* z, const double* rhs,
-                         long long nb, const double* E, const double* t, double* res, double* Ez, double* out) {
+                         long long nb, const double* E, const double* t, double* res, double* Ez, double* Eaz, double* out) {
   long long k, n = 5 * nf, j;
   int a, b;
   double err = 0.0, ratio = 0.0;
   double* cz = (double*)calloc(nb > 0 ? nb : 1, sizeof(double));
   if (!cz) return 1;
-  for (j = 0; j < nb; ++j) Ez[j] = 0.0;
+  for (j = 0; j < nb; ++j) Ez[j] = Eaz[j] = 0.0;
   for (k = 0; k < nf; ++k) {
     const double* d = D + 16 * k;
     const double* nq = n2q + 4 * k;
@@ -190,6 +228,7 @@ int rodopt_band_residual(long long nf, const double* D, const double* U, const d
       for (j = 0; j < nb; ++j) {  /* E^T z compensated (Neumaier): a sum over every node, kept to its rounding */
         double e = E[i + j * n], p = e * zk[a], s = Ez[j] + p;
         et += e * t[j];
+        Eaz[j] += fabs(p);
         cz[j] += fabs(Ez[j]) >= fabs(p) ? (Ez[j] - s) + p : (p - s) + Ez[j];
         Ez[j] = s;
       }
@@ -209,45 +248,55 @@ int rodopt_band_residual(long long nf, const double* D, const double* U, const d
    of D_k n2q_k, U_k n2q_k+1, U_k-1^T n2q_k-1; D_k^T n2q_k, U_k^T n2q_k, U_k-1 n2q_k; 1 / |n2q_k|^2). With c_k = bmu_k / |n2q_k|^2,
    w_k = c_k n2q_k: y_k = T_k^T bq_k - p0 c_k - p1 c_k+1 - p2 c_k-1, theta = (T^T H T)^-1 y, dq_k = T_k theta_k + w_k and
    dmu_k = (n2q_k.bq_k - (D_k^T n2q_k).dq_k - (U_k^T n2q_k).dq_k+1 - (U_k-1 n2q_k).dq_k-1) / |n2q_k|^2.
-   b (nf, 5, m), overwritten by the solution; y (3 nf, m). */
-int rodopt_tangent_solve(long long nf, long long m, const double* n2q, const double* T, const double* aux, const double* lu,
-                         const int* piv, double* bb, double* y, double* nq) {
-  /* in place: b becomes B^-1 b; nq (nf, m) keeps n2q_k.bq_k for the last pass */
+   b (nf, 5, m), overwritten by the solution. y_k: the three rows of node k from y + ys k m, nq_k = n2q_k.bq_k (m) at
+   nq + ns k m: separate arrays (ys = 3, ns = 1), or b itself (y = b, ys = 5; nq = b + 3 m, ns = 5: rows 0..2 and 3 of
+   each node, which the first half has read before it writes them). The first half: y and nq from b. */
+static void rodopt_tangent_project(long long nf, long long m, const double* n2q, const double* T, const double* aux,
+                                   const double* bb, double* y, long long ys, double* nq, long long ns) {
   long long k, r;
-  int a, i;
+  int i;
   for (k = 0; k < nf; ++k) {
     const double* t = T + 12 * k;
     const double* n = n2q + 4 * k;
     const double* x = aux + 22 * k;
     const double* bk = bb + 5 * k * m;
-    double* yk = y + 3 * k * m;
+    double* yk = y + ys * k * m;
     for (r = 0; r < m; ++r) {
-      double c0 = bk[4 * m + r] * x[21];
+      double c0 = bk[4 * m + r] * x[21], v[3];
       double c1 = k + 1 < nf ? bb[(5 * k + 9) * m + r] * aux[22 * (k + 1) + 21] : 0.0;
       double c2 = k > 0 ? bb[(5 * k - 1) * m + r] * aux[22 * (k - 1) + 21] : 0.0;
+      double q = n[0] * bk[r] + n[1] * bk[m + r] + n[2] * bk[2 * m + r] + n[3] * bk[3 * m + r];
       for (i = 0; i < 3; ++i)
-        yk[i * m + r] = t[i] * bk[r] + t[3 + i] * bk[m + r] + t[6 + i] * bk[2 * m + r] + t[9 + i] * bk[3 * m + r]
-                        - x[i] * c0 - x[3 + i] * c1 - x[6 + i] * c2;
-      nq[k * m + r] = n[0] * bk[r] + n[1] * bk[m + r] + n[2] * bk[2 * m + r] + n[3] * bk[3 * m + r];
+        v[i] = t[i] * bk[r] + t[3 + i] * bk[m + r] + t[6 + i] * bk[2 * m + r] + t[9 + i] * bk[3 * m + r]
+               - x[i] * c0 - x[3 + i] * c1 - x[6 + i] * c2;
+      for (i = 0; i < 3; ++i) yk[i * m + r] = v[i];
+      nq[ns * k * m + r] = q;
     }
   }
-  if (rodopt_gbtrs(3 * nf, 5, 5, lu, piv, m, y)) return 1;
-  for (k = 0; k < nf; ++k) {  /* dq over bq; bmu kept */
+}
+/* The second half: dq and dmu into b from theta (in y) and nq (b's mu rows keep nq between the two passes). */
+static void rodopt_tangent_lift(long long nf, long long m, const double* n2q, const double* T, const double* aux,
+                                const double* y, long long ys, const double* nq, long long ns, double* bb) {
+  long long k, r;
+  int a;
+  for (k = 0; k < nf; ++k) {  /* dq over bq; n2q.bq over bmu */
     const double* t = T + 12 * k;
     const double* n = n2q + 4 * k;
-    const double* yk = y + 3 * k * m;
+    const double* yk = y + ys * k * m;
     double* ok = bb + 5 * k * m;
     double inv = aux[22 * k + 21];
     for (r = 0; r < m; ++r) {
-      double c0 = ok[4 * m + r] * inv;
-      for (a = 0; a < 4; ++a) ok[a * m + r] = t[3 * a] * yk[r] + t[3 * a + 1] * yk[m + r] + t[3 * a + 2] * yk[2 * m + r] + n[a] * c0;
+      double c0 = ok[4 * m + r] * inv, q = nq[ns * k * m + r], dq[4];
+      for (a = 0; a < 4; ++a) dq[a] = t[3 * a] * yk[r] + t[3 * a + 1] * yk[m + r] + t[3 * a + 2] * yk[2 * m + r] + n[a] * c0;
+      for (a = 0; a < 4; ++a) ok[a * m + r] = dq[a];
+      ok[4 * m + r] = q;
     }
   }
-  for (k = 0; k < nf; ++k) {  /* dmu over bmu */
+  for (k = 0; k < nf; ++k) {  /* dmu over n2q.bq */
     const double* x = aux + 22 * k;
     double* ok = bb + 5 * k * m;
     for (r = 0; r < m; ++r) {
-      double v = nq[k * m + r];
+      double v = ok[4 * m + r];
       for (a = 0; a < 4; ++a) {
         v -= x[9 + a] * ok[a * m + r];
         if (k + 1 < nf) v -= x[13 + a] * ok[(5 + a) * m + r];
@@ -256,6 +305,21 @@ int rodopt_tangent_solve(long long nf, long long m, const double* n2q, const dou
       ok[4 * m + r] = v * x[21];
     }
   }
+}
+/* With dgbtrf's factors of rodopt_tangent_band's band (y (3 nf, m) and nq (nf, m): work space). */
+int rodopt_tangent_solve(long long nf, long long m, const double* n2q, const double* T, const double* aux, const double* lu,
+                         const int* piv, double* bb, double* y, double* nq) {
+  rodopt_tangent_project(nf, m, n2q, T, aux, bb, y, 3, nq, 1);
+  if (rodopt_gbtrs(3 * nf, 5, 5, lu, piv, m, y)) return 1;
+  rodopt_tangent_lift(nf, m, n2q, T, aux, y, 3, nq, 1, bb);
+  return 0;
+}
+/* With rodopt_tangent_ldl's factors, in b itself. Returns 2 where there is no memory for the solve's work space. */
+int rodopt_tangent_solve_ldl(long long nf, long long m, const double* n2q, const double* T, const double* aux, const double* Sinv,
+                             const double* W, double* bb) {
+  rodopt_tangent_project(nf, m, n2q, T, aux, bb, bb, 5, bb + 3 * m, 5);
+  if (rodopt_bldl_solve(nf, Sinv, W, m, 5, bb)) return 2;
+  rodopt_tangent_lift(nf, m, n2q, T, aux, bb, 5, bb + 3 * m, 5, bb);
   return 0;
 }
 /* The work arrays of one generated function by CasADi's calling convention (at least nin inputs). */
@@ -369,10 +433,14 @@ class CompiledElements:
         lib.rodopt_tangent_band.restype = ctypes.c_int
         lib.rodopt_tangent_solve.argtypes = [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 8
         lib.rodopt_tangent_solve.restype = ctypes.c_int
+        lib.rodopt_tangent_ldl.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 9
+        lib.rodopt_tangent_ldl.restype = ctypes.c_longlong
+        lib.rodopt_tangent_solve_ldl.argtypes = [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 6
+        lib.rodopt_tangent_solve_ldl.restype = ctypes.c_int
         lib.rodopt_band_matvec.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 5
         lib.rodopt_band_matvec.restype = ctypes.c_int
         lib.rodopt_band_residual.argtypes = ([ctypes.c_longlong] + [ctypes.c_void_p] * 5 + [ctypes.c_longlong]
-                                             + [ctypes.c_void_p] * 5)
+                                             + [ctypes.c_void_p] * 6)
         lib.rodopt_band_residual.restype = ctypes.c_int
         self._ctypes = ctypes
 
@@ -436,6 +504,29 @@ class CompiledElements:
             return None
         return T, aux
 
+    def tangent_ldl(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, Sinv: np.ndarray,
+                    W: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | str:
+        """The tangent bases T and aux of ``tangent_band`` and the tangent blocks T^T D T, T^T U T
+        factored as they are made by rodopt.block_ldlt's L Delta L^T into ``Sinv`` (nf, 3, 3) and
+        ``W`` (max(nf - 1, 1), 3, 3), C-contiguous: (T, aux, the pivots' growth), or a string
+        saying why not (some q_k is 0, a pivot vanishes)."""
+        from ..geometry.quaternion import B
+
+        nf = len(D)
+        D, U, n2q = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q))
+        for a, shape in ((Sinv, (nf, 3, 3)), (W, (max(nf - 1, 1), 3, 3))):
+            if not (a.flags.c_contiguous and a.shape == shape and a.dtype == float):
+                raise ValueError(f"tangent_ldl: a factor array must be C-contiguous {shape}")
+        T, aux, out = np.empty((nf, 4, 3)), np.empty((nf, 22)), np.empty(1)
+        Bc = np.ascontiguousarray(B, dtype=float)
+        bad = self._lib.rodopt_tangent_ldl(nf, D.ctypes.data, U.ctypes.data, n2q.ctypes.data, Bc.ctypes.data, T.ctypes.data,
+                                           aux.ctypes.data, Sinv.ctypes.data, W.ctypes.data, out.ctypes.data)
+        if bad == 1:
+            return "a zero row of the unit norms (q_k = 0)"
+        if bad:
+            return f"a zero pivot of the block LDL^T at node {bad - 2}"
+        return T, aux, float(out[0])
+
     def tangent_solve(self, n2q: np.ndarray, T: np.ndarray, aux: np.ndarray, lu: np.ndarray, piv: np.ndarray,
                       b: np.ndarray, *, overwrite_b: bool = False) -> np.ndarray:
         """rodopt.variational.banded.TangentBand.solve (its numpy twin) of b (5 nf, m) or (5 nf,),
@@ -453,6 +544,18 @@ class CompiledElements:
             raise RuntimeError("the compiled tangent solve: a zero pivot")
         return out
 
+    def tangent_solve_ldl(self, n2q: np.ndarray, T: np.ndarray, aux: np.ndarray, Sinv: np.ndarray, W: np.ndarray,
+                          b: np.ndarray, *, overwrite_b: bool = False) -> np.ndarray:
+        """``tangent_solve`` with ``tangent_ldl``'s factors (no work arrays: the tangent components go through b's rows)."""
+        nf = len(n2q)
+        m = 1 if b.ndim == 1 else b.shape[1]
+        n2q, T, aux = (np.ascontiguousarray(a, dtype=float) for a in (n2q, T, aux))
+        out = b if overwrite_b and b.flags.c_contiguous and b.dtype == float else np.array(b, dtype=float, order="C")
+        if self._lib.rodopt_tangent_solve_ldl(nf, m, n2q.ctypes.data, T.ctypes.data, aux.ctypes.data, Sinv.ctypes.data,
+                                              W.ctypes.data, out.ctypes.data) != 0:
+            raise MemoryError("the compiled tangent solve: no memory for its work space")
+        return out
+
     def band_matvec(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.ndarray:
         """rodopt.variational.banded.matvec (its numpy twin)."""
         D, U, n2q, z = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q, z))
@@ -461,16 +564,16 @@ class CompiledElements:
         return out
 
     def band_residual(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray, r: np.ndarray, E: np.ndarray,
-                      t: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray]:
+                      t: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray, np.ndarray]:
         """rodopt.variational.banded.residual (its numpy twin), in one pass over the band and E."""
         D, U, n2q, z, r, t = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q, z, r, t))
         E = np.asfortranarray(E, dtype=float)
-        res, Ez, out = np.empty(z.shape), np.empty(E.shape[1]), np.empty(2)
+        res, Ez, Eaz, out = np.empty(z.shape), np.empty(E.shape[1]), np.empty(E.shape[1]), np.empty(2)
         if self._lib.rodopt_band_residual(len(D), D.ctypes.data, U.ctypes.data, n2q.ctypes.data, z.ctypes.data,
                                           r.ctypes.data, E.shape[1], E.ctypes.data, t.ctypes.data, res.ctypes.data,
-                                          Ez.ctypes.data, out.ctypes.data) != 0:
+                                          Ez.ctypes.data, Eaz.ctypes.data, out.ctypes.data) != 0:
             raise MemoryError("the compiled band residual: no memory for its sums")
-        return res, float(out[0]), float(out[1]), Ez
+        return res, float(out[0]), float(out[1]), Ez, Eaz
 
 
 def compiled_functions(law: Law) -> CompiledElements | None:
@@ -484,8 +587,8 @@ def compiled_functions(law: Law) -> CompiledElements | None:
 
         here = Path(__file__).parent
         try:
-            path = codegen.cached_source("elements", key, [here / "compiled_elements.py", here / "elements.py"] + constitutive.sources(),
-                                         lambda: (_sx_functions(law), _LOOPS), what="the element functions of the law")
+            sources = [here / "compiled_elements.py", here / "elements.py", here.parent / "block_ldlt.py"] + constitutive.sources()
+            path = codegen.cached_source("elements", key, sources, lambda: (_sx_functions(law), _LOOPS), what="the element functions of the law")
             _COMPILED[key] = CompiledElements(path)
         except (OSError, codegen.CompileError, RuntimeError) as e:
             import logging

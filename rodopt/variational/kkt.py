@@ -26,7 +26,7 @@ from scipy.sparse.linalg import splu
 from ..geometry import quaternion as quat
 from ..geometry.tangent import tangent_basis
 from .banded import BandedSingular, bordered_solve
-from .numeric import NumericProblem
+from .numeric import NumericProblem, max_abs
 from .sparsity import patterns, triplet_pattern
 from .symmetry import clamp_axis, counter_spin_theta
 
@@ -104,15 +104,15 @@ class KKTSystem:
         return _symmetric(hr, hc, hv, jr + self.n_x, jc, jv)
 
     def step(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray, F: np.ndarray, G: np.ndarray,
-             gauges: Sequence[dict] = ()) -> np.ndarray:
+             gauges: Sequence[dict] = (), atol: float = 0.0) -> np.ndarray:
         """The Newton step d (n_x + n_g) of [[Hess L, J^T], [J, 0]] d = -F, each column xi of G
         (n_x x k, the free symmetries) adding the row xi.dx = 0. A NumericProblem's system is
         solved banded and bordered (rodopt.variational.banded), its symmetry rows taken at the
-        node where xi is largest; where that fails the whole matrix is factorised.
-        RuntimeError where the matrix is singular."""
+        node where xi is largest, its iterative refinement stopping once max |F + J d| <= ``atol``;
+        where that fails the whole matrix is factorised. RuntimeError where the matrix is singular."""
         if self.numeric is not None:
             try:
-                return self._banded_step(x, lam, p, F, G, gauges)
+                return self._banded_step(x, lam, p, F, G, gauges, atol)
             except BandedSingular as e:
                 log.info("banded Newton step: %s; factorising the whole KKT matrix", e)
         n = self.n_x + self.n_g
@@ -121,7 +121,7 @@ class KKTSystem:
         rhs = np.concatenate([-F, np.zeros(len(cols))])
         return splu(M).solve(rhs)[:n]
 
-    def _banded_step(self, x, lam, p, F, G, gauges) -> np.ndarray:
+    def _banded_step(self, x, lam, p, F, G, gauges, atol: float = 0.0) -> np.ndarray:
         lay = self.problem.layout
         pt = self.numeric.point(x, p)
         D, U = self.numeric.hessian_blocks(pt, lam)
@@ -158,7 +158,7 @@ class KKTSystem:
         r[:, :4] = -F[:self.n_x].reshape(nf, 4)
         r[:, 4] = -F[self.n_x + rows["norm"].start:self.n_x + rows["norm"].stop]
         z, t = bordered_solve(D, U, 2 * q, E, r.ravel(), s, local=local, deflate=deflate, compiled=self.numeric.compiled,
-                              overwrite_D=True)  # D is this step's
+                              overwrite_D=True, atol=atol)  # D is this step's
         Z = z.reshape(nf, 5)
         d = np.empty(self.n_x + self.n_g)
         d[:self.n_x] = Z[:, :4].ravel()
@@ -288,6 +288,9 @@ def tolerance(tol: float, grad_scale: float) -> float:
     return tol * max(1.0, grad_scale)
 
 
+LINEAR_FRACTION = 1e-3  # the Newton step's linear residual, as a fraction of the tolerance on |F|_inf
+
+
 def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol: float, max_iter: int = 25,
            gauges: Sequence[dict] = (), progress: bool = False,
            start: tuple[np.ndarray, float] | None = None) -> NewtonResult:
@@ -303,7 +306,7 @@ def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol
     first = None
     for it in range(max_iter + 1):
         F, gscale = start if it == 0 and start is not None else kkt.residual(x, lam, p)
-        res = float(np.max(np.abs(F))) if F.size else 0.0
+        res = max_abs(F)
         if not np.isfinite(res):
             return NewtonResult(x, lam, False, it, res, "the residual is not finite")
         first = res if first is None else first
@@ -316,7 +319,9 @@ def newton(kkt: KKTSystem, x: np.ndarray, lam: np.ndarray, p: np.ndarray, *, tol
         if res > 1e6 * max(first, 1e-300):
             return NewtonResult(x, lam, False, it, res, "Newton diverged")
         try:
-            d = kkt.step(x, lam, p, F, G, gauges)
+            # the linear residual F + J d need not be below a thousandth of the tolerance on F: the
+            # residual at the new point (measured, not assumed, above) decides convergence
+            d = kkt.step(x, lam, p, F, G, gauges, atol=LINEAR_FRACTION * tolerance(tol, gscale))
         except RuntimeError:
             return NewtonResult(x, lam, False, it, res, "singular Jacobian of the first-order conditions")
         x += d[: kkt.n_x]

@@ -284,22 +284,25 @@ class NumericProblem:
     def residual(self, x: np.ndarray, lam: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float]:
         """F = [grad f + J^T lam; g] and max |grad f| (kkt.KKTSystem.residual)."""
         pt = self.point(x, p)
-        return self.residual_from(pt, lam), (float(np.max(np.abs(pt["grad"]))) if self.layout.n_x else 0.0)
+        return self.residual_from(pt, lam), (max_abs(pt["grad"]) if self.layout.n_x else 0.0)
 
     def residual_from(self, pt: dict, lam: np.ndarray) -> np.ndarray:
         """F at a point computed by ``point``."""
         lay = self.layout
         rows = lay.row_slices()
         nt = lay.tangent_rows
-        r = pt["grad"].copy()
+        F = np.empty(lay.n_x + lay.n_g)
+        r = F[:lay.n_x]
+        # into F itself, one temporary at most: at 10^5 nodes each is 3 MB of memory touched first
+        np.multiply(self._free(pt["q"]), 2 * lam[rows["norm"]][:, None], out=r.reshape(-1, 4))
+        r += pt["grad"]
         if nt:
-            r += np.tensordot(lam[:nt], pt["Jt"], 1).ravel()
-        xq = self._free(pt["q"])
-        r += (2 * lam[rows["norm"]][:, None] * xq).ravel()
+            r += pt["Jt"].reshape(nt, -1).T @ lam[:nt]
         for i, k in enumerate(lay.frame_gauges):
             idx = self.free_index(k)
             r[4 * idx:4 * idx + 4] += lam[rows["frame_gauge"]][i] * pt["frame_gauge"][:, i]
-        return np.concatenate([r, pt["g"]])
+        F[lay.n_x:] = pt["g"]
+        return F
 
     def free_index(self, k: int) -> int:
         """The index among the free nodes of node k."""
@@ -385,3 +388,8 @@ class Triplets:
     def get_triplet(self) -> tuple[np.ndarray, np.ndarray]:
         """(rows, cols) of the nonzeros."""
         return self._r, self._c
+
+
+def max_abs(a: np.ndarray) -> float:
+    """max |a_i| (0 for an empty array; NaN where a holds one) without the array |a|."""
+    return float(max(a.max(), -a.min())) if a.size else 0.0
