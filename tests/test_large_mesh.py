@@ -118,6 +118,29 @@ def test_numeric_problem_matches_the_casadi_problem(layout, compiled):
     assert np.max(np.abs(F1 - F2)) <= tol(F1) and abs(s1 - s2) <= tol(s1)
 
 
+def test_the_kept_point_follows_x_and_p_even_where_p_is_changed_in_place():
+    """NumericProblem.point keeps its last point and its own copy of p: a new x with the same p
+    reuses the copy, and a p changed in place by the caller (the same array object) is seen as
+    new; every F is the one a fresh problem computes."""
+    rng = np.random.default_rng(8)
+    layout = Layout(9, True, True, (0, 1, 2))
+    Nm, P = NumericProblem(layout, compiled=False), Problem(layout)
+    p = rng.uniform(0.5, 1.5, P.params.size)
+    x, lam = rng.normal(size=layout.n_x), rng.normal(size=layout.n_g)
+
+    def fresh(x_, p_):
+        return NumericProblem(layout, compiled=False).residual(x_, lam, p_)[0]
+
+    F0 = Nm.residual(x, lam, p)[0]
+    x2 = x + 0.1 * rng.normal(size=x.size)
+    assert np.array_equal(Nm.residual(x2, lam, p)[0], fresh(x2, p))
+    before = p.copy()
+    p[: p.size // 2] *= 1.1  # in place: the same object
+    F3 = Nm.residual(x2, lam, p)[0]
+    assert np.array_equal(F3, fresh(x2, p)) and np.max(np.abs(F3 - fresh(x2, before))) > 1e-3
+    assert not np.array_equal(F0, F3)
+
+
 # -- the bordered banded solve -----------------------------------------------------------
 
 

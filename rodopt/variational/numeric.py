@@ -188,16 +188,17 @@ class NumericProblem:
         x = np.asarray(x, float).ravel()
         p = np.asarray(p, float)
         last = self._last
-        if last is not None and np.array_equal(last[0], x) and np.array_equal(last[1], p):
+        same_p = last is not None and np.array_equal(last[1], p)
+        if same_p and np.array_equal(last[0], x):
             return last[2]
-        lay = self.layout
-        P = self.unpack(p)
+        kept = last[1] if same_p else p.copy()  # p is the same at every Newton step: 8 MB at 10^5 elements
+        P = self.unpack(kept)
         q = self.nodes(x, P)
         if self.compiled is not None:
             pt = self._point_compiled(q, P)
         else:
             pt = self._point_numpy(q, P)
-        self._last = (x.copy(), p.copy(), pt)
+        self._last = (x.copy(), kept, pt)
         return pt
 
     def _row_specs(self, P: dict) -> list[tuple[np.ndarray, np.ndarray, int]]:
