@@ -71,8 +71,10 @@ def test_the_second_process_is_used_when_asked_or_by_load(monkeypatch):
     for load, expected in ((0.4, True), (1.0, True), (1.6, False), (9.0, False)):
         monkeypatch.setattr(ahead.os, "getloadavg", lambda load=load: (load, load, load))
         assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "auto"}) is expected, load
-    # with the runnable count: a free core now, unless the load is sustained above the cores
-    for others, load, expected in ((0, 1.6, True), (0, 2.0, True), (1, 0.4, False), (0, 2.5, False), (3, 9.0, False)):
+    # with the runnable count: a free core now, unless the load is sustained above two per core (the
+    # runs before this one count in the minute's average)
+    for others, load, expected in ((0, 1.6, True), (0, 2.0, True), (1, 0.4, False), (0, 2.5, True), (0, 4.0, True),
+                                   (0, 4.5, False), (1, 2.5, False), (3, 9.0, False)):
         monkeypatch.setattr(threads, "runnable_others", lambda others=others: others)
         monkeypatch.setattr(ahead.os, "getloadavg", lambda load=load: (load, load, load))
         assert ahead.second_process({"RODOPT_PLOTS_PROCESS": "auto"}) is expected, (others, load)

@@ -13,11 +13,13 @@ timeout, a wrong answer) the plots are drawn here instead: the report is the sam
 A second process only helps where a core is idle: on a busy machine it competes for the
 cores and repeats its imports. Measured on the 2-core machine (interleaved, medians of 5):
 busy (load 4-9), 1.05x and 1.10x the wall time of drawing the plots here; idle (load 1.4 and
-falling), 0.80x (2.20 s against 2.74 s for the whole `rodopt run`). So the default, ``auto``
-(also when unset), uses it where a core is free: nothing else runnable now (/proc/loadavg)
-and the minute's load average at most the number of cores (``os.getloadavg()[0] <= cores - 1``
-where the runnable count is unknown: ``rodopt.threads.spare_core``); ``RODOPT_PLOTS_PROCESS=1`` always, ``0`` never;
-``scripts/bench_render.py --peer`` measures both.
+falling), 0.80x (2.20 s against 2.74 s for the whole `rodopt run`); the child started with the
+command, 0.74x at load 2.4-2.7 with nothing else runnable (1.88 s against 2.53 s), about 1.05x
+with one other process running. So the default, ``auto`` (also when unset), uses it where a
+core is free: nothing else runnable now (/proc/loadavg) and the minute's load average at most
+two per core (the runs before this one count in it: see ``second_process``), or
+``rodopt.threads.spare_core`` (``os.getloadavg()[0] <= cores - 1`` where the runnable count is
+unknown); ``RODOPT_PLOTS_PROCESS=1`` always, ``0`` never; ``scripts/bench_render.py --peer`` measures both.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..threads import spare_core
+from .. import threads
 from . import plots
 from .run_report import draw
 
@@ -42,6 +44,7 @@ if TYPE_CHECKING:
 log = logging.getLogger("rodopt.report")
 
 TIMEOUT = 120.0
+LOAD_PER_CORE = 2.0  # the minute's load average per core up to which a core with nothing runnable counts as free
 
 # Loads plots.py by its path, so that the child imports numpy and matplotlib only; it imports
 # them as soon as it starts (most of its time), then waits for the path of its input on stdin.
@@ -76,7 +79,18 @@ def second_process(environ: Mapping[str, str] = os.environ) -> bool:
     chosen = plots_process_setting(environ)
     if chosen != "auto":
         return chosen == "1"
-    return spare_core()
+    if threads.spare_core():
+        return True
+    # The child starts with the command, before this run has loaded a core, and the minute's load
+    # average still counts the runs before it: runs one after another keep it at 2.3-2.7 on two
+    # cores while nothing else runs (where the child took a run from 2.53 to 1.88 s, medians of 7).
+    # So with nothing else runnable now, a core is free up to a load of LOAD_PER_CORE per core.
+    others = threads.runnable_others()
+    try:
+        cores, load = len(os.sched_getaffinity(0)), os.getloadavg()[0]
+    except (AttributeError, OSError):  # not on Linux, or no load average
+        return False
+    return others is not None and cores >= 2 and others <= cores - 2 and load <= LOAD_PER_CORE * cores
 
 
 class PlotsAhead:
