@@ -51,7 +51,7 @@ def basis_of(eq: Equilibrium, family: tuple[np.ndarray, np.ndarray] | None) -> n
     axis, point = family
     d = eq.r - point
     perp = d - np.outer(d @ axis, axis)
-    if float(np.max(np.linalg.norm(perp, axis=1))) < 1e-12 * max(1.0, float(np.max(np.abs(eq.r)))):
+    if float(np.linalg.norm(perp, axis=1).max()) < 1e-12 * max(1.0, float(np.abs(eq.r).max())):
         return np.eye(3)  # on the axis: every member is the same
     return bending_basis(eq.r, axis, point)
 

@@ -154,5 +154,5 @@ def balance(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None, *, kept: 
 
 def largest(residuals: dict[str, np.ndarray]) -> dict[str, float]:
     """Max over s of the Euclidean norm of each form."""
-    return {k: float(np.max(quat.norms(v))) if len(v) else 0.0
+    return {k: float(quat.norms(v).max()) if len(v) else 0.0
             for k, v in residuals.items() if not k.startswith("s")}

@@ -57,7 +57,7 @@ def _unit(q: np.ndarray) -> np.ndarray:
 
 def _on_common_s(a: Equilibrium, b: Equilibrium):
     """b's r, q (literal signs kept), m, u at a's s."""
-    if len(a.s) == len(b.s) and float(np.max(np.abs(a.s - b.s))) <= 1e-12 * max(1.0, a.s[-1]):
+    if len(a.s) == len(b.s) and float(np.abs(a.s - b.s).max()) <= 1e-12 * max(1.0, a.s[-1]):
         return b.r, b.q, b.m, b.u
     at = a.s
     lerp = lambda v: np.stack([np.interp(at, b.s, v[:, i]) for i in range(v.shape[1])], -1)  # noqa: E731
@@ -84,11 +84,11 @@ def summary_differences(a: Equilibrium, b: Equilibrium) -> dict[str, float]:
     """The numbers the verdict compares (result.json's comparison section)."""
     d = differences(a, b)
     return {
-        "max_position_difference": float(np.max(d["position"])),
-        "max_rotation_difference": float(np.max(d["rotation"])),
-        "max_quaternion_difference": float(np.max(d["quaternion"])),
+        "max_position_difference": float(d["position"].max()),
+        "max_rotation_difference": float(d["rotation"].max()),
+        "max_quaternion_difference": float(d["quaternion"].max()),
         "end_quaternion_difference": float(d["quaternion"][-1]),
-        "max_moment_difference": float(np.max(d["moment"])),
+        "max_moment_difference": float(d["moment"].max()),
         "force_difference": float(np.linalg.norm(a.force - b.force)),
         "start_moment_difference": float(np.linalg.norm(a.start_moment - b.start_moment)),
         "end_moment_difference": float(np.linalg.norm(a.end_moment - b.end_moment)),
@@ -125,7 +125,7 @@ def local_wavenumbers(scene: Scene, *solutions: Equilibrium) -> np.ndarray:
             continue
         u = np.asarray(eq.u, float)
         bend = quat.norms(u[:, :2])
-        top = float(np.max(bend)) if bend.size else 0.0
+        top = float(bend.max()) if bend.size else 0.0
         weight = bend / top if top > 0 else np.zeros_like(bend)
         tension = np.sqrt(quat.norms(eq.n_along) / Kmin)  # n(s) varies under loads along the rod
         nodes.append(np.maximum(quat.norms(u), tension * weight))
@@ -207,8 +207,8 @@ def scales(scene: Scene, *solutions: Equilibrium) -> dict:
     for m' and n')."""
     sc = scales_of(scene.rod)
     L = scene.rod.length
-    F0 = max([sc.force] + [float(np.max(quat.norms(e.n_along))) for e in solutions])
-    M0 = max([sc.moment] + [float(np.max(quat.norms(e.m))) for e in solutions])
+    F0 = max([sc.force] + [float(quat.norms(e.n_along).max()) for e in solutions])
+    M0 = max([sc.moment] + [float(quat.norms(e.m).max()) for e in solutions])
     E0 = max([sc.moment] + [abs(float(e.energy)) for e in solutions if np.isfinite(e.energy)])
     lam = max(wavenumber(scene, e) for e in solutions)
     return {"position": L, "rotation": 1.0, "quaternion": 0.5, "force": F0, "start_moment": M0, "end_moment": M0,
@@ -226,12 +226,12 @@ def estimate(scene: Scene, variational: Equilibrium, *others: Equilibrium, facto
     lam = local_wavenumbers(scene, variational, *others)
     k = int(np.argmax(lam * h))
     if guard is not None and guard.elements == len(h):
-        res = replace(guard, lambda_h=float(np.max(lam)) * float(np.max(h)))  # as resolution() forms it
+        res = replace(guard, lambda_h=float(lam.max()) * float(h.max()))  # as resolution() forms it
     else:
-        res = resolution(variational.q, variational.s, float(np.max(lam)))
-    return Estimate(factor=factor, lambda_h=float(lam[k] * h[k]), wavenumber=float(np.max(lam)), element=float(h[k]),
+        res = resolution(variational.q, variational.s, float(lam.max()))
+    return Estimate(factor=factor, lambda_h=float(lam[k] * h[k]), wavenumber=float(lam.max()), element=float(h[k]),
                     resolution=res, scales=scales(scene, variational, *others),
-                    balance_floor=balance_floor(scene, float(np.min(h))))
+                    balance_floor=balance_floor(scene, float(h.min())))
 
 
 def balance_floor(scene: Scene, h_min: float) -> float:

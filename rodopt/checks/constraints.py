@@ -21,7 +21,7 @@ def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
     |r'| - 1 (r' = d3) and q.q' = 0, the last two from the flow (7.159) for a
     Hamiltonian solution and from the element chords for a discrete one."""
     q = eq.q
-    out = {"unit_norm": float(np.max(np.abs(quat.norms(q) - 1)))}
+    out = {"unit_norm": float(np.abs(quat.norms(q) - 1).max())}
     if eq.method == "hamiltonian":
         from ..hamiltonian.system import body_moments
 
@@ -31,11 +31,11 @@ def residuals(eq: Equilibrium, rod: Rod) -> dict[str, float]:
         rows, uhat = law.at(eq.s)
         u = uhat + law.law.strain(body_moments(q, eq.nu), rows)
         dq = 0.5 * np.einsum("ki,ijl,kl->kj", u, quat.B, q)
-        out["tangent"] = float(np.max(np.abs(quat.norms(quat.d3(q)) - 1)))
-        out["q_dot_q_prime"] = float(np.max(np.abs(np.sum(q * dq, -1))))
+        out["tangent"] = float(np.abs(quat.norms(quat.d3(q)) - 1).max())
+        out["q_dot_q_prime"] = float(np.abs(np.sum(q * dq, -1)).max())
     else:
         h = np.diff(eq.s)
-        out["tangent"] = float(np.max(np.abs(quat.norms(np.diff(eq.r, axis=0)) / h - 1)))
+        out["tangent"] = float(np.abs(quat.norms(np.diff(eq.r, axis=0)) / h - 1).max())
         qq = np.sum(quat.make_continuous(q) ** 2, -1)
-        out["q_dot_q_prime"] = float(np.max(np.abs(np.diff(qq) / (2 * h))))
+        out["q_dot_q_prime"] = float(np.abs(np.diff(qq) / (2 * h)).max())
     return out

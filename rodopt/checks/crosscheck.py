@@ -93,7 +93,7 @@ def trajectory_checks(scene: Scene, section: dict, est: comparison.Estimate) -> 
         if d is not None and d.get("hamiltonian") is not None:
             limit = quadrature if name in ("moment", "gauge") else TRAJECTORY_TOLERANCE
             out[f"hamiltonian {name} integral"] = (d["hamiltonian"] / sc[name], limit)
-    h = float(np.max(np.diff(section["_s"]))) if "_s" in section else scene.rod.length
+    h = float(np.diff(section["_s"]).max()) if "_s" in section else scene.rod.length
     fixed = section["fixed_frame_balance_residual"]["hamiltonian"]
     if fixed is not None:
         out["hamiltonian fixed-frame balance"] = (fixed * h / sc["moment"], quadrature)

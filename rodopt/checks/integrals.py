@@ -82,5 +82,5 @@ def drifts(eq: Equilibrium, rod: Rod, loads: LoadModel | None = None, *, values:
     out = {}
     for name, values in (along(eq, rod, loads) if values is None else values).items():
         d = drift_along(values)
-        out[name] = None if d is None else float(np.max(d))
+        out[name] = None if d is None else float(d.max())
     return out

@@ -34,7 +34,7 @@ class PlanarEnergy:
 
     def elastic(self, theta: np.ndarray) -> float:
         """The elastic energy sum_k (h/2) K_a (kappa_k - sigma u^_a)^2."""
-        return float(np.sum(0.5 * self.h * self.K * (self.strains(theta) - self.ubar) ** 2))
+        return float((0.5 * self.h * self.K * (self.strains(theta) - self.ubar) ** 2).sum())
 
     def chord(self, theta: np.ndarray) -> np.ndarray:
         """chi = sum_k h_k (cos thetam_k, sin thetam_k)."""
@@ -45,7 +45,7 @@ class PlanarEnergy:
         """The energy with the load potential (no constraints)."""
         m = 0.5 * (theta[1:] + theta[:-1])
         w = np.asarray(self.load)  # (2,) or per element (N, 2): the same products either way
-        return self.elastic(theta) + float(np.sum(self.h * (w[..., 0] * np.cos(m) + w[..., 1] * np.sin(m))))
+        return self.elastic(theta) + float((self.h * (w[..., 0] * np.cos(m) + w[..., 1] * np.sin(m))).sum())
 
     def constraints(self, theta: np.ndarray) -> np.ndarray:
         """The held chord rows R chi - rho, (r,): zero at an admissible shape."""

@@ -92,7 +92,7 @@ def angles(q: np.ndarray, q_ref: np.ndarray, e: np.ndarray) -> tuple[np.ndarray,
     """theta_k with q_k = exp(theta_k e/2) q_ref (continuous along s, literal: q and -q apart)
     and the largest residual of that representation."""
     theta = angles_of(q, q_ref, e)
-    return theta, float(np.max(np.abs(frames(theta, e, q_ref) - q)))
+    return theta, float(np.abs(frames(theta, e, q_ref) - q).max())
 
 
 def angles_of(q: np.ndarray, q_ref: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -196,12 +196,12 @@ def _try(scene, sup, uhat_table, q, q_ref, e, weights=None):
     if sup.end_clamp is not None:
         theta_end = float(theta[-1])
         back = frames(np.array([theta_end]), e, q_ref)[0]
-        if np.max(np.abs(back - sup.end_clamp)) > 1e-12:
+        if np.abs(back - sup.end_clamp).max() > 1e-12:
             return None, "the clamps are not turned about the normal of one plane"
     for name, F in (("start", sup.start_force), ("end", sup.end_force)):
         if abs(np.dot(F, e)) > TOL * max(1.0, np.linalg.norm(F)):
             return None, f"the {name} force has a component out of the plane"
-    if weights is not None and np.any(np.abs(weights @ e) > TOL * max(1.0, float(np.max(np.abs(weights))))):
+    if weights is not None and np.any(np.abs(weights @ e) > TOL * max(1.0, float(np.abs(weights).max()))):
         return None, "a load along the rod has a component out of the plane"
     if sup.rotation_axis is not None and np.linalg.norm(np.cross(sup.rotation_axis, e)) < 1e-9:
         return None, "a rigid rotation in the plane is left free"
@@ -215,7 +215,7 @@ def _try(scene, sup, uhat_table, q, q_ref, e, weights=None):
         U, S, Vt = np.linalg.svd(P, full_matrices=False)
         r = int(np.count_nonzero(S > 1e-12))
         chi = Vt[:r].T @ ((U[:, :r].T @ goal) / S[:r])
-        if np.max(np.abs(P @ chi - goal)) > TOL * L:
+        if np.abs(P @ chi - goal).max() > TOL * L:
             return None, "the held chord leaves the plane"
         rows, target = Vt[:r], Vt[:r] @ chi
     w3 = sup.load_coefficients if weights is None else weights

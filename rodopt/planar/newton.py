@@ -81,10 +81,10 @@ def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0: np
     theta = np.array(theta0, float)
     r = len(energy.rows)
     nu = np.zeros(r) if nu0 is None else np.array(nu0, float)
-    L = float(np.sum(energy.h))
-    h_max = float(np.max(energy.h))
+    L = float(energy.h.sum())
+    h_max = float(energy.h.max())
     scale = moment_scale * h_max  # dE/dtheta_k is h times a moment balance
-    K_scale = float(np.max(energy.K)) / h_max  # the size of H's entries
+    K_scale = float(energy.K.max()) / h_max  # the size of H's entries
     rho, shift, history, corrections = 0.0, 0.0, [], 0
     here = None  # the energy at theta where the last line search computed it
     message = ""
@@ -93,7 +93,7 @@ def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0: np
         c = energy.constraints(theta)
         g, J = grad[free], jac[:, free]
         d, o = diag[free], off[free[:-1] & free[1:]]
-        res, con = float(np.max(np.abs(g))) if g.size else 0.0, float(np.max(np.abs(c))) if r else 0.0
+        res, con = float(np.abs(g).max()) if g.size else 0.0, float(np.abs(c).max()) if r else 0.0
         history.append(res / scale)
         if it == max_iter:
             message = f"no convergence in {max_iter} Newton iterations"
@@ -124,17 +124,17 @@ def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0: np
         dtheta = -(Hg + HJ @ dnu)
         step = np.zeros_like(theta)
         step[free] = dtheta
-        size = float(np.max(np.abs(dtheta))) if dtheta.size else 0.0
+        size = float(np.abs(dtheta).max()) if dtheta.size else 0.0
         alpha = 1.0
         accepted = None  # E at the accepted trial, which is the next iterate (the same sum)
         if minimise and size > 1e-8:
-            rho = max(rho, 2 * float(np.max(np.abs(nu + dnu))) if r else 0.0)
-            phi0 = (energy.value(theta) if here is None else here) + rho * float(np.sum(np.abs(c)))
-            slope = float(g @ dtheta) - rho * float(np.sum(np.abs(c)))
+            rho = max(rho, 2 * float(np.abs(nu + dnu).max()) if r else 0.0)
+            phi0 = (energy.value(theta) if here is None else here) + rho * float(np.abs(c).sum())
+            slope = float(g @ dtheta) - rho * float(np.abs(c).sum())
             for _ in range(40):
                 trial = theta + alpha * step
                 e = energy.value(trial)
-                phi = e + rho * float(np.sum(np.abs(energy.constraints(trial))))
+                phi = e + rho * float(np.abs(energy.constraints(trial)).sum())
                 if phi <= phi0 + 1e-4 * alpha * slope or abs(phi - phi0) <= 1e-15 * max(1.0, abs(phi0)):
                     accepted = e
                     break
@@ -142,10 +142,10 @@ def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0: np
         here = accepted
         theta = theta + alpha * step
         nu = nu + alpha * dnu
-        if size <= 1e-13 * max(1.0, float(np.max(np.abs(theta)))) and shift == 0.0:
+        if size <= 1e-13 * max(1.0, float(np.abs(theta).max())) and shift == 0.0:
             grad, *_ = energy.derivatives(theta, nu)
-            res = float(np.max(np.abs(grad[free]))) if free.any() else 0.0
-            con = float(np.max(np.abs(energy.constraints(theta)))) if r else 0.0
+            res = float(np.abs(grad[free]).max()) if free.any() else 0.0
+            con = float(np.abs(energy.constraints(theta)).max()) if r else 0.0
             history.append(res / scale)
             converged = res <= tol * scale and con <= 1e-12 * L
             return NewtonResult(theta, nu, converged, it + 1, res / scale, con / L,

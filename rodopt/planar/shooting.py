@@ -46,6 +46,13 @@ def tableau() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return dop853_tableau()
 
 
+@lru_cache(maxsize=1)
+def _stage_rows() -> tuple[np.ndarray, ...]:
+    """The rows A[i, :i] of the stages' combinations (contiguous copies, read once per process)."""
+    A = tableau()[0]
+    return tuple(np.ascontiguousarray(A[i, :i]) for i in range(len(A)))
+
+
 class PlanarFlow:
     """The planar field and one RK8 step of it over many intervals at once.
 
@@ -77,6 +84,7 @@ class PlanarFlow:
         whatever the number of intervals (a stage's combination of the earlier ones is one
         matrix product)."""
         A, B, C = tableau()
+        rows_of_A = _stage_rows()
         S, (rows, ns) = len(B), z.shape
         n = self.force(z[:, 4:4 + self.r])
         nt, nb = n[:, 0], n[:, 1]
@@ -90,26 +98,34 @@ class PlanarFlow:
             Rt, Rb = self.R[:, 0], self.R[:, 1]
         K_st = Ka + C[:, None] * (Kb - Ka)  # (S, rows): K and u^ at the stages
         u_st = ua + C[:, None] * (ub - ua)
+        K_col = K_st[:, :, None]
         k = np.empty((S, rows, width))
         kflat = k.reshape(S, -1)
         cs, sn = np.empty((S, rows)), np.empty((S, rows))
-        dth = np.empty((S, rows, P)) if jacobian else None
+        dth = [] if jacobian else None  # the stage values' d theta/dp (views of the stage values)
         es = np.empty((S, rows)) if energy else None
         hj = h[:, None]
+        # each stage's numbers as before, written into their places (out=) rather than copied there
         for i in range(S):
-            y = y0 + hj * (A[i, :i] @ kflat[:i]).reshape(rows, width) if i else y0
+            if i:
+                y = (rows_of_A[i] @ kflat[:i]).reshape(rows, width)
+                y *= hj
+                y += y0
+            else:
+                y = y0
             th, M = y[:, 0], y[:, 1]
-            c, s = np.cos(th), np.sin(th)
+            c, s = np.cos(th, out=cs[i]), np.sin(th, out=sn[i])
             ki = k[i]
-            ki[:, 0] = M / K_st[i] + u_st[i]
-            ki[:, 1] = s * nt - c * nb
-            cs[i], sn[i] = c, s
+            col = ki[:, 0]
+            np.divide(M, K_st[i], out=col)
+            col += u_st[i]
+            np.subtract(s * nt, c * nb, out=ki[:, 1])
             if energy:
-                es[i] = M * M / (2 * K_st[i])
+                np.divide(M * M, 2 * K_st[i], out=es[i])
             if jacobian:
                 dthi = y[:, 2:2 + P]
-                dth[i] = dthi
-                ki[:, 2:2 + P] = y[:, 2 + P:] / K_st[i][:, None]
+                dth.append(dthi)
+                np.divide(y[:, 2 + P:], K_col[i], out=ki[:, 2:2 + P])
                 dkM = ki[:, 2 + P:]
                 np.multiply((c * nt + s * nb)[:, None], dthi, out=dkM)
                 if self.r:  # d n / d eta = -R^T
@@ -121,6 +137,7 @@ class PlanarFlow:
         zn[:, 3] += h * (B @ sn)
         dz = None
         if jacobian:
+            dth = np.stack(dth)
             cols = [0, 1, *range(4, 4 + self.r)]
             dz = np.zeros((rows, ns, ns))
             dz[:, 0, cols] = y1[:, 2:2 + P]
@@ -131,6 +148,26 @@ class PlanarFlow:
             dz[:, idx, idx] = 1.0
         e = h * (B @ es) if energy else None
         return zn, dz, e
+
+
+def _gradient(f: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """np.gradient(f, x) of a 1-d f (second order inside, first order at the ends): its
+    expressions and numbers, without its argument handling (a tenth of a cross-check)."""
+    dx = np.diff(x)
+    out = np.empty_like(f)
+    if (dx == dx[0]).all():
+        out[1:-1] = (f[2:] - f[:-2]) / (2.0 * dx[0])
+        out[0] = (f[1] - f[0]) / dx[0]
+        out[-1] = (f[-1] - f[-2]) / dx[0]
+        return out
+    dx1, dx2 = dx[:-1], dx[1:]
+    a = -(dx2) / (dx1 * (dx1 + dx2))
+    b = (dx2 - dx1) / (dx1 * dx2)
+    c = dx1 / (dx2 * (dx1 + dx2))
+    out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
+    out[0] = (f[1] - f[0]) / dx[0]
+    out[-1] = (f[-1] - f[-2]) / dx[-1]
+    return out
 
 
 def _grid(scene, plane: Plane, rate: float):
@@ -177,8 +214,8 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     n_plane = np.array([eq.force @ t, eq.force @ b])
     eta0 = plane.rows @ (plane.dead_force - n_plane) if r else np.zeros(0)
     K_nodes, uhat_nodes = constitutive_of(scene.rod).at(eq.s)  # the material at the samples
-    K_min = float(np.min(K_nodes[:, plane.axis]))
-    kappa = np.max(np.abs(np.gradient(theta_v, eq.s))) if len(eq.s) > 2 else 0.0
+    K_min = float(K_nodes[:, plane.axis].min())
+    kappa = np.abs(_gradient(theta_v, eq.s)).max() if len(eq.s) > 2 else 0.0
     rate = max(kappa, np.sqrt(np.linalg.norm(n_plane) / K_min), 1.0 / L)
     s, Ka, Kb, ua, ub = _grid(scene, plane, rate)
     h = np.diff(s)
@@ -190,8 +227,8 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     Z[:, 2] = np.interp(s, eq.s, rel @ t)
     Z[:, 3] = np.interp(s, eq.s, rel @ b)
     Z[:, 4:] = eta0
-    moment_unit = max(float(np.max(np.abs(M_v))), K_min / L)
-    units = np.r_[1.0, moment_unit, L, L, np.full(r, moment_unit / L)]
+    moment_unit = max(float(np.abs(M_v).max()), K_min / L)
+    units = np.array([1.0, moment_unit, L, L] + [moment_unit / L] * r)
 
     n_all, M = Z.size, len(h)
     nF = 3 + M * ns + 1 + r
@@ -242,7 +279,7 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
         # with it (a chord step, no sensitivities) reaches rounding as a Newton step would
         chord = lu is not None and not chord and history[-1] <= tol
         F, J_here = residual(Z, stepped(Z, jacobian=not chord))
-        res = float(np.max(np.abs(F)))
+        res = float(np.abs(F).max())
         history.append(res)
         if not np.isfinite(res) or it == max_iterations:
             break
@@ -255,12 +292,12 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
         dZ = dgetrs(*lu, -F)[0]
         Z = Z + dZ.reshape(Z.shape)
         # converged once within tol and the step has reached rounding (or within 1e-3 tol: done)
-        small = float(np.max(np.abs(dZ))) <= 1e-12 * max(1.0, float(np.max(np.abs(Z))))
+        small = float(np.abs(dZ).max()) <= 1e-12 * max(1.0, float(np.abs(Z).max()))
         if res <= tol and (small or res <= 1e-3 * tol):
             converged = True
             # the 1-norm condition number of the Newton matrix (LAPACK's estimate from its LU), as
             # the spatial shooting reports it
-            rcond, _ = dgecon(lu[0], float(np.max(np.sum(np.abs(Jm), axis=0))), norm="1")
+            rcond, _ = dgecon(lu[0], float(np.abs(Jm).sum(axis=0).max()), norm="1")
             cond = 1.0 / rcond if rcond > 0 else float("inf")
             break
     # in one pass: the full steps at the answer (its residual and energy per interval), the
@@ -270,13 +307,14 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
     frac = ds / h[j]
     Km, um = 0.5 * (Ka + Kb), 0.5 * (ua + ub)
     n_s = len(j)
-    out, _, energies = flow.step(np.concatenate([Z[:-1], Z[j], Z[:-1]]), np.r_[h, ds, 0.5 * h], np.r_[Ka, Ka[j], Ka],
-                                 np.r_[Kb, Ka[j] + frac * (Kb[j] - Ka[j]), Km], np.r_[ua, ua[j], ua],
-                                 np.r_[ub, ua[j] + frac * (ub[j] - ua[j]), um], jacobian=False, energy=True)
+    cat = np.concatenate
+    out, _, energies = flow.step(cat([Z[:-1], Z[j], Z[:-1]]), cat([h, ds, 0.5 * h]), cat([Ka, Ka[j], Ka]),
+                                 cat([Kb, Ka[j] + frac * (Kb[j] - Ka[j]), Km]), cat([ua, ua[j], ua]),
+                                 cat([ub, ua[j] + frac * (ub[j] - ua[j]), um]), jacobian=False, energy=True)
     final = (out[:M], None, energies[:M])
     both = out[M:]
     F, _ = residual(Z, final)
-    res = float(np.max(np.abs(F)))
+    res = float(np.abs(F).max())
     converged = converged and res <= tol
     finite = bool(np.all(np.isfinite(Z)))
     halves = converged and lu is not None
@@ -291,7 +329,7 @@ def solve_planar_hamiltonian(scene: Scene, variational: VariationalResult, *, to
                f"planar shooting did not converge in {it} Newton iterations (residual {res:.3g})")
     result = PlanarHamiltonianResult(
         scene_name=scene.name, status=status, converged=converged, message=message, equilibrium=equilibrium,
-        residual=res, boundary_residual={"end": float(np.max(np.abs(F[-(1 + r):])))}, seconds=time.perf_counter() - t0,
+        residual=res, boundary_residual={"end": float(np.abs(F[-(1 + r):]).max())}, seconds=time.perf_counter() - t0,
         build_seconds=0.0, segments=len(h), intervals=len(h), iterations=it, tension_parameter=L * np.sqrt(
             np.linalg.norm(n_plane) / K_min), condition=cond, rtol=0.0, atol=0.0, tol=tol, history=history,
         integrator="rk8", steps=1)
@@ -318,8 +356,8 @@ def _integration_error(full: np.ndarray, two: np.ndarray, Z: np.ndarray, units: 
     F = np.zeros(lu[0].shape[0])
     F[3:3 + (two.size)] = ((full - two) / units).ravel()  # the defect rows: (Z_j+1 - step(Z_j)) / units
     dZ = dgetrs(*lu, -F)[0].reshape(Z.shape)
-    rounding = 1e-15 * float(np.max(np.abs(Z) / units))
-    return float(INTEGRATION_SAFETY * np.max(np.abs(dZ) / units) + rounding)
+    rounding = 1e-15 * float((np.abs(Z) / units).max())
+    return float(INTEGRATION_SAFETY * (np.abs(dZ) / units).max() + rounding)
 
 
 def applies(scene: Scene, variational: VariationalResult) -> bool:
@@ -360,7 +398,7 @@ def _sampled(plane, sup, flow, Z, z, e, samples, K_nodes, uhat_nodes) -> Equilib
     m[:, plane.axis] = plane.sign * z[:, 1]
     u = uhat_nodes + m / K_nodes
     nu = system.conjugate_from_moments(q, m, r, n)
-    energy = float(np.sum(e))
+    energy = float(e.sum())
     potential = -float(np.dot(sup.end_force, r[-1]) + np.dot(sup.start_force, r[0]))
     return Equilibrium(method="hamiltonian", s=np.asarray(samples, float).copy(), r=r, q=q, u=u, m=m, force=n,
                        energy=energy, nu=nu, extras={"total_energy": energy + potential})

@@ -115,7 +115,7 @@ def energy_of(plane: Plane, mesh: Mesh, K: np.ndarray, uhat: np.ndarray, sc: Sca
 def moment_scale(scene: Scene, sup: Supports, sc: Scales) -> float:
     """The moment the planar Newton's residual is measured against, in K0/L: the stiffest
     bending (K_max/K0) or the end loads' F L^2/K0, whichever is larger."""
-    K = float(np.max(stiffness_values(scene.rod)))
+    K = float(stiffness_values(scene.rod).max())
     forces = max(np.linalg.norm(sup.end_force), np.linalg.norm(sup.start_force))
     return max(K / sc.stiffness, forces / sc.stiffness * sc.length * sc.length)
 
