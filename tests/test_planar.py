@@ -592,3 +592,93 @@ def test_a_copy_of_a_solved_scene_with_other_fields_does_not_take_its_set_up():
     assert np.array_equal(supports_of(softer).end_force, [2.0, 0.0, 0.0])
     assert np.array_equal(supports_of(scene).end_force, [3.0, 0.0, 0.0])
     assert solve_planar(scene).elements == 30  # the original keeps its own
+
+
+def test_the_out_of_plane_eigenvalues_come_from_lanczos_confirmed_by_a_count_and_are_closer_than_lapacks(monkeypatch):
+    """On the alpha = 3 cantilever (three of its four lowest modes out of the plane) the split
+    label's out-of-plane eigenvalues are shift-invert Lanczos values confirmed by an inertia
+    count, without LAPACK's banded eigenvalues (made to fail here), and each lies within
+    1e-16 |A|_1 of the Rayleigh quotient of its own eigenvector in long double (an eigenvalue to
+    second order in the vector's error); the banded reduction's values carry its rounding,
+    about 1.5e-15 |A|_1 on this operator, and would not pass."""
+    import rodopt.stability.spectrum as spectrum
+    from rodopt.stability import PLANAR_METHOD, _planar_reduced, planar_stability
+
+    v = solve_planar(build_scene(SPLIT_SCENES["cantilever alpha = 3"]))
+    reference = planar_stability(v)
+
+    def refused(*args, **kwargs):
+        raise AssertionError("LAPACK's banded eigenvalues were asked for")
+
+    monkeypatch.setattr(spectrum, "band_lowest", refused)
+    split = planar_stability(v)
+    assert split.method == PLANAR_METHOD
+    assert split.smallest_eigenvalues == reference.smallest_eigenvalues  # the same route both times
+    red, _ = _planar_reduced(v)
+    A = red.A.toarray().astype(np.longdouble)
+    size = float(np.max(np.abs(A).sum(axis=0)))
+    out = [c for c in range(3) if c != v.plane.axis]
+    outside = 0
+    for lam, x in zip(split.smallest_eigenvalues, split.vectors.T):
+        xl = x.astype(np.longdouble)
+        if np.linalg.norm(x.reshape(-1, 3)[:, out]) < 0.5:
+            continue  # an in-plane mode (bisection on the tridiagonal part)
+        outside += 1
+        rq = (xl @ (A @ xl)) / (xl @ xl)
+        assert abs(lam - float(rq)) <= 1e-16 * size, (lam, float(rq), size)
+    assert outside == 3
+
+
+def test_the_count_that_confirms_lanczos_catches_a_missed_copy_of_a_repeated_eigenvalue(monkeypatch):
+    """Mutation: an out-of-plane part with every eigenvalue doubled (two equal, uncoupled chains),
+    and a Lanczos that returns one copy of each (what one start vector sees in exact arithmetic;
+    round-off usually brings the second in, nothing guarantees it): the inertia count just above
+    the k-th lowest finds twice as many, and the label takes LAPACK's banded eigenvalues, with
+    their multiplicities. Given every copy, the count agrees and the Lanczos values are kept."""
+    import rodopt.stability.spectrum as spectrum
+    from rodopt.stability import _out_of_plane_band, _out_of_plane_lowest
+    from rodopt.stability.ldlt import available
+    from rodopt.stability.spectrum import band_lowest, tridiagonal_lowest
+
+    nf, k = 40, 4
+    D, U = np.zeros((nf, 3, 3)), np.zeros((nf - 1, 3, 3))
+    D[:, 0, 0], U[:, 0, 0] = 2.5, -1.0  # in-plane (axis 0): a Laplacian chain shifted above the rest
+    for c in (1, 2):
+        D[:, c, c], U[:, c, c] = 2.0, -1.0
+    band = _out_of_plane_band(D, U, 0)
+    exact = 2 - 2 * np.cos(np.pi * np.arange(1, 6) / (nf + 1))  # each twice in O
+    assert np.allclose(band_lowest(band, k), np.repeat(exact[:2], 2), rtol=0, atol=1e-13)
+    d, e = D[:, 0, 0].copy(), U[:, 0, 0].copy()
+    wt, _ = tridiagonal_lowest(d, e, k)
+    assert wt[0] > exact[4]  # T takes none of the k lowest
+    asked = []
+
+    def banded(band_, k_):
+        asked.append(k_)
+        return band_lowest(band_, k_)
+
+    monkeypatch.setattr(spectrum, "band_lowest", banded)
+    monkeypatch.setattr(spectrum, "band_lowest_lanczos", lambda b, k_, shift: (exact[:4].copy(), float(exact[4])))
+    got = _out_of_plane_lowest(band, k, k, wt, d, e, (D, U), 1e-9)
+    assert asked == [k] and np.allclose(got, np.repeat(exact[:2], 2), rtol=0, atol=1e-13)
+    if available():  # the compiled block LDL^T counts (without it every label takes LAPACK's values)
+        asked.clear()
+        every = np.repeat(exact[:2], 2)
+        monkeypatch.setattr(spectrum, "band_lowest_lanczos", lambda b, k_, shift: (every.copy(), float(exact[2])))
+        assert np.array_equal(_out_of_plane_lowest(band, k, k, wt, d, e, (D, U), 1e-9), every) and not asked
+
+
+def test_lanczos_refuses_a_shift_inside_the_spectrum():
+    """band_lowest_lanczos needs its shift below the spectrum (a banded Cholesky factor of
+    O - shift I): above the lowest eigenvalue it gives nothing."""
+    from rodopt.stability import _out_of_plane_band
+    from rodopt.stability.spectrum import band_lowest_lanczos
+
+    nf = 20
+    D, U = np.zeros((nf, 3, 3)), np.zeros((nf - 1, 3, 3))
+    for c in range(3):
+        D[:, c, c], U[:, c, c] = 2.0, -1.0
+    band = _out_of_plane_band(D, U, 2)
+    low = 2 - 2 * np.cos(np.pi / (nf + 1))
+    assert band_lowest_lanczos(band, 2, 0.5 * low) is not None
+    assert band_lowest_lanczos(band, 2, 1.5 * low) is None

@@ -178,7 +178,8 @@ PLANAR_METHOD = (
     "inertia of the Hessian of the Lagrangian on the tangent space of the constraints, at a planar solution by "
     "its uncoupled parts (the reflection through the plane): in-plane rotations a tridiagonal matrix (Sturm "
     "count, LAPACK's tridiagonal eigensolver), out-of-plane rotations and twist a banded one (LAPACK's banded "
-    "Cholesky and eigenvalues, eigenvectors by inverse iteration)"
+    "Cholesky; its lowest eigenvalues by shift-invert Lanczos confirmed by an inertia count, else LAPACK's banded "
+    "eigenvalues; eigenvectors by inverse iteration)"
 )
 # Largest coupling of in-plane and out-of-plane rotations (relative to the operator's scale) for
 # which the planar second variation is taken as split: the reflection symmetry makes it zero
@@ -195,10 +196,11 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     At a planar critical point the reflection through the plane maps the in-plane rotations
     (about the normal, component ``axis`` of theta~) to themselves and the other two to minus
     themselves, so A = T (+) O: T tridiagonal (one angle per node), O of bandwidth 3 (two per
-    node). Every eigenvalue of A is one of T or of O, with its multiplicity (bisection and the
-    banded reduction find all of them, where Lanczos sees a repeated one only through
-    round-off), so the lowest ones need no completion."""
-    from .spectrum import band_lowest, tridiagonal_count_below, tridiagonal_lowest
+    node). Every eigenvalue of A is one of T or of O, with its multiplicity: T's by bisection,
+    O's by shift-invert Lanczos (which sees a repeated one only through round-off) confirmed by
+    an inertia count, else by bisection on LAPACK's banded reduction (``_out_of_plane_lowest``),
+    so the lowest ones need no completion."""
+    from .spectrum import tridiagonal_count_below, tridiagonal_lowest
 
     nf = len(red.q)
     if red.C.shape[0] or nf < 3:
@@ -220,19 +222,14 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
         return None
     d = Ad[:, axis, axis].copy()
     e = Au[:, axis, axis].copy()
-    kd, no = 3, 2 * nf
-    band = np.zeros((kd + 1, no))  # upper form: band[kd + i - j, j] = O[i, j]
-    a, b = others
-    band[kd, 0::2], band[kd, 1::2], band[kd - 1, 1::2] = Ad[:, a, a], Ad[:, b, b], Ad[:, a, b]
-    # node k to k + 1: O[2k + i, 2k + 2 + j] = Au[k, others[i], others[j]]
-    band[kd - 2, 2::2], band[kd - 3, 3::2] = Au[:, a, a], Au[:, a, b]
-    band[kd - 1, 2::2], band[kd - 2, 3::2] = Au[:, b, a], Au[:, b, b]
+    no = 2 * nf
+    band = _out_of_plane_band(Ad, Au, axis)
     if not definite(band, -tol):  # O > -tol: nothing below
         return None
     negative = tridiagonal_count_below(d, e, -tol)
     k = negative + count
     wt, vt = tridiagonal_lowest(d, e, min(k, nf))
-    wo = band_lowest(band, min(k, no))
+    wo = _out_of_plane_lowest(band, min(k, no), k, wt, d, e, blocks, tol)
     picks = sorted([(w, "T", j) for j, w in enumerate(wt)] + [(w, "O", j) for j, w in enumerate(wo)])[:k]
     vals, vecs, found = [], np.zeros((3 * nf, len(picks))), []
     inplane = 3 * np.arange(nf) + axis
@@ -257,6 +254,51 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
                      smallest_eigenvalues=[float(v) for v in vals], zero_tolerance=float(tol),
                      seconds=time.perf_counter() - t0, method=PLANAR_METHOD, notes=notes, vectors=vecs, reduced=red,
                      scale=scale, marginal=marginal)
+
+
+def _out_of_plane_band(Ad: np.ndarray, Au: np.ndarray, axis: int) -> np.ndarray:
+    """O, the out-of-plane part of the node blocks (diagonal Ad, upper Au) of a planar second
+    variation (the two components other than ``axis`` at each node, in node order), in LAPACK's
+    upper band form of bandwidth 3: band[3 + i - j, j] = O[i, j]."""
+    kd, no = 3, 2 * len(Ad)
+    band = np.zeros((kd + 1, no))
+    a, b = [c for c in range(3) if c != axis]
+    band[kd, 0::2], band[kd, 1::2], band[kd - 1, 1::2] = Ad[:, a, a], Ad[:, b, b], Ad[:, a, b]
+    # node k to k + 1: O[2k + i, 2k + 2 + j] = Au[k, others[i], others[j]]
+    band[kd - 2, 2::2], band[kd - 3, 3::2] = Au[:, a, a], Au[:, a, b]
+    band[kd - 1, 2::2], band[kd - 2, 3::2] = Au[:, b, a], Au[:, b, b]
+    return band
+
+
+def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, d: np.ndarray, e: np.ndarray, blocks, tol: float
+                         ) -> np.ndarray:
+    """The lowest eigenvalues of the out-of-plane part O (``band``) that the label needs: every one
+    among the k lowest of T (+) O (T = tridiag(d, e), its k lowest ``wt``), with its multiplicity.
+
+    Shift-invert Lanczos (spectrum.band_lowest_lanczos: O(n) flops a step) gives candidates,
+    confirmed by an inertia count at x just above the k-th lowest of T's and the candidates
+    (halfway to the next candidate): the negative pivots of the block LDL^T of A - x I
+    (rodopt.stability.ldlt: A's own node blocks) less T's Sturm count at x (dstebz) are O's
+    eigenvalues below x (A = T (+) O), which must be the candidates below x: none missed, none
+    repeated unseen. Where the count differs or cannot be made (no compiled factorisation, a
+    growing pivot) or Lanczos does not converge, LAPACK's banded eigenvalues (band_lowest:
+    bisection on its banded reduction, O(n^2) flops, a millisecond at 400 unknowns)."""
+    from .ldlt import factored
+    from .spectrum import band_lowest, band_lowest_lanczos, tridiagonal_count_below
+
+    found = band_lowest_lanczos(band, k_o, -2.0 * tol)  # O > -tol (definite): the shift lies below it
+    if found is not None:
+        values, after = found
+        both = np.sort(np.concatenate([wt, values]))
+        if len(both) >= k:
+            kth = both[k - 1]
+            above = [v for v in values if v > kth] + [after]
+            x = kth + 0.5 * (min(above) - kth) if np.isfinite(min(above)) else kth + max(1.0, abs(kth))
+            expected = int(np.count_nonzero(values < x))
+            F = factored(blocks, x) if x > kth else None
+            if F is not None and F.negative - tridiagonal_count_below(d, e, x) == expected:
+                return values
+    return band_lowest(band, k_o)
 
 
 def _node_blocks(red) -> tuple[np.ndarray, np.ndarray] | None:

@@ -105,6 +105,69 @@ def band_lowest(band: np.ndarray, k: int) -> np.ndarray:
     return w[:m]
 
 
+# Lanczos steps at most for the few lowest eigenvalues of a small banded operator (they converge
+# in 15-30 on the rods of the test suite), and the Ritz residual, relative to the largest Ritz
+# value of the inverse, at which a Ritz value counts as converged
+LANCZOS_STEPS = 80
+LANCZOS_TOL = 1e-14
+
+
+def band_lowest_lanczos(band: np.ndarray, k: int, shift: float) -> tuple[np.ndarray, float] | None:
+    """Candidates for the k lowest eigenvalues (ascending) of the symmetric band matrix O (LAPACK's
+    upper form, not overwritten), with ``shift`` below its spectrum: shift-invert Lanczos on the
+    banded Cholesky factor of O - shift I (dpbtrf; one dpbtrs a step, O(n w)), with full
+    reorthogonalisation; the Ritz values of the inverse converge from its largest, the lowest mu.
+    Returns (values, next): the k lowest converged and the Ritz value just above them (inf where
+    none), or None where O - shift I is not positive definite or they do not converge within
+    LANCZOS_STEPS. From one start vector a repeated eigenvalue is seen once and nothing proves
+    that none was missed: the caller confirms the values with an inertia count
+    (rodopt.stability._out_of_plane_lowest), where ``band_lowest`` (bisection on LAPACK's banded
+    reduction, O(n^2 w) flops) finds every eigenvalue with its multiplicity."""
+    from scipy.linalg.lapack import dpbtrf, dpbtrs, dstev
+
+    n = band.shape[1]
+    k = min(k, n)
+    ab = band.copy()
+    ab[-1] -= shift
+    factor, info = dpbtrf(ab, lower=0, overwrite_ab=1)
+    if info != 0:
+        return None
+    steps = min(LANCZOS_STEPS, n)
+    V = np.empty((steps + 1, n))
+    alpha, beta = np.empty(steps), np.empty(steps)
+    v = np.ones(n) + np.linspace(0.0, 1.0, n)  # not orthogonal to any smooth mode
+    V[0] = v / np.sqrt(v @ v)
+    for j in range(steps):
+        w, info = dpbtrs(factor, V[j], lower=0)
+        _check(info, "dpbtrs")
+        alpha[j] = w @ V[j]
+        basis = V[:j + 1]
+        w -= (basis @ w) @ basis  # twice: full reorthogonalisation to rounding ("twice is enough")
+        w -= (basis @ w) @ basis
+        b = float(np.sqrt(w @ w))
+        beta[j] = b
+        m = j + 1
+        last = m == steps or b <= 1e-14 * abs(alpha[0])  # an invariant subspace (or no more steps)
+        if m < min(k + 2, steps) or (not last and m % 4):
+            if last:
+                break
+            V[m] = w / b
+            continue
+        theta, S, info = dstev(alpha[:m], beta[:m - 1], compute_v=1)
+        _check(info, "dstev")
+        order = np.argsort(theta)[::-1]  # the largest 1/(mu - shift) first: the lowest mu
+        top = order[:k]
+        if len(top) == k and np.all(np.abs(b * S[-1, top]) <= LANCZOS_TOL * theta[order[0]]) and theta[top[-1]] > 0:
+            values = shift + 1.0 / theta[top]
+            after = order[k] if len(order) > k else None
+            nxt = shift + 1.0 / theta[after] if after is not None and theta[after] > 0 else np.inf
+            return values, float(nxt)
+        if last:
+            break
+        V[m] = w / b
+    return None
+
+
 def _check(info: int, driver: str) -> None:
     if info < 0:
         raise ValueError(f"illegal value in argument {-info} of {driver}")
