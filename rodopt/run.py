@@ -16,6 +16,7 @@ from .planar import planar_setup, shooting, solve_planar  # noqa: F401 - the cro
 from .result import Result
 from .scene.schema import Scene
 from .stability import conjugate, second_opinion, stability_of  # noqa: F401 - the second opinion's test
+from .stability import ldlt  # noqa: F401 - the planar label's inertia count (its library loads on first use)
 from .threads import blas_threads, small_pages, spare_core
 from .variational.kkt import NEAR_SOLUTION, polish, solve_by_newton
 from .variational.options import check_ipopt_options

@@ -17,8 +17,11 @@ on whatever machine runs this; on a shared machine the ratios (peer measured in 
 are what to read.
 
     python scripts/bench_default.py [--repeats 5] [--fresh 5] [--skip-large] [--skip-run] [--small-only]
+                                    [--peer WORKTREE]
 
---small-only is the cantilever alone (--skip-large --skip-run). rodopt's modules are
+--small-only is the cantilever alone (--skip-large --skip-run). --peer measures the cantilever's
+rodopt.solve of another worktree (e.g. a detached worktree of main, with its own .cache-rodopt)
+interleaved with this tree's and the two scipy peers, and prints it beside them with the ratio. rodopt's modules are
 byte-compiled first (compileall, as an installed package is), so that a first call imports
 compiled modules like the peers' scipy does, whatever PYTHONDONTWRITEBYTECODE says.
 """
@@ -39,9 +42,15 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = Path(__file__).resolve().parent
 ENV = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{SCRIPTS}", "MPLBACKEND": "Agg"}
 
+
+def peer_env(tree: Path) -> dict:
+    """The environment that runs another worktree's rodopt (its code and its compiled cache)."""
+    return {**ENV, "PYTHONPATH": f"{tree}{os.pathsep}{SCRIPTS}", "RODOPT_CACHE": str(tree / ".cache-rodopt")}
+
 FRESH_RODOPT = """
 import json, time, resource
 import rodopt
+assert rodopt.__file__.startswith({root!r}), rodopt.__file__
 scene = rodopt.load_scene({path!r})
 t0 = time.perf_counter()
 result = rodopt.solve(scene)
@@ -71,8 +80,10 @@ print(json.dumps({{"first": first, "repeats": repeats, "status": int(sol.status)
 """
 
 
-def fresh(code: str) -> dict:
-    out = subprocess.run([sys.executable, "-c", code], env=ENV, cwd=ROOT, capture_output=True, text=True, check=True)
+def fresh(code: str, env: dict | None = None, cwd: Path = ROOT) -> dict:
+    """Run ``code`` in a new interpreter (in ``cwd``: `python -c` puts it first on sys.path)."""
+    out = subprocess.run([sys.executable, "-c", code], env=ENV if env is None else env, cwd=cwd, capture_output=True,
+                         text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -87,8 +98,16 @@ def verdict(ok: bool) -> str:
 def cantilever(args) -> list[str]:
     path = str(ROOT / "configs" / "cantilever-alpha3.yaml")
     runs = {"rodopt": [], "bvp3d": [], "planar": []}
+    peer = Path(args.peer).resolve() if args.peer else None
+    if peer is not None:
+        import compileall
+
+        compileall.compile_dir(str(peer / "rodopt"), quiet=1)
+        runs["peer"] = []
     for _ in range(args.fresh):  # interleaved, so that the machine's load hits all alike
-        runs["rodopt"].append(fresh(FRESH_RODOPT.format(path=path, repeats=args.repeats)))
+        runs["rodopt"].append(fresh(FRESH_RODOPT.format(path=path, repeats=args.repeats, root=str(ROOT))))
+        if peer is not None:
+            runs["peer"].append(fresh(FRESH_RODOPT.format(path=path, repeats=args.repeats, root=str(peer)), peer_env(peer), peer))
         runs["bvp3d"].append(fresh(FRESH_PEER.format(fn="bvp3d_cantilever", tol=1e-7, repeats=args.repeats)))
         runs["planar"].append(fresh(FRESH_PEER.format(fn="planar_cantilever", tol=1e-9, repeats=args.repeats)))
     first = {k: median([r["first"] for r in v]) for k, v in runs.items()}
@@ -112,6 +131,17 @@ def cantilever(args) -> list[str]:
               ("repeated call <= 1.0x planar solve_bvp", again["rodopt"] / again["planar"], 1.0)]
     for name, ratio, limit in checks:
         lines.append(f"- {name}: {ratio:.2f}x -> {verdict(ratio <= limit)}")
+    spread = {k: (1e3 * min(x for r in v for x in r["repeats"]), 1e3 * max(x for r in v for x in r["repeats"]))
+              for k, v in runs.items()}
+    lines.append("- repeated calls, fastest-slowest: " + ", ".join(f"{k} {a:.1f}-{b:.1f} ms" for k, (a, b) in spread.items()))
+    if peer is not None:
+        p0 = runs["peer"][0]
+        same = all(p0[key] == r0[key] for key in ("status", "cross_check", "model", "stable", "tip", "tip_h"))
+        lines += ["", f"peer rodopt ({peer}): first call {1e3 * first['peer']:.1f} ms, repeated {1e3 * again['peer']:.1f} ms; "
+                      f"this tree / peer: first {first['rodopt'] / first['peer']:.2f}x, repeated "
+                      f"{again['rodopt'] / again['peer']:.2f}x; repeated against the planar solve_bvp: this tree "
+                      f"{again['rodopt'] / again['planar']:.2f}x, peer {again['peer'] / again['planar']:.2f}x; "
+                      f"the same status, model, label and tips: {same}"]
     return lines
 
 
@@ -119,7 +149,7 @@ def large(args) -> list[str]:
     lines = ["", f"## The default pipeline on fine meshes (first call, median of {args.fresh} fresh processes)", ""]
     for N, limit in ((1000, 0.2), (100000, 3.0)):
         path = ROOT / "configs" / "hard" / "09-100k-elements.yaml"
-        code = FRESH_RODOPT.format(path=str(path), repeats=0).replace(
+        code = FRESH_RODOPT.format(path=str(path), repeats=0, root=str(ROOT)).replace(
             "scene = rodopt.load_scene(", "scene = rodopt.load_scene(").replace(
             "t0 = time.perf_counter()\nresult", f"scene = scene.with_elements({N})\nt0 = time.perf_counter()\nresult", 1)
         runs = [fresh(code) for _ in range(args.fresh)]
@@ -158,6 +188,7 @@ def main() -> None:
     ap.add_argument("--skip-large", action="store_true")
     ap.add_argument("--skip-run", action="store_true")
     ap.add_argument("--small-only", action="store_true", help="the alpha = 3 cantilever alone")
+    ap.add_argument("--peer", help="another worktree whose rodopt.solve of the cantilever is measured beside this one")
     args = ap.parse_args()
     if args.small_only:
         args.skip_large = args.skip_run = True
