@@ -229,7 +229,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     negative = tridiagonal_count_below(d, e, -tol)
     k = negative + count
     wt, vt = tridiagonal_lowest(d, e, min(k, nf))
-    wo = _out_of_plane_lowest(band, min(k, no), k, wt, d, e, blocks, tol)
+    wo = _out_of_plane_lowest(band, min(k, no), k, wt, blocks, axis, tol)
     picks = sorted([(w, "T", j) for j, w in enumerate(wt)] + [(w, "O", j) for j, w in enumerate(wo)])[:k]
     vals, vecs, found = [], np.zeros((3 * nf, len(picks))), []
     inplane = 3 * np.arange(nf) + axis
@@ -270,21 +270,31 @@ def _out_of_plane_band(Ad: np.ndarray, Au: np.ndarray, axis: int) -> np.ndarray:
     return band
 
 
-def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, d: np.ndarray, e: np.ndarray, blocks, tol: float
-                         ) -> np.ndarray:
+def _out_of_plane_blocks(Ad: np.ndarray, Au: np.ndarray, axis: int, x: float) -> tuple[np.ndarray, np.ndarray]:
+    """The node blocks of O (+) c, c = x + max(1, |x|): the out-of-plane part's blocks with the
+    in-plane component uncoupled and above x, so that O (+) c - x I has O - x I's inertia."""
+    D, U = Ad.copy(), Au.copy()
+    D[:, axis, :] = D[:, :, axis] = 0.0
+    U[:, axis, :] = U[:, :, axis] = 0.0
+    D[:, axis, axis] = x + max(1.0, abs(x))
+    return D, U
+
+
+def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: int, tol: float) -> np.ndarray:
     """The lowest eigenvalues of the out-of-plane part O (``band``) that the label needs: every one
-    among the k lowest of T (+) O (T = tridiag(d, e), its k lowest ``wt``), with its multiplicity.
+    among the k lowest of T (+) O (``wt``: T's k lowest), with its multiplicity.
 
     Shift-invert Lanczos (spectrum.band_lowest_lanczos: O(n) flops a step) gives candidates,
     confirmed by an inertia count at x just above the k-th lowest of T's and the candidates
-    (halfway to the next candidate): the negative pivots of the block LDL^T of A - x I
-    (rodopt.stability.ldlt: A's own node blocks) less T's Sturm count at x (dstebz) are O's
-    eigenvalues below x (A = T (+) O), which must be the candidates below x: none missed, none
-    repeated unseen. Where the count differs or cannot be made (no compiled factorisation, a
-    growing pivot) or Lanczos does not converge, LAPACK's banded eigenvalues (band_lowest:
-    bisection on its banded reduction, O(n^2) flops, a millisecond at 400 unknowns)."""
+    (halfway to the next candidate): the negative pivots of the block LDL^T
+    (rodopt.stability.ldlt) of O - x I, O's node blocks (``blocks`` with the in-plane component
+    cut loose and put above x: it adds no negative pivot), are O's eigenvalues below x, which
+    must be the candidates below x: none missed, none repeated unseen. Where the count differs
+    or cannot be made (no compiled factorisation, a growing pivot) or Lanczos does not converge,
+    LAPACK's banded eigenvalues (band_lowest: bisection on its banded reduction, O(n^2) flops, a
+    millisecond at 400 unknowns)."""
     from .ldlt import factored
-    from .spectrum import band_lowest, band_lowest_lanczos, tridiagonal_count_below
+    from .spectrum import band_lowest, band_lowest_lanczos
 
     found = band_lowest_lanczos(band, k_o, -2.0 * tol)  # O > -tol (definite): the shift lies below it
     if found is not None:
@@ -295,8 +305,8 @@ def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, d: np.ndarray, 
             above = [v for v in values if v > kth] + [after]
             x = kth + 0.5 * (min(above) - kth) if np.isfinite(min(above)) else kth + max(1.0, abs(kth))
             expected = int(np.count_nonzero(values < x))
-            F = factored(blocks, x) if x > kth else None
-            if F is not None and F.negative - tridiagonal_count_below(d, e, x) == expected:
+            F = factored(_out_of_plane_blocks(*blocks, axis, x), x) if x > kth else None
+            if F is not None and F.negative == expected:
                 return values
     return band_lowest(band, k_o)
 
