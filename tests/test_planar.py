@@ -658,14 +658,15 @@ def test_the_count_that_confirms_lanczos_catches_a_missed_copy_of_a_repeated_eig
         return band_lowest(band_, k_)
 
     monkeypatch.setattr(spectrum, "band_lowest", banded)
-    monkeypatch.setattr(spectrum, "band_lowest_lanczos", lambda b, k_, shift: (exact[:4].copy(), float(exact[4])))
-    got = _out_of_plane_lowest(band, k, k, wt, (D, U), 0, 1e-9)
-    assert asked == [k] and np.allclose(got, np.repeat(exact[:2], 2), rtol=0, atol=1e-13)
+    monkeypatch.setattr(spectrum, "band_lowest_lanczos", lambda b, k_, shift: (exact[:4].copy(), float(exact[4]), None))
+    got, ritz = _out_of_plane_lowest(band, k, k, wt, (D, U), 0, 1e-9)
+    assert asked == [k] and ritz is None and np.allclose(got, np.repeat(exact[:2], 2), rtol=0, atol=1e-13)
     if available():  # the compiled block LDL^T counts (without it every label takes LAPACK's values)
         asked.clear()
         every = np.repeat(exact[:2], 2)
-        monkeypatch.setattr(spectrum, "band_lowest_lanczos", lambda b, k_, shift: (every.copy(), float(exact[2])))
-        assert np.array_equal(_out_of_plane_lowest(band, k, k, wt, (D, U), 0, 1e-9), every) and not asked
+        monkeypatch.setattr(spectrum, "band_lowest_lanczos", lambda b, k_, shift: (every.copy(), float(exact[2]), None))
+        kept, _ = _out_of_plane_lowest(band, k, k, wt, (D, U), 0, 1e-9)
+        assert np.array_equal(kept, every) and not asked
 
 
 def test_lanczos_refuses_a_shift_inside_the_spectrum():

@@ -229,7 +229,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     negative = tridiagonal_count_below(d, e, -tol)
     k = negative + count
     wt, vt = tridiagonal_lowest(d, e, min(k, nf))
-    wo = _out_of_plane_lowest(band, min(k, no), k, wt, blocks, axis, tol)
+    wo, ritz = _out_of_plane_lowest(band, min(k, no), k, wt, blocks, axis, tol)
     picks = sorted([(w, "T", j) for j, w in enumerate(wt)] + [(w, "O", j) for j, w in enumerate(wo)])[:k]
     vals, vecs, found = [], np.zeros((3 * nf, len(picks))), []
     inplane = 3 * np.arange(nf) + axis
@@ -239,7 +239,9 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
         if part == "T":
             vecs[inplane, col] = vt[:, j]
             continue
-        x = _inverse_iteration(band, float(w), scale, found)
+        x = _ritz_vector(band, float(w), scale, ritz[:, j]) if ritz is not None else None
+        if x is None:
+            x = _inverse_iteration(band, float(w), scale, found)
         if x is None:
             return None
         found.append((float(w), x))
@@ -280,9 +282,11 @@ def _out_of_plane_blocks(Ad: np.ndarray, Au: np.ndarray, axis: int, x: float) ->
     return D, U
 
 
-def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: int, tol: float) -> np.ndarray:
+def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: int, tol: float
+                         ) -> tuple[np.ndarray, np.ndarray | None]:
     """The lowest eigenvalues of the out-of-plane part O (``band``) that the label needs: every one
-    among the k lowest of T (+) O (``wt``: T's k lowest), with its multiplicity.
+    among the k lowest of T (+) O (``wt``: T's k lowest), with its multiplicity, and their Lanczos
+    (Ritz) vectors where they are the Lanczos values (None where LAPACK's).
 
     Shift-invert Lanczos (spectrum.band_lowest_lanczos: O(n) flops a step) gives candidates,
     confirmed by an inertia count at x just above the k-th lowest of T's and the candidates
@@ -298,7 +302,7 @@ def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: i
 
     found = band_lowest_lanczos(band, k_o, -2.0 * tol)  # O > -tol (definite): the shift lies below it
     if found is not None:
-        values, after = found
+        values, after, _ = found
         both = np.sort(np.concatenate([wt, values]))
         if len(both) >= k:
             kth = both[k - 1]
@@ -307,8 +311,8 @@ def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: i
             expected = int(np.count_nonzero(values < x))
             F = factored(_out_of_plane_blocks(*blocks, axis, x), x) if x > kth else None
             if F is not None and F.negative == expected:
-                return values
-    return band_lowest(band, k_o)
+                return values, found[2]
+    return band_lowest(band, k_o), None
 
 
 def _node_blocks(red) -> tuple[np.ndarray, np.ndarray] | None:
@@ -316,6 +320,16 @@ def _node_blocks(red) -> tuple[np.ndarray, np.ndarray] | None:
     diagonal (nf, 3, 3) and node k to k + 1 (nf - 1, 3, 3), the blocks A was assembled from
     (rodopt.stability.reduced.block_tridiagonal keeps them on A); None where A carries none."""
     return getattr(red.A, "_node_blocks", None)
+
+
+def _ritz_vector(band, w, scale, y) -> np.ndarray | None:
+    """The Lanczos (Ritz) vector y of the banded O for its eigenvalue w where its residual
+    |O y - w y| meets the inverse iteration's (1e-9 of the scale), else None (the inverse
+    iteration then makes the vector). Converged Ritz values leave it at rounding (2e-11 on the
+    alpha = 3 cantilever, whose |O| is 2e5): one banded LU and solve per eigenvalue saved."""
+    x = y / np.linalg.norm(y)
+    r = _band_times(band, band.shape[0] - 1, x) - w * x
+    return x if np.linalg.norm(r) <= 1e-9 * max(scale, abs(w)) else None
 
 
 def _inverse_iteration(band, w, scale, found, iterations=4):

@@ -112,13 +112,13 @@ LANCZOS_STEPS = 80
 LANCZOS_TOL = 1e-14
 
 
-def band_lowest_lanczos(band: np.ndarray, k: int, shift: float) -> tuple[np.ndarray, float] | None:
+def band_lowest_lanczos(band: np.ndarray, k: int, shift: float) -> tuple[np.ndarray, float, np.ndarray] | None:
     """Candidates for the k lowest eigenvalues (ascending) of the symmetric band matrix O (LAPACK's
     upper form, not overwritten), with ``shift`` below its spectrum: shift-invert Lanczos on the
     banded Cholesky factor of O - shift I (dpbtrf; one dpbtrs a step, O(n w)), with full
     reorthogonalisation; the Ritz values of the inverse converge from its largest, the lowest mu.
-    Returns (values, next): the k lowest converged and the Ritz value just above them (inf where
-    none), or None where O - shift I is not positive definite or they do not converge within
+    Returns (values, next, vectors): the k lowest converged, the Ritz value just above them (inf
+    where none) and the Ritz vectors of the k (orthonormal columns, n x k), or None where O - shift I is not positive definite or they do not converge within
     LANCZOS_STEPS. From one start vector a repeated eigenvalue is seen once and nothing proves
     that none was missed: the caller confirms the values with an inertia count
     (rodopt.stability._out_of_plane_lowest), where ``band_lowest`` (bisection on LAPACK's banded
@@ -161,7 +161,7 @@ def band_lowest_lanczos(band: np.ndarray, k: int, shift: float) -> tuple[np.ndar
             values = shift + 1.0 / theta[top]
             after = order[k] if len(order) > k else None
             nxt = shift + 1.0 / theta[after] if after is not None and theta[after] > 0 else np.inf
-            return values, float(nxt)
+            return values, float(nxt), basis.T @ S[:, top]
         if last:
             break
         V[m] = w / b
