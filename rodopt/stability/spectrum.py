@@ -118,8 +118,8 @@ def band_lowest_lanczos(band: np.ndarray, k: int, shift: float) -> tuple[np.ndar
     banded Cholesky factor of O - shift I (dpbtrf; one dpbtrs a step, O(n w)), with full
     reorthogonalisation; the Ritz values of the inverse converge from its largest, the lowest mu.
     Returns (values, next, vectors): the k lowest converged, the Ritz value just above them (inf
-    where none) and the Ritz vectors of the k (orthonormal columns, n x k), or None where O - shift I is not positive definite or they do not converge within
-    LANCZOS_STEPS. From one start vector a repeated eigenvalue is seen once and nothing proves
+    where none) and the Ritz vectors of the k (orthonormal columns, n x k), or None where O -
+    shift I is not positive definite or they do not converge within LANCZOS_STEPS. From one start vector a repeated eigenvalue is seen once and nothing proves
     that none was missed: the caller confirms the values with an inertia count
     (rodopt.stability._out_of_plane_lowest), where ``band_lowest`` (bisection on LAPACK's banded
     reduction, O(n^2 w) flops) finds every eigenvalue with its multiplicity."""
@@ -154,7 +154,8 @@ def band_lowest_lanczos(band: np.ndarray, k: int, shift: float) -> tuple[np.ndar
             V[m] = w / b
             continue
         theta, S, info = dstev(alpha[:m], beta[:m - 1], compute_v=1)
-        _check(info, "dstev")
+        if info:  # the small tridiagonal eigensolver failed: the caller takes LAPACK's banded values
+            return None
         order = np.argsort(theta)[::-1]  # the largest 1/(mu - shift) first: the lowest mu
         top = order[:k]
         if len(top) == k and np.all(np.abs(b * S[-1, top]) <= LANCZOS_TOL * theta[order[0]]) and theta[top[-1]] > 0:
