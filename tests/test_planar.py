@@ -683,3 +683,31 @@ def test_lanczos_refuses_a_shift_inside_the_spectrum():
     low = 2 - 2 * np.cos(np.pi / (nf + 1))
     assert band_lowest_lanczos(band, 2, 0.5 * low) is not None
     assert band_lowest_lanczos(band, 2, 1.5 * low) is None
+
+
+def test_the_out_of_plane_count_is_the_inertia_of_o_minus_x():
+    """The count that confirms the Lanczos values: the negative pivots of the block LDL^T of O's
+    node blocks (the in-plane component cut loose and put above x) minus x are O's eigenvalues
+    below x, against numpy's dense eigvalsh of O, at shifts between its eigenvalues, on a random
+    O whose in-plane rows (here component 1) hold numbers that would change the count were they
+    coupled."""
+    from rodopt.stability import _out_of_plane_band, _out_of_plane_blocks
+    from rodopt.stability.ldlt import available, factored
+
+    if not available():
+        pytest.skip("no compiled block LDL^T (no C compiler): the label takes LAPACK's values")
+    rng = np.random.default_rng(7)
+    nf, axis = 30, 1
+    Ad = rng.standard_normal((nf, 3, 3))
+    Ad = Ad + Ad.transpose(0, 2, 1) + 6 * np.eye(3)
+    Ad[:, axis, axis] = -50.0  # in-plane entries far below: counted, they would add nf negatives
+    Au = rng.standard_normal((nf - 1, 3, 3))
+    band = _out_of_plane_band(Ad, Au, axis)
+    kd, n = band.shape[0] - 1, band.shape[1]
+    O = np.diag(band[kd])
+    for off in range(1, kd + 1):
+        O += np.diag(band[kd - off, off:], off) + np.diag(band[kd - off, off:], -off)
+    w = np.linalg.eigvalsh(O)
+    for x in [w[0] - 1.0, *(0.5 * (w[1:6] + w[:5])), 0.5 * (w[n // 2] + w[n // 2 + 1])]:
+        F = factored(_out_of_plane_blocks(Ad, Au, axis, float(x)), float(x))
+        assert F is not None and F.negative == np.count_nonzero(w < x), (x, F and F.negative)

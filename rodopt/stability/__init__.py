@@ -273,12 +273,18 @@ def _out_of_plane_band(Ad: np.ndarray, Au: np.ndarray, axis: int) -> np.ndarray:
 
 
 def _out_of_plane_blocks(Ad: np.ndarray, Au: np.ndarray, axis: int, x: float) -> tuple[np.ndarray, np.ndarray]:
-    """The node blocks of O (+) c, c = x + max(1, |x|): the out-of-plane part's blocks with the
-    in-plane component uncoupled and above x, so that O (+) c - x I has O - x I's inertia."""
+    """The node blocks of O (+) c I: the out-of-plane part's blocks with the in-plane component
+    uncoupled and at c = x + |O - x I|_max, so that O (+) c I - x I has O - x I's inertia (its
+    pivot c - x > 0 adds no negative one) and the same largest entry (the factorisation's growth,
+    measured against it, is O's own)."""
+    others = [c for c in range(3) if c != axis]
+    o = np.ix_(range(len(Ad)), others, others)
+    size = max(float(np.abs(Ad[o] - x * np.eye(2)).max()), float(np.abs(Au[np.ix_(range(len(Au)), others, others)]).max(
+        initial=0.0)))
     D, U = Ad.copy(), Au.copy()
     D[:, axis, :] = D[:, :, axis] = 0.0
     U[:, axis, :] = U[:, :, axis] = 0.0
-    D[:, axis, axis] = x + max(1.0, abs(x))
+    D[:, axis, axis] = x + (size if size > 0 else 1.0)
     return D, U
 
 
