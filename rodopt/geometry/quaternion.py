@@ -179,9 +179,9 @@ def frame_angle(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     """Angle of the rotation taking frame qa to frame qb (the same for q and -q)."""
     qa = np.asarray(qa, float)
     qb = np.asarray(qb, float)
-    both = np.linalg.norm(qa, axis=-1) * np.linalg.norm(qb, axis=-1)  # once: 10^5 samples, 4 ms a norm
-    c = np.abs(np.sum(qa * qb, -1)) / both
-    s = np.linalg.norm(multiply(conjugate(qa), qb)[..., :3], axis=-1) / both
+    both = norms(qa) * norms(qb)  # once: 10^5 samples, 4 ms a norm
+    c = np.abs(np.add.reduce(qa * qb, -1)) / both
+    s = norms(multiply(conjugate(qa), qb)[..., :3]) / both
     return 2 * np.arctan2(s, c)
 
 

@@ -209,6 +209,8 @@ class LoadModel:
     def element_integrals(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per element [s_j, s_j+1]: F_j = int f ds and G_j = int f t ds with t = (s - s_j)/h_j,
         the share of F_j that acts at s_j+1 when r is linear on the element. (N, 3) each, exact."""
+        if not self.pieces:  # no f: zeros, as the differences below make them (+0.0 on any mesh)
+            return np.zeros((len(nodes) - 1, 3)), np.zeros((len(nodes) - 1, 3))
         C, D = self._moments(nodes)
         a, h = nodes[:-1, None], np.diff(nodes)[:, None]
         F = np.diff(C, axis=0)

@@ -324,8 +324,9 @@ def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: i
 def _node_blocks(red) -> tuple[np.ndarray, np.ndarray] | None:
     """The 3 x 3 node blocks of a planar result's reduced Hessian A (``_planar_reduced``):
     diagonal (nf, 3, 3) and node k to k + 1 (nf - 1, 3, 3), the blocks A was assembled from
-    (rodopt.stability.reduced.block_tridiagonal keeps them on A); None where A carries none."""
-    return getattr(red.A, "_node_blocks", None)
+    (kept on the ReducedHessian, or on A by rodopt.stability.reduced.block_tridiagonal); None where A
+    carries none."""
+    return red.node_blocks()
 
 
 def _ritz_vector(band, w, scale, y) -> np.ndarray | None:

@@ -14,8 +14,6 @@ components held at both ends) and the symmetry directions, handled by bordering.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import scipy.sparse as sp
 
@@ -24,33 +22,73 @@ from ..variational.nlp import Layout, Problem
 from ..variational.sparsity import patterns, triplet_pattern
 
 
-@dataclass(frozen=True)
 class ReducedHessian:
     """A (n x n, n = 3 free nodes) and the physical constraint rows C (m x n), in the
-    coordinates theta~ = W^1/2 theta; ``basis`` maps theta~ to dx (the NLP variables)."""
+    coordinates theta~ = W^1/2 theta; ``basis`` maps theta~ to dx (the NLP variables).
 
-    A: sp.csc_matrix
-    C: np.ndarray
-    basis: sp.csr_matrix
-    weights: np.ndarray  # lumped metric weight w_k of each free node
-    q: np.ndarray  # (free nodes, 4), normalised
+    Assembled from the Hessian's node blocks (``reduced_from_blocks``, ``reduced_hessian``'s block
+    path), ``blocks`` holds A's 3 x 3 node blocks (diagonal (nf, 3, 3), node k to k + 1 (nf - 1, 3, 3))
+    and the sparse A and basis are built where first read (``block_tridiagonal``, ``_basis_matrix``):
+    a planar label reads only the blocks."""
+
+    def __init__(self, A: sp.csc_matrix | None = None, C: np.ndarray | None = None, basis: sp.csr_matrix | None = None,
+                 weights: np.ndarray | None = None, q: np.ndarray | None = None, *,
+                 blocks: tuple[np.ndarray, np.ndarray] | None = None, Sb: np.ndarray | None = None,
+                 cache: dict | None = None):
+        if A is None and blocks is None:
+            raise ValueError("a ReducedHessian needs A or its node blocks")
+        self._A, self._basis = A, basis
+        self.C, self.weights, self.q = C, weights, q
+        self.blocks = blocks
+        self._Sb, self._cache = Sb, cache
+
+    @property
+    def A(self) -> sp.csc_matrix:
+        """The second variation on the tangent space, CSC (from the node blocks where first read)."""
+        if self._A is None:
+            self._A = block_tridiagonal(*self.blocks, self._patterns())
+        return self._A
+
+    @property
+    def basis(self) -> sp.csr_matrix | None:
+        """theta~ -> dx (4 nf x 3 nf), CSR (from the scaled node bases where first read)."""
+        if self._basis is None and self._Sb is not None:
+            self._basis = _basis_matrix(self._Sb, self._patterns())
+        return self._basis
+
+    def _patterns(self) -> dict:
+        if self._cache is None:
+            self._cache = {}
+        return self._cache
+
+    def __getstate__(self) -> dict:
+        # pickled (a batch's results) with A and the basis built, without the shared pattern cache
+        _ = self.A, self.basis
+        return {**self.__dict__, "_cache": None}
 
     @property
     def size(self) -> int:
         """The number of unknowns of the reduced Hessian (A's order)."""
-        return self.A.shape[0]
+        return 3 * len(self.blocks[0]) if self._A is None else self._A.shape[0]
 
     def scale(self) -> float:
         """max |A_ij| row sum: bounds the spectrum, sets the roundoff level of eigenvalues."""
         kept = self.__dict__.get("_scale")  # a label asks for it several times; A does not change
         if kept is None:
-            blocks = getattr(self.A, "_node_blocks", None)  # block_tridiagonal's
+            blocks = self.node_blocks()
             if blocks is not None:
                 kept = _block_row_sum(*blocks)
             else:
                 kept = float(abs(self.A).sum(axis=1).max()) if self.size else 0.0
-            object.__setattr__(self, "_scale", kept)
+            self._scale = kept
         return kept
+
+    def node_blocks(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """A's 3 x 3 node blocks (diagonal, node k to k + 1), where A was assembled from them (here
+        or by ``block_tridiagonal``, which keeps them on A); None where A carries none."""
+        if self.blocks is not None:
+            return self.blocks
+        return getattr(self._A, "_node_blocks", None)
 
 
 def _block_row_sum(Ad: np.ndarray, Au: np.ndarray) -> float:
@@ -169,10 +207,8 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
         # node gradients at the point already: no triplets to scatter back, no second chord Jacobian
         pt = problem.point(x, p)
         D, U = problem.hessian_blocks(pt, np.asarray(lam_g, float).ravel())
-        A, basis, Sb = _from_blocks(D, U, q, w, cache)
         Jc = pt["Jt"][:len(lay.chord)]
-        C = np.einsum("rka,kai->rki", Jc, Sb).reshape(len(Jc), -1) if len(Jc) else np.zeros((0, A.shape[0]))
-        return ReducedHessian(A=A, C=C, basis=basis, weights=w, q=q)
+        return _from_blocks(D, U, Jc, q, w, cache)
     Hc = problem.derivatives["hess_lag"](x, p, 1.0, lam_g)
     rows, cols = triplet_pattern(Hc, cache, "hess")
     if "hess_slots" not in cache:
@@ -193,7 +229,10 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
         D[dk, db, da] = v[di]
         U = np.zeros((max(nf - 1, 0), 4, 4))
         U[ok, oa, ob] = v[oi]
-        A, basis, Sb = _from_blocks(D, U, q, w, cache)
+        red = _from_blocks(D, U, np.zeros((0, nf, 4)), q, w, cache)
+        if lay.chord:
+            red.C = chord_rows(problem, x, p, red._Sb)
+        return red
     if lay.chord:
         C = chord_rows(problem, x, p, Sb)
     else:
@@ -225,22 +264,25 @@ def reduced_from_blocks(D: np.ndarray, U: np.ndarray, Jc: np.ndarray, q: np.ndar
     A = S^T H S block by block, 3 x 3 per node pair, S_k = [B_i q_k] / (2 sqrt(w_k)); ``cache``
     keeps the sparsity patterns by size between calls."""
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    nf = len(q)
-    A, basis, Sb = _from_blocks(np.asarray(D, float), np.asarray(U, float), q, w, {} if cache is None else cache)
-    C = np.einsum("rka,kai->rki", Jc, Sb).reshape(len(Jc), 3 * nf) if len(Jc) else np.zeros((0, 3 * nf))
-    return ReducedHessian(A=A, C=C, basis=basis, weights=w, q=q)
+    return _from_blocks(np.asarray(D, float), np.asarray(U, float), Jc, q, w, {} if cache is None else cache)
 
 
-def _from_blocks(D: np.ndarray, U: np.ndarray, q: np.ndarray, w: np.ndarray, cache: dict):
-    """(A, basis, S): A = S^T H S assembled 3x3 block by block from the Hessian's node blocks
-    (D diagonal, U coupling node k to k+1) into a block tridiagonal pattern kept in ``cache``."""
+def _from_blocks(D: np.ndarray, U: np.ndarray, Jc: np.ndarray, q: np.ndarray, w: np.ndarray, cache: dict
+                 ) -> ReducedHessian:
+    """The ReducedHessian with A = S^T H S assembled 3x3 block by block from the Hessian's node
+    blocks (D diagonal, U coupling node k to k+1) and C = Jc S (Jc the chord rows' node gradients,
+    (r, nf, 4)); the sparse A (a block tridiagonal pattern kept in ``cache``) and basis are built
+    where first read, but for one node (no blocks kept)."""
     nf = len(q)
     Sb = _scaled_basis(q, w)
     St = Sb.transpose(0, 2, 1)
     Ad = St @ D @ Sb
     Ad = 0.5 * (Ad + Ad.transpose(0, 2, 1))  # symmetric to rounding: exactly, for the factorisations
     Au = St[:-1] @ U @ Sb[1:]
-    return block_tridiagonal(Ad, Au, cache), _basis_matrix(Sb, cache), Sb
+    C = np.einsum("rka,kai->rki", Jc, Sb).reshape(len(Jc), 3 * nf) if len(Jc) else np.zeros((0, 3 * nf))
+    if nf > 1:
+        return ReducedHessian(C=C, weights=w, q=q, blocks=(Ad, Au), Sb=Sb, cache=cache)
+    return ReducedHessian(A=block_tridiagonal(Ad, Au, cache), C=C, basis=_basis_matrix(Sb, cache), weights=w, q=q, Sb=Sb)
 
 
 def _basis_matrix(Sb: np.ndarray, cache: dict) -> sp.csr_matrix:

@@ -34,12 +34,20 @@ from ..scene.supports import Supports
 
 def element_weights(sup: Supports, model: LoadModel, nodes: np.ndarray) -> np.ndarray:
     """w_j (N, 3) with the load potential sum_j w_j.T_j + const."""
+    free_start = ~np.asarray(sup.held_start)
+    if not model.pieces and not len(model.point_s):
+        # no load along the rod: F = G = 0 and B_j = F(L), the general sums' numbers (adding their
+        # zeros turns a -0.0 of F(L) into 0.0) without their (N, 3) arrays of zeros
+        carried = sup.end_force + 0.0
+        w = np.empty((len(nodes) - 1, 3))
+        w[:] = -carried
+        w[:, free_start] += (sup.start_force + carried)[free_start]
+        return w
     F, G = model.element_integrals(nodes)
     beyond_f = model.cumulative(np.array([model.length])) - model.cumulative(nodes[1:])
     carried = sup.end_force + model.total()  # R: everything but F(0)
     B = sup.end_force + beyond_f + (model.point_forces.sum(0) - model.points_before(nodes[1:], inclusive=False))
     w = -(B + G)
-    free_start = ~np.asarray(sup.held_start)
     w[:, free_start] += (sup.start_force + carried)[free_start]
     return w
 

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import quaternion as quat
+
 MAX_ROTATION = 0.5 * math.pi  # rad per element; beyond it a mesh is under-resolved
 
 
@@ -87,10 +89,14 @@ def neighbour_rotations(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Literal: q and -q are the same frame but a turn apart, so the angle is 2 acos(dot),
     not the frame angle min(theta, 2 pi - theta)."""
     q = np.asarray(q, float)
-    norms = np.linalg.norm(q, axis=-1)
-    dot = np.sum(q[:-1] * q[1:], -1) / (norms[:-1] * norms[1:])
-    dot = np.clip(dot, -1.0, 1.0)
-    half_sine = np.linalg.norm(_vector_part(q[:-1], q[1:]), axis=-1) / (norms[:-1] * norms[1:])
+    # numpy's reductions and products as array methods and quat's written-out norms and cross
+    # products: the same numbers without numpy's dispatch, which costs more than the arithmetic
+    # on a few hundred nodes
+    norms = quat.norms(q)
+    both = norms[:-1] * norms[1:]
+    dot = np.add.reduce(q[:-1] * q[1:], -1) / both
+    dot = dot.clip(-1.0, 1.0)
+    half_sine = quat.norms(_vector_part(q[:-1], q[1:])) / both
     return 2.0 * np.arctan2(half_sine, dot), dot
 
 
@@ -98,19 +104,20 @@ def _vector_part(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     """Vector part of conj(qa) * qb: |.| = sin(theta/2), computed without cancellation."""
     a, a4 = qa[:, :3], qa[:, 3:4]
     b, b4 = qb[:, :3], qb[:, 3:4]
-    return a4 * b - b4 * a - np.cross(a, b)
+    return a4 * b - b4 * a - quat.cross(a, b)
 
 
 def resolution(q: np.ndarray, s: np.ndarray, wavenumber: float | None = None) -> Resolution:
     """The resolution guard of node frames q (N+1, 4) at nodes s (N+1,); ``wavenumber`` the
     rod's lambda (see rodopt.checks.comparison.wavenumber) when the caller knows it."""
     theta, dot = neighbour_rotations(q)
-    k = int(np.argmax(theta))
-    h = float(np.max(np.diff(np.asarray(s, float))))
+    k = int(theta.argmax())
+    s = np.asarray(s, float)
+    h = float((s[1:] - s[:-1]).max())  # np.diff's differences
     return Resolution(
         max_rotation=float(theta[k]),
         worst_element=k,
-        min_neighbour_dot=float(np.min(dot)),
+        min_neighbour_dot=float(dot.min()),
         lambda_h=None if wavenumber is None else float(wavenumber * h),
         elements=len(theta),
     )
@@ -119,9 +126,15 @@ def resolution(q: np.ndarray, s: np.ndarray, wavenumber: float | None = None) ->
 def wavenumber(force: np.ndarray, u: np.ndarray, min_bending_stiffness: float, length: float) -> float:
     """The rod's wavenumber lambda = max(sqrt(|n|/K_min), max |u|, 1/L): the frame turns at
     |u|, and a tension or thrust sets the scale sqrt(|n|/K) of boundary layers and waves."""
-    n = float(np.linalg.norm(np.nan_to_num(force)))
-    u_max = float(np.max(np.linalg.norm(np.nan_to_num(u), axis=-1))) if len(u) else 0.0
+    n = float(np.linalg.norm(_finite(force)))
+    u_max = float(quat.norms(_finite(u)).max()) if len(u) else 0.0
     return float(max(math.sqrt(n / min_bending_stiffness), u_max, 1.0 / length))
+
+
+def _finite(x) -> np.ndarray:
+    """np.nan_to_num(x)'s numbers: x itself where it is finite (the common case, one test)."""
+    x = np.asarray(x, float)
+    return x if np.isfinite(x).all() else np.nan_to_num(x)
 
 
 def elements_needed(elements: int, max_rotation: float, limit: float = MAX_ROTATION) -> int:

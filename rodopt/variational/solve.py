@@ -608,8 +608,8 @@ def note_distance_from_guess(result: VariationalResult, sup: Supports, mesh: Mes
     e = result.equilibrium
     L = float(e.s[-1] - e.s[0])
     turned = quat.frame_angle(q0, e.q)
-    moved = np.linalg.norm(e.r - r0, axis=1) / L
-    k, j = int(np.argmax(turned)), int(np.argmax(moved))
+    moved = quat.norms(e.r - r0) / L  # np.linalg.norm's numbers without its dispatch
+    k, j = int(turned.argmax()), int(moved.argmax())
     far = bool(turned[k] > FAR_ROTATION or moved[j] > FAR_DISPLACEMENT)
     distance = {"max_rotation": float(turned[k]), "node_of_max_rotation": k, "max_displacement": float(moved[j] * L),
                 "node_of_max_displacement": j, "far": far,
@@ -676,7 +676,10 @@ def _postprocess(scene, setup: DiscreteProblem, law: Constitutive, x, lam):
     T = h[:, None] * tangents(qa, qb)
     chord = T.sum(0)
     r0 = sup.start_from_chord(chord * L)
-    r = r0 + L * np.vstack([np.zeros(3), np.cumsum(T, 0)])
+    walked = np.empty((N + 1, 3))  # 0 and the partial sums of T (np.vstack's rows without its copies)
+    walked[0] = 0.0
+    np.cumsum(T, 0, out=walked[1:])
+    r = r0 + L * walked
 
     rows = layout.row_slices()
     # Ipopt's L = f + lam.g; int (r' - d3) has multiplier n (7.141), here n(s) with the loads;
@@ -696,18 +699,20 @@ def _postprocess(scene, setup: DiscreteProblem, law: Constitutive, x, lam):
     p_nodes = np.empty((N + 1, 4))
     p_nodes[0], p_nodes[-1] = pa[0], pb[-1]
     p_nodes[1:-1] = 0.5 * (pb[:-1] + pa[1:])
-    qn = q / np.linalg.norm(q, axis=1, keepdims=True)
+    qn = q / quat.norms(q, keepdims=True)
     Bq = (qn @ B_JL).reshape(N + 1, 3, 4)  # B_i q_k, by one matrix product (not a per-node einsum)
     m = 0.5 * np.einsum("kij,kj->ki", Bq, p_nodes) * sc.moment
     material_nodes, uhat_nodes = law.at(mesh.nodes)
     u = uhat_nodes + law.law.strain(m, material_nodes)
-    gauge = gauge_along(model, mesh.nodes, r, quat.d3(qn))  # nu.q + 2 r.n (7.162), 0 without loads
-    nu = 2 * np.einsum("ki,kij->kj", m, Bq) + (gauge - 2 * np.sum(r * n_along, -1))[:, None] * qn
+    # nu.q + 2 r.n (7.162), 0 without loads (then without the tangents it would integrate against)
+    gauge = gauge_along(model, mesh.nodes, r, quat.d3(qn) if model.active else None)
+    nu = 2 * np.einsum("ki,kij->kj", m, Bq) + (gauge - 2 * np.add.reduce(r * n_along, -1))[:, None] * qn
 
-    elastic = float(np.sum(h * scaled.law.energy(u_mid - uhat, material))) * sc.energy
+    # reductions as array methods: numpy's numbers without its dispatch
+    elastic = float((h * scaled.law.energy(u_mid - uhat, material)).sum()) * sc.energy
     potential = loads.potential(sup, model, mesh.nodes, r, T * L)
-    norm_res = float(np.max(np.abs(np.sum(q * q, 1) - 1)))
-    chord_res = float(np.max(np.abs(chord[list(layout.chord)] - values["chord_target"]))) * L if layout.chord else 0.0
+    norm_res = float(np.abs(np.add.reduce(q * q, 1) - 1).max())
+    chord_res = float(np.abs(chord[list(layout.chord)] - values["chord_target"]).max()) * L if layout.chord else 0.0
     residuals = {"unit_norm": norm_res, "chord": chord_res}
     eq = Equilibrium(
         method="variational",

@@ -28,17 +28,22 @@ def clamp_axis(problem: Problem, p: np.ndarray) -> np.ndarray | None:
     clamps = [np.asarray(p[off[name]]) for name in ("q_start", "q_end") if name in off]
     if not clamps or lay.position_gauge is not None or lay.frame_gauges:
         return None
-    law = lay.law
-    rows = np.asarray(p[off["material"]]).reshape(-1, law.size)
     uhat = np.asarray(p[off["uhat"]]).reshape(-1, 3)
-    if np.any(uhat[:, :2]) or not law.isotropic(rows, 1.0 / float(np.sum(p[off["h"]]))):
+    if uhat[:, :2].any():
         return None
     tangents = [quat.d3(c) / np.dot(c, c) for c in clamps]
     a = tangents[0]
-    if not all(aligned(t, a) for t in tangents[1:]):
-        return None
+    # the dead load first (a cantilever's fails here), then the isotropy (an energy expression's
+    # test turns W): conditions without side effects, so their order does not change the answer;
+    # np.cross and np.linalg.norm's numbers by quat's written-out products
     w = np.asarray(p[off["w"]]).reshape(-1, 3)  # the dead-load weight of every element
-    if np.max(np.linalg.norm(np.cross(w, a), axis=1)) > ALIGNED * max(1.0, np.max(np.abs(w))):
+    if quat.norms(quat.cross(w, a)).max() > ALIGNED * max(1.0, np.abs(w).max()):
+        return None
+    law = lay.law
+    rows = np.asarray(p[off["material"]]).reshape(-1, law.size)
+    if not law.isotropic(rows, 1.0 / float(np.sum(p[off["h"]]))):
+        return None
+    if not all(aligned(t, a) for t in tangents[1:]):
         return None
     return a
 
