@@ -653,3 +653,31 @@ def test_sensitivity_to_a_distributed_load_is_small_deflection_theory_on_both_ro
     for route in (d, d.hamiltonian):
         assert route["end_position"][0] == pytest.approx(L**4 / (8 * K2), rel=1e-8)
         assert np.allclose(route["start_moment"], [0, L**2 / 2, 0], rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("name", ["cantilever-alpha3", "euler-pinned-pinned", "euler-clamped-clamped"])
+def test_element_weights_without_loads_along_the_rod_are_the_general_sums_to_the_bit(name):
+    """rodopt.variational.loads.element_weights takes a short way where nothing acts along the rod
+    (no distributed load, no point load): its w_j must be the general formula's numbers bit for
+    bit, signed zeros included (the sums turn a -0.0 of the end force into 0.0 before w = -B), which the
+    general path computes for a zero distributed load over the whole rod; and with a dead end load
+    P at a free end w_j = -P on every element (the seed's one dead-load vector)."""
+    from rodopt.scene.loads import LoadModel, Piece
+    from rodopt.scene.supports import supports_of
+    from rodopt.variational.loads import element_weights
+
+    scene = rodopt.load_scene(f"configs/{name}.yaml")
+    sup = supports_of(scene)
+    nodes = scene_mesh(scene).nodes
+    L = scene.rod.length
+    empty = LoadModel(length=L)
+    zero = LoadModel(length=L, pieces=(Piece(np.array([0.0, L]), np.zeros((2, 3))),))
+    from dataclasses import replace
+
+    negated = replace(sup, end_force=np.where(sup.end_force == 0, -0.0, -sup.end_force))  # -0.0 where 0
+    for s in (sup, negated):
+        fast, general = element_weights(s, empty, nodes), element_weights(s, zero, nodes)
+        assert fast.shape == (len(nodes) - 1, 3)
+        assert np.array_equal(fast.view(np.int64), general.view(np.int64))
+        if not any(s.held_end):
+            assert np.array_equal(fast, np.broadcast_to(-s.end_force, fast.shape))

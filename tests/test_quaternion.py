@@ -88,3 +88,23 @@ def test_cross_and_norms_are_numpys_numbers():
         assert np.array_equal(norms(a), np.linalg.norm(a, axis=-1))
         assert np.array_equal(norms(a, keepdims=True), np.linalg.norm(a, axis=-1, keepdims=True))
     assert np.array_equal(cross([1, 0, 0], [0, 1, 0]), [0.0, 0.0, 1.0])  # integers in, floats out
+
+
+def test_relative_vector_is_the_products_vector_part():
+    """geometry.quaternion.relative_vector (the resolution guard's and frame_angle's sin(theta/2))
+    gives multiply(conjugate(qa), qb)[..., :3]'s numbers, a zero's sign aside (np.array_equal
+    counts -0.0 == 0.0; only its norm is read), broadcast, over magnitudes from 1e-150 to 1e150;
+    and |.| = |qa| |qb| sin(theta/2) for a known rotation, to the rounding of the unit quaternions (1e-16
+    absolute, where sqrt(1 - cos^2) would leave 1e-8 at theta = 1e-9)."""
+    rng = np.random.default_rng(12)
+    for shape_a, shape_b in [((201, 4), (201, 4)), ((4,), (4,)), ((5, 4), (4,)), ((4,), (7, 4)), ((2, 3, 4), (3, 4))]:
+        a = rng.normal(size=shape_a) * 10.0 ** rng.uniform(-75, 75, size=shape_a[:-1] + (1,))
+        b = rng.normal(size=shape_b) * 10.0 ** rng.uniform(-75, 75, size=shape_b[:-1] + (1,))
+        assert np.array_equal(quat.relative_vector(a, b), quat.multiply(quat.conjugate(a), b)[..., :3])
+    theta = np.array([1e-9, 1e-4, 0.3, 3.0])
+    axis = np.array([1.0, 2.0, -2.0]) / 3.0
+    qa = quat.from_rotation_vector(np.array([0.2, -0.1, 0.4]))
+    qb = quat.multiply(qa, quat.from_rotation_vector(theta[:, None] * axis))
+    v = quat.relative_vector(qa, 2.0 * qb)
+    assert np.allclose(quat.norms(v), 2.0 * np.sin(theta / 2), rtol=1e-14, atol=1e-15)
+    assert np.allclose(v / quat.norms(v, keepdims=True), np.broadcast_to(axis, v.shape), rtol=0, atol=1e-7)

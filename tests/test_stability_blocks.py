@@ -195,3 +195,52 @@ def test_scale_from_node_blocks_is_the_sparse_row_sum_to_the_bit():
         A = block_tridiagonal(Ad, Au, {})
         red = ReducedHessian(A=A, C=np.zeros((0, 3 * nf)), basis=None, weights=np.ones(nf), q=np.zeros((nf, 4)))
         assert red.scale() == float(abs(A).sum(axis=1).max())
+
+
+def test_reduced_hessian_from_node_blocks_builds_its_sparse_a_and_basis_where_first_read():
+    """reduced_from_blocks keeps A's node blocks and builds the sparse A and basis only where read
+    (the planar split label reads the blocks alone): the lazily built A is block_tridiagonal's of
+    the kept blocks to the bit, the basis maps theta~ to dx (S^T S = I / 4w, from B_i q orthonormal),
+    the scale is the sparse row sum, and a pickled copy carries A and the basis, not the cache."""
+    import pickle
+
+    from rodopt.stability.reduced import block_tridiagonal, reduced_from_blocks
+
+    rng = np.random.default_rng(3)
+    nf = 9
+    D, U = random_blocks(nf, rng)
+    D4 = np.zeros((nf, 4, 4))
+    D4[:, :3, :3] = D
+    D4[:, 3, 3] = 1.0
+    U4 = np.zeros((nf - 1, 4, 4))
+    U4[:, :3, :3] = U
+    q = rng.standard_normal((nf, 4))
+    w = rng.uniform(0.5, 2.0, nf)
+    red = reduced_from_blocks(D4, U4, np.zeros((0, nf, 4)), q, w)
+    assert red._A is None and red._basis is None and red.size == 3 * nf
+    Ad, Au = red.node_blocks()
+    assert red._A is None  # the blocks and the size read without the sparse matrix
+    A = red.A
+    assert np.array_equal(A.toarray(), block_tridiagonal(Ad, Au, {}).toarray())
+    assert A._node_blocks[0] is Ad and red.scale() == float(abs(A).sum(axis=1).max())
+    S = red.basis.toarray()
+    assert S.shape == (4 * nf, 3 * nf)
+    assert np.allclose(S.T @ S, np.diag(np.repeat(0.25 / w, 3)), rtol=0, atol=1e-15)
+    again = pickle.loads(pickle.dumps(reduced_from_blocks(D4, U4, np.zeros((0, nf, 4)), q, w, cache={"x": 1})))
+    assert again._cache is None and again._A is not None and again._basis is not None
+    assert np.array_equal(again.A.toarray(), A.toarray()) and np.array_equal(again.basis.toarray(), S)
+
+
+def test_the_planar_label_of_the_cantilever_reads_no_sparse_matrix():
+    """The split planar label (the default of a planar scene) decides from the node blocks: the
+    sparse A and basis stay unbuilt, and building them later gives the matrix the label's numbers
+    are of (its lowest eigenvalue is the label's, to the eigensolvers' agreement)."""
+    from rodopt.stability import PLANAR_METHOD
+
+    r = rodopt.solve(rodopt.load_scene("configs/cantilever-alpha3.yaml"))
+    st = r.variational.stability
+    assert st.method == PLANAR_METHOD
+    red = st.reduced
+    assert red._A is None and red._basis is None
+    lowest = np.linalg.eigvalsh(red.A.toarray())[0] * r.variational.scales.force
+    assert abs(lowest - st.smallest_eigenvalues[0]) <= 1e-9 * abs(st.smallest_eigenvalues[0])

@@ -57,11 +57,11 @@ class Constitutive:
         K, uh = self.rod.stiffness, self.rod.intrinsic_strains
         n = len(nodes) - 1
         if K.constant is not None:
-            diagonal = np.tile(np.asarray(K.constant, float), (n, 1))
+            diagonal = np.repeat(np.asarray(K.constant, float)[None, :], n, 0)  # np.tile's rows, one call
         else:
             diagonal = K.element_average(nodes)
         if uh.constant is not None:
-            uhat = np.tile(np.asarray(uh.constant, float), (n, 1))
+            uhat = np.repeat(np.asarray(uh.constant, float)[None, :], n, 0)
         elif K.constant is not None:
             uhat = uh.element_average(nodes)
         else:

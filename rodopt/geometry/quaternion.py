@@ -181,8 +181,23 @@ def frame_angle(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     qb = np.asarray(qb, float)
     both = norms(qa) * norms(qb)  # once: 10^5 samples, 4 ms a norm
     c = np.abs(np.add.reduce(qa * qb, -1)) / both
-    s = norms(multiply(conjugate(qa), qb)[..., :3]) / both
+    s = norms(relative_vector(qa, qb)) / both
     return 2 * np.arctan2(s, c)
+
+
+def relative_vector(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+    """The vector part of conj(qa) * qb (..., 3), broadcast: |.| = |qa| |qb| sin(theta/2), theta the
+    literal angle from qa to qb, without cancellation near theta = 0. The numbers of
+    multiply(conjugate(qa), qb)[..., :3] (the same products and sums; a zero may differ in
+    sign) without its scalar part and copies."""
+    qa, qb = np.asarray(qa, float), np.asarray(qb, float)
+    a1, a2, a3, a4 = qa[..., 0], qa[..., 1], qa[..., 2], qa[..., 3]
+    b1, b2, b3, b4 = qb[..., 0], qb[..., 1], qb[..., 2], qb[..., 3]
+    out = np.empty(np.broadcast_shapes(qa.shape[:-1], qb.shape[:-1]) + (3,))
+    out[..., 0] = a4 * b1 - b4 * a1 - (a2 * b3 - a3 * b2)
+    out[..., 1] = a4 * b2 - b4 * a2 - (a3 * b1 - a1 * b3)
+    out[..., 2] = a4 * b3 - b4 * a3 - (a1 * b2 - a2 * b1)
+    return out
 
 
 def body_to_fixed(q: np.ndarray, body: np.ndarray) -> np.ndarray:

@@ -143,7 +143,7 @@ class Field3(Frozen):
         """The field's three components at the arc lengths s, (len(s), 3): linear between the table's
         points."""
         if self.constant is not None:
-            return np.tile(np.asarray(self.constant), (len(s), 1))
+            return np.repeat(np.asarray(self.constant)[None, :], len(s), 0)  # np.tile's rows, one call
         return self.table.sample(np.asarray(s, float))
 
     def breakpoints(self) -> np.ndarray:

@@ -95,7 +95,7 @@ def strains(qa: np.ndarray, qb: np.ndarray, h: np.ndarray) -> np.ndarray:
 def tangents(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     """Element unit tangents d3(qm)/|qm|^2 (N, 3)."""
     qm = 0.5 * (qa + qb)
-    return d3(qm) / np.sum(qm * qm, -1, keepdims=True)
+    return d3(qm) / np.add.reduce(qm * qm, -1, keepdims=True)  # np.sum's numbers without its dispatch
 
 
 def legendre(qa: np.ndarray, qb: np.ndarray, h: np.ndarray, m: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -111,8 +111,10 @@ def legendre(qa: np.ndarray, qb: np.ndarray, h: np.ndarray, m: np.ndarray, n: np
     dWa = 2 * np.einsum("kl,klj->kj", qb, M)
     dWb = 2 * np.einsum("kjl,kl->kj", M, qa)
     qm = 0.5 * (qa + qb)
-    s = np.sum(qm * qm, -1, keepdims=True)
-    n = np.broadcast_to(np.asarray(n, float), qm.shape[:1] + (3,))
+    s = np.add.reduce(qm * qm, -1, keepdims=True)  # np.sum's numbers without its dispatch
+    n = np.asarray(n, float)
+    if n.shape != qm.shape[:1] + (3,):
+        n = np.broadcast_to(n, qm.shape[:1] + (3,))
     nJ = 2 * np.einsum("kab,kb->ka", (n @ A_FLAT).reshape(N, 4, 4), qm)  # n^T dd3/dq = 2 (sum_j n_j A_j) qm
-    dnT = 0.5 * h[:, None] * (nJ / s - 2 * np.sum(d3(qm) * n, -1)[:, None] * qm / s**2)
+    dnT = 0.5 * h[:, None] * (nJ / s - 2 * np.add.reduce(d3(qm) * n, -1)[:, None] * qm / s**2)
     return -(dWa - dnT), dWb - dnT

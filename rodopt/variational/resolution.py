@@ -96,15 +96,8 @@ def neighbour_rotations(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     both = norms[:-1] * norms[1:]
     dot = np.add.reduce(q[:-1] * q[1:], -1) / both
     dot = dot.clip(-1.0, 1.0)
-    half_sine = quat.norms(_vector_part(q[:-1], q[1:])) / both
+    half_sine = quat.norms(quat.relative_vector(q[:-1], q[1:])) / both  # sin(theta/2), no cancellation
     return 2.0 * np.arctan2(half_sine, dot), dot
-
-
-def _vector_part(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
-    """Vector part of conj(qa) * qb: |.| = sin(theta/2), computed without cancellation."""
-    a, a4 = qa[:, :3], qa[:, 3:4]
-    b, b4 = qb[:, :3], qb[:, 3:4]
-    return a4 * b - b4 * a - quat.cross(a, b)
 
 
 def resolution(q: np.ndarray, s: np.ndarray, wavenumber: float | None = None) -> Resolution:
@@ -126,13 +119,14 @@ def resolution(q: np.ndarray, s: np.ndarray, wavenumber: float | None = None) ->
 def wavenumber(force: np.ndarray, u: np.ndarray, min_bending_stiffness: float, length: float) -> float:
     """The rod's wavenumber lambda = max(sqrt(|n|/K_min), max |u|, 1/L): the frame turns at
     |u|, and a tension or thrust sets the scale sqrt(|n|/K) of boundary layers and waves."""
-    n = float(np.linalg.norm(_finite(force)))
-    u_max = float(quat.norms(_finite(u)).max()) if len(u) else 0.0
+    n = float(np.linalg.norm(finite(force)))
+    u_max = float(quat.norms(finite(u)).max()) if len(u) else 0.0
     return float(max(math.sqrt(n / min_bending_stiffness), u_max, 1.0 / length))
 
 
-def _finite(x) -> np.ndarray:
-    """np.nan_to_num(x)'s numbers: x itself where it is finite (the common case, one test)."""
+def finite(x) -> np.ndarray:
+    """np.nan_to_num(x)'s numbers (NaN as 0, infinities as the largest floats): x itself where it
+    is finite, the common case, by one test instead of nan_to_num's copy and three."""
     x = np.asarray(x, float)
     return x if np.isfinite(x).all() else np.nan_to_num(x)
 

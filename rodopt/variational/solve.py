@@ -28,7 +28,7 @@ from .mesh import Mesh, scene_mesh
 from .nlp import Layout, Problem
 from .numeric import NumericProblem
 from .options import check_ipopt_options
-from .resolution import Resolution, resolution, wavenumber
+from .resolution import Resolution, finite, resolution, wavenumber
 from . import sequenced
 
 log = logging.getLogger("rodopt.variational")
@@ -688,7 +688,7 @@ def _postprocess(scene, setup: DiscreteProblem, law: Constitutive, x, lam):
     weights = loads.element_weights(sup, model, mesh.nodes)
     chord_lam = lam[rows["chord"]] * sc.force
     n_mid = loads.element_forces(weights, layout.chord, chord_lam)
-    n = np.nan_to_num(loads.start_force(sup, model, chord_lam))
+    n = finite(loads.start_force(sup, model, chord_lam))
     n_along = model.force_along(n, mesh.nodes)
 
     u_mid = strains(qa, qb, h)
