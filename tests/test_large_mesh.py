@@ -13,6 +13,7 @@ from scipy.sparse.linalg import splu
 
 import rodopt
 from analytic import bisshopp_drucker
+from test_stability_ldlt import natural_growth
 from rodopt.constitutive import Diagonal
 from rodopt.constitutive.matrix import Coupled
 from rodopt.variational import banded, compiled_elements, numeric, sequenced
@@ -185,6 +186,15 @@ def _random_bordered(rng, nf, k):
 def _compiled_variants():
     fns = compiled_elements.compiled_functions(Diagonal())
     return [None] + ([fns] if fns is not None else [])
+
+
+def _generated():
+    """The generated library of the Diagonal law (its loops: the tangent band, the block LDL^T),
+    or a skip where no C compiler exists (numpy then computes everything)."""
+    fns = compiled_elements.compiled_functions(Diagonal())
+    if fns is None:
+        pytest.skip("no C compiler: numpy computes everything")
+    return fns
 
 
 @pytest.mark.parametrize("compiled", _compiled_variants(), ids=lambda g: "numpy" if g is None else "generated")
@@ -382,9 +392,7 @@ def test_the_generated_tangent_band_is_the_numpy_one():
     """The generated library's band (T^T D T, T^T U T in LAPACK's storage), tangent bases, band
     product and tangent solve against their numpy twins, and both refusing a zero q_k (the node
     blocks are held to CasADi's Hessian by the derivatives test above)."""
-    fns = compiled_elements.compiled_functions(Diagonal())
-    if fns is None:
-        pytest.skip("no C compiler: numpy computes everything")
+    fns = _generated()
     from rodopt.geometry.quaternion import B as QB
     from rodopt.variational.banded import KL, KU, TangentBand, tangent_band_storage
 
@@ -403,6 +411,8 @@ def test_the_generated_tangent_band_is_the_numpy_one():
     b = rng.normal(size=(5 * nf, 3))
     band = TangentBand(D, U, n2q, fns)
     assert band.lu is None and band.growth <= banded.MAX_GROWTH  # the block LDL^T: no band, no dgbtrf
+    want = natural_growth(Tt @ D @ Tn, Tt[:-1] @ U @ Tn[1:])  # of the tangent blocks, by its definition
+    assert abs(band.growth - want) <= 1e-12 * want
     assert np.allclose(band.solve(b), TangentBand(D, U, n2q, None).solve(b), rtol=0, atol=1e-12)
     n2q[4] = 0.0
     for c in (fns, None):
@@ -415,9 +425,7 @@ def test_a_band_whose_natural_pivots_grow_is_factorised_with_row_interchanges(mo
     direction its neighbour couples to): the block LDL^T's pivots grow by 1e13, so the banded LU
     (dgbtrf, row interchanges) is taken, and it solves to rounding; the block LDL^T forced on it
     (the growth guard removed: the mutation) leaves an error above 1e-4."""
-    fns = compiled_elements.compiled_functions(Diagonal())
-    if fns is None:
-        pytest.skip("no C compiler: numpy computes everything")
+    fns = _generated()
     from rodopt.geometry.quaternion import B as QB
     from rodopt.variational.banded import TangentBand
 
@@ -438,6 +446,97 @@ def test_a_band_whose_natural_pivots_grow_is_factorised_with_row_interchanges(mo
     forced = TangentBand(D, U, n2q, fns)
     assert forced.lu is None and forced.growth > 1e12
     assert np.max(np.abs(forced.solve(b.copy()) - ref)) > 1e-4 * np.max(np.abs(ref))
+
+
+@pytest.mark.parametrize("nf", [1, 2, 3])
+def test_the_block_ldlt_route_on_one_two_and_three_nodes_and_one_right_hand_side(nf):
+    """The tangent block LDL^T and its in-place solve (the tangent components through b's own
+    rows) at the smallest sizes (one node: no coupling block; two: one), for one right-hand
+    side (b of one dimension, as in each refinement step) and three, into b itself with
+    overwrite_b and into a copy without: the dense solve's answer, b kept where asked."""
+    fns = _generated()
+    from rodopt.variational.banded import TangentBand
+
+    rng = np.random.default_rng(20 + nf)
+    D, U, n2q = _random_band(rng, nf)
+    B = _dense(D, U, n2q, np.zeros((5 * nf, 0)))[1]
+    band = TangentBand(D, U, n2q, fns)
+    assert band.lu is None
+    for shape in ((5 * nf,), (5 * nf, 3)):
+        b = rng.normal(size=shape)
+        want = np.linalg.solve(B, b)
+        kept = b.copy()
+        got = band.solve(b)
+        assert np.array_equal(b, kept) and np.max(np.abs(got - want)) <= 1e-13 * np.max(np.abs(want))
+        inplace = band.solve(b, overwrite_b=True)
+        assert inplace is b and np.array_equal(inplace, got)
+
+
+def test_an_exact_zero_pivot_of_the_natural_order_takes_the_banded_lu_in_a_bordered_solve():
+    """Node 0's block zero (a saddle: the band regular through its coupling to node 1) makes the
+    natural order's first pivot exactly zero: the block LDL^T says so, TangentBand takes dgbtrf
+    (row interchanges) instead of refusing the band, and the bordered solve through those factors
+    (the border's k + 1 right-hand sides, then one a refinement step) with a local gauge row is
+    splu's of the whole matrix. Refusing there would send such a Newton step to the whole KKT
+    matrix's LU."""
+    fns = _generated()
+    from rodopt.variational.banded import TangentBand
+
+    rng = np.random.default_rng(13)
+    nf, node = 24, 9
+    D, U, n2q = _random_band(rng, nf)
+    D[0] = 0.0
+    U[0] = 3.0 * rng.normal(size=(4, 4))
+    B = _dense(D, U, n2q, np.zeros((5 * nf, 0)))[1]
+    assert np.linalg.cond(B) < 1e4
+    got = fns.tangent_ldl(D, U, n2q, np.empty((nf, 3, 3)), np.empty((nf - 1, 3, 3)))
+    assert got == "a zero pivot of the block LDL^T at node 0"
+    assert TangentBand(D, U, n2q, fns).lu is not None
+    E = rng.normal(size=(5 * nf, 3))
+    E[4::5] = 0.0
+    E[:, 2] = 0.0
+    E[5 * node:5 * node + 4, 2] = rng.normal(size=4)  # a gauge row at one node: rho e e^T into the band
+    r, s = rng.normal(size=5 * nf), rng.normal(size=3)
+    ref = splu(_dense(D, U, n2q, E)[0]).solve(np.r_[r, s])
+    solves = []
+    good = TangentBand.solve
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(TangentBand, "solve", lambda self, b, **kw: solves.append((self.lu is not None, b.ndim)) or good(self, b, **kw))
+        z, t = bordered_solve(D, U, n2q, E, r, s, local=[(2, node)], rtol=0.0, compiled=fns)
+    assert solves[0] == (True, 2) and all(lu for lu, _ in solves)
+    assert np.max(np.abs(np.r_[z, t] - ref)) <= 1e-12 * np.max(np.abs(ref))
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_residual_refinement_cannot_lower_is_refused_unless_it_meets_atol(compiled):
+    """A band singular to 1e-12 along one tangent direction of one node that neither its
+    neighbours nor the border see (the whole system's condition number above 1e12): refinement
+    stalls above 1e-8 of the right-hand side, which is refused (BandedSingular: the caller
+    factorises the whole matrix); a caller whose atol that residual meets gets the solution, and
+    its residual, measured on the dense matrix, is below atol."""
+    from rodopt.geometry.quaternion import B as QB
+
+    fns = _generated() if compiled else None
+    rng = np.random.default_rng(5)
+    nf, node = 30, 9
+    D, U, n2q = _random_band(rng, nf)
+    tau = (np.einsum("ijl,l->ji", QB, n2q[node]) / np.linalg.norm(n2q[node])) @ np.array([1.0, -1.0, 2.0]) / np.sqrt(6)
+    P = np.eye(4) - np.outer(tau, tau)
+    D[node] = P @ D[node] @ P + 1e-12 * np.outer(tau, tau)
+    U[node - 1] = U[node - 1] @ P
+    U[node] = P @ U[node]
+    E = rng.normal(size=(5 * nf, 2))
+    E[4::5] = 0.0
+    E[5 * node:5 * node + 4] = P @ E[5 * node:5 * node + 4]
+    r, s = rng.normal(size=5 * nf), rng.normal(size=2)
+    M = _dense(D, U, n2q, E)[0]
+    assert np.linalg.cond(M.toarray()) > 1e12
+    with pytest.raises(BandedSingular):
+        bordered_solve(D, U, n2q, E, r, s, compiled=fns)
+    atol = 1e-2
+    z, t = bordered_solve(D, U, n2q, E, r, s, compiled=fns, atol=atol)
+    err = np.max(np.abs(np.r_[r, s] - M @ np.r_[z, t]))
+    assert 1e-8 * np.max(np.abs(r)) < err <= atol, err
 
 
 def test_a_singular_band_is_cured_by_a_local_gauge_or_deflation_and_refused_otherwise():

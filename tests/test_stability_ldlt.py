@@ -37,6 +37,39 @@ def test_inertia_and_solves_are_dense_numpys(n):
         assert np.abs(F.solve(b[:, 1]) - want[:, 1]).max() <= 1e-13 * cond * np.abs(want).max()
 
 
+def natural_growth(D, U, shift=0.0):
+    """The growth of tridiag(U^T, D, U) - shift I's block L Delta L^T in its natural order, written
+    here from its definition: the pivots S_0 = D_0 - shift I, S_k+1 = D_k+1 - shift I - U_k^T S_k^-1 U_k,
+    W_k = S_k^-1 U_k, and the largest entry of the diagonal blocks |S_k| + |W_k-1|^T |S_k-1| |W_k-1|
+    of |L| |Delta| |L^T| (the backward error's bound, Higham ch. 9 and 11) over max |M|."""
+    S = D[0] - shift * np.eye(3)
+    big, norm = np.abs(S).max(), np.abs(S).max()
+    for k in range(1, len(D)):
+        W = np.linalg.solve(S, U[k - 1])
+        big = max(big, (np.abs(W).T @ np.abs(S) @ np.abs(W)).max())
+        S = D[k] - shift * np.eye(3) - U[k - 1].T @ W
+        big, norm = max(big, np.abs(S).max()), max(norm, np.abs(D[k] - shift * np.eye(3)).max(), np.abs(U[k - 1]).max())
+    return big / norm
+
+
+@pytest.mark.parametrize("n", [1, 2, 8])
+def test_the_growth_is_that_of_its_definition(n):
+    """``Factored.growth`` is the measure the module states (natural_growth), on diagonally
+    dominant blocks (growth near 1), an indefinite shift, coupling larger than the diagonal (the
+    scale is max |M|, U's entries included) and a near-singular leading block (growth above 1e7):
+    each term of it (|S_k|, |W|^T |S| |W|, max |U|) changes it on one of them (the mutations)."""
+    D, U = random_blocks(n, 4 + n)
+    cases = [(D, U, 0.0), (D, U, 3.5), (D, 6.0 * U, 0.0)]
+    if n > 1:
+        Ds = D.copy()
+        Ds[0] = np.diag([1e-8, 1.0, 1.0])
+        cases.append((Ds, U, 0.0))
+    for D_, U_, shift in cases:
+        F = ldlt.Factored(D_, U_, shift)
+        want = natural_growth(D_, U_, shift)
+        assert abs(F.growth - want) <= 1e-12 * want, (F.growth, want)
+
+
 def test_an_exact_zero_pivot_is_refused():
     D, U = random_blocks(4, 1)
     D[0] = np.diag([0.0, 1.0, 1.0])
