@@ -594,6 +594,38 @@ def test_the_banded_newton_step_solves_the_real_kkt_system(name):
     assert np.max(np.abs(d - ref)) <= 1e-9 * np.max(np.abs(ref))
 
 
+def test_newton_asks_each_step_for_a_thousandth_of_its_tolerance_and_measures_where_it_lands(monkeypatch):
+    """Newton's banded steps are inexact: each may stop refining at a linear residual of
+    LINEAR_FRACTION of the tolerance on |F|_inf at its iterate, more than zero (the mutation:
+    every step refined to rounding, the cost this saves at 10^5 elements) and no more than a
+    thousandth (an inexact Newton keeps its local convergence with forcing terms below 1). What
+    decides convergence is |F| measured at the point reached: below the tolerance here, computed
+    afresh, and the point is the exact-step Newton's."""
+    from rodopt.variational import kkt as kkt_module
+
+    scene = _scene("cantilever.yaml", 40)
+    r, x, lam = _perturbed(scene)
+    kkt = KKTSystem(NumericProblem(r.layout))
+    seen = []
+    good = KKTSystem._banded_step
+
+    def spy(self, x_, lam_, p_, F_, G_, gauges_, atol=0.0):
+        seen.append((x_.copy(), atol))
+        return good(self, x_, lam_, p_, F_, G_, gauges_, atol)
+
+    tol = 1e-10
+    monkeypatch.setattr(KKTSystem, "_banded_step", spy)
+    nr = newton(kkt, x, lam, r.p, tol=tol, gauges=r.gauges)
+    assert nr.converged and len(seen) == nr.iterations >= 2
+    for xi, atol in seen:
+        need = kkt_module.tolerance(tol, kkt.residual(xi, lam, r.p)[1])  # max |grad f|: x's alone
+        assert 0.0 < atol <= 1e-3 * need, (atol, need)
+    F, gscale = KKTSystem(NumericProblem(r.layout)).residual(nr.x, nr.lam, r.p)
+    assert np.max(np.abs(F)) <= kkt_module.tolerance(tol, gscale)
+    monkeypatch.setattr(kkt_module, "LINEAR_FRACTION", 0.0)
+    exact = newton(kkt, x, lam, r.p, tol=tol, gauges=r.gauges)
+    assert exact.converged and np.max(np.abs(exact.x - nr.x)) <= 1e-9
+
 def test_the_banded_step_with_a_symmetry_gauge_solves_the_kkt_equations():
     """With an ungauged symmetry (the counter-spin of the twisted clamped rod) the step's gauge
     row is the generator xi at the node where it is largest: the banded step is splu's of the
