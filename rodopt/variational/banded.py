@@ -203,10 +203,11 @@ def bordered_solve(D: np.ndarray, U: np.ndarray, n2q: np.ndarray, E: np.ndarray,
     e is that symmetry's direction at one node. Iterative refinement stops once the residual is
     below ``rtol`` of the right-hand side or below ``atol`` (absolute: the caller's own need, a
     Newton step's a fraction of its tolerance), or is rounding noise in every row. Raises
-    BandedSingular where the banded LU fails or the residual after ``refine`` steps stays above
-    1e-8 of the right-hand side and above ``atol``. ``compiled``: the generated library (rodopt.variational.compiled_elements),
-    whose loops reduce to the tangent band and solve with its factors; numpy does the same
-    without it. ``overwrite_D``: D may be changed (the regularisations go into it in place of a copy)."""
+    BandedSingular where B's factorisation fails (a zero q_k, a singular band) or the residual
+    after ``refine`` steps stays above 1e-8 of the right-hand side and above ``atol``.
+    ``compiled``: the generated library (rodopt.variational.compiled_elements), whose loops
+    reduce to the tangent band and solve with its factors; numpy does the same without it.
+    ``overwrite_D``: D may be changed (the regularisations go into it in place of a copy)."""
     D = np.array(D, float) if (local or deflate) and not overwrite_D else np.asarray(D, float)
     r = np.array(r, float)
     s = np.array(s, float)

@@ -108,8 +108,10 @@ class KKTSystem:
         """The Newton step d (n_x + n_g) of [[Hess L, J^T], [J, 0]] d = -F, each column xi of G
         (n_x x k, the free symmetries) adding the row xi.dx = 0. A NumericProblem's system is
         solved banded and bordered (rodopt.variational.banded), its symmetry rows taken at the
-        node where xi is largest, its iterative refinement stopping once max |F + J d| <= ``atol``;
-        where that fails the whole matrix is factorised. RuntimeError where the matrix is singular."""
+        node where xi is largest, its iterative refinement stopping once the residual of that
+        bordered system (F + J d in F's rows, the symmetry rows' own; the local rows regularised
+        into the band, banded.bordered_solve) is at most ``atol``; where that fails the whole
+        matrix is factorised. RuntimeError where the matrix is singular."""
         if self.numeric is not None:
             try:
                 return self._banded_step(x, lam, p, F, G, gauges, atol)
