@@ -578,9 +578,13 @@ def _perturbed(scene):
 
 @pytest.mark.parametrize("name", ["hard/09-100k-elements.yaml", "cantilever.yaml", "euler-pinned-pinned.yaml",
                                   "coupled-helix.yaml"])
-def test_the_banded_newton_step_solves_the_real_kkt_system(name):
+@pytest.mark.parametrize("route", ["ldl", "lu"])
+def test_the_banded_newton_step_solves_the_real_kkt_system(name, route, monkeypatch):
     """On a real KKT matrix (its border: chord rows, the position gauge, frame gauges), the
-    banded step is the splu one of the same system."""
+    banded step is the splu one of the same system, by the block LDL^T of the tangent blocks
+    and by the banded LU its growth guard falls back on (forced: MAX_GROWTH below every growth)."""
+    if route == "lu":
+        monkeypatch.setattr(banded, "MAX_GROWTH", -1.0)
     scene = _scene(name, 40)
     r, x, lam = _perturbed(scene)
     P = Problem(r.layout)
