@@ -472,6 +472,29 @@ def test_the_block_ldlt_route_on_one_two_and_three_nodes_and_one_right_hand_side
         assert inplace is b and np.array_equal(inplace, got)
 
 
+def test_the_generated_tangent_solves_refuse_a_right_hand_side_of_other_rows():
+    """The C loops of both tangent solves index b by the band's node count: a b of other rows
+    (one node short, or one too many) is refused with a ValueError, as numpy's twin refuses it,
+    before anything reads or writes past its end; b itself is left as it was."""
+    fns = _generated()
+    from rodopt.variational.banded import TangentBand
+
+    rng = np.random.default_rng(31)
+    nf = 6
+    D, U, n2q = _random_band(rng, nf)
+    bands = [TangentBand(D, U, n2q, fns), TangentBand(D, U, n2q, None)]
+    D0 = D.copy()
+    D0[0] = 0.0  # an exact zero natural pivot: the banded LU
+    bands.append(TangentBand(D0, U, n2q, fns))
+    assert bands[0].lu is None and bands[2].lu is not None
+    for band in bands:
+        for rows in (5 * nf - 5, 5 * nf + 5):
+            b = rng.normal(size=(rows, 2))
+            kept = b.copy()
+            with pytest.raises(ValueError):
+                band.solve(b, overwrite_b=True)
+            assert np.array_equal(b, kept)
+
 def test_an_exact_zero_pivot_of_the_natural_order_takes_the_banded_lu_in_a_bordered_solve():
     """Node 0's block zero (a saddle: the band regular through its coupling to node 1) makes the
     natural order's first pivot exactly zero: the block LDL^T says so, TangentBand takes dgbtrf

@@ -514,9 +514,7 @@ class CompiledElements:
 
         nf = len(D)
         D, U, n2q = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q))
-        for a, shape in ((Sinv, (nf, 3, 3)), (W, (max(nf - 1, 1), 3, 3))):
-            if not (a.flags.c_contiguous and a.shape == shape and a.dtype == float):
-                raise ValueError(f"tangent_ldl: a factor array must be C-contiguous {shape}")
+        _check_factors("tangent_ldl", nf, Sinv, W)
         T, aux, out = np.empty((nf, 4, 3)), np.empty((nf, 22)), np.empty(1)
         Bc = np.ascontiguousarray(B, dtype=float)
         bad = self._lib.rodopt_tangent_ldl(nf, D.ctypes.data, U.ctypes.data, n2q.ctypes.data, Bc.ctypes.data, T.ctypes.data,
@@ -535,6 +533,7 @@ class CompiledElements:
         nf = len(n2q)
         m = 1 if b.ndim == 1 else b.shape[1]
         n2q, T, aux = (np.ascontiguousarray(a, dtype=float) for a in (n2q, T, aux))
+        _check_rows("tangent_solve", nf, b)
         out = b if overwrite_b and b.flags.c_contiguous and b.dtype == float else np.array(b, dtype=float, order="C")
         lu = np.asfortranarray(lu)
         piv = np.ascontiguousarray(piv, dtype=np.int32)
@@ -550,6 +549,8 @@ class CompiledElements:
         nf = len(n2q)
         m = 1 if b.ndim == 1 else b.shape[1]
         n2q, T, aux = (np.ascontiguousarray(a, dtype=float) for a in (n2q, T, aux))
+        _check_rows("tangent_solve_ldl", nf, b)
+        _check_factors("tangent_solve_ldl", nf, Sinv, W)
         out = b if overwrite_b and b.flags.c_contiguous and b.dtype == float else np.array(b, dtype=float, order="C")
         if self._lib.rodopt_tangent_solve_ldl(nf, m, n2q.ctypes.data, T.ctypes.data, aux.ctypes.data, Sinv.ctypes.data,
                                               W.ctypes.data, out.ctypes.data) != 0:
@@ -574,6 +575,21 @@ class CompiledElements:
                                           Ez.ctypes.data, Eaz.ctypes.data, out.ctypes.data) != 0:
             raise MemoryError("the compiled band residual: no memory for its sums")
         return res, float(out[0]), float(out[1]), Ez, Eaz
+
+
+def _check_rows(what: str, nf: int, b: np.ndarray) -> None:
+    """ValueError unless b has the 5 nf rows a tangent solve reads and writes (the C loops index
+    past the end of a shorter array where numpy's reshape would refuse it)."""
+    if b.ndim not in (1, 2) or b.shape[0] != 5 * nf:
+        raise ValueError(f"{what}: a right-hand side of shape {b.shape} for a band of {nf} nodes (5 nf rows)")
+
+
+def _check_factors(what: str, nf: int, Sinv: np.ndarray, W: np.ndarray) -> None:
+    """ValueError unless Sinv (nf, 3, 3) and W (max(nf - 1, 1), 3, 3) are C-contiguous float arrays
+    (the C reads and writes them through their pointers)."""
+    for a, shape in ((Sinv, (nf, 3, 3)), (W, (max(nf - 1, 1), 3, 3))):
+        if not (a.flags.c_contiguous and a.shape == shape and a.dtype == float):
+            raise ValueError(f"{what}: a factor array must be C-contiguous {shape}")
 
 
 def compiled_functions(law: Law) -> CompiledElements | None:
