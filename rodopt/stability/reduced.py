@@ -198,7 +198,7 @@ def reduced_hessian(problem: Problem, x: np.ndarray, p: np.ndarray, lam_g: np.nd
     lay: Layout = problem.layout
     cache = patterns(problem)
     q = x.reshape(-1, 4)
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    q = q / quat.norms(q, keepdims=True)  # np.linalg.norm(axis=1)'s numbers without its dispatch
     nf = len(q)
     h = np.asarray(p[problem.params.offsets["h"]])
     w = node_weights(h)[lay.free_nodes]
@@ -263,7 +263,7 @@ def reduced_from_blocks(D: np.ndarray, U: np.ndarray, Jc: np.ndarray, q: np.ndar
     U coupling node k to k+1 (nf-1, 4, 4)) and the chord rows' node gradients Jc (r, nf, 4):
     A = S^T H S block by block, 3 x 3 per node pair, S_k = [B_i q_k] / (2 sqrt(w_k)); ``cache``
     keeps the sparsity patterns by size between calls."""
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    q = q / quat.norms(q, keepdims=True)  # np.linalg.norm(axis=1)'s numbers without its dispatch
     return _from_blocks(np.asarray(D, float), np.asarray(U, float), Jc, q, w, {} if cache is None else cache)
 
 

@@ -89,9 +89,8 @@ def neighbour_rotations(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Literal: q and -q are the same frame but a turn apart, so the angle is 2 acos(dot),
     not the frame angle min(theta, 2 pi - theta)."""
     q = np.asarray(q, float)
-    # numpy's reductions and products as array methods and quat's written-out norms and cross
-    # products: the same numbers without numpy's dispatch, which costs more than the arithmetic
-    # on a few hundred nodes
+    # numpy's reductions as ufunc methods, quat's written-out norms and products: the same
+    # numbers without numpy's dispatch, which costs more than the arithmetic on a few hundred nodes
     norms = quat.norms(q)
     both = norms[:-1] * norms[1:]
     dot = np.add.reduce(q[:-1] * q[1:], -1) / both
