@@ -29,7 +29,8 @@ class ReducedHessian:
     Assembled from the Hessian's node blocks (``reduced_from_blocks``, ``reduced_hessian``'s block
     path), ``blocks`` holds A's 3 x 3 node blocks (diagonal (nf, 3, 3), node k to k + 1 (nf - 1, 3, 3))
     and the sparse A and basis are built where first read (``block_tridiagonal``, ``_basis_matrix``):
-    a planar label reads only the blocks."""
+    a planar label reads only the blocks. ``weights``: the lumped metric weight w_k of each free
+    node; ``q``: the free nodes' frames (nf, 4), normalised."""
 
     def __init__(self, A: sp.csc_matrix | None = None, C: np.ndarray | None = None, basis: sp.csr_matrix | None = None,
                  weights: np.ndarray | None = None, q: np.ndarray | None = None, *,
