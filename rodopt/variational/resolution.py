@@ -123,7 +123,7 @@ def wavenumber(force: np.ndarray, u: np.ndarray, min_bending_stiffness: float, l
     return float(max(math.sqrt(n / min_bending_stiffness), u_max, 1.0 / length))
 
 
-def finite(x) -> np.ndarray:
+def finite(x: np.ndarray) -> np.ndarray:
     """np.nan_to_num(x)'s numbers (NaN as 0, infinities as the largest floats): x itself where it
     is finite, the common case, by one test instead of nan_to_num's copy and three."""
     x = np.asarray(x, float)
