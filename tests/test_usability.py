@@ -58,6 +58,32 @@ def test_a_run_directory_gets_the_mode_mkdir_would_give(tmp_path):
         os.umask(old)
 
 
+def test_a_file_is_replaced_whole_or_not_at_all(tmp_path, monkeypatch):
+    """rodopt.io.rundir's one-file writer (a run's result.json after its pictures, a report, a
+    sweep's and a batch's tables): the new text with the umask's mode, or, where the move into
+    place fails, the old file untouched and no temporary file left beside it."""
+    from rodopt.io.rundir import atomic_bytes, atomic_json
+
+    path = tmp_path / "result.json"
+    path.write_text("the earlier run\n")
+    old = os.umask(0o027)
+    try:
+        atomic_json(path, {"a": np.array([1.5, np.nan])})
+    finally:
+        os.umask(old)
+    assert path.read_text() == '{\n  "a": [\n    1.5,\n    null\n  ]\n}\n'
+    assert path.stat().st_mode & 0o777 == 0o640
+
+    def refused(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", refused)
+    with pytest.raises(OSError, match="No space"):
+        atomic_bytes(path, b"half")
+    assert path.read_text() == '{\n  "a": [\n    1.5,\n    null\n  ]\n}\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]
+
+
 def test_a_newton_solve_is_reported_as_one(tmp_path, capsys):
     mapping = {**cantilever(1.0, elements=20), "solver": {"method": "newton"}, "hamiltonian": {"enabled": False}}
     assert main(["run", str(scene_file(tmp_path, mapping)), "--out", str(tmp_path / "run"), "--no-render"]) == 0

@@ -28,8 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..io.sweep import atomic_bytes, atomic_json
-from ..io.rundir import LAST_ITERATE, RESULT, SOLUTION, OutputError, staged
+from ..io.rundir import LAST_ITERATE, RESULT, SOLUTION, OutputError, atomic_bytes, atomic_json, staged
 from ..result import jsonable
 from .table import ERROR, frame
 

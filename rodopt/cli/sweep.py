@@ -151,7 +151,8 @@ def run_sweep(scene: Scene, settings: SweepSettings, out: Path, *, saved: SavedS
     """One sweep into ``out`` (written as it goes): (exit status, summary lines)."""
     from dataclasses import asdict
 
-    from ..io.sweep import DIAGRAM, STATE, SweepWriter, atomic_json
+    from ..io.rundir import atomic_json
+    from ..io.sweep import DIAGRAM, STATE, SweepWriter
     from ..report.sweep_diagram import diagram
     from ..continuation.summary import summary, summary_lines
     from ..summary.contact import contact_radius
@@ -224,9 +225,8 @@ def _several(args) -> int:
     import json
 
     from ..cluster import ClusterError, cluster, map_unordered
-    from ..io.sweep import atomic_bytes
     from ..continuation.sweep import SweepSettings
-    from ..io.rundir import _safe, choose_output
+    from ..io.rundir import _safe, atomic_bytes, choose_output
     from . import EXIT_INTERRUPTED, EXIT_NOT_CONVERGED, EXIT_OK, UsageError
     from .run import load_for_run
 

@@ -1,5 +1,7 @@
 """Run directories: written under a temporary name and moved into place in one step, so an
-interrupted run never leaves half-written files and never touches an earlier run silently."""
+interrupted run never leaves half-written files and never touches an earlier run silently.
+A single file is written the same way (``atomic_bytes``, ``atomic_json``): a run's result.json
+rewritten after its pictures, a report, a sweep's and a batch's files as they go."""
 
 from __future__ import annotations
 
@@ -12,6 +14,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from ..result import jsonable
 
 if TYPE_CHECKING:
     from collections.abc import Iterator
@@ -63,6 +67,27 @@ def current_umask() -> int:
     mask = os.umask(0o022)  # reading the umask means setting it: put it straight back
     os.umask(mask)
     return mask
+
+
+def atomic_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` under a temporary name in the same directory and move it into
+    place in one step (the file gets the umask's mode): never half-written."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp's 0600 is for the temporary name only
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_json(path: Path, data: object) -> None:
+    """``data`` as JSON (arrays as lists, NaN and infinities as null), written atomically."""
+    atomic_bytes(path, (json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n").encode())
 
 
 @contextlib.contextmanager

@@ -19,7 +19,6 @@ import csv
 import io
 import json
 import os
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -27,9 +26,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..result import jsonable
-from .rundir import OutputError, current_umask
+from .rundir import OutputError, atomic_bytes, atomic_json
 
-if TYPE_CHECKING:  # the atomic writers here serve every run: the sweep machinery loads with the sweep
+if TYPE_CHECKING:
     from ..continuation.point import Point
 
 STATE = "sweep.json"
@@ -39,27 +38,6 @@ BRANCH = "branch.csv"
 BIFURCATIONS = "bifurcations.json"
 SUMMARY = "summary.json"
 DIAGRAM = "diagram.png"
-
-
-def atomic_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` under a temporary name in the same directory and move it into
-    place in one step (the file gets the umask's mode): never half-written."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp's 0600 is for the temporary name only
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_json(path: Path, data: object) -> None:
-    """``data`` as JSON (arrays as lists, NaN and infinities as null), written atomically."""
-    atomic_bytes(path, (json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n").encode())
 
 
 def csv_text(rows: list[dict]) -> str:

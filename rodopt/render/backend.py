@@ -183,7 +183,7 @@ def remember(key: str, window: str, seconds: float) -> None:
     """Keep a backend that drew under ``key`` (best effort: an unwritable cache only costs the
     next run its probe). Written to a temporary file and renamed, so that runs in parallel
     never read half a file."""
-    from ..io.sweep import atomic_bytes
+    from ..io.rundir import atomic_bytes
 
     path = _verdicts_path()
     try:

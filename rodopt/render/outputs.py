@@ -15,8 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..equilibrium import Equilibrium
-from ..io.rundir import RESULT
-from ..io.sweep import atomic_json
+from ..io.rundir import RESULT, atomic_json
 from .vtp import NAME as VTP, write_vtp
 
 if TYPE_CHECKING:

@@ -32,7 +32,7 @@ def write_report(directory: str | os.PathLike, *, figures: bool = True, ahead: P
 
 def write_document(directory: str | os.PathLike, doc: Document) -> list[str]:
     """DIR/report.html and DIR/report.md of a document, each replaced atomically."""
-    from ..io.sweep import atomic_bytes
+    from ..io.rundir import atomic_bytes
 
     d = Path(directory)
     atomic_bytes(d / REPORT_HTML, html.render(doc).encode())
