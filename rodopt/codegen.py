@@ -104,15 +104,24 @@ def compile_library(functions: list[ca.Function], target: Path, *, what: str | N
         os.replace(so, target)
 
 
-def cached_source(prefix: str, key: str, sources: list[Path], build: Callable[[], tuple[list[ca.Function], str]], *,
-                  what: str | None = None) -> Path:
-    """The path of a library of the functions and extra C that ``build()`` returns, from the
-    cache or compiled into it now (for ctypes: rodopt.variational.compiled_elements)."""
+def _library(prefix: str, key: str, sources: list[Path], build: Callable[[], tuple[list[ca.Function], str]], *,
+             what: str | None, names: bool) -> Path:
+    """The cached library's path, compiled into the cache first where it is not there (or,
+    with ``names``, where its list of function names is not: that list is what ``load`` reads)."""
     path = library_path(prefix, key, sources)
-    if not path.exists():
+    if not (path.exists() and (not names or path.with_suffix(".names").exists())):
         functions, extra = build()
         compile_library(functions, path, what=what or f"the {prefix} functions", extra=extra)
     return path
+
+
+def cached_source(prefix: str, key: str, sources: list[Path], build: Callable[[], tuple[list[ca.Function], str]], *,
+                  what: str | None = None) -> Path:
+    """The path of a library of the functions and extra C that ``build()`` returns, from the
+    cache or compiled into it now (for ctypes: rodopt.variational.compiled_elements). Its
+    caller finds the functions by their C names, so a missing ``.names`` file is no reason to
+    compile again."""
+    return _library(prefix, key, sources, build, what=what, names=False)
 
 
 def load(names: list[str], library: Path) -> dict[str, ca.Function]:
@@ -123,9 +132,7 @@ def load(names: list[str], library: Path) -> dict[str, ca.Function]:
 def cached(prefix: str, key: str, sources: list[Path], build: Callable[[], list[ca.Function]], *,
            what: str | None = None) -> dict[str, ca.Function]:
     """The functions ``build()`` returns (a list), from the cache or compiled into it now
-    (``what`` names them in the messages of a long compile)."""
-    path = library_path(prefix, key, sources)
-    names = path.with_suffix(".names")
-    if not (path.exists() and names.exists()):
-        compile_library(build(), path, what=what or f"the {prefix} functions")
-    return load(names.read_text().split(), path)
+    (``what`` names them in the messages of a long compile); compiled again where the
+    library's ``.names`` file, which says what it holds, is missing."""
+    path = _library(prefix, key, sources, lambda: (build(), ""), what=what, names=True)
+    return load(path.with_suffix(".names").read_text().split(), path)

@@ -73,3 +73,42 @@ def test_a_compile_longer_than_a_second_says_so_while_it_runs_and_how_long_it_to
     with caplog.at_level(logging.INFO, logger="rodopt.codegen"):
         codegen.cached("test", "square again", [], lambda: [fn])
     assert not [r for r in caplog.records if r.name == "rodopt.codegen"]
+
+
+def test_a_library_whose_names_file_is_missing_is_compiled_again_by_cached_and_not_by_cached_source(tmp_path, monkeypatch):
+    """codegen.cached loads the functions its ``.names`` file lists, so without that file it
+    compiles again; codegen.cached_source hands the library to ctypes, which finds its functions
+    by their C names, so the library alone will do. Both compile where the library is missing."""
+    import ctypes
+
+    import casadi as ca
+
+    from rodopt import codegen
+
+    monkeypatch.setenv("RODOPT_CACHE", str(tmp_path))
+    x = ca.SX.sym("x")
+    builds = []
+
+    def functions():
+        builds.append("cached")
+        return [ca.Function("square", [x], [x * x])]
+
+    def source():
+        builds.append("cached_source")
+        return [], "double rodopt_test_twice(double x) { return 2.0 * x; }\n"
+
+    assert float(codegen.cached("test", "square", [], functions)["square"](3.0)) == 9.0
+    names = codegen.library_path("test", "square", []).with_suffix(".names")
+    names.unlink()
+    assert float(codegen.cached("test", "square", [], functions)["square"](3.0)) == 9.0
+    assert builds == ["cached", "cached"] and names.read_text() == "square"
+
+    path = codegen.cached_source("test", "twice", [], source)
+    path.with_suffix(".names").unlink()
+    assert codegen.cached_source("test", "twice", [], source) == path and builds.count("cached_source") == 1
+    assert not path.with_suffix(".names").exists()
+    twice = ctypes.CDLL(str(path)).rodopt_test_twice
+    twice.restype, twice.argtypes = ctypes.c_double, [ctypes.c_double]
+    assert twice(3.0) == 6.0
+    path.unlink()
+    assert codegen.cached_source("test", "twice", [], source) == path and builds.count("cached_source") == 2
