@@ -20,7 +20,7 @@ PACKAGE = ROOT / "rodopt"
 # Bottom to top. A unit (a subpackage, or a top-level module of rodopt) may import units of
 # lower rank only; units of the same rank are peers and do not import each other.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundations", ("geometry", "references", "sections", "codegen", "cache", "threads", "reprs", "cluster", "block_ldlt")),
+    ("foundations", ("geometry", "references", "sections", "codegen", "cache", "threads", "reprs", "cluster", "block_ldlt", "band_inertia")),
     ("records", ("equilibrium",)),
     ("scene", ("scene",)),
     ("constitutive", ("constitutive",)),

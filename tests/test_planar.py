@@ -469,6 +469,42 @@ def test_the_out_of_plane_inverse_iteration_refuses_a_shift_off_the_spectrum():
     assert _inverse_iteration(band, float(w) * (1 + 1e-6), 1.0, []) is None
 
 
+def test_the_planar_newtons_inertia_questions_are_the_scipy_calls_they_stand_for():
+    """The planar Newton's inertia correction asks rodopt.band_inertia (LAPACK directly): its
+    answers are scipy's cholesky_banded and eigvalsh_tridiagonal ones on the same tridiagonal H +
+    shift I, with the shift at an eigenvalue too (H + shift I then singular to rounding), and
+    the dense count where the eigenvalues stand clear of zero."""
+    from scipy.linalg import cholesky_banded, eigvalsh_tridiagonal
+
+    from rodopt.planar.newton import _definite, _solve, negative_count
+
+    rng = np.random.default_rng(11)
+    for n in (2, 3, 17, 40):
+        d, e = rng.uniform(-1, 3, n), rng.normal(size=n - 1)
+        w = np.linalg.eigvalsh(np.diag(d) + np.diag(e, 1) + np.diag(e, -1))
+        for shift in (0.0, -w[0], -w[n // 2], 2.0 - w[0], 5.0):
+            ab = np.zeros((2, n))
+            ab[0, 1:], ab[1] = e, d + shift
+            try:
+                cholesky_banded(ab, lower=False, check_finite=False)
+                scipy_definite = True
+            except np.linalg.LinAlgError:
+                scipy_definite = False
+            assert _definite(d, e, shift) == scipy_definite, (n, shift)
+            for r in (0, 1, 2):
+                J = rng.normal(size=(r, n))
+                try:
+                    *_, S = _solve(d, e, J, np.ones(n), shift)
+                except np.linalg.LinAlgError:  # H + shift I exactly singular: no Schur complement to count
+                    continue
+                neg = len(eigvalsh_tridiagonal(d + shift, e, select="v", select_range=(-np.inf, 0.0), check_finite=False))
+                pos = int(np.count_nonzero(np.linalg.eigvalsh(S) > 0)) if r else 0
+                assert negative_count(d, e, J, shift, S) == neg + pos - r, (n, shift, r)
+            if np.min(np.abs(w + shift)) > 1e-8:
+                assert _definite(d, e, shift) == bool(w[0] + shift > 0)
+                assert negative_count(d, e, np.zeros((0, n)), shift, np.zeros((0, 0))) == int(np.sum(w + shift < 0))
+
+
 def test_the_label_s_lapack_calls_are_scipy_s_and_the_dense_spectrum():
     """The planar label calls LAPACK directly (dstebz, dstein, dsbevx: stability.spectrum):
     the numbers scipy's eigh_tridiagonal and eig_banded give bit for bit, and the lowest
@@ -476,7 +512,8 @@ def test_the_label_s_lapack_calls_are_scipy_s_and_the_dense_spectrum():
     dense count."""
     from scipy.linalg import eig_banded, eigh_tridiagonal
 
-    from rodopt.stability.spectrum import band_lowest, tridiagonal_count_below, tridiagonal_lowest
+    from rodopt.band_inertia import tridiagonal_count_below
+    from rodopt.stability.spectrum import band_lowest, tridiagonal_lowest
 
     rng = np.random.default_rng(5)
     n, kd = 60, 3

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..band_inertia import definite, tridiagonal_count_below
 from .energy import PlanarEnergy
 
 
@@ -51,10 +52,7 @@ def _solve(diag, off, jac, rhs, shift: float = 0.0):
 
 def negative_count(diag: np.ndarray, off: np.ndarray, jac: np.ndarray, shift: float, schur: np.ndarray) -> int:
     """Negative eigenvalues of H + shift I on the null space of J (Haynsworth)."""
-    from scipy.linalg import eigvalsh_tridiagonal
-
-    neg = len(eigvalsh_tridiagonal(diag + shift, off, select="v", select_range=(-np.inf, 0.0),
-                                   check_finite=False)) if len(diag) > 1 else int(diag[0] + shift < 0)
+    neg = tridiagonal_count_below(diag + shift, off, 0.0) if len(diag) > 1 else int(diag[0] + shift < 0)
     pos = int(np.count_nonzero(np.linalg.eigvalsh(schur) > 0)) if len(jac) else 0
     return neg + pos - len(jac)
 
@@ -62,13 +60,10 @@ def negative_count(diag: np.ndarray, off: np.ndarray, jac: np.ndarray, shift: fl
 def _definite(diag: np.ndarray, off: np.ndarray, shift: float) -> bool:
     """Whether the tridiagonal H + shift I is positive definite (LAPACK's banded Cholesky): no
     negative eigenvalue, the inertia count of an unconstrained minimiser at a tenth of the cost."""
-    from scipy.linalg.lapack import dpbtrf
-
     ab = np.zeros((2, len(diag)))
     ab[0, 1:] = off
-    ab[1] = diag + shift
-    _, info = dpbtrf(ab, lower=0, overwrite_ab=1)  # as scipy's cholesky_banded calls it
-    return info == 0
+    ab[1] = diag
+    return definite(ab, -shift)  # diag - (-shift) is diag + shift to the bit
 
 
 def solve(energy: PlanarEnergy, theta0: np.ndarray, free: np.ndarray, *, nu0: np.ndarray | None = None, minimise: bool = True,

@@ -18,7 +18,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .inertia import InertiaError, definite, orthonormal_rows, robust_count_below
+from ..band_inertia import definite
+from .inertia import InertiaError, orthonormal_rows, robust_count_below
 from ..geometry import quaternion as quat
 from .reduced import ReducedHessian, reduced_hessian
 from .spectrum import nearest_eigenpairs
@@ -200,7 +201,8 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     O's by shift-invert Lanczos (which sees a repeated one only through round-off) confirmed by
     an inertia count, else by bisection on LAPACK's banded reduction (``_out_of_plane_lowest``),
     so the lowest ones need no completion."""
-    from .spectrum import tridiagonal_count_below, tridiagonal_lowest
+    from ..band_inertia import tridiagonal_count_below
+    from .spectrum import tridiagonal_lowest
 
     nf = len(red.q)
     if red.C.shape[0] or nf < 3:

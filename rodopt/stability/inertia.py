@@ -16,6 +16,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from ..band_inertia import definite
+
 
 class InertiaError(RuntimeError):
     """The pivoting-free factorisation broke down (an exactly zero pivot)."""
@@ -71,20 +73,6 @@ def upper_band(A: sp.spmatrix) -> np.ndarray | None:
         ab[width + rows[upper] - cols[upper], cols[upper]] = C.data[upper]
     A._upper_band = ab
     return ab
-
-
-def definite(ab: np.ndarray, shift: float) -> bool:
-    """Whether A - shift I is positive definite (ab: A's upper band in LAPACK's form, not
-    overwritten), by LAPACK's banded Cholesky (dpbtrf, as scipy's cholesky_banded calls it,
-    without its argument checks: a label asks once or twice)."""
-    from scipy.linalg.lapack import dpbtrf
-
-    ab = ab.copy()
-    ab[-1] -= shift
-    info = dpbtrf(ab, lower=0, overwrite_ab=1)[1]
-    if info < 0:
-        raise ValueError(f"illegal value in argument {-info} of dpbtrf")
-    return info == 0
 
 
 def node_blocks(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:

@@ -14,6 +14,8 @@ import scipy.sparse as sp
 from scipy.linalg import eigh, null_space
 from scipy.sparse.linalg import LinearOperator, eigsh, splu
 
+from ..band_inertia import lapack_check
+
 DENSE_BELOW = 40
 
 
@@ -69,26 +71,16 @@ class _BandedLU:
         return x
 
 
-def tridiagonal_count_below(d: np.ndarray, e: np.ndarray, x: float) -> int:
-    """Eigenvalues below x of the symmetric tridiagonal (d, e): LAPACK's bisection count (dstebz,
-    as scipy's eigh_tridiagonal calls it, without its argument checks: a label calls it twice)."""
-    from scipy.linalg.lapack import dstebz
-
-    m, _, _, _, info = dstebz(d, e, 1, -np.inf, x, 1, 1, 0.0, "E")
-    _check(info, "dstebz")
-    return int(m)
-
-
 def tridiagonal_lowest(d: np.ndarray, e: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """The k lowest eigenpairs (ascending) of the symmetric tridiagonal (d, e): bisection and
     inverse iteration (dstebz, dstein), the numbers scipy's eigh_tridiagonal(select="i") gives."""
     from scipy.linalg.lapack import dstebz, dstein
 
     m, w, iblock, isplit, info = dstebz(d, e, 2, 0.0, 1.0, 1, k, 0.0, "B")
-    _check(info, "dstebz")
+    lapack_check(info, "dstebz")
     w = w[:m]
     v, info = dstein(d, e, w, iblock, isplit)
-    _check(info, "dstein")
+    lapack_check(info, "dstein")
     order = np.argsort(w)
     return w[order], v[:, order]
 
@@ -101,7 +93,7 @@ def band_lowest(band: np.ndarray, k: int) -> np.ndarray:
 
     w, _, m, _, info = dsbevx(band, 0.0, 1.0, 1, k, compute_v=0, mmax=1, range=2, lower=0, overwrite_ab=0,
                               abstol=2 * dlamch("s"))
-    _check(info, "dsbevx")
+    lapack_check(info, "dsbevx")
     return w[:m]
 
 
@@ -139,7 +131,7 @@ def band_lowest_lanczos(band: np.ndarray, k: int, shift: float) -> tuple[np.ndar
     V[0] = v / np.sqrt(v @ v)
     for j in range(steps):
         w, info = dpbtrs(factor, V[j], lower=0)
-        _check(info, "dpbtrs")
+        lapack_check(info, "dpbtrs")
         alpha[j] = w @ V[j]
         basis = V[:j + 1]
         w -= (basis @ w) @ basis  # twice: full reorthogonalisation to rounding ("twice is enough")
@@ -167,13 +159,6 @@ def band_lowest_lanczos(band: np.ndarray, k: int, shift: float) -> tuple[np.ndar
             break
         V[m] = w / b
     return None
-
-
-def _check(info: int, driver: str) -> None:
-    if info < 0:
-        raise ValueError(f"illegal value in argument {-info} of {driver}")
-    if info > 0:
-        raise np.linalg.LinAlgError(f"{driver} did not converge (LAPACK info={info})")
 
 
 def _factor(A: sp.spmatrix, shift: float):
