@@ -97,6 +97,27 @@ def test_cyclic_reduction_inertia_and_solves_against_dense(n):
         assert np.allclose(F.solve(b[:, 0]), np.linalg.solve(M - s * np.eye(3 * n), b[:, 0]), rtol=1e-8, atol=1e-10)
 
 
+def test_one_adjugate_gives_each_blocks_inertia_and_inverse():
+    """The node blocks' leading minors (the inertia) and inverses come from one adjugate each:
+    the count is numpy's eigvalsh count, the inverse numpy's to rounding; a block singular to
+    the last bit (its determinant an exact zero, of either sign) raises before any division."""
+    import warnings
+
+    from rodopt.stability.blocks import PivotError, _pivot_blocks
+
+    rng = np.random.default_rng(2)
+    X = rng.normal(size=(50, 3, 3))
+    D = X + X.transpose(0, 2, 1) + rng.uniform(-2, 2, size=(50, 1, 1)) * np.eye(3)
+    negative, inverse = _pivot_blocks(D)
+    assert negative == np.count_nonzero(np.linalg.eigvalsh(D) < 0)
+    assert np.allclose(inverse, np.linalg.inv(D), rtol=1e-10, atol=1e-12)
+    for singular in ([[1.0, 0, -1], [0, 0, 0], [-1, 0, -1]], [[-2.0, -3, -1], [-3, 0, 0], [-1, 0, 0]]):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no 1/0 was taken
+            with pytest.raises(PivotError, match="zero pivot"):
+                _pivot_blocks(np.concatenate([D, [singular]]))
+
+
 def test_the_count_sees_one_flipped_block():
     """Mutation: with constraint rows, the count on null(C) equals the dense one, and turning one
     positive definite node block into a negative definite one raises both together."""

@@ -25,36 +25,16 @@ class PivotError(ArithmeticError):
     """A pivot of the reduction vanished or is not finite."""
 
 
-def _minors(D: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Leading principal minors of each 3 x 3 block."""
-    a, b, c = D[:, 0, 0], D[:, 0, 1], D[:, 0, 2]
-    e, f, i = D[:, 1, 1], D[:, 1, 2], D[:, 2, 2]
-    m2 = a * e - b * b
-    m3 = a * (e * i - f * f) - b * (b * i - f * c) + c * (b * f - e * c)
-    return a, m2, m3
-
-
-def _negatives(D: np.ndarray) -> int:
-    """Negative eigenvalues of the symmetric 3 x 3 blocks D (k, 3, 3) together: sign changes
-    in (1, M1, M2, M3), the signs of the pivots of an unpivoted LDL^T of each block."""
-    if not len(D):
-        return 0
-    m1, m2, m3 = _minors(D)
-    pivots = np.stack([m1, m2, m3])
-    if not np.all(np.isfinite(pivots)) or np.any(pivots == 0):
-        raise PivotError("zero pivot")
-    s = np.sign(pivots)
-    return int(np.count_nonzero(s[0] < 0) + np.count_nonzero(s[1] != s[0]) + np.count_nonzero(s[2] != s[1]))
-
-
-def _inverse(D: np.ndarray) -> np.ndarray:
-    """Inverses of symmetric 3 x 3 blocks by their adjugates (the determinants checked nonzero)."""
+def _adjugate(D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The adjugates and determinants of symmetric 3 x 3 blocks (their upper triangles read),
+    by cofactors of the first row. The adjugate's last entry and the determinant are the
+    second and third leading principal minors: one set of products gives a block's inertia and
+    its inverse."""
     a, b, c = D[:, 0, 0], D[:, 0, 1], D[:, 0, 2]
     e, f, i = D[:, 1, 1], D[:, 1, 2], D[:, 2, 2]
     A = e * i - f * f
     B = c * f - b * i
     C = b * f - c * e
-    det = a * A + b * B + c * C
     out = np.empty_like(D)
     out[:, 0, 0] = A
     out[:, 0, 1] = out[:, 1, 0] = B
@@ -62,7 +42,24 @@ def _inverse(D: np.ndarray) -> np.ndarray:
     out[:, 1, 1] = a * i - c * c
     out[:, 1, 2] = out[:, 2, 1] = b * c - a * f
     out[:, 2, 2] = a * e - b * b
-    return out / det[:, None, None]
+    return out, a * A + b * B + c * C
+
+
+def _pivot_blocks(D: np.ndarray) -> tuple[int, np.ndarray]:
+    """Negative eigenvalues of the symmetric 3 x 3 blocks D (k, 3, 3) together, and their
+    inverses (by their adjugates). The count is the sign changes in (1, M1, M2, M3), the
+    leading principal minors: the signs of the pivots of an unpivoted LDL^T of each block; a
+    zero or non-finite one raises PivotError before anything is divided by it."""
+    adjugate, det = _adjugate(D)
+    if len(D):
+        pivots = np.stack([D[:, 0, 0], adjugate[:, 2, 2], det])
+        if not np.all(np.isfinite(pivots)) or np.any(pivots == 0):
+            raise PivotError("zero pivot")
+        s = np.sign(pivots)
+        negative = int(np.count_nonzero(s[0] < 0) + np.count_nonzero(s[1] != s[0]) + np.count_nonzero(s[2] != s[1]))
+    else:
+        negative = 0
+    return negative, adjugate / det[:, None, None]
 
 
 @dataclass
@@ -89,8 +86,8 @@ class BlockTridiagonal:
         while len(D) > 1:
             n = len(D)
             De = D[0::2]
-            self.negative += _negatives(De)
-            Dinv = _inverse(De)
+            negative, Dinv = _pivot_blocks(De)
+            self.negative += negative
             # node e = 2j: left block M[e, e-1] = U[e-1]^T (e >= 2), right M[e, e+1] = U[e]
             right = U[0::2]  # (number of even nodes with e+1 < n)
             left = U[1::2].transpose(0, 2, 1)  # e = 2, 4, ...: U[e-1] with e-1 odd
@@ -106,8 +103,8 @@ class BlockTridiagonal:
             Unew = -(left[:no - 1].transpose(0, 2, 1) @ Dinv[1:no] @ right[1:no])
             self.levels.append(_Level(Dinv=Dinv, left=left, right=right, n=n))
             D, U = Do, Unew
-        self.negative += _negatives(D)
-        self.last = _inverse(D)
+        negative, self.last = _pivot_blocks(D)
+        self.negative += negative
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         """M^-1 b for b of shape (3n,) or (3n, r)."""

@@ -6,7 +6,7 @@ reduction of rodopt.stability.blocks and LAPACK's banded LU do the same work.
 
 The factorisation and its solve are rodopt.block_ldlt's C (the pivots S_k are the discrete
 Riccati matrices of the inertia count, rodopt.stability.inertia; the inertia of each from the
-signs of its leading principal minors, as ``blocks._negatives``). A solve reads S_k^-1 and W_k
+signs of its leading principal minors, as ``blocks._pivot_blocks``). A solve reads S_k^-1 and W_k
 (18 numbers a node, 14 MB at 10^5 nodes) where LAPACK's banded LU of the same matrix reads its
 16-row band twice (38 MB): the shift-invert Lanczos is bound by that memory traffic.
 
