@@ -190,3 +190,74 @@ def test_the_shortcut_is_refused_where_the_twist_would_move_the_clamps_axis_or_d
     scene, q, wrong = _path()
     slow = ParameterPath(scene, "ends.end.rotation.angle", q)
     assert np.array_equal(wrong.p(3.0), slow.p(3.0)) and wrong._shortcut is None
+
+
+def _twist_sweep_through_regauging(monkeypatch, *, stale_base: bool = False):
+    """A twist sweep of the clamped rod under tension switched onto its buckled branch (the
+    gauges chosen again after every point), with every gauge choice compared bit for bit
+    with the revalidated scene's at the newest point's value and at the ends of the sweep.
+    ``stale_base``: a mutation, the re-choice keeping the problem the shortcut started from."""
+    from rodopt.variational.solve import discrete_problem
+
+    checked = []  # (value, gauges of the new choice, whether the shortcut's p and layout are the revalidated ones)
+    original = ParameterPath.rechoose_gauges
+
+    def rechoose(self, q):
+        base = self._base
+        original(self, q)
+        if stale_base:
+            self._base = base
+        if self._shortcut is None:
+            return
+        for v in (*self.interval, self._newest):
+            if min(self.interval) <= v <= max(self.interval):
+                full = discrete_problem(self.scene_at(v), self.reference_q, scales=self.scales)
+                fast = self.nlp(v)
+                checked.append((v, [(g["symmetry"], g.get("node")) for g in full.gauges],
+                                fast.layout == full.layout and np.array_equal(fast.p, full.p)))
+
+    from rodopt.continuation.sweep import Sweeper
+
+    accept = Sweeper._accept
+
+    def remember(self, B):  # the value the gauges are about to be chosen again at
+        self.path._newest = B.value
+        return accept(self, B)
+
+    monkeypatch.setattr(ParameterPath, "rechoose_gauges", rechoose)
+    monkeypatch.setattr(ParameterPath, "_newest", 0.0, raising=False)
+    monkeypatch.setattr(Sweeper, "_accept", remember)
+    scene = build_scene({**SCENE, "discretisation": {"elements": 12}})
+    r = sweep(scene, param="ends.end.rotation.angle", to=12.0, steps=6, switch_branch=True, max_points=28)
+    return scene, r, checked
+
+
+def test_the_twist_shortcut_stays_right_after_the_gauges_are_chosen_again(monkeypatch):
+    """On the straight rod the counter-spin about the clamps' axis is trivial (no gauge); past
+    the bifurcation the sweep follows the buckled branch, and choosing the gauges again on its
+    shapes holds the counter-spin at an interior node: another layout, whose p the shortcut
+    gives (only q_end replaced) without the check at the ends being made again. Its p is the
+    revalidated one bit for bit at every re-choice, and every point of the buckled branch is
+    the equilibrium a fresh solve of the revalidated scene at that twist finds from its shape
+    (gauges chosen afresh: Ipopt has nothing left to do)."""
+    scene, r, checked = _twist_sweep_through_regauging(monkeypatch)
+    assert r.status == "max_points" and r.bifurcations[0]["switched"], r.message
+    buckled = [pt for pt in r.points if pt.branch == 1]
+    assert len(buckled) >= 10
+    held = [c for c in checked if c[1] == [("counter-spin", 6)]]
+    assert {tuple(g) for _, g, _ in checked} == {(("counter-spin", None),), (("counter-spin", 6),)}
+    assert len(held) >= 20 and all(same for *_, same in checked)
+    for pt in buckled[::3]:
+        assert 0.0 <= pt.value <= 12.0  # inside the interval: the corrector took p by the shortcut
+        fresh = solve_variational(scene.replace("ends.end.rotation.angle", pt.value), guess=pt.result.equilibrium.q)
+        assert fresh.converged and fresh.iterations <= 1, fresh.message
+        assert np.max(np.abs(fresh.equilibrium.r - pt.result.equilibrium.r)) < 1e-9
+        assert np.max(np.abs(fresh.equilibrium.q - pt.result.equilibrium.q)) < 1e-9
+        assert np.max(np.abs(pt.result.equilibrium.r[:, :2])) > 0.05  # buckled, off the axis
+
+
+def test_a_shortcut_that_kept_the_old_gauges_would_be_seen(monkeypatch):
+    """Mutation: a re-choice that kept the problem the shortcut started from (the old gauge
+    choice's p with the new layout): the comparison above sees it where the gauge changes."""
+    _, _, checked = _twist_sweep_through_regauging(monkeypatch, stale_base=True)
+    assert any(not same for *_, same in checked)
