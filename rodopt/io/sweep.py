@@ -9,8 +9,8 @@
     diagram.png         the bifurcation diagram (at the end)
     animation.*         the shapes along the branch, when the renderer is available
 
-Each file is written under a temporary name and moved into place in one step (the
-convention of rodopt.io.rundir), so no file is ever half-written.
+Each file is written under a temporary name and moved into place in one step (by
+rodopt.io.rundir's atomic_bytes and atomic_json), so no file is ever half-written.
 """
 
 from __future__ import annotations
