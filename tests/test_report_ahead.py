@@ -170,3 +170,33 @@ def test_bad_input_or_no_render_leaves_no_plots_child(tmp_path, monkeypatch, cap
     (tmp_path / "tip.yaml").write_text(SCENE)
     assert main(["run", str(tmp_path / "tip.yaml"), "--out", str(tmp_path / "r"), "--quiet", "--no-render"]) == 0
     assert sum(p.process is not None for p in made) == 1  # --no-render draws no plots: no child
+
+
+@pytest.mark.parametrize("stop", [KeyboardInterrupt, RuntimeError])
+def test_a_report_that_fails_stops_the_child_started_at_its_report(tmp_path, monkeypatch, capsys, started, stop):
+    """Where no child was started with the command (no core free then), write_artifacts starts one
+    for the report; handle() stops only its own, so a report interrupted or failing before it reads
+    the child's plots must stop that one itself: no child left drawing, no pickle left in /tmp."""
+    import rodopt.cli.run
+    import rodopt.report.write
+
+    made, _ = started
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "1")
+    monkeypatch.setattr(ahead, "CHILD", "import time; time.sleep(60)")
+    monkeypatch.setattr(rodopt.cli.run, "plots_child", lambda args: None)  # none free as the command started
+
+    def read_run(*a, **k):  # the report's own reading of the run, before it asks for the plots
+        raise stop("the report stopped")
+
+    monkeypatch.setattr(rodopt.report.write, "read_run", read_run)
+    (tmp_path / "tip.yaml").write_text(SCENE)
+    try:
+        assert main(["run", str(tmp_path / "tip.yaml"), "--out", str(tmp_path / "r"), "--quiet"]) in (1, 130)
+        assert len(made) == 1 and made[0].process is not None
+        assert made[0].process.returncode is not None and made[0].path is None  # stopped, its input removed
+    finally:
+        for p in made:
+            if p.process is not None and p.process.poll() is None:
+                p.process.kill()
+                p.process.wait()
+    assert not (tmp_path / "r").exists()

@@ -99,11 +99,13 @@ def write_artifacts(stage: Path, result: Result, args: argparse.Namespace, *, ah
             from .study import run_into
 
             written += run_into(stage, result.scene, args)
+        # inside the try: a child started just above is this function's alone to stop (handle()
+        # stops only the one it started), also where the report itself fails or is interrupted
+        written += write_report(stage, figures=figures, ahead=ahead)
     except BaseException:
         if ahead is not None:
             ahead.close()  # no child left drawing for a run that stops here
         raise
-    written += write_report(stage, figures=figures, ahead=ahead)
     return written
 
 
