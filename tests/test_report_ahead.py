@@ -200,3 +200,24 @@ def test_a_report_that_fails_stops_the_child_started_at_its_report(tmp_path, mon
                 p.process.kill()
                 p.process.wait()
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("stop, status", [(KeyboardInterrupt, 130), (RuntimeError, 1)])
+def test_a_solve_interrupted_or_failing_leaves_no_plots_child(tmp_path, monkeypatch, capsys, started, stop, status):
+    """The child started with the command is stopped and reaped where the solve is interrupted
+    (exit 130) or fails (exit 1): no process left, no pickle, nothing written."""
+    import rodopt.run
+
+    made, _ = started
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "1")
+
+    def solve(*a, **k):
+        assert made and made[0].process.poll() is None  # the child is waiting for its calls
+        raise stop("stopped in the solve")
+
+    monkeypatch.setattr(rodopt.run, "solve", solve)
+    (tmp_path / "tip.yaml").write_text(SCENE)
+    assert main(["run", str(tmp_path / "tip.yaml"), "--out", str(tmp_path / "r"), "--quiet"]) == status
+    assert len(made) == 1 and made[0].process.returncode is not None and made[0].path is None
+    assert made[0].process.stdin.closed and made[0].process.stdout.closed  # its pipes closed too
+    assert not (tmp_path / "r").exists()
