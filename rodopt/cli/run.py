@@ -245,7 +245,8 @@ def plots_child(args: argparse.Namespace) -> PlotsAhead | None:
 
 def handle(args: argparse.Namespace) -> int:
     """Run ``rodopt run``: load, solve, check and write the run directory; the exit status (0
-    converged, 2 bad input, 3 not converged)."""
+    converged, 2 bad input, 3 not converged, 5 unconfirmed). The report plots' child started
+    here (``plots_child``) is stopped on every way out, an interrupt or an error included."""
     ahead = plots_child(args)
     try:
         return _handle(args, ahead)
