@@ -681,3 +681,21 @@ def test_element_weights_without_loads_along_the_rod_are_the_general_sums_to_the
         assert np.array_equal(fast.view(np.int64), general.view(np.int64))
         if not any(s.held_end):
             assert np.array_equal(fast, np.broadcast_to(-s.end_force, fast.shape))
+
+
+def test_element_integrals_without_pieces_are_the_general_differences_to_the_bit():
+    """rodopt.scene.loads.LoadModel.element_integrals returns zeros at once where no distributed
+    load acts: F_j and G_j must be what the general differences of C and D make of a zero load
+    over the whole rod on a graded mesh, +0.0 everywhere (the signs of the zeros included), with
+    the general path's shapes; and both vanish on the point loads' model too (a point load is no f)."""
+    from rodopt.scene.loads import LoadModel, Piece
+
+    L = 1.7
+    nodes = L * (np.linspace(0.0, 1.0, 24) ** 2)  # graded, from s = 0
+    zero = LoadModel(length=L, pieces=(Piece(np.array([0.0, L]), np.zeros((2, 3))),))
+    points = LoadModel(length=L, point_s=np.array([0.5]), point_forces=np.array([[0.0, -1.0, 0.0]]))
+    for model in (LoadModel(length=L), points):
+        for fast, general in zip(model.element_integrals(nodes), zero.element_integrals(nodes)):
+            assert fast.shape == general.shape == (len(nodes) - 1, 3)
+            assert np.array_equal(fast.view(np.int64), general.view(np.int64))
+            assert not np.signbit(fast).any()
