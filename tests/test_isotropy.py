@@ -75,3 +75,60 @@ def test_the_scene_the_law_and_the_supports_agree(stiffness, isotropic):
     assert s.rod.isotropic is isotropic
     assert law.law.isotropic(rows) is isotropic
     assert (supports_of(s).counter_axis is not None) is isotropic
+
+
+def test_clamp_axis_reads_each_of_its_conditions_from_p():
+    """rodopt.variational.symmetry.clamp_axis (the counter-spin's axis, read from the NLP's p):
+    the rod clamped at both ends along e3 has it; each condition broken alone in p takes it away
+    (an intrinsic bending, an anisotropic section, a dead load across the axis, an end clamp
+    turned off it), and a dead load along the axis keeps it. Its conditions are tested in an
+    order chosen for speed, so each must be seen whichever comes first."""
+    import numpy as np
+
+    import rodopt
+    from rodopt.geometry import quaternion as quat
+    from rodopt.variational.mesh import scene_mesh
+    from rodopt.variational.solve import discrete_problem
+    from rodopt.variational.symmetry import clamp_axis
+
+    scene = rodopt.load_scene("configs/euler-clamped-clamped.yaml").with_elements(20)
+    N = len(scene_mesh(scene).nodes) - 1
+    setup = discrete_problem(scene, np.tile([0, 0, 0, 1.0], (N + 1, 1)))
+    problem, p = setup.problem, np.asarray(setup.p, float)
+    off = problem.params.offsets
+    assert np.array_equal(clamp_axis(problem, p), [0.0, 0.0, 1.0])
+
+    def changed(name, change):
+        q = p.copy()
+        block = q[off[name]].copy()
+        q[off[name]] = change(block)
+        return clamp_axis(problem, q)
+
+    size = problem.layout.law.size
+
+    def anisotropic(rows):
+        rows = rows.reshape(-1, size).copy()
+        rows[:, 0] *= 1.5  # K1 != K2
+        return rows.ravel()
+
+    def bent(u):
+        u = u.reshape(-1, 3).copy()
+        u[:, 0] = 0.1
+        return u.ravel()
+
+    def across(w):
+        w = w.reshape(-1, 3).copy()
+        w[:, 0] += 0.1
+        return w.ravel()
+
+    def along(w):
+        w = w.reshape(-1, 3).copy()
+        w[:, 2] += 0.3
+        return w.ravel()
+
+    turned = quat.multiply(np.asarray(p[off["q_end"]]), quat.from_rotation_vector(np.array([0.05, 0.0, 0.0])))
+    assert changed("uhat", bent) is None
+    assert changed("material", anisotropic) is None
+    assert changed("w", across) is None
+    assert changed("q_end", lambda q: turned) is None
+    assert np.array_equal(changed("w", along), [0.0, 0.0, 1.0])
