@@ -7,8 +7,10 @@ arguments without importing rodopt (nor CasADi or pyvista), on the second core, 
 process imports vtk and renders. ``rodopt run`` starts the child as the command starts
 (``PlotsAhead()``, before the scene is read): its imports of numpy and matplotlib, most of its
 time, run beside the solve, and it is handed the calls (``send``) once the solution is on disk
-(started after the solve, as before, the run waited ~0.5 s for it at load ~1). Whatever goes wrong there (no interpreter, a crash, a
-timeout, a wrong answer) the plots are drawn here instead: the report is the same either way.
+(started after the solve, as before, the run waited ~0.5 s for it at load ~1); ``rodopt run``
+stops it on every way out (bad input, an interrupt, an error). Whatever goes wrong there (no
+interpreter, a crash, a timeout, a wrong answer) the plots are drawn here instead: the report is
+the same either way.
 
 A second process only helps where a core is idle: on a busy machine it competes for the
 cores and repeats its imports. Measured on the 2-core machine (interleaved, medians of 5):
