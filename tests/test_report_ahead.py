@@ -221,3 +221,15 @@ def test_a_solve_interrupted_or_failing_leaves_no_plots_child(tmp_path, monkeypa
     assert len(made) == 1 and made[0].process.returncode is not None and made[0].path is None
     assert made[0].process.stdin.closed and made[0].process.stdout.closed  # its pipes closed too
     assert not (tmp_path / "r").exists()
+
+
+def test_close_closes_the_pipes_of_a_child_whose_exit_was_collected_elsewhere(monkeypatch):
+    """A child that died before its calls, reaped by a wait or poll outside PlotsAhead (a caller's,
+    a test's): close() still closes its three pipes (before, it skipped a child with a returncode)."""
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "1")
+    monkeypatch.setattr(ahead, "CHILD", "import sys; sys.exit(3)")
+    dead = ahead.PlotsAhead()
+    dead.process.wait()
+    dead.close()
+    assert dead.process.stdin.closed and dead.process.stdout.closed and dead.process.stderr.closed
+    dead.close()  # twice: nothing more to do

@@ -171,10 +171,12 @@ class PlotsAhead:
 
     def close(self) -> None:
         """Stop the child and remove its input, where the run ends without its report."""
-        if self.process is not None and self.process.returncode is None:
+        if self.process is not None:
             if self.process.poll() is None:
                 self.process.kill()
-            self.process.communicate()  # its pipes closed, its exit status collected
+            # also where its exit status was collected already (a wait or poll elsewhere): its pipes
+            # are closed only here; a second communicate() returns at once
+            self.process.communicate()
         self._clean()
 
     def drawn(self) -> list[tuple]:
