@@ -748,3 +748,40 @@ def test_the_out_of_plane_count_is_the_inertia_of_o_minus_x():
     for x in [w[0] - 1.0, *(0.5 * (w[1:6] + w[:5])), 0.5 * (w[n // 2] + w[n // 2 + 1])]:
         F = factored(_out_of_plane_blocks(Ad, Au, axis, float(x)), float(x))
         assert F is not None and F.negative == np.count_nonzero(w < x), (x, F and F.negative)
+
+
+def test_the_count_that_confirms_lanczos_is_not_trusted_within_its_own_error_of_a_candidate(monkeypatch):
+    """Mutation: Lanczos candidates that miss a copy of the lowest (doubled) eigenvalue and put the
+    k-th at the next double one, with the Ritz value after it a few ulps above (a second copy
+    emerging through round-off): the count at x, halfway, lies within rounding of that double
+    eigenvalue and, on this operator, the block LDL^T counts both copies above x, which makes up
+    for the missed one (2 = 2). x within the count's backward error of a candidate proves nothing:
+    the label takes LAPACK's banded eigenvalues, with their multiplicities."""
+    import rodopt.stability.spectrum as spectrum
+    from rodopt.stability import _out_of_plane_band, _out_of_plane_blocks, _out_of_plane_lowest
+    from rodopt.stability.ldlt import available, factored
+    from rodopt.stability.spectrum import band_lowest, tridiagonal_lowest
+
+    if not available():
+        pytest.skip("no compiled block LDL^T (no C compiler): the label takes LAPACK's values")
+    nf, k = 40, 2
+    D, U = np.zeros((nf, 3, 3)), np.zeros((nf - 1, 3, 3))
+    D[:, 0, 0], U[:, 0, 0] = 2.5, -1.0
+    for c in (1, 2):
+        D[:, c, c], U[:, c, c] = 2.0, -1.0
+    band = _out_of_plane_band(D, U, 0)
+    w = band_lowest(band, 4)  # e1, e1, e2, e2
+    wt, _ = tridiagonal_lowest(D[:, 0, 0].copy(), U[:, 0, 0].copy(), k)
+    assert wt[0] > w[3]
+    after = w[2]
+    for _ in range(40):
+        after = np.nextafter(after, np.inf)
+    candidates = np.array([w[0], w[2]])  # one copy of e1 missed
+    x = w[2] + 0.5 * (after - w[2])
+    blocks = _out_of_plane_blocks(D, U, 0, x)
+    F = factored(blocks, x)
+    assert F is not None and F.negative == 2  # the count agrees with the wrong candidates ...
+    assert 0 < x - w[2] < 1e-15  # ... from 20 ulps of one (its backward error: 1e-13 here)
+    monkeypatch.setattr(spectrum, "band_lowest_lanczos", lambda b, k_, shift: (candidates.copy(), float(after), None))
+    got, ritz = _out_of_plane_lowest(band, k, k, wt, (D, U), 0, 1e-9)
+    assert ritz is None and np.allclose(got, [w[0], w[0]], rtol=0, atol=1e-15)

@@ -290,6 +290,22 @@ def _out_of_plane_blocks(Ad: np.ndarray, Au: np.ndarray, axis: int, x: float) ->
     return D, U
 
 
+# The eigenvalues of tridiag(U^T, D, U) - x I move by at most this multiple of eps * growth * max |M|
+# under the backward error of its unpivoted block LDL^T (gamma |L| |Delta| |L^T|, Higham ch. 9 and
+# 11: gamma ~ 20 eps for 3 x 3 blocks; |L| |Delta| |L^T| of entries up to growth * max |M| on 9 block
+# columns a row, the 2-norm of the error at most 9 times its largest entry), with a factor to spare
+COUNT_ERROR = 256.0
+
+
+def _count_error(F, blocks: tuple[np.ndarray, np.ndarray], x: float) -> float:
+    """How far an eigenvalue of O - x I can lie from zero and still be counted on the wrong side
+    of it by the block LDL^T ``F`` of the node blocks ``blocks`` (``_out_of_plane_blocks``: their
+    largest entry is O - x I's): COUNT_ERROR eps growth max |M|."""
+    D, U = blocks
+    size = max(float(np.abs(D - x * np.eye(3)).max()), float(np.abs(U).max(initial=0.0)))
+    return COUNT_ERROR * np.finfo(float).eps * F.growth * size
+
+
 def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: int, tol: float
                          ) -> tuple[np.ndarray, np.ndarray | None]:
     """The lowest eigenvalues of the out-of-plane part O (``band``) that the label needs: every one
@@ -302,7 +318,9 @@ def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: i
     (rodopt.stability.ldlt) of O - x I, O's node blocks (``blocks`` with the in-plane component
     cut loose and put above x: it adds no negative pivot), are O's eigenvalues below x, which
     must be the candidates below x: none missed, none repeated unseen. Where the count differs
-    or cannot be made (no compiled factorisation, a growing pivot) or Lanczos does not converge,
+    or cannot be made (no compiled factorisation, a growing pivot), where x lies within the count's
+    own error (``_count_error``) of a candidate (a cluster: the count could misplace an eigenvalue
+    there and so hide a missed one) or Lanczos does not converge,
     LAPACK's banded eigenvalues (band_lowest: bisection on its banded reduction, O(n^2) flops, a
     millisecond at 400 unknowns)."""
     from .ldlt import factored
@@ -317,8 +335,11 @@ def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: i
             above = [v for v in values if v > kth] + [after]
             x = kth + 0.5 * (min(above) - kth) if np.isfinite(min(above)) else kth + max(1.0, abs(kth))
             expected = int(np.count_nonzero(values < x))
-            F = factored(_out_of_plane_blocks(*blocks, axis, x), x) if x > kth else None
-            if F is not None and F.negative == expected:
+            Ox = _out_of_plane_blocks(*blocks, axis, x)
+            F = factored(Ox, x) if x > kth else None
+            # the count is exact for a matrix within its backward error of O - x I: only where x stands
+            # clear of the candidates on both sides by more than that does it tell them apart
+            if F is not None and F.negative == expected and min(x - kth, min(above) - x) > _count_error(F, Ox, x):
                 return values, found[2]
     return band_lowest(band, k_o), None
 
