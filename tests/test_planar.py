@@ -785,3 +785,18 @@ def test_the_count_that_confirms_lanczos_is_not_trusted_within_its_own_error_of_
     monkeypatch.setattr(spectrum, "band_lowest_lanczos", lambda b, k_, shift: (candidates.copy(), float(after), None))
     got, ritz = _out_of_plane_lowest(band, k, k, wt, (D, U), 0, 1e-9)
     assert ritz is None and np.allclose(got, [w[0], w[0]], rtol=0, atol=1e-15)
+
+
+def test_the_planar_shootings_gradient_is_numpys_to_the_bit():
+    """rodopt.planar.shooting._gradient stands for np.gradient(f, x) (the curvature that sets the
+    shooting grid's rate): its numbers bit for bit on a uniform grid (its own branch), a graded
+    one, one uniform but for one spacing, and three points; both branches are checked, so a
+    wrong coefficient or edge (the mutations) fails."""
+    from rodopt.planar.shooting import _gradient
+
+    rng = np.random.default_rng(4)
+    grids = [np.linspace(0.0, 2.0, 41), np.cumsum(rng.uniform(0.1, 1.0, 30)), np.r_[np.linspace(0.0, 1.0, 10), 1.3],
+             np.array([0.0, 0.4, 1.0]), np.array([0.0, 0.5, 1.0])]
+    for x in grids:
+        f = np.sin(3.0 * x) + rng.normal(size=len(x))
+        assert np.array_equal(_gradient(f, x), np.gradient(f, x)), x
