@@ -319,8 +319,8 @@ def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: i
     cut loose and put above x: it adds no negative pivot), are O's eigenvalues below x, which
     must be the candidates below x: none missed, none repeated unseen. Where the count differs
     or cannot be made (no compiled factorisation, a growing pivot), where x lies within the count's
-    own error (``_count_error``) of a candidate (a cluster: the count could misplace an eigenvalue
-    there and so hide a missed one) or Lanczos does not converge,
+    own error (``_count_error``) above a candidate (a cluster: the count could place that one above
+    x and so hide a missed one) or Lanczos does not converge,
     LAPACK's banded eigenvalues (band_lowest: bisection on its banded reduction, O(n^2) flops, a
     millisecond at 400 unknowns)."""
     from .ldlt import factored
@@ -337,10 +337,14 @@ def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: i
             expected = int(np.count_nonzero(values < x))
             Ox = _out_of_plane_blocks(*blocks, axis, x)
             F = factored(Ox, x) if x > kth else None
-            # the count is exact for a matrix within its backward error of O - x I: only where x stands
-            # clear of the candidates on both sides by more than that does it tell them apart
-            if F is not None and F.negative == expected and min(x - kth, min(above) - x) > _count_error(F, Ox, x):
-                return values, found[2]
+            # the count is exact for a matrix within its backward error of O - x I: a candidate below x
+            # within that of x could be counted above it and so make up for a copy Lanczos missed (one
+            # above x counted below only refuses; one counted above, where its eigenvalue is below,
+            # hides nothing: it is a candidate)
+            if F is not None and F.negative == expected:
+                below = values[values < x]
+                if not len(below) or x - float(below.max()) > _count_error(F, Ox, x):
+                    return values, found[2]
     return band_lowest(band, k_o), None
 
 
