@@ -34,8 +34,9 @@ def definite(ab: np.ndarray, shift: float) -> bool:
 
 
 def tridiagonal_count_below(d: np.ndarray, e: np.ndarray, x: float) -> int:
-    """Eigenvalues below x of the symmetric tridiagonal (d, e): LAPACK's bisection count (dstebz,
-    as scipy's eigh_tridiagonal calls it, without its argument checks: a label calls it twice)."""
+    """Eigenvalues at or below x of the symmetric tridiagonal (d, e) (dstebz's range is (-inf, x]):
+    LAPACK's bisection count (as scipy's eigh_tridiagonal calls it, without its argument checks: a
+    label calls it twice)."""
     from scipy.linalg.lapack import dstebz
 
     m, _, _, _, info = dstebz(d, e, 1, -np.inf, x, 1, 1, 0.0, "E")
