@@ -800,3 +800,46 @@ def test_the_planar_shootings_gradient_is_numpys_to_the_bit():
     for x in grids:
         f = np.sin(3.0 * x) + rng.normal(size=len(x))
         assert np.array_equal(_gradient(f, x), np.gradient(f, x)), x
+
+
+def test_the_out_of_plane_counts_growth_is_that_of_o_minus_x_itself():
+    """The in-plane component put above x must not dilute the pivots' growth the count is guarded
+    by (rodopt.stability.ldlt.MAX_GROWTH): ``Factored.growth`` of ``_out_of_plane_blocks`` is the
+    growth of O - x I's own block L Delta L^T (2 x 2 blocks, written here from its definition:
+    max of |S_k| and |W|^T |S| |W| over max |O - x I|), and where a near-singular leading block
+    makes it large the count is refused (``factored`` gives None) as it would be for O alone.
+    Mutation: the in-plane pivot 1e6 times larger passed every other test."""
+    from rodopt.block_ldlt import MAX_GROWTH
+    from rodopt.stability import _out_of_plane_blocks
+    from rodopt.stability.ldlt import Factored, available, factored
+
+    if not available():
+        pytest.skip("no compiled block LDL^T (no C compiler): the label takes LAPACK's values")
+
+    def growth_2x2(Ad, Au, o, x):
+        D = Ad[np.ix_(range(len(Ad)), o, o)] - x * np.eye(2)
+        U = Au[np.ix_(range(len(Au)), o, o)]
+        S = D[0]
+        big = norm = np.abs(S).max()
+        for k in range(1, len(D)):
+            W = np.linalg.solve(S, U[k - 1])
+            big = max(big, (np.abs(W).T @ np.abs(S) @ np.abs(W)).max())
+            S = D[k] - U[k - 1].T @ W
+            big, norm = max(big, np.abs(S).max()), max(norm, np.abs(D[k]).max(), np.abs(U[k - 1]).max())
+        return big / norm
+
+    rng = np.random.default_rng(8)
+    nf, axis = 12, 2
+    o = [0, 1]
+    Ad = rng.standard_normal((nf, 3, 3))
+    Ad = Ad + Ad.transpose(0, 2, 1) + 5 * np.eye(3)
+    Au = rng.standard_normal((nf - 1, 3, 3))
+    for x in (0.0, 1.5):
+        F = Factored(*_out_of_plane_blocks(Ad, Au, axis, x), x)
+        want = growth_2x2(Ad, Au, o, x)
+        assert abs(F.growth - want) <= 1e-12 * want, (F.growth, want)
+    near = Ad.copy()
+    near[0][np.ix_(o, o)] = np.diag([1e-6, 1.0])  # a leading pivot near zero: the growth is large
+    want = growth_2x2(near, Au, o, 0.0)
+    assert want > MAX_GROWTH
+    assert factored(_out_of_plane_blocks(near, Au, axis, 0.0), 0.0) is None
