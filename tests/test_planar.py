@@ -748,3 +748,98 @@ def test_the_out_of_plane_count_is_the_inertia_of_o_minus_x():
     for x in [w[0] - 1.0, *(0.5 * (w[1:6] + w[:5])), 0.5 * (w[n // 2] + w[n // 2 + 1])]:
         F = factored(_out_of_plane_blocks(Ad, Au, axis, float(x)), float(x))
         assert F is not None and F.negative == np.count_nonzero(w < x), (x, F and F.negative)
+
+
+def test_the_count_that_confirms_lanczos_is_not_trusted_within_its_own_error_of_a_candidate(monkeypatch):
+    """Mutation: Lanczos candidates that miss a copy of the lowest (doubled) eigenvalue and put the
+    k-th at the next double one, with the Ritz value after it a few ulps above (a second copy
+    emerging through round-off): the count at x, halfway, lies within rounding of that double
+    eigenvalue and, on this operator, the block LDL^T counts both copies above x, which makes up
+    for the missed one (2 = 2). x within the count's backward error of a candidate proves nothing:
+    the label takes LAPACK's banded eigenvalues, with their multiplicities."""
+    import rodopt.stability.spectrum as spectrum
+    from rodopt.stability import _out_of_plane_band, _out_of_plane_blocks, _out_of_plane_lowest
+    from rodopt.stability.ldlt import available, factored
+    from rodopt.stability.spectrum import band_lowest, tridiagonal_lowest
+
+    if not available():
+        pytest.skip("no compiled block LDL^T (no C compiler): the label takes LAPACK's values")
+    nf, k = 40, 2
+    D, U = np.zeros((nf, 3, 3)), np.zeros((nf - 1, 3, 3))
+    D[:, 0, 0], U[:, 0, 0] = 2.5, -1.0
+    for c in (1, 2):
+        D[:, c, c], U[:, c, c] = 2.0, -1.0
+    band = _out_of_plane_band(D, U, 0)
+    w = band_lowest(band, 4)  # e1, e1, e2, e2
+    wt, _ = tridiagonal_lowest(D[:, 0, 0].copy(), U[:, 0, 0].copy(), k)
+    assert wt[0] > w[3]
+    after = w[2]
+    for _ in range(40):
+        after = np.nextafter(after, np.inf)
+    candidates = np.array([w[0], w[2]])  # one copy of e1 missed
+    x = w[2] + 0.5 * (after - w[2])
+    blocks = _out_of_plane_blocks(D, U, 0, x)
+    F = factored(blocks, x)
+    assert F is not None and F.negative == 2  # the count agrees with the wrong candidates ...
+    assert 0 < x - w[2] < 1e-15  # ... from 20 ulps of one (its backward error: 1e-13 here)
+    monkeypatch.setattr(spectrum, "band_lowest_lanczos", lambda b, k_, shift: (candidates.copy(), float(after), None))
+    got, ritz = _out_of_plane_lowest(band, k, k, wt, (D, U), 0, 1e-9)
+    assert ritz is None and np.allclose(got, [w[0], w[0]], rtol=0, atol=1e-15)
+
+
+def test_the_planar_shootings_gradient_is_numpys_to_the_bit():
+    """rodopt.planar.shooting._gradient stands for np.gradient(f, x) (the curvature that sets the
+    shooting grid's rate): its numbers bit for bit on a uniform grid (its own branch), a graded
+    one, one uniform but for one spacing, and three points; both branches are checked, so a
+    wrong coefficient or edge (the mutations) fails."""
+    from rodopt.planar.shooting import _gradient
+
+    rng = np.random.default_rng(4)
+    grids = [np.linspace(0.0, 2.0, 41), np.cumsum(rng.uniform(0.1, 1.0, 30)), np.r_[np.linspace(0.0, 1.0, 10), 1.3],
+             np.array([0.0, 0.4, 1.0]), np.array([0.0, 0.5, 1.0])]
+    for x in grids:
+        f = np.sin(3.0 * x) + rng.normal(size=len(x))
+        assert np.array_equal(_gradient(f, x), np.gradient(f, x)), x
+
+
+def test_the_out_of_plane_counts_growth_is_that_of_o_minus_x_itself():
+    """The in-plane component put above x must not dilute the pivots' growth the count is guarded
+    by (rodopt.stability.ldlt.MAX_GROWTH): ``Factored.growth`` of ``_out_of_plane_blocks`` is the
+    growth of O - x I's own block L Delta L^T (2 x 2 blocks, written here from its definition:
+    max of |S_k| and |W|^T |S| |W| over max |O - x I|), and where a near-singular leading block
+    makes it large the count is refused (``factored`` gives None) as it would be for O alone.
+    Mutation: the in-plane pivot 1e6 times larger passed every other test."""
+    from rodopt.block_ldlt import MAX_GROWTH
+    from rodopt.stability import _out_of_plane_blocks
+    from rodopt.stability.ldlt import Factored, available, factored
+
+    if not available():
+        pytest.skip("no compiled block LDL^T (no C compiler): the label takes LAPACK's values")
+
+    def growth_2x2(Ad, Au, o, x):
+        D = Ad[np.ix_(range(len(Ad)), o, o)] - x * np.eye(2)
+        U = Au[np.ix_(range(len(Au)), o, o)]
+        S = D[0]
+        big = norm = np.abs(S).max()
+        for k in range(1, len(D)):
+            W = np.linalg.solve(S, U[k - 1])
+            big = max(big, (np.abs(W).T @ np.abs(S) @ np.abs(W)).max())
+            S = D[k] - U[k - 1].T @ W
+            big, norm = max(big, np.abs(S).max()), max(norm, np.abs(D[k]).max(), np.abs(U[k - 1]).max())
+        return big / norm
+
+    rng = np.random.default_rng(8)
+    nf, axis = 12, 2
+    o = [0, 1]
+    Ad = rng.standard_normal((nf, 3, 3))
+    Ad = Ad + Ad.transpose(0, 2, 1) + 5 * np.eye(3)
+    Au = rng.standard_normal((nf - 1, 3, 3))
+    for x in (0.0, 1.5):
+        F = Factored(*_out_of_plane_blocks(Ad, Au, axis, x), x)
+        want = growth_2x2(Ad, Au, o, x)
+        assert abs(F.growth - want) <= 1e-12 * want, (F.growth, want)
+    near = Ad.copy()
+    near[0][np.ix_(o, o)] = np.diag([1e-6, 1.0])  # a leading pivot near zero: the growth is large
+    want = growth_2x2(near, Au, o, 0.0)
+    assert want > MAX_GROWTH
+    assert factored(_out_of_plane_blocks(near, Au, axis, 0.0), 0.0) is None
