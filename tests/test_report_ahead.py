@@ -170,3 +170,66 @@ def test_bad_input_or_no_render_leaves_no_plots_child(tmp_path, monkeypatch, cap
     (tmp_path / "tip.yaml").write_text(SCENE)
     assert main(["run", str(tmp_path / "tip.yaml"), "--out", str(tmp_path / "r"), "--quiet", "--no-render"]) == 0
     assert sum(p.process is not None for p in made) == 1  # --no-render draws no plots: no child
+
+
+@pytest.mark.parametrize("stop", [KeyboardInterrupt, RuntimeError])
+def test_a_report_that_fails_stops_the_child_started_at_its_report(tmp_path, monkeypatch, capsys, started, stop):
+    """Where no child was started with the command (no core free then), write_artifacts starts one
+    for the report; handle() stops only its own, so a report interrupted or failing before it reads
+    the child's plots must stop that one itself: no child left drawing, no pickle left in /tmp."""
+    import rodopt.cli.run
+    import rodopt.report.write
+
+    made, _ = started
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "1")
+    monkeypatch.setattr(ahead, "CHILD", "import time; time.sleep(60)")
+    monkeypatch.setattr(rodopt.cli.run, "plots_child", lambda args: None)  # none free as the command started
+
+    def read_run(*a, **k):  # the report's own reading of the run, before it asks for the plots
+        raise stop("the report stopped")
+
+    monkeypatch.setattr(rodopt.report.write, "read_run", read_run)
+    (tmp_path / "tip.yaml").write_text(SCENE)
+    try:
+        assert main(["run", str(tmp_path / "tip.yaml"), "--out", str(tmp_path / "r"), "--quiet"]) in (1, 130)
+        assert len(made) == 1 and made[0].process is not None
+        assert made[0].process.returncode is not None and made[0].path is None  # stopped, its input removed
+    finally:
+        for p in made:
+            if p.process is not None and p.process.poll() is None:
+                p.process.kill()
+                p.process.wait()
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("stop, status", [(KeyboardInterrupt, 130), (RuntimeError, 1)])
+def test_a_solve_interrupted_or_failing_leaves_no_plots_child(tmp_path, monkeypatch, capsys, started, stop, status):
+    """The child started with the command is stopped and reaped where the solve is interrupted
+    (exit 130) or fails (exit 1): no process left, no pickle, nothing written."""
+    import rodopt.run
+
+    made, _ = started
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "1")
+
+    def solve(*a, **k):
+        assert made and made[0].process.poll() is None  # the child is waiting for its calls
+        raise stop("stopped in the solve")
+
+    monkeypatch.setattr(rodopt.run, "solve", solve)
+    (tmp_path / "tip.yaml").write_text(SCENE)
+    assert main(["run", str(tmp_path / "tip.yaml"), "--out", str(tmp_path / "r"), "--quiet"]) == status
+    assert len(made) == 1 and made[0].process.returncode is not None and made[0].path is None
+    assert made[0].process.stdin.closed and made[0].process.stdout.closed  # its pipes closed too
+    assert not (tmp_path / "r").exists()
+
+
+def test_close_closes_the_pipes_of_a_child_whose_exit_was_collected_elsewhere(monkeypatch):
+    """A child that died before its calls, reaped by a wait or poll outside PlotsAhead (a caller's,
+    a test's): close() still closes its three pipes (before, it skipped a child with a returncode)."""
+    monkeypatch.setenv("RODOPT_PLOTS_PROCESS", "1")
+    monkeypatch.setattr(ahead, "CHILD", "import sys; sys.exit(3)")
+    dead = ahead.PlotsAhead()
+    dead.process.wait()
+    dead.close()
+    assert dead.process.stdin.closed and dead.process.stdout.closed and dead.process.stderr.closed
+    dead.close()  # twice: nothing more to do

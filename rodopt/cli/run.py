@@ -99,11 +99,13 @@ def write_artifacts(stage: Path, result: Result, args: argparse.Namespace, *, ah
             from .study import run_into
 
             written += run_into(stage, result.scene, args)
+        # inside the try: a child started just above is this function's alone to stop (handle()
+        # stops only the one it started), also where the report itself fails or is interrupted
+        written += write_report(stage, figures=figures, ahead=ahead)
     except BaseException:
         if ahead is not None:
             ahead.close()  # no child left drawing for a run that stops here
         raise
-    written += write_report(stage, figures=figures, ahead=ahead)
     return written
 
 
@@ -243,7 +245,8 @@ def plots_child(args: argparse.Namespace) -> PlotsAhead | None:
 
 def handle(args: argparse.Namespace) -> int:
     """Run ``rodopt run``: load, solve, check and write the run directory; the exit status (0
-    converged, 2 bad input, 3 not converged)."""
+    converged, 2 bad input, 3 not converged, 5 unconfirmed). The report plots' child started
+    here (``plots_child``) is stopped on every way out, an interrupt or an error included."""
     ahead = plots_child(args)
     try:
         return _handle(args, ahead)

@@ -7,8 +7,10 @@ arguments without importing rodopt (nor CasADi or pyvista), on the second core, 
 process imports vtk and renders. ``rodopt run`` starts the child as the command starts
 (``PlotsAhead()``, before the scene is read): its imports of numpy and matplotlib, most of its
 time, run beside the solve, and it is handed the calls (``send``) once the solution is on disk
-(started after the solve, as before, the run waited ~0.5 s for it at load ~1). Whatever goes wrong there (no interpreter, a crash, a
-timeout, a wrong answer) the plots are drawn here instead: the report is the same either way.
+(started after the solve, as before, the run waited ~0.5 s for it at load ~1); ``rodopt run``
+stops it on every way out (bad input, an interrupt, an error). Whatever goes wrong there (no
+interpreter, a crash, a timeout, a wrong answer) the plots are drawn here instead: the report is
+the same either way.
 
 A second process only helps where a core is idle: on a busy machine it competes for the
 cores and repeats its imports. Measured on the 2-core machine (interleaved, medians of 5):
@@ -169,10 +171,12 @@ class PlotsAhead:
 
     def close(self) -> None:
         """Stop the child and remove its input, where the run ends without its report."""
-        if self.process is not None and self.process.returncode is None:
+        if self.process is not None:
             if self.process.poll() is None:
                 self.process.kill()
-            self.process.communicate()  # its pipes closed, its exit status collected
+            # also where its exit status was collected already (a wait or poll elsewhere): its pipes
+            # are closed only here; a second communicate() returns at once
+            self.process.communicate()
         self._clean()
 
     def drawn(self) -> list[tuple]:
