@@ -389,8 +389,8 @@ def test_the_band_residual_and_its_rounding_scale():
 
 
 def test_the_generated_tangent_band_is_the_numpy_one():
-    """The generated library's band (T^T D T, T^T U T in LAPACK's storage), tangent bases, band
-    product and tangent solve against their numpy twins, and both refusing a zero q_k (the node
+    """The generated library's band (T^T D T, T^T U T in LAPACK's storage), tangent bases and
+    tangent solve against their numpy twins, and both refusing a zero q_k (the node
     blocks are held to CasADi's Hessian by the derivatives test above)."""
     fns = _generated()
     from rodopt.geometry.quaternion import B as QB
@@ -406,8 +406,6 @@ def test_the_generated_tangent_band_is_the_numpy_one():
     Tt = Tn.transpose(0, 2, 1)
     ref = tangent_band_storage(Tt @ D @ Tn, Tt[:-1] @ U @ Tn[1:]).T.reshape(nf, 3, -1)
     assert np.max(np.abs(ab[:, :, KL:] - ref[:, :, KL:])) <= 1e-13 * np.max(np.abs(ref))
-    z = rng.normal(size=5 * nf)
-    assert np.max(np.abs(fns.band_matvec(D, U, n2q, z) - matvec(D, U, n2q, z))) <= 1e-13 * np.max(np.abs(matvec(D, U, n2q, z)))
     b = rng.normal(size=(5 * nf, 3))
     band = TangentBand(D, U, n2q, fns)
     assert band.lu is None and band.growth <= banded.MAX_GROWTH  # the block LDL^T: no band, no dgbtrf

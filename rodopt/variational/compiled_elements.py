@@ -173,26 +173,6 @@ long long rodopt_tangent_ldl(long long nf, const double* D, const double* U, con
   out[0] = norm > 0.0 ? big / norm : INFINITY;
   return 0;
 }
-/* The band times z (5 nf), node ordering [dq_k, dmu_k] (banded.matvec). */
-int rodopt_band_matvec(long long nf, const double* D, const double* U, const double* n2q, const double* z, double* out) {
-  long long k;
-  int a, b;
-  for (k = 0; k < nf; ++k) {
-    const double* d = D + 16 * k;
-    const double* n = n2q + 4 * k;
-    const double* zk = z + 5 * k;
-    double* o = out + 5 * k;
-    for (a = 0; a < 4; ++a) {
-      double v = n[a] * zk[4];
-      for (b = 0; b < 4; ++b) v += d[4 * a + b] * zk[b];
-      if (k + 1 < nf) { const double* u = U + 16 * k; for (b = 0; b < 4; ++b) v += u[4 * a + b] * zk[5 + b]; }
-      if (k > 0) { const double* u = U + 16 * (k - 1); for (b = 0; b < 4; ++b) v += u[4 * b + a] * zk[b - 5]; }
-      o[a] = v;
-    }
-    o[4] = n[0] * zk[0] + n[1] * zk[1] + n[2] * zk[2] + n[3] * zk[3];
-  }
-  return 0;
-}
 /* The bordered system's band rows' residual res = r - B z - E t (banded.residual; E (5 nf, k) column-major) and, in the
    same pass, Ez = E^T z (k), Eaz = |E|^T |z| (k), out[0] = max |res_i| and out[1] = max |res_i| / (|r_i| + (|B| |z|)_i +
    |(E t)_i|), against the scale of the rounding error of computing it (a zero scale with a nonzero residual: infinity). */
@@ -437,8 +417,6 @@ class CompiledElements:
         lib.rodopt_tangent_ldl.restype = ctypes.c_longlong
         lib.rodopt_tangent_solve_ldl.argtypes = [ctypes.c_longlong] * 2 + [ctypes.c_void_p] * 6
         lib.rodopt_tangent_solve_ldl.restype = ctypes.c_int
-        lib.rodopt_band_matvec.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 5
-        lib.rodopt_band_matvec.restype = ctypes.c_int
         lib.rodopt_band_residual.argtypes = ([ctypes.c_longlong] + [ctypes.c_void_p] * 5 + [ctypes.c_longlong]
                                              + [ctypes.c_void_p] * 6)
         lib.rodopt_band_residual.restype = ctypes.c_int
@@ -555,13 +533,6 @@ class CompiledElements:
         if self._lib.rodopt_tangent_solve_ldl(nf, m, n2q.ctypes.data, T.ctypes.data, aux.ctypes.data, Sinv.ctypes.data,
                                               W.ctypes.data, out.ctypes.data) != 0:
             raise MemoryError("the compiled tangent solve: no memory for its work space")
-        return out
-
-    def band_matvec(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """rodopt.variational.banded.matvec (its numpy twin)."""
-        D, U, n2q, z = (np.ascontiguousarray(a, dtype=float) for a in (D, U, n2q, z))
-        out = np.empty(z.shape)
-        self._lib.rodopt_band_matvec(len(D), D.ctypes.data, U.ctypes.data, n2q.ctypes.data, z.ctypes.data, out.ctypes.data)
         return out
 
     def band_residual(self, D: np.ndarray, U: np.ndarray, n2q: np.ndarray, z: np.ndarray, r: np.ndarray, E: np.ndarray,
