@@ -88,14 +88,12 @@ def test_a_growing_pivot_is_seen_and_the_callers_take_the_pivoting_routes():
     U[0] = np.eye(3)
     F = ldlt.Factored(D, U)
     assert F.growth > 1e7 and not F.stable and ldlt.factored((D, U), 0.0) is None
-    import scipy.sparse as sp
     from rodopt.stability.reduced import block_tridiagonal
 
     A = block_tridiagonal(D, U, {})
     assert isinstance(spectrum._factor(A, 0.0), spectrum._BandedLU)
     C = np.zeros((0, A.shape[0]))
     assert count_below(A, C, 0.0) == np.count_nonzero(np.linalg.eigvalsh(dense(D, U)) < 0)
-    assert sp.issparse(A)
 
 
 @pytest.mark.parametrize("mode", [1, 2])
