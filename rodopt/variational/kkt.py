@@ -424,7 +424,10 @@ def polish(scene: Scene, result: VariationalResult) -> VariationalResult:
         message = f"converged: Ipopt ended at {result.status}, with the first-order conditions {accepted(reached)}"
     else:
         nr = newton(kkt, result.x, result.lam_g, result.p, tol=tol, gauges=result.gauges)
-        after = optimality(kkt, nr.x, nr.lam, result.p) if np.all(np.isfinite(nr.x)) else np.inf
+        if nr.optimality is not None:  # converged: Newton measured it at (nr.x, nr.lam)
+            after = nr.optimality
+        else:
+            after = optimality(kkt, nr.x, nr.lam, result.p) if np.all(np.isfinite(nr.x)) else np.inf
         if not nr.converged and not after <= limit:
             result.optimality = {**info, "newton": nr.message}
             result.message += (f"; the first-order conditions are met to {reached:.2e}, solver.tol asks {tol:g}"
