@@ -995,3 +995,15 @@ def test_a_refinement_step_gone_nan_keeps_the_solution_before_it(monkeypatch):
     z, t = bordered_solve(D, U, n2q, E, r, s, rtol=0.0, refine=20)
     assert len(calls) >= 2  # a refinement solve was taken (and went NaN)
     assert np.all(np.isfinite(z)) and np.max(np.abs(np.r_[z, t] - ref)) <= 1e-10 * np.max(np.abs(ref))
+
+
+def test_max_abs_is_numpys_max_of_abs_down_to_the_sign_of_zero():
+    """numeric.max_abs (Newton's |F|_inf) against np.abs(a).max(), NaN and infinities included; an
+    array of zeros gives +0.0 (max(-0.0, 0.0) is -0.0: a residual printed as '-0.00e+00')."""
+    rng = np.random.default_rng(11)
+    cases = [np.array(a) for a in ([-0.0], [0.0, -0.0], [-0.0, 0.0], [-3.0, 1.0], [np.nan, 1.0], [-np.inf, 2.0])]
+    for a in cases + [rng.normal(size=40) for _ in range(5)]:
+        want = float(np.abs(a).max())
+        got = numeric.max_abs(a)
+        assert (np.isnan(got) and np.isnan(want)) or (got == want and np.copysign(1.0, got) == np.copysign(1.0, want)), a
+    assert numeric.max_abs(np.zeros(0)) == 0.0

@@ -392,5 +392,6 @@ class Triplets:
 
 
 def max_abs(a: np.ndarray) -> float:
-    """max |a_i| (0 for an empty array; NaN where a holds one) without the array |a|."""
-    return float(max(a.max(), -a.min())) if a.size else 0.0
+    """max |a_i| (0 for an empty array; NaN where a holds one) without the array |a|; abs() for
+    an array of zeros, where max(-0.0, 0.0) is -0.0 (np.abs(a).max()'s 0.0, not a '-0.00e+00')."""
+    return float(abs(max(a.max(), -a.min()))) if a.size else 0.0
