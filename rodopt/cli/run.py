@@ -234,9 +234,10 @@ def plots_child(args: argparse.Namespace) -> PlotsAhead | None:
     """The report plots' child process, started before the scene is read (where the report
     draws its plots and a second process is used: rodopt.report.ahead), so that its imports
     run beside this process's solve; None where there is none to start."""
-    from ..report.ahead import PlotsAhead, plots_process_setting
+    from ..report.ahead import PlotsAhead
 
-    plots_process_setting()  # a bad RODOPT_PLOTS_PROCESS is bad input: refused before anything starts
+    # a bad RODOPT_PLOTS_PROCESS is refused before anything starts: by PlotsAhead's second_process,
+    # or, without a render, by load_for_run (before the scene is read)
     if getattr(args, "render", None) is False:
         return None
     ahead = PlotsAhead()
