@@ -84,15 +84,10 @@ def write_artifacts(stage: Path, result: Result, args: argparse.Namespace, *, ah
     written = write_hamiltonian(stage, result)  # first: the report's plots read it
     if not figures:
         ahead = None
-    elif ahead is None:
+    else:
         from ..report.ahead import plots_ahead
 
-        ahead = plots_ahead(stage)  # where a core is free, drawn by a second process during the pictures
-    else:
-        from ..report.data import read_run
-        from ..report.run_report import figure_calls
-
-        ahead.send(figure_calls(read_run(stage)))
+        ahead = plots_ahead(stage, ahead)  # where a core is free, drawn by a second process during the pictures
     try:
         written = render_run(stage, result, enabled=getattr(args, "render", None)) + written
         if getattr(args, "study", None) is not None:

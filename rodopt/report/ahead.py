@@ -189,10 +189,15 @@ class PlotsAhead:
         return [(c[0], c[1], next(it)) if c[0] == "figure" else c for c in self.calls]
 
 
-def plots_ahead(directory: str | os.PathLike) -> PlotsAhead:
+def plots_ahead(directory: str | os.PathLike, ahead: PlotsAhead | None = None) -> PlotsAhead:
     """Start drawing the report plots of the run in ``directory`` (its solution.npz and
-    hamiltonian.npz written) in a second process; pass ``.drawn()`` to write_report."""
+    hamiltonian.npz written) in a second process, or hand them to ``ahead``, a child started
+    earlier (``PlotsAhead()``); pass ``.drawn()`` to write_report."""
     from .data import read_run
     from .run_report import figure_calls
 
-    return PlotsAhead(figure_calls(read_run(Path(directory))))
+    calls = figure_calls(read_run(Path(directory)))
+    if ahead is None:
+        return PlotsAhead(calls)
+    ahead.send(calls)
+    return ahead
