@@ -139,7 +139,8 @@ class _Curve:
         out[arcs >= s[-1]] = r[-1]
         out[arcs <= s[0]] = r[0]
         bad = ~np.all(np.isfinite(out), axis=-1)
-        if np.any(bad):  # an element of zero length: numpy.interp's other side
+        if np.any(bad):  # an overflowing slope (coordinates near the float limit; a zero-length element only ever
+            # sits where a node value is taken above): numpy.interp itself, with its retry from the other side
             out[bad] = np.stack([np.interp(arcs[bad], s, r[:, c]) for c in range(3)], axis=-1)
         return out
 
