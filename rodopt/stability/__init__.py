@@ -13,7 +13,6 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -373,14 +372,14 @@ def _inverse_iteration(band, w, scale, found, iterations=4):
     the vector), orthogonal to the vectors already found for eigenvalues within 1e-8 of it (a
     repeated eigenvalue); None where the residual |O x - w x| does not fall to 1e-9 of the
     scale."""
-    from .spectrum import _BandedLU
+    from .spectrum import _BandedLU, start_vector
 
     kd, no = band.shape[0] - 1, band.shape[1]
     try:
         lu = _BandedLU(band, w)
     except np.linalg.LinAlgError:  # an exactly singular pivot: w is not resolved by this shift
         return None
-    x = _start_vector(no)
+    x = start_vector(no)
     close = [v for lam, v in found if abs(lam - w) <= 1e-8 * max(abs(w), scale)]
     for _ in range(iterations):
         for v in close:
@@ -394,15 +393,6 @@ def _inverse_iteration(band, w, scale, found, iterations=4):
         if np.linalg.norm(r) <= 1e-9 * max(scale, abs(w)):
             return x
     return None
-
-
-@lru_cache(maxsize=8)
-def _start_vector(n: int) -> np.ndarray:
-    """The inverse iteration's start, 1 + s/L on the unknowns (not orthogonal to any smooth
-    mode), made once per size (read-only)."""
-    x = np.ones(n) + np.linspace(0.0, 1.0, n)
-    x.setflags(write=False)
-    return x
 
 
 def _band_times(band: np.ndarray, kd: int, x: np.ndarray) -> np.ndarray:

@@ -9,6 +9,8 @@ Small problems use a dense eigendecomposition instead.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import eigh, null_space
@@ -40,10 +42,19 @@ def nearest_eigenpairs(A: sp.spmatrix, C: np.ndarray, shift: float, k: int) -> t
 
     OPinv = LinearOperator((n, n), matvec=op, dtype=float)
     Aop = LinearOperator((n, n), matvec=lambda v: A @ np.asarray(v).ravel(), dtype=float)
-    v0 = op(np.ones(n) + np.linspace(0, 1, n))
+    v0 = op(start_vector(n))
     vals, vecs = eigsh(Aop, k=k, sigma=shift, which="LM", OPinv=OPinv, v0=v0, tol=1e-12)
     order = np.argsort(vals)
     return vals[order], vecs[:, order]
+
+
+@lru_cache(maxsize=8)
+def start_vector(n: int) -> np.ndarray:
+    """The start of every iteration here and of the planar label's inverse iteration, 1 + s/L
+    on the unknowns (not orthogonal to any smooth mode), made once per size (read-only)."""
+    x = np.ones(n) + np.linspace(0.0, 1.0, n)
+    x.setflags(write=False)
+    return x
 
 
 class _BandedLU:
@@ -127,7 +138,7 @@ def band_lowest_lanczos(band: np.ndarray, k: int, shift: float) -> tuple[np.ndar
     steps = min(LANCZOS_STEPS, n)
     V = np.empty((steps + 1, n))
     alpha, beta = np.empty(steps), np.empty(steps)
-    v = np.ones(n) + np.linspace(0.0, 1.0, n)  # not orthogonal to any smooth mode
+    v = start_vector(n)
     V[0] = v / np.sqrt(v @ v)
     for j in range(steps):
         w, info = dpbtrs(factor, V[j], lower=0)
