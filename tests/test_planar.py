@@ -547,11 +547,11 @@ def test_the_split_label_reads_the_node_blocks_of_the_reduced_hessian(name):
     not read by the blocks, and the split returns None (the general path labels it)."""
     import scipy.sparse as sp
 
-    from rodopt.stability import PLANAR_METHOD, _node_blocks, _planar_reduced, _split_stability, planar_stability
+    from rodopt.stability import PLANAR_METHOD, _planar_reduced, _split_stability, planar_stability
 
     v = solve_planar(build_scene(SPLIT_SCENES[name]))
     red, problem = _planar_reduced(v)
-    Ad, Au = _node_blocks(red)
+    Ad, Au = red.node_blocks()
     A = red.A.toarray()
     nf = len(red.q)
     for k in range(nf):
@@ -566,7 +566,7 @@ def test_the_split_label_reads_the_node_blocks_of_the_reduced_hessian(name):
     assert split.zero_tolerance == max(1e-9 * split.scale, 1e3 * np.finfo(float).eps * sparse_scale)
     other = type(red)(A=sp.csc_matrix(A), C=red.C, basis=red.basis, weights=red.weights, q=red.q)
     assert np.array_equal(other.A.toarray(), A)
-    assert _node_blocks(other) is None  # its exact zeros dropped: not the pattern A was assembled in
+    assert other.node_blocks() is None  # its exact zeros dropped: not the pattern A was assembled in
     assert _split_stability(other, problem, v.p, v.gauges, v.plane.axis, 4, 0.0) is None
 
 

@@ -210,7 +210,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     if Xi.shape[1]:
         return None
     scale = _material_scale(problem, p)
-    blocks = _node_blocks(red)
+    blocks = red.node_blocks()  # the blocks A was assembled from; None where it carries none
     if blocks is None:
         return None
     Ad, Au = blocks
@@ -345,14 +345,6 @@ def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: i
                 if not len(below) or x - float(below.max()) > _count_error(F, Ox, x):
                     return values, found[2]
     return band_lowest(band, k_o), None
-
-
-def _node_blocks(red) -> tuple[np.ndarray, np.ndarray] | None:
-    """The 3 x 3 node blocks of a planar result's reduced Hessian A (``_planar_reduced``):
-    diagonal (nf, 3, 3) and node k to k + 1 (nf - 1, 3, 3), the blocks A was assembled from
-    (kept on the ReducedHessian, or on A by rodopt.stability.reduced.block_tridiagonal); None where A
-    carries none."""
-    return red.node_blocks()
 
 
 def _ritz_vector(band, w, scale, y) -> np.ndarray | None:

@@ -42,6 +42,7 @@ class ReducedHessian:
         self.C, self.weights, self.q = C, weights, q
         self.blocks = blocks
         self._Sb, self._cache = Sb, cache
+        self._scale: float | None = None  # a label asks for it several times; A does not change
 
     @property
     def A(self) -> sp.csc_matrix:
@@ -74,7 +75,7 @@ class ReducedHessian:
 
     def scale(self) -> float:
         """max |A_ij| row sum: bounds the spectrum, sets the roundoff level of eigenvalues."""
-        kept = self.__dict__.get("_scale")  # a label asks for it several times; A does not change
+        kept = self._scale
         if kept is None:
             blocks = self.node_blocks()
             if blocks is not None:
