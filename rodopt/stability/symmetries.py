@@ -83,19 +83,16 @@ def zero_modes(gauges: list[dict], reduced: ReducedHessian, problem: Problem | N
     modes: list[dict] = []
     basis = np.zeros((reduced.size, 0))
     for info, v in found:
-        if (basis.shape[1] == 0 and extra is not None and v is extra[1]
-                and np.linalg.norm(v) >= 1e-8 * np.sqrt(reduced.size)):
-            # the first mode, the extra generator alone: the vector just verified, the same numbers
-            modes.append({**info, **check})
-            basis = np.column_stack([basis, v / np.linalg.norm(v)])
-            continue
+        # the first mode, the extra generator alone, is the vector verified above (nothing to
+        # project out: the same numbers), so its check is not made twice
+        verified = check if not modes and extra is not None and v is extra[1] else None
         v = v - basis @ (basis.T @ v)
         if np.linalg.norm(v) < 1e-8 * np.sqrt(reduced.size):
             if modes:
                 modes[-1].setdefault("coincides_with", []).append(info)
             continue
         v = v / np.linalg.norm(v)
-        modes.append({**info, **_verify(reduced, v)})
+        modes.append({**info, **(verified if verified is not None else _verify(reduced, v))})
         basis = np.column_stack([basis, v])
     return modes, basis
 
