@@ -84,15 +84,10 @@ def write_artifacts(stage: Path, result: Result, args: argparse.Namespace, *, ah
     written = write_hamiltonian(stage, result)  # first: the report's plots read it
     if not figures:
         ahead = None
-    elif ahead is None:
+    else:
         from ..report.ahead import plots_ahead
 
-        ahead = plots_ahead(stage)  # where a core is free, drawn by a second process during the pictures
-    else:
-        from ..report.data import read_run
-        from ..report.run_report import figure_calls
-
-        ahead.send(figure_calls(read_run(stage)))
+        ahead = plots_ahead(stage, ahead)  # where a core is free, drawn by a second process during the pictures
     try:
         written = render_run(stage, result, enabled=getattr(args, "render", None)) + written
         if getattr(args, "study", None) is not None:
@@ -234,9 +229,10 @@ def plots_child(args: argparse.Namespace) -> PlotsAhead | None:
     """The report plots' child process, started before the scene is read (where the report
     draws its plots and a second process is used: rodopt.report.ahead), so that its imports
     run beside this process's solve; None where there is none to start."""
-    from ..report.ahead import PlotsAhead, plots_process_setting
+    from ..report.ahead import PlotsAhead
 
-    plots_process_setting()  # a bad RODOPT_PLOTS_PROCESS is bad input: refused before anything starts
+    # a bad RODOPT_PLOTS_PROCESS is refused before anything starts: by PlotsAhead's second_process,
+    # or, without a render, by load_for_run (before the scene is read)
     if getattr(args, "render", None) is False:
         return None
     ahead = PlotsAhead()

@@ -13,7 +13,6 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -211,7 +210,7 @@ def _split_stability(red, problem, p, gauges, axis: int, count: int, t0: float) 
     if Xi.shape[1]:
         return None
     scale = _material_scale(problem, p)
-    blocks = _node_blocks(red)
+    blocks = red.node_blocks()  # the blocks A was assembled from; None where it carries none
     if blocks is None:
         return None
     Ad, Au = blocks
@@ -348,14 +347,6 @@ def _out_of_plane_lowest(band, k_o: int, k: int, wt: np.ndarray, blocks, axis: i
     return band_lowest(band, k_o), None
 
 
-def _node_blocks(red) -> tuple[np.ndarray, np.ndarray] | None:
-    """The 3 x 3 node blocks of a planar result's reduced Hessian A (``_planar_reduced``):
-    diagonal (nf, 3, 3) and node k to k + 1 (nf - 1, 3, 3), the blocks A was assembled from
-    (kept on the ReducedHessian, or on A by rodopt.stability.reduced.block_tridiagonal); None where A
-    carries none."""
-    return red.node_blocks()
-
-
 def _ritz_vector(band, w, scale, y) -> np.ndarray | None:
     """The Lanczos (Ritz) vector y of the banded O for its eigenvalue w where its residual
     |O y - w y| meets the inverse iteration's (1e-9 of the scale), else None (the inverse
@@ -373,14 +364,14 @@ def _inverse_iteration(band, w, scale, found, iterations=4):
     the vector), orthogonal to the vectors already found for eigenvalues within 1e-8 of it (a
     repeated eigenvalue); None where the residual |O x - w x| does not fall to 1e-9 of the
     scale."""
-    from .spectrum import _BandedLU
+    from .spectrum import _BandedLU, start_vector
 
     kd, no = band.shape[0] - 1, band.shape[1]
     try:
         lu = _BandedLU(band, w)
     except np.linalg.LinAlgError:  # an exactly singular pivot: w is not resolved by this shift
         return None
-    x = _start_vector(no)
+    x = start_vector(no)
     close = [v for lam, v in found if abs(lam - w) <= 1e-8 * max(abs(w), scale)]
     for _ in range(iterations):
         for v in close:
@@ -394,15 +385,6 @@ def _inverse_iteration(band, w, scale, found, iterations=4):
         if np.linalg.norm(r) <= 1e-9 * max(scale, abs(w)):
             return x
     return None
-
-
-@lru_cache(maxsize=8)
-def _start_vector(n: int) -> np.ndarray:
-    """The inverse iteration's start, 1 + s/L on the unknowns (not orthogonal to any smooth
-    mode), made once per size (read-only)."""
-    x = np.ones(n) + np.linspace(0.0, 1.0, n)
-    x.setflags(write=False)
-    return x
 
 
 def _band_times(band: np.ndarray, kd: int, x: np.ndarray) -> np.ndarray:
