@@ -112,17 +112,11 @@ def side_by_side(scene: Scene, environ: Mapping[str, str] | None = None) -> bool
 
 
 def _side_by_side_setting(environ: Mapping[str, str] | None = None) -> str:
-    """RODOPT_SIDE_BY_SIDE as ``1``, ``0`` or ``auto`` (unset or empty); any other value is
-    refused as bad input (a SceneError naming the variable, exit status 2), before any solve
-    (``_pipeline``), rather than read as ``0``: ``yes`` or ``true`` would silently mean never."""
-    import os
+    """RODOPT_SIDE_BY_SIDE as ``1``, ``0`` or ``auto`` (rodopt.scene.errors.switch_setting: any
+    other value is bad input, refused before any solve by ``_pipeline``)."""
+    from .scene.errors import switch_setting
 
-    chosen = (os.environ if environ is None else environ).get("RODOPT_SIDE_BY_SIDE", "").strip().lower() or "auto"
-    if chosen not in ("1", "0", "auto"):
-        from .scene.errors import SceneError
-
-        raise SceneError("RODOPT_SIDE_BY_SIDE", f"{chosen!r} is not one of 1, 0, auto (unset: auto)")
-    return chosen
+    return switch_setting("RODOPT_SIDE_BY_SIDE", environ)
 
 
 def _label_beside_cross_check(scene: Scene, variational) -> Result:

@@ -65,15 +65,11 @@ if name:
 
 
 def plots_process_setting(environ: Mapping[str, str] = os.environ) -> str:
-    """RODOPT_PLOTS_PROCESS as ``1``, ``0`` or ``auto`` (unset or empty); any other value is
-    refused as bad input (a SceneError naming the variable: exit status 2), not read as ``0``
-    (``yes`` or ``true`` would silently mean never). ``rodopt run`` asks before any solve."""
-    chosen = environ.get("RODOPT_PLOTS_PROCESS", "").strip().lower() or "auto"
-    if chosen not in ("1", "0", "auto"):
-        from ..scene.errors import SceneError
+    """RODOPT_PLOTS_PROCESS as ``1``, ``0`` or ``auto`` (rodopt.scene.errors.switch_setting: any
+    other value is bad input). ``rodopt run`` asks before any solve."""
+    from ..scene.errors import switch_setting
 
-        raise SceneError("RODOPT_PLOTS_PROCESS", f"{chosen!r} is not one of 1, 0, auto (unset: auto)")
-    return chosen
+    return switch_setting("RODOPT_PLOTS_PROCESS", environ)
 
 
 def second_process(environ: Mapping[str, str] = os.environ) -> bool:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from collections.abc import Iterable
+    from collections.abc import Iterable, Mapping
 
 
 class SceneError(ValueError):
@@ -51,3 +51,16 @@ class BelowKey(ValueError):
         self.key = tuple(key)
         self.message = message
         super().__init__(message)
+
+
+def switch_setting(name: str, environ: Mapping[str, str] | None = None) -> str:
+    """An environment switch (RODOPT_PLOTS_PROCESS, RODOPT_SIDE_BY_SIDE) as ``1``, ``0`` or
+    ``auto`` (unset or empty). Any other value is refused as bad input, a SceneError naming the
+    variable (exit status 2), rather than read as ``0``: ``yes`` or ``true`` would silently mean
+    never."""
+    import os
+
+    chosen = (os.environ if environ is None else environ).get(name, "").strip().lower() or "auto"
+    if chosen not in ("1", "0", "auto"):
+        raise SceneError(name, f"{chosen!r} is not one of 1, 0, auto (unset: auto)")
+    return chosen
