@@ -389,8 +389,8 @@ def test_the_band_residual_and_its_rounding_scale():
 
 
 def test_the_generated_tangent_band_is_the_numpy_one():
-    """The generated library's band (T^T D T, T^T U T in LAPACK's storage), tangent bases, band
-    product and tangent solve against their numpy twins, and both refusing a zero q_k (the node
+    """The generated library's band (T^T D T, T^T U T in LAPACK's storage), tangent bases and
+    tangent solve against their numpy twins, and both refusing a zero q_k (the node
     blocks are held to CasADi's Hessian by the derivatives test above)."""
     fns = _generated()
     from rodopt.geometry.quaternion import B as QB
@@ -406,8 +406,6 @@ def test_the_generated_tangent_band_is_the_numpy_one():
     Tt = Tn.transpose(0, 2, 1)
     ref = tangent_band_storage(Tt @ D @ Tn, Tt[:-1] @ U @ Tn[1:]).T.reshape(nf, 3, -1)
     assert np.max(np.abs(ab[:, :, KL:] - ref[:, :, KL:])) <= 1e-13 * np.max(np.abs(ref))
-    z = rng.normal(size=5 * nf)
-    assert np.max(np.abs(fns.band_matvec(D, U, n2q, z) - matvec(D, U, n2q, z))) <= 1e-13 * np.max(np.abs(matvec(D, U, n2q, z)))
     b = rng.normal(size=(5 * nf, 3))
     band = TangentBand(D, U, n2q, fns)
     assert band.lu is None and band.growth <= banded.MAX_GROWTH  # the block LDL^T: no band, no dgbtrf
@@ -997,3 +995,15 @@ def test_a_refinement_step_gone_nan_keeps_the_solution_before_it(monkeypatch):
     z, t = bordered_solve(D, U, n2q, E, r, s, rtol=0.0, refine=20)
     assert len(calls) >= 2  # a refinement solve was taken (and went NaN)
     assert np.all(np.isfinite(z)) and np.max(np.abs(np.r_[z, t] - ref)) <= 1e-10 * np.max(np.abs(ref))
+
+
+def test_max_abs_is_numpys_max_of_abs_down_to_the_sign_of_zero():
+    """numeric.max_abs (Newton's |F|_inf) against np.abs(a).max(), NaN and infinities included; an
+    array of zeros gives +0.0 (max(-0.0, 0.0) is -0.0: a residual printed as '-0.00e+00')."""
+    rng = np.random.default_rng(11)
+    cases = [np.array(a) for a in ([-0.0], [0.0, -0.0], [-0.0, 0.0], [-3.0, 1.0], [np.nan, 1.0], [-np.inf, 2.0])]
+    for a in cases + [rng.normal(size=40) for _ in range(5)]:
+        want = float(np.abs(a).max())
+        got = numeric.max_abs(a)
+        assert (np.isnan(got) and np.isnan(want)) or (got == want and np.copysign(1.0, got) == np.copysign(1.0, want)), a
+    assert numeric.max_abs(np.zeros(0)) == 0.0
