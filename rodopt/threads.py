@@ -126,13 +126,14 @@ _PAGES_DEPTH = 0  # small_pages blocks open now, in any thread
 _PAGES_BEFORE = None  # the hint the first of them found
 
 
-def spare_core() -> bool:
+def spare_core(load_per_core: float = 1.0) -> bool:
     """Whether a core is free for a second thread or process now: at least two cores, nothing
-    else runnable now (/proc) and the minute's load average at most the number of cores, or,
-    where the runnable count is unknown, ``os.getloadavg()[0] <= cores - 1``. The minute's
-    average lags: runs one after another keep it near 1 while the other core idles, so a core
-    counts as free when nothing else runs now and the load is not sustained. Used by the run
-    report's plots (rodopt.report.ahead) and the label beside the cross-check (rodopt.run)."""
+    else runnable now (/proc) and the minute's load average at most ``load_per_core`` times the
+    number of cores, or, where the runnable count is unknown, ``os.getloadavg()[0] <= cores - 1``.
+    The minute's average lags: runs one after another keep it near 1 while the other core idles,
+    so a core counts as free when nothing else runs now and the load is not sustained. Used by
+    the run report's plots (rodopt.report.ahead, with its own load per core) and the label
+    beside the cross-check (rodopt.run)."""
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -144,7 +145,7 @@ def spare_core() -> bool:
     others = runnable_others()
     if others is None:
         return cores >= 2 and load <= cores - 1
-    return cores >= 2 and others <= cores - 2 and load <= cores
+    return cores >= 2 and others <= cores - 2 and load <= load_per_core * cores
 
 
 def runnable_others() -> int | None:

@@ -77,19 +77,11 @@ def second_process(environ: Mapping[str, str] = os.environ) -> bool:
     chosen = plots_process_setting(environ)
     if chosen != "auto":
         return chosen == "1"
-    others = threads.runnable_others()  # read once (a listing of this process's threads in /proc)
-    if others is None:  # the load average alone: rodopt.threads.spare_core's rule
-        return threads.spare_core()
     # The child starts with the command, before this run has loaded a core, and the minute's load
     # average still counts the runs before it: runs one after another keep it at 2.3-2.7 on two
     # cores while nothing else runs (where the child took a run from 2.53 to 1.88 s, medians of 7).
-    # So with nothing else runnable now, a core is free up to a load of LOAD_PER_CORE per core
-    # (spare_core's own test, a load up to one per core, is the stricter case of this one).
-    try:
-        cores, load = len(os.sched_getaffinity(0)), os.getloadavg()[0]
-    except (AttributeError, OSError):  # not on Linux, or no load average
-        return False
-    return cores >= 2 and others <= cores - 2 and load <= LOAD_PER_CORE * cores
+    # So with nothing else runnable now, a core is free up to a load of LOAD_PER_CORE per core.
+    return threads.spare_core(load_per_core=LOAD_PER_CORE)
 
 
 class PlotsAhead:
