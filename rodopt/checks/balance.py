@@ -56,8 +56,7 @@ def _kinks(rod: Rod, loads: LoadModel | None) -> np.ndarray:
     """Where u or n' jump: the breakpoints of the material tables and of the loads, the point loads."""
     from ..hamiltonian.material import breakpoints
 
-    constant = rod.stiffness.constant is not None and rod.intrinsic_strains.constant is not None
-    pts = [np.zeros(0) if constant else breakpoints(rod)]  # constant fields have none
+    pts = [breakpoints(rod)]
     if loads is not None and loads.active:
         pts += [np.asarray(loads.breakpoints(), float), np.asarray(loads.point_s, float)]
     pts = np.unique(np.concatenate(pts))

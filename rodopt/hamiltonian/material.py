@@ -16,7 +16,10 @@ from ..scene.schema import Rod
 
 
 def breakpoints(rod: Rod) -> np.ndarray:
-    """The s where some table changes slope or jumps, inside (0, L)."""
+    """The s where some table changes slope or jumps, inside (0, L); none for constant fields
+    (answered without building their tables: every default solve asks)."""
+    if rod.stiffness.constant is not None and rod.intrinsic_strains.constant is not None:
+        return np.zeros(0)
     pts = np.concatenate([rod.stiffness.breakpoints(), rod.intrinsic_strains.breakpoints()])
     L = rod.length
     return np.unique(pts[(pts > 1e-12 * L) & (pts < L * (1 - 1e-12))])

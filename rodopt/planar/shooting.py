@@ -177,7 +177,7 @@ def _grid(scene, plane: Plane, rate: float):
     L = scene.rod.length
     rod = scene.rod
     uniform = rod.stiffness.constant is not None and rod.intrinsic_strains.constant is not None
-    pieces = np.array([0.0, L]) if uniform else np.r_[0.0, breakpoints(rod), L]  # a constant table has none
+    pieces = np.r_[0.0, breakpoints(rod), L]
     total = max(MIN_INTERVALS, int(np.ceil(rate * L / RESOLUTION)))
     nodes = [pieces[:1]]
     for a, b in zip(pieces[:-1], pieces[1:]):
